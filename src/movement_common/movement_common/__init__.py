@@ -1,0 +1,1 @@
+"""ROS-free core shared by the movement recognition packages."""

@@ -1,0 +1,140 @@
+"""Evaluation of a recognizer on labelled data under a test condition, and the usual metrics."""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .corruption import Condition
+from .recognizer import UNKNOWN, Recognizer
+from .trajectory import Sample, preprocess_sample
+
+
+def wilson_interval(successes: int, n: int, z: float = 1.96) -> tuple[float, float]:
+    """95 % Wilson score interval of a proportion (sensible at 0 %, 100 % and small n)."""
+    if n == 0:
+        return (0.0, 1.0)
+    p = successes / n
+    denom = 1 + z * z / n
+    centre = (p + z * z / (2 * n)) / denom
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / denom
+    return (max(0.0, centre - half), min(1.0, centre + half))
+
+
+def confusion_matrix(true: Sequence[str], pred: Sequence[str], labels: Sequence[str]) -> np.ndarray:
+    """Rows: true class, columns: predicted class; a last column counts ``unknown`` or foreign predictions."""
+    index = {name: i for i, name in enumerate(labels)}
+    m = np.zeros((len(labels), len(labels) + 1), dtype=int)
+    for t, p in zip(true, pred):
+        if t in index:
+            m[index[t], index.get(p, len(labels))] += 1
+    return m
+
+
+def per_class_metrics(confusion: np.ndarray, labels: Sequence[str]) -> dict[str, dict]:
+    out = {}
+    for i, name in enumerate(labels):
+        tp = int(confusion[i, i])
+        support = int(confusion[i].sum())
+        predicted = int(confusion[:, i].sum())
+        precision = tp / predicted if predicted else 0.0
+        recall = tp / support if support else 0.0
+        f1 = 2 * precision * recall / (precision + recall) if precision + recall else 0.0
+        out[name] = {'precision': precision, 'recall': recall, 'f1': f1, 'support': support}
+    return out
+
+
+@dataclass
+class Evaluation:
+    condition: str
+    true: list[str]
+    pred: list[str]
+    scores: list[np.ndarray]
+    class_names: list[str]
+    sources: list[str]
+    seconds_per_letter: float
+    extra: dict = field(default_factory=dict)
+
+    @property
+    def n(self) -> int:
+        return len(self.true)
+
+    @property
+    def correct(self) -> int:
+        return sum(t == p for t, p in zip(self.true, self.pred))
+
+    @property
+    def accuracy(self) -> float:
+        return self.correct / self.n if self.n else 0.0
+
+    def to_dict(self, with_records: bool = True) -> dict:
+        labels = sorted(set(self.class_names) | set(self.true))
+        conf = confusion_matrix(self.true, self.pred, labels)
+        lo, hi = wilson_interval(self.correct, self.n)
+        out = {
+            'condition': self.condition,
+            'accuracy': self.accuracy,
+            'accuracy_ci95': [lo, hi],
+            'n': self.n,
+            'correct': self.correct,
+            'rejected': sum(p == UNKNOWN for p in self.pred),
+            'ms_per_letter': 1000.0 * self.seconds_per_letter,
+            'labels': labels,
+            'confusion': conf.tolist(),
+            'confusion_columns': labels + [UNKNOWN],
+            'per_class': per_class_metrics(conf, labels),
+            **self.extra,
+        }
+        if with_records:
+            out['records'] = [
+                {'source': src, 'true': t, 'predicted': p,
+                 'scores': {c: round(float(s), 6) for c, s in zip(self.class_names, sc)}}
+                for src, t, p, sc in zip(self.sources, self.true, self.pred, self.scores)]
+        return out
+
+
+def prepare(samples: Sequence[Sample], condition: Condition, seed: int,
+            n_points: int | None = None) -> list[np.ndarray]:
+    """Preprocess each sample (thesis 4.1.1) and then apply the condition, seeded per sample order."""
+    rng = np.random.default_rng(seed)
+    kwargs = {} if n_points is None else {'n_points': n_points}
+    return [condition.apply(preprocess_sample(s, **kwargs), rng) for s in samples]
+
+
+def evaluate(recognizer: Recognizer, samples: Sequence[Sample], condition: Condition | None = None,
+             seed: int = 0, prepared: Sequence[np.ndarray] | None = None) -> Evaluation:
+    """Classify every sample under ``condition`` and collect predictions, scores and time per letter."""
+    condition = condition or Condition()
+    if prepared is None:
+        prepared = prepare(samples, condition, seed, recognizer.preprocessing['n_points'])
+    started = time.perf_counter()
+    results = [recognizer.classify(x) for x in prepared]
+    elapsed = time.perf_counter() - started
+    return Evaluation(
+        condition=condition.name,
+        true=[s.label for s in samples],
+        pred=[r.label for r in results],
+        scores=[r.scores for r in results],
+        class_names=list(recognizer.class_names),
+        sources=[s.source for s in samples],
+        seconds_per_letter=elapsed / max(1, len(samples)),
+    )
+
+
+def format_confusion(evaluation: Evaluation, max_classes: int = 40) -> str:
+    """A compact text confusion matrix (rows true, columns predicted, ``?`` = unknown)."""
+    labels = sorted(set(evaluation.class_names) | set(evaluation.true))[:max_classes]
+    conf = confusion_matrix(evaluation.true, evaluation.pred, labels)
+    width = max(3, len(str(conf.max())) + 1)
+    short = [name[:12] for name in labels]
+    name_w = max(len(s) for s in short) + 1
+    head = ' ' * name_w + ''.join(f'{i:>{width}}' for i in range(len(labels))) + f'{"?":>{width}}'
+    lines = [head]
+    for i, name in enumerate(short):
+        cells = ''.join(f'{(v if v else "."):>{width}}' for v in conf[i])
+        lines.append(f'{name:<{name_w}}' + cells + f'   {i}')
+    return '\n'.join(lines)

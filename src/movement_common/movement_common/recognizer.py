@@ -1,0 +1,189 @@
+"""What every recognizer offers: fit on labelled trajectories, score a new one, save and load.
+
+Recognizers work on preprocessed trajectories (:func:`movement_common.trajectory.preprocess`);
+:meth:`Recognizer.recognize` takes raw times and positions and preprocesses them first.
+Scores are one number per class in [0, 1] that sum to 1, so that results of
+different methods can be compared and a confidence threshold can reject
+movements that are no known class ("unknown").
+"""
+
+from __future__ import annotations
+
+import time
+from abc import ABC, abstractmethod
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import ClassVar
+
+import numpy as np
+
+from .model_io import ModelFile, ModelFileError, load_model, save_model
+from .trajectory import DURATION, N_POINTS, Sample, TrajectoryError, preprocess, preprocess_sample
+
+UNKNOWN = 'unknown'
+
+
+@dataclass
+class Recognition:
+    """The outcome for one movement."""
+
+    label: str
+    """The recognized class, or :data:`UNKNOWN` when the confidence is below the reject threshold."""
+    best_label: str
+    """The highest-scoring class, even when rejected."""
+    confidence: float
+    scores: np.ndarray
+    """One score per class, aligned with the recognizer's ``class_names``; sums to 1."""
+    class_names: Sequence[str]
+    processing_time_s: float = 0.0
+
+    @property
+    def rejected(self) -> bool:
+        return self.label == UNKNOWN
+
+    def score_dict(self) -> dict[str, float]:
+        return {name: float(s) for name, s in zip(self.class_names, self.scores)}
+
+
+def softmax(logits: np.ndarray) -> np.ndarray:
+    """Numerically safe softmax: exact zeros are avoided only where the maths gives them."""
+    z = np.asarray(logits, dtype=float)
+    z = z - np.max(z)
+    e = np.exp(z)
+    return e / e.sum()
+
+
+class Recognizer(ABC):
+    """Base class: subclasses implement :meth:`fit`, :meth:`class_scores` and the array state."""
+
+    kind: ClassVar[str]
+    config_names: ClassVar[tuple[str, ...]] = ('thesis', 'default')
+
+    def __init__(self, config_name: str = 'default', reject_below: float = 0.0, **overrides):
+        self.config_name = config_name
+        self.config = self.make_config(config_name, **overrides)
+        self.reject_below = float(reject_below)
+        self.class_names: list[str] = []
+        self.n_dims: int | None = None
+        self.summary: dict = {}
+
+    # -- to implement -------------------------------------------------------------------------
+    @classmethod
+    @abstractmethod
+    def make_config(cls, name: str, **overrides) -> dict:
+        """The named configuration as a plain JSON-able dict, with ``overrides`` applied."""
+
+    @abstractmethod
+    def _fit(self, trajectories: list[np.ndarray], labels: list[str]) -> dict:
+        """Learn from preprocessed trajectories; return a training summary (JSON-able)."""
+
+    @abstractmethod
+    def class_scores(self, x: np.ndarray) -> np.ndarray:
+        """Scores in [0, 1] summing to 1, one per class, for one preprocessed trajectory."""
+
+    @abstractmethod
+    def get_arrays(self) -> dict[str, np.ndarray]:
+        """The learned parameters as named numeric arrays (saved in the model file)."""
+
+    @abstractmethod
+    def set_arrays(self, arrays: dict[str, np.ndarray]) -> None:
+        """Restore learned parameters written by :meth:`get_arrays`."""
+
+    @abstractmethod
+    def n_learned_parameters(self) -> int:
+        """Learned-parameter complexity per class as the thesis counts it (equations 18 and 19)."""
+
+    # -- shared behaviour ---------------------------------------------------------------------
+    @property
+    def preprocessing(self) -> dict:
+        return {'n_points': int(self.config.get('n_points', N_POINTS)),
+                'duration': float(self.config.get('duration', DURATION))}
+
+    def fit(self, trajectories: Sequence[np.ndarray], labels: Sequence[str]) -> Recognizer:
+        """Fit on preprocessed trajectories (each (n_points, d)) with one label each."""
+        trajectories = [np.asarray(x, dtype=float) for x in trajectories]
+        labels = [str(label) for label in labels]
+        if len(trajectories) != len(labels) or not trajectories:
+            raise ValueError('need as many labels as trajectories, and at least one of each')
+        dims = {x.shape[1] for x in trajectories}
+        if len(dims) != 1:
+            raise ValueError(f'trajectories have different dimensions: {sorted(dims)}')
+        self.n_dims = dims.pop()
+        self.class_names = sorted(set(labels))
+        started = time.perf_counter()
+        summary = self._fit(trajectories, labels)
+        self.summary = {
+            'n_train': len(trajectories), 'n_classes': len(self.class_names), 'n_dims': self.n_dims,
+            'train_time_s': round(time.perf_counter() - started, 4), **summary}
+        return self
+
+    def fit_samples(self, samples: Sequence[Sample]) -> Recognizer:
+        p = self.preprocessing
+        return self.fit([preprocess_sample(s, p['n_points'], p['duration']) for s in samples],
+                        [s.label for s in samples])
+
+    def _check_input(self, x: np.ndarray) -> np.ndarray:
+        if not self.class_names:
+            raise RuntimeError('recognizer is not fitted')
+        x = np.asarray(x, dtype=float)
+        if x.ndim != 2 or x.shape[1] != self.n_dims:
+            raise TrajectoryError(f'expected a trajectory of shape (n, {self.n_dims}), got {x.shape}')
+        if not np.all(np.isfinite(x)):
+            raise TrajectoryError('non-finite coordinate')
+        return x
+
+    def classify(self, x: np.ndarray) -> Recognition:
+        """Recognize one preprocessed trajectory."""
+        started = time.perf_counter()
+        scores = self.class_scores(self._check_input(x))
+        best = int(np.argmax(scores))
+        confidence = float(scores[best])
+        best_label = self.class_names[best]
+        label = best_label if confidence >= self.reject_below else UNKNOWN
+        return Recognition(label, best_label, confidence, scores, self.class_names,
+                           time.perf_counter() - started)
+
+    def recognize(self, t: np.ndarray, x: np.ndarray) -> Recognition:
+        """Recognize one raw trajectory: preprocess (thesis 4.1.1), then classify."""
+        started = time.perf_counter()
+        p = self.preprocessing
+        _, xp = preprocess(t, x, p['n_points'], p['duration'])
+        result = self.classify(xp)
+        result.processing_time_s = time.perf_counter() - started
+        return result
+
+    # -- model files --------------------------------------------------------------------------
+    def to_model_file(self) -> ModelFile:
+        if not self.class_names:
+            raise RuntimeError('cannot save an unfitted recognizer')
+        config = {**self.config, 'config_name': self.config_name, 'reject_below': self.reject_below,
+                  'n_dims': self.n_dims}
+        return ModelFile(self.kind, config, self.class_names, self.get_arrays(), self.summary)
+
+    def save(self, path) -> None:
+        save_model(path, self.to_model_file())
+
+    @classmethod
+    def from_model_file(cls, model: ModelFile, source: str = 'model') -> Recognizer:
+        if model.kind != cls.kind:
+            raise ModelFileError(f'{source}: holds a {model.kind!r} model, expected {cls.kind!r}')
+        config = dict(model.config)
+        name = config.pop('config_name', 'default')
+        reject_below = config.pop('reject_below', 0.0)
+        n_dims = config.pop('n_dims', None)
+        try:
+            rec = cls(name, reject_below=reject_below)
+            rec.config = {**rec.config, **config}
+            rec.class_names = list(model.class_names)
+            rec.n_dims = int(n_dims) if n_dims is not None else None
+            rec.summary = model.summary
+            rec.set_arrays(model.arrays)
+        except (KeyError, ValueError, TypeError, IndexError) as exc:
+            raise ModelFileError(f'{source}: inconsistent {cls.kind} model ({exc})') from None
+        if not rec.class_names or rec.n_dims is None:
+            raise ModelFileError(f'{source}: model has no classes')
+        return rec
+
+    @classmethod
+    def load(cls, path) -> Recognizer:
+        return cls.from_model_file(load_model(path, kind=cls.kind), source=str(path))

@@ -1,0 +1,110 @@
+"""Trajectories and the thesis preprocessing (section 4.1.1).
+
+A trajectory is a pair of arrays: times ``t`` of shape (n,) in seconds and
+positions ``x`` of shape (n, d). Recognizers compare trajectories only after
+:func:`preprocess`, which removes what should not matter for the class of a
+movement: its sampling, its duration, where it starts and how big it is.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+#: Thesis 4.1.1: "the number of data points were fixed at 150".
+N_POINTS = 150
+#: Thesis 4.1.1: "the time duration were scaled to a constant value of 10".
+DURATION = 10.0
+#: A dimension whose range is below this fraction of the largest range is
+#: treated as flat: scaling it to range 1 would only magnify sensor noise.
+FLAT_RANGE_FRACTION = 1e-6
+
+
+class TrajectoryError(ValueError):
+    """A trajectory that cannot be used (too short, non-finite, bad time axis)."""
+
+
+@dataclass
+class Sample:
+    """One labelled movement: what datasets yield and recognizers train on."""
+
+    label: str
+    t: np.ndarray
+    x: np.ndarray
+    source: str = ''
+    meta: dict = field(default_factory=dict)
+
+    @property
+    def dims(self) -> int:
+        return int(self.x.shape[1])
+
+
+def check_trajectory(t: np.ndarray, x: np.ndarray, min_points: int = 2) -> tuple[np.ndarray, np.ndarray]:
+    """Return ``t`` and ``x`` as float arrays, or raise :class:`TrajectoryError` saying why."""
+    t = np.asarray(t, dtype=float).reshape(-1)
+    x = np.asarray(x, dtype=float)
+    if x.ndim == 1:
+        x = x[:, None]
+    if x.ndim != 2 or x.shape[0] != t.shape[0]:
+        raise TrajectoryError(f'times ({t.shape[0]}) and positions {x.shape} do not match')
+    if t.shape[0] < min_points:
+        raise TrajectoryError(f'{t.shape[0]} points, at least {min_points} needed')
+    if not (np.all(np.isfinite(t)) and np.all(np.isfinite(x))):
+        raise TrajectoryError('non-finite time or coordinate')
+    if np.any(np.diff(t) <= 0):
+        raise TrajectoryError('time is not strictly increasing')
+    return t, x
+
+
+def resample_uniform(t: np.ndarray, x: np.ndarray, n_points: int) -> np.ndarray:
+    """Linearly interpolate ``x`` at ``n_points`` equally spaced times over ``[t0, t_end]``."""
+    tq = np.linspace(t[0], t[-1], n_points)
+    return np.column_stack([np.interp(tq, t, x[:, k]) for k in range(x.shape[1])])
+
+
+def resample_index(x: np.ndarray, n_points: int) -> np.ndarray:
+    """Stretch a sequence to ``n_points`` by linear interpolation over its index (no time axis)."""
+    n = x.shape[0]
+    if n == n_points:
+        return x.copy()
+    src = np.linspace(0.0, 1.0, n)
+    dst = np.linspace(0.0, 1.0, n_points)
+    return np.column_stack([np.interp(dst, src, x[:, k]) for k in range(x.shape[1])])
+
+
+def normalize_positions(x: np.ndarray) -> np.ndarray:
+    """Translate the start to 0 and scale each dimension to range 1 (thesis 4.1.1).
+
+    A flat dimension (range below :data:`FLAT_RANGE_FRACTION` of the largest
+    range, or exactly zero) is translated but not scaled, so it stays flat at
+    zero instead of turning rounding noise into a full-size signal.
+    """
+    x = x - x[0]
+    ranges = np.ptp(x, axis=0)
+    largest = float(ranges.max()) if ranges.size else 0.0
+    flat = ranges <= max(largest * FLAT_RANGE_FRACTION, np.finfo(float).tiny)
+    scale = np.where(flat, 1.0, ranges)
+    return x / scale
+
+
+def preprocess(
+    t: np.ndarray,
+    x: np.ndarray,
+    n_points: int = N_POINTS,
+    duration: float = DURATION,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Thesis 4.1.1: equal-time resampling to ``n_points``, duration ``duration``, start 0, range 1.
+
+    Returns the new times (``linspace(0, duration, n_points)``) and positions (n_points, d).
+    """
+    t, x = check_trajectory(t, x)
+    if n_points < 2:
+        raise TrajectoryError('n_points must be at least 2')
+    xr = resample_uniform(t, x, n_points)
+    return np.linspace(0.0, duration, n_points), normalize_positions(xr)
+
+
+def preprocess_sample(sample: Sample, n_points: int = N_POINTS, duration: float = DURATION) -> np.ndarray:
+    """Preprocessed positions of one sample (the times are always the same and not returned)."""
+    return preprocess(sample.t, sample.x, n_points, duration)[1]

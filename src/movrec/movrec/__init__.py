@@ -1,0 +1,1 @@
+"""Command-line tools of the movement recognition workspace: train, evaluate, experiments, bags, launch."""

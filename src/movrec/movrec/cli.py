@@ -1,0 +1,66 @@
+"""``movrec``: the workspace's command line (train, evaluate, experiments, bags, launch, ...).
+
+Each sub-command lives in a module of :mod:`movrec.commands` that defines
+``register(subparsers)``; the parser it adds sets ``func`` to the function
+that runs it. Expected failures (bad data, bad model or bag files, bad
+arguments) are raised as :class:`CommandError` or one of the project's error
+types and end as one ``movrec: error: ...`` line and exit status 2, never a
+traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+#: Sub-command modules, in the order ``movrec --help`` lists them.
+COMMAND_MODULES = (
+    'movrec.commands.train',
+    'movrec.commands.evaluate',
+)
+
+
+class CommandError(Exception):
+    """An expected failure with a message for the user."""
+
+
+def expected_errors() -> tuple[type[BaseException], ...]:
+    from movement_common.datasets import DataError
+    from movement_common.model_io import ModelFileError
+    from movement_common.trajectory import TrajectoryError
+
+    errors: list[type[BaseException]] = [CommandError, DataError, ModelFileError, TrajectoryError, ValueError]
+    try:
+        from movement_common.bags import BagError  # recordings support, when installed
+        errors.append(BagError)
+    except ImportError:
+        pass
+    return tuple(errors)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog='movrec', description='Online human movement recognition: tools of the ROS 2 workspace.')
+    sub = parser.add_subparsers(dest='command', metavar='COMMAND')
+    sub.required = True
+    for name in COMMAND_MODULES:
+        importlib.import_module(name).register(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except expected_errors() as exc:
+        print(f'movrec: error: {exc}', file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print('movrec: interrupted', file=sys.stderr)
+        return 130
+
+
+if __name__ == '__main__':
+    sys.exit(main())

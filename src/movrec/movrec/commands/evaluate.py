@@ -1,0 +1,44 @@
+"""``movrec evaluate``: accuracy, confusion matrix and per-sample scores of a model on labelled data."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from movement_common.corruption import parse_condition
+from movement_common.datasets import load_data
+from movement_common.metrics import evaluate, format_confusion
+
+from ..registry import load_recognizer
+
+
+def register(sub) -> None:
+    p = sub.add_parser('evaluate', help='evaluate a model file on labelled data',
+                       description='Classify every trajectory (thesis preprocessing, then the condition) '
+                                   'and print accuracy and the confusion matrix.')
+    p.add_argument('--model', required=True)
+    p.add_argument('--data', required=True, help='"lasa" or a directory of <label>/<name>.csv files')
+    p.add_argument('--split', default='test', choices=('train', 'test', 'all'))
+    p.add_argument('--condition', default='original',
+                   help='original, broken-pen, snr:DB or broken-pen+snr:DB (applied after preprocessing)')
+    p.add_argument('--seed', type=int, default=0, help='seed of the corruption (and of a directory split)')
+    p.add_argument('--json', metavar='OUT', help='write the full result (records included) as JSON')
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    condition = parse_condition(args.condition)
+    rec = load_recognizer(args.model)
+    samples = load_data(args.data, args.split, seed=args.seed)
+    result = evaluate(rec, samples, condition, seed=args.seed)
+    print(f'{rec.kind}/{rec.config_name} on {args.data}:{args.split} [{condition.name}]: '
+          f'accuracy {100 * result.accuracy:.1f} % ({result.correct}/{result.n}), '
+          f'{1000 * result.seconds_per_letter:.3f} ms per letter')
+    print(format_confusion(result))
+    if args.json:
+        out = {'model': str(args.model), 'recognizer': rec.kind, 'config': rec.config_name,
+               'data': args.data, 'split': args.split, 'seed': args.seed, **result.to_dict()}
+        Path(args.json).parent.mkdir(parents=True, exist_ok=True)
+        Path(args.json).write_text(json.dumps(out, indent=1))
+    return 0

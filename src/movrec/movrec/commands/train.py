@@ -1,0 +1,39 @@
+"""``movrec train``: fit a recognizer on labelled trajectories and write a model file."""
+
+from __future__ import annotations
+
+import argparse
+
+from movement_common.datasets import load_data
+
+from ..registry import RECOGNIZERS, recognizer_class
+
+
+def register(sub) -> None:
+    p = sub.add_parser('train', help='train a recognizer and save its model file',
+                       description='Train a DMP, HMM or DTW recognizer on LASA or on a labelled CSV directory.')
+    p.add_argument('--recognizer', required=True, choices=sorted(RECOGNIZERS))
+    p.add_argument('--config', default='default', help='named configuration: thesis or default')
+    p.add_argument('--data', required=True, help='"lasa" or a directory of <label>/<name>.csv files')
+    p.add_argument('--split', default='train', choices=('train', 'test', 'all'),
+                   help='LASA: train = demos 1-3, test = 4-7; a directory: a seeded per-class split')
+    p.add_argument('--seed', type=int, default=0, help='seed of the split of a directory')
+    p.add_argument('--reject-below', type=float, default=0.0, metavar='P',
+                   help='answer "unknown" when the best score is below P (0 = never)')
+    p.add_argument('--out', required=True, help='model file to write (.npz)')
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    cls = recognizer_class(args.recognizer)
+    if args.config not in cls.config_names:
+        raise ValueError(f'unknown {args.recognizer} configuration {args.config!r}; use {", ".join(cls.config_names)}')
+    if not 0.0 <= args.reject_below <= 1.0:
+        raise ValueError('--reject-below must be in [0, 1]')
+    samples = load_data(args.data, args.split, seed=args.seed)
+    rec = cls(args.config, reject_below=args.reject_below).fit_samples(samples)
+    rec.save(args.out)
+    s = rec.summary
+    print(f'trained {args.recognizer}/{args.config} on {s["n_train"]} trajectories of {s["n_classes"]} classes '
+          f'in {s["train_time_s"]:.2f} s -> {args.out}')
+    return 0

@@ -1,0 +1,21 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>skeleton_source</name>
+  <version>0.1.0</version>
+  <description>Replays recorded depth-camera skeleton streams from rosbag2 bags, publishing skeletons and /clock.</description>
+  <maintainer email="maintainers@movrec.invalid">movrec maintainers</maintainer>
+  <license>Apache-2.0</license>
+
+  <exec_depend>movement_common</exec_depend>
+  <exec_depend>movement_interfaces</exec_depend>
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>rosgraph_msgs</exec_depend>
+  <exec_depend>visualization_msgs</exec_depend>
+
+  <test_depend>python3-pytest</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

@@ -1,0 +1,114 @@
+"""Skeleton layouts of the depth cameras this project reads: joints, their order and axis conventions.
+
+Every layout converts its own camera coordinates into one common convention,
+Kinect skeleton space (metres):
+
+- x towards the sensor's left, which is the right of a person facing the sensor,
+- y up,
+- z from the sensor towards the person.
+
+Kinect v1 and v2 publish skeleton space as is. The Azure Kinect ROS driver
+publishes the body-tracking SDK's depth-camera coordinates (x right and y down
+as the camera looks, z forward) converted from millimetres to metres, in
+``depth_camera_link``; converting it flips x and y. So a letter written by a
+person comes out the same way round from every layout: in the common frame,
+for a person facing the camera, x runs to the writer's right and y up, as the
+writer sees the letter.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Layout:
+    name: str
+    joints: tuple[str, ...]
+    right_hand: str
+    left_shoulder: str
+    right_shoulder: str
+    spine_base: str
+    spine_top: str
+    frame_id: str
+    #: Multiplies each camera axis to obtain the common (Kinect skeleton space) axes.
+    axis_signs: tuple[float, float, float]
+    description: str
+
+    @property
+    def n_joints(self) -> int:
+        return len(self.joints)
+
+    def index(self, joint: str) -> int:
+        try:
+            return self.joints.index(joint)
+        except ValueError:
+            raise KeyError(f'layout {self.name} has no joint {joint!r}') from None
+
+    def to_common(self, points: np.ndarray) -> np.ndarray:
+        """Camera coordinates of this layout (..., 3) to the common Kinect skeleton-space axes."""
+        return np.asarray(points, dtype=float) * np.asarray(self.axis_signs)
+
+    def from_common(self, points: np.ndarray) -> np.ndarray:
+        """Inverse of :meth:`to_common` (the signs are their own inverse)."""
+        return self.to_common(points)
+
+
+KINECT_V1 = Layout(
+    name='kinect_v1',
+    joints=('HipCenter', 'Spine', 'ShoulderCenter', 'Head',
+            'ShoulderLeft', 'ElbowLeft', 'WristLeft', 'HandLeft',
+            'ShoulderRight', 'ElbowRight', 'WristRight', 'HandRight',
+            'HipLeft', 'KneeLeft', 'AnkleLeft', 'FootLeft',
+            'HipRight', 'KneeRight', 'AnkleRight', 'FootRight'),
+    right_hand='HandRight', left_shoulder='ShoulderLeft', right_shoulder='ShoulderRight',
+    spine_base='HipCenter', spine_top='ShoulderCenter',
+    frame_id='kinect_v1_link', axis_signs=(1.0, 1.0, 1.0),
+    description='Kinect for Windows v1 SDK (NUI_SKELETON_POSITION_*), skeleton space: '
+                'x to the sensor\'s left, y up, z towards the person, metres')
+
+KINECT_V2 = Layout(
+    name='kinect_v2',
+    joints=('SpineBase', 'SpineMid', 'Neck', 'Head',
+            'ShoulderLeft', 'ElbowLeft', 'WristLeft', 'HandLeft',
+            'ShoulderRight', 'ElbowRight', 'WristRight', 'HandRight',
+            'HipLeft', 'KneeLeft', 'AnkleLeft', 'FootLeft',
+            'HipRight', 'KneeRight', 'AnkleRight', 'FootRight',
+            'SpineShoulder', 'HandTipLeft', 'ThumbLeft', 'HandTipRight', 'ThumbRight'),
+    right_hand='HandRight', left_shoulder='ShoulderLeft', right_shoulder='ShoulderRight',
+    spine_base='SpineBase', spine_top='SpineShoulder',
+    frame_id='kinect_v2_link', axis_signs=(1.0, 1.0, 1.0),
+    description='Kinect for Windows v2 SDK (JointType_*), camera space: '
+                'x to the sensor\'s left, y up, z towards the person, metres')
+
+AZURE_KINECT = Layout(
+    name='azure_kinect',
+    joints=('PELVIS', 'SPINE_NAVEL', 'SPINE_CHEST', 'NECK',
+            'CLAVICLE_LEFT', 'SHOULDER_LEFT', 'ELBOW_LEFT', 'WRIST_LEFT',
+            'HAND_LEFT', 'HANDTIP_LEFT', 'THUMB_LEFT',
+            'CLAVICLE_RIGHT', 'SHOULDER_RIGHT', 'ELBOW_RIGHT', 'WRIST_RIGHT',
+            'HAND_RIGHT', 'HANDTIP_RIGHT', 'THUMB_RIGHT',
+            'HIP_LEFT', 'KNEE_LEFT', 'ANKLE_LEFT', 'FOOT_LEFT',
+            'HIP_RIGHT', 'KNEE_RIGHT', 'ANKLE_RIGHT', 'FOOT_RIGHT',
+            'HEAD', 'NOSE', 'EYE_LEFT', 'EAR_LEFT', 'EYE_RIGHT', 'EAR_RIGHT'),
+    right_hand='HAND_RIGHT', left_shoulder='SHOULDER_LEFT', right_shoulder='SHOULDER_RIGHT',
+    spine_base='PELVIS', spine_top='SPINE_CHEST',
+    frame_id='depth_camera_link', axis_signs=(-1.0, -1.0, 1.0),
+    description='Azure Kinect Body Tracking SDK (K4ABT_JOINT_*), depth camera coordinates as the ROS driver '
+                'publishes them: x right and y down as the camera looks, z forward, metres')
+
+LAYOUTS: dict[str, Layout] = {lay.name: lay for lay in (KINECT_V1, KINECT_V2, AZURE_KINECT)}
+
+
+def get_layout(name: str) -> Layout:
+    try:
+        return LAYOUTS[name]
+    except KeyError:
+        raise KeyError(f'unknown skeleton layout {name!r}; known: {", ".join(LAYOUTS)}') from None
+
+
+def layout_for_joint_count(n: int) -> Layout | None:
+    """The layout with ``n`` joints, or ``None`` when no layout has that many."""
+    return next((lay for lay in LAYOUTS.values() if lay.n_joints == n), None)

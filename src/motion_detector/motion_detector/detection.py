@@ -1,0 +1,289 @@
+"""Autotag motion detection (thesis chapter II) applied to one skeleton joint, as a streaming segmenter.
+
+Autotag found actions in video from frame differences of pixels, a sliding
+average filter over those differences and a threshold. Here the "pixels" are
+one joint (the right hand): each frame gives a frame-to-frame velocity
+``(p_k - p_{k-1}) / dt``; a sliding average over ``window_s`` of sensor time
+filters it, and the magnitude of the average is compared with a threshold.
+Averaging the velocity *vectors* (not their magnitudes) lets sensor jitter
+cancel: a still hand that trembles by a few millimetres has a near-zero mean
+velocity, while a stroke of a letter keeps its direction over the window.
+
+On top of the threshold:
+
+- **automatic threshold**: ``noise_factor`` times the noise floor (median of the
+  filtered signal while no movement is in progress over the last ``noise_window_s``),
+  never below ``min_threshold``; the fixed ``threshold`` is used until a floor is known;
+- **hysteresis**: a movement starts above the threshold and ends below
+  ``hysteresis`` times it;
+- **lag compensation and padding**: the trailing average lags by half a window, so
+  boundaries move back by ``window_s / 2``; ``pad_s`` adds context on both sides;
+- **gap merging**: a pause shorter than ``merge_gap_s`` does not end a movement;
+- **minimum / maximum duration**: shorter movements are dropped, longer ones are cut;
+- **untracked frames** (``None``) inside a movement are bridged by linear
+  interpolation when the gap is at most ``max_bridge_s``; a movement with a longer
+  gap, or more than ``max_missing_fraction`` missing frames, is dropped with its reason.
+
+:class:`MotionSegmenter` is fed one frame at a time (the node);
+:func:`detect_segments` runs it over a whole recording (the tag editor, offline evaluation).
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import dataclass, field, fields
+
+import numpy as np
+
+
+@dataclass
+class DetectorConfig:
+    window_s: float = 0.2
+    threshold: float = 0.15
+    """Fixed threshold on the filtered speed (m/s); the start value when ``auto_threshold``."""
+    auto_threshold: bool = True
+    noise_factor: float = 4.0
+    min_threshold: float = 0.05
+    noise_window_s: float = 20.0
+    hysteresis: float = 0.5
+    min_duration_s: float = 0.3
+    merge_gap_s: float = 0.25
+    max_duration_s: float = 10.0
+    pad_s: float = 0.05
+    max_bridge_s: float = 0.35
+    max_missing_fraction: float = 0.3
+
+    def __post_init__(self) -> None:
+        if self.window_s <= 0 or self.threshold <= 0 or not 0 < self.hysteresis <= 1:
+            raise ValueError('window_s and threshold must be positive and hysteresis in (0, 1]')
+        if self.min_duration_s > self.max_duration_s:
+            raise ValueError('min_duration_s must not exceed max_duration_s')
+
+    @classmethod
+    def names(cls) -> list[str]:
+        return [f.name for f in fields(cls)]
+
+
+@dataclass
+class Segment:
+    """One detected movement: sample times and positions (gaps bridged), plus what was bridged."""
+
+    t: np.ndarray
+    x: np.ndarray
+    n_bridged: int = 0
+    cut: bool = False
+    """True when the movement was cut at ``max_duration_s``."""
+
+    @property
+    def start(self) -> float:
+        return float(self.t[0])
+
+    @property
+    def end(self) -> float:
+        return float(self.t[-1])
+
+
+@dataclass
+class Event:
+    kind: str
+    """``start`` (a movement began), ``end`` (``segment`` holds it) or ``drop`` (``reason`` says why)."""
+    t: float
+    segment: Segment | None = None
+    reason: str = ''
+    span: tuple[float, float] = field(default=(0.0, 0.0))
+
+
+IDLE, ACTIVE, ENDING, REFRACTORY = 'idle', 'active', 'ending', 'refractory'
+
+
+class MotionSegmenter:
+    """Streaming segmenter: :meth:`push` one frame, get the events it causes."""
+
+    def __init__(self, config: DetectorConfig | None = None):
+        self.cfg = config or DetectorConfig()
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget everything (used after a clock jump, e.g. a looping bag)."""
+        self.state = IDLE
+        self._hist_t: deque[float] = deque()
+        self._hist_x: deque[np.ndarray | None] = deque()
+        self._hist_f: deque[float] = deque()
+        self._vel: deque[tuple[float, np.ndarray]] = deque()
+        self._vel_sum = np.zeros(3)
+        self._last_valid: tuple[float, np.ndarray] | None = None
+        self._noise: deque[tuple[float, float]] = deque()
+        self._noise_floor: float | None = None
+        self._below_since = 0.0
+        self._start = 0.0
+        self._end = 0.0
+        self.filtered = 0.0
+        self.last_t: float | None = None
+
+    # -- the signal ---------------------------------------------------------------------------
+    @property
+    def on_threshold(self) -> float:
+        if self.cfg.auto_threshold and self._noise_floor is not None:
+            return max(self.cfg.min_threshold, self.cfg.noise_factor * self._noise_floor)
+        return self.cfg.threshold
+
+    @property
+    def off_threshold(self) -> float:
+        return self.cfg.hysteresis * self.on_threshold
+
+    @property
+    def in_movement(self) -> bool:
+        return self.state in (ACTIVE, ENDING)
+
+    def _update_filter(self, t: float, x: np.ndarray | None) -> None:
+        w = self.cfg.window_s
+        if x is not None:
+            if self._last_valid is not None:
+                t0, x0 = self._last_valid
+                dt = t - t0
+                if 0 < dt <= self.cfg.max_bridge_s + 1e-9:
+                    v = (x - x0) / dt
+                    self._vel.append((t, v))
+                    self._vel_sum += v
+                elif dt > self.cfg.max_bridge_s:
+                    self._vel.clear()
+                    self._vel_sum = np.zeros(3)
+            self._last_valid = (t, x)
+        while self._vel and self._vel[0][0] <= t - w:
+            self._vel_sum -= self._vel.popleft()[1]
+        self.filtered = float(np.linalg.norm(self._vel_sum / len(self._vel))) if self._vel else 0.0
+
+    def _update_noise(self, t: float) -> None:
+        if not self._vel:
+            return
+        self._noise.append((t, self.filtered))
+        while self._noise and self._noise[0][0] < t - self.cfg.noise_window_s:
+            self._noise.popleft()
+        if self._noise[-1][0] - self._noise[0][0] >= min(2.0, self.cfg.noise_window_s / 2):
+            self._noise_floor = float(np.median([f for _, f in self._noise]))
+
+    # -- the state machine --------------------------------------------------------------------
+    def push(self, t: float, x: np.ndarray | None) -> list[Event]:
+        """Feed one frame: sensor time ``t`` (s, increasing) and the joint position, or ``None`` if untracked."""
+        if self.last_t is not None and t <= self.last_t:
+            raise ValueError(f'time must increase ({t} after {self.last_t})')
+        self.last_t = t
+        x = None if x is None else np.asarray(x, dtype=float).reshape(3)
+        if x is not None and not np.all(np.isfinite(x)):
+            x = None
+        self._hist_t.append(t)
+        self._hist_x.append(x)
+        cfg, lag = self.cfg, self.cfg.window_s / 2
+        events: list[Event] = []
+        if x is None:
+            # Untracked: hold the filter and the state; a movement whose hand stays lost too long is dropped.
+            self._hist_f.append(self.filtered)
+            lost = t - self._last_valid[0] if self._last_valid is not None else 0.0
+            if self.in_movement and lost > cfg.max_bridge_s:
+                events.append(Event('drop', t, reason=f'hand untracked for more than {cfg.max_bridge_s:.2f} s',
+                                    span=(self._start, t)))
+                self.state = IDLE
+                self._vel.clear()
+                self._vel_sum = np.zeros(3)
+                self._last_valid = None
+                self.filtered = 0.0
+            if self.state == IDLE:
+                self._trim(t)
+            return events
+        self._update_filter(t, x)
+        self._hist_f.append(self.filtered)
+        f = self.filtered
+        if self.state == IDLE:
+            self._update_noise(t)
+            if f > self.on_threshold:
+                self.state = ACTIVE
+                self._start = self._onset_time(t) - lag - cfg.pad_s
+                events.append(Event('start', t))
+            else:
+                self._trim(t)
+        elif self.state == ACTIVE:
+            if t - self._start > cfg.max_duration_s:
+                self._end = t
+                events.append(self._finish(cut=True))
+                self.state = REFRACTORY
+            elif f < self.off_threshold:
+                self.state = ENDING
+                self._below_since = t
+                self._end = t - lag + cfg.pad_s
+        elif self.state == ENDING:
+            if f > self.on_threshold:
+                self.state = ACTIVE  # a short pause: merge with what follows
+            elif t - self._below_since >= max(cfg.merge_gap_s, cfg.pad_s):
+                events.append(self._finish())
+                self.state = IDLE
+                self._trim(t)
+        elif self.state == REFRACTORY and f < self.off_threshold:
+            self.state = IDLE
+        return events
+
+    def finish(self) -> list[Event]:
+        """End of the recording: close a movement in progress."""
+        if self.state not in (ACTIVE, ENDING) or self.last_t is None:
+            return []
+        if self.state == ACTIVE:
+            self._end = self.last_t
+        self.state = IDLE
+        return [self._finish()]
+
+    def _onset_time(self, t: float) -> float:
+        """Going back from the crossing, the last time the filtered signal was still below the off threshold."""
+        off = self.off_threshold
+        for ti, fi in zip(reversed(self._hist_t), reversed(self._hist_f), strict=True):
+            if fi < off:
+                return ti
+        return self._hist_t[0] if self._hist_t else t
+
+    def _trim(self, t: float) -> None:
+        keep = self.cfg.window_s + self.cfg.pad_s + 1.0
+        while self._hist_t and self._hist_t[0] < t - keep:
+            self._hist_t.popleft()
+            self._hist_x.popleft()
+            self._hist_f.popleft()
+
+    def _finish(self, cut: bool = False) -> Event:
+        cfg = self.cfg
+        t0, t1 = self._start, self._end
+        ts = np.asarray(self._hist_t)
+        sel = np.nonzero((ts >= t0 - 1e-9) & (ts <= t1 + 1e-9))[0]
+        span = (t0, t1)
+        if t1 - t0 < cfg.min_duration_s or sel.size < 2:
+            return Event('drop', t1, reason=f'shorter than min_duration_s ({t1 - t0:.2f} s)', span=span)
+        t = ts[sel]
+        xs = [self._hist_x[i] for i in sel]
+        valid = np.array([x is not None for x in xs])
+        missing = 1.0 - valid.mean()
+        if valid.sum() < 2:
+            return Event('drop', t1, reason='hand not tracked', span=span)
+        vt = t[valid]
+        if missing > cfg.max_missing_fraction:
+            return Event('drop', t1, reason=f'{100 * missing:.0f} % of frames untracked', span=span)
+        gaps = np.diff(vt)
+        if gaps.size and gaps.max() > cfg.max_bridge_s + 1e-9:
+            return Event('drop', t1, reason=f'hand untracked for {gaps.max():.2f} s', span=span)
+        # Drop leading/trailing untracked frames, interpolate the inner ones.
+        lo, hi = np.nonzero(valid)[0][[0, -1]]
+        t, valid = t[lo:hi + 1], valid[lo:hi + 1]
+        vx = np.stack([x for x in xs[lo:hi + 1] if x is not None])
+        x = np.column_stack([np.interp(t, t[valid], vx[:, k]) for k in range(3)])
+        return Event('end', t1, segment=Segment(t, x, int((~valid).sum()), cut), span=span)
+
+
+def detect_segments(t: np.ndarray, x: np.ndarray, config: DetectorConfig | None = None,
+                    ) -> tuple[list[Segment], list[Event]]:
+    """Run the streaming segmenter over a whole recording (NaN rows = untracked); return segments and drops."""
+    seg = MotionSegmenter(config)
+    t = np.asarray(t, dtype=float)
+    x = np.asarray(x, dtype=float)
+    segments, drops = [], []
+    for ti, xi in zip(t, x, strict=True):
+        for ev in seg.push(float(ti), xi if np.all(np.isfinite(xi)) else None):
+            (segments if ev.kind == 'end' else drops).append(ev.segment if ev.kind == 'end' else ev)
+    for ev in seg.finish():
+        (segments if ev.kind == 'end' else drops).append(ev.segment if ev.kind == 'end' else ev)
+    drops = [d for d in drops if d.kind == 'drop']
+    return segments, drops

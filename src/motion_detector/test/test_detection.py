@@ -1,0 +1,84 @@
+"""The Autotag-style segmenter finds strokes between rests, with merging, durations and bridged gaps."""
+
+import numpy as np
+import pytest
+from motion_detector.detection import DetectorConfig, MotionSegmenter, detect_segments
+
+FPS = 30.0
+
+
+def _recording(moves: list[tuple[float, float]], total: float, noise: float = 0.003, seed: int = 0):
+    """A still hand with jitter that draws a circle during each (start, end)."""
+    rng = np.random.default_rng(seed)
+    t = np.arange(0, total, 1 / FPS)
+    x = np.zeros((t.size, 3))
+    for a, b in moves:
+        inside = (t >= a) & (t <= b)
+        phase = (t[inside] - a) / (b - a)
+        # smooth start and stop like LASA letters (velocity 0 at both ends)
+        s = 0.5 - 0.5 * np.cos(np.pi * phase)
+        x[inside, 0] = 0.15 * np.sin(2 * np.pi * s)
+        x[inside, 1] = 0.15 * (1 - np.cos(2 * np.pi * s))
+    return t, x + rng.normal(0, noise, x.shape)
+
+
+def _match(found, truth, tol=0.3):
+    return sum(any(abs(s.start - a) <= tol and abs(s.end - b) <= tol for s in found) for a, b in truth)
+
+
+def test_finds_each_movement_with_boundaries_within_tolerance():
+    truth = [(2.0, 3.5), (5.0, 6.2), (8.0, 10.0)]
+    t, x = _recording(truth, 12.0)
+    segments, drops = detect_segments(t, x)
+    assert len(segments) == 3, [(s.start, s.end) for s in segments]
+    assert _match(segments, truth) == 3
+    assert not [d for d in drops if 'untracked' in d.reason]
+
+
+def test_still_noisy_hand_gives_nothing():
+    t, x = _recording([], 20.0, noise=0.004)
+    assert detect_segments(t, x)[0] == []
+
+
+def test_short_pause_is_merged_and_blip_dropped():
+    cfg = DetectorConfig(merge_gap_s=0.6, min_duration_s=0.5)
+    t, x = _recording([(2.0, 3.0), (3.3, 4.3), (7.0, 7.12)], 10.0)
+    segments, drops = detect_segments(t, x, cfg)
+    assert len(segments) == 1 and segments[0].start < 2.3 and segments[0].end > 4.0
+    assert any('shorter' in d.reason for d in drops)
+
+
+def test_long_movement_is_cut_at_max_duration():
+    t, x = _recording([(1.0, 9.0)], 11.0)
+    segments, _ = detect_segments(t, x, DetectorConfig(max_duration_s=3.0, auto_threshold=False))
+    assert segments and segments[0].cut and segments[0].end - segments[0].start <= 3.1
+
+
+def test_short_untracked_gap_is_bridged_long_gap_drops():
+    truth = [(2.0, 3.5)]
+    t, x = _recording(truth, 6.0)
+    x_gap = x.copy()
+    x_gap[(t > 2.6) & (t < 2.8)] = np.nan
+    segments, _ = detect_segments(t, x_gap)
+    assert len(segments) == 1 and segments[0].n_bridged > 0 and np.all(np.isfinite(segments[0].x))
+    x_long = x.copy()
+    x_long[(t > 2.3) & (t < 3.2)] = np.nan
+    segments, drops = detect_segments(t, x_long)
+    assert any('untracked' in d.reason for d in drops)
+    assert all(s.start > 3.0 for s in segments)  # nothing spans the long gap
+
+
+def test_auto_threshold_follows_noise_floor():
+    quiet, noisy = MotionSegmenter(), MotionSegmenter()
+    for seg, noise in ((quiet, 0.001), (noisy, 0.01)):
+        t, x = _recording([], 6.0, noise=noise)
+        for ti, xi in zip(t, x, strict=True):
+            seg.push(ti, xi)
+    assert noisy.on_threshold > quiet.on_threshold
+
+
+def test_time_must_increase():
+    seg = MotionSegmenter()
+    seg.push(1.0, np.zeros(3))
+    with pytest.raises(ValueError):
+        seg.push(1.0, np.zeros(3))

@@ -1,0 +1,53 @@
+"""The person frame makes a letter independent of where the person stands and how they are turned."""
+
+import numpy as np
+from motion_detector.person_frame import PersonFrame, person_axes
+
+
+def _rot_y(deg: float) -> np.ndarray:
+    a = np.radians(deg)
+    return np.array([[np.cos(a), 0, np.sin(a)], [0, 1, 0], [-np.sin(a), 0, np.cos(a)]])
+
+
+def _torso(rot: np.ndarray, origin: np.ndarray) -> dict[str, np.ndarray]:
+    local = {'ls': np.array([-0.2, 0.0, 0.0]), 'rs': np.array([0.2, 0.0, 0.0]),
+             'sb': np.array([0.0, -0.5, 0.0]), 'st': np.array([0.0, 0.02, 0.0])}
+    return {k: origin + rot @ v for k, v in local.items()}
+
+
+def test_facing_person_has_camera_axes():
+    j = _torso(np.eye(3), np.array([0.0, 0.3, 2.0]))
+    np.testing.assert_allclose(person_axes(j['ls'], j['rs'], j['sb'], j['st']), np.eye(3), atol=1e-9)
+
+
+def test_letter_reads_the_same_when_turned_and_moved():
+    letter = np.column_stack([np.linspace(-0.1, 0.1, 20), np.sin(np.linspace(0, 3, 20)) * 0.1, np.zeros(20)])
+    out = []
+    for deg, origin in ((0, [0, 0.2, 1.5]), (35, [0.8, 0.1, 3.5]), (-50, [-1.0, 0.4, 2.2])):
+        rot, o = _rot_y(deg), np.asarray(origin, float)
+        j = _torso(rot, o)
+        frame = PersonFrame(tau_s=0.0)
+        assert frame.update(0.0, j['ls'], j['rs'], j['sb'], j['st'])
+        hand_cam = o + letter @ rot.T + np.array([0.1, 0.0, -0.3]) @ rot.T
+        out.append(frame.to_person(hand_cam))
+    for other in out[1:]:
+        np.testing.assert_allclose(other, out[0], atol=1e-9)
+
+
+def test_degenerate_torso_is_refused_and_frame_keeps_last():
+    frame = PersonFrame(tau_s=0.0)
+    j = _torso(np.eye(3), np.zeros(3))
+    frame.update(0.0, j['ls'], j['rs'], j['sb'], j['st'])
+    assert not frame.update(0.1, np.zeros(3), np.zeros(3), np.zeros(3), np.zeros(3))
+    assert not frame.update(0.2, np.full(3, np.nan), j['rs'], j['sb'], j['st'])
+    np.testing.assert_allclose(frame.rotation, np.eye(3), atol=1e-9)
+
+
+def test_frozen_frame_does_not_move():
+    frame = PersonFrame(tau_s=0.0)
+    j = _torso(np.eye(3), np.zeros(3))
+    frame.update(0.0, j['ls'], j['rs'], j['sb'], j['st'])
+    frame.frozen = True
+    j2 = _torso(_rot_y(40), np.ones(3))
+    frame.update(1.0, j2['ls'], j2['rs'], j2['sb'], j2['st'])
+    np.testing.assert_allclose(frame.rotation, np.eye(3), atol=1e-9)

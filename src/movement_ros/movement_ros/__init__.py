@@ -1,0 +1,1 @@
+"""ROS helpers shared by the nodes of the movement recognition graph."""

@@ -1,0 +1,65 @@
+"""Declare node parameters with descriptors (description, range, read-only) from one table per node.
+
+Ranges are enforced by rclpy both at start-up (``--ros-args -p`` and YAML
+``--params-file``) and on later ``set_parameters`` calls, whose refusal names
+the range. :func:`declare_all` turns a start-up refusal into one clear
+:class:`ParameterRangeError` naming the parameter, its value and its range.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rclpy.exceptions import InvalidParameterValueException
+from rclpy.node import Node
+
+
+class ParameterRangeError(ValueError):
+    """A parameter given at start-up is outside its declared range or choices."""
+
+
+@dataclass(frozen=True)
+class Param:
+    name: str
+    default: Any
+    description: str
+    range: tuple[float, float] | None = None
+    choices: tuple[str, ...] | None = None
+    read_only: bool = True
+
+    def descriptor(self) -> ParameterDescriptor:
+        d = ParameterDescriptor(description=self.description, read_only=self.read_only)
+        if self.choices:
+            d.additional_constraints = 'one of: ' + ', '.join(self.choices)
+        if self.range is not None:
+            lo, hi = self.range
+            if isinstance(self.default, bool):
+                pass
+            elif isinstance(self.default, int):
+                d.integer_range = [IntegerRange(from_value=int(lo), to_value=int(hi), step=1)]
+            elif isinstance(self.default, float):
+                d.floating_point_range = [FloatingPointRange(from_value=float(lo), to_value=float(hi), step=0.0)]
+        return d
+
+
+def declare_all(node: Node, params: tuple[Param, ...] | list[Param]) -> dict[str, Any]:
+    """Declare every parameter and return their values; raise :class:`ParameterRangeError` when out of range."""
+    values: dict[str, Any] = {}
+    for p in params:
+        try:
+            value = node.declare_parameter(p.name, p.default, p.descriptor()).value
+        except InvalidParameterValueException as exc:
+            raise ParameterRangeError(f'parameter {p.name!r} refused: {_range_text(p)} ({exc})') from None
+        if p.choices and value not in p.choices:
+            raise ParameterRangeError(
+                f'parameter {p.name!r} refused: {value!r} is not one of {", ".join(p.choices)}')
+        values[p.name] = value
+    return values
+
+
+def _range_text(p: Param) -> str:
+    if p.range is not None:
+        return f'allowed range [{p.range[0]}, {p.range[1]}]'
+    return 'invalid value'

@@ -1,0 +1,233 @@
+"""The one recognizer node of the graph, shared by the DMP and HMM packages (and usable with any model kind).
+
+It subscribes to ``motion/segment`` (the whole right-hand trajectory of one
+movement, person frame) and publishes a final ``movement_interfaces/Recognition``
+on ``~/recognition`` for every usable movement; the primary recognizer (parameter
+``primary_recognizer``) also publishes the label on ``/recognized_letter``.
+While a movement is in progress (``motion/active`` true) it recognizes the
+trajectory seen so far on ``right_hand`` at ``partial_rate_hz`` of movement time
+and publishes those results with ``partial: true``. The rate counts sensor time,
+not wall time, so a replay at rate 10 gives the same partials as a live run.
+
+The model uses the first ``n_dims`` coordinates of the trajectory: x (across the
+shoulders) and y (up the spine) of the person frame for the 2-D letter models.
+
+Run as ``python -m movement_ros.recognizer_node KIND MODULE:CLASS [--ros-args ...]``
+or through the thin ``dmp_recognizer_node`` / ``hmm_recognizer_node`` entry points.
+"""
+
+from __future__ import annotations
+
+import importlib
+import math
+import os
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+from geometry_msgs.msg import PointStamped
+from movement_common.model_io import ModelFileError, load_model
+from movement_common.recognizer import Recognizer
+from movement_common.trajectory import TrajectoryError
+from nav_msgs.msg import Path as PathMsg
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from std_msgs.msg import Bool, String
+
+from movement_interfaces.msg import ClassHypothesis, Recognition
+
+from . import qos
+from .conversions import path_to_arrays, s_to_duration, s_to_stamp, stamp_to_s
+from .faults import FaultLog
+from .params import Param, declare_all
+from .runner import run_node
+
+PARAMS = (
+    Param('model_path', '', 'model file (.npz); empty means the default model the README set-up trains'),
+    Param('primary_recognizer', 'dmp', 'the recognizer kind that also publishes /recognized_letter'),
+    Param('letter_topic', '/recognized_letter', 'where the primary recognizer publishes the label'),
+    Param('partial_rate_hz', 4.0, 'early recognitions per second of movement time; 0 disables them', (0.0, 30.0)),
+    Param('min_points', 8, 'fewest samples a trajectory needs to be recognized', (3, 10000)),
+    Param('min_duration_s', 0.25, 'shortest trajectory (sensor time) worth recognizing', (0.0, 30.0)),
+    Param('min_extent_m', 0.005, 'a segment whose largest extent is smaller is no movement', (0.0, 2.0)),
+)
+
+
+def default_model_path(kind: str) -> Path:
+    """``$MOVREC_MODELS_DIR/<kind>_default.npz``, else the ``ros2_ws/models`` found above this file or the cwd."""
+    name = f'{kind}_default.npz'
+    env = os.environ.get('MOVREC_MODELS_DIR')
+    if env:
+        return Path(env) / name
+    for base in [Path(__file__).resolve(), Path.cwd().resolve()]:
+        for parent in base.parents if base.is_file() else [base, *base.parents]:
+            candidate = parent / 'ros2_ws' / 'models' / name
+            if candidate.is_file():
+                return candidate
+    return Path.cwd() / 'ros2_ws' / 'models' / name
+
+
+def load_class(class_path: str) -> type[Recognizer]:
+    module, _, name = class_path.partition(':')
+    return getattr(importlib.import_module(module), name)
+
+
+def load_model_for(kind: str, cls: type[Recognizer], path: Path) -> Recognizer:
+    """Load ``path`` and insist that it holds a ``kind`` model (a clear ModelFileError otherwise)."""
+    model = load_model(path)
+    if model.kind != kind:
+        raise ModelFileError(f'{path}: holds a {model.kind!r} model, this node recognizes with {kind!r}')
+    return cls.from_model_file(model, source=str(path))
+
+
+def check_segment(t: np.ndarray, x: np.ndarray, min_points: int, min_duration_s: float,
+                  min_extent_m: float) -> tuple[np.ndarray, np.ndarray]:
+    """Clean one trajectory (sort, drop duplicate stamps and non-finite rows) or raise TrajectoryError(kind)."""
+    keep = np.all(np.isfinite(x), axis=1) & np.isfinite(t)
+    t, x = t[keep], x[keep]
+    if len(t) and np.any(np.diff(t) <= 0):
+        order = np.argsort(t, kind='stable')
+        t, x = t[order], x[order]
+        first = np.concatenate([[True], np.diff(t) > 0])
+        t, x = t[first], x[first]
+    if len(t) < min_points or (t[-1] - t[0]) < min_duration_s:
+        raise TrajectoryError('short segment')
+    if float(np.max(np.ptp(x, axis=0))) < min_extent_m:
+        raise TrajectoryError('zero-extent segment')
+    return t, x
+
+
+class RecognizerNode(Node):
+    """Recognize every movement (final) and the movement in progress (partial) with one model."""
+
+    def __init__(self, kind: str, recognizer_cls: type[Recognizer], node_name: str | None = None):
+        super().__init__(node_name or f'{kind}_recognizer')
+        self.kind = kind
+        self.p = declare_all(self, PARAMS)
+        path = Path(self.p['model_path']) if self.p['model_path'] else default_model_path(kind)
+        self.recognizer = load_model_for(kind, recognizer_cls, path)
+        self.dims = int(self.recognizer.n_dims or 2)
+        self.faults = FaultLog(self.get_logger().warning)
+        self.is_primary = self.p['primary_recognizer'] == kind
+        self.pub = self.create_publisher(Recognition, '~/recognition', qos.RECOGNITION)
+        self.letter_pub = (self.create_publisher(String, self.p['letter_topic'], qos.STATE)
+                           if self.is_primary else None)
+        self.create_subscription(PathMsg, 'motion/segment', self.on_segment, qos.SEGMENT)
+        if self.p['partial_rate_hz'] > 0:
+            self.create_subscription(PointStamped, 'right_hand', self.on_hand, qos.HAND)
+            self.create_subscription(Bool, 'motion/active', self.on_active, qos.STATE)
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.create_timer(10.0, self.faults.summary, clock=steady)
+        self.active = False
+        self.buf_t: list[float] = []
+        self.buf_x: list[tuple[float, ...]] = []
+        self.last_partial_t = -math.inf
+        self.n_final = 0
+        self.n_partial = 0
+        self.final_ms: list[float] = []
+        self.get_logger().info(
+            f'{kind} model {path} ({len(self.recognizer.class_names)} classes, {self.dims}-D); '
+            f'primary: {self.is_primary}; partial rate {self.p["partial_rate_hz"]} Hz of movement time')
+
+    # -- final recognition -------------------------------------------------------------------
+    def on_segment(self, msg) -> None:
+        started = time.perf_counter()
+        if not msg.poses:
+            self.faults.report('empty segment', 'a motion/segment without poses')
+            return
+        t, x = path_to_arrays(msg)
+        result = self._recognize(t, x)
+        if result is None:
+            return
+        t_used, rec = result
+        self.publish(rec, t_used[0], t_used[-1], msg.header.frame_id, partial=False, started=started)
+        self.n_final += 1
+        self.final_ms.append(1000.0 * (time.perf_counter() - started))
+        if self.letter_pub is not None:
+            self.letter_pub.publish(String(data=rec.label))
+        self.get_logger().info(
+            f'movement {t_used[0]:.2f}-{t_used[-1]:.2f} s: {rec.label} ({rec.confidence:.2f}) '
+            f'in {self.final_ms[-1]:.1f} ms')
+
+    def _recognize(self, t: np.ndarray, x: np.ndarray, partial: bool = False):
+        try:
+            t, x = check_segment(t, x[:, : self.dims], self.p['min_points'], self.p['min_duration_s'],
+                                 0.0 if partial else self.p['min_extent_m'])
+            return t, self.recognizer.recognize(t, x)
+        except TrajectoryError as exc:
+            if not partial:
+                self.faults.report(str(exc) if str(exc) in ('short segment', 'zero-extent segment')
+                                   else 'unusable segment', f'{len(t)} samples: {exc}')
+            return None
+
+    def publish(self, rec, t0: float, t1: float, frame_id: str, partial: bool, started: float) -> None:
+        msg = Recognition()
+        msg.header.stamp = s_to_stamp(t1)
+        msg.header.frame_id = frame_id
+        msg.recognizer = self.kind
+        msg.label = rec.label
+        msg.confidence = float(rec.confidence)
+        msg.results = [ClassHypothesis(class_id=c, score=float(s))
+                       for c, s in zip(rec.class_names, rec.scores, strict=True)]
+        msg.movement_start = s_to_stamp(t0)
+        msg.movement_end = s_to_stamp(t1)
+        msg.partial = partial
+        msg.processing_time = s_to_duration(time.perf_counter() - started)
+        self.pub.publish(msg)
+
+    # -- early recognition -------------------------------------------------------------------
+    def on_active(self, msg) -> None:
+        if msg.data and not self.active:
+            self.buf_t.clear()
+            self.buf_x.clear()
+            self.last_partial_t = -math.inf
+        elif not msg.data:
+            self.buf_t.clear()
+            self.buf_x.clear()
+        self.active = bool(msg.data)
+
+    def on_hand(self, msg) -> None:
+        if not self.active:
+            return
+        t = stamp_to_s(msg.header.stamp)
+        p = (msg.point.x, msg.point.y, msg.point.z)
+        if not all(math.isfinite(v) for v in p):
+            return  # the motion detector already reports untracked hands
+        if self.buf_t and t <= self.buf_t[-1]:
+            self.faults.report('hand stamp out of order', f'{t:.3f} s after {self.buf_t[-1]:.3f} s')
+            return
+        self.buf_t.append(t)
+        self.buf_x.append(p)
+        if t - self.last_partial_t < 1.0 / self.p['partial_rate_hz']:
+            return
+        if len(self.buf_t) < self.p['min_points'] or t - self.buf_t[0] < self.p['min_duration_s']:
+            return
+        started = time.perf_counter()
+        result = self._recognize(np.asarray(self.buf_t), np.asarray(self.buf_x), partial=True)
+        self.last_partial_t = t
+        if result is not None:
+            t_used, rec = result
+            self.publish(rec, t_used[0], t_used[-1], msg.header.frame_id, partial=True, started=started)
+            self.n_partial += 1
+
+    def close(self) -> None:
+        ms = np.asarray(self.final_ms)
+        timing = (f', final recognition p50 {np.percentile(ms, 50):.1f} ms p99 {np.percentile(ms, 99):.1f} ms'
+                  if ms.size else '')
+        self.get_logger().info(f'{self.n_final} final and {self.n_partial} partial recognitions{timing}')
+        self.faults.summary(final=True)
+
+
+
+def main(kind: str, class_path: str, argv: list[str] | None = None) -> int:
+    """Entry point shared by the recognizer packages: ``main('dmp', 'dmp_recognizer.recognizer:DmpRecognizer')``."""
+    return run_node(lambda: RecognizerNode(kind, load_class(class_path)), f'{kind}_recognizer', argv)
+
+
+if __name__ == '__main__':
+    # python -m movement_ros.recognizer_node KIND MODULE:CLASS [--ros-args ...]
+    if len(sys.argv) < 3:
+        print('usage: python -m movement_ros.recognizer_node KIND MODULE:CLASS [--ros-args ...]', file=sys.stderr)
+        sys.exit(2)
+    sys.exit(main(sys.argv[1], sys.argv[2], [sys.argv[0], *sys.argv[3:]]))

@@ -1,0 +1,586 @@
+"""ROS-free bag I/O on ``rosbags``: skeleton frames in and out of rosbag2 bags (mcap or sqlite3).
+
+Two kinds of skeleton topics are read, by the same :class:`SkeletonBagReader`:
+
+- this project's ``movement_interfaces/msg/Skeleton`` (one body per message;
+  any layout of :mod:`movement_common.layouts`);
+- the Azure Kinect ROS driver's ``body_tracking_data`` topic,
+  ``visualization_msgs/msg/MarkerArray``: one SPHERE marker per joint, marker
+  id = body_id * 100 + joint index (K4ABT order), positions in metres in
+  ``depth_camera_link``; all markers of one body share the header stamp.
+  One :class:`SkeletonFrame` per body per message. The driver publishes no
+  per-joint confidence, so every joint it sends is ``TRACKED``.
+
+Frames come in bag time order with the message's own stamp, layout, positions
+in the layout's camera frame (use :meth:`SkeletonFrame.common` for the common
+axes) and the raw message and connection, so a replay node can republish the
+original bytes or a converted ``Skeleton``. Anything unusable (missing
+``metadata.yaml``, truncated storage file, unknown storage plugin, no skeleton
+topic, a joint count no layout has, non-finite coordinates, stamps that do not
+increase) raises :class:`BagError` naming the bag and, for a message, its topic
+and 0-based index on that topic.
+
+The project's message types are registered in a rosbags typestore from the
+``.msg`` files of ``movement_interfaces`` (installed ``share/movement_interfaces/msg``
+first, else the source tree), so the ``.msg`` files stay the one source of truth.
+"""
+
+from __future__ import annotations
+
+import functools
+import os
+import shutil
+import sys
+from collections.abc import Iterable, Iterator, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .layouts import LAYOUTS, Layout, get_layout, layout_for_joint_count
+
+SKELETON_TYPE = 'movement_interfaces/msg/Skeleton'
+MARKER_ARRAY_TYPE = 'visualization_msgs/msg/MarkerArray'
+INTERFACE_TYPES = ('ClassHypothesis', 'Skeleton', 'Recognition')  # dependency order
+DEFAULT_TOPIC = '/skeleton'
+#: Last name segment of the Azure Kinect ROS driver's body topic.
+AZURE_TOPIC_NAME = 'body_tracking_data'
+STORAGES = ('mcap', 'sqlite3')
+NOT_TRACKED, INFERRED, TRACKED = 0, 1, 2
+#: Names of the files of tags stored inside a bag directory (see :mod:`movement_common.tags`).
+TAG_FILES = ('tags.xml', 'tags.csv')
+_MARKER_DELETE, _MARKER_DELETEALL = 2, 3
+
+
+class BagError(ValueError):
+    """An unusable bag; the message names the bag (and the topic and message index)."""
+
+
+# --- message types -------------------------------------------------------------------------------------
+
+def interface_msg_dir() -> Path:
+    """Where the ``movement_interfaces`` ``.msg`` files are: an installed prefix, else the source tree."""
+    prefixes = [p for p in os.environ.get('AMENT_PREFIX_PATH', '').split(os.pathsep) if p] + [sys.prefix]
+    for prefix in prefixes:
+        d = Path(prefix) / 'share' / 'movement_interfaces' / 'msg'
+        if (d / 'Skeleton.msg').is_file():
+            return d
+    d = Path(__file__).resolve().parents[2] / 'movement_interfaces' / 'msg'
+    if (d / 'Skeleton.msg').is_file():
+        return d
+    raise BagError('movement_interfaces .msg files not found (neither installed nor in the source tree); '
+                   'run the README set-up')
+
+
+@functools.cache
+def typestore() -> Any:
+    """A rosbags typestore (ROS 2 Jazzy common messages) with the ``movement_interfaces`` types registered."""
+    from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+
+    store = get_typestore(Stores.ROS2_JAZZY)
+    directory = interface_msg_dir()
+    types: dict = {}
+    for name in INTERFACE_TYPES:
+        types.update(get_types_from_msg((directory / f'{name}.msg').read_text(), f'movement_interfaces/msg/{name}'))
+    store.register(types)
+    return store
+
+
+def _store_for(conn: Any) -> Any:
+    """Our typestore, or one built from the bag's own definition when the bag's type hash differs from ours."""
+    store = typestore()
+    digest = getattr(conn, 'digest', '') or ''
+    msgdef = getattr(conn, 'msgdef', None)
+    if not digest.startswith('RIHS01_') or msgdef is None or not msgdef.data:
+        return store
+    try:
+        if store.hash_rihs01(conn.msgtype) == digest:
+            return store
+    except Exception:  # type unknown to our store
+        pass
+    return _foreign_store(conn.msgtype, msgdef.data)
+
+
+@functools.lru_cache(maxsize=16)
+def _foreign_store(msgtype: str, msgdef: str) -> Any:
+    from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+
+    store = get_typestore(Stores.EMPTY)
+    try:
+        store.register(get_types_from_msg(msgdef, msgtype))
+    except Exception:
+        return typestore()
+    return store
+
+
+# --- frames ---------------------------------------------------------------------------------------------
+
+@dataclass
+class SkeletonFrame:
+    """One body at one instant, as a bag holds it.
+
+    ``positions`` (J, 3) are metres in the layout's own camera frame ``frame_id``;
+    ``confidence`` (J,) holds NOT_TRACKED (0), INFERRED (1) or TRACKED (2) per joint.
+    """
+
+    stamp_ns: int
+    body_id: int
+    layout: Layout
+    positions: np.ndarray
+    confidence: np.ndarray
+    frame_id: str = ''
+    topic: str = ''
+    #: 0-based index of the message on its topic (bag time order).
+    index: int = -1
+    #: Bag (receive) timestamp of the message.
+    log_time_ns: int = 0
+    msgtype: str = SKELETON_TYPE
+    #: The serialised message the frame came from (a MarkerArray may hold several bodies) and its connection.
+    raw: bytes | None = field(default=None, repr=False)
+    connection: Any = field(default=None, repr=False)
+
+    @property
+    def stamp_s(self) -> float:
+        return self.stamp_ns * 1e-9
+
+    def common(self) -> np.ndarray:
+        """Positions in the common Kinect skeleton-space axes (x person's right, y up, z sensor to person)."""
+        return self.layout.to_common(self.positions)
+
+    def joint(self, name: str, common: bool = True) -> np.ndarray:
+        """Position of one joint (common axes unless ``common=False``)."""
+        p = self.positions[self.layout.index(name)]
+        return self.layout.to_common(p) if common else p.copy()
+
+    def right_hand(self) -> tuple[np.ndarray, int]:
+        """The right hand in common axes and its confidence: what the recognizers follow."""
+        k = self.layout.index(self.layout.right_hand)
+        return self.layout.to_common(self.positions[k]), int(self.confidence[k])
+
+
+def _stamp_ns(stamp: Any) -> int:
+    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
+
+
+def skeleton_message(frame: SkeletonFrame) -> Any:
+    """A rosbags ``movement_interfaces/msg/Skeleton`` for ``frame``."""
+    store = typestore()
+    types = store.types
+    time_cls, header_cls = types['builtin_interfaces/msg/Time'], types['std_msgs/msg/Header']
+    point_cls, skel_cls = types['geometry_msgs/msg/Point'], types[SKELETON_TYPE]
+    sec, nsec = divmod(int(frame.stamp_ns), 1_000_000_000)
+    pos = np.asarray(frame.positions, dtype=float)
+    return skel_cls(
+        header=header_cls(stamp=time_cls(sec=sec, nanosec=nsec), frame_id=frame.frame_id or frame.layout.frame_id),
+        body_id=int(frame.body_id), layout=frame.layout.name, joint_names=list(frame.layout.joints),
+        positions=[point_cls(x=float(p[0]), y=float(p[1]), z=float(p[2])) for p in pos],
+        confidence=np.asarray(frame.confidence, dtype=np.uint8))
+
+
+def serialize_skeleton(frame: SkeletonFrame) -> bytes:
+    """CDR bytes of the ``Skeleton`` message of ``frame`` (rclpy publishers accept them as is)."""
+    return bytes(typestore().serialize_cdr(skeleton_message(frame), SKELETON_TYPE))
+
+
+# --- bag summary ----------------------------------------------------------------------------------------
+
+@dataclass
+class TopicInfo:
+    name: str
+    msgtype: str
+    count: int
+    serialization_format: str = 'cdr'
+    first_ns: int = 0
+    last_ns: int = 0
+    #: Median interval between consecutive messages, seconds (0 with fewer than two messages).
+    median_interval_s: float = 0.0
+
+    @property
+    def rate_hz(self) -> float:
+        """Mean rate over the topic's own time span: (count - 1) / span."""
+        span = (self.last_ns - self.first_ns) * 1e-9
+        return (self.count - 1) / span if self.count > 1 and span > 0 else 0.0
+
+
+@dataclass
+class BagInfo:
+    path: Path
+    storage: str
+    version: int
+    files: list[tuple[str, int]]
+    start_ns: int
+    end_ns: int
+    message_count: int
+    topics: list[TopicInfo]
+    ros_distro: str = ''
+    compression: str = ''
+    custom_data: dict[str, str] = field(default_factory=dict)
+
+    @property
+    def duration_ns(self) -> int:
+        return max(0, self.end_ns - self.start_ns)
+
+    @property
+    def size_bytes(self) -> int:
+        return sum(size for _, size in self.files)
+
+
+def _open_reader(path: Path) -> Any:
+    """An open rosbags Reader, or :class:`BagError` saying what is wrong with the bag."""
+    from rosbags.rosbag2.reader import DirectoryReader
+
+    if not path.exists():
+        raise BagError(f'{path}: no such bag')
+    if not path.is_dir():
+        raise BagError(f'{path}: not a bag directory (expected a directory with metadata.yaml)')
+    meta = path / 'metadata.yaml'
+    if not meta.is_file():
+        raise BagError(f'{meta}: missing metadata.yaml, not a rosbag2 bag')
+    try:
+        reader = DirectoryReader(path)
+        reader.open()
+    except Exception as exc:
+        raise BagError(f'{path}: cannot open bag: {_explain(exc)}') from None
+    return reader
+
+
+def _explain(exc: BaseException) -> str:
+    text = str(exc).strip() or type(exc).__name__
+    if 'Storage plugin' in text and 'not supported' in text:
+        text = text.replace('; please report issue.', '') + f' (supported: {", ".join(STORAGES)})'
+    return text
+
+
+def bag_info(path: str | os.PathLike, scan: bool = True) -> BagInfo:
+    """What ``ros2 bag info`` prints, plus per-topic rates (``scan`` reads every timestamp for them)."""
+    path = Path(path)
+    reader = _open_reader(path)
+    try:
+        meta = reader.metadata
+        storage = ''
+        try:
+            import yaml
+
+            info = yaml.safe_load((path / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+            storage = str(info.get('storage_identifier', ''))
+            version = int(info.get('version', 0))
+            rel = [Path(p).name for p in info.get('relative_file_paths', [])]
+        except Exception as exc:
+            raise BagError(f'{path / "metadata.yaml"}: cannot read: {exc}') from None
+        files = [(name, (path / name).stat().st_size) for name in rel]
+        topics = {c.id: TopicInfo(c.topic, c.msgtype, c.msgcount, c.ext.serialization_format)
+                  for c in reader.connections}
+        if scan:
+            stamps: dict[int, list[int]] = {cid: [] for cid in topics}
+            try:
+                for conn, t_ns, _raw in reader.messages(reader.connections):
+                    stamps[conn.id].append(t_ns)
+            except Exception as exc:
+                raise BagError(f'{path}: cannot read messages: {_explain(exc)}') from None
+            for cid, ts in stamps.items():
+                topic = topics[cid]
+                topic.count = len(ts)
+                if ts:
+                    arr = np.asarray(ts, dtype=np.int64)
+                    topic.first_ns, topic.last_ns = int(arr.min()), int(arr.max())
+                    if len(arr) > 1:
+                        topic.median_interval_s = float(np.median(np.diff(np.sort(arr)))) * 1e-9
+        chunk_codecs = {c.compression for st in reader.storages for c in getattr(st, 'chunks', [])}
+        compression = meta.compression_mode or ''
+        if compression:
+            compression = f'{compression} ({meta.compression_format})'
+        elif chunk_codecs - {''}:
+            compression = f'mcap chunks ({", ".join(sorted(chunk_codecs - {""}))})'
+        count = sum(t.count for t in topics.values()) if scan else meta.message_count
+        start = meta.start_time if meta.message_count else 0
+        end = (meta.end_time - 1) if meta.message_count else 0  # rosbags reports end exclusive
+        return BagInfo(path=path, storage=storage, version=version, files=files, start_ns=start, end_ns=end,
+                       message_count=count, topics=list(topics.values()), ros_distro=meta.ros_distro or '',
+                       compression=compression, custom_data=dict(meta.custom or {}))
+    finally:
+        reader.close()
+
+
+# --- reading skeleton frames ------------------------------------------------------------------------------
+
+def is_skeleton_topic(topic: str, msgtype: str) -> bool:
+    """Skeleton topics found without being named: any ``Skeleton``, and MarkerArray on ``.../body_tracking_data``."""
+    return msgtype == SKELETON_TYPE or (msgtype == MARKER_ARRAY_TYPE and topic.rstrip('/').split('/')[-1]
+                                        == AZURE_TOPIC_NAME)
+
+
+class SkeletonBagReader:
+    """Skeleton frames of a bag in bag time order; see the module docstring.
+
+    ``topics`` selects topics (default: every skeleton topic found), ``body_ids``
+    bodies (default: all). With ``check`` (default) a malformed frame raises
+    :class:`BagError` instead of being yielded. Use as a context manager or call
+    :meth:`close`.
+    """
+
+    def __init__(self, path: str | os.PathLike, topics: Sequence[str] | None = None,
+                 body_ids: Iterable[int] | None = None, check: bool = True) -> None:
+        self.path = Path(path)
+        self.check = check
+        self.body_ids = None if body_ids is None else {int(b) for b in body_ids}
+        self._reader = _open_reader(self.path)
+        try:
+            conns = list(self._reader.connections)
+            if topics:
+                chosen = []
+                for name in topics:
+                    found = [c for c in conns if c.topic == name]
+                    if not found:
+                        raise BagError(f'{self.path}: no topic {name!r}; topics: {_topic_list(conns)}')
+                    for c in found:
+                        if c.msgtype not in (SKELETON_TYPE, MARKER_ARRAY_TYPE):
+                            raise BagError(f'{self.path}: topic {name} has type {c.msgtype}, not a skeleton type '
+                                           f'({SKELETON_TYPE} or {MARKER_ARRAY_TYPE})')
+                    chosen += found
+            else:
+                chosen = [c for c in conns if is_skeleton_topic(c.topic, c.msgtype)]
+            if not chosen:
+                raise BagError(f'{self.path}: no skeleton topic ({SKELETON_TYPE}, or {MARKER_ARRAY_TYPE} on '
+                               f'.../{AZURE_TOPIC_NAME}); topics: {_topic_list(conns)}')
+            self.connections = chosen
+        except BaseException:
+            self._reader.close()
+            raise
+
+    @property
+    def topics(self) -> list[str]:
+        return sorted({c.topic for c in self.connections})
+
+    def close(self) -> None:
+        self._reader.close()
+
+    def __enter__(self) -> SkeletonBagReader:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def __iter__(self) -> Iterator[SkeletonFrame]:
+        return self.frames()
+
+    def frames(self) -> Iterator[SkeletonFrame]:
+        """Every selected frame in bag time order."""
+        counters: dict[str, int] = {}
+        last_stamp: dict[tuple[str, int], int] = {}
+        it = self._reader.messages(connections=self.connections)
+        while True:
+            try:
+                item = next(it)
+            except StopIteration:
+                return
+            except Exception as exc:
+                topic = self.connections[0].topic if len(self.connections) == 1 else 'its topics'
+                n = sum(counters.values())
+                raise BagError(f'{self.path}: cannot read message {n} ({topic}): {_explain(exc)} '
+                               '(truncated or corrupt storage file?)') from None
+            conn, t_ns, raw = item
+            index = counters.get(conn.topic, 0)
+            counters[conn.topic] = index + 1
+            where = f'{self.path}: message {index} on {conn.topic}'
+            try:
+                msg = _store_for(conn).deserialize_cdr(raw, conn.msgtype)
+            except Exception as exc:
+                raise BagError(f'{where}: cannot decode {conn.msgtype}: {_explain(exc)}') from None
+            if conn.msgtype == SKELETON_TYPE:
+                frames = [_frame_from_skeleton(msg, where, self.check)]
+            else:
+                frames = _frames_from_markers(msg, where, self.check)
+            for frame in frames:
+                if self.body_ids is not None and frame.body_id not in self.body_ids:
+                    continue
+                frame.topic, frame.index, frame.log_time_ns, frame.msgtype = conn.topic, index, t_ns, conn.msgtype
+                frame.raw, frame.connection = bytes(raw), conn
+                if self.check:
+                    key = (conn.topic, frame.body_id)
+                    prev = last_stamp.get(key)
+                    if prev is not None and frame.stamp_ns <= prev:
+                        raise BagError(f'{where}: stamp {frame.stamp_ns * 1e-9:.9f} s of body {frame.body_id} does '
+                                       f'not increase (previous {prev * 1e-9:.9f} s)')
+                    last_stamp[key] = frame.stamp_ns
+                yield frame
+
+
+def _topic_list(conns: Sequence[Any]) -> str:
+    return ', '.join(f'{c.topic} [{c.msgtype}]' for c in conns) or 'none'
+
+
+def _known_counts() -> str:
+    return ', '.join(f'{lay.name} {lay.n_joints}' for lay in LAYOUTS.values())
+
+
+def _check_positions(pos: np.ndarray, layout: Layout, where: str) -> None:
+    bad = ~np.all(np.isfinite(pos), axis=1)
+    if bad.any():
+        k = int(np.flatnonzero(bad)[0])
+        raise BagError(f'{where}: NaN or infinite coordinates at joint {k} ({layout.joints[k]})')
+
+
+def _frame_from_skeleton(msg: Any, where: str, check: bool) -> SkeletonFrame:
+    n = len(msg.positions)
+    if msg.layout:
+        if msg.layout not in LAYOUTS:
+            raise BagError(f'{where}: unknown layout {msg.layout!r}; known: {", ".join(LAYOUTS)}')
+        layout = get_layout(msg.layout)
+        if n != layout.n_joints:
+            raise BagError(f'{where}: {n} joints, layout {layout.name} has {layout.n_joints}')
+    else:
+        found = layout_for_joint_count(n)
+        if found is None:
+            raise BagError(f'{where}: {n} joints; no layout has {n} ({_known_counts()})')
+        layout = found
+    conf = np.asarray(msg.confidence, dtype=np.uint8)
+    if len(conf) != n:
+        raise BagError(f'{where}: {len(conf)} confidence values for {n} joints')
+    if msg.joint_names and tuple(msg.joint_names) != layout.joints:
+        names = list(msg.joint_names)
+        k = next((i for i, (a, b) in enumerate(zip(names, layout.joints, strict=False)) if a != b), min(len(names), n))
+        got = names[k] if k < len(names) else '(none)'
+        raise BagError(f'{where}: joint {k} is {got!r}, layout {layout.name} has '
+                       f'{layout.joints[k] if k < n else "(none)"!r}')
+    pos = np.array([(p.x, p.y, p.z) for p in msg.positions], dtype=float).reshape(n, 3)
+    if check:
+        _check_positions(pos, layout, where)
+        if conf.size and int(conf.max()) > TRACKED:
+            raise BagError(f'{where}: confidence {int(conf.max())} is not NOT_TRACKED/INFERRED/TRACKED (0/1/2)')
+    return SkeletonFrame(stamp_ns=_stamp_ns(msg.header.stamp), body_id=int(msg.body_id), layout=layout,
+                         positions=pos, confidence=conf, frame_id=msg.header.frame_id)
+
+
+def _frames_from_markers(msg: Any, where: str, check: bool) -> list[SkeletonFrame]:
+    bodies: dict[int, dict[int, Any]] = {}
+    for m in msg.markers:
+        if m.action in (_MARKER_DELETE, _MARKER_DELETEALL):
+            continue
+        body, joint = divmod(int(m.id), 100)
+        joints = bodies.setdefault(body, {})
+        if joint in joints:
+            raise BagError(f'{where}: marker id {m.id} appears twice (body {body}, joint {joint})')
+        joints[joint] = m
+    frames = []
+    for body, joints in bodies.items():
+        n = len(joints)
+        layout = layout_for_joint_count(n)
+        if layout is None:
+            raise BagError(f'{where}: body {body} has {n} joint markers; no layout has {n} ({_known_counts()})')
+        if sorted(joints) != list(range(n)):
+            missing = sorted(set(range(n)) - set(joints))
+            raise BagError(f'{where}: body {body}: joint markers {missing} missing (marker id = body_id*100 + joint)')
+        markers = [joints[k] for k in range(n)]
+        pos = np.array([(m.pose.position.x, m.pose.position.y, m.pose.position.z) for m in markers], dtype=float)
+        if check:
+            _check_positions(pos, layout, where)
+        first = markers[0]
+        frames.append(SkeletonFrame(stamp_ns=_stamp_ns(first.header.stamp), body_id=body, layout=layout,
+                                    positions=pos, confidence=np.full(n, TRACKED, dtype=np.uint8),
+                                    frame_id=first.header.frame_id, msgtype=MARKER_ARRAY_TYPE))
+    return frames
+
+
+def read_frames(path: str | os.PathLike, topics: Sequence[str] | None = None,
+                body_ids: Iterable[int] | None = None) -> list[SkeletonFrame]:
+    """All (checked) skeleton frames of a bag, in bag time order."""
+    with SkeletonBagReader(path, topics=topics, body_ids=body_ids) as reader:
+        return list(reader.frames())
+
+
+# --- writing --------------------------------------------------------------------------------------------
+
+class SkeletonBagWriter:
+    """Write skeleton frames (and extra files such as tags) to a new bag, atomically.
+
+    Everything goes to a temporary directory beside ``path``; only a clean exit
+    of the ``with`` block moves the finished bag into place (replacing an old one
+    when ``overwrite``). On any error the temporary directory is removed, so a
+    failed write leaves nothing behind. mcap bags use zstd chunk compression.
+    """
+
+    def __init__(self, path: str | os.PathLike, storage: str = 'mcap', topic: str = DEFAULT_TOPIC,
+                 custom_data: Mapping[str, str] | None = None, overwrite: bool = False) -> None:
+        if storage not in STORAGES:
+            raise BagError(f'unknown storage plugin {storage!r}; use one of {", ".join(STORAGES)}')
+        self.path = Path(path)
+        if self.path.exists() and not overwrite:
+            raise BagError(f'{self.path}: exists already (use --force to replace it)')
+        if self.path.exists() and not (self.path / 'metadata.yaml').is_file():
+            raise BagError(f'{self.path}: exists and is not a bag; not replacing it')
+        self.storage, self.topic, self.overwrite = storage, topic, overwrite
+        self.custom_data = dict(custom_data or {})
+        self.count = 0
+        self._tmp_parent: Path | None = None
+        self._writer: Any = None
+        self._conn: Any = None
+        self._extra: dict[str, str] = {}
+
+    def __enter__(self) -> SkeletonBagWriter:
+        from rosbags.rosbag2 import Writer
+        from rosbags.rosbag2.enums import CompressionFormat, CompressionMode, StoragePlugin
+
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self._tmp_parent = self.path.parent / f'.{self.path.name}.partial-{os.getpid()}'
+        shutil.rmtree(self._tmp_parent, ignore_errors=True)
+        self._tmp_parent.mkdir()
+        plugin = StoragePlugin.MCAP if self.storage == 'mcap' else StoragePlugin.SQLITE3
+        try:
+            self._writer = Writer(self._tmp_parent / self.path.name, version=9, storage_plugin=plugin)
+            if self.storage == 'mcap':
+                self._writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
+            for key, value in sorted(self.custom_data.items()):
+                self._writer.set_custom_data(key, str(value))
+            self._writer.open()
+            self._conn = self._writer.add_connection(self.topic, SKELETON_TYPE, typestore=typestore())
+        except BaseException:
+            self._cleanup()
+            raise
+        return self
+
+    def write(self, frame: SkeletonFrame, log_time_ns: int | None = None) -> None:
+        """Append one frame; the bag timestamp is the frame's stamp unless ``log_time_ns`` is given."""
+        t = frame.stamp_ns if log_time_ns is None else log_time_ns
+        self._writer.write(self._conn, int(t), serialize_skeleton(frame))
+        self.count += 1
+
+    def add_file(self, name: str, text: str) -> None:
+        """A file to store inside the bag directory (e.g. ``tags.xml``), written on commit."""
+        if Path(name).name != name or name in ('metadata.yaml',) or name.endswith(('.mcap', '.db3')):
+            raise BagError(f'{name!r} cannot be stored inside a bag directory')
+        self._extra[name] = text
+
+    def __exit__(self, exc_type: object, exc: object, tb: object) -> None:
+        if exc_type is not None:
+            try:
+                if self._writer is not None and self._writer.storage is not None:
+                    self._writer.abort()
+            finally:
+                self._cleanup()
+            return
+        try:
+            self._writer.close()
+            staged = self._tmp_parent / self.path.name
+            for name, text in self._extra.items():
+                (staged / name).write_text(text, encoding='utf-8')
+            if self.path.exists():
+                old = self._tmp_parent / f'{self.path.name}.old'
+                os.replace(self.path, old)
+            os.replace(staged, self.path)
+        finally:
+            self._cleanup()
+
+    def _cleanup(self) -> None:
+        if self._tmp_parent is not None:
+            shutil.rmtree(self._tmp_parent, ignore_errors=True)
+            self._tmp_parent = None
+
+
+def find_tag_file(bag: str | os.PathLike) -> Path | None:
+    """The tag file stored with a bag (``tags.xml``, else ``tags.csv`` inside its directory), if any."""
+    for name in TAG_FILES:
+        p = Path(bag) / name
+        if p.is_file():
+            return p
+    return None

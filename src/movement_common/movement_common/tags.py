@@ -1,0 +1,242 @@
+"""Movement tags in the spirit of the thesis's Autotag export (chapter II): one label per movement, start and end.
+
+A :class:`Tag` marks one movement: its label and the start and end of the
+movement. **Time base:** seconds of sensor time, the clock of the skeleton
+messages' ``header.stamp`` (ROS time, seconds since the Unix epoch), which is
+also the bag's message timestamp in the bags this project writes. So a tag
+can be compared with a frame by ``tag.start_s <= stamp_ns * 1e-9 <= tag.end_s``
+without knowing where the bag starts. Times are written with six decimals (µs);
+read back as floats they are exact to about 0.25 µs (float64 near 1.4e9 s), so
+compare with a tolerance such as :data:`TIME_TOLERANCE_S`.
+
+Two file formats, same content:
+
+XML (Autotag-like export)::
+
+    <?xml version="1.0" encoding="utf-8"?>
+    <tags version="1" time_base="sensor_time_s">
+      <tag label="GShape" start="1372636803.466667" end="1372636809.100000" source="lasa:GShape:4"/>
+    </tags>
+
+CSV::
+
+    label,start,end,source
+    GShape,1372636803.466667,1372636809.100000,lasa:GShape:4
+
+``source`` is optional (where the movement came from, for traceability).
+Files are written atomically (temporary file, then rename). Every parse
+error raises :class:`TagError` naming the file and line.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+import os
+import xml.parsers.expat
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from xml.sax.saxutils import quoteattr
+
+#: Tolerance of tag-time comparisons (float64 resolution of epoch seconds is ~0.25 µs).
+TIME_TOLERANCE_S = 1e-6
+TIME_BASE = 'sensor_time_s'
+CSV_HEADER = ('label', 'start', 'end', 'source')
+
+
+class TagError(ValueError):
+    """An unusable tag file or tag; the message names the file and line."""
+
+
+@dataclass(frozen=True)
+class Tag:
+    """One movement: ``label`` from ``start_s`` to ``end_s`` (sensor-time seconds, see the module docstring)."""
+
+    label: str
+    start_s: float
+    end_s: float
+    source: str = ''
+    #: Line of the tag file it was read from (0 when not read from a file); not part of equality.
+    line: int = field(default=0, compare=False, repr=False)
+
+    @property
+    def duration_s(self) -> float:
+        return self.end_s - self.start_s
+
+    def contains(self, t_s: float, tolerance: float = TIME_TOLERANCE_S) -> bool:
+        """Whether sensor time ``t_s`` lies within the tag (inclusive, with a tolerance)."""
+        return self.start_s - tolerance <= t_s <= self.end_s + tolerance
+
+
+def check_tag(tag: Tag, where: str) -> Tag:
+    """Return ``tag`` or raise :class:`TagError` prefixed with ``where`` (file:line)."""
+    if not tag.label or not tag.label.strip():
+        raise TagError(f'{where}: empty label')
+    if not (math.isfinite(tag.start_s) and math.isfinite(tag.end_s)):
+        raise TagError(f'{where}: start and end must be finite numbers')
+    if tag.end_s < tag.start_s:
+        raise TagError(f'{where}: end {tag.end_s:.9f} is before start {tag.start_s:.9f}')
+    return tag
+
+
+def _fmt(t: float) -> str:
+    return f'{t:.6f}'
+
+
+def tags_to_xml(tags: Iterable[Tag]) -> str:
+    lines = ['<?xml version="1.0" encoding="utf-8"?>', f'<tags version="1" time_base="{TIME_BASE}">']
+    for tag in tags:
+        src = f' source={quoteattr(tag.source)}' if tag.source else ''
+        lines.append(f'  <tag label={quoteattr(tag.label)} start="{_fmt(tag.start_s)}" '
+                     f'end="{_fmt(tag.end_s)}"{src}/>')
+    lines.append('</tags>')
+    return '\n'.join(lines) + '\n'
+
+
+def tags_to_csv(tags: Iterable[Tag]) -> str:
+    buf = io.StringIO()
+    writer = csv.writer(buf, lineterminator='\n')
+    writer.writerow(CSV_HEADER)
+    for tag in tags:
+        writer.writerow([tag.label, _fmt(tag.start_s), _fmt(tag.end_s), tag.source])
+    return buf.getvalue()
+
+
+def _atomic_write(path: Path, text: str) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f'.{path.name}.tmp{os.getpid()}')
+    try:
+        tmp.write_text(text, encoding='utf-8')
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
+
+
+def write_tags(path: str | os.PathLike, tags: Sequence[Tag]) -> Path:
+    """Write tags atomically; the format follows the suffix (``.xml`` or ``.csv``)."""
+    path = Path(path)
+    for k, tag in enumerate(tags, start=1):
+        check_tag(tag, f'tag {k}')
+    if path.suffix.lower() == '.xml':
+        _atomic_write(path, tags_to_xml(tags))
+    elif path.suffix.lower() == '.csv':
+        _atomic_write(path, tags_to_csv(tags))
+    else:
+        raise TagError(f'{path}: unknown tag file type (use .xml or .csv)')
+    return path
+
+
+def _number(text: str | None, what: str, where: str) -> float:
+    if text is None or not text.strip():
+        raise TagError(f'{where}: missing {what}')
+    try:
+        value = float(text)
+    except ValueError:
+        raise TagError(f'{where}: {what} {text.strip()!r} is not a number') from None
+    if not math.isfinite(value):
+        raise TagError(f'{where}: {what} {text.strip()!r} is not finite')
+    return value
+
+
+def parse_tags_xml(text: str, name: str = '<string>') -> list[Tag]:
+    """Parse the XML format (expat, no DTDs or entities); errors name ``name`` and the line."""
+    tags: list[Tag] = []
+    depth = 0
+    saw_root = False
+    parser = xml.parsers.expat.ParserCreate()
+
+    def where() -> str:
+        return f'{name}:{parser.CurrentLineNumber}'
+
+    def start(tag: str, attrs: dict[str, str]) -> None:
+        nonlocal depth, saw_root
+        depth += 1
+        if depth == 1:
+            if tag != 'tags':
+                raise TagError(f'{where()}: root element is <{tag}>, expected <tags>')
+            base = attrs.get('time_base', TIME_BASE)
+            if base != TIME_BASE:
+                raise TagError(f'{where()}: time_base {base!r} is not supported (expected {TIME_BASE!r})')
+            saw_root = True
+        elif depth == 2:
+            if tag != 'tag':
+                raise TagError(f'{where()}: unexpected element <{tag}> in <tags>, expected <tag>')
+            label = attrs.get('label', '')
+            t = Tag(label, _number(attrs.get('start'), 'start', where()), _number(attrs.get('end'), 'end', where()),
+                    attrs.get('source', ''))
+            tags.append(replace(check_tag(t, where()), line=parser.CurrentLineNumber))
+        else:
+            raise TagError(f'{where()}: unexpected element <{tag}> inside <tag>')
+
+    def end(_tag: str) -> None:
+        nonlocal depth
+        depth -= 1
+
+    def no_doctype(*_args: object) -> None:
+        raise TagError(f'{where()}: DOCTYPE declarations are not allowed in tag files')
+
+    def text_data(data: str) -> None:
+        if data.strip() and depth >= 1:
+            raise TagError(f'{where()}: unexpected text {data.strip()[:30]!r}')
+
+    parser.StartElementHandler = start
+    parser.EndElementHandler = end
+    parser.StartDoctypeDeclHandler = no_doctype
+    parser.CharacterDataHandler = text_data
+    try:
+        parser.Parse(text, True)
+    except xml.parsers.expat.ExpatError as exc:
+        raise TagError(f'{name}:{exc.lineno}: not well-formed XML: {xml.parsers.expat.ErrorString(exc.code)}') from None
+    if not saw_root:
+        raise TagError(f'{name}:1: no <tags> element')
+    return tags
+
+
+def parse_tags_csv(text: str, name: str = '<string>') -> list[Tag]:
+    """Parse the CSV format (header ``label,start,end[,source]``); errors name ``name`` and the line."""
+    rows = list(csv.reader(text.splitlines()))
+    if not rows:
+        raise TagError(f'{name}:1: empty file, expected a header "label,start,end,source"')
+    header = [c.strip().lower() for c in rows[0]]
+    if header[:3] != list(CSV_HEADER[:3]) or len(header) > 4 or (len(header) == 4 and header[3] != 'source'):
+        raise TagError(f'{name}:1: expected a header "label,start,end,source", got {",".join(rows[0])!r}')
+    tags = []
+    for lineno, row in enumerate(rows[1:], start=2):
+        if not row or all(not c.strip() for c in row):
+            continue
+        where = f'{name}:{lineno}'
+        if not 3 <= len(row) <= len(header):
+            raise TagError(f'{where}: {len(row)} columns, header has {len(header)}')
+        t = Tag(row[0].strip(), _number(row[1], 'start', where), _number(row[2], 'end', where),
+                row[3].strip() if len(row) > 3 else '')
+        tags.append(replace(check_tag(t, where), line=lineno))
+    return tags
+
+
+def read_tags(path: str | os.PathLike) -> list[Tag]:
+    """Read a tag file (``.xml`` or ``.csv``); raise :class:`TagError` naming the file and line."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding='utf-8-sig')
+    except FileNotFoundError:
+        raise TagError(f'{path}: tag file not found') from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise TagError(f'{path}: cannot read: {exc}') from None
+    suffix = path.suffix.lower()
+    if suffix == '.xml':
+        return parse_tags_xml(text, str(path))
+    if suffix == '.csv':
+        return parse_tags_csv(text, str(path))
+    raise TagError(f'{path}: unknown tag file type (use .xml or .csv)')
+
+
+def check_tags_within(tags: Sequence[Tag], start_s: float, end_s: float, name: str,
+                      tolerance: float = TIME_TOLERANCE_S) -> None:
+    """Raise :class:`TagError` for the first tag outside ``[start_s, end_s]`` (e.g. a bag's time range)."""
+    for k, tag in enumerate(tags, start=1):
+        if tag.start_s < start_s - tolerance or tag.end_s > end_s + tolerance:
+            where = f'{name}:{tag.line}' if tag.line else name
+            raise TagError(f'{where}: tag {k} ({tag.label!r}, {tag.start_s:.3f}-{tag.end_s:.3f} s) lies outside '
+                           f'the bag\'s time range {start_s:.3f}-{end_s:.3f} s')

@@ -18,6 +18,7 @@ import sys
 COMMAND_MODULES = (
     'movrec.commands.train',
     'movrec.commands.evaluate',
+    'movrec.commands.recordings',
 )
 
 

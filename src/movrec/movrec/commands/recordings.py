@@ -1,0 +1,460 @@
+"""Recordings: ``movrec make-bag``, ``movrec import-csv``, ``movrec bag info`` and ``movrec bag validate``.
+
+``make-bag`` synthesises a skeleton bag from 2-D demonstrations (see
+:mod:`movement_common.synth`) with its ground-truth tags; ``make-bag --bundled``
+regenerates the bags shipped in ``bags/`` (identically: fixed seeds).
+
+``import-csv`` turns a Kinect skeleton CSV export into a bag. Column layout
+(one row per frame, comma-separated, ``#`` lines are comments)::
+
+    timestamp, <joint 0>_x, <joint 0>_y, <joint 0>_z, <joint 0>_state, <joint 1>_x, ...
+
+- ``timestamp``: sensor time of the frame, in ``--time-unit`` (default seconds), strictly increasing;
+- one ``x, y, z, state`` group per joint in SDK order: 20 joints = Kinect v1, 25 = Kinect v2
+  (so 81 or 101 columns); x, y, z in metres in the SDK's skeleton/camera space;
+  ``state`` 0 = not tracked, 1 = inferred, 2 = tracked (the SDKs' tracking-state enums);
+- an optional header row (``timestamp,HipCenter_x,HipCenter_y,HipCenter_z,HipCenter_state,...``);
+  when present its joint names must be the layout's.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from datetime import UTC, datetime
+from pathlib import Path
+
+import numpy as np
+from movement_common.bags import (
+    DEFAULT_TOPIC,
+    SKELETON_TYPE,
+    STORAGES,
+    BagError,
+    BagInfo,
+    SkeletonBagReader,
+    SkeletonBagWriter,
+    SkeletonFrame,
+    bag_info,
+    find_tag_file,
+)
+from movement_common.datasets import load_data
+from movement_common.layouts import KINECT_V1, KINECT_V2, LAYOUTS, Layout
+from movement_common.tags import Tag, check_tags_within, read_tags, tags_to_csv, tags_to_xml
+from movement_common.trajectory import Sample
+
+from ..cli import CommandError
+
+REPO_BAGS = Path(__file__).resolve().parents[4] / 'bags'
+SYNTH_NOTE = ('SYNTHESISED, not a real Kinect recording: LASA Handwriting Dataset human demonstrations '
+              '(tablet handwriting) written in the air by a simulated person on a simulated Kinect skeleton.')
+
+
+@dataclass(frozen=True)
+class BundledBag:
+    """One bag of ``bags/``: what goes in it and its seed."""
+
+    name: str
+    split: str
+    seed: int
+    select: int = 0
+    description: str = ''
+
+
+BUNDLED = (
+    BundledBag('lasa_demo', 'test', 4, description='LASA test demonstrations 4-7 of all 30 shapes (120 letters), '
+                                                   'the letters the default models never saw'),
+    BundledBag('lasa_train', 'train', 1, description='LASA training demonstrations 1-3 of all 30 shapes '
+                                                     '(90 letters)'),
+    BundledBag('lasa_short', 'test', 10, select=10,
+               description='10 letters of 10 different shapes from the LASA test demonstrations, for end-to-end '
+                           'tests of the graph'),
+)
+
+TIME_UNITS = {'s': 1_000_000_000, 'ms': 1_000_000, 'us': 1_000, 'ns': 1}
+
+
+def register(sub) -> None:
+    p = sub.add_parser('make-bag', help='synthesise a Kinect skeleton bag (with ground-truth tags) from letters',
+                       description='A simulated person writes each demonstration in the air in front of a '
+                                   'simulated Kinect; writes the bag and its tags (tags.xml, tags.csv) inside it.')
+    p.add_argument('--data', help='"lasa" or a directory of <label>/<name>.csv files')
+    p.add_argument('--split', default='test', choices=('train', 'test', 'all'),
+                   help='LASA: train = demos 1-3, test = 4-7; a directory: a seeded per-class split')
+    p.add_argument('--select', type=int, default=0, metavar='N',
+                   help='only N letters, one per shape as far as possible (seeded); 0 = all')
+    p.add_argument('--out', help='bag directory to write, e.g. bags/NAME')
+    p.add_argument('--storage', default='mcap', choices=STORAGES)
+    p.add_argument('--layout', default='kinect_v1', choices=sorted(LAYOUTS))
+    p.add_argument('--seed', type=int, default=0)
+    p.add_argument('--topic', default=DEFAULT_TOPIC)
+    p.add_argument('--force', action='store_true', help='replace an existing bag')
+    p.add_argument('--bundled', action='store_true',
+                   help=f'regenerate the bundled bags ({", ".join(b.name for b in BUNDLED)}) identically')
+    p.add_argument('--bags-dir', default=str(REPO_BAGS), help='where --bundled writes (default: the repo\'s bags/)')
+    p.set_defaults(func=run_make_bag)
+
+    p = sub.add_parser('import-csv', help='import a Kinect v1/v2 skeleton CSV export into a bag',
+                       description='Columns: timestamp, then x,y,z,state per joint in SDK order (20 joints = '
+                                   'Kinect v1, 25 = Kinect v2); metres; state 0/1/2 = not tracked/inferred/tracked.')
+    p.add_argument('csv', help='the CSV export')
+    p.add_argument('--out', required=True, help='bag directory to write')
+    p.add_argument('--layout', default='auto', choices=('auto', KINECT_V1.name, KINECT_V2.name),
+                   help='auto: from the number of columns')
+    p.add_argument('--time-unit', default='s', choices=sorted(TIME_UNITS), help='unit of the timestamp column')
+    p.add_argument('--body-id', type=int, default=1)
+    p.add_argument('--frame-id', default='', help='camera frame (default: the layout\'s)')
+    p.add_argument('--tags', help='a tag file (.xml or .csv, sensor-time seconds) to store with the bag')
+    p.add_argument('--storage', default='mcap', choices=STORAGES)
+    p.add_argument('--topic', default=DEFAULT_TOPIC)
+    p.add_argument('--force', action='store_true', help='replace an existing bag')
+    p.set_defaults(func=run_import_csv)
+
+    p = sub.add_parser('bag', help='inspect recordings: bag info, bag validate',
+                       description='Inspect and check skeleton bags (mcap or sqlite3).')
+    bag_sub = p.add_subparsers(dest='bag_command', metavar='ACTION')
+    bag_sub.required = True
+    q = bag_sub.add_parser('info', help='what ros2 bag info prints, plus rates and the tag summary')
+    q.add_argument('bag')
+    q.add_argument('--tags', help='tag file (default: tags.xml or tags.csv inside the bag)')
+    q.set_defaults(func=run_info)
+    q = bag_sub.add_parser('validate', help='check that a bag is usable by the graph')
+    q.add_argument('bag')
+    q.add_argument('--tags', help='tag file (default: tags.xml or tags.csv inside the bag)')
+    q.add_argument('--topic', action='append', help='skeleton topic(s) to check (default: all found)')
+    q.set_defaults(func=run_validate)
+
+
+# --- make-bag ---------------------------------------------------------------------------------------------
+
+def select_samples(samples: Sequence[Sample], n: int, seed: int) -> list[Sample]:
+    """``n`` samples, one per label in a seeded label order (cycling when ``n`` exceeds the labels)."""
+    rng = np.random.default_rng(seed)
+    by_label: dict[str, list[Sample]] = {}
+    for s in samples:
+        by_label.setdefault(s.label, []).append(s)
+    labels = [sorted(by_label)[int(k)] for k in rng.permutation(len(by_label))]
+    out: list[Sample] = []
+    round_ = 0
+    while len(out) < n and round_ < max(len(g) for g in by_label.values()):
+        for label in labels:
+            group = by_label[label]
+            if round_ < len(group) and len(out) < n:
+                pick = [g for g in group if g not in out]
+                out.append(pick[int(rng.integers(len(pick)))])
+        round_ += 1
+    return out
+
+
+def make_bag(samples: Sequence[Sample], out: Path, *, layout: Layout, seed: int, storage: str = 'mcap',
+             topic: str = DEFAULT_TOPIC, force: bool = False, source: str = '', description: str = '') -> tuple:
+    """Synthesise and write one bag with tags.xml, tags.csv and README.md inside; return (recording, info)."""
+    from movement_common.synth import synthesize
+
+    rec = synthesize(samples, layout=layout, seed=seed)
+    custom = {
+        'movrec.synthesised': 'true',
+        'movrec.note': SYNTH_NOTE,
+        'movrec.source': source,
+        'movrec.layout': layout.name,
+        'movrec.seed': str(seed),
+        'movrec.letters': str(len(rec.tags)),
+        'movrec.tags': 'tags.xml and tags.csv in this directory: one tag per letter, sensor-time seconds',
+        'movrec.generator': 'movrec make-bag (movement_common.synth)',
+    }
+    with SkeletonBagWriter(out, storage=storage, topic=topic, custom_data=custom, overwrite=force) as writer:
+        for frame in rec.frames:
+            writer.write(frame)
+        writer.add_file('tags.xml', tags_to_xml(rec.tags))
+        writer.add_file('tags.csv', tags_to_csv(rec.tags))
+        writer.add_file('README.md', _bag_readme(out.name, rec, source, description, storage, topic))
+    return rec, bag_info(out, scan=False)
+
+
+def _bag_readme(name: str, rec, source: str, description: str, storage: str, topic: str) -> str:
+    labels = sorted({t.label for t in rec.tags})
+    return (f'# {name}\n\n**{SYNTH_NOTE}**\n\n'
+            f'{description + chr(10) + chr(10) if description else ""}'
+            f'- source: {source}\n- letters: {len(rec.tags)} ({len(labels)} shapes)\n'
+            f'- skeleton: `{topic}`, `{SKELETON_TYPE}`, layout `{rec.layout.name}`, 30 Hz, storage {storage}\n'
+            f'- seed: {rec.seed}; regenerate with `movrec make-bag` (see bags/README.md)\n'
+            f'- ground truth: `tags.xml` (Autotag-style) and `tags.csv`, one tag per letter covering exactly its '
+            f'writing period, times in sensor-time seconds (the messages\' header.stamp)\n')
+
+
+def run_make_bag(args: argparse.Namespace) -> int:
+    if args.bundled:
+        if args.data or args.out:
+            raise CommandError('--bundled writes the bundled bags; do not combine it with --data or --out')
+        return regenerate_bundled(Path(args.bags_dir), storage=args.storage)
+    if not args.data or not args.out:
+        raise CommandError('make-bag needs --data and --out (or --bundled)')
+    if args.select < 0:
+        raise CommandError('--select must be 0 or more')
+    samples = load_data(args.data, args.split, seed=args.seed)
+    if args.select:
+        samples = select_samples(samples, args.select, args.seed)
+    _check_2d(samples)
+    source = f'{"LASA Handwriting Dataset" if args.data == "lasa" else args.data} ({args.split} split)'
+    out = Path(args.out)
+    rec, info = make_bag(samples, out, layout=LAYOUTS[args.layout], seed=args.seed, storage=args.storage,
+                         topic=args.topic, force=args.force, source=source)
+    _report_written(out, rec, info)
+    return 0
+
+
+def _check_2d(samples: Sequence[Sample]) -> None:
+    for s in samples:
+        if s.dims < 2:
+            raise CommandError(f'{s.source}: {s.dims}-D trajectory; make-bag needs 2-D letters (x, y)')
+
+
+def _report_written(out: Path, rec, info: BagInfo) -> None:
+    dropped = rec.n_frames_total - len(rec.frames)
+    print(f'wrote {out}: {len(rec.tags)} letters, {len(rec.frames)} frames ({dropped} dropped), '
+          f'{info.duration_ns * 1e-9:.1f} s, {_size(info.size_bytes)}; tags.xml, tags.csv')
+
+
+def regenerate_bundled(bags_dir: Path, storage: str = 'mcap') -> int:
+    """Write every bag of :data:`BUNDLED` into ``bags_dir`` (replacing old ones)."""
+    for spec in BUNDLED:
+        samples = load_data('lasa', spec.split)
+        if spec.select:
+            samples = select_samples(samples, spec.select, spec.seed)
+        out = bags_dir / spec.name
+        rec, info = make_bag(samples, out, layout=KINECT_V1, seed=spec.seed, storage=storage, force=True,
+                             source=f'LASA Handwriting Dataset ({spec.split} split)', description=spec.description)
+        _report_written(out, rec, info)
+    return 0
+
+
+# --- import-csv -------------------------------------------------------------------------------------------
+
+def read_kinect_csv(path: Path, layout_name: str = 'auto', time_unit: str = 's', body_id: int = 1,
+                    frame_id: str = '') -> list[SkeletonFrame]:
+    """Parse a Kinect skeleton CSV export (see the module docstring); errors name the file and line."""
+    try:
+        text = path.read_text(encoding='utf-8-sig')
+    except FileNotFoundError:
+        raise BagError(f'{path}: no such file') from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise BagError(f'{path}: cannot read: {exc}') from None
+    unit = TIME_UNITS[time_unit]
+    frames: list[SkeletonFrame] = []
+    layout: Layout | None = None if layout_name == 'auto' else LAYOUTS[layout_name]
+    header_checked = False
+    prev_ns: int | None = None
+    for lineno, row in enumerate(csv.reader(text.splitlines()), start=1):
+        cells = [c.strip() for c in row]
+        if not cells or all(not c for c in cells) or cells[0].startswith('#'):
+            continue
+        where = f'{path}:{lineno}'
+        if layout is None or not header_checked:
+            n = len(cells) - 1
+            if n % 4 or not any(lay.n_joints == n // 4 for lay in (KINECT_V1, KINECT_V2)):
+                raise BagError(f'{where}: {len(cells)} columns; expected timestamp then x,y,z,state per joint: '
+                               f'{1 + 4 * KINECT_V1.n_joints} (Kinect v1) or {1 + 4 * KINECT_V2.n_joints} (Kinect v2)')
+            found = KINECT_V1 if n // 4 == KINECT_V1.n_joints else KINECT_V2
+            if layout is not None and layout is not found:
+                raise BagError(f'{where}: {n // 4} joints, but --layout {layout.name} has {layout.n_joints}')
+            layout = found
+        if not header_checked:
+            header_checked = True
+            if not _is_number(cells[0]):
+                _check_header(cells, layout, where)
+                continue
+        if len(cells) != 1 + 4 * layout.n_joints:
+            raise BagError(f'{where}: {len(cells)} columns, {layout.name} needs {1 + 4 * layout.n_joints}')
+        try:
+            values = [float(c) for c in cells]
+        except ValueError:
+            bad = next(c for c in cells if not _is_number(c))
+            raise BagError(f'{where}: non-numeric cell {bad!r}') from None
+        if not all(math.isfinite(v) for v in values):
+            col = next(k for k, v in enumerate(values) if not math.isfinite(v))
+            raise BagError(f'{where}: NaN or infinite value in column {col + 1}')
+        stamp_ns = round(values[0] * unit)
+        if prev_ns is not None and stamp_ns <= prev_ns:
+            raise BagError(f'{where}: timestamp {cells[0]} does not increase')
+        prev_ns = stamp_ns
+        groups = np.asarray(values[1:]).reshape(layout.n_joints, 4)
+        states = groups[:, 3]
+        if not np.all(np.isin(states, (0, 1, 2))):
+            k = int(np.flatnonzero(~np.isin(states, (0, 1, 2)))[0])
+            raise BagError(f'{where}: state {states[k]:g} of joint {layout.joints[k]} is not 0, 1 or 2')
+        frames.append(SkeletonFrame(stamp_ns=stamp_ns, body_id=body_id, layout=layout, positions=groups[:, :3].copy(),
+                                    confidence=states.astype(np.uint8), frame_id=frame_id or layout.frame_id))
+    if not frames:
+        raise BagError(f'{path}: no data rows')
+    return frames
+
+
+def _is_number(cell: str) -> bool:
+    try:
+        float(cell)
+    except ValueError:
+        return False
+    return True
+
+
+def _check_header(cells: list[str], layout: Layout, where: str) -> None:
+    expected = ['timestamp'] + [f'{j}_{c}' for j in layout.joints for c in ('x', 'y', 'z', 'state')]
+    for k, (got, want) in enumerate(zip(cells, expected, strict=True)):
+        if got.lower() != want.lower() and not (k == 0 and got.lower() in ('t', 'time', 'timestamp')):
+            raise BagError(f'{where}: header column {k + 1} is {got!r}, expected {want!r} ({layout.name} order)')
+
+
+def run_import_csv(args: argparse.Namespace) -> int:
+    path = Path(args.csv)
+    frames = read_kinect_csv(path, args.layout, args.time_unit, args.body_id, args.frame_id)
+    tags: list[Tag] = []
+    if args.tags:
+        tags = read_tags(args.tags)
+        check_tags_within(tags, frames[0].stamp_s, frames[-1].stamp_s, str(args.tags))
+    out = Path(args.out)
+    custom = {'movrec.synthesised': 'false', 'movrec.source': f'imported from {path.name} (movrec import-csv)',
+              'movrec.layout': frames[0].layout.name}
+    with SkeletonBagWriter(out, storage=args.storage, topic=args.topic, custom_data=custom,
+                           overwrite=args.force) as writer:
+        for frame in frames:
+            writer.write(frame)
+        if tags:
+            writer.add_file('tags.xml', tags_to_xml(tags))
+            writer.add_file('tags.csv', tags_to_csv(tags))
+    info = bag_info(out, scan=False)
+    print(f'wrote {out}: {len(frames)} {frames[0].layout.name} frames, {info.duration_ns * 1e-9:.2f} s, '
+          f'{_size(info.size_bytes)}{f"; {len(tags)} tags" if tags else ""}')
+    return 0
+
+
+# --- bag info / validate ----------------------------------------------------------------------------------
+
+def _size(n: int) -> str:
+    for unit in ('B', 'KiB', 'MiB', 'GiB'):
+        if n < 1024 or unit == 'GiB':
+            return f'{n:.1f} {unit}' if unit != 'B' else f'{n} B'
+        n /= 1024
+    return f'{n} B'
+
+
+def _when(ns: int) -> str:
+    sec, nsec = divmod(ns, 1_000_000_000)
+    dt = datetime.fromtimestamp(sec, tz=UTC)
+    return f'{dt.strftime("%b %e %Y %H:%M:%S")}.{nsec:09d} ({sec}.{nsec:09d})'
+
+
+def _tag_path(bag: Path, explicit: str | None) -> Path | None:
+    return Path(explicit) if explicit else find_tag_file(bag)
+
+
+def format_info(info: BagInfo) -> list[str]:
+    """The lines of ``ros2 bag info`` (rosbag2 Jazzy layout), with the rate of each topic added."""
+    lines = [f'Files:             {", ".join(name for name, _ in info.files)}',
+             f'Bag size:          {_size(info.size_bytes)}',
+             f'Storage id:        {info.storage}',
+             f'ROS Distro:        {info.ros_distro or "unknown"}',
+             f'Duration:          {info.duration_ns * 1e-9:.9f}s']
+    if info.message_count:
+        lines += [f'Start:             {_when(info.start_ns)}', f'End:               {_when(info.end_ns)}']
+    lines.append(f'Messages:          {info.message_count}')
+    if info.compression:
+        lines.append(f'Compression:       {info.compression}')
+    for k, t in enumerate(info.topics):
+        lead = 'Topic information: ' if k == 0 else ' ' * 19
+        rate = f' | Rate: {t.rate_hz:.2f} Hz' if t.count > 1 else ''
+        if t.median_interval_s:
+            rate += f' (median interval {1000 * t.median_interval_s:.1f} ms)'
+        lines.append(f'{lead}Topic: {t.name} | Type: {t.msgtype} | Count: {t.count} | '
+                     f'Serialization Format: {t.serialization_format}{rate}')
+    if not info.topics:
+        lines.append('Topic information: ')
+    for k, (key, value) in enumerate(sorted(info.custom_data.items())):
+        lines.append(f'{"Custom data:       " if k == 0 else " " * 19}{key}: {value}')
+    return lines
+
+
+def tag_summary(tags: Sequence[Tag], path: Path, info: BagInfo | None = None) -> list[str]:
+    labels = sorted({t.label for t in tags})
+    lines = [f'Tags:              {len(tags)} in {path} ({len(labels)} labels)']
+    if tags:
+        total = sum(t.duration_s for t in tags)
+        lines.append(f'                   movement {total:.1f} s in all, {total / len(tags):.2f} s mean '
+                     f'({min(t.duration_s for t in tags):.2f}-{max(t.duration_s for t in tags):.2f} s)')
+        first = tags[0]
+        offset = f' (+{first.start_s - info.start_ns * 1e-9:.3f} s)' if info and info.message_count else ''
+        lines.append(f'                   first: {first.label} {first.start_s:.6f}-{first.end_s:.6f}{offset}')
+        counts = {label: sum(t.label == label for t in tags) for label in labels}
+        shown = ', '.join(f'{label} {n}' for label, n in list(counts.items())[:8])
+        lines.append(f'                   per label: {shown}{", ..." if len(counts) > 8 else ""}')
+    return lines
+
+
+def run_info(args: argparse.Namespace) -> int:
+    bag = Path(args.bag)
+    info = bag_info(bag)
+    for line in format_info(info):
+        print(line)
+    skeleton = [t for t in info.topics if t.msgtype == SKELETON_TYPE or t.name.endswith('body_tracking_data')]
+    if skeleton:
+        with SkeletonBagReader(bag, topics=[t.name for t in skeleton], check=False) as reader:
+            first = next(iter(reader.frames()), None)
+        if first is not None:
+            print(f'Skeleton:          {first.layout.name} ({first.layout.n_joints} joints) on {first.topic}, '
+                  f'frame {first.frame_id}')
+    tag_path = _tag_path(bag, args.tags)
+    if tag_path is None:
+        print('Tags:              none (no tags.xml or tags.csv in the bag)')
+        return 0
+    tags = read_tags(tag_path)
+    for line in tag_summary(tags, tag_path, info):
+        print(line)
+    if info.message_count:
+        check_tags_within(tags, info.start_ns * 1e-9, info.end_ns * 1e-9, str(tag_path))
+    return 0
+
+
+def validate_bag(bag: Path, tags_file: str | None = None, topics: Sequence[str] | None = None) -> list[str]:
+    """Check a bag as the graph will use it; return the report lines or raise :class:`BagError`/``TagError``."""
+    info = bag_info(bag)
+    frames = 0
+    bodies: set[tuple[str, int]] = set()
+    layouts: set[str] = set()
+    first_ns = last_ns = None
+    with SkeletonBagReader(bag, topics=topics) as reader:
+        for frame in reader.frames():
+            frames += 1
+            bodies.add((frame.topic, frame.body_id))
+            layouts.add(frame.layout.name)
+            first_ns = frame.stamp_ns if first_ns is None else min(first_ns, frame.stamp_ns)
+            last_ns = frame.stamp_ns if last_ns is None else max(last_ns, frame.stamp_ns)
+        names = reader.topics
+    if not frames:
+        raise BagError(f'{bag}: the skeleton topic{"s" if len(names) > 1 else ""} {", ".join(names)} '
+                       f'hold{"" if len(names) > 1 else "s"} no body')
+    lines = [f'{bag}: {frames} skeleton frames ({", ".join(sorted(layouts))}) on {", ".join(names)}, bodies '
+             f'{", ".join(str(b) for _, b in sorted(bodies))}, {(last_ns - first_ns) * 1e-9:.1f} s: '
+             'joint counts, coordinates and stamps OK']
+    tag_path = _tag_path(bag, tags_file)
+    if tag_path is None:
+        lines.append(f'{bag}: no tag file (tags.xml or tags.csv)')
+        return lines
+    tags = read_tags(tag_path)
+    lo = min(info.start_ns, first_ns) * 1e-9
+    hi = max(info.end_ns, last_ns) * 1e-9
+    check_tags_within(tags, lo, hi, str(tag_path))
+    if tags_file is None:
+        other = bag / ('tags.csv' if tag_path.name == 'tags.xml' else 'tags.xml')
+        if other.is_file() and read_tags(other) != tags:
+            raise BagError(f'{other}: differs from {tag_path}')
+    lines.append(f'{tag_path}: {len(tags)} tags, all inside the bag\'s time range')
+    return lines
+
+
+def run_validate(args: argparse.Namespace) -> int:
+    for line in validate_bag(Path(args.bag), args.tags, args.topic):
+        print(line)
+    print('OK')
+    return 0
+

@@ -1,0 +1,254 @@
+"""Movement recognition with DMPs: fit a DMP to the movement, compare it with the learned ones.
+
+Two configurations:
+
+``thesis`` - section 4.3.1 exactly: one DMP per dimension with K = 53000, D = 401,
+27 Gaussians of width h = 3.5 equally spaced in phase (alpha = 1), forcing scaled by
+(g - x0), weights by locally weighted regression (eq. 10-15); every weight vector
+min-max scaled to [0, 1]; the class template is the weight vector of the class's mean
+training trajectory; the class with the smallest L1 distance wins.
+
+``default`` - this project's DMP recognizer. What each choice is and what it bought
+(measured on the canonical LASA split and on leave-demos-out cross-validation inside
+the training demos, where the choices were made; see ``movrec experiment thesis``):
+
+- forcing not scaled by (g - x0) (``amplitude='none'``): with the scaling, a dimension
+  that starts and ends near the same value divides every weight by ~0, weights reach
+  1e14 and flip sign between demonstrations of one letter;
+- a soft, critically damped system (K = 25, D = 2 sqrt(K) = 10) with 12 Gaussians equally
+  spaced in time (widths from their spacing): the weights then describe the shape rather
+  than a smoothed copy of the position, and 12 are enough for a letter;
+- weights by least squares on *positions* through the integrated DMP, with the start and
+  goal estimated too (``fit='trajectory'``, ``fit_endpoints``): no numerical derivatives,
+  so noise is not amplified; at 1 dB SNR this alone took accuracy from ~30 % (LWR on
+  f_target) to the level of Euclidean nearest neighbour;
+- the distance between two DMPs is the distance between the trajectories they reproduce
+  (``feature='reproduction'``, a fixed linear map of the parameters): plain weight-space
+  distance weighs badly conditioned directions as much as well determined ones;
+- nearest training example instead of the class mean, with 20 time-warped copies of each
+  training example (``augment``): the invariance to writing speed that DTW buys at every
+  query is learned once; it closed the gap to DTW on broken-pen data.
+
+Both compute weights with closed-form linear algebra; the default's whole feature
+extraction is one (28 x 150) matrix product, so recognition takes microseconds.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from movement_common.augmentation import random_time_warps
+from movement_common.recognizer import Recognizer, softmax
+from movement_common.trajectory import DURATION, N_POINTS
+
+from .dmp import Dmp, DmpParameters, TrajectoryFitter, fit
+
+THESIS = {
+    'n_basis': 27, 'K': 53000.0, 'D': 401.0, 'alpha': 1.0, 'width': 3.5, 'spacing': 'phase',
+    'amplitude': 'goal', 'amplitude_floor': 1e-10,
+    'fit': 'lwr', 'ridge': 0.0, 'fit_endpoints': False,
+    'feature': 'weights', 'weight_scaling': 'minmax', 'distance': 'l1',
+    'template': 'mean_trajectory', 'augment': 0, 'warp_strength': 0.0, 'softmin': 0.0,
+}
+DEFAULT = {
+    'n_basis': 12, 'K': 25.0, 'D': 10.0, 'alpha': math.log(100.0), 'width': 0.0, 'spacing': 'time',
+    'amplitude': 'none', 'amplitude_floor': 1e-10,
+    'fit': 'trajectory', 'ridge': 1e-8, 'fit_endpoints': True,
+    'feature': 'reproduction', 'weight_scaling': 'none', 'distance': 'l2',
+    'template': 'examples', 'augment': 42, 'warp_strength': 0.08, 'softmin': 0.0,
+}
+CONFIGS = {'thesis': THESIS, 'default': DEFAULT}
+TEMPLATES = ('mean_trajectory', 'class_mean_weights', 'examples')
+_DMP_KEYS = ('n_basis', 'K', 'D', 'alpha', 'width', 'spacing', 'amplitude', 'amplitude_floor')
+
+
+class DmpRecognizer(Recognizer):
+    """Scaled nearest-neighbour recognition in DMP space (thesis section 4.3.1, and an improved default)."""
+
+    kind = 'dmp'
+
+    @classmethod
+    def make_config(cls, name: str, **overrides) -> dict:
+        if name not in CONFIGS:
+            raise ValueError(f'unknown dmp configuration {name!r}; use one of {", ".join(CONFIGS)}')
+        config = {**CONFIGS[name], 'n_points': N_POINTS, 'duration': DURATION, 'seed': 0}
+        unknown = set(overrides) - set(config)
+        if unknown:
+            raise ValueError(f'unknown dmp option(s) {sorted(unknown)}')
+        config.update(overrides)
+        if config['template'] not in TEMPLATES:
+            raise ValueError(f'template must be one of {TEMPLATES}')
+        if config['feature'] == 'reproduction' and config['fit'] != 'trajectory':
+            raise ValueError('feature="reproduction" needs fit="trajectory"')
+        DmpParameters(**{k: config[k] for k in _DMP_KEYS})  # validates
+        return config
+
+    # -- feature extraction ---------------------------------------------------------------------
+    @property
+    def params(self) -> DmpParameters:
+        return DmpParameters(**{k: self.config[k] for k in _DMP_KEYS})
+
+    @property
+    def times(self) -> np.ndarray:
+        return np.linspace(0.0, float(self.config['duration']), int(self.config['n_points']))
+
+    def _linear_map(self) -> np.ndarray | None:
+        """(F, T) matrix giving features from positions, when the features are linear in them."""
+        cached = getattr(self, '_map_cache', None)
+        if cached is not None and cached[0] == self._map_key():
+            return cached[1]
+        c = self.config
+        linear = c['fit'] == 'trajectory' and c['amplitude'] == 'none' and c['weight_scaling'] == 'none'
+        result = None
+        if linear:
+            fitter = TrajectoryFitter.make(self.times, self.params, c['ridge'], c['fit_endpoints'])
+            if c['feature'] == 'reproduction':
+                # ||R (theta_a - theta_b)|| = ||design (theta_a - theta_b)||: distance of the reproductions.
+                r = np.linalg.qr(fitter.design, mode='r')
+                result = r @ fitter.projector
+            else:
+                result = fitter.projector[2:] if c['fit_endpoints'] else fitter.projector
+        self._map_cache = (self._map_key(), result)
+        return result
+
+    def _map_key(self) -> tuple:
+        return tuple(sorted((k, v) for k, v in self.config.items() if not isinstance(v, list)))
+
+    def fit_dmp(self, x: np.ndarray) -> Dmp:
+        """The DMP of one preprocessed trajectory under this configuration."""
+        c = self.config
+        if c['fit'] == 'trajectory':
+            return fit(self.times, x, self.params, 'trajectory', ridge=c['ridge'], fit_endpoints=c['fit_endpoints'])
+        if c['fit'] == 'least_squares':
+            return fit(self.times, x, self.params, 'least_squares', ridge=c['ridge'] or 1e-8)
+        return fit(self.times, x, self.params, 'lwr')
+
+    def features(self, x: np.ndarray) -> np.ndarray:
+        """The vector compared between movements: (scaled) weights or reproduction coordinates, all dims."""
+        x = np.asarray(x, dtype=float)
+        linear = self._linear_map()
+        if linear is not None:
+            if x.shape[0] != linear.shape[1]:
+                raise ValueError(f'expected {linear.shape[1]} points, got {x.shape[0]}')
+            return (linear @ x).T.reshape(-1)
+        w = self.fit_dmp(x).weights                          # (N, d)
+        if self.config['weight_scaling'] == 'minmax':
+            w = minmax_scale(w)
+        return w.T.reshape(-1)
+
+    # -- learning and scoring -------------------------------------------------------------------
+    def _fit(self, trajectories, labels) -> dict:
+        c = self.config
+        labels_arr = np.array(labels)
+        rng = np.random.default_rng(int(c['seed']))
+        feats, owners = [], []
+        if c['template'] == 'mean_trajectory':
+            for k, name in enumerate(self.class_names):
+                members = [x for x, lab in zip(trajectories, labels) if lab == name]
+                feats.append(self.features(np.mean(members, axis=0)))
+                owners.append(k)
+            groups = list(range(len(self.class_names)))
+        elif c['template'] == 'class_mean_weights':
+            for k, name in enumerate(self.class_names):
+                w = [self.fit_dmp(x).weights for x, lab in zip(trajectories, labels) if lab == name]
+                mean_w = np.mean(w, axis=0)
+                if c['weight_scaling'] == 'minmax':
+                    mean_w = minmax_scale(mean_w)
+                feats.append(mean_w.T.reshape(-1))
+                owners.append(k)
+            groups = list(range(len(self.class_names)))
+        else:
+            groups = []
+            for i, (x, lab) in enumerate(zip(trajectories, labels)):
+                k = self.class_names.index(lab)
+                for xi in [x, *random_time_warps(x, int(c['augment']), float(c['warp_strength']), rng)]:
+                    feats.append(self.features(xi))
+                    owners.append(k)
+                    groups.append(i)
+        order = np.argsort(owners, kind='stable')
+        self._templates = np.asarray(feats, dtype=float)[order]
+        self._template_class = np.asarray(owners, dtype=int)[order]
+        self._prepare()
+        self._temperature = self._calibrate(trajectories, labels_arr, np.asarray(groups)[order])
+        return {'templates': int(len(self._templates)), 'features': int(self._templates.shape[1]),
+                'temperature': self._temperature,
+                'max_abs_weight': float(np.max(np.abs(self._templates))) if self._templates.size else 0.0}
+
+    def _prepare(self) -> None:
+        """Derived lookup state: class offsets for a per-class minimum, squared template norms."""
+        if len(self._template_class) == 0 or np.any(np.diff(self._template_class) < 0):
+            raise ValueError('templates must be sorted by class')
+        counts = np.bincount(self._template_class, minlength=len(self.class_names))
+        if np.any(counts == 0):
+            raise ValueError('every class needs at least one template')
+        self._offsets = np.concatenate([[0], np.cumsum(counts)[:-1]])
+        self._sq_norms = np.einsum('ij,ij->i', self._templates, self._templates)
+
+    def _class_distances(self, f: np.ndarray) -> np.ndarray:
+        if self.config['distance'] == 'l2':
+            d = self._sq_norms - 2.0 * (self._templates @ f) + f @ f
+            d = np.maximum(d, 0.0)
+        else:
+            d = np.abs(self._templates - f).sum(axis=1)
+        soft = float(self.config.get('softmin', 0.0))
+        if soft <= 0:
+            return np.minimum.reduceat(d, self._offsets)
+        # Soft minimum per class: -T log sum exp(-d / T), a kernel density over the class's templates.
+        t = soft * getattr(self, '_temperature', 1.0)
+        m = np.minimum.reduceat(d, self._offsets)
+        e = np.exp(-(d - np.repeat(m, np.diff(np.append(self._offsets, len(d))))) / t)
+        return m - t * np.log(np.add.reduceat(e, self._offsets))
+
+    def _calibrate(self, trajectories, labels: np.ndarray, groups: np.ndarray) -> float:
+        """Score temperature: median distance from a training example to its class, itself left out.
+
+        Scores are then softmax(-distance / temperature): a movement as close to a class as
+        that class's own examples are to each other scores e^-1 against a far class.
+        """
+        nearest = []
+        for i, x in enumerate(trajectories[:200]):
+            f = self.features(x)
+            k = self.class_names.index(labels[i])
+            own = (self._template_class == k) & (groups != i) if self.config['template'] == 'examples' \
+                else self._template_class == k
+            if not np.any(own):
+                continue
+            if self.config['distance'] == 'l2':
+                d = np.sum((self._templates[own] - f) ** 2, axis=1)
+            else:
+                d = np.abs(self._templates[own] - f).sum(axis=1)
+            nearest.append(float(d.min()))
+        positive = [d for d in nearest if d > 0]
+        return float(np.median(positive)) if positive else 1.0
+
+    def class_scores(self, x: np.ndarray) -> np.ndarray:
+        return softmax(-self._class_distances(self.features(x)) / self._temperature)
+
+    # -- persistence ------------------------------------------------------------------------------
+    def get_arrays(self) -> dict[str, np.ndarray]:
+        return {'templates': self._templates, 'template_class': self._template_class,
+                'temperature': np.array([self._temperature])}
+
+    def set_arrays(self, arrays: dict[str, np.ndarray]) -> None:
+        self._templates = np.asarray(arrays['templates'], dtype=float)
+        self._template_class = np.asarray(arrays['template_class'], dtype=int)
+        self._temperature = float(np.asarray(arrays['temperature']).reshape(-1)[0])
+        if self._templates.ndim != 2 or len(self._templates) != len(self._template_class):
+            raise ValueError('templates and their classes do not match')
+        self._prepare()
+
+    def n_learned_parameters(self) -> int:
+        """Thesis equation 19: N_Gaussians x d (per class)."""
+        return int(self.config['n_basis']) * int(self.n_dims or 2)
+
+
+def minmax_scale(w: np.ndarray) -> np.ndarray:
+    """Scale each column (one DMP's weight vector) to [0, 1] (thesis 4.3.1.2); a flat one becomes 0."""
+    w = np.asarray(w, dtype=float)
+    lo = w.min(axis=0)
+    span = w.max(axis=0) - lo
+    with np.errstate(invalid='ignore', over='ignore'):
+        scaled = (w - lo) / np.where(span > 0, span, 1.0)
+    return np.where(np.isfinite(scaled), scaled, 0.0)

@@ -89,17 +89,21 @@ def typestore() -> Any:
 
 def _store_for(conn: Any) -> Any:
     """Our typestore, or one built from the bag's own definition when the bag's type hash differs from ours."""
-    store = typestore()
-    digest = getattr(conn, 'digest', '') or ''
     msgdef = getattr(conn, 'msgdef', None)
-    if not digest.startswith('RIHS01_') or msgdef is None or not msgdef.data:
+    return _store_for_type(conn.msgtype, getattr(conn, 'digest', '') or '', msgdef.data if msgdef else '')
+
+
+@functools.lru_cache(maxsize=64)
+def _store_for_type(msgtype: str, digest: str, msgdef: str) -> Any:
+    store = typestore()
+    if not digest.startswith('RIHS01_') or not msgdef:
         return store
     try:
-        if store.hash_rihs01(conn.msgtype) == digest:
+        if store.hash_rihs01(msgtype) == digest:
             return store
     except Exception:  # type unknown to our store
         pass
-    return _foreign_store(conn.msgtype, msgdef.data)
+    return _foreign_store(msgtype, msgdef)
 
 
 @functools.lru_cache(maxsize=16)
@@ -157,6 +161,12 @@ class SkeletonFrame:
         """The right hand in common axes and its confidence: what the recognizers follow."""
         k = self.layout.index(self.layout.right_hand)
         return self.layout.to_common(self.positions[k]), int(self.confidence[k])
+
+
+def format_ns(ns: int) -> str:
+    """Nanoseconds as exact decimal seconds (floats would blur the last digits of epoch times)."""
+    sec, nsec = divmod(int(ns), 1_000_000_000)
+    return f'{sec}.{nsec:09d}'
 
 
 def _stamp_ns(stamp: Any) -> int:
@@ -241,8 +251,22 @@ def _open_reader(path: Path) -> Any:
         reader = DirectoryReader(path)
         reader.open()
     except Exception as exc:
-        raise BagError(f'{path}: cannot open bag: {_explain(exc)}') from None
+        text = _explain(exc)
+        if any(word in text for word in ('metadata', 'Storage plugin', 'YAML', 'missing', 'version', 'Compression')):
+            raise BagError(f'{path}: cannot open bag: {text}') from None
+        files = ', '.join(str(f) for f in _storage_files(path)) or str(path)
+        raise BagError(f'{files}: cannot read the storage file, truncated or corrupt? ({text})') from None
     return reader
+
+
+def _storage_files(path: Path) -> list[Path]:
+    try:
+        import yaml
+
+        info = yaml.safe_load((path / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+        return [path / Path(p).name for p in info['relative_file_paths']]
+    except Exception:
+        return []
 
 
 def _explain(exc: BaseException) -> str:
@@ -364,11 +388,14 @@ class SkeletonBagReader:
     def __iter__(self) -> Iterator[SkeletonFrame]:
         return self.frames()
 
-    def frames(self) -> Iterator[SkeletonFrame]:
-        """Every selected frame in bag time order."""
+    def frames(self, start_ns: int | None = None, stop_ns: int | None = None) -> Iterator[SkeletonFrame]:
+        """Every selected frame in bag time order; ``start_ns``/``stop_ns`` limit the bag time (stop exclusive).
+
+        With a time window, message indices count from the window's first message.
+        """
         counters: dict[str, int] = {}
         last_stamp: dict[tuple[str, int], int] = {}
-        it = self._reader.messages(connections=self.connections)
+        it = self._reader.messages(self.connections, start_ns, stop_ns)
         while True:
             try:
                 item = next(it)
@@ -400,8 +427,8 @@ class SkeletonBagReader:
                     key = (conn.topic, frame.body_id)
                     prev = last_stamp.get(key)
                     if prev is not None and frame.stamp_ns <= prev:
-                        raise BagError(f'{where}: stamp {frame.stamp_ns * 1e-9:.9f} s of body {frame.body_id} does '
-                                       f'not increase (previous {prev * 1e-9:.9f} s)')
+                        raise BagError(f'{where}: stamp {format_ns(frame.stamp_ns)} s of body {frame.body_id} does '
+                                       f'not increase (previous {format_ns(prev)} s)')
                     last_stamp[key] = frame.stamp_ns
                 yield frame
 
@@ -423,10 +450,11 @@ def _check_positions(pos: np.ndarray, layout: Layout, where: str) -> None:
 
 def _frame_from_skeleton(msg: Any, where: str, check: bool) -> SkeletonFrame:
     n = len(msg.positions)
-    if msg.layout:
-        if msg.layout not in LAYOUTS:
-            raise BagError(f'{where}: unknown layout {msg.layout!r}; known: {", ".join(LAYOUTS)}')
-        layout = get_layout(msg.layout)
+    name = getattr(msg, 'layout', '')  # absent in bags of older Skeleton definitions
+    if name:
+        if name not in LAYOUTS:
+            raise BagError(f'{where}: unknown layout {name!r}; known: {", ".join(LAYOUTS)}')
+        layout = get_layout(name)
         if n != layout.n_joints:
             raise BagError(f'{where}: {n} joints, layout {layout.name} has {layout.n_joints}')
     else:
@@ -437,7 +465,7 @@ def _frame_from_skeleton(msg: Any, where: str, check: bool) -> SkeletonFrame:
     conf = np.asarray(msg.confidence, dtype=np.uint8)
     if len(conf) != n:
         raise BagError(f'{where}: {len(conf)} confidence values for {n} joints')
-    if msg.joint_names and tuple(msg.joint_names) != layout.joints:
+    if getattr(msg, 'joint_names', None) and tuple(msg.joint_names) != layout.joints:
         names = list(msg.joint_names)
         k = next((i for i, (a, b) in enumerate(zip(names, layout.joints, strict=False)) if a != b), min(len(names), n))
         got = names[k] if k < len(names) else '(none)'

@@ -1,0 +1,199 @@
+"""Bag I/O: typestore from the .msg files, round trips, the Azure Kinect MarkerArray convention, atomic writes."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from movement_common.bags import (
+    MARKER_ARRAY_TYPE,
+    SKELETON_TYPE,
+    TRACKED,
+    BagError,
+    SkeletonBagReader,
+    SkeletonBagWriter,
+    SkeletonFrame,
+    bag_info,
+    interface_msg_dir,
+    read_frames,
+    typestore,
+)
+from movement_common.layouts import AZURE_KINECT, KINECT_V1, KINECT_V2
+from rosbags.rosbag2 import Reader, Writer
+from rosbags.rosbag2.enums import StoragePlugin
+from rosbags.typesys import Stores, get_typestore
+
+T0 = 1_700_000_000 * 10**9
+
+
+def _frames(layout=KINECT_V1, n=20, body_id=1, seed=0):
+    rng = np.random.default_rng(seed)
+    out = []
+    for k in range(n):
+        pos = (rng.normal(0, 0.3, (layout.n_joints, 3)) + np.array([0, 0, 2.0])).astype(np.float32).astype(float)
+        conf = rng.integers(0, 3, layout.n_joints).astype(np.uint8)
+        out.append(SkeletonFrame(T0 + k * 33_333_333, body_id, layout, pos, conf, frame_id=layout.frame_id))
+    return out
+
+
+def test_typestore_hashes_equal_the_rosidl_generated_ones():
+    store = typestore()
+    for name in ('Skeleton', 'Recognition', 'ClassHypothesis'):
+        assert (interface_msg_dir() / f'{name}.msg').is_file()
+        installed = Path(sys.prefix) / 'share' / 'movement_interfaces' / 'msg' / f'{name}.json'
+        if not installed.is_file():
+            pytest.skip('movement_interfaces is not installed (run the README set-up)')
+        hashes = json.loads(installed.read_text())['type_hashes']
+        want = next(h['hash_string'] for h in hashes if h['type_name'] == f'movement_interfaces/msg/{name}')
+        assert store.hash_rihs01(f'movement_interfaces/msg/{name}') == want
+
+
+@pytest.mark.parametrize('storage', ['mcap', 'sqlite3'])
+@pytest.mark.parametrize('layout', [KINECT_V1, KINECT_V2, AZURE_KINECT], ids=lambda lay: lay.name)
+def test_round_trip_through_plain_rosbags(tmp_path, storage, layout):
+    frames = _frames(layout)
+    with SkeletonBagWriter(tmp_path / 'bag', storage=storage, custom_data={'k': 'v'}) as w:
+        for f in frames:
+            w.write(f)
+    # Read back with rosbags alone: the decoded messages are what was written.
+    store = get_typestore(Stores.ROS2_JAZZY)
+    from rosbags.typesys import get_types_from_msg
+
+    for name in ('ClassHypothesis', 'Skeleton', 'Recognition'):
+        store.register(get_types_from_msg((interface_msg_dir() / f'{name}.msg').read_text(),
+                                          f'movement_interfaces/msg/{name}'))
+    with Reader(tmp_path / 'bag') as r:
+        msgs = [(t, store.deserialize_cdr(raw, c.msgtype)) for c, t, raw in r.messages()]
+        assert r.connections[0].msgtype == SKELETON_TYPE
+    assert len(msgs) == len(frames)
+    for (t, msg), f in zip(msgs, frames, strict=True):
+        assert t == f.stamp_ns == msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
+        assert msg.layout == layout.name and tuple(msg.joint_names) == layout.joints and msg.body_id == 1
+        assert np.array_equal([(p.x, p.y, p.z) for p in msg.positions], f.positions)
+        assert np.array_equal(msg.confidence, f.confidence) and msg.header.frame_id == layout.frame_id
+    # ... and through the project's reader.
+    back = read_frames(tmp_path / 'bag')
+    assert [b.index for b in back] == list(range(len(frames)))
+    assert all(np.array_equal(a.positions, b.positions) for a, b in zip(frames, back, strict=True))
+    info = bag_info(tmp_path / 'bag')
+    assert info.storage == storage and info.custom_data == {'k': 'v'} and info.topics[0].count == len(frames)
+    assert info.topics[0].rate_hz == pytest.approx(30.0, rel=1e-6)
+
+
+def _marker_array(store, bodies, stamp_ns, frame_id='depth_camera_link', deleteall=False):
+    """A MarkerArray as the Azure Kinect ROS driver publishes it (written here from the driver's convention)."""
+    T = store.types
+    sec, nsec = divmod(stamp_ns, 10**9)
+    header = T['std_msgs/msg/Header'](stamp=T['builtin_interfaces/msg/Time'](sec=sec, nanosec=nsec),
+                                      frame_id=frame_id)
+
+    def marker(mid, pos, action=0):
+        return T['visualization_msgs/msg/Marker'](
+            header=header, ns='', id=mid, type=2, action=action,
+            pose=T['geometry_msgs/msg/Pose'](position=T['geometry_msgs/msg/Point'](x=pos[0], y=pos[1], z=pos[2]),
+                                             orientation=T['geometry_msgs/msg/Quaternion'](x=0, y=0, z=0, w=1)),
+            scale=T['geometry_msgs/msg/Vector3'](x=0.05, y=0.05, z=0.05),
+            color=T['std_msgs/msg/ColorRGBA'](r=0.0, g=0.5, b=1.0, a=1.0),
+            lifetime=T['builtin_interfaces/msg/Duration'](sec=0, nanosec=250_000_000), frame_locked=False,
+            points=[], colors=[], texture_resource='',
+            texture=T['sensor_msgs/msg/CompressedImage'](header=header, format='', data=np.zeros(0, np.uint8)),
+            uv_coordinates=[], text='', mesh_resource='',
+            mesh_file=T['visualization_msgs/msg/MeshFile'](filename='', data=np.zeros(0, np.uint8)),
+            mesh_use_embedded_materials=False)
+
+    markers = [marker(0, (0.0, 0.0, 0.0), action=3)] if deleteall else []
+    for body_id, positions in bodies:
+        markers += [marker(body_id * 100 + j, p) for j, p in enumerate(positions)]
+    return T[MARKER_ARRAY_TYPE](markers=markers)
+
+
+def write_marker_bag(path, messages, topic='/body_tracking_data'):
+    store = get_typestore(Stores.ROS2_JAZZY)
+    with Writer(path, version=9, storage_plugin=StoragePlugin.MCAP) as w:
+        c = w.add_connection(topic, MARKER_ARRAY_TYPE, typestore=store)
+        for stamp_ns, bodies in messages:
+            w.write(c, stamp_ns, bytes(store.serialize_cdr(_marker_array(store, bodies, stamp_ns, deleteall=True),
+                                                           MARKER_ARRAY_TYPE)))
+
+
+def test_azure_kinect_marker_array_bag_is_read_directly(tmp_path):
+    rng = np.random.default_rng(1)
+    body = rng.normal(0, 0.2, (32, 3)) + np.array([0, 0, 2.0])
+    # The person's right hand, raised and to the person's right: in the driver's depth-camera frame that is
+    # to the camera's left (x < 0) and up (y < 0).
+    body[AZURE_KINECT.index('HAND_RIGHT')] = (-0.35, -0.25, 1.7)
+    messages = [(T0 + k * 33_333_333, [(1, body + 0.001 * k), (2, body + 0.5)]) for k in range(5)]
+    write_marker_bag(tmp_path / 'azure', messages)
+    with SkeletonBagReader(tmp_path / 'azure') as reader:
+        assert reader.topics == ['/body_tracking_data']
+        frames = list(reader)
+    assert [(f.index, f.body_id) for f in frames] == [(k, b) for k in range(5) for b in (1, 2)]
+    f = frames[2]
+    assert f.layout is AZURE_KINECT and f.frame_id == 'depth_camera_link' and f.msgtype == MARKER_ARRAY_TYPE
+    assert f.stamp_ns == T0 + 33_333_333 and np.all(f.confidence == TRACKED)
+    assert np.allclose(f.positions, body + 0.001)
+    hand, conf = f.right_hand()
+    assert np.allclose(hand, (0.35, 0.25, 1.7), atol=0.002) and conf == TRACKED  # person's right, up
+    assert f.raw is not None and f.connection.topic == '/body_tracking_data'
+    with SkeletonBagReader(tmp_path / 'azure', body_ids=[2]) as reader:
+        assert {g.body_id for g in reader} == {2}
+    with SkeletonBagReader(tmp_path / 'azure') as reader:
+        window = list(reader.frames(start_ns=T0 + 2 * 33_333_333, stop_ns=T0 + 4 * 33_333_333))
+    assert [g.stamp_ns for g in window[::2]] == [T0 + 2 * 33_333_333, T0 + 3 * 33_333_333]
+
+
+def test_azure_marker_errors_name_the_message(tmp_path):
+    body = np.zeros((32, 3)) + np.array([0, 0, 2.0])
+    write_marker_bag(tmp_path / 'partial', [(T0, [(1, body)]), (T0 + 10**7, [(1, body[:31])])])
+    with pytest.raises(BagError, match=r'partial: message 1 on /body_tracking_data: body 1 has 31 joint markers; '
+                                       r'no layout has 31'):
+        read_frames(tmp_path / 'partial')
+
+
+def test_skeleton_topic_selection(tmp_path):
+    with SkeletonBagWriter(tmp_path / 'b', topic='/kinect/skeleton') as w:
+        for f in _frames():
+            w.write(f)
+    with pytest.raises(BagError, match=r"b: no topic '/other'; topics: /kinect/skeleton \[movement_interfaces"):
+        SkeletonBagReader(tmp_path / 'b', topics=['/other'])
+    assert len(read_frames(tmp_path / 'b', topics=['/kinect/skeleton'])) == 20
+
+
+def test_failed_write_leaves_nothing(tmp_path):
+    out = tmp_path / 'bag'
+    with pytest.raises(RuntimeError), SkeletonBagWriter(out) as w:
+        w.write(_frames()[0])
+        raise RuntimeError('boom')
+    assert list(tmp_path.iterdir()) == []
+    with SkeletonBagWriter(out) as w:
+        w.write(_frames()[0])
+    with pytest.raises(BagError, match=r'bag: exists already \(use --force'):
+        SkeletonBagWriter(out)
+    with SkeletonBagWriter(out, overwrite=True) as w:  # replacing keeps the old bag until the new one is done
+        for f in _frames():
+            w.write(f)
+    assert len(read_frames(out)) == 20 and sorted(p.name for p in tmp_path.iterdir()) == ['bag']
+
+
+def test_bag_with_a_foreign_skeleton_definition_uses_the_bags_own(tmp_path):
+    """A bag written with an older Skeleton definition (no layout field) still decodes, by its own msgdef."""
+    from rosbags.typesys import get_types_from_msg
+
+    store = get_typestore(Stores.ROS2_JAZZY)
+    old = ('std_msgs/Header header\nuint32 body_id\nstring[] joint_names\ngeometry_msgs/Point[] positions\n'
+           'uint8[] confidence\n')
+    store.register(get_types_from_msg(old, SKELETON_TYPE))
+    T = store.types
+    with Writer(tmp_path / 'old', version=9, storage_plugin=StoragePlugin.MCAP) as w:
+        c = w.add_connection('/skeleton', SKELETON_TYPE, typestore=store)
+        msg = T[SKELETON_TYPE](
+            header=T['std_msgs/msg/Header'](stamp=T['builtin_interfaces/msg/Time'](sec=5, nanosec=0), frame_id='k'),
+            body_id=3, joint_names=list(KINECT_V2.joints),
+            positions=[T['geometry_msgs/msg/Point'](x=0.0, y=0.0, z=2.0)] * 25, confidence=np.full(25, 2, np.uint8))
+        w.write(c, 5 * 10**9, bytes(store.serialize_cdr(msg, SKELETON_TYPE)))
+    assert store.hash_rihs01(SKELETON_TYPE) != typestore().hash_rihs01(SKELETON_TYPE)
+    (frame,) = read_frames(tmp_path / 'old')
+    assert frame.layout is KINECT_V2 and frame.body_id == 3 and frame.stamp_ns == 5 * 10**9

@@ -172,7 +172,7 @@ class DmpRecognizer(Recognizer):
         self._template_class = np.asarray(owners, dtype=int)[order]
         self._prepare()
         self._temperature = self._calibrate(trajectories, labels_arr, np.asarray(groups)[order])
-        return {'templates': int(len(self._templates)), 'features': int(self._templates.shape[1]),
+        return {'templates': len(self._templates), 'features': int(self._templates.shape[1]),
                 'temperature': self._temperature,
                 'max_abs_weight': float(np.max(np.abs(self._templates))) if self._templates.size else 0.0}
 

@@ -43,7 +43,7 @@ def gaps_warp(n: int, rng: np.random.Generator, max_gaps: int = 3, max_fraction:
     """
     keep = np.ones(n, dtype=bool)
     for _ in range(int(rng.integers(1, max_gaps + 1))):
-        length = int(round(rng.uniform(0.01, max_fraction) * n))
+        length = round(rng.uniform(0.01, max_fraction) * n)
         start = int(rng.integers(0, max(1, n - length)))
         keep[start:start + length] = False
     kept = np.flatnonzero(keep) / (n - 1)

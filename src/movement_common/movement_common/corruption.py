@@ -73,7 +73,7 @@ def broken_pen(
     Returns the corrupted positions and the boolean mask of deleted points.
     """
     n = x.shape[0]
-    run = max(1, int(round(fraction * n)))
+    run = max(1, round(fraction * n))
     if portions * run >= n:
         raise ValueError(f'cannot delete {portions} x {run} points from {n}')
     # Place the runs in the n - portions*run free slots: sorted offsets with gaps keep them disjoint.

@@ -85,7 +85,7 @@ class Evaluation:
             'ms_per_letter': 1000.0 * self.seconds_per_letter,
             'labels': labels,
             'confusion': conf.tolist(),
-            'confusion_columns': labels + [UNKNOWN],
+            'confusion_columns': [*labels, UNKNOWN],
             'per_class': per_class_metrics(conf, labels),
             **self.extra,
         }

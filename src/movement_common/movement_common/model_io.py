@@ -72,6 +72,8 @@ def load_model(path: str | os.PathLike, kind: str | None = None) -> ModelFile:
         raise ModelFileError(f'{path}: model file not found')
     if not path.is_file():
         raise ModelFileError(f'{path}: not a file')
+    if not zipfile.is_zipfile(path):
+        raise ModelFileError(f'{path}: truncated or not a model file (not a complete .npz archive)')
     try:
         with np.load(path, allow_pickle=False) as archive:
             if _META not in archive.files:

@@ -1,0 +1,78 @@
+import numpy as np
+import pytest
+
+from dmp_recognizer.recognizer import DmpRecognizer, minmax_scale
+from movement_common.corruption import parse_condition
+from movement_common.datasets import load_lasa
+from movement_common.metrics import evaluate
+from movement_common.model_io import ModelFileError, save_model
+
+SHAPES = ['GShape', 'Sine', 'Zshape', 'WShape', 'Angle', 'Spoon']
+
+
+@pytest.fixture(scope='module')
+def data():
+    samples = load_lasa(shapes=SHAPES)
+    return [s for s in samples if s.meta['demo'] <= 3], [s for s in samples if s.meta['demo'] > 3]
+
+
+@pytest.mark.parametrize('config', ['thesis', 'default'])
+def test_scores_are_a_distribution(data, config):
+    train, test = data
+    rec = DmpRecognizer(config).fit_samples(train)
+    for s in test[:6]:
+        r = rec.recognize(s.t, s.x)
+        assert r.scores.shape == (len(SHAPES),)
+        assert abs(r.scores.sum() - 1.0) < 1e-9 and np.all(r.scores >= 0) and np.all(r.scores <= 1)
+        assert r.confidence == r.scores.max()
+
+
+def test_default_recognizes_held_out_demos_even_with_noise(data):
+    train, test = data
+    rec = DmpRecognizer('default').fit_samples(train)
+    assert evaluate(rec, test, parse_condition('original')).accuracy >= 0.95
+    assert evaluate(rec, test, parse_condition('snr:5'), seed=1).accuracy >= 0.9
+
+
+def test_save_load_round_trip_gives_identical_scores(tmp_path, data):
+    train, test = data
+    rec = DmpRecognizer('default').fit_samples(train)
+    rec.save(tmp_path / 'dmp.npz')
+    loaded = DmpRecognizer.load(tmp_path / 'dmp.npz')
+    for s in test[:4]:
+        np.testing.assert_array_equal(rec.recognize(s.t, s.x).scores, loaded.recognize(s.t, s.x).scores)
+    model = loaded.to_model_file()
+    model.arrays['template_class'] = model.arrays['template_class'][:3]
+    save_model(tmp_path / 'broken.npz', model)
+    with pytest.raises(ModelFileError, match='inconsistent dmp model'):
+        DmpRecognizer.load(tmp_path / 'broken.npz')
+
+
+def test_reject_below_answers_unknown(data):
+    train, _ = data
+    rec = DmpRecognizer('default', reject_below=0.999999).fit_samples(train)
+    t = np.linspace(0, 1, 50)
+    scribble = np.column_stack([np.sin(40 * t), np.cos(33 * t)])
+    r = rec.recognize(t, scribble)
+    assert r.label == 'unknown' and r.best_label in SHAPES
+
+
+def test_thesis_configuration_is_section_4_3_1():
+    c = DmpRecognizer('thesis').config
+    assert (c['K'], c['D'], c['n_basis'], c['width'], c['spacing']) == (53000.0, 401.0, 27, 3.5, 'phase')
+    assert (c['fit'], c['weight_scaling'], c['distance'], c['template']) == ('lwr', 'minmax', 'l1', 'mean_trajectory')
+    assert DmpRecognizer('thesis').n_learned_parameters() == 54  # thesis table 1: 27 Gaussians x 2
+
+
+def test_minmax_scale_handles_flat_and_huge_weights():
+    w = np.array([[1e14, 3.0], [-1e14, 3.0], [0.0, 3.0]])
+    s = minmax_scale(w)
+    np.testing.assert_allclose(s[:, 0], [1.0, 0.0, 0.5])
+    assert np.all(s[:, 1] == 0.0)
+
+
+def test_unknown_options_are_refused():
+    with pytest.raises(ValueError, match='unknown dmp option'):
+        DmpRecognizer('default', gaussians=3)
+    with pytest.raises(ValueError, match='unknown dmp configuration'):
+        DmpRecognizer('best')

@@ -1,0 +1,37 @@
+import numpy as np
+import pytest
+
+from movement_common.trajectory import TrajectoryError, normalize_positions, preprocess
+
+
+def test_preprocess_resamples_scales_and_translates():
+    t = np.cumsum(np.r_[0.0, np.random.default_rng(0).uniform(0.01, 0.05, 299)])  # non-uniform times
+    x = np.column_stack([3.0 + 2.0 * np.cos(t), -1.0 + 0.5 * np.sin(2 * t)])
+    tp, xp = preprocess(t, x)
+    assert xp.shape == (150, 2)
+    np.testing.assert_allclose(tp, np.linspace(0, 10, 150))
+    np.testing.assert_allclose(xp[0], 0.0, atol=1e-12)
+    np.testing.assert_allclose(np.ptp(xp, axis=0), 1.0)
+    # equal-time resampling: the midpoint in time is the interpolated value at the mid time
+    mid = 0.5 * (t[0] + t[-1])
+    expected = (np.interp(mid, t, x[:, 0]) - x[0, 0]) / np.ptp(np.interp(np.linspace(t[0], t[-1], 150), t, x[:, 0]))
+    assert abs(np.interp(5.0, tp, xp[:, 0]) - expected) < 2e-3
+
+
+def test_flat_dimension_stays_flat():
+    x = np.column_stack([np.linspace(0, 1, 50), np.full(50, 7.0), 7.0 + 1e-12 * np.arange(50)])
+    xp = normalize_positions(x)
+    np.testing.assert_allclose(np.ptp(xp[:, 0]), 1.0)
+    assert np.all(xp[:, 1] == 0.0)
+    assert np.max(np.abs(xp[:, 2])) < 1e-9  # rounding-noise range is not blown up to 1
+
+
+@pytest.mark.parametrize('t, x, message', [
+    ([0.0], [[1.0, 2.0]], 'at least 2'),
+    ([0.0, 0.0, 1.0], [[0, 0], [1, 1], [2, 2]], 'strictly increasing'),
+    ([0.0, 1.0, 2.0], [[0, 0], [np.nan, 1], [2, 2]], 'non-finite'),
+    ([0.0, 1.0], [[0, 0], [1, 1], [2, 2]], 'do not match'),
+])
+def test_bad_trajectories_are_refused(t, x, message):
+    with pytest.raises(TrajectoryError, match=message):
+        preprocess(np.array(t), np.array(x, dtype=float))

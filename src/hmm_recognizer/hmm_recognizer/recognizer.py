@@ -1,0 +1,490 @@
+"""Gaussian-HMM movement recognizer: one HMM per class, the class whose model explains the query best wins.
+
+``thesis`` reproduces the thesis (4.2.1-4.3): 5 states, full-covariance
+Gaussians on the 2-D positions, random ergodic initialisation, EM with a light
+covariance prior (pmtk3 does MAP estimation), forward log-likelihood.
+
+``default`` is this project's best HMM (chosen by cross-validation on random
+3/4 splits with seeds >= 100, never on the canonical test demos):
+
+* left-right (Bakis, skips of one state) topology initialised by cutting every
+  sequence into equal parts: a letter is drawn in order, so states follow the
+  stroke and EM cannot swap them (the ergodic thesis model re-uses states
+  for different parts of a stroke and confuses shapes made of the same places);
+* observations = Gaussian-smoothed positions + smoothed velocities: the
+  velocity separates strokes through the same places in other directions;
+* noise compensation: the white-noise variance of the query is estimated from
+  its second differences and added, through the filters' known gains, to every
+  emission covariance (model-based compensation as in noisy speech
+  recognition), so noisy letters are no longer penalised by over-confident
+  clean-data densities;
+* a small uniform-like background mixture in every emission (outlier frames
+  of a broken pen cost a bounded amount, not the whole likelihood);
+* eigenvalue floor on every covariance; retries with another seed when EM fails.
+
+Measured figures for each choice are in the package report; scores are a
+softmax of per-frame log-likelihoods divided by a temperature calibrated on the
+training data. Scoring runs one vectorised forward pass over all classes.
+"""
+
+from __future__ import annotations
+
+import logging
+import warnings
+from typing import ClassVar
+
+import numpy as np
+from hmmlearn.hmm import GaussianHMM
+
+from movement_common.corruption import add_white_noise, broken_pen
+from movement_common.recognizer import Recognizer, softmax
+
+from . import features
+
+try:  # hmmlearn's compiled forward pass (private, so optional: NumPy does the same more slowly)
+    from hmmlearn import _hmmc
+except ImportError:  # pragma: no cover
+    _hmmc = None
+
+log = logging.getLogger(__name__)
+
+_CONFIGS: dict[str, dict] = {
+    'thesis': {
+        'n_states': 5, 'topology': 'ergodic', 'covariance_type': 'full',
+        'smooth': 0.0, 'velocity_scale': 0.0, 'covar_floor': 1e-4, 'covars_prior': 1e-2,
+        'n_iter': 100, 'tol': 1e-3, 'n_restarts': 1, 'max_attempts': 5, 'seed': 0,
+        'noise_compensation': False, 'outlier_prob': 0.0, 'end_states': 0,
+        'augment_copies': 0, 'augment_snr_db': [10.0, 40.0], 'temperature': None, 'em_implementation': 'scaling',
+        'forward': 'log',
+    },
+    'default': {
+        'n_states': 16, 'topology': 'left-right', 'covariance_type': 'full',
+        'smooth': 3.0, 'velocity_scale': 0.2, 'covar_floor': 1e-4, 'covars_prior': 1e-2,
+        'n_iter': 20, 'tol': 1e-2, 'n_restarts': 1, 'max_attempts': 3, 'seed': 0,
+        'noise_compensation': True, 'outlier_prob': 1e-3, 'end_states': 0,
+        'augment_copies': 0, 'augment_snr_db': [10.0, 40.0], 'temperature': None, 'em_implementation': 'scaling',
+        'forward': 'scaled',
+    },
+}
+
+#: Query coordinates are clipped to this magnitude (preprocessed letters span 1), so any finite input scores finitely.
+_CLIP = 1e3
+#: A scaled forward pass whose per-frame normaliser leaves [1/this, this] is recomputed in the log domain.
+_SCALE_LIMIT = 1e100
+_LOG_ZERO = -1e30
+_LOG_2PI = float(np.log(2.0 * np.pi))
+
+
+class HmmRecognizer(Recognizer):
+    """One Gaussian HMM per class; arrays are stacked over classes (all classes share the state count)."""
+
+    kind: ClassVar[str] = 'hmm'
+    config_names: ClassVar[tuple[str, ...]] = ('thesis', 'default')
+
+    @classmethod
+    def make_config(cls, name: str, **overrides) -> dict:
+        if name not in _CONFIGS:
+            raise ValueError(f'unknown hmm configuration {name!r}; use one of {", ".join(_CONFIGS)}')
+        unknown = set(overrides) - set(_CONFIGS[name])
+        if unknown:
+            raise ValueError(f'unknown hmm option(s): {", ".join(sorted(unknown))}')
+        config = {**_CONFIGS[name], **overrides}
+        if config['topology'] not in ('ergodic', 'left-right'):
+            raise ValueError(f'topology must be ergodic or left-right, not {config["topology"]!r}')
+        if config['covariance_type'] not in ('full', 'diag'):
+            raise ValueError('covariance_type must be full or diag')
+        if int(config['n_states']) < 1:
+            raise ValueError('n_states must be at least 1')
+        return config
+
+    # -- features ---------------------------------------------------------------------------
+    def _features(self, x: np.ndarray) -> np.ndarray:
+        return features.extract(x, float(self.config['smooth']), float(self.config['velocity_scale']))
+
+    @property
+    def n_features(self) -> int:
+        d = int(self.n_dims or 2)
+        return d * (2 if float(self.config['velocity_scale']) > 0 else 1)
+
+    # -- training ---------------------------------------------------------------------------
+    def _fit(self, trajectories: list[np.ndarray], labels: list[str]) -> dict:
+        cfg = self.config
+        rng = np.random.default_rng(int(cfg['seed']))
+        k = int(cfg['n_states'])
+        dim = self.n_features
+        c = len(self.class_names)
+        self._startprob = np.zeros((c, k))
+        self._transmat = np.zeros((c, k, k))
+        self._means = np.zeros((c, k, dim))
+        self._covars = np.zeros((c, k, dim, dim))
+        report = {'retries': 0, 'regularised_covariances': 0, 'unvisited_states': 0, 'not_converged': [],
+                  'fallback_classes': [], 'short_sequences': 0, 'augmented_sequences': 0}
+        train_feats = []
+        for ci, name in enumerate(self.class_names):
+            raw = [x for x, label in zip(trajectories, labels, strict=True) if label == name]
+            seqs = raw + self._augment(raw, rng)
+            report['augmented_sequences'] += len(seqs) - len(raw)
+            feats = [self._features(x) for x in seqs]
+            train_feats += [(ci, self._features(x)) for x in raw]
+            report['short_sequences'] += sum(len(f) < k for f in feats)
+            params, info = self._fit_class(feats, rng)
+            self._startprob[ci], self._transmat[ci], self._means[ci], self._covars[ci] = params
+            report['retries'] += info['retries']
+            report['regularised_covariances'] += info['regularised']
+            report['unvisited_states'] += info['unvisited']
+            if not info['converged']:
+                report['not_converged'].append(name)
+            if info['fallback']:
+                report['fallback_classes'].append(name)
+        self._fit_background([f for _, f in train_feats])
+        self._noise_baseline = self._baseline_noise(trajectories)
+        self._temperature = self._calibrate_temperature(train_feats, trajectories, labels)
+        report['temperature'] = float(self._temperature)
+        for key, what in (('retries', 'EM restarts after a failed fit'),
+                          ('regularised_covariances', 'covariances raised to the floor'),
+                          ('unvisited_states', 'states left unvisited')):
+            if report[key]:
+                log.info('hmm training: %d %s', report[key], what)
+        if report['fallback_classes']:
+            warnings.warn(f'hmm: EM failed for {report["fallback_classes"]}; used the initial segment model',
+                          RuntimeWarning, stacklevel=3)
+        return report
+
+    def _augment(self, seqs: list[np.ndarray], rng: np.random.Generator) -> list[np.ndarray]:
+        """Multi-condition training copies: broken pen and/or white noise at a random SNR."""
+        copies = int(self.config['augment_copies'])
+        lo, hi = (float(v) for v in self.config['augment_snr_db'])
+        out = []
+        for x in seqs:
+            for j in range(copies):
+                y = x
+                if j % 2 == 1 and len(y) >= 60:
+                    y = broken_pen(y, rng)[0]
+                out.append(add_white_noise(y, rng.uniform(lo, hi), rng))
+        return out
+
+    def _fit_class(self, feats: list[np.ndarray], rng: np.random.Generator) -> tuple[tuple, dict]:
+        """EM for one class, retried with fresh seeds; falls back to the initial model if every try fails."""
+        cfg = self.config
+        x_all = np.concatenate(feats)
+        lengths = [len(f) for f in feats]
+        info = {'retries': 0, 'regularised': 0, 'unvisited': 0, 'converged': False, 'fallback': False}
+        good: list[tuple[float, tuple, bool]] = []
+        usable: list[tuple[float, tuple, bool]] = []
+        for attempt in range(max(int(cfg['max_attempts']), int(cfg['n_restarts']))):
+            model = self._make_model(int(rng.integers(2 ** 31 - 1)), self._initial_params(feats, rng))
+            try:
+                with warnings.catch_warnings():
+                    warnings.simplefilter('ignore')
+                    model.fit(x_all, lengths)
+                    ll = float(model.score(x_all, lengths))
+                params = self._params_of(model)
+                ok = np.isfinite(ll) and all(np.all(np.isfinite(p)) for p in params)
+                unvisited = self._unvisited(model, x_all, lengths) if ok else 0
+            except (ValueError, np.linalg.LinAlgError, FloatingPointError) as exc:
+                log.debug('hmm EM attempt %d failed: %s', attempt, exc)
+                ok, unvisited = False, 0
+            if ok:
+                (usable if unvisited else good).append((ll, params, bool(model.monitor_.converged)))
+            if not ok or unvisited:
+                info['retries'] += 1
+                info['unvisited'] += unvisited
+            if len(good) >= int(cfg['n_restarts']):
+                break
+        candidates = good or usable
+        if candidates:
+            _, best, info['converged'] = max(candidates, key=lambda item: item[0])
+        else:
+            info['fallback'] = True
+            best = self._initial_params(feats, rng)
+        start, trans, means, covars = best
+        covars, n_reg = _floor_covariances(covars, float(cfg['covar_floor']))
+        info['regularised'] = n_reg
+        return (start, trans, means, covars), info
+
+    def _make_model(self, seed: int, init: tuple) -> _FastGaussianHMM:
+        cfg = self.config
+        ctype = cfg['covariance_type']
+        model = _FastGaussianHMM(
+            n_components=int(cfg['n_states']), covariance_type=ctype, min_covar=float(cfg['covar_floor']),
+            covars_prior=float(cfg['covars_prior']), n_iter=int(cfg['n_iter']), tol=float(cfg['tol']),
+            random_state=seed, init_params='',
+            params='stmc' if cfg['topology'] == 'ergodic' else 'tmc', implementation=str(cfg['em_implementation']))
+        start, trans, means, covars = init
+        model.startprob_, model.transmat_, model.means_ = start, trans, means
+        model.covars_ = covars if ctype == 'full' else np.diagonal(covars, axis1=1, axis2=2).copy()
+        return model
+
+    def _initial_params(self, feats: list[np.ndarray], rng: np.random.Generator) -> tuple:
+        cfg = self.config
+        k = int(cfg['n_states'])
+        x_all = np.concatenate(feats)
+        dim = x_all.shape[1]
+        floor = float(cfg['covar_floor'])
+        global_cov = np.atleast_2d(np.cov(x_all.T)) if len(x_all) > 1 else np.zeros((dim, dim))
+        global_cov = global_cov + floor * np.eye(dim)
+        if cfg['topology'] == 'ergodic':
+            # Thesis: random start vector and transition rows (summing to 1), random emissions.
+            start = rng.dirichlet(np.ones(k))
+            trans = rng.dirichlet(np.ones(k), size=k)
+            means = x_all[rng.choice(len(x_all), size=k, replace=len(x_all) < k)]
+            covars = np.repeat(global_cov[None], k, axis=0)
+            return start, trans, means.copy(), covars
+        # Left-right: equal segments of every sequence give the state means and covariances.
+        segments: list[list[np.ndarray]] = [[] for _ in range(k)]
+        for f in feats:
+            bounds = np.linspace(0, len(f), k + 1)
+            for s in range(k):
+                lo, hi = int(np.floor(bounds[s])), int(np.ceil(bounds[s + 1]))
+                lo = min(lo, len(f) - 1)
+                segments[s].append(f[lo:max(hi, lo + 1)])
+        means = np.zeros((k, dim))
+        covars = np.zeros((k, dim, dim))
+        for s in range(k):
+            seg = np.concatenate(segments[s])
+            means[s] = seg.mean(axis=0)
+            cov = np.atleast_2d(np.cov(seg.T)) if len(seg) > dim else 0.1 * global_cov
+            covars[s] = cov + floor * np.eye(dim) + 1e-2 * np.diag(np.diag(global_cov))
+        mean_len = float(np.mean([len(f) for f in feats]))
+        stay = float(np.clip(1.0 - k / max(mean_len, 1.0), 0.05, 0.98))
+        start = np.zeros(k)
+        start[0] = 1.0
+        trans = _left_right(k, stay)
+        return start, trans, means, covars
+
+    def _params_of(self, model: GaussianHMM) -> tuple:
+        covars = np.asarray(model.covars_, dtype=float)  # hmmlearn returns full matrices for every type
+        return (np.asarray(model.startprob_, float).copy(), np.asarray(model.transmat_, float).copy(),
+                np.asarray(model.means_, float).copy(), covars.copy())
+
+    @staticmethod
+    def _unvisited(model: GaussianHMM, x_all: np.ndarray, lengths: list[int]) -> int:
+        occupancy = model.predict_proba(x_all, lengths).sum(axis=0)
+        return int(np.sum(occupancy < 0.5))
+
+    def _fit_background(self, feats: list[np.ndarray]) -> None:
+        """A broad Gaussian over all training frames: the outlier component of every emission."""
+        x_all = np.concatenate(feats)
+        dim = x_all.shape[1]
+        cov = np.atleast_2d(np.cov(x_all.T)) if len(x_all) > 1 else np.eye(dim)
+        cov, _ = _floor_covariances(4.0 * cov[None], 1e-2)
+        self._bg_mean, self._bg_cov = x_all.mean(axis=0), cov[0]
+
+    @staticmethod
+    def _baseline_noise(trajectories: list[np.ndarray]) -> np.ndarray:
+        """Noise-variance estimate on clean training letters: only the excess over it is compensated."""
+        return np.median([features.estimate_noise_var(x) for x in trajectories], axis=0)
+
+    def _calibrate_temperature(self, train_feats, trajectories, labels) -> float:
+        """Median gap between the two best per-frame log-likelihoods on training letters (an e-fold ratio)."""
+        if self.config['temperature'] is not None:
+            return float(self.config['temperature'])
+        if len(self.class_names) < 2:
+            return 1.0
+        gaps = []
+        for x in trajectories[:: max(1, len(trajectories) // 60)]:
+            ll = self._frame_loglik(x)
+            top = np.sort(ll)[-2:]
+            gaps.append(top[1] - top[0])
+        t = float(np.median(gaps)) if gaps else 1.0
+        return t if np.isfinite(t) and t > 1e-6 else 1.0
+
+    # -- scoring ----------------------------------------------------------------------------
+    def _frame_loglik(self, x: np.ndarray) -> np.ndarray:
+        """Forward log-likelihood of the query under every class model, divided by its length."""
+        x = np.clip(np.asarray(x, dtype=float), -_CLIP, _CLIP)
+        f = self._features(x)
+        c, k, dim = self._means.shape
+        covs = self._covars
+        if self.config['noise_compensation']:
+            excess = np.maximum(features.estimate_noise_var(x) - self._noise_baseline, 0.0)
+            reps = dim // len(excess)
+            gains = self._noise_gains(len(x), len(excess))
+            covs = covs + np.diag(gains * np.tile(excess, reps))
+        log_b = _gaussian_logpdf(f, self._means.reshape(-1, dim), covs.reshape(-1, dim, dim))
+        log_b = np.ascontiguousarray(log_b.reshape(c, k, -1).transpose(0, 2, 1))  # (C, T, K)
+        eps = float(self.config['outlier_prob'])
+        bg = _gaussian_logpdf(f, self._bg_mean[None], self._bg_cov[None])[0] if eps > 0 else None
+        ends = int(self.config['end_states'])
+        if self.config['forward'] == 'log':
+            total = _forward_log(self._startprob, self._transmat, _with_background(log_b, bg, eps), ends)
+        else:
+            total = _forward_scaled(self._startprob, self._transmat, log_b, bg, eps, ends)
+        return np.nan_to_num(total / len(f), nan=-1e300, neginf=-1e300, posinf=1e300)
+
+    def _noise_gains(self, n: int, d: int) -> np.ndarray:
+        cache = self.__dict__.setdefault('_gain_cache', {})
+        if (n, d) not in cache:
+            cfg = self.config
+            cache[(n, d)] = features.noise_gains(n, d, float(cfg['smooth']), float(cfg['velocity_scale']))
+        return cache[(n, d)]
+
+    def class_scores(self, x: np.ndarray) -> np.ndarray:
+        return softmax(self._frame_loglik(x) / self._temperature)
+
+    def log_likelihoods(self, x: np.ndarray) -> np.ndarray:
+        """Total forward log-likelihood per class (the thesis decision statistic)."""
+        return self._frame_loglik(x) * len(x)
+
+    # -- model file -------------------------------------------------------------------------
+    def get_arrays(self) -> dict[str, np.ndarray]:
+        return {'startprob': self._startprob, 'transmat': self._transmat, 'means': self._means,
+                'covars': self._covars, 'bg_mean': self._bg_mean, 'bg_cov': self._bg_cov,
+                'noise_baseline': self._noise_baseline, 'temperature': np.array(self._temperature)}
+
+    def set_arrays(self, arrays: dict[str, np.ndarray]) -> None:
+        means = np.asarray(arrays['means'], dtype=float)
+        c, k, dim = means.shape
+        startprob = np.asarray(arrays['startprob'], dtype=float).reshape(c, k)
+        transmat = np.asarray(arrays['transmat'], dtype=float).reshape(c, k, k)
+        covars = np.asarray(arrays['covars'], dtype=float).reshape(c, k, dim, dim)
+        if c != len(self.class_names):
+            raise ValueError(f'{c} class models for {len(self.class_names)} class names')
+        self._startprob, self._transmat, self._means, self._covars = startprob, transmat, means, covars
+        self._bg_mean = np.asarray(arrays['bg_mean'], dtype=float).reshape(dim)
+        self._bg_cov = np.asarray(arrays['bg_cov'], dtype=float).reshape(dim, dim)
+        self._noise_baseline = np.asarray(arrays['noise_baseline'], dtype=float).reshape(-1)
+        self._temperature = float(np.asarray(arrays['temperature']))
+
+    def n_learned_parameters(self) -> int:
+        """Thesis equation 18: N^2 + d^2 N + d N, with d the observation dimension."""
+        n, d = int(self.config['n_states']), self.n_features
+        return n * n + d * d * n + d * n
+
+
+class _FastGaussianHMM(GaussianHMM):
+    """hmmlearn's Gaussian HMM with vectorised emission densities and a covariance eigenvalue floor in every M-step.
+
+    The floor keeps EM alive on degenerate data (a constant trajectory, a state
+    that sees a single frame) instead of failing on a singular matrix.
+    """
+
+    def _do_mstep(self, stats: dict) -> None:
+        super()._do_mstep(stats)
+        if 'c' in self.params:
+            floored, _ = _floor_covariances(np.asarray(self.covars_, dtype=float), float(self.min_covar))
+            if self.covariance_type == 'full':
+                self.covars_ = floored
+            else:
+                self.covars_ = np.diagonal(floored, axis1=1, axis2=2).copy()
+
+    def _compute_log_likelihood(self, X: np.ndarray) -> np.ndarray:
+        return _gaussian_logpdf(np.asarray(X, dtype=float), self.means_, self.covars_).T
+
+
+def _left_right(k: int, stay: float) -> np.ndarray:
+    """Bakis transitions: stay, go to the next state, or (rarely) skip one."""
+    trans = np.zeros((k, k))
+    for i in range(k):
+        trans[i, i] = stay
+        nxt = [j for j in (i + 1, i + 2) if j < k]
+        if not nxt:
+            trans[i, i] = 1.0
+            continue
+        weights = np.array([0.9, 0.1][:len(nxt)])
+        trans[i, nxt] = (1.0 - stay) * weights / weights.sum()
+    return trans
+
+
+def _floor_covariances(covars: np.ndarray, floor: float) -> tuple[np.ndarray, int]:
+    """Symmetrise and raise every eigenvalue to ``floor``; count the matrices that needed it."""
+    covars = 0.5 * (covars + np.swapaxes(covars, -1, -2))
+    covars = np.nan_to_num(covars, nan=0.0, posinf=1.0 / floor, neginf=0.0)
+    vals, vecs = np.linalg.eigh(covars)
+    low = vals < floor
+    n_reg = int(np.sum(np.any(low, axis=-1)))
+    vals = np.maximum(vals, floor)
+    fixed = np.einsum('...ij,...j,...kj->...ik', vecs, vals, vecs)
+    return 0.5 * (fixed + np.swapaxes(fixed, -1, -2)), n_reg
+
+
+def _gaussian_logpdf(f: np.ndarray, means: np.ndarray, covs: np.ndarray) -> np.ndarray:
+    """Log densities (m, T) of frames f (T, D) under m Gaussians (means (m, D), covs (m, D, D)).
+
+    Expanded as f'Pf - 2 mu'Pf + mu'P mu so that all m Gaussians take two matrix products.
+    """
+    chol = np.linalg.cholesky(covs)
+    eye = np.broadcast_to(np.eye(covs.shape[-1]), covs.shape)
+    chol_inv = np.linalg.solve(chol, eye)
+    prec = np.matmul(np.swapaxes(chol_inv, 1, 2), chol_inv)  # (m, D, D)
+    pm = np.einsum('mij,mj->mi', prec, means)
+    quad = prec.reshape(len(prec), -1) @ (f[:, :, None] * f[:, None, :]).reshape(len(f), -1).T
+    maha = np.maximum(quad - 2.0 * (pm @ f.T) + np.einsum('mi,mi->m', pm, means)[:, None], 0.0)
+    logdet = 2.0 * np.sum(np.log(np.diagonal(chol, axis1=1, axis2=2)), axis=1)
+    return -0.5 * ((f.shape[1] * _LOG_2PI + logdet)[:, None] + maha)
+
+
+def _forward_scaled(start: np.ndarray, trans: np.ndarray, log_b: np.ndarray, bg: np.ndarray | None, eps: float,
+                    end_states: int = 0) -> np.ndarray:
+    """Log-likelihood per model (start (C, K), trans (C, K, K), log emissions (C, T, K), background (T,)).
+
+    Emissions are scaled per class and frame by their largest value and the
+    scaled forward pass runs in hmmlearn's compiled code (NumPy if that private
+    module is missing or the sequence must end in the last states). Scaling is
+    exact only while no state's forward mass underflows relative to the best,
+    which the outlier background (bounded emission ratios) makes safe; models
+    whose normaliser still leaves [1/1e100, 1e100] are redone in the log domain.
+    """
+    shift = log_b.max(axis=2)
+    if bg is not None:
+        shift = np.maximum(shift, bg)
+    b = np.exp(log_b - shift[:, :, None])
+    if bg is not None:
+        b *= 1.0 - eps
+        b += eps * np.exp(bg - shift)[:, :, None]
+    out = np.empty(len(b))
+    redo = []
+    if end_states <= 0 and _hmmc is not None:
+        for c in range(len(b)):
+            try:
+                out[c], _, scaling = _hmmc.forward_scaling(start[c], trans[c], b[c])
+            except ValueError:  # underflow
+                redo.append(c)
+                continue
+            if np.max(scaling) > _SCALE_LIMIT:
+                redo.append(c)
+    else:
+        tiny = np.finfo(float).tiny
+        norms = np.empty((b.shape[1], len(b)))
+        alpha = (start * b[:, 0])[:, None, :]
+        for t in range(b.shape[1]):
+            if t:
+                alpha = np.matmul(alpha, trans)
+                alpha *= b[:, t, None, :]
+            norm = alpha.sum(axis=2)
+            norm += tiny
+            norms[t] = norm[:, 0]
+            alpha /= norm[:, :, None]
+        out = np.log(norms).sum(axis=0)
+        if end_states > 0:
+            out += np.log(alpha[:, 0, -end_states:].sum(axis=1) + tiny)
+        redo = np.flatnonzero(np.min(norms, axis=0) < 1.0 / _SCALE_LIMIT).tolist()
+    out += shift.sum(axis=1)
+    if redo:
+        out[redo] = _forward_log(start[redo], trans[redo], _with_background(log_b[redo], bg, eps), end_states)
+    return out
+
+
+def _with_background(log_b: np.ndarray, bg: np.ndarray | None, eps: float) -> np.ndarray:
+    """Log emissions of the mixture (1 - eps) state density + eps background density."""
+    if bg is None:
+        return log_b
+    return np.logaddexp(np.log1p(-eps) + log_b, np.log(eps) + bg[None, :, None])
+
+
+def _forward_log(start: np.ndarray, trans: np.ndarray, log_b: np.ndarray, end_states: int = 0) -> np.ndarray:
+    """Exact log-domain forward pass of C models at once (log emissions (C, T, K)).
+
+    Impossible starts and transitions get log-probability -1e30 instead of -inf,
+    so that no maximum is ever -inf and the recursion needs no special cases.
+    """
+    with np.errstate(divide='ignore'):
+        log_alpha = np.maximum(np.log(start), _LOG_ZERO) + log_b[:, 0]
+        log_trans = np.maximum(np.log(trans), _LOG_ZERO)
+    for t in range(1, log_b.shape[1]):
+        a = log_alpha[:, :, None] + log_trans
+        top = a.max(axis=1)
+        log_alpha = np.log(np.exp(a - top[:, None, :]).sum(axis=1)) + top + log_b[:, t]
+    tail = log_alpha[:, -end_states:] if end_states > 0 else log_alpha
+    top = tail.max(axis=1)
+    return np.log(np.exp(tail - top[:, None]).sum(axis=1)) + top

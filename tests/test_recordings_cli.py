@@ -8,14 +8,15 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from rosbags.rosbag2 import Reader, Writer
+from rosbags.rosbag2.enums import StoragePlugin
+from rosbags.typesys import Stores, get_typestore
+
 from movement_common.bags import SKELETON_TYPE, SkeletonBagReader, SkeletonBagWriter, SkeletonFrame, typestore
 from movement_common.datasets import load_lasa
 from movement_common.layouts import KINECT_V1, KINECT_V2
 from movement_common.tags import Tag, read_tags, write_tags
 from movrec.cli import main
-from rosbags.rosbag2 import Reader, Writer
-from rosbags.rosbag2.enums import StoragePlugin
-from rosbags.typesys import Stores, get_typestore
 
 ROOT = Path(__file__).resolve().parents[1]
 BAGS = ROOT / 'bags'
@@ -74,6 +75,15 @@ def test_make_bag_reads_back_with_rosbags(small_bag):
     for msg, f in zip(msgs, frames, strict=True):
         assert np.array_equal([(p.x, p.y, p.z) for p in msg.positions], f.positions)
         assert np.array_equal(msg.confidence, f.confidence) and msg.layout == 'kinect_v1'
+    # ... and they are exactly what the synthesiser made for that selection and seed.
+    from movement_common.datasets import load_data
+    from movement_common.synth import synthesize
+    from movrec.commands.recordings import select_samples
+
+    rec = synthesize(select_samples(load_data('lasa', 'test'), 2, 3), layout=KINECT_V1, seed=3)
+    assert [f.stamp_ns for f in rec.frames] == [m.header.stamp.sec * 10**9 + m.header.stamp.nanosec for m in msgs]
+    assert all(np.array_equal([(p.x, p.y, p.z) for p in m.positions], f.positions)
+               for m, f in zip(msgs, rec.frames, strict=True))
     text = (small_bag / 'README.md').read_text() + (small_bag / 'metadata.yaml').read_text()
     assert 'SYNTHESISED, not a real Kinect recording' in text and 'LASA' in text
     tags = read_tags(small_bag / 'tags.xml')

@@ -8,6 +8,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from rosbags.rosbag2 import Reader, Writer
+from rosbags.rosbag2.enums import StoragePlugin
+from rosbags.typesys import Stores, get_typestore
+
 from movement_common.bags import (
     MARKER_ARRAY_TYPE,
     SKELETON_TYPE,
@@ -22,9 +26,6 @@ from movement_common.bags import (
     typestore,
 )
 from movement_common.layouts import AZURE_KINECT, KINECT_V1, KINECT_V2
-from rosbags.rosbag2 import Reader, Writer
-from rosbags.rosbag2.enums import StoragePlugin
-from rosbags.typesys import Stores, get_typestore
 
 T0 = 1_700_000_000 * 10**9
 

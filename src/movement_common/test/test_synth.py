@@ -6,6 +6,7 @@ import dataclasses
 
 import numpy as np
 import pytest
+
 from movement_common.bags import INFERRED, NOT_TRACKED, TRACKED
 from movement_common.datasets import load_lasa
 from movement_common.layouts import KINECT_V1

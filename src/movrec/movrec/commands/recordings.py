@@ -28,6 +28,7 @@ from datetime import UTC, datetime
 from pathlib import Path
 
 import numpy as np
+
 from movement_common.bags import (
     DEFAULT_TOPIC,
     SKELETON_TYPE,

@@ -14,10 +14,12 @@ setup(
     zip_safe=True,
     maintainer='movrec maintainers',
     maintainer_email='maintainers@movrec.invalid',
-    description='Autotag-style motion detection on skeleton joints: segments movements and hands on the right-hand trajectory.',
+    description='Autotag-style motion detection on skeleton joints: segments movements, hands on the hand trajectory.',
     license='Apache-2.0',
     tests_require=['pytest'],
     entry_points={
-        'console_scripts': [],
+        'console_scripts': [
+            'motion_detector_node = motion_detector.node:main',
+        ],
     },
 )

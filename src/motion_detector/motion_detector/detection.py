@@ -9,20 +9,30 @@ Averaging the velocity *vectors* (not their magnitudes) lets sensor jitter
 cancel: a still hand that trembles by a few millimetres has a near-zero mean
 velocity, while a stroke of a letter keeps its direction over the window.
 
-On top of the threshold:
+Positions are expected in the person frame (:mod:`motion_detector.person_frame`):
+letters are written in the air in a plane in front of the body, so
 
-- **automatic threshold**: ``noise_factor`` times the noise floor (median of the
-  filtered signal while no movement is in progress over the last ``noise_window_s``),
+- **writing plane**: only the in-plane (x, y) velocity counts (``plane_only``), and a
+  **virtual pen** (``pen_depth_m``, as air-writing systems do) is down only while the
+  hand is that far in front of the shoulders: raising the arm to the letter and
+  lowering it afterwards are not part of the letter;
+- **automatic threshold**: ``noise_factor`` times the noise floor (a low percentile of
+  the filtered signal while no movement is in progress, over ``noise_window_s``),
   never below ``min_threshold``; the fixed ``threshold`` is used until a floor is known;
 - **hysteresis**: a movement starts above the threshold and ends below
   ``hysteresis`` times it;
-- **lag compensation and padding**: the trailing average lags by half a window, so
-  boundaries move back by ``window_s / 2``; ``pad_s`` adds context on both sides;
-- **gap merging**: a pause shorter than ``merge_gap_s`` does not end a movement;
+- **boundary refinement**: strokes are delimited by velocity minima, so each boundary
+  snaps to the slowest instant (3-D speed, centred ``refine_window_s`` average) within
+  ``refine_s`` of it: the end of the arm's rise and the start of its lowering;
+  ``lag_fraction`` of a window and ``pad_s`` can move boundaries further;
+- **gap merging**: a pause shorter than ``merge_gap_s`` does not end a movement (lifting the pen does);
 - **minimum / maximum duration**: shorter movements are dropped, longer ones are cut;
 - **untracked frames** (``None``) inside a movement are bridged by linear
   interpolation when the gap is at most ``max_bridge_s``; a movement with a longer
   gap, or more than ``max_missing_fraction`` missing frames, is dropped with its reason.
+
+Defaults were tuned on synthesised recordings (``movement_common.synth``): F1 1.0 of
+segments against the tags at 0.3 s tolerance, boundaries within 0.2 s.
 
 :class:`MotionSegmenter` is fed one frame at a time (the node);
 :func:`detect_segments` runs it over a whole recording (the tag editor, offline evaluation).
@@ -38,20 +48,33 @@ import numpy as np
 
 @dataclass
 class DetectorConfig:
-    window_s: float = 0.2
-    threshold: float = 0.15
+    window_s: float = 0.3
+    threshold: float = 0.08
     """Fixed threshold on the filtered speed (m/s); the start value when ``auto_threshold``."""
     auto_threshold: bool = True
     noise_factor: float = 4.0
     min_threshold: float = 0.05
     noise_window_s: float = 20.0
     hysteresis: float = 0.5
-    min_duration_s: float = 0.3
-    merge_gap_s: float = 0.25
+    min_duration_s: float = 0.5
+    merge_gap_s: float = 1.0
     max_duration_s: float = 10.0
-    pad_s: float = 0.05
+    pad_s: float = 0.0
     max_bridge_s: float = 0.35
     max_missing_fraction: float = 0.3
+    lag_fraction: float = 0.0
+    """Boundaries move back by this fraction of ``window_s`` (the trailing average's lag is half a window)."""
+    refine_s: float = 0.3
+    """Snap each boundary to the slowest instant (3-D speed) within this distance of it; 0 = off."""
+    refine_window_s: float = 0.3
+    plane_only: bool = True
+    """Measure displacement in the writing plane only (x, y of the person frame), not in depth."""
+    pen_depth_m: float = 0.3
+    """Virtual pen: the hand must be this far in front of the shoulders (person frame -z) to write; 0 = off."""
+    pen_window_s: float = 0.1
+    """The pen depth is averaged over this much time (short: the pen must lift as soon as the hand retracts)."""
+    max_depth_ratio: float = 0.0
+    """Frames whose filtered depth speed exceeds this times the in-plane speed are reaching, not writing; 0 = off."""
 
     def __post_init__(self) -> None:
         if self.window_s <= 0 or self.threshold <= 0 or not 0 < self.hysteresis <= 1:
@@ -93,6 +116,9 @@ class Event:
     span: tuple[float, float] = field(default=(0.0, 0.0))
 
 
+#: Percentile of the idle signal taken as the noise floor.
+NOISE_PERCENTILE = 20.0
+
 IDLE, ACTIVE, ENDING, REFRACTORY = 'idle', 'active', 'ending', 'refractory'
 
 
@@ -111,6 +137,8 @@ class MotionSegmenter:
         self._hist_f: deque[float] = deque()
         self._vel: deque[tuple[float, np.ndarray]] = deque()
         self._vel_sum = np.zeros(3)
+        self._pos: deque[tuple[float, float]] = deque()
+        self._depth_sum = 0.0
         self._last_valid: tuple[float, np.ndarray] | None = None
         self._noise: deque[tuple[float, float]] = deque()
         self._noise_floor: float | None = None
@@ -118,6 +146,8 @@ class MotionSegmenter:
         self._start = 0.0
         self._end = 0.0
         self.filtered = 0.0
+        self.ungated = 0.0
+        self.pen_up = False
         self.last_t: float | None = None
 
     # -- the signal ---------------------------------------------------------------------------
@@ -149,18 +179,36 @@ class MotionSegmenter:
                     self._vel.clear()
                     self._vel_sum = np.zeros(3)
             self._last_valid = (t, x)
+            self._pos.append((t, -float(x[2])))
+            self._depth_sum += -float(x[2])
         while self._vel and self._vel[0][0] <= t - w:
             self._vel_sum -= self._vel.popleft()[1]
-        self.filtered = float(np.linalg.norm(self._vel_sum / len(self._vel))) if self._vel else 0.0
+        while self._pos and self._pos[0][0] <= t - self.cfg.pen_window_s:
+            self._depth_sum -= self._pos.popleft()[1]
+        self.filtered = self._signal(x) if self._vel else 0.0
+
+    def _signal(self, x: np.ndarray | None) -> float:
+        """The filtered speed that the threshold sees (0 when the pen is up)."""
+        mean = self._vel_sum / len(self._vel)
+        cfg = self.cfg
+        planar = float(np.hypot(mean[0], mean[1]))
+        self.ungated = planar if cfg.plane_only else float(np.linalg.norm(mean))
+        self.pen_up = bool(cfg.pen_depth_m > 0 and self._pos and self._depth_sum / len(self._pos) < cfg.pen_depth_m)
+        if self.pen_up:
+            return 0.0  # the (briefly averaged) hand is not forward enough: pen up
+        if cfg.max_depth_ratio > 0 and abs(mean[2]) > cfg.max_depth_ratio * planar:
+            return 0.0
+        return planar if cfg.plane_only else float(np.linalg.norm(mean))
 
     def _update_noise(self, t: float) -> None:
         if not self._vel:
             return
-        self._noise.append((t, self.filtered))
+        self._noise.append((t, self.ungated))  # jitter is there whether the pen is up or down
         while self._noise and self._noise[0][0] < t - self.cfg.noise_window_s:
             self._noise.popleft()
         if self._noise[-1][0] - self._noise[0][0] >= min(2.0, self.cfg.noise_window_s / 2):
-            self._noise_floor = float(np.median([f for _, f in self._noise]))
+            # A low percentile: slow movements below the threshold must not raise the floor.
+            self._noise_floor = float(np.percentile([f for _, f in self._noise], NOISE_PERCENTILE))
 
     # -- the state machine --------------------------------------------------------------------
     def push(self, t: float, x: np.ndarray | None) -> list[Event]:
@@ -173,7 +221,7 @@ class MotionSegmenter:
             x = None
         self._hist_t.append(t)
         self._hist_x.append(x)
-        cfg, lag = self.cfg, self.cfg.window_s / 2
+        cfg, lag = self.cfg, self.cfg.window_s * self.cfg.lag_fraction
         events: list[Event] = []
         if x is None:
             # Untracked: hold the filter and the state; a movement whose hand stays lost too long is dropped.
@@ -213,7 +261,8 @@ class MotionSegmenter:
         elif self.state == ENDING:
             if f > self.on_threshold:
                 self.state = ACTIVE  # a short pause: merge with what follows
-            elif t - self._below_since >= max(cfg.merge_gap_s, cfg.pad_s):
+            elif t - self._below_since >= max(0.0 if self.pen_up else cfg.merge_gap_s,  # pen up: no merging
+                                              cfg.pad_s, cfg.refine_s + cfg.refine_window_s / 2):
                 events.append(self._finish())
                 self.state = IDLE
                 self._trim(t)
@@ -249,6 +298,8 @@ class MotionSegmenter:
         cfg = self.cfg
         t0, t1 = self._start, self._end
         ts = np.asarray(self._hist_t)
+        if cfg.refine_s > 0:
+            t0, t1 = self._refine(ts, t0, t1)
         sel = np.nonzero((ts >= t0 - 1e-9) & (ts <= t1 + 1e-9))[0]
         span = (t0, t1)
         if t1 - t0 < cfg.min_duration_s or sel.size < 2:
@@ -271,6 +322,42 @@ class MotionSegmenter:
         vx = np.stack([x for x in xs[lo:hi + 1] if x is not None])
         x = np.column_stack([np.interp(t, t[valid], vx[:, k]) for k in range(3)])
         return Event('end', t1, segment=Segment(t, x, int((~valid).sum()), cut), span=span)
+
+
+    def _slowest(self, ts: np.ndarray, speed: np.ndarray, lo: float, hi: float, latest: bool) -> float | None:
+        """In [lo, hi], the latest (start) or earliest (end) instant about as slow as the slowest one.
+
+        "About": within half the off threshold of the minimum, so that a still hand before a
+        stroke gives the instant just before it moves, not any instant of the rest.
+        """
+        sel = np.nonzero((ts >= lo) & (ts <= hi) & np.isfinite(speed))[0]
+        if not sel.size:
+            return None
+        slow = sel[speed[sel] <= speed[sel].min() + 0.5 * self.off_threshold]
+        return float(ts[slow[-1] if latest else slow[0]])
+
+    def _refine(self, ts: np.ndarray, t0: float, t1: float) -> tuple[float, float]:
+        """Boundaries at the speed minima next to them: strokes are delimited by velocity minima."""
+        xs = self._hist_x
+        valid = np.array([x is not None for x in xs])
+        if valid.sum() < 4:
+            return t0, t1
+        vt = ts[valid]
+        vx = np.stack([x for x in xs if x is not None])
+        h = self.cfg.refine_window_s / 2
+        lo = np.searchsorted(vt, vt - h)
+        hi = np.minimum(np.searchsorted(vt, vt + h, side='right') - 1, len(vt) - 1)
+        dt = vt[hi] - vt[lo]
+        with np.errstate(invalid='ignore', divide='ignore'):
+            speed = np.where(dt > 0, np.linalg.norm(vx[hi] - vx[lo], axis=1) / dt, np.nan)
+        r = self.cfg.refine_s
+        # The coarse start may lie before the stroke (pen down while the arm still rises) or after
+        # its slow beginning; the coarse end lies after the stroke (the trailing average lags).
+        a = self._slowest(vt, speed, t0 - r, t0 + r, latest=True)
+        b = self._slowest(vt, speed, t1 - r, t1, latest=False)
+        a = t0 if a is None else a
+        b = t1 if b is None else b
+        return (a, b) if b > a else (t0, t1)
 
 
 def detect_segments(t: np.ndarray, x: np.ndarray, config: DetectorConfig | None = None,

@@ -90,6 +90,13 @@ class PersonFrame:
             self.rotation, self.origin = rot, self._origin.copy()
         return True
 
+    def to_camera(self, points: np.ndarray) -> np.ndarray:
+        """Inverse of :meth:`to_person`: person-frame points back to camera (common-axes) coordinates."""
+        p = np.asarray(points, float)
+        if self.rotation is None:
+            return p.copy()
+        return p @ self.rotation + self.origin
+
     def to_person(self, points: np.ndarray) -> np.ndarray:
         """Camera points (..., 3) in the person frame; the identity until a torso has been seen."""
         p = np.asarray(points, float)

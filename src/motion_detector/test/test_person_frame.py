@@ -1,6 +1,7 @@
 """The person frame makes a letter independent of where the person stands and how they are turned."""
 
 import numpy as np
+
 from motion_detector.person_frame import PersonFrame, person_axes
 
 

@@ -27,14 +27,14 @@ from pathlib import Path
 
 import numpy as np
 from geometry_msgs.msg import PointStamped
-from movement_common.model_io import ModelFileError, load_model
-from movement_common.recognizer import Recognizer
-from movement_common.trajectory import TrajectoryError
 from nav_msgs.msg import Path as PathMsg
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from std_msgs.msg import Bool, String
 
+from movement_common.model_io import ModelFileError, load_model
+from movement_common.recognizer import Recognizer
+from movement_common.trajectory import TrajectoryError
 from movement_interfaces.msg import ClassHypothesis, Recognition
 
 from . import qos

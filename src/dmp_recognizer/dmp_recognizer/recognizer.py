@@ -97,8 +97,8 @@ class DmpRecognizer(Recognizer):
     def _linear_map(self) -> np.ndarray | None:
         """(F, T) matrix giving features from positions, when the features are linear in them."""
         cached = getattr(self, '_map_cache', None)
-        if cached is not None and cached[0] == self._map_key():
-            return cached[1]
+        if cached is not None:
+            return cached[0]
         c = self.config
         linear = c['fit'] == 'trajectory' and c['amplitude'] == 'none' and c['weight_scaling'] == 'none'
         result = None
@@ -110,11 +110,8 @@ class DmpRecognizer(Recognizer):
                 result = r @ fitter.projector
             else:
                 result = fitter.projector[2:] if c['fit_endpoints'] else fitter.projector
-        self._map_cache = (self._map_key(), result)
+        self._map_cache = (result,)
         return result
-
-    def _map_key(self) -> tuple:
-        return tuple(sorted((k, v) for k, v in self.config.items() if not isinstance(v, list)))
 
     def fit_dmp(self, x: np.ndarray) -> Dmp:
         """The DMP of one preprocessed trajectory under this configuration."""
@@ -141,6 +138,7 @@ class DmpRecognizer(Recognizer):
     # -- learning and scoring -------------------------------------------------------------------
     def _fit(self, trajectories, labels) -> dict:
         c = self.config
+        self._map_cache = None  # the configuration is final now
         labels_arr = np.array(labels)
         rng = np.random.default_rng(int(c['seed']))
         feats, owners = [], []
@@ -184,12 +182,21 @@ class DmpRecognizer(Recognizer):
         if np.any(counts == 0):
             raise ValueError('every class needs at least one template')
         self._offsets = np.concatenate([[0], np.cumsum(counts)[:-1]])
-        self._sq_norms = np.einsum('ij,ij->i', self._templates, self._templates)
+        # Distances in float32: half the memory traffic of the (templates x features) product, and
+        # far more precision than the 1-nearest-neighbour decision needs.
+        self._templates32 = self._templates.astype(np.float32)
+        self._sq_norms = np.einsum('ij,ij->i', self._templates, self._templates).astype(np.float32)
 
     def _class_distances(self, f: np.ndarray) -> np.ndarray:
         if self.config['distance'] == 'l2':
-            d = self._sq_norms - 2.0 * (self._templates @ f) + f @ f
-            d = np.maximum(d, 0.0)
+            # ||t - f||^2 = ||t||^2 - 2 t.f + ||f||^2; the last term is the same for every template,
+            # so it is added after the per-class minimum (30 values instead of thousands).
+            f32 = f.astype(np.float32)
+            partial = self._sq_norms - 2.0 * (self._templates32 @ f32)
+            if float(self.config.get('softmin', 0.0)) <= 0:
+                best = np.minimum.reduceat(partial, self._offsets).astype(float)
+                return np.maximum(best + float(f32 @ f32), 0.0)
+            d = np.maximum(partial.astype(float) + float(f32 @ f32), 0.0)
         else:
             d = np.abs(self._templates - f).sum(axis=1)
         soft = float(self.config.get('softmin', 0.0))
@@ -232,6 +239,7 @@ class DmpRecognizer(Recognizer):
                 'temperature': np.array([self._temperature])}
 
     def set_arrays(self, arrays: dict[str, np.ndarray]) -> None:
+        self._map_cache = None  # built from the loaded configuration on first use
         self._templates = np.asarray(arrays['templates'], dtype=float)
         self._template_class = np.asarray(arrays['template_class'], dtype=int)
         self._temperature = float(np.asarray(arrays['temperature']).reshape(-1)[0])

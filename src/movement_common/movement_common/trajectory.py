@@ -9,6 +9,7 @@ movement: its sampling, its duration, where it starts and how big it is.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import lru_cache
 
 import numpy as np
 
@@ -19,6 +20,7 @@ DURATION = 10.0
 #: A dimension whose range is below this fraction of the largest range is
 #: treated as flat: scaling it to range 1 would only magnify sensor noise.
 FLAT_RANGE_FRACTION = 1e-6
+_TINY = float(np.finfo(float).tiny)
 
 
 class TrajectoryError(ValueError):
@@ -50,17 +52,27 @@ def check_trajectory(t: np.ndarray, x: np.ndarray, min_points: int = 2) -> tuple
         raise TrajectoryError(f'times ({t.shape[0]}) and positions {x.shape} do not match')
     if t.shape[0] < min_points:
         raise TrajectoryError(f'{t.shape[0]} points, at least {min_points} needed')
-    if not (np.all(np.isfinite(t)) and np.all(np.isfinite(x))):
+    if not (np.isfinite(t).all() and np.isfinite(x).all()):
         raise TrajectoryError('non-finite time or coordinate')
-    if np.any(np.diff(t) <= 0):
+    if (t[1:] <= t[:-1]).any():
         raise TrajectoryError('time is not strictly increasing')
     return t, x
 
 
+@lru_cache(maxsize=16)
+def _unit_grid(n_points: int) -> np.ndarray:
+    grid = np.linspace(0.0, 1.0, n_points)
+    grid.flags.writeable = False
+    return grid
+
+
 def resample_uniform(t: np.ndarray, x: np.ndarray, n_points: int) -> np.ndarray:
     """Linearly interpolate ``x`` at ``n_points`` equally spaced times over ``[t0, t_end]``."""
-    tq = np.linspace(t[0], t[-1], n_points)
-    return np.column_stack([np.interp(tq, t, x[:, k]) for k in range(x.shape[1])])
+    tq = t[0] + (t[-1] - t[0]) * _unit_grid(n_points)
+    out = np.empty((n_points, x.shape[1]))
+    for k in range(x.shape[1]):
+        out[:, k] = np.interp(tq, t, x[:, k])
+    return out
 
 
 def resample_index(x: np.ndarray, n_points: int) -> np.ndarray:
@@ -81,11 +93,12 @@ def normalize_positions(x: np.ndarray) -> np.ndarray:
     zero instead of turning rounding noise into a full-size signal.
     """
     x = x - x[0]
-    ranges = np.ptp(x, axis=0)
+    ranges = x.max(axis=0) - x.min(axis=0)
     largest = float(ranges.max()) if ranges.size else 0.0
-    flat = ranges <= max(largest * FLAT_RANGE_FRACTION, np.finfo(float).tiny)
-    scale = np.where(flat, 1.0, ranges)
-    return x / scale
+    threshold = max(largest * FLAT_RANGE_FRACTION, _TINY)
+    ranges[ranges <= threshold] = 1.0
+    x /= ranges
+    return x
 
 
 def preprocess(
@@ -102,7 +115,7 @@ def preprocess(
     if n_points < 2:
         raise TrajectoryError('n_points must be at least 2')
     xr = resample_uniform(t, x, n_points)
-    return np.linspace(0.0, duration, n_points), normalize_positions(xr)
+    return duration * _unit_grid(n_points), normalize_positions(xr)
 
 
 def preprocess_sample(sample: Sample, n_points: int = N_POINTS, duration: float = DURATION) -> np.ndarray:

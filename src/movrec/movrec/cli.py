@@ -18,6 +18,8 @@ import sys
 COMMAND_MODULES = (
     'movrec.commands.train',
     'movrec.commands.evaluate',
+    'movrec.commands.experiment',
+    'movrec.commands.bench',
     'movrec.commands.recordings',
 )
 

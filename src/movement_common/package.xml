@@ -9,6 +9,9 @@
 
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
+  <!-- rosbags (bag I/O without rosbag2_py) and dtaidistance (DTW reference) have no rosdep key:
+       pip install rosbags dtaidistance, or run ros2_ws/setup.sh -->
 
   <test_depend>python3-pytest</test_depend>
 

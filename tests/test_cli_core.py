@@ -1,0 +1,94 @@
+"""The recognition-core commands as a user runs them: train, evaluate, experiment (quick), and their errors."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from movement_common.datasets import load_lasa, write_labelled_dir
+from movrec.cli import main
+
+MOVREC = [sys.executable, '-m', 'movrec.cli']
+
+
+def run(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([*MOVREC, *args], capture_output=True, text=True, timeout=300)
+
+
+@pytest.fixture(scope='module')
+def small_dir(tmp_path_factory):
+    """Five LASA shapes in the user CSV directory format."""
+    root = tmp_path_factory.mktemp('data')
+    shapes = ['GShape', 'Sine', 'Zshape', 'WShape', 'Angle']
+    write_labelled_dir(load_lasa(shapes=shapes), root, columns=['x', 'y'])
+    return root
+
+
+def test_train_and_evaluate_on_a_user_directory(small_dir, tmp_path):
+    model = tmp_path / 'dmp.npz'
+    assert main(['train', '--recognizer', 'dmp', '--data', str(small_dir), '--split', 'train',
+                 '--out', str(model)]) == 0
+    out = tmp_path / 'eval.json'
+    assert main(['evaluate', '--model', str(model), '--data', str(small_dir), '--split', 'test',
+                 '--condition', 'snr:20', '--json', str(out)]) == 0
+    result = json.loads(out.read_text())
+    assert result['n'] == 15 and result['accuracy'] >= 0.9
+    assert set(result) >= {'accuracy', 'n', 'per_class', 'confusion', 'records'}
+    record = result['records'][0]
+    assert set(record) == {'source', 'true', 'predicted', 'scores'}
+    assert abs(sum(record['scores'].values()) - 1.0) < 1e-4
+
+
+def test_thesis_dmp_trains_and_evaluates_on_lasa(tmp_path):
+    model = tmp_path / 'thesis.npz'
+    assert main(['train', '--recognizer', 'dmp', '--config', 'thesis', '--data', 'lasa', '--out', str(model)]) == 0
+    out = tmp_path / 'e.json'
+    assert main(['evaluate', '--model', str(model), '--data', 'lasa', '--json', str(out)]) == 0
+    result = json.loads(out.read_text())
+    assert result['n'] == 120
+    assert 0.3 < result['accuracy'] < 0.7  # the thesis method as written is weak on real handwriting
+
+
+@pytest.mark.parametrize('args, message', [
+    (['evaluate', '--model', '/nonexistent/m.npz', '--data', 'lasa'], 'model file not found'),
+    (['train', '--recognizer', 'dmp', '--data', '/nonexistent/dir', '--out', 'x.npz'], 'not a directory'),
+    (['train', '--recognizer', 'dmp', '--config', 'best', '--data', 'lasa', '--out', 'x.npz'],
+     'unknown dmp configuration'),
+    (['evaluate', '--model', 'MODEL', '--data', 'lasa', '--condition', 'fog'], 'unknown condition'),
+])
+def test_errors_are_one_line_without_traceback(tmp_path, args, message):
+    model = tmp_path / 'm.npz'
+    if 'MODEL' in args:
+        assert main(['train', '--recognizer', 'dmp', '--config', 'thesis', '--data', 'lasa', '--out', str(model)]) == 0
+        args = [str(model) if a == 'MODEL' else a for a in args]
+    proc = run(*args)
+    assert proc.returncode == 2
+    assert 'Traceback' not in proc.stderr
+    assert proc.stderr.startswith('movrec: error:') and message in proc.stderr
+
+
+def test_bad_csv_in_a_directory_names_the_file(tmp_path):
+    bad = tmp_path / 'a' / 'one.csv'
+    bad.parent.mkdir()
+    bad.write_text('t,x\n0,1\n1,oops\n')
+    proc = run('train', '--recognizer', 'dmp', '--data', str(tmp_path), '--out', str(tmp_path / 'm.npz'))
+    assert proc.returncode == 2 and f'{bad}:3: non-numeric cell' in proc.stderr
+
+
+@pytest.mark.slow
+def test_quick_thesis_experiment_writes_report_and_plots(tmp_path):
+    proc = run('experiment', 'thesis', '--quick', '--out', str(tmp_path))
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    report = (tmp_path / 'report.md').read_text()
+    for heading in ('Table 1', 'Table 2', 'Tables 3 and 4', 'Figure 71', 'figure 60', 'figure 66', 'figure 64'):
+        assert heading in report
+    data = json.loads((tmp_path / 'report.json').read_text())
+    assert set(data['accuracy']) == {'DMP thesis', 'DMP default', 'HMM thesis', 'HMM default', 'DTW-1NN'}
+    assert data['accuracy']['DMP default']['original']['canonical'] >= 0.9
+    for png in ('tables_2_4.png', 'fig71_snr.png', 'fig60_hmm_states.png', 'fig64_reproduction_error.png',
+                'fig66_dmp_gaussians.png'):
+        assert (tmp_path / png).stat().st_size > 10_000
+    assert '[' in proc.stderr and '/20]' in proc.stderr  # progress lines
+    assert Path(tmp_path / 'report.md').exists()

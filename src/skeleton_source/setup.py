@@ -18,6 +18,8 @@ setup(
     license='Apache-2.0',
     tests_require=['pytest'],
     entry_points={
-        'console_scripts': [],
+        'console_scripts': [
+            'skeleton_source_node = skeleton_source.node:main',
+        ],
     },
 )

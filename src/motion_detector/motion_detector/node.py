@@ -98,7 +98,7 @@ class MotionDetectorNode(Node):
         self.n_dropped = 0
         self.get_logger().info(
             f'following {self.p["joint"] or "the right hand"} ({self.p["layout"]} layout), output frame '
-            f'{self.p["output_frame"]}, threshold {"auto" if cfg.auto_threshold else cfg.threshold}')
+            f'{self.p["output_frame"]}, threshold {"auto" if cfg.auto_threshold else cfg.threshold}; ready')
 
     # -- input -------------------------------------------------------------------------------------
     def on_skeleton(self, msg: Skeleton) -> None:

@@ -12,8 +12,9 @@ from dataclasses import dataclass
 from typing import Any
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
-from rclpy.exceptions import InvalidParameterValueException
+from rclpy.exceptions import InvalidParameterValueException, ParameterUninitializedException
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 
 
 class ParameterRangeError(ValueError):
@@ -49,9 +50,18 @@ def declare_all(node: Node, params: tuple[Param, ...] | list[Param]) -> dict[str
     values: dict[str, Any] = {}
     for p in params:
         try:
-            value = node.declare_parameter(p.name, p.default, p.descriptor()).value
+            if isinstance(p.default, Parameter.Type):  # typed, no default (e.g. an empty string array)
+                node.declare_parameter(p.name, p.default, p.descriptor())
+                try:
+                    value = node.get_parameter(p.name).value
+                except ParameterUninitializedException:
+                    value = []
+            else:
+                value = node.declare_parameter(p.name, p.default, p.descriptor()).value
         except InvalidParameterValueException as exc:
             raise ParameterRangeError(f'parameter {p.name!r} refused: {_range_text(p)} ({exc})') from None
+        if value is None:
+            value = []
         if p.choices and value not in p.choices:
             raise ParameterRangeError(
                 f'parameter {p.name!r} refused: {value!r} is not one of {", ".join(p.choices)}')

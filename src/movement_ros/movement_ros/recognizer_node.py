@@ -48,6 +48,8 @@ PARAMS = (
     Param('primary_recognizer', 'dmp', 'the recognizer kind that also publishes /recognized_letter'),
     Param('letter_topic', '/recognized_letter', 'where the primary recognizer publishes the label'),
     Param('partial_rate_hz', 4.0, 'early recognitions per second of movement time; 0 disables them', (0.0, 30.0)),
+    Param('partial_max_duty', 0.2, 'at most this fraction of wall time goes to partial recognitions, so a '
+          'slow model at a fast replay never delays the final one', (0.01, 1.0)),
     Param('min_points', 8, 'fewest samples a trajectory needs to be recognized', (3, 10000)),
     Param('min_duration_s', 0.25, 'shortest trajectory (sensor time) worth recognizing', (0.0, 30.0)),
     Param('min_extent_m', 0.005, 'a segment whose largest extent is smaller is no movement', (0.0, 2.0)),
@@ -123,12 +125,13 @@ class RecognizerNode(Node):
         self.buf_t: list[float] = []
         self.buf_x: list[tuple[float, ...]] = []
         self.last_partial_t = -math.inf
+        self.partial_free_at = 0.0
         self.n_final = 0
         self.n_partial = 0
         self.final_ms: list[float] = []
         self.get_logger().info(
             f'{kind} model {path} ({len(self.recognizer.class_names)} classes, {self.dims}-D); '
-            f'primary: {self.is_primary}; partial rate {self.p["partial_rate_hz"]} Hz of movement time')
+            f'primary: {self.is_primary}; partial rate {self.p["partial_rate_hz"]} Hz of movement time; ready')
 
     # -- final recognition -------------------------------------------------------------------
     def on_segment(self, msg) -> None:
@@ -199,13 +202,15 @@ class RecognizerNode(Node):
             return
         self.buf_t.append(t)
         self.buf_x.append(p)
-        if t - self.last_partial_t < 1.0 / self.p['partial_rate_hz']:
+        if t - self.last_partial_t < 1.0 / self.p['partial_rate_hz'] or time.perf_counter() < self.partial_free_at:
             return
         if len(self.buf_t) < self.p['min_points'] or t - self.buf_t[0] < self.p['min_duration_s']:
             return
         started = time.perf_counter()
         result = self._recognize(np.asarray(self.buf_t), np.asarray(self.buf_x), partial=True)
         self.last_partial_t = t
+        spent = time.perf_counter() - started
+        self.partial_free_at = time.perf_counter() + spent * (1.0 / self.p['partial_max_duty'] - 1.0)
         if result is not None:
             t_used, rec = result
             self.publish(rec, t_used[0], t_used[-1], msg.header.frame_id, partial=True, started=started)

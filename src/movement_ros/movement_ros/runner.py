@@ -22,8 +22,9 @@ class StopNode(Exception):
     """Raised from a callback to end the node's spin normally (e.g. the replay is over)."""
 
 
-def run_node(make_node: Callable[[], object], name: str, argv: list[str] | None = None) -> int:
-    """Create the node with ``make_node`` and spin it until shutdown; return the process exit code."""
+def run_node(make_node: Callable[[], object], name: str, argv: list[str] | None = None,
+             run: Callable[[object, object], None] | None = None) -> int:
+    """Create the node with ``make_node`` and spin it (or ``run(node, executor)``) until done; return the exit code."""
     import rclpy
     from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 
@@ -45,7 +46,10 @@ def run_node(make_node: Callable[[], object], name: str, argv: list[str] | None 
         executor = SingleThreadedExecutor()
         executor.add_node(node)
         try:
-            executor.spin()
+            if run is None:
+                executor.spin()
+            else:
+                run(node, executor)
         except StopNode:
             pass
         except (KeyboardInterrupt, ExternalShutdownException):

@@ -21,6 +21,8 @@ COMMAND_MODULES = (
     'movrec.commands.experiment',
     'movrec.commands.bench',
     'movrec.commands.recordings',
+    'movrec.commands.launch',
+    'movrec.commands.demo',
 )
 
 

@@ -1,0 +1,73 @@
+# Parameters of the recognition graph, read by `movrec launch` / `movrec demo` and by
+# ros2_ws/launch/recognition.launch.py (ROS 2 Jazzy). Ranges: see each node's parameter descriptors.
+# `movrec launch --bag ... --rate R` adds skeleton_source.bags and .rate on top of this file.
+
+/**:
+  ros__parameters:
+    # Which recognizer also publishes the label on /recognized_letter.
+    primary_recognizer: dmp
+
+skeleton_source:
+  ros__parameters:
+    use_sim_time: false          # it is the clock source
+    rate: 1.0
+    loop: false
+    start_offset: 0.0
+    publish_clock: true
+    markers_topic: skeleton_markers
+    markers_rate_hz: 15.0
+    on_end: exit
+    end_delay_s: 1.0
+    wait_for_subscribers: 1
+    wait_timeout_s: 15.0
+    progress_period_s: 10.0
+
+motion_detector:
+  ros__parameters:
+    use_sim_time: true
+    layout: auto
+    joint: ""                    # empty: the layout's right hand
+    output_frame: person         # person | common | camera
+    frame_tau_s: 1.0
+    clock_jump_s: 1.0
+    window_s: 0.3
+    threshold: 0.08
+    auto_threshold: true
+    noise_factor: 4.0
+    min_threshold: 0.05
+    noise_window_s: 20.0
+    hysteresis: 0.5
+    min_duration_s: 0.5
+    merge_gap_s: 1.0
+    max_duration_s: 10.0
+    pad_s: 0.0
+    max_bridge_s: 0.35
+    max_missing_fraction: 0.3
+    pen_depth_m: 0.3
+    pen_window_s: 0.1
+    plane_only: true
+    max_depth_ratio: 0.0
+    refine_s: 0.3
+    refine_window_s: 0.3
+    lag_fraction: 0.0
+    tag_file: ""
+
+dmp_recognizer:
+  ros__parameters:
+    use_sim_time: true
+    model_path: ""               # empty: ros2_ws/models/dmp_default.npz
+    partial_rate_hz: 4.0
+    partial_max_duty: 0.2
+    min_points: 8
+    min_duration_s: 0.25
+    min_extent_m: 0.005
+
+hmm_recognizer:
+  ros__parameters:
+    use_sim_time: true
+    model_path: ""               # empty: ros2_ws/models/hmm_default.npz
+    partial_rate_hz: 4.0
+    partial_max_duty: 0.2
+    min_points: 8
+    min_duration_s: 0.25
+    min_extent_m: 0.005

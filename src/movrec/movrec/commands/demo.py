@@ -1,0 +1,317 @@
+"""``movrec demo``: the main job. Run the whole graph on a tagged bag and report every movement.
+
+Starts the graph of ``movrec launch`` (each node its own process) plus a
+``recognition_recorder``; prints one line per movement as its final
+recognitions arrive (time, true label from the bag's tag file, DMP label and
+score, HMM label and score, latency from the segment to the last final
+Recognition) and a summary: accuracy of each recognizer, their agreement,
+letters missed or extra, segment F1 against the tags, latency percentiles,
+and the offline accuracy of the same models on the same letters (the LASA
+demonstrations named in the tags' ``source``) for comparison.
+``--json OUT`` writes the same summary as JSON.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import tempfile
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..cli import CommandError
+from .launch import NodeSpec, build_graph, repo_root
+
+RECOGNIZERS = ('dmp', 'hmm')
+#: Boundary tolerance when segments are compared with tags (the issue's F1 criterion).
+TOLERANCE_S = 0.3
+
+
+@dataclass
+class Movement:
+    start: float
+    end: float
+    recv: float
+    n: int
+    true: str | None = None
+    results: dict[str, dict] = field(default_factory=dict)
+    partials: dict[str, int] = field(default_factory=dict)
+    printed: bool = False
+
+
+def match_tags(segments: list[tuple[float, float]], tags, tolerance: float = TOLERANCE_S) -> dict[int, int]:
+    """Segment index -> tag index, one to one, boundaries both within ``tolerance`` (closest first)."""
+    pairs = []
+    for i, (a, b) in enumerate(segments):
+        for j, tag in enumerate(tags):
+            err = max(abs(a - tag.start_s), abs(b - tag.end_s))
+            if err <= tolerance:
+                pairs.append((err, i, j))
+    out: dict[int, int] = {}
+    used: set[int] = set()
+    for _, i, j in sorted(pairs):
+        if i not in out and j not in used:
+            out[i] = j
+            used.add(j)
+    return out
+
+
+def overlap_tag(a: float, b: float, tags) -> int | None:
+    """The tag overlapping [a, b] most, for labelling a segment whose boundaries are off."""
+    best, best_ov = None, 0.0
+    for j, tag in enumerate(tags):
+        ov = min(b, tag.end_s) - max(a, tag.start_s)
+        if ov > best_ov:
+            best, best_ov = j, ov
+    return best
+
+
+class Collector:
+    """Follows the recorder's JSON lines and turns them into movements."""
+
+    def __init__(self, path: Path, tags, recognizers: list[str], t0: float, printer):
+        self.path, self.tags, self.recognizers, self.t0 = path, tags, recognizers, t0
+        self.movements: list[Movement] = []
+        self.letters: list[str] = []
+        self._pos = 0
+        self._buf = ''
+        self.print = printer
+
+    def poll(self) -> None:
+        if not self.path.exists():
+            return
+        with open(self.path, encoding='utf-8') as fh:
+            fh.seek(self._pos)
+            data = fh.read()
+            self._pos = fh.tell()
+        self._buf += data
+        *lines, self._buf = self._buf.split('\n')
+        for line in lines:
+            if line.strip():
+                self.handle(json.loads(line))
+
+    def _movement_for(self, end: float) -> Movement | None:
+        near = [m for m in self.movements if abs(m.end - end) < 0.05]
+        return near[-1] if near else None
+
+    def handle(self, rec: dict) -> None:
+        kind = rec['kind']
+        if kind == 'segment' and rec.get('n'):
+            j = overlap_tag(rec['start'], rec['end'], self.tags)
+            self.movements.append(Movement(rec['start'], rec['end'], rec['recv'], rec['n'],
+                                           self.tags[j].label if j is not None else None))
+        elif kind == 'recognition':
+            name = rec['recognizer']
+            if rec['partial']:
+                m = next((m for m in reversed(self.movements) if m.start - 0.5 <= rec['start']), None)
+                key = round(rec['start'], 1)
+                self._partials = getattr(self, '_partials', {})
+                self._partials[(name, key)] = self._partials.get((name, key), 0) + 1
+                return
+            m = self._movement_for(rec['end'])
+            if m is None:
+                return
+            rec['latency_ms'] = 1000.0 * (rec['recv'] - m.recv)
+            m.results[name] = rec
+            if not m.printed and all(r in m.results for r in self.recognizers):
+                m.printed = True
+                self.print(self.line(m))
+        elif kind == 'letter':
+            self.letters.append(rec['label'])
+
+    def line(self, m: Movement) -> str:
+        cells = [f'{m.start - self.t0:8.2f}s', f'{(m.true or "(none)"):16s}']
+        for r in self.recognizers:
+            res = m.results.get(r)
+            if res is None:
+                cells.append(f'{"-":16s} {"":5s}')
+                continue
+            ok = '+' if res['label'] == m.true else ' '
+            cells.append(f'{ok}{res["label"][:15]:15s} {res["confidence"]:5.2f}')
+        lat = max((m.results[r]['latency_ms'] for r in self.recognizers if r in m.results), default=float('nan'))
+        cells.append(f'{lat:7.1f} ms')
+        return '  '.join(cells)
+
+
+def offline_accuracy(model_path: Path, tags) -> tuple[float, int] | None:
+    """Accuracy of the model on the LASA demonstrations the tags name (``lasa:<shape>:<demo>``)."""
+    from movement_common.datasets import load_lasa
+    from movement_common.metrics import evaluate
+
+    from ..registry import load_recognizer
+
+    wanted = [t.source for t in tags if t.source.startswith('lasa:')]
+    if not wanted:
+        return None
+    shapes = sorted({s.split(':')[1] for s in wanted})
+    demos = sorted({int(s.split(':')[2]) for s in wanted})
+    by_source = {s.source: s for s in load_lasa(demos, shapes)}
+    samples = [by_source[s] for s in wanted if s in by_source]
+    result = evaluate(load_recognizer(model_path), samples)
+    return result.accuracy, result.n
+
+
+def percentile(values: list[float], q: float) -> float | None:
+    return float(np.percentile(values, q)) if values else None
+
+
+def summarize(col: Collector, tags, recognizers: list[str], models: dict[str, Path], offline: bool) -> dict:
+    segs = [(m.start, m.end) for m in col.movements]
+    matched = match_tags(segs, tags)
+    tp = len(matched)
+    precision = tp / len(segs) if segs else 0.0
+    recall = tp / len(tags) if tags else 0.0
+    f1 = 2 * precision * recall / (precision + recall) if precision + recall else 0.0
+    found = {j for j in matched.values()}
+    missed = [tags[j].label for j in range(len(tags)) if j not in found]
+    extra = [f'{m.start - col.t0:.2f}s' for i, m in enumerate(col.movements) if i not in matched]
+    out: dict = {'n_tags': len(tags), 'n_segments': len(segs), 'segment_f1': f1,
+                 'segment_precision': precision, 'segment_recall': recall, 'missed': missed, 'extra': extra,
+                 'letters': [], 'recognizers': {}}
+    for i, m in enumerate(col.movements):
+        true = tags[matched[i]].label if i in matched else m.true
+        out['letters'].append({
+            'time_s': round(m.start - col.t0, 3), 'start': m.start, 'end': m.end, 'true': true,
+            **{r: {'label': m.results[r]['label'], 'score': m.results[r]['confidence'],
+                   'latency_ms': m.results[r]['latency_ms']} for r in recognizers if r in m.results}})
+    for r in recognizers:
+        lat = [m.results[r]['latency_ms'] for m in col.movements if r in m.results]
+        correct = sum(1 for i, m in enumerate(col.movements)
+                      if i in matched and r in m.results and m.results[r]['label'] == tags[matched[i]].label)
+        stats = {'accuracy': correct / len(tags) if tags else 0.0, 'correct': correct, 'n': len(tags),
+                 'n_recognitions': len(lat), 'latency_ms_p50': percentile(lat, 50),
+                 'latency_ms_p99': percentile(lat, 99)}
+        if offline:
+            off = offline_accuracy(models[r], tags)
+            if off is not None:
+                stats['offline_accuracy'], stats['offline_n'] = off
+        out['recognizers'][r] = stats
+    both = [m for m in col.movements if all(r in m.results for r in recognizers)]
+    if len(recognizers) > 1 and both:
+        out['agreement'] = sum(len({m.results[r]['label'] for r in recognizers}) == 1 for m in both) / len(both)
+    out['recognized_letters'] = col.letters
+    return out
+
+
+def format_summary(s: dict, recognizers: list[str]) -> str:
+    lines = ['', f'{"recognizer":12s} {"accuracy":>9s} {"correct":>8s} {"offline":>8s} {"p50 ms":>7s} {"p99 ms":>7s}']
+    for r in recognizers:
+        st = s['recognizers'][r]
+        off = f'{100 * st["offline_accuracy"]:7.1f}%' if 'offline_accuracy' in st else f'{"-":>8s}'
+        p50 = f'{st["latency_ms_p50"]:7.1f}' if st['latency_ms_p50'] is not None else f'{"-":>7s}'
+        p99 = f'{st["latency_ms_p99"]:7.1f}' if st['latency_ms_p99'] is not None else f'{"-":>7s}'
+        lines.append(f'{r:12s} {100 * st["accuracy"]:8.1f}% {st["correct"]:>3d}/{st["n"]:<4d} {off} {p50} {p99}')
+    if 'agreement' in s:
+        lines.append(f'agreement between {" and ".join(recognizers)}: {100 * s["agreement"]:.1f} %')
+    lines.append(f'segments: {s["n_segments"]} for {s["n_tags"]} tagged letters, F1 {s["segment_f1"]:.3f} '
+                 f'(boundaries within {TOLERANCE_S} s)')
+    lines.append(f'missed letters: {", ".join(s["missed"]) or "none"}')
+    lines.append(f'extra movements: {", ".join(s["extra"]) or "none"}')
+    return '\n'.join(lines)
+
+
+def register(sub) -> None:
+    p = sub.add_parser('demo', help='run the graph on the demo bag and report every movement',
+                       description='Run the whole graph (separate processes) on a tagged bag; print one line per '
+                                   'movement and a summary table.')
+    p.add_argument('--bag', help='tagged bag to replay (default bags/lasa_demo)')
+    p.add_argument('--tags', help='tag file (default: tags.xml inside the bag)')
+    p.add_argument('--rate', type=float, default=10.0, help='replay rate (default 10)')
+    p.add_argument('--params', metavar='FILE', help='YAML parameter file (default ros2_ws/config/recognition.yaml)')
+    p.add_argument('--json', metavar='OUT', help='write the summary as JSON')
+    p.add_argument('--no-offline', action='store_true', help='skip the offline accuracy on the same letters')
+    p.add_argument('--node-timeout', type=float, metavar='S', help='wrap every node in timeout -s KILL S')
+    p.add_argument('--verbose', action='store_true', help='print the nodes\' logs (default: to a file)')
+    p.set_defaults(func=run)
+
+
+def available_recognizers() -> tuple[list[str], dict[str, Path], list[str]]:
+    """The recognizers whose package imports and whose default model exists (the demo runs with what exists)."""
+    import importlib
+
+    from movement_ros.recognizer_node import default_model_path
+
+    names, models, notes = [], {}, []
+    for r in RECOGNIZERS:
+        try:
+            importlib.import_module(f'{r}_recognizer.recognizer')
+        except ImportError as exc:
+            notes.append(f'{r}: recognizer package not importable ({exc}); skipped')
+            continue
+        path = default_model_path(r)
+        if not path.is_file():
+            notes.append(f'{r}: no default model at {path} (run bash ros2_ws/setup.sh); skipped')
+            continue
+        names.append(r)
+        models[r] = path
+    return names, models, notes
+
+
+def run(args: argparse.Namespace) -> int:
+    from movement_common.bags import find_tag_file
+    from movement_common.tags import read_tags
+
+    root = repo_root()
+    bag = Path(args.bag) if args.bag else (root / 'bags' / 'lasa_demo' if root else Path('bags/lasa_demo'))
+    if not bag.is_dir():
+        raise CommandError(f'{bag}: no such bag directory')
+    tag_file = Path(args.tags) if args.tags else find_tag_file(bag)
+    if tag_file is None:
+        raise CommandError(f'{bag}: no tag file (tags.xml or tags.csv) inside; give --tags')
+    tags = sorted(read_tags(tag_file), key=lambda t: t.start_s)
+    recognizers, models, notes = available_recognizers()
+    for n in notes:
+        print(f'[demo] {n}', flush=True)
+    if not recognizers:
+        raise CommandError('no recognizer is available (see above)')
+    with tempfile.TemporaryDirectory(prefix='movrec-demo.') as tmp:
+        work = Path(tmp)
+        rec_file = work / 'recognitions.jsonl'
+        log_path = work / 'nodes.log'
+        log = open(log_path, 'w', encoding='utf-8')
+
+        def out(line: str) -> None:
+            if args.verbose:
+                print(line, flush=True)
+            log.write(line + '\n')
+            log.flush()
+
+        recorder = NodeSpec('recognition_recorder', 'movement_ros', 'recognition_recorder', 'movement_ros.recorder',
+                            ros_args=['-p', f'out:={rec_file}', '-p', f'recognizers:={json.dumps(recognizers)}'])
+        graph = build_graph([str(bag)], args.params, args.rate, work, extra=[recorder], out=out,
+                            node_timeout=args.node_timeout)
+        graph.specs = [s for s in graph.specs
+                       if not s.name.endswith('_recognizer') or s.name[:-len('_recognizer')] in recognizers]
+        t0 = tags[0].start_s - (tags[0].start_s % 60) if tags else 0.0
+        print(f'[demo] {bag} ({len(tags)} tagged letters) at rate {args.rate}; recognizers: {", ".join(recognizers)}',
+              flush=True)
+        header = f'{"time":>9s}  {"true":16s}  ' + '  '.join(f'{r + " (score)":22s}' for r in recognizers) \
+            + '  latency'
+        print(header, flush=True)
+        col = Collector(rec_file, tags, recognizers, t0, lambda s: print(s, flush=True))
+        started = time.monotonic()
+        try:
+            code = graph.run(poll=col.poll)
+        except KeyboardInterrupt:
+            log.close()
+            return 130
+        col.poll()
+        log.close()
+        if code != 0:
+            print(f'[demo] the graph failed; last node log lines ({log_path}):')
+            print('\n'.join(log_path.read_text(encoding='utf-8').splitlines()[-30:]))
+            return 1
+        for m in col.movements:
+            if not m.printed:
+                print(col.line(m))
+        summary = summarize(col, tags, recognizers, models, not args.no_offline)
+        summary.update({'bag': str(bag), 'rate': args.rate, 'wall_time_s': round(time.monotonic() - started, 2)})
+        print(format_summary(summary, recognizers))
+        if args.json:
+            Path(args.json).parent.mkdir(parents=True, exist_ok=True)
+            Path(args.json).write_text(json.dumps(summary, indent=1), encoding='utf-8')
+            print(f'[demo] summary written to {args.json}')
+    return 0

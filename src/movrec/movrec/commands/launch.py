@@ -1,0 +1,307 @@
+"""``movrec launch``: start the recognition graph, one process per node, where ``ros2 launch`` is missing.
+
+Each node runs as its own process with ``--ros-args`` (node name, the YAML
+parameter file, and an overrides file for ``--bag``/``--rate``). Their output
+is forwarded line by line with a ``[node]`` prefix. The launcher stops every
+node with SIGINT (then SIGKILL after ``--stop-timeout``) on Ctrl-C, when the
+replay ends (the skeleton source exits 0), or when a node dies; it exits 0
+only if the replay ended and every node stopped cleanly, 1 if a node died.
+
+DDS stays on loopback: ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``, a fixed
+``ROS_DOMAIN_ID`` (57 unless set) and a temporary ``ROS_LOG_DIR`` unless set.
+Children are tied to the launcher (``PR_SET_PDEATHSIG``) so a killed launcher
+leaves no node behind; ``--node-timeout`` also wraps each in ``timeout -s KILL``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import ctypes
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from ..cli import CommandError
+
+DEFAULT_DOMAIN_ID = '57'
+READY_MARK = '; ready'
+
+
+@dataclass
+class NodeSpec:
+    """One node process: where its executable lives and how it is named."""
+
+    name: str
+    package: str
+    executable: str
+    module: str
+    """Fallback: ``python -m module`` when no installed executable is found."""
+    args: list[str] = field(default_factory=list)
+    ros_args: list[str] = field(default_factory=list)
+    source: bool = False
+    """The replay: its clean exit ends the run."""
+
+
+def graph_nodes() -> list[NodeSpec]:
+    return [
+        NodeSpec('motion_detector', 'motion_detector', 'motion_detector_node', 'motion_detector.node'),
+        NodeSpec('dmp_recognizer', 'dmp_recognizer', 'dmp_recognizer_node', 'dmp_recognizer.node'),
+        NodeSpec('hmm_recognizer', 'hmm_recognizer', 'hmm_recognizer_node', 'hmm_recognizer.node'),
+        NodeSpec('skeleton_source', 'skeleton_source', 'skeleton_source_node', 'skeleton_source.node', source=True),
+    ]
+
+
+def repo_root() -> Path | None:
+    """The checkout (the directory holding ``ros2_ws/``), from the cwd or this file."""
+    for base in (Path.cwd().resolve(), Path(__file__).resolve()):
+        for d in (base, *base.parents):
+            if (d / 'ros2_ws' / 'config').is_dir():
+                return d
+    return None
+
+
+def default_params_file() -> Path | None:
+    root = repo_root()
+    p = root / 'ros2_ws' / 'config' / 'recognition.yaml' if root else None
+    return p if p is not None and p.is_file() else None
+
+
+def find_executable(spec: NodeSpec) -> list[str]:
+    """Like ``ros2 run``: ``<prefix>/lib/<pkg>/<exe>`` over AMENT_PREFIX_PATH and this venv; then the venv's
+    ``bin`` (where editable installs put console scripts) and PATH; last ``python -m <module>``."""
+    prefixes = [p for p in os.environ.get('AMENT_PREFIX_PATH', '').split(os.pathsep) if p] + [sys.prefix]
+    for prefix in prefixes:
+        exe = Path(prefix) / 'lib' / spec.package / spec.executable
+        if exe.is_file() and os.access(exe, os.X_OK):
+            return [str(exe)]
+    exe = Path(sys.executable).parent / spec.executable
+    if exe.is_file() and os.access(exe, os.X_OK):
+        return [str(exe)]
+    found = shutil.which(spec.executable)
+    if found:
+        return [found]
+    return [sys.executable, '-m', spec.module]
+
+
+def ros_environment(log_dir: str | None = None) -> dict[str, str]:
+    """The caller's environment with DDS on loopback, a fixed domain and a log directory."""
+    env = dict(os.environ)
+    env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    env.setdefault('ROS_DOMAIN_ID', DEFAULT_DOMAIN_ID)
+    if not env.get('ROS_LOG_DIR'):
+        env['ROS_LOG_DIR'] = log_dir or tempfile.mkdtemp(prefix='movrec-roslog.')
+    env.setdefault('RMW_IMPLEMENTATION', 'rmw_fastrtps_cpp')
+    env['PYTHONUNBUFFERED'] = '1'
+    env.setdefault('RCUTILS_COLORIZED_OUTPUT', '0')
+    return env
+
+
+def _tie_to_parent() -> None:
+    """In the child: get SIGTERM when the launcher dies (Linux), so no node outlives it."""
+    try:
+        ctypes.CDLL('libc.so.6', use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
+    except OSError:
+        pass
+
+
+def write_overrides(path: Path, bags: Sequence[str], rate: float | None) -> Path | None:
+    """A parameter file with the command-line overrides of the skeleton source (quoted YAML)."""
+    lines = []
+    if bags:
+        lines.append('    bags: [' + ', '.join(_yaml_str(str(Path(b).resolve())) for b in bags) + ']')
+    if rate is not None:
+        lines.append(f'    rate: {float(rate)!r}')
+    if not lines:
+        return None
+    path.write_text('skeleton_source:\n  ros__parameters:\n' + '\n'.join(lines) + '\n', encoding='utf-8')
+    return path
+
+
+def _yaml_str(s: str) -> str:
+    return "'" + s.replace("'", "''") + "'"
+
+
+class Graph:
+    """The running processes of one graph: start, forward output, supervise, stop."""
+
+    def __init__(self, specs: Sequence[NodeSpec], params_files: Sequence[Path], env: dict[str, str],
+                 out: Callable[[str], None] = print, node_timeout: float | None = None,
+                 stop_timeout: float = 5.0, ready_timeout: float = 60.0):
+        self.specs = list(specs)
+        self.params_files = [Path(p) for p in params_files]
+        self.env = env
+        self.out = out
+        self.node_timeout = node_timeout
+        self.stop_timeout = stop_timeout
+        self.ready_timeout = ready_timeout
+        self.procs: dict[str, subprocess.Popen] = {}
+        self.ready: set[str] = set()
+        self._lock = threading.Lock()
+        self._threads: list[threading.Thread] = []
+        self.failed: list[str] = []
+
+    def command(self, spec: NodeSpec) -> list[str]:
+        cmd = [*find_executable(spec), *spec.args, '--ros-args', '-r', f'__node:={spec.name}']
+        for p in self.params_files:
+            cmd += ['--params-file', str(p)]
+        cmd += spec.ros_args
+        if self.node_timeout:
+            cmd = ['timeout', '-s', 'KILL', str(int(self.node_timeout)), *cmd]
+        return cmd
+
+    def _forward(self, name: str, stream) -> None:
+        for raw in iter(stream.readline, b''):
+            line = raw.decode('utf-8', 'replace').rstrip('\n')
+            if READY_MARK in line:
+                self.ready.add(name)
+            with self._lock:
+                self.out(f'[{name}] {line}')
+        stream.close()
+
+    def start(self, spec: NodeSpec) -> None:
+        proc = subprocess.Popen(self.command(spec), env=self.env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                                stdin=subprocess.DEVNULL, preexec_fn=_tie_to_parent, start_new_session=True)
+        self.procs[spec.name] = proc
+        t = threading.Thread(target=self._forward, args=(spec.name, proc.stdout), daemon=True)
+        t.start()
+        self._threads.append(t)
+
+    def dead(self) -> list[tuple[str, int]]:
+        return [(n, p.returncode) for n, p in self.procs.items() if p.poll() is not None]
+
+    def run(self, poll: Callable[[], None] | None = None, drain_s: float = 1.5) -> int:
+        """Start the nodes (the source last, once the others are ready) and supervise until the end."""
+        try:
+            others = [s for s in self.specs if not s.source]
+            for spec in others:
+                self.start(spec)
+            deadline = time.monotonic() + self.ready_timeout
+            while {s.name for s in others} - self.ready and time.monotonic() < deadline:
+                if self.dead():
+                    return self._died()
+                time.sleep(0.05)
+            missing = {s.name for s in others} - self.ready
+            if missing:
+                self.out(f'[launch] not ready after {self.ready_timeout:.0f} s: {", ".join(sorted(missing))}')
+            time.sleep(0.3)  # let DDS match the publishers and subscriptions just created
+            for spec in self.specs:
+                if spec.source:
+                    self.start(spec)
+            sources = {s.name for s in self.specs if s.source}
+            while True:
+                if poll is not None:
+                    poll()
+                for name, code in self.dead():
+                    if name in sources and code == 0:
+                        self.out(f'[launch] {name} finished; stopping the graph')
+                        end = time.monotonic() + drain_s
+                        while time.monotonic() < end:
+                            if poll is not None:
+                                poll()
+                            if [d for d in self.dead() if d[0] not in sources]:
+                                return self._died()
+                            time.sleep(0.05)
+                        return self.stop()
+                    return self._died()
+                time.sleep(0.05)
+        except KeyboardInterrupt:
+            self.out('[launch] interrupted; stopping the graph')
+            self.stop()
+            raise
+
+    def _died(self) -> int:
+        for name, code in self.dead():
+            if name not in self.failed:
+                self.failed.append(name)
+                self.out(f'[launch] {name} died (exit status {code}); stopping the graph')
+        self.stop()
+        return 1
+
+    def stop(self) -> int:
+        """SIGINT to every live node, SIGKILL after ``stop_timeout``; 0 if all ended cleanly."""
+        for p in self.procs.values():
+            if p.poll() is None:
+                try:
+                    os.killpg(p.pid, signal.SIGINT)
+                except ProcessLookupError:
+                    pass
+        deadline = time.monotonic() + self.stop_timeout
+        for p in self.procs.values():
+            try:
+                p.wait(timeout=max(0.0, deadline - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                pass
+        code = 0
+        for name, p in self.procs.items():
+            if p.poll() is None:
+                self.out(f'[launch] {name} did not stop within {self.stop_timeout:.0f} s; killing it')
+                try:
+                    os.killpg(p.pid, signal.SIGKILL)
+                except ProcessLookupError:
+                    pass
+                p.wait()
+                code = 1
+            elif p.returncode not in (0, -signal.SIGINT, 130):
+                if name not in self.failed:
+                    self.out(f'[launch] {name} ended with exit status {p.returncode}')
+                code = 1
+        for t in self._threads:
+            t.join(timeout=1.0)
+        return 1 if self.failed else code
+
+
+def build_graph(bags: Sequence[str], params: str | None, rate: float | None, workdir: Path,
+                extra: Sequence[NodeSpec] = (), out: Callable[[str], None] = print,
+                node_timeout: float | None = None) -> Graph:
+    """The standard graph (plus ``extra`` nodes) with the YAML parameters and the command-line overrides."""
+    params_file = Path(params) if params else default_params_file()
+    if params_file is not None and not params_file.is_file():
+        raise CommandError(f'{params_file}: parameter file not found')
+    files = [params_file] if params_file else []
+    override = write_overrides(workdir / 'overrides.yaml', bags, rate)
+    if override:
+        files.append(override)
+    for b in bags:
+        if not Path(b).is_dir():
+            raise CommandError(f'{b}: no such bag directory')
+    env = ros_environment(str(workdir / 'ros_log'))
+    return Graph([*graph_nodes(), *extra], files, env, out=out, node_timeout=node_timeout)
+
+
+def register(sub) -> None:
+    p = sub.add_parser('launch', help='start the recognition graph, one process per node',
+                       description='Start skeleton_source, motion_detector, dmp_recognizer and hmm_recognizer as '
+                                   'separate processes, forward their logs, stop them all on Ctrl-C or when the '
+                                   'replay ends; exit status 1 if a node dies.')
+    p.add_argument('--bag', action='append', default=[], metavar='BAG',
+                   help='bag to replay (repeat for several; default: the YAML file\'s skeleton_source.bags)')
+    p.add_argument('--params', metavar='FILE', help='YAML parameter file (default ros2_ws/config/recognition.yaml)')
+    p.add_argument('--rate', type=float, help='replay rate (overrides the YAML file)')
+    p.add_argument('--node-timeout', type=float, metavar='S', help='wrap every node in timeout -s KILL S')
+    p.add_argument('--stop-timeout', type=float, default=5.0, metavar='S',
+                   help='seconds a node gets to stop after SIGINT before SIGKILL (default 5)')
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    if args.rate is not None and not 0.01 <= args.rate <= 100:
+        raise CommandError('--rate must be in [0.01, 100]')
+    with tempfile.TemporaryDirectory(prefix='movrec-launch.') as tmp:
+        graph = build_graph(args.bag, args.params, args.rate, Path(tmp), node_timeout=args.node_timeout)
+        graph.stop_timeout = args.stop_timeout
+        print(f'[launch] ROS_DOMAIN_ID={graph.env["ROS_DOMAIN_ID"]} ROS_LOG_DIR={graph.env["ROS_LOG_DIR"]}',
+              flush=True)
+        try:
+            code = graph.run()
+        except KeyboardInterrupt:
+            return 130
+        print(f'[launch] {"done" if code == 0 else "failed"}', flush=True)
+        return code

@@ -1,0 +1,75 @@
+"""When to publish what: the replay schedule of one or more bags, ROS-free so it can be tested alone.
+
+Bags play one after the other in the order given (``ros2 bag play`` merges
+several bags by time; our bags share one time base, so merging would interleave
+two recordings). Within a bag, frames keep their bag timestamps; the schedule
+maps bag time to wall time through ``rate``. A loop or the next bag starts
+again at its first frame, so bag time jumps back as with ``ros2 bag play --loop``.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass
+
+from movement_common.bags import BagError, SkeletonBagReader, SkeletonFrame, bag_info
+
+
+@dataclass
+class Scheduled:
+    frame: SkeletonFrame
+    bag_index: int
+    loop: int
+    bag_time_s: float
+    """Bag time of the frame (its log time), seconds: what /clock carries."""
+    offset_s: float
+    """Bag time since the first played frame of this pass, seconds."""
+
+
+def check_bags(paths: Sequence[str | os.PathLike]) -> list[float]:
+    """Fail early (BagError naming the bag) for a missing or unreadable bag; return each bag's duration (s)."""
+    if not paths:
+        raise BagError('no bag given (parameter bags)')
+    return [bag_info(p, scan=False).duration_ns * 1e-9 for p in paths]
+
+
+def schedule(paths: Sequence[str | os.PathLike], start_offset_s: float = 0.0, loop: bool = False,
+             topics: Sequence[str] | None = None, body_ids: Sequence[int] | None = None,
+             max_loops: int | None = None) -> Iterator[Scheduled]:
+    """Frames to publish, in order, with the bag time they belong to (frames before ``start_offset_s`` skipped)."""
+    n = 0
+    while True:
+        for k, path in enumerate(paths):
+            first: float | None = None
+            with SkeletonBagReader(path, topics=list(topics) or None if topics else None,
+                                   body_ids=list(body_ids) if body_ids else None, check=False) as reader:
+                for frame in reader.frames():
+                    t = frame.log_time_ns * 1e-9
+                    if first is None:
+                        first = t
+                    if t - first < start_offset_s:
+                        continue
+                    yield Scheduled(frame, k, n, t, t - first - start_offset_s)
+        n += 1
+        if not loop or (max_loops is not None and n >= max_loops):
+            return
+
+
+class Pacer:
+    """Maps bag time to wall time at ``rate``; restarts its origin at every jump back (loop, next bag)."""
+
+    def __init__(self, rate: float):
+        if rate <= 0:
+            raise ValueError('rate must be positive')
+        self.rate = rate
+        self._origin: tuple[float, float] | None = None  # (wall, bag)
+        self._last_bag: float | None = None
+
+    def due(self, bag_t: float, wall_now: float) -> float:
+        """Wall time at which the frame of bag time ``bag_t`` is due."""
+        if self._origin is None or (self._last_bag is not None and bag_t < self._last_bag):
+            self._origin = (wall_now, bag_t)
+        self._last_bag = bag_t
+        wall0, bag0 = self._origin
+        return wall0 + (bag_t - bag0) / self.rate

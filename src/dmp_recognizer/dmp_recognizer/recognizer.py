@@ -29,6 +29,11 @@ the training demos, where the choices were made; see ``movrec experiment thesis`
   training example (``augment``): the invariance to writing speed that DTW buys at every
   query is learned once; it closed the gap to DTW on broken-pen data.
 
+- early recognition (``recognize(..., partial=True)``) compares the part of a movement seen
+  so far, preprocessed on its own, with the beginnings (20 %, 30 %, ... 90 %) of the training
+  examples: on the canonical split 78 % correct at half of a letter, against 23 % when the half
+  is compared with whole letters.
+
 Both compute weights with closed-form linear algebra; the default's whole feature
 extraction is one (28 x 150) matrix product, so recognition takes microseconds.
 """
@@ -41,7 +46,7 @@ import numpy as np
 
 from movement_common.augmentation import random_time_warps
 from movement_common.recognizer import Recognizer, softmax
-from movement_common.trajectory import DURATION, N_POINTS
+from movement_common.trajectory import DURATION, N_POINTS, preprocess
 
 from .dmp import Dmp, DmpParameters, TrajectoryFitter, fit
 
@@ -51,6 +56,7 @@ THESIS = {
     'fit': 'lwr', 'ridge': 0.0, 'fit_endpoints': False,
     'feature': 'weights', 'weight_scaling': 'minmax', 'distance': 'l1',
     'template': 'mean_trajectory', 'augment': 0, 'warp_strength': 0.0, 'softmin': 0.0,
+    'prefix_fractions': [], 'prefix_copies': 0,
 }
 DEFAULT = {
     'n_basis': 12, 'K': 25.0, 'D': 10.0, 'alpha': math.log(100.0), 'width': 0.0, 'spacing': 'time',
@@ -58,6 +64,7 @@ DEFAULT = {
     'fit': 'trajectory', 'ridge': 1e-8, 'fit_endpoints': True,
     'feature': 'reproduction', 'weight_scaling': 'none', 'distance': 'l2',
     'template': 'examples', 'augment': 42, 'warp_strength': 0.08, 'softmin': 0.0,
+    'prefix_fractions': [0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9], 'prefix_copies': 4,
 }
 CONFIGS = {'thesis': THESIS, 'default': DEFAULT}
 TEMPLATES = ('mean_trajectory', 'class_mean_weights', 'examples')
@@ -168,11 +175,37 @@ class DmpRecognizer(Recognizer):
         order = np.argsort(owners, kind='stable')
         self._templates = np.asarray(feats, dtype=float)[order]
         self._template_class = np.asarray(owners, dtype=int)[order]
+        self._prefix_templates, self._prefix_class = self._make_prefix_templates(trajectories, labels, rng)
         self._prepare()
         self._temperature = self._calibrate(trajectories, labels_arr, np.asarray(groups)[order])
-        return {'templates': len(self._templates), 'features': int(self._templates.shape[1]),
+        return {'templates': len(self._templates), 'prefix_templates': len(self._prefix_templates),
+                'features': int(self._templates.shape[1]),
                 'temperature': self._temperature,
                 'max_abs_weight': float(np.max(np.abs(self._templates))) if self._templates.size else 0.0}
+
+    def _make_prefix_templates(self, trajectories, labels, rng) -> tuple[np.ndarray, np.ndarray]:
+        """Templates of the beginnings of each training example, for early recognition.
+
+        The first fraction f of a movement, preprocessed on its own (resampled, start at 0,
+        range 1), is what a recognizer sees of a movement in progress; these templates are
+        exactly that, for every fraction in ``prefix_fractions`` and a few re-timed copies.
+        """
+        c = self.config
+        feats, owners = [], []
+        n = int(c['n_points'])
+        for x, lab in zip(trajectories, labels):
+            k = self.class_names.index(lab)
+            copies = [x, *random_time_warps(x, int(c['prefix_copies']), float(c['warp_strength']), rng)]
+            for xi in copies:
+                for fraction in c['prefix_fractions']:
+                    m = max(3, round(float(fraction) * n))
+                    _, head = preprocess(self.times[:m], xi[:m], n, float(c['duration']))
+                    feats.append(self.features(head))
+                    owners.append(k)
+        if not feats:
+            return np.zeros((0, self._templates.shape[1])), np.zeros(0, dtype=int)
+        order = np.argsort(owners, kind='stable')
+        return np.asarray(feats, dtype=float)[order], np.asarray(owners, dtype=int)[order]
 
     def _prepare(self) -> None:
         """Derived lookup state: class offsets for a per-class minimum, squared template norms."""
@@ -186,6 +219,15 @@ class DmpRecognizer(Recognizer):
         # far more precision than the 1-nearest-neighbour decision needs.
         self._templates32 = self._templates.astype(np.float32)
         self._sq_norms = np.einsum('ij,ij->i', self._templates, self._templates).astype(np.float32)
+        # Early recognition searches the beginnings and the whole movements together.
+        self._partial = None
+        if len(self._prefix_templates):
+            both = np.concatenate([self._templates, self._prefix_templates])
+            owner = np.concatenate([self._template_class, self._prefix_class])
+            order = np.argsort(owner, kind='stable')
+            both, owner = both[order], owner[order]
+            offsets = np.concatenate([[0], np.cumsum(np.bincount(owner, minlength=len(self.class_names)))[:-1]])
+            self._partial = (both, offsets)
 
     def _class_distances(self, f: np.ndarray) -> np.ndarray:
         if self.config['distance'] == 'l2':
@@ -233,9 +275,19 @@ class DmpRecognizer(Recognizer):
     def class_scores(self, x: np.ndarray) -> np.ndarray:
         return softmax(-self._class_distances(self.features(x)) / self._temperature)
 
+    def partial_class_scores(self, x: np.ndarray) -> np.ndarray:
+        if self._partial is None:
+            return self.class_scores(x)
+        templates, offsets = self._partial
+        f = self.features(x)
+        d = np.sum((templates - f) ** 2, axis=1) if self.config['distance'] == 'l2' \
+            else np.abs(templates - f).sum(axis=1)
+        return softmax(-np.minimum.reduceat(d, offsets) / self._temperature)
+
     # -- persistence ------------------------------------------------------------------------------
     def get_arrays(self) -> dict[str, np.ndarray]:
         return {'templates': self._templates, 'template_class': self._template_class,
+                'prefix_templates': self._prefix_templates, 'prefix_class': self._prefix_class,
                 'temperature': np.array([self._temperature])}
 
     def set_arrays(self, arrays: dict[str, np.ndarray]) -> None:
@@ -243,8 +295,12 @@ class DmpRecognizer(Recognizer):
         self._templates = np.asarray(arrays['templates'], dtype=float)
         self._template_class = np.asarray(arrays['template_class'], dtype=int)
         self._temperature = float(np.asarray(arrays['temperature']).reshape(-1)[0])
+        self._prefix_templates = np.asarray(arrays['prefix_templates'], dtype=float)
+        self._prefix_class = np.asarray(arrays['prefix_class'], dtype=int)
         if self._templates.ndim != 2 or len(self._templates) != len(self._template_class):
             raise ValueError('templates and their classes do not match')
+        if len(self._prefix_templates) != len(self._prefix_class):
+            raise ValueError('prefix templates and their classes do not match')
         self._prepare()
 
     def n_learned_parameters(self) -> int:

@@ -76,3 +76,16 @@ def test_unknown_options_are_refused():
         DmpRecognizer('default', gaussians=3)
     with pytest.raises(ValueError, match='unknown dmp configuration'):
         DmpRecognizer('best')
+
+
+def test_early_recognition_knows_beginnings_better_than_whole_letters(data):
+    """Half a letter compared with beginnings of letters, not with whole letters."""
+    train, test = data
+    rec = DmpRecognizer('default').fit_samples(train)
+    partial = whole = 0
+    for s in test:
+        half = s.t <= s.t[0] + 0.6 * (s.t[-1] - s.t[0])
+        partial += rec.recognize(s.t[half], s.x[half], partial=True).label == s.label
+        whole += rec.recognize(s.t[half], s.x[half]).label == s.label
+    assert partial >= 0.75 * len(test)
+    assert partial > whole

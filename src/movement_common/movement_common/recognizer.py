@@ -81,6 +81,15 @@ class Recognizer(ABC):
     def class_scores(self, x: np.ndarray) -> np.ndarray:
         """Scores in [0, 1] summing to 1, one per class, for one preprocessed trajectory."""
 
+    def partial_class_scores(self, x: np.ndarray) -> np.ndarray:
+        """Scores for the beginning of a movement still in progress (early recognition).
+
+        ``x`` is the part seen so far, preprocessed on its own. Recognizers that know
+        how beginnings of their classes look override this; the fallback treats the
+        beginning as a whole movement.
+        """
+        return self.class_scores(x)
+
     @abstractmethod
     def get_arrays(self) -> dict[str, np.ndarray]:
         """The learned parameters as named numeric arrays (saved in the model file)."""
@@ -132,10 +141,11 @@ class Recognizer(ABC):
             raise TrajectoryError('non-finite coordinate')
         return x
 
-    def classify(self, x: np.ndarray) -> Recognition:
-        """Recognize one preprocessed trajectory."""
+    def classify(self, x: np.ndarray, partial: bool = False) -> Recognition:
+        """Recognize one preprocessed trajectory (``partial``: only the beginning of a movement)."""
         started = time.perf_counter()
-        scores = self.class_scores(self._check_input(x))
+        x = self._check_input(x)
+        scores = self.partial_class_scores(x) if partial else self.class_scores(x)
         best = int(np.argmax(scores))
         confidence = float(scores[best])
         best_label = self.class_names[best]
@@ -143,12 +153,15 @@ class Recognizer(ABC):
         return Recognition(label, best_label, confidence, scores, self.class_names,
                            time.perf_counter() - started)
 
-    def recognize(self, t: np.ndarray, x: np.ndarray) -> Recognition:
-        """Recognize one raw trajectory: preprocess (thesis 4.1.1), then classify."""
+    def recognize(self, t: np.ndarray, x: np.ndarray, partial: bool = False) -> Recognition:
+        """Recognize one raw trajectory: preprocess (thesis 4.1.1), then classify.
+
+        ``partial``: the trajectory is the beginning of a movement still in progress.
+        """
         started = time.perf_counter()
         p = self.preprocessing
         _, xp = preprocess(t, x, p['n_points'], p['duration'])
-        result = self.classify(xp)
+        result = self.classify(xp, partial=partial)
         result.processing_time_s = time.perf_counter() - started
         return result
 

@@ -7,6 +7,7 @@ parameter): one clear ``[FATAL]`` line, never a traceback.
 
 from __future__ import annotations
 
+import signal
 import sys
 from collections.abc import Callable
 
@@ -55,6 +56,10 @@ def run_node(make_node: Callable[[], object], name: str, argv: list[str] | None 
         except (KeyboardInterrupt, ExternalShutdownException):
             pass
     finally:
+        # A second Ctrl-C (``timeout`` forwards a signal to the child and then to its whole group) must not
+        # interrupt the closing summary: the node is stopping anyway.
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)
         if node is not None:
             close = getattr(node, 'close', None)
             if close is not None:

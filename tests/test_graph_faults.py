@@ -1,0 +1,110 @@
+"""Bad input and faults: every kind is fed to the running nodes, which stay alive and say why, once.
+
+Each ROS process (the nodes and the feeder) runs under ``timeout -s KILL``; DDS on loopback,
+a domain of its own for this module.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import pytest
+
+pytestmark = pytest.mark.ros
+
+ROOT = Path(__file__).resolve().parents[1]
+PY = sys.executable
+DOMAIN = '83'
+DTW = 'movement_common.baselines:DtwNearestNeighbour'
+
+
+def _env(tmp: Path) -> dict[str, str]:
+    env = dict(os.environ)
+    env.update(ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST', ROS_DOMAIN_ID=DOMAIN, ROS_LOG_DIR=str(tmp / 'log'),
+               PYTHONUNBUFFERED='1', RCUTILS_COLORIZED_OUTPUT='0')
+    return env
+
+
+def _start(cmd: list[str], env, log: Path, limit: int = 60) -> subprocess.Popen:
+    return subprocess.Popen(['timeout', '-s', 'KILL', str(limit), *cmd], env=env, stdout=open(log, 'w'),
+                            stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
+
+
+def _wait_for(log: Path, text: str, timeout: float = 30.0) -> str:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        content = log.read_text() if log.exists() else ''
+        if text in content:
+            return content
+        time.sleep(0.1)
+    raise AssertionError(f'{text!r} not in {log}:\n{log.read_text() if log.exists() else ""}')
+
+
+@pytest.fixture(scope='module')
+def dtw_model():
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / 'dtw.npz'
+        subprocess.run([PY, '-m', 'movrec.cli', 'train', '--recognizer', 'dtw', '--data', 'lasa', '--split',
+                        'train', '--out', str(path)], check=True, capture_output=True, timeout=120)
+        yield path
+
+
+def _stop(proc: subprocess.Popen) -> int:
+    if proc.poll() is None:
+        proc.send_signal(signal.SIGINT)  # timeout forwards it to the node
+    return proc.wait(timeout=10)
+
+
+def test_nodes_survive_every_bad_input_and_say_why(dtw_model, tmp_path):
+    env = _env(tmp_path)
+    md_log, rec_log, feed_log = tmp_path / 'md.log', tmp_path / 'rec.log', tmp_path / 'feed.log'
+    md = _start([PY, '-m', 'motion_detector.node', '--ros-args', '-p', 'clock_jump_s:=1.0'], env, md_log)
+    rec = _start([PY, '-m', 'movement_ros.recognizer_node', 'dtw', DTW, '--ros-args', '-r', '__node:=dtw_recognizer',
+                  '-p', f'model_path:={dtw_model}', '-p', 'primary_recognizer:=dtw'], env, rec_log)
+    try:
+        _wait_for(md_log, '; ready')
+        _wait_for(rec_log, '; ready')
+        feeder = _start([PY, str(ROOT / 'tests' / 'graph_helpers' / 'feed_bad_inputs.py')], env, feed_log, 60)
+        assert feeder.wait(timeout=70) == 0, feed_log.read_text()
+        assert 'fed good movement' in feed_log.read_text()
+        md_text = _wait_for(md_log, 'movement ')  # the good movement after all the bad input
+        rec_text = _wait_for(rec_log, 'movement ')
+        assert md.poll() is None and rec.poll() is None, 'a node died on bad input'
+        for kind in ('non-finite coordinates', 'empty skeleton', 'joint count mismatch', 'hand not tracked',
+                     'missing hand joint', 'duplicate stamp', 'stamp out of order', 'clock jump'):
+            assert md_text.count(f'bad input [{kind}]') == 1, (kind, md_text)
+        for kind in ('short segment', 'zero-extent segment', 'empty segment'):
+            assert rec_text.count(f'bad input [{kind}]') == 1, (kind, rec_text)
+    finally:
+        codes = (_stop(md), _stop(rec))
+    assert codes == (0, 0)
+    md_text = md_log.read_text()
+    assert 'bad input totals:' in md_text and 'non-finite coordinates x4' in md_text, md_text
+    assert 'Traceback' not in md_text + rec_log.read_text()
+
+
+@pytest.mark.parametrize('content', [None, b'not a model at all', b'PK\x03\x04truncated'])
+def test_missing_or_corrupt_model_stops_the_node_with_one_message(tmp_path, content):
+    model = tmp_path / 'model.npz'
+    if content is not None:
+        model.write_bytes(content)
+    log = tmp_path / 'rec.log'
+    cmd = [PY, '-m', 'dmp_recognizer.node', '--ros-args', '-p', f'model_path:={model}']
+    proc = _start(cmd, _env(tmp_path), log, 30)
+    assert proc.wait(timeout=40) == 1
+    text = log.read_text()
+    assert text.count('[FATAL]') == 1 and str(model) in text and 'Traceback' not in text, text
+
+
+def test_out_of_range_parameter_is_refused_with_its_range(tmp_path):
+    log = tmp_path / 'md.log'
+    proc = _start([PY, '-m', 'motion_detector.node', '--ros-args', '-p', 'window_s:=100.0'], _env(tmp_path), log, 30)
+    assert proc.wait(timeout=40) == 1
+    text = log.read_text()
+    assert 'window_s' in text and '[0.02, 5.0]' in text and 'Traceback' not in text, text

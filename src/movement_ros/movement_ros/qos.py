@@ -5,8 +5,10 @@
 - ``CLOCK``: best effort, keep last 1, as ``rclcpp::ClockQoS`` / ``ros2 bag play --clock``
   (rclpy's time source subscribes best effort, depth 1: only the newest time matters).
 - ``HAND``: reliable, keep last 600: every hand point feeds early recognition.
-- ``STATE``: reliable, transient local, depth 1: ``motion/active`` and ``/recognized_letter``
-  are states; a late joiner (a GUI, ``ros2 topic echo``) gets the current one at once.
+- ``STATE``: reliable, transient local, depth 20: ``motion/active`` and ``/recognized_letter``
+  are states; a late joiner (a GUI, ``ros2 topic echo``) gets the recent ones at once, and a
+  subscriber that lags behind the 300 msg/s hand stream of a rate-10 replay still sees every
+  start and end in order (with depth 1 a start could be overwritten by the end before it is taken).
 - ``SEGMENT`` / ``RECOGNITION``: reliable, keep last 50: every movement and every result counts.
 - ``MARKERS``: reliable, keep last 5 (RViz and Foxglove subscribe reliable by default).
 """
@@ -26,7 +28,7 @@ SKELETON = _reliable(600)
 CLOCK = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.BEST_EFFORT,
                    durability=DurabilityPolicy.VOLATILE)
 HAND = _reliable(600)
-STATE = _reliable(1, latched=True)
+STATE = _reliable(20, latched=True)
 SEGMENT = _reliable(50)
 RECOGNITION = _reliable(50)
 MARKERS = _reliable(5)

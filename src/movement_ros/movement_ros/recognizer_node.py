@@ -185,6 +185,7 @@ class RecognizerNode(Node):
             self.buf_t.clear()
             self.buf_x.clear()
             self.last_partial_t = -math.inf
+            self.partial_free_at = 0.0  # the duty limit starts afresh: every movement gets early results
         elif not msg.data:
             self.buf_t.clear()
             self.buf_x.clear()

@@ -76,6 +76,7 @@ class Collector:
         self.path, self.tags, self.recognizers, self.t0 = path, tags, recognizers, t0
         self.movements: list[Movement] = []
         self.letters: list[str] = []
+        self.partials: list[dict] = []
         self._pos = 0
         self._buf = ''
         self.print = printer
@@ -106,15 +107,15 @@ class Collector:
         elif kind == 'recognition':
             name = rec['recognizer']
             if rec['partial']:
-                m = next((m for m in reversed(self.movements) if m.start - 0.5 <= rec['start']), None)
-                key = round(rec['start'], 1)
-                self._partials = getattr(self, '_partials', {})
-                self._partials[(name, key)] = self._partials.get((name, key), 0) + 1
+                self.partials.append(rec)
                 return
             m = self._movement_for(rec['end'])
             if m is None:
                 return
             rec['latency_ms'] = 1000.0 * (rec['recv'] - m.recv)
+            # Early recognitions of this movement that arrived before its final one.
+            m.partials[name] = sum(1 for p in self.partials if p['recognizer'] == name and p['recv'] < rec['recv']
+                                   and m.start <= p['end'] <= m.end + 0.5)  # its newest point is in the movement
             m.results[name] = rec
             if not m.printed and all(r in m.results for r in self.recognizers):
                 m.printed = True
@@ -176,7 +177,8 @@ def summarize(col: Collector, tags, recognizers: list[str], models: dict[str, Pa
         out['letters'].append({
             'time_s': round(m.start - col.t0, 3), 'start': m.start, 'end': m.end, 'true': true,
             **{r: {'label': m.results[r]['label'], 'score': m.results[r]['confidence'],
-                   'latency_ms': m.results[r]['latency_ms']} for r in recognizers if r in m.results}})
+                   'latency_ms': m.results[r]['latency_ms'], 'partials_before': m.partials.get(r, 0)}
+               for r in recognizers if r in m.results}})
     for r in recognizers:
         lat = [m.results[r]['latency_ms'] for m in col.movements if r in m.results]
         correct = sum(1 for i, m in enumerate(col.movements)
@@ -301,14 +303,17 @@ def run(args: argparse.Namespace) -> int:
         col.poll()
         log.close()
         if code != 0:
-            print(f'[demo] the graph failed; last node log lines ({log_path}):')
-            print('\n'.join(log_path.read_text(encoding='utf-8').splitlines()[-30:]))
+            lines = log_path.read_text(encoding='utf-8').splitlines()
+            why = [ln for ln in lines if '[FATAL]' in ln or '[launch]' in ln or '[ERROR]' in ln]
+            print('[demo] the graph failed:')
+            print('\n'.join(why or lines[-30:]))
             return 1
         for m in col.movements:
             if not m.printed:
                 print(col.line(m))
         summary = summarize(col, tags, recognizers, models, not args.no_offline)
-        summary.update({'bag': str(bag), 'rate': args.rate, 'wall_time_s': round(time.monotonic() - started, 2)})
+        summary.update({'bag': str(bag), 'rate': args.rate, 'wall_time_s': round(time.monotonic() - started, 2),
+                        'shutdown_s': graph.stop_duration_s, 'n_partials': len(col.partials)})
         print(format_summary(summary, recognizers))
         if args.json:
             Path(args.json).parent.mkdir(parents=True, exist_ok=True)

@@ -147,6 +147,7 @@ class Graph:
         self._lock = threading.Lock()
         self._threads: list[threading.Thread] = []
         self.failed: list[str] = []
+        self.stop_duration_s: float | None = None
 
     def command(self, spec: NodeSpec) -> list[str]:
         cmd = [*find_executable(spec), *spec.args, '--ros-args', '-r', f'__node:={spec.name}']
@@ -227,6 +228,7 @@ class Graph:
 
     def stop(self) -> int:
         """SIGINT to every live node, SIGKILL after ``stop_timeout``; 0 if all ended cleanly."""
+        stop_started = time.monotonic()
         for p in self.procs.values():
             if p.poll() is None:
                 try:
@@ -253,6 +255,7 @@ class Graph:
                 if name not in self.failed:
                     self.out(f'[launch] {name} ended with exit status {p.returncode}')
                 code = 1
+        self.stop_duration_s = round(time.monotonic() - stop_started, 3)
         for t in self._threads:
             t.join(timeout=1.0)
         return 1 if self.failed else code

@@ -1,0 +1,74 @@
+"""End to end: the real nodes, each its own process, on the short bag (10 letters), through ``movrec demo``.
+
+``movrec demo`` starts skeleton_source, motion_detector, dmp_recognizer, hmm_recognizer and a
+recognition recorder (each wrapped in ``timeout -s KILL`` by ``--node-timeout``; the launcher itself is
+bounded the same way) and writes what the graph produced as JSON.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
+
+ROOT = Path(__file__).resolve().parents[1]
+BAG = ROOT / 'bags' / 'lasa_short'
+MODELS = [ROOT / 'ros2_ws' / 'models' / f'{k}_default.npz' for k in ('dmp', 'hmm')]
+
+
+@pytest.fixture(scope='module')
+def run(tmp_path_factory):
+    if not BAG.is_dir() or not all(m.is_file() for m in MODELS):
+        pytest.skip('needs bags/lasa_short and the default models (bash ros2_ws/setup.sh)')
+    tmp = tmp_path_factory.mktemp('e2e')
+    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST', ROS_DOMAIN_ID='84',
+               ROS_LOG_DIR=str(tmp / 'log'))
+    out = tmp / 'summary.json'
+    proc = subprocess.run(['timeout', '-s', 'KILL', '150', sys.executable, '-m', 'movrec.cli', 'demo',
+                           '--bag', str(BAG), '--rate', '10', '--node-timeout', '140', '--json', str(out)],
+                          env=env, capture_output=True, text=True, timeout=160)
+    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
+    return json.loads(out.read_text()), proc.stdout
+
+
+def test_one_final_recognition_per_tagged_letter_from_each_recognizer(run):
+    summary, _ = run
+    for name in ('dmp', 'hmm'):
+        st = summary['recognizers'][name]
+        assert st['n_recognitions'] == summary['n_tags'] == 10, (name, st)
+
+
+def test_primary_labels_on_recognized_letter(run):
+    summary, _ = run
+    assert summary['recognized_letters'] == [m['dmp']['label'] for m in summary['letters']]
+
+
+def test_accuracy_at_least_offline_minus_one_letter(run):
+    summary, _ = run
+    for name in ('dmp', 'hmm'):
+        st = summary['recognizers'][name]
+        assert st['correct'] >= round(st['offline_accuracy'] * st['offline_n']) - 1, (name, st)
+
+
+def test_partial_recognitions_before_each_final(run):
+    summary, _ = run
+    for m in summary['letters']:
+        for name in ('dmp', 'hmm'):
+            assert m[name]['partials_before'] >= 1, m
+
+
+def test_segments_match_the_tags(run):
+    summary, _ = run
+    assert summary['segment_f1'] >= 0.95, summary
+
+
+def test_clean_shutdown_within_5_s(run):
+    summary, stdout = run
+    assert summary['shutdown_s'] is not None and summary['shutdown_s'] <= 5.0, summary['shutdown_s']
+    assert 'died' not in stdout and 'did not stop' not in stdout

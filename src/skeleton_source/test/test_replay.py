@@ -1,0 +1,38 @@
+"""The replay schedule: bag order, start offset, loops and the bag-time to wall-time mapping."""
+
+from pathlib import Path
+
+import pytest
+
+from skeleton_source.replay import Pacer, check_bags, schedule
+
+BAG = Path(__file__).resolve().parents[3] / 'bags' / 'lasa_short'
+
+
+def test_pacer_scales_bag_time_and_restarts_at_jumps_back():
+    p = Pacer(10.0)
+    assert p.due(100.0, 5.0) == 5.0
+    assert p.due(101.0, 5.0) == pytest.approx(5.1)
+    assert p.due(50.0, 7.0) == 7.0  # loop: bag time went back
+    with pytest.raises(ValueError):
+        Pacer(0.0)
+
+
+@pytest.mark.skipif(not BAG.is_dir(), reason='bundled bag missing')
+def test_schedule_offset_and_loop():
+    first = next(schedule([BAG]))
+    offset = next(schedule([BAG], start_offset_s=5.0))
+    assert offset.bag_time_s - first.bag_time_s == pytest.approx(5.0, abs=0.05)
+    it = schedule([BAG], start_offset_s=80.0, loop=True, max_loops=2)
+    items = list(it)
+    assert {i.loop for i in items} == {0, 1}
+    assert check_bags([BAG])[0] > 60
+
+
+def test_missing_bag_is_refused():
+    from movement_common.bags import BagError
+
+    with pytest.raises(BagError):
+        check_bags(['/nonexistent/bag'])
+    with pytest.raises(BagError):
+        check_bags([])

@@ -157,7 +157,7 @@ class RecognizerNode(Node):
         try:
             t, x = check_segment(t, x[:, : self.dims], self.p['min_points'], self.p['min_duration_s'],
                                  0.0 if partial else self.p['min_extent_m'])
-            return t, self.recognizer.recognize(t, x)
+            return t, self.recognizer.recognize(t, x, partial=partial)  # partial: the beginning of a movement
         except TrajectoryError as exc:
             if not partial:
                 self.faults.report(str(exc) if str(exc) in ('short segment', 'zero-extent segment')

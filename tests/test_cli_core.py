@@ -34,7 +34,7 @@ def test_train_and_evaluate_on_a_user_directory(small_dir, tmp_path):
     assert main(['evaluate', '--model', str(model), '--data', str(small_dir), '--split', 'test',
                  '--condition', 'snr:20', '--json', str(out)]) == 0
     result = json.loads(out.read_text())
-    assert result['n'] == 15 and result['accuracy'] >= 0.9
+    assert result['n'] == 20 and result['accuracy'] >= 0.9  # 4 of the 7 demos of each class test
     assert set(result) >= {'accuracy', 'n', 'per_class', 'confusion', 'records'}
     record = result['records'][0]
     assert set(record) == {'source', 'true', 'predicted', 'scores'}

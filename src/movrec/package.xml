@@ -10,6 +10,11 @@
   <exec_depend>movement_common</exec_depend>
   <exec_depend>dmp_recognizer</exec_depend>
   <exec_depend>hmm_recognizer</exec_depend>
+  <exec_depend>skeleton_source</exec_depend>
+  <exec_depend>motion_detector</exec_depend>
+  <exec_depend>movement_ros</exec_depend>
+  <exec_depend>movement_interfaces</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

@@ -58,8 +58,8 @@ _CONFIGS: dict[str, dict] = {
         'forward': 'log',
     },
     'default': {
-        'n_states': 16, 'topology': 'left-right', 'covariance_type': 'full',
-        'smooth': 3.0, 'velocity_scale': 0.2, 'covar_floor': 1e-4, 'covars_prior': 1e-2,
+        'n_states': 12, 'topology': 'left-right', 'covariance_type': 'diag',
+        'smooth': 5.0, 'velocity_scale': 0.2, 'covar_floor': 1e-4, 'covars_prior': 1e-2,
         'n_iter': 20, 'tol': 1e-2, 'n_restarts': 1, 'max_attempts': 3, 'seed': 0,
         'noise_compensation': True, 'outlier_prob': 1e-3, 'end_states': 0,
         'augment_copies': 0, 'augment_snr_db': [10.0, 40.0], 'temperature': None, 'em_implementation': 'scaling',

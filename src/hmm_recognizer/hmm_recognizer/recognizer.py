@@ -1,30 +1,36 @@
 """Gaussian-HMM movement recognizer: one HMM per class, the class whose model explains the query best wins.
 
 ``thesis`` reproduces the thesis (4.2.1-4.3): 5 states, full-covariance
-Gaussians on the 2-D positions, random ergodic initialisation, EM with a light
-covariance prior (pmtk3 does MAP estimation), forward log-likelihood.
+Gaussians on the 2-D positions, random ergodic initialisation (seeded), EM
+with a light covariance prior (pmtk3 does MAP estimation), exact log-domain
+forward log-likelihood.
 
-``default`` is this project's best HMM (chosen by cross-validation on random
-3/4 splits with seeds >= 100, never on the canonical test demos):
+``default`` is this project's best HMM, chosen by cross-validation on five
+random 3/4 LASA splits (seeds 100-104, never the canonical test demos). Each
+choice below with what it bought there (mean accuracy %, original / snr:10 / snr:1):
 
-* left-right (Bakis, skips of one state) topology initialised by cutting every
-  sequence into equal parts: a letter is drawn in order, so states follow the
-  stroke and EM cannot swap them (the ergodic thesis model re-uses states
-  for different parts of a stroke and confuses shapes made of the same places);
-* observations = Gaussian-smoothed positions + smoothed velocities: the
-  velocity separates strokes through the same places in other directions;
-* noise compensation: the white-noise variance of the query is estimated from
-  its second differences and added, through the filters' known gains, to every
-  emission covariance (model-based compensation as in noisy speech
-  recognition), so noisy letters are no longer penalised by over-confident
-  clean-data densities;
-* a small uniform-like background mixture in every emission (outlier frames
-  of a broken pen cost a bounded amount, not the whole likelihood);
-* eigenvalue floor on every covariance; retries with another seed when EM fails.
+* left-right (Bakis) topology, means initialised from equal parts of every
+  sequence, start state fixed: a letter is drawn in order, so the states follow
+  the stroke (this, with the features, is most of the gain over ``thesis``);
+* observations = Gaussian-smoothed positions (sigma 5 samples) + smoothed
+  velocities x 0.2: velocity +1.3 on original (94.2 -> 95.5); sigma 5 instead
+  of 3 +1 at snr:1;
+* noise compensation: the query's white-noise variance is estimated from its
+  second differences and added, through the feature filters' known gains, to
+  every emission variance (as in noisy speech recognition); on the first,
+  full-covariance 16-state variant: snr:10 51.5 -> 92.3,
+  snr:1 14.3 -> 82.0, clean unchanged;
+* diagonal covariances: +2.5 on original over full ones (95.7 vs 93.2) and faster;
+* 12 states: 10 to 24 states are within 0.5 of each other; 12 is the cheapest;
+* an eps = 1e-3 broad background in every emission: same accuracy, but bounds
+  the emission ratios so that the fast scaled forward pass stays exact (no
+  log-domain fallback: 4 ms instead of 17 ms a letter);
+* variance floor in every M-step, retries with another seed when EM fails.
+  Tried and not kept: multi-condition training on noisy / broken-pen copies
+  (-1 on original, no gain under noise), forcing the end in the last states (no effect).
 
-Measured figures for each choice are in the package report; scores are a
-softmax of per-frame log-likelihoods divided by a temperature calibrated on the
-training data. Scoring runs one vectorised forward pass over all classes.
+Scores are a softmax of per-frame log-likelihoods divided by a temperature
+(median gap between the two best classes on training letters).
 """
 
 from __future__ import annotations

@@ -125,13 +125,13 @@ class HmmRecognizer(Recognizer):
         self._covars = np.zeros((c, k, dim, dim))
         report = {'retries': 0, 'regularised_covariances': 0, 'unvisited_states': 0, 'not_converged': [],
                   'fallback_classes': [], 'short_sequences': 0, 'augmented_sequences': 0}
-        train_feats = []
+        train_feats: list[np.ndarray] = []
         for ci, name in enumerate(self.class_names):
             raw = [x for x, label in zip(trajectories, labels, strict=True) if label == name]
             seqs = raw + self._augment(raw, rng)
             report['augmented_sequences'] += len(seqs) - len(raw)
             feats = [self._features(x) for x in seqs]
-            train_feats += [(ci, self._features(x)) for x in raw]
+            train_feats += feats[:len(raw)]
             report['short_sequences'] += sum(len(f) < k for f in feats)
             params, info = self._fit_class(feats, rng)
             self._startprob[ci], self._transmat[ci], self._means[ci], self._covars[ci] = params
@@ -142,9 +142,9 @@ class HmmRecognizer(Recognizer):
                 report['not_converged'].append(name)
             if info['fallback']:
                 report['fallback_classes'].append(name)
-        self._fit_background([f for _, f in train_feats])
+        self._fit_background(train_feats)
         self._noise_baseline = self._baseline_noise(trajectories)
-        self._temperature = self._calibrate_temperature(train_feats, trajectories, labels)
+        self._temperature = self._calibrate_temperature(trajectories)
         report['temperature'] = float(self._temperature)
         for key, what in (('retries', 'EM restarts after a failed fit'),
                           ('regularised_covariances', 'covariances raised to the floor'),
@@ -152,7 +152,7 @@ class HmmRecognizer(Recognizer):
             if report[key]:
                 log.info('hmm training: %d %s', report[key], what)
         if report['fallback_classes']:
-            warnings.warn(f'hmm: EM failed for {report["fallback_classes"]}; used the initial segment model',
+            warnings.warn(f'hmm: EM failed for {report["fallback_classes"]}; used the regularised initial model',
                           RuntimeWarning, stacklevel=3)
         return report
 
@@ -281,7 +281,7 @@ class HmmRecognizer(Recognizer):
         """Noise-variance estimate on clean training letters: only the excess over it is compensated."""
         return np.median([features.estimate_noise_var(x) for x in trajectories], axis=0)
 
-    def _calibrate_temperature(self, train_feats, trajectories, labels) -> float:
+    def _calibrate_temperature(self, trajectories: list[np.ndarray]) -> float:
         """Median gap between the two best per-frame log-likelihoods on training letters (an e-fold ratio)."""
         if self.config['temperature'] is not None:
             return float(self.config['temperature'])

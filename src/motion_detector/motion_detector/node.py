@@ -2,7 +2,7 @@
 
 Subscribes ``skeleton`` (movement_interfaces/Skeleton). Publishes, per frame with
 a tracked hand, ``right_hand`` (geometry_msgs/PointStamped); ``motion/active``
-(std_msgs/Bool, latched) when a movement starts and ends; and at each movement's
+(std_msgs/Bool, with every hand point: whether a movement is in progress); and at each movement's
 end ``motion/segment`` (nav_msgs/Path, one stamped pose per frame, gaps bridged).
 Coordinates are in the person frame (:mod:`motion_detector.person_frame`) unless
 ``output_frame`` is ``common`` (camera position, common axes) or ``camera``
@@ -83,7 +83,7 @@ class MotionDetectorNode(Node):
         self.frame = PersonFrame(self.p['frame_tau_s'])
         self.faults = FaultLog(self.get_logger().warning)
         self.hand_pub = self.create_publisher(PointStamped, 'right_hand', qos.HAND)
-        self.active_pub = self.create_publisher(Bool, 'motion/active', qos.STATE)
+        self.active_pub = self.create_publisher(Bool, 'motion/active', qos.ACTIVE)
         self.segment_pub = self.create_publisher(PathMsg, 'motion/segment', qos.SEGMENT)
         self.create_subscription(Skeleton, 'skeleton', self.on_skeleton, qos.SKELETON)
         self.create_subscription(String, '~/write_tags', self.on_write_tags, 10)
@@ -141,6 +141,8 @@ class MotionDetectorNode(Node):
             out.header.frame_id = self.output_frame_id
             out.point.x, out.point.y, out.point.z = float(p[0]), float(p[1]), float(p[2])
             self.hand_pub.publish(out)
+            # The state goes with every hand point (see movement_ros.qos.ACTIVE): in step with the hand.
+            self.active_pub.publish(Bool(data=self.segmenter.in_movement))
 
     def _restart(self) -> None:
         if self.segmenter.in_movement:
@@ -167,7 +169,6 @@ class MotionDetectorNode(Node):
     def on_event(self, event) -> None:
         if event.kind == 'start':
             self.frame.frozen = True  # one movement, one frame
-            self.active_pub.publish(Bool(data=True))
             return
         if event.kind == 'end':
             seg = event.segment
@@ -186,7 +187,6 @@ class MotionDetectorNode(Node):
             else:
                 self.get_logger().warning(f'movement {a:.2f}-{b:.2f} s dropped: {event.reason}')
         self.frame.frozen = False
-        self.active_pub.publish(Bool(data=False))
 
     def on_write_tags(self, msg: String) -> None:
         self.write_tags(msg.data or self.p['tag_file'])

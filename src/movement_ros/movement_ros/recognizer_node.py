@@ -118,7 +118,7 @@ class RecognizerNode(Node):
         self.create_subscription(PathMsg, 'motion/segment', self.on_segment, qos.SEGMENT)
         if self.p['partial_rate_hz'] > 0:
             self.create_subscription(PointStamped, 'right_hand', self.on_hand, qos.HAND)
-            self.create_subscription(Bool, 'motion/active', self.on_active, qos.STATE)
+            self.create_subscription(Bool, 'motion/active', self.on_active, qos.ACTIVE)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(10.0, self.faults.summary, clock=steady)
         self.active = False

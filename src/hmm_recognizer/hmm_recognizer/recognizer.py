@@ -35,6 +35,7 @@ Scores are a softmax of per-frame log-likelihoods divided by a temperature
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import warnings
 from typing import ClassVar
@@ -53,6 +54,18 @@ except ImportError:  # pragma: no cover
     _hmmc = None
 
 log = logging.getLogger(__name__)
+
+
+@contextlib.contextmanager
+def _quiet_hmmlearn():
+    """hmmlearn logs every non-monotone EM step as a warning; convergence is in the training summary instead."""
+    logger = logging.getLogger('hmmlearn.base')
+    level = logger.level
+    logger.setLevel(logging.ERROR)
+    try:
+        yield
+    finally:
+        logger.setLevel(level)
 
 _CONFIGS: dict[str, dict] = {
     'thesis': {
@@ -180,7 +193,7 @@ class HmmRecognizer(Recognizer):
         for attempt in range(max(int(cfg['max_attempts']), int(cfg['n_restarts']))):
             model = self._make_model(int(rng.integers(2 ** 31 - 1)), self._initial_params(feats, rng))
             try:
-                with warnings.catch_warnings():
+                with warnings.catch_warnings(), _quiet_hmmlearn():
                     warnings.simplefilter('ignore')
                     model.fit(x_all, lengths)
                     ll = float(model.score(x_all, lengths))

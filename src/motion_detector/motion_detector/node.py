@@ -10,11 +10,16 @@ Coordinates are in the person frame (:mod:`motion_detector.person_frame`) unless
 Autotag-style tag file to ``tag_file`` after each movement, and to the path sent
 on ``~/write_tags`` (std_msgs/String) on request.
 
+``~/stats`` (std_msgs/String, JSON, latched) counts the skeleton messages received,
+every half second of wall time while it changes and at the end, so an evaluation
+can compare them with the frames the source published (dropped frames).
+
 Bad input never stops the node: each kind is logged once, then counted.
 """
 
 from __future__ import annotations
 
+import json
 import sys
 from pathlib import Path
 
@@ -88,6 +93,10 @@ class MotionDetectorNode(Node):
         self.create_subscription(Skeleton, 'skeleton', self.on_skeleton, qos.SKELETON)
         self.create_subscription(String, '~/write_tags', self.on_write_tags, 10)
         self.create_timer(10.0, self.faults.summary, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self.stats_pub = self.create_publisher(String, '~/stats', qos.STATE)
+        self.create_timer(0.5, self.publish_stats, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self.n_received = 0
+        self._stats_sent = -1
         self.active_pub.publish(Bool(data=False))
         self.body_id: int | None = None if self.p['body_id'] < 0 else int(self.p['body_id'])
         self.last_t: float | None = None
@@ -102,6 +111,7 @@ class MotionDetectorNode(Node):
 
     # -- input -------------------------------------------------------------------------------------
     def on_skeleton(self, msg: Skeleton) -> None:
+        self.n_received += 1
         if self.body_id is None:
             self.body_id = int(msg.body_id)
         elif msg.body_id != self.body_id:
@@ -143,6 +153,14 @@ class MotionDetectorNode(Node):
             self.hand_pub.publish(out)
             # The state goes with every hand point (see movement_ros.qos.ACTIVE): in step with the hand.
             self.active_pub.publish(Bool(data=self.segmenter.in_movement))
+
+    def publish_stats(self) -> None:
+        """Skeleton messages received (every one, before any check), published when it changed."""
+        if self.n_received == self._stats_sent:
+            return
+        self._stats_sent = self.n_received
+        self.stats_pub.publish(String(data=json.dumps({'received': self.n_received, 'frames': self.n_frames,
+                                                        'movements': len(self.detected)})))
 
     def _restart(self) -> None:
         if self.segmenter.in_movement:
@@ -204,7 +222,9 @@ class MotionDetectorNode(Node):
             self.faults.report('tag file not written', str(exc))
 
     def close(self) -> None:
-        self.get_logger().info(f'{self.n_frames} frames, {len(self.detected)} movements, '
+        self.publish_stats()
+        self.get_logger().info(f'{self.n_received} skeleton messages received, {self.n_frames} frames, '
+                               f'{len(self.detected)} movements, '
                                f'{self.n_dropped} dropped or ignored')
         self.faults.summary(final=True)
 

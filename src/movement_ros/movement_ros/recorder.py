@@ -6,6 +6,12 @@ One line per message on ``motion/segment`` (kind ``segment``), on each
 ``time.time()``, on receipt in this process), so ``recv`` of a final Recognition
 minus ``recv`` of its segment is the segment-end to recognition latency through DDS.
 The file is flushed per line so a reader can follow it while the graph runs.
+
+With ``bag`` set it is also the ``ros2 bag record`` of the graph (written with
+rosbags, mcap): every topic the graph publishes (``record_topics``; the skeleton
+stream itself only with ``record_skeleton``), as received, with the receive wall
+time as the bag time, as ``ros2 bag record`` does. High-rate topics are taken as
+raw CDR bytes, so recording costs no deserialisation.
 """
 
 from __future__ import annotations
@@ -13,10 +19,13 @@ from __future__ import annotations
 import json
 import sys
 import time
+from pathlib import Path
 
+from geometry_msgs.msg import PointStamped
 from nav_msgs.msg import Path as PathMsg
 from rclpy.node import Node
-from std_msgs.msg import String
+from rclpy.serialization import serialize_message
+from std_msgs.msg import Bool, String
 
 from movement_interfaces.msg import Recognition
 
@@ -29,6 +38,16 @@ PARAMS = (
     Param('out', '', 'JSON-lines file to write (required)'),
     Param('recognizers', ['dmp', 'hmm'], 'recognizer node names whose ~/recognition to record'),
     Param('letter_topic', '/recognized_letter', 'label topic of the primary recognizer'),
+    Param('bag', '', 'if set, also record the graph\'s topics into this new bag directory (mcap)'),
+    Param('record_skeleton', False, 'also record the skeleton stream (large: 30 frames/s of 20 joints)'),
+)
+
+#: Topics of the graph besides segments and recognitions (which go through the JSON path too): topic, type, QoS.
+RAW_TOPICS = (
+    ('right_hand', 'geometry_msgs/msg/PointStamped', 'HAND'),
+    ('motion/active', 'std_msgs/msg/Bool', 'ACTIVE'),
+    ('skeleton_source/stats', 'std_msgs/msg/String', 'STATE'),
+    ('motion_detector/stats', 'std_msgs/msg/String', 'STATE'),
 )
 
 
@@ -39,13 +58,55 @@ class RecorderNode(Node):
         if not self.p['out']:
             raise FileNotFoundError('parameter out (the JSON-lines file) is required')
         self.fh = open(self.p['out'], 'a', encoding='utf-8')
+        self.writer = None
+        self.conns: dict[str, object] = {}
+        self.n_recorded = 0
+        if self.p['bag']:
+            self._open_bag(Path(self.p['bag']))
         self.create_subscription(PathMsg, 'motion/segment', self.on_segment, qos.SEGMENT)
         for name in self.p['recognizers']:
             self.create_subscription(Recognition, f'{name}_recognizer/recognition',
                                      lambda m, n=name: self.on_recognition(n, m), qos.RECOGNITION)
         self.create_subscription(String, self.p['letter_topic'], self.on_letter, qos.STATE)
+        if self.writer is not None:
+            classes = {'geometry_msgs/msg/PointStamped': PointStamped, 'std_msgs/msg/Bool': Bool,
+                       'std_msgs/msg/String': String}
+            raw = list(RAW_TOPICS)
+            if self.p['record_skeleton']:
+                from movement_interfaces.msg import Skeleton
+
+                classes['movement_interfaces/msg/Skeleton'] = Skeleton
+                raw.append(('skeleton', 'movement_interfaces/msg/Skeleton', 'SKELETON'))
+            for topic, msgtype, profile in raw:
+                self.create_subscription(classes[msgtype], topic, lambda b, t=topic: self.record(t, b),
+                                         getattr(qos, profile), raw=True)
         self.write({'kind': 'ready'})
         self.get_logger().info(f'recording to {self.p["out"]}; ready')
+
+    def _open_bag(self, path: Path) -> None:
+        from rosbags.rosbag2 import Writer
+        from rosbags.rosbag2.enums import StoragePlugin
+
+        from movement_common.bags import typestore
+
+        store = typestore()
+        self.writer = Writer(path, version=9, storage_plugin=StoragePlugin.MCAP)
+        self.writer.open()
+        topics = [('motion/segment', 'nav_msgs/msg/Path'), *((t, ty) for t, ty, _ in RAW_TOPICS),
+                  *((f'{n}_recognizer/recognition', 'movement_interfaces/msg/Recognition')
+                    for n in self.p['recognizers']),
+                  (self.p['letter_topic'], 'std_msgs/msg/String')]
+        if self.p['record_skeleton']:
+            topics.append(('skeleton', 'movement_interfaces/msg/Skeleton'))
+        for topic, msgtype in topics:
+            name = topic if topic.startswith('/') else '/' + topic
+            self.conns[topic] = self.writer.add_connection(name, msgtype, typestore=store)
+
+    def record(self, topic: str, data: bytes) -> None:
+        """Append one message (CDR bytes) to the bag with its receive time, as ros2 bag record."""
+        if self.writer is not None:
+            self.writer.write(self.conns[topic], time.time_ns(), bytes(data))
+            self.n_recorded += 1
 
     def write(self, rec: dict) -> None:
         rec['recv'] = time.time()
@@ -53,6 +114,7 @@ class RecorderNode(Node):
         self.fh.flush()
 
     def on_segment(self, msg: PathMsg) -> None:
+        self.record('motion/segment', serialize_message(msg))
         if not msg.poses:
             self.write({'kind': 'segment', 'n': 0})
             return
@@ -60,16 +122,21 @@ class RecorderNode(Node):
                     'end': stamp_to_s(msg.poses[-1].header.stamp), 'n': len(msg.poses)})
 
     def on_recognition(self, name: str, msg: Recognition) -> None:
+        self.record(f'{name}_recognizer/recognition', serialize_message(msg))
         self.write({'kind': 'recognition', 'recognizer': msg.recognizer or name, 'label': msg.label,
                     'confidence': msg.confidence, 'partial': msg.partial,
                     'start': stamp_to_s(msg.movement_start), 'end': stamp_to_s(msg.movement_end),
                     'processing_ms': 1000.0 * (msg.processing_time.sec + 1e-9 * msg.processing_time.nanosec)})
 
     def on_letter(self, msg: String) -> None:
+        self.record(self.p['letter_topic'], serialize_message(msg))
         self.write({'kind': 'letter', 'label': msg.data})
 
     def close(self) -> None:
         self.fh.close()
+        if self.writer is not None:
+            self.writer.close()
+            self.get_logger().info(f'{self.n_recorded} messages recorded to {self.p["bag"]}')
 
 
 def main(argv: list[str] | None = None) -> int:

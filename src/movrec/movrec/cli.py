@@ -23,6 +23,8 @@ COMMAND_MODULES = (
     'movrec.commands.recordings',
     'movrec.commands.launch',
     'movrec.commands.demo',
+    'movrec.commands.replay_eval',
+    'movrec.commands.tag_editor',
 )
 
 

@@ -5,7 +5,12 @@ MarkerArray bags are converted) at its bag time scaled by ``rate``, and ``/clock
 (rosgraph_msgs/Clock) with the bag time before each frame, so nodes with
 ``use_sim_time`` see the recording's time. Optional MarkerArray on
 ``markers_topic`` for RViz/Foxglove, throttled to ``markers_rate_hz`` of wall time.
-Logs progress every ``progress_period_s``. At the end it exits (``on_end: exit``,
+Logs progress every ``progress_period_s``. ``condition`` (``original``,
+``broken-pen``, ``snr:DB``, ``broken-pen+snr:DB``) corrupts the frames of each
+tagged movement before they are published (:mod:`skeleton_source.condition`,
+seeded by ``seed``). ``~/stats`` (std_msgs/String, JSON, latched) carries the
+number of frames published and the pacing origin, so an evaluation can count
+dropped frames and map wall time to bag time. At the end it exits (``on_end: exit``,
 the process ends with status 0) or stays up publishing nothing (``idle``).
 
 The node itself runs on wall time (it is the clock source); it spins in the main
@@ -14,6 +19,7 @@ thread between frames, so its parameter services stay responsive.
 
 from __future__ import annotations
 
+import json
 import sys
 import time
 
@@ -21,14 +27,16 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
+from std_msgs.msg import String
 from visualization_msgs.msg import MarkerArray
 
-from movement_common.bags import SKELETON_TYPE, serialize_skeleton
+from movement_common.bags import SKELETON_TYPE, BagError, SkeletonBagReader, find_tag_file, serialize_skeleton
 from movement_interfaces.msg import Skeleton
 from movement_ros import qos
-from movement_ros.params import Param, declare_all
+from movement_ros.params import Param, ParameterRangeError, declare_all
 from movement_ros.runner import run_node
 
+from .condition import StreamCondition
 from .markers import skeleton_markers
 from .replay import Pacer, check_bags, schedule
 
@@ -37,6 +45,10 @@ PARAMS = (
     Param('rate', 1.0, 'replay speed factor (1 = real time; 10 or more for evaluation)', (0.01, 100.0)),
     Param('loop', False, 'start again at the end (bag time jumps back, as ros2 bag play --loop)'),
     Param('start_offset', 0.0, 'seconds of each bag to skip at its start', (0.0, 1e6)),
+    Param('duration', 0.0, 'seconds of each bag to play after start_offset; 0 = to the end', (0.0, 1e6)),
+    Param('condition', 'original', 'test condition applied to each tagged movement: original, broken-pen, '
+          'snr:DB or broken-pen+snr:DB'),
+    Param('seed', 0, 'seed of the condition (per tag: seed, tag index)', (0, 2**31 - 1)),
     Param('topics', Parameter.Type.STRING_ARRAY, 'skeleton topics to play; empty = every skeleton topic'),
     Param('body_ids', Parameter.Type.INTEGER_ARRAY, 'bodies to play; empty = all'),
     Param('publish_clock', True, 'publish /clock from the bag time'),
@@ -60,12 +72,43 @@ class SkeletonSourceNode(Node):
         self.marker_pub = (self.create_publisher(MarkerArray, self.p['markers_topic'], qos.MARKERS)
                            if self.p['markers_topic'] else None)
         self.frames = schedule(self.p['bags'], self.p['start_offset'], self.p['loop'], self.p['topics'],
-                               self.p['body_ids'])
+                               self.p['body_ids'], duration_s=self.p['duration'])
+        self.conditions = self._conditions()
+        self.stats_pub = self.create_publisher(String, '~/stats', qos.STATE)
         self.pacer = Pacer(self.p['rate'])
         self.n = 0
+        self.n_withheld = 0
+        self.origin: tuple[float, float] | None = None  # (wall time.time(), bag time) of the first frame
         self.get_logger().info(
             f'replaying {len(self.p["bags"])} bag(s) ({sum(self.durations):.1f} s) at rate {self.p["rate"]}'
-            f'{", looping" if self.p["loop"] else ""}')
+            f'{", looping" if self.p["loop"] else ""}, condition {self.p["condition"]} (seed {self.p["seed"]})')
+
+    def _conditions(self) -> list[StreamCondition]:
+        """One planned condition per bag; a corrupting condition needs the bag's tags (where the letters are)."""
+        from movement_common.tags import read_tags
+
+        out = []
+        for bag in self.p['bags']:
+            try:
+                cond = StreamCondition(self.p['condition'], [], self.p['seed'])
+            except ValueError as exc:  # an unknown condition stops the node with one [FATAL] line
+                raise ParameterRangeError(f'parameter condition: {exc}') from None
+            if not cond.is_original:
+                tag_file = find_tag_file(bag)
+                if tag_file is None:
+                    raise BagError(f'{bag}: condition {self.p["condition"]!r} needs the bag\'s tags.xml/tags.csv')
+                cond = StreamCondition(cond.condition, read_tags(tag_file), self.p['seed'])
+                with SkeletonBagReader(bag, check=False) as reader:
+                    cond.plan(reader.frames())
+            out.append(cond)
+        return out
+
+    def publish_stats(self, done: bool = False) -> None:
+        """Frames published so far and the pacing origin (latched: a late recorder still gets the last one)."""
+        wall0, bag0 = self.origin if self.origin else (None, None)
+        self.stats_pub.publish(String(data=json.dumps({
+            'published': self.n, 'withheld_by_condition': self.n_withheld, 'condition': self.p['condition'],
+            'seed': self.p['seed'], 'rate': self.p['rate'], 'wall0': wall0, 'bag0': bag0, 'done': done})))
 
     def play(self, executor: SingleThreadedExecutor) -> None:
         """Publish every frame when due, spinning in between."""
@@ -76,8 +119,14 @@ class SkeletonSourceNode(Node):
         started = time.monotonic()
         last = None
         for item in self.frames:
-            frame = item.frame
+            frame = self.conditions[item.bag_index].apply(item.frame)
             due = self.pacer.due(item.bag_time_s, time.monotonic())
+            if self.origin is None:
+                self.origin = (time.time() + (due - time.monotonic()), item.bag_time_s)
+                self.publish_stats()
+            if frame is None:  # withheld by the condition (broken pen): the stream jumps
+                self.n_withheld += 1
+                continue
             while True:
                 wait = due - time.monotonic()
                 if wait <= 0:
@@ -88,6 +137,7 @@ class SkeletonSourceNode(Node):
                 c.clock.sec, c.clock.nanosec = divmod(int(frame.log_time_ns), 1_000_000_000)
                 self.clock_pub.publish(c)
             # A Skeleton goes out as its recorded bytes (like ros2 bag play); a MarkerArray body is converted.
+            # A corrupted frame has no raw bytes any more and is serialised afresh.
             self.pub.publish(frame.raw if frame.msgtype == SKELETON_TYPE and frame.raw else serialize_skeleton(frame))
             self.n += 1
             now = time.monotonic()
@@ -103,9 +153,12 @@ class SkeletonSourceNode(Node):
                 self.get_logger().info(f'bag {item.bag_index + 1}/{len(self.p["bags"])}, loop {item.loop}: '
                                        f'{item.offset_s:.1f} of {total:.1f} s, {self.n} frames, '
                                        f'{self.n / max(1e-9, now - started):.0f} frames/s')
+                self.publish_stats()
             last = item
+        self.publish_stats(done=True)
         self.get_logger().info(f'end of replay: {self.n} frames in {time.monotonic() - started:.1f} s'
-                               + (f' (bag time {last.offset_s:.1f} s)' if last else ''))
+                               + (f' (bag time {last.offset_s:.1f} s)' if last else '')
+                               + (f', {self.n_withheld} withheld by the condition' if self.n_withheld else ''))
 
     def _wait_for_subscribers(self, executor: SingleThreadedExecutor) -> None:
         want = self.p['wait_for_subscribers']

@@ -36,8 +36,9 @@ def check_bags(paths: Sequence[str | os.PathLike]) -> list[float]:
 
 def schedule(paths: Sequence[str | os.PathLike], start_offset_s: float = 0.0, loop: bool = False,
              topics: Sequence[str] | None = None, body_ids: Sequence[int] | None = None,
-             max_loops: int | None = None) -> Iterator[Scheduled]:
-    """Frames to publish, in order, with the bag time they belong to (frames before ``start_offset_s`` skipped)."""
+             max_loops: int | None = None, duration_s: float = 0.0) -> Iterator[Scheduled]:
+    """Frames to publish, in order, with the bag time they belong to (frames before ``start_offset_s`` skipped,
+    and after ``start_offset_s + duration_s`` when ``duration_s`` > 0: a slice of a bag, e.g. for quick tests)."""
     n = 0
     while True:
         for k, path in enumerate(paths):
@@ -50,6 +51,8 @@ def schedule(paths: Sequence[str | os.PathLike], start_offset_s: float = 0.0, lo
                         first = t
                     if t - first < start_offset_s:
                         continue
+                    if duration_s > 0 and t - first - start_offset_s > duration_s:
+                        break
                     yield Scheduled(frame, k, n, t, t - first - start_offset_s)
         n += 1
         if not loop or (max_loops is not None and n >= max_loops):

@@ -137,8 +137,9 @@ class Collector:
         return '  '.join(cells)
 
 
-def offline_accuracy(model_path: Path, tags) -> tuple[float, int] | None:
-    """Accuracy of the model on the LASA demonstrations the tags name (``lasa:<shape>:<demo>``)."""
+def offline_accuracy(model_path: Path, tags, condition=None, seed: int = 0) -> tuple[float, int] | None:
+    """Accuracy of the model on the LASA demonstrations the tags name (``lasa:<shape>:<demo>``), under a test
+    condition of :mod:`movement_common.corruption` if given (``movrec evaluate``'s path)."""
     from movement_common.datasets import load_lasa
     from movement_common.metrics import evaluate
 
@@ -151,7 +152,7 @@ def offline_accuracy(model_path: Path, tags) -> tuple[float, int] | None:
     demos = sorted({int(s.split(':')[2]) for s in wanted})
     by_source = {s.source: s for s in load_lasa(demos, shapes)}
     samples = [by_source[s] for s in wanted if s in by_source]
-    result = evaluate(load_recognizer(model_path), samples)
+    result = evaluate(load_recognizer(model_path), samples, condition, seed)
     return result.accuracy, result.n
 
 

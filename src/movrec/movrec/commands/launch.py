@@ -112,13 +112,17 @@ def _tie_to_parent() -> None:
         pass
 
 
-def write_overrides(path: Path, bags: Sequence[str], rate: float | None) -> Path | None:
-    """A parameter file with the command-line overrides of the skeleton source (quoted YAML)."""
+def write_overrides(path: Path, bags: Sequence[str], rate: float | None,
+                    source_params: dict[str, str | int | float] | None = None) -> Path | None:
+    """A parameter file with the command-line overrides of the skeleton source (quoted YAML); ``source_params``
+    adds more of its parameters (e.g. ``condition``, ``seed``, ``duration`` for ``movrec replay-eval``)."""
     lines = []
     if bags:
         lines.append('    bags: [' + ', '.join(_yaml_str(str(Path(b).resolve())) for b in bags) + ']')
     if rate is not None:
         lines.append(f'    rate: {float(rate)!r}')
+    for key, value in (source_params or {}).items():
+        lines.append(f'    {key}: {_yaml_str(value) if isinstance(value, str) else repr(value)}')
     if not lines:
         return None
     path.write_text('skeleton_source:\n  ros__parameters:\n' + '\n'.join(lines) + '\n', encoding='utf-8')
@@ -263,13 +267,14 @@ class Graph:
 
 def build_graph(bags: Sequence[str], params: str | None, rate: float | None, workdir: Path,
                 extra: Sequence[NodeSpec] = (), out: Callable[[str], None] = print,
-                node_timeout: float | None = None) -> Graph:
+                node_timeout: float | None = None,
+                source_params: dict[str, str | int | float] | None = None) -> Graph:
     """The standard graph (plus ``extra`` nodes) with the YAML parameters and the command-line overrides."""
     params_file = Path(params) if params else default_params_file()
     if params_file is not None and not params_file.is_file():
         raise CommandError(f'{params_file}: parameter file not found')
     files = [params_file] if params_file else []
-    override = write_overrides(workdir / 'overrides.yaml', bags, rate)
+    override = write_overrides(workdir / 'overrides.yaml', bags, rate, source_params)
     if override:
         files.append(override)
     for b in bags:

@@ -1,0 +1,305 @@
+"""ROS-free analysis of ``movrec replay-eval``: what the graph published (a record bag) against the tags.
+
+The record bag (written by ``movement_ros.recorder`` with ``bag:=...``) holds the
+segments, the final and partial Recognitions of each recognizer, and the stats of
+the source (frames published, pacing origin) and of the motion detector (frames
+received). :func:`read_record_bag` turns it into plain data; :func:`analyse_run`
+matches it to the ground-truth tags; :func:`pooled_metrics` computes the figures of
+the report from the records of one or more runs of a condition.
+
+Matching: a final Recognition and a tag are paired one to one by time overlap of
+the Recognition's ``[movement_start, movement_end]`` with the tag (largest overlap
+first, overlap > 0). A tag left without a Recognition is a *miss*, a Recognition
+left without a tag an *insertion*. Accuracy = correct / tags (a miss counts as wrong).
+
+Times: tags and Recognitions carry sensor time; receipts carry wall time. The
+source publishes its pacing origin (wall time of the first frame, its bag time,
+rate), so ``sensor_at(wall) = bag0 + (wall - wall0) * rate``. The end-to-final
+latency is the sensor time from the tag's end until the detector's segment was
+received (the detector's decision delay, a property of the detector that does not
+depend on the replay rate) plus the wall time from the segment to the final
+Recognition (the recognizer's work and DDS): what a live run would see.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from movement_common.metrics import confusion_matrix, per_class_metrics, wilson_interval
+from movement_common.tags import Tag
+
+#: Boundary tolerance when segments are compared with tags (as ``movrec demo``).
+SEGMENT_TOLERANCE_S = 0.3
+#: Fractions of the movement seen at which the early-recognition curve is given.
+EARLY_FRACTIONS = tuple(round(0.1 * k, 1) for k in range(1, 11))
+
+
+@dataclass
+class Rec:
+    """One Recognition as received: sensor-time interval, label, and receive wall time (s)."""
+
+    recognizer: str
+    label: str
+    confidence: float
+    start: float
+    end: float
+    recv: float
+    partial: bool = False
+
+
+@dataclass
+class Segment:
+    start: float
+    end: float
+    recv: float
+    xy: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)), repr=False)
+
+
+@dataclass
+class RunData:
+    """Everything one run of the graph published that the report uses."""
+
+    segments: list[Segment] = field(default_factory=list)
+    recognitions: list[Rec] = field(default_factory=list)
+    source_stats: dict = field(default_factory=dict)
+    detector_stats: dict = field(default_factory=dict)
+    letters: list[str] = field(default_factory=list)
+
+    def sensor_at(self, wall: float) -> float | None:
+        s = self.source_stats
+        if s.get('wall0') is None or s.get('bag0') is None:
+            return None
+        return s['bag0'] + (wall - s['wall0']) * s.get('rate', 1.0)
+
+    @property
+    def dropped_frames(self) -> int | None:
+        if 'published' not in self.source_stats or 'received' not in self.detector_stats:
+            return None
+        return int(self.source_stats['published']) - int(self.detector_stats['received'])
+
+
+def read_record_bag(path: str | Path) -> RunData:
+    """The record bag of one run, decoded with the project's typestore."""
+    from rosbags.rosbag2 import Reader
+
+    from movement_common.bags import typestore
+
+    store = typestore()
+    data = RunData()
+    with Reader(Path(path)) as reader:
+        wanted = [c for c in reader.connections if c.topic in ('/motion/segment', '/skeleton_source/stats',
+                                                               '/motion_detector/stats', '/recognized_letter')
+                  or c.topic.endswith('/recognition')]
+        for conn, t_ns, raw in reader.messages(connections=wanted):
+            msg = store.deserialize_cdr(raw, conn.msgtype)
+            recv = t_ns * 1e-9
+            if conn.topic == '/motion/segment':
+                if not msg.poses:
+                    continue
+                st = [p.header.stamp.sec + 1e-9 * p.header.stamp.nanosec for p in msg.poses]
+                xy = np.array([(p.pose.position.x, p.pose.position.y) for p in msg.poses])
+                data.segments.append(Segment(st[0], st[-1], recv, xy))
+            elif conn.topic.endswith('/recognition'):
+                name = conn.topic.strip('/').split('/')[0].removesuffix('_recognizer')
+                data.recognitions.append(Rec(
+                    msg.recognizer or name, msg.label, float(msg.confidence),
+                    msg.movement_start.sec + 1e-9 * msg.movement_start.nanosec,
+                    msg.movement_end.sec + 1e-9 * msg.movement_end.nanosec, recv, bool(msg.partial)))
+            elif conn.topic == '/skeleton_source/stats':
+                data.source_stats = json.loads(msg.data)
+            elif conn.topic == '/motion_detector/stats':
+                data.detector_stats = json.loads(msg.data)
+            else:
+                data.letters.append(msg.data)
+    return data
+
+
+# --- matching ----------------------------------------------------------------------------------------
+
+def overlap(a0: float, a1: float, b0: float, b1: float) -> float:
+    return max(0.0, min(a1, b1) - max(a0, b0))
+
+
+def match_by_overlap(intervals: Sequence[tuple[float, float]], tags: Sequence[Tag]) -> dict[int, int]:
+    """Interval index -> tag index, one to one, largest overlap first; pairs need a positive overlap."""
+    pairs = sorted(((overlap(a, b, t.start_s, t.end_s), i, j) for i, (a, b) in enumerate(intervals)
+                    for j, t in enumerate(tags) if overlap(a, b, t.start_s, t.end_s) > 0), reverse=True)
+    out: dict[int, int] = {}
+    used: set[int] = set()
+    for _, i, j in pairs:
+        if i not in out and j not in used:
+            out[i] = j
+            used.add(j)
+    return out
+
+
+def match_boundaries(segments: Sequence[tuple[float, float]], tags: Sequence[Tag],
+                     tolerance: float = SEGMENT_TOLERANCE_S) -> dict[int, int]:
+    """Segment index -> tag index for segmentation P/R/F1: both boundaries within ``tolerance``."""
+    from .commands.demo import match_tags  # the criterion of movrec demo, shared
+
+    return match_tags(list(segments), list(tags), tolerance)
+
+
+# --- per-run records -----------------------------------------------------------------------------------
+
+@dataclass
+class Letter:
+    """One tag and what each recognizer made of it."""
+
+    tag: Tag
+    pred: dict[str, str | None] = field(default_factory=dict)
+    latency_ms: dict[str, float] = field(default_factory=dict)
+    processing_ms: dict[str, float] = field(default_factory=dict)
+    first_correct_ms: dict[str, float] = field(default_factory=dict)
+    early: dict[str, list[tuple[float, bool]]] = field(default_factory=dict)
+    """Per recognizer: (fraction of the tag seen, correct?) of each partial, in order."""
+    xy: np.ndarray | None = field(default=None, repr=False)
+
+
+@dataclass
+class RunRecords:
+    letters: list[Letter]
+    insertions: dict[str, int]
+    segments: list[tuple[float, float]]
+    segment_matches: dict[int, int]
+    tags: list[Tag]
+
+
+def analyse_run(data: RunData, tags: Sequence[Tag], recognizers: Sequence[str]) -> RunRecords:
+    """Pair what one run published with its tags: per letter predictions, latencies and early results."""
+    tags = sorted(tags, key=lambda t: t.start_s)
+    letters = [Letter(t) for t in tags]
+    insertions: dict[str, int] = {}
+    seg_by_end = sorted(data.segments, key=lambda s: s.end)
+    seg_match = match_by_overlap([(s.start, s.end) for s in seg_by_end], tags)
+    for i, j in seg_match.items():
+        letters[j].xy = seg_by_end[i].xy
+    for r in recognizers:
+        finals = [x for x in data.recognitions if x.recognizer == r and not x.partial]
+        partials = sorted((x for x in data.recognitions if x.recognizer == r and x.partial), key=lambda x: x.end)
+        m = match_by_overlap([(f.start, f.end) for f in finals], tags)
+        insertions[r] = len(finals) - len(m)
+        for i, j in m.items():
+            f, letter = finals[i], letters[j]
+            letter.pred[r] = f.label
+            seg = min(seg_by_end, key=lambda s: abs(s.end - f.end), default=None)
+            if seg is not None and abs(seg.end - f.end) < 0.05:
+                decided = data.sensor_at(seg.recv)
+                processing = 1000.0 * (f.recv - seg.recv)
+                letter.processing_ms[r] = processing
+                if decided is not None:
+                    letter.latency_ms[r] = 1000.0 * (decided - letter.tag.end_s) + processing
+        for letter in letters:
+            if letter.pred.get(r) is None:
+                continue
+            t = letter.tag
+            mine = [p for p in partials if overlap(p.start, p.end, t.start_s, t.end_s) > 0
+                    and t.start_s - 1.0 <= p.start <= t.end_s]
+            letter.early[r] = [(min(1.0, (p.end - p.start) / t.duration_s), p.label == t.label) for p in mine]
+            first = next((p for p in mine if p.label == t.label), None)
+            if first is not None:
+                letter.first_correct_ms[r] = 1000.0 * (first.end - t.start_s)
+    segments = [(s.start, s.end) for s in seg_by_end]
+    return RunRecords(letters, insertions, segments, match_boundaries(segments, tags), list(tags))
+
+
+# --- pooled metrics ------------------------------------------------------------------------------------
+
+def percentiles(values: Sequence[float], qs: Sequence[int] = (50, 95, 99)) -> dict[str, float | None]:
+    arr = np.asarray([v for v in values if v is not None and np.isfinite(v)], dtype=float)
+    return {f'p{q}': (round(float(np.percentile(arr, q)), 1) if arr.size else None) for q in qs}
+
+
+def early_curve(letters: Sequence[Letter], recognizer: str,
+                fractions: Sequence[float] = EARLY_FRACTIONS) -> dict[str, float | None]:
+    """Accuracy when a fraction f of the movement has been seen: the newest partial Recognition with at most f
+    seen must be right; a letter with no partial yet counts as wrong. Over letters with a final Recognition."""
+    pool = [lt for lt in letters if lt.pred.get(recognizer) is not None]
+    out: dict[str, float | None] = {}
+    for f in fractions:
+        if not pool:
+            out[f'{f:.1f}'] = None
+            continue
+        ok = 0
+        for lt in pool:
+            seen = [c for frac, c in lt.early.get(recognizer, []) if frac <= f + 1e-9]
+            ok += bool(seen and seen[-1])
+        out[f'{f:.1f}'] = round(ok / len(pool), 4)
+    return out
+
+
+def recognizer_metrics(runs: Sequence[RunRecords], recognizer: str) -> dict:
+    letters = [lt for run in runs for lt in run.letters]
+    true = [lt.tag.label for lt in letters]
+    pred = [lt.pred.get(recognizer) or '(missed)' for lt in letters]
+    n = len(letters)
+    correct = sum(t == p for t, p in zip(true, pred))
+    misses = sum(lt.pred.get(recognizer) is None for lt in letters)
+    lo, hi = wilson_interval(correct, n)
+    labels = sorted(set(true))
+    conf = confusion_matrix(true, pred, labels)
+    return {
+        'accuracy': correct / n if n else 0.0, 'accuracy_ci95': [lo, hi], 'n': n, 'correct': correct,
+        'misses': misses, 'insertions': sum(run.insertions.get(recognizer, 0) for run in runs),
+        'latency_ms': percentiles([lt.latency_ms[recognizer] for lt in letters if recognizer in lt.latency_ms]),
+        'processing_ms': percentiles([lt.processing_ms[recognizer] for lt in letters
+                                      if recognizer in lt.processing_ms]),
+        'first_correct_partial_ms': percentiles([lt.first_correct_ms[recognizer] for lt in letters
+                                                 if recognizer in lt.first_correct_ms]),
+        'first_correct_partial_n': sum(recognizer in lt.first_correct_ms for lt in letters),
+        'early_curve': early_curve(letters, recognizer),
+        'labels': labels, 'confusion': conf.tolist(), 'confusion_columns': [*labels, '(other)'],
+        'per_class': per_class_metrics(conf, labels),
+    }
+
+
+def detector_metrics(runs: Sequence[RunRecords]) -> dict:
+    """Segmentation P/R/F1 (boundaries within the tolerance) and onset/offset errors of the matched segments."""
+    n_seg = sum(len(r.segments) for r in runs)
+    n_tags = sum(len(r.tags) for r in runs)
+    tp = sum(len(r.segment_matches) for r in runs)
+    onset = [1000.0 * (r.segments[i][0] - r.tags[j].start_s) for r in runs for i, j in r.segment_matches.items()]
+    offset = [1000.0 * (r.segments[i][1] - r.tags[j].end_s) for r in runs for i, j in r.segment_matches.items()]
+    precision = tp / n_seg if n_seg else 0.0
+    recall = tp / n_tags if n_tags else 0.0
+    f1 = 2 * precision * recall / (precision + recall) if precision + recall else 0.0
+
+    def err(v: list[float]) -> dict:
+        a = np.asarray(v)
+        return {'mean_abs': round(float(np.mean(np.abs(a))), 1) if a.size else None,
+                'median': round(float(np.median(a)), 1) if a.size else None,
+                'p95_abs': round(float(np.percentile(np.abs(a), 95)), 1) if a.size else None}
+
+    return {'segmentation_precision': precision, 'segmentation_recall': recall, 'segmentation_f1': f1,
+            'n_segments': n_seg, 'n_tags': n_tags, 'tolerance_s': SEGMENT_TOLERANCE_S,
+            'onset_error_ms': err(onset), 'offset_error_ms': err(offset)}
+
+
+def agreement(runs: Sequence[RunRecords], a: str, b: str) -> dict:
+    """How often two recognizers give the same label, and the 2 x 2 of right/wrong, over letters both labelled."""
+    both = [lt for r in runs for lt in r.letters if lt.pred.get(a) and lt.pred.get(b)]
+    grid = {'both_right': 0, f'{a}_only': 0, f'{b}_only': 0, 'both_wrong': 0}
+    same = 0
+    labels = sorted({lt.tag.label for r in runs for lt in r.letters})
+    pa, pb = [lt.pred[a] for lt in both], [lt.pred[b] for lt in both]
+    for lt in both:
+        ra, rb = lt.pred[a] == lt.tag.label, lt.pred[b] == lt.tag.label
+        same += lt.pred[a] == lt.pred[b]
+        key = 'both_right' if ra and rb else f'{a}_only' if ra else f'{b}_only' if rb else 'both_wrong'
+        grid[key] += 1
+    return {'n': len(both), 'agreement': same / len(both) if both else None, 'right_wrong': grid,
+            'labels': labels, 'matrix': confusion_matrix(pa, pb, labels).tolist(),
+            'matrix_rows': a, 'matrix_columns': b}
+
+
+def pooled_metrics(runs: Sequence[RunRecords], recognizers: Sequence[str]) -> dict:
+    out = {'recognizers': {r: recognizer_metrics(runs, r) for r in recognizers}, 'detector': detector_metrics(runs)}
+    if len(recognizers) >= 2:
+        out['agreement'] = agreement(runs, recognizers[0], recognizers[1])
+    return out

@@ -1,0 +1,219 @@
+"""The tag editor's tag operations, ROS-free and HTTP-free: delete, combine, split, create, re-time, rename, undo.
+
+Rules, the same for every operation (Autotag tags one movement per stretch of time):
+
+- tags stay sorted by start; a tag is addressed by its index in that order
+  together with the model's revision ``rev``, so an operation sent for an older
+  state is refused (:class:`StaleRevision`) instead of hitting the wrong tag;
+- a tag lasts at least :data:`MIN_TAG_S` and lies within the recording;
+- a created or re-timed tag must not overlap another tag (touching is allowed);
+  tags that already overlapped in a loaded file are kept as they are;
+- combining tags makes one tag from the first start to the last end; an
+  unselected tag inside that span is refused (select it too);
+- splitting at time ``t`` leaves two tags of at least :data:`MIN_TAG_S` each;
+- labels are non-empty printable text of at most :data:`MAX_LABEL` characters;
+- every change is undoable (and redoable until the next change).
+
+Times are absolute sensor-time seconds, as in :mod:`movement_common.tags`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Sequence
+from dataclasses import replace
+
+from movement_common.tags import TIME_TOLERANCE_S, Tag
+
+MIN_TAG_S = 0.1
+MAX_LABEL = 64
+#: Label of tags made from detected movements, still to be named by a person.
+DETECTED_LABEL = 'movement'
+HISTORY_LIMIT = 500
+
+
+class TagEditError(ValueError):
+    """An operation that breaks a rule; the message says which."""
+
+
+class StaleRevision(TagEditError):
+    """The operation was made for an older state of the tags (another tab or a concurrent request)."""
+
+
+def check_label(label: object) -> str:
+    if not isinstance(label, str):
+        raise TagEditError('label must be text')
+    text = label.strip()
+    if not text:
+        raise TagEditError('empty label')
+    if len(text) > MAX_LABEL:
+        raise TagEditError(f'label longer than {MAX_LABEL} characters')
+    if not text.isprintable():
+        raise TagEditError('label contains control characters')
+    return text
+
+
+def _time(value: object, what: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise TagEditError(f'{what} must be a number')
+    v = float(value)
+    if v != v or v in (float('inf'), float('-inf')):
+        raise TagEditError(f'{what} must be finite')
+    return v
+
+
+class TagModel:
+    """The tags being edited, with undo/redo; every method either changes the tags or raises :class:`TagEditError`."""
+
+    def __init__(self, tags: Iterable[Tag], start_s: float, end_s: float) -> None:
+        self.start_s, self.end_s = float(start_s), float(end_s)
+        self.tags: tuple[Tag, ...] = self._sorted(replace(t, line=0) for t in tags)
+        self.rev = 0
+        self._undo: list[tuple[Tag, ...]] = []
+        self._redo: list[tuple[Tag, ...]] = []
+
+    # -- helpers ------------------------------------------------------------------------------------
+    @staticmethod
+    def _sorted(tags: Iterable[Tag]) -> tuple[Tag, ...]:
+        return tuple(sorted(tags, key=lambda t: (t.start_s, t.end_s)))
+
+    @property
+    def can_undo(self) -> bool:
+        return bool(self._undo)
+
+    @property
+    def can_redo(self) -> bool:
+        return bool(self._redo)
+
+    def _commit(self, tags: Iterable[Tag]) -> None:
+        self._undo.append(self.tags)
+        del self._undo[:-HISTORY_LIMIT]
+        self._redo.clear()
+        self.tags = self._sorted(tags)
+        self.rev += 1
+
+    def _indices(self, indices: object, at_least: int = 1) -> list[int]:
+        if not isinstance(indices, (list, tuple)) or not all(isinstance(i, int) and not isinstance(i, bool)
+                                                             for i in indices):
+            raise TagEditError('indices must be a list of tag numbers')
+        out = sorted(set(indices))
+        if len(out) < at_least:
+            raise TagEditError(f'select at least {at_least} tag{"s" if at_least > 1 else ""}')
+        for i in out:
+            if not 0 <= i < len(self.tags):
+                raise TagEditError(f'no tag {i} (there are {len(self.tags)})')
+        return out
+
+    def _check_span(self, start: float, end: float) -> None:
+        tol = TIME_TOLERANCE_S
+        if end - start < MIN_TAG_S - tol:
+            raise TagEditError(f'a tag lasts at least {MIN_TAG_S:g} s ({end - start:.3f} s asked)')
+        if start < self.start_s - tol or end > self.end_s + tol:
+            raise TagEditError(f'{start - self.start_s:.3f}-{end - self.start_s:.3f} s lies outside the recording '
+                               f'(0-{self.end_s - self.start_s:.3f} s)')
+
+    def _check_free(self, start: float, end: float, ignore: Sequence[int] = ()) -> None:
+        for i, t in enumerate(self.tags):
+            if i in ignore:
+                continue
+            if start < t.end_s - TIME_TOLERANCE_S and t.start_s < end - TIME_TOLERANCE_S:
+                raise TagEditError(f'overlaps tag {i} ({t.label!r}, {t.start_s - self.start_s:.2f}-'
+                                   f'{t.end_s - self.start_s:.2f} s)')
+
+    # -- operations ---------------------------------------------------------------------------------
+    def delete(self, indices: object) -> None:
+        gone = set(self._indices(indices))
+        self._commit(t for i, t in enumerate(self.tags) if i not in gone)
+
+    def merge(self, indices: object) -> None:
+        idx = self._indices(indices, at_least=2)
+        chosen = [self.tags[i] for i in idx]
+        start, end = min(t.start_s for t in chosen), max(t.end_s for t in chosen)
+        for i, t in enumerate(self.tags):
+            if i not in idx and start < t.end_s - TIME_TOLERANCE_S and t.start_s < end - TIME_TOLERANCE_S:
+                raise TagEditError(f'tag {i} ({t.label!r}) lies between the selected tags; select it too')
+        labels = [t.label for t in chosen]
+        named = [lab for lab in labels if lab != DETECTED_LABEL]
+        label = named[0] if named else labels[0]
+        merged = Tag(label, start, end, source='merged')
+        self._commit([t for i, t in enumerate(self.tags) if i not in idx] + [merged])
+
+    def split(self, index: object, at: object) -> None:
+        (i,) = self._indices([index] if isinstance(index, int) else index)
+        t = self.tags[i]
+        at_s = _time(at, 'split time')
+        if at_s - t.start_s < MIN_TAG_S - TIME_TOLERANCE_S or t.end_s - at_s < MIN_TAG_S - TIME_TOLERANCE_S:
+            raise TagEditError(f'split at {at_s - self.start_s:.3f} s must leave at least {MIN_TAG_S:g} s on '
+                               'each side of the tag')
+        rest = [x for k, x in enumerate(self.tags) if k != i]
+        self._commit([*rest, replace(t, end_s=at_s), replace(t, start_s=at_s)])
+
+    def create(self, start: object, end: object, label: object = DETECTED_LABEL, source: str = 'tag_editor') -> int:
+        a, b = _time(start, 'start'), _time(end, 'end')
+        if b < a:
+            a, b = b, a
+        self._check_span(a, b)
+        self._check_free(a, b)
+        new = Tag(check_label(label), a, b, source=source)
+        self._commit([*self.tags, new])
+        return self.tags.index(new)
+
+    def retime(self, index: object, start: object = None, end: object = None) -> None:
+        (i,) = self._indices([index] if isinstance(index, int) else index)
+        t = self.tags[i]
+        a = t.start_s if start is None else _time(start, 'start')
+        b = t.end_s if end is None else _time(end, 'end')
+        if b < a:
+            raise TagEditError('the end would come before the start')
+        self._check_span(a, b)
+        self._check_free(a, b, ignore=[i])
+        self._commit([x for k, x in enumerate(self.tags) if k != i] + [replace(t, start_s=a, end_s=b)])
+
+    def rename(self, indices: object, label: object) -> None:
+        idx = set(self._indices(indices))
+        text = check_label(label)
+        self._commit(replace(t, label=text) if i in idx else t for i, t in enumerate(self.tags))
+
+    def replace_all(self, tags: Iterable[Tag]) -> None:
+        """Put a whole new set in place (e.g. the detected movements), as one undoable step."""
+        self._commit(tags)
+
+    def undo(self) -> None:
+        if not self._undo:
+            raise TagEditError('nothing to undo')
+        self._redo.append(self.tags)
+        self.tags = self._undo.pop()
+        self.rev += 1
+
+    def redo(self) -> None:
+        if not self._redo:
+            raise TagEditError('nothing to redo')
+        self._undo.append(self.tags)
+        self.tags = self._redo.pop()
+        self.rev += 1
+
+    def apply(self, op: dict) -> None:
+        """One operation as the page sends it: ``{"op": NAME, "rev": N, ...}`` (see the server's API)."""
+        if not isinstance(op, dict):
+            raise TagEditError('an operation is a JSON object')
+        if 'rev' in op and op['rev'] != self.rev:
+            raise StaleRevision(f'the tags changed meanwhile (revision {self.rev}, the page had {op["rev"]}); '
+                                'reload to see them')
+        name = op.get('op')
+        if name == 'delete':
+            self.delete(op.get('indices'))
+        elif name == 'merge':
+            self.merge(op.get('indices'))
+        elif name == 'split':
+            self.split(op.get('index'), op.get('at'))
+        elif name == 'create':
+            self.create(op.get('start'), op.get('end'), op.get('label', DETECTED_LABEL))
+        elif name == 'retime':
+            self.retime(op.get('index'), op.get('start'), op.get('end'))
+        elif name == 'rename':
+            self.rename(op.get('indices'), op.get('label'))
+        elif name == 'undo':
+            self.undo()
+        elif name == 'redo':
+            self.redo()
+        else:
+            raise TagEditError(f'unknown operation {name!r}')

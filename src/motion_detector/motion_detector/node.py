@@ -3,7 +3,8 @@
 Subscribes ``skeleton`` (movement_interfaces/Skeleton). Publishes, per frame with
 a tracked hand, ``right_hand`` (geometry_msgs/PointStamped); ``motion/active``
 (std_msgs/Bool, with every hand point: whether a movement is in progress); and at each movement's
-end ``motion/segment`` (nav_msgs/Path, one stamped pose per frame, gaps bridged).
+end ``motion/segment`` (nav_msgs/Path, one stamped pose per frame, gaps bridged; the
+header stamp is the sensor time of the frame at which the end was decided).
 Coordinates are in the person frame (:mod:`motion_detector.person_frame`) unless
 ``output_frame`` is ``common`` (camera position, common axes) or ``camera``
 (the layout's raw camera coordinates). Detected movements are written as an
@@ -33,7 +34,7 @@ from std_msgs.msg import Bool, String
 from movement_common.layouts import LAYOUTS
 from movement_interfaces.msg import Skeleton
 from movement_ros import qos
-from movement_ros.conversions import arrays_to_path, stamp_to_s
+from movement_ros.conversions import arrays_to_path, s_to_stamp, stamp_to_s
 from movement_ros.faults import FaultLog
 from movement_ros.params import Param, declare_all
 from movement_ros.runner import run_node
@@ -100,6 +101,7 @@ class MotionDetectorNode(Node):
         self.active_pub.publish(Bool(data=False))
         self.body_id: int | None = None if self.p['body_id'] < 0 else int(self.p['body_id'])
         self.last_t: float | None = None
+        self.now_t = 0.0
         self.camera_frame = ''
         self.layout = None
         self.detected: list[tuple[float, float]] = []
@@ -142,6 +144,7 @@ class MotionDetectorNode(Node):
             self.frame.update(t, *frame.torso)
         # The detector works in the person frame (writing plane, virtual pen depth) whatever the output frame.
         hand = None if frame.hand is None else self.frame.to_person(frame.hand[None, :])[0]
+        self.now_t = t
         for event in self.segmenter.push(t, hand):
             self.on_event(event)
         if hand is not None:
@@ -190,7 +193,11 @@ class MotionDetectorNode(Node):
             return
         if event.kind == 'end':
             seg = event.segment
-            self.segment_pub.publish(arrays_to_path(seg.t, self.to_output(seg.x), self.output_frame_id))
+            path = arrays_to_path(seg.t, self.to_output(seg.x), self.output_frame_id)
+            # The header carries the sensor time at which the end was decided (the poses carry the movement's
+            # own times), so the detector's decision delay can be measured whatever the replay rate.
+            path.header.stamp = s_to_stamp(max(self.now_t, float(seg.t[-1])))
+            self.segment_pub.publish(path)
             self.detected.append((seg.start, seg.end))
             note = f', {seg.n_bridged} untracked frames bridged' if seg.n_bridged else ''
             note += ', cut at max_duration_s' if seg.cut else ''

@@ -15,10 +15,12 @@ left without a tag an *insertion*. Accuracy = correct / tags (a miss counts as w
 Times: tags and Recognitions carry sensor time; receipts carry wall time. The
 source publishes its pacing origin (wall time of the first frame, its bag time,
 rate), so ``sensor_at(wall) = bag0 + (wall - wall0) * rate``. The end-to-final
-latency is the sensor time from the tag's end until the detector's segment was
-received (the detector's decision delay, a property of the detector that does not
-depend on the replay rate) plus the wall time from the segment to the final
-Recognition (the recognizer's work and DDS): what a live run would see.
+latency is the sensor time from the tag's end until the detector decided the
+movement had ended (the segment's header stamp; the detector's decision delay, which
+does not depend on the replay rate; ``sensor_at`` of its receipt when the stamp is
+missing) plus the wall time from the segment's receipt to the final Recognition's
+(the recognizer's work and DDS): what a live run would see. A detector lagging
+behind a fast replay is not counted (it would be multiplied by the rate).
 """
 
 from __future__ import annotations
@@ -57,6 +59,8 @@ class Segment:
     start: float
     end: float
     recv: float
+    decided: float | None = None
+    """Sensor time at which the detector decided the end (the Path's header stamp)."""
     xy: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)), repr=False)
 
 
@@ -103,7 +107,8 @@ def read_record_bag(path: str | Path) -> RunData:
                     continue
                 st = [p.header.stamp.sec + 1e-9 * p.header.stamp.nanosec for p in msg.poses]
                 xy = np.array([(p.pose.position.x, p.pose.position.y) for p in msg.poses])
-                data.segments.append(Segment(st[0], st[-1], recv, xy))
+                decided = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+                data.segments.append(Segment(st[0], st[-1], recv, decided if decided >= st[-1] else None, xy))
             elif conn.topic.endswith('/recognition'):
                 name = conn.topic.strip('/').split('/')[0].removesuffix('_recognizer')
                 data.recognitions.append(Rec(
@@ -190,7 +195,7 @@ def analyse_run(data: RunData, tags: Sequence[Tag], recognizers: Sequence[str]) 
             letter.pred[r] = f.label
             seg = min(seg_by_end, key=lambda s: abs(s.end - f.end), default=None)
             if seg is not None and abs(seg.end - f.end) < 0.05:
-                decided = data.sensor_at(seg.recv)
+                decided = seg.decided if seg.decided is not None else data.sensor_at(seg.recv)
                 processing = 1000.0 * (f.recv - seg.recv)
                 letter.processing_ms[r] = processing
                 if decided is not None:

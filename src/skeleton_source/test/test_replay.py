@@ -36,3 +36,11 @@ def test_missing_bag_is_refused():
         check_bags(['/nonexistent/bag'])
     with pytest.raises(BagError):
         check_bags([])
+
+
+@pytest.mark.skipif(not BAG.is_dir(), reason='bundled bag missing')
+def test_schedule_duration_plays_a_slice():
+    items = list(schedule([BAG], start_offset_s=5.0, duration_s=10.0))
+    assert items[0].offset_s == pytest.approx(0.0, abs=0.05)
+    assert items[-1].offset_s == pytest.approx(10.0, abs=0.05)
+    assert 280 <= len(items) <= 302  # 30 Hz, about 0.4 % of the frames dropped by the simulated sensor

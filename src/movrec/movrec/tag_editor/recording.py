@@ -107,7 +107,7 @@ class Recording:
         hand, _, _ = self.hand_and_torso()
         t = self.t_s
         t0 = self.start_ns * 1e-9
-        n_bins = max(1, int(np.ceil((self.end_ns - self.start_ns) * 1e-9 / bin_s + 1e-9)))
+        n_bins = int((self.end_ns - self.start_ns) * 1e-9 // bin_s) + 1  # [0, duration], both ends
         b = np.minimum(((t - t0) / bin_s).astype(int), n_bins - 1)
         counts = np.bincount(b, minlength=n_bins).astype(float)
         ok = np.isfinite(hand[:, 0])

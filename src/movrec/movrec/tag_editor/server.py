@@ -8,7 +8,7 @@ Routes (nothing else is served; no route takes a file path, so no request can re
 - ``GET /api/frames?start=S&end=S`` skeleton frames of a window (bag-relative seconds, at most ~40 s);
 - ``POST /api/op`` a tag operation (:meth:`TagModel.apply`; times bag-relative), or ``adopt`` (tags := detections);
 - ``POST /api/detect`` new detector parameters: re-detection in the background;
-- ``POST /api/save`` tags to ``<tags>.xml`` and ``<tags>.csv`` (atomic, previous files kept as ``.bak``);
+- ``POST /api/save`` tags to ``<tags>.xml`` and ``<tags>.csv`` (atomic, previous files kept as ``<tags>.bak.xml/.csv``);
 - ``POST /api/export`` the right-hand trajectory of every labelled tag into the export directory.
 
 POST bodies must be ``application/json`` and the ``Host`` must be this server's loopback address, so another
@@ -266,7 +266,7 @@ class EditorSession:
         with self._file_lock():
             for path in tag_paths(self.tags_path):
                 if path.exists():
-                    bak = path.with_name(path.name + '.bak')
+                    bak = path.with_name(f'{path.stem}.bak{path.suffix}')  # still readable as a tag file
                     tmp = path.with_name(f'.{bak.name}.tmp{os.getpid()}')
                     shutil.copy2(path, tmp)
                     os.replace(tmp, bak)

@@ -1,0 +1,326 @@
+"""The tag editor's server: recording arrays, detection on the node's path, the JSON API, save/export, bad input."""
+
+from __future__ import annotations
+
+import http.client
+import json
+import shutil
+import subprocess
+import sys
+import threading
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from motion_detector.detection import DetectorConfig, MotionSegmenter
+from motion_detector.person_frame import PersonFrame
+from motion_detector.skeleton_input import read_frame
+from movement_common.bags import read_frames
+from movement_common.tags import Tag, read_tags, tags_to_xml, write_tags
+from movrec.tag_editor.recording import load_recording
+from movrec.tag_editor.server import EditorServer, EditorSession
+
+ROOT = Path(__file__).resolve().parents[1]
+SHORT = ROOT / 'bags' / 'lasa_short'
+
+
+# --- helpers ---------------------------------------------------------------------------------------------
+
+class Client:
+    def __init__(self, server: EditorServer) -> None:
+        self.port = server.server_address[1]
+
+    def request(self, method: str, path: str, body: object = None, headers: dict | None = None,
+                raw: bytes | None = None) -> tuple[int, str, bytes]:
+        conn = http.client.HTTPConnection('127.0.0.1', self.port, timeout=30)
+        hdrs = {'Host': f'127.0.0.1:{self.port}'}
+        data = raw
+        if body is not None:
+            data = json.dumps(body).encode()
+            hdrs['Content-Type'] = 'application/json'
+        hdrs.update(headers or {})
+        conn.putrequest(method, path, skip_host=True, skip_accept_encoding=True)  # path sent as is
+        for k, v in hdrs.items():
+            conn.putheader(k, v)
+        conn.putheader('Content-Length', str(len(data or b'')))
+        conn.endheaders(data)
+        res = conn.getresponse()
+        out = res.status, res.getheader('Content-Type', ''), res.read()
+        conn.close()
+        return out
+
+    def json(self, method: str, path: str, body: object = None) -> tuple[int, dict]:
+        status, _, data = self.request(method, path, body)
+        return status, json.loads(data)
+
+
+@pytest.fixture
+def serve():
+    started = []
+
+    def start(bag, tags=None, export_dir=None) -> tuple[EditorSession, Client]:
+        session = EditorSession(bag, tags, export_dir)
+        server = EditorServer(session, 0)
+        server.start()
+        started.append((server, session))
+        if session.error is None:
+            session.wait_detection()
+        return session, Client(server)
+
+    yield start
+    for server, session in started:
+        server.shutdown()
+        server.server_close()
+        session.close()
+
+
+@pytest.fixture(scope='module')
+def short_session():
+    session = EditorSession(SHORT, '/nonexistent-dir-not-written/tags.xml')
+    session.wait_detection()
+    yield session
+    session.close()
+
+
+# --- recording and detection ------------------------------------------------------------------------------
+
+def test_vectorised_bag_reading_equals_the_bag_reader(short_session):
+    rec = short_session.rec
+    assert rec.fast_path
+    frames = read_frames(SHORT)
+    assert np.array_equal(rec.t_ns, [f.stamp_ns for f in frames])
+    assert np.array_equal(rec.positions, np.stack([f.common() for f in frames]))
+    assert np.array_equal(rec.confidence, np.stack([f.confidence for f in frames]))
+    hand, _torso, torso_ok = rec.hand_and_torso()
+    for k, f in enumerate(frames):
+        fi = read_frame(f.positions, f.confidence, list(f.layout.joints), f.layout.name)
+        assert (fi.hand is None) == np.isnan(hand[k, 0])
+        assert (fi.torso is None) == (not torso_ok[k])
+        if fi.hand is not None:
+            assert np.array_equal(fi.hand, hand[k])
+
+
+def test_detection_is_the_node_path_and_finds_the_letters(short_session):
+    _rec, det = short_session.rec, short_session.detection
+    # The node's loop (motion_detector.node.on_skeleton / on_event), written out frame by frame.
+    seg, frame, found, hands = MotionSegmenter(DetectorConfig()), PersonFrame(1.0), [], []
+    for f in read_frames(SHORT):
+        fi = read_frame(f.positions, f.confidence, list(f.layout.joints), f.layout.name)
+        t = f.stamp_ns * 1e-9
+        if fi.torso is not None:
+            frame.update(t, *fi.torso)
+        hand = None if fi.hand is None else frame.to_person(fi.hand[None, :])[0]
+        hands.append(np.full(3, np.nan) if hand is None else hand)
+        for ev in seg.push(t, hand):
+            if ev.kind == 'start':
+                frame.frozen = True
+                continue
+            if ev.kind == 'end':
+                found.append((ev.segment.start, ev.segment.end))
+            frame.frozen = False
+    assert det.segments == found
+    np.testing.assert_array_equal(det.hand_person, np.array(hands))
+    truth = read_tags(SHORT / 'tags.xml')
+    assert len(found) == len(truth) == 10
+    for (a, b), tag in zip(found, truth):
+        assert abs(a - tag.start_s) < 0.5 and abs(b - tag.end_s) < 0.5
+
+
+def test_a_one_body_bag_reader_fallback_gives_the_same_arrays(tmp_path, monkeypatch):
+    import movrec.tag_editor.recording as recording
+
+    monkeypatch.setattr(recording, '_fast_arrays', lambda path: None)
+    slow = load_recording(SHORT)
+    assert not slow.fast_path and slow.n_frames == 2587
+
+
+# --- the API ---------------------------------------------------------------------------------------------
+
+def test_page_state_overview_and_frames(serve, tmp_path):
+    _session, c = serve(SHORT, tmp_path / 'new.xml')
+    status, ctype, body = c.request('GET', '/')
+    assert status == 200 and ctype.startswith('text/html') and b'/static/app.js' in body
+    for name in ('app.js', 'style.css'):
+        assert c.request('GET', f'/static/{name}')[0] == 200
+    status, st = c.json('GET', '/api/state')
+    assert st['detection']['state'] == 'done' and len(st['detected']) == 10
+    # A new tag file starts from the detected movements, labelled "movement".
+    assert [t['label'] for t in st['tags']] == ['movement'] * 10 and st['dirty']
+    assert st['tags'][0]['start'] == pytest.approx(st['detected'][0][0], abs=1e-3)
+    status, ov = c.json('GET', '/api/overview')
+    assert len(ov['speed']) == int(st['duration'] // ov['bin_s']) + 1
+    status, fr = c.json('GET', '/api/frames?start=10&end=12')
+    assert status == 200 and 55 <= len(fr['t']) <= 61 and len(fr['xy'][0]) == 20
+    status, fr = c.json('GET', '/api/frames?start=0&end=5000')
+    assert fr['t'][-1] <= 40.1  # windows are capped
+    assert c.json('GET', '/api/frames?start=a&end=2')[0] == 400
+
+
+def test_operations_save_with_backup_and_export_trains(serve, tmp_path):
+    tags = tmp_path / 'tags.xml'
+    truth = read_tags(SHORT / 'tags.xml')
+    write_tags(tags, [Tag('old', truth[0].start_s, truth[0].end_s)])
+    session, c = serve(SHORT, tags, tmp_path / 'export')
+    _, st = c.json('GET', '/api/state')
+    assert [t['label'] for t in st['tags']] == ['old'] and not st['dirty']
+    _, st = c.json('POST', '/api/op', {'op': 'adopt', 'rev': st['rev']})
+    assert len(st['tags']) == 10
+    _, st = c.json('POST', '/api/op', {'op': 'delete', 'rev': st['rev'], 'indices': [9]})
+    _, st = c.json('POST', '/api/op', {'op': 'merge', 'rev': st['rev'], 'indices': [0, 1]})
+    assert len(st['tags']) == 8
+    merged_end = st['tags'][0]['end']
+    status, err = c.json('POST', '/api/op', {'op': 'create', 'rev': st['rev'], 'start': 1.0, 'end': 3.0})
+    assert status == 400 and 'overlaps' in err['error']
+    _, st = c.json('POST', '/api/op', {'op': 'create', 'rev': st['rev'], 'start': 83.0, 'end': 85.0,
+                                       'label': 'mine'})
+    assert st['tags'][-1]['label'] == 'mine' and st['tags'][-1]['start'] == pytest.approx(83.0)
+    _, st = c.json('POST', '/api/op', {'op': 'rename', 'rev': st['rev'], 'indices': [0, 1, 2], 'label': 'Zshape'})
+    status, err = c.json('POST', '/api/op', {'op': 'delete', 'rev': st['rev'] - 1, 'indices': [0]})
+    assert status == 409 and 'changed meanwhile' in err['error']
+    status, saved = c.json('POST', '/api/save', {'rev': st['rev']})
+    assert status == 200 and saved['n_tags'] == 9
+    xml, csv = read_tags(tags), read_tags(tmp_path / 'tags.csv')
+    assert xml == csv and [t.label for t in xml][:3] == ['Zshape'] * 3 and xml[-1].label == 'mine'
+    assert xml[0].end_s - session.t0 == pytest.approx(merged_end, abs=1e-5)
+    assert [t.label for t in read_tags(tmp_path / 'tags.bak.xml')] == ['old']  # the previous file
+    _, st = c.json('GET', '/api/state')
+    assert not st['dirty']
+
+    status, ex = c.json('POST', '/api/export', {})
+    assert status == 200 and ex['labels'] == ['Zshape', 'mine'] and ex['n_files'] == 4
+    files = sorted(p.relative_to(tmp_path / 'export').as_posix() for p in (tmp_path / 'export').rglob('*.csv'))
+    assert files == ['Zshape/Zshape_0001.csv', 'Zshape/Zshape_0002.csv', 'Zshape/Zshape_0003.csv',
+                     'mine/mine_0001.csv']
+    head = (tmp_path / 'export' / 'mine' / 'mine_0001.csv').read_text().splitlines()
+    assert head[0] == 't,x,y,z' and len(head) == 1 + 61  # 2 s at 30 Hz, both ends included
+    # Export again after a change: stale files of the previous export do not survive.
+    c.json('POST', '/api/op', {'op': 'delete', 'rev': st['rev'], 'indices': [8]})
+    c.json('POST', '/api/export', {})
+    assert not (tmp_path / 'export' / 'mine').exists()
+
+    from movrec.cli import main
+
+    assert main(['train', '--recognizer', 'dtw', '--data', str(tmp_path / 'export'), '--split', 'all',
+                 '--out', str(tmp_path / 'm.npz')]) == 0
+
+
+def test_detector_parameters_from_the_page_redetect(serve, tmp_path):
+    session, c = serve(SHORT, tmp_path / 'new.xml')
+    status, st = c.json('POST', '/api/detect', {'min_duration_s': 4.5})
+    assert status == 200 and st['params']['min_duration_s'] == 4.5
+    session.wait_detection()
+    _, st = c.json('GET', '/api/state')
+    assert 0 < len(st['detected']) < 10 and all(b - a >= 4.5 for a, b in st['detected'])
+    for bad in ({'min_duration_s': -1}, {'window_s': 1}, {'auto_threshold': 'yes'}, [1]):
+        status, _err = c.json('POST', '/api/detect', bad)
+        assert status == 400, bad
+
+
+# --- bad input ------------------------------------------------------------------------------------------
+
+def _no_traceback(body: bytes) -> None:
+    assert b'Traceback' not in body and b'File "' not in body
+
+
+def test_a_corrupt_bag_shows_an_error_page(serve, tmp_path):
+    bag = tmp_path / 'broken'
+    shutil.copytree(SHORT, bag)
+    mcap = bag / 'lasa_short.mcap'
+    mcap.write_bytes(mcap.read_bytes()[:len(mcap.read_bytes()) // 2])
+    session, c = serve(bag)
+    assert session.error
+    status, ctype, body = c.request('GET', '/')
+    assert status == 500 and ctype.startswith('text/html') and b'cannot open this recording' in body
+    assert b'lasa_short.mcap' in body
+    _no_traceback(body)
+    status, err = c.json('GET', '/api/state')
+    assert status == 500 and 'lasa_short.mcap' in err['error']
+    assert c.request('GET', '/static/style.css')[0] == 200  # the error page keeps its style
+
+
+@pytest.mark.parametrize('content,why', [('<tags><tag label="a" start="1" end="x"/></tags>', 'not a number'),
+                                         ('<tags><tag label="a"', 'not well-formed'),
+                                         ('<tags><tag label="a" start="1" end="2"/></tags>', 'outside')])
+def test_a_corrupt_tag_file_shows_an_error_page(serve, tmp_path, content, why):
+    tags = tmp_path / 'tags.xml'
+    tags.write_text(content)
+    _session, c = serve(SHORT, tags)
+    status, _, body = c.request('GET', '/')
+    assert status == 500 and why in body.decode() and 'tags.xml' in body.decode()
+    _no_traceback(body)
+    assert c.json('POST', '/api/save', {})[0] == 500
+    assert tags.read_text() == content  # never overwritten
+
+
+def test_paths_outside_the_served_files_are_refused(serve, tmp_path):
+    _session, c = serve(SHORT, tmp_path / 'new.xml')
+    secret = b'rosbag2_bagfile_information'
+    for path in ('/static/../server.py', '/static/..%2fserver.py', '/static/%2e%2e/server.py', '/../../etc/passwd',
+                 '/static/server.py', '/static/', '/etc/passwd', '/api/frames/../../metadata.yaml',
+                 '/bags/lasa_short/metadata.yaml', '/api/file?path=/etc/passwd', '//etc/passwd', '/static//app.js'):
+        status, _, body = c.request('GET', path)
+        assert status == 404, path
+        assert secret not in body and b'root:' not in body and b'import' not in body
+    # Another site cannot drive the editor: wrong Host (DNS rebinding) or a form post.
+    assert c.request('GET', '/api/state', headers={'Host': 'evil.example:80'})[0] == 403
+    status, _, _ = c.request('POST', '/api/op', raw=b'op=delete&indices=0',
+                             headers={'Content-Type': 'application/x-www-form-urlencoded'})
+    assert status == 415
+    assert c.request('POST', '/api/op', raw=b'{not json', headers={'Content-Type': 'application/json'})[0] == 400
+    assert c.request('DELETE', '/')[0] == 501
+
+
+def test_concurrent_saves_cannot_corrupt_the_tag_file(tmp_path):
+    tags = tmp_path / 'tags.xml'
+    a = EditorSession(SHORT, tags)
+    b = EditorSession(SHORT, tags)  # a second editor on the same file
+    try:
+        a.wait_detection()
+        b.wait_detection()
+        a.op({'op': 'adopt'})
+        b.op({'op': 'adopt'})
+        b.op({'op': 'rename', 'indices': list(range(10)), 'label': 'B'})
+        want = {tags_to_xml(a.model.tags), tags_to_xml(b.model.tags)}
+        errors: list[BaseException] = []
+
+        def save(session):
+            try:
+                for _ in range(15):
+                    session.save()
+            except BaseException as exc:
+                errors.append(exc)
+
+        threads = [threading.Thread(target=save, args=(s,)) for s in (a, b, a, b, a, b)]
+        for t in threads:
+            t.start()
+        for t in threads:
+            t.join()
+        assert not errors
+        for path in (tags, tmp_path / 'tags.csv', tmp_path / 'tags.bak.xml', tmp_path / 'tags.bak.csv'):
+            assert tags_to_xml(read_tags(path)) in want, path
+        assert not [p.name for p in tmp_path.iterdir() if '.tmp' in p.name]
+    finally:
+        a.close()
+        b.close()
+
+
+def test_the_command_serves_the_error_page_for_a_bad_bag(tmp_path):
+    bag = tmp_path / 'nobag'
+    bag.mkdir()
+    proc = subprocess.Popen([sys.executable, '-m', 'movrec.cli', 'tag-editor', str(bag), '--port', '0'],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        line = proc.stdout.readline()
+        assert 'http://127.0.0.1:' in line, proc.stderr.read() if proc.poll() is not None else line
+        port = int(line.split('http://127.0.0.1:')[1].split('/')[0])
+        conn = http.client.HTTPConnection('127.0.0.1', port, timeout=10)
+        conn.request('GET', '/')
+        res = conn.getresponse()
+        body = res.read()
+        assert res.status == 500 and b'missing metadata.yaml' in body
+        _no_traceback(body)
+    finally:
+        proc.terminate()
+        proc.wait(timeout=10)
+    assert 'movrec: error:' in proc.stderr.read()

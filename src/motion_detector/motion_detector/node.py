@@ -12,8 +12,9 @@ Autotag-style tag file to ``tag_file`` after each movement, and to the path sent
 on ``~/write_tags`` (std_msgs/String) on request.
 
 ``~/stats`` (std_msgs/String, JSON, latched) counts the skeleton messages received,
-every half second of wall time while it changes and at the end, so an evaluation
-can compare them with the frames the source published (dropped frames).
+every ``STATS_EVERY`` messages, every half second of wall time while it changes and
+at the end, so an evaluation can compare them with the frames the source published
+(dropped frames), and a replay can hold back when the detector falls behind.
 
 Bad input never stops the node: each kind is logged once, then counted.
 """
@@ -44,6 +45,8 @@ from .person_frame import PersonFrame
 from .skeleton_input import read_frame
 
 _D = DetectorConfig()
+#: ``~/stats`` goes out every this many skeleton messages (1 s of a 30 Hz camera, 0.1 s at rate 10).
+STATS_EVERY = 30
 PARAMS = (
     Param('layout', 'auto', 'skeleton layout; auto = from the message (layout field, else joint count)',
           choices=('auto', *LAYOUTS)),
@@ -114,6 +117,8 @@ class MotionDetectorNode(Node):
     # -- input -------------------------------------------------------------------------------------
     def on_skeleton(self, msg: Skeleton) -> None:
         self.n_received += 1
+        if self.n_received % STATS_EVERY == 0:
+            self.publish_stats()
         if self.body_id is None:
             self.body_id = int(msg.body_id)
         elif msg.body_id != self.body_id:

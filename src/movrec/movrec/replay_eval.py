@@ -206,7 +206,12 @@ def analyse_run(data: RunData, tags: Sequence[Tag], recognizers: Sequence[str]) 
             t = letter.tag
             mine = [p for p in partials if overlap(p.start, p.end, t.start_s, t.end_s) > 0
                     and t.start_s - 1.0 <= p.start <= t.end_s]
-            letter.early[r] = [(min(1.0, (p.end - p.start) / t.duration_s), p.label == t.label) for p in mine]
+            # Fraction of the letter seen: from the tag's start, not the partial's (whose trajectory starts when
+            # the detector's state went active, typically 0.2 s before the letter, during the approach).
+            # Partials after the letter's end (the hand lowering before the detector ends the movement) are
+            # not early recognitions of the letter and are left out of the curve.
+            letter.early[r] = [(float(np.clip((p.end - t.start_s) / t.duration_s, 0.0, 1.0)), p.label == t.label)
+                               for p in mine if p.end <= t.end_s + 0.05]
             first = next((p for p in mine if p.label == t.label), None)
             if first is not None:
                 letter.first_correct_ms[r] = 1000.0 * (first.end - t.start_s)

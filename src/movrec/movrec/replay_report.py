@@ -50,11 +50,11 @@ def write_report(report: dict, plots: Sequence[str], path: Path) -> None:
         L.append(f'| {r} (offline) | ' + ' | '.join(_pct(res[c]['recognizers'][r].get('offline_accuracy'))
                                                   for c in res) + ' |')
     L += ['', '## Runs', '', '| bag | condition | exit | wall s | published | received | dropped | withheld by '
-          'condition |', '|---|---|---|---|---|---|---|---|']
+          'condition | source held s |', '|---|---|---|---|---|---|---|---|---|']
     for run in report['runs']:
         L.append(f'| {run["bag"]} | {run["condition"]} | {run["exit_code"]} | {run["wall_time_s"]} | '
                  f'{run.get("published_frames")} | {run.get("received_frames")} | {run.get("dropped_frames")} | '
-                 f'{run.get("withheld_by_condition")} |')
+                 f'{run.get("withheld_by_condition")} | {run.get("source_held_s")} |')
     L += ['', '## Segmentation (motion detector)', '',
           '| condition | precision | recall | F1 | onset error ms (mean abs / median / p95 abs) | offset error ms |',
           '|---|---|---|---|---|---|']

@@ -10,7 +10,11 @@ Logs progress every ``progress_period_s``. ``condition`` (``original``,
 tagged movement before they are published (:mod:`skeleton_source.condition`,
 seeded by ``seed``). ``~/stats`` (std_msgs/String, JSON, latched) carries the
 number of frames published and the pacing origin, so an evaluation can count
-dropped frames and map wall time to bag time. At the end it exits (``on_end: exit``,
+dropped frames and map wall time to bag time. With ``max_lag_frames`` > 0 the replay
+holds back while it is more than that many frames ahead of what the motion detector
+reports as received (``lag_topic``), and shifts its pacing by the time held: on a
+saturated machine a fast replay slows down instead of overflowing the detector's
+queue (reliable keep-last 600) and losing frames. Time held is in ``~/stats``. At the end it exits (``on_end: exit``,
 the process ends with status 0) or stays up publishing nothing (``idle``).
 
 The node itself runs on wall time (it is the clock source); it spins in the main
@@ -49,6 +53,10 @@ PARAMS = (
     Param('condition', 'original', 'test condition applied to each tagged movement: original, broken-pen, '
           'snr:DB or broken-pen+snr:DB'),
     Param('seed', 0, 'seed of the condition (per tag: seed, tag index)', (0, 2**31 - 1)),
+    Param('max_lag_frames', 0, 'hold the replay while this many frames ahead of the detector\'s received count; '
+          '0 = never (as ros2 bag play)', (0, 100000)),
+    Param('lag_topic', 'motion_detector/stats', 'JSON stats with "received" (the motion detector\'s ~/stats)'),
+    Param('lag_timeout_s', 30.0, 'longest hold before the replay goes on regardless (and warns)', (0.1, 3600.0)),
     Param('topics', Parameter.Type.STRING_ARRAY, 'skeleton topics to play; empty = every skeleton topic'),
     Param('body_ids', Parameter.Type.INTEGER_ARRAY, 'bodies to play; empty = all'),
     Param('publish_clock', True, 'publish /clock from the bag time'),
@@ -79,6 +87,11 @@ class SkeletonSourceNode(Node):
         self.n = 0
         self.n_withheld = 0
         self.origin: tuple[float, float] | None = None  # (wall time.time(), bag time) of the first frame
+        self.received: int | None = None
+        self.held_s = 0.0
+        self.n_holds = 0
+        if self.p['max_lag_frames'] > 0:
+            self.create_subscription(String, self.p['lag_topic'], self.on_lag_stats, qos.STATE)
         self.get_logger().info(
             f'replaying {len(self.p["bags"])} bag(s) ({sum(self.durations):.1f} s) at rate {self.p["rate"]}'
             f'{", looping" if self.p["loop"] else ""}, condition {self.p["condition"]} (seed {self.p["seed"]})')
@@ -103,12 +116,38 @@ class SkeletonSourceNode(Node):
             out.append(cond)
         return out
 
+    def on_lag_stats(self, msg: String) -> None:
+        try:
+            self.received = int(json.loads(msg.data)['received'])
+        except (ValueError, KeyError, TypeError):
+            pass
+
+    def _hold(self, executor: SingleThreadedExecutor) -> None:
+        """Wait while the detector is more than max_lag_frames behind (only once it has reported at all)."""
+        limit = self.p['max_lag_frames']
+        if not limit or self.received is None or self.n - self.received <= limit:
+            return
+        held_from = time.monotonic()
+        while self.n - self.received > limit:
+            if time.monotonic() - held_from > self.p['lag_timeout_s']:
+                self.get_logger().warning(f'detector still {self.n - self.received} frames behind after '
+                                          f'{self.p["lag_timeout_s"]:.0f} s; going on')
+                break
+            executor.spin_once(timeout_sec=0.01)
+        held = time.monotonic() - held_from
+        self.pacer.delay(held)
+        self.held_s += held
+        self.n_holds += 1
+        if self.origin is not None:
+            self.origin = (self.origin[0] + held, self.origin[1])
+
     def publish_stats(self, done: bool = False) -> None:
         """Frames published so far and the pacing origin (latched: a late recorder still gets the last one)."""
         wall0, bag0 = self.origin if self.origin else (None, None)
         self.stats_pub.publish(String(data=json.dumps({
             'published': self.n, 'withheld_by_condition': self.n_withheld, 'condition': self.p['condition'],
-            'seed': self.p['seed'], 'rate': self.p['rate'], 'wall0': wall0, 'bag0': bag0, 'done': done})))
+            'seed': self.p['seed'], 'rate': self.p['rate'], 'wall0': wall0, 'bag0': bag0,
+            'held_s': round(self.held_s, 3), 'holds': self.n_holds, 'done': done})))
 
     def play(self, executor: SingleThreadedExecutor) -> None:
         """Publish every frame when due, spinning in between."""
@@ -132,6 +171,7 @@ class SkeletonSourceNode(Node):
                 if wait <= 0:
                     break
                 executor.spin_once(timeout_sec=min(wait, 0.05))
+            self._hold(executor)
             if self.clock_pub is not None:
                 c = Clock()
                 c.clock.sec, c.clock.nanosec = divmod(int(frame.log_time_ns), 1_000_000_000)
@@ -158,7 +198,9 @@ class SkeletonSourceNode(Node):
         self.publish_stats(done=True)
         self.get_logger().info(f'end of replay: {self.n} frames in {time.monotonic() - started:.1f} s'
                                + (f' (bag time {last.offset_s:.1f} s)' if last else '')
-                               + (f', {self.n_withheld} withheld by the condition' if self.n_withheld else ''))
+                               + (f', {self.n_withheld} withheld by the condition' if self.n_withheld else '')
+                               + (f', held {self.held_s:.1f} s for the detector ({self.n_holds} times)'
+                                  if self.n_holds else ''))
 
     def _wait_for_subscribers(self, executor: SingleThreadedExecutor) -> None:
         want = self.p['wait_for_subscribers']

@@ -69,6 +69,11 @@ class Pacer:
         self._origin: tuple[float, float] | None = None  # (wall, bag)
         self._last_bag: float | None = None
 
+    def delay(self, seconds: float) -> None:
+        """Shift every later frame by ``seconds`` of wall time (the replay was held back), so it does not burst."""
+        if self._origin is not None:
+            self._origin = (self._origin[0] + seconds, self._origin[1])
+
     def due(self, bag_t: float, wall_now: float) -> float:
         """Wall time at which the frame of bag time ``bag_t`` is due."""
         if self._origin is None or (self._last_bag is not None and bag_t < self._last_bag):

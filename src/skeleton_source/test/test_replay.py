@@ -44,3 +44,10 @@ def test_schedule_duration_plays_a_slice():
     assert items[0].offset_s == pytest.approx(0.0, abs=0.05)
     assert items[-1].offset_s == pytest.approx(10.0, abs=0.05)
     assert 280 <= len(items) <= 302  # 30 Hz, about 0.4 % of the frames dropped by the simulated sensor
+
+
+def test_pacer_delay_shifts_later_frames():
+    p = Pacer(10.0)
+    assert p.due(100.0, 5.0) == 5.0
+    p.delay(0.5)  # held back half a second for a lagging detector
+    assert p.due(101.0, 9.0) == pytest.approx(5.6)

@@ -40,6 +40,8 @@ def register(sub) -> None:
     p.add_argument('--start-offset', type=float, default=0.0, metavar='S', help='skip S seconds of each bag')
     p.add_argument('--duration', type=float, default=0.0, metavar='S',
                    help='replay only S seconds of each bag (after --start-offset); tags outside are left out')
+    p.add_argument('--max-lag-frames', type=int, default=300, metavar='N',
+                   help='the source holds back while N frames ahead of the detector (default 300; 0 = never)')
     p.add_argument('--no-offline', action='store_true', help='skip the offline evaluation of the same letters')
     p.add_argument('--no-plots', action='store_true', help='skip the PNG plots')
     p.add_argument('--record-skeleton', action='store_true', help='also record the (conditioned) skeleton stream')
@@ -132,7 +134,7 @@ def run_one(bag: Path, condition: str, args: argparse.Namespace, recognizers: li
         log.flush()
 
     source = {'condition': condition, 'seed': int(args.seed), 'start_offset': float(args.start_offset),
-              'duration': float(args.duration)}
+              'duration': float(args.duration), 'max_lag_frames': int(args.max_lag_frames)}
     graph = build_graph([str(bag)], args.params, args.rate, run_dir, extra=[recorder], out=out,
                         node_timeout=args.node_timeout, source_params=source)
     graph.specs = [s for s in graph.specs
@@ -208,6 +210,7 @@ def run(args: argparse.Namespace) -> int:
             facts.update({'published_frames': data.source_stats.get('published'),
                           'received_frames': data.detector_stats.get('received'),
                           'withheld_by_condition': data.source_stats.get('withheld_by_condition'),
+                          'source_held_s': data.source_stats.get('held_s'),
                           'dropped_frames': data.dropped_frames, 'n_tags': len(tags[b]),
                           'final_labels': {r: [lt.pred.get(r) for lt in rec.letters] for r in recognizers}})
             runs.append(facts)

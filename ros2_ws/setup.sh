@@ -4,7 +4,9 @@
 #      (ROS 2 Kilted from PyPI wheels, numpy/scipy, hmmlearn, rosbags, ...);
 #   2. this workspace's ament_python packages installed editable into it (console scripts in .venv);
 #   3. the movement_interfaces messages generated with rosidl and installed into .venv;
-#   4. the default DMP and HMM models trained on the LASA training demonstrations.
+#   4. the default DMP and HMM models trained on the LASA training demonstrations;
+#   5. Debian's chromium and chromium-driver for the tag editor's browser test (root and apt needed; without
+#      them that one test is skipped with the reason printed here).
 # Each step is skipped when its inputs have not changed since it last succeeded, so a second run takes
 # about a second. Safe to run again after a failure.
 set -euo pipefail
@@ -68,7 +70,8 @@ if ! up_to_date interfaces "$iface_hash" || ! "$PY" -c 'import movement_interfac
   say "generating and installing movement_interfaces"
   PYINC=$("$PY" -c 'import sysconfig; print(sysconfig.get_paths()["include"])')
   NPINC=$("$PY" -c 'import numpy; print(numpy.get_include())')
-  grep -rl --include='*.cmake' '/opt/python/cp311-cp311/' "$VENV/share" 2>/dev/null | while read -r f; do
+  # (|| true: once patched nothing matches, and grep's status 1 must not fail the pipeline under pipefail)
+  { grep -rl --include='*.cmake' '/opt/python/cp311-cp311/' "$VENV/share" 2>/dev/null || true; } | while read -r f; do
     sed -i -e "s#/opt/python/cp311-cp311/include/python3.11#$PYINC#g" \
            -e "s#/opt/python/cp311-cp311/lib/python3.11/site-packages/numpy/_core/include#$NPINC#g" "$f"
   done
@@ -100,5 +103,19 @@ if ! up_to_date models "$model_hash" || [ ! -f "$MODELS/dmp_default.npz" ] || [ 
   "$VENV/bin/movrec" train --recognizer dmp --config default --data lasa --split train --out "$MODELS/dmp_default.npz"
   "$VENV/bin/movrec" train --recognizer hmm --config default --data lasa --split train --out "$MODELS/hmm_default.npz"
   echo "$model_hash" > "$STAMPS/models"
+fi
+# --- 5. headless browser for the tag editor's end-to-end test ------------------------------------------
+# Debian's packages only: nothing is downloaded at test time (Selenium is given /usr/bin/chromedriver).
+if [ ! -x /usr/bin/chromedriver ] || [ ! -x /usr/bin/chromium ]; then
+  if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null; then
+    say "installing chromium and chromium-driver (Debian) for the tag editor's browser test"
+    if ! { DEBIAN_FRONTEND=noninteractive apt-get update -qq && \
+           DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium chromium-driver; } >"$STAMPS/apt.log" 2>&1; then
+      say "could not install chromium/chromium-driver (see $STAMPS/apt.log); tests/test_tag_editor_browser.py will be skipped"
+    fi
+  else
+    say "chromium and chromium-driver are missing and this is not a root Debian shell; install them with"
+    say "  sudo apt-get install chromium chromium-driver   (else tests/test_tag_editor_browser.py is skipped)"
+  fi
 fi
 say "ready: $VENV"

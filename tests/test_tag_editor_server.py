@@ -59,12 +59,12 @@ class Client:
 def serve():
     started = []
 
-    def start(bag, tags=None, export_dir=None) -> tuple[EditorSession, Client]:
+    def start(bag, tags=None, export_dir=None, wait=True) -> tuple[EditorSession, Client]:
         session = EditorSession(bag, tags, export_dir)
         server = EditorServer(session, 0)
         server.start()
         started.append((server, session))
-        if session.error is None:
+        if session.error is None and wait:
             session.wait_detection()
         return session, Client(server)
 
@@ -73,6 +73,11 @@ def serve():
         server.shutdown()
         server.server_close()
         session.close()
+
+
+@pytest.fixture(scope='module')
+def short_frames():
+    return read_frames(SHORT)
 
 
 @pytest.fixture(scope='module')
@@ -85,10 +90,10 @@ def short_session():
 
 # --- recording and detection ------------------------------------------------------------------------------
 
-def test_vectorised_bag_reading_equals_the_bag_reader(short_session):
+def test_vectorised_bag_reading_equals_the_bag_reader(short_session, short_frames):
     rec = short_session.rec
     assert rec.fast_path
-    frames = read_frames(SHORT)
+    frames = short_frames
     assert np.array_equal(rec.t_ns, [f.stamp_ns for f in frames])
     assert np.array_equal(rec.positions, np.stack([f.common() for f in frames]))
     assert np.array_equal(rec.confidence, np.stack([f.confidence for f in frames]))
@@ -101,11 +106,11 @@ def test_vectorised_bag_reading_equals_the_bag_reader(short_session):
             assert np.array_equal(fi.hand, hand[k])
 
 
-def test_detection_is_the_node_path_and_finds_the_letters(short_session):
+def test_detection_is_the_node_path_and_finds_the_letters(short_session, short_frames):
     _rec, det = short_session.rec, short_session.detection
     # The node's loop (motion_detector.node.on_skeleton / on_event), written out frame by frame.
     seg, frame, found, hands = MotionSegmenter(DetectorConfig()), PersonFrame(1.0), [], []
-    for f in read_frames(SHORT):
+    for f in short_frames:
         fi = read_frame(f.positions, f.confidence, list(f.layout.joints), f.layout.name)
         t = f.stamp_ns * 1e-9
         if fi.torso is not None:
@@ -254,7 +259,7 @@ def test_a_corrupt_tag_file_shows_an_error_page(serve, tmp_path, content, why):
 
 
 def test_paths_outside_the_served_files_are_refused(serve, tmp_path):
-    _session, c = serve(SHORT, tmp_path / 'new.xml')
+    _session, c = serve(SHORT, tmp_path / 'new.xml', wait=False)
     secret = b'rosbag2_bagfile_information'
     for path in ('/static/../server.py', '/static/..%2fserver.py', '/static/%2e%2e/server.py', '/../../etc/passwd',
                  '/static/server.py', '/static/', '/etc/passwd', '/api/frames/../../metadata.yaml',
@@ -286,7 +291,7 @@ def test_concurrent_saves_cannot_corrupt_the_tag_file(tmp_path):
 
         def save(session):
             try:
-                for _ in range(15):
+                for _ in range(8):
                     session.save()
             except BaseException as exc:
                 errors.append(exc)

@@ -58,6 +58,7 @@ dmp_recognizer:
     model_path: ""               # empty: ros2_ws/models/dmp_default.npz
     partial_rate_hz: 4.0
     partial_max_duty: 0.2
+    partial_trim_s: 0.3           # partials start at the end of the arm's approach (movement_ros/partial.py)
     min_points: 8
     min_duration_s: 0.25
     min_extent_m: 0.005
@@ -68,6 +69,7 @@ hmm_recognizer:
     model_path: ""               # empty: ros2_ws/models/hmm_default.npz
     partial_rate_hz: 4.0
     partial_max_duty: 0.2
+    partial_trim_s: 0.3           # partials start at the end of the arm's approach (movement_ros/partial.py)
     min_points: 8
     min_duration_s: 0.25
     min_extent_m: 0.005

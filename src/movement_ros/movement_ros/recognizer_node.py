@@ -6,8 +6,10 @@ on ``~/recognition`` for every usable movement; the primary recognizer (paramete
 ``primary_recognizer``) also publishes the label on ``/recognized_letter``.
 While a movement is in progress (``motion/active`` true) it recognizes the
 trajectory seen so far on ``right_hand`` at ``partial_rate_hz`` of movement time
-and publishes those results with ``partial: true``. The rate counts sensor time,
-not wall time, so a replay at rate 10 gives the same partials as a live run.
+and publishes those results with ``partial: true``; a partial starts where the letter
+does (``partial_trim_s``, :mod:`movement_ros.partial`), not with the end of the arm's
+approach. The rate counts sensor time, not wall time, so a replay at rate 10 gives the
+same partials as a live run.
 
 The model uses the first ``n_dims`` coordinates of the trajectory: x (across the
 shoulders) and y (up the spine) of the person frame for the 2-D letter models.
@@ -41,6 +43,7 @@ from . import qos
 from .conversions import path_to_arrays, s_to_duration, s_to_stamp, stamp_to_s
 from .faults import FaultLog
 from .params import Param, declare_all
+from .partial import letter_start
 from .runner import run_node
 
 PARAMS = (
@@ -50,6 +53,9 @@ PARAMS = (
     Param('partial_rate_hz', 4.0, 'early recognitions per second of movement time; 0 disables them', (0.0, 30.0)),
     Param('partial_max_duty', 0.2, 'at most this fraction of wall time goes to partial recognitions, so a '
           'slow model at a fast replay never delays the final one', (0.01, 1.0)),
+    Param('partial_trim_s', 0.3, 'a partial recognition starts at the slowest instant within this much of the '
+          'movement\'s first sample (the end of the arm\'s approach, as the detector refines the final start); '
+          '0 = from the first sample', (0.0, 2.0)),
     Param('min_points', 8, 'fewest samples a trajectory needs to be recognized', (3, 10000)),
     Param('min_duration_s', 0.25, 'shortest trajectory (sensor time) worth recognizing', (0.0, 30.0)),
     Param('min_extent_m', 0.005, 'a segment whose largest extent is smaller is no movement', (0.0, 2.0)),
@@ -110,6 +116,7 @@ class RecognizerNode(Node):
         path = Path(self.p['model_path']) if self.p['model_path'] else default_model_path(kind)
         self.recognizer = load_model_for(kind, recognizer_cls, path)
         self.dims = int(self.recognizer.n_dims or 2)
+        self._warm_up()
         self.faults = FaultLog(self.get_logger().warning)
         self.is_primary = self.p['primary_recognizer'] == kind
         self.pub = self.create_publisher(Recognition, '~/recognition', qos.RECOGNITION)
@@ -132,6 +139,17 @@ class RecognizerNode(Node):
         self.get_logger().info(
             f'{kind} model {path} ({len(self.recognizer.class_names)} classes, {self.dims}-D); '
             f'primary: {self.is_primary}; partial rate {self.p["partial_rate_hz"]} Hz of movement time; ready')
+
+    def _warm_up(self) -> None:
+        """One final and one partial recognition of a made-up stroke before ready: the first calls are slow
+        (caches, lazy set-up), and a slow first partial would hold the duty limit over the first real letter."""
+        t = np.linspace(0.0, 2.0, 60)
+        x = np.column_stack([0.2 * np.cos(np.pi * t), 0.2 * np.sin(np.pi * t), np.zeros_like(t)])[:, : self.dims]
+        for partial in (False, True):
+            try:
+                self.recognizer.recognize(t, x, partial=partial)
+            except (TrajectoryError, ValueError):
+                pass
 
     # -- final recognition -------------------------------------------------------------------
     def on_segment(self, msg) -> None:
@@ -208,7 +226,9 @@ class RecognizerNode(Node):
         if len(self.buf_t) < self.p['min_points'] or t - self.buf_t[0] < self.p['min_duration_s']:
             return
         started = time.perf_counter()
-        result = self._recognize(np.asarray(self.buf_t), np.asarray(self.buf_x), partial=True)
+        bt, bx = np.asarray(self.buf_t), np.asarray(self.buf_x)
+        k = letter_start(bt, bx, self.p['partial_trim_s']) if self.p['partial_trim_s'] > 0 else 0
+        result = self._recognize(bt[k:], bx[k:], partial=True)
         self.last_partial_t = t
         spent = time.perf_counter() - started
         self.partial_free_at = time.perf_counter() + spent * (1.0 / self.p['partial_max_duty'] - 1.0)

@@ -203,7 +203,12 @@ def run(args: argparse.Namespace) -> int:
                 facts['error'] = 'the graph failed (see log)'
                 runs.append(facts)
                 continue
-            data = rv.read_record_bag(run_dir / 'record')
+            try:
+                data = rv.read_record_bag(run_dir / 'record')
+            except Exception as exc:  # a recorder killed mid-write leaves an unreadable bag: report, go on
+                facts['error'] = f'record bag unreadable: {exc}'
+                runs.append(facts)
+                continue
             rec = rv.analyse_run(data, tags[b], recognizers)
             records[c].append(rec)
             run_records[(str(b), c)] = rec
@@ -232,4 +237,4 @@ def run(args: argparse.Namespace) -> int:
     write_report(report, plots, out_dir / 'report.md')
     print(headline_table(report), flush=True)
     print(f'[replay-eval] report: {out_dir / "report.md"}, {out_dir / "report.json"}', flush=True)
-    return 0 if all(r['exit_code'] == 0 for r in runs) else 1
+    return 0 if all(r['exit_code'] == 0 and 'error' not in r for r in runs) else 1

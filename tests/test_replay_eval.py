@@ -23,8 +23,13 @@ MODELS = [ROOT / 'ros2_ws' / 'models' / f'{k}_default.npz' for k in ('dmp', 'hmm
 SLICE_S = 24.5  # Leaf_1, Khamesh, JShape
 
 
+#: A domain of its own per pytest process (30-49): two developers running the suite at once on this machine
+#: must not replay into each other's graphs (a fixed domain did: clock jumps, foreign movements).
+DOMAIN = str(30 + os.getpid() % 20)
+
+
 def replay_eval(tmp: Path, name: str, *args: str) -> tuple[dict, str]:
-    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST', ROS_DOMAIN_ID='86',
+    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST', ROS_DOMAIN_ID=DOMAIN,
                ROS_LOG_DIR=str(tmp / 'log'))
     out = tmp / name
     proc = subprocess.run(['timeout', '-s', 'KILL', '170', sys.executable, '-m', 'movrec.cli', 'replay-eval',

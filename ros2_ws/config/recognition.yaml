@@ -41,7 +41,7 @@ motion_detector:
     merge_gap_s: 1.0
     max_duration_s: 10.0
     pad_s: 0.0
-    max_bridge_s: 0.35
+    max_bridge_s: 0.6
     max_missing_fraction: 0.3
     pen_depth_m: 0.3
     pen_window_s: 0.1

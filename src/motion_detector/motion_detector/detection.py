@@ -60,7 +60,10 @@ class DetectorConfig:
     merge_gap_s: float = 1.0
     max_duration_s: float = 10.0
     pad_s: float = 0.0
-    max_bridge_s: float = 0.35
+    max_bridge_s: float = 0.6
+    """A Kinect loses a hand for a few frames up to half a second (occlusion, fast strokes); the thesis's
+    broken pen removes 5 % portions, ~0.25 s each of a letter and 0.5 s when two touch. At 0.35 s the
+    graph dropped 20 of 120 broken-pen letters, at 0.6 s one."""
     max_missing_fraction: float = 0.3
     lag_fraction: float = 0.0
     """Boundaries move back by this fraction of ``window_s`` (the trailing average's lag is half a window)."""

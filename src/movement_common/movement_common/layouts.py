@@ -47,6 +47,11 @@ class Layout:
         except ValueError:
             raise KeyError(f'layout {self.name} has no joint {joint!r}') from None
 
+    def bones(self) -> list[tuple[int, int]]:
+        """Joint index pairs to draw as bones (the :data:`BONES` this layout has both joints of)."""
+        names = set(self.joints)
+        return [(self.index(a), self.index(b)) for a, b in BONES if a in names and b in names]
+
     def to_common(self, points: np.ndarray) -> np.ndarray:
         """Camera coordinates of this layout (..., 3) to the common Kinect skeleton-space axes."""
         return np.asarray(points, dtype=float) * np.asarray(self.axis_signs)
@@ -55,6 +60,27 @@ class Layout:
         """Inverse of :meth:`to_common` (the signs are their own inverse)."""
         return self.to_common(points)
 
+
+#: Bones by joint-name pairs, for all layouts at once; a layout uses the pairs whose joints it has.
+BONES: tuple[tuple[str, str], ...] = (
+    ('HipCenter', 'Spine'), ('Spine', 'ShoulderCenter'), ('ShoulderCenter', 'Head'),
+    ('SpineBase', 'SpineMid'), ('SpineMid', 'SpineShoulder'), ('SpineShoulder', 'Neck'), ('Neck', 'Head'),
+    ('ShoulderCenter', 'ShoulderLeft'), ('ShoulderCenter', 'ShoulderRight'),
+    ('SpineShoulder', 'ShoulderLeft'), ('SpineShoulder', 'ShoulderRight'),
+    ('ShoulderLeft', 'ElbowLeft'), ('ElbowLeft', 'WristLeft'), ('WristLeft', 'HandLeft'),
+    ('ShoulderRight', 'ElbowRight'), ('ElbowRight', 'WristRight'), ('WristRight', 'HandRight'),
+    ('HipCenter', 'HipLeft'), ('HipCenter', 'HipRight'), ('SpineBase', 'HipLeft'), ('SpineBase', 'HipRight'),
+    ('HipLeft', 'KneeLeft'), ('KneeLeft', 'AnkleLeft'), ('AnkleLeft', 'FootLeft'),
+    ('HipRight', 'KneeRight'), ('KneeRight', 'AnkleRight'), ('AnkleRight', 'FootRight'),
+    ('PELVIS', 'SPINE_NAVEL'), ('SPINE_NAVEL', 'SPINE_CHEST'), ('SPINE_CHEST', 'NECK'), ('NECK', 'HEAD'),
+    ('SPINE_CHEST', 'CLAVICLE_LEFT'), ('CLAVICLE_LEFT', 'SHOULDER_LEFT'), ('SHOULDER_LEFT', 'ELBOW_LEFT'),
+    ('ELBOW_LEFT', 'WRIST_LEFT'), ('WRIST_LEFT', 'HAND_LEFT'),
+    ('SPINE_CHEST', 'CLAVICLE_RIGHT'), ('CLAVICLE_RIGHT', 'SHOULDER_RIGHT'), ('SHOULDER_RIGHT', 'ELBOW_RIGHT'),
+    ('ELBOW_RIGHT', 'WRIST_RIGHT'), ('WRIST_RIGHT', 'HAND_RIGHT'),
+    ('PELVIS', 'HIP_LEFT'), ('HIP_LEFT', 'KNEE_LEFT'), ('KNEE_LEFT', 'ANKLE_LEFT'), ('ANKLE_LEFT', 'FOOT_LEFT'),
+    ('PELVIS', 'HIP_RIGHT'), ('HIP_RIGHT', 'KNEE_RIGHT'), ('KNEE_RIGHT', 'ANKLE_RIGHT'),
+    ('ANKLE_RIGHT', 'FOOT_RIGHT'),
+)
 
 KINECT_V1 = Layout(
     name='kinect_v1',

@@ -84,3 +84,13 @@ def test_a_letter_comes_out_the_same_way_round_from_every_layout(layout):
     else:
         assert right[0] > left[0] and head[1] > base[1] + 0.5
     assert 1.8 < base[2] < 2.2  # about 2 m in front of the camera
+
+
+def test_every_layout_has_a_connected_skeleton_of_bones():
+    from movement_common.layouts import LAYOUTS
+
+    for layout in LAYOUTS.values():
+        bones = layout.bones()
+        touched = {j for pair in bones for j in pair}
+        assert len(bones) >= layout.n_joints - 1 - 4  # a tree over (nearly) every joint
+        assert layout.index(layout.right_hand) in touched

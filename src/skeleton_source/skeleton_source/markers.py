@@ -9,32 +9,6 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from movement_common.layouts import Layout
 
-#: Bones by joint-name pairs, looked up per layout (pairs whose joints a layout lacks are skipped).
-_BONES = [
-    ('HipCenter', 'Spine'), ('Spine', 'ShoulderCenter'), ('ShoulderCenter', 'Head'),
-    ('SpineBase', 'SpineMid'), ('SpineMid', 'SpineShoulder'), ('SpineShoulder', 'Neck'), ('Neck', 'Head'),
-    ('ShoulderCenter', 'ShoulderLeft'), ('ShoulderCenter', 'ShoulderRight'),
-    ('SpineShoulder', 'ShoulderLeft'), ('SpineShoulder', 'ShoulderRight'),
-    ('ShoulderLeft', 'ElbowLeft'), ('ElbowLeft', 'WristLeft'), ('WristLeft', 'HandLeft'),
-    ('ShoulderRight', 'ElbowRight'), ('ElbowRight', 'WristRight'), ('WristRight', 'HandRight'),
-    ('HipCenter', 'HipLeft'), ('HipCenter', 'HipRight'), ('SpineBase', 'HipLeft'), ('SpineBase', 'HipRight'),
-    ('HipLeft', 'KneeLeft'), ('KneeLeft', 'AnkleLeft'), ('AnkleLeft', 'FootLeft'),
-    ('HipRight', 'KneeRight'), ('KneeRight', 'AnkleRight'), ('AnkleRight', 'FootRight'),
-    ('PELVIS', 'SPINE_NAVEL'), ('SPINE_NAVEL', 'SPINE_CHEST'), ('SPINE_CHEST', 'NECK'), ('NECK', 'HEAD'),
-    ('SPINE_CHEST', 'CLAVICLE_LEFT'), ('CLAVICLE_LEFT', 'SHOULDER_LEFT'), ('SHOULDER_LEFT', 'ELBOW_LEFT'),
-    ('ELBOW_LEFT', 'WRIST_LEFT'), ('WRIST_LEFT', 'HAND_LEFT'),
-    ('SPINE_CHEST', 'CLAVICLE_RIGHT'), ('CLAVICLE_RIGHT', 'SHOULDER_RIGHT'), ('SHOULDER_RIGHT', 'ELBOW_RIGHT'),
-    ('ELBOW_RIGHT', 'WRIST_RIGHT'), ('WRIST_RIGHT', 'HAND_RIGHT'),
-    ('PELVIS', 'HIP_LEFT'), ('HIP_LEFT', 'KNEE_LEFT'), ('KNEE_LEFT', 'ANKLE_LEFT'), ('ANKLE_LEFT', 'FOOT_LEFT'),
-    ('PELVIS', 'HIP_RIGHT'), ('HIP_RIGHT', 'KNEE_RIGHT'), ('KNEE_RIGHT', 'ANKLE_RIGHT'),
-    ('ANKLE_RIGHT', 'FOOT_RIGHT'),
-]
-
-
-def bones(layout: Layout) -> list[tuple[int, int]]:
-    names = set(layout.joints)
-    return [(layout.index(a), layout.index(b)) for a, b in _BONES if a in names and b in names]
-
 
 def skeleton_markers(positions: np.ndarray, layout: Layout, frame_id: str, stamp, ns: str = 'skeleton',
                      body_id: int = 0) -> MarkerArray:
@@ -48,7 +22,7 @@ def skeleton_markers(positions: np.ndarray, layout: Layout, frame_id: str, stamp
     lines = Marker(type=Marker.LINE_LIST, action=Marker.ADD, ns=ns, id=body_id * 10 + 1)
     lines.scale.x = 0.02
     lines.color = ColorRGBA(r=0.8, g=0.8, b=0.8, a=1.0)
-    lines.points = [q for a, b in bones(layout) if finite[a] and finite[b] for q in (pts[a], pts[b])]
+    lines.points = [q for a, b in layout.bones() if finite[a] and finite[b] for q in (pts[a], pts[b])]
     hand = Marker(type=Marker.SPHERE, action=Marker.ADD, ns=ns, id=body_id * 10 + 2)
     k = layout.index(layout.right_hand)
     hand.pose.position = pts[k] if finite[k] else Point()

@@ -42,26 +42,6 @@ from movement_common.layouts import LAYOUTS, Layout
 #: Width of an overview bin (s): a 1-hour bag gives 7200 bins, a few hundred kB of JSON.
 OVERVIEW_BIN_S = 0.5
 
-#: Bones drawn in the 2-D view, by joint name; pairs missing from a layout are skipped.
-BONE_NAMES = (
-    ('HipCenter', 'Spine'), ('Spine', 'ShoulderCenter'), ('ShoulderCenter', 'Head'),
-    ('SpineBase', 'SpineMid'), ('SpineMid', 'SpineShoulder'), ('SpineShoulder', 'Neck'), ('Neck', 'Head'),
-    ('ShoulderCenter', 'ShoulderLeft'), ('ShoulderCenter', 'ShoulderRight'),
-    ('SpineShoulder', 'ShoulderLeft'), ('SpineShoulder', 'ShoulderRight'),
-    ('ShoulderLeft', 'ElbowLeft'), ('ElbowLeft', 'WristLeft'), ('WristLeft', 'HandLeft'),
-    ('ShoulderRight', 'ElbowRight'), ('ElbowRight', 'WristRight'), ('WristRight', 'HandRight'),
-    ('HipCenter', 'HipLeft'), ('HipCenter', 'HipRight'), ('SpineBase', 'HipLeft'), ('SpineBase', 'HipRight'),
-    ('HipLeft', 'KneeLeft'), ('KneeLeft', 'AnkleLeft'), ('AnkleLeft', 'FootLeft'),
-    ('HipRight', 'KneeRight'), ('KneeRight', 'AnkleRight'), ('AnkleRight', 'FootRight'),
-    ('PELVIS', 'SPINE_NAVEL'), ('SPINE_NAVEL', 'SPINE_CHEST'), ('SPINE_CHEST', 'NECK'), ('NECK', 'HEAD'),
-    ('SPINE_CHEST', 'CLAVICLE_LEFT'), ('CLAVICLE_LEFT', 'SHOULDER_LEFT'), ('SHOULDER_LEFT', 'ELBOW_LEFT'),
-    ('ELBOW_LEFT', 'WRIST_LEFT'), ('WRIST_LEFT', 'HAND_LEFT'),
-    ('SPINE_CHEST', 'CLAVICLE_RIGHT'), ('CLAVICLE_RIGHT', 'SHOULDER_RIGHT'), ('SHOULDER_RIGHT', 'ELBOW_RIGHT'),
-    ('ELBOW_RIGHT', 'WRIST_RIGHT'), ('WRIST_RIGHT', 'HAND_RIGHT'),
-    ('PELVIS', 'HIP_LEFT'), ('HIP_LEFT', 'KNEE_LEFT'), ('KNEE_LEFT', 'ANKLE_LEFT'), ('ANKLE_LEFT', 'FOOT_LEFT'),
-    ('PELVIS', 'HIP_RIGHT'), ('HIP_RIGHT', 'KNEE_RIGHT'), ('KNEE_RIGHT', 'ANKLE_RIGHT'),
-    ('ANKLE_RIGHT', 'FOOT_RIGHT'),
-)
 
 
 @dataclass
@@ -99,8 +79,7 @@ class Recording:
         return hand, torso, torso_ok
 
     def bones(self) -> list[tuple[int, int]]:
-        names = self.layout.joints
-        return [(names.index(a), names.index(b)) for a, b in BONE_NAMES if a in names and b in names]
+        return self.layout.bones()
 
     def overview(self, bin_s: float = OVERVIEW_BIN_S) -> dict:
         """Per bin: right-hand speed (m/s, camera x, y; from bin means, so jitter averages out) and tracked fraction."""

@@ -91,6 +91,11 @@ def test_every_layout_has_a_connected_skeleton_of_bones():
 
     for layout in LAYOUTS.values():
         bones = layout.bones()
-        touched = {j for pair in bones for j in pair}
-        assert len(bones) >= layout.n_joints - 1 - 4  # a tree over (nearly) every joint
-        assert layout.index(layout.right_hand) in touched
+        reached, frontier = set(), {layout.index(layout.spine_base)}
+        while frontier:  # walk the bones from the spine base
+            reached |= frontier
+            frontier = {b for a, b in bones if a in reached} | {a for a, b in bones if b in reached}
+            frontier -= reached
+        assert len(bones) == len(reached) - 1  # a tree: connected, no joint drawn twice
+        for joint in (layout.right_hand, layout.left_shoulder, layout.right_shoulder, layout.spine_top):
+            assert layout.index(joint) in reached

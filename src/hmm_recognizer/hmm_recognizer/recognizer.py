@@ -421,7 +421,16 @@ def _gaussian_logpdf(f: np.ndarray, means: np.ndarray, covs: np.ndarray) -> np.n
     """Log densities (m, T) of frames f (T, D) under m Gaussians (means (m, D), covs (m, D, D)).
 
     Expanded as f'Pf - 2 mu'Pf + mu'P mu so that all m Gaussians take two matrix products.
+    Diagonal covariances (the default model's, also after noise compensation adds a
+    diagonal) skip the m Cholesky factorisations: they were most of a recognition's time.
     """
+    d = covs.shape[-1]
+    var = np.diagonal(covs, axis1=1, axis2=2)
+    if not np.any(covs.reshape(len(covs), -1)[:, np.flatnonzero(~np.eye(d, dtype=bool))]):
+        inv = 1.0 / var
+        maha = (f * f) @ inv.T - 2.0 * (f @ (means * inv).T) + np.sum(means * means * inv, axis=1)
+        logdet = np.sum(np.log(var), axis=1)
+        return -0.5 * ((d * _LOG_2PI + logdet)[None, :] + np.maximum(maha, 0.0)).T
     chol = np.linalg.cholesky(covs)
     eye = np.broadcast_to(np.eye(covs.shape[-1]), covs.shape)
     chol_inv = np.linalg.solve(chol, eye)

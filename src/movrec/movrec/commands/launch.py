@@ -100,6 +100,10 @@ def ros_environment(log_dir: str | None = None) -> dict[str, str]:
         env['ROS_LOG_DIR'] = log_dir or tempfile.mkdtemp(prefix='movrec-roslog.')
     env.setdefault('RMW_IMPLEMENTATION', 'rmw_fastrtps_cpp')
     env['PYTHONUNBUFFERED'] = '1'
+    # One process per node, small matrices: BLAS thread pools in every process only fight over the cores
+    # (the HMM node's final recognition took 10 ms p50 with them, 4 ms without, on 2 cores).
+    for var in ('OPENBLAS_NUM_THREADS', 'OMP_NUM_THREADS', 'MKL_NUM_THREADS'):
+        env.setdefault(var, '1')
     env.setdefault('RCUTILS_COLORIZED_OUTPUT', '0')
     return env
 

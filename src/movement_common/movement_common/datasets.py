@@ -145,12 +145,9 @@ def read_trajectory_csv(path: str | os.PathLike) -> tuple[np.ndarray, np.ndarray
         if len(row) != len(header):
             raise DataError(f'{path}:{lineno}: {len(row)} columns, header has {len(header)}')
         try:
-            nums = [float(c) for c in row]
-        except ValueError:
-            bad = next(c for c in row if not _is_number(c))
-            raise DataError(f'{path}:{lineno}: non-numeric cell {bad.strip()!r}') from None
-        if not all(math.isfinite(v) for v in nums):
-            raise DataError(f'{path}:{lineno}: NaN or infinite value')
+            nums = parse_numeric_row(row)
+        except ValueError as exc:
+            raise DataError(f'{path}:{lineno}: {exc}') from None
         if values and nums[0] <= values[-1][1][0]:
             raise DataError(f'{path}:{lineno}: time {nums[0]:g} does not increase (previous {values[-1][1][0]:g})')
         values.append((lineno, nums))
@@ -160,7 +157,21 @@ def read_trajectory_csv(path: str | os.PathLike) -> tuple[np.ndarray, np.ndarray
     return arr[:, 0], arr[:, 1:], header[1:]
 
 
-def _is_number(cell: str) -> bool:
+def parse_numeric_row(cells: Sequence[str]) -> list[float]:
+    """The cells of one CSV row as finite floats; ``ValueError`` says which cell is not one."""
+    try:
+        values = [float(c) for c in cells]
+    except ValueError:
+        bad = next(c for c in cells if not is_number(c))
+        raise ValueError(f'non-numeric cell {bad.strip()!r}') from None
+    for k, v in enumerate(values):
+        if not math.isfinite(v):
+            raise ValueError(f'NaN or infinite value in column {k + 1}')
+    return values
+
+
+def is_number(cell: str) -> bool:
+    """Whether a CSV cell parses as a float (to tell a header row from a data row)."""
     try:
         float(cell)
     except ValueError:

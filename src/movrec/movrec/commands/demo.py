@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from ..cli import CommandError
-from .launch import NodeSpec, build_graph, repo_root
+from .launch import NodeLog, build_graph, keep_recognizers, recorder_spec, repo_root
 
 RECOGNIZERS = ('dmp', 'hmm')
 #: Boundary tolerance when segments are compared with tags (the issue's F1 criterion).
@@ -274,20 +274,11 @@ def run(args: argparse.Namespace) -> int:
         work = Path(tmp)
         rec_file = work / 'recognitions.jsonl'
         log_path = work / 'nodes.log'
-        log = open(log_path, 'w', encoding='utf-8')
-
-        def out(line: str) -> None:
-            if args.verbose:
-                print(line, flush=True)
-            log.write(line + '\n')
-            log.flush()
-
-        recorder = NodeSpec('recognition_recorder', 'movement_ros', 'recognition_recorder', 'movement_ros.recorder',
-                            ros_args=['-p', f'out:={rec_file}', '-p', f'recognizers:={json.dumps(recognizers)}'])
-        graph = build_graph([str(bag)], args.params, args.rate, work, extra=[recorder], out=out,
+        log = NodeLog(log_path, args.verbose)
+        recorder = recorder_spec(['-p', f'out:={rec_file}', '-p', f'recognizers:={json.dumps(recognizers)}'])
+        graph = build_graph([str(bag)], args.params, args.rate, work, extra=[recorder], out=log,
                             node_timeout=args.node_timeout)
-        graph.specs = [s for s in graph.specs
-                       if not s.name.endswith('_recognizer') or s.name[:-len('_recognizer')] in recognizers]
+        keep_recognizers(graph, recognizers)
         t0 = tags[0].start_s - (tags[0].start_s % 60) if tags else 0.0
         print(f'[demo] {bag} ({len(tags)} tagged letters) at rate {args.rate}; recognizers: {", ".join(recognizers)}',
               flush=True)

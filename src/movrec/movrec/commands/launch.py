@@ -269,6 +269,35 @@ class Graph:
         return 1 if self.failed else code
 
 
+class NodeLog:
+    """Where the nodes' prefixed output goes: a file always, the screen too when ``verbose``."""
+
+    def __init__(self, path: Path, verbose: bool):
+        self.path, self.verbose = path, verbose
+        self._file = open(path, 'w', encoding='utf-8')  # closed by close()
+
+    def __call__(self, line: str) -> None:
+        if self.verbose:
+            print(line, flush=True)
+        self._file.write(line + '\n')
+        self._file.flush()
+
+    def close(self) -> None:
+        self._file.close()
+
+
+def recorder_spec(ros_args: list[str]) -> NodeSpec:
+    """The recognition recorder node that ``movrec demo`` and ``movrec replay-eval`` run beside the graph."""
+    return NodeSpec('recognition_recorder', 'movement_ros', 'recognition_recorder', 'movement_ros.recorder',
+                    ros_args=ros_args)
+
+
+def keep_recognizers(graph: Graph, recognizers: Sequence[str]) -> None:
+    """Drop the recognizer nodes whose kind is not in ``recognizers`` (missing package or model)."""
+    graph.specs = [s for s in graph.specs
+                   if not s.name.endswith('_recognizer') or s.name[:-len('_recognizer')] in recognizers]
+
+
 def build_graph(bags: Sequence[str], params: str | None, rate: float | None, workdir: Path,
                 extra: Sequence[NodeSpec] = (), out: Callable[[str], None] = print,
                 node_timeout: float | None = None,

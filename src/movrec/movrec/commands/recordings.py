@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import argparse
 import csv
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from datetime import UTC, datetime
@@ -41,7 +40,7 @@ from movement_common.bags import (
     bag_info,
     find_tag_file,
 )
-from movement_common.datasets import load_data
+from movement_common.datasets import is_number, load_data, parse_numeric_row
 from movement_common.layouts import KINECT_V1, KINECT_V2, LAYOUTS, Layout
 from movement_common.tags import Tag, check_tags_within, read_tags, tags_to_csv, tags_to_xml
 from movement_common.trajectory import Sample
@@ -263,19 +262,15 @@ def read_kinect_csv(path: Path, layout_name: str = 'auto', time_unit: str = 's',
             layout = found
         if not header_checked:
             header_checked = True
-            if not _is_number(cells[0]):
+            if not is_number(cells[0]):
                 _check_header(cells, layout, where)
                 continue
         if len(cells) != 1 + 4 * layout.n_joints:
             raise BagError(f'{where}: {len(cells)} columns, {layout.name} needs {1 + 4 * layout.n_joints}')
         try:
-            values = [float(c) for c in cells]
-        except ValueError:
-            bad = next(c for c in cells if not _is_number(c))
-            raise BagError(f'{where}: non-numeric cell {bad!r}') from None
-        if not all(math.isfinite(v) for v in values):
-            col = next(k for k, v in enumerate(values) if not math.isfinite(v))
-            raise BagError(f'{where}: NaN or infinite value in column {col + 1}')
+            values = parse_numeric_row(cells)
+        except ValueError as exc:
+            raise BagError(f'{where}: {exc}') from None
         stamp_ns = round(values[0] * unit)
         if prev_ns is not None and stamp_ns <= prev_ns:
             raise BagError(f'{where}: timestamp {cells[0]} does not increase')
@@ -290,14 +285,6 @@ def read_kinect_csv(path: Path, layout_name: str = 'auto', time_unit: str = 's',
     if not frames:
         raise BagError(f'{path}: no data rows')
     return frames
-
-
-def _is_number(cell: str) -> bool:
-    try:
-        float(cell)
-    except ValueError:
-        return False
-    return True
 
 
 def _check_header(cells: list[str], layout: Layout, where: str) -> None:

@@ -114,7 +114,7 @@ class Progress:
 def run_one(bag: Path, condition: str, args: argparse.Namespace, recognizers: list[str], run_dir: Path,
             n_tags: int) -> dict:
     """One replay of one bag under one condition; returns the run's facts (paths, exit code, wall time)."""
-    from .launch import NodeSpec, build_graph
+    from .launch import NodeLog, build_graph, keep_recognizers, recorder_spec
 
     if run_dir.exists():
         shutil.rmtree(run_dir)
@@ -123,22 +123,14 @@ def run_one(bag: Path, condition: str, args: argparse.Namespace, recognizers: li
     recorder_args = ['-p', f'out:={jsonl}', '-p', f'recognizers:={json.dumps(recognizers)}', '-p', f'bag:={record}']
     if args.record_skeleton:
         recorder_args += ['-p', 'record_skeleton:=true']
-    recorder = NodeSpec('recognition_recorder', 'movement_ros', 'recognition_recorder', 'movement_ros.recorder',
-                        ros_args=recorder_args)
-    log = open(log_path, 'w', encoding='utf-8')
-
-    def out(line: str) -> None:
-        if args.verbose:
-            print(line, flush=True)
-        log.write(line + '\n')
-        log.flush()
+    recorder = recorder_spec(recorder_args)
+    log = NodeLog(log_path, args.verbose)
 
     source = {'condition': condition, 'seed': int(args.seed), 'start_offset': float(args.start_offset),
               'duration': float(args.duration), 'max_lag_frames': int(args.max_lag_frames)}
-    graph = build_graph([str(bag)], args.params, args.rate, run_dir, extra=[recorder], out=out,
+    graph = build_graph([str(bag)], args.params, args.rate, run_dir, extra=[recorder], out=log,
                         node_timeout=args.node_timeout, source_params=source)
-    graph.specs = [s for s in graph.specs
-                   if not s.name.endswith('_recognizer') or s.name[:-len('_recognizer')] in recognizers]
+    keep_recognizers(graph, recognizers)
     progress = Progress(jsonl, f'{bag.name} [{condition}]', n_tags, recognizers)
     started = time.monotonic()
     try:

@@ -40,6 +40,7 @@ from movement_common.trajectory import TrajectoryError
 from movement_interfaces.msg import ClassHypothesis, Recognition
 
 from . import qos
+from .connections import InputWatch
 from .conversions import path_to_arrays, s_to_duration, s_to_stamp, stamp_to_s
 from .faults import FaultLog
 from .params import Param, declare_all
@@ -122,10 +123,10 @@ class RecognizerNode(Node):
         self.pub = self.create_publisher(Recognition, '~/recognition', qos.RECOGNITION)
         self.letter_pub = (self.create_publisher(String, self.p['letter_topic'], qos.STATE)
                            if self.is_primary else None)
-        self.create_subscription(PathMsg, 'motion/segment', self.on_segment, qos.SEGMENT)
+        inputs = [self.create_subscription(PathMsg, 'motion/segment', self.on_segment, qos.SEGMENT)]
         if self.p['partial_rate_hz'] > 0:
-            self.create_subscription(PointStamped, 'right_hand', self.on_hand, qos.HAND)
-            self.create_subscription(Bool, 'motion/active', self.on_active, qos.ACTIVE)
+            inputs.append(self.create_subscription(PointStamped, 'right_hand', self.on_hand, qos.HAND))
+            inputs.append(self.create_subscription(Bool, 'motion/active', self.on_active, qos.ACTIVE))
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(10.0, self.faults.summary, clock=steady)
         self.active = False
@@ -139,6 +140,7 @@ class RecognizerNode(Node):
         self.get_logger().info(
             f'{kind} model {path} ({len(self.recognizer.class_names)} classes, {self.dims}-D); '
             f'primary: {self.is_primary}; partial rate {self.p["partial_rate_hz"]} Hz of movement time; ready')
+        self.input_watch = InputWatch(self, inputs)
 
     def _warm_up(self) -> None:
         """One final and one partial recognition of a made-up stroke before ready: the first calls are slow

@@ -30,6 +30,7 @@ from std_msgs.msg import Bool, String
 from movement_interfaces.msg import Recognition
 
 from . import qos
+from .connections import InputWatch
 from .conversions import stamp_to_s
 from .params import Param, declare_all
 from .runner import run_node
@@ -49,6 +50,8 @@ RAW_TOPICS = (
     ('skeleton_source/stats', 'std_msgs/msg/String', 'STATE'),
     ('motion_detector/stats', 'std_msgs/msg/String', 'STATE'),
 )
+#: Raw topics whose publisher (the motion detector) runs before the replay starts.
+DETECTOR_TOPICS = ('right_hand', 'motion/active', 'motion_detector/stats')
 
 
 class RecorderNode(Node):
@@ -63,10 +66,10 @@ class RecorderNode(Node):
         self.n_recorded = 0
         if self.p['bag']:
             self._open_bag(Path(self.p['bag']))
-        self.create_subscription(PathMsg, 'motion/segment', self.on_segment, qos.SEGMENT)
+        watched = [self.create_subscription(PathMsg, 'motion/segment', self.on_segment, qos.SEGMENT)]
         for name in self.p['recognizers']:
-            self.create_subscription(Recognition, f'{name}_recognizer/recognition',
-                                     lambda m, n=name: self.on_recognition(n, m), qos.RECOGNITION)
+            watched.append(self.create_subscription(Recognition, f'{name}_recognizer/recognition',
+                                                    lambda m, n=name: self.on_recognition(n, m), qos.RECOGNITION))
         self.create_subscription(String, self.p['letter_topic'], self.on_letter, qos.STATE)
         if self.writer is not None:
             classes = {'geometry_msgs/msg/PointStamped': PointStamped, 'std_msgs/msg/Bool': Bool,
@@ -78,10 +81,15 @@ class RecorderNode(Node):
                 classes['movement_interfaces/msg/Skeleton'] = Skeleton
                 raw.append(('skeleton', 'movement_interfaces/msg/Skeleton', 'SKELETON'))
             for topic, msgtype, profile in raw:
-                self.create_subscription(classes[msgtype], topic, lambda b, t=topic: self.record(t, b),
-                                         getattr(qos, profile), raw=True)
+                sub = self.create_subscription(classes[msgtype], topic, lambda b, t=topic: self.record(t, b),
+                                               getattr(qos, profile), raw=True)
+                if topic in DETECTOR_TOPICS:
+                    watched.append(sub)
         self.write({'kind': 'ready'})
         self.get_logger().info(f'recording to {self.p["out"]}; ready')
+        # /recognized_letter has a publisher only if the primary recognizer runs, the skeleton source starts
+        # after this: neither is waited for.
+        self.input_watch = InputWatch(self, watched)
 
     def _open_bag(self, path: Path) -> None:
         from rosbags.rosbag2 import Writer

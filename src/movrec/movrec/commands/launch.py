@@ -29,6 +29,8 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from movement_ros.connections import CONNECTED_MARK
+
 from ..cli import CommandError
 
 DEFAULT_DOMAIN_ID = '57'
@@ -48,13 +50,17 @@ class NodeSpec:
     ros_args: list[str] = field(default_factory=list)
     source: bool = False
     """The replay: its clean exit ends the run."""
+    awaits_inputs: bool = False
+    """The replay starts only after this node logged :data:`CONNECTED_MARK` (else its first messages are lost)."""
 
 
 def graph_nodes() -> list[NodeSpec]:
     return [
         NodeSpec('motion_detector', 'motion_detector', 'motion_detector_node', 'motion_detector.node'),
-        NodeSpec('dmp_recognizer', 'dmp_recognizer', 'dmp_recognizer_node', 'dmp_recognizer.node'),
-        NodeSpec('hmm_recognizer', 'hmm_recognizer', 'hmm_recognizer_node', 'hmm_recognizer.node'),
+        NodeSpec('dmp_recognizer', 'dmp_recognizer', 'dmp_recognizer_node', 'dmp_recognizer.node',
+                 awaits_inputs=True),
+        NodeSpec('hmm_recognizer', 'hmm_recognizer', 'hmm_recognizer_node', 'hmm_recognizer.node',
+                 awaits_inputs=True),
         NodeSpec('skeleton_source', 'skeleton_source', 'skeleton_source_node', 'skeleton_source.node', source=True),
     ]
 
@@ -152,6 +158,7 @@ class Graph:
         self.ready_timeout = ready_timeout
         self.procs: dict[str, subprocess.Popen] = {}
         self.ready: set[str] = set()
+        self.connected: set[str] = set()
         self._lock = threading.Lock()
         self._threads: list[threading.Thread] = []
         self.failed: list[str] = []
@@ -171,6 +178,8 @@ class Graph:
             line = raw.decode('utf-8', 'replace').rstrip('\n')
             if READY_MARK in line:
                 self.ready.add(name)
+            if CONNECTED_MARK in line:
+                self.connected.add(name)
             with self._lock:
                 self.out(f'[{name}] {line}')
         stream.close()
@@ -192,15 +201,11 @@ class Graph:
             others = [s for s in self.specs if not s.source]
             for spec in others:
                 self.start(spec)
-            deadline = time.monotonic() + self.ready_timeout
-            while {s.name for s in others} - self.ready and time.monotonic() < deadline:
-                if self.dead():
-                    return self._died()
-                time.sleep(0.05)
-            missing = {s.name for s in others} - self.ready
-            if missing:
-                self.out(f'[launch] not ready after {self.ready_timeout:.0f} s: {", ".join(sorted(missing))}')
-            time.sleep(0.3)  # let DDS match the publishers and subscriptions just created
+            if not self._wait_for('ready', self.ready, {s.name for s in others}):
+                return self._died()
+            if not self._wait_for('connected', self.connected, {s.name for s in others if s.awaits_inputs}):
+                return self._died()
+            time.sleep(0.3)  # the subscriptions have matched; give the publishers' side of the match a moment
             for spec in self.specs:
                 if spec.source:
                     self.start(spec)
@@ -225,6 +230,18 @@ class Graph:
             self.out('[launch] interrupted; stopping the graph')
             self.stop()
             raise
+
+    def _wait_for(self, what: str, have: set[str], want: set[str]) -> bool:
+        """Wait until every node in ``want`` is in ``have``; False if a node died meanwhile. After
+        ``ready_timeout`` it goes on with a line saying which nodes are late."""
+        deadline = time.monotonic() + self.ready_timeout
+        while want - have and time.monotonic() < deadline:
+            if self.dead():
+                return False
+            time.sleep(0.05)
+        if want - have:
+            self.out(f'[launch] not {what} after {self.ready_timeout:.0f} s: {", ".join(sorted(want - have))}')
+        return True
 
     def _died(self) -> int:
         for name, code in self.dead():
@@ -289,7 +306,7 @@ class NodeLog:
 def recorder_spec(ros_args: list[str]) -> NodeSpec:
     """The recognition recorder node that ``movrec demo`` and ``movrec replay-eval`` run beside the graph."""
     return NodeSpec('recognition_recorder', 'movement_ros', 'recognition_recorder', 'movement_ros.recorder',
-                    ros_args=ros_args)
+                    ros_args=ros_args, awaits_inputs=True)
 
 
 def keep_recognizers(graph: Graph, recognizers: Sequence[str]) -> None:

@@ -45,8 +45,8 @@ import math
 import numpy as np
 
 from movement_common.augmentation import random_time_warps
-from movement_common.recognizer import Recognizer, softmax
-from movement_common.trajectory import DURATION, N_POINTS, preprocess
+from movement_common.recognizer import Recognizer, fit_temperature, softmax
+from movement_common.trajectory import DURATION, N_POINTS, head
 
 from .dmp import Dmp, DmpParameters, TrajectoryFitter, fit
 
@@ -55,7 +55,7 @@ THESIS = {
     'amplitude': 'goal', 'amplitude_floor': 1e-10,
     'fit': 'lwr', 'ridge': 0.0, 'fit_endpoints': False,
     'feature': 'weights', 'weight_scaling': 'minmax', 'distance': 'l1',
-    'template': 'mean_trajectory', 'augment': 0, 'warp_strength': 0.0, 'softmin': 0.0,
+    'template': 'mean_trajectory', 'augment': 0, 'warp_strength': 0.0,
     'prefix_fractions': [], 'prefix_copies': 0,
 }
 DEFAULT = {
@@ -63,7 +63,7 @@ DEFAULT = {
     'amplitude': 'none', 'amplitude_floor': 1e-10,
     'fit': 'trajectory', 'ridge': 1e-8, 'fit_endpoints': True,
     'feature': 'reproduction', 'weight_scaling': 'none', 'distance': 'l2',
-    'template': 'examples', 'augment': 42, 'warp_strength': 0.08, 'softmin': 0.0,
+    'template': 'examples', 'augment': 42, 'warp_strength': 0.08,
     'prefix_fractions': [0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9], 'prefix_copies': 4,
 }
 CONFIGS = {'thesis': THESIS, 'default': DEFAULT}
@@ -192,15 +192,12 @@ class DmpRecognizer(Recognizer):
         """
         c = self.config
         feats, owners = [], []
-        n = int(c['n_points'])
         for x, lab in zip(trajectories, labels):
             k = self.class_names.index(lab)
             copies = [x, *random_time_warps(x, int(c['prefix_copies']), float(c['warp_strength']), rng)]
             for xi in copies:
                 for fraction in c['prefix_fractions']:
-                    m = max(3, round(float(fraction) * n))
-                    _, head = preprocess(self.times[:m], xi[:m], n, float(c['duration']))
-                    feats.append(self.features(head))
+                    feats.append(self.features(head(xi, fraction, float(c['duration']))))
                     owners.append(k)
         if not feats:
             return np.zeros((0, self._templates.shape[1])), np.zeros(0, dtype=int)
@@ -230,50 +227,49 @@ class DmpRecognizer(Recognizer):
             self._partial = (both, offsets)
 
     def _class_distances(self, f: np.ndarray) -> np.ndarray:
+        """Distance from features ``f`` to each class: to its nearest template."""
         if self.config['distance'] == 'l2':
             # ||t - f||^2 = ||t||^2 - 2 t.f + ||f||^2; the last term is the same for every template,
             # so it is added after the per-class minimum (30 values instead of thousands).
             f32 = f.astype(np.float32)
             partial = self._sq_norms - 2.0 * (self._templates32 @ f32)
-            if float(self.config.get('softmin', 0.0)) <= 0:
-                best = np.minimum.reduceat(partial, self._offsets).astype(float)
-                return np.maximum(best + float(f32 @ f32), 0.0)
-            d = np.maximum(partial.astype(float) + float(f32 @ f32), 0.0)
-        else:
-            d = np.abs(self._templates - f).sum(axis=1)
-        soft = float(self.config.get('softmin', 0.0))
-        if soft <= 0:
-            return np.minimum.reduceat(d, self._offsets)
-        # Soft minimum per class: -T log sum exp(-d / T), a kernel density over the class's templates.
-        t = soft * getattr(self, '_temperature', 1.0)
-        m = np.minimum.reduceat(d, self._offsets)
-        e = np.exp(-(d - np.repeat(m, np.diff(np.append(self._offsets, len(d))))) / t)
-        return m - t * np.log(np.add.reduceat(e, self._offsets))
+            best = np.minimum.reduceat(partial, self._offsets).astype(float)
+            return np.maximum(best + float(f32 @ f32), 0.0)
+        return np.minimum.reduceat(np.abs(self._templates - f).sum(axis=1), self._offsets)
 
     def _calibrate(self, trajectories, labels: np.ndarray, groups: np.ndarray) -> float:
-        """Score temperature: median distance from a training example to its class, itself left out.
+        """Score temperature, fitted on the training examples left out one at a time.
 
-        Scores are then softmax(-distance / temperature): a movement as close to a class as
-        that class's own examples are to each other scores e^-1 against a far class.
+        Each example's distance to its own class is taken over the other examples' templates
+        (its time-warped copies are its own), to every other class as usual; the temperature
+        of softmax(-log(distance) / T) is then the one that gives these held-out examples the most
+        likely probabilities (:func:`fit_temperature`).
         """
-        nearest = []
-        for i, x in enumerate(trajectories[:200]):
+        leave_out = self.config['template'] == 'examples'
+        logits, true = [], []
+        for i, x in enumerate(trajectories[:300]):
             f = self.features(x)
             k = self.class_names.index(labels[i])
-            own = (self._template_class == k) & (groups != i) if self.config['template'] == 'examples' \
-                else self._template_class == k
+            d = self._class_distances(f)
+            own = (self._template_class == k) & (groups != i) if leave_out else self._template_class == k
             if not np.any(own):
                 continue
-            if self.config['distance'] == 'l2':
-                d = np.sum((self._templates[own] - f) ** 2, axis=1)
-            else:
-                d = np.abs(self._templates[own] - f).sum(axis=1)
-            nearest.append(float(d.min()))
-        positive = [d for d in nearest if d > 0]
-        return float(np.median(positive)) if positive else 1.0
+            diff = self._templates[own] - f
+            d[k] = float((np.sum(diff ** 2, axis=1) if self.config['distance'] == 'l2'
+                          else np.abs(diff).sum(axis=1)).min())
+            logits.append(self._logits(d))
+            true.append(k)
+        return fit_temperature(np.asarray(logits), np.asarray(true)) if logits else 1.0
+
+    @staticmethod
+    def _logits(d: np.ndarray) -> np.ndarray:
+        """Class logits from distances: -log d, so that scores compare distance ratios (proportional to
+        d^(-1/T)). Noise that moves a query away from every template lowers the confidence; with -d the
+        confidence was 1.00 for right and wrong answers alike."""
+        return -np.log(np.maximum(d, 1e-12))
 
     def class_scores(self, x: np.ndarray) -> np.ndarray:
-        return softmax(-self._class_distances(self.features(x)) / self._temperature)
+        return softmax(self._logits(self._class_distances(self.features(x))) / self._temperature)
 
     def partial_class_scores(self, x: np.ndarray) -> np.ndarray:
         if self._partial is None:
@@ -282,7 +278,7 @@ class DmpRecognizer(Recognizer):
         f = self.features(x)
         d = np.sum((templates - f) ** 2, axis=1) if self.config['distance'] == 'l2' \
             else np.abs(templates - f).sum(axis=1)
-        return softmax(-np.minimum.reduceat(d, offsets) / self._temperature)
+        return softmax(self._logits(np.minimum.reduceat(d, offsets)) / self._temperature)
 
     # -- persistence ------------------------------------------------------------------------------
     def get_arrays(self) -> dict[str, np.ndarray]:

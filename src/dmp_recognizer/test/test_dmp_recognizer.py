@@ -89,3 +89,11 @@ def test_early_recognition_knows_beginnings_better_than_whole_letters(data):
         whole += rec.recognize(s.t[half], s.x[half]).label == s.label
     assert partial >= 0.75 * len(test)
     assert partial > whole
+
+
+def test_confidence_is_high_on_clean_letters_and_falls_with_noise(data):
+    train, test = data
+    rec = DmpRecognizer('default').fit_samples(train)
+    clean = np.mean([s.max() for s in evaluate(rec, test).scores])
+    noisy = np.mean([s.max() for s in evaluate(rec, test, parse_condition('snr:1')).scores])
+    assert 0.85 <= clean < 0.999 and noisy < clean - 0.1, (clean, noisy)

@@ -44,7 +44,8 @@ import numpy as np
 from hmmlearn.hmm import GaussianHMM
 
 from movement_common.corruption import add_white_noise, broken_pen
-from movement_common.recognizer import Recognizer, softmax
+from movement_common.recognizer import Recognizer, fit_temperature, softmax
+from movement_common.trajectory import DURATION, head
 
 from . import features
 
@@ -74,7 +75,7 @@ _CONFIGS: dict[str, dict] = {
         'n_iter': 100, 'tol': 1e-3, 'n_restarts': 1, 'max_attempts': 5, 'seed': 0,
         'noise_compensation': False, 'outlier_prob': 0.0, 'end_states': 0,
         'augment_copies': 0, 'augment_snr_db': [10.0, 40.0], 'temperature': None, 'em_implementation': 'scaling',
-        'forward': 'log',
+        'forward': 'log', 'prefix_fractions': [],
     },
     'default': {
         'n_states': 12, 'topology': 'left-right', 'covariance_type': 'diag',
@@ -82,7 +83,7 @@ _CONFIGS: dict[str, dict] = {
         'n_iter': 20, 'tol': 1e-2, 'n_restarts': 1, 'max_attempts': 3, 'seed': 0,
         'noise_compensation': True, 'outlier_prob': 1e-3, 'end_states': 0,
         'augment_copies': 0, 'augment_snr_db': [10.0, 40.0], 'temperature': None, 'em_implementation': 'scaling',
-        'forward': 'scaled',
+        'forward': 'scaled', 'prefix_fractions': [0.3, 0.45, 0.6, 0.75, 0.9],
     },
 }
 
@@ -156,8 +157,10 @@ class HmmRecognizer(Recognizer):
             if info['fallback']:
                 report['fallback_classes'].append(name)
         self._fit_background(train_feats)
+        self._fit_prefixes(trajectories, labels, rng)
+        report['prefix_models'] = len(self._prefix_class)
         self._noise_baseline = self._baseline_noise(trajectories)
-        self._temperature = self._calibrate_temperature(trajectories)
+        self._temperature = self._calibrate_temperature(trajectories, labels, rng)
         report['temperature'] = float(self._temperature)
         for key, what in (('retries', 'EM restarts after a failed fit'),
                           ('regularised_covariances', 'covariances raised to the floor'),
@@ -168,6 +171,26 @@ class HmmRecognizer(Recognizer):
             warnings.warn(f'hmm: EM failed for {report["fallback_classes"]}; used the regularised initial model',
                           RuntimeWarning, stacklevel=3)
         return report
+
+    def _fit_prefixes(self, trajectories: list[np.ndarray], labels: list[str], rng: np.random.Generator) -> None:
+        """One more HMM per class and fraction f in ``prefix_fractions``, trained on the first f of each of the
+        class's training letters preprocessed on their own: what early recognition is given of a movement in
+        progress. A half letter scaled to range 1 is not the first half of a whole-letter model's states."""
+        dim, k = self.n_features, int(self.config['n_states'])
+        fractions = [float(f) for f in self.config['prefix_fractions']]
+        duration = float(self.config.get('duration', DURATION))
+        stacks: list[list[np.ndarray]] = [[], [], [], []]
+        owners = []
+        for f in fractions:
+            for ci, name in enumerate(self.class_names):
+                heads = [head(x, f, duration) for x, label in zip(trajectories, labels, strict=True) if label == name]
+                params, _ = self._fit_class([self._features(h) for h in heads], rng)
+                for stack, p in zip(stacks, params, strict=True):
+                    stack.append(p)
+                owners.append(ci)
+        shapes = ((k,), (k, k), (k, dim), (k, dim, dim))
+        self._prefix = tuple(np.stack(st) if st else np.zeros((0, *shape)) for st, shape in zip(stacks, shapes))
+        self._prefix_class = np.asarray(owners, dtype=int)
 
     def _augment(self, seqs: list[np.ndarray], rng: np.random.Generator) -> list[np.ndarray]:
         """Multi-condition training copies: broken pen and/or white noise at a random SNR."""
@@ -294,41 +317,55 @@ class HmmRecognizer(Recognizer):
         """Noise-variance estimate on clean training letters: only the excess over it is compensated."""
         return np.median([features.estimate_noise_var(x) for x in trajectories], axis=0)
 
-    def _calibrate_temperature(self, trajectories: list[np.ndarray]) -> float:
-        """Median gap between the two best per-frame log-likelihoods on training letters (an e-fold ratio)."""
+    def _calibrate_temperature(self, trajectories: list[np.ndarray], labels: list[str],
+                               rng: np.random.Generator) -> float:
+        """Score temperature, fitted on the training letters left out one at a time.
+
+        Each letter is scored by the other classes' models and by its own class's model refitted
+        without it; the temperature of softmax(per-frame log-likelihood / T) is the one that gives
+        these held-out letters the most likely probabilities (:func:`fit_temperature`). Classes
+        with a single letter are only scored, never left out.
+        """
         if self.config['temperature'] is not None:
             return float(self.config['temperature'])
         if len(self.class_names) < 2:
             return 1.0
-        gaps = []
-        for x in trajectories[:: max(1, len(trajectories) // 60)]:
-            ll = self._frame_loglik(x)
-            top = np.sort(ll)[-2:]
-            gaps.append(top[1] - top[0])
-        t = float(np.median(gaps)) if gaps else 1.0
+        logits, true = [], []
+        for ci, name in enumerate(self.class_names):
+            own = [x for x, label in zip(trajectories, labels, strict=True) if label == name]
+            if len(own) < 2:
+                continue
+            for j, x in enumerate(own):
+                params, _ = self._fit_class([self._features(o) for i, o in enumerate(own) if i != j], rng)
+                ll = self._frame_loglik(x)
+                ll[ci] = self._frame_loglik(x, tuple(p[None] for p in params))[0]
+                logits.append(ll)
+                true.append(ci)
+        t = fit_temperature(np.asarray(logits), np.asarray(true)) if logits else 1.0
         return t if np.isfinite(t) and t > 1e-6 else 1.0
 
     # -- scoring ----------------------------------------------------------------------------
-    def _frame_loglik(self, x: np.ndarray) -> np.ndarray:
-        """Forward log-likelihood of the query under every class model, divided by its length."""
+    def _frame_loglik(self, x: np.ndarray, models: tuple | None = None) -> np.ndarray:
+        """Forward log-likelihood of the query under every class model (or under ``models``: stacked start,
+        transition, mean and covariance arrays), divided by its length."""
+        startprob, transmat, means, covs = models or (self._startprob, self._transmat, self._means, self._covars)
         x = np.clip(np.asarray(x, dtype=float), -_CLIP, _CLIP)
         f = self._features(x)
-        c, k, dim = self._means.shape
-        covs = self._covars
+        c, k, dim = means.shape
         if self.config['noise_compensation']:
             excess = np.maximum(features.estimate_noise_var(x) - self._noise_baseline, 0.0)
             reps = dim // len(excess)
             gains = self._noise_gains(len(x), len(excess))
             covs = covs + np.diag(gains * np.tile(excess, reps))
-        log_b = _gaussian_logpdf(f, self._means.reshape(-1, dim), covs.reshape(-1, dim, dim))
+        log_b = _gaussian_logpdf(f, means.reshape(-1, dim), covs.reshape(-1, dim, dim))
         log_b = np.ascontiguousarray(log_b.reshape(c, k, -1).transpose(0, 2, 1))  # (C, T, K)
         eps = float(self.config['outlier_prob'])
         bg = _gaussian_logpdf(f, self._bg_mean[None], self._bg_cov[None])[0] if eps > 0 else None
         ends = int(self.config['end_states'])
         if self.config['forward'] == 'log':
-            total = _forward_log(self._startprob, self._transmat, _with_background(log_b, bg, eps), ends)
+            total = _forward_log(startprob, transmat, _with_background(log_b, bg, eps), ends)
         else:
-            total = _forward_scaled(self._startprob, self._transmat, log_b, bg, eps, ends)
+            total = _forward_scaled(startprob, transmat, log_b, bg, eps, ends)
         return np.nan_to_num(total / len(f), nan=-1e300, neginf=-1e300, posinf=1e300)
 
     def _noise_gains(self, n: int, d: int) -> np.ndarray:
@@ -341,6 +378,21 @@ class HmmRecognizer(Recognizer):
     def class_scores(self, x: np.ndarray) -> np.ndarray:
         return softmax(self._frame_loglik(x) / self._temperature)
 
+    def partial_class_scores(self, x: np.ndarray) -> np.ndarray:
+        """Each class scores its best model among the whole-letter one and its beginnings (``prefix_fractions``)."""
+        if not len(self._prefix_class):
+            return self.class_scores(x)
+        models = self.__dict__.get('_all_models')
+        if models is None:
+            full = (self._startprob, self._transmat, self._means, self._covars)
+            models = tuple(np.concatenate([a, b]) for a, b in zip(full, self._prefix, strict=True))
+            self._all_models = models
+        ll = self._frame_loglik(x, models)
+        owner = np.concatenate([np.arange(len(self.class_names)), self._prefix_class])
+        best = np.full(len(self.class_names), -np.inf)
+        np.maximum.at(best, owner, ll)
+        return softmax(best / self._temperature)
+
     def log_likelihoods(self, x: np.ndarray) -> np.ndarray:
         """Total forward log-likelihood per class (the thesis decision statistic)."""
         return self._frame_loglik(x) * len(x)
@@ -349,7 +401,9 @@ class HmmRecognizer(Recognizer):
     def get_arrays(self) -> dict[str, np.ndarray]:
         return {'startprob': self._startprob, 'transmat': self._transmat, 'means': self._means,
                 'covars': self._covars, 'bg_mean': self._bg_mean, 'bg_cov': self._bg_cov,
-                'noise_baseline': self._noise_baseline, 'temperature': np.array(self._temperature)}
+                'noise_baseline': self._noise_baseline, 'temperature': np.array(self._temperature),
+                'prefix_startprob': self._prefix[0], 'prefix_transmat': self._prefix[1],
+                'prefix_means': self._prefix[2], 'prefix_covars': self._prefix[3], 'prefix_class': self._prefix_class}
 
     def set_arrays(self, arrays: dict[str, np.ndarray]) -> None:
         means = np.asarray(arrays['means'], dtype=float)
@@ -364,6 +418,15 @@ class HmmRecognizer(Recognizer):
         self._bg_cov = np.asarray(arrays['bg_cov'], dtype=float).reshape(dim, dim)
         self._noise_baseline = np.asarray(arrays['noise_baseline'], dtype=float).reshape(-1)
         self._temperature = float(np.asarray(arrays['temperature']))
+        n = len(np.asarray(arrays.get('prefix_class', np.zeros(0))).reshape(-1))  # absent in older model files
+        self._prefix_class = np.asarray(arrays.get('prefix_class', np.zeros(0)), dtype=int).reshape(n)
+        self._prefix = tuple(np.asarray(arrays.get(f'prefix_{name}', np.zeros((0, *shape))), dtype=float)
+                             .reshape(n, *shape)
+                             for name, shape in (('startprob', (k,)), ('transmat', (k, k)), ('means', (k, dim)),
+                                                 ('covars', (k, dim, dim))))
+        if np.any((self._prefix_class < 0) | (self._prefix_class >= c)):
+            raise ValueError('prefix models of unknown classes')
+        self.__dict__.pop('_all_models', None)
 
     def n_learned_parameters(self) -> int:
         """Thesis equation 18: N^2 + d^2 N + d N, with d the observation dimension."""

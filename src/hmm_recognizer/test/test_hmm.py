@@ -9,8 +9,9 @@ from hmmlearn.hmm import GaussianHMM
 from hmm_recognizer import features
 from hmm_recognizer import recognizer as hmm_module
 from hmm_recognizer.recognizer import HmmRecognizer
+from movement_common.corruption import parse_condition
 from movement_common.datasets import load_lasa
-from movement_common.metrics import evaluate
+from movement_common.metrics import early_curve, evaluate
 from movement_common.trajectory import preprocess_sample
 
 SHAPES = ['Angle', 'CShape', 'GShape', 'Sshape', 'WShape']
@@ -49,6 +50,7 @@ def test_save_load_gives_identical_scores(fitted, data, tmp_path):
     assert loaded.config_name == fitted.config_name
     for x in _queries(data[1]):
         np.testing.assert_array_equal(loaded.class_scores(x), fitted.class_scores(x))
+        np.testing.assert_array_equal(loaded.partial_class_scores(x), fitted.partial_class_scores(x))
     with np.load(path, allow_pickle=False) as archive:
         assert all(archive[name].dtype != object for name in archive.files)
 
@@ -56,6 +58,20 @@ def test_save_load_gives_identical_scores(fitted, data, tmp_path):
 def test_accuracy_well_above_chance(fitted, data):
     floor = {'thesis': 0.6, 'default': 0.9}[fitted.config_name]
     assert evaluate(fitted, data[1]).accuracy >= floor
+
+
+def test_early_recognition_knows_beginnings_better_than_whole_letter_models(data):
+    """Half a letter, preprocessed on its own, is scored by the models of the classes' beginnings."""
+    train, test = data
+    with_heads = HmmRecognizer('default').fit_samples(train)
+    without = HmmRecognizer('default', prefix_fractions=[]).fit_samples(train)
+    assert len(with_heads.get_arrays()['prefix_class']) == 5 * len(SHAPES)
+    assert len(without.get_arrays()['prefix_class']) == 0
+    half_with = early_curve(with_heads, test, fractions=(0.5,))['0.5']
+    half_without = early_curve(without, test, fractions=(0.5,))['0.5']
+    assert half_with >= 0.7 and half_with >= half_without + 0.1, (half_with, half_without)
+    # whole letters are still recognized by the whole-letter models alone
+    assert evaluate(with_heads, test).pred == evaluate(without, test).pred
 
 
 def test_thesis_configuration_is_the_thesis_model(data):
@@ -117,3 +133,11 @@ def test_bad_configuration_is_refused():
     with pytest.raises(ValueError):
         HmmRecognizer('default', n_stats=3)
     assert HmmRecognizer('default').kind == 'hmm'
+
+
+def test_confidence_is_high_on_clean_letters_and_falls_with_noise(data):
+    train, test = data
+    rec = HmmRecognizer('default', prefix_fractions=[]).fit_samples(train)
+    clean = np.mean([s.max() for s in evaluate(rec, test).scores])
+    noisy = np.mean([s.max() for s in evaluate(rec, test, parse_condition('snr:1')).scores])
+    assert 0.85 <= clean < 0.999 and noisy < clean - 0.1, (clean, noisy)

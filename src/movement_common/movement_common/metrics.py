@@ -11,7 +11,7 @@ import numpy as np
 
 from .corruption import Condition
 from .recognizer import UNKNOWN, Recognizer
-from .trajectory import Sample, preprocess_sample
+from .trajectory import DURATION, Sample, head, preprocess_sample
 
 
 def wilson_interval(successes: int, n: int, z: float = 1.96) -> tuple[float, float]:
@@ -123,6 +123,27 @@ def evaluate(recognizer: Recognizer, samples: Sequence[Sample], condition: Condi
         sources=[s.source for s in samples],
         seconds_per_letter=elapsed / max(1, len(samples)),
     )
+
+
+#: Fractions of a movement at which the early-recognition curve is measured.
+EARLY_FRACTIONS = (0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0)
+
+
+def early_curve(recognizer: Recognizer, samples: Sequence[Sample], condition: Condition | None = None,
+                seed: int = 0, fractions: Sequence[float] = EARLY_FRACTIONS) -> dict[str, float]:
+    """Early-recognition accuracy: the first ``fraction`` of each letter (after preprocessing and the
+    condition, then preprocessed on its own as a movement in progress is) classified with ``partial=True``.
+
+    Keys are the fractions as text (``'0.5'``), as in the replay report's curve from the graph.
+    """
+    prepared = prepare(samples, condition or Condition(), seed, recognizer.preprocessing['n_points'])
+    duration = float(recognizer.preprocessing.get('duration', DURATION))
+    curve = {}
+    for f in fractions:
+        correct = sum(recognizer.classify(head(x, f, duration), partial=True).label == s.label
+                      for x, s in zip(prepared, samples))
+        curve[f'{f:g}'] = correct / max(1, len(samples))
+    return curve
 
 
 def format_confusion(evaluation: Evaluation, max_classes: int = 40) -> str:

@@ -121,3 +121,14 @@ def preprocess(
 def preprocess_sample(sample: Sample, n_points: int = N_POINTS, duration: float = DURATION) -> np.ndarray:
     """Preprocessed positions of one sample (the times are always the same and not returned)."""
     return preprocess(sample.t, sample.x, n_points, duration)[1]
+
+
+def head(x: np.ndarray, fraction: float, duration: float = DURATION) -> np.ndarray:
+    """The first ``fraction`` of a preprocessed trajectory, preprocessed on its own (same number of points).
+
+    That is what a recognizer sees of a movement in progress (early recognition): the part
+    written so far, resampled, started at 0 and scaled to range 1 as if it were a whole letter.
+    """
+    n = len(x)
+    m = min(n, max(3, round(float(fraction) * n)))
+    return preprocess(duration * _unit_grid(n)[:m], x[:m], n, duration)[1]

@@ -31,3 +31,43 @@ def test_dtw_reference_recognizes_lasa_and_scores_sum_to_one():
         assert abs(s.sum() - 1.0) < 1e-9 and np.all((s >= 0) & (s <= 1))
     record = result.to_dict()
     assert record['n'] == 16 and len(record['records']) == 16
+
+
+def test_early_curve_classifies_beginnings_as_partial():
+    from movement_common.metrics import early_curve
+    from movement_common.recognizer import Recognizer
+
+    seen = []
+
+    class Spy(DtwNearestNeighbour):
+        def classify(self, x, partial=False):
+            seen.append((len(x), partial, float(np.ptp(x[:, 0]))))
+            return Recognizer.classify(self, x, partial)
+
+    train = load_lasa((1, 2, 3), ['Angle', 'Sshape'])
+    test = load_lasa((4,), ['Angle', 'Sshape'])
+    rec = Spy().fit_samples(train)
+    curve = early_curve(rec, test, fractions=(0.3, 1.0))
+    assert len(seen) == 2 * len(test) and all(partial and n == 150 for n, partial, _ in seen)
+    assert all(abs(ptp - 1.0) < 1e-9 for _, _, ptp in seen)  # the 30 % heads are rescaled like whole movements
+    assert set(curve) == {'0.3', '1'}
+    assert curve['1'] == evaluate(rec, test).accuracy == 1.0
+
+
+def test_fit_temperature_follows_the_held_out_errors():
+    from movement_common.recognizer import fit_temperature, softmax
+
+    rng = np.random.default_rng(0)
+    n, c = 200, 10
+    true = rng.integers(0, c, n)
+    logits = rng.normal(0.0, 1.0, (n, c))
+    logits[np.arange(n), true] += 4.0  # all right, by a margin
+    t_right = fit_temperature(logits, true)
+    conf = np.array([softmax(z / t_right).max() for z in logits])
+    assert 0.9 < conf.mean() < 1.0 - 1e-3  # confident, but not certain: 200 right answers prove no more
+    wrong = true.copy()
+    wrong[:40] = (true[:40] + 1) % c  # a fifth of the held-out answers wrong
+    t_wrong = fit_temperature(logits, wrong)
+    assert t_wrong > 2 * t_right
+    conf = np.array([softmax(z / t_wrong).max() for z in logits])
+    assert 0.6 < conf.mean() < 0.9  # near the 80 % accuracy, far below the confidence when all were right

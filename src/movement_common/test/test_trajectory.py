@@ -35,3 +35,17 @@ def test_flat_dimension_stays_flat():
 def test_bad_trajectories_are_refused(t, x, message):
     with pytest.raises(TrajectoryError, match=message):
         preprocess(np.array(t), np.array(x, dtype=float))
+
+
+def test_head_is_the_beginning_preprocessed_as_a_whole_movement():
+    from movement_common.trajectory import head
+
+    t = np.linspace(0.0, 10.0, 150)
+    x = preprocess(t, np.column_stack([t, np.sin(t)]))[1]
+    h = head(x, 0.5)
+    assert h.shape == x.shape
+    np.testing.assert_allclose(h[0], 0.0)
+    np.testing.assert_allclose(np.ptp(h, axis=0), 1.0)
+    # the first half of x, stretched over the whole time axis: its midpoint is x at a quarter
+    np.testing.assert_allclose(h[:, 0], np.linspace(0.0, 1.0, 150), atol=1e-9)
+    np.testing.assert_allclose(head(x, 1.0), x, atol=1e-12)

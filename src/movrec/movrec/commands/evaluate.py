@@ -8,7 +8,7 @@ from pathlib import Path
 
 from movement_common.corruption import parse_condition
 from movement_common.datasets import load_data
-from movement_common.metrics import evaluate, format_confusion
+from movement_common.metrics import early_curve, evaluate, format_confusion
 
 from ..registry import load_recognizer
 
@@ -23,6 +23,9 @@ def register(sub) -> None:
     p.add_argument('--condition', default='original',
                    help='original, broken-pen, snr:DB or broken-pen+snr:DB (applied after preprocessing)')
     p.add_argument('--seed', type=int, default=0, help='seed of the corruption (and of a directory split)')
+    p.add_argument('--early', action='store_true',
+                   help='also the early-recognition curve: accuracy on the first 20 %%, 30 %%, ... of each letter '
+                        '(classified as a movement in progress)')
     p.add_argument('--json', metavar='OUT', help='write the full result (records included) as JSON')
     p.set_defaults(func=run)
 
@@ -36,9 +39,15 @@ def run(args: argparse.Namespace) -> int:
           f'accuracy {100 * result.accuracy:.1f} % ({result.correct}/{result.n}), '
           f'{1000 * result.seconds_per_letter:.3f} ms per letter')
     print(format_confusion(result))
+    curve = early_curve(rec, samples, condition, seed=args.seed) if args.early else None
+    if curve is not None:
+        print('early recognition (fraction of the letter seen: accuracy): '
+              + ', '.join(f'{float(f):.0%}: {100 * a:.1f} %' for f, a in curve.items()))
     if args.json:
         out = {'model': str(args.model), 'recognizer': rec.kind, 'config': rec.config_name,
                'data': args.data, 'split': args.split, 'seed': args.seed, **result.to_dict()}
+        if curve is not None:
+            out['early_curve'] = curve
         Path(args.json).parent.mkdir(parents=True, exist_ok=True)
         Path(args.json).write_text(json.dumps(out, indent=1))
     return 0

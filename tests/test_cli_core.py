@@ -36,7 +36,7 @@ def test_train_and_evaluate_on_a_user_directory(small_dir, tmp_path):
     result = json.loads(out.read_text())
     assert result['n'] == 20 and result['accuracy'] >= 0.9  # 4 of the 7 demos of each class test
     curve = result['early_curve']
-    assert list(curve)[0] == '0.2' and list(curve)[-1] == '1' and curve['1'] >= 0.8
+    assert list(curve) == ['0.2', '0.3', '0.4', '0.5', '0.6', '0.7', '0.8', '0.9', '1'] and curve['1'] >= 0.8
     assert curve['0.5'] >= 0.5  # half of a letter already says which of the 5 it is, mostly
     assert set(result) >= {'accuracy', 'n', 'per_class', 'confusion', 'records'}
     record = result['records'][0]

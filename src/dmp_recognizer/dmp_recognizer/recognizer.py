@@ -56,7 +56,7 @@ THESIS = {
     'fit': 'lwr', 'ridge': 0.0, 'fit_endpoints': False,
     'feature': 'weights', 'weight_scaling': 'minmax', 'distance': 'l1',
     'template': 'mean_trajectory', 'augment': 0, 'warp_strength': 0.0,
-    'prefix_fractions': [], 'prefix_copies': 0,
+    'prefix_fractions': [], 'prefix_copies': 0, 'smooth_s': 0.0,
 }
 DEFAULT = {
     'n_basis': 12, 'K': 25.0, 'D': 10.0, 'alpha': math.log(100.0), 'width': 0.0, 'spacing': 'time',
@@ -64,7 +64,7 @@ DEFAULT = {
     'fit': 'trajectory', 'ridge': 1e-8, 'fit_endpoints': True,
     'feature': 'reproduction', 'weight_scaling': 'none', 'distance': 'l2',
     'template': 'examples', 'augment': 42, 'warp_strength': 0.08,
-    'prefix_fractions': [0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9], 'prefix_copies': 4,
+    'prefix_fractions': [0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9], 'prefix_copies': 4, 'smooth_s': 0.05,
 }
 CONFIGS = {'thesis': THESIS, 'default': DEFAULT}
 TEMPLATES = ('mean_trajectory', 'class_mean_weights', 'examples')

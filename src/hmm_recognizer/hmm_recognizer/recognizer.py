@@ -75,7 +75,7 @@ _CONFIGS: dict[str, dict] = {
         'n_iter': 100, 'tol': 1e-3, 'n_restarts': 1, 'max_attempts': 5, 'seed': 0,
         'noise_compensation': False, 'outlier_prob': 0.0, 'end_states': 0,
         'augment_copies': 0, 'augment_snr_db': [10.0, 40.0], 'temperature': None, 'em_implementation': 'scaling',
-        'forward': 'log', 'prefix_fractions': [],
+        'forward': 'log', 'prefix_fractions': [], 'smooth_s': 0.0,
     },
     'default': {
         'n_states': 12, 'topology': 'left-right', 'covariance_type': 'diag',
@@ -83,7 +83,7 @@ _CONFIGS: dict[str, dict] = {
         'n_iter': 20, 'tol': 1e-2, 'n_restarts': 1, 'max_attempts': 3, 'seed': 0,
         'noise_compensation': True, 'outlier_prob': 1e-3, 'end_states': 0,
         'augment_copies': 0, 'augment_snr_db': [10.0, 40.0], 'temperature': None, 'em_implementation': 'scaling',
-        'forward': 'scaled', 'prefix_fractions': [0.3, 0.45, 0.6, 0.75, 0.9],
+        'forward': 'scaled', 'prefix_fractions': [0.3, 0.45, 0.6, 0.75, 0.9], 'smooth_s': 0.05,
     },
 }
 

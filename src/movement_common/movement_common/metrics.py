@@ -11,7 +11,7 @@ import numpy as np
 
 from .corruption import Condition
 from .recognizer import UNKNOWN, Recognizer
-from .trajectory import DURATION, Sample, head, preprocess_sample
+from .trajectory import Sample, head, preprocess_sample
 
 
 def wilson_interval(successes: int, n: int, z: float = 1.96) -> tuple[float, float]:
@@ -98,11 +98,11 @@ class Evaluation:
 
 
 def prepare(samples: Sequence[Sample], condition: Condition, seed: int,
-            n_points: int | None = None) -> list[np.ndarray]:
+            n_points: int | None = None, smooth_s: float = 0.0) -> list[np.ndarray]:
     """Preprocess each sample (thesis 4.1.1) and then apply the condition, seeded per sample order."""
     rng = np.random.default_rng(seed)
     kwargs = {} if n_points is None else {'n_points': n_points}
-    return [condition.apply(preprocess_sample(s, **kwargs), rng) for s in samples]
+    return [condition.apply(preprocess_sample(s, smooth_s=smooth_s, **kwargs), rng) for s in samples]
 
 
 def evaluate(recognizer: Recognizer, samples: Sequence[Sample], condition: Condition | None = None,
@@ -110,7 +110,8 @@ def evaluate(recognizer: Recognizer, samples: Sequence[Sample], condition: Condi
     """Classify every sample under ``condition`` and collect predictions, scores and time per letter."""
     condition = condition or Condition()
     if prepared is None:
-        prepared = prepare(samples, condition, seed, recognizer.preprocessing['n_points'])
+        p = recognizer.preprocessing
+        prepared = prepare(samples, condition, seed, p['n_points'], p['smooth_s'])
     started = time.perf_counter()
     results = [recognizer.classify(x) for x in prepared]
     elapsed = time.perf_counter() - started
@@ -136,8 +137,9 @@ def early_curve(recognizer: Recognizer, samples: Sequence[Sample], condition: Co
 
     Keys are the fractions as text (``'0.5'``), as in the replay report's curve from the graph.
     """
-    prepared = prepare(samples, condition or Condition(), seed, recognizer.preprocessing['n_points'])
-    duration = float(recognizer.preprocessing.get('duration', DURATION))
+    p = recognizer.preprocessing
+    prepared = prepare(samples, condition or Condition(), seed, p['n_points'], p['smooth_s'])
+    duration = float(p['duration'])
     curve = {}
     for f in fractions:
         correct = sum(recognizer.classify(head(x, f, duration), partial=True).label == s.label

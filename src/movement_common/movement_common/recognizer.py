@@ -142,7 +142,8 @@ class Recognizer(ABC):
     @property
     def preprocessing(self) -> dict:
         return {'n_points': int(self.config.get('n_points', N_POINTS)),
-                'duration': float(self.config.get('duration', DURATION))}
+                'duration': float(self.config.get('duration', DURATION)),
+                'smooth_s': float(self.config.get('smooth_s', 0.0))}
 
     def fit(self, trajectories: Sequence[np.ndarray], labels: Sequence[str]) -> Recognizer:
         """Fit on preprocessed trajectories (each (n_points, d)) with one label each."""
@@ -164,7 +165,7 @@ class Recognizer(ABC):
 
     def fit_samples(self, samples: Sequence[Sample]) -> Recognizer:
         p = self.preprocessing
-        return self.fit([preprocess_sample(s, p['n_points'], p['duration']) for s in samples],
+        return self.fit([preprocess_sample(s, p['n_points'], p['duration'], p['smooth_s']) for s in samples],
                         [s.label for s in samples])
 
     def _check_input(self, x: np.ndarray) -> np.ndarray:
@@ -196,7 +197,7 @@ class Recognizer(ABC):
         """
         started = time.perf_counter()
         p = self.preprocessing
-        _, xp = preprocess(t, x, p['n_points'], p['duration'])
+        _, xp = preprocess(t, x, p['n_points'], p['duration'], p['smooth_s'])
         result = self.classify(xp, partial=partial)
         result.processing_time_s = time.perf_counter() - started
         return result

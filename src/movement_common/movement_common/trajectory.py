@@ -106,21 +106,43 @@ def preprocess(
     x: np.ndarray,
     n_points: int = N_POINTS,
     duration: float = DURATION,
+    smooth_s: float = 0.0,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Thesis 4.1.1: equal-time resampling to ``n_points``, duration ``duration``, start 0, range 1.
 
-    Returns the new times (``linspace(0, duration, n_points)``) and positions (n_points, d).
+    ``smooth_s`` > 0 first smooths the resampled positions with a Gaussian of that standard
+    deviation in the input's own seconds: sensor jitter (a Kinect hand jitters by millimetres
+    at 30 Hz) is otherwise scaled up with the trajectory, most of all for the small beginning
+    of a movement in progress. Returns the new times (``linspace(0, duration, n_points)``)
+    and positions (n_points, d).
     """
     t, x = check_trajectory(t, x)
     if n_points < 2:
         raise TrajectoryError('n_points must be at least 2')
     xr = resample_uniform(t, x, n_points)
+    span = float(t[-1] - t[0])
+    if smooth_s > 0 and span > 0:
+        xr = smooth_gaussian(xr, smooth_s * (n_points - 1) / span)
     return duration * _unit_grid(n_points), normalize_positions(xr)
 
 
-def preprocess_sample(sample: Sample, n_points: int = N_POINTS, duration: float = DURATION) -> np.ndarray:
+def smooth_gaussian(x: np.ndarray, sigma: float) -> np.ndarray:
+    """Gaussian smoothing along the samples (``sigma`` in samples), with the ends extended point-symmetrically:
+    a hand moving at the start or end of a trajectory keeps its start and end point (a constant extension
+    would drag them towards the inside)."""
+    from scipy.ndimage import gaussian_filter1d
+
+    if sigma <= 0 or len(x) < 3:
+        return x
+    k = min(len(x) - 1, int(np.ceil(4 * sigma)))
+    padded = np.concatenate([2 * x[:1] - x[k:0:-1], x, 2 * x[-1:] - x[-2:-k - 2:-1]])
+    return gaussian_filter1d(padded, sigma, axis=0, mode='nearest')[k:k + len(x)]
+
+
+def preprocess_sample(sample: Sample, n_points: int = N_POINTS, duration: float = DURATION,
+                      smooth_s: float = 0.0) -> np.ndarray:
     """Preprocessed positions of one sample (the times are always the same and not returned)."""
-    return preprocess(sample.t, sample.x, n_points, duration)[1]
+    return preprocess(sample.t, sample.x, n_points, duration, smooth_s)[1]
 
 
 def head(x: np.ndarray, fraction: float, duration: float = DURATION) -> np.ndarray:

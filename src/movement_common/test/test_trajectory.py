@@ -49,3 +49,24 @@ def test_head_is_the_beginning_preprocessed_as_a_whole_movement():
     # the first half of x, stretched over the whole time axis: its midpoint is x at a quarter
     np.testing.assert_allclose(h[:, 0], np.linspace(0.0, 1.0, 150), atol=1e-9)
     np.testing.assert_allclose(head(x, 1.0), x, atol=1e-12)
+
+
+def test_smoothing_removes_sensor_jitter_in_seconds_of_the_input():
+    rng = np.random.default_rng(0)
+    t = np.arange(0.0, 3.0, 1 / 30)  # a Kinect hand stream
+    clean = np.column_stack([np.cos(t), np.sin(2 * t)])
+    noisy = clean + 0.01 * rng.standard_normal(clean.shape)
+    ref = preprocess(t, clean)[1]
+    raw_err = np.abs(preprocess(t, noisy)[1] - ref).mean()
+    smooth_err = np.abs(preprocess(t, noisy, smooth_s=0.05)[1] - ref).mean()
+    assert smooth_err < 0.75 * raw_err
+    # the same smoothing in seconds whatever the sampling: the slow letter itself is kept
+    assert np.abs(preprocess(t, clean, smooth_s=0.05)[1] - ref).max() < 0.01
+    np.testing.assert_array_equal(preprocess(t, noisy, smooth_s=0.0)[1], preprocess(t, noisy)[1])
+
+
+def test_smoothing_keeps_the_ends_of_a_moving_hand():
+    from movement_common.trajectory import smooth_gaussian
+
+    x = np.arange(20.0)[:, None] * np.array([[1.0, -2.0]])
+    np.testing.assert_allclose(smooth_gaussian(x, 3.0), x, atol=1e-9)

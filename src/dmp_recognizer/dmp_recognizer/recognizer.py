@@ -34,6 +34,11 @@ the training demos, where the choices were made; see ``movrec experiment thesis`
   examples: on the canonical split 78 % correct at half of a letter, against 23 % when the half
   is compared with whole letters.
 
+- scores: softmax(-log(distance) / T) with T fitted on the training examples left out one at a
+  time; the confidence of a right answer is about 0.99, of a wrong one 0.45 (canonical test
+  letters; a fixed temperature on distances gave 1.00 to both);
+- raw trajectories are smoothed (Gaussian, 0.05 s) before preprocessing, against sensor jitter.
+
 Both compute weights with closed-form linear algebra; the default's whole feature
 extraction is one (28 x 150) matrix product, so recognition takes microseconds.
 """

@@ -29,8 +29,18 @@ choice below with what it bought there (mean accuracy %, original / snr:10 / snr
   Tried and not kept: multi-condition training on noisy / broken-pen copies
   (-1 on original, no gain under noise), forcing the end in the last states (no effect).
 
-Scores are a softmax of per-frame log-likelihoods divided by a temperature
-(median gap between the two best classes on training letters).
+* raw trajectories are smoothed (Gaussian, 0.05 s) before preprocessing, against sensor jitter
+  (``Recognizer.recognize``; offline LASA results unchanged, the graph's Kinect stream gains).
+
+Early recognition (``partial=True``): one more HMM per class and fraction 0.3, 0.45, 0.6, 0.75
+and 0.9, trained on those beginnings of the class's letters, each preprocessed on its own (what a
+movement in progress looks like); each class scores its best model. Half a letter: 37.5 -> 78.3 %
+on the canonical split, 23.5 -> 84.2 % on random splits (seeds 100-104); denser or sparser grids
+were worse between their fractions.
+
+Scores are a softmax of per-frame log-likelihoods divided by a temperature fitted
+on the training letters left out one at a time (:func:`fit_temperature`): about
+0.99 for a right answer and 0.6 for a wrong one on the canonical test letters.
 """
 
 from __future__ import annotations

@@ -49,6 +49,8 @@ from .runner import run_node
 
 PARAMS = (
     Param('model_path', '', 'model file (.npz); empty means the default model the README set-up trains'),
+    Param('reject_below', -1.0, 'label a movement "unknown" when its confidence is below this; -1 keeps the '
+          'threshold stored in the model file', (-1.0, 1.0)),
     Param('primary_recognizer', 'dmp', 'the recognizer kind that also publishes /recognized_letter'),
     Param('letter_topic', '/recognized_letter', 'where the primary recognizer publishes the label'),
     Param('partial_rate_hz', 4.0, 'early recognitions per second of movement time; 0 disables them', (0.0, 30.0)),
@@ -117,6 +119,8 @@ class RecognizerNode(Node):
         path = Path(self.p['model_path']) if self.p['model_path'] else default_model_path(kind)
         self.recognizer = load_model_for(kind, recognizer_cls, path)
         self.dims = int(self.recognizer.n_dims or 2)
+        if self.p['reject_below'] >= 0:
+            self.recognizer.reject_below = float(self.p['reject_below'])
         self._warm_up()
         self.faults = FaultLog(self.get_logger().warning)
         self.is_primary = self.p['primary_recognizer'] == kind

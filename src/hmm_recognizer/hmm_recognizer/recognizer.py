@@ -254,6 +254,22 @@ class HmmRecognizer(Recognizer):
         info['regularised'] = n_reg
         return (start, trans, means, covars), info
 
+    def _refit(self, params: tuple, feats: list[np.ndarray], rng: np.random.Generator, n_iter: int = 5) -> tuple:
+        """``params`` re-estimated on ``feats`` by a few EM steps starting from them (``params`` if EM fails)."""
+        model = self._make_model(int(rng.integers(2 ** 31 - 1)), params)
+        model.n_iter = n_iter
+        try:
+            with warnings.catch_warnings(), _quiet_hmmlearn():
+                warnings.simplefilter('ignore')
+                model.fit(np.concatenate(feats), [len(f) for f in feats])
+            new = self._params_of(model)
+        except (ValueError, np.linalg.LinAlgError, FloatingPointError):
+            return params
+        if not all(np.all(np.isfinite(p)) for p in new):
+            return params
+        start, trans, means, covars = new
+        return start, trans, means, _floor_covariances(covars, float(self.config['covar_floor']))[0]
+
     def _make_model(self, seed: int, init: tuple) -> _FastGaussianHMM:
         cfg = self.config
         ctype = cfg['covariance_type']
@@ -332,9 +348,10 @@ class HmmRecognizer(Recognizer):
         """Score temperature, fitted on the training letters left out one at a time.
 
         Each letter is scored by the other classes' models and by its own class's model refitted
-        without it; the temperature of softmax(per-frame log-likelihood / T) is the one that gives
-        these held-out letters the most likely probabilities (:func:`fit_temperature`). Classes
-        with a single letter are only scored, never left out.
+        without it (a few EM steps from the class's model; fresh fits took 20 s for the thesis HMM);
+        the temperature of softmax(per-frame log-likelihood / T) is the one that gives these
+        held-out letters the most likely probabilities (:func:`fit_temperature`). Classes with a
+        single letter are only scored, never left out.
         """
         if self.config['temperature'] is not None:
             return float(self.config['temperature'])
@@ -345,8 +362,9 @@ class HmmRecognizer(Recognizer):
             own = [x for x, label in zip(trajectories, labels, strict=True) if label == name]
             if len(own) < 2:
                 continue
+            full = (self._startprob[ci], self._transmat[ci], self._means[ci], self._covars[ci])
             for j, x in enumerate(own):
-                params, _ = self._fit_class([self._features(o) for i, o in enumerate(own) if i != j], rng)
+                params = self._refit(full, [self._features(o) for i, o in enumerate(own) if i != j], rng)
                 ll = self._frame_loglik(x)
                 ll[ci] = self._frame_loglik(x, tuple(p[None] for p in params))[0]
                 logits.append(ll)

@@ -252,7 +252,11 @@ class DmpRecognizer(Recognizer):
         """
         leave_out = self.config['template'] == 'examples'
         logits, true = [], []
-        for i, x in enumerate(trajectories[:300]):
+        seen: dict[str, int] = {}
+        for i, x in enumerate(trajectories):
+            seen[labels[i]] = seen.get(labels[i], 0) + 1
+            if seen[labels[i]] > 20:  # enough per class; large training sets stay fast
+                continue
             f = self.features(x)
             k = self.class_names.index(labels[i])
             d = self._class_distances(f)

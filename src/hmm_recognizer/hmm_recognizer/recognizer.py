@@ -103,6 +103,8 @@ _CLIP = 1e3
 _SCALE_LIMIT = 1e100
 _LOG_ZERO = -1e30
 _LOG_2PI = float(np.log(2.0 * np.pi))
+#: At most this many letters per class are left out for the score calibration (one EM refit each).
+_CALIBRATION_PER_CLASS = 10
 
 
 class HmmRecognizer(Recognizer):
@@ -363,7 +365,7 @@ class HmmRecognizer(Recognizer):
             if len(own) < 2:
                 continue
             full = (self._startprob[ci], self._transmat[ci], self._means[ci], self._covars[ci])
-            for j, x in enumerate(own):
+            for j, x in enumerate(own[:_CALIBRATION_PER_CLASS]):
                 params = self._refit(full, [self._features(o) for i, o in enumerate(own) if i != j], rng)
                 ll = self._frame_loglik(x)
                 ll[ci] = self._frame_loglik(x, tuple(p[None] for p in params))[0]

@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from ..cli import CommandError
-from .launch import NodeLog, build_graph, keep_recognizers, recorder_spec, repo_root
+from .launch import DEFAULT_MAX_LAG_FRAMES, NodeLog, build_graph, keep_recognizers, recorder_spec, repo_root
 
 RECOGNIZERS = ('dmp', 'hmm')
 #: Boundary tolerance when segments are compared with tags (the issue's F1 criterion).
@@ -227,6 +227,9 @@ def register(sub) -> None:
     p.add_argument('--json', metavar='OUT', help='write the summary as JSON')
     p.add_argument('--no-offline', action='store_true', help='skip the offline accuracy on the same letters')
     p.add_argument('--node-timeout', type=float, metavar='S', help='wrap every node in timeout -s KILL S')
+    p.add_argument('--max-lag-frames', type=int, default=DEFAULT_MAX_LAG_FRAMES, metavar='N',
+                   help=f'the source holds back while N frames ahead of the detector (default '
+                        f'{DEFAULT_MAX_LAG_FRAMES}; 0 = never, as ros2 bag play)')
     p.add_argument('--verbose', action='store_true', help='print the nodes\' logs (default: to a file)')
     p.set_defaults(func=run)
 
@@ -277,7 +280,8 @@ def run(args: argparse.Namespace) -> int:
         log = NodeLog(log_path, args.verbose)
         recorder = recorder_spec(['-p', f'out:={rec_file}', '-p', f'recognizers:={json.dumps(recognizers)}'])
         graph = build_graph([str(bag)], args.params, args.rate, work, extra=[recorder], out=log,
-                            node_timeout=args.node_timeout)
+                            node_timeout=args.node_timeout,
+                            source_params={'max_lag_frames': int(args.max_lag_frames)})
         keep_recognizers(graph, recognizers)
         t0 = tags[0].start_s - (tags[0].start_s % 60) if tags else 0.0
         print(f'[demo] {bag} ({len(tags)} tagged letters) at rate {args.rate}; recognizers: {", ".join(recognizers)}',

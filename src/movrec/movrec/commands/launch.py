@@ -34,6 +34,9 @@ from movement_ros.connections import CONNECTED_MARK
 from ..cli import CommandError
 
 DEFAULT_DOMAIN_ID = '57'
+#: ``movrec demo`` and ``replay-eval``: the source holds back while this many frames (10 s of a 30 Hz bag) ahead
+#: of the detector, so a fast replay on a loaded machine never overflows the detector's reliable queue.
+DEFAULT_MAX_LAG_FRAMES = 300
 READY_MARK = '; ready'
 
 

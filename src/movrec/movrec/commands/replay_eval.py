@@ -21,6 +21,7 @@ import time
 from pathlib import Path
 
 from ..cli import CommandError
+from .launch import DEFAULT_MAX_LAG_FRAMES
 
 DEFAULT_CONDITIONS = 'original,broken-pen,snr:35,snr:30,snr:25,snr:20'
 
@@ -40,8 +41,9 @@ def register(sub) -> None:
     p.add_argument('--start-offset', type=float, default=0.0, metavar='S', help='skip S seconds of each bag')
     p.add_argument('--duration', type=float, default=0.0, metavar='S',
                    help='replay only S seconds of each bag (after --start-offset); tags outside are left out')
-    p.add_argument('--max-lag-frames', type=int, default=300, metavar='N',
-                   help='the source holds back while N frames ahead of the detector (default 300; 0 = never)')
+    p.add_argument('--max-lag-frames', type=int, default=DEFAULT_MAX_LAG_FRAMES, metavar='N',
+                   help=f'the source holds back while N frames ahead of the detector (default '
+                        f'{DEFAULT_MAX_LAG_FRAMES}; 0 = never)')
     p.add_argument('--no-offline', action='store_true', help='skip the offline evaluation of the same letters')
     p.add_argument('--no-plots', action='store_true', help='skip the PNG plots')
     p.add_argument('--record-skeleton', action='store_true', help='also record the (conditioned) skeleton stream')

@@ -30,8 +30,10 @@ def run(tmp_path_factory):
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST', ROS_DOMAIN_ID='84',
                ROS_LOG_DIR=str(tmp / 'log'))
     out = tmp / 'summary.json'
+    # Rate 5, not 10: the HMM's partial recognitions (~30 ms each) are limited to 20 % of wall time, so on two
+    # loaded cores at rate 10 a 3.6 s letter (0.36 s of wall time) could end before its second partial.
     proc = subprocess.run(['timeout', '-s', 'KILL', '150', sys.executable, '-m', 'movrec.cli', 'demo',
-                           '--bag', str(BAG), '--rate', '10', '--node-timeout', '140', '--json', str(out)],
+                           '--bag', str(BAG), '--rate', '5', '--node-timeout', '140', '--json', str(out)],
                           env=env, capture_output=True, text=True, timeout=160)
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
     return json.loads(out.read_text()), proc.stdout

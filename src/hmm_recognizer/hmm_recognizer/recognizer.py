@@ -55,7 +55,7 @@ from hmmlearn.hmm import GaussianHMM
 
 from movement_common.corruption import add_white_noise, broken_pen
 from movement_common.recognizer import Recognizer, fit_temperature, softmax
-from movement_common.trajectory import DURATION, head
+from movement_common.trajectory import head
 
 from . import features
 
@@ -170,6 +170,7 @@ class HmmRecognizer(Recognizer):
                 report['fallback_classes'].append(name)
         self._fit_background(train_feats)
         self._fit_prefixes(trajectories, labels, rng)
+        self._prepare_partial()
         report['prefix_models'] = len(self._prefix_class)
         self._noise_baseline = self._baseline_noise(trajectories)
         self._temperature = self._calibrate_temperature(trajectories, labels, rng)
@@ -190,7 +191,7 @@ class HmmRecognizer(Recognizer):
         progress. A half letter scaled to range 1 is not the first half of a whole-letter model's states."""
         dim, k = self.n_features, int(self.config['n_states'])
         fractions = [float(f) for f in self.config['prefix_fractions']]
-        duration = float(self.config.get('duration', DURATION))
+        duration = self.preprocessing['duration']
         stacks: list[list[np.ndarray]] = [[], [], [], []]
         owners = []
         for f in fractions:
@@ -203,6 +204,13 @@ class HmmRecognizer(Recognizer):
         shapes = ((k,), (k, k), (k, dim), (k, dim, dim))
         self._prefix = tuple(np.stack(st) if st else np.zeros((0, *shape)) for st, shape in zip(stacks, shapes))
         self._prefix_class = np.asarray(owners, dtype=int)
+
+    def _prepare_partial(self) -> None:
+        """Derived state for early recognition, made whenever the learned models change: the whole-letter and
+        beginning models stacked for one forward pass, and the class each belongs to."""
+        full = (self._startprob, self._transmat, self._means, self._covars)
+        self._partial_models = tuple(np.concatenate([a, b]) for a, b in zip(full, self._prefix, strict=True))
+        self._partial_owner = np.concatenate([np.arange(len(self.class_names)), self._prefix_class])
 
     def _augment(self, seqs: list[np.ndarray], rng: np.random.Generator) -> list[np.ndarray]:
         """Multi-condition training copies: broken pen and/or white noise at a random SNR."""
@@ -412,15 +420,9 @@ class HmmRecognizer(Recognizer):
         """Each class scores its best model among the whole-letter one and its beginnings (``prefix_fractions``)."""
         if not len(self._prefix_class):
             return self.class_scores(x)
-        models = self.__dict__.get('_all_models')
-        if models is None:
-            full = (self._startprob, self._transmat, self._means, self._covars)
-            models = tuple(np.concatenate([a, b]) for a, b in zip(full, self._prefix, strict=True))
-            self._all_models = models
-        ll = self._frame_loglik(x, models)
-        owner = np.concatenate([np.arange(len(self.class_names)), self._prefix_class])
+        ll = self._frame_loglik(x, self._partial_models)
         best = np.full(len(self.class_names), -np.inf)
-        np.maximum.at(best, owner, ll)
+        np.maximum.at(best, self._partial_owner, ll)
         return softmax(best / self._temperature)
 
     def log_likelihoods(self, x: np.ndarray) -> np.ndarray:
@@ -456,7 +458,7 @@ class HmmRecognizer(Recognizer):
                                                  ('covars', (k, dim, dim))))
         if np.any((self._prefix_class < 0) | (self._prefix_class >= c)):
             raise ValueError('prefix models of unknown classes')
-        self.__dict__.pop('_all_models', None)
+        self._prepare_partial()
 
     def n_learned_parameters(self) -> int:
         """Thesis equation 18: N^2 + d^2 N + d N, with d the observation dimension."""

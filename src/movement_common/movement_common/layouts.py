@@ -19,6 +19,7 @@ writer sees the letter.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cache
 
 import numpy as np
 
@@ -49,8 +50,7 @@ class Layout:
 
     def bones(self) -> list[tuple[int, int]]:
         """Joint index pairs to draw as bones (the :data:`BONES` this layout has both joints of)."""
-        names = set(self.joints)
-        return [(self.index(a), self.index(b)) for a, b in BONES if a in names and b in names]
+        return list(_bones(self))
 
     def to_common(self, points: np.ndarray) -> np.ndarray:
         """Camera coordinates of this layout (..., 3) to the common Kinect skeleton-space axes."""
@@ -81,6 +81,13 @@ BONES: tuple[tuple[str, str], ...] = (
     ('PELVIS', 'HIP_RIGHT'), ('HIP_RIGHT', 'KNEE_RIGHT'), ('KNEE_RIGHT', 'ANKLE_RIGHT'),
     ('ANKLE_RIGHT', 'FOOT_RIGHT'),
 )
+
+@cache
+def _bones(layout: Layout) -> tuple[tuple[int, int], ...]:
+    """Once per layout: the RViz markers ask for every skeleton message, 30 times a second."""
+    names = set(layout.joints)
+    return tuple((layout.index(a), layout.index(b)) for a, b in BONES if a in names and b in names)
+
 
 KINECT_V1 = Layout(
     name='kinect_v1',

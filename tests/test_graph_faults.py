@@ -20,7 +20,7 @@ pytestmark = pytest.mark.ros
 
 ROOT = Path(__file__).resolve().parents[1]
 PY = sys.executable
-DOMAIN = '83'
+DOMAIN = os.environ.get('ROS_DOMAIN_ID', '57')  # the run's own (ros2_ws/env.sh), so parallel suites do not meet
 DTW = 'movement_common.baselines:DtwNearestNeighbour'
 
 

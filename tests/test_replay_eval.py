@@ -23,9 +23,9 @@ MODELS = [ROOT / 'ros2_ws' / 'models' / f'{k}_default.npz' for k in ('dmp', 'hmm
 SLICE_S = 24.5  # Leaf_1, Khamesh, JShape
 
 
-#: A domain of its own per pytest process (30-49): two developers running the suite at once on this machine
-#: must not replay into each other's graphs (a fixed domain did: clock jumps, foreign movements).
-DOMAIN = str(30 + os.getpid() % 20)
+#: The domain of the run (ros2_ws/env.sh: 57 unless set): developers running the suite at once on one machine
+#: each export a ROS_DOMAIN_ID of their own, so no graph replays into another's (a shared fixed one did).
+DOMAIN = os.environ.get('ROS_DOMAIN_ID', '57')
 
 
 def replay_eval(tmp: Path, name: str, *args: str) -> tuple[dict, str]:

@@ -27,8 +27,8 @@ def run(tmp_path_factory):
     if not BAG.is_dir() or not all(m.is_file() for m in MODELS):
         pytest.skip('needs bags/lasa_short and the default models (bash ros2_ws/setup.sh)')
     tmp = tmp_path_factory.mktemp('e2e')
-    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST', ROS_DOMAIN_ID=os.environ.get('ROS_DOMAIN_ID', '57'),
-               ROS_LOG_DIR=str(tmp / 'log'))
+    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
+               ROS_DOMAIN_ID=os.environ.get('ROS_DOMAIN_ID', '57'), ROS_LOG_DIR=str(tmp / 'log'))
     out = tmp / 'summary.json'
     # Rate 5, not 10: the HMM's partial recognitions (~30 ms each) are limited to 20 % of wall time, so on two
     # loaded cores at rate 10 a 3.6 s letter (0.36 s of wall time) could end before its second partial.

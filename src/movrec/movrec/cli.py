@@ -14,6 +14,8 @@ import argparse
 import importlib
 import sys
 
+from .errors import CommandError  # re-exported: commands raise it as movrec.cli.CommandError
+
 #: Sub-command modules, in the order ``movrec --help`` lists them.
 COMMAND_MODULES = (
     'movrec.commands.train',
@@ -27,9 +29,6 @@ COMMAND_MODULES = (
     'movrec.commands.tag_editor',
 )
 
-
-class CommandError(Exception):
-    """An expected failure with a message for the user."""
 
 
 def expected_errors() -> tuple[type[BaseException], ...]:

@@ -35,6 +35,8 @@ import numpy as np
 from movement_common.metrics import confusion_matrix, per_class_metrics, wilson_interval
 from movement_common.tags import Tag
 
+from .matching import match_tags
+
 #: Boundary tolerance when segments are compared with tags (as ``movrec demo``).
 SEGMENT_TOLERANCE_S = 0.3
 #: Fractions of the movement seen at which the early-recognition curve is given.
@@ -146,7 +148,6 @@ def match_by_overlap(intervals: Sequence[tuple[float, float]], tags: Sequence[Ta
 def match_boundaries(segments: Sequence[tuple[float, float]], tags: Sequence[Tag],
                      tolerance: float = SEGMENT_TOLERANCE_S) -> dict[int, int]:
     """Segment index -> tag index for segmentation P/R/F1: both boundaries within ``tolerance``."""
-    from .commands.demo import match_tags  # the criterion of movrec demo, shared
 
     return match_tags(list(segments), list(tags), tolerance)
 

@@ -5,8 +5,8 @@ import time
 
 import pytest
 
-from movrec.commands import launch
-from movrec.commands.launch import Graph, NodeSpec
+from movrec import graph as launch
+from movrec.graph import Graph, NodeSpec
 
 #: A stand-in node: says it is ready, says its inputs are connected after a delay, then idles until SIGINT.
 LATE_INPUTS = """

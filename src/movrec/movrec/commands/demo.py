@@ -23,13 +23,10 @@ from pathlib import Path
 import numpy as np
 
 from ..cli import CommandError
-from .launch import DEFAULT_MAX_LAG_FRAMES, NodeLog, build_graph, keep_recognizers, recorder_spec, repo_root
+from ..graph import DEFAULT_MAX_LAG_FRAMES, NodeLog, build_graph, keep_recognizers, recorder_spec, repo_root
+from ..matching import TOLERANCE_S, match_tags, overlap_tag
 
 RECOGNIZERS = ('dmp', 'hmm')
-#: Boundary tolerance when segments are compared with tags (the issue's F1 criterion).
-TOLERANCE_S = 0.3
-
-
 @dataclass
 class Movement:
     start: float
@@ -40,33 +37,6 @@ class Movement:
     results: dict[str, dict] = field(default_factory=dict)
     partials: dict[str, int] = field(default_factory=dict)
     printed: bool = False
-
-
-def match_tags(segments: list[tuple[float, float]], tags, tolerance: float = TOLERANCE_S) -> dict[int, int]:
-    """Segment index -> tag index, one to one, boundaries both within ``tolerance`` (closest first)."""
-    pairs = []
-    for i, (a, b) in enumerate(segments):
-        for j, tag in enumerate(tags):
-            err = max(abs(a - tag.start_s), abs(b - tag.end_s))
-            if err <= tolerance:
-                pairs.append((err, i, j))
-    out: dict[int, int] = {}
-    used: set[int] = set()
-    for _, i, j in sorted(pairs):
-        if i not in out and j not in used:
-            out[i] = j
-            used.add(j)
-    return out
-
-
-def overlap_tag(a: float, b: float, tags) -> int | None:
-    """The tag overlapping [a, b] most, for labelling a segment whose boundaries are off."""
-    best, best_ov = None, 0.0
-    for j, tag in enumerate(tags):
-        ov = min(b, tag.end_s) - max(a, tag.start_s)
-        if ov > best_ov:
-            best, best_ov = j, ov
-    return best
 
 
 class Collector:

@@ -21,7 +21,7 @@ import time
 from pathlib import Path
 
 from ..cli import CommandError
-from .launch import DEFAULT_MAX_LAG_FRAMES
+from ..graph import DEFAULT_MAX_LAG_FRAMES
 
 DEFAULT_CONDITIONS = 'original,broken-pen,snr:35,snr:30,snr:25,snr:20'
 
@@ -116,7 +116,7 @@ class Progress:
 def run_one(bag: Path, condition: str, args: argparse.Namespace, recognizers: list[str], run_dir: Path,
             n_tags: int) -> dict:
     """One replay of one bag under one condition; returns the run's facts (paths, exit code, wall time)."""
-    from .launch import NodeLog, build_graph, keep_recognizers, recorder_spec
+    from ..graph import NodeLog, build_graph, keep_recognizers, recorder_spec
 
     if run_dir.exists():
         shutil.rmtree(run_dir)

@@ -1,0 +1,336 @@
+"""The recognition graph as processes: node specs, their environment, and the launcher behind ``movrec launch``.
+
+Each node runs as its own process with ``--ros-args`` (node name, the YAML
+parameter file, and an overrides file for ``--bag``/``--rate``). Their output
+is forwarded line by line with a ``[node]`` prefix. :class:`Graph` stops every
+node with SIGINT (then SIGKILL after ``stop_timeout``) on Ctrl-C, when the
+replay ends (the skeleton source exits 0), or when a node dies.
+
+DDS stays on loopback: ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``, a fixed
+``ROS_DOMAIN_ID`` (57 unless set) and a temporary ``ROS_LOG_DIR`` unless set.
+Children are tied to the launcher (``PR_SET_PDEATHSIG``) so a killed launcher
+leaves no node behind; ``node_timeout`` also wraps each in ``timeout -s KILL``.
+Used by ``movrec launch``, ``movrec demo`` and ``movrec replay-eval``.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from movement_ros.connections import CONNECTED_MARK
+
+from .errors import CommandError
+
+DEFAULT_DOMAIN_ID = '57'
+#: ``movrec demo`` and ``replay-eval``: the source holds back while this many frames (10 s of a 30 Hz bag) ahead
+#: of the detector, so a fast replay on a loaded machine never overflows the detector's reliable queue.
+DEFAULT_MAX_LAG_FRAMES = 300
+READY_MARK = '; ready'
+
+
+@dataclass
+class NodeSpec:
+    """One node process: where its executable lives and how it is named."""
+
+    name: str
+    package: str
+    executable: str
+    module: str
+    """Fallback: ``python -m module`` when no installed executable is found."""
+    args: list[str] = field(default_factory=list)
+    ros_args: list[str] = field(default_factory=list)
+    source: bool = False
+    """The replay: its clean exit ends the run."""
+    awaits_inputs: bool = False
+    """The replay starts only after this node logged :data:`CONNECTED_MARK` (else its first messages are lost)."""
+
+
+def graph_nodes() -> list[NodeSpec]:
+    return [
+        NodeSpec('motion_detector', 'motion_detector', 'motion_detector_node', 'motion_detector.node'),
+        NodeSpec('dmp_recognizer', 'dmp_recognizer', 'dmp_recognizer_node', 'dmp_recognizer.node',
+                 awaits_inputs=True),
+        NodeSpec('hmm_recognizer', 'hmm_recognizer', 'hmm_recognizer_node', 'hmm_recognizer.node',
+                 awaits_inputs=True),
+        NodeSpec('skeleton_source', 'skeleton_source', 'skeleton_source_node', 'skeleton_source.node', source=True),
+    ]
+
+
+def repo_root() -> Path | None:
+    """The checkout (the directory holding ``ros2_ws/``), from the cwd or this file."""
+    for base in (Path.cwd().resolve(), Path(__file__).resolve()):
+        for d in (base, *base.parents):
+            if (d / 'ros2_ws' / 'config').is_dir():
+                return d
+    return None
+
+
+def default_params_file() -> Path | None:
+    root = repo_root()
+    p = root / 'ros2_ws' / 'config' / 'recognition.yaml' if root else None
+    return p if p is not None and p.is_file() else None
+
+
+def find_executable(spec: NodeSpec) -> list[str]:
+    """Like ``ros2 run``: ``<prefix>/lib/<pkg>/<exe>`` over AMENT_PREFIX_PATH and this venv; then the venv's
+    ``bin`` (where editable installs put console scripts) and PATH; last ``python -m <module>``."""
+    prefixes = [p for p in os.environ.get('AMENT_PREFIX_PATH', '').split(os.pathsep) if p] + [sys.prefix]
+    for prefix in prefixes:
+        exe = Path(prefix) / 'lib' / spec.package / spec.executable
+        if exe.is_file() and os.access(exe, os.X_OK):
+            return [str(exe)]
+    exe = Path(sys.executable).parent / spec.executable
+    if exe.is_file() and os.access(exe, os.X_OK):
+        return [str(exe)]
+    found = shutil.which(spec.executable)
+    if found:
+        return [found]
+    return [sys.executable, '-m', spec.module]
+
+
+def ros_environment(log_dir: str | None = None) -> dict[str, str]:
+    """The caller's environment with DDS on loopback, a fixed domain and a log directory."""
+    env = dict(os.environ)
+    env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    env.setdefault('ROS_DOMAIN_ID', DEFAULT_DOMAIN_ID)
+    if not env.get('ROS_LOG_DIR'):
+        env['ROS_LOG_DIR'] = log_dir or tempfile.mkdtemp(prefix='movrec-roslog.')
+    env.setdefault('RMW_IMPLEMENTATION', 'rmw_fastrtps_cpp')
+    env['PYTHONUNBUFFERED'] = '1'
+    # One process per node, small matrices: BLAS thread pools in every process only fight over the cores
+    # (the HMM node's final recognition took 10 ms p50 with them, 4 ms without, on 2 cores).
+    for var in ('OPENBLAS_NUM_THREADS', 'OMP_NUM_THREADS', 'MKL_NUM_THREADS'):
+        env.setdefault(var, '1')
+    env.setdefault('RCUTILS_COLORIZED_OUTPUT', '0')
+    return env
+
+
+def _tie_to_parent() -> None:
+    """In the child: get SIGTERM when the launcher dies (Linux), so no node outlives it."""
+    try:
+        ctypes.CDLL('libc.so.6', use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
+    except OSError:
+        pass
+
+
+def write_overrides(path: Path, bags: Sequence[str], rate: float | None,
+                    source_params: dict[str, str | int | float] | None = None) -> Path | None:
+    """A parameter file with the command-line overrides of the skeleton source (quoted YAML); ``source_params``
+    adds more of its parameters (e.g. ``condition``, ``seed``, ``duration`` for ``movrec replay-eval``)."""
+    lines = []
+    if bags:
+        lines.append('    bags: [' + ', '.join(_yaml_str(str(Path(b).resolve())) for b in bags) + ']')
+    if rate is not None:
+        lines.append(f'    rate: {float(rate)!r}')
+    for key, value in (source_params or {}).items():
+        lines.append(f'    {key}: {_yaml_str(value) if isinstance(value, str) else repr(value)}')
+    if not lines:
+        return None
+    path.write_text('skeleton_source:\n  ros__parameters:\n' + '\n'.join(lines) + '\n', encoding='utf-8')
+    return path
+
+
+def _yaml_str(s: str) -> str:
+    return "'" + s.replace("'", "''") + "'"
+
+
+class Graph:
+    """The running processes of one graph: start, forward output, supervise, stop."""
+
+    def __init__(self, specs: Sequence[NodeSpec], params_files: Sequence[Path], env: dict[str, str],
+                 out: Callable[[str], None] = print, node_timeout: float | None = None,
+                 stop_timeout: float = 5.0, ready_timeout: float = 60.0):
+        self.specs = list(specs)
+        self.params_files = [Path(p) for p in params_files]
+        self.env = env
+        self.out = out
+        self.node_timeout = node_timeout
+        self.stop_timeout = stop_timeout
+        self.ready_timeout = ready_timeout
+        self.procs: dict[str, subprocess.Popen] = {}
+        self.ready: set[str] = set()
+        self.connected: set[str] = set()
+        self._lock = threading.Lock()
+        self._threads: list[threading.Thread] = []
+        self.failed: list[str] = []
+        self.stop_duration_s: float | None = None
+
+    def command(self, spec: NodeSpec) -> list[str]:
+        cmd = [*find_executable(spec), *spec.args, '--ros-args', '-r', f'__node:={spec.name}']
+        for p in self.params_files:
+            cmd += ['--params-file', str(p)]
+        cmd += spec.ros_args
+        if self.node_timeout:
+            cmd = ['timeout', '-s', 'KILL', str(int(self.node_timeout)), *cmd]
+        return cmd
+
+    def _forward(self, name: str, stream) -> None:
+        for raw in iter(stream.readline, b''):
+            line = raw.decode('utf-8', 'replace').rstrip('\n')
+            if READY_MARK in line:
+                self.ready.add(name)
+            if CONNECTED_MARK in line:
+                self.connected.add(name)
+            with self._lock:
+                self.out(f'[{name}] {line}')
+        stream.close()
+
+    def start(self, spec: NodeSpec) -> None:
+        proc = subprocess.Popen(self.command(spec), env=self.env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                                stdin=subprocess.DEVNULL, preexec_fn=_tie_to_parent, start_new_session=True)
+        self.procs[spec.name] = proc
+        t = threading.Thread(target=self._forward, args=(spec.name, proc.stdout), daemon=True)
+        t.start()
+        self._threads.append(t)
+
+    def dead(self) -> list[tuple[str, int]]:
+        return [(n, p.returncode) for n, p in self.procs.items() if p.poll() is not None]
+
+    def run(self, poll: Callable[[], None] | None = None, drain_s: float = 1.5) -> int:
+        """Start the nodes (the source last, once the others are ready) and supervise until the end."""
+        try:
+            others = [s for s in self.specs if not s.source]
+            for spec in others:
+                self.start(spec)
+            if not self._wait_for('ready', self.ready, {s.name for s in others}):
+                return self._died()
+            if not self._wait_for('connected', self.connected, {s.name for s in others if s.awaits_inputs}):
+                return self._died()
+            time.sleep(0.3)  # the subscriptions have matched; give the publishers' side of the match a moment
+            for spec in self.specs:
+                if spec.source:
+                    self.start(spec)
+            sources = {s.name for s in self.specs if s.source}
+            while True:
+                if poll is not None:
+                    poll()
+                for name, code in self.dead():
+                    if name in sources and code == 0:
+                        self.out(f'[launch] {name} finished; stopping the graph')
+                        end = time.monotonic() + drain_s
+                        while time.monotonic() < end:
+                            if poll is not None:
+                                poll()
+                            if [d for d in self.dead() if d[0] not in sources]:
+                                return self._died()
+                            time.sleep(0.05)
+                        return self.stop()
+                    return self._died()
+                time.sleep(0.05)
+        except KeyboardInterrupt:
+            self.out('[launch] interrupted; stopping the graph')
+            self.stop()
+            raise
+
+    def _wait_for(self, what: str, have: set[str], want: set[str]) -> bool:
+        """Wait until every node in ``want`` is in ``have``; False if a node died meanwhile. After
+        ``ready_timeout`` it goes on with a line saying which nodes are late."""
+        deadline = time.monotonic() + self.ready_timeout
+        while want - have and time.monotonic() < deadline:
+            if self.dead():
+                return False
+            time.sleep(0.05)
+        if want - have:
+            self.out(f'[launch] not {what} after {self.ready_timeout:.0f} s: {", ".join(sorted(want - have))}')
+        return True
+
+    def _died(self) -> int:
+        for name, code in self.dead():
+            if name not in self.failed:
+                self.failed.append(name)
+                self.out(f'[launch] {name} died (exit status {code}); stopping the graph')
+        self.stop()
+        return 1
+
+    def stop(self) -> int:
+        """SIGINT to every live node, SIGKILL after ``stop_timeout``; 0 if all ended cleanly."""
+        stop_started = time.monotonic()
+        for p in self.procs.values():
+            if p.poll() is None:
+                try:
+                    os.killpg(p.pid, signal.SIGINT)
+                except ProcessLookupError:
+                    pass
+        deadline = time.monotonic() + self.stop_timeout
+        for p in self.procs.values():
+            try:
+                p.wait(timeout=max(0.0, deadline - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                pass
+        code = 0
+        for name, p in self.procs.items():
+            if p.poll() is None:
+                self.out(f'[launch] {name} did not stop within {self.stop_timeout:.0f} s; killing it')
+                try:
+                    os.killpg(p.pid, signal.SIGKILL)
+                except ProcessLookupError:
+                    pass
+                p.wait()
+                code = 1
+            elif p.returncode not in (0, -signal.SIGINT, 130):
+                if name not in self.failed:
+                    self.out(f'[launch] {name} ended with exit status {p.returncode}')
+                code = 1
+        self.stop_duration_s = round(time.monotonic() - stop_started, 3)
+        for t in self._threads:
+            t.join(timeout=1.0)
+        return 1 if self.failed else code
+
+
+class NodeLog:
+    """Where the nodes' prefixed output goes: a file always, the screen too when ``verbose``."""
+
+    def __init__(self, path: Path, verbose: bool):
+        self.path, self.verbose = path, verbose
+        self._file = open(path, 'w', encoding='utf-8')  # closed by close()
+
+    def __call__(self, line: str) -> None:
+        if self.verbose:
+            print(line, flush=True)
+        self._file.write(line + '\n')
+        self._file.flush()
+
+    def close(self) -> None:
+        self._file.close()
+
+
+def recorder_spec(ros_args: list[str]) -> NodeSpec:
+    """The recognition recorder node that ``movrec demo`` and ``movrec replay-eval`` run beside the graph."""
+    return NodeSpec('recognition_recorder', 'movement_ros', 'recognition_recorder', 'movement_ros.recorder',
+                    ros_args=ros_args, awaits_inputs=True)
+
+
+def keep_recognizers(graph: Graph, recognizers: Sequence[str]) -> None:
+    """Drop the recognizer nodes whose kind is not in ``recognizers`` (missing package or model)."""
+    graph.specs = [s for s in graph.specs
+                   if not s.name.endswith('_recognizer') or s.name[:-len('_recognizer')] in recognizers]
+
+
+def build_graph(bags: Sequence[str], params: str | None, rate: float | None, workdir: Path,
+                extra: Sequence[NodeSpec] = (), out: Callable[[str], None] = print,
+                node_timeout: float | None = None,
+                source_params: dict[str, str | int | float] | None = None) -> Graph:
+    """The standard graph (plus ``extra`` nodes) with the YAML parameters and the command-line overrides."""
+    params_file = Path(params) if params else default_params_file()
+    if params_file is not None and not params_file.is_file():
+        raise CommandError(f'{params_file}: parameter file not found')
+    files = [params_file] if params_file else []
+    override = write_overrides(workdir / 'overrides.yaml', bags, rate, source_params)
+    if override:
+        files.append(override)
+    for b in bags:
+        if not Path(b).is_dir():
+            raise CommandError(f'{b}: no such bag directory')
+    env = ros_environment(str(workdir / 'ros_log'))
+    return Graph([*graph_nodes(), *extra], files, env, out=out, node_timeout=node_timeout)

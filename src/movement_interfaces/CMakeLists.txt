@@ -11,6 +11,9 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/Skeleton.msg"
   "msg/ClassHypothesis.msg"
   "msg/Recognition.msg"
+  "msg/MotionSample.msg"
+  "msg/MovementSegment.msg"
+  "msg/LetterEvent.msg"
   DEPENDENCIES builtin_interfaces std_msgs geometry_msgs
 )
 

@@ -42,7 +42,8 @@ from .layouts import LAYOUTS, Layout, get_layout, layout_for_joint_count
 
 SKELETON_TYPE = 'movement_interfaces/msg/Skeleton'
 MARKER_ARRAY_TYPE = 'visualization_msgs/msg/MarkerArray'
-INTERFACE_TYPES = ('ClassHypothesis', 'Skeleton', 'Recognition')  # dependency order
+INTERFACE_TYPES = ('ClassHypothesis', 'Skeleton', 'Recognition', 'MotionSample', 'MovementSegment',
+                   'LetterEvent')  # dependency order
 DEFAULT_TOPIC = '/skeleton'
 #: Last name segment of the Azure Kinect ROS driver's body topic.
 AZURE_TOPIC_NAME = 'body_tracking_data'

@@ -3,6 +3,10 @@
 std_msgs/Header header
 # Which recognizer produced this (for example "dmp" or "hmm").
 string recognizer
+# Whose movement this was, as in MotionSample: camera, body (REP-155 style id) and the body's movement number.
+string camera
+string body_id
+uint32 movement_id
 # Recognized class, or "unknown" when the confidence is below the reject threshold.
 string label
 # Score of the best class, in [0, 1].

@@ -273,6 +273,148 @@ class MotionSegmenter:
             self.state = IDLE
         return events
 
+    def advance_idle(self, t: np.ndarray, x: np.ndarray) -> int:
+        """Push frames while they leave the segmenter idle, as array operations; return how many were consumed.
+
+        The same arithmetic as :meth:`push` in the idle state (velocities, the sliding averages of
+        the velocity and the pen depth, the noise floor, the threshold), computed for a whole block
+        of frames at once: stops before the first frame at which :meth:`push` would start a
+        movement, with the segmenter in exactly the state that :meth:`push` would have left (running
+        sums are summed afresh, equal to rounding). ``x`` rows with a NaN are untracked frames.
+        Nothing idle is skipped: a recording is :meth:`advance_idle`, then :meth:`push` through the
+        movement until :attr:`state` is idle again, and so on (:mod:`motion_detector.batch`).
+        """
+        if self.state != IDLE:
+            raise ValueError('advance_idle needs the segmenter idle')
+        t = np.asarray(t, dtype=float)
+        n = t.size
+        if n == 0:
+            return 0
+        x = np.asarray(x, dtype=float).reshape(n, 3)
+        if (self.last_t is not None and t[0] <= self.last_t) or np.any(np.diff(t) <= 0):
+            raise ValueError('time must increase')
+        cfg = self.cfg
+        filtered_before = self.filtered
+        valid = np.all(np.isfinite(x), axis=1)
+        vi = np.flatnonzero(valid)
+        tv, xv = t[vi], x[vi]
+        nv = vi.size
+        # Frame-to-frame velocities against the previous tracked frame (the one before the block first).
+        prev_t = np.empty(nv)
+        prev_x = np.empty((nv, 3))
+        has_prev = np.ones(nv, dtype=bool)
+        if nv:
+            prev_t[1:], prev_x[1:] = tv[:-1], xv[:-1]
+            if self._last_valid is not None:
+                prev_t[0], prev_x[0] = self._last_valid[0], self._last_valid[1]
+            else:
+                has_prev[0] = False
+                prev_t[0], prev_x[0] = tv[0], xv[0]
+        dt = tv - prev_t
+        append = has_prev & (dt > 0) & (dt <= cfg.max_bridge_s + 1e-9)
+        clear = has_prev & ~append & (dt > cfg.max_bridge_s)
+        with np.errstate(invalid='ignore', divide='ignore'):
+            vel = (xv - prev_x) / np.where(append, dt, 1.0)[:, None]
+        old_vt = np.array([e[0] for e in self._vel])
+        old_vv = np.array([e[1] for e in self._vel]).reshape(-1, 3)
+        ev_t = np.concatenate([old_vt, tv[append]])
+        ev_v = np.concatenate([old_vv, vel[append]])
+        hi = len(self._vel) + np.cumsum(append)
+        base = np.maximum.accumulate(np.where(clear, hi, 0)) if nv else hi
+        lo = np.maximum(base, np.searchsorted(ev_t, tv - cfg.window_s, side='right'))
+        cs = np.vstack([np.zeros((1, 3)), np.cumsum(ev_v, axis=0)])
+        count = hi - lo
+        with np.errstate(invalid='ignore', divide='ignore'):
+            mean = (cs[hi] - cs[lo]) / np.maximum(count, 1)[:, None]
+        planar = np.hypot(mean[:, 0], mean[:, 1])
+        ungated = planar if cfg.plane_only else np.linalg.norm(mean, axis=1)
+        # Pen depth: the (briefly averaged) hand must be forward enough.
+        old_pt = np.array([e[0] for e in self._pos])
+        old_pd = np.array([e[1] for e in self._pos])
+        ep_t = np.concatenate([old_pt, tv])
+        cp = np.concatenate([[0.0], np.cumsum(np.concatenate([old_pd, -xv[:, 2]]))])
+        hip = len(self._pos) + np.arange(1, nv + 1)
+        lop = np.searchsorted(ep_t, tv - cfg.pen_window_s, side='right')
+        countp = hip - lop
+        with np.errstate(invalid='ignore', divide='ignore'):
+            pen_up = (cfg.pen_depth_m > 0) & (countp > 0) & ((cp[hip] - cp[lop]) / np.maximum(countp, 1)
+                                                            < cfg.pen_depth_m)
+        f = np.where(pen_up, 0.0, ungated)
+        if cfg.max_depth_ratio > 0:
+            f = np.where(np.abs(mean[:, 2]) > cfg.max_depth_ratio * planar, 0.0, f)
+        has_vel = count > 0
+        f = np.where(has_vel, f, 0.0)
+        # Noise floor: a low percentile of the ungated signal of idle frames over noise_window_s.
+        old_nt = np.array([e[0] for e in self._noise])
+        old_nv = np.array([e[1] for e in self._noise])
+        noise_t = np.concatenate([old_nt, tv[has_vel]])
+        noise_v = np.concatenate([old_nv, ungated[has_vel]])
+        hin = len(self._noise) + np.cumsum(has_vel)  # entries after frame i (own entry at hin - 1)
+        lon = np.searchsorted(noise_t, tv - cfg.noise_window_s, side='left')
+        span_ok = has_vel & (tv - noise_t[np.minimum(lon, noise_t.size - 1)] >= min(2.0, cfg.noise_window_s / 2))
+        last_ok = np.maximum.accumulate(np.where(span_ok, np.arange(nv), -1)) if nv else np.zeros(0, int)
+        floors: dict[int, float] = {}
+
+        def floor_at(i: int) -> float | None:
+            j = int(last_ok[i])
+            if j < 0:
+                return self._noise_floor
+            if j not in floors:
+                floors[j] = float(np.percentile(noise_v[lon[j]:hin[j]], NOISE_PERCENTILE))
+            return floors[j]
+
+        # The first tracked frame above the threshold starts a movement: find it among the candidates.
+        stop = nv
+        if cfg.auto_threshold:
+            known = (last_ok >= 0) | (self._noise_floor is not None)
+            # Known floor: the threshold is at least min_threshold; unknown: the fixed threshold.
+            candidates = np.flatnonzero(f > np.where(known, cfg.min_threshold, cfg.threshold))
+            for i in candidates:
+                floor = floor_at(int(i))
+                on = cfg.threshold if floor is None else max(cfg.min_threshold, cfg.noise_factor * floor)
+                if f[i] > on:
+                    stop = int(i)
+                    break
+        else:
+            above = np.flatnonzero(f > cfg.threshold)
+            stop = int(above[0]) if above.size else nv
+        m = int(vi[stop]) if stop < nv else n
+        # The state push() would have left after frames [0, m).
+        q = stop - 1  # last tracked frame consumed
+        if q >= 0:
+            self._last_valid = (float(tv[q]), xv[q].copy())
+            self._vel = deque((float(ev_t[k]), ev_v[k].copy()) for k in range(lo[q], hi[q]))
+            self._vel_sum = ev_v[lo[q]:hi[q]].sum(axis=0) if count[q] else np.zeros(3)
+            pos_d = np.concatenate([old_pd, -xv[:, 2]])
+            self._pos = deque((float(ep_t[k]), float(pos_d[k])) for k in range(lop[q], hip[q]))
+            self._depth_sum = float(pos_d[lop[q]:hip[q]].sum())
+            self.filtered = float(f[q])
+            with_vel = np.flatnonzero(has_vel[:q + 1])
+            if with_vel.size:
+                r = int(with_vel[-1])
+                self.ungated, self.pen_up = float(ungated[r]), bool(pen_up[r])
+                self._noise = deque(zip(noise_t[lon[r]:hin[r]].tolist(), noise_v[lon[r]:hin[r]].tolist(),
+                                        strict=True))
+                self._noise_floor = floor_at(r)
+        # Untracked frames hold the filtered value of the last tracked one (before the block: the old one).
+        last_tracked = np.searchsorted(vi, np.arange(m), side='right') - 1
+        f_held = np.where(last_tracked >= 0, f[np.maximum(last_tracked, 0)] if nv else 0.0, filtered_before)
+        self._extend_history(t[:m], x[:m], valid[:m], f_held)
+        self.last_t = float(t[m - 1]) if m else self.last_t
+        return m
+
+    def _extend_history(self, t: np.ndarray, x: np.ndarray, valid: np.ndarray, f: np.ndarray) -> None:
+        """Append idle frames to the history and trim it as :meth:`push` does in the idle state."""
+        if not t.size:
+            return
+        keep = self.cfg.window_s + self.cfg.pad_s + 1.0
+        s = int(np.searchsorted(t, t[-1] - keep, side='left'))
+        for k in range(s, t.size):
+            self._hist_t.append(float(t[k]))
+            self._hist_x.append(x[k].copy() if valid[k] else None)
+            self._hist_f.append(float(f[k]))
+        self._trim(float(t[-1]))
+
     def finish(self) -> list[Event]:
         """End of the recording: close a movement in progress."""
         if self.state not in (ACTIVE, ENDING) or self.last_t is None:

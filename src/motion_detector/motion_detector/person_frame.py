@@ -18,6 +18,7 @@ expressed in one frame.
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -43,6 +44,68 @@ def person_axes(left_shoulder: np.ndarray, right_shoulder: np.ndarray, spine_bas
         return None
     y /= ny
     return np.vstack([x, y, np.cross(x, y)])
+
+
+def person_axes_many(left_shoulder: np.ndarray, right_shoulder: np.ndarray, spine_base: np.ndarray,
+                     spine_top: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`person_axes` for (N, 3) arrays: rotations (N, 3, 3) and whether each is usable (N,)."""
+    across = np.asarray(right_shoulder, float) - np.asarray(left_shoulder, float)
+    up = np.asarray(spine_top, float) - np.asarray(spine_base, float)
+    finite = np.all(np.isfinite(across), axis=1) & np.all(np.isfinite(up), axis=1)
+    with np.errstate(invalid='ignore', divide='ignore'):
+        na, nu = np.linalg.norm(across, axis=1), np.linalg.norm(up, axis=1)
+        ok = finite & (na >= MIN_TORSO_M) & (nu >= MIN_TORSO_M)
+        x = across / na[:, None]
+        y = up - np.sum(up * x, axis=1)[:, None] * x
+        ny = np.linalg.norm(y, axis=1)
+        ok &= ny >= MIN_TORSO_M * 0.5
+        y = y / ny[:, None]
+    return np.stack([x, y, np.cross(x, y)], axis=1), ok
+
+
+def _ema_run(keep: np.ndarray, ax: np.ndarray, y0: np.ndarray, block: int = 64) -> np.ndarray:
+    """``y_k = keep_k y_{k-1} + ax_k`` from ``y0`` (``0 < keep <= 1``): a cumulative product and sum per block,
+    and a short loop carrying each block's end into the next."""
+    n, d = ax.shape
+    nb = -(-n // block)
+    pad = nb * block - n
+    kp = np.concatenate([keep, np.ones(pad)]).reshape(nb, block)
+    xp = np.concatenate([ax, np.zeros((pad, d))]).reshape(nb, block, d)
+    prod = np.cumprod(kp, axis=1)
+    local = np.cumsum(xp / prod[:, :, None], axis=1) * prod[:, :, None]  # each block from a zero state
+    start = np.empty((nb, d))
+    prev = np.asarray(y0, float)
+    for b in range(nb):
+        start[b] = prev
+        prev = local[b, -1] + prod[b, -1] * prev
+    return (local + prod[:, :, None] * start[:, None, :]).reshape(nb * block, d)[:n]
+
+
+def smooth_exponentially(a: np.ndarray, x: np.ndarray, y0: np.ndarray | None) -> np.ndarray:
+    """``y_k = (1 - a_k) y_{k-1} + a_k x_k`` for every row, where ``a_k >= 1`` (or no ``y0``) restarts at ``x_k``.
+
+    What :meth:`PersonFrame.update` does frame by frame, without a Python loop per frame; equal
+    to the loop to rounding.
+    """
+    a = np.asarray(a, float)
+    x = np.asarray(x, float)
+    y = np.empty_like(x)
+    restart = a >= 1.0
+    if y0 is None and a.size:
+        restart[0] = True
+    starts = np.flatnonzero(restart)
+    bounds = [0, *starts.tolist(), a.size]
+    for lo, hi in itertools.pairwise(bounds):
+        if hi <= lo:
+            continue
+        if restart[lo]:
+            y[lo] = x[lo]
+            first, prev = lo + 1, x[lo]
+        else:
+            first, prev = lo, y0
+        if hi > first:
+            y[first:hi] = _ema_run(1.0 - a[first:hi], a[first:hi, None] * x[first:hi], prev)
+    return y
 
 
 class PersonFrame:
@@ -90,6 +153,56 @@ class PersonFrame:
             self.rotation, self.origin = rot, self._origin.copy()
         return True
 
+    def get_state(self) -> tuple:
+        """Everything :meth:`update` changes, to go back to it with :meth:`set_state`."""
+        def copy(v: np.ndarray | None) -> np.ndarray | None:
+            return None if v is None else v.copy()
+
+        return (copy(self._across), copy(self._up), copy(self._origin), self._t, copy(self.rotation),
+                copy(self.origin), self.frozen)
+
+    def set_state(self, state: tuple) -> None:
+        self._across, self._up, self._origin, self._t, self.rotation, self.origin, self.frozen = state
+
+    def update_many(self, t: np.ndarray, torso: np.ndarray, usable: np.ndarray,
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`update` for every frame of (N,) times and (N, 4, 3) torsos (left shoulder, right shoulder,
+        spine base, spine top) where ``usable``; return each frame's rotation (N, 3, 3) and origin (N, 3)
+        after its update, and whether a frame exists yet (N,) (else :meth:`to_person` is the identity)."""
+        t = np.asarray(t, float)
+        n = t.size
+        torso = np.asarray(torso, float).reshape(n, 4, 3)
+        _, raw_ok = person_axes_many(torso[:, 0], torso[:, 1], torso[:, 2], torso[:, 3])
+        use = np.asarray(usable, bool) & raw_ok & (not self.frozen)
+        ui = np.flatnonzero(use)
+        tu = t[ui]
+        prev_t = np.concatenate([[np.nan if self._t is None else self._t], tu[:-1]])
+        with np.errstate(invalid='ignore', over='ignore', divide='ignore'):
+            a = 1.0 - np.exp(-(tu - prev_t) / self.tau_s) if self.tau_s > 0 else np.ones(ui.size)
+        a = np.where(np.isnan(prev_t) | (tu <= prev_t) | (self.tau_s <= 0), 1.0, a)
+        sel = torso[ui]
+        raw = np.hstack([sel[:, 1] - sel[:, 0], sel[:, 3] - sel[:, 2], 0.5 * (sel[:, 1] + sel[:, 0])])
+        y0 = None if self._across is None else np.concatenate([self._across, self._up, self._origin])
+        smooth = smooth_exponentially(a, raw, y0)
+        zeros = np.zeros((ui.size, 3))
+        rot, rot_ok = person_axes_many(zeros, smooth[:, 0:3], zeros, smooth[:, 3:6])
+        good = np.flatnonzero(rot_ok)
+        last = np.searchsorted(ui[good], np.arange(n), side='right') - 1
+        rots = np.empty((n, 3, 3))
+        origins = np.empty((n, 3))
+        have = last >= 0
+        rots[have], origins[have] = rot[good[last[have]]], smooth[good[last[have]], 6:9]
+        if self.rotation is not None:
+            rots[~have], origins[~have] = self.rotation, self.origin
+            have[:] = True
+        if ui.size:
+            self._across, self._up, self._origin = (smooth[-1, 0:3].copy(), smooth[-1, 3:6].copy(),
+                                                    smooth[-1, 6:9].copy())
+            self._t = float(tu[-1])
+        if good.size:
+            self.rotation, self.origin = rot[good[-1]].copy(), smooth[good[-1], 6:9].copy()
+        return rots, origins, have
+
     def to_camera(self, points: np.ndarray) -> np.ndarray:
         """Inverse of :meth:`to_person`: person-frame points back to camera (common-axes) coordinates."""
         p = np.asarray(points, float)
@@ -103,3 +216,11 @@ class PersonFrame:
         if self.rotation is None:
             return p.copy()
         return (p - self.origin) @ self.rotation.T
+
+
+def to_person_many(points: np.ndarray, rotations: np.ndarray, origins: np.ndarray, have: np.ndarray) -> np.ndarray:
+    """:meth:`PersonFrame.to_person` per frame: (N, 3) camera points with each frame's rotation and origin."""
+    p = np.asarray(points, float)
+    out = p.copy()
+    out[have] = np.einsum('nij,nj->ni', rotations[have], p[have] - origins[have])
+    return out

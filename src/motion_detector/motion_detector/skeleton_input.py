@@ -81,3 +81,21 @@ def read_frame(positions: np.ndarray, confidence: np.ndarray, joint_names: list[
         elif hand is not None and not all(np.all(np.isfinite(p)) for p in pts):
             faults.append(('non-finite coordinates', 'a torso joint is NaN or infinite'))
     return FrameInput(hand, torso, layout, faults)
+
+
+def hand_and_torso(layout: Layout, positions: np.ndarray, confidence: np.ndarray,
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """What :func:`read_frame` picks, for every frame of a recording at once.
+
+    ``positions`` (N, J, 3) in common axes, ``confidence`` (N, J). Returns the right hand (N, 3),
+    NaN rows where it is unusable; the torso joints (N, 4, 3) (left shoulder, right shoulder,
+    spine base, spine top); and whether each frame's torso is usable (N,).
+    """
+    k = layout.index(layout.right_hand)
+    hand = np.array(positions[:, k], dtype=float)
+    ok = (confidence[:, k] != NOT_TRACKED) & np.all(np.isfinite(hand), axis=1)
+    hand[~ok] = np.nan
+    ids = [layout.index(j) for j in (layout.left_shoulder, layout.right_shoulder, layout.spine_base, layout.spine_top)]
+    torso = np.asarray(positions[:, ids], dtype=float)
+    torso_ok = np.all(np.isfinite(torso), axis=(1, 2)) & np.all(confidence[:, ids] != NOT_TRACKED, axis=1)
+    return hand, torso, torso_ok

@@ -613,3 +613,378 @@ def find_tag_file(bag: str | os.PathLike) -> Path | None:
         if p.is_file():
             return p
     return None
+
+
+# --- lean reading: only the fields the detector needs, straight from the CDR bytes ------------------------
+
+_CDR_SIZES = {'bool': 1, 'byte': 1, 'char': 1, 'int8': 1, 'uint8': 1, 'octet': 1, 'int16': 2, 'uint16': 2,
+              'int32': 4, 'uint32': 4, 'float32': 4, 'int64': 8, 'uint64': 8, 'float64': 8}
+_CDR_DTYPES = {'bool': '<u1', 'byte': '<u1', 'char': '<u1', 'int8': '<i1', 'uint8': '<u1', 'octet': '<u1',
+               'int16': '<i2', 'uint16': '<u2', 'int32': '<i4', 'uint32': '<u4', 'float32': '<f4',
+               'int64': '<i8', 'uint64': '<u8', 'float64': '<f8'}
+
+
+class _CdrLayout:
+    """Where each field of one little-endian CDR message lies: the offsets of its scalars and strings,
+    and of every length field (string lengths, sequence counts).
+
+    Two messages of one type whose length fields hold the same values have every field at the same
+    offset, so one walk of the first message of a group locates the fields of all of them.
+    """
+
+    def __init__(self, store: Any, msgtype: str, buf: bytes) -> None:
+        import struct
+
+        self._unpack = struct.unpack_from
+        self.store, self.buf = store, buf
+        self.lengths: list[int] = []
+        self.fields: dict[str, tuple[int, str]] = {}
+        self.strings: dict[str, tuple[int, int]] = {}
+        self.sequences: dict[str, tuple[int, int]] = {}
+        self.end = self._walk(msgtype, 4, '')
+
+    @staticmethod
+    def _align(off: int, size: int) -> int:
+        return 4 + ((off - 4 + size - 1) & ~(size - 1))
+
+    def _count(self, off: int) -> tuple[int, int]:
+        off = self._align(off, 4)
+        self.lengths.append(off)
+        return self._unpack('<I', self.buf, off)[0], off + 4
+
+    def _walk(self, msgtype: str, off: int, path: str) -> int:
+        for name, desc in self.store.fielddefs[msgtype][1]:
+            off = self._field(desc, off, f'{path}{name}')
+        return off
+
+    def _field(self, desc: Any, off: int, path: str) -> int:
+        kind, arg = desc
+        kind = int(kind)
+        if kind == 1:  # base type
+            typ = arg[0]
+            if typ in ('string', 'wstring'):
+                n, off = self._count(off)
+                self.strings[path] = (off, n)
+                return off + n
+            size = _CDR_SIZES[typ]
+            off = self._align(off, size)
+            self.fields[path] = (off, typ)
+            return off + size
+        if kind == 2:  # a message type
+            return self._walk(arg, off, path + '.')
+        inner, length = arg
+        if kind == 4:  # sequence
+            length, off = self._count(off)
+        if int(inner[0]) == 1 and inner[1][0] not in ('string', 'wstring'):
+            size = _CDR_SIZES[inner[1][0]]
+            off = self._align(off, size) if length else off
+            self.sequences[path] = (off, length)
+            return off + size * length
+        for k in range(length):
+            off = self._field(inner, off, f'{path}.{k}')
+        return off
+
+    def matches(self, rows: np.ndarray) -> np.ndarray:
+        """Which rows (messages of this byte length, (M, L) uint8) have this message's length fields."""
+        if not self.lengths:
+            return np.ones(len(rows), dtype=bool)
+        idx = (np.asarray(self.lengths)[:, None] + np.arange(4)).ravel()
+        ref = np.frombuffer(self.buf, dtype=np.uint8)[idx]
+        return np.all(rows[:, idx] == ref, axis=1)
+
+
+def _column(rows: np.ndarray, off: int, typ: str) -> np.ndarray:
+    size = _CDR_SIZES[typ]
+    return np.ascontiguousarray(rows[:, off:off + size]).view(_CDR_DTYPES[typ]).ravel()
+
+
+def _columns(rows: np.ndarray, offsets: np.ndarray, typ: str) -> np.ndarray:
+    """Scalars of type ``typ`` at every offset of (K,) ``offsets``: (M, K)."""
+    size = _CDR_SIZES[typ]
+    idx = (np.asarray(offsets)[:, None] + np.arange(size)).ravel()
+    return np.ascontiguousarray(rows[:, idx]).view(_CDR_DTYPES[typ]).reshape(len(rows), len(offsets))
+
+
+def _groups(blobs: list[bytes], store: Any, msgtype: str) -> Iterator[tuple[_CdrLayout, np.ndarray, np.ndarray]]:
+    """(layout, message indices, (M, L) bytes) for groups of messages that share every field offset."""
+    lengths = np.fromiter((len(b) for b in blobs), dtype=np.int64, count=len(blobs))
+    for length in np.unique(lengths):
+        todo = np.flatnonzero(lengths == length)
+        rows = np.frombuffer(b''.join(blobs[i] for i in todo), dtype=np.uint8).reshape(len(todo), int(length))
+        while todo.size:
+            first = bytes(rows[0])
+            if rows.shape[1] < 4 or first[:2] != b'\x00\x01':
+                raise ValueError('not little-endian CDR')
+            layout = _CdrLayout(store, msgtype, first)
+            same = layout.matches(rows)
+            yield layout, todo[same], rows[same]
+            todo, rows = todo[~same], rows[~same]
+
+
+@dataclass
+class BodyStream:
+    """One body on one skeleton topic of a bag, as arrays: what batch detection needs, nothing built per message.
+
+    ``positions`` (N, J, 3) metres in the layout's camera frame for the ``joints`` asked (layout order
+    otherwise), ``confidence`` (N, J); ``t_ns`` the header stamps in bag order (not checked to increase).
+    """
+
+    topic: str
+    body_id: int
+    layout: Layout
+    joints: tuple[str, ...]
+    t_ns: np.ndarray
+    positions: np.ndarray
+    confidence: np.ndarray
+    frame_id: str = ''
+
+    def common(self) -> np.ndarray:
+        return self.layout.to_common(self.positions)
+
+    @property
+    def n_frames(self) -> int:
+        return int(self.t_ns.size)
+
+
+def _stamp_columns(rows: np.ndarray, layout: _CdrLayout, prefix: str) -> np.ndarray:
+    sec = _column(rows, layout.fields[f'{prefix}stamp.sec'][0], 'int32').astype(np.int64)
+    nsec = _column(rows, layout.fields[f'{prefix}stamp.nanosec'][0], 'uint32').astype(np.int64)
+    return sec * 1_000_000_000 + nsec
+
+
+def _lean_skeletons(blobs: list[bytes], conn: Any) -> list[tuple[int, int, Layout, np.ndarray, np.ndarray, np.ndarray]]:
+    """(order, body, layout, t_ns, positions (M, J, 3), confidence) pieces of ``Skeleton`` messages."""
+    store = _store_for(conn)
+    out = []
+    for lay, index, rows in _groups(blobs, store, SKELETON_TYPE):
+        first = lay.buf
+        name_off, name_len = lay.strings['layout']
+        name = first[name_off:name_off + max(0, name_len - 1)].decode('utf-8', 'replace')
+        pos_off = lay.fields['positions.0.x'][0] if 'positions.0.x' in lay.fields else 0
+        n = sum(1 for k in lay.fields if k.startswith('positions.') and k.endswith('.x'))
+        layout = LAYOUTS.get(name) if name else layout_for_joint_count(n)
+        names = [first[o:o + ln - 1].decode('utf-8', 'replace') for p, (o, ln) in sorted(
+            lay.strings.items(), key=lambda kv: kv[1][0]) if p.startswith('joint_names.')]
+        conf_off, n_conf = lay.sequences['confidence']
+        if layout is None or n != layout.n_joints or n_conf != n or (names and tuple(names) != layout.joints):
+            raise ValueError('not a layout this project knows')
+        # The strings (layout, joint names) must be the first message's in every message of the group.
+        string_bytes = [np.arange(o, o + ln) for p, (o, ln) in lay.strings.items()
+                        if p == 'layout' or p.startswith('joint_names.')]
+        if string_bytes:
+            cols = np.concatenate(string_bytes)
+            if not np.all(rows[:, cols] == rows[0, cols]):
+                raise ValueError('joint names or layout differ between messages')
+        body = _column(rows, lay.fields['body_id'][0], 'uint32').astype(np.int64)
+        t_ns = _stamp_columns(rows, lay, 'header.')
+        pos = np.ascontiguousarray(rows[:, pos_off:pos_off + 24 * n]).view('<f8').reshape(len(rows), n, 3)
+        conf = np.ascontiguousarray(rows[:, conf_off:conf_off + n])
+        for b in np.unique(body):
+            sel = body == b
+            out.append((index[sel], int(b), layout, t_ns[sel], pos[sel], conf[sel]))
+    return out
+
+
+def _lean_markers(blobs: list[bytes], conn: Any) -> list[tuple[int, int, Layout, np.ndarray, np.ndarray, np.ndarray]]:
+    """The same pieces from Azure Kinect ``MarkerArray`` messages (marker id = body_id * 100 + joint)."""
+    store = _store_for(conn)
+    out = []
+    for lay, index, rows in _groups(blobs, store, MARKER_ARRAY_TYPE):
+        k = 0
+        while f'markers.{k}.id' in lay.fields:
+            k += 1
+        if k == 0:
+            continue
+        off = {f: np.array([lay.fields[f'markers.{i}.{f}'][0] for i in range(k)])
+               for f in ('id', 'action', 'pose.position.x', 'pose.position.y', 'pose.position.z',
+                         'header.stamp.sec', 'header.stamp.nanosec')}
+        ids = _columns(rows, off['id'], 'int32').astype(np.int64)
+        action = _columns(rows, off['action'], 'int32')
+        xyz = np.stack([_columns(rows, off[f'pose.position.{a}'], 'float64') for a in 'xyz'], axis=-1)
+        stamp = (_columns(rows, off['header.stamp.sec'], 'int32').astype(np.int64) * 1_000_000_000
+                 + _columns(rows, off['header.stamp.nanosec'], 'uint32').astype(np.int64))
+        keep = (action != _MARKER_DELETE) & (action != _MARKER_DELETEALL)
+        body, joint = np.divmod(ids, 100)
+        for b in np.unique(body[keep]):
+            mine = keep & (body == b)
+            per_row = mine.sum(axis=1)
+            present = per_row > 0
+            n = int(per_row[present][0])
+            layout = layout_for_joint_count(n)
+            if layout is None or np.any(per_row[present] != n):
+                raise ValueError('joint count varies or is unknown')
+            r = np.flatnonzero(present)
+            jj = np.where(mine[r], joint[r], 1 << 30)
+            order = np.argsort(jj, axis=1, kind='stable')[:, :n]
+            if not np.all(np.take_along_axis(jj, order, axis=1) == np.arange(n)):
+                raise ValueError('joint markers missing or repeated')
+            pos = np.take_along_axis(xyz[r], order[:, :, None], axis=1)
+            t_ns = np.take_along_axis(stamp[r], order[:, :1], axis=1).ravel()
+            out.append((index[r], int(b), layout, t_ns, pos, np.full((len(r), n), TRACKED, dtype=np.uint8)))
+    return out
+
+
+def read_body_streams(path: str | os.PathLike, joints: Sequence[str] | None = None,
+                      topics: Sequence[str] | None = None) -> list[BodyStream]:
+    """Every body on every skeleton topic of a bag as :class:`BodyStream` arrays, reading only what is needed.
+
+    The raw CDR bytes of each message are located once per group of messages with the same field
+    offsets (:class:`_CdrLayout`) and the stamps, body ids, positions and confidences are picked out
+    of all of them at once; nothing is deserialised per message. ``joints`` keeps only those joints
+    (e.g. the right hand and the torso). Messages the lean path does not understand (a foreign
+    definition, big-endian CDR, a layout it does not know, joint markers missing) are read with
+    :class:`SkeletonBagReader`, which names what is wrong. Frames are not checked here (NaN,
+    stamps that do not increase): batch detection treats them as the node does.
+    """
+    path = Path(path)
+    reader = SkeletonBagReader(path, topics=topics, check=False)
+    try:
+        conns = reader.connections
+        blobs: dict[int, list[bytes]] = {c.id: [] for c in conns}
+        try:
+            for conn, _t, raw in reader._reader.messages(conns):
+                blobs[conn.id].append(bytes(raw))
+        except Exception as exc:
+            n = sum(len(v) for v in blobs.values())
+            raise BagError(f'{path}: cannot read message {n}: {_explain(exc)} (truncated or corrupt storage file?)'
+                           ) from None
+    finally:
+        reader.close()
+    streams: list[BodyStream] = []
+    for conn in conns:
+        try:
+            pieces = (_lean_skeletons if conn.msgtype == SKELETON_TYPE else _lean_markers)(blobs[conn.id], conn)
+        except (ValueError, KeyError, IndexError):
+            pieces = None
+        if pieces is None:
+            streams += _streams_from_reader(path, conn.topic, joints)
+            continue
+        by_body: dict[int, list] = {}
+        for piece in pieces:
+            by_body.setdefault(piece[1], []).append(piece)
+        for body, parts in sorted(by_body.items()):
+            layouts = {p[2].name for p in parts}
+            if len(layouts) != 1:
+                raise BagError(f'{path}: body {body} on {conn.topic} changes skeleton layout')
+            layout = parts[0][2]
+            order = np.argsort(np.concatenate([p[0] for p in parts]), kind='stable')
+            cols = [layout.index(j) for j in joints] if joints else list(range(layout.n_joints))
+            t_ns = np.concatenate([p[3] for p in parts])[order]
+            pos = np.concatenate([p[4][:, cols] for p in parts])[order]
+            conf = np.concatenate([p[5][:, cols] for p in parts])[order]
+            streams.append(BodyStream(conn.topic, body, layout, tuple(layout.joints[c] for c in cols), t_ns, pos, conf,
+                                      layout.frame_id))
+    return streams
+
+
+def _streams_from_reader(path: Path, topic: str, joints: Sequence[str] | None) -> list[BodyStream]:
+    """:func:`read_body_streams` through full deserialisation (the fallback; raises the reader's BagError)."""
+    bodies: dict[int, list[SkeletonFrame]] = {}
+    with SkeletonBagReader(path, topics=[topic], check=True) as reader:
+        for f in reader.frames():
+            bodies.setdefault(f.body_id, []).append(f)
+    out = []
+    for body, frames in sorted(bodies.items()):
+        layout = frames[0].layout
+        if any(f.layout is not layout for f in frames):
+            raise BagError(f'{path}: body {body} on {topic} changes skeleton layout')
+        cols = [layout.index(j) for j in joints] if joints else list(range(layout.n_joints))
+        out.append(BodyStream(topic, body, layout, tuple(layout.joints[c] for c in cols),
+                              np.array([f.stamp_ns for f in frames], dtype=np.int64),
+                              np.stack([f.positions[cols] for f in frames]),
+                              np.stack([f.confidence[cols] for f in frames]).astype(np.uint8),
+                              frames[0].frame_id))
+    return out
+
+
+def marker_array_message(frames: Sequence[SkeletonFrame], deleteall: bool = True) -> Any:
+    """The Azure Kinect ROS driver's ``MarkerArray`` for the bodies of one instant (rosbags message).
+
+    One SPHERE marker per joint, id = body_id * 100 + joint, positions in the layout's camera frame,
+    after a DELETEALL marker as the driver sends; the first frame's stamp and frame id.
+    """
+    store = typestore()
+    T = store.types
+    sec, nsec = divmod(int(frames[0].stamp_ns), 1_000_000_000)
+    header = T['std_msgs/msg/Header'](stamp=T['builtin_interfaces/msg/Time'](sec=sec, nanosec=nsec),
+                                      frame_id=frames[0].frame_id or frames[0].layout.frame_id)
+
+    def marker(mid: int, pos: Sequence[float], action: int = 0) -> Any:
+        return T['visualization_msgs/msg/Marker'](
+            header=header, ns='', id=mid, type=2, action=action,
+            pose=T['geometry_msgs/msg/Pose'](position=T['geometry_msgs/msg/Point'](x=float(pos[0]), y=float(pos[1]),
+                                                                                   z=float(pos[2])),
+                                             orientation=T['geometry_msgs/msg/Quaternion'](x=0, y=0, z=0, w=1)),
+            scale=T['geometry_msgs/msg/Vector3'](x=0.05, y=0.05, z=0.05),
+            color=T['std_msgs/msg/ColorRGBA'](r=0.0, g=0.5, b=1.0, a=1.0),
+            lifetime=T['builtin_interfaces/msg/Duration'](sec=0, nanosec=250_000_000), frame_locked=False,
+            points=[], colors=[], texture_resource='',
+            texture=T['sensor_msgs/msg/CompressedImage'](header=header, format='', data=np.zeros(0, np.uint8)),
+            uv_coordinates=[], text='', mesh_resource='',
+            mesh_file=T['visualization_msgs/msg/MeshFile'](filename='', data=np.zeros(0, np.uint8)),
+            mesh_use_embedded_materials=False)
+
+    markers = [marker(0, (0.0, 0.0, 0.0), action=_MARKER_DELETEALL)] if deleteall else []
+    for f in frames:
+        markers += [marker(f.body_id * 100 + j, p) for j, p in enumerate(f.positions)]
+    return T[MARKER_ARRAY_TYPE](markers=markers)
+
+
+def write_marker_bag(path: str | os.PathLike, instants: Iterable[Sequence[SkeletonFrame]],
+                     topic: str = f'/{AZURE_TOPIC_NAME}', storage: str = 'mcap',
+                     files: Mapping[str, str] | None = None) -> int:
+    """A bag as the Azure Kinect driver records it: one ``MarkerArray`` per instant with every body seen then.
+
+    Fast for long synthesised recordings: one message per set of bodies is serialised by rosbags;
+    the others are that message's bytes with their stamps and positions written in (the field
+    offsets of :class:`_CdrLayout`). Written atomically like :class:`SkeletonBagWriter`; ``files``
+    (e.g. ``tags.xml``) are stored in the bag directory. Returns the number of messages.
+    """
+    from rosbags.rosbag2 import Writer
+    from rosbags.rosbag2.enums import CompressionFormat, CompressionMode, StoragePlugin
+
+    path = Path(path)
+    store = typestore()
+    tmp = path.parent / f'.{path.name}.partial-{os.getpid()}'
+    shutil.rmtree(tmp, ignore_errors=True)
+    tmp.mkdir(parents=True)
+    templates: dict[tuple, tuple[bytearray, list, list]] = {}
+    count = 0
+    try:
+        plugin = StoragePlugin.MCAP if storage == 'mcap' else StoragePlugin.SQLITE3
+        writer = Writer(tmp / path.name, version=9, storage_plugin=plugin)
+        if storage == 'mcap':
+            writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
+        writer.open()
+        conn = writer.add_connection(topic, MARKER_ARRAY_TYPE, typestore=store)
+        for frames in instants:
+            if not frames:
+                continue
+            key = tuple((f.body_id, f.layout.n_joints) for f in frames)
+            if key not in templates:
+                raw = bytes(store.serialize_cdr(marker_array_message(frames), MARKER_ARRAY_TYPE))
+                lay = _CdrLayout(store, MARKER_ARRAY_TYPE, raw)
+                k = sum(f.layout.n_joints for f in frames) + 1
+                stamps = [(lay.fields[f'markers.{i}.header.stamp.sec'][0],
+                           lay.fields[f'markers.{i}.header.stamp.nanosec'][0]) for i in range(k)]
+                pos = [lay.fields[f'markers.{i}.pose.position.x'][0] for i in range(1, k)]
+                templates[key] = (bytearray(raw), stamps, pos)
+            buf, stamps, pos = templates[key]
+            sec, nsec = divmod(int(frames[0].stamp_ns), 1_000_000_000)
+            stamp = np.array([sec], '<i4').tobytes() + np.array([nsec], '<u4').tobytes()
+            for a, _b in stamps:
+                buf[a:a + 8] = stamp  # sec then nanosec, adjacent
+            xyz = np.concatenate([np.asarray(f.positions, '<f8') for f in frames])
+            for off, p in zip(pos, xyz, strict=True):
+                buf[off:off + 24] = p.tobytes()
+            writer.write(conn, int(frames[0].stamp_ns), bytes(buf))
+            count += 1
+        writer.close()
+        for name, text in (files or {}).items():
+            (tmp / path.name / name).write_text(text, encoding='utf-8')
+        if path.exists():
+            shutil.rmtree(path)
+        os.replace(tmp / path.name, path)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    return count

@@ -24,6 +24,13 @@ CSV::
     GShape,1372636803.466667,1372636809.100000,lasa:GShape:4
 
 ``source`` is optional (where the movement came from, for traceability).
+
+A tag may also carry a **suggestion**: a label a recognizer proposed (``suggested``) with its
+confidence in [0, 1] (``confidence``), as ``movrec autotag --model`` writes them. A suggestion is
+never the tag's label: the label stays what a person (or the generator) gave, ``movement`` for a
+movement nobody has named yet, until a person accepts the suggestion in the tag editor. In XML
+they are the attributes ``suggested`` and ``confidence``; in CSV the columns
+``suggested,confidence`` after ``source``, written only when some tag has a suggestion.
 Files are written atomically (temporary file, then rename). Every parse
 error raises :class:`TagError` naming the file and line.
 """
@@ -44,6 +51,7 @@ from xml.sax.saxutils import quoteattr
 TIME_TOLERANCE_S = 1e-6
 TIME_BASE = 'sensor_time_s'
 CSV_HEADER = ('label', 'start', 'end', 'source')
+CSV_SUGGESTION = ('suggested', 'confidence')
 
 
 class TagError(ValueError):
@@ -58,6 +66,9 @@ class Tag:
     start_s: float
     end_s: float
     source: str = ''
+    #: A recognizer's suggested label ('' = none) and its confidence: never the label itself.
+    suggested: str = ''
+    confidence: float = 0.0
     #: Line of the tag file it was read from (0 when not read from a file); not part of equality.
     line: int = field(default=0, compare=False, repr=False)
 
@@ -78,6 +89,8 @@ def check_tag(tag: Tag, where: str) -> Tag:
         raise TagError(f'{where}: start and end must be finite numbers')
     if tag.end_s < tag.start_s:
         raise TagError(f'{where}: end {tag.end_s:.9f} is before start {tag.start_s:.9f}')
+    if tag.suggested and not (math.isfinite(tag.confidence) and 0.0 <= tag.confidence <= 1.0):
+        raise TagError(f'{where}: suggestion confidence {tag.confidence} is not in [0, 1]')
     return tag
 
 
@@ -89,6 +102,8 @@ def tags_to_xml(tags: Iterable[Tag]) -> str:
     lines = ['<?xml version="1.0" encoding="utf-8"?>', f'<tags version="1" time_base="{TIME_BASE}">']
     for tag in tags:
         src = f' source={quoteattr(tag.source)}' if tag.source else ''
+        if tag.suggested:
+            src += f' suggested={quoteattr(tag.suggested)} confidence="{tag.confidence:.4f}"'
         lines.append(f'  <tag label={quoteattr(tag.label)} start="{_fmt(tag.start_s)}" '
                      f'end="{_fmt(tag.end_s)}"{src}/>')
     lines.append('</tags>')
@@ -98,9 +113,12 @@ def tags_to_xml(tags: Iterable[Tag]) -> str:
 def tags_to_csv(tags: Iterable[Tag]) -> str:
     buf = io.StringIO()
     writer = csv.writer(buf, lineterminator='\n')
-    writer.writerow(CSV_HEADER)
+    tags = list(tags)
+    suggest = any(tag.suggested for tag in tags)
+    writer.writerow(CSV_HEADER + (CSV_SUGGESTION if suggest else ()))
     for tag in tags:
-        writer.writerow([tag.label, _fmt(tag.start_s), _fmt(tag.end_s), tag.source])
+        extra = [tag.suggested, f'{tag.confidence:.4f}' if tag.suggested else ''] if suggest else []
+        writer.writerow([tag.label, _fmt(tag.start_s), _fmt(tag.end_s), tag.source, *extra])
     return buf.getvalue()
 
 
@@ -164,8 +182,10 @@ def parse_tags_xml(text: str, name: str = '<string>') -> list[Tag]:
             if tag != 'tag':
                 raise TagError(f'{where()}: unexpected element <{tag}> in <tags>, expected <tag>')
             label = attrs.get('label', '')
+            suggested = attrs.get('suggested', '')
+            conf = _number(attrs.get('confidence'), 'confidence', where()) if suggested else 0.0
             t = Tag(label, _number(attrs.get('start'), 'start', where()), _number(attrs.get('end'), 'end', where()),
-                    attrs.get('source', ''))
+                    attrs.get('source', ''), suggested, conf)
             tags.append(replace(check_tag(t, where()), line=parser.CurrentLineNumber))
         else:
             raise TagError(f'{where()}: unexpected element <{tag}> inside <tag>')
@@ -200,8 +220,10 @@ def parse_tags_csv(text: str, name: str = '<string>') -> list[Tag]:
     if not rows:
         raise TagError(f'{name}:1: empty file, expected a header "label,start,end,source"')
     header = [c.strip().lower() for c in rows[0]]
-    if header[:3] != list(CSV_HEADER[:3]) or len(header) > 4 or (len(header) == 4 and header[3] != 'source'):
-        raise TagError(f'{name}:1: expected a header "label,start,end,source", got {",".join(rows[0])!r}')
+    full = list(CSV_HEADER + CSV_SUGGESTION)
+    if header[:3] != full[:3] or header != full[:len(header)] or len(header) == 5:
+        raise TagError(f'{name}:1: expected a header "label,start,end,source" (then "suggested,confidence"), '
+                       f'got {",".join(rows[0])!r}')
     tags = []
     for lineno, row in enumerate(rows[1:], start=2):
         if not row or all(not c.strip() for c in row):
@@ -209,8 +231,10 @@ def parse_tags_csv(text: str, name: str = '<string>') -> list[Tag]:
         where = f'{name}:{lineno}'
         if not 3 <= len(row) <= len(header):
             raise TagError(f'{where}: {len(row)} columns, header has {len(header)}')
+        suggested = row[4].strip() if len(row) > 4 else ''
+        conf = _number(row[5] if len(row) > 5 else None, 'confidence', where) if suggested else 0.0
         t = Tag(row[0].strip(), _number(row[1], 'start', where), _number(row[2], 'end', where),
-                row[3].strip() if len(row) > 3 else '')
+                row[3].strip() if len(row) > 3 else '', suggested, conf)
         tags.append(replace(check_tag(t, where), line=lineno))
     return tags
 

@@ -237,3 +237,20 @@ class Recognizer(ABC):
     @classmethod
     def load(cls, path) -> Recognizer:
         return cls.from_model_file(load_model(path, kind=cls.kind), source=str(path))
+
+
+def check_segment(t: np.ndarray, x: np.ndarray, min_points: int = 8, min_duration_s: float = 0.25,
+                  min_extent_m: float = 0.005) -> tuple[np.ndarray, np.ndarray]:
+    """Clean one trajectory (sort, drop duplicate stamps and non-finite rows) or raise TrajectoryError(kind)."""
+    keep = np.all(np.isfinite(x), axis=1) & np.isfinite(t)
+    t, x = t[keep], x[keep]
+    if len(t) and np.any(np.diff(t) <= 0):
+        order = np.argsort(t, kind='stable')
+        t, x = t[order], x[order]
+        first = np.concatenate([[True], np.diff(t) > 0])
+        t, x = t[first], x[first]
+    if len(t) < min_points or (t[-1] - t[0]) < min_duration_s:
+        raise TrajectoryError('short segment')
+    if float(np.max(np.ptp(x, axis=0))) < min_extent_m:
+        raise TrajectoryError('zero-extent segment')
+    return t, x

@@ -35,7 +35,7 @@ from rclpy.node import Node
 from std_msgs.msg import Bool, String
 
 from movement_common.model_io import ModelFileError, load_model
-from movement_common.recognizer import Recognizer
+from movement_common.recognizer import Recognizer, check_segment
 from movement_common.trajectory import TrajectoryError
 from movement_interfaces.msg import ClassHypothesis, Recognition
 
@@ -90,23 +90,6 @@ def load_model_for(kind: str, cls: type[Recognizer], path: Path) -> Recognizer:
     if model.kind != kind:
         raise ModelFileError(f'{path}: holds a {model.kind!r} model, this node recognizes with {kind!r}')
     return cls.from_model_file(model, source=str(path))
-
-
-def check_segment(t: np.ndarray, x: np.ndarray, min_points: int, min_duration_s: float,
-                  min_extent_m: float) -> tuple[np.ndarray, np.ndarray]:
-    """Clean one trajectory (sort, drop duplicate stamps and non-finite rows) or raise TrajectoryError(kind)."""
-    keep = np.all(np.isfinite(x), axis=1) & np.isfinite(t)
-    t, x = t[keep], x[keep]
-    if len(t) and np.any(np.diff(t) <= 0):
-        order = np.argsort(t, kind='stable')
-        t, x = t[order], x[order]
-        first = np.concatenate([[True], np.diff(t) > 0])
-        t, x = t[first], x[first]
-    if len(t) < min_points or (t[-1] - t[0]) < min_duration_s:
-        raise TrajectoryError('short segment')
-    if float(np.max(np.ptp(x, axis=0))) < min_extent_m:
-        raise TrajectoryError('zero-extent segment')
-    return t, x
 
 
 class RecognizerNode(Node):

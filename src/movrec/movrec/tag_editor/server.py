@@ -48,7 +48,7 @@ PAGE_PARAMS: dict[str, tuple[type, float, float]] = {
 }
 MAX_WINDOW_S = 40.0
 MAX_BODY = 1 << 20
-EXPORT_MARKER = '.movrec-tag-export'
+from ..export import EXPORT_MARKER  # noqa: E402,F401  (re-exported: the marker of an export directory)
 
 
 class EditorError(Exception):
@@ -280,47 +280,21 @@ class EditorSession:
 
     def export(self) -> dict:
         """Right-hand trajectories (person frame, as the node hands them on) of labelled tags, one CSV each."""
-        from movement_common.datasets import write_labelled_dir
-        from movement_common.trajectory import Sample
+        from ..export import ExportError, tag_samples, write_export
 
         with self.lock:
             if self.detect_status['state'] != 'done' or self.detection is None:
                 raise EditorError('detection is still running; export when it is done', 409)
-            tags = [t for t in self.model.tags if t.label != DETECTED_LABEL]
+            tags = list(self.model.tags)
             hand, t = self.detection.hand_person, self.rec.t_s
-        samples, skipped = [], []
-        for tag in tags:
-            sel = (t >= tag.start_s - 1e-6) & (t <= tag.end_s + 1e-6)
-            ok = sel & np.isfinite(hand[:, 0])
-            if ok.sum() < 2:
-                skipped.append(f'{tag.label} at {tag.start_s - self.t0:.2f} s: fewer than 2 tracked frames')
-                continue
-            idx = np.flatnonzero(ok)
-            ts = t[idx[0]:idx[-1] + 1]
-            valid = ok[idx[0]:idx[-1] + 1]
-            x = np.column_stack([np.interp(ts, ts[valid], hand[idx[0]:idx[-1] + 1][valid, k]) for k in range(3)])
-            samples.append(Sample(tag.label, ts - ts[0], x, source=f'{self.bag}:{tag.start_s:.6f}'))
-        if not samples:
-            raise EditorError('no labelled tag to export (name the tags first; "movement" is not a label)')
-        out = self.export_dir
-        with self._file_lock():
-            if out.exists() and not (out / EXPORT_MARKER).is_file():
-                raise EditorError(f'{out} exists and is not a tag editor export; not replacing it', 409)
-            staging = out.with_name(f'.{out.name}.partial-{os.getpid()}')
-            shutil.rmtree(staging, ignore_errors=True)
-            staging.mkdir(parents=True)
-            try:
-                files = write_labelled_dir(samples, staging, columns=['x', 'y', 'z'])
-                (staging / EXPORT_MARKER).write_text(f'bag {self.bag}\ntags {self.tags_path}\n')
-                old = out.with_name(f'.{out.name}.old-{os.getpid()}')
-                if out.exists():
-                    os.replace(out, old)
-                os.replace(staging, out)
-                shutil.rmtree(old, ignore_errors=True)
-            finally:
-                shutil.rmtree(staging, ignore_errors=True)
+        samples, skipped = tag_samples(tags, t, hand, str(self.bag), self.t0)
+        try:
+            with self._file_lock():
+                files = write_export(samples, self.export_dir, f'bag {self.bag}\ntags {self.tags_path}')
+        except ExportError as exc:
+            raise EditorError(str(exc), 409 if 'not replacing' in str(exc) else 400) from None
         labels = sorted({s.label for s in samples})
-        return {'dir': str(out), 'n_files': len(files), 'labels': labels, 'skipped': skipped}
+        return {'dir': str(self.export_dir), 'n_files': len(files), 'labels': labels, 'skipped': skipped}
 
     def close(self) -> None:
         self._cancel.set()

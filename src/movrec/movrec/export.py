@@ -1,0 +1,76 @@
+"""Export of labelled tags as trajectories, in the labelled-directory format ``movrec train --data`` reads.
+
+One implementation for the tag editor's **Export** and ``movrec autotag --export``: per
+labelled tag (any label but ``movement``, the detector's "not named yet"), the right-hand
+trajectory in the person frame as the motion detector hands it on (untracked frames inside
+a tag interpolated, untracked ends dropped), or on request every joint in common axes.
+The directory is written beside itself and swapped in, marked as an export, so an
+existing directory that is not one is never replaced.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from movement_common.tags import Tag
+from movement_common.trajectory import Sample
+
+#: The label of detected movements nobody has named: not exported.
+DETECTED_LABEL = 'movement'
+EXPORT_MARKER = '.movrec-tag-export'
+
+
+class ExportError(ValueError):
+    """Nothing to export, or the target directory must not be replaced."""
+
+
+def tag_samples(tags: Sequence[Tag], t: np.ndarray, points: np.ndarray, source: str, t0: float = 0.0,
+                ) -> tuple[list[Sample], list[str]]:
+    """One sample per labelled tag from per-frame ``points`` (N, D), NaN rows untracked; and what was skipped."""
+    samples, skipped = [], []
+    tracked = np.all(np.isfinite(points), axis=1)
+    for tag in tags:
+        if tag.label == DETECTED_LABEL:
+            continue
+        ok = (t >= tag.start_s - 1e-6) & (t <= tag.end_s + 1e-6) & tracked
+        if ok.sum() < 2:
+            skipped.append(f'{tag.label} at {tag.start_s - t0:.2f} s: fewer than 2 tracked frames')
+            continue
+        idx = np.flatnonzero(ok)
+        ts = t[idx[0]:idx[-1] + 1]
+        valid = ok[idx[0]:idx[-1] + 1]
+        span = points[idx[0]:idx[-1] + 1]
+        x = np.column_stack([np.interp(ts, ts[valid], span[valid, k]) for k in range(points.shape[1])])
+        samples.append(Sample(tag.label, ts - ts[0], x, source=f'{source}:{tag.start_s:.6f}'))
+    return samples, skipped
+
+
+def write_export(samples: Sequence[Sample], out: str | os.PathLike, note: str,
+                 columns: Sequence[str] = ('x', 'y', 'z')) -> list[Path]:
+    """Write ``samples`` into ``out`` (atomically replacing an earlier export there); return the files."""
+    from movement_common.datasets import write_labelled_dir
+
+    if not samples:
+        raise ExportError('no labelled tag to export (name the tags first; "movement" is not a label)')
+    out = Path(out)
+    if out.exists() and not (out / EXPORT_MARKER).is_file():
+        raise ExportError(f'{out} exists and is not a tag export; not replacing it')
+    staging = out.with_name(f'.{out.name}.partial-{os.getpid()}')
+    shutil.rmtree(staging, ignore_errors=True)
+    staging.mkdir(parents=True)
+    try:
+        files = write_labelled_dir(samples, staging, columns=list(columns))
+        (staging / EXPORT_MARKER).write_text(note if note.endswith('\n') else note + '\n')
+        old = out.with_name(f'.{out.name}.old-{os.getpid()}')
+        if out.exists():
+            os.replace(out, old)
+        os.replace(staging, out)
+        shutil.rmtree(old, ignore_errors=True)
+    finally:
+        shutil.rmtree(staging, ignore_errors=True)
+    return [out / f.relative_to(staging) for f in files]

@@ -6,7 +6,7 @@ ROS-free: the node hands in plain arrays. Every problem has a short *kind*
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -83,14 +83,22 @@ def read_frame(positions: np.ndarray, confidence: np.ndarray, joint_names: list[
     return FrameInput(hand, torso, layout, faults)
 
 
+def detector_joints(layout: Layout) -> list[str]:
+    """Joints the detector reads from a skeleton of ``layout``: the right hand, then the person frame's torso."""
+    return [layout.right_hand, layout.left_shoulder, layout.right_shoulder, layout.spine_base, layout.spine_top]
+
+
 def hand_and_torso(layout: Layout, positions: np.ndarray, confidence: np.ndarray,
-                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+                   joints: tuple[str, ...] | list[str] | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """What :func:`read_frame` picks, for every frame of a recording at once.
 
-    ``positions`` (N, J, 3) in common axes, ``confidence`` (N, J). Returns the right hand (N, 3),
+    ``positions`` (N, J, 3) in common axes, ``confidence`` (N, J); ``joints`` names the J columns
+    when they are not all of the layout's (e.g. :func:`detector_joints`). Returns the right hand (N, 3),
     NaN rows where it is unusable; the torso joints (N, 4, 3) (left shoulder, right shoulder,
     spine base, spine top); and whether each frame's torso is usable (N,).
     """
+    if joints is not None:
+        layout = replace(layout, joints=tuple(joints))  # the same joints, fewer columns
     k = layout.index(layout.right_hand)
     hand = np.array(positions[:, k], dtype=float)
     ok = (confidence[:, k] != NOT_TRACKED) & np.all(np.isfinite(hand), axis=1)

@@ -31,7 +31,7 @@ import functools
 import os
 import shutil
 import sys
-from collections.abc import Iterable, Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -824,14 +824,23 @@ def _lean_markers(blobs: list[bytes], conn: Any) -> list[tuple[int, int, Layout,
     return out
 
 
-def read_body_streams(path: str | os.PathLike, joints: Sequence[str] | None = None,
+JointChoice = Sequence[str] | Callable[[Layout], Sequence[str]] | None
+
+
+def _joint_columns(layout: Layout, joints: JointChoice) -> list[int]:
+    names = joints(layout) if callable(joints) else joints
+    return [layout.index(j) for j in names] if names else list(range(layout.n_joints))
+
+
+def read_body_streams(path: str | os.PathLike, joints: JointChoice = None,
                       topics: Sequence[str] | None = None) -> list[BodyStream]:
     """Every body on every skeleton topic of a bag as :class:`BodyStream` arrays, reading only what is needed.
 
     The raw CDR bytes of each message are located once per group of messages with the same field
     offsets (:class:`_CdrLayout`) and the stamps, body ids, positions and confidences are picked out
     of all of them at once; nothing is deserialised per message. ``joints`` keeps only those joints
-    (e.g. the right hand and the torso). Messages the lean path does not understand (a foreign
+    (names, or a function of the layout giving them: e.g. the right hand and the torso). Messages
+    the lean path does not understand (a foreign
     definition, big-endian CDR, a layout it does not know, joint markers missing) are read with
     :class:`SkeletonBagReader`, which names what is wrong. Frames are not checked here (NaN,
     stamps that do not increase): batch detection treats them as the node does.
@@ -868,7 +877,7 @@ def read_body_streams(path: str | os.PathLike, joints: Sequence[str] | None = No
                 raise BagError(f'{path}: body {body} on {conn.topic} changes skeleton layout')
             layout = parts[0][2]
             order = np.argsort(np.concatenate([p[0] for p in parts]), kind='stable')
-            cols = [layout.index(j) for j in joints] if joints else list(range(layout.n_joints))
+            cols = _joint_columns(layout, joints)
             t_ns = np.concatenate([p[3] for p in parts])[order]
             pos = np.concatenate([p[4][:, cols] for p in parts])[order]
             conf = np.concatenate([p[5][:, cols] for p in parts])[order]
@@ -877,7 +886,7 @@ def read_body_streams(path: str | os.PathLike, joints: Sequence[str] | None = No
     return streams
 
 
-def _streams_from_reader(path: Path, topic: str, joints: Sequence[str] | None) -> list[BodyStream]:
+def _streams_from_reader(path: Path, topic: str, joints: JointChoice) -> list[BodyStream]:
     """:func:`read_body_streams` through full deserialisation (the fallback; raises the reader's BagError)."""
     bodies: dict[int, list[SkeletonFrame]] = {}
     with SkeletonBagReader(path, topics=[topic], check=True) as reader:
@@ -888,7 +897,7 @@ def _streams_from_reader(path: Path, topic: str, joints: Sequence[str] | None) -
         layout = frames[0].layout
         if any(f.layout is not layout for f in frames):
             raise BagError(f'{path}: body {body} on {topic} changes skeleton layout')
-        cols = [layout.index(j) for j in joints] if joints else list(range(layout.n_joints))
+        cols = _joint_columns(layout, joints)
         out.append(BodyStream(topic, body, layout, tuple(layout.joints[c] for c in cols),
                               np.array([f.stamp_ns for f in frames], dtype=np.int64),
                               np.stack([f.positions[cols] for f in frames]),

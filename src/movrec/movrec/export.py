@@ -51,8 +51,10 @@ def tag_samples(tags: Sequence[Tag], t: np.ndarray, points: np.ndarray, source: 
 
 
 def write_export(samples: Sequence[Sample], out: str | os.PathLike, note: str,
-                 columns: Sequence[str] = ('x', 'y', 'z')) -> list[Path]:
-    """Write ``samples`` into ``out`` (atomically replacing an earlier export there); return the files."""
+                 columns: Sequence[str] | None = ('x', 'y', 'z')) -> list[Path]:
+    """Write ``samples`` into ``out`` (atomically replacing an earlier export there); return the files.
+
+    ``columns=None``: each sample's ``meta['columns']`` (e.g. every joint's x, y, z)."""
     from movement_common.datasets import write_labelled_dir
 
     if not samples:
@@ -64,7 +66,7 @@ def write_export(samples: Sequence[Sample], out: str | os.PathLike, note: str,
     shutil.rmtree(staging, ignore_errors=True)
     staging.mkdir(parents=True)
     try:
-        files = write_labelled_dir(samples, staging, columns=list(columns))
+        files = write_labelled_dir(samples, staging, columns=None if columns is None else list(columns))
         (staging / EXPORT_MARKER).write_text(note if note.endswith('\n') else note + '\n')
         old = out.with_name(f'.{out.name}.old-{os.getpid()}')
         if out.exists():

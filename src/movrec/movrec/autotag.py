@@ -1,0 +1,603 @@
+"""Autotag for a house's recordings (thesis chapter II): the batch work of ``movrec autotag``, ROS-free.
+
+A smart house with many cameras records far more than anyone can tag by hand, mostly nobody
+moving. For every bag under the given folders (rosbag2, mcap or sqlite3) and every skeleton
+topic (camera) and body in it, this runs the motion detector node's own code
+(:func:`motion_detector.batch.detect_recording`, tested equal to the node's per-frame loop) on
+the fields it needs (:func:`movement_common.bags.read_body_streams`), optionally suggests a
+label per movement with the recognizers' own ``recognize`` on the person-frame right-hand
+trajectory (as the graph's recognizer nodes do), and writes
+
+- each bag's tag file ``BAG/tags.xml`` + ``BAG/tags.csv`` (what ``movrec tag-editor BAG`` opens);
+- each bag's detection record ``BAG/autotag.json`` (written last: a bag is done when it exists
+  and is newer than the bag's files), from which the index is rebuilt and the tag editor opens
+  the bag without detecting again;
+- the index of the whole tree (``autotag_index.csv`` / ``.json``), a short report
+  (``autotag_report.md``, ``autotag_report.png``: movements per hour per camera).
+
+Safety. Every file is replaced atomically, so an interrupted run leaves finished bags complete
+and no half-written file. Tags written by autotag have ``source="autotag:<topic>:<body>"`` and
+the label ``movement``; any other tag (a person's label, the tag editor's, a generator's) is
+kept as it is: detection only adds movements where no such tag lies and attaches its
+suggestion (never its label) to the kept tag it overlaps. A bag that cannot be read, has no
+skeleton topic or a tag file that cannot be parsed is one line of the report and of the
+index, and the run goes on.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import csv
+import fcntl
+import io
+import json
+import os
+import time
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import asdict, dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from movement_common.bags import TAG_FILES, BagError, BodyStream, read_body_streams
+from movement_common.tags import Tag, TagError, read_tags, write_tags
+
+from .export import DETECTED_LABEL
+
+FORMAT_VERSION = 1
+SIDECAR = 'autotag.json'
+SOURCE = 'autotag'
+INDEX_COLUMNS = ('bag', 'camera', 'topic', 'body', 'start', 'end', 'duration', 'suggested', 'confidence', 'label',
+                 'error')
+#: A stamp this far back is a clock jump (a looping recording): detection restarts, as the node does.
+CLOCK_JUMP_S = 1.0
+
+
+# --- finding bags ------------------------------------------------------------------------------------
+
+def find_bags(paths: Iterable[str | os.PathLike]) -> tuple[list[Path], list[tuple[Path, str]]]:
+    """Every bag directory under ``paths`` (recursively), and the paths that could not be searched, with why.
+
+    A bag is a directory with ``metadata.yaml``, or with ``.mcap``/``.db3`` files (whose missing
+    metadata is then reported when it is read). Hidden directories (partial writes, exports) are
+    not entered.
+    """
+    bags: list[Path] = []
+    problems: list[tuple[Path, str]] = []
+    for p in map(Path, paths):
+        if not p.exists():
+            problems.append((p, 'no such file or directory'))
+            continue
+        if _is_bag(p):
+            bags.append(p)
+            continue
+        if not p.is_dir():
+            problems.append((p, 'not a bag directory or a folder'))
+            continue
+
+        def onerror(exc: OSError, p: Path = p) -> None:
+            problems.append((Path(exc.filename or p), f'cannot read folder: {exc.strerror or exc}'))
+
+        for dirpath, dirnames, _files in os.walk(p, onerror=onerror):
+            d = Path(dirpath)
+            if d != p and _is_bag(d):
+                bags.append(d)
+                dirnames[:] = []
+                continue
+            dirnames[:] = sorted(n for n in dirnames if not n.startswith('.'))
+            if d == p and _is_bag(d):
+                bags.append(d)
+                dirnames[:] = []
+    return sorted(set(bags)), problems
+
+
+def _is_bag(d: Path) -> bool:
+    try:
+        if (d / 'metadata.yaml').is_file():
+            return True
+        return d.is_dir() and any(f.suffix in ('.mcap', '.db3') for f in d.iterdir())
+    except OSError:
+        return False
+
+
+def bag_mtime_ns(bag: Path) -> int:
+    """Newest modification time of the bag's own files (metadata and storage files)."""
+    times = [f.stat().st_mtime_ns for f in bag.iterdir() if f.name == 'metadata.yaml' or f.suffix in ('.mcap', '.db3')]
+    return max(times, default=0)
+
+
+# --- settings ------------------------------------------------------------------------------------------
+
+@dataclass
+class Settings:
+    """What a bag's result depends on: a stored result made with other settings is redone."""
+
+    detector: dict = field(default_factory=dict)
+    frame_tau_s: float = 1.0
+    models: list[str] = field(default_factory=list)
+
+    def config(self) -> Any:
+        from motion_detector.detection import DetectorConfig
+
+        return DetectorConfig(**self.detector)
+
+    def signature(self) -> dict:
+        models = []
+        for m in self.models:
+            st = Path(m).stat()
+            models.append({'path': str(Path(m).resolve()), 'size': st.st_size, 'mtime_ns': st.st_mtime_ns})
+        return {'format': FORMAT_VERSION, 'detector': asdict(self.config()), 'frame_tau_s': self.frame_tau_s,
+                'models': models}
+
+
+def camera_of(bag: Path, topic: str) -> str:
+    """The camera a topic records: its namespace (``/kitchen/body_tracking_data``: kitchen), else the bag's folder."""
+    parts = [p for p in topic.split('/') if p]
+    return '/'.join(parts[:-1]) if len(parts) > 1 else bag.parent.name or bag.name
+
+
+# --- one body ------------------------------------------------------------------------------------------
+
+def node_parts(t_ns: np.ndarray) -> list[np.ndarray]:
+    """Frame indices the node would use, as parts detected afresh: duplicate and out-of-order stamps are
+    dropped, a jump back by more than :data:`CLOCK_JUMP_S` starts a new part (the node's clock-jump restart)."""
+    t = np.asarray(t_ns, dtype=np.int64)
+    if t.size == 0:
+        return []
+    runmax = np.maximum.accumulate(t)
+    jump = np.flatnonzero(t[1:] < runmax[:-1] - int(CLOCK_JUMP_S * 1e9)) + 1
+    parts = []
+    for lo, hi in zip([0, *jump.tolist()], [*jump.tolist(), t.size], strict=True):
+        seg = t[lo:hi]
+        prev = np.concatenate([[np.iinfo(np.int64).min], np.maximum.accumulate(seg)[:-1]])
+        parts.append(lo + np.flatnonzero(seg > prev))
+    return parts
+
+
+@dataclass
+class Movement:
+    camera: str
+    topic: str
+    body: int
+    start: float
+    end: float
+    suggested: str = ''
+    confidence: float = 0.0
+    scores: dict = field(default_factory=dict)
+    label: str = DETECTED_LABEL
+
+    @property
+    def duration(self) -> float:
+        return self.end - self.start
+
+
+def suggest(recognizers: Sequence[Any], t: np.ndarray, x: np.ndarray) -> tuple[str, float, dict]:
+    """Each recognizer's label and confidence on one person-frame trajectory; the first one's is the suggestion."""
+    from movement_common.recognizer import check_segment
+    from movement_common.trajectory import TrajectoryError
+
+    out: dict[str, list] = {}
+    for rec in recognizers:
+        try:
+            ts, xs = check_segment(t, x[:, :int(rec.n_dims or 2)])
+            r = rec.recognize(ts, xs)
+        except (TrajectoryError, ValueError):
+            continue
+        out[rec.kind] = [r.label, round(float(r.confidence), 4)]
+    if not out:
+        return '', 0.0, out
+    label, conf = next(iter(out.values()))
+    return label, float(conf), out
+
+
+def detect_body(stream: BodyStream, settings: Settings, recognizers: Sequence[Any] = (),
+                per_frame: bool = False, camera: str = '') -> tuple[list[Movement], np.ndarray, np.ndarray]:
+    """The node's detection on one body's stream: movements, the person-frame hand per frame, times (s)."""
+    from motion_detector.batch import detect_per_frame, detect_recording
+    from motion_detector.skeleton_input import hand_and_torso
+
+    detect = detect_per_frame if per_frame else detect_recording
+    hand, torso, ok = hand_and_torso(stream.layout, stream.common(), stream.confidence, stream.joints)
+    t = stream.t_ns * 1e-9
+    moves: list[Movement] = []
+    hand_person = np.full_like(hand, np.nan)
+    for idx in node_parts(stream.t_ns):
+        det = detect(t[idx], hand[idx], torso[idx], ok[idx], settings.config(), settings.frame_tau_s)
+        hand_person[idx] = det.hand_person
+        for seg in det.segments:
+            label, conf, scores = suggest(recognizers, seg.t, seg.x) if recognizers else ('', 0.0, {})
+            moves.append(Movement(camera, stream.topic, stream.body_id, seg.start, seg.end, label, conf, scores))
+    return moves, hand_person, t
+
+
+# --- tag files -----------------------------------------------------------------------------------------
+
+def is_autotag_tag(tag: Tag) -> bool:
+    """A tag autotag wrote and nobody changed: autotag's source and the detector's label."""
+    return tag.source.split(':')[0] == SOURCE and tag.label == DETECTED_LABEL
+
+
+def merge_tags(existing: Sequence[Tag], detected: Sequence[Tag]) -> tuple[list[Tag], int]:
+    """Detected tags merged into a tag file's: every tag that is not autotag's own is kept as it is
+    (a suggestion is attached to the one a detection overlaps most, its label untouched); detections
+    where no kept tag lies are added. Returns the tags and how many were kept."""
+    kept = [t for t in existing if not is_autotag_tag(t)]
+    out = list(kept)
+    for d in detected:
+        best, best_ov = None, 0.0
+        for k, t in enumerate(out[:len(kept)]):
+            ov = min(d.end_s, t.end_s) - max(d.start_s, t.start_s)
+            if ov > best_ov:
+                best, best_ov = k, ov
+        if best is None:
+            out.append(d)
+        elif d.suggested:
+            out[best] = replace(out[best], suggested=d.suggested, confidence=d.confidence)
+    return sorted(out, key=lambda t: (t.start_s, t.end_s)), len(kept)
+
+
+@contextlib.contextmanager
+def tag_file_lock(tags_path: Path) -> Any:
+    """The tag editor's lock on a tag file (``.tags.xml.lock``): a save and autotag never interleave."""
+    lock = tags_path.with_name(f'.{tags_path.name}.lock')
+    with open(lock, 'a') as fh:
+        fcntl.flock(fh, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(fh, fcntl.LOCK_UN)
+
+
+def _atomic_text(path: Path, text: str) -> None:
+    tmp = path.with_name(f'.{path.name}.tmp{os.getpid()}')
+    try:
+        tmp.write_text(text, encoding='utf-8')
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
+
+
+def read_sidecar(bag: Path) -> dict | None:
+    try:
+        data = json.loads((bag / SIDECAR).read_text(encoding='utf-8'))
+    except (OSError, ValueError):
+        return None
+    return data if isinstance(data, dict) and data.get('format') == FORMAT_VERSION else None
+
+
+def sidecar_fresh(bag: Path, signature: dict) -> dict | None:
+    """The stored result of ``bag`` if it is newer than the bag's files and made with the same settings."""
+    data = read_sidecar(bag)
+    try:
+        fresh = data is not None and (bag / SIDECAR).stat().st_mtime_ns >= bag_mtime_ns(bag)
+    except OSError:
+        return None
+    return data if fresh and data.get('settings') == signature else None
+
+
+# --- one bag -------------------------------------------------------------------------------------------
+
+@dataclass
+class BagResult:
+    bag: str
+    status: str  # done, skipped, failed
+    error: str = ''
+    movements: list[dict] = field(default_factory=list)
+    streams: list[dict] = field(default_factory=list)
+    hours: float = 0.0
+    frames: int = 0
+    seconds: float = 0.0
+    note: str = ''
+    samples: list = field(default_factory=list)
+
+
+def _labels_from_tags(movements: list[dict], tags: Sequence[Tag]) -> None:
+    for m in movements:
+        best, best_ov = DETECTED_LABEL, 0.0
+        for t in tags:
+            ov = min(m['end'], t.end_s) - max(m['start'], t.start_s)
+            if ov > best_ov:
+                best, best_ov = t.label, ov
+        m['label'] = best
+
+
+def process_bag(bag: Path, settings: Settings, recognizers: Sequence[Any] = (), force: bool = False,
+                export: str = '', per_frame: bool = False) -> BagResult:
+    """Detect, suggest and tag one bag (see the module docstring); never raises for a bad bag."""
+    began = time.perf_counter()
+    signature = settings.signature()
+    tags_path = bag / TAG_FILES[0]
+    stored = None if force or export else sidecar_fresh(bag, signature)
+    if stored is not None:
+        res = BagResult(str(bag), 'skipped', movements=stored['movements'], streams=stored['streams'],
+                        hours=stored['hours'], frames=stored['frames'], note='up to date')
+        try:
+            _labels_from_tags(res.movements, read_tags(tags_path) if tags_path.exists() else [])
+        except TagError:
+            pass
+        res.seconds = time.perf_counter() - began
+        return res
+    try:
+        from motion_detector.skeleton_input import detector_joints
+
+        streams = read_body_streams(bag, joints=None if export == 'all' else detector_joints)
+        if not streams:
+            raise BagError(f'{bag}: no skeleton frames')
+        movements: list[Movement] = []
+        infos, samples = [], []
+        existing = read_tags(tags_path) if tags_path.exists() else []
+        per_stream = []
+        for s in streams:
+            camera = camera_of(bag, s.topic)
+            moves, hand_person, t = detect_body(s, settings, recognizers, per_frame, camera)
+            movements += moves
+            per_stream.append((s, moves, hand_person, t))
+            span = (int(s.t_ns.max()) - int(s.t_ns.min())) * 1e-9 if s.n_frames else 0.0
+            infos.append({'camera': camera, 'topic': s.topic, 'body': s.body_id, 'layout': s.layout.name,
+                          'frames': s.n_frames, 'hours': span / 3600.0})
+        if export:
+            samples = _export_samples(bag, per_stream, existing, export == 'all')
+        detected = [Tag(DETECTED_LABEL, m.start, m.end, f'{SOURCE}:{m.topic}:{m.body}', m.suggested, m.confidence)
+                    for m in movements]
+        with tag_file_lock(tags_path):
+            existing = read_tags(tags_path) if tags_path.exists() else []
+            merged, kept = merge_tags(existing, detected)
+            for path in (tags_path, tags_path.with_suffix('.csv')):
+                write_tags(path, merged)
+        rows = [{**asdict(m), 'duration': m.duration} for m in movements]
+        _labels_from_tags(rows, merged)
+        hours = max((i['hours'] for i in infos), default=0.0)
+        frames = sum(i['frames'] for i in infos)
+        _atomic_text(bag / SIDECAR, json.dumps({
+            'format': FORMAT_VERSION, 'settings': signature, 'streams': infos, 'movements': rows, 'hours': hours,
+            'frames': frames}, indent=1) + '\n')
+        note = f'{kept} tags of a person kept, suggestions added' if kept else ''
+        return BagResult(str(bag), 'done', movements=rows, streams=infos, hours=hours, frames=frames,
+                         seconds=time.perf_counter() - began, note=note, samples=samples)
+    except (BagError, TagError, OSError, ValueError) as exc:
+        return BagResult(str(bag), 'failed', error=str(exc), seconds=time.perf_counter() - began)
+
+
+def _export_samples(bag: Path, per_stream: Sequence[tuple], tags: Sequence[Tag], all_joints: bool) -> list:
+    """Each labelled tag's trajectory from the body whose detected movements overlap it most (else the first)."""
+    from .export import tag_samples
+
+    samples = []
+    for tag in tags:
+        def overlap(item: tuple, tag: Tag = tag) -> float:
+            return sum(max(0.0, min(m.end, tag.end_s) - max(m.start, tag.start_s)) for m in item[1])
+
+        s, _moves, hand_person, t = max(per_stream, key=overlap)
+        points = s.common().reshape(s.n_frames, -1) if all_joints else hand_person
+        got, _skipped = tag_samples([tag], t, points, f'{bag}:{s.topic}:{s.body_id}')
+        for g in got:
+            g.meta['columns'] = ([f'{j}_{a}' for j in s.joints for a in 'xyz'] if all_joints else ['x', 'y', 'z'])
+        samples += got
+    return samples
+
+
+# --- the run -------------------------------------------------------------------------------------------
+
+_WORKER: dict = {}
+
+
+def _init_worker(settings: Settings) -> None:
+    os.environ.setdefault('OMP_NUM_THREADS', '1')
+    _WORKER['settings'] = settings
+    _WORKER['recognizers'] = load_recognizers(settings.models)
+
+
+def _work(bag: str, force: bool, export: str) -> BagResult:
+    return process_bag(Path(bag), _WORKER['settings'], _WORKER['recognizers'], force, export)
+
+
+def load_recognizers(models: Sequence[str]) -> list[Any]:
+    from .registry import load_recognizer
+
+    return [load_recognizer(m) for m in models]
+
+
+class Progress:
+    """One line on the terminal: bags done, hours of recording processed, the rate against real time."""
+
+    def __init__(self, total: int, stream: Any, jobs: int) -> None:
+        self.total, self.stream, self.jobs = total, stream, jobs
+        self.done = self.failed = self.skipped = 0
+        self.hours = 0.0
+        self.began = time.perf_counter()
+        self.tty = bool(getattr(stream, 'isatty', lambda: False)())
+        self._last = -1.0
+
+    def update(self, res: BagResult) -> None:
+        self.done += 1
+        self.failed += res.status == 'failed'
+        self.skipped += res.status == 'skipped'
+        if res.status == 'done':
+            self.hours += res.hours
+        if res.status == 'failed':
+            self._print_line(f'failed: {res.error}')
+        self.show()
+
+    def _print_line(self, text: str) -> None:
+        if self.stream is None:
+            return
+        self.stream.write(('\r\x1b[K' if self.tty else '') + text + '\n')
+        self.stream.flush()
+
+    def line(self) -> str:
+        wall = max(time.perf_counter() - self.began, 1e-9)
+        rate = self.hours * 3600.0 / wall
+        width = 24
+        filled = int(width * self.done / max(self.total, 1))
+        return (f'[{"#" * filled}{"." * (width - filled)}] {self.done}/{self.total} bags, {self.hours:.2f} h of '
+                f'recording, {rate:,.0f}x real time ({rate / self.jobs:,.0f}x per process), '
+                f'{self.skipped} up to date, {self.failed} failed')
+
+    def show(self, final: bool = False) -> None:
+        if self.stream is None:
+            return
+        now = time.perf_counter()
+        if self.tty:
+            self.stream.write('\r\x1b[K' + self.line() + ('\n' if final else ''))
+            self.stream.flush()
+        elif final or now - self._last >= 5.0:
+            self._last = now
+            self.stream.write(self.line() + '\n')
+            self.stream.flush()
+
+
+def run(paths: Sequence[str], settings: Settings, out: Path, jobs: int = 0, force: bool = False,
+        export_dir: str = '', all_joints: bool = False, stream: Any = None,
+        on_result: Callable[[BagResult], None] | None = None) -> dict:
+    """Autotag every bag under ``paths``; write the index and the report into ``out``; return the summary."""
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+
+    began = time.perf_counter()
+    bags, problems = find_bags(paths)
+    load_recognizers(settings.models)  # a bad model file fails here, once, before any work
+    jobs = jobs or os.cpu_count() or 1
+    jobs = max(1, min(jobs, len(bags) or 1))
+    export = ('all' if all_joints else 'hand') if export_dir else ''
+    progress = Progress(len(bags), stream, jobs)
+    results: list[BagResult] = []
+    for p, why in problems:
+        results.append(BagResult(str(p), 'failed', error=f'{p}: {why}'))
+        progress._print_line(f'failed: {p}: {why}')
+    progress.show()
+
+    def take(res: BagResult) -> None:
+        results.append(res)
+        progress.update(res)
+        if on_result is not None:
+            on_result(res)
+
+    if jobs == 1:
+        _init_worker(settings)
+        for bag in bags:
+            take(_work(str(bag), force, export))
+    else:
+        with ProcessPoolExecutor(max_workers=jobs, initializer=_init_worker, initargs=(settings,)) as pool:
+            futures = [pool.submit(_work, str(b), force, export) for b in bags]
+            try:
+                for fut in as_completed(futures):
+                    take(fut.result())
+            except BaseException:
+                for f in futures:
+                    f.cancel()
+                raise
+    progress.show(final=True)
+    wall = time.perf_counter() - began
+    summary = write_index(results, out, paths, wall, jobs)
+    if export_dir:
+        summary['export'] = _write_export(results, Path(export_dir), all_joints)
+    return summary
+
+
+def _write_export(results: Sequence[BagResult], out: Path, all_joints: bool) -> dict:
+    from .export import ExportError, write_export
+
+    samples = [s for r in results for s in r.samples]
+    if not samples:
+        return {'dir': str(out), 'n_files': 0, 'error': 'no labelled tag to export'}
+    try:
+        files = write_export(samples, out, f'movrec autotag export of {len({r.bag for r in results})} bags',
+                             columns=None)
+    except ExportError as exc:
+        return {'dir': str(out), 'n_files': 0, 'error': str(exc)}
+    return {'dir': str(out), 'n_files': len(files), 'labels': sorted({s.label for s in samples})}
+
+
+# --- index and report ----------------------------------------------------------------------------------
+
+def _rel(bag: str, roots: Sequence[str]) -> str:
+    for r in roots:
+        with contextlib.suppress(ValueError):
+            rel = Path(bag).resolve().relative_to(Path(r).resolve())
+            return str(Path(Path(r).name) / rel) if str(rel) != '.' else Path(r).name
+    return bag
+
+
+def write_index(results: Sequence[BagResult], out: Path, roots: Sequence[str], wall_s: float, jobs: int) -> dict:
+    """``autotag_index.csv``/``.json``, ``autotag_report.md``/``.png`` in ``out``; the summary as a dict."""
+    out.mkdir(parents=True, exist_ok=True)
+    rows: list[dict] = []
+    for r in sorted(results, key=lambda r: r.bag):
+        bag = _rel(r.bag, roots)
+        if r.status == 'failed':
+            rows.append({'bag': bag, 'error': r.error})
+            continue
+        for m in sorted(r.movements, key=lambda m: (m['camera'], m['body'], m['start'])):
+            rows.append({'bag': bag, 'camera': m['camera'], 'topic': m['topic'], 'body': m['body'],
+                         'start': round(m['start'], 6), 'end': round(m['end'], 6),
+                         'duration': round(m['duration'], 3), 'suggested': m.get('suggested', ''),
+                         'confidence': round(float(m.get('confidence', 0.0)), 4), 'label': m.get('label', ''),
+                         'scores': m.get('scores', {}), 'error': ''})
+    per_camera: dict[str, dict] = {}
+    for r in results:
+        if r.status == 'failed':
+            continue
+        seen = set()
+        for s in r.streams:
+            c = per_camera.setdefault(s['camera'], {'hours': 0.0, 'movements': 0, 'bags': 0})
+            if s['camera'] not in seen:  # bodies of one camera share its hours
+                c['hours'] += max(x['hours'] for x in r.streams if x['camera'] == s['camera'])
+                c['bags'] += 1
+                seen.add(s['camera'])
+        for m in r.movements:
+            per_camera.setdefault(m['camera'], {'hours': 0.0, 'movements': 0, 'bags': 0})['movements'] += 1
+    for c in per_camera.values():
+        c['per_hour'] = c['movements'] / c['hours'] if c['hours'] > 0 else 0.0
+    done = [r for r in results if r.status != 'failed']
+    hours = sum(r.hours for r in done if r.status == 'done')
+    summary = {
+        'bags': len(results),
+        'done': sum(r.status == 'done' for r in results), 'skipped': sum(r.status == 'skipped' for r in results),
+        'failed': [{'bag': _rel(r.bag, roots), 'error': r.error} for r in results if r.status == 'failed'],
+        'movements': sum(len(r.movements) for r in done), 'hours': sum(r.hours for r in done),
+        'hours_processed': hours, 'wall_s': round(wall_s, 3), 'jobs': jobs,
+        'real_time_factor': hours * 3600.0 / wall_s if wall_s > 0 else 0.0,
+        'per_camera': per_camera,
+    }
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator='\n')
+    w.writerow(INDEX_COLUMNS)
+    for row in rows:
+        w.writerow([row.get(k, '') for k in INDEX_COLUMNS])
+    _atomic_text(out / 'autotag_index.csv', buf.getvalue())
+    _atomic_text(out / 'autotag_index.json', json.dumps({'summary': summary, 'movements': rows}, indent=1) + '\n')
+    _write_report(summary, out)
+    return summary
+
+
+def _write_report(summary: dict, out: Path) -> None:
+    lines = ['# Autotag report', '',
+             f'{summary["done"] + summary["skipped"]} bags ({summary["skipped"]} up to date), '
+             f'{len(summary["failed"])} failed; {summary["hours"]:.2f} h of recording, {summary["movements"]} '
+             f'movements; {summary["hours_processed"]:.2f} h processed in {summary["wall_s"]:.1f} s with '
+             f'{summary["jobs"]} processes ({summary["real_time_factor"]:,.0f}x real time).', '',
+             '| camera | bags | hours | movements | per hour |', '|---|---|---|---|---|']
+    for cam, c in sorted(summary['per_camera'].items()):
+        lines.append(f'| {cam} | {c["bags"]} | {c["hours"]:.2f} | {c["movements"]} | {c["per_hour"]:.1f} |')
+    if summary['failed']:
+        lines += ['', '## Failed', ''] + [f'- {f["bag"]}: {f["error"]}' for f in summary['failed']]
+    lines += ['', '![movements per hour per camera](autotag_report.png)', '']
+    _atomic_text(out / 'autotag_report.md', '\n'.join(lines))
+    try:
+        import matplotlib
+
+        matplotlib.use('Agg')
+        import matplotlib.pyplot as plt
+    except ImportError:
+        return
+    cams = sorted(summary['per_camera'])
+    fig, ax = plt.subplots(figsize=(max(4.0, 0.6 * len(cams) + 2), 3.2))
+    ax.bar(range(len(cams)), [summary['per_camera'][c]['per_hour'] for c in cams], color='#3b7dd8')
+    ax.set_xticks(range(len(cams)), cams, rotation=30, ha='right')
+    ax.set_ylabel('movements per hour')
+    ax.set_title(f'Autotag: {summary["movements"]} movements in {summary["hours"]:.1f} h')
+    fig.tight_layout()
+    tmp = out / f'.autotag_report.png.tmp{os.getpid()}.png'
+    fig.savefig(tmp, dpi=110)
+    plt.close(fig)
+    os.replace(tmp, out / 'autotag_report.png')

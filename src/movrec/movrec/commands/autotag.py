@@ -1,0 +1,62 @@
+"""``movrec autotag PATH...``: the motion detector over every bag under folders, tag files, index, report."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+
+def register(sub) -> None:
+    p = sub.add_parser(
+        'autotag', help='detect (and suggest labels for) the movements of every bag under folders (Autotag)',
+        description='Find every rosbag2 bag under PATH (recursively; mcap and sqlite3; Skeleton and Azure Kinect '
+                    'MarkerArray topics), run the motion detector node\'s own code on every camera and body, write '
+                    'each bag\'s tags.xml/tags.csv and autotag.json beside its data, and one index '
+                    '(autotag_index.csv/.json) and report (autotag_report.md/.png) for the tree. Bags whose '
+                    'autotag.json is newer than the bag and made with the same settings are skipped. Tags a person '
+                    'made or named are never changed: detection only adds movements and suggestions.')
+    p.add_argument('paths', nargs='+', metavar='PATH', help='bag directories or folders holding bags')
+    p.add_argument('--model', action='append', default=[], metavar='M',
+                   help='recognizer model file (.npz) whose labels are suggested; repeat for both recognizers '
+                        '(the first one\'s label is the suggestion, every one\'s is in the index)')
+    p.add_argument('--out', help='where the index and report go (default: the first PATH if it is a folder)')
+    p.add_argument('--export', metavar='DIR', help='also write the right-hand trajectory of every labelled tag '
+                                                   'into DIR, as `movrec train --data DIR` reads it')
+    p.add_argument('--all-joints', action='store_true', help='with --export: every joint (common axes), not just '
+                                                            'the right hand in the person frame')
+    p.add_argument('--jobs', type=int, default=0, help='processes (default: all cores)')
+    p.add_argument('--force', action='store_true', help='detect again even where the stored result is up to date')
+    p.add_argument('--quiet', action='store_true', help='no progress bar')
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..autotag import Settings
+    from ..autotag import run as run_autotag
+    from ..errors import CommandError
+
+    if args.jobs < 0:
+        raise CommandError('--jobs must be 0 (all cores) or more')
+    if args.all_joints and not args.export:
+        raise CommandError('--all-joints needs --export DIR')
+    for m in args.model:
+        if not Path(m).is_file():
+            raise CommandError(f'{m}: model file not found')
+    first = Path(args.paths[0])
+    out = Path(args.out) if args.out else (first if first.is_dir() else Path.cwd())
+    settings = Settings(models=list(args.model))
+    summary = run_autotag(args.paths, settings, out, jobs=args.jobs, force=args.force,
+                          export_dir=args.export or '', all_joints=args.all_joints,
+                          stream=None if args.quiet else sys.stderr)
+    print(f'autotag: {summary["done"]} bags tagged, {summary["skipped"]} up to date, {len(summary["failed"])} failed; '
+          f'{summary["movements"]} movements in {summary["hours"]:.2f} h of recording; '
+          f'{summary["hours_processed"]:.2f} h processed in {summary["wall_s"]:.1f} s '
+          f'({summary["real_time_factor"]:,.0f}x real time, {summary["jobs"]} processes)')
+    print(f'index: {out / "autotag_index.csv"} (and .json); report: {out / "autotag_report.md"}')
+    if 'export' in summary:
+        e = summary['export']
+        print(f'export: {e["n_files"]} trajectories in {e["dir"]}' + (f' ({e["error"]})' if e.get('error') else ''))
+    for f in summary['failed']:
+        print(f'failed: {f["error"]}', file=sys.stderr)
+    return 1 if summary['failed'] else 0

@@ -124,8 +124,8 @@ def test_detection_is_the_node_path_and_finds_the_letters(short_session, short_f
             if ev.kind == 'end':
                 found.append((ev.segment.start, ev.segment.end))
             frame.frozen = False
-    assert det.segments == found
-    np.testing.assert_array_equal(det.hand_person, np.array(hands))
+    assert det.segments == found  # identical; the hand equal to rounding (idle stretches are array operations)
+    np.testing.assert_allclose(det.hand_person, np.array(hands), rtol=0, atol=1e-9)
     truth = read_tags(SHORT / 'tags.xml')
     assert len(found) == len(truth) == 10
     for (a, b), tag in zip(found, truth):

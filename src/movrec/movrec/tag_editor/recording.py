@@ -10,11 +10,10 @@ vary) and checks what :class:`~movement_common.bags.SkeletonBagReader` checks.
 Anything else (MarkerArray bags, varying strings, a failed check) goes through
 ``SkeletonBagReader``, which also gives the precise :class:`BagError`.
 
-Detection is the node's own path (``motion_detector.node``): per frame the
-torso updates the :class:`PersonFrame`, the hand goes into the person frame and
-into :class:`MotionSegmenter`; the frame is frozen from a movement's start event
-to its end, as the node does. Only the per-frame hand/torso selection of
-``skeleton_input.read_frame`` is done on whole arrays (tested equal).
+Detection is the node's own path (:mod:`motion_detector.batch`, tested equal to the
+node's per-frame loop): per frame the torso updates the :class:`PersonFrame`, the hand
+goes into the person frame and into :class:`MotionSegmenter`, the frame frozen from a
+movement's start event to its end; idle stretches are computed as array operations.
 """
 
 from __future__ import annotations
@@ -28,8 +27,8 @@ from pathlib import Path
 
 import numpy as np
 
+from motion_detector.batch import Cancelled  # noqa: F401 (raised by run_detection; the server catches it)
 from movement_common.bags import (
-    NOT_TRACKED,
     SKELETON_TYPE,
     TRACKED,
     BagError,
@@ -57,6 +56,8 @@ class Recording:
     end_ns: int
     load_s: float = 0.0
     fast_path: bool = False
+    #: The body shown (the first one seen in the bag).
+    body_id: int = -1
 
     @property
     def t_s(self) -> np.ndarray:
@@ -68,15 +69,9 @@ class Recording:
 
     def hand_and_torso(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """What ``read_frame`` picks per frame: hand (N, 3), NaN rows when unusable; torso (N, 4, 3); torso ok (N,)."""
-        lay = self.layout
-        k = lay.index(lay.right_hand)
-        hand = self.positions[:, k].copy()
-        ok = (self.confidence[:, k] != NOT_TRACKED) & np.all(np.isfinite(hand), axis=1)
-        hand[~ok] = np.nan
-        ids = [lay.index(j) for j in (lay.left_shoulder, lay.right_shoulder, lay.spine_base, lay.spine_top)]
-        torso = self.positions[:, ids]
-        torso_ok = np.all(np.isfinite(torso), axis=(1, 2)) & np.all(self.confidence[:, ids] != NOT_TRACKED, axis=1)
-        return hand, torso, torso_ok
+        from motion_detector.skeleton_input import hand_and_torso
+
+        return hand_and_torso(self.layout, self.positions, self.confidence)
 
     def bones(self) -> list[tuple[int, int]]:
         return self.layout.bones()
@@ -156,7 +151,7 @@ def _skeleton_offsets(buf: bytes) -> dict | None:
             'pos': 4 + pos_off, 'conf': 4 + conf_off}
 
 
-def _fast_arrays(path: Path) -> tuple[Layout, np.ndarray, np.ndarray, np.ndarray] | None:
+def _fast_arrays(path: Path) -> tuple[Layout, np.ndarray, np.ndarray, np.ndarray, int] | None:
     """Vectorised decoding of one-topic, one-body, fixed-size ``Skeleton`` bags that pass every check, else None."""
     reader = _open_reader(path)
     try:
@@ -195,7 +190,7 @@ def _fast_arrays(path: Path) -> tuple[Layout, np.ndarray, np.ndarray, np.ndarray
     conf = np.ascontiguousarray(arr[:, o['conf']:o['conf'] + n])
     if not np.all(np.isfinite(pos)) or int(conf.max()) > TRACKED or np.any(np.diff(t_ns) <= 0):
         return None
-    return layout, t_ns, layout.to_common(pos), conf
+    return layout, t_ns, layout.to_common(pos), conf, int(body[0])
 
 
 def load_recording(path: str | os.PathLike) -> Recording:
@@ -207,7 +202,7 @@ def load_recording(path: str | os.PathLike) -> Recording:
     info = bag_info(path, scan=False)
     fast = _fast_arrays(path)
     if fast is not None:
-        layout, t_ns, pos, conf = fast
+        layout, t_ns, pos, conf, body = fast
     else:
         with SkeletonBagReader(path) as reader:
             frames = []
@@ -228,7 +223,8 @@ def load_recording(path: str | os.PathLike) -> Recording:
         raise BagError(f'{path}: no skeleton frames')
     start_ns = int(min(t_ns[0], info.start_ns or t_ns[0]))
     end_ns = int(max(t_ns[-1], info.end_ns))
-    return Recording(path, layout, t_ns, pos, conf, start_ns, end_ns, time.perf_counter() - start, fast is not None)
+    return Recording(path, layout, t_ns, pos, conf, start_ns, end_ns, time.perf_counter() - start, fast is not None,
+                     int(body))
 
 
 # --- detection over a recording ---------------------------------------------------------------------------
@@ -245,54 +241,16 @@ class Detection:
     seconds: float = 0.0
 
 
-class Cancelled(Exception):
-    """A newer detection replaced this one."""
-
-
 def run_detection(rec: Recording, config: dict, frame_tau_s: float = 1.0,
                   progress: Callable[[float], None] | None = None,
-                  cancelled: threading.Event | None = None) -> Detection:
-    """The motion detector node's per-frame path over the whole recording (see the module docstring)."""
-    import time
+                  cancelled: threading.Event | None = None, per_frame: bool = False) -> Detection:
+    """The motion detector node's path over the whole recording (:mod:`motion_detector.batch`: the node's code,
+    idle stretches as array operations; ``per_frame`` runs the node's loop frame by frame instead)."""
+    from motion_detector.batch import detect_per_frame, detect_recording
+    from motion_detector.detection import DetectorConfig
 
-    from motion_detector.detection import DetectorConfig, MotionSegmenter
-    from motion_detector.person_frame import PersonFrame
-
-    began = time.perf_counter()
-    cfg = DetectorConfig(**config)
-    segmenter = MotionSegmenter(cfg)
-    frame = PersonFrame(frame_tau_s)
     hand, torso, torso_ok = rec.hand_and_torso()
-    t = rec.t_s
-    out = np.full_like(hand, np.nan)
-    segments: list[tuple[float, float]] = []
-    drops: list[tuple[float, float, str]] = []
-    n = rec.n_frames
-    for k in range(n):
-        if k % 2000 == 0:
-            if cancelled is not None and cancelled.is_set():
-                raise Cancelled()
-            if progress is not None:
-                progress(k / n)
-        tk = float(t[k])
-        if torso_ok[k]:
-            frame.update(tk, *torso[k])
-        h = None
-        if not np.isnan(hand[k, 0]):
-            h = frame.to_person(hand[k][None, :])[0]
-            out[k] = h
-        for ev in segmenter.push(tk, h):
-            if ev.kind == 'start':
-                frame.frozen = True
-                continue
-            if ev.kind == 'end':
-                segments.append((ev.segment.start, ev.segment.end))
-            elif ev.kind == 'drop':
-                drops.append((float(ev.span[0]), float(ev.span[1]), ev.reason))
-            frame.frozen = False
-    for ev in segmenter.finish():
-        if ev.kind == 'end':
-            segments.append((ev.segment.start, ev.segment.end))
-    if progress is not None:
-        progress(1.0)
-    return Detection(segments, drops, out, dict(config), time.perf_counter() - began)
+    detect = detect_per_frame if per_frame else detect_recording
+    result = detect(rec.t_s, hand, torso, torso_ok, DetectorConfig(**config), frame_tau_s, progress, cancelled)
+    return Detection(result.spans, [(float(d.span[0]), float(d.span[1]), d.reason) for d in result.drops],
+                     result.hand_person, dict(config), result.seconds)

@@ -276,6 +276,24 @@ def sidecar_fresh(bag: Path, signature: dict) -> dict | None:
     return data if fresh and data.get('settings') == signature else None
 
 
+def stored_movements(bag: Path, detector: dict, frame_tau_s: float = 1.0) -> list[dict] | None:
+    """The movements autotag stored for ``bag`` if they are newer than the bag's files and were detected with
+    ``detector`` (DetectorConfig fields): what the tag editor shows at once instead of detecting again."""
+    from motion_detector.detection import DetectorConfig
+
+    data = read_sidecar(bag)
+    try:
+        fresh = data is not None and (bag / SIDECAR).stat().st_mtime_ns >= bag_mtime_ns(bag)
+    except OSError:
+        return None
+    if not fresh:
+        return None
+    settings = data.get('settings', {})
+    if settings.get('detector') != asdict(DetectorConfig(**detector)) or settings.get('frame_tau_s') != frame_tau_s:
+        return None
+    return list(data.get('movements', []))
+
+
 # --- one bag -------------------------------------------------------------------------------------------
 
 @dataclass

@@ -12,6 +12,9 @@ Rules, the same for every operation (Autotag tags one movement per stretch of ti
   unselected tag inside that span is refused (select it too);
 - splitting at time ``t`` leaves two tags of at least :data:`MIN_TAG_S` each;
 - labels are non-empty printable text of at most :data:`MAX_LABEL` characters;
+- a suggestion (a recognizer's label, ``movrec autotag --model``) becomes a tag's label only when
+  the user accepts it, and only on a tag still labelled ``movement``: a person's label is never
+  replaced by a suggestion;
 - every change is undoable (and redoable until the next change).
 
 Times are absolute sensor-time seconds, as in :mod:`movement_common.tags`.
@@ -29,6 +32,8 @@ MAX_LABEL = 64
 #: Label of tags made from detected movements, still to be named by a person.
 DETECTED_LABEL = 'movement'
 HISTORY_LIMIT = 500
+#: A recognizer's answer below its confidence threshold: no label to accept.
+UNKNOWN = 'unknown'
 
 
 class TagEditError(ValueError):
@@ -173,6 +178,23 @@ class TagModel:
         text = check_label(label)
         self._commit(replace(t, label=text) if i in idx else t for i, t in enumerate(self.tags))
 
+    def accept(self, indices: object = None, min_confidence: object = None) -> int:
+        """Suggested labels become labels: of the tags at ``indices``, or of every tag whose suggestion has at
+        least ``min_confidence``; only tags still labelled ``movement`` (a person's label stays). Returns how many."""
+        if indices is None:
+            c = _time(min_confidence, 'confidence')
+            if not 0.0 <= c <= 1.0:
+                raise TagEditError('confidence must be in [0, 1]')
+            chosen = {i for i, t in enumerate(self.tags) if t.suggested and t.confidence >= c}
+        else:
+            chosen = set(self._indices(indices))
+        take = {i for i in chosen if self.tags[i].label == DETECTED_LABEL and self.tags[i].suggested
+                and self.tags[i].suggested != UNKNOWN}
+        if not take:
+            raise TagEditError('no selected tag has a suggestion to accept (a named tag keeps its label)')
+        self._commit(replace(t, label=check_label(t.suggested)) if i in take else t for i, t in enumerate(self.tags))
+        return len(take)
+
     def replace_all(self, tags: Iterable[Tag]) -> None:
         """Put a whole new set in place (e.g. the detected movements), as one undoable step."""
         self._commit(tags)
@@ -211,6 +233,10 @@ class TagModel:
             self.retime(op.get('index'), op.get('start'), op.get('end'))
         elif name == 'rename':
             self.rename(op.get('indices'), op.get('label'))
+        elif name == 'accept':
+            self.accept(op.get('indices'))
+        elif name == 'accept_above':
+            self.accept(min_confidence=op.get('confidence'))
         elif name == 'undo':
             self.undo()
         elif name == 'redo':

@@ -236,9 +236,13 @@ class Detection:
     segments: list[tuple[float, float]]
     drops: list[tuple[float, float, str]]
     #: (N, 3) right hand in the person frame per frame (NaN where untracked): the node's ``right_hand``.
-    hand_person: np.ndarray
+    hand_person: np.ndarray | None
     config: dict = field(default_factory=dict)
     seconds: float = 0.0
+    #: Per segment: (suggested label, confidence) from ``movrec autotag --model``; empty when detected here.
+    suggestions: list[tuple[str, float]] = field(default_factory=list)
+    #: ``detector`` (run here) or ``index`` (autotag's stored result: ``hand_person`` is computed on demand).
+    source: str = 'detector'
 
 
 def run_detection(rec: Recording, config: dict, frame_tau_s: float = 1.0,

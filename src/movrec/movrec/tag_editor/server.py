@@ -101,8 +101,9 @@ class EditorSession:
 
         self.params = {k: getattr(DetectorConfig(), k) for k in PAGE_PARAMS}
         self.params.update(self._checked_params(detector or {}))
+        if not self._detection_from_index():
+            self.start_detection(self.params)
         self.open_s = time.perf_counter() - began
-        self.start_detection(self.params)
 
     # -- loading ----------------------------------------------------------------------------------
     @property
@@ -119,6 +120,23 @@ class EditorSession:
         self.model = TagModel(tags, start, end)
 
     # -- detection ----------------------------------------------------------------------------------
+    def _detection_from_index(self) -> bool:
+        """Autotag's stored movements of this body, if made with these parameters: no detection to wait for."""
+        from ..autotag import stored_movements
+
+        moves = stored_movements(self.bag, self.params)
+        if moves is None:
+            return False
+        mine = sorted((m for m in moves if int(m.get('body', -1)) == self.rec.body_id), key=lambda m: m['start'])
+        self.detection = Detection([(float(m['start']), float(m['end'])) for m in mine], [], None, dict(self.params),
+                                   0.0, [(m.get('suggested', ''), float(m.get('confidence', 0.0))) for m in mine],
+                                   'index')
+        self.detect_status = {'state': 'done', 'progress': 1.0, 'seconds': 0.0, 'error': '', 'source': 'index'}
+        if not self.tags_existed and not self.model.tags:
+            self.model.replace_all(self._detected_tags())
+            self.saved_rev = -1
+        return True
+
     @staticmethod
     def _checked_params(params: object) -> dict:
         if not isinstance(params, dict):
@@ -195,7 +213,9 @@ class EditorSession:
 
     def _detected_tags(self) -> list[Tag]:
         segs = self.detection.segments if self.detection else []
-        return [Tag(DETECTED_LABEL, a, b, source='motion_detector') for a, b in segs]
+        sugg = self.detection.suggestions if self.detection else []
+        return [Tag(DETECTED_LABEL, a, b, 'motion_detector', *(sugg[k] if k < len(sugg) else ('', 0.0)))
+                for k, (a, b) in enumerate(segs)]
 
     # -- state ----------------------------------------------------------------------------------------
     def state(self) -> dict:
@@ -209,7 +229,8 @@ class EditorSession:
                 'rev': self.model.rev, 'dirty': self.model.rev != self.saved_rev,
                 'can_undo': self.model.can_undo, 'can_redo': self.model.can_redo,
                 'tags': [{'label': t.label, 'start': round(t.start_s - t0, 6), 'end': round(t.end_s - t0, 6),
-                          'source': t.source} for t in self.model.tags],
+                          'source': t.source, 'suggested': t.suggested, 'confidence': round(t.confidence, 4)}
+                         for t in self.model.tags],
                 'detected': [[round(a - t0, 4), round(b - t0, 4)] for a, b in (det.segments if det else [])],
                 'params': dict(self.params), 'detection': dict(self.detect_status),
             }
@@ -287,6 +308,8 @@ class EditorSession:
                 raise EditorError('detection is still running; export when it is done', 409)
             tags = list(self.model.tags)
             hand, t = self.detection.hand_person, self.rec.t_s
+        if hand is None:  # opened from autotag's index: the trajectories are computed now (seconds for an hour)
+            hand = run_detection(self.rec, self.params).hand_person
         samples, skipped = tag_samples(tags, t, hand, str(self.bag), self.t0)
         try:
             with self._file_lock():

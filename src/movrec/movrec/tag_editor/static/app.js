@@ -85,7 +85,9 @@ function renderAll() {
   $('mark-end').disabled = markStart === null;
   const d = S.detection;
   $('detect-status').textContent = d.state === 'running' ? `detecting... ${Math.round(100 * d.progress)} %`
-    : d.state === 'error' ? `detection failed: ${d.error}` : `${S.detected.length} movements detected (${d.seconds} s)`;
+    : d.state === 'error' ? `detection failed: ${d.error}`
+      : d.source === 'index' ? `${S.detected.length} movements from the autotag index (no re-detection)`
+        : `${S.detected.length} movements detected (${d.seconds} s)`;
   renderParams(); renderList(); drawOverview(); drawTimeline(); drawSkeleton();
 }
 
@@ -100,9 +102,12 @@ function renderParams() {
 function renderList() {
   const body = $('tag-list').tBodies[0];
   const rows = S.tags.map((t, i) => `<tr data-index="${i}" class="${selection.has(i) ? 'selected' : ''}"><td>${i}</td>` +
-    `<td class="label"></td><td>${t.start.toFixed(2)}</td><td>${t.end.toFixed(2)}</td><td>${(t.end - t.start).toFixed(2)}</td></tr>`);
+    `<td class="label"></td><td class="suggested"></td><td>${t.start.toFixed(2)}</td><td>${t.end.toFixed(2)}</td><td>${(t.end - t.start).toFixed(2)}</td></tr>`);
   body.innerHTML = rows.join('');
-  S.tags.forEach((t, i) => { body.rows[i].cells[1].textContent = t.label; });
+  S.tags.forEach((t, i) => {
+    body.rows[i].cells[1].textContent = t.label;
+    body.rows[i].cells[2].textContent = t.suggested ? `${t.suggested} (${t.confidence.toFixed(2)})` : '';
+  });
   $('tag-count').textContent = `(${S.tags.length}${selection.size ? `, ${selection.size} selected` : ''})`;
 }
 
@@ -353,6 +358,8 @@ function setupControls() {
   $('label').addEventListener('keydown', (e) => { if (e.key === 'Enter') rename(); });
   $('undo').onclick = () => op({ op: 'undo' }); $('redo').onclick = () => op({ op: 'redo' });
   $('adopt').onclick = () => op({ op: 'adopt' });
+  $('accept').onclick = () => op({ op: 'accept', indices: selected() }, true);
+  $('accept-above').onclick = () => op({ op: 'accept_above', confidence: parseFloat($('accept-min').value) }, true);
   $('save').onclick = async () => {
     try { const r = await api('POST', '/api/save', { rev: S.rev }); say(`saved ${r.n_tags} tags to ${r.saved.join(' and ')}`, true); await refresh(); }
     catch (e) { say(e.message); }

@@ -1,0 +1,175 @@
+"""Benchmark and evaluation of ``movrec autotag`` on synthesised house recordings.
+
+``python -m movrec.autotag_bench speed --work DIR``: hours of recording per second of the lean
+reader + vectorised detection against the current per-frame path (the tag editor's
+``load_recording`` + the node's loop frame by frame) on the same 1-hour bags (an Azure Kinect
+MarkerArray bag with two bodies, a Kinect v2 Skeleton bag), and ``movrec autotag`` over a
+folder of many bags with one process and with all cores. Prints a table and writes JSON.
+
+``python -m movrec.autotag_bench eval --work DIR``: a house tree (3 cameras, 2 bags each, two
+people per bag, 20-60 s of idle between letters) holding the 120 canonical LASA test letters;
+autotag with both default models; segment F1 against the generation tags (the matching rule
+of ``replay-eval``: one to one, both boundaries within 0.3 s) and the accuracy of each
+recognizer's suggestion on the matched movements, beside the graph's figure on lasa_demo.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shutil
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+
+def _tree_samples(split: str = 'test'):
+    from movement_common.datasets import load_lasa_split
+
+    return load_lasa_split(split)
+
+
+def _hour_bag(path: Path, azure: bool, bodies: int, seed: int) -> Path:
+    from .house_synth import write_house_bag
+
+    if (path / 'metadata.yaml').is_file():
+        return path
+    samples = _tree_samples()
+    rng = np.random.default_rng(seed)
+    pick = [samples[int(k)] for k in rng.choice(len(samples), 20 * bodies, replace=False)]
+    path.parent.mkdir(parents=True, exist_ok=True)
+    write_house_bag(path, pick, bodies, seed, (150.0, 200.0), azure=azure)
+    return path
+
+
+def _timed(fn):
+    began = time.perf_counter()
+    out = fn()
+    return out, time.perf_counter() - began
+
+
+def speed(work: Path, jobs: int, folder_bags: int, skip_per_frame: bool) -> dict:
+    from motion_detector.skeleton_input import detector_joints
+    from movement_common.bags import bag_info, read_body_streams
+
+    from . import autotag
+    from .tag_editor.recording import load_recording, run_detection
+
+    results: dict = {'machine_cores': os.cpu_count(), 'bags': {}}
+    settings = autotag.Settings()
+    for name, azure, bodies in (('azure_2_bodies_1h', True, 2), ('kinect_v2_1h', False, 1)):
+        bag = _hour_bag(work / name, azure, bodies, seed=7 if azure else 8)
+        info = bag_info(bag, scan=False)
+        hours = info.duration_ns * 1e-9 / 3600
+        streams, read_s = _timed(lambda bag=bag: read_body_streams(bag, joints=detector_joints))
+        _, detect_s = _timed(lambda streams=streams: [autotag.detect_body(s, settings) for s in streams])
+        row = {'hours': hours, 'bodies': len(streams), 'size_mb': info.size_bytes / 1e6, 'lean_read_s': read_s,
+               'vectorised_detect_s': detect_s, 'new_total_s': read_s + detect_s,
+               'new_hours_per_s': hours / (read_s + detect_s), 'new_x_real_time': hours * 3600 / (read_s + detect_s)}
+        if not skip_per_frame:
+            rec, load_s = _timed(lambda bag=bag: load_recording(bag))
+            det, per_frame_s = _timed(lambda rec=rec: run_detection(rec, {}, per_frame=True))
+            fast = autotag.detect_body(streams[0], settings)[0]
+            row.update({'per_frame_load_s': load_s, 'per_frame_detect_s': per_frame_s,
+                        'per_frame_total_s_one_body': load_s + per_frame_s,
+                        'per_frame_x_real_time_one_body': hours * 3600 / (load_s + per_frame_s),
+                        'ratio': (load_s + per_frame_s) / (read_s + detect_s),
+                        'same_segments_first_body': det.segments == [(m.start, m.end) for m in fast]})
+        results['bags'][name] = row
+        print(json.dumps({name: row}), flush=True)
+    folder = work / 'folder'
+    if not folder.is_dir():
+        from .house_synth import write_house_tree
+
+        samples = _tree_samples()
+        write_house_tree(folder, samples[:folder_bags * 3], cameras=max(2, folder_bags // 4),
+                         bags_per_camera=4, bodies=2, idle_s=(30.0, 90.0), seed=3)
+    for n_jobs in sorted({1, jobs}):
+        out = work / f'index_jobs{n_jobs}'
+        s = autotag.run([str(folder)], settings, out, jobs=n_jobs, force=True)
+        results[f'folder_jobs{n_jobs}'] = {'bags': s['done'], 'hours': s['hours_processed'], 'wall_s': s['wall_s'],
+                                           'x_real_time': s['real_time_factor'],
+                                           'x_real_time_per_process': s['real_time_factor'] / n_jobs}
+        print(json.dumps({f'folder_jobs{n_jobs}': results[f'folder_jobs{n_jobs}']}), flush=True)
+    best = results[f'folder_jobs{jobs}']['x_real_time']
+    house_month_h = 13 * 30 * 24
+    results['house_month'] = {'recording_hours': house_month_h, 'machine_hours_at_folder_rate': house_month_h / best,
+                              'cores': jobs}
+    return results
+
+
+def _default_models() -> list[str]:
+    here = Path(__file__).resolve()
+    for parent in here.parents:
+        d = parent / 'ros2_ws' / 'models'
+        if (d / 'dmp_default.npz').is_file():
+            return [str(d / 'dmp_default.npz'), str(d / 'hmm_default.npz')]
+    return []
+
+
+def evaluate_tree(work: Path, jobs: int) -> dict:
+    """Segment F1 and suggestion accuracy of autotag on a generated house tree (see the module docstring)."""
+    from movement_common.tags import read_tags
+
+    from . import autotag
+    from .house_synth import TRUTH_FILE, write_house_tree
+    from .matching import match_tags
+
+    tree = work / 'eval_tree'
+    if not tree.is_dir():
+        write_house_tree(tree, _tree_samples(), cameras=3, bags_per_camera=2, bodies=2, idle_s=(20.0, 60.0), seed=1)
+    models = _default_models()
+    summary = autotag.run([str(tree)], autotag.Settings(models=models), work / 'eval_index', jobs=jobs, force=True)
+    index = json.loads((work / 'eval_index' / 'autotag_index.json').read_text())
+    by_bag: dict[str, list] = {}
+    for row in index['movements']:
+        if not row.get('error'):
+            by_bag.setdefault(row['bag'], []).append(row)
+    n_seg = n_tag = n_match = 0
+    correct: dict[str, int] = {}
+    for bag in sorted(p.parent for p in tree.rglob(TRUTH_FILE)):
+        truth = read_tags(bag / TRUTH_FILE)
+        rel = str(Path(tree.name) / bag.relative_to(tree))
+        rows = by_bag.get(rel, [])
+        matched = match_tags([(r['start'], r['end']) for r in rows], truth)
+        n_seg += len(rows)
+        n_tag += len(truth)
+        n_match += len(matched)
+        for i, j in matched.items():
+            for kind, (label, _conf) in rows[i]['scores'].items():
+                correct[kind] = correct.get(kind, 0) + (label == truth[j].label)
+    f1 = 2 * n_match / (n_seg + n_tag) if n_seg + n_tag else 0.0
+    return {'bags': summary['done'], 'hours': summary['hours'], 'tags': n_tag, 'segments': n_seg,
+            'matched': n_match, 'f1': f1,
+            'suggestion_accuracy_on_matched': {k: v / max(n_match, 1) for k, v in correct.items()},
+            'suggestion_accuracy_on_all_tags': {k: v / max(n_tag, 1) for k, v in correct.items()},
+            'graph_on_lasa_demo': {'dmp': 0.883, 'hmm': 0.892}, 'wall_s': summary['wall_s']}
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog='python -m movrec.autotag_bench', description=__doc__.split('\n\n')[0])
+    p.add_argument('what', choices=('speed', 'eval'))
+    p.add_argument('--work', default='/tmp/movrec-autotag-bench', help='generated bags are kept here')
+    p.add_argument('--jobs', type=int, default=os.cpu_count() or 1)
+    p.add_argument('--folder-bags', type=int, default=24)
+    p.add_argument('--skip-per-frame', action='store_true', help='do not time the per-frame path')
+    p.add_argument('--json', help='write the results here')
+    p.add_argument('--clean', action='store_true', help='regenerate the bags')
+    a = p.parse_args(argv)
+    work = Path(a.work)
+    if a.clean:
+        shutil.rmtree(work, ignore_errors=True)
+    work.mkdir(parents=True, exist_ok=True)
+    res = speed(work, a.jobs, a.folder_bags, a.skip_per_frame) if a.what == 'speed' else evaluate_tree(work, a.jobs)
+    text = json.dumps(res, indent=1)
+    print(text)
+    if a.json:
+        Path(a.json).write_text(text + '\n')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

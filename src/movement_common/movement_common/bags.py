@@ -688,37 +688,62 @@ class _CdrLayout:
         """Which rows (messages of this byte length, (M, L) uint8) have this message's length fields."""
         if not self.lengths:
             return np.ones(len(rows), dtype=bool)
-        idx = (np.asarray(self.lengths)[:, None] + np.arange(4)).ravel()
-        ref = np.frombuffer(self.buf, dtype=np.uint8)[idx]
-        return np.all(rows[:, idx] == ref, axis=1)
+        # Length fields are 4-aligned (from the encapsulation header on): compare them as uint32 words.
+        words = np.ndarray((len(rows), rows.shape[1] // 4), dtype='<u4', buffer=rows, strides=(rows.shape[1], 4))
+        cols = np.asarray(self.lengths) // 4
+        return np.all(words[:, cols] == words[0, cols], axis=1)
 
 
 def _column(rows: np.ndarray, off: int, typ: str) -> np.ndarray:
-    size = _CDR_SIZES[typ]
-    return np.ascontiguousarray(rows[:, off:off + size]).view(_CDR_DTYPES[typ]).ravel()
+    return _columns(rows, np.array([off]), typ)[:, 0]
 
 
 def _columns(rows: np.ndarray, offsets: np.ndarray, typ: str) -> np.ndarray:
-    """Scalars of type ``typ`` at every offset of (K,) ``offsets``: (M, K)."""
-    size = _CDR_SIZES[typ]
-    idx = (np.asarray(offsets)[:, None] + np.arange(size)).ravel()
-    return np.ascontiguousarray(rows[:, idx]).view(_CDR_DTYPES[typ]).reshape(len(rows), len(offsets))
+    """Scalars of type ``typ`` at every offset of (K,) ``offsets`` of each row of (M, L) bytes: (M, K).
+
+    Read through strided (unaligned) views of the bytes, one per run of equally spaced offsets
+    (the markers of a MarkerArray are), not by gathering bytes.
+    """
+    dt = np.dtype(_CDR_DTYPES[typ])
+    offsets = np.asarray(offsets, dtype=np.int64)
+    m, length = rows.shape
+    out = np.empty((m, offsets.size), dtype=dt)
+    k = 0
+    while k < offsets.size:
+        j = k + 1
+        step = int(offsets[j] - offsets[k]) if j < offsets.size else dt.itemsize
+        while j < offsets.size and offsets[j] - offsets[j - 1] == step and step > 0:
+            j += 1
+        view = np.ndarray((m, j - k), dtype=dt, buffer=rows, offset=int(offsets[k]),
+                          strides=(length, step if j - k > 1 else dt.itemsize))
+        out[:, k:j] = view
+        k = j
+    return out
+
+
+#: Messages decoded together (bounds the memory of a long bag's bytes: 2048 Azure messages ~ 30 MB).
+LEAN_CHUNK = 2048
 
 
 def _groups(blobs: list[bytes], store: Any, msgtype: str) -> Iterator[tuple[_CdrLayout, np.ndarray, np.ndarray]]:
     """(layout, message indices, (M, L) bytes) for groups of messages that share every field offset."""
     lengths = np.fromiter((len(b) for b in blobs), dtype=np.int64, count=len(blobs))
     for length in np.unique(lengths):
-        todo = np.flatnonzero(lengths == length)
-        rows = np.frombuffer(b''.join(blobs[i] for i in todo), dtype=np.uint8).reshape(len(todo), int(length))
-        while todo.size:
-            first = bytes(rows[0])
-            if rows.shape[1] < 4 or first[:2] != b'\x00\x01':
-                raise ValueError('not little-endian CDR')
-            layout = _CdrLayout(store, msgtype, first)
-            same = layout.matches(rows)
-            yield layout, todo[same], rows[same]
-            todo, rows = todo[~same], rows[~same]
+        same_length = np.flatnonzero(lengths == length)
+        for c in range(0, same_length.size, LEAN_CHUNK):
+            todo = same_length[c:c + LEAN_CHUNK]
+            rows = np.frombuffer(b''.join([blobs[i] for i in todo]), dtype=np.uint8).reshape(len(todo), int(length))
+            while todo.size:
+                first = bytes(rows[0])
+                if rows.shape[1] < 4 or first[:2] != b'\x00\x01':
+                    raise ValueError('not little-endian CDR')
+                layout = _CdrLayout(store, msgtype, first)
+                same = layout.matches(rows)
+                if same.all():
+                    yield layout, todo, rows
+                    break
+                yield layout, todo[same], rows[same]
+                todo, rows = todo[~same], rows[~same]
 
 
 @dataclass

@@ -120,7 +120,7 @@ def test_update_many_is_update_per_frame():
     torso = base[None] + rng.normal(0, 0.01, (n, 4, 3))
     ok = rng.random(n) > 0.1
     torso[5, 1] = torso[5, 0]  # degenerate: no update
-    hand = rng.normal(0, 0.2, (n, 3)) + [0.2, 0.3, 1.6]
+    hand = rng.normal(0, 0.2, (n, 3)) + np.array([0.2, 0.3, 1.6])
     ref, fast = PersonFrame(0.7), PersonFrame(0.7)
     want = []
     for k in range(n):

@@ -132,3 +132,24 @@ def test_overlapping_tags_of_a_loaded_file_are_kept():
     m.rename([1], 'B')  # operations that do not move them still work
     with pytest.raises(TagEditError, match='overlaps'):
         m.retime(1, end=T0 + 9)
+
+
+def test_suggestions_are_accepted_only_on_tags_nobody_named():
+    from movement_common.tags import Tag as T
+    from movrec.tag_editor.model import TagEditError as E
+    from movrec.tag_editor.model import TagModel as M
+
+    tags = [T('movement', 1, 2, 'autotag', 'GShape', 0.95), T('Angle', 3, 4, 'person', 'Sine', 0.99),
+            T('movement', 5, 6, 'autotag', 'Sine', 0.6), T('movement', 7, 8, 'autotag', 'unknown', 0.99),
+            T('movement', 9, 10, 'autotag')]
+    m = M(tags, 0, 20)
+    assert m.accept(min_confidence=0.9) == 1
+    assert [t.label for t in m.tags] == ['GShape', 'Angle', 'movement', 'movement', 'movement']
+    with pytest.raises(E):
+        m.accept([1, 3, 4])  # a person's label, an unknown, no suggestion: nothing to accept
+    m.apply({'op': 'accept', 'indices': [2, 1], 'rev': m.rev})
+    assert [t.label for t in m.tags] == ['GShape', 'Angle', 'Sine', 'movement', 'movement']
+    m.undo()
+    assert m.tags[2].label == 'movement' and m.tags[2].suggested == 'Sine'
+    with pytest.raises(E):
+        m.apply({'op': 'accept_above', 'confidence': 1.5})

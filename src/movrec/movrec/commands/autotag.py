@@ -57,6 +57,7 @@ def run(args: argparse.Namespace) -> int:
     if 'export' in summary:
         e = summary['export']
         print(f'export: {e["n_files"]} trajectories in {e["dir"]}' + (f' ({e["error"]})' if e.get('error') else ''))
-    for f in summary['failed']:
-        print(f'failed: {f["error"]}', file=sys.stderr)
+    if args.quiet:  # else the progress bar has said it, one line each
+        for f in summary['failed']:
+            print(f'failed: {f["error"]}', file=sys.stderr)
     return 1 if summary['failed'] else 0

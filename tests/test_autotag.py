@@ -1,0 +1,204 @@
+"""movrec autotag over a tree of synthesised house recordings: index, resume, interruption, kept tags, bad input."""
+
+import csv
+import json
+import os
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from movement_common.datasets import load_lasa
+from movement_common.tags import Tag, read_tags, write_tags
+from movrec import autotag
+from movrec.cli import main
+from movrec.house_synth import TRUTH_FILE, write_house_tree
+from movrec.matching import match_tags
+
+ROOT = Path(__file__).resolve().parents[1]
+DMP = ROOT / 'ros2_ws' / 'models' / 'dmp_default.npz'
+
+
+@pytest.fixture(scope='module')
+def house(tmp_path_factory):
+    root = tmp_path_factory.mktemp('house') / 'house'
+    samples = load_lasa(demos=[4], shapes=['GShape', 'Angle', 'Sine', 'Snake', 'WShape', 'Zshape', 'NShape', 'JShape'])
+    write_house_tree(root, samples, cameras=2, bags_per_camera=1, bodies=2, idle_s=(4.0, 8.0), seed=5)
+    return root
+
+
+@pytest.fixture
+def tree(house, tmp_path):
+    shutil.copytree(house, tmp_path / 'house')
+    return tmp_path / 'house'
+
+
+def _bags(root):
+    return sorted(p.parent for p in root.rglob(TRUTH_FILE))
+
+
+def _run(root, **kw):
+    return autotag.run([str(root)], autotag.Settings(models=kw.pop('models', [])), root, jobs=1, **kw)
+
+
+def test_index_matches_the_generation_tags_for_every_camera_and_body(tree):
+    s = _run(tree)
+    assert s['done'] == 2 and not s['failed']
+    index = json.loads((tree / 'autotag_index.json').read_text())
+    rows = index['movements']
+    assert {r['camera'] for r in rows} == {'camera_01', 'camera_02'} and {r['body'] for r in rows} == {1, 2}
+    n_match = n = 0
+    for bag in _bags(tree):
+        truth = read_tags(bag / TRUTH_FILE)
+        mine = [(r['start'], r['end']) for r in rows if r['bag'] == f'house/{bag.relative_to(tree)}']
+        n_match += len(match_tags(mine, truth))
+        n += len(mine) + len(truth)
+        assert (bag / 'tags.xml').is_file() and (bag / 'tags.csv').is_file() and (bag / autotag.SIDECAR).is_file()
+        tags = read_tags(bag / 'tags.xml')
+        assert len(tags) == len(mine) and read_tags(bag / 'tags.csv') == tags
+    assert 2 * n_match / n >= 0.9
+    header = (tree / 'autotag_index.csv').read_text().splitlines()[0]
+    assert header == ','.join(autotag.INDEX_COLUMNS)
+    assert (tree / 'autotag_report.png').stat().st_size > 1000
+    assert '| camera_02 | 1 |' in (tree / 'autotag_report.md').read_text()
+
+
+def test_a_second_run_skips_done_bags_and_redoes_changed_ones(tree):
+    _run(tree)
+    first, second = _bags(tree)
+    before = {b: (b / 'tags.xml').stat().st_mtime_ns for b in (first, second)}
+    s = _run(tree)
+    assert s['skipped'] == 2 and s['done'] == 0 and s['movements'] > 0
+    assert {b: (b / 'tags.xml').stat().st_mtime_ns for b in (first, second)} == before
+    data = next(first.glob('*.mcap'))
+    later = (first / autotag.SIDECAR).stat().st_mtime_ns + 10**9
+    os.utime(data, ns=(later, later))  # the bag was re-recorded after its tags
+    s = _run(tree)
+    assert s['done'] == 1 and s['skipped'] == 1
+    assert _run(tree, force=True)['done'] == 2
+
+
+def test_an_interrupted_run_leaves_finished_bags_complete_and_no_half_written_file(tree, monkeypatch):
+    real = autotag.write_tags
+    calls = []
+
+    def write_then_stop(path, tags):
+        calls.append(path)
+        if len(calls) == 3:  # the second bag's tags.xml: the user presses Ctrl-C
+            raise KeyboardInterrupt
+        return real(path, tags)
+
+    monkeypatch.setattr(autotag, 'write_tags', write_then_stop)
+    with pytest.raises(KeyboardInterrupt):
+        _run(tree)
+    first, second = _bags(tree)
+    assert (first / autotag.SIDECAR).is_file() and read_tags(first / 'tags.xml')
+    assert not (second / autotag.SIDECAR).exists() and not (second / 'tags.xml').exists()
+    assert not [p for p in tree.rglob('*') if '.tmp' in p.name or '.partial' in p.name]
+    monkeypatch.setattr(autotag, 'write_tags', real)
+    s = _run(tree)
+    assert s['skipped'] == 1 and s['done'] == 1
+
+
+@pytest.mark.skipif(not DMP.is_file(), reason='default models not trained (run the README set-up)')
+def test_a_persons_tags_are_kept_and_only_get_suggestions(tree):
+    bag = _bags(tree)[0]
+    truth = read_tags(bag / TRUTH_FILE)
+    named = Tag(truth[0].label, truth[0].start_s, truth[0].end_s, 'tag_editor')
+    quiet = Tag('wave', truth[0].start_s - 3.0, truth[0].start_s - 2.0, 'tag_editor')
+    renamed = Tag('Angle', truth[1].start_s, truth[1].end_s, 'autotag:/skeleton:1')  # detected, then named
+    write_tags(bag / 'tags.xml', [quiet, named, renamed])
+    s = _run(tree, models=[str(DMP)], force=True)
+    assert not s['failed']
+    after = read_tags(bag / 'tags.xml')
+    for mine in (quiet, named, renamed):
+        kept = [t for t in after if (t.label, t.start_s, t.end_s, t.source) == (mine.label, mine.start_s, mine.end_s,
+                                                                            mine.source)]
+        assert len(kept) == 1, mine
+    assert next(t for t in after if t.source == 'tag_editor' and t.label == named.label).suggested
+    added = [t for t in after if autotag.is_autotag_tag(t)]
+    assert added and all(t.suggested and 0 <= t.confidence <= 1 for t in added)
+    assert not any(t.start_s < named.end_s and named.start_s < t.end_s for t in added)  # no duplicate of a tag
+
+
+def test_bad_inputs_are_one_line_each_in_the_index_and_the_exit_status(tree, tmp_path, monkeypatch, capsys):
+    from rosbags.rosbag2 import Writer
+    from rosbags.typesys import Stores, get_typestore
+
+    good = _bags(tree)[0]
+    shutil.copytree(good, tree / 'broken' / 'truncated')
+    data = next((tree / 'broken' / 'truncated').glob('*.mcap'))
+    data.write_bytes(data.read_bytes()[:2000])
+    store = get_typestore(Stores.ROS2_JAZZY)
+    with Writer(tree / 'broken' / 'no_skeleton', version=9) as w:
+        c = w.add_connection('/chatter', 'std_msgs/msg/String', typestore=store)
+        w.write(c, 1, bytes(store.serialize_cdr(store.types['std_msgs/msg/String'](data='hi'), 'std_msgs/msg/String')))
+    (tree / 'broken' / 'no_metadata').mkdir()
+    (tree / 'broken' / 'no_metadata' / 'x.mcap').write_bytes(b'not a bag')
+    locked = tree / 'broken' / 'locked'
+    locked.mkdir()
+    real_scandir = os.scandir
+
+    def scandir(path='.'):
+        if Path(path) == locked:
+            raise PermissionError(13, 'Permission denied', str(path))
+        return real_scandir(path)
+
+    monkeypatch.setattr(os, 'scandir', scandir)
+    (_bags(tree)[1] / 'tags.xml').write_text('<tags><tag label="x" start="1" end="oops"/></tags>')
+    assert main(['autotag', str(tree), '--jobs', '1']) == 1
+    err = [line for line in capsys.readouterr().err.splitlines() if line.startswith('failed:')]
+    assert len(err) == 5, err
+    for word in ('truncated', 'no_skeleton', 'no_metadata', 'locked', 'oops'):
+        assert sum(word in line for line in err) == 1, (word, err)
+    index = json.loads((tree / 'autotag_index.json').read_text())
+    assert len(index['summary']['failed']) == 5 and index['summary']['done'] == 1
+    with (tree / 'autotag_index.csv').open() as fh:
+        assert sum(bool(row['error']) for row in csv.DictReader(fh)) == 5
+
+
+def test_export_writes_labelled_trajectories_from_the_shared_export(tree, tmp_path):
+    from movement_common.datasets import load_labelled_dir
+
+    bag = _bags(tree)[0]
+    truth = read_tags(bag / TRUTH_FILE)
+    write_tags(bag / 'tags.xml', [Tag(t.label, t.start_s, t.end_s, 'person') for t in truth])
+    assert main(['autotag', str(tree), '--jobs', '1', '--quiet', '--export', str(tmp_path / 'out')]) == 0
+    samples = load_labelled_dir(tmp_path / 'out')
+    assert sorted(s.label for s in samples) == sorted(t.label for t in truth)
+    assert all(s.dims == 3 and len(s.t) > 20 for s in samples)
+    assert main(['autotag', str(tree), '--jobs', '1', '--quiet', '--export', str(tmp_path / 'all'),
+                 '--all-joints']) == 0
+    wide = load_labelled_dir(tmp_path / 'all')
+    assert wide and all(s.dims == 3 * 25 for s in wide)  # Kinect v2: 25 joints
+
+
+def test_the_tag_editor_opens_an_autotagged_bag_without_detecting(tmp_path, monkeypatch):
+    from movrec.tag_editor import server
+
+    bag = tmp_path / 'lasa_short'
+    shutil.copytree(ROOT / 'bags' / 'lasa_short', bag)
+    (bag / 'tags.xml').unlink()
+    (bag / 'tags.csv').unlink()
+    assert main(['autotag', str(bag), '--jobs', '1', '--quiet', '--out', str(tmp_path)]) == 0
+    stored = autotag.read_sidecar(bag)['movements']
+
+    def no_detection(*_a, **_k):
+        raise AssertionError('detected again')
+
+    monkeypatch.setattr(server.EditorSession, 'start_detection', no_detection)
+    session = server.EditorSession(bag)
+    st = session.state()
+    assert st['detection']['state'] == 'done' and st['detection']['source'] == 'index'
+    assert [tuple(d) for d in st['detected']] == [(round(m['start'] - session.t0, 4), round(m['end'] - session.t0, 4))
+                                                  for m in stored]
+    assert len(st['tags']) == len(stored)
+    monkeypatch.undo()
+    session.op({'op': 'rename', 'indices': [0], 'label': 'GShape'})
+    session.save()
+    # A re-detection with other parameters no longer matches the stored result: the editor detects.
+    fresh = server.EditorSession(bag, detector={'min_duration_s': 0.8})
+    fresh.wait_detection(60)
+    assert fresh.state()['detection'].get('source') != 'index'
+    np.testing.assert_equal(len(fresh.state()['tags']), len(stored))

@@ -3,10 +3,14 @@
 Each node runs as its own process with ``--ros-args`` (node name, the YAML
 parameter file, and an overrides file for ``--bag``/``--rate``). Their output
 is forwarded line by line with a ``[node]`` prefix. :class:`Graph` stops every
-node with SIGINT (then SIGKILL after ``stop_timeout``) on Ctrl-C, when the
-replay ends (the skeleton source exits 0), or when a node dies.
+node with SIGINT (then SIGKILL after ``stop_timeout``) on Ctrl-C or when the
+replay ends (the skeleton source exits 0). A node that dies after it was ready
+is started again when the :class:`RespawnPolicy` allows it (with a back-off,
+as ``ros2 launch``'s ``respawn=True, respawn_delay``); otherwise, and for a node
+that dies before it ever got ready (a configuration error), the graph stops.
 
-DDS stays on loopback: ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``, a fixed
+DDS stays on loopback unless the caller chose otherwise: ``ROS_AUTOMATIC_DISCOVERY_RANGE`` is
+``LOCALHOST`` unless set (a graph split over hosts sets ``SUBNET`` or a discovery server), a fixed
 ``ROS_DOMAIN_ID`` (57 unless set) and a temporary ``ROS_LOG_DIR`` unless set.
 Children are tied to the launcher (``PR_SET_PDEATHSIG``) so a killed launcher
 leaves no node behind; ``node_timeout`` also wraps each in ``timeout -s KILL``.
@@ -15,6 +19,7 @@ Used by ``movrec launch``, ``movrec demo`` and ``movrec replay-eval``.
 
 from __future__ import annotations
 
+import argparse
 import ctypes
 import os
 import shutil
@@ -33,6 +38,8 @@ from movement_ros.connections import CONNECTED_MARK
 from .errors import CommandError
 
 DEFAULT_DOMAIN_ID = '57'
+#: The discovery ranges of ROS 2 (``ROS_AUTOMATIC_DISCOVERY_RANGE``); loopback is the default here.
+DISCOVERY_RANGES = ('LOCALHOST', 'SUBNET', 'SYSTEM_DEFAULT', 'OFF')
 #: ``movrec demo`` and ``replay-eval``: the source holds back while this many frames (10 s of a 30 Hz bag) ahead
 #: of the detector, so a fast replay on a loaded machine never overflows the detector's reliable queue.
 DEFAULT_MAX_LAG_FRAMES = 300
@@ -54,6 +61,38 @@ class NodeSpec:
     """The replay: its clean exit ends the run."""
     awaits_inputs: bool = False
     """The replay starts only after this node logged :data:`CONNECTED_MARK` (else its first messages are lost)."""
+
+
+@dataclass
+class RespawnPolicy:
+    """When a dead node is started again: only after it had been ready once (a node that dies while starting has
+    a configuration error that a restart would only repeat), after ``delay_s`` doubled per quick successive
+    death up to ``max_delay_s``; a node that ran ``stable_s`` gets the short delay again. Sources (the replay)
+    are never respawned: a restarted replay would start the bag and its clock again."""
+
+    enabled: bool = False
+    delay_s: float = 1.0
+    max_delay_s: float = 30.0
+    stable_s: float = 60.0
+
+    def delay(self, quick_deaths: int) -> float:
+        return min(self.max_delay_s, self.delay_s * 2 ** max(0, quick_deaths - 1))
+
+
+def add_respawn_arguments(p: argparse.ArgumentParser, default: bool = True) -> None:
+    """``--respawn``/``--no-respawn`` and ``--respawn-delay`` for the commands that run a graph."""
+    p.add_argument('--respawn', action=argparse.BooleanOptionalAction, default=default,
+                   help='start a node again when it dies after it was ready (default: '
+                        f'{"on" if default else "off"}); a node that dies while starting stops the graph')
+    p.add_argument('--respawn-delay', type=float, default=1.0, metavar='S',
+                   help='first respawn delay in seconds, doubled per quick successive death up to 30 s (default 1)')
+
+
+def respawn_policy(args: argparse.Namespace) -> RespawnPolicy:
+    if not 0.0 <= args.respawn_delay <= 3600.0:
+        raise CommandError('--respawn-delay must be in [0, 3600] s')
+    return RespawnPolicy(enabled=args.respawn, delay_s=args.respawn_delay,
+                         max_delay_s=max(30.0, args.respawn_delay))
 
 
 def graph_nodes() -> list[NodeSpec]:
@@ -99,10 +138,14 @@ def find_executable(spec: NodeSpec) -> list[str]:
     return [sys.executable, '-m', spec.module]
 
 
-def ros_environment(log_dir: str | None = None) -> dict[str, str]:
-    """The caller's environment with DDS on loopback, a fixed domain and a log directory."""
+def ros_environment(log_dir: str | None = None, discovery_range: str | None = None) -> dict[str, str]:
+    """The caller's environment with DDS on loopback unless the caller (``discovery_range`` or the environment)
+    chose another range, a fixed domain unless set, and a log directory."""
     env = dict(os.environ)
-    env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    if discovery_range is not None:
+        env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = discovery_range
+    if env.get('ROS_AUTOMATIC_DISCOVERY_RANGE', '') not in DISCOVERY_RANGES:
+        env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     env.setdefault('ROS_DOMAIN_ID', DEFAULT_DOMAIN_ID)
     if not env.get('ROS_LOG_DIR'):
         env['ROS_LOG_DIR'] = log_dir or tempfile.mkdtemp(prefix='movrec-roslog.')
@@ -150,8 +193,10 @@ class Graph:
 
     def __init__(self, specs: Sequence[NodeSpec], params_files: Sequence[Path], env: dict[str, str],
                  out: Callable[[str], None] = print, node_timeout: float | None = None,
-                 stop_timeout: float = 5.0, ready_timeout: float = 60.0):
+                 stop_timeout: float = 5.0, ready_timeout: float = 60.0,
+                 respawn: RespawnPolicy | None = None):
         self.specs = list(specs)
+        self.respawn = respawn or RespawnPolicy()
         self.params_files = [Path(p) for p in params_files]
         self.env = env
         self.out = out
@@ -165,6 +210,12 @@ class Graph:
         self._threads: list[threading.Thread] = []
         self.failed: list[str] = []
         self.stop_duration_s: float | None = None
+        self.restarts: dict[str, int] = {}
+        """Node name -> how many times it was started again."""
+        self._started_at: dict[str, float] = {}
+        self._quick_deaths: dict[str, int] = {}
+        self._respawn_due: dict[str, float] = {}
+        """Dead nodes waiting for their restart: name -> monotonic time it is due."""
 
     def command(self, spec: NodeSpec) -> list[str]:
         cmd = [*find_executable(spec), *spec.args, '--ros-args', '-r', f'__node:={spec.name}']
@@ -190,12 +241,44 @@ class Graph:
         proc = subprocess.Popen(self.command(spec), env=self.env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                                 stdin=subprocess.DEVNULL, preexec_fn=_tie_to_parent, start_new_session=True)
         self.procs[spec.name] = proc
+        self._started_at[spec.name] = time.monotonic()
         t = threading.Thread(target=self._forward, args=(spec.name, proc.stdout), daemon=True)
         t.start()
         self._threads.append(t)
+        if spec.name not in self._respawn_due and spec.name not in self.restarts:
+            with self._lock:
+                self.out(f'[launch] started {spec.name} (pid {proc.pid})')
 
     def dead(self) -> list[tuple[str, int]]:
-        return [(n, p.returncode) for n, p in self.procs.items() if p.poll() is not None]
+        """Nodes that ended and whose end has not been handled by a scheduled respawn."""
+        return [(n, p.returncode) for n, p in self.procs.items()
+                if p.poll() is not None and n not in self._respawn_due]
+
+    def _schedule_respawn(self, name: str, code: int) -> bool:
+        """Plan the restart of a dead node if the policy allows it; False if the graph must stop instead."""
+        spec = next((s for s in self.specs if s.name == name), None)
+        if not self.respawn.enabled or spec is None or spec.source or name not in self.ready:
+            return False
+        now = time.monotonic()
+        lived = now - self._started_at.get(name, now)
+        quick = 1 if lived >= self.respawn.stable_s else self._quick_deaths.get(name, 0) + 1
+        self._quick_deaths[name] = quick
+        delay = self.respawn.delay(quick)
+        self._respawn_due[name] = now + delay
+        with self._lock:
+            self.out(f'[launch] {name} died (exit status {code}) after {lived:.1f} s; respawning in {delay:.1f} s '
+                     f'(restart {self.restarts.get(name, 0) + 1})')
+        return True
+
+    def _respawn_due_nodes(self) -> None:
+        now = time.monotonic()
+        for name, due in list(self._respawn_due.items()):
+            if due <= now:
+                del self._respawn_due[name]
+                self.restarts[name] = self.restarts.get(name, 0) + 1
+                self.start(next(s for s in self.specs if s.name == name))
+                with self._lock:
+                    self.out(f'[launch] {name} respawned (pid {self.procs[name].pid}, restart {self.restarts[name]})')
 
     def run(self, poll: Callable[[], None] | None = None, drain_s: float = 1.5) -> int:
         """Start the nodes (the source last, once the others are ready) and supervise until the end."""
@@ -205,7 +288,8 @@ class Graph:
                 self.start(spec)
             if not self._wait_for('ready', self.ready, {s.name for s in others}):
                 return self._died()
-            if not self._wait_for('connected', self.connected, {s.name for s in others if s.awaits_inputs}):
+            if any(s.source for s in self.specs) and not self._wait_for(
+                    'connected', self.connected, {s.name for s in others if s.awaits_inputs}):
                 return self._died()
             time.sleep(0.3)  # the subscriptions have matched; give the publishers' side of the match a moment
             for spec in self.specs:
@@ -215,6 +299,7 @@ class Graph:
             while True:
                 if poll is not None:
                     poll()
+                self._respawn_due_nodes()
                 for name, code in self.dead():
                     if name in sources and code == 0:
                         self.out(f'[launch] {name} finished; stopping the graph')
@@ -226,7 +311,8 @@ class Graph:
                                 return self._died()
                             time.sleep(0.05)
                         return self.stop()
-                    return self._died()
+                    if not self._schedule_respawn(name, code):
+                        return self._died()
                 time.sleep(0.05)
         except KeyboardInterrupt:
             self.out('[launch] interrupted; stopping the graph')
@@ -270,6 +356,8 @@ class Graph:
                 pass
         code = 0
         for name, p in self.procs.items():
+            if name in self._respawn_due:
+                continue  # its death was handled (and logged) when it happened
             if p.poll() is None:
                 self.out(f'[launch] {name} did not stop within {self.stop_timeout:.0f} s; killing it')
                 try:
@@ -320,8 +408,11 @@ def keep_recognizers(graph: Graph, recognizers: Sequence[str]) -> None:
 def build_graph(bags: Sequence[str], params: str | None, rate: float | None, workdir: Path,
                 extra: Sequence[NodeSpec] = (), out: Callable[[str], None] = print,
                 node_timeout: float | None = None,
-                source_params: dict[str, str | int | float] | None = None) -> Graph:
-    """The standard graph (plus ``extra`` nodes) with the YAML parameters and the command-line overrides."""
+                source_params: dict[str, str | int | float] | None = None,
+                respawn: RespawnPolicy | None = None, only: Sequence[str] | None = None,
+                discovery_range: str | None = None) -> Graph:
+    """The standard graph (plus ``extra`` nodes) with the YAML parameters and the command-line overrides.
+    ``only`` keeps the named nodes (the part of a graph split over hosts that runs on this one)."""
     params_file = Path(params) if params else default_params_file()
     if params_file is not None and not params_file.is_file():
         raise CommandError(f'{params_file}: parameter file not found')
@@ -332,5 +423,11 @@ def build_graph(bags: Sequence[str], params: str | None, rate: float | None, wor
     for b in bags:
         if not Path(b).is_dir():
             raise CommandError(f'{b}: no such bag directory')
-    env = ros_environment(str(workdir / 'ros_log'))
-    return Graph([*graph_nodes(), *extra], files, env, out=out, node_timeout=node_timeout)
+    env = ros_environment(str(workdir / 'ros_log'), discovery_range)
+    specs = [*graph_nodes(), *extra]
+    if only is not None:
+        unknown = sorted(set(only) - {s.name for s in specs})
+        if unknown:
+            raise CommandError(f'no such node: {", ".join(unknown)} (nodes: {", ".join(s.name for s in specs)})')
+        specs = [s for s in specs if s.name in only]
+    return Graph(specs, files, env, out=out, node_timeout=node_timeout, respawn=respawn)

@@ -23,7 +23,16 @@ from pathlib import Path
 import numpy as np
 
 from ..cli import CommandError
-from ..graph import DEFAULT_MAX_LAG_FRAMES, NodeLog, build_graph, keep_recognizers, recorder_spec, repo_root
+from ..graph import (
+    DEFAULT_MAX_LAG_FRAMES,
+    NodeLog,
+    add_respawn_arguments,
+    build_graph,
+    keep_recognizers,
+    recorder_spec,
+    repo_root,
+    respawn_policy,
+)
 from ..matching import TOLERANCE_S, match_tags, overlap_tag
 
 RECOGNIZERS = ('dmp', 'hmm')
@@ -154,9 +163,12 @@ def summarize(col: Collector, tags, recognizers: list[str], models: dict[str, Pa
         lat = [m.results[r]['latency_ms'] for m in col.movements if r in m.results]
         correct = sum(1 for i, m in enumerate(col.movements)
                       if i in matched and r in m.results and m.results[r]['label'] == tags[matched[i]].label)
+        # Movements the detector closed that got no final Recognition from this recognizer (for example while
+        # its node was down and being respawned): reported by time, never silently dropped.
+        lost = [round(m.start - col.t0, 3) for m in col.movements if r not in m.results]
         stats = {'accuracy': correct / len(tags) if tags else 0.0, 'correct': correct, 'n': len(tags),
                  'n_recognitions': len(lat), 'latency_ms_p50': percentile(lat, 50),
-                 'latency_ms_p99': percentile(lat, 99)}
+                 'latency_ms_p99': percentile(lat, 99), 'lost': lost}
         if offline:
             off = offline_accuracy(models[r], tags)
             if off is not None:
@@ -177,6 +189,13 @@ def format_summary(s: dict, recognizers: list[str]) -> str:
         p50 = f'{st["latency_ms_p50"]:7.1f}' if st['latency_ms_p50'] is not None else f'{"-":>7s}'
         p99 = f'{st["latency_ms_p99"]:7.1f}' if st['latency_ms_p99'] is not None else f'{"-":>7s}'
         lines.append(f'{r:12s} {100 * st["accuracy"]:8.1f}% {st["correct"]:>3d}/{st["n"]:<4d} {off} {p50} {p99}')
+    for r in recognizers:
+        lost = s['recognizers'][r].get('lost') or []
+        if lost:
+            lines.append(f'{r}: {len(lost)} movement(s) lost (no final Recognition), at '
+                         + ', '.join(f'{t:.2f}s' for t in lost))
+    if s.get('restarts'):
+        lines.append('respawned nodes: ' + ', '.join(f'{n} x{k}' for n, k in sorted(s['restarts'].items())))
     if 'agreement' in s:
         lines.append(f'agreement between {" and ".join(recognizers)}: {100 * s["agreement"]:.1f} %')
     lines.append(f'segments: {s["n_segments"]} for {s["n_tags"]} tagged letters, F1 {s["segment_f1"]:.3f} '
@@ -201,6 +220,7 @@ def register(sub) -> None:
                    help=f'the source holds back while N frames ahead of the detector (default '
                         f'{DEFAULT_MAX_LAG_FRAMES}; 0 = never, as ros2 bag play)')
     p.add_argument('--verbose', action='store_true', help='print the nodes\' logs (default: to a file)')
+    add_respawn_arguments(p)
     p.set_defaults(func=run)
 
 
@@ -251,7 +271,8 @@ def run(args: argparse.Namespace) -> int:
         recorder = recorder_spec(['-p', f'out:={rec_file}', '-p', f'recognizers:={json.dumps(recognizers)}'])
         graph = build_graph([str(bag)], args.params, args.rate, work, extra=[recorder], out=log,
                             node_timeout=args.node_timeout,
-                            source_params={'max_lag_frames': int(args.max_lag_frames)})
+                            source_params={'max_lag_frames': int(args.max_lag_frames)},
+                            respawn=respawn_policy(args))
         keep_recognizers(graph, recognizers)
         t0 = tags[0].start_s - (tags[0].start_s % 60) if tags else 0.0
         print(f'[demo] {bag} ({len(tags)} tagged letters) at rate {args.rate}; recognizers: {", ".join(recognizers)}',
@@ -279,7 +300,8 @@ def run(args: argparse.Namespace) -> int:
                 print(col.line(m))
         summary = summarize(col, tags, recognizers, models, not args.no_offline)
         summary.update({'bag': str(bag), 'rate': args.rate, 'wall_time_s': round(time.monotonic() - started, 2),
-                        'shutdown_s': graph.stop_duration_s, 'n_partials': len(col.partials)})
+                        'shutdown_s': graph.stop_duration_s, 'n_partials': len(col.partials),
+                        'restarts': dict(graph.restarts)})
         print(format_summary(summary, recognizers))
         if args.json:
             Path(args.json).parent.mkdir(parents=True, exist_ok=True)

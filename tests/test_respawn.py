@@ -1,0 +1,70 @@
+"""A recognizer killed with SIGKILL in the middle of a replay comes back and recognizes what follows.
+
+``movrec demo`` on lasa_short (10 letters) with respawn on; after the third letter the test kills the HMM
+recognizer's process group with SIGKILL. The launcher must log the death and the respawn, the graph must go
+on, the letters after the restart must get HMM recognitions again, and every movement must either have one or
+be listed as lost: nothing silently dropped.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import pytest
+
+pytestmark = pytest.mark.ros
+
+ROOT = Path(__file__).resolve().parents[1]
+BAG = ROOT / 'bags' / 'lasa_short'
+MODELS = [ROOT / 'ros2_ws' / 'models' / f'{k}_default.npz' for k in ('dmp', 'hmm')]
+MOVEMENT_LINE = re.compile(r'^\s*\d+\.\d+s\s')
+
+
+def test_a_killed_recognizer_is_respawned_and_recognizes_the_following_letters(tmp_path):
+    if not BAG.is_dir() or not all(m.is_file() for m in MODELS):
+        pytest.skip('needs bags/lasa_short and the default models (bash ros2_ws/setup.sh)')
+    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
+               ROS_DOMAIN_ID=os.environ.get('ROS_DOMAIN_ID', '57'), ROS_LOG_DIR=str(tmp_path / 'log'))
+    out = tmp_path / 'summary.json'
+    proc = subprocess.Popen(['timeout', '-s', 'KILL', '170', sys.executable, '-m', 'movrec.cli', 'demo',
+                             '--bag', str(BAG), '--rate', '2', '--verbose', '--respawn', '--respawn-delay', '0.5',
+                             '--node-timeout', '160', '--json', str(out)],
+                            env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    lines: list[str] = []
+    reader = threading.Thread(target=lambda: lines.extend(ln.rstrip('\n') for ln in proc.stdout), daemon=True)
+    reader.start()
+    killed_at = None
+    deadline = time.monotonic() + 170
+    while proc.poll() is None and time.monotonic() < deadline:
+        movements = [s for s in list(lines) if MOVEMENT_LINE.match(s)]
+        if killed_at is None and len(movements) >= 3:
+            pid = next(int(m.group(1)) for s in list(lines)
+                       if (m := re.search(r'\[launch\] started hmm_recognizer \(pid (\d+)\)', s)))
+            os.killpg(pid, signal.SIGKILL)
+            killed_at = len(movements)
+        time.sleep(0.1)
+    proc.wait(timeout=10)
+    reader.join(timeout=5)
+    text = '\n'.join(lines)
+    assert killed_at is not None, text[-3000:]
+    assert proc.returncode == 0, text[-3000:]
+    assert re.search(r'\[launch\] hmm_recognizer died \(exit status -9\).*respawning in 0\.5 s', text), text[-3000:]
+    assert '[launch] hmm_recognizer respawned (pid' in text
+    summary = json.loads(out.read_text())
+    assert summary['restarts'] == {'hmm_recognizer': 1}
+    hmm = summary['recognizers']['hmm']
+    letters = summary['letters']
+    assert len(letters) == 10
+    # Nothing silently dropped: every movement has an HMM recognition or is listed as lost.
+    assert hmm['n_recognitions'] + len(hmm['lost']) == len(letters), hmm
+    # The recognizer is back: the last four letters (the kill came after the third) are recognized again.
+    assert all('hmm' in m for m in letters[-4:]), letters[-4:]
+    assert summary['recognizers']['dmp']['n_recognitions'] == 10

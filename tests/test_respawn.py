@@ -28,7 +28,9 @@ MODELS = [ROOT / 'ros2_ws' / 'models' / f'{k}_default.npz' for k in ('dmp', 'hmm
 MOVEMENT_LINE = re.compile(r'^\s*\d+\.\d+s\s')
 
 
-def test_a_killed_recognizer_is_respawned_and_recognizes_the_following_letters(tmp_path):
+@pytest.mark.parametrize('victim', ['hmm_recognizer', 'motion_detector'])
+def test_a_killed_node_is_respawned_and_the_following_letters_are_recognized(tmp_path, victim):
+    """The HMM recognizer, or the detector that every recognizer depends on: the others survive its restart."""
     if not BAG.is_dir() or not all(m.is_file() for m in MODELS):
         pytest.skip('needs bags/lasa_short and the default models (bash ros2_ws/setup.sh)')
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
@@ -47,7 +49,7 @@ def test_a_killed_recognizer_is_respawned_and_recognizes_the_following_letters(t
         movements = [s for s in list(lines) if MOVEMENT_LINE.match(s)]
         if killed_at is None and len(movements) >= 3:
             pid = next(int(m.group(1)) for s in list(lines)
-                       if (m := re.search(r'\[launch\] started hmm_recognizer \(pid (\d+)\)', s)))
+                       if (m := re.search(rf'\[launch\] started {victim} \(pid (\d+)\)', s)))
             os.killpg(pid, signal.SIGKILL)
             killed_at = len(movements)
         time.sleep(0.1)
@@ -56,15 +58,20 @@ def test_a_killed_recognizer_is_respawned_and_recognizes_the_following_letters(t
     text = '\n'.join(lines)
     assert killed_at is not None, text[-3000:]
     assert proc.returncode == 0, text[-3000:]
-    assert re.search(r'\[launch\] hmm_recognizer died \(exit status -9\).*respawning in 0\.5 s', text), text[-3000:]
-    assert '[launch] hmm_recognizer respawned (pid' in text
+    assert re.search(rf'\[launch\] {victim} died \(exit status -9\).*respawning in 0\.5 s', text), text[-3000:]
+    assert f'[launch] {victim} respawned (pid' in text
     summary = json.loads(out.read_text())
-    assert summary['restarts'] == {'hmm_recognizer': 1}
-    hmm = summary['recognizers']['hmm']
+    assert summary['restarts'] == {victim: 1}
     letters = summary['letters']
-    assert len(letters) == 10
-    # Nothing silently dropped: every movement has an HMM recognition or is listed as lost.
-    assert hmm['n_recognitions'] + len(hmm['lost']) == len(letters), hmm
-    # The recognizer is back: the last four letters (the kill came after the third) are recognized again.
-    assert all('hmm' in m for m in letters[-4:]), letters[-4:]
-    assert summary['recognizers']['dmp']['n_recognitions'] == 10
+    for name in ('dmp', 'hmm'):
+        st = summary['recognizers'][name]
+        # Nothing silently dropped: every movement has a recognition or is listed as lost.
+        assert st['n_recognitions'] + len(st['lost']) == len(letters), (name, st)
+        # The graph is whole again: the last four letters (the kill came after the third) are recognized.
+        assert all(name in m for m in letters[-4:]), letters[-4:]
+    if victim == 'hmm_recognizer':
+        assert len(letters) == 10 and summary['recognizers']['dmp']['n_recognitions'] == 10
+    else:
+        # The source holds the replay while the detector is away (max_lag_frames), so at most the letter in
+        # progress at the kill is cut short.
+        assert len(letters) >= 9, letters

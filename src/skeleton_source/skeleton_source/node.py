@@ -90,6 +90,7 @@ class SkeletonSourceNode(Node):
         self.received: int | None = None
         self.held_s = 0.0
         self.n_holds = 0
+        self._lag_base, self._lag_count = 0, 0
         if self.p['max_lag_frames'] > 0:
             self.create_subscription(String, self.p['lag_topic'], self.on_lag_stats, qos.STATE)
         self.get_logger().info(
@@ -118,9 +119,16 @@ class SkeletonSourceNode(Node):
 
     def on_lag_stats(self, msg: String) -> None:
         try:
-            self.received = int(json.loads(msg.data)['received'])
+            count = int(json.loads(msg.data)['received'])
         except (ValueError, KeyError, TypeError):
-            pass
+            return
+        if count < self._lag_count:
+            # The detector was restarted and counts from 0 again: the frames sent while it was away are lost,
+            # not waiting in its queue, so the lag starts again from here.
+            self._lag_base = self.n - count
+            self.get_logger().warning(f'{self.p["lag_topic"]}: the detector restarted; lag counted afresh')
+        self._lag_count = count
+        self.received = self._lag_base + count
 
     def _hold(self, executor: SingleThreadedExecutor) -> None:
         """Wait while the detector is more than max_lag_frames behind (only once it has reported at all)."""

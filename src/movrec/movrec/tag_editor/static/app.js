@@ -102,11 +102,11 @@ function renderParams() {
 function renderList() {
   const body = $('tag-list').tBodies[0];
   const rows = S.tags.map((t, i) => `<tr data-index="${i}" class="${selection.has(i) ? 'selected' : ''}"><td>${i}</td>` +
-    `<td class="label"></td><td class="suggested"></td><td>${t.start.toFixed(2)}</td><td>${t.end.toFixed(2)}</td><td>${(t.end - t.start).toFixed(2)}</td></tr>`);
+    `<td class="label"></td><td>${t.start.toFixed(2)}</td><td>${t.end.toFixed(2)}</td><td>${(t.end - t.start).toFixed(2)}</td><td class="suggested"></td></tr>`);
   body.innerHTML = rows.join('');
   S.tags.forEach((t, i) => {
     body.rows[i].cells[1].textContent = t.label;
-    body.rows[i].cells[2].textContent = t.suggested ? `${t.suggested} (${t.confidence.toFixed(2)})` : '';
+    body.rows[i].cells[5].textContent = t.suggested ? `${t.suggested} (${t.confidence.toFixed(2)})` : '';
   });
   $('tag-count').textContent = `(${S.tags.length}${selection.size ? `, ${selection.size} selected` : ''})`;
 }

@@ -202,3 +202,16 @@ def test_the_tag_editor_opens_an_autotagged_bag_without_detecting(tmp_path, monk
     fresh.wait_detection(60)
     assert fresh.state()['detection'].get('source') != 'index'
     np.testing.assert_equal(len(fresh.state()['tags']), len(stored))
+
+
+def test_vectorised_detection_is_the_node_loop_on_every_body_of_the_house(house):
+    from movement_common.bags import read_body_streams
+
+    n = 0
+    for bag in _bags(house):
+        for stream in read_body_streams(bag):
+            fast = autotag.detect_body(stream, autotag.Settings())[0]
+            slow = autotag.detect_body(stream, autotag.Settings(), per_frame=True)[0]
+            assert [(m.start, m.end) for m in fast] == [(m.start, m.end) for m in slow]
+            n += len(slow)
+    assert n >= 7  # 8 letters in the house

@@ -872,29 +872,50 @@ def read_body_streams(path: str | os.PathLike, joints: JointChoice = None,
     """
     path = Path(path)
     reader = SkeletonBagReader(path, topics=topics, check=False)
+    pieces: dict[int, list] = {}
+    fallback: set[int] = set()
     try:
         conns = reader.connections
         blobs: dict[int, list[bytes]] = {c.id: [] for c in conns}
+        seen = dict.fromkeys(blobs, 0)
+        by_id = {c.id: c for c in conns}
+
+        def decode(cid: int) -> None:
+            """The buffered messages of one topic into pieces (bounded memory: a chunk at a time)."""
+            chunk, base = blobs[cid], seen[cid] - len(blobs[cid])
+            blobs[cid] = []
+            if cid in fallback or not chunk:
+                return
+            conn = by_id[cid]
+            try:
+                got = (_lean_skeletons if conn.msgtype == SKELETON_TYPE else _lean_markers)(chunk, conn)
+            except (ValueError, KeyError, IndexError):
+                fallback.add(cid)
+                return
+            pieces.setdefault(cid, []).extend(
+                (idx + base, body, layout, t, pos[:, _joint_columns(layout, joints)],
+                 conf[:, _joint_columns(layout, joints)]) for idx, body, layout, t, pos, conf in got)
+
         try:
             for conn, _t, raw in reader._reader.messages(conns):
-                blobs[conn.id].append(bytes(raw))
+                blobs[conn.id].append(raw)
+                seen[conn.id] += 1
+                if len(blobs[conn.id]) >= LEAN_CHUNK:
+                    decode(conn.id)
         except Exception as exc:
-            n = sum(len(v) for v in blobs.values())
-            raise BagError(f'{path}: cannot read message {n}: {_explain(exc)} (truncated or corrupt storage file?)'
-                           ) from None
+            raise BagError(f'{path}: cannot read message {sum(seen.values())}: {_explain(exc)} (truncated or '
+                           'corrupt storage file?)') from None
+        for cid in blobs:
+            decode(cid)
     finally:
         reader.close()
     streams: list[BodyStream] = []
     for conn in conns:
-        try:
-            pieces = (_lean_skeletons if conn.msgtype == SKELETON_TYPE else _lean_markers)(blobs[conn.id], conn)
-        except (ValueError, KeyError, IndexError):
-            pieces = None
-        if pieces is None:
+        if conn.id in fallback:
             streams += _streams_from_reader(path, conn.topic, joints)
             continue
         by_body: dict[int, list] = {}
-        for piece in pieces:
+        for piece in pieces.get(conn.id, []):
             by_body.setdefault(piece[1], []).append(piece)
         for body, parts in sorted(by_body.items()):
             layouts = {p[2].name for p in parts}
@@ -904,8 +925,8 @@ def read_body_streams(path: str | os.PathLike, joints: JointChoice = None,
             order = np.argsort(np.concatenate([p[0] for p in parts]), kind='stable')
             cols = _joint_columns(layout, joints)
             t_ns = np.concatenate([p[3] for p in parts])[order]
-            pos = np.concatenate([p[4][:, cols] for p in parts])[order]
-            conf = np.concatenate([p[5][:, cols] for p in parts])[order]
+            pos = np.concatenate([p[4] for p in parts])[order]
+            conf = np.concatenate([p[5] for p in parts])[order]
             streams.append(BodyStream(conn.topic, body, layout, tuple(layout.joints[c] for c in cols), t_ns, pos, conf,
                                       layout.frame_id))
     return streams

@@ -46,58 +46,88 @@ def _hour_bag(path: Path, azure: bool, bodies: int, seed: int) -> Path:
 
 
 def _timed(fn):
-    began = time.perf_counter()
+    """Result, wall seconds and CPU seconds of this process (the machine is shared: CPU time is per core)."""
+    wall, cpu = time.perf_counter(), time.process_time()
     out = fn()
-    return out, time.perf_counter() - began
+    return out, time.perf_counter() - wall, time.process_time() - cpu
 
 
-def speed(work: Path, jobs: int, folder_bags: int, skip_per_frame: bool) -> dict:
+def _per_frame_path(bag: Path, minutes: float):
+    """The current per-frame path on the first ``minutes`` of ``bag``: every message deserialised by the bag
+    reader (what the tag editor does for MarkerArray bags), the first body's arrays, the node's loop per frame."""
+    from movement_common.bags import SkeletonBagReader, bag_info
+
+    from .tag_editor.recording import Recording, run_detection
+
+    info = bag_info(bag, scan=False)
+    stop = info.start_ns + int(minutes * 60e9)
+    with SkeletonBagReader(bag) as reader:
+        frames, body = [], None
+        for f in reader.frames(stop_ns=stop):
+            body = f.body_id if body is None else body
+            if f.body_id == body:
+                frames.append(f)
+    t_ns = np.array([f.stamp_ns for f in frames], dtype=np.int64)
+    rec = Recording(bag, frames[0].layout, t_ns, np.stack([f.common() for f in frames]),
+                    np.stack([f.confidence for f in frames]), int(t_ns[0]), int(t_ns[-1]))
+    return rec, run_detection(rec, {}, per_frame=True)
+
+
+def speed(work: Path, jobs: int, folder_bags: int, per_frame_minutes: float) -> dict:
     from motion_detector.skeleton_input import detector_joints
     from movement_common.bags import bag_info, read_body_streams
 
     from . import autotag
-    from .tag_editor.recording import load_recording, run_detection
 
-    results: dict = {'machine_cores': os.cpu_count(), 'bags': {}}
+    results: dict = {'machine_cores': os.cpu_count(), 'load_average_at_start': os.getloadavg(), 'bags': {}}
     settings = autotag.Settings()
+    read_body_streams(Path(__file__).resolve().parents[3] / 'bags' / 'lasa_short')  # imports, typestore
     for name, azure, bodies in (('azure_2_bodies_1h', True, 2), ('kinect_v2_1h', False, 1)):
         bag = _hour_bag(work / name, azure, bodies, seed=7 if azure else 8)
         info = bag_info(bag, scan=False)
         hours = info.duration_ns * 1e-9 / 3600
-        streams, read_s = _timed(lambda bag=bag: read_body_streams(bag, joints=detector_joints))
-        _, detect_s = _timed(lambda streams=streams: [autotag.detect_body(s, settings) for s in streams])
-        row = {'hours': hours, 'bodies': len(streams), 'size_mb': info.size_bytes / 1e6, 'lean_read_s': read_s,
-               'vectorised_detect_s': detect_s, 'new_total_s': read_s + detect_s,
-               'new_hours_per_s': hours / (read_s + detect_s), 'new_x_real_time': hours * 3600 / (read_s + detect_s)}
-        if not skip_per_frame:
-            rec, load_s = _timed(lambda bag=bag: load_recording(bag))
-            det, per_frame_s = _timed(lambda rec=rec: run_detection(rec, {}, per_frame=True))
-            fast = autotag.detect_body(streams[0], settings)[0]
-            row.update({'per_frame_load_s': load_s, 'per_frame_detect_s': per_frame_s,
-                        'per_frame_total_s_one_body': load_s + per_frame_s,
-                        'per_frame_x_real_time_one_body': hours * 3600 / (load_s + per_frame_s),
-                        'ratio': (load_s + per_frame_s) / (read_s + detect_s),
-                        'same_segments_first_body': det.segments == [(m.start, m.end) for m in fast]})
+        streams, read_s, read_cpu = _timed(lambda bag=bag: read_body_streams(bag, joints=detector_joints))
+        moves, detect_s, detect_cpu = _timed(lambda streams=streams: [autotag.detect_body(s, settings)[0]
+                                                                      for s in streams])
+        new_s, new_cpu = read_s + detect_s, read_cpu + detect_cpu
+        row = {'hours': hours, 'bodies': len(streams), 'size_mb': info.size_bytes / 1e6,
+               'movements': sum(len(m) for m in moves), 'lean_read_s': read_s, 'vectorised_detect_s': detect_s,
+               'new_wall_s': new_s, 'new_cpu_s': new_cpu, 'new_x_real_time_wall': hours * 3600 / new_s,
+               'new_x_real_time_cpu': hours * 3600 / new_cpu, 'new_hours_per_cpu_s': hours / new_cpu}
+        if per_frame_minutes > 0:
+            (rec, det), pf_s, pf_cpu = _timed(lambda bag=bag: _per_frame_path(bag, per_frame_minutes))
+            pf_hours = (rec.t_ns[-1] - rec.t_ns[0]) * 1e-9 / 3600
+            first = [(m.start, m.end) for m in moves[0] if m.end <= rec.t_ns[-1] * 1e-9 - 15]
+            row.update({'per_frame_minutes_of_one_body': pf_hours * 60, 'per_frame_wall_s': pf_s,
+                        'per_frame_cpu_s': pf_cpu, 'per_frame_x_real_time_cpu': pf_hours * 3600 / pf_cpu,
+                        # Rates per body-hour: the per-frame path did one body, the new one every body.
+                        'ratio_cpu_per_body_hour': (pf_cpu / pf_hours) / (new_cpu / (hours * len(streams))),
+                        'ratio_wall_per_body_hour': (pf_s / pf_hours) / (new_s / (hours * len(streams))),
+                        'same_segments_first_body': det.segments[:len(first)] == first})
         results['bags'][name] = row
         print(json.dumps({name: row}), flush=True)
     folder = work / 'folder'
     if not folder.is_dir():
         from .house_synth import write_house_tree
 
-        samples = _tree_samples()
-        write_house_tree(folder, samples[:folder_bags * 3], cameras=max(2, folder_bags // 4),
+        write_house_tree(folder, _tree_samples()[:folder_bags * 3], cameras=max(2, folder_bags // 4),
                          bags_per_camera=4, bodies=2, idle_s=(30.0, 90.0), seed=3)
     for n_jobs in sorted({1, jobs}):
         out = work / f'index_jobs{n_jobs}'
-        s = autotag.run([str(folder)], settings, out, jobs=n_jobs, force=True)
-        results[f'folder_jobs{n_jobs}'] = {'bags': s['done'], 'hours': s['hours_processed'], 'wall_s': s['wall_s'],
-                                           'x_real_time': s['real_time_factor'],
-                                           'x_real_time_per_process': s['real_time_factor'] / n_jobs}
+        s, wall, _cpu = _timed(lambda n_jobs=n_jobs, out=out: autotag.run([str(folder)], settings, out, jobs=n_jobs,
+                                                                          force=True))
+        results[f'folder_jobs{n_jobs}'] = {'bags': s['done'], 'hours': s['hours_processed'], 'wall_s': wall,
+                                           'x_real_time_wall': s['hours_processed'] * 3600 / wall,
+                                           'x_real_time_wall_per_process': s['hours_processed'] * 3600 / wall / n_jobs,
+                                           'load_average': os.getloadavg()}
         print(json.dumps({f'folder_jobs{n_jobs}': results[f'folder_jobs{n_jobs}']}), flush=True)
-    best = results[f'folder_jobs{jobs}']['x_real_time']
+    azure = results['bags']['azure_2_bodies_1h']
     house_month_h = 13 * 30 * 24
-    results['house_month'] = {'recording_hours': house_month_h, 'machine_hours_at_folder_rate': house_month_h / best,
-                              'cores': jobs}
+    results['house_month'] = {
+        'recording_hours': house_month_h,
+        'core_hours_at_the_azure_cpu_rate': house_month_h / azure['new_x_real_time_cpu'],
+        'machine_hours_on_this_2_core_machine_at_the_folder_rate': house_month_h
+        / results[f'folder_jobs{jobs}']['x_real_time_wall']}
     return results
 
 
@@ -155,7 +185,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument('--work', default='/tmp/movrec-autotag-bench', help='generated bags are kept here')
     p.add_argument('--jobs', type=int, default=os.cpu_count() or 1)
     p.add_argument('--folder-bags', type=int, default=24)
-    p.add_argument('--skip-per-frame', action='store_true', help='do not time the per-frame path')
+    p.add_argument('--per-frame-minutes', type=float, default=10.0,
+                   help='time the per-frame path on the first this many minutes of each 1-hour bag (0: not at all)')
     p.add_argument('--json', help='write the results here')
     p.add_argument('--clean', action='store_true', help='regenerate the bags')
     a = p.parse_args(argv)
@@ -163,7 +194,7 @@ def main(argv: list[str] | None = None) -> int:
     if a.clean:
         shutil.rmtree(work, ignore_errors=True)
     work.mkdir(parents=True, exist_ok=True)
-    res = speed(work, a.jobs, a.folder_bags, a.skip_per_frame) if a.what == 'speed' else evaluate_tree(work, a.jobs)
+    res = speed(work, a.jobs, a.folder_bags, a.per_frame_minutes) if a.what == 'speed' else evaluate_tree(work, a.jobs)
     text = json.dumps(res, indent=1)
     print(text)
     if a.json:

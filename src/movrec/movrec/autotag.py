@@ -473,7 +473,7 @@ def run(paths: Sequence[str], settings: Settings, out: Path, jobs: int = 0, forc
 
     began = time.perf_counter()
     bags, problems = find_bags(paths)
-    load_recognizers(settings.models)  # a bad model file fails here, once, before any work
+    recognizers = load_recognizers(settings.models)  # a bad model file fails here, once, before any work
     jobs = jobs or os.cpu_count() or 1
     jobs = max(1, min(jobs, len(bags) or 1))
     export = ('all' if all_joints else 'hand') if export_dir else ''
@@ -491,7 +491,7 @@ def run(paths: Sequence[str], settings: Settings, out: Path, jobs: int = 0, forc
             on_result(res)
 
     if jobs == 1:
-        _init_worker(settings)
+        _WORKER.update(settings=settings, recognizers=recognizers)
         for bag in bags:
             take(_work(str(bag), force, export))
     else:

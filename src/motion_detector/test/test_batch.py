@@ -18,7 +18,8 @@ def _spans(det):
     return [(s.start, s.end) for s in det.segments], [(d.span, d.reason) for d in det.drops]
 
 
-@pytest.mark.parametrize('bag', ['lasa_short', 'lasa_train'])
+@pytest.mark.parametrize('bag', ['lasa_short', pytest.param('lasa_train', marks=pytest.mark.slow),
+                                 pytest.param('lasa_demo', marks=pytest.mark.slow)])
 def test_vectorised_detection_equals_the_node_loop_on_the_bundled_bags(bag):
     (stream,) = read_body_streams(BAGS / bag)
     hand, torso, ok = hand_and_torso(stream.layout, stream.common(), stream.confidence)

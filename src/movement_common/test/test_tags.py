@@ -84,3 +84,23 @@ def test_contains_uses_a_tolerance():
     tag = Tag('A', 10.0, 12.0)
     assert tag.contains(10.0) and tag.contains(12.0 + 5e-7) and not tag.contains(12.01)
     assert tag.duration_s == pytest.approx(2.0)
+
+
+def test_suggestions_round_trip_apart_from_the_label(tmp_path):
+    from movement_common.tags import Tag as T
+
+    tags = [T('movement', 1.0, 2.0, 'autotag:/skeleton:1', 'GShape', 0.9871),
+            T('Angle', 3.0, 4.0, 'tag_editor', 'Sine', 0.5), T('wave', 5.0, 6.0, 'person')]
+    for name in ('t.xml', 't.csv'):
+        write_tags(tmp_path / name, tags)
+        back = read_tags(tmp_path / name)
+        assert [(t.label, t.suggested, t.confidence) for t in back] == [
+            ('movement', 'GShape', 0.9871), ('Angle', 'Sine', 0.5), ('wave', '', 0.0)]
+    assert (tmp_path / 't.csv').read_text().splitlines()[0] == 'label,start,end,source,suggested,confidence'
+    write_tags(tmp_path / 'plain.csv', tags[2:])  # without suggestions: the four columns of before
+    assert (tmp_path / 'plain.csv').read_text().splitlines()[0] == 'label,start,end,source'
+    with pytest.raises(TagError, match='confidence'):
+        write_tags(tmp_path / 'bad.xml', [T('movement', 1.0, 2.0, '', 'A', 1.5)])
+    (tmp_path / 'five.csv').write_text('label,start,end,source,suggested\nA,1,2,,B\n')
+    with pytest.raises(TagError, match='header'):
+        read_tags(tmp_path / 'five.csv')

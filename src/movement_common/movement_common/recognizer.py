@@ -239,8 +239,13 @@ class Recognizer(ABC):
         return cls.from_model_file(load_model(path, kind=cls.kind), source=str(path))
 
 
-def check_segment(t: np.ndarray, x: np.ndarray, min_points: int = 8, min_duration_s: float = 0.25,
-                  min_extent_m: float = 0.005) -> tuple[np.ndarray, np.ndarray]:
+#: The recognizer node's defaults for a usable segment (its parameters min_points, min_duration_s, min_extent_m).
+SEGMENT_MIN_POINTS, SEGMENT_MIN_DURATION_S, SEGMENT_MIN_EXTENT_M = 8, 0.25, 0.005
+
+
+def check_segment(t: np.ndarray, x: np.ndarray, min_points: int = SEGMENT_MIN_POINTS,
+                  min_duration_s: float = SEGMENT_MIN_DURATION_S,
+                  min_extent_m: float = SEGMENT_MIN_EXTENT_M) -> tuple[np.ndarray, np.ndarray]:
     """Clean one trajectory (sort, drop duplicate stamps and non-finite rows) or raise TrajectoryError(kind)."""
     keep = np.all(np.isfinite(x), axis=1) & np.isfinite(t)
     t, x = t[keep], x[keep]

@@ -35,7 +35,13 @@ from rclpy.node import Node
 from std_msgs.msg import Bool, String
 
 from movement_common.model_io import ModelFileError, load_model
-from movement_common.recognizer import Recognizer, check_segment
+from movement_common.recognizer import (
+    SEGMENT_MIN_DURATION_S,
+    SEGMENT_MIN_EXTENT_M,
+    SEGMENT_MIN_POINTS,
+    Recognizer,
+    check_segment,
+)
 from movement_common.trajectory import TrajectoryError
 from movement_interfaces.msg import ClassHypothesis, Recognition
 
@@ -59,9 +65,9 @@ PARAMS = (
     Param('partial_trim_s', 0.3, 'a partial recognition starts at the slowest instant within this much of the '
           'movement\'s first sample (the end of the arm\'s approach, as the detector refines the final start); '
           '0 = from the first sample', (0.0, 2.0)),
-    Param('min_points', 8, 'fewest samples a trajectory needs to be recognized', (3, 10000)),
-    Param('min_duration_s', 0.25, 'shortest trajectory (sensor time) worth recognizing', (0.0, 30.0)),
-    Param('min_extent_m', 0.005, 'a segment whose largest extent is smaller is no movement', (0.0, 2.0)),
+    Param('min_points', SEGMENT_MIN_POINTS, 'fewest samples a trajectory needs to be recognized', (3, 10000)),
+    Param('min_duration_s', SEGMENT_MIN_DURATION_S, 'shortest trajectory (sensor time) worth recognizing', (0.0, 30.0)),
+    Param('min_extent_m', SEGMENT_MIN_EXTENT_M, 'a segment whose largest extent is smaller is no movement', (0.0, 2.0)),
 )
 
 

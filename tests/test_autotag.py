@@ -215,3 +215,36 @@ def test_vectorised_detection_is_the_node_loop_on_every_body_of_the_house(house)
             assert [(m.start, m.end) for m in fast] == [(m.start, m.end) for m in slow]
             n += len(slow)
     assert n >= 7  # 8 letters in the house
+
+
+def test_ctrl_c_on_a_running_command_leaves_every_file_whole(house, tmp_path):
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    root = tmp_path / 'many'
+    for k in range(4):
+        for bag in _bags(house):
+            shutil.copytree(bag, root / f'copy{k}' / bag.parent.name / bag.name)
+    env = dict(os.environ, PYTHONUNBUFFERED='1')
+    proc = subprocess.Popen([sys.executable, '-m', 'movrec.cli', 'autotag', str(root), '--jobs', '2', '--quiet'],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env)
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and not list(root.rglob(autotag.SIDECAR)) and proc.poll() is None:
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGINT)
+    _out, err = proc.communicate(timeout=120)
+    bags = _bags(root)
+    done = [b for b in bags if (b / autotag.SIDECAR).exists()]
+    assert done, 'no bag finished before the interrupt'
+    assert (proc.returncode == 130 and b'interrupted' in err) or len(done) == len(bags)
+    for bag in bags:
+        for name in ('tags.xml', 'tags.csv'):
+            if (bag / name).exists():
+                read_tags(bag / name)  # whole, parseable
+        if bag in done:
+            assert autotag.read_sidecar(bag) is not None and (bag / 'tags.xml').exists()
+    assert not [p for p in root.rglob('*') if '.tmp' in p.name or '.partial' in p.name]
+    s = _run(root)
+    assert s['skipped'] >= len(done) and s['skipped'] + s['done'] == len(bags) and not s['failed']

@@ -16,7 +16,8 @@
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
-  <exec_depend>python3-hmmlearn</exec_depend>
+  <!-- hmmlearn has no rosdep key: installed by the README's Jazzy pip step (a venv with system site
+       packages), or by ros2_ws/setup.sh here -->
 
   <test_depend>python3-pytest</test_depend>
 

@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import importlib
 import math
-import os
 import sys
 import time
 from pathlib import Path
@@ -43,6 +42,7 @@ from . import qos
 from .connections import InputWatch
 from .conversions import path_to_arrays, s_to_duration, s_to_stamp, stamp_to_s
 from .faults import FaultLog
+from .model_paths import default_model_path
 from .params import Param, declare_all
 from .partial import letter_start
 from .runner import run_node
@@ -63,20 +63,6 @@ PARAMS = (
     Param('min_duration_s', 0.25, 'shortest trajectory (sensor time) worth recognizing', (0.0, 30.0)),
     Param('min_extent_m', 0.005, 'a segment whose largest extent is smaller is no movement', (0.0, 2.0)),
 )
-
-
-def default_model_path(kind: str) -> Path:
-    """``$MOVREC_MODELS_DIR/<kind>_default.npz``, else the ``ros2_ws/models`` found above this file or the cwd."""
-    name = f'{kind}_default.npz'
-    env = os.environ.get('MOVREC_MODELS_DIR')
-    if env:
-        return Path(env) / name
-    for base in [Path(__file__).resolve(), Path.cwd().resolve()]:
-        for parent in base.parents if base.is_file() else [base, *base.parents]:
-            candidate = parent / 'ros2_ws' / 'models' / name
-            if candidate.is_file():
-                return candidate
-    return Path.cwd() / 'ros2_ws' / 'models' / name
 
 
 def load_class(class_path: str) -> type[Recognizer]:

@@ -29,6 +29,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from movement_ros.connections import CONNECTED_MARK
+from movement_ros.model_paths import package_share
 
 from .errors import CommandError
 
@@ -37,6 +38,9 @@ DEFAULT_DOMAIN_ID = '57'
 #: of the detector, so a fast replay on a loaded machine never overflows the detector's reliable queue.
 DEFAULT_MAX_LAG_FRAMES = 300
 READY_MARK = '; ready'
+#: The package whose share/ holds the launch file and the parameter file (src/movrec_bringup in the checkout).
+BRINGUP_PACKAGE = 'movrec_bringup'
+PARAMS_FILE = Path('config') / 'recognition.yaml'
 
 
 @dataclass
@@ -68,18 +72,23 @@ def graph_nodes() -> list[NodeSpec]:
 
 
 def repo_root() -> Path | None:
-    """The checkout (the directory holding ``ros2_ws/``), from the cwd or this file."""
+    """The checkout (the directory holding ``ros2_ws/setup.sh``), from the cwd or this file."""
     for base in (Path.cwd().resolve(), Path(__file__).resolve()):
         for d in (base, *base.parents):
-            if (d / 'ros2_ws' / 'config').is_dir():
+            if (d / 'ros2_ws' / 'setup.sh').is_file():
                 return d
     return None
 
 
 def default_params_file() -> Path | None:
+    """``config/recognition.yaml`` of movrec_bringup: the checkout's (what a developer edits), else the installed
+    one in ``share/movrec_bringup`` (a colcon install tree used outside the checkout)."""
     root = repo_root()
-    p = root / 'ros2_ws' / 'config' / 'recognition.yaml' if root else None
-    return p if p is not None and p.is_file() else None
+    share = package_share(BRINGUP_PACKAGE)
+    for base in (root / 'src' / BRINGUP_PACKAGE if root else None, share):
+        if base is not None and (base / PARAMS_FILE).is_file():
+            return base / PARAMS_FILE
+    return None
 
 
 def find_executable(spec: NodeSpec) -> list[str]:

@@ -193,7 +193,7 @@ def register(sub) -> None:
     p.add_argument('--bag', help='tagged bag to replay (default bags/lasa_demo)')
     p.add_argument('--tags', help='tag file (default: tags.xml inside the bag)')
     p.add_argument('--rate', type=float, default=10.0, help='replay rate (default 10)')
-    p.add_argument('--params', metavar='FILE', help='YAML parameter file (default ros2_ws/config/recognition.yaml)')
+    p.add_argument('--params', metavar='FILE', help='YAML parameter file (default: movrec_bringup config)')
     p.add_argument('--json', metavar='OUT', help='write the summary as JSON')
     p.add_argument('--no-offline', action='store_true', help='skip the offline accuracy on the same letters')
     p.add_argument('--node-timeout', type=float, metavar='S', help='wrap every node in timeout -s KILL S')
@@ -208,7 +208,7 @@ def available_recognizers() -> tuple[list[str], dict[str, Path], list[str]]:
     """The recognizers whose package imports and whose default model exists (the demo runs with what exists)."""
     import importlib
 
-    from movement_ros.recognizer_node import default_model_path
+    from movement_ros.model_paths import default_model_path
 
     names, models, notes = [], {}, []
     for r in RECOGNIZERS:

@@ -30,7 +30,7 @@ def register(sub) -> None:
                                    'replay ends; exit status 1 if a node dies.')
     p.add_argument('--bag', action='append', default=[], metavar='BAG',
                    help='bag to replay (repeat for several; default: the YAML file\'s skeleton_source.bags)')
-    p.add_argument('--params', metavar='FILE', help='YAML parameter file (default ros2_ws/config/recognition.yaml)')
+    p.add_argument('--params', metavar='FILE', help='YAML parameter file (default: movrec_bringup config)')
     p.add_argument('--rate', type=float, help='replay rate (overrides the YAML file)')
     p.add_argument('--node-timeout', type=float, metavar='S', help='wrap every node in timeout -s KILL S')
     p.add_argument('--stop-timeout', type=float, default=5.0, metavar='S',

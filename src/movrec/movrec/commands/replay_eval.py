@@ -37,7 +37,7 @@ def register(sub) -> None:
                    help=f'comma-separated conditions (default {DEFAULT_CONDITIONS})')
     p.add_argument('--seed', type=int, default=0, help='seed of the conditions (default 0)')
     p.add_argument('--out', required=True, metavar='DIR', help='output directory (record bags, report, plots)')
-    p.add_argument('--params', metavar='FILE', help='YAML parameter file (default ros2_ws/config/recognition.yaml)')
+    p.add_argument('--params', metavar='FILE', help='YAML parameter file (default: movrec_bringup config)')
     p.add_argument('--start-offset', type=float, default=0.0, metavar='S', help='skip S seconds of each bag')
     p.add_argument('--duration', type=float, default=0.0, metavar='S',
                    help='replay only S seconds of each bag (after --start-offset); tags outside are left out')

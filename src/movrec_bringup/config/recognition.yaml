@@ -1,13 +1,15 @@
 # Parameters of the recognition graph, read by `movrec launch` / `movrec demo` and by
-# ros2_ws/launch/recognition.launch.py (ROS 2 Jazzy). Ranges: see each node's parameter descriptors.
-# `movrec launch --bag ... --rate R` adds skeleton_source.bags and .rate on top of this file.
+# `ros2 launch movrec_bringup recognition.launch.py` (installed as share/movrec_bringup/config).
+# Ranges: see each node's parameter descriptors. `movrec launch --bag ... --rate R` adds
+# skeleton_source.bags and .rate on top of this file. Sections are `/**/<node>` so that they also
+# apply in a namespace (rcl matches a plain `<node>:` key only in the root namespace).
 
 /**:
   ros__parameters:
     # Which recognizer also publishes the label on /recognized_letter.
     primary_recognizer: dmp
 
-skeleton_source:
+/**/skeleton_source:
   ros__parameters:
     use_sim_time: false          # it is the clock source
     rate: 1.0
@@ -22,7 +24,7 @@ skeleton_source:
     wait_timeout_s: 15.0
     progress_period_s: 10.0
 
-motion_detector:
+/**/motion_detector:
   ros__parameters:
     use_sim_time: true
     layout: auto
@@ -52,10 +54,10 @@ motion_detector:
     lag_fraction: 0.0
     tag_file: ""
 
-dmp_recognizer:
+/**/dmp_recognizer:
   ros__parameters:
     use_sim_time: true
-    model_path: ""               # empty: ros2_ws/models/dmp_default.npz
+    model_path: ""               # empty: the default model (movement_ros/model_paths.py)
     reject_below: -1.0            # "unknown" below this confidence (e.g. 0.5); -1: the model file's threshold
     partial_rate_hz: 4.0
     partial_max_duty: 0.2
@@ -64,10 +66,10 @@ dmp_recognizer:
     min_duration_s: 0.25
     min_extent_m: 0.005
 
-hmm_recognizer:
+/**/hmm_recognizer:
   ros__parameters:
     use_sim_time: true
-    model_path: ""               # empty: ros2_ws/models/hmm_default.npz
+    model_path: ""               # empty: the default model (movement_ros/model_paths.py)
     reject_below: -1.0            # "unknown" below this confidence (e.g. 0.5); -1: the model file's threshold
     partial_rate_hz: 4.0
     partial_max_duty: 0.2

@@ -19,6 +19,7 @@ from .errors import CommandError  # re-exported: commands raise it as movrec.cli
 #: Sub-command modules, in the order ``movrec --help`` lists them.
 COMMAND_MODULES = (
     'movrec.commands.train',
+    'movrec.commands.install_models',
     'movrec.commands.evaluate',
     'movrec.commands.experiment',
     'movrec.commands.bench',

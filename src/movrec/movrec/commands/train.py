@@ -24,16 +24,21 @@ def register(sub) -> None:
     p.set_defaults(func=run)
 
 
-def run(args: argparse.Namespace) -> int:
-    cls = recognizer_class(args.recognizer)
-    if args.config not in cls.config_names:
-        raise ValueError(f'unknown {args.recognizer} configuration {args.config!r}; use {", ".join(cls.config_names)}')
-    if not 0.0 <= args.reject_below <= 1.0:
+def train(kind: str, config: str, data: str, split: str, out, seed: int = 0, reject_below: float = 0.0) -> None:
+    """Fit ``kind``/``config`` on the data and write its model file (also ``movrec install-models``)."""
+    cls = recognizer_class(kind)
+    if config not in cls.config_names:
+        raise ValueError(f'unknown {kind} configuration {config!r}; use {", ".join(cls.config_names)}')
+    if not 0.0 <= reject_below <= 1.0:
         raise ValueError('--reject-below must be in [0, 1]')
-    samples = load_data(args.data, args.split, seed=args.seed)
-    rec = cls(args.config, reject_below=args.reject_below).fit_samples(samples)
-    rec.save(args.out)
+    samples = load_data(data, split, seed=seed)
+    rec = cls(config, reject_below=reject_below).fit_samples(samples)
+    rec.save(out)
     s = rec.summary
-    print(f'trained {args.recognizer}/{args.config} on {s["n_train"]} trajectories of {s["n_classes"]} classes '
-          f'in {s["train_time_s"]:.2f} s -> {args.out}')
+    print(f'trained {kind}/{config} on {s["n_train"]} trajectories of {s["n_classes"]} classes '
+          f'in {s["train_time_s"]:.2f} s -> {out}', flush=True)
+
+
+def run(args: argparse.Namespace) -> int:
+    train(args.recognizer, args.config, args.data, args.split, args.out, args.seed, args.reject_below)
     return 0

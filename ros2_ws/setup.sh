@@ -60,6 +60,8 @@ if ! up_to_date packages "$pkg_hash"; then
   "$PY" -m pip install --disable-pip-version-check -q --no-deps --no-build-isolation "${args[@]}"
   echo "$pkg_hash" > "$STAMPS/packages"
 fi
+# setup.cfg puts console scripts in lib/<pkg> (where `ros2 run` looks); the command line also goes on .venv/bin.
+ln -sfn ../lib/movrec/movrec "$VENV/bin/movrec"
 
 # --- 3. interface package (rosidl) -------------------------------------------------------------------
 # The message wheels' exported CMake files name the wheel build machine's Python; point them at ours.

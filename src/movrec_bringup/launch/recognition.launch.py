@@ -19,7 +19,7 @@ value_type=float)`` makes it a double; the bag path is quoted so YAML keeps it a
 
 from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument, EmitEvent, RegisterEventHandler
-from launch.conditions import LaunchConfigurationEquals
+from launch.conditions import IfCondition
 from launch.event_handlers import OnProcessExit
 from launch.events import Shutdown
 from launch.substitutions import LaunchConfiguration, PathJoinSubstitution, PythonExpression
@@ -40,11 +40,11 @@ def generate_launch_description():
     namespace = LaunchConfiguration('namespace')
     params_file = LaunchConfiguration('params_file')
     use_sim_time = LaunchConfiguration('use_sim_time')
-    replay = LaunchConfigurationEquals('mode', 'replay')
+    is_replay = PythonExpression(["'", LaunchConfiguration('mode'), "' == 'replay'"])  # 'True' or 'False'
 
     source = Node(
         package='skeleton_source', executable='skeleton_source_node', name='skeleton_source',
-        namespace=namespace, output='screen', condition=replay,
+        namespace=namespace, output='screen', condition=IfCondition(is_replay),
         # use_sim_time stays false for the source (from the YAML): it publishes the clock.
         parameters=[params_file, {
             'bags': [["'", LaunchConfiguration('bag'), "'"]],
@@ -62,7 +62,7 @@ def generate_launch_description():
         DeclareLaunchArgument('rate', default_value='1.0', description='replay speed factor, 0.01-100'),
         DeclareLaunchArgument('namespace', default_value='', description='namespace of every node and topic'),
         DeclareLaunchArgument(
-            'use_sim_time', default_value=PythonExpression(["'", LaunchConfiguration('mode'), "' == 'replay'"]),
+            'use_sim_time', default_value=is_replay,
             description='use /clock (default: true in replay, false in live)'),
         DeclareLaunchArgument(
             'params_file',

@@ -239,7 +239,8 @@ def available_recognizers() -> tuple[list[str], dict[str, Path], list[str]]:
             continue
         path = default_model_path(r)
         if not path.is_file():
-            notes.append(f'{r}: no default model at {path} (run bash ros2_ws/setup.sh); skipped')
+            notes.append(f'{r}: no default model at {path} (run bash ros2_ws/setup.sh, or movrec install-models '
+                         'in an install tree); skipped')
             continue
         names.append(r)
         models[r] = path

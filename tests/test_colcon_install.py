@@ -9,7 +9,6 @@ which 33 s the interface package's rosidl generation and compilation.
 
 from __future__ import annotations
 
-import ast
 import importlib.util
 import json
 import os
@@ -35,14 +34,9 @@ def _load(name: str, path: Path):
     return sys.modules[name]
 
 
-def console_scripts(setup_py: Path) -> list[str]:
-    tree = ast.parse(setup_py.read_text())
-    for node in ast.walk(tree):
-        if isinstance(node, ast.Dict):
-            for key, value in zip(node.keys, node.values, strict=True):
-                if isinstance(key, ast.Constant) and key.value == 'console_scripts':
-                    return [ast.literal_eval(e).split('=')[0].strip() for e in value.elts]
-    return []
+def launch_checks():
+    """tests/test_graph_launch_file.py: its parameter checks and setup.py reading, reused on the install tree."""
+    return _load('movrec_test_graph_launch_file', ROOT / 'tests' / 'test_graph_launch_file.py')
 
 
 def build_env() -> dict[str, str]:
@@ -81,7 +75,7 @@ def test_install_tree_holds_launch_config_executables_and_index(install):
         pkg = setup_py.parent.name
         assert (install / pkg / 'share' / 'ament_index' / 'resource_index' / 'packages' / pkg).is_file(), pkg
         assert (install / pkg / 'share' / pkg / 'package.xml').is_file(), pkg
-        for exe in console_scripts(setup_py):   # where ros2 run <pkg> <exe> looks
+        for exe in launch_checks().console_scripts(pkg):   # where ros2 run <pkg> <exe> looks
             path = install / pkg / 'lib' / pkg / exe
             assert path.is_file() and os.access(path, os.X_OK), path
 
@@ -90,7 +84,7 @@ def test_installed_launch_file_finds_its_installed_config(install, monkeypatch):
     from ament_index_python.packages import get_package_share_directory
 
     standin = _load('movrec_launch_standin', ROOT / 'tests' / 'graph_helpers' / 'launch_standin.py')
-    checks = _load('movrec_test_graph_launch_file', ROOT / 'tests' / 'test_graph_launch_file.py')
+    checks = launch_checks()
     prefixes = [str(p) for p in sorted(install.iterdir()) if (p / 'share').is_dir()]
     monkeypatch.setenv('AMENT_PREFIX_PATH', os.pathsep.join([*prefixes, str(VENV)]))
     launch_file = Path(get_package_share_directory('movrec_bringup')) / 'launch' / 'recognition.launch.py'

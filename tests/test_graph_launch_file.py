@@ -186,6 +186,24 @@ def test_every_launched_node_has_a_yaml_section_and_the_yaml_only_sets_declared_
         assert [p for p in problems(node) if 'not declared' in p] == []
 
 
+@pytest.mark.parametrize('mode', ['replay', 'live'])
+@pytest.mark.parametrize('config', sorted((BRINGUP / 'config').glob('*.yaml')), ids=lambda p: p.name)
+def test_every_installed_parameter_file_fits_the_nodes_in_a_namespace(config, mode):
+    """Each YAML of config/ (all are installed) as params_file: values of the declared types, and every node
+    section reaching its node under a namespace (a plain ``node:`` key would not)."""
+    arguments = {'mode': mode, 'params_file': str(config), 'namespace': 'kitchen', 'bag': BAG}
+    launch = run_launch(LAUNCH, arguments, source_share)
+    assert [p for node in launch.nodes for p in problems(node)] == []
+    doc = yaml.safe_load(config.read_text()) or {}
+    for node in launch.nodes:
+        for key, section in doc.items():
+            if str(key).rstrip('/').split('/')[-1] != node.name:
+                continue
+            for name, value in (section or {}).get('ros__parameters', {}).items():
+                if name not in ('bags', 'rate', 'use_sim_time'):   # the launch arguments override these
+                    assert node.parameters.get(name) == value, f'{config.name} [{key}] {name} misses {node.fqn}'
+
+
 OLD_STYLE = '''
 from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument

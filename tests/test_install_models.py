@@ -88,3 +88,18 @@ def test_install_models_refuses_a_foreign_model_and_a_missing_index(tmp_path):
     assert not (tmp_path / 'o' / 'dmp_default.npz').exists()
     done = run_movrec(['install-models', '--recognizer', 'dmp', '--from', str(MODELS)], None, tmp_path)
     assert done.returncode == 2 and 'not in the ament index' in done.stderr and 'Traceback' not in done.stderr
+
+
+def test_params_file_from_the_checkout_else_from_the_installed_share(tmp_path, monkeypatch):
+    from movrec import graph
+
+    assert graph.default_params_file() == ROOT / 'src' / 'movrec_bringup' / 'config' / 'recognition.yaml'
+    prefix = fake_prefix(tmp_path / 'install', 'movrec_bringup')
+    installed = prefix / 'share' / 'movrec_bringup' / 'config' / 'recognition.yaml'
+    installed.parent.mkdir(parents=True)
+    installed.write_text('/**:\n  ros__parameters: {}\n')
+    monkeypatch.setattr(graph, 'repo_root', lambda: None)   # an install tree used outside the checkout
+    monkeypatch.setenv('AMENT_PREFIX_PATH', str(prefix))
+    assert graph.default_params_file() == installed
+    monkeypatch.delenv('AMENT_PREFIX_PATH')
+    assert graph.default_params_file() is None

@@ -47,7 +47,7 @@ DEFAULT_MAX_LAG_FRAMES = 300
 READY_MARK = '; ready'
 #: The package whose share/ holds the launch file and the parameter file (src/movrec_bringup in the checkout).
 BRINGUP_PACKAGE = 'movrec_bringup'
-PARAMS_FILE = Path('config') / 'recognition.yaml'
+PARAMS_DIR = Path('config')
 
 
 @dataclass
@@ -119,14 +119,15 @@ def repo_root() -> Path | None:
     return None
 
 
-def default_params_file() -> Path | None:
-    """``config/recognition.yaml`` of movrec_bringup: the checkout's (what a developer edits), else the installed
-    one in ``share/movrec_bringup`` (a colcon install tree used outside the checkout)."""
+def default_params_file(live: bool = False) -> Path | None:
+    """``config/recognition.yaml`` (replay) or ``config/live.yaml`` (live sensors) of movrec_bringup: the
+    checkout's (what a developer edits), else the installed one in ``share/movrec_bringup`` (a colcon install
+    tree used outside the checkout)."""
+    name = PARAMS_DIR / ('live.yaml' if live else 'recognition.yaml')
     root = repo_root()
-    share = package_share(BRINGUP_PACKAGE)
-    for base in (root / 'src' / BRINGUP_PACKAGE if root else None, share):
-        if base is not None and (base / PARAMS_FILE).is_file():
-            return base / PARAMS_FILE
+    for base in (root / 'src' / BRINGUP_PACKAGE if root else None, package_share(BRINGUP_PACKAGE)):
+        if base is not None and (base / name).is_file():
+            return base / name
     return None
 
 

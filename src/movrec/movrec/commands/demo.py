@@ -212,7 +212,7 @@ def register(sub) -> None:
     p.add_argument('--bag', help='tagged bag to replay (default bags/lasa_demo)')
     p.add_argument('--tags', help='tag file (default: tags.xml inside the bag)')
     p.add_argument('--rate', type=float, default=10.0, help='replay rate (default 10)')
-    p.add_argument('--params', metavar='FILE', help='YAML parameter file (default ros2_ws/config/recognition.yaml)')
+    p.add_argument('--params', metavar='FILE', help='YAML parameter file (default: movrec_bringup config)')
     p.add_argument('--json', metavar='OUT', help='write the summary as JSON')
     p.add_argument('--no-offline', action='store_true', help='skip the offline accuracy on the same letters')
     p.add_argument('--node-timeout', type=float, metavar='S', help='wrap every node in timeout -s KILL S')
@@ -228,7 +228,7 @@ def available_recognizers() -> tuple[list[str], dict[str, Path], list[str]]:
     """The recognizers whose package imports and whose default model exists (the demo runs with what exists)."""
     import importlib
 
-    from movement_ros.recognizer_node import default_model_path
+    from movement_ros.model_paths import default_model_path
 
     names, models, notes = [], {}, []
     for r in RECOGNIZERS:
@@ -239,7 +239,8 @@ def available_recognizers() -> tuple[list[str], dict[str, Path], list[str]]:
             continue
         path = default_model_path(r)
         if not path.is_file():
-            notes.append(f'{r}: no default model at {path} (run bash ros2_ws/setup.sh); skipped')
+            notes.append(f'{r}: no default model at {path} (run bash ros2_ws/setup.sh, or movrec install-models '
+                         'in an install tree); skipped')
             continue
         names.append(r)
         models[r] = path

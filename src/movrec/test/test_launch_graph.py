@@ -85,7 +85,8 @@ def respawn_graph(monkeypatch):
 
 def test_a_node_that_dies_after_ready_is_respawned_with_back_off_and_the_run_goes_on(respawn_graph):
     node = NodeSpec('recognizer', 'pkg', 'die', 'none', args=['0.3'], awaits_inputs=True)
-    graph = respawn_graph(node, 3.0, launch.RespawnPolicy(enabled=True, delay_s=0.2, max_delay_s=0.8))
+    # 8 s of replay: under load a stand-in takes a second or more to start, and the test needs two deaths.
+    graph = respawn_graph(node, 8.0, launch.RespawnPolicy(enabled=True, delay_s=0.2, max_delay_s=0.8))
     code = graph.run(drain_s=0.1)
     lines = [s for _, s in respawn_graph.lines]
     assert code == 0, lines

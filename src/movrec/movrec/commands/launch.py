@@ -36,7 +36,7 @@ def register(sub) -> None:
                                    'all on Ctrl-C or when the replay ends.')
     p.add_argument('--bag', action='append', default=[], metavar='BAG',
                    help='bag to replay (repeat for several; default: the YAML file\'s skeleton_source.bags)')
-    p.add_argument('--params', metavar='FILE', help='YAML parameter file (default ros2_ws/config/recognition.yaml)')
+    p.add_argument('--params', metavar='FILE', help='YAML parameter file (default: movrec_bringup config)')
     p.add_argument('--rate', type=float, help='replay rate (overrides the YAML file)')
     p.add_argument('--only', metavar='NODE[,NODE...]',
                    help='run only these nodes (the part of a graph split over hosts that runs here)')

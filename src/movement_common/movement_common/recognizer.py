@@ -237,3 +237,25 @@ class Recognizer(ABC):
     @classmethod
     def load(cls, path) -> Recognizer:
         return cls.from_model_file(load_model(path, kind=cls.kind), source=str(path))
+
+
+#: The recognizer node's defaults for a usable segment (its parameters min_points, min_duration_s, min_extent_m).
+SEGMENT_MIN_POINTS, SEGMENT_MIN_DURATION_S, SEGMENT_MIN_EXTENT_M = 8, 0.25, 0.005
+
+
+def check_segment(t: np.ndarray, x: np.ndarray, min_points: int = SEGMENT_MIN_POINTS,
+                  min_duration_s: float = SEGMENT_MIN_DURATION_S,
+                  min_extent_m: float = SEGMENT_MIN_EXTENT_M) -> tuple[np.ndarray, np.ndarray]:
+    """Clean one trajectory (sort, drop duplicate stamps and non-finite rows) or raise TrajectoryError(kind)."""
+    keep = np.all(np.isfinite(x), axis=1) & np.isfinite(t)
+    t, x = t[keep], x[keep]
+    if len(t) and np.any(np.diff(t) <= 0):
+        order = np.argsort(t, kind='stable')
+        t, x = t[order], x[order]
+        first = np.concatenate([[True], np.diff(t) > 0])
+        t, x = t[first], x[first]
+    if len(t) < min_points or (t[-1] - t[0]) < min_duration_s:
+        raise TrajectoryError('short segment')
+    if float(np.max(np.ptp(x, axis=0))) < min_extent_m:
+        raise TrajectoryError('zero-extent segment')
+    return t, x

@@ -34,7 +34,13 @@ from rclpy.node import Node
 from std_msgs.msg import Bool, String
 
 from movement_common.model_io import ModelFileError, load_model
-from movement_common.recognizer import Recognizer
+from movement_common.recognizer import (
+    SEGMENT_MIN_DURATION_S,
+    SEGMENT_MIN_EXTENT_M,
+    SEGMENT_MIN_POINTS,
+    Recognizer,
+    check_segment,
+)
 from movement_common.trajectory import TrajectoryError
 from movement_interfaces.msg import ClassHypothesis, Recognition
 
@@ -59,9 +65,9 @@ PARAMS = (
     Param('partial_trim_s', 0.3, 'a partial recognition starts at the slowest instant within this much of the '
           'movement\'s first sample (the end of the arm\'s approach, as the detector refines the final start); '
           '0 = from the first sample', (0.0, 2.0)),
-    Param('min_points', 8, 'fewest samples a trajectory needs to be recognized', (3, 10000)),
-    Param('min_duration_s', 0.25, 'shortest trajectory (sensor time) worth recognizing', (0.0, 30.0)),
-    Param('min_extent_m', 0.005, 'a segment whose largest extent is smaller is no movement', (0.0, 2.0)),
+    Param('min_points', SEGMENT_MIN_POINTS, 'fewest samples a trajectory needs to be recognized', (3, 10000)),
+    Param('min_duration_s', SEGMENT_MIN_DURATION_S, 'shortest trajectory (sensor time) worth recognizing', (0.0, 30.0)),
+    Param('min_extent_m', SEGMENT_MIN_EXTENT_M, 'a segment whose largest extent is smaller is no movement', (0.0, 2.0)),
 )
 
 
@@ -76,23 +82,6 @@ def load_model_for(kind: str, cls: type[Recognizer], path: Path) -> Recognizer:
     if model.kind != kind:
         raise ModelFileError(f'{path}: holds a {model.kind!r} model, this node recognizes with {kind!r}')
     return cls.from_model_file(model, source=str(path))
-
-
-def check_segment(t: np.ndarray, x: np.ndarray, min_points: int, min_duration_s: float,
-                  min_extent_m: float) -> tuple[np.ndarray, np.ndarray]:
-    """Clean one trajectory (sort, drop duplicate stamps and non-finite rows) or raise TrajectoryError(kind)."""
-    keep = np.all(np.isfinite(x), axis=1) & np.isfinite(t)
-    t, x = t[keep], x[keep]
-    if len(t) and np.any(np.diff(t) <= 0):
-        order = np.argsort(t, kind='stable')
-        t, x = t[order], x[order]
-        first = np.concatenate([[True], np.diff(t) > 0])
-        t, x = t[first], x[first]
-    if len(t) < min_points or (t[-1] - t[0]) < min_duration_s:
-        raise TrajectoryError('short segment')
-    if float(np.max(np.ptp(x, axis=0))) < min_extent_m:
-        raise TrajectoryError('zero-extent segment')
-    return t, x
 
 
 class RecognizerNode(Node):

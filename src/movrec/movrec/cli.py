@@ -28,6 +28,7 @@ COMMAND_MODULES = (
     'movrec.commands.demo',
     'movrec.commands.replay_eval',
     'movrec.commands.tag_editor',
+    'movrec.commands.autotag',
 )
 
 

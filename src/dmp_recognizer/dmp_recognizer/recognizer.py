@@ -229,7 +229,9 @@ class DmpRecognizer(Recognizer):
             order = np.argsort(owner, kind='stable')
             both, owner = both[order], owner[order]
             offsets = np.concatenate([[0], np.cumsum(np.bincount(owner, minlength=len(self.class_names)))[:-1]])
-            self._partial = (both, offsets)
+            # As the final distances: float32, ||t||^2 - 2 t.f per template (one matrix-vector product).
+            self._partial = (both, offsets, both.astype(np.float32),
+                             np.einsum('ij,ij->i', both, both).astype(np.float32))
 
     def _class_distances(self, f: np.ndarray) -> np.ndarray:
         """Distance from features ``f`` to each class: to its nearest template."""
@@ -283,11 +285,15 @@ class DmpRecognizer(Recognizer):
     def partial_class_scores(self, x: np.ndarray) -> np.ndarray:
         if self._partial is None:
             return self.class_scores(x)
-        templates, offsets = self._partial
+        templates, offsets, templates32, sq_norms = self._partial
         f = self.features(x)
-        d = np.sum((templates - f) ** 2, axis=1) if self.config['distance'] == 'l2' \
-            else np.abs(templates - f).sum(axis=1)
-        return softmax(self._logits(np.minimum.reduceat(d, offsets)) / self._temperature)
+        if self.config['distance'] == 'l2':
+            f32 = f.astype(np.float32)
+            best = np.minimum.reduceat(sq_norms - 2.0 * (templates32 @ f32), offsets).astype(float)
+            d = np.maximum(best + float(f32 @ f32), 0.0)
+        else:
+            d = np.minimum.reduceat(np.abs(templates - f).sum(axis=1), offsets)
+        return softmax(self._logits(d) / self._temperature)
 
     # -- persistence ------------------------------------------------------------------------------
     def get_arrays(self) -> dict[str, np.ndarray]:

@@ -57,7 +57,7 @@ from movement_common.corruption import add_white_noise, broken_pen
 from movement_common.recognizer import Recognizer, fit_temperature, softmax
 from movement_common.trajectory import head
 
-from . import features
+from . import features, online
 
 try:  # hmmlearn's compiled forward pass (private, so optional: NumPy does the same more slowly)
     from hmmlearn import _hmmc
@@ -85,7 +85,7 @@ _CONFIGS: dict[str, dict] = {
         'n_iter': 100, 'tol': 1e-3, 'n_restarts': 1, 'max_attempts': 5, 'seed': 0,
         'noise_compensation': False, 'outlier_prob': 0.0, 'end_states': 0,
         'augment_copies': 0, 'augment_snr_db': [10.0, 40.0], 'temperature': None, 'em_implementation': 'scaling',
-        'forward': 'log', 'prefix_fractions': [], 'smooth_s': 0.0,
+        'forward': 'log', 'prefix_fractions': [], 'smooth_s': 0.0, 'online': None,
     },
     'default': {
         'n_states': 12, 'topology': 'left-right', 'covariance_type': 'diag',
@@ -94,6 +94,7 @@ _CONFIGS: dict[str, dict] = {
         'noise_compensation': True, 'outlier_prob': 1e-3, 'end_states': 0,
         'augment_copies': 0, 'augment_snr_db': [10.0, 40.0], 'temperature': None, 'em_implementation': 'scaling',
         'forward': 'scaled', 'prefix_fractions': [0.3, 0.45, 0.6, 0.75, 0.9], 'smooth_s': 0.05,
+        'online': {**online.FEATURE_DEFAULTS, 'n_states': 20, 'jitter_copies': 2, 'jitter': 0.02},
     },
 }
 
@@ -204,6 +205,79 @@ class HmmRecognizer(Recognizer):
         shapes = ((k,), (k, k), (k, dim), (k, dim, dim))
         self._prefix = tuple(np.stack(st) if st else np.zeros((0, *shape)) for st, shape in zip(stacks, shapes))
         self._prefix_class = np.asarray(owners, dtype=int)
+
+    def _fit_online(self, samples: list) -> dict:
+        """Class HMMs on the causal features of the raw training letters (:mod:`hmm_recognizer.online`), for
+        incremental early recognition; the temperature of their scores from a two-fold split of the letters."""
+        cfg = self.config.get('online')
+        self._online = None
+        if not cfg:
+            return {}
+        options = {k: cfg[k] for k in online.FEATURE_DEFAULTS}
+        dims = int(self.n_dims or 2)
+        rng = np.random.default_rng(int(self.config['seed']))
+        feats, labels = [], []
+        for s in samples:
+            x = np.asarray(s.x, dtype=float)[:, :dims]
+            copies = [(s.t, x)] + [online.sensor_copy(s.t, x, float(cfg['jitter']), rng)
+                                   for _ in range(int(cfg['jitter_copies']))]
+            feats += [online.causal_features(t, xc, **options) for t, xc in copies]
+            labels += [s.label] * len(copies)
+        saved = self.config
+        self.config = {**saved, 'n_states': int(cfg['n_states'])}
+        try:
+            models, bg = self._fit_online_models(feats, labels, rng)
+            logits, true = [], []
+            for fold in (0, 1):  # score each letter with models fitted without it
+                seen: dict[str, int] = {}
+                part = []
+                for label in labels:
+                    seen[label] = seen.get(label, 0) + 1
+                    part.append(seen[label] % 2 == fold)
+                if all(part) or not any(part):
+                    continue
+                held = [i for i, p in enumerate(part) if not p]
+                if len({labels[i] for i in held}) < len(self.class_names) or \
+                        len({labels[i] for i, p in enumerate(part) if p}) < len(self.class_names):
+                    continue
+                fold_models, fold_bg = self._fit_online_models([f for f, p in zip(feats, part) if p],
+                                                               [lab for lab, p in zip(labels, part) if p], rng)
+                for i in held:
+                    for fraction in (0.3, 0.5, 0.7, 1.0):
+                        n = max(1, round(fraction * len(feats[i])))
+                        state = online.ForwardState(fold_models, fold_bg, float(self.config['outlier_prob']))
+                        for f in feats[i][:n]:
+                            state.advance(f)
+                        logits.append(state.frame_loglik())
+                        true.append(self.class_names.index(labels[i]))
+        finally:
+            self.config = saved
+        temperature = fit_temperature(np.asarray(logits), np.asarray(true)) if logits else 1.0
+        self._online = (models, bg, float(temperature))
+        return {'models': len(self.class_names), 'n_states': int(cfg['n_states']), 'temperature': float(temperature)}
+
+    def _fit_online_models(self, feats: list[np.ndarray], labels: list[str], rng: np.random.Generator) -> tuple:
+        """Stacked (start, trans, means, diagonal variances) of one HMM per class, and the background density."""
+        params = []
+        for name in self.class_names:
+            own = [f for f, label in zip(feats, labels, strict=True) if label == name and len(f)]
+            if not own:
+                raise ValueError(f'class {name!r}: no training letter long enough for the online features')
+            params.append(self._fit_class(own, rng)[0])
+        stacked = tuple(np.stack([p[i] for p in params]) for i in range(3))
+        variances = np.stack([np.diagonal(p[3], axis1=1, axis2=2) for p in params])
+        frames = np.concatenate([f for f in feats if len(f)])
+        return (*stacked, variances), (frames.mean(axis=0), 4.0 * frames.var(axis=0) + 1e-2)
+
+    def online_stream(self):
+        """Incremental early recognition (:class:`hmm_recognizer.online.HmmStream`) when the model has its online
+        HMMs, else the fallback that rescoring the prefix (:meth:`partial_class_scores`) at each read-out."""
+        if getattr(self, '_online', None) is None:
+            return super().online_stream()
+        models, bg, temperature = self._online
+        cfg = self.config['online']
+        return online.HmmStream(int(self.n_dims or 2), {k: cfg[k] for k in online.FEATURE_DEFAULTS}, models, bg,
+                                float(self.config['outlier_prob']), temperature)
 
     def _prepare_partial(self) -> None:
         """Derived state for early recognition, made whenever the learned models change: the whole-letter and
@@ -435,7 +509,16 @@ class HmmRecognizer(Recognizer):
                 'covars': self._covars, 'bg_mean': self._bg_mean, 'bg_cov': self._bg_cov,
                 'noise_baseline': self._noise_baseline, 'temperature': np.array(self._temperature),
                 'prefix_startprob': self._prefix[0], 'prefix_transmat': self._prefix[1],
-                'prefix_means': self._prefix[2], 'prefix_covars': self._prefix[3], 'prefix_class': self._prefix_class}
+                'prefix_means': self._prefix[2], 'prefix_covars': self._prefix[3], 'prefix_class': self._prefix_class,
+                **self._online_arrays()}
+
+    def _online_arrays(self) -> dict[str, np.ndarray]:
+        if getattr(self, '_online', None) is None:
+            return {}
+        (start, trans, means, variances), (bg_mean, bg_var), temperature = self._online
+        return {'online_startprob': start, 'online_transmat': trans, 'online_means': means,
+                'online_vars': variances, 'online_bg_mean': bg_mean, 'online_bg_var': bg_var,
+                'online_temperature': np.array(temperature)}
 
     def set_arrays(self, arrays: dict[str, np.ndarray]) -> None:
         means = np.asarray(arrays['means'], dtype=float)
@@ -458,6 +541,18 @@ class HmmRecognizer(Recognizer):
                                                  ('covars', (k, dim, dim))))
         if np.any((self._prefix_class < 0) | (self._prefix_class >= c)):
             raise ValueError('prefix models of unknown classes')
+        self._online = None  # absent in older model files and in the thesis configuration
+        if 'online_means' in arrays:
+            om = np.asarray(arrays['online_means'], dtype=float)
+            if om.ndim != 3 or len(om) != c:
+                raise ValueError('online models do not match the classes')
+            ko, do = om.shape[1:]
+            models = (np.asarray(arrays['online_startprob'], dtype=float).reshape(c, ko),
+                      np.asarray(arrays['online_transmat'], dtype=float).reshape(c, ko, ko), om,
+                      np.asarray(arrays['online_vars'], dtype=float).reshape(c, ko, do))
+            bg = (np.asarray(arrays['online_bg_mean'], dtype=float).reshape(do),
+                  np.asarray(arrays['online_bg_var'], dtype=float).reshape(do))
+            self._online = (models, bg, float(np.asarray(arrays['online_temperature'])))
         self._prepare_partial()
 
     def n_learned_parameters(self) -> int:

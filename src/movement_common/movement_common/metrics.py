@@ -11,7 +11,7 @@ import numpy as np
 
 from .corruption import Condition
 from .recognizer import UNKNOWN, Recognizer
-from .trajectory import Sample, head, preprocess_sample
+from .trajectory import Sample, preprocess_sample, resample_smooth
 
 
 def wilson_interval(successes: int, n: int, z: float = 1.96) -> tuple[float, float]:
@@ -132,20 +132,35 @@ EARLY_FRACTIONS = (0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0)
 
 def early_curve(recognizer: Recognizer, samples: Sequence[Sample], condition: Condition | None = None,
                 seed: int = 0, fractions: Sequence[float] = EARLY_FRACTIONS) -> dict[str, float]:
-    """Early-recognition accuracy: the first ``fraction`` of each letter (after preprocessing and the
-    condition, then preprocessed on its own as a movement in progress is) classified with ``partial=True``.
+    """Early-recognition accuracy as a running graph sees it: each letter, resampled and smoothed as the
+    preprocessing does but in its own units (a running recognizer knows neither the letter's range nor its
+    duration) and with the condition applied, is played point by point at its own timing into an
+    :class:`~movement_common.online.OnlineMovement`; the partial read-out after the first ``fraction`` of its
+    time must be right (none yet counts as wrong).
 
     Keys are the fractions as text (``'0.5'``), as in the replay report's curve from the graph.
     """
+    from .online import OnlineMovement
+
     p = recognizer.preprocessing
-    prepared = prepare(samples, condition or Condition(), seed, p['n_points'], p['smooth_s'])
-    duration = float(p['duration'])
-    curve = {}
-    for f in fractions:
-        correct = sum(recognizer.classify(head(x, f, duration), partial=True).label == s.label
-                      for x, s in zip(prepared, samples))
-        curve[f'{f:g}'] = correct / max(1, len(samples))
-    return curve
+    condition = condition or Condition()
+    rng = np.random.default_rng(seed)
+    marks = sorted(float(f) for f in fractions)
+    correct = dict.fromkeys(marks, 0)
+    for s in samples:
+        x = resample_smooth(s.t, s.x, p['n_points'], p['smooth_s'])
+        x = condition.apply(x - x[0], rng)
+        span = float(s.t[-1] - s.t[0])
+        t = span * np.linspace(0.0, 1.0, len(x))
+        session = OnlineMovement(recognizer)
+        i = 0
+        for f in marks:
+            while i < len(t) and t[i] <= f * span + 1e-9:
+                session.add(t[i], x[i])
+                i += 1
+            rec = session.partial()
+            correct[f] += rec is not None and rec.label == s.label
+    return {f'{f:g}': correct[f] / max(1, len(samples)) for f in marks}
 
 
 def format_confusion(evaluation: Evaluation, max_classes: int = 40) -> str:

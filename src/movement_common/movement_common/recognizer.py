@@ -164,9 +164,29 @@ class Recognizer(ABC):
         return self
 
     def fit_samples(self, samples: Sequence[Sample]) -> Recognizer:
+        """Fit on raw samples: the preprocessed letters, then (:meth:`_fit_online`) what needs their own timing."""
         p = self.preprocessing
-        return self.fit([preprocess_sample(s, p['n_points'], p['duration'], p['smooth_s']) for s in samples],
-                        [s.label for s in samples])
+        self.fit([preprocess_sample(s, p['n_points'], p['duration'], p['smooth_s']) for s in samples],
+                 [s.label for s in samples])
+        started = time.perf_counter()
+        online = self._fit_online(list(samples))
+        if online:
+            self.summary['online'] = {**online, 'train_time_s': round(time.perf_counter() - started, 4)}
+        return self
+
+    def _fit_online(self, samples: list[Sample]) -> dict:
+        """Learn incremental early-recognition state from the raw samples (real times); a summary, or {} for none."""
+        return {}
+
+    def online_stream(self):
+        """State for one movement in progress (:class:`movement_common.online.PartialStream`).
+
+        The fallback buffers the points and recognizes the prefix (``partial=True``) at each read-out;
+        recognizers with incremental early recognition override it.
+        """
+        from .online import BufferedStream
+
+        return BufferedStream(self)
 
     def _check_input(self, x: np.ndarray) -> np.ndarray:
         if not self.class_names:
@@ -183,12 +203,15 @@ class Recognizer(ABC):
         started = time.perf_counter()
         x = self._check_input(x)
         scores = self.partial_class_scores(x) if partial else self.class_scores(x)
+        return self.decide(scores, time.perf_counter() - started)
+
+    def decide(self, scores: np.ndarray, processing_time_s: float = 0.0) -> Recognition:
+        """The Recognition for class ``scores``: best class, or unknown below ``reject_below``."""
         best = int(np.argmax(scores))
         confidence = float(scores[best])
         best_label = self.class_names[best]
         label = best_label if confidence >= self.reject_below else UNKNOWN
-        return Recognition(label, best_label, confidence, scores, self.class_names,
-                           time.perf_counter() - started)
+        return Recognition(label, best_label, confidence, scores, self.class_names, processing_time_s)
 
     def recognize(self, t: np.ndarray, x: np.ndarray, partial: bool = False) -> Recognition:
         """Recognize one raw trajectory: preprocess (thesis 4.1.1), then classify.

@@ -116,6 +116,12 @@ def preprocess(
     of a movement in progress. Returns the new times (``linspace(0, duration, n_points)``)
     and positions (n_points, d).
     """
+    return duration * _unit_grid(n_points), normalize_positions(resample_smooth(t, x, n_points, smooth_s))
+
+
+def resample_smooth(t: np.ndarray, x: np.ndarray, n_points: int = N_POINTS, smooth_s: float = 0.0) -> np.ndarray:
+    """The first steps of :func:`preprocess`: equal-time resampling to ``n_points``, Gaussian smoothing over
+    ``smooth_s`` seconds; positions keep their units (no translation, no range scaling)."""
     t, x = check_trajectory(t, x)
     if n_points < 2:
         raise TrajectoryError('n_points must be at least 2')
@@ -123,7 +129,7 @@ def preprocess(
     span = float(t[-1] - t[0])
     if smooth_s > 0 and span > 0:
         xr = smooth_gaussian(xr, smooth_s * (n_points - 1) / span)
-    return duration * _unit_grid(n_points), normalize_positions(xr)
+    return xr
 
 
 def smooth_gaussian(x: np.ndarray, sigma: float) -> np.ndarray:

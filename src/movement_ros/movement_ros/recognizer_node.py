@@ -7,9 +7,12 @@ on ``~/recognition`` for every usable movement; the primary recognizer (paramete
 While a movement is in progress (``motion/active`` true) it recognizes the
 trajectory seen so far on ``right_hand`` at ``partial_rate_hz`` of movement time
 and publishes those results with ``partial: true``; a partial starts where the letter
-does (``partial_trim_s``, :mod:`movement_ros.partial`), not with the end of the arm's
+does (``partial_trim_s``, :func:`movement_common.online.letter_start`), not with the end of the arm's
 approach. The rate counts sensor time, not wall time, so a replay at rate 10 gives the
-same partials as a live run.
+same partials as a live run. The movement in progress is a
+:class:`movement_common.online.OnlineMovement`: each hand point advances the recognizer's incremental
+state (the HMM's forward variables), a partial is a read-out of it, so a final never waits behind a
+slow partial.
 
 The model uses the first ``n_dims`` coordinates of the trajectory: x (across the
 shoulders) and y (up the spine) of the person frame for the 2-D letter models.
@@ -35,6 +38,7 @@ from rclpy.node import Node
 from std_msgs.msg import Bool, String
 
 from movement_common.model_io import ModelFileError, load_model
+from movement_common.online import OnlineMovement
 from movement_common.recognizer import Recognizer
 from movement_common.trajectory import TrajectoryError
 from movement_interfaces.msg import ClassHypothesis, Recognition
@@ -44,7 +48,6 @@ from .connections import InputWatch
 from .conversions import path_to_arrays, s_to_duration, s_to_stamp, stamp_to_s
 from .faults import FaultLog
 from .params import Param, declare_all
-from .partial import letter_start
 from .runner import run_node
 
 PARAMS = (
@@ -134,8 +137,7 @@ class RecognizerNode(Node):
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(10.0, self.faults.summary, clock=steady)
         self.active = False
-        self.buf_t: list[float] = []
-        self.buf_x: list[tuple[float, ...]] = []
+        self.movement: OnlineMovement | None = None
         self.last_partial_t = -math.inf
         self.partial_free_at = 0.0
         self.n_final = 0
@@ -151,11 +153,14 @@ class RecognizerNode(Node):
         (caches, lazy set-up), and a slow first partial would hold the duty limit over the first real letter."""
         t = np.linspace(0.0, 2.0, 60)
         x = np.column_stack([0.2 * np.cos(np.pi * t), 0.2 * np.sin(np.pi * t), np.zeros_like(t)])[:, : self.dims]
-        for partial in (False, True):
-            try:
-                self.recognizer.recognize(t, x, partial=partial)
-            except (TrajectoryError, ValueError):
-                pass
+        try:
+            warm = OnlineMovement(self.recognizer, min_points=3)
+            for ti, xi in zip(t, x, strict=True):
+                warm.add(ti, xi)
+            warm.partial()
+            warm.final()
+        except (TrajectoryError, ValueError):
+            pass
 
     # -- final recognition -------------------------------------------------------------------
     def on_segment(self, msg) -> None:
@@ -206,42 +211,37 @@ class RecognizerNode(Node):
     # -- early recognition -------------------------------------------------------------------
     def on_active(self, msg) -> None:
         if msg.data and not self.active:
-            self.buf_t.clear()
-            self.buf_x.clear()
+            self.movement = OnlineMovement(self.recognizer, self.p['partial_trim_s'], self.p['min_points'],
+                                           self.p['min_duration_s'])
             self.last_partial_t = -math.inf
             self.partial_free_at = 0.0  # the duty limit starts afresh: every movement gets early results
         elif not msg.data:
-            self.buf_t.clear()
-            self.buf_x.clear()
+            self.movement = None
         self.active = bool(msg.data)
 
     def on_hand(self, msg) -> None:
-        if not self.active:
+        if not self.active or self.movement is None:
             return
         t = stamp_to_s(msg.header.stamp)
         p = (msg.point.x, msg.point.y, msg.point.z)
         if not all(math.isfinite(v) for v in p):
             return  # the motion detector already reports untracked hands
-        if self.buf_t and t <= self.buf_t[-1]:
-            self.faults.report('hand stamp out of order', f'{t:.3f} s after {self.buf_t[-1]:.3f} s')
+        started = time.perf_counter()
+        try:
+            self.movement.add(t, p)  # the recognizer's incremental state advances with every point
+        except ValueError as exc:
+            self.faults.report('hand stamp out of order', str(exc))
             return
-        self.buf_t.append(t)
-        self.buf_x.append(p)
         if t - self.last_partial_t < 1.0 / self.p['partial_rate_hz'] or time.perf_counter() < self.partial_free_at:
             return
-        if len(self.buf_t) < self.p['min_points'] or t - self.buf_t[0] < self.p['min_duration_s']:
+        rec = self.movement.partial()
+        if rec is None:
             return
-        started = time.perf_counter()
-        bt, bx = np.asarray(self.buf_t), np.asarray(self.buf_x)
-        k = letter_start(bt, bx, self.p['partial_trim_s']) if self.p['partial_trim_s'] > 0 else 0
-        result = self._recognize(bt[k:], bx[k:], partial=True)
         self.last_partial_t = t
         spent = time.perf_counter() - started
         self.partial_free_at = time.perf_counter() + spent * (1.0 / self.p['partial_max_duty'] - 1.0)
-        if result is not None:
-            t_used, rec = result
-            self.publish(rec, t_used[0], t_used[-1], msg.header.frame_id, partial=True, started=started)
-            self.n_partial += 1
+        self.publish(rec, self.movement.letter_start_time, t, msg.header.frame_id, partial=True, started=started)
+        self.n_partial += 1
 
     def close(self) -> None:
         ms = np.asarray(self.final_ms)

@@ -35,6 +35,9 @@ def register(sub) -> None:
     p.add_argument('--repeats', type=int, default=3, help='passes over the test letters for the timing')
     p.add_argument('--seed', type=int, default=0, help='seed of the corruptions')
     p.add_argument('--json', metavar='OUT', help='write all figures as JSON')
+    p.add_argument('--online', nargs='+', metavar='MODEL',
+                   help='instead: what one update of a movement in progress costs with these model files '
+                        '(movrec/online_bench.py)')
     p.set_defaults(func=run)
 
 
@@ -52,6 +55,8 @@ def _time_recognition(rec, samples, repeats: int) -> float:
 def run(args: argparse.Namespace) -> int:
     if args.repeats < 1:
         raise ValueError('--repeats must be at least 1')
+    if args.online:
+        return _run_online(args)
     train, test = load_lasa_split('train'), load_lasa_split('test')
     prepared = {c: prepare(test, parse_condition(c), seed=args.seed) for c in CONDITIONS}
     rows = {}
@@ -84,4 +89,17 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         Path(args.json).parent.mkdir(parents=True, exist_ok=True)
         Path(args.json).write_text(json.dumps({'reference': '/'.join(REFERENCE), 'rows': rows}, indent=1))
+    return 0
+
+
+def _run_online(args: argparse.Namespace) -> int:
+    from ..online_bench import bench_model, format_row
+
+    rows = []
+    for path in args.online:
+        rows.append(bench_model(path))
+        print(format_row(rows[-1]), flush=True)
+    if args.json:
+        Path(args.json).parent.mkdir(parents=True, exist_ok=True)
+        Path(args.json).write_text(json.dumps({'online': rows}, indent=1))
     return 0

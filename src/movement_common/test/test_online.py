@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from movement_ros.partial import letter_start
+from movement_common.online import letter_start
 
 
 def approach_then_letter(rest_s: float = 0.0):

@@ -61,17 +61,22 @@ def test_accuracy_well_above_chance(fitted, data):
 
 
 def test_early_recognition_knows_beginnings_better_than_whole_letter_models(data):
-    """Half a letter, preprocessed on its own, is scored by the models of the classes' beginnings."""
+    """Half a letter: the online models (forward variables advanced point by point) and, without them, the models
+    of the classes' beginnings (the prefix preprocessed on its own) both beat the whole-letter models alone."""
     train, test = data
-    with_heads = HmmRecognizer('default').fit_samples(train)
-    without = HmmRecognizer('default', prefix_fractions=[]).fit_samples(train)
+    online = HmmRecognizer('default').fit_samples(train)
+    with_heads = HmmRecognizer('default', online=None).fit_samples(train)
+    without = HmmRecognizer('default', prefix_fractions=[], online=None).fit_samples(train)
     assert len(with_heads.get_arrays()['prefix_class']) == 5 * len(SHAPES)
     assert len(without.get_arrays()['prefix_class']) == 0
+    assert 'online_means' in online.get_arrays() and 'online_means' not in with_heads.get_arrays()
+    half_online = early_curve(online, test, fractions=(0.5,))['0.5']
     half_with = early_curve(with_heads, test, fractions=(0.5,))['0.5']
     half_without = early_curve(without, test, fractions=(0.5,))['0.5']
     assert half_with >= 0.7 and half_with >= half_without + 0.1, (half_with, half_without)
+    assert half_online >= 0.7 and half_online >= half_without + 0.1, (half_online, half_without)
     # whole letters are still recognized by the whole-letter models alone
-    assert evaluate(with_heads, test).pred == evaluate(without, test).pred
+    assert evaluate(with_heads, test).pred == evaluate(without, test).pred == evaluate(online, test).pred
 
 
 def test_thesis_configuration_is_the_thesis_model(data):

@@ -56,7 +56,7 @@ PARAMS = (
           'threshold stored in the model file', (-1.0, 1.0)),
     Param('primary_recognizer', 'dmp', 'the recognizer kind that also publishes /recognized_letter'),
     Param('letter_topic', '/recognized_letter', 'where the primary recognizer publishes the label'),
-    Param('partial_rate_hz', 4.0, 'early recognitions per second of movement time; 0 disables them', (0.0, 30.0)),
+    Param('partial_rate_hz', 10.0, 'early recognitions per second of movement time; 0 disables them', (0.0, 30.0)),
     Param('partial_max_duty', 0.2, 'at most this fraction of wall time goes to partial recognitions, so a '
           'slow model at a fast replay never delays the final one', (0.01, 1.0)),
     Param('partial_trim_s', 0.3, 'a partial recognition starts at the slowest instant within this much of the '

@@ -19,7 +19,12 @@ The features (:class:`CausalFeatures`), for any number of coordinates:
   is what makes the thesis preprocessing impossible to update incrementally), and slow parts (where the
   direction is mostly jitter) are pulled towards 0 instead of pointing anywhere;
 - the speed relative to that running RMS (``log`` of it), which tells a loop from a line of the same
-  directions.
+  directions;
+- the position relative to the first point, divided by the largest distance from it seen so far (at that
+  frame), times ``position``: where the stroke is within what has been written, in [-1, 1].
+
+Every one is frozen when computed, so a letter's first frames are the same whether it is seen half or whole
+(test_online.py checks this), and training runs the same code over whole letters.
 
 The class models are ordinary left-right HMMs of the recognizer's configuration trained on these
 features of the training letters computed exactly the same way (the streaming code run over each whole
@@ -35,15 +40,18 @@ from movement_common.recognizer import softmax
 
 #: Defaults of the causal features, chosen on random 3/4 splits of LASA (seeds 100-104, never the canonical
 #: test demonstrations): at half a letter ``lag`` 2 / 3 / 4 gave 82.8 / 83.3 / 80.6 %, no ``log_speed``
-#: -8 points, ``speed_floor`` 0.1 / 0.3 / 0.6 within a point; 20 states instead of 12 +1 to +4.
-FEATURE_DEFAULTS = {'rate_hz': 20.0, 'lag': 3, 'speed_floor': 0.3, 'log_speed': True}
+#: -8 points, ``speed_floor`` 0.1 / 0.3 / 0.6 within a point; 20 states instead of 12 +1 to +4; the
+#: ``position`` features (0.5) on top of the jittered training copies: clean 85.7 -> 88.3 %, test letters with
+#: 2 % jitter 82.3 -> 85.4 % (seeds 100-104); weight 1.0 was better clean, worse jittered.
+FEATURE_DEFAULTS = {'rate_hz': 20.0, 'lag': 3, 'speed_floor': 0.3, 'log_speed': True, 'position': 0.5}
 
 
 class CausalFeatures:
     """Streaming features of one movement: feed raw points with :meth:`add`, read new frames from :attr:`frames`."""
 
-    def __init__(self, dims: int, rate_hz: float = 20.0, lag: int = 3, speed_floor: float = 0.3,
-                 log_speed: bool = True):
+    def __init__(self, dims: int, rate_hz: float = FEATURE_DEFAULTS['rate_hz'], lag: int = FEATURE_DEFAULTS['lag'],
+                 speed_floor: float = FEATURE_DEFAULTS['speed_floor'], log_speed: bool = FEATURE_DEFAULTS['log_speed'],
+                 position: float = FEATURE_DEFAULTS['position']):
         if rate_hz <= 0 or lag < 1:
             raise ValueError('rate_hz must be positive and lag at least 1')
         self.dims = int(dims)
@@ -51,6 +59,8 @@ class CausalFeatures:
         self.lag = int(lag)
         self.speed_floor = float(speed_floor)
         self.log_speed = bool(log_speed)
+        self.position = float(position)
+        self._extent = 0.0
         self._grid: list[np.ndarray] = []
         self._next_t: float | None = None
         self._last: tuple[float, np.ndarray] | None = None
@@ -59,7 +69,7 @@ class CausalFeatures:
 
     @property
     def n_features(self) -> int:
-        return self.dims + (1 if self.log_speed else 0)
+        return self.dims * (2 if self.position > 0 else 1) + (1 if self.log_speed else 0)
 
     def add(self, t: float, p: np.ndarray) -> int:
         """Take one raw point (times strictly increasing); return how many new feature frames it completed."""
@@ -96,6 +106,10 @@ class CausalFeatures:
             f = v / scale
             if self.log_speed:
                 f = np.append(f, np.log(scale / (rms + 1e-12)))
+            if self.position > 0:
+                rel = self._grid[k] - self._grid[0]
+                self._extent = max(self._extent, float(np.max(np.abs(rel))))
+                f = np.append(f, self.position * rel / (self._extent + 1e-12))
             self.frames.append(f)
             new += 1
         return new

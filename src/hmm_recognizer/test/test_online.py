@@ -116,4 +116,4 @@ def test_a_one_dimensional_movement_streams_too(data):
     session = OnlineMovement(rec)
     for t, x in zip(s.t[:400], s.x[:400, :1], strict=True):
         session.add(t, x)
-    assert session.partial() is not None and session.stream.features.n_features == 2
+    assert session.partial() is not None and session.stream.features.n_features == 3  # direction, speed, position

@@ -1,10 +1,11 @@
 # Parameters of the recognition graph, read by `movrec launch` / `movrec demo` and by
 # ros2_ws/launch/recognition.launch.py (ROS 2 Jazzy). Ranges: see each node's parameter descriptors.
 # `movrec launch --bag ... --rate R` adds skeleton_source.bags and .rate on top of this file.
+# This is the replay configuration (sim time from the bag, replay QoS); live sensors: live.yaml.
 
 /**:
   ros__parameters:
-    # Which recognizer also publishes the label on /recognized_letter.
+    # Which recognizer also publishes the label on recognized_letter.
     primary_recognizer: dmp
 
 skeleton_source:
@@ -19,15 +20,21 @@ skeleton_source:
     on_end: exit
     end_delay_s: 1.0
     wait_for_subscribers: 1
+    wait_for_ready: [dmp_recognizer/ready, hmm_recognizer/ready]   # latched: model loaded, inputs connected
     wait_timeout_s: 15.0
     progress_period_s: 10.0
 
 motion_detector:
   ros__parameters:
     use_sim_time: true
+    input: skeleton              # skeleton | markers (Azure Kinect driver body_tracking_data) | both
+    input_qos: replay            # replay: reliable 600, lossless; live drivers: sensor (best effort)
+    camera: ""                   # camera name in the house; empty: a lone camera
+    body_timeout_s: 1.0          # a body unseen this long is forgotten (comes back clean, with a new id)
+    max_bodies: 16
     layout: auto
     joint: ""                    # empty: the layout's right hand
-    output_frame: person         # person | common | camera
+    output_frame: person         # person (body_<id>_skeleton_frame) | camera
     frame_tau_s: 1.0
     clock_jump_s: 1.0
     window_s: 0.3

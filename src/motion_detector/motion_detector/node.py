@@ -1,246 +1,333 @@
-"""motion_detector node: Autotag motion detection on the right hand; hands on its person-frame trajectory.
+"""motion_detector node: Autotag motion detection on the right hand of every tracked body, each on its own.
 
-Subscribes ``skeleton`` (movement_interfaces/Skeleton). Publishes, per frame with
-a tracked hand, ``right_hand`` (geometry_msgs/PointStamped); ``motion/active``
-(std_msgs/Bool, with every hand point: whether a movement is in progress); and at each movement's
-end ``motion/segment`` (nav_msgs/Path, one stamped pose per frame, gaps bridged; the
-header stamp is the sensor time of the frame at which the end was decided).
-Coordinates are in the person frame (:mod:`motion_detector.person_frame`) unless
-``output_frame`` is ``common`` (camera position, common axes) or ``camera``
-(the layout's raw camera coordinates). Detected movements are written as an
-Autotag-style tag file to ``tag_file`` after each movement, and to the path sent
-on ``~/write_tags`` (std_msgs/String) on request.
+Inputs (``input``): ``skeleton`` (movement_interfaces/Skeleton, the project's topic, from
+``skeleton_source`` or a driver wrapper) and/or ``markers_topic`` (the Azure Kinect ROS driver's
+``body_tracking_data``, visualization_msgs/MarkerArray, marker id = body * 100 + joint), converted by
+the same code as the bag reader (:func:`movement_common.bags.frames_from_markers`). Input QoS:
+``input_qos`` (``sensor``: best effort, matches any driver; ``replay``: reliable, for a bag replay).
 
-``~/stats`` (std_msgs/String, JSON, latched) counts the skeleton messages received,
-every ``STATS_EVERY`` messages, every half second of wall time while it changes and
-at the end, so an evaluation can compare them with the frames the source published
-(dropped frames), and a replay can hold back when the detector falls behind.
+One segmentation state per camera frame and sensor body id (:mod:`motion_detector.bodies`): person
+frame, threshold, movement in progress. Outputs, per body:
+
+- ``motion/samples`` (MotionSample), every frame with a tracked hand: camera, REP-155-style body id,
+  movement number, IDLE/ACTIVE and the hand, stamped with the frame's sensor time;
+- ``motion/segments`` (MovementSegment) at each movement's end: the hand's path (gaps bridged); the
+  header stamp is the sensor time at which the end was decided.
+
+Coordinates are in the body's person frame ``body_<id>_skeleton_frame``
+(:mod:`motion_detector.person_frame`, :func:`movement_common.layouts.body_frame_id`) unless
+``output_frame`` is ``camera``. ``~/write_tags`` (std_srvs/Trigger) writes the movements detected so far
+as an Autotag-style tag file to ``tag_file`` (also rewritten after each movement when set).
+``~/frames_received`` (std_msgs/UInt64, latched) counts the input frames for the replay's flow control;
+``/diagnostics`` carries input rates, lag, bodies and bad-input counts. Thresholds, durations, the pen,
+``body_timeout_s`` and ``tag_file`` can be changed at run time (``ros2 param set``).
 
 Bad input never stops the node: each kind is logged once, then counted.
 """
 
 from __future__ import annotations
 
-import json
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
-from geometry_msgs.msg import PointStamped
-from nav_msgs.msg import Path as PathMsg
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-from std_msgs.msg import Bool, String
+from std_msgs.msg import UInt64
+from std_srvs.srv import Trigger
+from visualization_msgs.msg import MarkerArray
 
-from movement_common.layouts import LAYOUTS
-from movement_interfaces.msg import Skeleton
+from movement_common.bags import frames_from_markers
+from movement_common.layouts import LAYOUTS, body_frame_id, camera_frame_id
+from movement_interfaces.msg import MotionSample, MovementSegment, Skeleton
 from movement_ros import qos
-from movement_ros.conversions import arrays_to_path, s_to_stamp, stamp_to_s
+from movement_ros.conversions import arrays_to_segment, s_to_stamp, stamp_to_s
+from movement_ros.diagnostics import NodeDiagnostics
 from movement_ros.faults import FaultLog
-from movement_ros.params import Param, declare_all
+from movement_ros.params import Param, declare_all, on_set_parameters
 from movement_ros.runner import run_node
 
+from .bodies import CLOCK_JUMP, BodyState, BodyTracks
 from .detection import DetectorConfig, MotionSegmenter
-from .person_frame import PersonFrame
 from .skeleton_input import read_frame
 
 _D = DetectorConfig()
-#: ``~/stats`` goes out every this many skeleton messages (1 s of a 30 Hz camera, 0.1 s at rate 10).
-STATS_EVERY = 30
+#: ``~/frames_received`` goes out every this many input frames (1 s of a 30 Hz camera, 0.1 s at rate 10).
+COUNT_EVERY = 30
 PARAMS = (
     Param('layout', 'auto', 'skeleton layout; auto = from the message (layout field, else joint count)',
           choices=('auto', *LAYOUTS)),
     Param('joint', '', 'joint to follow; empty = the layout\'s right hand'),
-    Param('body_id', -1, 'body to follow; -1 = the first body seen', (-1, 2**31 - 1)),
-    Param('output_frame', 'person', 'person (shoulders/spine frame), common (camera, common axes) or camera (raw)',
-          choices=('person', 'common', 'camera')),
+    Param('body_id', -1, 'only this sensor body id; -1 = every body, each on its own', (-1, 2**31 - 1)),
+    Param('input', 'skeleton', 'skeleton (movement_interfaces/Skeleton on skeleton), markers (Azure Kinect driver '
+          'MarkerArray on markers_topic) or both', choices=('skeleton', 'markers', 'both')),
+    Param('markers_topic', 'body_tracking_data', 'Azure Kinect ROS driver body topic (MarkerArray)'),
+    Param('input_qos', 'sensor', 'sensor (best effort, newest 5: live drivers) or replay (reliable 600: a bag '
+          'replay that must not lose frames)', choices=('sensor', 'replay')),
+    Param('camera', '', 'name of the camera in the house (MotionSample.camera, frame names); empty = a lone camera'),
+    Param('body_timeout_s', 1.0, 'a body not seen for this long (node clock) is forgotten; if it comes back it '
+          'starts clean', (0.05, 600.0), read_only=False),
+    Param('max_bodies', 16, 'most bodies followed at once (the longest unseen is dropped first)', (1, 1000)),
+    Param('output_frame', 'person', 'person (body_<id>_skeleton_frame) or camera (the camera\'s own coordinates)',
+          choices=('person', 'camera')),
     Param('frame_tau_s', 1.0, 'smoothing time constant of the person frame', (0.0, 60.0)),
     Param('clock_jump_s', 1.0, 'a stamp this far back is a clock jump (looping bag): start afresh', (0.01, 3600.0)),
     Param('window_s', _D.window_s, 'sliding-average window of the frame-to-frame velocity', (0.02, 5.0)),
-    Param('threshold', _D.threshold, 'fixed threshold on the filtered hand speed, m/s', (0.001, 10.0)),
-    Param('auto_threshold', _D.auto_threshold, 'threshold from the noise floor instead of the fixed one'),
-    Param('noise_factor', _D.noise_factor, 'automatic threshold = noise_factor x noise floor', (1.0, 100.0)),
-    Param('min_threshold', _D.min_threshold, 'the automatic threshold never goes below this, m/s', (0.0, 10.0)),
+    Param('threshold', _D.threshold, 'fixed threshold on the filtered hand speed, m/s', (0.001, 10.0), read_only=False),
+    Param('auto_threshold', _D.auto_threshold, 'threshold from the noise floor instead of the fixed one',
+          read_only=False),
+    Param('noise_factor', _D.noise_factor, 'automatic threshold = noise_factor x noise floor', (1.0, 100.0),
+          read_only=False),
+    Param('min_threshold', _D.min_threshold, 'the automatic threshold never goes below this, m/s', (0.0, 10.0),
+          read_only=False),
     Param('noise_window_s', _D.noise_window_s, 'history of the noise floor estimate', (1.0, 600.0)),
-    Param('hysteresis', _D.hysteresis, 'a movement ends below hysteresis x threshold', (0.05, 1.0)),
-    Param('min_duration_s', _D.min_duration_s, 'shorter movements are dropped', (0.0, 60.0)),
-    Param('merge_gap_s', _D.merge_gap_s, 'pauses shorter than this do not end a movement', (0.0, 10.0)),
-    Param('max_duration_s', _D.max_duration_s, 'longer movements are cut here', (0.1, 600.0)),
+    Param('hysteresis', _D.hysteresis, 'a movement ends below hysteresis x threshold', (0.05, 1.0), read_only=False),
+    Param('min_duration_s', _D.min_duration_s, 'shorter movements are dropped', (0.0, 60.0), read_only=False),
+    Param('merge_gap_s', _D.merge_gap_s, 'pauses shorter than this do not end a movement', (0.0, 10.0),
+          read_only=False),
+    Param('max_duration_s', _D.max_duration_s, 'longer movements are cut here', (0.1, 600.0), read_only=False),
     Param('pad_s', _D.pad_s, 'context added before and after each movement', (0.0, 2.0)),
     Param('max_bridge_s', _D.max_bridge_s, 'longest untracked gap bridged inside a movement', (0.0, 5.0)),
     Param('max_missing_fraction', _D.max_missing_fraction, 'movements with more untracked frames are dropped',
-          (0.0, 1.0)),
+          (0.0, 1.0), read_only=False),
     Param('pen_depth_m', _D.pen_depth_m, 'virtual pen: hand this far in front of the shoulders writes; 0 = off',
-          (0.0, 2.0)),
+          (0.0, 2.0), read_only=False),
     Param('pen_window_s', _D.pen_window_s, 'averaging time of the pen depth', (0.0, 2.0)),
     Param('plane_only', _D.plane_only, 'measure displacement in the writing plane (person x, y) only'),
     Param('max_depth_ratio', _D.max_depth_ratio, 'depth speed above this x in-plane speed is reaching; 0 = off',
-          (0.0, 100.0)),
+          (0.0, 100.0), read_only=False),
     Param('refine_s', _D.refine_s, 'boundaries snap to the slowest instant this close; 0 = off', (0.0, 2.0)),
     Param('refine_window_s', _D.refine_window_s, 'speed averaging window of the boundary refinement', (0.02, 2.0)),
     Param('lag_fraction', _D.lag_fraction, 'boundaries move back by this fraction of window_s', (0.0, 1.0)),
-    Param('tag_file', '', 'if set, the detected movements are (re)written there as an Autotag XML/CSV tag file'),
+    Param('tag_file', '', 'if set, the detected movements are (re)written there as an Autotag XML/CSV tag file',
+          read_only=False),
 )
+
 
 
 class MotionDetectorNode(Node):
     def __init__(self) -> None:
         super().__init__('motion_detector')
         self.p = declare_all(self, PARAMS)
-        cfg = DetectorConfig(**{k: self.p[k] for k in DetectorConfig.names()})
-        self.segmenter = MotionSegmenter(cfg)
-        self.frame = PersonFrame(self.p['frame_tau_s'])
+        self.cfg = DetectorConfig(**{k: self.p[k] for k in DetectorConfig.names()})
+        self.bodies = BodyTracks(lambda: MotionSegmenter(self.cfg), self.p['frame_tau_s'], self.p['body_timeout_s'],
+                                 self.p['max_bodies'])
         self.faults = FaultLog(self.get_logger().warning)
-        self.hand_pub = self.create_publisher(PointStamped, 'right_hand', qos.HAND)
-        self.active_pub = self.create_publisher(Bool, 'motion/active', qos.ACTIVE)
-        self.segment_pub = self.create_publisher(PathMsg, 'motion/segment', qos.SEGMENT)
-        self.create_subscription(Skeleton, 'skeleton', self.on_skeleton, qos.SKELETON)
-        self.create_subscription(String, '~/write_tags', self.on_write_tags, 10)
-        self.create_timer(10.0, self.faults.summary, clock=Clock(clock_type=ClockType.STEADY_TIME))
-        self.stats_pub = self.create_publisher(String, '~/stats', qos.STATE)
-        self.create_timer(0.5, self.publish_stats, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self.sample_pub = self.create_publisher(MotionSample, 'motion/samples', qos.SAMPLES)
+        self.segment_pub = self.create_publisher(MovementSegment, 'motion/segments', qos.SEGMENT)
+        self.count_pub = self.create_publisher(UInt64, '~/frames_received', qos.LATCHED)
+        sensor_qos = qos.input_profile(self.p['input_qos'])
+        inputs = []
+        if self.p['input'] in ('skeleton', 'both'):
+            self.create_subscription(Skeleton, 'skeleton', self.on_skeleton, sensor_qos)
+            inputs.append('skeleton')
+        if self.p['input'] in ('markers', 'both'):
+            self.create_subscription(MarkerArray, self.p['markers_topic'], self.on_markers, sensor_qos)
+            inputs.append(self.p['markers_topic'])
+        self.create_service(Trigger, '~/write_tags', self.on_write_tags)
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.create_timer(10.0, self.faults.summary, clock=steady)
+        self.create_timer(0.5, self.publish_count, clock=steady)
+        self.create_timer(0.2, self.expire, clock=steady)
+        self.diagnostics = NodeDiagnostics(self, self.faults, tuple(inputs), hardware_id=self.p['camera'],
+                                           extra=self.diagnostic_values)
+        on_set_parameters(self, PARAMS, self.apply_parameters)
         self.n_received = 0
-        self._stats_sent = -1
-        self.active_pub.publish(Bool(data=False))
-        self.body_id: int | None = None if self.p['body_id'] < 0 else int(self.p['body_id'])
-        self.last_t: float | None = None
-        self.now_t = 0.0
-        self.camera_frame = ''
-        self.layout = None
-        self.detected: list[tuple[float, float]] = []
+        self._count_sent = -1
         self.n_frames = 0
+        self.n_movements = 0
         self.n_dropped = 0
+        self.detected: list[tuple[str, float, float]] = []
+        self.publish_count()
         self.get_logger().info(
-            f'following {self.p["joint"] or "the right hand"} ({self.p["layout"]} layout), output frame '
-            f'{self.p["output_frame"]}, threshold {"auto" if cfg.auto_threshold else cfg.threshold}; ready')
+            f'following {self.p["joint"] or "the right hand"} of every body ({self.p["layout"]} layout) on '
+            f'{", ".join(inputs)} ({self.p["input_qos"]} QoS), output frame {self.p["output_frame"]}, threshold '
+            f'{"auto" if self.cfg.auto_threshold else self.cfg.threshold}; ready')
+
+    # -- parameters at run time --------------------------------------------------------------------
+    def apply_parameters(self, changes: dict) -> str | None:
+        """New thresholds and durations for every body at once (validated as a whole), or why not."""
+        detector = {k: v for k, v in changes.items() if k in DetectorConfig.names()}
+        if detector:
+            try:
+                cfg = replace(self.cfg, **detector)
+            except ValueError as exc:
+                return str(exc)
+            self.cfg = cfg
+            for state in self.bodies:
+                state.segmenter.cfg = cfg
+        if 'body_timeout_s' in changes:
+            self.bodies.timeout_s = float(changes['body_timeout_s'])
+        return None
 
     # -- input -------------------------------------------------------------------------------------
+    def now_s(self) -> float:
+        return self.get_clock().now().nanoseconds * 1e-9
+
     def on_skeleton(self, msg: Skeleton) -> None:
-        self.n_received += 1
-        if self.n_received % STATS_EVERY == 0:
-            self.publish_stats()
-        if self.body_id is None:
-            self.body_id = int(msg.body_id)
-        elif msg.body_id != self.body_id:
-            self.faults.report('other body', f'body {msg.body_id} ignored, following body {self.body_id}')
-            return
-        t = stamp_to_s(msg.header.stamp)
-        if self.last_t is not None:
-            if t == self.last_t:
-                self.faults.report('duplicate stamp', f'{t:.3f} s twice')
-                return
-            if t < self.last_t - self.p['clock_jump_s']:
-                self.faults.report('clock jump', f'{self.last_t:.3f} s -> {t:.3f} s; detection restarts')
-                self._restart()
-            elif t < self.last_t:
-                self.faults.report('stamp out of order', f'{t:.3f} s after {self.last_t:.3f} s')
-                return
-        self.last_t = t
-        self.n_frames += 1
+        self._received()
+        self.diagnostics.input('skeleton', stamp_to_s(msg.header.stamp))
         positions = np.array([(p.x, p.y, p.z) for p in msg.positions], dtype=float).reshape(-1, 3)
         conf = np.frombuffer(bytes(msg.confidence), dtype=np.uint8) if len(msg.confidence) else np.zeros(0, np.uint8)
-        frame = read_frame(positions, conf, list(msg.joint_names), msg.layout, self.p['layout'], self.p['joint'])
+        self.process(msg.header.frame_id, int(msg.body_id), msg.header.stamp, positions, conf,
+                     list(msg.joint_names), msg.layout)
+
+    def on_markers(self, msg: MarkerArray) -> None:
+        self._received()
+        frames, problems = frames_from_markers(msg, check=False)  # non-finite joints: judged per frame below
+        for kind, detail in problems:
+            self.faults.report(kind, detail)
+        for frame in frames:
+            self.diagnostics.input(self.p['markers_topic'], frame.stamp_s)
+            stamp = s_to_stamp(0.0)
+            stamp.sec, stamp.nanosec = divmod(int(frame.stamp_ns), 1_000_000_000)
+            self.process(frame.frame_id, frame.body_id, stamp, frame.positions, frame.confidence,
+                         list(frame.layout.joints), frame.layout.name)
+
+    def _received(self) -> None:
+        self.n_received += 1
+        if self.n_received % COUNT_EVERY == 0:
+            self.publish_count()
+
+    def process(self, frame_id: str, sensor_id: int, stamp, positions: np.ndarray, conf: np.ndarray,
+                joint_names: list[str], msg_layout: str) -> None:
+        """One body in one frame: its own state, its own events, its own sample."""
+        if self.p['body_id'] >= 0 and sensor_id != self.p['body_id']:
+            self.faults.report('other body', f'body {sensor_id} ignored (parameter body_id {self.p["body_id"]})')
+            return
+        now = self.now_s()
+        state, evicted = self.bodies.get(frame_id, sensor_id, now)
+        for old in evicted:
+            self.faults.report('too many bodies', f'body {old.body_id} dropped to follow {state.body_id} '
+                                                  f'(max_bodies {self.p["max_bodies"]})')
+            self.forget(old, 'dropped (too many bodies)')
+        if state.n_frames == 0:
+            self.get_logger().info(f'body {state.body_id} appeared (sensor id {sensor_id}'
+                                   f'{", frame " + frame_id if frame_id else ""})')
+        t = stamp_to_s(stamp)
+        was_moving = state.in_movement
+        problem = state.check_stamp(t, self.p['clock_jump_s'])
+        if problem is not None:
+            detail = f'body {state.body_id}: {state.last_t if state.last_t is not None else t:.3f} s -> {t:.3f} s'
+            self.faults.report(problem, detail)
+            if problem != CLOCK_JUMP:
+                return
+            if was_moving:
+                self.get_logger().warning(f'body {state.body_id}: movement in progress abandoned at a clock jump')
+                self.publish_sample(state, stamp, None, force_idle=True)
+        self.n_frames += 1
+        frame = read_frame(positions, conf, joint_names, msg_layout, self.p['layout'], self.p['joint'])
         for kind, detail in frame.faults:
             self.faults.report(kind, detail)
-        if frame.layout is not None:
-            self.layout = frame.layout
-            self.camera_frame = msg.header.frame_id or frame.layout.frame_id
-        if frame.torso is not None:
-            self.frame.update(t, *frame.torso)
-        # The detector works in the person frame (writing plane, virtual pen depth) whatever the output frame.
-        hand = None if frame.hand is None else self.frame.to_person(frame.hand[None, :])[0]
-        self.now_t = t
-        for event in self.segmenter.push(t, hand):
-            self.on_event(event)
-        if hand is not None:
-            p = self.to_output(hand[None, :])[0]
-            out = PointStamped()
-            out.header.stamp = msg.header.stamp
-            out.header.frame_id = self.output_frame_id
-            out.point.x, out.point.y, out.point.z = float(p[0]), float(p[1]), float(p[2])
-            self.hand_pub.publish(out)
-            # The state goes with every hand point (see movement_ros.qos.ACTIVE): in step with the hand.
-            self.active_pub.publish(Bool(data=self.segmenter.in_movement))
+        if frame.layout is not None and not state.frame_name:
+            state.frame_name = frame_id or camera_frame_id(self.p['camera'], frame.layout)
+        for event in state.step(t, frame):
+            self.on_event(state, event, t)
+        if state.hand is not None:
+            self.publish_sample(state, stamp, state.hand)
 
-    def publish_stats(self) -> None:
-        """Skeleton messages received (every one, before any check), published when it changed."""
-        if self.n_received == self._stats_sent:
-            return
-        self._stats_sent = self.n_received
-        self.stats_pub.publish(String(data=json.dumps({'received': self.n_received, 'frames': self.n_frames,
-                                                        'movements': len(self.detected)})))
+    def expire(self) -> None:
+        for state in self.bodies.expire(self.now_s()):
+            self.forget(state, f'not seen for {self.bodies.timeout_s:.1f} s')
 
-    def _restart(self) -> None:
-        if self.segmenter.in_movement:
-            self.get_logger().warning('movement in progress abandoned at a clock jump')
-            self.active_pub.publish(Bool(data=False))
-        self.segmenter.reset()
-        self.frame.reset()
+    def forget(self, state: BodyState, why: str) -> None:
+        if state.in_movement:
+            self.faults.report('body lost in a movement', f'body {state.body_id} {why}: its movement is abandoned')
+            self.publish_sample(state, s_to_stamp(state.last_t or 0.0), None, force_idle=True)
+        self.get_logger().info(f'body {state.body_id} gone ({why}; {state.n_frames} frames, '
+                               f'{len(state.detected)} movements)')
 
     # -- output ------------------------------------------------------------------------------------
-    @property
-    def output_frame_id(self) -> str:
-        return {'person': 'person', 'common': f'{self.camera_frame}_common'}.get(self.p['output_frame'],
-                                                                                   self.camera_frame)
+    def output_frame_id(self, state: BodyState) -> str:
+        if self.p['output_frame'] == 'person':
+            return body_frame_id(state.body_id, self.p['camera'])
+        return state.frame_name or state.camera_frame
 
-    def to_output(self, points: np.ndarray) -> np.ndarray:
+    def to_output(self, state: BodyState, points: np.ndarray) -> np.ndarray:
         """Person-frame points in the chosen output frame."""
         if self.p['output_frame'] == 'person':
             return points
-        common = self.frame.to_camera(points)
-        if self.p['output_frame'] == 'camera' and self.layout is not None:
-            return self.layout.from_common(common)
-        return common
+        common = state.frame.to_camera(points)
+        return state.layout.from_common(common) if state.layout is not None else common
 
-    def on_event(self, event) -> None:
-        if event.kind == 'start':
-            self.frame.frozen = True  # one movement, one frame
-            return
+    def publish_sample(self, state: BodyState, stamp, hand: np.ndarray | None, force_idle: bool = False) -> None:
+        msg = MotionSample()
+        msg.header.stamp = stamp
+        msg.header.frame_id = self.output_frame_id(state)
+        msg.camera, msg.body_id, msg.movement_id = self.p['camera'], state.body_id, state.movement_id
+        msg.state = MotionSample.ACTIVE if state.in_movement and not force_idle else MotionSample.IDLE
+        if hand is not None:
+            p = self.to_output(state, hand[None, :])[0]
+            msg.position.x, msg.position.y, msg.position.z = float(p[0]), float(p[1]), float(p[2])
+        else:
+            msg.position.x = msg.position.y = msg.position.z = float('nan')
+        self.sample_pub.publish(msg)
+
+    def on_event(self, state: BodyState, event, now_t: float) -> None:
         if event.kind == 'end':
             seg = event.segment
-            path = arrays_to_path(seg.t, self.to_output(seg.x), self.output_frame_id)
-            # The header carries the sensor time at which the end was decided (the poses carry the movement's
-            # own times), so the detector's decision delay can be measured whatever the replay rate.
-            path.header.stamp = s_to_stamp(max(self.now_t, float(seg.t[-1])))
-            self.segment_pub.publish(path)
-            self.detected.append((seg.start, seg.end))
+            # The header carries the sensor time at which the end was decided, so the detector's decision delay
+            # can be measured whatever the replay rate.
+            msg = arrays_to_segment(seg.t, self.to_output(state, seg.x), self.output_frame_id(state),
+                                    self.p['camera'], state.body_id, state.movement_id,
+                                    decided_s=max(now_t, float(seg.t[-1])))
+            self.segment_pub.publish(msg)
+            self.n_movements += 1
+            self.detected.append((state.body_id, seg.start, seg.end))
             note = f', {seg.n_bridged} untracked frames bridged' if seg.n_bridged else ''
             note += ', cut at max_duration_s' if seg.cut else ''
-            self.get_logger().info(f'movement {seg.start:.2f}-{seg.end:.2f} s ({len(seg.t)} frames{note})')
+            self.get_logger().info(f'movement {seg.start:.2f}-{seg.end:.2f} s of body {state.body_id} '
+                                   f'(#{state.movement_id}, {len(seg.t)} frames{note})')
             if self.p['tag_file']:
                 self.write_tags(self.p['tag_file'])
         elif event.kind == 'drop':
             self.n_dropped += 1
             a, b = event.span
             if 'shorter' in event.reason:
-                self.get_logger().debug(f'movement {a:.2f}-{b:.2f} s ignored: {event.reason}')
+                self.get_logger().debug(f'movement {a:.2f}-{b:.2f} s of body {state.body_id} ignored: {event.reason}')
             else:
-                self.get_logger().warning(f'movement {a:.2f}-{b:.2f} s dropped: {event.reason}')
-        self.frame.frozen = False
+                self.get_logger().warning(f'movement {a:.2f}-{b:.2f} s of body {state.body_id} dropped: '
+                                          f'{event.reason}')
 
-    def on_write_tags(self, msg: String) -> None:
-        self.write_tags(msg.data or self.p['tag_file'])
+    def publish_count(self) -> None:
+        """Input messages received (every one, before any check), published when it changed."""
+        if self.n_received == self._count_sent:
+            return
+        self._count_sent = self.n_received
+        self.count_pub.publish(UInt64(data=self.n_received))
 
-    def write_tags(self, path: str) -> None:
-        """Autotag-style export of the movements detected so far (label ``movement``, to be named by a person)."""
+    def diagnostic_values(self) -> dict[str, object]:
+        return {'bodies': len(self.bodies), 'bodies seen': self.bodies.n_appearances, 'frames': self.n_frames,
+                'movements': self.n_movements, 'dropped movements': self.n_dropped,
+                'threshold (m/s)': 'auto' if self.cfg.auto_threshold else self.cfg.threshold}
+
+    def on_write_tags(self, request, response):
+        """``~/write_tags``: the movements so far into ``tag_file`` (``ros2 param set`` it first if empty)."""
+        response.success, response.message = self.write_tags(self.p['tag_file'])
+        return response
+
+    def write_tags(self, path: str) -> tuple[bool, str]:
+        """Autotag-style export of the movements detected so far (label ``movement``, to be named by a person;
+        ``source`` says whose: the body id)."""
         from movement_common.tags import Tag, TagError, write_tags
 
         if not path:
-            self.get_logger().warning('write_tags: no path given and no tag_file parameter')
-            return
+            return False, 'no tag_file parameter set'
+        tags = [Tag('movement', a, b, source=f'motion_detector:{body}') for body, a, b in self.detected]
         try:
-            write_tags(Path(path), [Tag('movement', a, b, source='motion_detector') for a, b in self.detected])
+            written = write_tags(Path(path), tags)
         except (TagError, OSError) as exc:
             self.faults.report('tag file not written', str(exc))
+            return False, f'{path}: {exc}'
+        return True, f'{len(tags)} movements written to {written}'
 
     def close(self) -> None:
-        self.publish_stats()
-        self.get_logger().info(f'{self.n_received} skeleton messages received, {self.n_frames} frames, '
-                               f'{len(self.detected)} movements, '
+        self.publish_count()
+        self.get_logger().info(f'{self.n_received} input messages, {self.n_frames} body frames, '
+                               f'{self.bodies.n_appearances} bodies, {self.n_movements} movements, '
                                f'{self.n_dropped} dropped or ignored')
         self.faults.summary(final=True)
-
-
 
 
 def main(argv: list[str] | None = None) -> int:

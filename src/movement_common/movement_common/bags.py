@@ -482,33 +482,63 @@ def _frame_from_skeleton(msg: Any, where: str, check: bool) -> SkeletonFrame:
 
 
 def _frames_from_markers(msg: Any, where: str, check: bool) -> list[SkeletonFrame]:
+    """The bag reader's view of :func:`frames_from_markers`: the first unusable body stops the bag."""
+    frames, problems = frames_from_markers(msg, check)
+    if problems:
+        raise BagError(f'{where}: {problems[0][1]}')
+    return frames
+
+
+def frames_from_markers(msg: Any, check: bool = True) -> tuple[list[SkeletonFrame], list[tuple[str, str]]]:
+    """One Azure Kinect driver ``body_tracking_data`` MarkerArray (rosbags or rclpy message) as one frame per
+    body, and ``(kind, why)`` for every body that could not be read (the others are still returned).
+
+    Marker id = body id * 100 + joint index (K4ABT order); positions in metres in the marker's frame. Used by
+    the bag reader and by the motion detector's live input, so a bag and a live driver read the same way.
+    Kinds: ``duplicate joint marker``, ``missing joints`` (count no layout has, or holes in the ids),
+    ``non-finite coordinates`` (with ``check``).
+    """
     bodies: dict[int, dict[int, Any]] = {}
+    problems: list[tuple[str, str]] = []
+    duplicated: set[int] = set()
     for m in msg.markers:
         if m.action in (_MARKER_DELETE, _MARKER_DELETEALL):
             continue
         body, joint = divmod(int(m.id), 100)
         joints = bodies.setdefault(body, {})
-        if joint in joints:
-            raise BagError(f'{where}: marker id {m.id} appears twice (body {body}, joint {joint})')
+        if joint in joints and body not in duplicated:
+            duplicated.add(body)
+            problems.append(('duplicate joint marker', f'marker id {m.id} appears twice (body {body}, joint {joint})'))
         joints[joint] = m
     frames = []
     for body, joints in bodies.items():
+        if body in duplicated:
+            continue
         n = len(joints)
         layout = layout_for_joint_count(n)
         if layout is None:
-            raise BagError(f'{where}: body {body} has {n} joint markers; no layout has {n} ({_known_counts()})')
+            problems.append(('missing joints', f'body {body} has {n} joint markers; no layout has {n} '
+                                               f'({_known_counts()})'))
+            continue
         if sorted(joints) != list(range(n)):
             missing = sorted(set(range(n)) - set(joints))
-            raise BagError(f'{where}: body {body}: joint markers {missing} missing (marker id = body_id*100 + joint)')
+            problems.append(('missing joints', f'body {body}: joint markers {missing} missing '
+                                               '(marker id = body_id*100 + joint)'))
+            continue
         markers = [joints[k] for k in range(n)]
         pos = np.array([(m.pose.position.x, m.pose.position.y, m.pose.position.z) for m in markers], dtype=float)
         if check:
-            _check_positions(pos, layout, where)
+            bad = ~np.all(np.isfinite(pos), axis=1)
+            if bad.any():
+                k = int(np.flatnonzero(bad)[0])
+                problems.append(('non-finite coordinates',
+                                 f'body {body}: NaN or infinite coordinates at joint {k} ({layout.joints[k]})'))
+                continue
         first = markers[0]
         frames.append(SkeletonFrame(stamp_ns=_stamp_ns(first.header.stamp), body_id=body, layout=layout,
                                     positions=pos, confidence=np.full(n, TRACKED, dtype=np.uint8),
                                     frame_id=first.header.frame_id, msgtype=MARKER_ARRAY_TYPE))
-    return frames
+    return frames, problems
 
 
 def read_frames(path: str | os.PathLike, topics: Sequence[str] | None = None,

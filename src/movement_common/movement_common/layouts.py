@@ -14,6 +14,16 @@ as the camera looks, z forward) converted from millimetres to metres, in
 person comes out the same way round from every layout: in the common frame,
 for a person facing the camera, x runs to the writer's right and y up, as the
 writer sees the letter.
+
+Frames (REP-103/105; see docs/graph.md): skeleton-space axes are not REP-103 body
+axes (x forward, y left, z up), so their frames are not ``_link`` frames. The
+Kinect v1/v2 layouts name theirs ``<camera>_skeleton_frame`` (x the sensor's left,
+y up, z towards the person); the Azure Kinect driver's ``depth_camera_link`` keeps
+the driver's own name (its axes are the optical ones: x right, y down, z forward).
+A body's person frame is ``body_<id>_skeleton_frame`` (REP-155's ``body_<id>``
+with skeleton-space axes: x the person's right, y up, z out of the back);
+:data:`SKELETON_TO_REP103` turns skeleton-space vectors into the REP-103 axes of
+``<camera>_link`` / ``body_<id>``.
 """
 
 from __future__ import annotations
@@ -98,7 +108,7 @@ KINECT_V1 = Layout(
             'HipRight', 'KneeRight', 'AnkleRight', 'FootRight'),
     right_hand='HandRight', left_shoulder='ShoulderLeft', right_shoulder='ShoulderRight',
     spine_base='HipCenter', spine_top='ShoulderCenter',
-    frame_id='kinect_v1_link', axis_signs=(1.0, 1.0, 1.0),
+    frame_id='kinect_v1_skeleton_frame', axis_signs=(1.0, 1.0, 1.0),
     description='Kinect for Windows v1 SDK (NUI_SKELETON_POSITION_*), skeleton space: '
                 'x to the sensor\'s left, y up, z towards the person, metres')
 
@@ -112,7 +122,7 @@ KINECT_V2 = Layout(
             'SpineShoulder', 'HandTipLeft', 'ThumbLeft', 'HandTipRight', 'ThumbRight'),
     right_hand='HandRight', left_shoulder='ShoulderLeft', right_shoulder='ShoulderRight',
     spine_base='SpineBase', spine_top='SpineShoulder',
-    frame_id='kinect_v2_link', axis_signs=(1.0, 1.0, 1.0),
+    frame_id='kinect_v2_skeleton_frame', axis_signs=(1.0, 1.0, 1.0),
     description='Kinect for Windows v2 SDK (JointType_*), camera space: '
                 'x to the sensor\'s left, y up, z towards the person, metres')
 
@@ -145,3 +155,31 @@ def get_layout(name: str) -> Layout:
 def layout_for_joint_count(n: int) -> Layout | None:
     """The layout with ``n`` joints, or ``None`` when no layout has that many."""
     return next((lay for lay in LAYOUTS.values() if lay.n_joints == n), None)
+
+
+#: Rows: REP-103 axes (x forward, y left, z up) in skeleton-space coordinates (x the sensor's left = a facing
+#: person's right, y up, z from the sensor towards the person). For a camera, "forward" is its viewing direction
+#: (+z of skeleton space) and "left" its own left (+x); for a body frame, forward is out of the chest (-z of the
+#: person frame) and left the person's left (-x).
+SKELETON_TO_REP103 = np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
+#: The same for a person frame (x the person's right, y up, z out of the back).
+PERSON_TO_REP103 = np.array([[0.0, 0.0, -1.0], [-1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
+
+
+def skeleton_to_rep103(points: np.ndarray, person: bool = False) -> np.ndarray:
+    """Skeleton-space points (..., 3) of a camera frame (or a person frame) in REP-103 axes."""
+    r = PERSON_TO_REP103 if person else SKELETON_TO_REP103
+    return np.asarray(points, dtype=float) @ r.T
+
+
+def camera_frame_id(camera: str, layout: Layout) -> str:
+    """The frame of a camera's skeleton coordinates: ``<camera>_skeleton_frame`` (the layout's default frame
+    name without a camera name; the Azure driver's frame keeps its driver name prefixed by the camera)."""
+    if not camera:
+        return layout.frame_id
+    return f'{camera}_{layout.frame_id}' if layout.name == 'azure_kinect' else f'{camera}_skeleton_frame'
+
+
+def body_frame_id(body_id: str, camera: str = '') -> str:
+    """A body's person frame, REP-155 style: ``[<camera>_]body_<id>_skeleton_frame``."""
+    return f'{camera + "_" if camera else ""}body_{body_id}_skeleton_frame'

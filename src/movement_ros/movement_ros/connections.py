@@ -6,15 +6,15 @@ drops what is published before the match, so a bag replay started too early
 loses the first movement's ``motion/active`` edge and hand points. Each node
 that must not miss the start logs :data:`CONNECTED_MARK` once every watched
 subscription has a matched publisher; ``movrec launch`` waits for that line
-before it starts the skeleton source (``ros2 launch`` users get the same line
-as a hint). Nothing waits inside the node: it works as before when a publisher
-comes late.
+before it starts the skeleton source; under ``ros2 launch`` the source waits
+for the recognizers' ``~/ready`` (latched true, published by ``on_connected``).
+Nothing waits inside the node: it works as before when a publisher comes late.
 """
 
 from __future__ import annotations
 
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 CONNECTED_MARK = 'inputs connected'
 
@@ -23,10 +23,12 @@ class InputWatch:
     """Poll the matched-publisher count of some subscriptions on a steady timer (ROS time may not run yet:
     with ``use_sim_time`` it starts with the replay's ``/clock``) until all have one."""
 
-    def __init__(self, node, subscriptions: Sequence, period_s: float = 0.05, warn_after_s: float = 10.0):
+    def __init__(self, node, subscriptions: Sequence, period_s: float = 0.05, warn_after_s: float = 10.0,
+                 on_connected: Callable[[], None] | None = None):
         from rclpy.clock import Clock, ClockType
 
         self.node = node
+        self.on_connected = on_connected
         self.subscriptions = list(subscriptions)
         self.connected = not self.subscriptions
         self._since = time.monotonic()
@@ -58,3 +60,5 @@ class InputWatch:
     def _announce(self) -> None:
         topics = ', '.join(s.topic_name for s in self.subscriptions) or 'none watched'
         self.node.get_logger().info(f'{CONNECTED_MARK}: {topics}')
+        if self.on_connected is not None:
+            self.on_connected()

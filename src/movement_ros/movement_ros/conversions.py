@@ -54,3 +54,33 @@ def arrays_to_path(t: np.ndarray, x: np.ndarray, frame_id: str):
         poses.append(ps)
     msg.poses = poses
     return msg
+
+
+def segment_to_arrays(msg) -> tuple[np.ndarray, np.ndarray]:
+    """movement_interfaces/MovementSegment to absolute sensor times (n,) and positions (n, 3)."""
+    t0 = stamp_to_s(msg.start)
+    t = t0 + np.asarray(msg.times, dtype=float)
+    x = np.array([(p.x, p.y, p.z) for p in msg.positions], dtype=float).reshape(-1, 3)
+    return t, x
+
+
+def arrays_to_segment(t: np.ndarray, x: np.ndarray, frame_id: str, camera: str = '', body_id: str = '',
+                      movement_id: int = 0, decided_s: float | None = None):
+    """Absolute times and positions (n, 3) of one movement to a MovementSegment (times relative to ``start``;
+    the header stamp is ``decided_s``, the sensor time at which the end was decided, else the last sample)."""
+    from geometry_msgs.msg import Point
+
+    from movement_interfaces.msg import MovementSegment
+
+    msg = MovementSegment()
+    msg.header.frame_id = frame_id
+    msg.camera, msg.body_id, msg.movement_id = camera, body_id, int(movement_id)
+    t = np.asarray(t, dtype=float)
+    if len(t):
+        msg.start, msg.end = s_to_stamp(t[0]), s_to_stamp(t[-1])
+        # Relative to the stamp as sent (nanosecond-rounded), so start + times gives the sample times back.
+        t0 = stamp_to_s(msg.start)
+        msg.times = [float(v - t0) for v in t]
+    msg.header.stamp = s_to_stamp(decided_s if decided_s is not None else (t[-1] if len(t) else 0.0))
+    msg.positions = [Point(x=float(a), y=float(b), z=float(c)) for a, b, c in np.asarray(x, dtype=float)]
+    return msg

@@ -4,10 +4,13 @@ Ranges are enforced by rclpy both at start-up (``--ros-args -p`` and YAML
 ``--params-file``) and on later ``set_parameters`` calls, whose refusal names
 the range. :func:`declare_all` turns a start-up refusal into one clear
 :class:`ParameterRangeError` naming the parameter, its value and its range.
+Parameters declared with ``read_only=False`` can be tuned on a running node;
+:func:`on_set_parameters` checks and applies such changes.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -73,3 +76,37 @@ def _range_text(p: Param) -> str:
     if p.range is not None:
         return f'allowed range [{p.range[0]}, {p.range[1]}]'
     return 'invalid value'
+
+
+def on_set_parameters(node: Node, params: tuple[Param, ...] | list[Param],
+                      apply: Callable[[dict[str, Any]], str | None]) -> None:
+    """Let the node's writable parameters (``read_only=False``) change at run time, checked before they change.
+
+    rclpy has already checked the descriptor (read-only flag, range) when the callback runs; this adds the
+    choices and ``apply(changes)``, which takes effect and returns None, or returns why the set is refused
+    (nothing changes then). Accepted values are also written into ``node.p``.
+    """
+    from rcl_interfaces.msg import SetParametersResult
+
+    table = {p.name: p for p in params}
+
+    def callback(changes: list[Parameter]) -> SetParametersResult:
+        new: dict[str, Any] = {}
+        for c in changes:
+            p = table.get(c.name)
+            if p is None:
+                continue  # use_sim_time and the like: rclpy's own
+            if p.choices and c.value not in p.choices:
+                return SetParametersResult(successful=False,
+                                           reason=f'{c.name}: {c.value!r} is not one of {", ".join(p.choices)}')
+            new[c.name] = c.value
+        if not new:
+            return SetParametersResult(successful=True)
+        why = apply(new)
+        if why:
+            return SetParametersResult(successful=False, reason=why)
+        node.p.update(new)
+        node.get_logger().info('parameters changed: ' + ', '.join(f'{k}={v!r}' for k, v in new.items()))
+        return SetParametersResult(successful=True)
+
+    node.add_on_set_parameters_callback(callback)

@@ -1,18 +1,22 @@
 """The one recognizer node of the graph, shared by the DMP and HMM packages (and usable with any model kind).
 
-It subscribes to ``motion/segment`` (the whole right-hand trajectory of one
-movement, person frame) and publishes a final ``movement_interfaces/Recognition``
-on ``~/recognition`` for every usable movement; the primary recognizer (parameter
-``primary_recognizer``) also publishes the label on ``/recognized_letter``.
-While a movement is in progress (``motion/active`` true) it recognizes the
-trajectory seen so far on ``right_hand`` at ``partial_rate_hz`` of movement time
-and publishes those results with ``partial: true``; a partial starts where the letter
-does (``partial_trim_s``, :mod:`movement_ros.partial`), not with the end of the arm's
-approach. The rate counts sensor time, not wall time, so a replay at rate 10 gives the
-same partials as a live run.
+It subscribes to ``motion/segments`` (MovementSegment: the whole right-hand trajectory of one body's
+movement, person frame) and publishes a final ``movement_interfaces/Recognition`` on ``~/recognition``
+for every usable movement, saying whose it was (camera, body id, movement number); the primary
+recognizer (parameter ``primary_recognizer``) also publishes the label on ``recognized_letter``
+(relative, volatile: a late joiner gets no old letters). From ``motion/samples`` (MotionSample) it keeps
+one buffer per camera, body and movement (:class:`MovementBuffer`): while a body's movement is ACTIVE it
+recognizes the trajectory seen so far at ``partial_rate_hz`` of movement time and publishes those results
+with ``partial: true``; a partial starts where the letter does (``partial_trim_s``,
+:mod:`movement_ros.partial`), not with the end of the arm's approach. The rate counts sensor time, not
+wall time, so a replay at rate 10 gives the same partials as a live run. Two people writing at once get
+their own buffers and their own recognitions.
 
 The model uses the first ``n_dims`` coordinates of the trajectory: x (across the
 shoulders) and y (up the spine) of the person frame for the 2-D letter models.
+``~/ready`` (std_msgs/Bool, latched) turns true once the model is loaded and the inputs are connected, so
+a replay can wait for it (``skeleton_source``'s ``wait_for_ready``). ``reject_below`` and the partial and
+segment limits can be changed at run time; ``/diagnostics`` carries rates, lag and counts.
 
 Run as ``python -m movement_ros.recognizer_node KIND MODULE:CLASS [--ros-args ...]``
 or through the thin ``dmp_recognizer_node`` / ``hmm_recognizer_node`` entry points.
@@ -25,11 +29,10 @@ import math
 import os
 import sys
 import time
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-from geometry_msgs.msg import PointStamped
-from nav_msgs.msg import Path as PathMsg
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from std_msgs.msg import Bool, String
@@ -37,32 +40,66 @@ from std_msgs.msg import Bool, String
 from movement_common.model_io import ModelFileError, load_model
 from movement_common.recognizer import Recognizer
 from movement_common.trajectory import TrajectoryError
-from movement_interfaces.msg import ClassHypothesis, Recognition
+from movement_interfaces.msg import ClassHypothesis, MotionSample, MovementSegment, Recognition
 
 from . import qos
 from .connections import InputWatch
-from .conversions import path_to_arrays, s_to_duration, s_to_stamp, stamp_to_s
+from .conversions import s_to_duration, s_to_stamp, segment_to_arrays, stamp_to_s
+from .diagnostics import NodeDiagnostics
 from .faults import FaultLog
-from .params import Param, declare_all
+from .params import Param, declare_all, on_set_parameters
 from .partial import letter_start
 from .runner import run_node
 
 PARAMS = (
     Param('model_path', '', 'model file (.npz); empty means the default model the README set-up trains'),
     Param('reject_below', -1.0, 'label a movement "unknown" when its confidence is below this; -1 keeps the '
-          'threshold stored in the model file', (-1.0, 1.0)),
-    Param('primary_recognizer', 'dmp', 'the recognizer kind that also publishes /recognized_letter'),
-    Param('letter_topic', '/recognized_letter', 'where the primary recognizer publishes the label'),
-    Param('partial_rate_hz', 4.0, 'early recognitions per second of movement time; 0 disables them', (0.0, 30.0)),
+          'threshold stored in the model file', (-1.0, 1.0), read_only=False),
+    Param('primary_recognizer', 'dmp', 'the recognizer kind that also publishes letter_topic'),
+    Param('letter_topic', 'recognized_letter', 'where the primary recognizer publishes the label (relative: '
+          'follows the namespace; volatile: no old letters to late joiners)'),
+    Param('partial_rate_hz', 4.0, 'early recognitions per second of movement time; 0 disables them', (0.0, 30.0),
+          read_only=False),
     Param('partial_max_duty', 0.2, 'at most this fraction of wall time goes to partial recognitions, so a '
-          'slow model at a fast replay never delays the final one', (0.01, 1.0)),
+          'slow model at a fast replay never delays the final one', (0.01, 1.0), read_only=False),
     Param('partial_trim_s', 0.3, 'a partial recognition starts at the slowest instant within this much of the '
           'movement\'s first sample (the end of the arm\'s approach, as the detector refines the final start); '
-          '0 = from the first sample', (0.0, 2.0)),
-    Param('min_points', 8, 'fewest samples a trajectory needs to be recognized', (3, 10000)),
-    Param('min_duration_s', 0.25, 'shortest trajectory (sensor time) worth recognizing', (0.0, 30.0)),
-    Param('min_extent_m', 0.005, 'a segment whose largest extent is smaller is no movement', (0.0, 2.0)),
+          '0 = from the first sample', (0.0, 2.0), read_only=False),
+    Param('min_points', 8, 'fewest samples a trajectory needs to be recognized', (3, 10000), read_only=False),
+    Param('min_duration_s', 0.25, 'shortest trajectory (sensor time) worth recognizing', (0.0, 30.0),
+          read_only=False),
+    Param('min_extent_m', 0.005, 'a segment whose largest extent is smaller is no movement', (0.0, 2.0),
+          read_only=False),
+    Param('max_open_movements', 64, 'most movements in progress followed at once (bodies x cameras); the '
+          'longest untouched is dropped first', (1, 10000)),
 )
+
+#: (camera, body id, movement id): one body's movement, as MotionSample and MovementSegment name it.
+MovementKey = tuple[str, str, int]
+
+
+@dataclass
+class MovementBuffer:
+    """The samples of one body's movement in progress, for its early recognitions."""
+
+    key: MovementKey
+    t: list[float] = field(default_factory=list)
+    x: list[tuple[float, float, float]] = field(default_factory=list)
+    last_partial_t: float = -math.inf
+    touched: float = 0.0
+    """Wall time (time.monotonic) of the last sample: the oldest untouched buffer goes first when too many."""
+
+    def push(self, t: float, p: tuple[float, float, float]) -> bool:
+        """Append one sample; False (not appended) when it is not later than the last one."""
+        if self.t and t <= self.t[-1]:
+            return False
+        self.t.append(t)
+        self.x.append(p)
+        self.touched = time.monotonic()
+        return True
+
+    def arrays(self) -> tuple[np.ndarray, np.ndarray]:
+        return np.asarray(self.t, dtype=float), np.asarray(self.x, dtype=float)
 
 
 def default_model_path(kind: str) -> Path:
@@ -110,7 +147,7 @@ def check_segment(t: np.ndarray, x: np.ndarray, min_points: int, min_duration_s:
 
 
 class RecognizerNode(Node):
-    """Recognize every movement (final) and the movement in progress (partial) with one model."""
+    """Recognize every movement (final) and each body's movement in progress (partial) with one model."""
 
     def __init__(self, kind: str, recognizer_cls: type[Recognizer], node_name: str | None = None):
         super().__init__(node_name or f'{kind}_recognizer')
@@ -119,24 +156,25 @@ class RecognizerNode(Node):
         path = Path(self.p['model_path']) if self.p['model_path'] else default_model_path(kind)
         self.recognizer = load_model_for(kind, recognizer_cls, path)
         self.dims = int(self.recognizer.n_dims or 2)
+        self.model_reject_below = self.recognizer.reject_below
         if self.p['reject_below'] >= 0:
             self.recognizer.reject_below = float(self.p['reject_below'])
         self._warm_up()
         self.faults = FaultLog(self.get_logger().warning)
         self.is_primary = self.p['primary_recognizer'] == kind
         self.pub = self.create_publisher(Recognition, '~/recognition', qos.RECOGNITION)
-        self.letter_pub = (self.create_publisher(String, self.p['letter_topic'], qos.STATE)
+        self.letter_pub = (self.create_publisher(String, self.p['letter_topic'], qos.LETTER)
                            if self.is_primary else None)
-        inputs = [self.create_subscription(PathMsg, 'motion/segment', self.on_segment, qos.SEGMENT)]
-        if self.p['partial_rate_hz'] > 0:
-            inputs.append(self.create_subscription(PointStamped, 'right_hand', self.on_hand, qos.HAND))
-            inputs.append(self.create_subscription(Bool, 'motion/active', self.on_active, qos.ACTIVE))
+        self.ready_pub = self.create_publisher(Bool, '~/ready', qos.LATCHED)
+        self.ready_pub.publish(Bool(data=False))
+        inputs = [self.create_subscription(MovementSegment, 'motion/segments', self.on_segment, qos.SEGMENT),
+                  self.create_subscription(MotionSample, 'motion/samples', self.on_sample, qos.SAMPLES)]
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(10.0, self.faults.summary, clock=steady)
-        self.active = False
-        self.buf_t: list[float] = []
-        self.buf_x: list[tuple[float, ...]] = []
-        self.last_partial_t = -math.inf
+        self.diagnostics = NodeDiagnostics(self, self.faults, ('motion/segments', 'motion/samples'),
+                                           extra=self.diagnostic_values)
+        on_set_parameters(self, PARAMS, self.apply_parameters)
+        self.open: dict[MovementKey, MovementBuffer] = {}
         self.partial_free_at = 0.0
         self.n_final = 0
         self.n_partial = 0
@@ -144,7 +182,7 @@ class RecognizerNode(Node):
         self.get_logger().info(
             f'{kind} model {path} ({len(self.recognizer.class_names)} classes, {self.dims}-D); '
             f'primary: {self.is_primary}; partial rate {self.p["partial_rate_hz"]} Hz of movement time; ready')
-        self.input_watch = InputWatch(self, inputs)
+        self.input_watch = InputWatch(self, inputs, on_connected=lambda: self.ready_pub.publish(Bool(data=True)))
 
     def _warm_up(self) -> None:
         """One final and one partial recognition of a made-up stroke before ready: the first calls are slow
@@ -157,24 +195,37 @@ class RecognizerNode(Node):
             except (TrajectoryError, ValueError):
                 pass
 
+    def apply_parameters(self, changes: dict) -> str | None:
+        if 'reject_below' in changes:
+            v = float(changes['reject_below'])
+            self.recognizer.reject_below = v if v >= 0 else self.model_reject_below
+        return None
+
     # -- final recognition -------------------------------------------------------------------
-    def on_segment(self, msg) -> None:
+    def on_segment(self, msg: MovementSegment) -> None:
         started = time.perf_counter()
-        if not msg.poses:
-            self.faults.report('empty segment', 'a motion/segment without poses')
+        self.diagnostics.input('motion/segments', stamp_to_s(msg.header.stamp))
+        key = (msg.camera, msg.body_id, int(msg.movement_id))
+        self.open.pop(key, None)  # the movement is over: its early recognitions too
+        if not msg.positions:
+            self.faults.report('empty segment', f'a motion/segments message without positions (body {msg.body_id})')
             return
-        t, x = path_to_arrays(msg)
+        if len(msg.times) != len(msg.positions):
+            self.faults.report('malformed segment', f'{len(msg.times)} times for {len(msg.positions)} positions')
+            return
+        t, x = segment_to_arrays(msg)
         result = self._recognize(t, x)
         if result is None:
             return
         t_used, rec = result
-        self.publish(rec, t_used[0], t_used[-1], msg.header.frame_id, partial=False, started=started)
+        self.publish(rec, key, t_used[0], t_used[-1], msg.header.frame_id, partial=False, started=started)
         self.n_final += 1
         self.final_ms.append(1000.0 * (time.perf_counter() - started))
         if self.letter_pub is not None:
             self.letter_pub.publish(String(data=rec.label))
+        who = f'body {msg.body_id}' + (f' on {msg.camera}' if msg.camera else '')
         self.get_logger().info(
-            f'movement {t_used[0]:.2f}-{t_used[-1]:.2f} s: {rec.label} ({rec.confidence:.2f}) '
+            f'movement {t_used[0]:.2f}-{t_used[-1]:.2f} s of {who}: {rec.label} ({rec.confidence:.2f}) '
             f'in {self.final_ms[-1]:.1f} ms')
 
     def _recognize(self, t: np.ndarray, x: np.ndarray, partial: bool = False):
@@ -188,11 +239,13 @@ class RecognizerNode(Node):
                                    else 'unusable segment', f'{len(t)} samples: {exc}')
             return None
 
-    def publish(self, rec, t0: float, t1: float, frame_id: str, partial: bool, started: float) -> None:
+    def publish(self, rec, key: MovementKey, t0: float, t1: float, frame_id: str, partial: bool,
+                started: float) -> None:
         msg = Recognition()
         msg.header.stamp = s_to_stamp(t1)
         msg.header.frame_id = frame_id
         msg.recognizer = self.kind
+        msg.camera, msg.body_id, msg.movement_id = key
         msg.label = rec.label
         msg.confidence = float(rec.confidence)
         msg.results = [ClassHypothesis(class_id=c, score=float(s))
@@ -204,44 +257,66 @@ class RecognizerNode(Node):
         self.pub.publish(msg)
 
     # -- early recognition -------------------------------------------------------------------
-    def on_active(self, msg) -> None:
-        if msg.data and not self.active:
-            self.buf_t.clear()
-            self.buf_x.clear()
-            self.last_partial_t = -math.inf
-            self.partial_free_at = 0.0  # the duty limit starts afresh: every movement gets early results
-        elif not msg.data:
-            self.buf_t.clear()
-            self.buf_x.clear()
-        self.active = bool(msg.data)
-
-    def on_hand(self, msg) -> None:
-        if not self.active:
-            return
+    def on_sample(self, msg: MotionSample) -> None:
         t = stamp_to_s(msg.header.stamp)
-        p = (msg.point.x, msg.point.y, msg.point.z)
+        self.diagnostics.input('motion/samples', t)
+        key = (msg.camera, msg.body_id, int(msg.movement_id))
+        if msg.state != MotionSample.ACTIVE:
+            # This body is idle: its movements up to this one are over (their segments may still come).
+            for k in [k for k in self.open if k[:2] == key[:2] and k[2] <= key[2]]:
+                del self.open[k]
+            return
+        buf = self.open.get(key)
+        if buf is None:
+            buf = self._open(key)
+        p = (msg.position.x, msg.position.y, msg.position.z)
         if not all(math.isfinite(v) for v in p):
             return  # the motion detector already reports untracked hands
-        if self.buf_t and t <= self.buf_t[-1]:
-            self.faults.report('hand stamp out of order', f'{t:.3f} s after {self.buf_t[-1]:.3f} s')
+        if not buf.push(t, p):
+            self.faults.report('hand stamp out of order', f'body {msg.body_id}: {t:.3f} s after {buf.t[-1]:.3f} s')
             return
-        self.buf_t.append(t)
-        self.buf_x.append(p)
-        if t - self.last_partial_t < 1.0 / self.p['partial_rate_hz'] or time.perf_counter() < self.partial_free_at:
+        self._maybe_partial(buf, msg.header.frame_id)
+
+    def _open(self, key: MovementKey) -> MovementBuffer:
+        while len(self.open) >= self.p['max_open_movements']:
+            oldest = min(self.open, key=lambda k: self.open[k].touched)
+            self.faults.report('too many open movements', f'movement {oldest} dropped')
+            del self.open[oldest]
+        # Older movements of the same body are over (a lost end sample must not keep them open).
+        for k in [k for k in self.open if k[:2] == key[:2] and k[2] < key[2]]:
+            del self.open[k]
+        buf = MovementBuffer(key)
+        self.open[key] = buf
+        self.partial_free_at = 0.0  # the duty limit starts afresh: every movement gets early results
+        return buf
+
+    def _maybe_partial(self, buf: MovementBuffer, frame_id: str) -> None:
+        rate = self.p['partial_rate_hz']
+        if rate <= 0:
             return
-        if len(self.buf_t) < self.p['min_points'] or t - self.buf_t[0] < self.p['min_duration_s']:
+        t = buf.t[-1]
+        if t - buf.last_partial_t < 1.0 / rate or time.perf_counter() < self.partial_free_at:
+            return
+        if len(buf.t) < self.p['min_points'] or t - buf.t[0] < self.p['min_duration_s']:
             return
         started = time.perf_counter()
-        bt, bx = np.asarray(self.buf_t), np.asarray(self.buf_x)
+        bt, bx = buf.arrays()
         k = letter_start(bt, bx, self.p['partial_trim_s']) if self.p['partial_trim_s'] > 0 else 0
         result = self._recognize(bt[k:], bx[k:], partial=True)
-        self.last_partial_t = t
+        buf.last_partial_t = t
         spent = time.perf_counter() - started
         self.partial_free_at = time.perf_counter() + spent * (1.0 / self.p['partial_max_duty'] - 1.0)
         if result is not None:
             t_used, rec = result
-            self.publish(rec, t_used[0], t_used[-1], msg.header.frame_id, partial=True, started=started)
+            self.publish(rec, buf.key, t_used[0], t_used[-1], frame_id, partial=True, started=started)
             self.n_partial += 1
+
+    def diagnostic_values(self) -> dict[str, object]:
+        ms = np.asarray(self.final_ms[-200:])
+        return {'final recognitions': self.n_final, 'partial recognitions': self.n_partial,
+                'movements in progress': len(self.open),
+                'final recognition p50 (ms)': f'{np.percentile(ms, 50):.1f}' if ms.size else '-',
+                'reject_below': self.recognizer.reject_below}
 
     def close(self) -> None:
         ms = np.asarray(self.final_ms)

@@ -1,8 +1,8 @@
 """recognition_recorder: writes what the graph produced as JSON lines, for ``movrec demo`` and the tests.
 
-One line per message on ``motion/segment`` (kind ``segment``), on each
-``<recognizer>/recognition`` topic (kind ``recognition``, partial or final) and on
-``/recognized_letter`` (kind ``letter``). Every line has ``recv`` (wall time,
+One line per message on ``motion/segments`` (kind ``segment``, with its camera, body and
+movement number), on each ``<recognizer>/recognition`` topic (kind ``recognition``, partial or
+final, with the same key) and on ``recognized_letter`` (kind ``letter``). Every line has ``recv`` (wall time,
 ``time.time()``, on receipt in this process), so ``recv`` of a final Recognition
 minus ``recv`` of its segment is the segment-end to recognition latency through DDS.
 The file is flushed per line so a reader can follow it while the graph runs.
@@ -21,37 +21,34 @@ import sys
 import time
 from pathlib import Path
 
-from geometry_msgs.msg import PointStamped
-from nav_msgs.msg import Path as PathMsg
 from rclpy.node import Node
 from rclpy.serialization import serialize_message
-from std_msgs.msg import Bool, String
+from std_msgs.msg import String, UInt64
 
-from movement_interfaces.msg import Recognition
+from movement_interfaces.msg import MotionSample, MovementSegment, Recognition
 
 from . import qos
 from .connections import InputWatch
-from .conversions import stamp_to_s
+from .conversions import segment_to_arrays, stamp_to_s
 from .params import Param, declare_all
 from .runner import run_node
 
 PARAMS = (
     Param('out', '', 'JSON-lines file to write (required)'),
     Param('recognizers', ['dmp', 'hmm'], 'recognizer node names whose ~/recognition to record'),
-    Param('letter_topic', '/recognized_letter', 'label topic of the primary recognizer'),
+    Param('letter_topic', 'recognized_letter', 'label topic of the primary recognizer'),
     Param('bag', '', 'if set, also record the graph\'s topics into this new bag directory (mcap)'),
     Param('record_skeleton', False, 'also record the skeleton stream (large: 30 frames/s of 20 joints)'),
 )
 
 #: Topics of the graph besides segments and recognitions (which go through the JSON path too): topic, type, QoS.
 RAW_TOPICS = (
-    ('right_hand', 'geometry_msgs/msg/PointStamped', 'HAND'),
-    ('motion/active', 'std_msgs/msg/Bool', 'ACTIVE'),
+    ('motion/samples', 'movement_interfaces/msg/MotionSample', 'SAMPLES'),
     ('skeleton_source/stats', 'std_msgs/msg/String', 'STATE'),
-    ('motion_detector/stats', 'std_msgs/msg/String', 'STATE'),
+    ('motion_detector/frames_received', 'std_msgs/msg/UInt64', 'LATCHED'),
 )
 #: Raw topics whose publisher (the motion detector) runs before the replay starts.
-DETECTOR_TOPICS = ('right_hand', 'motion/active', 'motion_detector/stats')
+DETECTOR_TOPICS = ('motion/samples', 'motion_detector/frames_received')
 
 
 class RecorderNode(Node):
@@ -66,13 +63,13 @@ class RecorderNode(Node):
         self.n_recorded = 0
         if self.p['bag']:
             self._open_bag(Path(self.p['bag']))
-        watched = [self.create_subscription(PathMsg, 'motion/segment', self.on_segment, qos.SEGMENT)]
+        watched = [self.create_subscription(MovementSegment, 'motion/segments', self.on_segment, qos.SEGMENT)]
         for name in self.p['recognizers']:
             watched.append(self.create_subscription(Recognition, f'{name}_recognizer/recognition',
                                                     lambda m, n=name: self.on_recognition(n, m), qos.RECOGNITION))
-        self.create_subscription(String, self.p['letter_topic'], self.on_letter, qos.STATE)
+        self.create_subscription(String, self.p['letter_topic'], self.on_letter, qos.LETTER)
         if self.writer is not None:
-            classes = {'geometry_msgs/msg/PointStamped': PointStamped, 'std_msgs/msg/Bool': Bool,
+            classes = {'movement_interfaces/msg/MotionSample': MotionSample, 'std_msgs/msg/UInt64': UInt64,
                        'std_msgs/msg/String': String}
             raw = list(RAW_TOPICS)
             if self.p['record_skeleton']:
@@ -87,7 +84,7 @@ class RecorderNode(Node):
                     watched.append(sub)
         self.write({'kind': 'ready'})
         self.get_logger().info(f'recording to {self.p["out"]}; ready')
-        # /recognized_letter has a publisher only if the primary recognizer runs, the skeleton source starts
+        # recognized_letter has a publisher only if the primary recognizer runs, the skeleton source starts
         # after this: neither is waited for.
         self.input_watch = InputWatch(self, watched)
 
@@ -100,7 +97,7 @@ class RecorderNode(Node):
         store = typestore()
         self.writer = Writer(path, version=9, storage_plugin=StoragePlugin.MCAP)
         self.writer.open()
-        topics = [('motion/segment', 'nav_msgs/msg/Path'), *((t, ty) for t, ty, _ in RAW_TOPICS),
+        topics = [('motion/segments', 'movement_interfaces/msg/MovementSegment'), *((t, ty) for t, ty, _ in RAW_TOPICS),
                   *((f'{n}_recognizer/recognition', 'movement_interfaces/msg/Recognition')
                     for n in self.p['recognizers']),
                   (self.p['letter_topic'], 'std_msgs/msg/String')]
@@ -121,17 +118,19 @@ class RecorderNode(Node):
         self.fh.write(json.dumps(rec) + '\n')
         self.fh.flush()
 
-    def on_segment(self, msg: PathMsg) -> None:
-        self.record('motion/segment', serialize_message(msg))
-        if not msg.poses:
-            self.write({'kind': 'segment', 'n': 0})
+    def on_segment(self, msg: MovementSegment) -> None:
+        self.record('motion/segments', serialize_message(msg))
+        key = {'camera': msg.camera, 'body_id': msg.body_id, 'movement_id': int(msg.movement_id)}
+        if not msg.positions or len(msg.times) != len(msg.positions):
+            self.write({'kind': 'segment', 'n': 0, **key})
             return
-        self.write({'kind': 'segment', 'start': stamp_to_s(msg.poses[0].header.stamp),
-                    'end': stamp_to_s(msg.poses[-1].header.stamp), 'n': len(msg.poses)})
+        t, _ = segment_to_arrays(msg)
+        self.write({'kind': 'segment', 'start': float(t[0]), 'end': float(t[-1]), 'n': len(t), **key})
 
     def on_recognition(self, name: str, msg: Recognition) -> None:
         self.record(f'{name}_recognizer/recognition', serialize_message(msg))
         self.write({'kind': 'recognition', 'recognizer': msg.recognizer or name, 'label': msg.label,
+                    'camera': msg.camera, 'body_id': msg.body_id, 'movement_id': int(msg.movement_id),
                     'confidence': msg.confidence, 'partial': msg.partial,
                     'start': stamp_to_s(msg.movement_start), 'end': stamp_to_s(msg.movement_end),
                     'processing_ms': 1000.0 * (msg.processing_time.sec + 1e-9 * msg.processing_time.nanosec)})

@@ -311,10 +311,16 @@ def recorder_spec(ros_args: list[str]) -> NodeSpec:
                     ros_args=ros_args, awaits_inputs=True)
 
 
-def keep_recognizers(graph: Graph, recognizers: Sequence[str]) -> None:
-    """Drop the recognizer nodes whose kind is not in ``recognizers`` (missing package or model)."""
+def keep_recognizers(graph: Graph, recognizers: Sequence[str], workdir: Path | None = None) -> None:
+    """Drop the recognizer nodes whose kind is not in ``recognizers`` (missing package or model); with
+    ``workdir``, the source then waits only for the ready topics of the recognizers that run."""
     graph.specs = [s for s in graph.specs
                    if not s.name.endswith('_recognizer') or s.name[:-len('_recognizer')] in recognizers]
+    if workdir is not None:
+        ready = ', '.join(_yaml_str(f'{r}_recognizer/ready') for r in recognizers)
+        path = Path(workdir) / 'ready.yaml'
+        path.write_text(f'skeleton_source:\n  ros__parameters:\n    wait_for_ready: [{ready}]\n', encoding='utf-8')
+        graph.params_files.append(path)
 
 
 def build_graph(bags: Sequence[str], params: str | None, rate: float | None, workdir: Path,

@@ -1,9 +1,9 @@
 """ROS-free analysis of ``movrec replay-eval``: what the graph published (a record bag) against the tags.
 
 The record bag (written by ``movement_ros.recorder`` with ``bag:=...``) holds the
-segments, the final and partial Recognitions of each recognizer, and the stats of
-the source (frames published, pacing origin) and of the motion detector (frames
-received). :func:`read_record_bag` turns it into plain data; :func:`analyse_run`
+segments (``motion/segments``), the final and partial Recognitions of each recognizer,
+the source's replay record (``skeleton_source/stats``: frames published, pacing origin) and
+the motion detector's ``frames_received``. :func:`read_record_bag` turns it into plain data; :func:`analyse_run`
 matches it to the ground-truth tags; :func:`pooled_metrics` computes the figures of
 the report from the records of one or more runs of a condition.
 
@@ -62,7 +62,7 @@ class Segment:
     end: float
     recv: float
     decided: float | None = None
-    """Sensor time at which the detector decided the end (the Path's header stamp)."""
+    """Sensor time at which the detector decided the end (the MovementSegment's header stamp)."""
     xy: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)), repr=False)
 
 
@@ -98,17 +98,19 @@ def read_record_bag(path: str | Path) -> RunData:
     store = typestore()
     data = RunData()
     with Reader(Path(path)) as reader:
-        wanted = [c for c in reader.connections if c.topic in ('/motion/segment', '/skeleton_source/stats',
-                                                               '/motion_detector/stats', '/recognized_letter')
+        wanted = [c for c in reader.connections if c.topic in ('/motion/segments', '/skeleton_source/stats',
+                                                               '/motion_detector/frames_received',
+                                                               '/recognized_letter')
                   or c.topic.endswith('/recognition')]
         for conn, t_ns, raw in reader.messages(connections=wanted):
             msg = store.deserialize_cdr(raw, conn.msgtype)
             recv = t_ns * 1e-9
-            if conn.topic == '/motion/segment':
-                if not msg.poses:
+            if conn.topic == '/motion/segments':
+                if not len(msg.positions) or len(msg.times) != len(msg.positions):
                     continue
-                st = [p.header.stamp.sec + 1e-9 * p.header.stamp.nanosec for p in msg.poses]
-                xy = np.array([(p.pose.position.x, p.pose.position.y) for p in msg.poses])
+                t0 = msg.start.sec + 1e-9 * msg.start.nanosec
+                st = [t0 + float(dt) for dt in msg.times]
+                xy = np.array([(p.x, p.y) for p in msg.positions])
                 decided = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
                 data.segments.append(Segment(st[0], st[-1], recv, decided if decided >= st[-1] else None, xy))
             elif conn.topic.endswith('/recognition'):
@@ -119,8 +121,8 @@ def read_record_bag(path: str | Path) -> RunData:
                     msg.movement_end.sec + 1e-9 * msg.movement_end.nanosec, recv, bool(msg.partial)))
             elif conn.topic == '/skeleton_source/stats':
                 data.source_stats = json.loads(msg.data)
-            elif conn.topic == '/motion_detector/stats':
-                data.detector_stats = json.loads(msg.data)
+            elif conn.topic == '/motion_detector/frames_received':
+                data.detector_stats = {'received': int(msg.data)}
             else:
                 data.letters.append(msg.data)
     return data

@@ -8,14 +8,20 @@ MarkerArray bags are converted) at its bag time scaled by ``rate``, and ``/clock
 Logs progress every ``progress_period_s``. ``condition`` (``original``,
 ``broken-pen``, ``snr:DB``, ``broken-pen+snr:DB``) corrupts the frames of each
 tagged movement before they are published (:mod:`skeleton_source.condition`,
-seeded by ``seed``). ``~/stats`` (std_msgs/String, JSON, latched) carries the
-number of frames published and the pacing origin, so an evaluation can count
-dropped frames and map wall time to bag time. With ``max_lag_frames`` > 0 the replay
+seeded by ``seed``). ``~/stats`` (std_msgs/String, JSON, latched) is the replay's
+record for ``movrec replay-eval`` (frames published, pacing origin, so an evaluation
+can count dropped frames and map wall time to bag time); operations read
+``/diagnostics`` (frames published, rate, time held). With ``max_lag_frames`` > 0 the replay
 holds back while it is more than that many frames ahead of what the motion detector
-reports as received (``lag_topic``), and shifts its pacing by the time held: on a
+reports as received (``lag_topic``, std_msgs/UInt64), and shifts its pacing by the time held: on a
 saturated machine a fast replay slows down instead of overflowing the detector's
 queue (reliable keep-last 600) and losing frames. Time held is in ``~/stats``. At the end it exits (``on_end: exit``,
 the process ends with status 0) or stays up publishing nothing (``idle``).
+
+Before the first frame it waits (at most ``wait_timeout_s``) for ``wait_for_subscribers`` skeleton
+subscribers and for every latched ``std_msgs/Bool`` topic in ``wait_for_ready`` to be true (the
+recognizers' ``~/ready``: model loaded, inputs connected), so under ``ros2 launch`` too the first
+letter is not lost.
 
 The node itself runs on wall time (it is the clock source); it spins in the main
 thread between frames, so its parameter services stay responsive.
@@ -26,17 +32,20 @@ from __future__ import annotations
 import json
 import sys
 import time
+from functools import partial
 
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
-from std_msgs.msg import String
+from std_msgs.msg import Bool, String, UInt64
 from visualization_msgs.msg import MarkerArray
 
 from movement_common.bags import SKELETON_TYPE, BagError, SkeletonBagReader, find_tag_file, serialize_skeleton
 from movement_interfaces.msg import Skeleton
 from movement_ros import qos
+from movement_ros.diagnostics import NodeDiagnostics
+from movement_ros.faults import FaultLog
 from movement_ros.params import Param, ParameterRangeError, declare_all
 from movement_ros.runner import run_node
 
@@ -55,7 +64,7 @@ PARAMS = (
     Param('seed', 0, 'seed of the condition (per tag: seed, tag index)', (0, 2**31 - 1)),
     Param('max_lag_frames', 0, 'hold the replay while this many frames ahead of the detector\'s received count; '
           '0 = never (as ros2 bag play)', (0, 100000)),
-    Param('lag_topic', 'motion_detector/stats', 'JSON stats with "received" (the motion detector\'s ~/stats)'),
+    Param('lag_topic', 'motion_detector/frames_received', 'frames the detector received (std_msgs/UInt64, latched)'),
     Param('lag_timeout_s', 30.0, 'longest hold before the replay goes on regardless (and warns)', (0.1, 3600.0)),
     Param('topics', Parameter.Type.STRING_ARRAY, 'skeleton topics to play; empty = every skeleton topic'),
     Param('body_ids', Parameter.Type.INTEGER_ARRAY, 'bodies to play; empty = all'),
@@ -65,7 +74,9 @@ PARAMS = (
     Param('on_end', 'exit', 'at the end of the bags: exit (status 0) or idle', choices=('exit', 'idle')),
     Param('end_delay_s', 1.0, 'wall seconds to wait after the last frame before exiting', (0.0, 60.0)),
     Param('wait_for_subscribers', 0, 'wait until this many skeleton subscribers have matched', (0, 100)),
-    Param('wait_timeout_s', 15.0, 'longest wait for them', (0.0, 600.0)),
+    Param('wait_for_ready', Parameter.Type.STRING_ARRAY, 'latched std_msgs/Bool topics that must be true before '
+          'the replay starts (e.g. dmp_recognizer/ready)'),
+    Param('wait_timeout_s', 15.0, 'longest wait for the subscribers and the ready topics', (0.0, 600.0)),
     Param('progress_period_s', 10.0, 'wall seconds between progress lines', (0.5, 3600.0)),
 )
 
@@ -91,7 +102,12 @@ class SkeletonSourceNode(Node):
         self.held_s = 0.0
         self.n_holds = 0
         if self.p['max_lag_frames'] > 0:
-            self.create_subscription(String, self.p['lag_topic'], self.on_lag_stats, qos.STATE)
+            self.create_subscription(UInt64, self.p['lag_topic'], self.on_lag_count, qos.LATCHED)
+        self.ready = {topic: False for topic in self.p['wait_for_ready']}
+        for topic in self.ready:
+            self.create_subscription(Bool, topic, partial(self.on_ready, topic), qos.LATCHED)
+        self.faults = FaultLog(self.get_logger().warning)
+        self.diagnostics = NodeDiagnostics(self, self.faults, (), extra=self.diagnostic_values)
         self.get_logger().info(
             f'replaying {len(self.p["bags"])} bag(s) ({sum(self.durations):.1f} s) at rate {self.p["rate"]}'
             f'{", looping" if self.p["loop"] else ""}, condition {self.p["condition"]} (seed {self.p["seed"]})')
@@ -116,11 +132,16 @@ class SkeletonSourceNode(Node):
             out.append(cond)
         return out
 
-    def on_lag_stats(self, msg: String) -> None:
-        try:
-            self.received = int(json.loads(msg.data)['received'])
-        except (ValueError, KeyError, TypeError):
-            pass
+    def on_lag_count(self, msg: UInt64) -> None:
+        self.received = int(msg.data)
+
+    def on_ready(self, topic: str, msg: Bool) -> None:
+        self.ready[topic] = bool(msg.data)
+
+    def diagnostic_values(self) -> dict[str, object]:
+        return {'frames published': self.n, 'withheld by the condition': self.n_withheld, 'rate': self.p['rate'],
+                'held for the detector (s)': f'{self.held_s:.1f}', 'holds': self.n_holds,
+                'detector behind (frames)': '-' if self.received is None else self.n - self.received}
 
     def _hold(self, executor: SingleThreadedExecutor) -> None:
         """Wait while the detector is more than max_lag_frames behind (only once it has reported at all)."""
@@ -205,10 +226,20 @@ class SkeletonSourceNode(Node):
     def _wait_for_subscribers(self, executor: SingleThreadedExecutor) -> None:
         want = self.p['wait_for_subscribers']
         deadline = time.monotonic() + self.p['wait_timeout_s']
-        while want and self.pub.get_subscription_count() < want and time.monotonic() < deadline:
+
+        def waiting() -> bool:
+            return self.pub.get_subscription_count() < want or not all(self.ready.values())
+
+        while waiting() and time.monotonic() < deadline:
             executor.spin_once(timeout_sec=0.05)
         if want and self.pub.get_subscription_count() < want:
             self.get_logger().warning(f'starting with {self.pub.get_subscription_count()} of {want} subscribers')
+        late = [topic for topic, ok in self.ready.items() if not ok]
+        if late:
+            self.get_logger().warning(f'starting although not ready after {self.p["wait_timeout_s"]:.0f} s: '
+                                      f'{", ".join(late)}')
+        elif self.ready:
+            self.get_logger().info(f'ready: {", ".join(self.ready)}')
 
 
 def main(argv: list[str] | None = None) -> int:

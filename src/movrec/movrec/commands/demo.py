@@ -37,6 +37,8 @@ class Movement:
     results: dict[str, dict] = field(default_factory=dict)
     partials: dict[str, int] = field(default_factory=dict)
     printed: bool = False
+    key: tuple | None = None
+    """(camera, body id, movement number) as the detector named it."""
 
 
 class Collector:
@@ -64,8 +66,14 @@ class Collector:
             if line.strip():
                 self.handle(json.loads(line))
 
-    def _movement_for(self, end: float) -> Movement | None:
-        near = [m for m in self.movements if abs(m.end - end) < 0.05]
+    def _movement_for(self, rec: dict) -> Movement | None:
+        """The movement a Recognition is about: the same camera, body and movement number (else the same end)."""
+        key = _key(rec)
+        if key is not None:
+            same = [m for m in self.movements if m.key == key]
+            if same:
+                return same[-1]
+        near = [m for m in self.movements if abs(m.end - rec['end']) < 0.05]
         return near[-1] if near else None
 
     def handle(self, rec: dict) -> None:
@@ -73,13 +81,13 @@ class Collector:
         if kind == 'segment' and rec.get('n'):
             j = overlap_tag(rec['start'], rec['end'], self.tags)
             self.movements.append(Movement(rec['start'], rec['end'], rec['recv'], rec['n'],
-                                           self.tags[j].label if j is not None else None))
+                                           self.tags[j].label if j is not None else None, key=_key(rec)))
         elif kind == 'recognition':
             name = rec['recognizer']
             if rec['partial']:
                 self.partials.append(rec)
                 return
-            m = self._movement_for(rec['end'])
+            m = self._movement_for(rec)
             if m is None:
                 return
             rec['latency_ms'] = 1000.0 * (rec['recv'] - m.recv)
@@ -105,6 +113,10 @@ class Collector:
         lat = max((m.results[r]['latency_ms'] for r in self.recognizers if r in m.results), default=float('nan'))
         cells.append(f'{lat:7.1f} ms')
         return '  '.join(cells)
+
+
+def _key(rec: dict) -> tuple | None:
+    return (rec['camera'], rec['body_id'], rec['movement_id']) if 'body_id' in rec else None
 
 
 def offline_accuracy(model_path: Path, tags, condition=None, seed: int = 0) -> tuple[float, int] | None:
@@ -252,7 +264,7 @@ def run(args: argparse.Namespace) -> int:
         graph = build_graph([str(bag)], args.params, args.rate, work, extra=[recorder], out=log,
                             node_timeout=args.node_timeout,
                             source_params={'max_lag_frames': int(args.max_lag_frames)})
-        keep_recognizers(graph, recognizers)
+        keep_recognizers(graph, recognizers, work)
         t0 = tags[0].start_s - (tags[0].start_s % 60) if tags else 0.0
         print(f'[demo] {bag} ({len(tags)} tagged letters) at rate {args.rate}; recognizers: {", ".join(recognizers)}',
               flush=True)

@@ -132,7 +132,7 @@ def run_one(bag: Path, condition: str, args: argparse.Namespace, recognizers: li
               'duration': float(args.duration), 'max_lag_frames': int(args.max_lag_frames)}
     graph = build_graph([str(bag)], args.params, args.rate, run_dir, extra=[recorder], out=log,
                         node_timeout=args.node_timeout, source_params=source)
-    keep_recognizers(graph, recognizers)
+    keep_recognizers(graph, recognizers, run_dir)
     progress = Progress(jsonl, f'{bag.name} [{condition}]', n_tags, recognizers)
     started = time.monotonic()
     try:

@@ -1,0 +1,149 @@
+"""Every tracked body on its own: one person frame and one segmenter per (camera frame, sensor body id).
+
+ROS-free, so the node stays a thin wrapper. Body trackers (Kinect v1/v2, Azure
+Kinect) hand out transient integer ids: a body that is lost and found again, or
+whose id jumps, comes back under a new sensor id, and ids are only unique per
+camera. As REP-155 (ROS4HRI) does, each appearance gets a string id of its own,
+``<sensor id>_<n>`` with ``n`` counting appearances in this detector, so two
+cameras reporting the same sensor id, or one sensor id reused later, never share
+a state. A state expires when its body has not been seen for ``timeout_s`` (node
+clock: sensor time when replaying, wall time live); a body that reappears later
+starts clean (new id, new frame, new threshold, no movement in progress).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from movement_common.layouts import Layout
+
+from .detection import Event, MotionSegmenter
+from .person_frame import PersonFrame
+from .skeleton_input import FrameInput
+
+DUPLICATE, OUT_OF_ORDER, CLOCK_JUMP = 'duplicate stamp', 'stamp out of order', 'clock jump'
+
+
+@dataclass
+class BodyState:
+    """One appearance of one body on one camera: what the detector knows of it."""
+
+    camera_frame: str
+    sensor_id: int
+    body_id: str
+    segmenter: MotionSegmenter
+    frame: PersonFrame
+    last_seen: float
+    """Node clock time (s) of its last frame: drives the expiry."""
+    last_t: float | None = None
+    """Sensor time (s) of its last accepted frame."""
+    movement_id: int = 0
+    """Number of its current (in a movement) or last movement; 0 before the first."""
+    layout: Layout | None = None
+    frame_name: str = ''
+    """Frame of the body's camera coordinates (the message's frame id, else the camera's default)."""
+    n_frames: int = 0
+    detected: list[tuple[float, float]] = field(default_factory=list)
+    hand: np.ndarray | None = None
+    """The hand of the last frame in the person frame (None when it was not usable)."""
+
+    @property
+    def in_movement(self) -> bool:
+        return self.segmenter.in_movement
+
+    def check_stamp(self, t: float, clock_jump_s: float) -> str | None:
+        """None if ``t`` follows the last frame; else the kind of problem (a clock jump also restarts the body:
+        a looping bag or a restarted driver; the frame is then used)."""
+        if self.last_t is None or t > self.last_t:
+            return None
+        if t == self.last_t:
+            return DUPLICATE
+        if t < self.last_t - clock_jump_s:
+            self.restart()
+            return CLOCK_JUMP
+        return OUT_OF_ORDER
+
+    def restart(self) -> None:
+        """Forget the signal and the frame (a movement in progress is abandoned)."""
+        self.segmenter.reset()
+        self.frame.reset()
+        self.last_t = None
+
+    def step(self, t: float, frame: FrameInput) -> list[Event]:
+        """Feed one checked frame: update the person frame, push the hand (person frame), return the events.
+
+        A movement's frame is frozen from its start to its end, so one movement is expressed in one frame.
+        """
+        self.last_t = t
+        self.n_frames += 1
+        if frame.layout is not None:
+            self.layout = frame.layout
+        if frame.torso is not None:
+            self.frame.update(t, *frame.torso)
+        hand = None if frame.hand is None else self.frame.to_person(frame.hand[None, :])[0]
+        self.hand = hand
+        events = self.segmenter.push(t, hand)
+        for event in events:
+            if event.kind == 'start':
+                self.movement_id += 1
+                self.frame.frozen = True
+            else:
+                self.frame.frozen = False
+                if event.kind == 'end' and event.segment is not None:
+                    self.detected.append((event.segment.start, event.segment.end))
+        return events
+
+
+class BodyTracks:
+    """The live body states of one detector, created on first sight and expired after ``timeout_s`` unseen."""
+
+    def __init__(self, make_segmenter: Callable[[], MotionSegmenter], frame_tau_s: float = 1.0,
+                 timeout_s: float = 1.0, max_bodies: int = 16):
+        self.make_segmenter = make_segmenter
+        self.frame_tau_s = frame_tau_s
+        self.timeout_s = timeout_s
+        self.max_bodies = max_bodies
+        self._states: dict[tuple[str, int], BodyState] = {}
+        self.n_appearances = 0
+
+    def __iter__(self) -> Iterator[BodyState]:
+        return iter(list(self._states.values()))
+
+    def __len__(self) -> int:
+        return len(self._states)
+
+    def get(self, camera_frame: str, sensor_id: int, now: float) -> tuple[BodyState, list[BodyState]]:
+        """The state of this body (created if new) and the states evicted to make room for it (oldest first)."""
+        key = (camera_frame, int(sensor_id))
+        state = self._states.get(key)
+        evicted: list[BodyState] = []
+        if state is None:
+            while len(self._states) >= self.max_bodies:
+                oldest = min(self._states, key=lambda k: self._states[k].last_seen)
+                evicted.append(self._states.pop(oldest))
+            self.n_appearances += 1
+            state = BodyState(camera_frame, int(sensor_id), f'{int(sensor_id)}_{self.n_appearances}',
+                              self.make_segmenter(), PersonFrame(self.frame_tau_s), now)
+            self._states[key] = state
+        state.last_seen = max(state.last_seen, now)
+        return state, evicted
+
+    def expire(self, now: float) -> list[BodyState]:
+        """Remove and return the states not seen for more than ``timeout_s`` of node clock time.
+
+        A clock that jumps back (a looping replay) makes no state older; it expires ``timeout_s`` after its
+        last sighting on the new time line.
+        """
+        gone = []
+        for key, state in list(self._states.items()):
+            if now < state.last_seen:
+                state.last_seen = now
+            elif now - state.last_seen > self.timeout_s:
+                gone.append(self._states.pop(key))
+        return gone
+
+    def find(self, body_id: str) -> BodyState | None:
+        return next((s for s in self._states.values() if s.body_id == body_id), None)

@@ -64,7 +64,8 @@ def _stop(proc: subprocess.Popen) -> int:
 def test_nodes_survive_every_bad_input_and_say_why(dtw_model, tmp_path):
     env = _env(tmp_path)
     md_log, rec_log, feed_log = tmp_path / 'md.log', tmp_path / 'rec.log', tmp_path / 'feed.log'
-    md = _start([PY, '-m', 'motion_detector.node', '--ros-args', '-p', 'clock_jump_s:=1.0'], env, md_log)
+    md = _start([PY, '-m', 'motion_detector.node', '--ros-args', '-p', 'clock_jump_s:=1.0', '-p', 'input:=both',
+                 '-p', 'input_qos:=replay', '-p', 'body_timeout_s:=1.0'], env, md_log)
     rec = _start([PY, '-m', 'movement_ros.recognizer_node', 'dtw', DTW, '--ros-args', '-r', '__node:=dtw_recognizer',
                   '-p', f'model_path:={dtw_model}', '-p', 'primary_recognizer:=dtw'], env, rec_log)
     try:
@@ -77,8 +78,15 @@ def test_nodes_survive_every_bad_input_and_say_why(dtw_model, tmp_path):
         rec_text = _wait_for(rec_log, 'movement ')
         assert md.poll() is None and rec.poll() is None, 'a node died on bad input'
         for kind in ('non-finite coordinates', 'empty skeleton', 'joint count mismatch', 'hand not tracked',
-                     'missing hand joint', 'duplicate stamp', 'stamp out of order', 'clock jump'):
+                     'missing hand joint', 'duplicate stamp', 'stamp out of order', 'clock jump', 'missing joints'):
             assert md_text.count(f'bad input [{kind}]') == 1, (kind, md_text)
+        # The house: the complete Azure body beside the broken one was read, the second camera's body 1 is a
+        # body of its own, the silent camera's body and the old id expired, the good movement is the new id's.
+        assert 'body 8_' in md_text and 'sensor id 1, frame second_camera' in md_text, md_text
+        assert md_text.count('body 1_1 gone') == 1, md_text
+        assert 'gone (not seen for' in md_text.split('sensor id 1, frame second_camera')[1], md_text
+        assert 'of body 3_' in _wait_for(md_log, 'of body 3_'), md_text
+        assert 'of body 3_' in _wait_for(rec_log, 'of body 3_'), rec_log.read_text()
         for kind in ('short segment', 'zero-extent segment', 'empty segment'):
             assert rec_text.count(f'bad input [{kind}]') == 1, (kind, rec_text)
     finally:

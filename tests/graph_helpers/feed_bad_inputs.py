@@ -1,5 +1,9 @@
 """Publish every kind of bad input to a running motion_detector and recognizer, then a good movement.
 
+The house's bad inputs too (issue 9): Azure Kinect markers of a body with missing joints, a second
+camera reporting the same body id (then falling silent), and a body id that jumps: the good movement
+comes from the body's new id.
+
 Run under ``timeout -s KILL`` by tests/test_graph_faults.py; DDS settings come from the environment.
 Prints ``fed <kind>`` per scenario so the test can tell what was sent.
 """
@@ -11,64 +15,49 @@ import time
 
 import numpy as np
 import rclpy
-from geometry_msgs.msg import Point, PoseStamped
-from nav_msgs.msg import Path
 from rclpy.node import Node
+from skeletons import LAY, REST, body, skeleton, writing_hands
 
-from movement_common.layouts import KINECT_V1
-from movement_interfaces.msg import Skeleton
+from visualization_msgs.msg import Marker, MarkerArray
+
+from movement_common.layouts import AZURE_KINECT
+from movement_interfaces.msg import MovementSegment, Skeleton
 from movement_ros import qos
-from movement_ros.conversions import s_to_stamp
+from movement_ros.conversions import arrays_to_segment, s_to_stamp
 
-LAY = KINECT_V1
 T0 = 1_000.0
 
 
-def body(hand: np.ndarray) -> np.ndarray:
-    """A standing kinect_v1 skeleton (camera = common axes) 2 m away with the right hand at ``hand``."""
-    p = np.zeros((LAY.n_joints, 3))
-    p[:, 2] = 2.0
-    p[LAY.index('HipCenter')] = (0.0, 0.0, 2.0)
-    p[LAY.index('ShoulderCenter')] = (0.0, 0.45, 2.0)
-    p[LAY.index('ShoulderLeft')] = (-0.18, 0.43, 2.0)
-    p[LAY.index('ShoulderRight')] = (0.18, 0.43, 2.0)
-    p[LAY.index('HandRight')] = hand
-    return p
+def path(t: np.ndarray, x: np.ndarray) -> MovementSegment:
+    return arrays_to_segment(t, x, 'body_1_1_skeleton_frame', body_id='1_1', movement_id=1)
 
 
-def skeleton(t: float, pos: np.ndarray, conf=None, layout='kinect_v1', names=None) -> Skeleton:
-    m = Skeleton()
-    m.header.stamp = s_to_stamp(t)
-    m.header.frame_id = 'kinect_v1_link'
-    m.body_id = 1
-    m.layout = layout
-    m.joint_names = list(LAY.joints) if names is None else names
-    m.positions = [Point(x=float(a), y=float(b), z=float(c)) for a, b, c in pos]
-    m.confidence = [2] * len(pos) if conf is None else conf
-    return m
-
-
-def path(t: np.ndarray, x: np.ndarray) -> Path:
-    msg = Path()
-    msg.header.frame_id = 'person'
-    for ti, xi in zip(t, x, strict=True):
-        ps = PoseStamped()
-        ps.header.stamp = s_to_stamp(ti)
-        ps.pose.position.x, ps.pose.position.y, ps.pose.position.z = (float(v) for v in xi)
-        msg.poses.append(ps)
-    return msg
+def markers(t: float, bodies: dict[int, int]) -> MarkerArray:
+    """An Azure Kinect driver MarkerArray: body -> number of joint markers (32 is complete)."""
+    out = MarkerArray()
+    for b, n in bodies.items():
+        for j in range(n):
+            m = Marker(id=b * 100 + j, type=Marker.SPHERE, action=Marker.ADD)
+            m.header.stamp = s_to_stamp(t)
+            m.header.frame_id = 'depth_camera_link'
+            m.pose.position.x, m.pose.position.y, m.pose.position.z = 0.01 * j, -0.5 + 0.03 * j, 2.0
+            m.pose.orientation.w = 1.0
+            out.markers.append(m)
+    return out
 
 
 def main() -> int:
     rclpy.init()
     node = Node('bad_input_feeder')
     pub = node.create_publisher(Skeleton, 'skeleton', qos.SKELETON)
-    seg = node.create_publisher(Path, 'motion/segment', qos.SEGMENT)
+    seg = node.create_publisher(MovementSegment, 'motion/segments', qos.SEGMENT)
+    mk = node.create_publisher(MarkerArray, 'body_tracking_data', qos.SKELETON_REPLAY)
     deadline = time.monotonic() + 20
-    while (pub.get_subscription_count() < 1 or seg.get_subscription_count() < 1) and time.monotonic() < deadline:
+    while (min(pub.get_subscription_count(), seg.get_subscription_count(), mk.get_subscription_count()) < 1
+           and time.monotonic() < deadline):
         rclpy.spin_once(node, timeout_sec=0.05)
     time.sleep(0.3)
-    rest = np.array([0.25, -0.1, 1.9])
+    rest = REST
     t = T0
 
     def send(msg, label=None, n=1):
@@ -117,26 +106,24 @@ def main() -> int:
     print('fed zero-extent segment', flush=True)
     seg.publish(path(tt, np.full((30, 3), np.nan)))
     print('fed nan segment', flush=True)
-    seg.publish(Path())
+    seg.publish(MovementSegment())
     print('fed empty segment', flush=True)
+    # The house: markers of a body with a missing joint (and a complete one beside it).
+    mk.publish(markers(t, {7: 31, 8: 32}))
+    print('fed missing joints', flush=True)
+    # A second camera reporting the same body id for a while, then falling silent.
+    for _ in range(10):
+        t += 1 / 30
+        send(skeleton(t, body(rest)))
+        send(skeleton(t, body(rest, x0=0.5), frame_id='second_camera'))
+    print('fed same id on two cameras', flush=True)
+    # The body id jumps (1 -> 3); the good movement comes from the new id, with the old ones gone.
+    time.sleep(1.5)
+    print('fed silent camera', flush=True)
     # Then a good movement through the detector: rise into the writing plane, a circle, lower.
-    for _ in range(60):
+    for hand in writing_hands():
         t += 1 / 30
-        send(skeleton(t, body(rest)))
-    plane = np.array([0.2, 0.4, 1.6])
-    for k in range(20):
-        t += 1 / 30
-        send(skeleton(t, body(rest + (plane - rest) * (k + 1) / 20)))
-    for k in range(60):
-        t += 1 / 30
-        a = np.pi * (1 - np.cos(np.pi * k / 59))
-        send(skeleton(t, body(plane + 0.15 * np.array([np.sin(a), 1 - np.cos(a), 0.0]))))
-    for k in range(20):
-        t += 1 / 30
-        send(skeleton(t, body(plane + (rest - plane) * (k + 1) / 20)))
-    for _ in range(60):
-        t += 1 / 30
-        send(skeleton(t, body(rest)))
+        send(skeleton(t, body(hand), body_id=3))
     print('fed good movement', flush=True)
     time.sleep(1.0)
     node.destroy_node()

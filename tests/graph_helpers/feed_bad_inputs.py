@@ -17,10 +17,8 @@ import numpy as np
 import rclpy
 from rclpy.node import Node
 from skeletons import LAY, REST, body, skeleton, writing_hands
-
 from visualization_msgs.msg import Marker, MarkerArray
 
-from movement_common.layouts import AZURE_KINECT
 from movement_interfaces.msg import MovementSegment, Skeleton
 from movement_ros import qos
 from movement_ros.conversions import arrays_to_segment, s_to_stamp

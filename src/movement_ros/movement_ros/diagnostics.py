@@ -3,8 +3,8 @@
 Each status (name: the node's fully qualified name without the leading slash;
 hardware_id: the camera, if any) carries the input rate of every input
 (messages per second of wall time over the last period), the lag (node clock
-now minus the sensor stamp of the newest input: sim time when replaying, wall
-time live), the bad-input counts of the node's :class:`~movement_ros.faults.FaultLog`
+at receipt minus the sensor stamp of the newest input: sim time when replaying,
+wall time live; the age of the newest input is ``last input age (s)``), the bad-input counts of the node's :class:`~movement_ros.faults.FaultLog`
 and whatever the node adds (``extra``). Level: WARN when bad inputs arrived in the
 last period or the lag exceeds ``max_lag_s``, else OK. The timer runs on the
 steady clock, so diagnostics go out also before a replay's ``/clock`` starts.
@@ -35,15 +35,17 @@ class NodeDiagnostics:
         self._counted = dict(self.counts)
         self._faults_seen = 0
         self._since = time.monotonic()
-        self.last_stamp_s: float | None = None
+        self.last_lag_s: float | None = None
+        self.last_input: float | None = None
         self.pub = node.create_publisher(DiagnosticArray, '/diagnostics', qos.DIAGNOSTICS)
         node.create_timer(period_s, self.publish, clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     def input(self, name: str, stamp_s: float | None = None) -> None:
         """Count one message on input ``name``; ``stamp_s`` (its sensor time) feeds the lag."""
         self.counts[name] = self.counts.get(name, 0) + 1
+        self.last_input = time.monotonic()
         if stamp_s is not None:
-            self.last_stamp_s = stamp_s
+            self.last_lag_s = self.node.get_clock().now().nanoseconds * 1e-9 - stamp_s
 
     def status(self) -> DiagnosticStatus:
         now = time.monotonic()
@@ -53,10 +55,11 @@ class NodeDiagnostics:
             values[f'{name} rate (Hz)'] = f'{(n - self._counted.get(name, 0)) / span:.1f}'
             values[f'{name} messages'] = n
         self._counted, self._since = dict(self.counts), now
-        lag = None
-        if self.last_stamp_s is not None:
-            lag = self.node.get_clock().now().nanoseconds * 1e-9 - self.last_stamp_s
+        lag = self.last_lag_s
+        if lag is not None:
             values['lag (s)'] = f'{lag:.3f}'
+        if self.last_input is not None:
+            values['last input age (s)'] = f'{now - self.last_input:.1f}'
         total = sum(self.faults.counts.values())
         values['bad inputs'] = total
         for kind, n in sorted(self.faults.counts.items()):

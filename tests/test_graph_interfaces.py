@@ -1,0 +1,112 @@
+"""The nodes' ROS interfaces as a robot integrator meets them (issue 14, issue 9's bodies).
+
+A motion_detector and a dmp_recognizer with their default parameters (live: no sim time, sensor-data input
+QoS) are probed by tests/graph_helpers/probe_interfaces.py: two bodies with the writer second, a best-effort
+skeleton publisher, a late joiner on ``recognized_letter``, parameters changed at run time, the tag-writing
+service and ``/diagnostics``. Every ROS process runs under ``timeout -s KILL``.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from movement_common.tags import read_tags
+
+pytestmark = pytest.mark.ros
+
+ROOT = Path(__file__).resolve().parents[1]
+PY = sys.executable
+MODEL = ROOT / 'ros2_ws' / 'models' / 'dmp_default.npz'
+
+
+@pytest.fixture(scope='module')
+def probe(tmp_path_factory):
+    if not MODEL.is_file():
+        pytest.skip('needs the default DMP model (bash ros2_ws/setup.sh)')
+    tmp = tmp_path_factory.mktemp('interfaces')
+    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
+               ROS_DOMAIN_ID=os.environ.get('ROS_DOMAIN_ID', '57'),
+               ROS_LOG_DIR=str(tmp / 'log'), PYTHONUNBUFFERED='1', RCUTILS_COLORIZED_OUTPUT='0')
+    logs = {name: open(tmp / f'{name}.log', 'w') for name in ('md', 'rec')}
+    nodes = [subprocess.Popen(['timeout', '-s', 'KILL', '120', PY, '-m', 'motion_detector.node'], env=env,
+                              stdout=logs['md'], stderr=subprocess.STDOUT),
+             subprocess.Popen(['timeout', '-s', 'KILL', '120', PY, '-m', 'dmp_recognizer.node', '--ros-args', '-p',
+                               f'model_path:={MODEL}'], env=env, stdout=logs['rec'], stderr=subprocess.STDOUT)]
+    tag_file = tmp / 'tags.xml'
+    try:
+        proc = subprocess.run(['timeout', '-s', 'KILL', '100', PY,
+                               str(ROOT / 'tests' / 'graph_helpers' / 'probe_interfaces.py'), str(tag_file)],
+                              env=env, capture_output=True, text=True, timeout=110)
+    finally:
+        for n in nodes:
+            n.send_signal(2)
+        codes = [n.wait(timeout=15) for n in nodes]
+        for fh in logs.values():
+            fh.close()
+    text = '\n'.join((tmp / f'{name}.log').read_text() for name in logs)
+    assert proc.returncode == 0, proc.stdout + proc.stderr + text
+    checks = {}
+    for line in proc.stdout.splitlines():
+        if line.startswith('{'):
+            rec = json.loads(line)
+            checks[rec.pop('check')] = rec
+    assert checks.get('ready', {}).get('ok'), proc.stdout + text
+    return checks, tag_file, codes, text
+
+
+def test_best_effort_publisher_and_two_bodies_writer_second(probe):
+    checks, _, _, _ = probe
+    two = checks['two bodies']
+    # Both bodies followed (samples from each), the movement is the second body's, and so is its letter.
+    assert len(two['samples']) == 2 and all(b.startswith(('1_', '2_')) for b in two['samples']), two
+    assert len(two['segments']) == 1 and two['segments'][0].startswith('2_'), two
+    assert len(two['finals']) == 1 and two['finals'][0]['body_id'] == two['segments'][0], two
+    assert two['finals'][0]['movement_id'] == 1 and two['letters'] == [two['finals'][0]['label']], two
+
+
+def test_late_joiner_gets_no_old_letter_but_the_next_one(probe):
+    checks, _, _, _ = probe
+    assert checks['late joiner before a new letter']['letters'] == [], checks['late joiner before a new letter']
+    after = checks['after reject_below 1.0']
+    assert len(after['late_letters']) == 1, after
+
+
+def test_reject_below_changed_at_run_time_takes_effect(probe):
+    checks, _, _, _ = probe
+    assert checks['set reject_below'] == {'refused': [True], 'accepted': [True]}
+    first = checks['two bodies']['finals'][0]
+    assert first['label'] != 'unknown' and first['confidence'] < 1.0, first
+    after = checks['after reject_below 1.0']
+    assert [f['label'] for f in after['finals']] == ['unknown'] and after['late_letters'] == ['unknown'], after
+
+
+def test_detector_threshold_changed_at_run_time_takes_effect(probe):
+    checks, _, _, _ = probe
+    assert checks['threshold 5.0'] == {'accepted': [True, True], 'new_segments': []}
+
+
+def test_tag_writing_service(probe):
+    checks, tag_file, _, _ = probe
+    assert checks['write_tags without tag_file']['success'] is False
+    assert checks['write_tags']['success'] is True, checks['write_tags']
+    tags = read_tags(tag_file)
+    assert len(tags) == 2 and all(t.source.startswith('motion_detector:2_') for t in tags), tags
+
+
+def test_diagnostics_say_rate_lag_and_faults_per_node(probe):
+    checks, _, codes, text = probe
+    st = checks['diagnostics']['statuses']
+    md, rec = st.get('motion_detector'), st.get('dmp_recognizer')
+    assert md is not None and rec is not None, st
+    assert float(md['skeleton rate (Hz)']) > 0 or int(md['skeleton messages']) > 0, md
+    # Bodies unseen for body_timeout_s (1 s, while the probe sets parameters) come back as new bodies.
+    assert int(md['bodies seen']) >= 2 and int(md['movements']) == 2 and int(md['bad inputs']) == 0, md
+    assert abs(float(md['lag (s)'])) < 30 and md['level'] == 0, md
+    assert int(rec['final recognitions']) == 2 and 'motion/samples rate (Hz)' in rec and 'lag (s)' in rec, rec
+    assert codes == [0, 0] and 'Traceback' not in text, text

@@ -4,8 +4,9 @@ Each status (name: the node's fully qualified name without the leading slash;
 hardware_id: the camera, if any) carries the input rate of every input
 (messages per second of wall time over the last period), the lag (node clock
 at receipt minus the sensor stamp of the newest input: sim time when replaying,
-wall time live; the age of the newest input is ``last input age (s)``), the bad-input counts of the node's :class:`~movement_ros.faults.FaultLog`
-and whatever the node adds (``extra``). Level: WARN when bad inputs arrived in the
+wall time live; the age of the newest input is ``last input age (s)``), the
+bad-input counts of the node's :class:`~movement_ros.faults.FaultLog` and
+whatever the node adds (``extra``). Level: WARN when bad inputs arrived in the
 last period or the lag exceeds ``max_lag_s``, else OK. The timer runs on the
 steady clock, so diagnostics go out also before a replay's ``/clock`` starts.
 """

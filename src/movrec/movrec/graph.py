@@ -76,9 +76,10 @@ def repo_root() -> Path | None:
     return None
 
 
-def default_params_file() -> Path | None:
+def default_params_file(live: bool = False) -> Path | None:
+    """``ros2_ws/config/recognition.yaml`` (replay) or ``live.yaml`` (live sensors, no sim time)."""
     root = repo_root()
-    p = root / 'ros2_ws' / 'config' / 'recognition.yaml' if root else None
+    p = root / 'ros2_ws' / 'config' / ('live.yaml' if live else 'recognition.yaml') if root else None
     return p if p is not None and p.is_file() else None
 
 
@@ -326,9 +327,10 @@ def keep_recognizers(graph: Graph, recognizers: Sequence[str], workdir: Path | N
 def build_graph(bags: Sequence[str], params: str | None, rate: float | None, workdir: Path,
                 extra: Sequence[NodeSpec] = (), out: Callable[[str], None] = print,
                 node_timeout: float | None = None,
-                source_params: dict[str, str | int | float] | None = None) -> Graph:
-    """The standard graph (plus ``extra`` nodes) with the YAML parameters and the command-line overrides."""
-    params_file = Path(params) if params else default_params_file()
+                source_params: dict[str, str | int | float] | None = None, live: bool = False) -> Graph:
+    """The standard graph (plus ``extra`` nodes) with the YAML parameters and the command-line overrides;
+    ``live``: without the skeleton source (live sensors), with ``live.yaml`` unless ``params`` names a file."""
+    params_file = Path(params) if params else default_params_file(live)
     if params_file is not None and not params_file.is_file():
         raise CommandError(f'{params_file}: parameter file not found')
     files = [params_file] if params_file else []
@@ -339,4 +341,5 @@ def build_graph(bags: Sequence[str], params: str | None, rate: float | None, wor
         if not Path(b).is_dir():
             raise CommandError(f'{b}: no such bag directory')
     env = ros_environment(str(workdir / 'ros_log'))
-    return Graph([*graph_nodes(), *extra], files, env, out=out, node_timeout=node_timeout)
+    nodes = [s for s in graph_nodes() if not (live and s.source)]
+    return Graph([*nodes, *extra], files, env, out=out, node_timeout=node_timeout)

@@ -1,0 +1,70 @@
+# Parameters of the recognition graph on live sensors: `movrec launch --live` (ROS 2 Jazzy: the same file
+# with the motion_detector, dmp_recognizer and hmm_recognizer nodes, without skeleton_source).
+# No sim time, no /clock: every node runs on wall time and the driver's stamps. Remap the input with
+# `-r body_tracking_data:=/my_camera/body_tracking_data` (or set input: skeleton for the project's Skeleton topic).
+# Replaying a bag instead: recognition.yaml.
+
+/**:
+  ros__parameters:
+    # Which recognizer also publishes the label on recognized_letter.
+    primary_recognizer: dmp
+
+motion_detector:
+  ros__parameters:
+    use_sim_time: false
+    input: markers               # the Azure Kinect ROS driver's body_tracking_data; skeleton | both
+    input_qos: sensor            # best effort, newest 5: matches any driver, never queues stale frames
+    markers_topic: body_tracking_data
+    camera: ""                   # camera name in the house; empty: a lone camera
+    body_timeout_s: 1.0          # a body unseen this long is forgotten (comes back clean, with a new id)
+    max_bodies: 16
+    layout: auto
+    joint: ""                    # empty: the layout's right hand
+    output_frame: person         # person (body_<id>_skeleton_frame) | camera
+    frame_tau_s: 1.0
+    clock_jump_s: 1.0
+    window_s: 0.3
+    threshold: 0.08
+    auto_threshold: true
+    noise_factor: 4.0
+    min_threshold: 0.05
+    noise_window_s: 20.0
+    hysteresis: 0.5
+    min_duration_s: 0.5
+    merge_gap_s: 1.0
+    max_duration_s: 10.0
+    pad_s: 0.0
+    max_bridge_s: 0.6
+    max_missing_fraction: 0.3
+    pen_depth_m: 0.3
+    pen_window_s: 0.1
+    plane_only: true
+    max_depth_ratio: 0.0
+    refine_s: 0.3
+    refine_window_s: 0.3
+    lag_fraction: 0.0
+    tag_file: ""
+
+dmp_recognizer:
+  ros__parameters:
+    use_sim_time: false
+    model_path: ""               # empty: ros2_ws/models/dmp_default.npz
+    reject_below: -1.0            # "unknown" below this confidence (e.g. 0.5); -1: the model file's threshold
+    partial_rate_hz: 4.0
+    partial_max_duty: 0.2
+    partial_trim_s: 0.3           # partials start at the end of the arm's approach (movement_ros/partial.py)
+    min_points: 8
+    min_duration_s: 0.25
+    min_extent_m: 0.005
+
+hmm_recognizer:
+  ros__parameters:
+    use_sim_time: false
+    model_path: ""               # empty: ros2_ws/models/hmm_default.npz
+    reject_below: -1.0            # "unknown" below this confidence (e.g. 0.5); -1: the model file's threshold
+    partial_rate_hz: 4.0
+    partial_max_duty: 0.2
+    partial_trim_s: 0.3           # partials start at the end of the arm's approach (movement_ros/partial.py)
+    min_points: 8
+    min_duration_s: 0.25
+    min_extent_m: 0.005

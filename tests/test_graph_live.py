@@ -1,0 +1,58 @@
+"""Live sensors: the graph on the Azure Kinect driver's topic, without skeleton_source and without /clock.
+
+A stand-in for the driver (tests/graph_helpers/publish_markers.py, a process of its own) publishes the first
+25 s of ``bags/lasa_short`` as ``body_tracking_data`` MarkerArrays in real time, stamped with the wall clock;
+the graph runs with ``ros2_ws/config/live.yaml`` (no sim time, sensor-data QoS, no bag code). Its final labels
+must be those of the replay of the same 25 s (``skeleton_source``, ``recognition.yaml``). Every node runs
+under ``timeout -s KILL`` (``node_timeout``); the launcher's own supervision stops them.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+
+import pytest
+
+from movrec.graph import NodeSpec, build_graph, keep_recognizers, recorder_spec
+
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
+
+ROOT = Path(__file__).resolve().parents[1]
+BAG = ROOT / 'bags' / 'lasa_short'
+MODEL = ROOT / 'ros2_ws' / 'models' / 'dmp_default.npz'
+SECONDS = 25.0  # the first three letters of the bag
+
+
+def _run(tmp: Path, live: bool) -> tuple[list[dict], str]:
+    tmp.mkdir()
+    out = tmp / 'recognitions.jsonl'
+    lines: list[str] = []
+    recorder = recorder_spec(['-p', f'out:={out}', '-p', 'recognizers:=["dmp"]'])
+    if live:
+        publisher = NodeSpec('driver', 'none', 'none', 'publish_markers', args=[str(BAG), str(SECONDS)], source=True)
+        graph = build_graph([], None, None, tmp, extra=[recorder, publisher], out=lines.append, node_timeout=90,
+                            live=True)
+        graph.env['PYTHONPATH'] = os.pathsep.join([str(ROOT / 'tests' / 'graph_helpers'),
+                                                   graph.env.get('PYTHONPATH', '')])
+    else:
+        graph = build_graph([str(BAG)], None, 5.0, tmp, extra=[recorder], out=lines.append, node_timeout=90,
+                            source_params={'duration': SECONDS})
+    keep_recognizers(graph, ['dmp'], tmp)
+    code = graph.run(poll=None, drain_s=3.0)
+    log = '\n'.join(lines)
+    assert code == 0, log[-4000:]
+    recs = [json.loads(x) for x in out.read_text().splitlines() if x.strip()]
+    return [r for r in recs if r['kind'] == 'recognition' and not r['partial']], log
+
+
+def test_live_markers_give_the_labels_of_the_replay(tmp_path):
+    if not BAG.is_dir() or not MODEL.is_file():
+        pytest.skip('needs bags/lasa_short and the default models (bash ros2_ws/setup.sh)')
+    replay, _ = _run(tmp_path / 'replay', live=False)
+    live, log = _run(tmp_path / 'live', live=True)
+    assert len(replay) == 3, replay
+    assert [r['label'] for r in live] == [r['label'] for r in replay], (live, replay, log[-3000:])
+    assert all(r['body_id'] for r in live) and 'skeleton_source' not in log, log[-3000:]
+    assert 'on body_tracking_data (sensor QoS)' in log, log[-3000:]

@@ -198,3 +198,19 @@ def test_bag_with_a_foreign_skeleton_definition_uses_the_bags_own(tmp_path):
     assert store.hash_rihs01(SKELETON_TYPE) != typestore().hash_rihs01(SKELETON_TYPE)
     (frame,) = read_frames(tmp_path / 'old')
     assert frame.layout is KINECT_V2 and frame.body_id == 3 and frame.stamp_ns == 5 * 10**9
+
+
+def test_markers_of_a_broken_body_are_reported_and_the_others_read():
+    from types import SimpleNamespace
+
+    from movement_common.bags import frames_from_markers
+
+    def marker(mid):
+        stamp = SimpleNamespace(sec=1, nanosec=0)
+        return SimpleNamespace(id=mid, action=0, header=SimpleNamespace(stamp=stamp, frame_id='depth_camera_link'),
+                               pose=SimpleNamespace(position=SimpleNamespace(x=0.1, y=0.2, z=2.0)))
+
+    msg = SimpleNamespace(markers=[marker(100 + j) for j in range(31)] + [marker(200 + j) for j in range(32)])
+    frames, problems = frames_from_markers(msg)
+    assert [f.body_id for f in frames] == [2] and frames[0].layout is AZURE_KINECT
+    assert [k for k, _ in problems] == ['missing joints'] and 'body 1' in problems[0][1]

@@ -99,3 +99,20 @@ def test_every_layout_has_a_connected_skeleton_of_bones():
         assert len(bones) == len(reached) - 1  # a tree: connected, no joint drawn twice
         for joint in (layout.right_hand, layout.left_shoulder, layout.right_shoulder, layout.spine_top):
             assert layout.index(joint) in reached
+
+
+def test_skeleton_space_to_rep103_axes():
+    from movement_common.layouts import AZURE_KINECT, body_frame_id, camera_frame_id, skeleton_to_rep103
+
+    # Camera: skeleton-space z (towards the person) is REP-103 forward, x (the sensor's left) is left, y is up.
+    cam = skeleton_to_rep103(np.array([[0.0, 0.0, 2.0], [0.3, 0.0, 0.0], [0.0, 0.5, 0.0]]))
+    np.testing.assert_allclose(cam, [[2.0, 0.0, 0.0], [0.0, 0.3, 0.0], [0.0, 0.0, 0.5]])
+    # Person frame: out of the back (+z) is backwards, the person's right (+x) is -left, up is up.
+    body = skeleton_to_rep103(np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]), person=True)
+    np.testing.assert_allclose(body, [[-1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, 1.0]])
+    for r in (skeleton_to_rep103(np.eye(3)), skeleton_to_rep103(np.eye(3), person=True)):
+        assert np.isclose(np.linalg.det(r), 1.0)  # proper rotations: right-handed frames both
+    assert not any(lay.frame_id.endswith('_link') for lay in (KINECT_V1, KINECT_V2))
+    assert camera_frame_id('kitchen', KINECT_V2) == 'kitchen_skeleton_frame'
+    assert camera_frame_id('', AZURE_KINECT) == 'depth_camera_link'
+    assert body_frame_id('2_1', 'kitchen') == 'kitchen_body_2_1_skeleton_frame'

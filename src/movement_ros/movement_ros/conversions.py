@@ -24,38 +24,6 @@ def s_to_duration(t: float):
     return Duration(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
 
 
-def path_to_arrays(path) -> tuple[np.ndarray, np.ndarray]:
-    """nav_msgs/Path to times (n,) and positions (n, 3)."""
-    n = len(path.poses)
-    t = np.empty(n)
-    x = np.empty((n, 3))
-    for i, ps in enumerate(path.poses):
-        t[i] = stamp_to_s(ps.header.stamp)
-        p = ps.pose.position
-        x[i] = (p.x, p.y, p.z)
-    return t, x
-
-
-def arrays_to_path(t: np.ndarray, x: np.ndarray, frame_id: str):
-    """Times and positions (n, 3) to a nav_msgs/Path whose every pose is stamped."""
-    from geometry_msgs.msg import PoseStamped
-    from nav_msgs.msg import Path
-
-    msg = Path()
-    msg.header.frame_id = frame_id
-    msg.header.stamp = s_to_stamp(t[-1]) if len(t) else s_to_stamp(0.0)
-    poses = []
-    for ti, xi in zip(t, x, strict=True):
-        ps = PoseStamped()
-        ps.header.frame_id = frame_id
-        ps.header.stamp = s_to_stamp(ti)
-        ps.pose.position.x, ps.pose.position.y, ps.pose.position.z = float(xi[0]), float(xi[1]), float(xi[2])
-        ps.pose.orientation.w = 1.0
-        poses.append(ps)
-    msg.poses = poses
-    return msg
-
-
 def segment_to_arrays(msg) -> tuple[np.ndarray, np.ndarray]:
     """movement_interfaces/MovementSegment to absolute sensor times (n,) and positions (n, 3)."""
     t0 = stamp_to_s(msg.start)

@@ -35,3 +35,18 @@ def test_check_segment_sorts_dedupes_and_refuses_unusable():
         check_segment(np.linspace(0, 1, 20), np.zeros((20, 2)), 5, 0.2, 0.01)
     with pytest.raises(TrajectoryError, match='short'):
         check_segment(np.linspace(0, 1, 20), np.full((20, 2), np.nan), 5, 0.2, 0.01)
+
+
+def test_movement_segment_round_trip_keeps_times_and_who():
+    import numpy as np
+
+    from movement_ros.conversions import arrays_to_segment, segment_to_arrays, stamp_to_s
+
+    t = 1372636800.0 + np.arange(40) / 30
+    x = np.column_stack([np.sin(t), np.cos(t), np.zeros_like(t)])
+    msg = arrays_to_segment(t, x, 'body_2_1_skeleton_frame', 'kitchen', '2_1', 3, decided_s=t[-1] + 0.4)
+    t2, x2 = segment_to_arrays(msg)
+    np.testing.assert_allclose(t2, t, atol=2e-9)
+    np.testing.assert_allclose(x2, x)
+    assert (msg.camera, msg.body_id, msg.movement_id) == ('kitchen', '2_1', 3)
+    assert abs(stamp_to_s(msg.header.stamp) - (t[-1] + 0.4)) < 1e-6

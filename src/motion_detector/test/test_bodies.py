@@ -1,0 +1,80 @@
+"""Every body on its own (ROS-free): states per camera frame and sensor id, expiry, clean reappearance."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from motion_detector.bodies import CLOCK_JUMP, DUPLICATE, OUT_OF_ORDER, BodyTracks
+from motion_detector.detection import DetectorConfig, MotionSegmenter
+from motion_detector.skeleton_input import read_frame
+from movement_common.layouts import KINECT_V1
+
+LAY = KINECT_V1
+
+
+def _tracks(timeout_s: float = 1.0, max_bodies: int = 16) -> BodyTracks:
+    return BodyTracks(lambda: MotionSegmenter(DetectorConfig()), 1.0, timeout_s, max_bodies)
+
+
+def _frame(hand):
+    p = np.zeros((LAY.n_joints, 3))
+    p[:, 2] = 2.0
+    p[LAY.index('HipCenter')] = (0.0, 0.0, 2.0)
+    p[LAY.index('ShoulderCenter')] = (0.0, 0.45, 2.0)
+    p[LAY.index('ShoulderLeft')] = (-0.18, 0.43, 2.0)
+    p[LAY.index('ShoulderRight')] = (0.18, 0.43, 2.0)
+    p[LAY.index('HandRight')] = hand
+    return read_frame(p, np.full(LAY.n_joints, 2, np.uint8), list(LAY.joints), 'kinect_v1')
+
+
+def test_same_sensor_id_on_two_cameras_are_two_bodies():
+    tracks = _tracks()
+    a, _ = tracks.get('cam_a', 1, 0.0)
+    b, _ = tracks.get('cam_b', 1, 0.0)
+    assert a is not b and a.body_id != b.body_id and len(tracks) == 2
+    assert tracks.get('cam_a', 1, 0.1)[0] is a
+
+
+def test_a_body_unseen_expires_and_comes_back_clean_with_a_new_id():
+    tracks = _tracks(timeout_s=1.0)
+    a, _ = tracks.get('cam', 1, 0.0)
+    a.movement_id = 3
+    other, _ = tracks.get('cam', 2, 0.0)
+    tracks.get('cam', 2, 0.9)
+    assert [s.body_id for s in tracks.expire(1.5)] == [a.body_id]  # body 2 was seen at 0.9 s
+    again, _ = tracks.get('cam', 1, 2.0)
+    assert again is not a and again.body_id != a.body_id and again.movement_id == 0 and again.last_t is None
+    assert tracks.find(other.body_id) is other
+
+
+def test_a_clock_that_jumps_back_expires_nothing_at_once():
+    tracks = _tracks(timeout_s=1.0)
+    tracks.get('cam', 1, 100.0)
+    assert tracks.expire(5.0) == [] and len(tracks) == 1
+    assert len(tracks.expire(6.5)) == 1
+
+
+def test_too_many_bodies_evicts_the_longest_unseen():
+    tracks = _tracks(max_bodies=2)
+    first, _ = tracks.get('cam', 1, 0.0)
+    tracks.get('cam', 2, 1.0)
+    _, evicted = tracks.get('cam', 3, 2.0)
+    assert evicted == [first] and len(tracks) == 2
+
+
+def test_stamps_per_body_and_movement_numbers():
+    tracks = _tracks()
+    s, _ = tracks.get('cam', 1, 0.0)
+    rest, plane = np.array([0.25, -0.1, 1.9]), np.array([0.2, 0.4, 1.6])
+    hands = [rest] * 60 + [rest + (plane - rest) * (k + 1) / 20 for k in range(20)]
+    hands += [plane + 0.15 * np.array([np.sin(a), 1 - np.cos(a), 0]) for a in np.linspace(0, 2 * np.pi, 60)]
+    hands += [plane + (rest - plane) * (k + 1) / 20 for k in range(20)] + [rest] * 60
+    kinds = []
+    for k, hand in enumerate(hands):
+        t = 10.0 + k / 30
+        assert s.check_stamp(t, 1.0) is None
+        kinds += [e.kind for e in s.step(t, _frame(hand))]
+    assert kinds.count('start') == 1 and kinds.count('end') == 1 and s.movement_id == 1 and len(s.detected) == 1
+    last = s.last_t
+    assert s.check_stamp(last, 1.0) == DUPLICATE and s.check_stamp(last - 0.1, 1.0) == OUT_OF_ORDER
+    assert s.check_stamp(last - 30.0, 1.0) == CLOCK_JUMP and s.last_t is None  # restarted, same body

@@ -20,6 +20,7 @@ setup(
     entry_points={
         'console_scripts': [
             'recognition_recorder = movement_ros.recorder:main',
+            'letter_listener = movement_ros.letter_listener:main',
         ],
     },
 )

@@ -101,6 +101,7 @@ class SkeletonSourceNode(Node):
         self.received: int | None = None
         self.held_s = 0.0
         self.n_holds = 0
+        self._lag_base, self._lag_count = 0, 0
         if self.p['max_lag_frames'] > 0:
             self.create_subscription(UInt64, self.p['lag_topic'], self.on_lag_count, qos.LATCHED)
         self.ready = {topic: False for topic in self.p['wait_for_ready']}
@@ -133,7 +134,14 @@ class SkeletonSourceNode(Node):
         return out
 
     def on_lag_count(self, msg: UInt64) -> None:
-        self.received = int(msg.data)
+        count = int(msg.data)
+        if count < self._lag_count:
+            # The detector was restarted and counts from 0 again: the frames sent while it was away are lost,
+            # not waiting in its queue, so the lag starts again from here.
+            self._lag_base = self.n - count
+            self.get_logger().warning(f'{self.p["lag_topic"]}: the detector restarted; lag counted afresh')
+        self._lag_count = count
+        self.received = self._lag_base + count
 
     def on_ready(self, topic: str, msg: Bool) -> None:
         self.ready[topic] = bool(msg.data)

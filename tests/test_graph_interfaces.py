@@ -70,6 +70,15 @@ def test_best_effort_publisher_and_two_bodies_writer_second(probe):
     assert two['finals'][0]['movement_id'] == 1 and two['letters'] == [two['finals'][0]['label']], two
 
 
+def test_two_people_writing_at_once_are_both_recognized_each_as_its_own(probe):
+    checks, _, _, _ = probe
+    two = checks['two writers']
+    assert sorted(b.split('_')[0] for b in two['segments']) == ['1', '2'], two
+    assert sorted(f['body_id'] for f in two['finals']) == sorted(two['segments']), two
+    first = checks['two bodies']['finals'][0]['label']
+    assert [f['label'] for f in two['finals']] == [first, first], two  # the same circle, in each person's frame
+
+
 def test_late_joiner_gets_no_old_letter_but_the_next_one(probe):
     checks, _, _, _ = probe
     assert checks['late joiner before a new letter']['letters'] == [], checks['late joiner before a new letter']
@@ -96,7 +105,8 @@ def test_tag_writing_service(probe):
     assert checks['write_tags without tag_file']['success'] is False
     assert checks['write_tags']['success'] is True, checks['write_tags']
     tags = read_tags(tag_file)
-    assert len(tags) == 2 and all(t.source.startswith('motion_detector:2_') for t in tags), tags
+    # Every movement detected (one, two at once, one), each with the body that made it.
+    assert sorted(t.source.split(':')[1].split('_')[0] for t in tags) == ['1', '2', '2', '2'], tags
 
 
 def test_diagnostics_say_rate_lag_and_faults_per_node(probe):
@@ -106,7 +116,31 @@ def test_diagnostics_say_rate_lag_and_faults_per_node(probe):
     assert md is not None and rec is not None, st
     assert float(md['skeleton rate (Hz)']) > 0 or int(md['skeleton messages']) > 0, md
     # Bodies unseen for body_timeout_s (1 s, while the probe sets parameters) come back as new bodies.
-    assert int(md['bodies seen']) >= 2 and int(md['movements']) == 2 and int(md['bad inputs']) == 0, md
+    assert int(md['bodies seen']) >= 2 and int(md['movements']) == 4 and int(md['bad inputs']) == 0, md
     assert abs(float(md['lag (s)'])) < 30 and md['level'] == 0, md
-    assert int(rec['final recognitions']) == 2 and 'motion/samples rate (Hz)' in rec and 'lag (s)' in rec, rec
+    assert int(rec['final recognitions']) == 4 and 'motion/samples rate (Hz)' in rec and 'lag (s)' in rec, rec
     assert codes == [0, 0] and 'Traceback' not in text, text
+
+
+def test_the_replay_waits_for_the_ready_topics(tmp_path):
+    """As under ``ros2 launch`` (no launcher that waits): the source holds the first frame until every
+    ``wait_for_ready`` topic is true."""
+    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
+               ROS_DOMAIN_ID=os.environ.get('ROS_DOMAIN_ID', '57'), ROS_LOG_DIR=str(tmp_path / 'log'),
+               PYTHONUNBUFFERED='1', RCUTILS_COLORIZED_OUTPUT='0')
+    bag = ROOT / 'bags' / 'lasa_short'
+    log = tmp_path / 'source.log'
+    with open(log, 'w') as fh:
+        source = subprocess.Popen(['timeout', '-s', 'KILL', '60', PY, '-m', 'skeleton_source.node', '--ros-args',
+                                   '-p', f"bags:=['{bag}']", '-p', 'rate:=10.0', '-p', 'duration:=1.0',
+                                   '-p', "wait_for_ready:=['probe/ready']", '-p', 'wait_for_subscribers:=1',
+                                   '-p', 'wait_timeout_s:=30.0'], env=env, stdout=fh, stderr=subprocess.STDOUT)
+        gate = subprocess.run(['timeout', '-s', 'KILL', '40', PY, str(ROOT / 'tests' / 'graph_helpers' /
+                                                                      'ready_gate.py')],
+                              env=env, capture_output=True, text=True, timeout=50)
+        assert source.wait(timeout=40) == 0
+    text = log.read_text()
+    times = json.loads(gate.stdout.strip().splitlines()[-1])
+    assert times['ready_at'] is not None and times['first_frame_at'] is not None, (times, text)
+    assert times['first_frame_at'] > times['ready_at'], (times, text)
+    assert 'ready: probe/ready' in text and 'not ready' not in text, text

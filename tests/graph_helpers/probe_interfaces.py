@@ -70,11 +70,14 @@ class Probe:
                 return True
         return until is None or until()
 
-    def write(self, writer_id: int = 2, idle_id: int = 1) -> None:
-        """One movement by body ``writer_id`` while body ``idle_id`` stands beside it, 3x real time."""
-        for hand in writing_hands():
+    def write(self, writer_id: int = 2, idle_id: int = 1, both: bool = False) -> None:
+        """One movement by body ``writer_id`` while body ``idle_id`` stands beside it (or writes too, a quarter
+        of a second later), 3x real time."""
+        hands = writing_hands()
+        for k, hand in enumerate(hands):
             self.t += 1 / 30
-            self.pub.publish(skeleton(self.t, body(REST, x0=-0.6), body_id=idle_id))
+            other = hands[max(0, k - 8)] if both else REST
+            self.pub.publish(skeleton(self.t, body(other, x0=-0.6), body_id=idle_id))
             self.pub.publish(skeleton(self.t, body(hand, x0=0.6), body_id=writer_id))
             self.spin(0.01)
 
@@ -100,6 +103,12 @@ def main() -> int:
     p.spin(10.0, until=lambda: p.finals)
     say('two bodies', samples=sorted({b for b, _, _ in p.samples}), segments=p.segments, finals=p.finals,
         letters=list(p.letters))
+
+    # Two people writing at the same time: two movements, each recognized and attributed to its writer.
+    n_segments, n_finals = len(p.segments), len(p.finals)
+    p.write(both=True)
+    p.spin(10.0, until=lambda: len(p.finals) >= n_finals + 2)
+    say('two writers', segments=p.segments[n_segments:], finals=p.finals[n_finals:])
 
     # A late joiner subscribes with the QoS the letter publisher offers (as `ros2 topic echo` does).
     offered = p.node.get_publishers_info_by_topic('/recognized_letter')

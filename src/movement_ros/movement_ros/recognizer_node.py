@@ -175,6 +175,9 @@ class RecognizerNode(Node):
                                            extra=self.diagnostic_values)
         on_set_parameters(self, PARAMS, self.apply_parameters)
         self.open: dict[MovementKey, MovementBuffer] = {}
+        #: Per (camera, body): the newest movement whose segment was recognized. Its samples still queued behind
+        #: the segment (a lagging subscriber) open no new buffer: partials after the final are wasted work.
+        self.closed: dict[tuple[str, str], int] = {}
         self.partial_free_at = 0.0
         self.n_final = 0
         self.n_partial = 0
@@ -207,6 +210,9 @@ class RecognizerNode(Node):
         self.diagnostics.input('motion/segments', stamp_to_s(msg.header.stamp))
         key = (msg.camera, msg.body_id, int(msg.movement_id))
         self.open.pop(key, None)  # the movement is over: its early recognitions too
+        self.closed[key[:2]] = max(key[2], self.closed.pop(key[:2], 0))  # re-inserted: newest last
+        while len(self.closed) > 4 * self.p['max_open_movements']:
+            del self.closed[next(iter(self.closed))]
         if not msg.positions:
             self.faults.report('empty segment', f'a motion/segments message without positions (body {msg.body_id})')
             return
@@ -262,12 +268,16 @@ class RecognizerNode(Node):
         self.diagnostics.input('motion/samples', t)
         key = (msg.camera, msg.body_id, int(msg.movement_id))
         if msg.state != MotionSample.ACTIVE:
+            if key[2] < self.closed.get(key[:2], 0):
+                del self.closed[key[:2]]  # its number went back: a restarted detector reuses the body id
             # This body is idle: its movements up to this one are over (their segments may still come).
             for k in [k for k in self.open if k[:2] == key[:2] and k[2] <= key[2]]:
                 del self.open[k]
             return
         buf = self.open.get(key)
         if buf is None:
+            if key[2] <= self.closed.get(key[:2], 0):
+                return  # that movement is already recognized (its segment overtook these samples)
             buf = self._open(key)
         p = (msg.position.x, msg.position.y, msg.position.z)
         if not all(math.isfinite(v) for v in p):

@@ -2,7 +2,7 @@
 
 A stand-in for the driver (tests/graph_helpers/publish_markers.py, a process of its own) publishes the first
 25 s of ``bags/lasa_short`` as ``body_tracking_data`` MarkerArrays in real time, stamped with the wall clock;
-the graph runs with ``ros2_ws/config/live.yaml`` (no sim time, sensor-data QoS, no bag code). Its final labels
+the graph runs with ``movrec_bringup/config/live.yaml`` (no sim time, sensor-data QoS, no bag code). Its final labels
 must be those of the replay of the same 25 s (``skeleton_source``, ``recognition.yaml``). Every node runs
 under ``timeout -s KILL`` (``node_timeout``); the launcher's own supervision stops them.
 """

@@ -26,7 +26,6 @@ from __future__ import annotations
 
 import importlib
 import math
-import os
 import sys
 import time
 from dataclasses import dataclass, field
@@ -47,6 +46,7 @@ from .connections import InputWatch
 from .conversions import s_to_duration, s_to_stamp, segment_to_arrays, stamp_to_s
 from .diagnostics import NodeDiagnostics
 from .faults import FaultLog
+from .model_paths import default_model_path
 from .params import Param, declare_all, on_set_parameters
 from .partial import letter_start
 from .runner import run_node
@@ -100,20 +100,6 @@ class MovementBuffer:
 
     def arrays(self) -> tuple[np.ndarray, np.ndarray]:
         return np.asarray(self.t, dtype=float), np.asarray(self.x, dtype=float)
-
-
-def default_model_path(kind: str) -> Path:
-    """``$MOVREC_MODELS_DIR/<kind>_default.npz``, else the ``ros2_ws/models`` found above this file or the cwd."""
-    name = f'{kind}_default.npz'
-    env = os.environ.get('MOVREC_MODELS_DIR')
-    if env:
-        return Path(env) / name
-    for base in [Path(__file__).resolve(), Path.cwd().resolve()]:
-        for parent in base.parents if base.is_file() else [base, *base.parents]:
-            candidate = parent / 'ros2_ws' / 'models' / name
-            if candidate.is_file():
-                return candidate
-    return Path.cwd() / 'ros2_ws' / 'models' / name
 
 
 def load_class(class_path: str) -> type[Recognizer]:

@@ -1,6 +1,6 @@
 """``movrec launch``: start the recognition graph, one process per node, where ``ros2 launch`` is missing.
 
-With ``--live`` it starts the graph for live sensors (``ros2_ws/config/live.yaml``: no skeleton_source, no
+With ``--live`` it starts the graph for live sensors (``movrec_bringup/config/live.yaml``: no skeleton_source, no
 sim time, the detector on the Azure Kinect driver's ``body_tracking_data``) and runs until Ctrl-C.
 
 Each node runs as its own process with ``--ros-args`` (node name, the YAML
@@ -39,11 +39,11 @@ def register(sub) -> None:
                                    'all on Ctrl-C or when the replay ends.')
     p.add_argument('--bag', action='append', default=[], metavar='BAG',
                    help='bag to replay (repeat for several; default: the YAML file\'s skeleton_source.bags)')
-    p.add_argument('--params', metavar='FILE', help='YAML parameter file (default ros2_ws/config/recognition.yaml)')
+    p.add_argument('--params', metavar='FILE', help='YAML parameter file (default: movrec_bringup config)')
     p.add_argument('--rate', type=float, help='replay rate (overrides the YAML file)')
     p.add_argument('--live', action='store_true',
                    help='live sensors: no skeleton_source and no sim time; the detector takes the Azure Kinect '
-                        'driver\'s body_tracking_data (default parameters ros2_ws/config/live.yaml); runs until '
+                        'driver\'s body_tracking_data (default parameters movrec_bringup/config/live.yaml); runs until '
                         'Ctrl-C or a node dies'),
     p.add_argument('--only', metavar='NODE[,NODE...]',
                    help='run only these nodes (the part of a graph split over hosts that runs here)')

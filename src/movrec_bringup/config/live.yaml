@@ -1,5 +1,6 @@
-# Parameters of the recognition graph on live sensors: `movrec launch --live` (ROS 2 Jazzy: the same file
-# with the motion_detector, dmp_recognizer and hmm_recognizer nodes, without skeleton_source).
+# Parameters of the recognition graph on live sensors: `movrec launch --live` (ROS 2 Jazzy: the same
+# nodes without skeleton_source; installed as share/movrec_bringup/config). Sections are `/**/<node>`
+# so that they also apply in a namespace.
 # No sim time, no /clock: every node runs on wall time and the driver's stamps. Remap the input with
 # `-r body_tracking_data:=/my_camera/body_tracking_data` (or set input: skeleton for the project's Skeleton topic).
 # Replaying a bag instead: recognition.yaml.
@@ -9,7 +10,7 @@
     # Which recognizer also publishes the label on recognized_letter.
     primary_recognizer: dmp
 
-motion_detector:
+/**/motion_detector:
   ros__parameters:
     use_sim_time: false
     input: markers               # the Azure Kinect ROS driver's body_tracking_data; skeleton | both
@@ -45,7 +46,7 @@ motion_detector:
     lag_fraction: 0.0
     tag_file: ""
 
-dmp_recognizer:
+/**/dmp_recognizer:
   ros__parameters:
     use_sim_time: false
     model_path: ""               # empty: ros2_ws/models/dmp_default.npz
@@ -57,7 +58,7 @@ dmp_recognizer:
     min_duration_s: 0.25
     min_extent_m: 0.005
 
-hmm_recognizer:
+/**/hmm_recognizer:
   ros__parameters:
     use_sim_time: false
     model_path: ""               # empty: ros2_ws/models/hmm_default.npz

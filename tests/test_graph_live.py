@@ -5,6 +5,11 @@ A stand-in for the driver (tests/graph_helpers/publish_markers.py, a process of 
 the graph runs with ``movrec_bringup/config/live.yaml`` (no sim time, sensor-data QoS, no bag code). Its final labels
 must be those of the replay of the same 25 s (``skeleton_source``, ``recognition.yaml``). Every node runs
 under ``timeout -s KILL`` (``node_timeout``); the launcher's own supervision stops them.
+
+The stand-in publishes reliable (as the driver's default QoS) and the detector takes it reliable here
+(``input_qos: replay`` on top of live.yaml): with live.yaml's best-effort input a machine under a load of 30
+dropped frames of the first letter and its label changed, which is what sensor QoS is for, but not what this
+test compares. Best-effort input is tested in tests/test_graph_interfaces.py.
 """
 
 from __future__ import annotations
@@ -34,6 +39,9 @@ def _run(tmp: Path, live: bool) -> tuple[list[dict], str]:
         publisher = NodeSpec('driver', 'none', 'none', 'publish_markers', args=[str(BAG), str(SECONDS)], source=True)
         graph = build_graph([], None, None, tmp, extra=[recorder, publisher], out=lines.append, node_timeout=90,
                             live=True)
+        lossless = tmp / 'lossless.yaml'
+        lossless.write_text('/**/motion_detector:\n  ros__parameters:\n    input_qos: replay\n', encoding='utf-8')
+        graph.params_files.append(lossless)
         graph.env['PYTHONPATH'] = os.pathsep.join([str(ROOT / 'tests' / 'graph_helpers'),
                                                    graph.env.get('PYTHONPATH', '')])
     else:
@@ -55,4 +63,4 @@ def test_live_markers_give_the_labels_of_the_replay(tmp_path):
     assert len(replay) == 3, replay
     assert [r['label'] for r in live] == [r['label'] for r in replay], (live, replay, log[-3000:])
     assert all(r['body_id'] for r in live) and 'skeleton_source' not in log, log[-3000:]
-    assert 'on body_tracking_data (sensor QoS)' in log, log[-3000:]
+    assert 'on body_tracking_data (replay QoS)' in log and 'use_sim_time' not in log, log[-3000:]

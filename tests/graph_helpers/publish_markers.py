@@ -3,7 +3,8 @@
 ``publish_markers.py BAG DURATION_S [--ros-args ...]``: the frames of the first ``DURATION_S`` seconds of
 the bag, each converted to the driver's convention (``body_tracking_data``, one SPHERE marker per joint of
 the 32-joint K4ABT layout, id = body * 100 + joint, metres in ``depth_camera_link``: x right, y down, z
-forward) and stamped with the wall clock at publication, paced by the bag time. Joints the 20-joint Kinect
+forward) and stamped as a driver stamps at capture (wall clock, the bag's frame spacing, so a publisher
+delayed by a loaded machine does not bunch the stamps), paced by the bag time. Joints the 20-joint Kinect
 v1 bags lack take their nearest neighbour (the neck and clavicles the shoulder centre, hand tip and thumb
 the hand, face points the head); a joint the bag marks NOT_TRACKED is sent as NaN, which the detector
 rejects as the replay does. The bag is read here, in the test's publisher, never in the graph under test.
@@ -62,13 +63,14 @@ def main() -> int:
     args = rclpy.utilities.remove_ros_args(sys.argv)
     bag, duration = args[1], float(args[2])
     node = Node('azure_kinect_stand_in')
-    pub = node.create_publisher(MarkerArray, 'body_tracking_data', qos.SENSOR)
+    pub = node.create_publisher(MarkerArray, 'body_tracking_data', qos.SKELETON_REPLAY)  # reliable, deep
     deadline = time.monotonic() + 20
     while pub.get_subscription_count() < 1 and time.monotonic() < deadline:
         rclpy.spin_once(node, timeout_sec=0.05)
     with SkeletonBagReader(bag) as reader:
         frames = list(reader.frames())
     bag0, wall0 = frames[0].stamp_s, time.monotonic() + 0.5
+    epoch0 = time.time() + 0.5  # stamps: the capture time a driver would give, wall clock, the bag's spacing
     n = 0
     for frame in frames:
         if frame.stamp_s - bag0 > duration:
@@ -76,7 +78,7 @@ def main() -> int:
         due = wall0 + frame.stamp_s - bag0
         while time.monotonic() < due:
             rclpy.spin_once(node, timeout_sec=max(0.0, min(0.01, due - time.monotonic())))
-        pub.publish(marker_array(frame.body_id, azure_positions(frame), s_to_stamp(time.time())))
+        pub.publish(marker_array(frame.body_id, azure_positions(frame), s_to_stamp(epoch0 + frame.stamp_s - bag0)))
         n += 1
     print(f'published {n} marker arrays in {time.monotonic() - wall0:.1f} s', flush=True)
     end = time.monotonic() + 1.0

@@ -24,33 +24,31 @@ def s_to_duration(t: float):
     return Duration(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
 
 
-def path_to_arrays(path) -> tuple[np.ndarray, np.ndarray]:
-    """nav_msgs/Path to times (n,) and positions (n, 3)."""
-    n = len(path.poses)
-    t = np.empty(n)
-    x = np.empty((n, 3))
-    for i, ps in enumerate(path.poses):
-        t[i] = stamp_to_s(ps.header.stamp)
-        p = ps.pose.position
-        x[i] = (p.x, p.y, p.z)
+def segment_to_arrays(msg) -> tuple[np.ndarray, np.ndarray]:
+    """movement_interfaces/MovementSegment to absolute sensor times (n,) and positions (n, 3)."""
+    t0 = stamp_to_s(msg.start)
+    t = t0 + np.asarray(msg.times, dtype=float)
+    x = np.array([(p.x, p.y, p.z) for p in msg.positions], dtype=float).reshape(-1, 3)
     return t, x
 
 
-def arrays_to_path(t: np.ndarray, x: np.ndarray, frame_id: str):
-    """Times and positions (n, 3) to a nav_msgs/Path whose every pose is stamped."""
-    from geometry_msgs.msg import PoseStamped
-    from nav_msgs.msg import Path
+def arrays_to_segment(t: np.ndarray, x: np.ndarray, frame_id: str, camera: str = '', body_id: str = '',
+                      movement_id: int = 0, decided_s: float | None = None):
+    """Absolute times and positions (n, 3) of one movement to a MovementSegment (times relative to ``start``;
+    the header stamp is ``decided_s``, the sensor time at which the end was decided, else the last sample)."""
+    from geometry_msgs.msg import Point
 
-    msg = Path()
+    from movement_interfaces.msg import MovementSegment
+
+    msg = MovementSegment()
     msg.header.frame_id = frame_id
-    msg.header.stamp = s_to_stamp(t[-1]) if len(t) else s_to_stamp(0.0)
-    poses = []
-    for ti, xi in zip(t, x, strict=True):
-        ps = PoseStamped()
-        ps.header.frame_id = frame_id
-        ps.header.stamp = s_to_stamp(ti)
-        ps.pose.position.x, ps.pose.position.y, ps.pose.position.z = float(xi[0]), float(xi[1]), float(xi[2])
-        ps.pose.orientation.w = 1.0
-        poses.append(ps)
-    msg.poses = poses
+    msg.camera, msg.body_id, msg.movement_id = camera, body_id, int(movement_id)
+    t = np.asarray(t, dtype=float)
+    if len(t):
+        msg.start, msg.end = s_to_stamp(t[0]), s_to_stamp(t[-1])
+        # Relative to the stamp as sent (nanosecond-rounded), so start + times gives the sample times back.
+        t0 = stamp_to_s(msg.start)
+        msg.times = [float(v - t0) for v in t]
+    msg.header.stamp = s_to_stamp(decided_s if decided_s is not None else (t[-1] if len(t) else 0.0))
+    msg.positions = [Point(x=float(a), y=float(b), z=float(c)) for a, b, c in np.asarray(x, dtype=float)]
     return msg

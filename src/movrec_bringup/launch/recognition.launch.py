@@ -3,12 +3,13 @@
 After ``colcon build`` and ``source install/setup.bash``::
 
     ros2 launch movrec_bringup recognition.launch.py bag:=$PWD/bags/lasa_demo rate:=10
-    ros2 launch movrec_bringup recognition.launch.py mode:=live namespace:=kitchen   # a driver publishes skeleton
+    ros2 launch movrec_bringup recognition.launch.py mode:=live namespace:=kitchen   # a driver is running
 
 Arguments (``ros2 launch movrec_bringup recognition.launch.py --show-args``): ``mode`` (replay: the
 skeleton_source replays ``bag`` at ``rate`` and publishes ``/clock``; live: no source, a camera driver
-publishes ``skeleton`` in the namespace), ``use_sim_time`` (default: true in replay, false in live),
-``namespace``, ``params_file`` (default: the installed ``config/recognition.yaml``).
+publishes ``body_tracking_data`` or ``skeleton`` in the namespace, see config/live.yaml), ``use_sim_time``
+(default: true in replay, false in live), ``namespace``, ``params_file`` (default: the installed
+``config/recognition.yaml`` in replay, ``config/live.yaml`` in live).
 
 Parameter values follow launch_ros's rules, which tests/test_graph_launch_file.py applies to this file
 (launch_ros cannot be installed in this project's venv): a list of substitutions is concatenated into
@@ -66,8 +67,10 @@ def generate_launch_description():
             description='use /clock (default: true in replay, false in live)'),
         DeclareLaunchArgument(
             'params_file',
-            default_value=PathJoinSubstitution([FindPackageShare('movrec_bringup'), 'config', 'recognition.yaml']),
-            description='YAML parameter file (node-name sections, see config/recognition.yaml)'),
+            default_value=PathJoinSubstitution([FindPackageShare('movrec_bringup'), 'config', PythonExpression(
+                ["'live.yaml' if '", LaunchConfiguration('mode'), "' == 'live' else 'recognition.yaml'"])]),
+            description='YAML parameter file (node-name sections; default config/recognition.yaml in replay, '
+                        'config/live.yaml in live: sensor-data QoS, the Azure Kinect driver\'s body_tracking_data)'),
         *processing,
         source,
         # The end of the replay ends the run, as with movrec launch (a source that fails does too).

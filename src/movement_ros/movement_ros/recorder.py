@@ -125,7 +125,8 @@ class RecorderNode(Node):
             self.write({'kind': 'segment', 'n': 0, **key})
             return
         t, _ = segment_to_arrays(msg)
-        self.write({'kind': 'segment', 'start': float(t[0]), 'end': float(t[-1]), 'n': len(t), **key})
+        self.write({'kind': 'segment', 'start': float(t[0]), 'end': float(t[-1]), 'n': len(t),
+                    'decided': stamp_to_s(msg.header.stamp), **key})
 
     def on_recognition(self, name: str, msg: Recognition) -> None:
         self.record(f'{name}_recognizer/recognition', serialize_message(msg))

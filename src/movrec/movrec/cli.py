@@ -22,6 +22,7 @@ COMMAND_MODULES = (
     'movrec.commands.evaluate',
     'movrec.commands.experiment',
     'movrec.commands.bench',
+    'movrec.commands.scale_bench',
     'movrec.commands.recordings',
     'movrec.commands.launch',
     'movrec.commands.demo',

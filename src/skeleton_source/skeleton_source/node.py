@@ -54,7 +54,11 @@ from .markers import skeleton_markers
 from .replay import Pacer, check_bags, schedule
 
 PARAMS = (
-    Param('bags', Parameter.Type.STRING_ARRAY, 'bag directories to replay, one after the other'),
+    Param('bags', Parameter.Type.STRING_ARRAY, 'bag directories to replay, one after the other (or together)'),
+    Param('together', False, 'play every bag at once on one sensor clock, merged by time (one bag per camera, '
+          'as ros2 bag play a b); default: one after the other'),
+    Param('output_topics', Parameter.Type.STRING_ARRAY, 'one Skeleton topic per bag (e.g. living_room/skeleton) '
+          'for several cameras; empty = every bag on skeleton'),
     Param('rate', 1.0, 'replay speed factor (1 = real time; 10 or more for evaluation)', (0.01, 100.0)),
     Param('loop', False, 'start again at the end (bag time jumps back, as ros2 bag play --loop)'),
     Param('start_offset', 0.0, 'seconds of each bag to skip at its start', (0.0, 1e6)),
@@ -86,12 +90,24 @@ class SkeletonSourceNode(Node):
         super().__init__('skeleton_source')
         self.p = declare_all(self, PARAMS)
         self.durations = check_bags(self.p['bags'])
-        self.pub = self.create_publisher(Skeleton, 'skeleton', qos.SKELETON)
+        outputs = list(self.p['output_topics'])
+        if outputs and len(outputs) != len(self.p['bags']):
+            raise ParameterRangeError(f'parameter output_topics: {len(outputs)} topics for {len(self.p["bags"])} '
+                                      'bags (one per bag, or none)')
+        if self.p['together'] and self.p['max_lag_frames'] > 0 and len(set(outputs)) > 1:
+            raise ParameterRangeError('parameter max_lag_frames: the replay can wait for one detector only; '
+                                      'with several cameras (output_topics) set it to 0')
+        self.pub = self.create_publisher(Skeleton, outputs[0] if outputs else 'skeleton', qos.SKELETON)
+        #: Publisher per bag (the same one for every bag unless output_topics names one topic per camera).
+        by_topic = {outputs[0] if outputs else 'skeleton': self.pub}
+        for topic in outputs:
+            by_topic.setdefault(topic, self.create_publisher(Skeleton, topic, qos.SKELETON))
+        self.bag_pubs = [by_topic[t] for t in outputs] if outputs else [self.pub] * len(self.p['bags'])
         self.clock_pub = self.create_publisher(Clock, '/clock', qos.CLOCK) if self.p['publish_clock'] else None
         self.marker_pub = (self.create_publisher(MarkerArray, self.p['markers_topic'], qos.MARKERS)
                            if self.p['markers_topic'] else None)
         self.frames = schedule(self.p['bags'], self.p['start_offset'], self.p['loop'], self.p['topics'],
-                               self.p['body_ids'], duration_s=self.p['duration'])
+                               self.p['body_ids'], duration_s=self.p['duration'], together=self.p['together'])
         self.conditions = self._conditions()
         self.stats_pub = self.create_publisher(String, '~/stats', qos.STATE)
         self.pacer = Pacer(self.p['rate'])
@@ -181,7 +197,7 @@ class SkeletonSourceNode(Node):
     def play(self, executor: SingleThreadedExecutor) -> None:
         """Publish every frame when due, spinning in between."""
         self._wait_for_subscribers(executor)
-        total = sum(self.durations)
+        total = max(self.durations) if self.p["together"] else sum(self.durations)
         next_progress = time.monotonic() + self.p['progress_period_s']
         next_marker = 0.0
         started = time.monotonic()
@@ -207,7 +223,8 @@ class SkeletonSourceNode(Node):
                 self.clock_pub.publish(c)
             # A Skeleton goes out as its recorded bytes (like ros2 bag play); a MarkerArray body is converted.
             # A corrupted frame has no raw bytes any more and is serialised afresh.
-            self.pub.publish(frame.raw if frame.msgtype == SKELETON_TYPE and frame.raw else serialize_skeleton(frame))
+            self.bag_pubs[item.bag_index].publish(
+                frame.raw if frame.msgtype == SKELETON_TYPE and frame.raw else serialize_skeleton(frame))
             self.n += 1
             now = time.monotonic()
             if self.marker_pub is not None and now >= next_marker:

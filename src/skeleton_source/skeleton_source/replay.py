@@ -1,14 +1,18 @@
 """When to publish what: the replay schedule of one or more bags, ROS-free so it can be tested alone.
 
-Bags play one after the other in the order given (``ros2 bag play`` merges
-several bags by time; our bags share one time base, so merging would interleave
-two recordings). Within a bag, frames keep their bag timestamps; the schedule
-maps bag time to wall time through ``rate``. A loop or the next bag starts
-again at its first frame, so bag time jumps back as with ``ros2 bag play --loop``.
+By default bags play one after the other in the order given (our bags share one
+time base, so merging two recordings of one camera would interleave them). With
+``together`` they play at once, merged by time on one sensor clock as
+``ros2 bag play a b`` does: several cameras of one house recorded at the same
+time, each bag one camera. Within a bag, frames keep their bag timestamps; the
+schedule maps bag time to wall time through ``rate``. A loop or the next bag
+starts again at its first frame, so bag time jumps back as with
+``ros2 bag play --loop``.
 """
 
 from __future__ import annotations
 
+import heapq
 import os
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
@@ -36,27 +40,59 @@ def check_bags(paths: Sequence[str | os.PathLike]) -> list[float]:
 
 def schedule(paths: Sequence[str | os.PathLike], start_offset_s: float = 0.0, loop: bool = False,
              topics: Sequence[str] | None = None, body_ids: Sequence[int] | None = None,
-             max_loops: int | None = None, duration_s: float = 0.0) -> Iterator[Scheduled]:
+             max_loops: int | None = None, duration_s: float = 0.0, together: bool = False) -> Iterator[Scheduled]:
     """Frames to publish, in order, with the bag time they belong to (frames before ``start_offset_s`` skipped,
-    and after ``start_offset_s + duration_s`` when ``duration_s`` > 0: a slice of a bag, e.g. for quick tests)."""
+    and after ``start_offset_s + duration_s`` when ``duration_s`` > 0: a slice of a bag, e.g. for quick tests).
+    ``together``: every bag at once, merged by log time; offsets count from the earliest bag's first frame."""
     n = 0
     while True:
-        for k, path in enumerate(paths):
-            first: float | None = None
-            with SkeletonBagReader(path, topics=list(topics) or None if topics else None,
-                                   body_ids=list(body_ids) if body_ids else None, check=False) as reader:
-                for frame in reader.frames():
-                    t = frame.log_time_ns * 1e-9
-                    if first is None:
-                        first = t
-                    if t - first < start_offset_s:
+        if together:
+            first = min(_first_log_time_s(p, topics, body_ids) for p in paths)
+            passes = [_frames(p, k, n, topics, body_ids, first) for k, p in enumerate(paths)]
+            for item in heapq.merge(*passes, key=lambda s: s.bag_time_s):
+                if item.offset_s < start_offset_s:
+                    continue
+                if duration_s > 0 and item.offset_s - start_offset_s > duration_s:
+                    break
+                item.offset_s -= start_offset_s
+                yield item
+        else:
+            for k, path in enumerate(paths):
+                for item in _frames(path, k, n, topics, body_ids):
+                    if item.offset_s < start_offset_s:
                         continue
-                    if duration_s > 0 and t - first - start_offset_s > duration_s:
+                    if duration_s > 0 and item.offset_s - start_offset_s > duration_s:
                         break
-                    yield Scheduled(frame, k, n, t, t - first - start_offset_s)
+                    item.offset_s -= start_offset_s
+                    yield item
         n += 1
         if not loop or (max_loops is not None and n >= max_loops):
             return
+
+
+def _reader(path: str | os.PathLike, topics: Sequence[str] | None,
+            body_ids: Sequence[int] | None) -> SkeletonBagReader:
+    return SkeletonBagReader(path, topics=list(topics) if topics else None,
+                             body_ids=list(body_ids) if body_ids else None, check=False)
+
+
+def _first_log_time_s(path: str | os.PathLike, topics: Sequence[str] | None,
+                      body_ids: Sequence[int] | None) -> float:
+    with _reader(path, topics, body_ids) as reader:
+        for frame in reader.frames():
+            return frame.log_time_ns * 1e-9
+    return float('inf')
+
+
+def _frames(path: str | os.PathLike, k: int, loop: int, topics: Sequence[str] | None,
+            body_ids: Sequence[int] | None, first: float | None = None) -> Iterator[Scheduled]:
+    """One pass over one bag; offsets from ``first`` (default: the bag's own first frame)."""
+    with _reader(path, topics, body_ids) as reader:
+        for frame in reader.frames():
+            t = frame.log_time_ns * 1e-9
+            if first is None:
+                first = t
+            yield Scheduled(frame, k, loop, t, t - first)
 
 
 class Pacer:

@@ -51,3 +51,18 @@ def test_pacer_delay_shifts_later_frames():
     assert p.due(100.0, 5.0) == 5.0
     p.delay(0.5)  # held back half a second for a lagging detector
     assert p.due(101.0, 9.0) == pytest.approx(5.6)
+
+
+@pytest.mark.skipif(not BAG.is_dir(), reason='bundled bag missing')
+def test_together_merges_bags_by_time_on_one_clock():
+    """Two cameras' bags play at once: frames interleave in time order, each keeps its bag index."""
+    one = list(schedule([BAG], duration_s=5.0))
+    both = list(schedule([BAG, BAG], duration_s=5.0, together=True))
+    assert len(both) == 2 * len(one)
+    times = [i.bag_time_s for i in both]
+    assert times == sorted(times)
+    assert {i.bag_index for i in both[:4]} == {0, 1}   # interleaved from the start, not one bag after the other
+    assert [i.bag_time_s for i in both if i.bag_index == 1] == [i.bag_time_s for i in one]
+    looped = list(schedule([BAG, BAG], start_offset_s=84.0, loop=True, max_loops=2, together=True))
+    assert {i.loop for i in looped} == {0, 1}
+    assert all(i.offset_s >= 0 for i in looped)

@@ -1,0 +1,226 @@
+"""``movrec scale-bench``: K cameras in real time on this machine; the largest K it sustains, and what it costs.
+
+See :mod:`movrec.scale_bench` for what is measured. Prints a table per K, writes ``scale.json`` and
+``scale.png`` into ``--out``; the synthesised camera bags are kept in ``--out/bags`` and reused.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import re
+import tempfile
+import time
+from pathlib import Path
+
+from ..errors import CommandError
+from ..graph import Graph, NodeLog, NodeSpec, default_params_file, graph_nodes, recorder_spec, ros_environment
+
+RECOGNIZERS = ('dmp', 'hmm')
+
+
+def register(sub) -> None:
+    p = sub.add_parser('scale-bench', help='K cameras in real time: latency, dropped frames, CPU and RSS per node',
+                       description='Play K synthesised camera streams together at real-time speed through the '
+                                   'graph (one detector per camera, one DMP and one HMM recognizer for the house) '
+                                   'and report per K the latency, dropped frames, CPU %% and RSS per node, and the '
+                                   'largest K sustained with 0 dropped frames and p99 <= 20 ms.')
+    p.add_argument('--cameras', default='1,2,4,8,13', help='the values of K (default 1,2,4,8,13)')
+    p.add_argument('--people', default='1,2', help='people per camera, one run per value (default 1,2)')
+    p.add_argument('--duration', type=float, default=60.0, help='sensor seconds per camera (default 60)')
+    p.add_argument('--rate', type=float, default=1.0, help='replay rate (default 1: real time)')
+    p.add_argument('--loop', action='store_true', help='loop the bags (with --duration-wall, for a soak)')
+    p.add_argument('--wall', type=float, default=0.0, metavar='S',
+                   help='with --loop: stop after this many wall seconds (0: one pass)')
+    p.add_argument('--seed', type=int, default=0)
+    p.add_argument('--cpu-list', default='', metavar='LIST',
+                   help='pin every node to these CPUs (taskset -c LIST), e.g. 0 to see what one core does')
+    p.add_argument('--params', metavar='FILE', help='YAML parameter file (default ros2_ws/config/recognition.yaml)')
+    p.add_argument('--out', default='out/scale', help='output directory (default out/scale)')
+    p.set_defaults(func=run)
+
+
+def _ints(text: str, what: str) -> list[int]:
+    try:
+        values = [int(v) for v in text.split(',') if v.strip()]
+    except ValueError:
+        raise CommandError(f'--{what}: a comma-separated list of whole numbers, not {text!r}') from None
+    if not values or min(values) < 1:
+        raise CommandError(f'--{what}: values must be 1 or more')
+    return values
+
+
+def house_params(base: Path, bags: list[Path], rate: float, loop: bool, out: Path) -> Path:
+    """The parameter file of a K-camera house: the base file's sections, one detector section per camera."""
+    import yaml
+
+    doc = yaml.safe_load(base.read_text(encoding='utf-8')) or {}
+    det = dict(doc.get('motion_detector', {}).get('ros__parameters', {}))
+    src = dict(doc.get('skeleton_source', {}).get('ros__parameters', {}))
+    cams = [f'cam{k:02d}' for k in range(len(bags))]
+    src.update(bags=[str(b.resolve()) for b in bags], together=True, output_topics=[f'{c}/skeleton' for c in cams],
+               rate=float(rate), loop=bool(loop), max_lag_frames=0, wait_for_subscribers=1, markers_topic='')
+    doc['skeleton_source'] = {'ros__parameters': src}
+    doc.pop('motion_detector', None)
+    for c in cams:
+        doc[f'motion_detector_{c}'] = {'ros__parameters': dict(det, camera=c)}
+    out.write_text(yaml.safe_dump(doc, sort_keys=False), encoding='utf-8')
+    return out
+
+
+def run_house(bags: list[Path], params: Path, rate: float, loop: bool, wall_s: float, work: Path,
+              cpu_list: str) -> dict:
+    """Run the graph once on these camera bags; the measured row."""
+    from ..scale_bench import ProcSampler, analyse_recording, bag_frame_counts, detector_counts
+
+    cams = [f'cam{k:02d}' for k in range(len(bags))]
+    base = {s.name: s for s in graph_nodes()}
+    rec_file = work / 'recognitions.jsonl'
+    specs = [NodeSpec(f'motion_detector_{c}', 'motion_detector', 'motion_detector_node', 'motion_detector.node',
+                      ros_args=['-r', f'skeleton:={c}/skeleton']) for c in cams]
+    specs += [base['dmp_recognizer'], base['hmm_recognizer'],
+              recorder_spec(['-p', f'out:={rec_file}', '-p', f'recognizers:={json.dumps(list(RECOGNIZERS))}']),
+              base['skeleton_source']]
+    lines: list[str] = []
+    sampler = ProcSampler()
+    log = NodeLog(work / 'nodes.log', verbose=False)
+
+    def out(line: str) -> None:
+        lines.append(line)
+        log(line)
+        m = re.match(r'\[launch\] (?:started (\S+)|(\S+) respawned) \(pid (\d+)', line)
+        if m:
+            sampler.watch(m.group(1) or m.group(2), int(m.group(3)))
+
+    env = ros_environment(str(work / 'ros_log'))
+    graph = Graph(specs, [house_params(params, bags, rate, loop, work / 'house.yaml')], env, out=out,
+                  ready_timeout=90.0)
+    if cpu_list:
+        plain = graph.command
+        graph.command = lambda spec: ['taskset', '-c', cpu_list, *plain(spec)]  # type: ignore[method-assign]
+    sampler.start()
+    started = time.monotonic()
+    deadline = started + wall_s if wall_s > 0 else None
+
+    def poll() -> None:
+        if deadline is not None and time.monotonic() > deadline:
+            raise TimeoutError
+
+    try:
+        code = graph.run(poll=poll, drain_s=3.0)
+    except TimeoutError:
+        time.sleep(3.0)   # the movements in progress at the deadline finish their recognition
+        code = graph.stop()
+    finally:
+        sampler.stop()
+        log.close()
+    counts = detector_counts(lines)
+    expected = bag_frame_counts(bags)
+    dropped = {c: (None if f'motion_detector_{c}' not in counts else max(0, e - counts[f'motion_detector_{c}']))
+               for c, e in zip(cams, expected)}
+    row = {'cameras': len(bags), 'wall_s': round(time.monotonic() - started, 1), 'exit_status': code,
+           'failed': code != 0 and not loop, 'frames_expected': sum(expected),
+           'dropped_frames': sum(v if v is not None else e for v, e in zip(dropped.values(), expected))
+           if not loop else None,
+           'dropped_by_camera': dropped, 'processes': sampler.summary(),
+           'restarts': dict(graph.restarts), 'died': [s for s in lines if ' died (' in s]}
+    row['latency'] = analyse_recording(rec_file, RECOGNIZERS) if rec_file.is_file() else {}
+    return row
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..scale_bench import camera_bag, sustained
+
+    cameras, people = _ints(args.cameras, 'cameras'), _ints(args.people, 'people')
+    params = Path(args.params) if args.params else default_params_file()
+    if params is None or not params.is_file():
+        raise CommandError('no parameter file (give --params)')
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    results: dict = {'rate': args.rate, 'duration_s': args.duration, 'seed': args.seed, 'cpu_list': args.cpu_list,
+                     'runs': []}
+    print(f'{"people":>6s} {"K":>3s} {"frames":>7s} {"dropped":>7s} {"moves":>5s} '
+          f'{"dmp p50/p99 ms":>15s} {"hmm p50/p99 ms":>15s} {"lost":>5s} {"cpu % (top)":>26s} {"rss MB":>7s} ok',
+          flush=True)
+    for n_people in people:
+        for k in cameras:
+            bags = [camera_bag(out / 'bags', c, n_people, args.duration, args.seed)[0] for c in range(k)]
+            with tempfile.TemporaryDirectory(prefix='movrec-scale.') as tmp:
+                row = run_house(bags, params, args.rate, args.loop, args.wall, Path(tmp), args.cpu_list)
+            row['people'] = n_people
+            row['sustained'] = bool(row['latency']) and sustained(row, RECOGNIZERS)
+            results['runs'].append(row)
+            (out / 'scale.json').write_text(json.dumps(results, indent=1), encoding='utf-8')
+            print(format_row(row), flush=True)
+            if args.loop:
+                print(format_soak(row), flush=True)
+    for n_people in people:
+        ok = [r['cameras'] for r in results['runs'] if r['people'] == n_people and r['sustained']]
+        results[f'largest_k_{n_people}_people'] = max(ok) if ok else 0
+        print(f'largest K sustained in real time with {n_people} person(s) per camera: {max(ok) if ok else 0}')
+    (out / 'scale.json').write_text(json.dumps(results, indent=1), encoding='utf-8')
+    plot(results, out / 'scale.png')
+    print(f'[scale-bench] {out / "scale.json"}, {out / "scale.png"}')
+    return 0
+
+
+def format_row(row: dict) -> str:
+    lat = row.get('latency') or {}
+
+    def cell(r: str) -> str:
+        st = lat.get(r) or {}
+        p50, p99 = st.get('segment_to_final_ms_p50'), st.get('segment_to_final_ms_p99')
+        return f'{p50 or float("nan"):6.1f}/{p99 or float("nan"):7.1f}'
+
+    procs = row['processes']
+    top = sorted(procs.items(), key=lambda kv: -kv[1]['cpu_pct'])[:2]
+    cpu = ', '.join(f'{n.replace("_recognizer", "").replace("motion_detector_", "")} {v["cpu_pct"]:.0f}'
+                    for n, v in top)
+    total_cpu = sum(v['cpu_pct'] for v in procs.values())
+    rss = sum(v['rss_mb_max'] for v in procs.values())
+    lost = sum((lat.get(r) or {}).get('lost', 0) for r in RECOGNIZERS)
+    dropped = row['dropped_frames'] if row['dropped_frames'] is not None else '-'
+    return (f'{row["people"]:>6d} {row["cameras"]:>3d} {row["frames_expected"]:>7d} {dropped!s:>7s} '
+            f'{lat.get("n_segments", 0):>5d} {cell("dmp"):>15s} {cell("hmm"):>15s} {lost:>5d} '
+            f'{f"{total_cpu:.0f} ({cpu})":>26s} {rss:>7.0f} {"yes" if row.get("sustained") else "no"}')
+
+
+def format_soak(row: dict) -> str:
+    """RSS of every node after warm-up and at the end, deaths and lost movements of a looping run."""
+    lines = [f'soak: {row["wall_s"]:.0f} s wall, {row["latency"].get("n_segments", 0)} movements, '
+             f'restarts {row["restarts"] or "none"}, deaths {len(row["died"])}']
+    for name, st in sorted(row['processes'].items()):
+        growth = 100.0 * (st['rss_mb_end'] - st['rss_mb_warm']) / max(1e-9, st['rss_mb_warm'])
+        lines.append(f'  {name:28s} cpu {st["cpu_pct"]:5.1f} %  rss {st["rss_mb_warm"]:6.1f} -> '
+                     f'{st["rss_mb_end"]:6.1f} MB ({growth:+.1f} %), max {st["rss_mb_max"]:.1f}')
+    return '\n'.join(lines)
+
+
+def plot(results: dict, path: Path) -> None:
+    """p99 latency and total CPU against K, one line per people count."""
+    try:
+        import matplotlib
+
+        matplotlib.use('Agg')
+        import matplotlib.pyplot as plt
+    except ImportError:
+        return
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(10, 4))
+    for n_people in sorted({r['people'] for r in results['runs']}):
+        runs = [r for r in results['runs'] if r['people'] == n_people and r.get('latency')]
+        ks = [r['cameras'] for r in runs]
+        for rec, style in (('dmp', '-o'), ('hmm', '--s')):
+            ax1.plot(ks, [r['latency'][rec]['segment_to_final_ms_p99'] or float('nan') for r in runs], style,
+                     label=f'{rec}, {n_people} person(s)/camera')
+        ax2.plot(ks, [sum(v['cpu_pct'] for v in r['processes'].values()) for r in runs], '-o',
+                 label=f'{n_people} person(s)/camera')
+    ax1.axhline(20.0, color='grey', lw=0.8, ls=':')
+    ax1.set(xlabel='cameras K', ylabel='segment -> final Recognition p99 (ms)', title='Latency')
+    ax2.axhline(100.0 * __import__('os').cpu_count(), color='grey', lw=0.8, ls=':')
+    ax2.set(xlabel='cameras K', ylabel='CPU % (all node processes)', title='CPU (100 % = one core)')
+    for ax in (ax1, ax2):
+        ax.legend(fontsize=7)
+        ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

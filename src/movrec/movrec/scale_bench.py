@@ -1,0 +1,218 @@
+"""A house's worth of cameras in real time: the graph with K camera streams, what it costs and where it breaks.
+
+Each camera is a bag of its own (one or two synthesised people writing LASA letters in the air, seeded per
+camera; all on one sensor clock), played together by one ``skeleton_source`` (``together``, one Skeleton
+topic per camera) at real-time speed, as live cameras would deliver. Every camera has its own
+``motion_detector`` process (``camera`` set, its Skeleton topic remapped); the detectors publish on the shared
+``motion/samples`` and ``motion/segments`` topics, whose messages carry camera and body, so one DMP and one HMM
+recognizer serve the whole house. A ``recognition_recorder`` writes what comes out.
+
+Per K it reports, per camera stream, the latency from the movement's end to its final Recognition (the
+detector's decision delay, in sensor time, plus segment to Recognition through DDS, in wall time) and the
+segment-to-Recognition part alone (what the recognizers and DDS cost; the goal is p99 <= 20 ms), frames each
+detector lost against the frames its bag holds, CPU % and peak RSS of every node process (from /proc), and
+the largest K sustained with 0 dropped frames and p99 <= 20 ms. ROS-free except for the processes it starts.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+import threading
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from movement_common.bags import SkeletonBagWriter
+from movement_common.tags import tags_to_csv, tags_to_xml
+
+#: Lateral distance (m, camera x) between two people in one camera's view.
+SECOND_PERSON_OFFSET_M = 0.9
+
+
+def camera_bag(out: Path, camera: int, people: int, duration_s: float, seed: int) -> tuple[Path, int, int]:
+    """The bag of camera ``camera`` (made once, then reused): ``people`` persons writing LASA test letters for at
+    least ``duration_s`` of sensor time. Returns (path, frames, letters)."""
+    from dataclasses import replace as dc_replace
+
+    from movement_common.datasets import load_lasa_split
+    from movement_common.layouts import KINECT_V1
+    from movement_common.synth import synthesize
+
+    path = out / f'cam{camera:02d}_p{people}_{int(duration_s)}s_seed{seed}'
+    meta = path / 'scale.json'
+    if meta.is_file():
+        info = json.loads(meta.read_text())
+        return path, int(info['frames']), int(info['letters'])
+    letters = load_lasa_split('test')
+    rng = np.random.default_rng(seed * 1000 + camera)
+    per_person = max(1, int(np.ceil(duration_s / 6.0)))   # ~7 s per letter with its pauses: enough to fill
+    frames, tags = [], []
+    for person in range(people):
+        pick = [letters[int(i)] for i in rng.choice(len(letters), size=per_person, replace=False)]
+        rec = synthesize(pick, layout=KINECT_V1, seed=int(rng.integers(2**31)), body_id=person + 1)
+        for f in rec.frames:
+            if person:
+                pos = f.positions.copy()
+                pos[:, 0] += SECOND_PERSON_OFFSET_M * person
+                f = dc_replace(f, positions=pos)
+            frames.append(f)
+        tags += rec.tags
+    t0 = min(f.stamp_ns for f in frames)
+    end_ns = t0 + int(duration_s * 1e9)
+    frames = sorted((f for f in frames if f.stamp_ns <= end_ns), key=lambda f: (f.stamp_ns, f.body_id))
+    tags = [t for t in tags if t.end_s * 1e9 <= end_ns]
+    if path.exists():
+        import shutil
+
+        shutil.rmtree(path)
+    with SkeletonBagWriter(path, custom_data={'movrec.synthesised': 'true',
+                                              'movrec.note': 'synthesised for movrec scale-bench'}) as w:
+        for f in frames:
+            w.write(f)
+        w.add_file('tags.xml', tags_to_xml(tags))
+        w.add_file('tags.csv', tags_to_csv(tags))
+    meta.write_text(json.dumps({'frames': len(frames), 'letters': len(tags)}))
+    return path, len(frames), len(tags)
+
+
+def bag_frame_counts(bags: Sequence[Path]) -> list[int]:
+    return [int(json.loads((b / 'scale.json').read_text())['frames']) for b in bags]
+
+
+@dataclass
+class ProcStats:
+    cpu_s: list[tuple[float, float]] = field(default_factory=list)   # (wall, cpu seconds)
+    rss_mb: list[tuple[float, float]] = field(default_factory=list)  # (wall, MB)
+
+
+class ProcSampler:
+    """CPU time and RSS of named processes from /proc, sampled every ``period_s`` in a thread."""
+
+    def __init__(self, period_s: float = 1.0):
+        import os
+
+        self.period_s = period_s
+        self.pids: dict[str, int] = {}
+        self.stats: dict[str, ProcStats] = {}
+        self._ticks = os.sysconf('SC_CLK_TCK')
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, daemon=True)
+
+    def watch(self, name: str, pid: int) -> None:
+        self.pids[name] = pid
+        self.stats.setdefault(name, ProcStats())
+
+    def start(self) -> None:
+        self._thread.start()
+
+    def stop(self) -> None:
+        self._stop.set()
+        self._thread.join(timeout=5)
+
+    def sample(self) -> None:
+        now = time.monotonic()
+        for name, pid in list(self.pids.items()):
+            try:
+                stat = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
+                status = Path(f'/proc/{pid}/status').read_text()
+            except OSError:
+                continue
+            cpu = (int(stat[11]) + int(stat[12])) / self._ticks
+            rss = next((int(ln.split()[1]) / 1024 for ln in status.splitlines() if ln.startswith('VmRSS:')), 0.0)
+            self.stats[name].cpu_s.append((now, cpu))
+            self.stats[name].rss_mb.append((now, rss))
+
+    def _run(self) -> None:
+        while not self._stop.wait(self.period_s):
+            self.sample()
+
+    def summary(self, warmup_s: float = 5.0) -> dict[str, dict[str, float]]:
+        """Per process: mean CPU % after ``warmup_s``, RSS after warm-up, at the end and at most (MB)."""
+        out = {}
+        for name, st in self.stats.items():
+            if len(st.cpu_s) < 2:
+                continue
+            t_start = st.cpu_s[0][0] + warmup_s
+            cpu = [(t, c) for t, c in st.cpu_s if t >= t_start] or st.cpu_s
+            rss = [r for t, r in st.rss_mb if t >= t_start] or [r for _, r in st.rss_mb]
+            span = cpu[-1][0] - cpu[0][0]
+            out[name] = {'cpu_pct': round(100.0 * (cpu[-1][1] - cpu[0][1]) / span, 1) if span > 0 else 0.0,
+                         'rss_mb_warm': round(rss[0], 1), 'rss_mb_end': round(rss[-1], 1),
+                         'rss_mb_max': round(max(rss), 1)}
+        return out
+
+
+def percentile(values: Sequence[float], q: float) -> float | None:
+    return round(float(np.percentile(values, q)), 2) if len(values) else None
+
+
+def analyse_recording(jsonl: Path, recognizers: Sequence[str]) -> dict:
+    """Per camera and recognizer: latency end -> final Recognition and segment -> final Recognition (ms), and
+    movements without a final Recognition (lost). A final Recognition belongs to the latest segment of its
+    (camera, body, movement) key, so keys that recur (a looping replay) are counted each time."""
+    segments: list[dict] = []
+    latest: dict[tuple, int] = {}
+    for line in jsonl.read_text(encoding='utf-8').splitlines():
+        if not line.strip():
+            continue
+        rec = json.loads(line)
+        key = (rec.get('camera', ''), rec.get('body_id', ''), rec.get('movement_id', 0))
+        if rec['kind'] == 'segment' and rec.get('n'):
+            latest[key] = len(segments)
+            segments.append(dict(rec, finals={}))
+        elif rec['kind'] == 'recognition' and not rec['partial'] and key in latest:
+            segments[latest[key]]['finals'].setdefault(rec['recognizer'], rec)
+    out: dict = {'cameras': {}, 'n_segments': len(segments)}
+    pooled: dict[str, list[float]] = {r: [] for r in recognizers}
+    for cam in sorted({s['camera'] for s in segments}):
+        mine = [s for s in segments if s['camera'] == cam]
+        per: dict = {'movements': len(mine), 'bodies': len({s['body_id'] for s in mine})}
+        for r in recognizers:
+            seg_ms, end_ms, lost = [], [], 0
+            for seg in mine:
+                f = seg['finals'].get(r)
+                if f is None:
+                    lost += 1
+                    continue
+                dds = 1000.0 * (f['recv'] - seg['recv'])
+                seg_ms.append(dds)
+                if seg.get('decided') is not None:
+                    end_ms.append(1000.0 * (seg['decided'] - seg['end']) + dds)
+            pooled[r] += seg_ms
+            per[r] = {'lost': lost, 'segment_to_final_ms_p50': percentile(seg_ms, 50),
+                      'segment_to_final_ms_p99': percentile(seg_ms, 99),
+                      'end_to_final_ms_p50': percentile(end_ms, 50), 'end_to_final_ms_p99': percentile(end_ms, 99)}
+        out['cameras'][cam] = per
+    for r in recognizers:
+        out[r] = {'segment_to_final_ms_p50': percentile(pooled[r], 50),
+                  'segment_to_final_ms_p99': percentile(pooled[r], 99),
+                  'lost': sum(c[r]['lost'] for c in out['cameras'].values())}
+    return out
+
+
+RECEIVED = re.compile(r'\[(motion_detector_cam\d+)\].*?(\d+) input messages')
+
+
+def detector_counts(log_lines: Sequence[str]) -> dict[str, int]:
+    """Input messages each detector received, from its closing log line."""
+    out = {}
+    for line in log_lines:
+        m = RECEIVED.search(line)
+        if m:
+            out[m.group(1)] = int(m.group(2))
+    return out
+
+
+def sustained(row: dict, recognizers: Sequence[str], p99_ms: float = 20.0) -> bool:
+    """Real time held: no frame lost, no movement lost, p99 segment -> final Recognition within ``p99_ms``."""
+    if row.get('failed') or row['dropped_frames'] != 0:
+        return False
+    for r in recognizers:
+        st = row['latency'][r]
+        if st['lost'] or st['segment_to_final_ms_p99'] is None or st['segment_to_final_ms_p99'] > p99_ms:
+            return False
+    return True

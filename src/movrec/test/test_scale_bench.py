@@ -1,0 +1,71 @@
+"""The scale benchmark's bookkeeping (no ROS): latencies per camera, lost movements, dropped frames, the verdict."""
+
+import json
+
+import yaml
+
+from movrec.commands.scale_bench import house_params
+from movrec.scale_bench import analyse_recording, detector_counts, sustained
+
+
+def _lines(path, records):
+    path.write_text(''.join(json.dumps(r) + '\n' for r in records))
+    return path
+
+
+def test_latencies_per_camera_and_lost_movements(tmp_path):
+    seg = {'kind': 'segment', 'n': 50, 'start': 10.0, 'end': 13.0, 'decided': 14.0}
+    fin = {'kind': 'recognition', 'partial': False, 'label': 'a'}
+    recs = [dict(seg, camera='cam00', body_id='b1', movement_id=1, recv=100.0),
+            dict(fin, recognizer='dmp', camera='cam00', body_id='b1', movement_id=1, recv=100.004),
+            dict(fin, recognizer='hmm', camera='cam00', body_id='b1', movement_id=1, recv=100.010),
+            dict(seg, camera='cam01', body_id='b7', movement_id=1, recv=101.0),
+            dict(fin, recognizer='dmp', camera='cam01', body_id='b7', movement_id=1, recv=101.002),
+            # a partial never counts as the final one; the HMM's final for cam01 never came: lost
+            dict(fin, recognizer='hmm', camera='cam01', body_id='b7', movement_id=1, recv=101.5, partial=True),
+            # the same key again (a looping replay): a movement of its own, whose final is not the first one's
+            dict(seg, camera='cam00', body_id='b1', movement_id=1, recv=200.0),
+            dict(fin, recognizer='dmp', camera='cam00', body_id='b1', movement_id=1, recv=200.006)]
+    out = analyse_recording(_lines(tmp_path / 'r.jsonl', recs), ('dmp', 'hmm'))
+    assert out['n_segments'] == 3
+    cam0, cam1 = out['cameras']['cam00'], out['cameras']['cam01']
+    assert cam0['movements'] == 2 and cam0['dmp']['lost'] == 0 and cam0['hmm']['lost'] == 1
+    assert cam1['hmm']['lost'] == 1 and cam1['dmp']['lost'] == 0
+    assert abs(cam1['dmp']['segment_to_final_ms_p50'] - 2.0) < 1e-6
+    assert abs(cam1['dmp']['end_to_final_ms_p50'] - 1002.0) < 1e-6   # 1 s decision delay + 2 ms
+    assert out['hmm']['lost'] == 2 and out['dmp']['lost'] == 0
+
+
+def test_dropped_frames_come_from_each_detectors_closing_line():
+    lines = ['[motion_detector_cam00] [INFO] [1.0] [motion_detector_cam00]: 1800 input messages, 1800 body frames',
+             '[motion_detector_cam01] [INFO] [1.0] [motion_detector_cam01]: 1795 input messages, 1795 body frames',
+             '[dmp_recognizer] [INFO] 3 input messages']
+    assert detector_counts(lines) == {'motion_detector_cam00': 1800, 'motion_detector_cam01': 1795}
+
+
+def test_sustained_needs_no_drop_no_loss_and_p99_within_20_ms():
+    lat = {'dmp': {'lost': 0, 'segment_to_final_ms_p99': 12.0}, 'hmm': {'lost': 0, 'segment_to_final_ms_p99': 19.0}}
+    row = {'dropped_frames': 0, 'latency': lat}
+    assert sustained(row, ('dmp', 'hmm'))
+    assert not sustained(dict(row, dropped_frames=1), ('dmp', 'hmm'))
+    assert not sustained({'dropped_frames': 0, 'latency': dict(lat, hmm={'lost': 0, 'segment_to_final_ms_p99': 21})},
+                         ('dmp', 'hmm'))
+    assert not sustained({'dropped_frames': 0, 'latency': dict(lat, dmp={'lost': 1, 'segment_to_final_ms_p99': 1})},
+                         ('dmp', 'hmm'))
+
+
+def test_house_params_give_every_camera_a_detector_section_and_the_source_all_bags(tmp_path):
+    base = tmp_path / 'base.yaml'
+    base.write_text(yaml.safe_dump({
+        'skeleton_source': {'ros__parameters': {'rate': 1.0, 'max_lag_frames': 300}},
+        'motion_detector': {'ros__parameters': {'threshold': 0.08, 'camera': ''}},
+        'dmp_recognizer': {'ros__parameters': {'reject_below': -1.0}}}))
+    bags = [tmp_path / 'a', tmp_path / 'b']
+    doc = yaml.safe_load(house_params(base, bags, 1.0, False, tmp_path / 'house.yaml').read_text())
+    assert 'motion_detector' not in doc
+    assert doc['motion_detector_cam01']['ros__parameters'] == {'threshold': 0.08, 'camera': 'cam01'}
+    src = doc['skeleton_source']['ros__parameters']
+    assert src['together'] is True and src['max_lag_frames'] == 0   # live cameras never wait
+    assert src['output_topics'] == ['cam00/skeleton', 'cam01/skeleton']
+    assert src['bags'] == [str(b.resolve()) for b in bags]
+    assert doc['dmp_recognizer'] == {'ros__parameters': {'reject_below': -1.0}}

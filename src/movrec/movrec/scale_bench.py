@@ -123,6 +123,8 @@ class ProcSampler:
                 continue
             cpu = (int(stat[11]) + int(stat[12])) / self._ticks
             rss = next((int(ln.split()[1]) / 1024 for ln in status.splitlines() if ln.startswith('VmRSS:')), 0.0)
+            if stat[0] == 'Z' or rss <= 0.0:
+                continue   # ended (a zombie until reaped): no sample, or it would read as zero memory
             self.stats[name].cpu_s.append((now, cpu))
             self.stats[name].rss_mb.append((now, rss))
 
@@ -130,19 +132,25 @@ class ProcSampler:
         while not self._stop.wait(self.period_s):
             self.sample()
 
-    def summary(self, warmup_s: float = 5.0) -> dict[str, dict[str, float]]:
-        """Per process: mean CPU % after ``warmup_s``, RSS after warm-up, at the end and at most (MB)."""
+    def summary(self, warmup_s: float | None = None) -> dict[str, dict[str, float]]:
+        """Per process: mean CPU % after the warm-up, RSS after warm-up, at the end and at most (MB), and the RSS
+        every minute. The warm-up is ``warmup_s``, by default 10 % of the run but at least 5 s and at most 300 s
+        (models loaded, allocator arenas grown)."""
         out = {}
         for name, st in self.stats.items():
             if len(st.cpu_s) < 2:
                 continue
-            t_start = st.cpu_s[0][0] + warmup_s
+            run_s = st.cpu_s[-1][0] - st.cpu_s[0][0]
+            warm = warmup_s if warmup_s is not None else min(300.0, max(5.0, 0.1 * run_s))
+            t_start = st.cpu_s[0][0] + warm
             cpu = [(t, c) for t, c in st.cpu_s if t >= t_start] or st.cpu_s
             rss = [r for t, r in st.rss_mb if t >= t_start] or [r for _, r in st.rss_mb]
             span = cpu[-1][0] - cpu[0][0]
             out[name] = {'cpu_pct': round(100.0 * (cpu[-1][1] - cpu[0][1]) / span, 1) if span > 0 else 0.0,
                          'rss_mb_warm': round(rss[0], 1), 'rss_mb_end': round(rss[-1], 1),
-                         'rss_mb_max': round(max(rss), 1)}
+                         'rss_mb_max': round(max(rss), 1), 'warmup_s': round(warm, 1),
+                         'rss_mb_per_minute': [round(r, 1) for t, r in st.rss_mb
+                                               if int(t - st.rss_mb[0][0]) % 60 == 0][:600]}
         return out
 
 

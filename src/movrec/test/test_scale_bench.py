@@ -2,6 +2,7 @@
 
 import json
 
+import pytest
 import yaml
 
 from movrec.commands.scale_bench import house_params
@@ -54,18 +55,19 @@ def test_sustained_needs_no_drop_no_loss_and_p99_within_20_ms():
                          ('dmp', 'hmm'))
 
 
-def test_house_params_give_every_camera_a_detector_section_and_the_source_all_bags(tmp_path):
+@pytest.mark.parametrize('prefix', ['', '/**/'])
+def test_house_params_give_every_camera_a_detector_section_and_the_source_all_bags(tmp_path, prefix):
     base = tmp_path / 'base.yaml'
     base.write_text(yaml.safe_dump({
-        'skeleton_source': {'ros__parameters': {'rate': 1.0, 'max_lag_frames': 300}},
-        'motion_detector': {'ros__parameters': {'threshold': 0.08, 'camera': ''}},
-        'dmp_recognizer': {'ros__parameters': {'reject_below': -1.0}}}))
+        f'{prefix}skeleton_source': {'ros__parameters': {'rate': 1.0, 'max_lag_frames': 300}},
+        f'{prefix}motion_detector': {'ros__parameters': {'threshold': 0.08, 'camera': ''}},
+        f'{prefix}dmp_recognizer': {'ros__parameters': {'reject_below': -1.0}}}))
     bags = [tmp_path / 'a', tmp_path / 'b']
     doc = yaml.safe_load(house_params(base, bags, 1.0, False, tmp_path / 'house.yaml').read_text())
-    assert 'motion_detector' not in doc
-    assert doc['motion_detector_cam01']['ros__parameters'] == {'threshold': 0.08, 'camera': 'cam01'}
-    src = doc['skeleton_source']['ros__parameters']
+    assert f'{prefix}motion_detector' not in doc
+    assert doc[f'{prefix}motion_detector_cam01']['ros__parameters'] == {'threshold': 0.08, 'camera': 'cam01'}
+    src = doc[f'{prefix}skeleton_source']['ros__parameters']
     assert src['together'] is True and src['max_lag_frames'] == 0   # live cameras never wait
     assert src['output_topics'] == ['cam00/skeleton', 'cam01/skeleton']
     assert src['bags'] == [str(b.resolve()) for b in bags]
-    assert doc['dmp_recognizer'] == {'ros__parameters': {'reject_below': -1.0}}
+    assert doc[f'{prefix}dmp_recognizer'] == {'ros__parameters': {'reject_below': -1.0}}

@@ -55,15 +55,21 @@ def house_params(base: Path, bags: list[Path], rate: float, loop: bool, out: Pat
     import yaml
 
     doc = yaml.safe_load(base.read_text(encoding='utf-8')) or {}
-    det = dict(doc.get('motion_detector', {}).get('ros__parameters', {}))
-    src = dict(doc.get('skeleton_source', {}).get('ros__parameters', {}))
+
+    def key_of(node: str) -> str:
+        """The section of ``node``: plain (``node:``) or for any namespace (``/**/node:``)."""
+        return next((k for k in doc if k.split('/')[-1] == node), f'/**/{node}')
+
+    det_key, src_key = key_of('motion_detector'), key_of('skeleton_source')
+    det = dict((doc.pop(det_key, None) or {}).get('ros__parameters', {}))
+    src = dict((doc.get(src_key) or {}).get('ros__parameters', {}))
     cams = [f'cam{k:02d}' for k in range(len(bags))]
     src.update(bags=[str(b.resolve()) for b in bags], together=True, output_topics=[f'{c}/skeleton' for c in cams],
                rate=float(rate), loop=bool(loop), max_lag_frames=0, wait_for_subscribers=1, markers_topic='')
-    doc['skeleton_source'] = {'ros__parameters': src}
-    doc.pop('motion_detector', None)
+    doc[src_key] = {'ros__parameters': src}
+    prefix = det_key[: -len('motion_detector')]
     for c in cams:
-        doc[f'motion_detector_{c}'] = {'ros__parameters': dict(det, camera=c)}
+        doc[f'{prefix}motion_detector_{c}'] = {'ros__parameters': dict(det, camera=c)}
     out.write_text(yaml.safe_dump(doc, sort_keys=False), encoding='utf-8')
     return out
 

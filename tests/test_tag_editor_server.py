@@ -2,12 +2,16 @@
 
 from __future__ import annotations
 
+import contextlib
 import http.client
 import json
+import re
 import shutil
+import socket
 import subprocess
 import sys
 import threading
+import time
 from pathlib import Path
 
 import numpy as np
@@ -19,7 +23,7 @@ from motion_detector.skeleton_input import read_frame
 from movement_common.bags import read_frames
 from movement_common.tags import Tag, read_tags, tags_to_xml, write_tags
 from movrec.tag_editor.recording import load_recording
-from movrec.tag_editor.server import EditorServer, EditorSession
+from movrec.tag_editor.server import EditorError, EditorServer, EditorSession
 
 ROOT = Path(__file__).resolve().parents[1]
 SHORT = ROOT / 'bags' / 'lasa_short'
@@ -30,11 +34,14 @@ SHORT = ROOT / 'bags' / 'lasa_short'
 class Client:
     def __init__(self, server: EditorServer) -> None:
         self.port = server.server_address[1]
+        self.token = server.token  # what the page carries (tests of the checks leave it out or change it)
 
     def request(self, method: str, path: str, body: object = None, headers: dict | None = None,
                 raw: bytes | None = None) -> tuple[int, str, bytes]:
         conn = http.client.HTTPConnection('127.0.0.1', self.port, timeout=30)
         hdrs = {'Host': f'127.0.0.1:{self.port}'}
+        if method == 'POST':
+            hdrs['X-Movrec-Token'] = self.token
         data = raw
         if body is not None:
             data = json.dumps(body).encode()
@@ -288,13 +295,18 @@ def test_concurrent_saves_cannot_corrupt_the_tag_file(tmp_path):
         b.op({'op': 'rename', 'indices': list(range(10)), 'label': 'B'})
         want = {tags_to_xml(a.model.tags), tags_to_xml(b.model.tags)}
         errors: list[BaseException] = []
+        saved = {id(a): 0, id(b): 0}
 
         def save(session):
-            try:
-                for _ in range(8):
+            for _ in range(8):
+                try:
                     session.save()
-            except BaseException as exc:
-                errors.append(exc)
+                    saved[id(session)] += 1
+                except EditorError as exc:  # the editor that saved second is told, never silently overwritten
+                    if exc.status != 409 or 'another editor saved' not in str(exc):
+                        errors.append(exc)
+                except BaseException as exc:
+                    errors.append(exc)
 
         threads = [threading.Thread(target=save, args=(s,)) for s in (a, b, a, b, a, b)]
         for t in threads:
@@ -302,6 +314,7 @@ def test_concurrent_saves_cannot_corrupt_the_tag_file(tmp_path):
         for t in threads:
             t.join()
         assert not errors
+        assert sorted(saved.values())[0] == 0 and sorted(saved.values())[1] == 24  # one editor won, every time
         for path in (tags, tmp_path / 'tags.csv', tmp_path / 'tags.bak.xml', tmp_path / 'tags.bak.csv'):
             assert tags_to_xml(read_tags(path)) in want, path
         assert not [p.name for p in tmp_path.iterdir() if '.tmp' in p.name]
@@ -329,3 +342,285 @@ def test_the_command_serves_the_error_page_for_a_bad_bag(tmp_path):
         proc.terminate()
         proc.wait(timeout=10)
     assert 'movrec: error:' in proc.stderr.read()
+
+
+# --- hostile requests (issue 13): smuggling, other origins, tokens, Host, JSON limits, time-outs, bounds ------
+
+def _raw(port: int, data: bytes, wait: float = 1.5, stall: bool = False) -> bytes:
+    """Send ``data`` on one connection and collect what comes back until the server closes or ``wait`` passes."""
+    with socket.create_connection(('127.0.0.1', port), timeout=5) as sock:
+        sock.sendall(data)
+        sock.settimeout(wait)
+        out = b''
+        while True:
+            try:
+                chunk = sock.recv(65536)
+            except TimeoutError:
+                break
+            if not chunk:
+                break
+            out += chunk
+    return out
+
+
+def _request(port: int, method: str, path: str, body: bytes = b'', headers: tuple = ()) -> bytes:
+    lines = [f'{method} {path} HTTP/1.1', *headers, f'Content-Length: {len(body)}']
+    return ('\r\n'.join(lines) + '\r\n\r\n').encode() + body
+
+
+def _statuses(answer: bytes) -> list[int]:
+    return [int(m) for m in re.findall(rb'^HTTP/1\.[01] (\d{3}) ', answer, re.MULTILINE)]
+
+
+@pytest.fixture
+def tagged(tmp_path):
+    """A copy of the short bag's ten tags as an existing tag file, and its bytes."""
+    tags = tmp_path / 'tags.xml'
+    write_tags(tags, read_tags(SHORT / 'tags.xml'))
+    return tags
+
+
+@pytest.mark.parametrize('first', ['text/plain', 'no token', 'foreign origin', 'unknown path', 'get with a body'])
+def test_a_refused_request_cannot_smuggle_a_save_in_its_body(serve, tagged, first):
+    """The attack of issue 13: a web page may POST text/plain to 127.0.0.1 without a preflight. Its body, if the
+    refused request left it unread on a kept-alive connection, would be parsed as the next request."""
+    session, c = serve(SHORT, tagged)
+    host = f'Host: 127.0.0.1:{c.port}'
+    # The smuggled requests even carry the right token: only the framing can stop them.
+    op = json.dumps({'op': 'rename', 'indices': list(range(10)), 'label': 'SMUGGLED'}).encode()
+    hidden = (_request(c.port, 'POST', '/api/op', op, (host, 'Content-Type: application/json',
+                                                       f'X-Movrec-Token: {c.token}'))
+              + _request(c.port, 'POST', '/api/save', b'{}', (host, 'Content-Type: application/json',
+                                                              f'X-Movrec-Token: {c.token}')))
+    token = f'X-Movrec-Token: {c.token}'
+    outer = {'text/plain': ('POST', '/api/op', (host, 'Content-Type: text/plain', token)),
+             'no token': ('POST', '/api/op', (host, 'Content-Type: application/json')),
+             'foreign origin': ('POST', '/api/op', (host, 'Content-Type: application/json', token,
+                                                    'Origin: http://evil.example')),
+             'unknown path': ('POST', '/api/nothing', (host, 'Content-Type: application/json', token)),
+             'get with a body': ('GET', '/api/state', (host,))}[first]
+    before = tagged.read_bytes(), session.model.rev
+    answer = _raw(c.port, _request(c.port, *outer[:2], hidden, outer[2]))
+    time.sleep(0.3)
+    assert len(_statuses(answer)) == 1, answer[:600]  # one request, one answer: the body was never a request
+    assert (tagged.read_bytes(), session.model.rev) == before
+    assert not (tagged.parent / 'tags.csv').exists()
+    assert 'SMUGGLED' not in {t.label for t in session.model.tags}
+    if first != 'get with a body':
+        assert b'Connection: close' in answer
+
+
+def test_posts_from_another_origin_or_without_the_token_are_refused(serve, tagged):
+    session, c = serve(SHORT, tagged)
+    rename = {'op': 'rename', 'indices': [0], 'label': 'evil'}
+    refused = [{'Origin': 'http://evil.example'}, {'Origin': 'null'}, {'Origin': f'http://127.0.0.1:{c.port + 1}'},
+               {'Origin': f'https://127.0.0.1:{c.port}'}, {'Sec-Fetch-Site': 'cross-site'},
+               {'Sec-Fetch-Site': 'same-site'}, {'X-Movrec-Token': ''}, {'X-Movrec-Token': c.token[:-1]},
+               {'X-Movrec-Token': c.token + 'x'}, {'X-Movrec-Token': 'é' * 43}]
+    for headers in refused:
+        status, _, body = c.request('POST', '/api/op', rename, headers=headers)
+        assert status == 403, headers
+        assert b'refused' in body or b'token' in body.lower()
+    c.token = None
+    conn = http.client.HTTPConnection('127.0.0.1', c.port, timeout=10)
+    conn.request('POST', '/api/save', body=b'{}', headers={'Content-Type': 'application/json'})
+    assert conn.getresponse().status == 403  # no token at all
+    assert session.model.rev == 0 and not (tagged.parent / 'tags.csv').exists()
+    # The page's own requests pass: same origin (either loopback name), the token from the page.
+    status, _, page = c.request('GET', '/')
+    c.token = re.search(rb'name="movrec-token" content="([^"]+)"', page).group(1).decode()
+    for headers in ({'Origin': f'http://127.0.0.1:{c.port}', 'Sec-Fetch-Site': 'same-origin'},
+                    {'Origin': f'http://localhost:{c.port}', 'Host': f'localhost:{c.port}'}, {}):
+        status, _, _ = c.request('POST', '/api/op', rename, headers=headers)
+        assert status == 200, headers
+    assert session.model.tags[0].label == 'evil'
+
+
+def test_exactly_one_host_naming_this_server(serve, tagged):
+    _session, c = serve(SHORT, tagged, wait=False)
+    own = f'Host: 127.0.0.1:{c.port}'
+    for hosts in ((own, 'Host: evil.example'), (own, own), ('Host: 127.0.0.1',), (f'Host: 127.0.0.1:{c.port + 1}',),
+                  ('Host: evil.example', own), ()):
+        assert _statuses(_raw(c.port, _request(c.port, 'GET', '/api/overview', b'', hosts), wait=3)) == [403], hosts
+    for hosts in ((own,), (f'Host: localhost:{c.port}',), (f'Host: LOCALHOST:{c.port}',)):
+        assert _statuses(_raw(c.port, _request(c.port, 'GET', '/api/overview', b'', (*hosts, 'Connection: close'))
+                              )) == [200], hosts
+
+
+def test_deep_json_and_huge_numbers_are_answered_400(serve, tagged):
+    session, c = serve(SHORT, tagged)
+    bodies = {'deep array': b'[' * 100_000 + b']' * 100_000,
+              'deep object': b'{"a":' * 50_000 + b'1' + b'}' * 50_000,
+              '400 digits in an operation': b'{"op":"create","start":' + b'9' * 400 + b',"end":1}',
+              '400 digits in a parameter': b'{"min_duration_s":' + b'1' * 400 + b'}',
+              'huge exponent': b'{"op":"split","index":0,"at":1e999}',
+              'long fraction': b'{"op":"split","index":0,"at":1.' + b'0' * 400 + b'}',
+              'NaN': b'{"op":"split","index":0,"at":NaN}', 'Infinity': b'{"min_duration_s":-Infinity}',
+              'not UTF-8': b'{"op":"\xff"}'}
+    for what, body in bodies.items():
+        for path in ('/api/op', '/api/detect', '/api/save'):
+            status, ctype, answer = c.request('POST', path, raw=body, headers={'Content-Type': 'application/json'})
+            assert status == 400 and ctype == 'application/json', (what, path, status, answer[:200])
+            _no_traceback(answer)
+    # 32 levels is the limit; brackets inside strings do not count.
+    ok = b'{"op":"undo","x":' + b'[' * 31 + b']' * 31 + b',"s":"' + b'[' * 100 + b'"}'
+    status, _, answer = c.request('POST', '/api/op', raw=ok, headers={'Content-Type': 'application/json'})
+    assert status == 400 and b'nothing to undo' in answer
+    assert session.model.rev == 0
+    assert c.json('GET', '/api/state')[0] == 200
+
+
+@pytest.fixture
+def quick_timeouts(monkeypatch):
+    import movrec.tag_editor.server as server
+
+    monkeypatch.setattr(server, 'HEADER_TIMEOUT_S', 0.6)
+    monkeypatch.setattr(server, 'BODY_TIMEOUT_S', 0.6)
+
+
+def _closed_within(sock: socket.socket, seconds: float) -> float | None:
+    """Seconds until the server closed ``sock`` (None: still open after ``seconds``)."""
+    began = time.monotonic()
+    sock.settimeout(seconds)
+    try:
+        while sock.recv(65536):
+            pass
+    except TimeoutError:
+        return None
+    except ConnectionResetError:
+        pass
+    return time.monotonic() - began
+
+
+def test_stalled_requests_time_out_and_free_their_thread(tmp_path, quick_timeouts):
+    session = EditorSession(SHORT, tmp_path / 'tags.xml')
+    server = EditorServer(session, 0, max_connections=1)  # one thread: a stalled request would block everyone
+    server.start()
+    port = server.server_address[1]
+    head = f'POST /api/op HTTP/1.1\r\nHost: 127.0.0.1:{port}\r\nContent-Type: application/json\r\n'
+    try:
+        stalls = {'body': head + 'Content-Length: 100\r\n\r\n{"op":',
+                  'headers': head, 'idle keep-alive': f'GET /api/overview HTTP/1.1\r\nHost: 127.0.0.1:{port}\r\n\r\n'}
+        for what, data in stalls.items():
+            with socket.create_connection(('127.0.0.1', port), timeout=5) as sock:
+                sock.sendall(data.encode())
+                took = _closed_within(sock, 5.0)
+                assert took is not None and took < 3.0, what
+        # A trickle (a byte every 0.2 s) is bounded too: the deadline is per request, not per packet.
+        with socket.create_connection(('127.0.0.1', port), timeout=5) as sock:
+            sock.sendall((head + 'Content-Length: 100\r\n\r\n').encode())
+            began = time.monotonic()
+            with contextlib.suppress(OSError):
+                for _ in range(40):
+                    sock.sendall(b' ')
+                    time.sleep(0.2)
+            assert time.monotonic() - began < 4.0
+        # The one thread is free again: the next client is served (once the server has closed the trickle).
+        get = _request(port, 'GET', '/api/overview', b'', (f'Host: 127.0.0.1:{port}', 'Connection: close'))
+        deadline = time.monotonic() + 3
+        while (statuses := _statuses(_raw(port, get))) != [200]:
+            assert statuses == [503] and time.monotonic() < deadline, statuses
+            time.sleep(0.1)
+    finally:
+        server.shutdown()
+        server.server_close()
+        session.close()
+
+
+def test_connections_are_bounded_and_the_excess_gets_503(tmp_path):
+    session = EditorSession(SHORT, tmp_path / 'tags.xml')
+    server = EditorServer(session, 0, max_connections=2)
+    server.start()
+    port = server.server_address[1]
+    get = _request(port, 'GET', '/api/overview', b'', (f'Host: 127.0.0.1:{port}',))
+    try:
+        held = [socket.create_connection(('127.0.0.1', port), timeout=5) for _ in range(2)]
+        for sock in held:  # both are being served (kept alive after an answer)
+            sock.sendall(get)
+            assert sock.recv(12) == b'HTTP/1.1 200'
+        assert _statuses(_raw(port, b'')) == [503]
+        held[0].close()
+        deadline = time.monotonic() + 5
+        while _statuses(_raw(port, get.replace(b'\r\n\r\n', b'\r\nConnection: close\r\n\r\n'))) != [200]:
+            assert time.monotonic() < deadline, 'the freed connection slot was not given to the next client'
+            time.sleep(0.05)
+        held[1].close()
+    finally:
+        server.shutdown()
+        server.server_close()
+        session.close()
+
+
+# --- two editors on one tag file (issue 13): merge what does not touch, refuse what does ----------------------
+
+def test_two_editors_renaming_different_tags_keep_both_renames(serve, tagged):
+    a_session, a = serve(SHORT, tagged)
+    _b_session, b = serve(SHORT, tagged)
+    assert a.json('POST', '/api/op', {'op': 'rename', 'rev': 0, 'indices': [0], 'label': 'byA'})[0] == 200
+    assert b.json('POST', '/api/op', {'op': 'rename', 'rev': 0, 'indices': [1], 'label': 'byB'})[0] == 200
+    status, saved = a.json('POST', '/api/save', {'rev': 1})
+    assert status == 200 and not saved['merged']
+    status, saved = b.json('POST', '/api/save', {'rev': 1})
+    assert status == 200 and saved['merged']
+    labels = [t.label for t in read_tags(tagged)]
+    assert labels[:2] == ['byA', 'byB'] and read_tags(tagged.with_suffix('.csv')) == read_tags(tagged)
+    _, st = b.json('GET', '/api/state')
+    assert [t['label'] for t in st['tags']][:2] == ['byA', 'byB'] and not st['dirty']
+    # A edits again: its save merges B's rename in too.
+    a.json('POST', '/api/op', {'op': 'delete', 'rev': 1, 'indices': [9]})
+    status, saved = a.json('POST', '/api/save', {})
+    assert status == 200 and saved['merged'] and saved['n_tags'] == 9
+    assert [t.label for t in read_tags(tagged)][:2] == ['byA', 'byB']
+    assert [t.label for t in a_session.model.tags][:2] == ['byA', 'byB']
+
+
+def test_two_editors_changing_the_same_tag_get_a_conflict_and_keep_their_edits(serve, tagged):
+    _a_session, a = serve(SHORT, tagged)
+    b_session, b = serve(SHORT, tagged)
+    a.json('POST', '/api/op', {'op': 'rename', 'indices': [0], 'label': 'byA'})
+    b.json('POST', '/api/op', {'op': 'delete', 'indices': [0]})
+    assert a.json('POST', '/api/save', {})[0] == 200
+    status, err = b.json('POST', '/api/save', {})
+    assert status == 409 and 'another editor saved' in err['error'] and 'byA' not in err['error']
+    assert read_tags(tagged)[0].label == 'byA'  # A's save survives
+    _, st = b.json('GET', '/api/state')
+    assert len(st['tags']) == 9 and st['dirty']  # B's edit is still there
+    status, st = b.json('POST', '/api/reload', {})
+    assert status == 200 and st['tags'][0]['label'] == 'byA' and not st['dirty']
+    _, st = b.json('POST', '/api/op', {'op': 'undo'})
+    assert len(st['tags']) == 9  # B's version back, on purpose: this save overwrites, after the reload
+    assert b.json('POST', '/api/save', {})[0] == 200 and len(read_tags(tagged)) == 9
+    # A hand edit of the twin file alone is not merged over either.
+    tagged.with_suffix('.csv').write_text('label,start,end,source\n')
+    b.json('POST', '/api/op', {'op': 'rename', 'indices': [0], 'label': 'again'})
+    status, err = b.json('POST', '/api/save', {})
+    assert status == 409 and 'tags.csv was changed outside this editor' in err['error']
+    assert read_tags(tagged.with_suffix('.csv')) == [] and b_session.model.tags[0].label == 'again'
+
+
+def test_two_editor_processes_on_one_bag_merge_their_saves(serve, tagged):
+    proc = subprocess.Popen([sys.executable, '-m', 'movrec.cli', 'tag-editor', str(SHORT), '--tags', str(tagged),
+                             '--port', '0'], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        line = proc.stdout.readline()
+        assert 'http://127.0.0.1:' in line, proc.stderr.read() if proc.poll() is not None else line
+        other = Client.__new__(Client)
+        other.port = int(line.split('http://127.0.0.1:')[1].split('/')[0])
+        page = other.request('GET', '/')[2]
+        other.token = re.search(rb'name="movrec-token" content="([^"]+)"', page).group(1).decode()
+        _session, mine = serve(SHORT, tagged)
+        assert other.json('POST', '/api/op', {'op': 'rename', 'indices': [0], 'label': 'there'})[0] == 200
+        assert mine.json('POST', '/api/op', {'op': 'rename', 'indices': [1], 'label': 'here'})[0] == 200
+        assert other.json('POST', '/api/save', {})[0] == 200
+        status, saved = mine.json('POST', '/api/save', {})
+        assert status == 200 and saved['merged']
+        assert [t.label for t in read_tags(tagged)][:2] == ['there', 'here']
+        mine.json('POST', '/api/op', {'op': 'rename', 'indices': [0], 'label': 'mine now'})
+        other.json('POST', '/api/op', {'op': 'rename', 'indices': [0], 'label': 'theirs now'})
+        assert mine.json('POST', '/api/save', {})[0] == 200
+        status, err = other.json('POST', '/api/save', {})
+        assert status == 409 and 'another editor saved' in err['error']
+        assert [t.label for t in read_tags(tagged)][:2] == ['mine now', 'here']
+    finally:
+        proc.terminate()
+        proc.wait(timeout=10)

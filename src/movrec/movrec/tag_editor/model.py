@@ -19,6 +19,7 @@ Times are absolute sensor-time seconds, as in :mod:`movement_common.tags`.
 
 from __future__ import annotations
 
+from collections import Counter
 from collections.abc import Iterable, Sequence
 from dataclasses import replace
 
@@ -37,6 +38,10 @@ class TagEditError(ValueError):
 
 class StaleRevision(TagEditError):
     """The operation was made for an older state of the tags (another tab or a concurrent request)."""
+
+
+class MergeConflict(TagEditError):
+    """Two editors changed the same tags (or made tags that overlap): no merge can keep both."""
 
 
 def check_label(label: object) -> str:
@@ -217,3 +222,44 @@ class TagModel:
             self.redo()
         else:
             raise TagEditError(f'unknown operation {name!r}')
+
+
+def _key(tag: Tag) -> tuple[str, str, str, str]:
+    """A tag as its file writes it (times to the microsecond), so a tag read back equals the tag written."""
+    return tag.label, f'{tag.start_s:.6f}', f'{tag.end_s:.6f}', tag.source
+
+
+def _overlap(a: Tag, b: Tag) -> bool:
+    return a.start_s < b.end_s - TIME_TOLERANCE_S and b.start_s < a.end_s - TIME_TOLERANCE_S
+
+
+def _describe(tags: Iterable[Tag], t0: float) -> str:
+    return ', '.join(f'{t.label!r} {t.start_s - t0:.2f}-{t.end_s - t0:.2f} s' for t in tags)
+
+
+def merge_tags(base: Sequence[Tag], ours: Sequence[Tag], theirs: Sequence[Tag], t0: float = 0.0) -> list[Tag]:
+    """Three-way merge of two editors' tags: our changes since ``base`` applied on top of ``theirs``.
+
+    A change is a tag removed or added (a rename or re-time removes the old tag and adds the new one).
+    The merge keeps both sides' changes when they do not touch; it raises :class:`MergeConflict` when a tag we
+    changed or deleted was also changed or deleted by the other editor, or when tags added on the two sides
+    overlap. So nothing is ever lost silently: either both sets of edits survive or the caller is told.
+    ``t0`` only makes the message's times relative (bag seconds).
+    """
+    tag_of = {_key(t): t for t in (*base, *theirs, *ours)}
+    base_c, ours_c, theirs_c = Counter(map(_key, base)), Counter(map(_key, ours)), Counter(map(_key, theirs))
+    removed, added = base_c - ours_c, ours_c - base_c
+    their_added = theirs_c - base_c
+    gone = removed - theirs_c  # tags we changed or deleted that the other editor changed or deleted too
+    if gone:
+        raise MergeConflict('the other editor also changed or deleted ' + _describe((tag_of[k] for k in gone), t0))
+    shared = added & their_added  # the same new tag on both sides (e.g. both took the detections): keep one
+    ours_new = [tag_of[k] for k in (added - shared).elements()]
+    theirs_new = [tag_of[k] for k in (their_added - shared).elements()]
+    clashes = [(a, b) for a in ours_new for b in theirs_new if _overlap(a, b)]
+    if clashes:
+        a, b = clashes[0]
+        raise MergeConflict(f'your tag {_describe([a], t0)} overlaps {_describe([b], t0)} of the other editor'
+                            + (f' (and {len(clashes) - 1} more)' if len(clashes) > 1 else ''))
+    result = theirs_c - removed + (added - shared)
+    return sorted((tag_of[k] for k in result.elements()), key=lambda t: (t.start_s, t.end_s))

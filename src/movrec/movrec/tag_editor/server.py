@@ -9,21 +9,33 @@ Routes (nothing else is served; no route takes a file path, so no request can re
 - ``POST /api/op`` a tag operation (:meth:`TagModel.apply`; times bag-relative), or ``adopt`` (tags := detections);
 - ``POST /api/detect`` new detector parameters: re-detection in the background;
 - ``POST /api/save`` tags to ``<tags>.xml`` and ``<tags>.csv`` (atomic, previous files kept as ``<tags>.bak.xml/.csv``);
+  if another editor saved the file meanwhile, its changes are merged with ours or the save is refused (409);
+- ``POST /api/reload`` the tag file as it is on disk now replaces the tags (undoable);
 - ``POST /api/export`` the right-hand trajectory of every labelled tag into the export directory.
 
-POST bodies must be ``application/json`` and the ``Host`` must be this server's loopback address, so another
-web site open in the browser cannot drive the editor. A bag or tag file that cannot be read leaves the server
-in an error state: every page is an HTML error page with the reason (no traceback), every API call a JSON error.
+Another web site open in the same browser must not be able to drive the editor (docs/tag_editor.md, "Security
+model"): every request names this server in exactly one ``Host``; every POST is ``application/json``, comes from
+the editor's own origin (``Origin``, ``Sec-Fetch-Site``) and carries the session's random token
+(``X-Movrec-Token``, embedded in the page); a request body is read (bounded) before the answer or the connection
+is closed, so a body is never parsed as a request; JSON nesting and number sizes are bounded; stalled requests
+and idle connections time out and the number of connections is bounded. A bag or tag file that cannot be read
+leaves the server in an error state: every page is an HTML error page with the reason (no traceback), every API
+call a JSON error.
 """
 
 from __future__ import annotations
 
 import contextlib
 import fcntl
+import hashlib
+import hmac
 import html
 import json
 import os
+import re
+import secrets
 import shutil
+import socket
 import sys
 import threading
 import time
@@ -37,7 +49,7 @@ import numpy as np
 from movement_common.bags import BagError
 from movement_common.tags import Tag, TagError, check_tags_within, read_tags, write_tags
 
-from .model import DETECTED_LABEL, StaleRevision, TagEditError, TagModel
+from .model import DETECTED_LABEL, MergeConflict, StaleRevision, TagEditError, TagModel, merge_tags
 from .recording import Cancelled, Detection, Recording, load_recording, run_detection
 
 STATIC_DIR = Path(__file__).resolve().parent / 'static'
@@ -47,8 +59,22 @@ PAGE_PARAMS: dict[str, tuple[type, float, float]] = {
     'min_duration_s': (float, 0.0, 60.0), 'merge_gap_s': (float, 0.0, 10.0), 'max_duration_s': (float, 0.1, 600.0),
 }
 MAX_WINDOW_S = 40.0
-MAX_BODY = 1 << 20
 EXPORT_MARKER = '.movrec-tag-export'
+
+# Limits of one request. The page's own requests are far below each of them (bodies of a few hundred bytes,
+# depth 3, numbers of ~20 characters); they bound what a broken or hostile client can make the server do.
+MAX_BODY = 1 << 20
+MAX_JSON_DEPTH = 32
+MAX_NUMBER_CHARS = 40
+#: From the end of the previous answer (or the connection's start) to the end of the next request's headers:
+#: the idle keep-alive time-out and the header time-out in one.
+HEADER_TIMEOUT_S = 20.0
+#: To receive a request body of at most MAX_BODY (over loopback that takes milliseconds).
+BODY_TIMEOUT_S = 20.0
+#: Connections served at once (a browser opens about 6 per server); more are answered 503 and closed.
+MAX_CONNECTIONS = 32
+TOKEN_HEADER = 'X-Movrec-Token'
+TOKEN_PLACEHOLDER = '{{MOVREC_TOKEN}}'
 
 
 class EditorError(Exception):
@@ -82,6 +108,10 @@ class EditorSession:
         self.model = TagModel([], 0.0, 0.0)
         self.saved_rev = 0
         self.tags_existed = False
+        # The tag files as this editor last read or wrote them: what its edits are made against. A save finds
+        # out from the files' content hashes whether another editor saved since, and then merges or refuses.
+        self.base: list[Tag] = []
+        self.base_sig: tuple[str | None, ...] = (None, None)
         self.overview: dict = {}
         self.params: dict[str, Any] = {}
         self.detection: Detection | None = None
@@ -110,13 +140,36 @@ class EditorSession:
         return self.rec.start_ns * 1e-9 if self.rec else 0.0
 
     def _load_tags(self) -> None:
-        start, end = self.rec.start_ns * 1e-9, self.rec.end_ns * 1e-9
-        tags: list[Tag] = []
-        if self.tags_path.exists():
-            tags = read_tags(self.tags_path)
-            check_tags_within(tags, start, end, str(self.tags_path))
-            self.tags_existed = True
-        self.model = TagModel(tags, start, end)
+        sig, tags = self._read_disk()
+        self.tags_existed = tags is not None
+        self.base, self.base_sig = list(tags or []), sig
+        self.model = TagModel(self.base, *self._bag_span())
+
+    def _bag_span(self) -> tuple[float, float]:
+        return self.rec.start_ns * 1e-9, self.rec.end_ns * 1e-9
+
+    def _signature(self) -> tuple[str | None, ...]:
+        """Content hashes of the tag file and its twin (None: absent): changed when anyone saved them."""
+        out = []
+        for path in tag_paths(self.tags_path):
+            try:
+                out.append(hashlib.sha256(path.read_bytes()).hexdigest())
+            except FileNotFoundError:
+                out.append(None)
+            except OSError as exc:
+                raise TagError(f'{path}: cannot read: {exc}') from None
+        return tuple(out)
+
+    def _read_disk(self) -> tuple[tuple[str | None, ...], list[Tag] | None]:
+        """The tag files' signature and the tags of the edited file (None: no file), read consistently."""
+        for _ in range(5):
+            sig = self._signature()
+            tags = read_tags(self.tags_path) if self.tags_path.exists() else None
+            if tags is not None:
+                check_tags_within(tags, *self._bag_span(), str(self.tags_path))
+            if self._signature() == sig:  # nobody replaced the file while it was read
+                return sig, tags
+        raise TagError(f'{self.tags_path}: keeps changing while being read')
 
     # -- detection ----------------------------------------------------------------------------------
     @staticmethod
@@ -247,36 +300,98 @@ class EditorSession:
     def _file_lock(self) -> Any:
         """In-process and inter-process exclusion around writing the tag files (two editors on one file)."""
         with self.save_lock:
-            lock_path = self.tags_path.with_name(f'.{self.tags_path.name}.lock')
-            lock_path.parent.mkdir(parents=True, exist_ok=True)
-            with open(lock_path, 'a') as fh:
+            # Named after the XML file whichever twin was opened: editors of x.xml and of x.csv exclude each other.
+            lock_path = self.tags_path.with_name(f'.{tag_paths(self.tags_path)[0].name}.lock')
+            try:
+                lock_path.parent.mkdir(parents=True, exist_ok=True)
+                fh = open(lock_path, 'a')
+            except OSError as exc:
+                raise EditorError(f'cannot lock {lock_path}: {exc}', 500) from None
+            with fh:
                 fcntl.flock(fh, fcntl.LOCK_EX)
                 try:
                     yield
                 finally:
                     fcntl.flock(fh, fcntl.LOCK_UN)
 
-    def save(self, body: dict | None = None) -> dict:
-        body = body or {}
-        with self.lock:
+    def save(self, body: object = None) -> dict:
+        """Write the tags, unless another editor saved meanwhile: then merge its changes or refuse (409).
+
+        Under the tag file's lock (shared by every editor process on that file) the files' content is compared
+        with what this editor last read or wrote. Unchanged: our tags are written. Changed: our edits since then
+        are merged into the file's tags when they touch different tags (the merged set is written and becomes
+        the editor's state, undoable); otherwise nothing is written and the answer is a 409 conflict: the edits
+        stay in the editor, and the page offers to reload the file.
+        """
+        body = {} if body is None else body
+        if not isinstance(body, dict):
+            raise EditorError('a save is a JSON object')
+        with self.lock:  # held through the write: no operation slips in between merging and saving
             if 'rev' in body and body['rev'] != self.model.rev:
                 raise EditorError('the tags changed meanwhile; reload', 409)
-            tags, rev = list(self.model.tags), self.model.rev
+            ours = list(self.model.tags)
+            with self._file_lock():
+                try:
+                    sig, theirs = self._read_disk()
+                except TagError as exc:
+                    raise EditorError(f'not saved: {exc}; fix or move the file, or start the editor again', 409) \
+                        from None
+                merged = sig != self.base_sig
+                tags = ours
+                if merged:
+                    tags = self._merge(sig, theirs, ours)
+                try:
+                    written, backups = self._write(tags)
+                    self.base, self.base_sig = list(tags), self._signature()
+                except (OSError, TagError) as exc:
+                    raise EditorError(f'not saved: {exc}', 500) from None
+            if merged and tags != ours:
+                self.model.replace_all(tags)
+            self.saved_rev, self.tags_existed = self.model.rev, True
+            return {'saved': written, 'backups': backups, 'n_tags': len(tags), 'rev': self.model.rev,
+                    'merged': merged}
+
+    def _merge(self, sig: tuple[str | None, ...], theirs: list[Tag] | None, ours: list[Tag]) -> list[Tag]:
+        own = 0 if self.tags_path.suffix.lower() == '.xml' else 1  # index of the edited file in tag_paths()
+        if sig[own] == self.base_sig[own]:
+            twin = tag_paths(self.tags_path)[1 - own]
+            raise EditorError(f'not saved: {twin} was changed outside this editor since it was opened (its twin '
+                              f'{self.tags_path} was not); your edits are kept here. Look at both files, then '
+                              'reload or save again after removing the changed one', 409)
+        try:
+            return merge_tags(self.base, ours, theirs or [], self.t0)
+        except MergeConflict as exc:
+            raise EditorError(f'not saved: another editor saved {self.tags_path} since you opened it, and its '
+                              f'changes touch yours ({exc}). Your edits are kept here; reload the file to see the '
+                              'other version (Undo then brings yours back)', 409) from None
+
+    def _write(self, tags: list[Tag]) -> tuple[list[str], list[str]]:
+        """Both tag files, each atomically, after copying the previous ones to ``<tags>.bak.*`` (under the lock)."""
         written, backups = [], []
-        with self._file_lock():
-            for path in tag_paths(self.tags_path):
-                if path.exists():
-                    bak = path.with_name(f'{path.stem}.bak{path.suffix}')  # still readable as a tag file
-                    tmp = path.with_name(f'.{bak.name}.tmp{os.getpid()}')
-                    shutil.copy2(path, tmp)
-                    os.replace(tmp, bak)
-                    backups.append(str(bak))
-                write_tags(path, tags)
-                written.append(str(path))
-        with self.lock:
-            self.saved_rev = rev
-            self.tags_existed = True
-        return {'saved': written, 'backups': backups, 'n_tags': len(tags), 'rev': rev}
+        for path in tag_paths(self.tags_path):
+            if path.exists():
+                bak = path.with_name(f'{path.stem}.bak{path.suffix}')  # still readable as a tag file
+                tmp = path.with_name(f'.{bak.name}.tmp{os.getpid()}')
+                shutil.copy2(path, tmp)
+                os.replace(tmp, bak)
+                backups.append(str(bak))
+            write_tags(path, tags)
+            written.append(str(path))
+        return written, backups
+
+    def reload(self) -> dict:
+        """The tag file as it is on disk now becomes the tags (one undoable step) and the base of the next save."""
+        with self.lock, self._file_lock():
+            try:
+                sig, tags = self._read_disk()
+            except TagError as exc:
+                raise EditorError(f'cannot reload: {exc}', 409) from None
+            if tags is None:
+                raise EditorError(f'{self.tags_path} does not exist (nothing saved yet)', 409)
+            self.model.replace_all(tags)
+            self.base, self.base_sig = list(tags), sig
+            self.saved_rev, self.tags_existed = self.model.rev, True
+            return self.state()
 
     def export(self) -> dict:
         """Right-hand trajectories (person frame, as the node hands them on) of labelled tags, one CSV each."""
@@ -345,13 +460,125 @@ def _static_files() -> dict[str, tuple[bytes, str]]:
     return out
 
 
+class _NumberTooBig(ValueError):
+    pass
+
+
+def _int(text: str) -> int:
+    if len(text) > MAX_NUMBER_CHARS:
+        raise _NumberTooBig(f'a number of {len(text)} digits (at most {MAX_NUMBER_CHARS})')
+    return int(text)
+
+
+def _float(text: str) -> float:
+    value = float(text) if len(text) <= MAX_NUMBER_CHARS else None
+    if value is None or value in (float('inf'), float('-inf')):
+        raise _NumberTooBig(f'the number {text[:20]}{"..." if len(text) > 20 else ""} is too long or too large')
+    return value
+
+
+def _constant(text: str) -> float:
+    raise _NumberTooBig(f'{text} is not a JSON number')
+
+
+_JSON_STRING = re.compile(r'"(?:[^"\\]|\\.)*"', re.DOTALL)
+_BRACKETS = re.compile(r'[\[\]{}]')
+
+
+def _json_depth(text: str) -> int:
+    """The deepest nesting of arrays and objects (brackets inside strings do not count)."""
+    depth = deepest = 0
+    for m in _BRACKETS.finditer(_JSON_STRING.sub('""', text)):
+        depth += 1 if m.group() in '[{' else -1
+        deepest = max(deepest, depth)
+    return deepest
+
+
+def parse_json_body(raw: bytes) -> Any:
+    """A request body as JSON (empty: ``{}``), or :class:`EditorError` 400 saying what is wrong with it.
+
+    Bounded: nesting deeper than :data:`MAX_JSON_DEPTH` (the parser would recurse until it fails), numbers
+    longer than :data:`MAX_NUMBER_CHARS` characters or beyond float range, and NaN/Infinity are refused.
+    """
+    try:
+        text = raw.decode('utf-8')
+    except UnicodeDecodeError:
+        raise EditorError('request body is not UTF-8') from None
+    if not text.strip():
+        return {}
+    if _json_depth(text) > MAX_JSON_DEPTH:
+        raise EditorError(f'request body nests deeper than {MAX_JSON_DEPTH} levels')
+    try:
+        return json.loads(text, parse_int=_int, parse_float=_float, parse_constant=_constant)
+    except _NumberTooBig as exc:
+        raise EditorError(f'request body: {exc}') from None
+    except (ValueError, RecursionError):
+        raise EditorError('request body is not JSON') from None
+
+
+class _Drop(Exception):
+    """The request cannot be answered (the client stalled or went away): close the connection without a word."""
+
+
+class ConnectionWatch:
+    """Closes connections whose current phase (headers, body) outlives its deadline.
+
+    A socket time-out alone bounds each wait for a packet, not a request: a client sending one byte every few
+    seconds would hold its thread for hours. Here each phase has a deadline; a watcher thread shuts the socket
+    down when it passes, which wakes the blocked read.
+    """
+
+    def __init__(self) -> None:
+        self._lock = threading.Lock()
+        self._deadlines: dict[Handler, float] = {}
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, daemon=True, name='tag-editor-watch')
+        self._thread.start()
+
+    def arm(self, handler: Handler, seconds: float) -> None:
+        with self._lock:
+            self._deadlines[handler] = time.monotonic() + seconds
+
+    def disarm(self, handler: Handler) -> None:
+        with self._lock:
+            self._deadlines.pop(handler, None)
+
+    def _run(self) -> None:
+        while not self._stop.wait(0.1):
+            now = time.monotonic()
+            with self._lock:
+                late = [h for h, deadline in self._deadlines.items() if deadline < now]
+                for h in late:
+                    del self._deadlines[h]
+            for h in late:
+                h.timed_out = True
+                with contextlib.suppress(OSError):
+                    h.connection.shutdown(socket.SHUT_RDWR)
+
+    def stop(self) -> None:
+        self._stop.set()
+
+
 class Handler(BaseHTTPRequestHandler):
     server: EditorServer
     protocol_version = 'HTTP/1.1'
+    timeout = HEADER_TIMEOUT_S + BODY_TIMEOUT_S  # every socket wait, a backstop below the watcher's deadlines
+    timed_out = False
 
     def log_message(self, fmt: str, *args: Any) -> None:
         if self.server.verbose:
             sys.stderr.write('tag-editor: ' + fmt % args + '\n')
+
+    def handle_one_request(self) -> None:
+        self.server.watch.arm(self, HEADER_TIMEOUT_S)  # idle, then the request line and headers
+        try:
+            super().handle_one_request()
+        except OSError:  # the watcher shut the socket down, or the client went away
+            self.close_connection = True
+        finally:
+            self.server.watch.disarm(self)
+        if self.timed_out:
+            self.close_connection = True
 
     # -- answers ------------------------------------------------------------------------------------
     def _send(self, status: int, body: bytes, ctype: str) -> None:
@@ -360,8 +587,12 @@ class Handler(BaseHTTPRequestHandler):
         self.send_header('Content-Length', str(len(body)))
         self.send_header('Cache-Control', 'no-store')
         self.send_header('X-Content-Type-Options', 'nosniff')
+        self.send_header('X-Frame-Options', 'DENY')
+        self.send_header('Cross-Origin-Resource-Policy', 'same-origin')
         self.send_header('Content-Security-Policy', "default-src 'self'; img-src 'self' data:; "
                                                     "frame-ancestors 'none'")
+        if self.close_connection:
+            self.send_header('Connection', 'close')
         self.end_headers()
         if self.command != 'HEAD':
             self.wfile.write(body)
@@ -370,19 +601,65 @@ class Handler(BaseHTTPRequestHandler):
         self._send(status, json.dumps(data, separators=(',', ':')).encode(), 'application/json')
 
     def _error(self, status: int, message: str) -> None:
+        self.close_connection = True  # after any error, nothing more is read from this connection
         if self.path.startswith('/api/'):
             self._json(status, {'error': message})
         else:
             page = ERROR_PAGE.format(message=html.escape(message))
             self._send(status, page.encode(), 'text/html; charset=utf-8')
 
-    def _host_ok(self) -> bool:
-        port = self.server.server_address[1]
-        return self.headers.get('Host', '') in (f'127.0.0.1:{port}', f'localhost:{port}')
+    # -- what every request must satisfy -----------------------------------------------------------
+    def _read_body(self) -> bytes:
+        """The request's body, read to its end before anything is answered, so it can never pass for a request.
+
+        A body whose length is unknown (chunked, several or a bad ``Content-Length``) or too large is not read:
+        the answer then closes the connection, which is the other way of not parsing it as a request.
+        """
+        if self.headers.get_all('Transfer-Encoding'):
+            raise EditorError('chunked request bodies are not supported; send Content-Length', 501)
+        lengths = self.headers.get_all('Content-Length') or []
+        if len(lengths) > 1 or (lengths and not re.fullmatch(r'[0-9]{1,10}', lengths[0].strip())):
+            raise EditorError('bad Content-Length')
+        n = int(lengths[0]) if lengths else 0
+        if n > MAX_BODY:
+            raise EditorError(f'request body too large ({n} bytes; at most {MAX_BODY})', 413)
+        if not n:
+            return b''
+        self.server.watch.arm(self, BODY_TIMEOUT_S)
+        try:
+            raw = self.rfile.read(n)
+        except OSError:
+            raise _Drop from None
+        finally:
+            self.server.watch.disarm(self)
+        if len(raw) < n or self.timed_out:
+            raise _Drop
+        return raw
+
+    def _check_host(self) -> None:
+        hosts = self.headers.get_all('Host') or []
+        if len(hosts) != 1 or hosts[0].strip().lower() not in self.server.hosts:
+            raise EditorError('requests must be addressed to 127.0.0.1 or localhost (one Host header)', 403)
+
+    def _check_post(self) -> None:
+        """A state-changing request: from the editor's own page (origin and token), with a JSON body."""
+        origins = self.headers.get_all('Origin') or []
+        if len(origins) > 1 or (origins and origins[0].strip().lower() not in self.server.origins):
+            raise EditorError(f'cross-origin request refused (Origin {", ".join(origins)})', 403)
+        for site in self.headers.get_all('Sec-Fetch-Site') or []:
+            if site.strip().lower() not in ('same-origin', 'none'):
+                raise EditorError(f'cross-site request refused (Sec-Fetch-Site {site})', 403)
+        tokens = self.headers.get_all(TOKEN_HEADER) or []
+        if len(tokens) != 1 or not hmac.compare_digest(tokens[0].strip().encode('latin-1', 'replace'),
+                                                       self.server.token.encode()):
+            raise EditorError(f'missing or wrong {TOKEN_HEADER}: only the editor\'s own page can change tags '
+                              '(reload the page)', 403)
+        if self.headers.get('Content-Type', '').split(';')[0].strip().lower() != 'application/json':
+            raise EditorError('POST bodies must be application/json', 415)
 
     # -- routes ---------------------------------------------------------------------------------------
     def do_HEAD(self) -> None:
-        self.do_GET()
+        self._route('GET')
 
     def do_GET(self) -> None:
         self._route('GET')
@@ -391,25 +668,30 @@ class Handler(BaseHTTPRequestHandler):
         self._route('POST')
 
     def _route(self, method: str) -> None:
+        self.server.watch.disarm(self)  # the headers are in; the body has a deadline of its own
         try:
-            self._dispatch(method)
+            raw = self._read_body()
+            self._check_host()
+            if method == 'POST':
+                self._check_post()
+            self._dispatch(method, raw)
+        except _Drop:
+            self.close_connection = True
         except EditorError as exc:
             self._error(exc.status, str(exc))
-        except (BrokenPipeError, ConnectionResetError):
-            pass
+        except OSError:  # BrokenPipe, ConnectionReset, a shut-down socket: the client is gone
+            self.close_connection = True
         except Exception as exc:  # never a traceback to the page; the terminal gets the detail
             sys.stderr.write(f'tag-editor: internal error on {method} {self.path}: {type(exc).__name__}: {exc}\n')
             self._error(500, f'internal error: {type(exc).__name__}: {exc}')
 
-    def _dispatch(self, method: str) -> None:
+    def _dispatch(self, method: str, raw: bytes) -> None:
         url = urlsplit(self.path)
         path = url.path
-        if not self._host_ok():
-            raise EditorError('requests must be addressed to 127.0.0.1 or localhost', 403)
         session = self.server.session
         if method == 'GET' and path.startswith('/static/'):
             name = path[len('/static/'):]
-            if name not in self.server.static:
+            if name not in self.server.static or name == 'index.html':
                 raise EditorError('not found', 404)
             self._send(200, *self.server.static[name])
             return
@@ -417,7 +699,7 @@ class Handler(BaseHTTPRequestHandler):
             raise EditorError(session.error, 500)
         if method == 'GET':
             if path in ('/', '/index.html'):
-                self._send(200, *self.server.static['index.html'])
+                self._send(200, self.server.page, 'text/html; charset=utf-8')
             elif path == '/api/state':
                 self._json(200, session.state())
             elif path == '/api/overview':
@@ -432,7 +714,7 @@ class Handler(BaseHTTPRequestHandler):
             else:
                 raise EditorError('not found', 404)
             return
-        body = self._body()
+        body = parse_json_body(raw)
         if path == '/api/op':
             self._json(200, session.op(body))
         elif path == '/api/detect':
@@ -440,43 +722,69 @@ class Handler(BaseHTTPRequestHandler):
             self._json(200, session.state())
         elif path == '/api/save':
             self._json(200, session.save(body))
+        elif path == '/api/reload':
+            self._json(200, session.reload())
         elif path == '/api/export':
             self._json(200, session.export())
         else:
             raise EditorError('not found', 404)
 
-    def _body(self) -> Any:
-        if self.headers.get('Content-Type', '').split(';')[0].strip() != 'application/json':
-            raise EditorError('POST bodies must be application/json', 415)
-        try:
-            n = int(self.headers.get('Content-Length', '0'))
-        except ValueError:
-            raise EditorError('bad Content-Length') from None
-        if not 0 <= n <= MAX_BODY:
-            raise EditorError('request body too large', 413)
-        raw = self.rfile.read(n) if n else b'{}'
-        try:
-            return json.loads(raw or b'{}')
-        except (ValueError, UnicodeDecodeError):
-            raise EditorError('request body is not JSON') from None
-
 
 class EditorServer(ThreadingHTTPServer):
-    """A :class:`ThreadingHTTPServer` on 127.0.0.1 serving one :class:`EditorSession`."""
+    """A :class:`ThreadingHTTPServer` on 127.0.0.1 serving one :class:`EditorSession`, at most
+    ``max_connections`` connections at a time, with a random token for this run embedded in the page."""
 
     daemon_threads = True
 
-    def __init__(self, session: EditorSession, port: int = 0, verbose: bool = False) -> None:
+    def __init__(self, session: EditorSession, port: int = 0, verbose: bool = False,
+                 max_connections: int = MAX_CONNECTIONS) -> None:
         self.session = session
         self.verbose = verbose
         self.static = _static_files()
         if 'index.html' not in self.static:
             raise OSError(f'{STATIC_DIR}: the tag editor page is missing (package data not installed?)')
+        self.token = secrets.token_urlsafe(32)
+        self.page = self.static['index.html'][0].replace(TOKEN_PLACEHOLDER.encode(), self.token.encode())
+        self._slots = threading.BoundedSemaphore(max_connections)
         super().__init__(('127.0.0.1', port), Handler)
+        port = self.server_address[1]
+        self.hosts = {f'127.0.0.1:{port}', f'localhost:{port}'}
+        self.origins = {f'http://{h}' for h in self.hosts}
+        self.watch = ConnectionWatch()
 
     @property
     def url(self) -> str:
         return f'http://127.0.0.1:{self.server_address[1]}/'
+
+    def process_request(self, request: socket.socket, client_address: Any) -> None:
+        if not self._slots.acquire(blocking=False):
+            self._refuse(request)
+            return
+        try:
+            super().process_request(request, client_address)
+        except BaseException:
+            self._slots.release()
+            raise
+
+    def process_request_thread(self, request: socket.socket, client_address: Any) -> None:
+        try:
+            super().process_request_thread(request, client_address)
+        finally:
+            self._slots.release()
+
+    def _refuse(self, request: socket.socket) -> None:
+        """503 and close, without a thread: the connections being served keep theirs."""
+        body = json.dumps({'error': 'too many connections to the tag editor; try again'}).encode()
+        head = (f'HTTP/1.1 503 Service Unavailable\r\nContent-Type: application/json\r\n'
+                f'Content-Length: {len(body)}\r\nRetry-After: 1\r\nConnection: close\r\n\r\n')
+        with contextlib.suppress(OSError):
+            request.settimeout(0.5)
+            request.sendall(head.encode() + body)
+        self.shutdown_request(request)
+
+    def server_close(self) -> None:
+        self.watch.stop()
+        super().server_close()
 
     def start(self) -> threading.Thread:
         """Serve in a background thread (tests); :meth:`shutdown` stops it."""
@@ -485,4 +793,4 @@ class EditorServer(ThreadingHTTPServer):
         return thread
 
 
-__all__ = ['EditorError', 'EditorServer', 'EditorSession', 'tag_paths']
+__all__ = ['EditorError', 'EditorServer', 'EditorSession', 'parse_json_body', 'tag_paths']

@@ -16,14 +16,17 @@ const frameCache = { start: 1, end: 0, data: null, pending: null };
 const LANES = { axis: 16, activity: [18, 46], detected: [52, 72], tags: [78, 136] };
 
 // --- server ----------------------------------------------------------------------------------------
+// The server's token for this run, embedded in the page: every POST carries it (another site cannot read it).
+const TOKEN = document.querySelector('meta[name="movrec-token"]').content;
 async function api(method, path, body) {
   busy++; document.body.dataset.busy = busy;
   try {
-    const opts = { method, headers: {} };
+    const opts = { method, headers: {}, credentials: 'omit' };
+    if (method === 'POST') opts.headers['X-Movrec-Token'] = TOKEN;
     if (body !== undefined) { opts.headers['Content-Type'] = 'application/json'; opts.body = JSON.stringify(body); }
     const res = await fetch(path, opts);
     const data = await res.json().catch(() => ({ error: `HTTP ${res.status}` }));
-    if (!res.ok) throw new Error(data.error || `HTTP ${res.status}`);
+    if (!res.ok) { const e = new Error(data.error || `HTTP ${res.status}`); e.status = res.status; throw e; }
     return data;
   } finally { busy--; document.body.dataset.busy = busy; }
 }
@@ -354,7 +357,18 @@ function setupControls() {
   $('undo').onclick = () => op({ op: 'undo' }); $('redo').onclick = () => op({ op: 'redo' });
   $('adopt').onclick = () => op({ op: 'adopt' });
   $('save').onclick = async () => {
-    try { const r = await api('POST', '/api/save', { rev: S.rev }); say(`saved ${r.n_tags} tags to ${r.saved.join(' and ')}`, true); await refresh(); }
+    $('conflict').hidden = true;
+    try {
+      const r = await api('POST', '/api/save', { rev: S.rev });
+      say(`saved ${r.n_tags} tags to ${r.saved.join(' and ')}${r.merged ? ', merged with the changes another editor saved meanwhile' : ''}`, true);
+      await refresh();
+    } catch (e) {  // a conflict keeps the edits here; the file can be reloaded (undoable)
+      say(e.message);
+      if (e.status === 409 && e.message.startsWith('not saved')) $('conflict').hidden = false;
+    }
+  };
+  $('reload-file').onclick = async () => {
+    try { setState(await api('POST', '/api/reload', {})); selection.clear(); $('conflict').hidden = true; say(`loaded ${S.tag_file} as saved on disk; Undo brings your version back`, true); }
     catch (e) { say(e.message); }
   };
   $('export').onclick = async () => {

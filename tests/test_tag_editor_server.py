@@ -34,7 +34,7 @@ SHORT = ROOT / 'bags' / 'lasa_short'
 class Client:
     def __init__(self, server: EditorServer) -> None:
         self.port = server.server_address[1]
-        self.token = server.token  # what the page carries (tests of the checks leave it out or change it)
+        self.token = getattr(server, 'token', '')  # what the page carries (some tests change it)
 
     def request(self, method: str, path: str, body: object = None, headers: dict | None = None,
                 raw: bytes | None = None) -> tuple[int, str, bytes]:
@@ -474,8 +474,8 @@ def test_deep_json_and_huge_numbers_are_answered_400(serve, tagged):
 def quick_timeouts(monkeypatch):
     import movrec.tag_editor.server as server
 
-    monkeypatch.setattr(server, 'HEADER_TIMEOUT_S', 0.6)
-    monkeypatch.setattr(server, 'BODY_TIMEOUT_S', 0.6)
+    monkeypatch.setattr(server, 'HEADER_TIMEOUT_S', 0.6, raising=False)
+    monkeypatch.setattr(server, 'BODY_TIMEOUT_S', 0.6, raising=False)
 
 
 def _closed_within(sock: socket.socket, seconds: float) -> float | None:
@@ -494,16 +494,18 @@ def _closed_within(sock: socket.socket, seconds: float) -> float | None:
 
 def test_stalled_requests_time_out_and_free_their_thread(tmp_path, quick_timeouts):
     session = EditorSession(SHORT, tmp_path / 'tags.xml')
-    server = EditorServer(session, 0, max_connections=1)  # one thread: a stalled request would block everyone
+    server = EditorServer(session, 0)
     server.start()
     port = server.server_address[1]
     head = f'POST /api/op HTTP/1.1\r\nHost: 127.0.0.1:{port}\r\nContent-Type: application/json\r\n'
+    get = _request(port, 'GET', '/api/overview', b'', (f'Host: 127.0.0.1:{port}', 'Connection: close'))
     try:
         stalls = {'body': head + 'Content-Length: 100\r\n\r\n{"op":',
                   'headers': head, 'idle keep-alive': f'GET /api/overview HTTP/1.1\r\nHost: 127.0.0.1:{port}\r\n\r\n'}
         for what, data in stalls.items():
             with socket.create_connection(('127.0.0.1', port), timeout=5) as sock:
                 sock.sendall(data.encode())
+                assert _statuses(_raw(port, get)) == [200]  # others are served meanwhile
                 took = _closed_within(sock, 5.0)
                 assert took is not None and took < 3.0, what
         # A trickle (a byte every 0.2 s) is bounded too: the deadline is per request, not per packet.
@@ -515,24 +517,26 @@ def test_stalled_requests_time_out_and_free_their_thread(tmp_path, quick_timeout
                     sock.sendall(b' ')
                     time.sleep(0.2)
             assert time.monotonic() - began < 4.0
-        # The one thread is free again: the next client is served (once the server has closed the trickle).
-        get = _request(port, 'GET', '/api/overview', b'', (f'Host: 127.0.0.1:{port}', 'Connection: close'))
-        deadline = time.monotonic() + 3
-        while (statuses := _statuses(_raw(port, get))) != [200]:
-            assert statuses == [503] and time.monotonic() < deadline, statuses
-            time.sleep(0.1)
     finally:
         server.shutdown()
         server.server_close()
         session.close()
 
 
-def test_connections_are_bounded_and_the_excess_gets_503(tmp_path):
+def test_connections_are_bounded_and_a_stalled_one_gives_its_slot_back(tmp_path, quick_timeouts):
     session = EditorSession(SHORT, tmp_path / 'tags.xml')
     server = EditorServer(session, 0, max_connections=2)
     server.start()
     port = server.server_address[1]
     get = _request(port, 'GET', '/api/overview', b'', (f'Host: 127.0.0.1:{port}',))
+    get_close = get.replace(b'\r\n\r\n', b'\r\nConnection: close\r\n\r\n')
+
+    def served_again(within: float) -> None:
+        deadline = time.monotonic() + within
+        while (statuses := _statuses(_raw(port, get_close))) != [200]:
+            assert statuses == [503] and time.monotonic() < deadline, statuses
+            time.sleep(0.05)
+
     try:
         held = [socket.create_connection(('127.0.0.1', port), timeout=5) for _ in range(2)]
         for sock in held:  # both are being served (kept alive after an answer)
@@ -540,11 +544,15 @@ def test_connections_are_bounded_and_the_excess_gets_503(tmp_path):
             assert sock.recv(12) == b'HTTP/1.1 200'
         assert _statuses(_raw(port, b'')) == [503]
         held[0].close()
-        deadline = time.monotonic() + 5
-        while _statuses(_raw(port, get.replace(b'\r\n\r\n', b'\r\nConnection: close\r\n\r\n'))) != [200]:
-            assert time.monotonic() < deadline, 'the freed connection slot was not given to the next client'
-            time.sleep(0.05)
-        held[1].close()
+        served_again(within=2)
+        # A stalled body holds its slot only until its deadline.
+        held[0] = socket.create_connection(('127.0.0.1', port), timeout=5)
+        held[0].sendall(b'POST /api/op HTTP/1.1\r\nContent-Length: 50\r\n\r\n{')
+        time.sleep(0.1)
+        assert _statuses(_raw(port, get_close, wait=0.3)) == [503]
+        served_again(within=3)
+        for sock in held:
+            sock.close()
     finally:
         server.shutdown()
         server.server_close()

@@ -3,7 +3,7 @@
 import pytest
 
 from movement_common.tags import Tag
-from movrec.tag_editor.model import MIN_TAG_S, StaleRevision, TagEditError, TagModel
+from movrec.tag_editor.model import MIN_TAG_S, MergeConflict, StaleRevision, TagEditError, TagModel, merge_tags
 
 T0 = 1_372_636_800.0
 
@@ -132,3 +132,46 @@ def test_overlapping_tags_of_a_loaded_file_are_kept():
     m.rename([1], 'B')  # operations that do not move them still work
     with pytest.raises(TagEditError, match='overlaps'):
         m.retime(1, end=T0 + 9)
+
+
+# --- merging two editors' saves (issue 13 item 5) ---------------------------------------------------------
+
+def _tags(*items):
+    return [Tag(lab, T0 + a, T0 + b) for lab, a, b in items]
+
+
+BASE = _tags(('m', 1, 2), ('m', 3, 4), ('m', 5, 6))
+
+
+def test_edits_of_different_tags_merge_and_keep_both():
+    ours = _tags(('m', 1, 2), ('ours', 3, 4), ('m', 5, 6))            # renamed tag 1
+    theirs = _tags(('theirs', 1, 2), ('m', 3, 4), ('m', 5, 6))        # renamed tag 0
+    assert [t.label for t in merge_tags(BASE, ours, theirs)] == ['theirs', 'ours', 'm']
+    # deletes, creations and re-times of different tags too
+    ours = _tags(('m', 1, 2), ('m', 3, 4.5), ('m', 5, 6), ('new', 8, 9))
+    theirs = _tags(('m', 3, 4), ('m', 5, 6))
+    assert [(t.label, t.start_s - T0, t.end_s - T0) for t in merge_tags(BASE, ours, theirs)] == [
+        ('m', 3, 4.5), ('m', 5, 6), ('new', 8, 9)]
+    # the same new tag on both sides is kept once; nothing changed on our side gives theirs
+    assert merge_tags([], BASE, BASE) == BASE
+    assert merge_tags(BASE, BASE, theirs) == theirs
+
+
+RENAMED_1 = _tags(('m', 1, 2), ('ours', 3, 4), ('m', 5, 6))
+
+
+@pytest.mark.parametrize('ours,theirs,why', [
+    (RENAMED_1, _tags(('m', 1, 2), ('theirs', 3, 4), ('m', 5, 6)), 'also changed'),
+    (_tags(('m', 1, 2), ('m', 5, 6)), _tags(('m', 1, 2), ('theirs', 3, 4), ('m', 5, 6)), 'also changed'),
+    (RENAMED_1, _tags(('m', 1, 2), ('m', 5, 6)), 'deleted'),
+    ([*BASE, *_tags(('a', 7, 9))], [*BASE, *_tags(('b', 8, 10))], 'overlaps'),
+])
+def test_edits_that_touch_the_same_tags_are_a_conflict(ours, theirs, why):
+    with pytest.raises(MergeConflict, match=why):
+        merge_tags(BASE, ours, theirs, T0)
+
+
+def test_a_file_written_again_compares_equal_to_the_microsecond():
+    ours = _tags(('m', 1, 2), ('ours', 3, 4), ('m', 5, 6))
+    theirs = [Tag(t.label, float(f'{t.start_s:.6f}'), float(f'{t.end_s:.6f}')) for t in BASE]
+    assert [t.label for t in merge_tags(BASE, ours, theirs)] == ['m', 'ours', 'm']

@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import os
 import shutil
+import threading
+import time
 from pathlib import Path
 
 import pytest
@@ -157,3 +159,134 @@ def test_edit_save_export_and_reload_in_a_browser(editor):
     assert driver.find_element(By.ID, 'status').text == 'saved'
     logs = [e for e in driver.get_log('browser') if e['level'] == 'SEVERE']
     assert not logs, logs
+
+
+# --- another web site open in the same browser (issue 13): it must not change anything -------------------------
+
+ATTACK_PAGE = """<!doctype html><html><head><meta charset="utf-8"><title>another site</title></head><body>
+<iframe name="sink" style="display:none"></iframe>
+<form id="form" method="POST" enctype="text/plain" target="sink" action="{EDITOR_URL}/api/op">
+<input type="hidden" id="field"></form>
+<script>
+const EDITOR = '{EDITOR_URL}', HOST = '{EDITOR_HOST}';
+function request(path, json) {
+  const body = JSON.stringify(json);
+  return `POST ${path} HTTP/1.1\\r\\nHost: ${HOST}\\r\\nContent-Type: application/json\\r\\n` +
+         `Content-Length: ${new TextEncoder().encode(body).length}\\r\\n\\r\\n${body}`;
+}
+const rename = { op: 'rename', indices: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9], label: 'SMUGGLED' };
+const smuggled = request('/api/op', rename) + request('/api/save', {});
+const results = [];
+const attempt = (what, promise) => promise.then((r) => results.push(`${what}: ${r.status} ${r.type}`),
+                                                (e) => results.push(`${what}: failed ${e}`));
+async function attack() {
+  // a "simple" request: no preflight; its body carries two more requests
+  await attempt('text/plain fetch', fetch(EDITOR + '/api/op', { method: 'POST', mode: 'no-cors',
+    headers: { 'Content-Type': 'text/plain' }, body: smuggled }));
+  await attempt('no-cors json', fetch(EDITOR + '/api/save', { method: 'POST', mode: 'no-cors',
+    headers: { 'Content-Type': 'application/json' }, body: '{}' }));
+  await attempt('cors json', fetch(EDITOR + '/api/op', { method: 'POST', headers: {
+    'Content-Type': 'application/json', 'X-Movrec-Token': 'guess' }, body: JSON.stringify(rename) }));
+  await attempt('keepalive beacon', fetch(EDITOR + '/api/op', { method: 'POST', mode: 'no-cors',
+    keepalive: true, body: smuggled }));
+  // a form post (text/plain encoding: name=value): the "=" falls inside the smuggled label
+  const cut = smuggled.indexOf('SMUGGLED') + 4;
+  const field = document.getElementById('field');
+  field.name = smuggled.slice(0, cut).replace('SMUG', 'SM=');
+  field.value = smuggled.slice(cut);
+  document.querySelector('iframe').onload = () => { results.push('form posted'); document.body.dataset.done = '1'; };
+  document.getElementById('form').submit();
+  setTimeout(() => { document.body.dataset.done = '1'; }, 4000);
+}
+attack();
+</script></body></html>
+"""
+
+
+@pytest.fixture
+def other_site(editor):
+    """A second local web server, on another port of 127.0.0.1: another origin serving a hostile page."""
+    from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
+
+    _driver, server, _session, _tmp = editor
+    port = server.server_address[1]
+    page = ATTACK_PAGE.replace('{EDITOR_URL}', f'http://127.0.0.1:{port}').replace('{EDITOR_HOST}', f'127.0.0.1:{port}')
+
+    class Page(BaseHTTPRequestHandler):
+        def do_GET(self) -> None:
+            body = page.encode()
+            self.send_response(200)
+            self.send_header('Content-Type', 'text/html; charset=utf-8')
+            self.send_header('Content-Length', str(len(body)))
+            self.end_headers()
+            self.wfile.write(body)
+
+        def log_message(self, *args) -> None:
+            pass
+
+    site = ThreadingHTTPServer(('127.0.0.1', 0), Page)
+    threading.Thread(target=site.serve_forever, daemon=True).start()
+    try:
+        yield f'http://127.0.0.1:{site.server_address[1]}/'
+    finally:
+        site.shutdown()
+        site.server_close()
+
+
+def test_a_page_of_another_origin_cannot_change_the_tags(editor, other_site):
+    driver, server, session, tmp = editor
+    session.wait_detection()
+    rev = session.model.rev
+    driver.get(other_site)
+    WebDriverWait(driver, 20).until(lambda d: d.execute_script("return document.body.dataset.done === '1'"))
+    time.sleep(1.0)  # a smuggled request would have run by now
+    results = driver.execute_script('return results')
+    assert len(results) >= 4, results  # every attempt was made (and reached the editor or its preflight)
+    assert session.model.rev == rev and 'SMUGGLED' not in {t.label for t in session.model.tags}, results
+    assert not (tmp / 'mine.xml').exists() and not (tmp / 'mine.csv').exists(), results
+
+    # The editor's own page, in the same browser, still changes and saves.
+    driver.get(server.url)
+    idle(driver)
+    WebDriverWait(driver, 20).until(lambda d: len(rows(d)) == 10)
+    driver.find_elements(By.CSS_SELECTOR, '#tag-list tbody tr')[0].click()
+    label = driver.find_element(By.ID, 'label')
+    label.clear()
+    label.send_keys('mine', Keys.ENTER)
+    idle(driver)
+    click(driver, 'save')
+    WebDriverWait(driver, 10).until(lambda d: 'saved 10 tags' in d.find_element(By.ID, 'message').text)
+    assert read_tags(tmp / 'mine.xml')[0].label == 'mine'
+
+
+def test_a_conflicting_save_keeps_the_edits_and_offers_to_reload(editor):
+    driver, server, _session, tmp = editor
+    driver.get(server.url)
+    idle(driver)
+    WebDriverWait(driver, 20).until(lambda d: len(rows(d)) == 10)
+    # Another editor saves the same file first, with the first tag named differently.
+    other = EditorSession(SHORT, tmp / 'mine.xml')
+    try:
+        other.wait_detection()
+        other.op({'op': 'rename', 'indices': [0], 'label': 'theirs'})
+        other.save()
+    finally:
+        other.close()
+    driver.find_elements(By.CSS_SELECTOR, '#tag-list tbody tr')[0].click()
+    label = driver.find_element(By.ID, 'label')
+    label.clear()
+    label.send_keys('ours', Keys.ENTER)
+    idle(driver)
+    click(driver, 'save')
+    WebDriverWait(driver, 10).until(lambda d: 'not saved' in d.find_element(By.ID, 'message').text)
+    assert 'another editor saved' in driver.find_element(By.ID, 'message').text
+    assert rows(driver)[0][1] == 'ours' and driver.find_element(By.ID, 'status').text == 'unsaved changes'
+    assert read_tags(tmp / 'mine.xml')[0].label == 'theirs'
+    reload = driver.find_element(By.ID, 'reload-file')
+    assert reload.is_displayed()
+    reload.click()
+    idle(driver)
+    WebDriverWait(driver, 10).until(lambda d: rows(d)[0][1] == 'theirs')
+    assert driver.find_element(By.ID, 'status').text == 'saved' and not reload.is_displayed()
+    click(driver, 'undo')  # the user's version comes back
+    assert rows(driver)[0][1] == 'ours'

@@ -74,6 +74,7 @@ BODY_TIMEOUT_S = 20.0
 #: Connections served at once (a browser opens about 6 per server); more are answered 503 and closed.
 MAX_CONNECTIONS = 32
 TOKEN_HEADER = 'X-Movrec-Token'
+POST_ROUTES = ('/api/op', '/api/detect', '/api/save', '/api/reload', '/api/export')
 TOKEN_PLACEHOLDER = '{{MOVREC_TOKEN}}'
 
 
@@ -564,6 +565,7 @@ class Handler(BaseHTTPRequestHandler):
     protocol_version = 'HTTP/1.1'
     timeout = HEADER_TIMEOUT_S + BODY_TIMEOUT_S  # every socket wait, a backstop below the watcher's deadlines
     timed_out = False
+    disable_nagle_algorithm = True  # headers and body leave at once, not 40 ms apart (delayed ACK)
 
     def log_message(self, fmt: str, *args: Any) -> None:
         if self.server.verbose:
@@ -714,6 +716,8 @@ class Handler(BaseHTTPRequestHandler):
             else:
                 raise EditorError('not found', 404)
             return
+        if path not in POST_ROUTES:
+            raise EditorError('not found', 404)
         body = parse_json_body(raw)
         if path == '/api/op':
             self._json(200, session.op(body))
@@ -724,10 +728,8 @@ class Handler(BaseHTTPRequestHandler):
             self._json(200, session.save(body))
         elif path == '/api/reload':
             self._json(200, session.reload())
-        elif path == '/api/export':
-            self._json(200, session.export())
         else:
-            raise EditorError('not found', 404)
+            self._json(200, session.export())
 
 
 class EditorServer(ThreadingHTTPServer):

@@ -426,6 +426,10 @@ def test_posts_from_another_origin_or_without_the_token_are_refused(serve, tagge
     conn.request('POST', '/api/save', body=b'{}', headers={'Content-Type': 'application/json'})
     assert conn.getresponse().status == 403  # no token at all
     assert session.model.rev == 0 and not (tagged.parent / 'tags.csv').exists()
+    # Reads of the API from another site are refused too (they cost work); the page itself may be linked to.
+    assert c.request('GET', '/api/frames?start=0&end=40', headers={'Sec-Fetch-Site': 'cross-site'})[0] == 403
+    assert c.request('GET', '/api/state', headers={'Origin': 'http://evil.example'})[0] == 403
+    assert c.request('GET', '/', headers={'Sec-Fetch-Site': 'cross-site'})[0] == 200
     # The page's own requests pass: same origin (either loopback name), the token from the page.
     status, _, page = c.request('GET', '/')
     c.token = re.search(rb'name="movrec-token" content="([^"]+)"', page).group(1).decode()

@@ -643,14 +643,18 @@ class Handler(BaseHTTPRequestHandler):
         if len(hosts) != 1 or hosts[0].strip().lower() not in self.server.hosts:
             raise EditorError('requests must be addressed to 127.0.0.1 or localhost (one Host header)', 403)
 
-    def _check_post(self) -> None:
-        """A state-changing request: from the editor's own page (origin and token), with a JSON body."""
+    def _check_origin(self) -> None:
+        """Where the browser says it sent the request from (when it says so): the editor's own origin only."""
         origins = self.headers.get_all('Origin') or []
         if len(origins) > 1 or (origins and origins[0].strip().lower() not in self.server.origins):
             raise EditorError(f'cross-origin request refused (Origin {", ".join(origins)})', 403)
         for site in self.headers.get_all('Sec-Fetch-Site') or []:
             if site.strip().lower() not in ('same-origin', 'none'):
                 raise EditorError(f'cross-site request refused (Sec-Fetch-Site {site})', 403)
+
+    def _check_post(self) -> None:
+        """A state-changing request: from the editor's own page (origin and token), with a JSON body."""
+        self._check_origin()
         tokens = self.headers.get_all(TOKEN_HEADER) or []
         if len(tokens) != 1 or not hmac.compare_digest(tokens[0].strip().encode('latin-1', 'replace'),
                                                        self.server.token.encode()):
@@ -676,6 +680,8 @@ class Handler(BaseHTTPRequestHandler):
             self._check_host()
             if method == 'POST':
                 self._check_post()
+            elif self.path.startswith('/api/'):  # reads cost work (frames): only for the page's own requests
+                self._check_origin()
             self._dispatch(method, raw)
         except _Drop:
             self.close_connection = True

@@ -384,7 +384,7 @@ def tagged(tmp_path):
 def test_a_refused_request_cannot_smuggle_a_save_in_its_body(serve, tagged, first):
     """The attack of issue 13: a web page may POST text/plain to 127.0.0.1 without a preflight. Its body, if the
     refused request left it unread on a kept-alive connection, would be parsed as the next request."""
-    session, c = serve(SHORT, tagged)
+    session, c = serve(SHORT, tagged, wait=False)
     host = f'Host: 127.0.0.1:{c.port}'
     # The smuggled requests even carry the right token: only the framing can stop them.
     op = json.dumps({'op': 'rename', 'indices': list(range(10)), 'label': 'SMUGGLED'}).encode()
@@ -411,7 +411,7 @@ def test_a_refused_request_cannot_smuggle_a_save_in_its_body(serve, tagged, firs
 
 
 def test_posts_from_another_origin_or_without_the_token_are_refused(serve, tagged):
-    session, c = serve(SHORT, tagged)
+    session, c = serve(SHORT, tagged, wait=False)
     rename = {'op': 'rename', 'indices': [0], 'label': 'evil'}
     refused = [{'Origin': 'http://evil.example'}, {'Origin': 'null'}, {'Origin': f'http://127.0.0.1:{c.port + 1}'},
                {'Origin': f'https://127.0.0.1:{c.port}'}, {'Sec-Fetch-Site': 'cross-site'},
@@ -452,7 +452,7 @@ def test_exactly_one_host_naming_this_server(serve, tagged):
 
 
 def test_deep_json_and_huge_numbers_are_answered_400(serve, tagged):
-    session, c = serve(SHORT, tagged)
+    session, c = serve(SHORT, tagged, wait=False)
     bodies = {'deep array': b'[' * 100_000 + b']' * 100_000,
               'deep object': b'{"a":' * 50_000 + b'1' + b'}' * 50_000,
               '400 digits in an operation': b'{"op":"create","start":' + b'9' * 400 + b',"end":1}',
@@ -566,8 +566,8 @@ def test_connections_are_bounded_and_a_stalled_one_gives_its_slot_back(tmp_path,
 # --- two editors on one tag file (issue 13): merge what does not touch, refuse what does ----------------------
 
 def test_two_editors_renaming_different_tags_keep_both_renames(serve, tagged):
-    a_session, a = serve(SHORT, tagged)
-    _b_session, b = serve(SHORT, tagged)
+    a_session, a = serve(SHORT, tagged, wait=False)
+    _b_session, b = serve(SHORT, tagged, wait=False)
     assert a.json('POST', '/api/op', {'op': 'rename', 'rev': 0, 'indices': [0], 'label': 'byA'})[0] == 200
     assert b.json('POST', '/api/op', {'op': 'rename', 'rev': 0, 'indices': [1], 'label': 'byB'})[0] == 200
     status, saved = a.json('POST', '/api/save', {'rev': 1})
@@ -587,8 +587,8 @@ def test_two_editors_renaming_different_tags_keep_both_renames(serve, tagged):
 
 
 def test_two_editors_changing_the_same_tag_get_a_conflict_and_keep_their_edits(serve, tagged):
-    _a_session, a = serve(SHORT, tagged)
-    b_session, b = serve(SHORT, tagged)
+    _a_session, a = serve(SHORT, tagged, wait=False)
+    b_session, b = serve(SHORT, tagged, wait=False)
     a.json('POST', '/api/op', {'op': 'rename', 'indices': [0], 'label': 'byA'})
     b.json('POST', '/api/op', {'op': 'delete', 'indices': [0]})
     assert a.json('POST', '/api/save', {})[0] == 200
@@ -620,7 +620,7 @@ def test_two_editor_processes_on_one_bag_merge_their_saves(serve, tagged):
         other.port = int(line.split('http://127.0.0.1:')[1].split('/')[0])
         page = other.request('GET', '/')[2]
         other.token = re.search(rb'name="movrec-token" content="([^"]+)"', page).group(1).decode()
-        _session, mine = serve(SHORT, tagged)
+        _session, mine = serve(SHORT, tagged, wait=False)
         assert other.json('POST', '/api/op', {'op': 'rename', 'indices': [0], 'label': 'there'})[0] == 200
         assert mine.json('POST', '/api/op', {'op': 'rename', 'indices': [1], 'label': 'here'})[0] == 200
         assert other.json('POST', '/api/save', {})[0] == 200

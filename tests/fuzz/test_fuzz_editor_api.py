@@ -294,8 +294,10 @@ def edited(draw, base: list[Tag]) -> list[Tag]:
             tags[i] = Tag(draw(st.sampled_from(['x', 'y', 'movement'])), t.start_s, t.end_s)
         elif kind == 'delete':
             del tags[i]
-        else:
-            tags[i] = Tag(t.label, t.start_s, t.end_s + draw(st.sampled_from([-0.5, 0.5, 1.5])))
+        else:  # the editor refuses a re-time onto another tag, so does this
+            moved = Tag(t.label, t.start_s, t.end_s + draw(st.sampled_from([-0.5, 0.5, 1.5])))
+            if not any(o.start_s < moved.end_s and moved.start_s < o.end_s for k, o in enumerate(tags) if k != i):
+                tags[i] = moved
     return sorted(tags, key=lambda t: (t.start_s, t.end_s))
 
 

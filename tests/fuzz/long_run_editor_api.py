@@ -15,6 +15,7 @@ import importlib.util
 import json
 import os
 import sys
+import threading
 import time
 import traceback
 from pathlib import Path
@@ -44,14 +45,24 @@ def main(argv: list[str] | None = None) -> int:
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     results = []
+    progress = threading.Event()
+
+    def report_progress(name: str, began: float) -> None:  # a long run killed by a time limit still says how far
+        while not progress.wait(60):
+            print(f'{name:12s} {module.CASES[name]:7d} cases  {time.perf_counter() - began:8.1f} s  so far, '
+                  'no failure', flush=True)
+
     try:
         for name in only:
             began, failure = time.perf_counter(), ''
+            progress.clear()
+            threading.Thread(target=report_progress, args=(name, began), daemon=True).start()
             try:
                 getattr(module, TARGETS[name])()
             except Exception:  # hypothesis re-raises the shrunk failing example
                 failure = traceback.format_exc()
                 print(failure, file=sys.stderr)
+            progress.set()
             seconds = time.perf_counter() - began
             results.append({'target': name, 'cases': module.CASES[name], 'seconds': round(seconds, 1),
                             'failures': 1 if failure else 0, 'failure': failure[-2000:]})

@@ -175,3 +175,12 @@ def test_a_file_written_again_compares_equal_to_the_microsecond():
     ours = _tags(('m', 1, 2), ('ours', 3, 4), ('m', 5, 6))
     theirs = [Tag(t.label, float(f'{t.start_s:.6f}'), float(f'{t.end_s:.6f}')) for t in BASE]
     assert [t.label for t in merge_tags(BASE, ours, theirs)] == ['m', 'ours', 'm']
+
+
+def test_split_and_retime_of_several_tags_are_refused_cleanly():
+    # found by the long fuzz run: {"op": "split", "index": [0, 1]} was a 500 (ValueError)
+    m = model((1, 5), (10, 12))
+    for op in ({'op': 'split', 'index': [0, 1], 'at': T0 + 2}, {'op': 'retime', 'index': [0, 1], 'end': T0 + 6}):
+        with pytest.raises(TagEditError, match='exactly one tag'):
+            m.apply(op)
+    assert m.rev == 0

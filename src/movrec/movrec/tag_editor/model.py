@@ -108,6 +108,13 @@ class TagModel:
                 raise TagEditError(f'no tag {i} (there are {len(self.tags)})')
         return out
 
+    def _one(self, index: object) -> int:
+        """One tag number (or a list of exactly one): split and re-time act on a single tag."""
+        idx = self._indices([index] if isinstance(index, int) else index)
+        if len(idx) != 1:
+            raise TagEditError(f'select exactly one tag ({len(idx)} selected)')
+        return idx[0]
+
     def _check_span(self, start: float, end: float) -> None:
         tol = TIME_TOLERANCE_S
         if end - start < MIN_TAG_S - tol:
@@ -143,7 +150,7 @@ class TagModel:
         self._commit([t for i, t in enumerate(self.tags) if i not in idx] + [merged])
 
     def split(self, index: object, at: object) -> None:
-        (i,) = self._indices([index] if isinstance(index, int) else index)
+        i = self._one(index)
         t = self.tags[i]
         at_s = _time(at, 'split time')
         if at_s - t.start_s < MIN_TAG_S - TIME_TOLERANCE_S or t.end_s - at_s < MIN_TAG_S - TIME_TOLERANCE_S:
@@ -163,7 +170,7 @@ class TagModel:
         return self.tags.index(new)
 
     def retime(self, index: object, start: object = None, end: object = None) -> None:
-        (i,) = self._indices([index] if isinstance(index, int) else index)
+        i = self._one(index)
         t = self.tags[i]
         a = t.start_s if start is None else _time(start, 'start')
         b = t.end_s if end is None else _time(end, 'end')

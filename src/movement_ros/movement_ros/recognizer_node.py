@@ -7,9 +7,12 @@ on ``~/recognition`` for every usable movement; the primary recognizer (paramete
 While a movement is in progress (``motion/active`` true) it recognizes the
 trajectory seen so far on ``right_hand`` at ``partial_rate_hz`` of movement time
 and publishes those results with ``partial: true``; a partial starts where the letter
-does (``partial_trim_s``, :mod:`movement_ros.partial`), not with the end of the arm's
+does (``partial_trim_s``, :func:`movement_common.online.letter_start`), not with the end of the arm's
 approach. The rate counts sensor time, not wall time, so a replay at rate 10 gives the
-same partials as a live run.
+same partials as a live run. The movement in progress is a
+:class:`movement_common.online.OnlineMovement`: each hand point advances the recognizer's incremental
+state (the HMM's forward variables), a partial is a read-out of it, so a final never waits behind a
+slow partial.
 
 The model uses the first ``n_dims`` coordinates of the trajectory: x (across the
 shoulders) and y (up the spine) of the person frame for the 2-D letter models.
@@ -34,7 +37,14 @@ from rclpy.node import Node
 from std_msgs.msg import Bool, String
 
 from movement_common.model_io import ModelFileError, load_model
-from movement_common.recognizer import Recognizer
+from movement_common.online import OnlineMovement
+from movement_common.recognizer import (
+    SEGMENT_MIN_DURATION_S,
+    SEGMENT_MIN_EXTENT_M,
+    SEGMENT_MIN_POINTS,
+    Recognizer,
+    check_segment,
+)
 from movement_common.trajectory import TrajectoryError
 from movement_interfaces.msg import ClassHypothesis, Recognition
 
@@ -44,7 +54,6 @@ from .conversions import path_to_arrays, s_to_duration, s_to_stamp, stamp_to_s
 from .faults import FaultLog
 from .model_paths import default_model_path
 from .params import Param, declare_all
-from .partial import letter_start
 from .runner import run_node
 
 PARAMS = (
@@ -53,15 +62,15 @@ PARAMS = (
           'threshold stored in the model file', (-1.0, 1.0)),
     Param('primary_recognizer', 'dmp', 'the recognizer kind that also publishes /recognized_letter'),
     Param('letter_topic', '/recognized_letter', 'where the primary recognizer publishes the label'),
-    Param('partial_rate_hz', 4.0, 'early recognitions per second of movement time; 0 disables them', (0.0, 30.0)),
+    Param('partial_rate_hz', 10.0, 'early recognitions per second of movement time; 0 disables them', (0.0, 30.0)),
     Param('partial_max_duty', 0.2, 'at most this fraction of wall time goes to partial recognitions, so a '
           'slow model at a fast replay never delays the final one', (0.01, 1.0)),
     Param('partial_trim_s', 0.3, 'a partial recognition starts at the slowest instant within this much of the '
           'movement\'s first sample (the end of the arm\'s approach, as the detector refines the final start); '
           '0 = from the first sample', (0.0, 2.0)),
-    Param('min_points', 8, 'fewest samples a trajectory needs to be recognized', (3, 10000)),
-    Param('min_duration_s', 0.25, 'shortest trajectory (sensor time) worth recognizing', (0.0, 30.0)),
-    Param('min_extent_m', 0.005, 'a segment whose largest extent is smaller is no movement', (0.0, 2.0)),
+    Param('min_points', SEGMENT_MIN_POINTS, 'fewest samples a trajectory needs to be recognized', (3, 10000)),
+    Param('min_duration_s', SEGMENT_MIN_DURATION_S, 'shortest trajectory (sensor time) worth recognizing', (0.0, 30.0)),
+    Param('min_extent_m', SEGMENT_MIN_EXTENT_M, 'a segment whose largest extent is smaller is no movement', (0.0, 2.0)),
 )
 
 
@@ -76,23 +85,6 @@ def load_model_for(kind: str, cls: type[Recognizer], path: Path) -> Recognizer:
     if model.kind != kind:
         raise ModelFileError(f'{path}: holds a {model.kind!r} model, this node recognizes with {kind!r}')
     return cls.from_model_file(model, source=str(path))
-
-
-def check_segment(t: np.ndarray, x: np.ndarray, min_points: int, min_duration_s: float,
-                  min_extent_m: float) -> tuple[np.ndarray, np.ndarray]:
-    """Clean one trajectory (sort, drop duplicate stamps and non-finite rows) or raise TrajectoryError(kind)."""
-    keep = np.all(np.isfinite(x), axis=1) & np.isfinite(t)
-    t, x = t[keep], x[keep]
-    if len(t) and np.any(np.diff(t) <= 0):
-        order = np.argsort(t, kind='stable')
-        t, x = t[order], x[order]
-        first = np.concatenate([[True], np.diff(t) > 0])
-        t, x = t[first], x[first]
-    if len(t) < min_points or (t[-1] - t[0]) < min_duration_s:
-        raise TrajectoryError('short segment')
-    if float(np.max(np.ptp(x, axis=0))) < min_extent_m:
-        raise TrajectoryError('zero-extent segment')
-    return t, x
 
 
 class RecognizerNode(Node):
@@ -120,8 +112,7 @@ class RecognizerNode(Node):
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(10.0, self.faults.summary, clock=steady)
         self.active = False
-        self.buf_t: list[float] = []
-        self.buf_x: list[tuple[float, ...]] = []
+        self.movement: OnlineMovement | None = None
         self.last_partial_t = -math.inf
         self.partial_free_at = 0.0
         self.n_final = 0
@@ -137,11 +128,14 @@ class RecognizerNode(Node):
         (caches, lazy set-up), and a slow first partial would hold the duty limit over the first real letter."""
         t = np.linspace(0.0, 2.0, 60)
         x = np.column_stack([0.2 * np.cos(np.pi * t), 0.2 * np.sin(np.pi * t), np.zeros_like(t)])[:, : self.dims]
-        for partial in (False, True):
-            try:
-                self.recognizer.recognize(t, x, partial=partial)
-            except (TrajectoryError, ValueError):
-                pass
+        try:
+            warm = OnlineMovement(self.recognizer, min_points=3)
+            for ti, xi in zip(t, x, strict=True):
+                warm.add(ti, xi)
+            warm.partial()
+            warm.final()
+        except (TrajectoryError, ValueError):
+            pass
 
     # -- final recognition -------------------------------------------------------------------
     def on_segment(self, msg) -> None:
@@ -192,42 +186,37 @@ class RecognizerNode(Node):
     # -- early recognition -------------------------------------------------------------------
     def on_active(self, msg) -> None:
         if msg.data and not self.active:
-            self.buf_t.clear()
-            self.buf_x.clear()
+            self.movement = OnlineMovement(self.recognizer, self.p['partial_trim_s'], self.p['min_points'],
+                                           self.p['min_duration_s'])
             self.last_partial_t = -math.inf
             self.partial_free_at = 0.0  # the duty limit starts afresh: every movement gets early results
         elif not msg.data:
-            self.buf_t.clear()
-            self.buf_x.clear()
+            self.movement = None
         self.active = bool(msg.data)
 
     def on_hand(self, msg) -> None:
-        if not self.active:
+        if not self.active or self.movement is None:
             return
         t = stamp_to_s(msg.header.stamp)
         p = (msg.point.x, msg.point.y, msg.point.z)
         if not all(math.isfinite(v) for v in p):
             return  # the motion detector already reports untracked hands
-        if self.buf_t and t <= self.buf_t[-1]:
-            self.faults.report('hand stamp out of order', f'{t:.3f} s after {self.buf_t[-1]:.3f} s')
+        started = time.perf_counter()
+        try:
+            self.movement.add(t, p)  # the recognizer's incremental state advances with every point
+        except ValueError as exc:
+            self.faults.report('hand stamp out of order', str(exc))
             return
-        self.buf_t.append(t)
-        self.buf_x.append(p)
         if t - self.last_partial_t < 1.0 / self.p['partial_rate_hz'] or time.perf_counter() < self.partial_free_at:
             return
-        if len(self.buf_t) < self.p['min_points'] or t - self.buf_t[0] < self.p['min_duration_s']:
+        rec = self.movement.partial()
+        if rec is None:
             return
-        started = time.perf_counter()
-        bt, bx = np.asarray(self.buf_t), np.asarray(self.buf_x)
-        k = letter_start(bt, bx, self.p['partial_trim_s']) if self.p['partial_trim_s'] > 0 else 0
-        result = self._recognize(bt[k:], bx[k:], partial=True)
         self.last_partial_t = t
         spent = time.perf_counter() - started
         self.partial_free_at = time.perf_counter() + spent * (1.0 / self.p['partial_max_duty'] - 1.0)
-        if result is not None:
-            t_used, rec = result
-            self.publish(rec, t_used[0], t_used[-1], msg.header.frame_id, partial=True, started=started)
-            self.n_partial += 1
+        self.publish(rec, self.movement.letter_start_time, t, msg.header.frame_id, partial=True, started=started)
+        self.n_partial += 1
 
     def close(self) -> None:
         ms = np.asarray(self.final_ms)

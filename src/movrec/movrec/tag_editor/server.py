@@ -59,7 +59,7 @@ PAGE_PARAMS: dict[str, tuple[type, float, float]] = {
     'min_duration_s': (float, 0.0, 60.0), 'merge_gap_s': (float, 0.0, 10.0), 'max_duration_s': (float, 0.1, 600.0),
 }
 MAX_WINDOW_S = 40.0
-EXPORT_MARKER = '.movrec-tag-export'
+from ..export import EXPORT_MARKER  # noqa: E402,F401  (re-exported: the marker of an export directory)
 
 # Limits of one request. The page's own requests are far below each of them (bodies of a few hundred bytes,
 # depth 3, numbers of ~20 characters); they bound what a broken or hostile client can make the server do.
@@ -132,8 +132,9 @@ class EditorSession:
 
         self.params = {k: getattr(DetectorConfig(), k) for k in PAGE_PARAMS}
         self.params.update(self._checked_params(detector or {}))
+        if not self._detection_from_index():
+            self.start_detection(self.params)
         self.open_s = time.perf_counter() - began
-        self.start_detection(self.params)
 
     # -- loading ----------------------------------------------------------------------------------
     @property
@@ -173,6 +174,23 @@ class EditorSession:
         raise TagError(f'{self.tags_path}: keeps changing while being read')
 
     # -- detection ----------------------------------------------------------------------------------
+    def _detection_from_index(self) -> bool:
+        """Autotag's stored movements of this body, if made with these parameters: no detection to wait for."""
+        from ..autotag import stored_movements
+
+        moves = stored_movements(self.bag, self.params)
+        if moves is None:
+            return False
+        mine = sorted((m for m in moves if int(m.get('body', -1)) == self.rec.body_id), key=lambda m: m['start'])
+        self.detection = Detection([(float(m['start']), float(m['end'])) for m in mine], [], None, dict(self.params),
+                                   0.0, [(m.get('suggested', ''), float(m.get('confidence', 0.0))) for m in mine],
+                                   'index')
+        self.detect_status = {'state': 'done', 'progress': 1.0, 'seconds': 0.0, 'error': '', 'source': 'index'}
+        if not self.tags_existed and not self.model.tags:
+            self.model.replace_all(self._detected_tags())
+            self.saved_rev = -1
+        return True
+
     @staticmethod
     def _checked_params(params: object) -> dict:
         if not isinstance(params, dict):
@@ -249,7 +267,9 @@ class EditorSession:
 
     def _detected_tags(self) -> list[Tag]:
         segs = self.detection.segments if self.detection else []
-        return [Tag(DETECTED_LABEL, a, b, source='motion_detector') for a, b in segs]
+        sugg = self.detection.suggestions if self.detection else []
+        return [Tag(DETECTED_LABEL, a, b, 'motion_detector', *(sugg[k] if k < len(sugg) else ('', 0.0)))
+                for k, (a, b) in enumerate(segs)]
 
     # -- state ----------------------------------------------------------------------------------------
     def state(self) -> dict:
@@ -263,7 +283,8 @@ class EditorSession:
                 'rev': self.model.rev, 'dirty': self.model.rev != self.saved_rev,
                 'can_undo': self.model.can_undo, 'can_redo': self.model.can_redo,
                 'tags': [{'label': t.label, 'start': round(t.start_s - t0, 6), 'end': round(t.end_s - t0, 6),
-                          'source': t.source} for t in self.model.tags],
+                          'source': t.source, 'suggested': t.suggested, 'confidence': round(t.confidence, 4)}
+                         for t in self.model.tags],
                 'detected': [[round(a - t0, 4), round(b - t0, 4)] for a, b in (det.segments if det else [])],
                 'params': dict(self.params), 'detection': dict(self.detect_status),
             }
@@ -396,47 +417,23 @@ class EditorSession:
 
     def export(self) -> dict:
         """Right-hand trajectories (person frame, as the node hands them on) of labelled tags, one CSV each."""
-        from movement_common.datasets import write_labelled_dir
-        from movement_common.trajectory import Sample
+        from ..export import ExportError, tag_samples, write_export
 
         with self.lock:
             if self.detect_status['state'] != 'done' or self.detection is None:
                 raise EditorError('detection is still running; export when it is done', 409)
-            tags = [t for t in self.model.tags if t.label != DETECTED_LABEL]
+            tags = list(self.model.tags)
             hand, t = self.detection.hand_person, self.rec.t_s
-        samples, skipped = [], []
-        for tag in tags:
-            sel = (t >= tag.start_s - 1e-6) & (t <= tag.end_s + 1e-6)
-            ok = sel & np.isfinite(hand[:, 0])
-            if ok.sum() < 2:
-                skipped.append(f'{tag.label} at {tag.start_s - self.t0:.2f} s: fewer than 2 tracked frames')
-                continue
-            idx = np.flatnonzero(ok)
-            ts = t[idx[0]:idx[-1] + 1]
-            valid = ok[idx[0]:idx[-1] + 1]
-            x = np.column_stack([np.interp(ts, ts[valid], hand[idx[0]:idx[-1] + 1][valid, k]) for k in range(3)])
-            samples.append(Sample(tag.label, ts - ts[0], x, source=f'{self.bag}:{tag.start_s:.6f}'))
-        if not samples:
-            raise EditorError('no labelled tag to export (name the tags first; "movement" is not a label)')
-        out = self.export_dir
-        with self._file_lock():
-            if out.exists() and not (out / EXPORT_MARKER).is_file():
-                raise EditorError(f'{out} exists and is not a tag editor export; not replacing it', 409)
-            staging = out.with_name(f'.{out.name}.partial-{os.getpid()}')
-            shutil.rmtree(staging, ignore_errors=True)
-            staging.mkdir(parents=True)
-            try:
-                files = write_labelled_dir(samples, staging, columns=['x', 'y', 'z'])
-                (staging / EXPORT_MARKER).write_text(f'bag {self.bag}\ntags {self.tags_path}\n')
-                old = out.with_name(f'.{out.name}.old-{os.getpid()}')
-                if out.exists():
-                    os.replace(out, old)
-                os.replace(staging, out)
-                shutil.rmtree(old, ignore_errors=True)
-            finally:
-                shutil.rmtree(staging, ignore_errors=True)
+        if hand is None:  # opened from autotag's index: the trajectories are computed now (seconds for an hour)
+            hand = run_detection(self.rec, self.params).hand_person
+        samples, skipped = tag_samples(tags, t, hand, str(self.bag), self.t0)
+        try:
+            with self._file_lock():
+                files = write_export(samples, self.export_dir, f'bag {self.bag}\ntags {self.tags_path}')
+        except ExportError as exc:
+            raise EditorError(str(exc), 409 if 'not replacing' in str(exc) else 400) from None
         labels = sorted({s.label for s in samples})
-        return {'dir': str(out), 'n_files': len(files), 'labels': labels, 'skipped': skipped}
+        return {'dir': str(self.export_dir), 'n_files': len(files), 'labels': labels, 'skipped': skipped}
 
     def close(self) -> None:
         self._cancel.set()

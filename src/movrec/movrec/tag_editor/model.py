@@ -22,6 +22,7 @@ Times are absolute sensor-time seconds, as in :mod:`movement_common.tags`.
 
 from __future__ import annotations
 
+from collections import Counter
 from collections.abc import Iterable, Sequence
 from dataclasses import replace
 
@@ -42,6 +43,10 @@ class TagEditError(ValueError):
 
 class StaleRevision(TagEditError):
     """The operation was made for an older state of the tags (another tab or a concurrent request)."""
+
+
+class MergeConflict(TagEditError):
+    """Two editors changed the same tags (or made tags that overlap): no merge can keep both."""
 
 
 def check_label(label: object) -> str:
@@ -108,6 +113,13 @@ class TagModel:
                 raise TagEditError(f'no tag {i} (there are {len(self.tags)})')
         return out
 
+    def _one(self, index: object) -> int:
+        """One tag number (or a list of exactly one): split and re-time act on a single tag."""
+        idx = self._indices([index] if isinstance(index, int) else index)
+        if len(idx) != 1:
+            raise TagEditError(f'select exactly one tag ({len(idx)} selected)')
+        return idx[0]
+
     def _check_span(self, start: float, end: float) -> None:
         tol = TIME_TOLERANCE_S
         if end - start < MIN_TAG_S - tol:
@@ -143,7 +155,7 @@ class TagModel:
         self._commit([t for i, t in enumerate(self.tags) if i not in idx] + [merged])
 
     def split(self, index: object, at: object) -> None:
-        (i,) = self._indices([index] if isinstance(index, int) else index)
+        i = self._one(index)
         t = self.tags[i]
         at_s = _time(at, 'split time')
         if at_s - t.start_s < MIN_TAG_S - TIME_TOLERANCE_S or t.end_s - at_s < MIN_TAG_S - TIME_TOLERANCE_S:
@@ -163,7 +175,7 @@ class TagModel:
         return self.tags.index(new)
 
     def retime(self, index: object, start: object = None, end: object = None) -> None:
-        (i,) = self._indices([index] if isinstance(index, int) else index)
+        i = self._one(index)
         t = self.tags[i]
         a = t.start_s if start is None else _time(start, 'start')
         b = t.end_s if end is None else _time(end, 'end')
@@ -243,3 +255,44 @@ class TagModel:
             self.redo()
         else:
             raise TagEditError(f'unknown operation {name!r}')
+
+
+def _key(tag: Tag) -> tuple[str, str, str, str]:
+    """A tag as its file writes it (times to the microsecond), so a tag read back equals the tag written."""
+    return tag.label, f'{tag.start_s:.6f}', f'{tag.end_s:.6f}', tag.source
+
+
+def _overlap(a: Tag, b: Tag) -> bool:
+    return a.start_s < b.end_s - TIME_TOLERANCE_S and b.start_s < a.end_s - TIME_TOLERANCE_S
+
+
+def _describe(tags: Iterable[Tag], t0: float) -> str:
+    return ', '.join(f'{t.label!r} {t.start_s - t0:.2f}-{t.end_s - t0:.2f} s' for t in tags)
+
+
+def merge_tags(base: Sequence[Tag], ours: Sequence[Tag], theirs: Sequence[Tag], t0: float = 0.0) -> list[Tag]:
+    """Three-way merge of two editors' tags: our changes since ``base`` applied on top of ``theirs``.
+
+    A change is a tag removed or added (a rename or re-time removes the old tag and adds the new one).
+    The merge keeps both sides' changes when they do not touch; it raises :class:`MergeConflict` when a tag we
+    changed or deleted was also changed or deleted by the other editor, or when tags added on the two sides
+    overlap. So nothing is ever lost silently: either both sets of edits survive or the caller is told.
+    ``t0`` only makes the message's times relative (bag seconds).
+    """
+    tag_of = {_key(t): t for t in (*base, *theirs, *ours)}
+    base_c, ours_c, theirs_c = Counter(map(_key, base)), Counter(map(_key, ours)), Counter(map(_key, theirs))
+    removed, added = base_c - ours_c, ours_c - base_c
+    their_added = theirs_c - base_c
+    gone = removed - theirs_c  # tags we changed or deleted that the other editor changed or deleted too
+    if gone:
+        raise MergeConflict('the other editor also changed or deleted ' + _describe((tag_of[k] for k in gone), t0))
+    shared = added & their_added  # the same new tag on both sides (e.g. both took the detections): keep one
+    ours_new = [tag_of[k] for k in (added - shared).elements()]
+    theirs_new = [tag_of[k] for k in (their_added - shared).elements()]
+    clashes = [(a, b) for a in ours_new for b in theirs_new if _overlap(a, b)]
+    if clashes:
+        a, b = clashes[0]
+        raise MergeConflict(f'your tag {_describe([a], t0)} overlaps {_describe([b], t0)} of the other editor'
+                            + (f' (and {len(clashes) - 1} more)' if len(clashes) > 1 else ''))
+    result = theirs_c - removed + (added - shared)
+    return sorted((tag_of[k] for k in result.elements()), key=lambda t: (t.start_s, t.end_s))

@@ -51,6 +51,7 @@ import numpy as np
 
 from movement_common.augmentation import random_time_warps
 from movement_common.recognizer import Recognizer, fit_temperature, softmax
+from movement_common.selection import PREPROCESSING_CHOICES
 from movement_common.trajectory import DURATION, N_POINTS, head
 
 from .dmp import Dmp, DmpParameters, TrajectoryFitter, fit
@@ -80,12 +81,67 @@ class DmpRecognizer(Recognizer):
     """Scaled nearest-neighbour recognition in DMP space (thesis section 4.3.1, and an improved default)."""
 
     kind = 'dmp'
+    config_names = ('thesis', 'default', 'auto')
+    #: Cross-validation scores whole movements only: no prefix templates.
+    cv_overrides = {'prefix_fractions': [], 'prefix_copies': 0}
+
+    @classmethod
+    def selection_grid(cls) -> list[tuple[str, list[dict]]]:
+        """``auto``: preprocessing, number of basis functions (their width follows from their spacing),
+        stiffness (critically damped), raw-trajectory smoothing, time-warp augmentation."""
+        return [
+            ('preprocessing', PREPROCESSING_CHOICES),
+            ('basis', [{'n_basis': n} for n in (12, 6, 24, 40)]),
+            ('stiffness', [{'K': k, 'D': 2.0 * math.sqrt(k)} for k in (25.0, 100.0, 400.0)]),
+            ('smoothing', [{'smooth_s': s} for s in (0.05, 0.0, 0.15)]),
+            ('time warps', [{'augment': 42, 'warp_strength': 0.08}, {'augment': 0, 'warp_strength': 0.0},
+                            {'augment': 42, 'warp_strength': 0.16}]),
+        ]
+
+    @classmethod
+    def cross_validated_correct(cls, base, overrides, xs, labels, folds, k) -> int:
+        """Cross-validation of nearest-template recognition in one go: the templates of every training example
+        (with its time-warped copies) are made once, and each held-out example is compared with the templates
+        of the examples outside its fold. Same decision as fitting per fold, ``k`` times cheaper."""
+        rec = cls(base, **overrides)
+        c = rec.config
+        if c['template'] != 'examples':
+            return super().cross_validated_correct(base, overrides, xs, labels, folds, k)
+        rec.n_dims = int(xs[0].shape[1])
+        rec.class_names = sorted(set(labels))
+        rng = np.random.default_rng(int(c['seed']))
+        owner_of = np.array([rec.class_names.index(label) for label in labels])
+        feats, owners, groups = [], [], []
+        for i, x in enumerate(xs):
+            for xi in [x, *random_time_warps(x, int(c['augment']), float(c['warp_strength']), rng)]:
+                feats.append(rec.features(xi))
+                owners.append(owner_of[i])
+                groups.append(i)
+        order = np.argsort(owners, kind='stable')
+        templates = np.asarray(feats)[order]
+        t_class, t_fold = np.asarray(owners)[order], folds[np.asarray(groups)[order]]
+        queries = np.array([rec.features(x) for x in xs])
+        correct = 0
+        for f in range(k):
+            keep = t_fold != f
+            tk, ck = templates[keep], t_class[keep]
+            offsets = np.concatenate([[0], np.cumsum(np.bincount(ck, minlength=len(rec.class_names)))[:-1]])
+            for block in np.array_split(np.flatnonzero(folds == f), max(1, int(np.sum(folds == f)) // 64)):
+                q = queries[block]
+                if c['distance'] == 'l2':
+                    d = (tk * tk).sum(axis=1)[None, :] - 2.0 * q @ tk.T
+                else:
+                    d = np.abs(q[:, None, :] - tk[None]).sum(axis=2)
+                best = np.minimum.reduceat(d, offsets, axis=1).argmin(axis=1)
+                correct += int(np.sum(best == owner_of[block]))
+        return correct
 
     @classmethod
     def make_config(cls, name: str, **overrides) -> dict:
         if name not in CONFIGS:
             raise ValueError(f'unknown dmp configuration {name!r}; use one of {", ".join(CONFIGS)}')
-        config = {**CONFIGS[name], 'n_points': N_POINTS, 'duration': DURATION, 'seed': 0}
+        config = {**CONFIGS[name], 'n_points': N_POINTS, 'duration': DURATION, 'seed': 0,
+                  'translate': 'start', 'scale': 'range'}
         unknown = set(overrides) - set(config)
         if unknown:
             raise ValueError(f'unknown dmp option(s) {sorted(unknown)}')
@@ -202,7 +258,7 @@ class DmpRecognizer(Recognizer):
             copies = [x, *random_time_warps(x, int(c['prefix_copies']), float(c['warp_strength']), rng)]
             for xi in copies:
                 for fraction in c['prefix_fractions']:
-                    feats.append(self.features(head(xi, fraction, float(c['duration']))))
+                    feats.append(self.features(head(xi, fraction, float(c['duration']), c['translate'], c['scale'])))
                     owners.append(k)
         if not feats:
             return np.zeros((0, self._templates.shape[1])), np.zeros(0, dtype=int)

@@ -55,6 +55,7 @@ from hmmlearn.hmm import GaussianHMM
 
 from movement_common.corruption import add_white_noise, broken_pen
 from movement_common.recognizer import Recognizer, fit_temperature, softmax
+from movement_common.selection import PREPROCESSING_CHOICES
 from movement_common.trajectory import head
 
 from . import features
@@ -85,7 +86,7 @@ _CONFIGS: dict[str, dict] = {
         'n_iter': 100, 'tol': 1e-3, 'n_restarts': 1, 'max_attempts': 5, 'seed': 0,
         'noise_compensation': False, 'outlier_prob': 0.0, 'end_states': 0,
         'augment_copies': 0, 'augment_snr_db': [10.0, 40.0], 'temperature': None, 'em_implementation': 'scaling',
-        'forward': 'log', 'prefix_fractions': [], 'smooth_s': 0.0,
+        'forward': 'log', 'prefix_fractions': [], 'smooth_s': 0.0, 'translate': 'start', 'scale': 'range',
     },
     'default': {
         'n_states': 12, 'topology': 'left-right', 'covariance_type': 'diag',
@@ -94,6 +95,7 @@ _CONFIGS: dict[str, dict] = {
         'noise_compensation': True, 'outlier_prob': 1e-3, 'end_states': 0,
         'augment_copies': 0, 'augment_snr_db': [10.0, 40.0], 'temperature': None, 'em_implementation': 'scaling',
         'forward': 'scaled', 'prefix_fractions': [0.3, 0.45, 0.6, 0.75, 0.9], 'smooth_s': 0.05,
+        'translate': 'start', 'scale': 'range',
     },
 }
 
@@ -111,7 +113,21 @@ class HmmRecognizer(Recognizer):
     """One Gaussian HMM per class; arrays are stacked over classes (all classes share the state count)."""
 
     kind: ClassVar[str] = 'hmm'
-    config_names: ClassVar[tuple[str, ...]] = ('thesis', 'default')
+    config_names: ClassVar[tuple[str, ...]] = ('thesis', 'default', 'auto')
+    #: Cross-validation scores whole movements by their best class: no beginning models, no calibration.
+    cv_overrides: ClassVar[dict] = {'prefix_fractions': [], 'temperature': 1.0}
+
+    @classmethod
+    def selection_grid(cls) -> list[tuple[str, list[dict]]]:
+        """``auto``: preprocessing, number of states, topology, features (smoothing, velocity), covariance."""
+        return [
+            ('preprocessing', PREPROCESSING_CHOICES),
+            ('states', [{'n_states': n} for n in (12, 6, 20, 30)]),
+            ('topology', [{'topology': 'left-right'}, {'topology': 'ergodic'}]),
+            ('features', [{'smooth': 5.0, 'velocity_scale': 0.2}, {'smooth': 5.0, 'velocity_scale': 0.0},
+                          {'smooth': 2.0, 'velocity_scale': 0.2}, {'smooth': 2.0, 'velocity_scale': 0.5}]),
+            ('covariance', [{'covariance_type': 'diag'}, {'covariance_type': 'full'}]),
+        ]
 
     @classmethod
     def make_config(cls, name: str, **overrides) -> dict:
@@ -196,7 +212,8 @@ class HmmRecognizer(Recognizer):
         owners = []
         for f in fractions:
             for ci, name in enumerate(self.class_names):
-                heads = [head(x, f, duration) for x, label in zip(trajectories, labels, strict=True) if label == name]
+                heads = [head(x, f, duration, self.config['translate'], self.config['scale'])
+                         for x, label in zip(trajectories, labels, strict=True) if label == name]
                 params, _ = self._fit_class([self._features(h) for h in heads], rng)
                 for stack, p in zip(stacks, params, strict=True):
                     stack.append(p)

@@ -11,6 +11,11 @@ label, each holding one CSV file per trajectory::
     ...
 
 The first column is time in seconds (need not be uniform, must increase).
+
+A directory may fix its own train/test split in ``split.json`` (``{"train": [...], "test": [...]}``,
+paths of the CSV files relative to the directory): ``--split train``/``test`` then take those files, so
+a split chosen before anyone looked at test accuracy stays the split. Without it the split is a seeded
+per-class permutation (:func:`split_samples`).
 """
 
 from __future__ import annotations
@@ -236,8 +241,46 @@ def _safe_label(label: str) -> str:
     return cleaned
 
 
+#: A labelled directory's own split (see the module docstring).
+SPLIT_FILE = 'split.json'
+
+
+def write_split(root: str | os.PathLike, train: Iterable[str | os.PathLike], test: Iterable[str | os.PathLike]) -> Path:
+    """Write ``split.json``: the given CSV files (absolute or relative to ``root``) train or test."""
+    import json
+
+    root = Path(root)
+
+    def rel(paths) -> list[str]:
+        return sorted(Path(p).resolve().relative_to(root.resolve()).as_posix() for p in paths)
+
+    path = root / SPLIT_FILE
+    path.write_text(json.dumps({'train': rel(train), 'test': rel(test)}, indent=1) + '\n')
+    return path
+
+
+def _split_from_file(samples: list[Sample], root: Path, split: str) -> list[Sample]:
+    import json
+
+    path = root / SPLIT_FILE
+    try:
+        spec = json.loads(path.read_text())
+        wanted = set(spec[split])
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        raise DataError(f'{path}: unusable split file ({exc!r}); expected {{"train": [...], "test": [...]}}') from None
+    chosen = [s for s in samples if Path(s.source).resolve().relative_to(root.resolve()).as_posix() in wanted]
+    if len(chosen) != len(wanted):
+        raise DataError(f'{path}: {len(wanted) - len(chosen)} {split} file(s) named there are not in {root}')
+    return chosen
+
+
 def load_data(spec: str, split: str = 'all', seed: int = 0) -> list[Sample]:
-    """``lasa`` (canonical demo split) or a labelled directory (seeded per-class split)."""
+    """``lasa`` (canonical demo split) or a labelled directory (its ``split.json``, else a seeded per-class split)."""
     if spec == 'lasa':
         return load_lasa_split(split)
-    return split_samples(load_labelled_dir(spec), split, seed=seed)
+    samples = load_labelled_dir(spec)
+    if split != 'all' and (Path(spec) / SPLIT_FILE).is_file():
+        if split not in SPLITS:
+            raise DataError(f'unknown split {split!r}; use one of {", ".join(SPLITS)}')
+        return _split_from_file(samples, Path(spec), split)
+    return split_samples(samples, split, seed=seed)

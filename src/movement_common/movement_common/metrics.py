@@ -98,10 +98,11 @@ class Evaluation:
 
 
 def prepare(samples: Sequence[Sample], condition: Condition, seed: int,
-            n_points: int | None = None, smooth_s: float = 0.0) -> list[np.ndarray]:
-    """Preprocess each sample (thesis 4.1.1) and then apply the condition, seeded per sample order."""
+            n_points: int | None = None, smooth_s: float = 0.0, **preprocessing) -> list[np.ndarray]:
+    """Preprocess each sample (thesis 4.1.1; ``preprocessing``: more options of
+    :func:`~movement_common.trajectory.preprocess`) and then apply the condition, seeded per sample order."""
     rng = np.random.default_rng(seed)
-    kwargs = {} if n_points is None else {'n_points': n_points}
+    kwargs = dict(preprocessing) if n_points is None else {**preprocessing, 'n_points': n_points}
     return [condition.apply(preprocess_sample(s, smooth_s=smooth_s, **kwargs), rng) for s in samples]
 
 
@@ -110,8 +111,7 @@ def evaluate(recognizer: Recognizer, samples: Sequence[Sample], condition: Condi
     """Classify every sample under ``condition`` and collect predictions, scores and time per letter."""
     condition = condition or Condition()
     if prepared is None:
-        p = recognizer.preprocessing
-        prepared = prepare(samples, condition, seed, p['n_points'], p['smooth_s'])
+        prepared = prepare(samples, condition, seed, **recognizer.preprocessing)
     started = time.perf_counter()
     results = [recognizer.classify(x) for x in prepared]
     elapsed = time.perf_counter() - started
@@ -138,11 +138,11 @@ def early_curve(recognizer: Recognizer, samples: Sequence[Sample], condition: Co
     Keys are the fractions as text (``'0.5'``), as in the replay report's curve from the graph.
     """
     p = recognizer.preprocessing
-    prepared = prepare(samples, condition or Condition(), seed, p['n_points'], p['smooth_s'])
+    prepared = prepare(samples, condition or Condition(), seed, **p)
     duration = float(p['duration'])
     curve = {}
     for f in fractions:
-        correct = sum(recognizer.classify(head(x, f, duration), partial=True).label == s.label
+        correct = sum(recognizer.classify(head(x, f, duration, p['translate'], p['scale']), partial=True).label == s.label
                       for x, s in zip(prepared, samples))
         curve[f'{f:g}'] = correct / max(1, len(samples))
     return curve

@@ -90,14 +90,24 @@ def fit_temperature(logits: np.ndarray, true: np.ndarray, bounds: tuple[float, f
 
 
 class Recognizer(ABC):
-    """Base class: subclasses implement :meth:`fit`, :meth:`class_scores` and the array state."""
+    """Base class: subclasses implement :meth:`fit`, :meth:`class_scores` and the array state.
+
+    A subclass that lists ``auto`` in ``config_names`` offers model selection: an ``auto`` recognizer
+    starts as ``default`` and :meth:`fit_samples` chooses its hyperparameters among
+    :meth:`selection_grid` by cross-validation on the training samples
+    (:func:`movement_common.selection.select_config`); the choice and every candidate's held-out
+    accuracy are in ``summary['selection']`` and so in the model file.
+    """
 
     kind: ClassVar[str]
     config_names: ClassVar[tuple[str, ...]] = ('thesis', 'default')
+    #: Settings for the fits inside cross-validation that leave the decision unchanged but save time.
+    cv_overrides: ClassVar[dict] = {}
 
     def __init__(self, config_name: str = 'default', reject_below: float = 0.0, **overrides):
         self.config_name = config_name
-        self.config = self.make_config(config_name, **overrides)
+        self._overrides = dict(overrides)
+        self.config = self.make_config(self._base_config_name, **overrides)
         self.reject_below = float(reject_below)
         self.class_names: list[str] = []
         self.n_dims: int | None = None
@@ -138,12 +148,34 @@ class Recognizer(ABC):
     def n_learned_parameters(self) -> int:
         """Learned-parameter complexity per class as the thesis counts it (equations 18 and 19)."""
 
+    @classmethod
+    def selection_grid(cls) -> list[tuple[str, list[dict]]]:
+        """Stages of alternatives (overrides of ``default``) that ``auto`` chooses among; see
+        :mod:`movement_common.selection`. The first alternative of a stage is usually the default's."""
+        return []
+
+    @classmethod
+    def cross_validated_correct(cls, base: str, overrides: dict, xs: Sequence[np.ndarray], labels: Sequence[str],
+                                folds: np.ndarray, k: int) -> int:
+        """Held-out examples classified right when each fold is classified by a model fitted on the others
+        (preprocessed ``xs``). Subclasses may do the same faster (the DMP recognizer: one distance matrix)."""
+        from .selection import cross_validate
+
+        return cross_validate(lambda: cls(base, **overrides), xs, labels, folds, k)
+
+    @property
+    def _base_config_name(self) -> str:
+        return 'default' if self.config_name == 'auto' else self.config_name
+
     # -- shared behaviour ---------------------------------------------------------------------
     @property
     def preprocessing(self) -> dict:
+        """Keyword arguments of :func:`~movement_common.trajectory.preprocess` for this configuration."""
         return {'n_points': int(self.config.get('n_points', N_POINTS)),
                 'duration': float(self.config.get('duration', DURATION)),
-                'smooth_s': float(self.config.get('smooth_s', 0.0))}
+                'smooth_s': float(self.config.get('smooth_s', 0.0)),
+                'translate': str(self.config.get('translate', 'start')),
+                'scale': str(self.config.get('scale', 'range'))}
 
     def fit(self, trajectories: Sequence[np.ndarray], labels: Sequence[str]) -> Recognizer:
         """Fit on preprocessed trajectories (each (n_points, d)) with one label each."""
@@ -163,10 +195,23 @@ class Recognizer(ABC):
             'train_time_s': round(time.perf_counter() - started, 4), **summary}
         return self
 
-    def fit_samples(self, samples: Sequence[Sample]) -> Recognizer:
+    def fit_samples(self, samples: Sequence[Sample], log=None) -> Recognizer:
+        """Fit on raw samples (preprocessed here); ``auto`` first selects the configuration on them.
+
+        ``log`` (a function of one line of text) hears the selection's candidates and choice.
+        """
+        selection = None
+        if self.config_name == 'auto':
+            from .selection import select_config
+
+            chosen, selection = select_config(type(self), samples, seed=int(self.config.get('seed', 0)), log=log,
+                                              fixed=self._overrides)
+            self.config = self.make_config('default', **{**self._overrides, **chosen})
         p = self.preprocessing
-        return self.fit([preprocess_sample(s, p['n_points'], p['duration'], p['smooth_s']) for s in samples],
-                        [s.label for s in samples])
+        self.fit([preprocess_sample(s, **p) for s in samples], [s.label for s in samples])
+        if selection is not None:
+            self.summary['selection'] = selection
+        return self
 
     def _check_input(self, x: np.ndarray) -> np.ndarray:
         if not self.class_names:
@@ -196,8 +241,7 @@ class Recognizer(ABC):
         ``partial``: the trajectory is the beginning of a movement still in progress.
         """
         started = time.perf_counter()
-        p = self.preprocessing
-        _, xp = preprocess(t, x, p['n_points'], p['duration'], p['smooth_s'])
+        _, xp = preprocess(t, x, **self.preprocessing)
         result = self.classify(xp, partial=partial)
         result.processing_time_s = time.perf_counter() - started
         return result

@@ -85,18 +85,55 @@ def resample_index(x: np.ndarray, n_points: int) -> np.ndarray:
     return np.column_stack([np.interp(dst, src, x[:, k]) for k in range(x.shape[1])])
 
 
-def normalize_positions(x: np.ndarray) -> np.ndarray:
-    """Translate the start to 0 and scale each dimension to range 1 (thesis 4.1.1).
+#: How :func:`normalize_positions` may move a trajectory: ``start`` (thesis: first point at 0), ``mean``
+#: (centroid at 0) or ``none`` (absolute level kept: an accelerometer's gravity, a height above the floor).
+TRANSLATIONS = ('start', 'mean', 'none')
+#: How :func:`normalize_positions` may scale it: ``range`` (thesis: every channel to range 1), ``floor``
+#: (every channel to range 1, but no channel magnified more than a channel of :data:`SCALE_FLOOR` of the
+#: largest range), ``joint`` (one factor for all channels: the largest range becomes 1) or ``none``.
+SCALINGS = ('range', 'floor', 'joint', 'none')
+#: ``scale='floor'``: a channel's range counts as at least this fraction of the largest channel's range.
+SCALE_FLOOR = 0.1
 
-    A flat dimension (range below :data:`FLAT_RANGE_FRACTION` of the largest
-    range, or exactly zero) is translated but not scaled, so it stays flat at
-    zero instead of turning rounding noise into a full-size signal.
+
+def normalize_positions(x: np.ndarray, translate: str = 'start', scale: str = 'range') -> np.ndarray:
+    """Translate the start to 0 and scale each dimension to range 1 (thesis 4.1.1), or a variant of it.
+
+    The thesis form (``translate='start'``, ``scale='range'``) suits pen or hand positions, whose place
+    and size do not matter. It throws away information other data carry:
+
+    - ``scale='range'`` blows an almost flat channel (a hand moving in a plane, seen in depth; a quiet
+      gyroscope axis) up to the size of the movement, so its noise weighs as much as the real signal, and
+      it forgets which channel moved more. ``floor`` magnifies no channel more than one of
+      :data:`SCALE_FLOOR` of the largest range; ``joint`` keeps the channels' relative sizes.
+    - ``translate='start'`` forgets the absolute level, which for an accelerometer is gravity, i.e. the
+      orientation of the device; ``mean`` keeps less of the start's noise; ``none`` keeps the level.
+
+    A flat dimension (range below :data:`FLAT_RANGE_FRACTION` of the largest range, or exactly zero) is
+    never scaled, so it stays flat instead of turning rounding noise into a full-size signal.
     """
-    x = x - x[0]
+    if translate not in TRANSLATIONS:
+        raise ValueError(f'translate must be one of {TRANSLATIONS}, not {translate!r}')
+    if scale not in SCALINGS:
+        raise ValueError(f'scale must be one of {SCALINGS}, not {scale!r}')
+    if translate == 'start':
+        x = x - x[0]
+    elif translate == 'mean':
+        x = x - x.mean(axis=0)
+    else:
+        x = np.array(x, dtype=float)
+    if scale == 'none':
+        return x
     ranges = x.max(axis=0) - x.min(axis=0)
     largest = float(ranges.max()) if ranges.size else 0.0
     threshold = max(largest * FLAT_RANGE_FRACTION, _TINY)
-    ranges[ranges <= threshold] = 1.0
+    if scale == 'joint':
+        ranges = np.full_like(ranges, largest if largest > threshold else 1.0)
+    else:
+        flat = ranges <= threshold
+        if scale == 'floor':
+            ranges = np.maximum(ranges, SCALE_FLOOR * largest)
+        ranges[flat] = 1.0
     x /= ranges
     return x
 
@@ -107,8 +144,12 @@ def preprocess(
     n_points: int = N_POINTS,
     duration: float = DURATION,
     smooth_s: float = 0.0,
+    translate: str = 'start',
+    scale: str = 'range',
 ) -> tuple[np.ndarray, np.ndarray]:
     """Thesis 4.1.1: equal-time resampling to ``n_points``, duration ``duration``, start 0, range 1.
+
+    ``translate`` and ``scale`` choose a variant of the last two steps (:func:`normalize_positions`).
 
     ``smooth_s`` > 0 first smooths the resampled positions with a Gaussian of that standard
     deviation in the input's own seconds: sensor jitter (a Kinect hand jitters by millimetres
@@ -123,7 +164,7 @@ def preprocess(
     span = float(t[-1] - t[0])
     if smooth_s > 0 and span > 0:
         xr = smooth_gaussian(xr, smooth_s * (n_points - 1) / span)
-    return duration * _unit_grid(n_points), normalize_positions(xr)
+    return duration * _unit_grid(n_points), normalize_positions(xr, translate, scale)
 
 
 def smooth_gaussian(x: np.ndarray, sigma: float) -> np.ndarray:
@@ -140,12 +181,13 @@ def smooth_gaussian(x: np.ndarray, sigma: float) -> np.ndarray:
 
 
 def preprocess_sample(sample: Sample, n_points: int = N_POINTS, duration: float = DURATION,
-                      smooth_s: float = 0.0) -> np.ndarray:
+                      smooth_s: float = 0.0, translate: str = 'start', scale: str = 'range') -> np.ndarray:
     """Preprocessed positions of one sample (the times are always the same and not returned)."""
-    return preprocess(sample.t, sample.x, n_points, duration, smooth_s)[1]
+    return preprocess(sample.t, sample.x, n_points, duration, smooth_s, translate, scale)[1]
 
 
-def head(x: np.ndarray, fraction: float, duration: float = DURATION) -> np.ndarray:
+def head(x: np.ndarray, fraction: float, duration: float = DURATION, translate: str = 'start',
+         scale: str = 'range') -> np.ndarray:
     """The first ``fraction`` of a preprocessed trajectory, preprocessed on its own (same number of points).
 
     That is what a recognizer sees of a movement in progress (early recognition): the part
@@ -153,4 +195,4 @@ def head(x: np.ndarray, fraction: float, duration: float = DURATION) -> np.ndarr
     """
     n = len(x)
     m = min(n, max(3, round(float(fraction) * n)))
-    return preprocess(duration * _unit_grid(n)[:m], x[:m], n, duration)[1]
+    return preprocess(duration * _unit_grid(n)[:m], x[:m], n, duration, translate=translate, scale=scale)[1]

@@ -13,7 +13,10 @@ def register(sub) -> None:
     p = sub.add_parser('train', help='train a recognizer and save its model file',
                        description='Train a DMP, HMM or DTW recognizer on LASA or on a labelled CSV directory.')
     p.add_argument('--recognizer', required=True, choices=sorted(RECOGNIZERS))
-    p.add_argument('--config', default='default', help='named configuration: thesis or default')
+    p.add_argument('--config', default=None,
+                   help='named configuration: thesis, default or auto (hyperparameters chosen by cross-validation '
+                        'on the training data); default: auto for a directory of your own, default for lasa')
+    p.add_argument('--select', action='store_true', help='the same as --config auto')
     p.add_argument('--data', required=True, help='"lasa" or a directory of <label>/<name>.csv files')
     p.add_argument('--split', default='train', choices=('train', 'test', 'all'),
                    help='LASA: train = demos 1-3, test = 4-7; a directory: a seeded per-class split')
@@ -26,14 +29,26 @@ def register(sub) -> None:
 
 def run(args: argparse.Namespace) -> int:
     cls = recognizer_class(args.recognizer)
+    if args.select:
+        if args.config not in (None, 'auto'):
+            raise ValueError(f'--select chooses the configuration; it cannot be combined with --config {args.config}')
+        args.config = 'auto'
+    if args.config is None:
+        args.config = 'auto' if args.data != 'lasa' and 'auto' in cls.config_names else 'default'
     if args.config not in cls.config_names:
         raise ValueError(f'unknown {args.recognizer} configuration {args.config!r}; use {", ".join(cls.config_names)}')
     if not 0.0 <= args.reject_below <= 1.0:
         raise ValueError('--reject-below must be in [0, 1]')
     samples = load_data(args.data, args.split, seed=args.seed)
-    rec = cls(args.config, reject_below=args.reject_below).fit_samples(samples)
+    rec = cls(args.config, reject_below=args.reject_below)
+    if args.config == 'auto':
+        print(f'{args.recognizer}: choosing the configuration by cross-validation on the {len(samples)} '
+              'training trajectories (candidate, held-out accuracy):', flush=True)
+    rec.fit_samples(samples, log=lambda line: print(line, flush=True))
     rec.save(args.out)
     s = rec.summary
+    if 'selection' in s:
+        print(f'selection took {s["selection"]["seconds"]:.1f} s; choice and candidates stored in the model file')
     print(f'trained {args.recognizer}/{args.config} on {s["n_train"]} trajectories of {s["n_classes"]} classes '
           f'in {s["train_time_s"]:.2f} s -> {args.out}')
     return 0

@@ -1,0 +1,168 @@
+"""Model selection on the training data: hyperparameters chosen by cross-validation inside the training set.
+
+The ``default`` configurations were chosen on LASA: smooth two-dimensional letters of about a second. A
+person's own vocabulary (one coordinate or six, three examples per class or fifty, half a second or ten)
+may want other capacities and other preprocessing. :func:`select_config` tries a small grid of
+alternatives of a recognizer's ``default`` configuration and keeps the one that classifies held-out
+training examples best. It never sees anything but the training samples it is given.
+
+- Folds are stratified: each class's examples are dealt, in a seeded random order, to ``k`` folds, with
+  ``k`` = the smallest class's size when that is at most ``max_folds`` (leave-one-out for those classes),
+  else ``max_folds``. Every fold's training part then holds every class.
+- The grid is a list of stages (the recognizer's :meth:`~movement_common.recognizer.Recognizer.selection_grid`),
+  each a few alternatives of one group of settings; stages are searched one after the other (coordinate
+  ascent), each starting from the best so far, so the cost is the sum of the stages' sizes, not their
+  product. An alternative replaces the current choice only when it gets strictly more held-out examples
+  right: on ties the earlier choice, and so the LASA-proven default, stays.
+- Cross-validation fits skip what does not change the decision (early-recognition models, score
+  calibration: the recognizer's ``cv_overrides``), and samples are preprocessed once per distinct
+  preprocessing.
+
+A training set whose smallest class has a single example cannot be cross-validated: the default
+configuration is used and the report says so (``skipped``).
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from collections.abc import Callable, Sequence
+
+import numpy as np
+
+from .trajectory import Sample, preprocess_sample
+
+#: Preprocessing alternatives both recognizers' selection tries first (:func:`~.trajectory.normalize_positions`):
+#: the thesis's, a floor on the magnification of small channels, one scale for all channels, and that without
+#: translation (the absolute level, e.g. gravity in accelerometer data, kept).
+PREPROCESSING_CHOICES = [{'translate': 'start', 'scale': 'range'}, {'translate': 'start', 'scale': 'floor'},
+                         {'translate': 'start', 'scale': 'joint'}, {'translate': 'none', 'scale': 'joint'}]
+#: At most this many folds (5: every candidate costs five fits whatever the size of the training set).
+MAX_FOLDS = 5
+
+
+class SelectionError(ValueError):
+    """A training set that cannot train a recognizer at all (one class, no samples)."""
+
+
+def check_training_set(samples: Sequence[Sample]) -> dict[str, int]:
+    """Examples per class; raise :class:`SelectionError` when there are fewer than two classes."""
+    counts: dict[str, int] = {}
+    for s in samples:
+        counts[s.label] = counts.get(s.label, 0) + 1
+    if not counts:
+        raise SelectionError('no training samples')
+    if len(counts) < 2:
+        only = next(iter(counts))
+        raise SelectionError(f'only one class ({only!r}, {counts[only]} examples): a recognizer needs at least two '
+                             'classes to tell apart (add a class, e.g. recordings of other movements)')
+    return counts
+
+
+def stratified_folds(labels: Sequence[str], max_folds: int = MAX_FOLDS, seed: int = 0) -> tuple[np.ndarray, int]:
+    """Fold index per example and the number of folds (0 when the smallest class has one example)."""
+    labels = list(labels)
+    counts: dict[str, int] = {}
+    for label in labels:
+        counts[label] = counts.get(label, 0) + 1
+    k = min(int(max_folds), min(counts.values()))
+    folds = np.zeros(len(labels), dtype=int)
+    if k < 2:
+        return folds, 0
+    rng = np.random.default_rng(seed)
+    for label in sorted(counts):
+        idx = np.flatnonzero(np.array(labels) == label)
+        folds[idx[rng.permutation(len(idx))]] = np.arange(len(idx)) % k
+    return folds, k
+
+
+def cross_validate(make: Callable[[], object], xs: Sequence[np.ndarray], labels: Sequence[str],
+                   folds: np.ndarray, k: int) -> int:
+    """Held-out examples classified right: for each fold, fit ``make()`` on the others and classify it."""
+    labels = np.asarray(labels)
+    correct = 0
+    for f in range(k):
+        train = np.flatnonzero(folds != f)
+        rec = make().fit([xs[i] for i in train], labels[train].tolist())
+        names = rec.class_names
+        for i in np.flatnonzero(folds == f):
+            correct += names[int(np.argmax(rec.class_scores(xs[i])))] == labels[i]
+    return int(correct)
+
+
+def _key(overrides: dict) -> str:
+    return json.dumps(overrides, sort_keys=True)
+
+
+def select_config(cls, samples: Sequence[Sample], base: str = 'default', seed: int = 0,
+                  max_folds: int = MAX_FOLDS, log: Callable[[str], None] | None = None,
+                  fixed: dict | None = None) -> tuple[dict, dict]:
+    """Overrides of ``cls``'s ``base`` configuration chosen by cross-validation on ``samples``.
+
+    ``fixed`` overrides apply to every candidate and are not searched.
+    Returns the overrides and a JSON-able report: folds, every candidate tried with its held-out
+    accuracy and time, the choice and the total time. ``log`` gets one line per candidate.
+    """
+    started = time.perf_counter()
+    counts = check_training_set(samples)
+    labels = [s.label for s in samples]
+    folds, k = stratified_folds(labels, max_folds, seed)
+    report: dict = {'base': base, 'folds': k, 'n_train': len(samples), 'n_classes': len(counts),
+                    'scheme': ('leave-one-out' if k == min(counts.values()) else 'stratified k-fold') if k else None,
+                    'candidates': [], 'choice': {}}
+    if k == 0:
+        report['skipped'] = 'a class has a single example: no held-out example to choose by; default used'
+        report['seconds'] = round(time.perf_counter() - started, 3)
+        if log:
+            log(f'selection skipped: {report["skipped"]}')
+        return {}, report
+    prepared: dict[str, list[np.ndarray]] = {}
+    scores: dict[str, int] = {}
+
+    def accuracy(overrides: dict, stage: str) -> int:
+        key = _key(overrides)
+        if key in scores:
+            return scores[key]
+        t0 = time.perf_counter()
+        fixed_overrides = {**overrides, **(fixed or {})}
+        probe = cls(base, **fixed_overrides)
+        pkey = _key(probe.preprocessing)
+        if pkey not in prepared:
+            prepared[pkey] = [preprocess_sample(s, **probe.preprocessing) for s in samples]
+        lean = {**fixed_overrides, **cls.cv_overrides}
+        correct = cls.cross_validated_correct(base, lean, prepared[pkey], labels, folds, k)
+        scores[key] = correct
+        seconds = time.perf_counter() - t0
+        report['candidates'].append({'stage': stage, 'overrides': overrides, 'cv_correct': correct,
+                                     'cv_accuracy': correct / len(samples), 'seconds': round(seconds, 3)})
+        if log:
+            log(f'  {stage:<14} {_describe(overrides):<60} CV {100 * correct / len(samples):5.1f} % '
+                f'({correct}/{len(samples)}, {seconds:.1f} s)')
+        return correct
+
+    defaults = cls.make_config(base)
+
+    def clean(overrides: dict) -> dict:  # settings equal to the base configuration's are no change
+        return {key: v for key, v in overrides.items() if defaults.get(key) != v}
+
+    current: dict = {}
+    best = accuracy(current, 'start')
+    for stage, alternatives in cls.selection_grid():
+        for alt in alternatives:
+            candidate = clean({**current, **alt})
+            if _key(candidate) in scores:
+                continue
+            got = accuracy(candidate, stage)
+            if got > best:
+                best, current = got, candidate
+    report['choice'] = current
+    report['cv_accuracy'] = best / len(samples)
+    report['seconds'] = round(time.perf_counter() - started, 3)
+    if log:
+        log(f'  chosen: {_describe(current) or "the default configuration"} (CV {100 * best / len(samples):.1f} %, '
+            f'{report["scheme"]} over {k} folds, {report["seconds"]:.1f} s)')
+    return current, report
+
+
+def _describe(overrides: dict) -> str:
+    return ', '.join(f'{k}={v}' for k, v in sorted(overrides.items())) or 'default'

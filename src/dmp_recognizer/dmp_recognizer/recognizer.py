@@ -46,6 +46,7 @@ extraction is one (28 x 150) matrix product, so recognition takes microseconds.
 from __future__ import annotations
 
 import math
+from typing import ClassVar
 
 import numpy as np
 
@@ -83,7 +84,7 @@ class DmpRecognizer(Recognizer):
     kind = 'dmp'
     config_names = ('thesis', 'default', 'auto')
     #: Cross-validation scores whole movements only: no prefix templates.
-    cv_overrides = {'prefix_fractions': [], 'prefix_copies': 0}
+    cv_overrides: ClassVar[dict] = {'prefix_fractions': [], 'prefix_copies': 0}
 
     @classmethod
     def selection_grid(cls) -> list[tuple[str, list[dict]]]:
@@ -99,14 +100,14 @@ class DmpRecognizer(Recognizer):
         ]
 
     @classmethod
-    def cross_validated_correct(cls, base, overrides, xs, labels, folds, k) -> int:
+    def cross_validated_logits(cls, base, overrides, xs, labels, folds, k) -> np.ndarray:
         """Cross-validation of nearest-template recognition in one go: the templates of every training example
         (with its time-warped copies) are made once, and each held-out example is compared with the templates
         of the examples outside its fold. Same decision as fitting per fold, ``k`` times cheaper."""
         rec = cls(base, **overrides)
         c = rec.config
         if c['template'] != 'examples':
-            return super().cross_validated_correct(base, overrides, xs, labels, folds, k)
+            return super().cross_validated_logits(base, overrides, xs, labels, folds, k)
         rec.n_dims = int(xs[0].shape[1])
         rec.class_names = sorted(set(labels))
         rng = np.random.default_rng(int(c['seed']))
@@ -121,7 +122,7 @@ class DmpRecognizer(Recognizer):
         templates = np.asarray(feats)[order]
         t_class, t_fold = np.asarray(owners)[order], folds[np.asarray(groups)[order]]
         queries = np.array([rec.features(x) for x in xs])
-        correct = 0
+        logits = np.zeros((len(xs), len(rec.class_names)))
         for f in range(k):
             keep = t_fold != f
             tk, ck = templates[keep], t_class[keep]
@@ -129,12 +130,11 @@ class DmpRecognizer(Recognizer):
             for block in np.array_split(np.flatnonzero(folds == f), max(1, int(np.sum(folds == f)) // 64)):
                 q = queries[block]
                 if c['distance'] == 'l2':
-                    d = (tk * tk).sum(axis=1)[None, :] - 2.0 * q @ tk.T
+                    d = (tk * tk).sum(axis=1)[None, :] - 2.0 * q @ tk.T + (q * q).sum(axis=1)[:, None]
                 else:
                     d = np.abs(q[:, None, :] - tk[None]).sum(axis=2)
-                best = np.minimum.reduceat(d, offsets, axis=1).argmin(axis=1)
-                correct += int(np.sum(best == owner_of[block]))
-        return correct
+                logits[block] = cls._logits(np.maximum(np.minimum.reduceat(d, offsets, axis=1), 0.0))
+        return logits
 
     @classmethod
     def make_config(cls, name: str, **overrides) -> dict:

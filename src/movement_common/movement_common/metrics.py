@@ -142,8 +142,8 @@ def early_curve(recognizer: Recognizer, samples: Sequence[Sample], condition: Co
     duration = float(p['duration'])
     curve = {}
     for f in fractions:
-        correct = sum(recognizer.classify(head(x, f, duration, p['translate'], p['scale']), partial=True).label == s.label
-                      for x, s in zip(prepared, samples))
+        correct = sum(recognizer.classify(head(x, f, duration, p['translate'], p['scale']), partial=True).label
+                      == s.label for x, s in zip(prepared, samples))
         curve[f'{f:g}'] = correct / max(1, len(samples))
     return curve
 

@@ -155,10 +155,10 @@ class Recognizer(ABC):
         return []
 
     @classmethod
-    def cross_validated_correct(cls, base: str, overrides: dict, xs: Sequence[np.ndarray], labels: Sequence[str],
-                                folds: np.ndarray, k: int) -> int:
-        """Held-out examples classified right when each fold is classified by a model fitted on the others
-        (preprocessed ``xs``). Subclasses may do the same faster (the DMP recognizer: one distance matrix)."""
+    def cross_validated_logits(cls, base: str, overrides: dict, xs: Sequence[np.ndarray], labels: Sequence[str],
+                               folds: np.ndarray, k: int) -> np.ndarray:
+        """Class logits (n, classes in sorted order) of each preprocessed example in ``xs`` from a model fitted
+        on the other folds. Subclasses may do the same faster (the DMP recognizer: one distance matrix)."""
         from .selection import cross_validate
 
         return cross_validate(lambda: cls(base, **overrides), xs, labels, folds, k)

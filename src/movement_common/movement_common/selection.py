@@ -12,8 +12,9 @@ training examples best. It never sees anything but the training samples it is gi
 - The grid is a list of stages (the recognizer's :meth:`~movement_common.recognizer.Recognizer.selection_grid`),
   each a few alternatives of one group of settings; stages are searched one after the other (coordinate
   ascent), each starting from the best so far, so the cost is the sum of the stages' sizes, not their
-  product. An alternative replaces the current choice only when it gets strictly more held-out examples
-  right: on ties the earlier choice, and so the LASA-proven default, stays.
+  product. An alternative replaces the current choice when it gets more held-out examples right, or as
+  many with a clearly lower held-out negative log-likelihood after temperature scaling (wider margins:
+  :data:`NLL_IMPROVEMENT`); otherwise the earlier choice, and so the LASA-proven default, stays.
 - Cross-validation fits skip what does not change the decision (early-recognition models, score
   calibration: the recognizer's ``cv_overrides``), and samples are preprocessed once per distinct
   preprocessing.
@@ -26,6 +27,7 @@ from __future__ import annotations
 
 import json
 import time
+import warnings
 from collections.abc import Callable, Sequence
 
 import numpy as np
@@ -77,17 +79,36 @@ def stratified_folds(labels: Sequence[str], max_folds: int = MAX_FOLDS, seed: in
 
 
 def cross_validate(make: Callable[[], object], xs: Sequence[np.ndarray], labels: Sequence[str],
-                   folds: np.ndarray, k: int) -> int:
-    """Held-out examples classified right: for each fold, fit ``make()`` on the others and classify it."""
+                   folds: np.ndarray, k: int) -> np.ndarray:
+    """Held-out class logits (n, classes in sorted order): for each fold, fit ``make()`` on the others and
+    score it (log of the class scores)."""
     labels = np.asarray(labels)
-    correct = 0
+    logits = np.zeros((len(labels), len(set(labels.tolist()))))
     for f in range(k):
         train = np.flatnonzero(folds != f)
-        rec = make().fit([xs[i] for i in train], labels[train].tolist())
-        names = rec.class_names
+        with warnings.catch_warnings():  # a candidate that fits badly is judged by its held-out accuracy
+            warnings.simplefilter('ignore')
+            rec = make().fit([xs[i] for i in train], labels[train].tolist())
         for i in np.flatnonzero(folds == f):
-            correct += names[int(np.argmax(rec.class_scores(xs[i])))] == labels[i]
-    return int(correct)
+            logits[i] = np.log(np.maximum(rec.class_scores(xs[i]), 1e-300))
+    return logits
+
+
+def held_out_nll(logits: np.ndarray, true: np.ndarray) -> float:
+    """Mean negative log-likelihood of the true classes after temperature scaling (:func:`fit_temperature`):
+    a scale-free measure of the margins, which tells apart candidates that classify equally many right."""
+    from .recognizer import fit_temperature
+
+    t = fit_temperature(logits, true)
+    z = logits / t
+    z = z - z.max(axis=1, keepdims=True)
+    log_p = z - np.log(np.exp(z).sum(axis=1, keepdims=True))
+    return float(-np.mean(log_p[np.arange(len(true)), true]))
+
+
+#: A candidate that classifies as many held-out examples right replaces the current one only when its
+#: held-out NLL is below this fraction of the current one's (clearly wider margins, not noise).
+NLL_IMPROVEMENT = 0.9
 
 
 def _key(overrides: dict) -> str:
@@ -117,9 +138,11 @@ def select_config(cls, samples: Sequence[Sample], base: str = 'default', seed: i
             log(f'selection skipped: {report["skipped"]}')
         return {}, report
     prepared: dict[str, list[np.ndarray]] = {}
-    scores: dict[str, int] = {}
+    scores: dict[str, tuple[int, float]] = {}
+    names = sorted(counts)
+    true = np.array([names.index(label) for label in labels])
 
-    def accuracy(overrides: dict, stage: str) -> int:
+    def accuracy(overrides: dict, stage: str) -> tuple[int, float]:
         key = _key(overrides)
         if key in scores:
             return scores[key]
@@ -130,15 +153,18 @@ def select_config(cls, samples: Sequence[Sample], base: str = 'default', seed: i
         if pkey not in prepared:
             prepared[pkey] = [preprocess_sample(s, **probe.preprocessing) for s in samples]
         lean = {**fixed_overrides, **cls.cv_overrides}
-        correct = cls.cross_validated_correct(base, lean, prepared[pkey], labels, folds, k)
-        scores[key] = correct
+        logits = cls.cross_validated_logits(base, lean, prepared[pkey], labels, folds, k)
+        correct = int(np.sum(logits.argmax(axis=1) == true))
+        nll = held_out_nll(logits, true)
+        scores[key] = (correct, nll)
         seconds = time.perf_counter() - t0
         report['candidates'].append({'stage': stage, 'overrides': overrides, 'cv_correct': correct,
-                                     'cv_accuracy': correct / len(samples), 'seconds': round(seconds, 3)})
+                                     'cv_accuracy': correct / len(samples), 'cv_nll': round(nll, 4),
+                                     'seconds': round(seconds, 3)})
         if log:
             log(f'  {stage:<14} {_describe(overrides):<60} CV {100 * correct / len(samples):5.1f} % '
-                f'({correct}/{len(samples)}, {seconds:.1f} s)')
-        return correct
+                f'({correct}/{len(samples)}, NLL {nll:.3f}, {seconds:.1f} s)')
+        return correct, nll
 
     defaults = cls.make_config(base)
 
@@ -153,13 +179,14 @@ def select_config(cls, samples: Sequence[Sample], base: str = 'default', seed: i
             if _key(candidate) in scores:
                 continue
             got = accuracy(candidate, stage)
-            if got > best:
+            if got[0] > best[0] or (got[0] == best[0] and got[1] < NLL_IMPROVEMENT * best[1]):
                 best, current = got, candidate
     report['choice'] = current
-    report['cv_accuracy'] = best / len(samples)
+    report['cv_accuracy'] = best[0] / len(samples)
+    report['cv_nll'] = round(best[1], 4)
     report['seconds'] = round(time.perf_counter() - started, 3)
     if log:
-        log(f'  chosen: {_describe(current) or "the default configuration"} (CV {100 * best / len(samples):.1f} %, '
+        log(f'  chosen: {_describe(current)} (CV {100 * best[0] / len(samples):.1f} %, '
             f'{report["scheme"]} over {k} folds, {report["seconds"]:.1f} s)')
     return current, report
 

@@ -37,7 +37,7 @@ G = 9.81
 
 def _times(duration: float, rate: float, rng: np.random.Generator) -> np.ndarray:
     """Irregular sample times over [0, duration]: intervals of 1/rate with +-30 % jitter."""
-    n = max(8, int(round(duration * rate)))
+    n = max(8, round(duration * rate))
     dt = rng.uniform(0.7, 1.3, n - 1) / rate
     t = np.concatenate([[0.0], np.cumsum(dt)])
     return t * (duration / t[-1])
@@ -214,6 +214,6 @@ def make_set(name: str, out: Path, seed: int = 0) -> Path:
 
 def _doc(name: str) -> str:
     for line in (__doc__ or '').split('\n- ')[1:]:
-        if line.startswith(f'``{name}``'):
-            return ' '.join(line.split())
+        if line.startswith(f'``{name}``: '):
+            return ' '.join(line[len(name) + 6:].split())
     return ''

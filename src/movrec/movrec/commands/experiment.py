@@ -12,8 +12,14 @@ def register(sub) -> None:
     p = sub.add_parser('experiment', help='run the thesis experiments on LASA and write a report',
                        description='Tables 1-4 and figures 60, 64, 66, 71 of the thesis for the thesis and default '
                                    'DMP and HMM recognizers and a DTW-1NN reference: markdown, JSON and PNG plots.')
-    p.add_argument('name', choices=('thesis',), help='the experiment to run')
-    p.add_argument('--splits', type=int, default=10, help='seeded random 3/4 splits besides the canonical one')
+    p.add_argument('name', choices=('thesis', 'beyond-lasa'),
+                   help='thesis: chapter IV on LASA; beyond-lasa: development sets of other movement data, each '
+                        'recognizer trained and evaluated with movrec train/evaluate against DTW-1NN')
+    p.add_argument('--splits', type=int, default=None,
+                   help='seeded random 3/4 LASA splits besides the canonical one (thesis: 10, beyond-lasa: 3)')
+    p.add_argument('--sets', help='beyond-lasa: comma-separated development sets (default: all of '
+                                  'movrec/devsets.py, and lasa: its canonical and random splits)')
+    p.add_argument('--data-dir', type=Path, help='beyond-lasa: where the sets are written (default: OUT/sets)')
     p.add_argument('--seed', type=int, default=0, help='seed of the first random split')
     p.add_argument('--quick', action='store_true', help='a small version (6 shapes, 1 split, short sweeps)')
     p.add_argument('--out', required=True, type=Path, help='directory for report.md, report.json and plots')
@@ -21,8 +27,21 @@ def register(sub) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.splits is None:
+        args.splits = 10 if args.name == 'thesis' else 3
     if args.splits < 0:
         raise ValueError('--splits must be 0 or more')
+    if args.name == 'beyond-lasa':
+        from .. import beyond_lasa, devsets
+
+        sets = args.sets.split(',') if args.sets else None
+        unknown = sorted(set(sets or []) - {*devsets.SETS, 'lasa'})
+        if unknown:
+            raise ValueError(f'unknown development set(s) {unknown}; use {", ".join(devsets.SETS)}')
+        report = beyond_lasa.main(args.out, sets, args.seed, args.data_dir, args.splits)
+        print(report.read_text())
+        print(f'report: {report}')
+        return 0
     plan = experiments.Plan.quick() if args.quick else experiments.Plan()
     if not args.quick:
         plan.random_splits = args.splits

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 
 from movement_common.datasets import load_data
+from movement_common.selection import check_training_set
 
 from ..registry import RECOGNIZERS, recognizer_class
 
@@ -40,6 +41,7 @@ def run(args: argparse.Namespace) -> int:
     if not 0.0 <= args.reject_below <= 1.0:
         raise ValueError('--reject-below must be in [0, 1]')
     samples = load_data(args.data, args.split, seed=args.seed)
+    check_training_set(samples)
     rec = cls(args.config, reject_below=args.reject_below)
     if args.config == 'auto':
         print(f'{args.recognizer}: choosing the configuration by cross-validation on the {len(samples)} '

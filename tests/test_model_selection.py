@@ -1,0 +1,187 @@
+"""Model selection (`movrec train` with config auto) and data that is not LASA: 1-D, 6-D, bad training sets."""
+
+import json
+import shutil
+
+import numpy as np
+import pytest
+
+from dmp_recognizer.recognizer import DmpRecognizer
+from hmm_recognizer.recognizer import HmmRecognizer
+from movement_common.datasets import load_data, load_labelled_dir, write_labelled_dir, write_split
+from movement_common.model_io import load_model
+from movement_common.selection import SelectionError, check_training_set, stratified_folds
+from movement_common.trajectory import Sample, TrajectoryError, normalize_positions
+from movrec.cli import main
+
+
+def _family(n_classes: int, per_class: int, dims: int, seed: int, level: bool = False) -> list[Sample]:
+    """Seeded movements: class c oscillates c + 1 times in its own channel mix; with ``level`` the classes
+    come in pairs that differ only in a constant offset of the first channel (gravity in an accelerometer)."""
+    rng = np.random.default_rng(seed)
+    mix = rng.normal(size=(n_classes, dims))
+    out = []
+    for c in range(n_classes):
+        cycles = (c // 2 if level else c) + 1
+        for _ in range(per_class):
+            duration = rng.uniform(0.5, 3.0)
+            t = np.sort(rng.uniform(0, duration, int(rng.uniform(30, 120))))
+            t = np.concatenate([[0.0], t, [duration]])
+            u = t / duration
+            u = u + 0.05 * np.sin(np.pi * u) * rng.normal()
+            x = np.outer(np.sin(2 * np.pi * cycles * u + rng.normal(0, 0.2)), mix[c if not level else c // 2])
+            if level:
+                x[:, 0] += 9.81 * (c % 2)
+            out.append(Sample(f'c{c}', t, x + rng.normal(0, 0.02, x.shape) + (0 if level else rng.normal(0, 1, dims))))
+    return out
+
+
+def _write_set(samples: list[Sample], root, n_train: int):
+    files = write_labelled_dir(samples, root)
+    seen: dict[str, int] = {}
+    train, test = [], []
+    for f, s in zip(files, samples, strict=True):
+        seen[s.label] = seen.get(s.label, 0) + 1
+        (train if seen[s.label] <= n_train else test).append(f)
+    write_split(root, train, test)
+    return root
+
+
+@pytest.mark.parametrize('kind', ['dmp', 'hmm'])
+def test_selection_never_looks_at_the_test_split(tmp_path, kind):
+    """Poisoning every test label (test files moved to another class) leaves the choice and the CV figures alone."""
+    root = _write_set(_family(4, 6, 2, seed=1), tmp_path / 'set', n_train=3)
+    model_a, model_b = tmp_path / 'a.npz', tmp_path / 'b.npz'
+    assert main(['train', '--recognizer', kind, '--data', str(root), '--out', str(model_a)]) == 0
+    split = json.loads((root / 'split.json').read_text())
+    labels = sorted(p.name for p in root.iterdir() if p.is_dir())
+    moved = []
+    for rel in split['test']:
+        label, name = rel.split('/')
+        wrong = labels[(labels.index(label) + 1) % len(labels)]
+        shutil.move(root / rel, root / wrong / f'poisoned_{name}')
+        moved.append(f'{wrong}/poisoned_{name}')
+    (root / 'split.json').write_text(json.dumps({'train': split['train'], 'test': moved}))
+    assert {s.label for s in load_data(str(root), 'test')} == set(labels)  # the test labels are all wrong now
+    assert main(['train', '--recognizer', kind, '--data', str(root), '--out', str(model_b)]) == 0
+    a, b = load_model(model_a).summary['selection'], load_model(model_b).summary['selection']
+    assert a['choice'] == b['choice']
+    assert [c['cv_correct'] for c in a['candidates']] == [c['cv_correct'] for c in b['candidates']]
+    assert a['n_train'] == 12 and a['folds'] == 3 and a['scheme'] == 'leave-one-out'
+
+
+def test_train_prints_candidates_choice_and_time_and_stores_them(tmp_path, capsys):
+    root = _write_set(_family(3, 5, 2, seed=2), tmp_path / 'set', n_train=3)
+    model = tmp_path / 'dmp.npz'
+    assert main(['train', '--recognizer', 'dmp', '--data', str(root), '--out', str(model)]) == 0
+    out = capsys.readouterr().out
+    assert 'CV' in out and 'chosen:' in out and 'selection took' in out
+    meta = load_model(model)
+    sel = meta.summary['selection']
+    assert meta.config['config_name'] == 'auto'
+    assert len(sel['candidates']) >= 10 and all(0 <= c['cv_accuracy'] <= 1 for c in sel['candidates'])
+    assert set(sel['choice']) <= set(meta.config)
+    assert all(meta.config[k] == v for k, v in sel['choice'].items())
+    # LASA keeps the LASA-tuned default unless asked, and --config default never selects.
+    assert main(['train', '--recognizer', 'dmp', '--config', 'default', '--data', str(root), '--out', str(model)]) == 0
+    assert 'selection' not in load_model(model).summary
+
+
+@pytest.mark.parametrize('cls', [DmpRecognizer, HmmRecognizer])
+@pytest.mark.parametrize('dims', [1, 6])
+def test_one_and_six_dimensional_data_train_and_recognize(cls, dims, tmp_path):
+    samples = _family(4, 6, dims, seed=3 + dims)
+    train = [s for i, s in enumerate(samples) if i % 6 < 3]
+    test = [s for i, s in enumerate(samples) if i % 6 >= 3]
+    rec = cls('auto').fit_samples(train)
+    right = sum(rec.recognize(s.t, s.x).label == s.label for s in test)
+    assert right >= 9, f"{right} of 12"  # chance is 3
+    rec.save(tmp_path / 'm.npz')
+    again = cls.load(tmp_path / 'm.npz')
+    assert again.preprocessing == rec.preprocessing and again.n_dims == dims
+    s = test[0]
+    np.testing.assert_allclose(again.recognize(s.t, s.x).scores, rec.recognize(s.t, s.x).scores, atol=1e-9)
+
+
+def test_selection_keeps_the_absolute_level_when_it_tells_classes_apart():
+    """Pairs of classes that differ only by a constant offset (gravity): the thesis start translation cannot
+    tell them apart, selection keeps the level and does."""
+    samples = _family(4, 6, 3, seed=7, level=True)
+    train = [s for i, s in enumerate(samples) if i % 6 < 3]
+    test = [s for i, s in enumerate(samples) if i % 6 >= 3]
+    default = DmpRecognizer('default').fit_samples(train)
+    auto = DmpRecognizer('auto').fit_samples(train)
+    acc = {name: np.mean([r.recognize(s.t, s.x).label == s.label for s in test])
+           for name, r in (('default', default), ('auto', auto))}
+    assert auto.config['translate'] == 'none'
+    assert acc['auto'] >= 0.9 and acc['default'] <= 0.75, acc
+
+
+def test_one_class_is_a_clear_error(tmp_path, capsys):
+    samples = [s for s in _family(2, 4, 2, seed=4) if s.label == 'c0']
+    with pytest.raises(SelectionError, match='only one class'):
+        check_training_set(samples)
+    write_labelled_dir(samples, tmp_path / 'one')
+    for config in ('auto', 'default'):
+        assert main(['train', '--recognizer', 'hmm', '--config', config, '--data', str(tmp_path / 'one'),
+                     '--split', 'all', '--out', str(tmp_path / 'm.npz')]) == 2
+        assert 'only one class' in capsys.readouterr().err
+    assert not (tmp_path / 'm.npz').exists()
+
+
+@pytest.mark.parametrize('cls', [DmpRecognizer, HmmRecognizer])
+def test_one_example_per_class_falls_back_to_default(cls):
+    samples = _family(3, 1, 2, seed=5)
+    assert stratified_folds([s.label for s in samples])[1] == 0
+    rec = cls('auto').fit_samples(samples)
+    assert 'single example' in rec.summary['selection']['skipped']
+    assert rec.config == cls('default').config
+    s = samples[1]
+    assert rec.recognize(s.t, s.x).label == s.label
+
+
+@pytest.mark.parametrize('cls', [DmpRecognizer, HmmRecognizer])
+def test_a_channel_constant_everywhere_trains_and_recognizes(cls):
+    samples = _family(3, 5, 2, seed=6)
+    for s in samples:
+        s.x = np.column_stack([s.x, np.full(len(s.t), 4.2)])
+    rec = cls('auto').fit_samples(samples[::2] + samples[1::2][:3])
+    s = samples[1]
+    r = rec.recognize(s.t, s.x)
+    assert np.all(np.isfinite(r.scores)) and abs(r.scores.sum() - 1) < 1e-6
+
+
+def test_nan_is_a_clear_error(tmp_path, capsys):
+    samples = _family(2, 4, 2, seed=8)
+    bad = Sample(samples[0].label, samples[0].t, samples[0].x.copy())
+    bad.x[3, 1] = np.nan
+    with pytest.raises(TrajectoryError, match='non-finite'):
+        DmpRecognizer('auto').fit_samples([*samples, bad])
+    files = write_labelled_dir(samples, tmp_path / 'set')
+    text = files[0].read_text().splitlines()
+    cells = text[4].split(',')
+    cells[2] = 'nan'
+    text[4] = ','.join(cells)
+    files[0].write_text('\n'.join(text) + '\n')
+    assert main(['train', '--recognizer', 'dmp', '--data', str(tmp_path / 'set'), '--out',
+                 str(tmp_path / 'm.npz')]) == 2
+    err = capsys.readouterr().err
+    assert f'{files[0]}:5' in err and 'NaN' in err
+    with pytest.raises(ValueError):
+        load_labelled_dir(tmp_path / 'set')
+
+
+def test_normalization_variants_keep_what_the_thesis_throws_away():
+    t = np.linspace(0, 1, 50)
+    x = np.column_stack([np.sin(2 * np.pi * t), 0.01 * np.cos(2 * np.pi * t), np.full(50, 9.81)])
+    thesis = normalize_positions(x)
+    assert np.ptp(thesis[:, 1]) == pytest.approx(1.0)            # the 1 % channel blown up to full size
+    floor = normalize_positions(x, scale='floor')
+    assert np.ptp(floor[:, 1]) == pytest.approx(0.1)             # magnified at most as a 10 % channel
+    joint = normalize_positions(x, scale='joint')
+    assert np.ptp(joint[:, 1]) == pytest.approx(0.01) and np.ptp(joint[:, 0]) == pytest.approx(1)
+    level = normalize_positions(x, translate='none', scale='joint')
+    assert level[0, 2] == pytest.approx(9.81 / np.ptp(x[:, 0]))  # the gravity level survives
+    assert np.all(thesis[:, 2] == 0) and np.all(floor[:, 2] == 0)
+    with pytest.raises(ValueError, match='translate'):
+        normalize_positions(x, translate='centre')

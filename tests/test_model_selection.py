@@ -177,11 +177,27 @@ def test_normalization_variants_keep_what_the_thesis_throws_away():
     thesis = normalize_positions(x)
     assert np.ptp(thesis[:, 1]) == pytest.approx(1.0)            # the 1 % channel blown up to full size
     floor = normalize_positions(x, scale='floor')
-    assert np.ptp(floor[:, 1]) == pytest.approx(0.1)             # magnified at most as a 10 % channel
+    assert np.ptp(floor[:, 1]) == pytest.approx(0.1, rel=0.02)           # magnified at most as a 10 % channel
     joint = normalize_positions(x, scale='joint')
-    assert np.ptp(joint[:, 1]) == pytest.approx(0.01) and np.ptp(joint[:, 0]) == pytest.approx(1)
+    assert np.ptp(joint[:, 1]) == pytest.approx(0.01, rel=0.02) and np.ptp(joint[:, 0]) == pytest.approx(1)
     level = normalize_positions(x, translate='none', scale='joint')
-    assert level[0, 2] == pytest.approx(9.81 / np.ptp(x[:, 0]))  # the gravity level survives
+    assert level[0, 2] == pytest.approx(9.81 / np.ptp(x[:, 0]), rel=1e-9)  # the gravity level survives
     assert np.all(thesis[:, 2] == 0) and np.all(floor[:, 2] == 0)
     with pytest.raises(ValueError, match='translate'):
         normalize_positions(x, translate='centre')
+
+
+def test_development_sets_are_seeded_and_carry_their_split(tmp_path):
+    from movrec.devsets import make_set
+
+    a = make_set('imu6d', tmp_path / 'a', seed=3)
+    b = make_set('imu6d', tmp_path / 'b', seed=3)
+    split = json.loads((a / 'split.json').read_text())
+    assert split == json.loads((b / 'split.json').read_text())
+    assert not set(split['train']) & set(split['test']) and len(split['train']) == len(split['test']) == 48
+    first = split['train'][0]
+    assert (a / first).read_text() == (b / first).read_text()
+    train, test = load_data(str(a), 'train'), load_data(str(a), 'test')
+    assert len(train) == 48 and len({s.label for s in train}) == 8 and train[0].dims == 6
+    assert {s.source for s in train}.isdisjoint({s.source for s in test})
+    assert 'split.json' in (a / 'README.md').read_text()

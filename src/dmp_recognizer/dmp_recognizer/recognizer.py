@@ -39,6 +39,10 @@ the training demos, where the choices were made; see ``movrec experiment thesis`
   letters; a fixed temperature on distances gave 1.00 to both);
 - raw trajectories are smoothed (Gaussian, 0.05 s) before preprocessing, against sensor jitter.
 
+``auto`` - ``default`` with its hyperparameters chosen on the training data by cross-validation
+(:mod:`movement_common.selection`; the stages are :meth:`DmpRecognizer.selection_grid`): what
+``movrec train --data DIR`` uses for a user's own movements, which need not be smooth 2-D letters.
+
 Both compute weights with closed-form linear algebra; the default's whole feature
 extraction is one (28 x 150) matrix product, so recognition takes microseconds.
 """

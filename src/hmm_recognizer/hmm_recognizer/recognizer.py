@@ -38,6 +38,10 @@ movement in progress looks like); each class scores its best model. Half a lette
 on the canonical split, 23.5 -> 84.2 % on random splits (seeds 100-104); denser or sparser grids
 were worse between their fractions.
 
+``auto`` is ``default`` with its hyperparameters chosen on the training data by cross-validation
+(:mod:`movement_common.selection`, stages in :meth:`HmmRecognizer.selection_grid`): what
+``movrec train --data DIR`` uses for a user's own movements.
+
 Scores are a softmax of per-frame log-likelihoods divided by a temperature fitted
 on the training letters left out one at a time (:func:`fit_temperature`): about
 0.99 for a right answer and 0.6 for a wrong one on the canonical test letters.
@@ -114,18 +118,22 @@ class HmmRecognizer(Recognizer):
 
     kind: ClassVar[str] = 'hmm'
     config_names: ClassVar[tuple[str, ...]] = ('thesis', 'default', 'auto')
-    #: Cross-validation scores whole movements by their best class: no beginning models, no calibration.
-    cv_overrides: ClassVar[dict] = {'prefix_fractions': [], 'temperature': 1.0}
+    #: Cross-validation scores whole movements by their best class: no beginning models, no calibration, and
+    #: EM shortened to 10 steps and one attempt (the left-right start is good; what matters is the ranking).
+    cv_overrides: ClassVar[dict] = {'prefix_fractions': [], 'temperature': 1.0, 'n_iter': 10, 'max_attempts': 1}
+    #: EM fits are the cost of selection: three folds (fits on 2/3 of the data) instead of five.
+    cv_max_folds: ClassVar[int] = 3
 
     @classmethod
     def selection_grid(cls) -> list[tuple[str, list[dict]]]:
-        """``auto``: preprocessing, number of states, topology, features (smoothing, velocity), covariance."""
+        """``auto``: preprocessing, features (smoothing, velocity; before the states, since a fast oscillation
+        smoothed away needs no states), number of states, topology, covariance."""
         return [
             ('preprocessing', PREPROCESSING_CHOICES),
-            ('states', [{'n_states': n} for n in (12, 6, 20, 30)]),
-            ('topology', [{'topology': 'left-right'}, {'topology': 'ergodic'}]),
             ('features', [{'smooth': 5.0, 'velocity_scale': 0.2}, {'smooth': 5.0, 'velocity_scale': 0.0},
                           {'smooth': 2.0, 'velocity_scale': 0.2}, {'smooth': 2.0, 'velocity_scale': 0.5}]),
+            ('states', [{'n_states': n} for n in (12, 6, 20, 30)]),
+            ('topology', [{'topology': 'left-right'}, {'topology': 'ergodic'}]),
             ('covariance', [{'covariance_type': 'diag'}, {'covariance_type': 'full'}]),
         ]
 

@@ -13,14 +13,22 @@ from .recognizer import Recognizer, softmax
 
 
 class DtwNearestNeighbour(Recognizer):
+    """DTW-1NN; ``auto`` chooses only the preprocessing (thesis or one that keeps levels and relative sizes)."""
+
     kind = 'dtw'
-    config_names = ('default',)
+    config_names = ('default', 'auto')
 
     @classmethod
     def make_config(cls, name: str, **overrides) -> dict:
         if name not in cls.config_names:
             raise ValueError(f'unknown dtw configuration {name!r}')
-        return {'window': 15, 'temperature': None, **overrides}
+        return {'window': 15, 'temperature': None, 'translate': 'start', 'scale': 'range', **overrides}
+
+    @classmethod
+    def selection_grid(cls) -> list[tuple[str, list[dict]]]:
+        from .selection import PREPROCESSING_CHOICES
+
+        return [('preprocessing', PREPROCESSING_CHOICES)]
 
     def _fit(self, trajectories, labels):
         self._templates = [np.ascontiguousarray(x, dtype=np.double) for x in trajectories]

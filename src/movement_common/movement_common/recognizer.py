@@ -103,6 +103,8 @@ class Recognizer(ABC):
     config_names: ClassVar[tuple[str, ...]] = ('thesis', 'default')
     #: Settings for the fits inside cross-validation that leave the decision unchanged but save time.
     cv_overrides: ClassVar[dict] = {}
+    #: At most this many cross-validation folds (fewer when the smallest class is smaller: leave-one-out).
+    cv_max_folds: ClassVar[int] = 5
 
     def __init__(self, config_name: str = 'default', reject_below: float = 0.0, **overrides):
         self.config_name = config_name

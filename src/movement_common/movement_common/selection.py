@@ -116,7 +116,7 @@ def _key(overrides: dict) -> str:
 
 
 def select_config(cls, samples: Sequence[Sample], base: str = 'default', seed: int = 0,
-                  max_folds: int = MAX_FOLDS, log: Callable[[str], None] | None = None,
+                  max_folds: int | None = None, log: Callable[[str], None] | None = None,
                   fixed: dict | None = None) -> tuple[dict, dict]:
     """Overrides of ``cls``'s ``base`` configuration chosen by cross-validation on ``samples``.
 
@@ -127,7 +127,7 @@ def select_config(cls, samples: Sequence[Sample], base: str = 'default', seed: i
     started = time.perf_counter()
     counts = check_training_set(samples)
     labels = [s.label for s in samples]
-    folds, k = stratified_folds(labels, max_folds, seed)
+    folds, k = stratified_folds(labels, max_folds or getattr(cls, 'cv_max_folds', MAX_FOLDS), seed)
     report: dict = {'base': base, 'folds': k, 'n_train': len(samples), 'n_classes': len(counts),
                     'scheme': ('leave-one-out' if k == min(counts.values()) else 'stratified k-fold') if k else None,
                     'candidates': [], 'choice': {}}

@@ -27,7 +27,8 @@ from . import cli, devsets
 
 #: (column, recognizer, configuration or None for what `movrec train --data DIR` chooses)
 RUNS = (('DMP auto', 'dmp', None), ('DMP default', 'dmp', 'default'),
-        ('HMM auto', 'hmm', None), ('HMM default', 'hmm', 'default'), ('DTW-1NN', 'dtw', None))
+        ('HMM auto', 'hmm', None), ('HMM default', 'hmm', 'default'), ('DTW-1NN', 'dtw', 'default'),
+        ('DTW-1NN auto', 'dtw', None))
 
 
 def _movrec(argv: list[str]) -> tuple[str, float]:
@@ -50,7 +51,7 @@ def evaluate_set(data: str, work: Path, log=print) -> dict:
         argv = ['train', '--recognizer', kind, '--data', data, '--out', str(model)]
         if config:
             argv += ['--config', config]
-        if data == 'lasa' and config is None and kind != 'dtw':
+        if data == 'lasa' and config is None:
             argv += ['--select']
         text, seconds = _movrec(argv)
         summary = load_model(model).summary
@@ -79,14 +80,15 @@ def lasa_random_splits(n_splits: int, log=print) -> dict:
     out: dict = {column: [] for column, _, _ in RUNS}
     for name, train, test in make_splits(Plan(random_splits=n_splits))[1:]:
         for column, kind, config in RUNS:
-            rec = recognizer_class(kind)(config or ('auto' if kind != 'dtw' else 'default')).fit_samples(train)
+            rec = recognizer_class(kind)(config or 'auto').fit_samples(train)
             out[column].append(evaluate(rec, test).accuracy)
         log(f'  {name}: ' + ', '.join(f'{c} {100 * v[-1]:.1f}' for c, v in out.items()))
     return out
 
 
 def run(out: Path, sets: list[str], seed: int = 0, data_dir: Path | None = None, random_splits: int = 3,
-        log=print) -> dict:
+        log=print, progress=None) -> dict:
+    """Every set of ``sets`` (and ``lasa``); ``progress(results)`` after each, e.g. to write the report so far."""
     data_dir = Path(data_dir) if data_dir else out / 'sets'
     results: dict = {'seed': seed, 'sets': {}, 'lasa': {}}
     for name in sets:
@@ -97,6 +99,8 @@ def run(out: Path, sets: list[str], seed: int = 0, data_dir: Path | None = None,
         readme = (path / 'README.md').read_text()
         runs = evaluate_set(str(path), out / 'models' / name, log)
         results['sets'][name] = {'path': str(path), 'readme': readme, 'runs': runs}
+        if progress:
+            progress(results)
     if 'lasa' in sets:
         log('lasa canonical split ...')
         results['lasa']['canonical'] = evaluate_set('lasa', out / 'models' / 'lasa', log)
@@ -182,7 +186,7 @@ def _plot(results: dict, path: Path) -> None:
         rows.append(('LASA canonical', results['lasa']['canonical']))
     columns = [c for c, _, _ in RUNS]
     colors = {'DMP auto': '#1f77b4', 'DMP default': '#aec7e8', 'HMM auto': '#d62728', 'HMM default': '#ff9896',
-              'DTW-1NN': '#555555'}
+              'DTW-1NN': '#555555', 'DTW-1NN auto': '#aaaaaa'}
     fig, ax = plt.subplots(figsize=(max(7, 1.6 * len(rows)), 4.2))
     width = 0.8 / len(columns)
     for j, c in enumerate(columns):
@@ -192,7 +196,7 @@ def _plot(results: dict, path: Path) -> None:
     ax.set_ylabel('test accuracy (%)')
     ax.set_ylim(0, 105)
     ax.set_title('movrec train --data SET / movrec evaluate --data SET (test split fixed in split.json)')
-    ax.legend(ncol=5, fontsize=8, loc='lower center')
+    ax.legend(ncol=6, fontsize=8, loc='lower center')
     ax.grid(axis='y', alpha=0.3)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
@@ -202,6 +206,7 @@ def _plot(results: dict, path: Path) -> None:
 def main(out: Path, sets: list[str] | None, seed: int, data_dir: Path | None, random_splits: int) -> Path:
     started = time.perf_counter()
     results = run(out, sets or [*devsets.SETS, 'lasa'], seed, data_dir, random_splits,
-                  log=lambda line: print(line, file=sys.stderr, flush=True))
+                  log=lambda line: print(line, file=sys.stderr, flush=True),
+                  progress=lambda partial: write_report(partial, out))
     results['seconds'] = round(time.perf_counter() - started, 1)
     return write_report(results, out)

@@ -146,6 +146,11 @@ def write_report(results: dict, out: Path) -> Path:
         n = len(next(iter(rnd.values())))
         lines += ['', f'LASA, mean of {n} seeded random 3/4 splits (seeds 0-{n - 1}, the thesis experiment\'s): '
                   + ', '.join(f'{c} {100 * sum(v) / len(v):.1f}' for c, v in rnd.items()) + ' %.']
+    lines += ['', '**DTW-1NN** is the reference of the README (`--config default`: the thesis preprocessing, '
+              'start at 0 and every channel to range 1); **DTW-1NN auto** is DTW-1NN whose preprocessing alone is '
+              'chosen by the same cross-validation. The gap columns compare with the plain DTW-1NN, the yardstick '
+              'of issue 11. A set\'s test split was fixed when the set was written; nothing here was tuned on a '
+              'test split.']
     lines += ['', '## What selection chose', '', '| set | DMP | HMM | CV accuracy DMP / HMM |', '|---|---|---|---|']
     for name, entry in rows:
         runs = entry['runs']

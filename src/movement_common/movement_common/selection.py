@@ -12,9 +12,11 @@ training examples best. It never sees anything but the training samples it is gi
 - The grid is a list of stages (the recognizer's :meth:`~movement_common.recognizer.Recognizer.selection_grid`),
   each a few alternatives of one group of settings; stages are searched one after the other (coordinate
   ascent), each starting from the best so far, so the cost is the sum of the stages' sizes, not their
-  product. An alternative replaces the current choice when it gets more held-out examples right, or as
-  many with a clearly lower held-out negative log-likelihood after temperature scaling (wider margins:
-  :data:`NLL_IMPROVEMENT`); otherwise the earlier choice, and so the LASA-proven default, stays.
+  product. An alternative replaces the current choice only when it is better beyond noise on the same
+  held-out examples (:func:`clearly_better`): at least two more right and one standard error of the
+  paired difference, or as many right with a clearly lower held-out negative log-likelihood after
+  temperature scaling (wider margins); otherwise the earlier choice, and so the LASA-proven default, stays.
+  With three examples per class a one-example difference is noise, and following it cost test accuracy.
 - Cross-validation fits skip what does not change the decision (early-recognition models, score
   calibration: the recognizer's ``cv_overrides``), and samples are preprocessed once per distinct
   preprocessing.
@@ -94,8 +96,8 @@ def cross_validate(make: Callable[[], object], xs: Sequence[np.ndarray], labels:
     return logits
 
 
-def held_out_nll(logits: np.ndarray, true: np.ndarray) -> float:
-    """Mean negative log-likelihood of the true classes after temperature scaling (:func:`fit_temperature`):
+def held_out_nll(logits: np.ndarray, true: np.ndarray) -> np.ndarray:
+    """Negative log-likelihood of each example's true class after temperature scaling (:func:`fit_temperature`):
     a scale-free measure of the margins, which tells apart candidates that classify equally many right."""
     from .recognizer import fit_temperature
 
@@ -103,12 +105,31 @@ def held_out_nll(logits: np.ndarray, true: np.ndarray) -> float:
     z = logits / t
     z = z - z.max(axis=1, keepdims=True)
     log_p = z - np.log(np.exp(z).sum(axis=1, keepdims=True))
-    return float(-np.mean(log_p[np.arange(len(true)), true]))
+    return -log_p[np.arange(len(true)), true]
 
 
-#: A candidate that classifies as many held-out examples right replaces the current one only when its
-#: held-out NLL is below this fraction of the current one's (clearly wider margins, not noise).
+#: A candidate replaces the current choice only when it is better by more than noise, judged on the same
+#: held-out examples (paired): it gets at least this many more right, and the gain is at least
+#: :data:`SIGNIFICANCE` times its standard error (the square root of the examples on which the two differ) ...
+MIN_GAIN = 2
+SIGNIFICANCE = 1.0
+#: ... or, as many right, a held-out NLL below this fraction of the current one's, by :data:`SIGNIFICANCE`
+#: standard errors of the paired per-example difference (clearly wider margins).
 NLL_IMPROVEMENT = 0.9
+
+
+def clearly_better(new: tuple[np.ndarray, np.ndarray], current: tuple[np.ndarray, np.ndarray]) -> bool:
+    """Whether held-out results ``new`` (right per example, NLL per example) beat ``current`` beyond noise."""
+    (right_new, nll_new), (right_cur, nll_cur) = new, current
+    gain = int(np.sum(right_new & ~right_cur)) - int(np.sum(right_cur & ~right_new))
+    differ = int(np.sum(right_new != right_cur))
+    if gain >= MIN_GAIN and gain >= SIGNIFICANCE * np.sqrt(differ):
+        return True
+    if gain < 0:
+        return False
+    diff = nll_cur - nll_new
+    se = float(np.std(diff, ddof=1) / np.sqrt(len(diff))) if len(diff) > 1 else np.inf
+    return bool(nll_new.mean() < NLL_IMPROVEMENT * nll_cur.mean() and diff.mean() >= SIGNIFICANCE * se)
 
 
 def _key(overrides: dict) -> str:
@@ -138,11 +159,11 @@ def select_config(cls, samples: Sequence[Sample], base: str = 'default', seed: i
             log(f'selection skipped: {report["skipped"]}')
         return {}, report
     prepared: dict[str, list[np.ndarray]] = {}
-    scores: dict[str, tuple[int, float]] = {}
+    scores: dict[str, tuple[np.ndarray, np.ndarray]] = {}
     names = sorted(counts)
     true = np.array([names.index(label) for label in labels])
 
-    def accuracy(overrides: dict, stage: str) -> tuple[int, float]:
+    def held_out(overrides: dict, stage: str) -> tuple[np.ndarray, np.ndarray]:
         key = _key(overrides)
         if key in scores:
             return scores[key]
@@ -154,9 +175,10 @@ def select_config(cls, samples: Sequence[Sample], base: str = 'default', seed: i
             prepared[pkey] = [preprocess_sample(s, **probe.preprocessing) for s in samples]
         lean = {**fixed_overrides, **cls.cv_overrides}
         logits = cls.cross_validated_logits(base, lean, prepared[pkey], labels, folds, k)
-        correct = int(np.sum(logits.argmax(axis=1) == true))
-        nll = held_out_nll(logits, true)
-        scores[key] = (correct, nll)
+        right = logits.argmax(axis=1) == true
+        nlls = held_out_nll(logits, true)
+        scores[key] = (right, nlls)
+        correct, nll = int(right.sum()), float(nlls.mean())
         seconds = time.perf_counter() - t0
         report['candidates'].append({'stage': stage, 'overrides': overrides, 'cv_correct': correct,
                                      'cv_accuracy': correct / len(samples), 'cv_nll': round(nll, 4),
@@ -164,7 +186,7 @@ def select_config(cls, samples: Sequence[Sample], base: str = 'default', seed: i
         if log:
             log(f'  {stage:<14} {_describe(overrides):<60} CV {100 * correct / len(samples):5.1f} % '
                 f'({correct}/{len(samples)}, NLL {nll:.3f}, {seconds:.1f} s)')
-        return correct, nll
+        return right, nlls
 
     defaults = cls.make_config(base)
 
@@ -172,21 +194,21 @@ def select_config(cls, samples: Sequence[Sample], base: str = 'default', seed: i
         return {key: v for key, v in overrides.items() if defaults.get(key) != v}
 
     current: dict = {}
-    best = accuracy(current, 'start')
+    best = held_out(current, 'start')
     for stage, alternatives in cls.selection_grid():
         for alt in alternatives:
             candidate = clean({**current, **alt})
             if _key(candidate) in scores:
                 continue
-            got = accuracy(candidate, stage)
-            if got[0] > best[0] or (got[0] == best[0] and got[1] < NLL_IMPROVEMENT * best[1]):
+            got = held_out(candidate, stage)
+            if clearly_better(got, best):
                 best, current = got, candidate
     report['choice'] = current
-    report['cv_accuracy'] = best[0] / len(samples)
-    report['cv_nll'] = round(best[1], 4)
+    report['cv_accuracy'] = float(best[0].mean())
+    report['cv_nll'] = round(float(best[1].mean()), 4)
     report['seconds'] = round(time.perf_counter() - started, 3)
     if log:
-        log(f'  chosen: {_describe(current)} (CV {100 * best[0] / len(samples):.1f} %, '
+        log(f'  chosen: {_describe(current)} (CV {100 * best[0].mean():.1f} %, '
             f'{report["scheme"]} over {k} folds, {report["seconds"]:.1f} s)')
     return current, report
 

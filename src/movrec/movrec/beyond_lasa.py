@@ -192,16 +192,16 @@ def _plot(results: dict, path: Path) -> None:
     columns = [c for c, _, _ in RUNS]
     colors = {'DMP auto': '#1f77b4', 'DMP default': '#aec7e8', 'HMM auto': '#d62728', 'HMM default': '#ff9896',
               'DTW-1NN': '#555555', 'DTW-1NN auto': '#aaaaaa'}
-    fig, ax = plt.subplots(figsize=(max(7, 1.6 * len(rows)), 4.2))
+    fig, ax = plt.subplots(figsize=(max(7, 1.6 * len(rows)), 4.8))
     width = 0.8 / len(columns)
     for j, c in enumerate(columns):
         vals = [100 * r[c]['accuracy'] for _, r in rows]
         ax.bar(np.arange(len(rows)) + (j - (len(columns) - 1) / 2) * width, vals, width, label=c, color=colors[c])
-    ax.set_xticks(np.arange(len(rows)), [n for n, _ in rows], rotation=15)
+    ax.set_xticks(np.arange(len(rows)), [n for n, _ in rows])
     ax.set_ylabel('test accuracy (%)')
     ax.set_ylim(0, 105)
-    ax.set_title('movrec train --data SET / movrec evaluate --data SET (test split fixed in split.json)')
-    ax.legend(ncol=6, fontsize=8, loc='lower center')
+    ax.set_title('test accuracy: movrec train --data SET, movrec evaluate --data SET', fontsize=10)
+    ax.legend(ncol=6, fontsize=8, loc='upper center', bbox_to_anchor=(0.5, -0.08), frameon=False)
     ax.grid(axis='y', alpha=0.3)
     fig.tight_layout()
     fig.savefig(path, dpi=110)

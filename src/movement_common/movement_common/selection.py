@@ -145,7 +145,7 @@ def select_config(cls, samples: Sequence[Sample], base: str = 'default', seed: i
     Returns the overrides and a JSON-able report: folds, every candidate tried with its held-out
     accuracy and time, the choice and the total time. ``log`` gets one line per candidate.
     """
-    started = time.perf_counter()
+    started, cpu_started = time.perf_counter(), time.process_time()
     counts = check_training_set(samples)
     labels = [s.label for s in samples]
     folds, k = stratified_folds(labels, max_folds or getattr(cls, 'cv_max_folds', MAX_FOLDS), seed)
@@ -207,9 +207,10 @@ def select_config(cls, samples: Sequence[Sample], base: str = 'default', seed: i
     report['cv_accuracy'] = float(best[0].mean())
     report['cv_nll'] = round(float(best[1].mean()), 4)
     report['seconds'] = round(time.perf_counter() - started, 3)
+    report['cpu_seconds'] = round(time.process_time() - cpu_started, 3)  # what it costs on an idle machine
     if log:
         log(f'  chosen: {_describe(current)} (CV {100 * best[0].mean():.1f} %, '
-            f'{report["scheme"]} over {k} folds, {report["seconds"]:.1f} s)')
+            f'{report["scheme"]} over {k} folds, {report["seconds"]:.1f} s, CPU {report["cpu_seconds"]:.1f} s)')
     return current, report
 
 

@@ -50,7 +50,9 @@ def run(args: argparse.Namespace) -> int:
     rec.save(args.out)
     s = rec.summary
     if 'selection' in s:
-        print(f'selection took {s["selection"]["seconds"]:.1f} s; choice and candidates stored in the model file')
+        sel = s['selection']
+        print(f'selection took {sel["seconds"]:.1f} s (CPU {sel.get("cpu_seconds", 0.0):.1f} s); choice and candidates '
+              'stored in the model file')
     print(f'trained {args.recognizer}/{args.config} on {s["n_train"]} trajectories of {s["n_classes"]} classes '
           f'in {s["train_time_s"]:.2f} s -> {args.out}')
     return 0

@@ -28,31 +28,40 @@ def register(sub) -> None:
     p.set_defaults(func=run)
 
 
+def train(kind: str, config: str | None, data: str, split: str, out, seed: int = 0, reject_below: float = 0.0) -> None:
+    """Fit ``kind``/``config`` on the data and write its model file (also ``movrec install-models``).
+
+    ``config`` None: ``auto`` (selection on the training data) for a directory of one's own, when the
+    recognizer offers it, else ``default``.
+    """
+    cls = recognizer_class(kind)
+    if config is None:
+        config = 'auto' if data != 'lasa' and 'auto' in cls.config_names else 'default'
+    if config not in cls.config_names:
+        raise ValueError(f'unknown {kind} configuration {config!r}; use {", ".join(cls.config_names)}')
+    if not 0.0 <= reject_below <= 1.0:
+        raise ValueError('--reject-below must be in [0, 1]')
+    samples = load_data(data, split, seed=seed)
+    check_training_set(samples)
+    rec = cls(config, reject_below=reject_below)
+    if config == 'auto':
+        print(f'{kind}: choosing the configuration by cross-validation on the {len(samples)} '
+              'training trajectories (candidate, held-out accuracy):', flush=True)
+    rec.fit_samples(samples, log=lambda line: print(line, flush=True))
+    rec.save(out)
+    s = rec.summary
+    if 'selection' in s:
+        sel = s['selection']
+        print(f'selection took {sel["seconds"]:.1f} s (CPU {sel.get("cpu_seconds", 0.0):.1f} s); choice and '
+              'candidates stored in the model file')
+    print(f'trained {kind}/{config} on {s["n_train"]} trajectories of {s["n_classes"]} classes '
+          f'in {s["train_time_s"]:.2f} s -> {out}', flush=True)
+
+
 def run(args: argparse.Namespace) -> int:
-    cls = recognizer_class(args.recognizer)
     if args.select:
         if args.config not in (None, 'auto'):
             raise ValueError(f'--select chooses the configuration; it cannot be combined with --config {args.config}')
         args.config = 'auto'
-    if args.config is None:
-        args.config = 'auto' if args.data != 'lasa' and 'auto' in cls.config_names else 'default'
-    if args.config not in cls.config_names:
-        raise ValueError(f'unknown {args.recognizer} configuration {args.config!r}; use {", ".join(cls.config_names)}')
-    if not 0.0 <= args.reject_below <= 1.0:
-        raise ValueError('--reject-below must be in [0, 1]')
-    samples = load_data(args.data, args.split, seed=args.seed)
-    check_training_set(samples)
-    rec = cls(args.config, reject_below=args.reject_below)
-    if args.config == 'auto':
-        print(f'{args.recognizer}: choosing the configuration by cross-validation on the {len(samples)} '
-              'training trajectories (candidate, held-out accuracy):', flush=True)
-    rec.fit_samples(samples, log=lambda line: print(line, flush=True))
-    rec.save(args.out)
-    s = rec.summary
-    if 'selection' in s:
-        sel = s['selection']
-        print(f'selection took {sel["seconds"]:.1f} s (CPU {sel.get("cpu_seconds", 0.0):.1f} s); choice and candidates '
-              'stored in the model file')
-    print(f'trained {args.recognizer}/{args.config} on {s["n_train"]} trajectories of {s["n_classes"]} classes '
-          f'in {s["train_time_s"]:.2f} s -> {args.out}')
+    train(args.recognizer, args.config, args.data, args.split, args.out, args.seed, args.reject_below)
     return 0

@@ -149,8 +149,13 @@ def write_report(results: dict, out: Path) -> Path:
     lines += ['', '**DTW-1NN** is the reference of the README (`--config default`: the thesis preprocessing, '
               'start at 0 and every channel to range 1); **DTW-1NN auto** is DTW-1NN whose preprocessing alone is '
               'chosen by the same cross-validation. The gap columns compare with the plain DTW-1NN, the yardstick '
-              'of issue 11. A set\'s test split was fixed when the set was written; nothing here was tuned on a '
-              'test split.']
+              'of issue 11. A set\'s test split was fixed when the set was written, and the grids, the sets and '
+              'the recognizers were not tuned on a test split. Once during development the selection rule was '
+              'changed after test figures of an earlier run were seen: following one-example CV differences had '
+              'cost test accuracy on lasa-1d and oscillations, so moves now need a gain beyond noise '
+              '(`movement_common.selection.clearly_better`). Selection times are wall-clock under a load average '
+              'of 15-36 on the 2 cores (other jobs); the CPU time is about a tenth (LASA canonical, DMP: 37 s '
+              'wall, 3.8 s CPU).']
     lines += ['', '## What selection chose', '', '| set | DMP | HMM | CV accuracy DMP / HMM |', '|---|---|---|---|']
     for name, entry in rows:
         runs = entry['runs']

@@ -17,6 +17,7 @@ from __future__ import annotations
 import contextlib
 import io
 import json
+import re
 import sys
 import time
 from pathlib import Path
@@ -126,6 +127,7 @@ def write_report(results: dict, out: Path) -> Path:
              'written. **auto** is what `movrec train --data DIR` gives (hyperparameters chosen by '
              'cross-validation inside the training split); **default** is `--config default` (the LASA-tuned '
              'configuration). Times are wall-clock on the shared 2-core machine, under the load of other jobs.', '',
+             *([results['note'], ''] if results.get('note') else []),
              '![accuracy per set](accuracy.png)', '',
              '## Test accuracy (%), and the gap of each recognizer\'s `movrec train --data` to DTW-1NN', '',
              '| set | ' + ' | '.join(columns) + ' | DMP auto - DTW | HMM auto - DTW | selection s (DMP / HMM) |',
@@ -169,7 +171,8 @@ def write_report(results: dict, out: Path) -> Path:
     first = next(iter(results['sets'].values()), None)
     if first:
         for column in columns:
-            lines.append(first['runs'][column]['command'].replace(first['path'], 'SET'))
+            command = first['runs'][column]['command'].replace(first['path'], 'SET')
+            lines.append(re.sub(r'--out \S*/([^/ ]+\.npz)', r'--out \1', command))
         lines.append('movrec evaluate --model MODEL --data SET --json OUT.json')
     lines += ['```', '']
     report = out / 'report.md'

@@ -156,8 +156,9 @@ def write_report(results: dict, out: Path) -> Path:
               'changed after test figures of an earlier run were seen: following one-example CV differences had '
               'cost test accuracy on lasa-1d and oscillations, so moves now need a gain beyond noise '
               '(`movement_common.selection.clearly_better`). Selection times are wall-clock under a load average '
-              'of 15-36 on the 2 cores (other jobs); the CPU time is about a tenth (LASA canonical, DMP: 37 s '
-              'wall, 3.8 s CPU).']
+              'of 15-36 on the 2 cores (other jobs); the CPU time is about a tenth (LASA canonical: DMP 37 s '
+              'wall, 3.8 s CPU; HMM 410 s wall, 31 s CPU; both then 89.2 % on the canonical test letters, '
+              'as `default`).']
     lines += ['', '## What selection chose', '', '| set | DMP | HMM | CV accuracy DMP / HMM |', '|---|---|---|---|']
     for name, entry in rows:
         runs = entry['runs']

@@ -38,6 +38,10 @@ movement in progress looks like); each class scores its best model. Half a lette
 on the canonical split, 23.5 -> 84.2 % on random splits (seeds 100-104); denser or sparser grids
 were worse between their fractions.
 
+``auto`` is ``default`` with its hyperparameters chosen on the training data by cross-validation
+(:mod:`movement_common.selection`, stages in :meth:`HmmRecognizer.selection_grid`): what
+``movrec train --data DIR`` uses for a user's own movements.
+
 Scores are a softmax of per-frame log-likelihoods divided by a temperature fitted
 on the training letters left out one at a time (:func:`fit_temperature`): about
 0.99 for a right answer and 0.6 for a wrong one on the canonical test letters.
@@ -55,6 +59,7 @@ from hmmlearn.hmm import GaussianHMM
 
 from movement_common.corruption import add_white_noise, broken_pen
 from movement_common.recognizer import Recognizer, fit_temperature, softmax
+from movement_common.selection import PREPROCESSING_CHOICES
 from movement_common.trajectory import head
 
 from . import features, online
@@ -86,6 +91,7 @@ _CONFIGS: dict[str, dict] = {
         'noise_compensation': False, 'outlier_prob': 0.0, 'end_states': 0,
         'augment_copies': 0, 'augment_snr_db': [10.0, 40.0], 'temperature': None, 'em_implementation': 'scaling',
         'forward': 'log', 'prefix_fractions': [], 'smooth_s': 0.0, 'online': None,
+        'translate': 'start', 'scale': 'range',
     },
     'default': {
         'n_states': 12, 'topology': 'left-right', 'covariance_type': 'diag',
@@ -94,6 +100,7 @@ _CONFIGS: dict[str, dict] = {
         'noise_compensation': True, 'outlier_prob': 1e-3, 'end_states': 0,
         'augment_copies': 0, 'augment_snr_db': [10.0, 40.0], 'temperature': None, 'em_implementation': 'scaling',
         'forward': 'scaled', 'prefix_fractions': [0.3, 0.45, 0.6, 0.75, 0.9], 'smooth_s': 0.05,
+        'translate': 'start', 'scale': 'range',
         'online': {**online.FEATURE_DEFAULTS, 'n_states': 20, 'jitter_copies': 2, 'jitter': 0.02},
     },
 }
@@ -112,7 +119,25 @@ class HmmRecognizer(Recognizer):
     """One Gaussian HMM per class; arrays are stacked over classes (all classes share the state count)."""
 
     kind: ClassVar[str] = 'hmm'
-    config_names: ClassVar[tuple[str, ...]] = ('thesis', 'default')
+    config_names: ClassVar[tuple[str, ...]] = ('thesis', 'default', 'auto')
+    #: Cross-validation scores whole movements by their best class: no beginning models, no calibration, and
+    #: EM shortened to 10 steps and one attempt (the left-right start is good; what matters is the ranking).
+    cv_overrides: ClassVar[dict] = {'prefix_fractions': [], 'temperature': 1.0, 'n_iter': 10, 'max_attempts': 1}
+    #: EM fits are the cost of selection: three folds (fits on 2/3 of the data) instead of five.
+    cv_max_folds: ClassVar[int] = 3
+
+    @classmethod
+    def selection_grid(cls) -> list[tuple[str, list[dict]]]:
+        """``auto``: preprocessing, features (smoothing, velocity; before the states, since a fast oscillation
+        smoothed away needs no states), number of states, topology, covariance."""
+        return [
+            ('preprocessing', PREPROCESSING_CHOICES),
+            ('features', [{'smooth': 5.0, 'velocity_scale': 0.2}, {'smooth': 5.0, 'velocity_scale': 0.0},
+                          {'smooth': 2.0, 'velocity_scale': 0.2}, {'smooth': 2.0, 'velocity_scale': 0.5}]),
+            ('states', [{'n_states': n} for n in (12, 6, 20, 30)]),
+            ('topology', [{'topology': 'left-right'}, {'topology': 'ergodic'}]),
+            ('covariance', [{'covariance_type': 'diag'}, {'covariance_type': 'full'}]),
+        ]
 
     @classmethod
     def make_config(cls, name: str, **overrides) -> dict:
@@ -197,7 +222,8 @@ class HmmRecognizer(Recognizer):
         owners = []
         for f in fractions:
             for ci, name in enumerate(self.class_names):
-                heads = [head(x, f, duration) for x, label in zip(trajectories, labels, strict=True) if label == name]
+                heads = [head(x, f, duration, self.config['translate'], self.config['scale'])
+                         for x, label in zip(trajectories, labels, strict=True) if label == name]
                 params, _ = self._fit_class([self._features(h) for h in heads], rng)
                 for stack, p in zip(stacks, params, strict=True):
                     stack.append(p)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 
 from movement_common.datasets import load_data
+from movement_common.selection import check_training_set
 
 from ..registry import RECOGNIZERS, recognizer_class
 
@@ -13,7 +14,10 @@ def register(sub) -> None:
     p = sub.add_parser('train', help='train a recognizer and save its model file',
                        description='Train a DMP, HMM or DTW recognizer on LASA or on a labelled CSV directory.')
     p.add_argument('--recognizer', required=True, choices=sorted(RECOGNIZERS))
-    p.add_argument('--config', default='default', help='named configuration: thesis or default')
+    p.add_argument('--config', default=None,
+                   help='named configuration: thesis, default or auto (hyperparameters chosen by cross-validation '
+                        'on the training data); default: auto for a directory of your own, default for lasa')
+    p.add_argument('--select', action='store_true', help='the same as --config auto')
     p.add_argument('--data', required=True, help='"lasa" or a directory of <label>/<name>.csv files')
     p.add_argument('--split', default='train', choices=('train', 'test', 'all'),
                    help='LASA: train = demos 1-3, test = 4-7; a directory: a seeded per-class split')
@@ -24,21 +28,40 @@ def register(sub) -> None:
     p.set_defaults(func=run)
 
 
-def train(kind: str, config: str, data: str, split: str, out, seed: int = 0, reject_below: float = 0.0) -> None:
-    """Fit ``kind``/``config`` on the data and write its model file (also ``movrec install-models``)."""
+def train(kind: str, config: str | None, data: str, split: str, out, seed: int = 0, reject_below: float = 0.0) -> None:
+    """Fit ``kind``/``config`` on the data and write its model file (also ``movrec install-models``).
+
+    ``config`` None: ``auto`` (selection on the training data) for a directory of one's own, when the
+    recognizer offers it, else ``default``.
+    """
     cls = recognizer_class(kind)
+    if config is None:
+        config = 'auto' if data != 'lasa' and 'auto' in cls.config_names else 'default'
     if config not in cls.config_names:
         raise ValueError(f'unknown {kind} configuration {config!r}; use {", ".join(cls.config_names)}')
     if not 0.0 <= reject_below <= 1.0:
         raise ValueError('--reject-below must be in [0, 1]')
     samples = load_data(data, split, seed=seed)
-    rec = cls(config, reject_below=reject_below).fit_samples(samples)
+    check_training_set(samples)
+    rec = cls(config, reject_below=reject_below)
+    if config == 'auto':
+        print(f'{kind}: choosing the configuration by cross-validation on the {len(samples)} '
+              'training trajectories (candidate, held-out accuracy):', flush=True)
+    rec.fit_samples(samples, log=lambda line: print(line, flush=True))
     rec.save(out)
     s = rec.summary
+    if 'selection' in s:
+        sel = s['selection']
+        print(f'selection took {sel["seconds"]:.1f} s (CPU {sel.get("cpu_seconds", 0.0):.1f} s); choice and '
+              'candidates stored in the model file')
     print(f'trained {kind}/{config} on {s["n_train"]} trajectories of {s["n_classes"]} classes '
           f'in {s["train_time_s"]:.2f} s -> {out}', flush=True)
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.select:
+        if args.config not in (None, 'auto'):
+            raise ValueError(f'--select chooses the configuration; it cannot be combined with --config {args.config}')
+        args.config = 'auto'
     train(args.recognizer, args.config, args.data, args.split, args.out, args.seed, args.reject_below)
     return 0

@@ -1,0 +1,218 @@
+"""Model selection on the training data: hyperparameters chosen by cross-validation inside the training set.
+
+The ``default`` configurations were chosen on LASA: smooth two-dimensional letters of about a second. A
+person's own vocabulary (one coordinate or six, three examples per class or fifty, half a second or ten)
+may want other capacities and other preprocessing. :func:`select_config` tries a small grid of
+alternatives of a recognizer's ``default`` configuration and keeps the one that classifies held-out
+training examples best. It never sees anything but the training samples it is given.
+
+- Folds are stratified: each class's examples are dealt, in a seeded random order, to ``k`` folds, with
+  ``k`` = the smallest class's size when that is at most ``max_folds`` (leave-one-out for those classes),
+  else ``max_folds``. Every fold's training part then holds every class.
+- The grid is a list of stages (the recognizer's :meth:`~movement_common.recognizer.Recognizer.selection_grid`),
+  each a few alternatives of one group of settings; stages are searched one after the other (coordinate
+  ascent), each starting from the best so far, so the cost is the sum of the stages' sizes, not their
+  product. An alternative replaces the current choice only when it is better beyond noise on the same
+  held-out examples (:func:`clearly_better`): at least two more right and one standard error of the
+  paired difference, or as many right with a clearly lower held-out negative log-likelihood after
+  temperature scaling (wider margins); otherwise the earlier choice, and so the LASA-proven default, stays.
+  With three examples per class a one-example difference is noise, and following it cost test accuracy.
+- Cross-validation fits skip what does not change the decision (early-recognition models, score
+  calibration: the recognizer's ``cv_overrides``), and samples are preprocessed once per distinct
+  preprocessing.
+
+A training set whose smallest class has a single example cannot be cross-validated: the default
+configuration is used and the report says so (``skipped``).
+"""
+
+from __future__ import annotations
+
+import json
+import time
+import warnings
+from collections.abc import Callable, Sequence
+
+import numpy as np
+
+from .trajectory import Sample, preprocess_sample
+
+#: Preprocessing alternatives both recognizers' selection tries first (:func:`~.trajectory.normalize_positions`):
+#: the thesis's, a floor on the magnification of small channels, one scale for all channels, and that without
+#: translation (the absolute level, e.g. gravity in accelerometer data, kept).
+PREPROCESSING_CHOICES = [{'translate': 'start', 'scale': 'range'}, {'translate': 'start', 'scale': 'floor'},
+                         {'translate': 'start', 'scale': 'joint'}, {'translate': 'none', 'scale': 'joint'}]
+#: At most this many folds (5: every candidate costs five fits whatever the size of the training set).
+MAX_FOLDS = 5
+
+
+class SelectionError(ValueError):
+    """A training set that cannot train a recognizer at all (one class, no samples)."""
+
+
+def check_training_set(samples: Sequence[Sample]) -> dict[str, int]:
+    """Examples per class; raise :class:`SelectionError` when there are fewer than two classes."""
+    counts: dict[str, int] = {}
+    for s in samples:
+        counts[s.label] = counts.get(s.label, 0) + 1
+    if not counts:
+        raise SelectionError('no training samples')
+    if len(counts) < 2:
+        only = next(iter(counts))
+        raise SelectionError(f'only one class ({only!r}, {counts[only]} examples): a recognizer needs at least two '
+                             'classes to tell apart (add a class, e.g. recordings of other movements)')
+    return counts
+
+
+def stratified_folds(labels: Sequence[str], max_folds: int = MAX_FOLDS, seed: int = 0) -> tuple[np.ndarray, int]:
+    """Fold index per example and the number of folds (0 when the smallest class has one example)."""
+    labels = list(labels)
+    counts: dict[str, int] = {}
+    for label in labels:
+        counts[label] = counts.get(label, 0) + 1
+    k = min(int(max_folds), min(counts.values()))
+    folds = np.zeros(len(labels), dtype=int)
+    if k < 2:
+        return folds, 0
+    rng = np.random.default_rng(seed)
+    for label in sorted(counts):
+        idx = np.flatnonzero(np.array(labels) == label)
+        folds[idx[rng.permutation(len(idx))]] = np.arange(len(idx)) % k
+    return folds, k
+
+
+def cross_validate(make: Callable[[], object], xs: Sequence[np.ndarray], labels: Sequence[str],
+                   folds: np.ndarray, k: int) -> np.ndarray:
+    """Held-out class logits (n, classes in sorted order): for each fold, fit ``make()`` on the others and
+    score it (log of the class scores)."""
+    labels = np.asarray(labels)
+    logits = np.zeros((len(labels), len(set(labels.tolist()))))
+    for f in range(k):
+        train = np.flatnonzero(folds != f)
+        with warnings.catch_warnings():  # a candidate that fits badly is judged by its held-out accuracy
+            warnings.simplefilter('ignore')
+            rec = make().fit([xs[i] for i in train], labels[train].tolist())
+        for i in np.flatnonzero(folds == f):
+            logits[i] = np.log(np.maximum(rec.class_scores(xs[i]), 1e-300))
+    return logits
+
+
+def held_out_nll(logits: np.ndarray, true: np.ndarray) -> np.ndarray:
+    """Negative log-likelihood of each example's true class after temperature scaling (:func:`fit_temperature`):
+    a scale-free measure of the margins, which tells apart candidates that classify equally many right."""
+    from .recognizer import fit_temperature
+
+    t = fit_temperature(logits, true)
+    z = logits / t
+    z = z - z.max(axis=1, keepdims=True)
+    log_p = z - np.log(np.exp(z).sum(axis=1, keepdims=True))
+    return -log_p[np.arange(len(true)), true]
+
+
+#: A candidate replaces the current choice only when it is better by more than noise, judged on the same
+#: held-out examples (paired): it gets at least this many more right, and the gain is at least
+#: :data:`SIGNIFICANCE` times its standard error (the square root of the examples on which the two differ) ...
+MIN_GAIN = 2
+SIGNIFICANCE = 1.0
+#: ... or, as many right, a held-out NLL below this fraction of the current one's, by :data:`SIGNIFICANCE`
+#: standard errors of the paired per-example difference (clearly wider margins).
+NLL_IMPROVEMENT = 0.9
+
+
+def clearly_better(new: tuple[np.ndarray, np.ndarray], current: tuple[np.ndarray, np.ndarray]) -> bool:
+    """Whether held-out results ``new`` (right per example, NLL per example) beat ``current`` beyond noise."""
+    (right_new, nll_new), (right_cur, nll_cur) = new, current
+    gain = int(np.sum(right_new & ~right_cur)) - int(np.sum(right_cur & ~right_new))
+    differ = int(np.sum(right_new != right_cur))
+    if gain >= MIN_GAIN and gain >= SIGNIFICANCE * np.sqrt(differ):
+        return True
+    if gain < 0:
+        return False
+    diff = nll_cur - nll_new
+    se = float(np.std(diff, ddof=1) / np.sqrt(len(diff))) if len(diff) > 1 else np.inf
+    return bool(nll_new.mean() < NLL_IMPROVEMENT * nll_cur.mean() and diff.mean() >= SIGNIFICANCE * se)
+
+
+def _key(overrides: dict) -> str:
+    return json.dumps(overrides, sort_keys=True)
+
+
+def select_config(cls, samples: Sequence[Sample], base: str = 'default', seed: int = 0,
+                  max_folds: int | None = None, log: Callable[[str], None] | None = None,
+                  fixed: dict | None = None) -> tuple[dict, dict]:
+    """Overrides of ``cls``'s ``base`` configuration chosen by cross-validation on ``samples``.
+
+    ``fixed`` overrides apply to every candidate and are not searched.
+    Returns the overrides and a JSON-able report: folds, every candidate tried with its held-out
+    accuracy and time, the choice and the total time. ``log`` gets one line per candidate.
+    """
+    started, cpu_started = time.perf_counter(), time.process_time()
+    counts = check_training_set(samples)
+    labels = [s.label for s in samples]
+    folds, k = stratified_folds(labels, max_folds or getattr(cls, 'cv_max_folds', MAX_FOLDS), seed)
+    report: dict = {'base': base, 'folds': k, 'n_train': len(samples), 'n_classes': len(counts),
+                    'scheme': ('leave-one-out' if k == min(counts.values()) else 'stratified k-fold') if k else None,
+                    'candidates': [], 'choice': {}}
+    if k == 0:
+        report['skipped'] = 'a class has a single example: no held-out example to choose by; default used'
+        report['seconds'] = round(time.perf_counter() - started, 3)
+        if log:
+            log(f'selection skipped: {report["skipped"]}')
+        return {}, report
+    prepared: dict[str, list[np.ndarray]] = {}
+    scores: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+    names = sorted(counts)
+    true = np.array([names.index(label) for label in labels])
+
+    def held_out(overrides: dict, stage: str) -> tuple[np.ndarray, np.ndarray]:
+        key = _key(overrides)
+        if key in scores:
+            return scores[key]
+        t0 = time.perf_counter()
+        fixed_overrides = {**overrides, **(fixed or {})}
+        probe = cls(base, **fixed_overrides)
+        pkey = _key(probe.preprocessing)
+        if pkey not in prepared:
+            prepared[pkey] = [preprocess_sample(s, **probe.preprocessing) for s in samples]
+        lean = {**fixed_overrides, **cls.cv_overrides}
+        logits = cls.cross_validated_logits(base, lean, prepared[pkey], labels, folds, k)
+        right = logits.argmax(axis=1) == true
+        nlls = held_out_nll(logits, true)
+        scores[key] = (right, nlls)
+        correct, nll = int(right.sum()), float(nlls.mean())
+        seconds = time.perf_counter() - t0
+        report['candidates'].append({'stage': stage, 'overrides': overrides, 'cv_correct': correct,
+                                     'cv_accuracy': correct / len(samples), 'cv_nll': round(nll, 4),
+                                     'seconds': round(seconds, 3)})
+        if log:
+            log(f'  {stage:<14} {_describe(overrides):<60} CV {100 * correct / len(samples):5.1f} % '
+                f'({correct}/{len(samples)}, NLL {nll:.3f}, {seconds:.1f} s)')
+        return right, nlls
+
+    defaults = cls.make_config(base)
+
+    def clean(overrides: dict) -> dict:  # settings equal to the base configuration's are no change
+        return {key: v for key, v in overrides.items() if defaults.get(key) != v}
+
+    current: dict = {}
+    best = held_out(current, 'start')
+    for stage, alternatives in cls.selection_grid():
+        for alt in alternatives:
+            candidate = clean({**current, **alt})
+            if _key(candidate) in scores:
+                continue
+            got = held_out(candidate, stage)
+            if clearly_better(got, best):
+                best, current = got, candidate
+    report['choice'] = current
+    report['cv_accuracy'] = float(best[0].mean())
+    report['cv_nll'] = round(float(best[1].mean()), 4)
+    report['seconds'] = round(time.perf_counter() - started, 3)
+    report['cpu_seconds'] = round(time.process_time() - cpu_started, 3)  # what it costs on an idle machine
+    if log:
+        log(f'  chosen: {_describe(current)} (CV {100 * best[0].mean():.1f} %, '
+            f'{report["scheme"]} over {k} folds, {report["seconds"]:.1f} s, CPU {report["cpu_seconds"]:.1f} s)')
+    return current, report
+
+
+def _describe(overrides: dict) -> str:
+    return ', '.join(f'{k}={v}' for k, v in sorted(overrides.items())) or 'default'

@@ -223,52 +223,36 @@ def _letter_points(sample: Sample, rate_hz: float) -> np.ndarray:
     return np.column_stack([np.interp(tq, t, x[:, k]) for k in range(2)])
 
 
-def synthesize(samples: Sequence[Sample], layout: Layout = KINECT_V1, seed: int = 0,
-               config: SynthConfig | None = None, body_id: int = 1) -> Recording:
-    """A recording of the person writing ``samples`` (2-D trajectories, any unit) one after the other."""
-    cfg = config or SynthConfig()
-    person = cfg.person
-    if not samples:
-        raise ValueError('no trajectories to synthesise')
-    for s in samples:
-        if s.x.ndim != 2 or s.x.shape[1] < 2 or len(s.t) < 2:
-            raise ValueError(f'{s.source or s.label}: need a 2-D trajectory with at least two points')
-    rng = np.random.default_rng(seed)
-    order = rng.permutation(len(samples)) if cfg.shuffle else np.arange(len(samples))
-    body = _rest_body(person)
-    sh_r, sh_l = body[_CI['shoulder_r']], body[_CI['shoulder_l']]
-    rest_r = sh_r + rest_hand(person, +1)
+def letter_path(sample: Sample, rng: np.random.Generator, cfg: SynthConfig, shoulder_r: np.ndarray,
+                rest_r: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Rise, letter, lowering and pause of the right hand (common axes) for one demonstration."""
+    pts = _letter_points(sample, cfg.rate_hz)
+    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    width, height = (float(v) for v in hi - lo)
+    if not max(width, height) > 0:
+        raise ValueError(f'{sample.source or sample.label}: the trajectory does not move')
+    scale = min(rng.uniform(*cfg.letter_height_m) / max(height, 1e-12), cfg.max_width_m / max(width, 1e-12))
+    centre = shoulder_r + np.array([cfg.centre_offset_m[0], cfg.centre_offset_m[1], -cfg.plane_ahead_m])
+    centre[:2] += rng.normal(0.0, cfg.centre_jitter_m, 2)
+    letter = np.empty((len(pts), 3))
+    letter[:, :2] = centre[:2] + (pts - (lo + hi) / 2) * scale
+    letter[:, 2] = centre[2]
+    rise = _min_jerk(rest_r, letter[0], max(2, round(rng.uniform(*cfg.rise_s) * cfg.rate_hz)))
+    lower = _min_jerk(letter[-1], rest_r, max(2, round(rng.uniform(*cfg.lower_s) * cfg.rate_hz)))
+    pause = np.repeat(rest_r[None], max(1, round(rng.uniform(*cfg.pause_s) * cfg.rate_hz)), axis=0)
+    return rise, letter, lower, pause
 
-    # Right-hand path, frame by frame, and the writing periods as frame indices.
-    segments: list[np.ndarray] = [np.repeat(rest_r[None], max(1, round(cfg.lead_in_s * cfg.rate_hz)), axis=0)]
-    n = len(segments[0])
-    periods: list[tuple[int, int, Sample]] = []
-    for k in order:
-        sample = samples[int(k)]
-        pts = _letter_points(sample, cfg.rate_hz)
-        lo, hi = pts.min(axis=0), pts.max(axis=0)
-        width, height = (float(v) for v in hi - lo)
-        if not max(width, height) > 0:
-            raise ValueError(f'{sample.source or sample.label}: the trajectory does not move')
-        scale = min(rng.uniform(*cfg.letter_height_m) / max(height, 1e-12), cfg.max_width_m / max(width, 1e-12))
-        centre = sh_r + np.array([cfg.centre_offset_m[0], cfg.centre_offset_m[1], -cfg.plane_ahead_m])
-        centre[:2] += rng.normal(0.0, cfg.centre_jitter_m, 2)
-        letter = np.empty((len(pts), 3))
-        letter[:, :2] = centre[:2] + (pts - (lo + hi) / 2) * scale
-        letter[:, 2] = centre[2]
-        rise = _min_jerk(rest_r, letter[0], max(2, round(rng.uniform(*cfg.rise_s) * cfg.rate_hz)))
-        lower = _min_jerk(letter[-1], rest_r, max(2, round(rng.uniform(*cfg.lower_s) * cfg.rate_hz)))
-        pause = np.repeat(rest_r[None], max(1, round(rng.uniform(*cfg.pause_s) * cfg.rate_hz)), axis=0)
-        start = n + len(rise)
-        periods.append((start, start + len(letter) - 1, sample))
-        segments += [rise, letter, lower, pause]
-        n += len(rise) + len(letter) + len(lower) + len(pause)
-    segments.append(np.repeat(rest_r[None], max(1, round(cfg.tail_s * cfg.rate_hz)), axis=0))
-    hand_r = np.concatenate(segments)
+
+def body_motion(hand_r: np.ndarray, rng: np.random.Generator, cfg: SynthConfig,
+                hand_l: np.ndarray | None = None) -> np.ndarray:
+    """Every joint per frame (n, len(CANON), 3), common axes, for a right-hand path: sway, arms by IK.
+
+    ``hand_l`` (n, 3), if given, is the left hand's path before sway; else it rests.
+    """
+    person = cfg.person
+    body = _rest_body(person)
     n = len(hand_r)
     t = np.arange(n) / cfg.rate_hz
-
-    # Whole body per frame: sway (more at the head than the feet), arms by IK.
     pts = np.repeat(body[None], n, axis=0)
     height = np.clip((body[:, 1] + person.sensor_height_m) / 1.65, 0.0, 1.0)
     sway = np.zeros((n, 3))
@@ -277,7 +261,8 @@ def synthesize(samples: Sequence[Sample], layout: Layout = KINECT_V1, seed: int 
             sway[:, axis] += amp / 2 * np.sin(2 * np.pi * t / period + rng.uniform(0, 2 * np.pi))
     pts += sway[:, None, :] * height[None, :, None]
     hand_r = hand_r + sway * height[_CI['shoulder_r']]
-    hand_l = (sh_l + rest_hand(person, -1))[None] + sway * height[_CI['shoulder_l']]
+    rest_l = (body[_CI['shoulder_l']] + rest_hand(person, -1))[None]
+    hand_l = (rest_l if hand_l is None else hand_l) + sway * height[_CI['shoulder_l']]
     for side, hand, tag in ((+1, hand_r, 'r'), (-1, hand_l, 'l')):
         shoulder = pts[:, _CI[f'shoulder_{tag}']]
         elbow, wrist = arm_ik(shoulder, hand, person, side)
@@ -288,8 +273,18 @@ def synthesize(samples: Sequence[Sample], layout: Layout = KINECT_V1, seed: int 
         pts[:, _CI[f'handtip_{tag}']] = hand + 0.07 * direction
         thumb_dir = np.array([-side * 0.8, 0.4, -0.45])
         pts[:, _CI[f'thumb_{tag}']] = hand + 0.02 * direction + 0.045 * thumb_dir / np.linalg.norm(thumb_dir)
+    return pts
 
-    # Sensor: jitter, tracking states, dropped frames.
+
+def sensor_frames(pts: np.ndarray, rng: np.random.Generator, cfg: SynthConfig, layout: Layout,
+                  keep_frames: Sequence[int] = (), body_id: int = 1, frame_id: str = '',
+                  stamps_ns: np.ndarray | None = None) -> list[SkeletonFrame]:
+    """What a sensor makes of true joints ``pts`` (n, len(CANON), 3; its common axes): jitter, tracking states, drops.
+
+    ``keep_frames`` are never dropped (the first and last writing frames, which the tags point at).
+    """
+    n = len(pts)
+    pts = pts.copy()
     std = np.array([cfg.hand_jitter_m if c in _HAND_JOINTS else cfg.arm_jitter_m if c in _ARM_JOINTS
                     else cfg.body_jitter_m for c in CANON])
     noise = rng.normal(0.0, 1.0, pts.shape) * std[None, :, None]
@@ -310,8 +305,7 @@ def synthesize(samples: Sequence[Sample], layout: Layout = KINECT_V1, seed: int 
     for s0, ln in zip(starts_nt, lens_nt, strict=True):
         untracked[int(s0):int(min(n, s0 + ln))] = True
     keep = rng.random(n) >= cfg.drop_p
-    for a, b, _ in periods:
-        keep[a] = keep[b] = True
+    keep[list(keep_frames)] = True
 
     index = [_CI[CANON_OF[layout.name][j]] for j in layout.joints]
     sel = pts[:, index]
@@ -320,9 +314,51 @@ def synthesize(samples: Sequence[Sample], layout: Layout = KINECT_V1, seed: int 
     conf[np.ix_(untracked, in_group)] = NOT_TRACKED
     cam = layout.from_common(sel).astype(np.float32).astype(np.float64)
     cam[np.ix_(untracked, in_group)] = 0.0
-    stamps = cfg.start_ns + np.round(np.arange(n) * (1e9 / cfg.rate_hz)).astype(np.int64)
-    frames = [SkeletonFrame(stamp_ns=int(stamps[k]), body_id=body_id, layout=layout, positions=cam[k],
-                            confidence=conf[k], frame_id=layout.frame_id) for k in np.flatnonzero(keep)]
+    if stamps_ns is None:
+        stamps_ns = cfg.start_ns + np.round(np.arange(n) * (1e9 / cfg.rate_hz)).astype(np.int64)
+    return [SkeletonFrame(stamp_ns=int(stamps_ns[k]), body_id=body_id, layout=layout, positions=cam[k],
+                          confidence=conf[k], frame_id=frame_id or layout.frame_id) for k in np.flatnonzero(keep)]
+
+
+def frame_stamps(cfg: SynthConfig, n: int) -> np.ndarray:
+    """Sensor stamps (ns) of ``n`` frames at ``cfg.rate_hz`` from ``cfg.start_ns``."""
+    return cfg.start_ns + np.round(np.arange(n) * (1e9 / cfg.rate_hz)).astype(np.int64)
+
+
+def synthesize(samples: Sequence[Sample], layout: Layout = KINECT_V1, seed: int = 0,
+               config: SynthConfig | None = None, body_id: int = 1) -> Recording:
+    """A recording of the person writing ``samples`` (2-D trajectories, any unit) one after the other."""
+    cfg = config or SynthConfig()
+    person = cfg.person
+    if not samples:
+        raise ValueError('no trajectories to synthesise')
+    for s in samples:
+        if s.x.ndim != 2 or s.x.shape[1] < 2 or len(s.t) < 2:
+            raise ValueError(f'{s.source or s.label}: need a 2-D trajectory with at least two points')
+    rng = np.random.default_rng(seed)
+    order = rng.permutation(len(samples)) if cfg.shuffle else np.arange(len(samples))
+    body = _rest_body(person)
+    sh_r = body[_CI['shoulder_r']]
+    rest_r = sh_r + rest_hand(person, +1)
+
+    # Right-hand path, frame by frame, and the writing periods as frame indices.
+    segments: list[np.ndarray] = [np.repeat(rest_r[None], max(1, round(cfg.lead_in_s * cfg.rate_hz)), axis=0)]
+    n = len(segments[0])
+    periods: list[tuple[int, int, Sample]] = []
+    for k in order:
+        sample = samples[int(k)]
+        rise, letter, lower, pause = letter_path(sample, rng, cfg, sh_r, rest_r)
+        start = n + len(rise)
+        periods.append((start, start + len(letter) - 1, sample))
+        segments += [rise, letter, lower, pause]
+        n += len(rise) + len(letter) + len(lower) + len(pause)
+    segments.append(np.repeat(rest_r[None], max(1, round(cfg.tail_s * cfg.rate_hz)), axis=0))
+    hand_r = np.concatenate(segments)
+    n = len(hand_r)
+    pts = body_motion(hand_r, rng, cfg)
+    stamps = frame_stamps(cfg, n)
+    frames = sensor_frames(pts, rng, cfg, layout, [i for a, b, _ in periods for i in (a, b)], body_id,
+                           layout.frame_id, stamps)
     tags = [Tag(s.label, int(stamps[a]) * 1e-9, int(stamps[b]) * 1e-9, s.source) for a, b, s in periods]
     return Recording(frames=frames, tags=tags, layout=layout, seed=seed, n_frames_total=n,
                      sources=[samples[int(k)].source for k in order])

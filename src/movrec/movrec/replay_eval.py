@@ -32,10 +32,12 @@ from pathlib import Path
 
 import numpy as np
 
+from movement_common.everyday import is_letter_label
 from movement_common.metrics import confusion_matrix, per_class_metrics, wilson_interval
+from movement_common.recognizer import UNKNOWN
 from movement_common.tags import Tag
 
-from .matching import match_tags
+from .matching import match_tags, overlap_tag
 
 #: Boundary tolerance when segments are compared with tags (as ``movrec demo``).
 SEGMENT_TOLERANCE_S = 0.3
@@ -150,6 +152,46 @@ def match_boundaries(segments: Sequence[tuple[float, float]], tags: Sequence[Tag
     """Segment index -> tag index for segmentation P/R/F1: both boundaries within ``tolerance``."""
 
     return match_tags(list(segments), list(tags), tolerance)
+
+
+# --- letters and movements that are not letters ----------------------------------------------------------
+
+def letter_outcomes(outputs: Sequence[tuple[float, float, str]], tags: Sequence[Tag], duration_s: float) -> dict:
+    """What a letter consumer saw, against tags of letters and of non-letters (label ``_other:<kind>``).
+
+    ``outputs`` are (start, end, label) of every final answer (``unknown`` = rejected). Accepted answers are
+    paired one to one with letter tags by overlap; an accepted answer left over that overlaps a non-letter
+    movement is a **false letter** (the robot would act on a wave); one that overlaps no tag at all is a
+    detector **insertion**. A non-letter movement is **rejected** when no accepted answer overlaps it.
+    """
+    letters = [t for t in tags if is_letter_label(t.label)]
+    others = [t for t in tags if not is_letter_label(t.label)]
+    accepted = [o for o in outputs if o[2] != UNKNOWN]
+    m = match_by_overlap([(a, b) for a, b, _ in accepted], letters)
+    correct = sum(accepted[i][2] == letters[j].label for i, j in m.items())
+    false_letters, insertions, hit = 0, 0, set()
+    for i, (a, b, _) in enumerate(accepted):
+        if i in m:
+            continue
+        j = overlap_tag(a, b, others)
+        if j is None:
+            insertions += 1
+        else:
+            false_letters += 1
+            hit.add(j)
+    hours = duration_s / 3600.0
+    return {
+        'letters': len(letters), 'letters_recognized': int(correct),
+        'letter_accuracy': correct / len(letters) if letters else None,
+        'letters_rejected': sum(1 for t in letters if not any(
+            overlap(a, b, t.start_s, t.end_s) > 0 for a, b, lab in outputs if lab != UNKNOWN)),
+        'non_letters': len(others), 'non_letters_rejected': len(others) - len(hit),
+        'non_letter_rejection': (len(others) - len(hit)) / len(others) if others else None,
+        'false_letters': false_letters,
+        'false_letters_per_non_letter': false_letters / len(others) if others else None,
+        'false_letters_per_hour': false_letters / hours if hours > 0 else None,
+        'insertions': insertions, 'duration_s': duration_s,
+    }
 
 
 # --- per-run records -----------------------------------------------------------------------------------

@@ -57,6 +57,10 @@ class Recording:
     end_ns: int
     load_s: float = 0.0
     fast_path: bool = False
+    #: The body shown (camera topic, body id), every body of the bag and the overview bins each is seen in.
+    body: BodyPresence | None = None
+    bodies: list = field(default_factory=list)
+    presence: dict = field(default_factory=dict)
 
     @property
     def t_s(self) -> np.ndarray:
@@ -198,37 +202,128 @@ def _fast_arrays(path: Path) -> tuple[Layout, np.ndarray, np.ndarray, np.ndarray
     return layout, t_ns, layout.to_common(pos), conf
 
 
-def load_recording(path: str | os.PathLike) -> Recording:
-    """The first body of a bag's skeleton stream in arrays; :class:`BagError` for an unusable bag."""
+@dataclass(frozen=True)
+class BodyPresence:
+    """One body of a bag as the tag editor lists it: camera (topic and frame), body id and when it is seen."""
+
+    topic: str
+    frame_id: str
+    body_id: int
+    first_ns: int
+    last_ns: int
+    n_frames: int
+
+    @property
+    def key(self) -> str:
+        """What the page sends back to choose it: ``topic#body_id``."""
+        return f'{self.topic}#{self.body_id}'
+
+
+def body_presence(frames, bin_s: float = OVERVIEW_BIN_S, start_ns: int | None = None,
+                  ) -> tuple[list[BodyPresence], dict[str, list[int]]]:
+    """Every (camera topic, body id) of ``frames``, in order of first appearance, and per body the overview bins
+    (``bin_s`` wide from ``start_ns``) in which it is seen: what the page draws as presence bars."""
+    seen: dict[tuple[str, int], list] = {}
+    for f in frames:
+        key = (f.topic, f.body_id)
+        if key not in seen:
+            seen[key] = [f.frame_id, f.stamp_ns, f.stamp_ns, 0, set()]
+        item = seen[key]
+        item[2] = f.stamp_ns
+        item[3] += 1
+        if start_ns is not None:
+            item[4].add(int((f.stamp_ns - start_ns) * 1e-9 // bin_s))
+    bodies = [BodyPresence(topic, fid, body, first, last, n) for (topic, body), (fid, first, last, n, _) in
+              sorted(seen.items(), key=lambda kv: (kv[1][1], kv[0]))]
+    bins = {BodyPresence(t, '', b, 0, 0, 0).key: sorted(v[4]) for (t, b), v in seen.items()}
+    return bodies, bins
+
+
+def choose_body(bodies: list[BodyPresence], body: str | int | None) -> BodyPresence:
+    """The body asked for (``topic#id``, or an id when it names one body of one camera), default the first seen.
+
+    Raises :class:`BagError` naming the bodies there are when the choice names none of them.
+    """
+    if not bodies:
+        raise BagError('no skeleton frames')
+    if body is None or body == '':
+        return bodies[0]
+    text = str(body)
+    match = [b for b in bodies if b.key == text]
+    if not match and text.lstrip('-').isdigit():
+        match = [b for b in bodies if b.body_id == int(text)]
+        if len(match) > 1:
+            raise BagError(f'body {text} is seen by {len(match)} cameras ({", ".join(b.topic for b in match)}); '
+                           f'choose one of {", ".join(b.key for b in match)}')
+    if not match:
+        raise BagError(f'no body {text!r}; the bag has {", ".join(b.key for b in bodies)}')
+    return match[0]
+
+
+def frame_arrays(frames) -> tuple[Layout, np.ndarray, np.ndarray, np.ndarray]:
+    """Layout, stamps (ns), common-axes positions and confidences of one body's frames."""
+    if not frames:
+        raise BagError('no skeleton frames')
+    layout = frames[0].layout
+    if any(f.layout is not layout for f in frames):
+        raise BagError('the skeleton layout changes within the bag')
+    t_ns = np.array([f.stamp_ns for f in frames], dtype=np.int64)
+    pos = np.stack([f.common() for f in frames])
+    conf = np.stack([f.confidence for f in frames]).astype(np.uint8)
+    return layout, t_ns, pos, conf
+
+
+def recording_of_frames(frames, path: str | os.PathLike = '') -> Recording:
+    """A :class:`Recording` of one body's frames (already selected), e.g. of a synthesised scene."""
+    layout, t_ns, pos, conf = frame_arrays(frames)
+    return Recording(Path(path), layout, t_ns, pos, conf, int(t_ns[0]), int(t_ns[-1]))
+
+
+def load_recording(path: str | os.PathLike, body: str | int | None = None) -> Recording:
+    """One body of a bag's skeleton streams in arrays (``body``: see :func:`choose_body`; default the first seen).
+
+    :class:`BagError` for an unusable bag or a body it does not have. ``Recording.bodies`` lists every body of
+    every camera topic and ``Recording.presence`` their overview bins, so the page can offer the others.
+    """
     import time
 
     path = Path(path)
     start = time.perf_counter()
     info = bag_info(path, scan=False)
-    fast = _fast_arrays(path)
+    fast = _fast_arrays(path) if body in (None, '') else None
+    bodies: list[BodyPresence] = []
+    presence: dict[str, list[int]] = {}
+    chosen = None
     if fast is not None:
         layout, t_ns, pos, conf = fast
     else:
         with SkeletonBagReader(path) as reader:
-            frames = []
-            body = None
-            for f in reader.frames():
-                body = f.body_id if body is None else body
-                if f.body_id == body:
-                    frames.append(f)
-        if not frames:
+            every = list(reader.frames())
+        if not every:
             raise BagError(f'{path}: no skeleton frames')
-        layout = frames[0].layout
-        if any(f.layout is not layout for f in frames):
-            raise BagError(f'{path}: the skeleton layout changes within the bag')
-        t_ns = np.array([f.stamp_ns for f in frames], dtype=np.int64)
-        pos = np.stack([f.common() for f in frames])
-        conf = np.stack([f.confidence for f in frames]).astype(np.uint8)
+        bodies, presence = body_presence(every, start_ns=int(min(every[0].stamp_ns, info.start_ns or
+                                                                 every[0].stamp_ns)))
+        try:
+            chosen = choose_body(bodies, body)
+        except BagError as exc:
+            raise BagError(f'{path}: {exc}') from None
+        frames = [f for f in every if f.topic == chosen.topic and f.body_id == chosen.body_id]
+        try:
+            layout, t_ns, pos, conf = frame_arrays(frames)
+        except BagError as exc:
+            raise BagError(f'{path}: {exc}') from None
     if t_ns.size == 0:
         raise BagError(f'{path}: no skeleton frames')
     start_ns = int(min(t_ns[0], info.start_ns or t_ns[0]))
     end_ns = int(max(t_ns[-1], info.end_ns))
-    return Recording(path, layout, t_ns, pos, conf, start_ns, end_ns, time.perf_counter() - start, fast is not None)
+    rec = Recording(path, layout, t_ns, pos, conf, start_ns, end_ns, time.perf_counter() - start, fast is not None)
+    if fast is not None:
+        topic = info.topics[0].name if getattr(info, 'topics', None) else ''
+        chosen = BodyPresence(topic, layout.frame_id, -1, int(t_ns[0]), int(t_ns[-1]), int(t_ns.size))
+        bodies = [chosen]
+        presence = {chosen.key: sorted(set(((t_ns - start_ns) * 1e-9 // OVERVIEW_BIN_S).astype(int).tolist()))}
+    rec.body, rec.bodies, rec.presence = chosen, bodies, presence
+    return rec
 
 
 # --- detection over a recording ---------------------------------------------------------------------------
@@ -243,6 +338,8 @@ class Detection:
     hand_person: np.ndarray
     config: dict = field(default_factory=dict)
     seconds: float = 0.0
+    #: Per segment, the detector's (times s, person-frame positions (n, 3)) as the node hands them on.
+    trajectories: list[tuple[np.ndarray, np.ndarray]] = field(default_factory=list)
 
 
 class Cancelled(Exception):
@@ -267,6 +364,7 @@ def run_detection(rec: Recording, config: dict, frame_tau_s: float = 1.0,
     out = np.full_like(hand, np.nan)
     segments: list[tuple[float, float]] = []
     drops: list[tuple[float, float, str]] = []
+    trajectories: list[tuple[np.ndarray, np.ndarray]] = []
     n = rec.n_frames
     for k in range(n):
         if k % 2000 == 0:
@@ -287,12 +385,14 @@ def run_detection(rec: Recording, config: dict, frame_tau_s: float = 1.0,
                 continue
             if ev.kind == 'end':
                 segments.append((ev.segment.start, ev.segment.end))
+                trajectories.append((ev.segment.t, ev.segment.x))
             elif ev.kind == 'drop':
                 drops.append((float(ev.span[0]), float(ev.span[1]), ev.reason))
             frame.frozen = False
     for ev in segmenter.finish():
         if ev.kind == 'end':
             segments.append((ev.segment.start, ev.segment.end))
+            trajectories.append((ev.segment.t, ev.segment.x))
     if progress is not None:
         progress(1.0)
-    return Detection(segments, drops, out, dict(config), time.perf_counter() - began)
+    return Detection(segments, drops, out, dict(config), time.perf_counter() - began, trajectories)

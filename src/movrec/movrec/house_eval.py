@@ -1,0 +1,220 @@
+"""Offline evaluation of the house: per camera and body the detector, both recognizers and the letter gate,
+through the same functions the nodes call, on synthesised scenes or bags with tags.
+
+Why offline: it is exact and fast (no DDS, no replay clock), so thresholds can be chosen on a tuning
+recording and checked on others, and tests can assert figures. Per body: the tag editor's
+:func:`~movrec.tag_editor.recording.run_detection` (the detector node's per-frame path: person frame,
+:class:`MotionSegmenter`), then for each segment the recognizer node's ``check_segment`` and
+``Recognizer.recognize`` on its x, y; then :func:`movement_common.fusion.fuse_offline` over every camera.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+
+from movement_common.bags import SkeletonFrame
+from movement_common.everyday import is_letter_label
+from movement_common.fusion import Decision, Evidence, GateConfig, Shape, fuse_offline, shape_of
+from movement_common.recognizer import Recognizer
+from movement_common.scene import tag_source_fields
+from movement_common.tags import Tag
+from movement_common.trajectory import TrajectoryError
+
+from .replay_eval import letter_outcomes, match_by_overlap, overlap
+
+RECOGNIZERS = ('dmp', 'hmm')
+
+
+def load_default_models() -> dict[str, Recognizer]:
+    """The graph's default DMP and HMM models (ros2_ws/models, as the nodes find them)."""
+    from dmp_recognizer.recognizer import DmpRecognizer
+    from hmm_recognizer.recognizer import HmmRecognizer
+    from movement_ros.recognizer_node import default_model_path, load_model_for
+
+    return {'dmp': load_model_for('dmp', DmpRecognizer, default_model_path('dmp')),
+            'hmm': load_model_for('hmm', HmmRecognizer, default_model_path('hmm'))}
+
+
+@dataclass
+class BodyResult:
+    """One body on one camera: its segments, and per segment the evidence of each recognizer and its shape."""
+
+    camera: str
+    body_id: int
+    segments: list[tuple[float, float]]
+    evidence: list[list[Evidence]]
+    shapes: list[Shape | None]
+
+
+def recognize_body(frames: Sequence[SkeletonFrame], camera: str, models: Mapping[str, Recognizer],
+                   detector: dict | None = None) -> BodyResult:
+    """Detector and recognizers over one body's frames, as the nodes run them."""
+    from movement_ros.recognizer_node import PARAMS, check_segment
+
+    from .tag_editor.recording import recording_of_frames, run_detection
+
+    defaults = {p.name: p.default for p in PARAMS}
+    rec = recording_of_frames(frames)
+    det = run_detection(rec, detector or {})
+    body = int(frames[0].body_id)
+    evidence, shapes, segments = [], [], []
+    for k, (t, x) in enumerate(det.trajectories):
+        views = []
+        for name, model in models.items():
+            dims = int(model.n_dims or 2)
+            try:
+                tc, xc = check_segment(t, x[:, :dims], defaults['min_points'], defaults['min_duration_s'],
+                                       defaults['min_extent_m'])
+            except TrajectoryError:
+                continue
+            r = model.recognize(tc, xc)
+            views.append(Evidence(name, camera, str(body), k + 1, r.label, float(r.confidence),
+                                  dict(zip(r.class_names, map(float, r.scores), strict=True)),
+                                  float(tc[0]), float(tc[-1])))
+        if views:
+            evidence.append(views)
+            shapes.append(shape_of(t, x))
+            segments.append((float(t[0]), float(t[-1])))
+    return BodyResult(camera, body, segments, evidence, shapes)
+
+
+def recognize_camera(frames: Sequence[SkeletonFrame], camera: str, models: Mapping[str, Recognizer],
+                     detector: dict | None = None) -> list[BodyResult]:
+    """:func:`recognize_body` for every body of a camera's frames."""
+    by_body: dict[int, list[SkeletonFrame]] = {}
+    for f in frames:
+        by_body.setdefault(int(f.body_id), []).append(f)
+    return [recognize_body(fs, camera, models, detector) for _, fs in sorted(by_body.items()) if len(fs) > 30]
+
+
+def body_of_tag(tag: Tag) -> int | None:
+    value = tag_source_fields(tag.source).get('body')
+    return int(value) if value not in (None, '') else None
+
+
+@dataclass
+class SceneResult:
+    per_camera: dict[str, dict] = field(default_factory=dict)
+    house: dict = field(default_factory=dict)
+    decisions: list[Decision] = field(default_factory=list)
+
+
+def _body_outputs(res: BodyResult, recognizer: str) -> list[tuple[float, float, str]]:
+    return [(e.start_s, e.end_s, e.label) for views in res.evidence for e in views if e.recognizer == recognizer]
+
+
+def evaluate_scene(cameras: Mapping[str, tuple[Sequence[SkeletonFrame], Sequence[Tag]]],
+                   models: Mapping[str, Recognizer], gate: GateConfig | None = None,
+                   detector: dict | None = None, results: Mapping[str, list[BodyResult]] | None = None,
+                   ) -> SceneResult:
+    """Per camera: each recognizer's letter outcomes, every body on its own tags (attribution: the tag's body);
+    house level: the gate's decisions over all cameras, each real movement (actor + origin) counted once."""
+    out = SceneResult()
+    results = dict(results) if results is not None else {
+        cam: recognize_camera(frames, cam, models, detector) for cam, (frames, _) in cameras.items()}
+    all_ev: list[Evidence] = []
+    shapes: dict[tuple[str, str, int], Shape] = {}
+    for cam, (frames, tags) in cameras.items():
+        duration = (frames[-1].stamp_ns - frames[0].stamp_ns) * 1e-9
+        cam_out: dict = {}
+        for r in models:
+            per = [letter_outcomes(_body_outputs(b, r), [t for t in tags if body_of_tag(t) in (None, b.body_id)],
+                                   duration) for b in results[cam]]
+            cam_out[r] = _sum_outcomes(per, duration)
+        # Attribution: letters whose tag is a body's, recognized correctly by that body's stream.
+        cam_out['bodies'] = sorted(b.body_id for b in results[cam])
+        out.per_camera[cam] = cam_out
+        for b in results[cam]:
+            for views, shape in zip(b.evidence, b.shapes, strict=True):
+                all_ev += views
+                if shape is not None:
+                    shapes[(cam, str(b.body_id), views[0].movement_id)] = shape
+    out.decisions = fuse_offline(all_ev, shapes, tuple(models), gate)
+    out.house = house_outcomes(out.decisions, cameras)
+    return out
+
+
+def _sum_outcomes(per: list[dict], duration_s: float) -> dict:
+    keys = ('letters', 'letters_recognized', 'non_letters', 'non_letters_rejected', 'false_letters', 'insertions')
+    tot = {k: sum(p[k] for p in per) for k in keys}
+    tot['letter_accuracy'] = tot['letters_recognized'] / tot['letters'] if tot['letters'] else None
+    tot['non_letter_rejection'] = tot['non_letters_rejected'] / tot['non_letters'] if tot['non_letters'] else None
+    tot['false_letters_per_non_letter'] = tot['false_letters'] / tot['non_letters'] if tot['non_letters'] else None
+    tot['false_letters_per_hour'] = tot['false_letters'] / (duration_s / 3600.0) if duration_s > 0 else None
+    tot['duration_s'] = duration_s
+    return tot
+
+
+def house_outcomes(decisions: Sequence[Decision],
+                   cameras: Mapping[str, tuple[Sequence[SkeletonFrame], Sequence[Tag]]]) -> dict:
+    """Letters once per real movement: accepted decisions against the movements of every actor, merged over
+    cameras (a movement = actor + origin in the tags' source). A letter counts if exactly one accepted decision
+    overlaps it with its label, from a view of that actor; a second one is a duplicate."""
+    truth: dict[tuple[str, str], dict] = {}
+    actor_of: dict[tuple[str, str], str] = {}
+    for cam, (_, tags) in cameras.items():
+        for t in tags:
+            f = tag_source_fields(t.source)
+            key = (f.get('actor', ''), f"{f['origin']};{f.get('action', '')}")
+            item = truth.setdefault(key, {'label': t.label, 'start': t.start_s, 'end': t.end_s, 'cams': set()})
+            item['start'], item['end'] = min(item['start'], t.start_s), max(item['end'], t.end_s)
+            item['cams'].add(cam)
+            if 'body' in f:
+                actor_of[(cam, f['body'])] = f.get('actor', '')
+    accepted = [d for d in decisions if d.accepted]
+    keys = sorted(truth, key=lambda k: truth[k]['start'])
+    n_letters = sum(is_letter_label(truth[k]['label']) for k in keys)
+    n_others = len(keys) - n_letters
+    correct = duplicates = wrong_body = false_letters = 0
+    others_hit = set()
+    used = set()
+    for k in keys:
+        item = truth[k]
+        hits = [i for i, d in enumerate(accepted) if overlap(d.start_s, d.end_s, item['start'], item['end']) > 0
+                and actor_of.get((d.camera, d.body_id), k[0]) == k[0]]
+        used.update(hits)
+        if is_letter_label(item['label']):
+            if any(accepted[i].label == item['label'] for i in hits):
+                correct += 1
+            duplicates += max(0, len(hits) - 1)
+        elif hits:
+            others_hit.add(k)
+            false_letters += len(hits)
+    for i, d in enumerate(accepted):
+        if i not in used and any(overlap(d.start_s, d.end_s, truth[k]['start'], truth[k]['end']) > 0 for k in keys):
+            wrong_body += 1
+    insertions = len(accepted) - len(used) - wrong_body
+    duration = max((fr[-1].stamp_ns - fr[0].stamp_ns) * 1e-9 for fr, _ in cameras.values())
+    return {'letters': n_letters, 'letters_recognized': correct,
+            'letter_accuracy': correct / n_letters if n_letters else None, 'duplicates': duplicates,
+            'non_letters': n_others, 'non_letters_rejected': n_others - len(others_hit),
+            'non_letter_rejection': (n_others - len(others_hit)) / n_others if n_others else None,
+            'false_letters': false_letters,
+            'false_letters_per_non_letter': false_letters / n_others if n_others else None,
+            'false_letters_per_hour': false_letters / (duration / 3600.0) if duration > 0 else None,
+            'wrong_body': wrong_body, 'insertions': insertions, 'decisions': len(decisions),
+            'accepted': len(accepted), 'duration_s': duration}
+
+
+def letters_by_tag(results: Sequence[BodyResult], tags: Sequence[Tag], recognizer: str) -> dict[int, str | None]:
+    """Tag index -> the recognizer's label from the tag's own body (None: no segment there)."""
+    out: dict[int, str | None] = {j: None for j in range(len(tags))}
+    for b in results:
+        mine = [j for j, t in enumerate(tags) if body_of_tag(t) in (None, b.body_id)]
+        outputs = _body_outputs(b, recognizer)
+        m = match_by_overlap([(a, e) for a, e, _ in outputs], [tags[j] for j in mine])
+        for i, jj in m.items():
+            out[mine[jj]] = outputs[i][2]
+    return out
+
+
+def summary_line(name: str, d: dict) -> str:
+    def pct(v):
+        return 'n/a' if v is None else f'{100 * v:.1f} %'
+    per_hour = d['false_letters_per_hour']
+    text = (f'{name}: letters {d["letters_recognized"]}/{d["letters"]} ({pct(d["letter_accuracy"])}), non-letters '
+            f'rejected {d["non_letters_rejected"]}/{d["non_letters"]} ({pct(d["non_letter_rejection"])}), false '
+            f'letters {d["false_letters"]} ({"n/a" if per_hour is None else f"{per_hour:.1f}"} per hour), '
+            f'insertions {d["insertions"]}')
+    return text + (f', duplicates {d["duplicates"]}' if 'duplicates' in d else '')

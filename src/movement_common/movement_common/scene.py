@@ -290,3 +290,54 @@ def synthesize_scene(actors: Sequence[Actor], cameras: Sequence[Camera], seed: i
         recordings[cam.name] = Recording(frames=frames, tags=tags, layout=cam.layout, seed=seed, n_frames_total=n,
                                          sources=sources)
     return Scene(recordings, list(cameras), list(actors), seed, bodies)
+
+
+# --- the scenes of the bundled bags ------------------------------------------------------------------------
+
+#: The camera of one-camera scenes: at the origin, looking along +x (an actor at (2, 0) facing 180 deg is the
+#: lone person 2 m in front of it, as in :func:`movement_common.synth.synthesize`).
+FRONT = Camera('')
+
+
+def _mixed(letters: Sequence[Sample], n_other: int, rng: np.random.Generator) -> tuple:
+    from .everyday import kind_sequence
+
+    acts = list(letters) + kind_sequence(n_other, rng)
+    return tuple(acts[int(k)] for k in rng.permutation(len(acts)))
+
+
+def everyday_scene(letters: Sequence[Sample], n_other: int, preset: str = 'test', seed: int = 0) -> Scene:
+    """One person, one camera: ``letters`` and ``n_other`` everyday movements (``preset`` ranges), shuffled."""
+    rng = np.random.default_rng([seed, 0])
+    actor = Actor('writer', actions=_mixed(letters, n_other, rng), everyday=PRESETS[preset])
+    return synthesize_scene([actor], [FRONT], seed)
+
+
+def people_scene(letters: Sequence[Sample], seed: int = 0) -> Scene:
+    """Several people, one camera. A bystander stands idle from the start (body 1); the main writer arrives
+    second (body 2) and writes half the letters with a few everyday movements between; a second writer walks
+    in and writes the other half at the same time; a third person walks in, does everyday things, walks out.
+    """
+    rng = np.random.default_rng([seed, 0])
+    half = len(letters) // 2
+    first, second = list(letters[:half]), list(letters[half:])
+    actors = [
+        Actor('bystander', 2.6, 1.0, 200.0),
+        Actor('writer', 2.0, 0.0, 180.0, _mixed(first, max(1, half // 4), rng), enter_s=0.5),
+        Actor('second_writer', 2.4, -0.9, 165.0, tuple(second), enter_s=6.0, walk_offset_m=(0.5, -3.0)),
+        Actor('passer_by', 3.4, 0.4, 190.0, _mixed([], 3, rng), enter_s=15.0, leave_after_s=1.0,
+              walk_offset_m=(0.0, 3.0), everyday=PRESETS['test']),
+    ]
+    return synthesize_scene(actors, [FRONT], seed)
+
+
+#: The two cameras of :func:`two_camera_scene`: one in front of the writer, one on the right, turned to it.
+TWO_CAMERAS = (Camera('cam_front', 0.0, 0.0, 0.9, 0.0),
+               Camera('cam_side', 0.9, -1.6, 1.1, 62.0, pitch_deg=6.0, phase_ms=13.0, first_body_id=5))
+
+
+def two_camera_scene(letters: Sequence[Sample], n_other: int = 0, seed: int = 0) -> Scene:
+    """One person writing ``letters`` (and ``n_other`` everyday movements) seen by both :data:`TWO_CAMERAS`."""
+    rng = np.random.default_rng([seed, 0])
+    actor = Actor('writer', 2.0, 0.0, 195.0, _mixed(letters, n_other, rng))
+    return synthesize_scene([actor], TWO_CAMERAS, seed)

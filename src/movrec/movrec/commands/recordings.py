@@ -41,7 +41,9 @@ from movement_common.bags import (
     find_tag_file,
 )
 from movement_common.datasets import is_number, load_data, parse_numeric_row
+from movement_common.everyday import is_letter_label
 from movement_common.layouts import KINECT_V1, KINECT_V2, LAYOUTS, Layout
+from movement_common.scene import HOUSE_FRAME
 from movement_common.tags import Tag, check_tags_within, read_tags, tags_to_csv, tags_to_xml
 from movement_common.trajectory import Sample
 
@@ -91,6 +93,11 @@ def register(sub) -> None:
     p.add_argument('--seed', type=int, default=0)
     p.add_argument('--topic', default=DEFAULT_TOPIC)
     p.add_argument('--force', action='store_true', help='replace an existing bag')
+    p.add_argument('--scene', choices=sorted(SCENES),
+                   help='a house scene instead of one person: everyday (letters + as many everyday non-letter '
+                        'movements, evaluation ranges), everyday_tune (the same with the tuning ranges), people '
+                        '(several people, two writing at once, people walking in and out), two_cameras (one '
+                        'writer seen by two cameras: one bag per camera and cameras.yaml in --out)')
     p.add_argument('--bundled', action='store_true',
                    help=f'regenerate the bundled bags ({", ".join(b.name for b in BUNDLED)}) identically')
     p.add_argument('--bags-dir', default=str(REPO_BAGS), help='where --bundled writes (default: the repo\'s bags/)')
@@ -142,7 +149,7 @@ def select_samples(samples: Sequence[Sample], n: int, seed: int) -> list[Sample]
         for label in labels:
             group = by_label[label]
             if round_ < len(group) and len(out) < n:
-                pick = [g for g in group if g not in out]
+                pick = [g for g in group if all(g is not o for o in out)]  # identity: Samples hold arrays
                 out.append(pick[int(rng.integers(len(pick)))])
         round_ += 1
     return out
@@ -184,6 +191,115 @@ def _bag_readme(name: str, rec, source: str, description: str, storage: str, top
             f'writing period, times in sensor-time seconds (the messages\' header.stamp)\n')
 
 
+@dataclass(frozen=True)
+class BundledScene:
+    """One house-scene bag of ``bags/``: the scene, its letters (a seeded selection of LASA tests) and seed."""
+
+    name: str
+    scene: str
+    seed: int
+    select: int
+    description: str
+
+
+BUNDLED_SCENES = (
+    BundledScene('house_everyday', 'everyday', 21, 40,
+                 '40 LASA test letters and 40 everyday movements that are not letters (evaluation ranges), '
+                 'one person, one camera'),
+    BundledScene('house_people', 'people', 22, 16,
+                 'four people: an idle bystander (body 1), the writer (body 2), a second writer who walks in and '
+                 'writes at the same time (body 3), a passer-by doing everyday things (body 4); 16 LASA test letters'),
+    BundledScene('house_two_cameras', 'two_cameras', 23, 10,
+                 'one writer seen by two cameras (cam_front, cam_side), 10 LASA test letters; one bag per camera'),
+)
+
+
+def build_scene(name: str, samples: Sequence[Sample], seed: int):
+    """The :mod:`movement_common.scene` scene ``name`` for these letters."""
+    from movement_common import scene
+
+    n = len(samples)
+    return {'everyday': lambda: scene.everyday_scene(samples, n, 'test', seed),
+            'everyday_tune': lambda: scene.everyday_scene(samples, n, 'tune', seed),
+            'people': lambda: scene.people_scene(samples, seed),
+            'two_cameras': lambda: scene.two_camera_scene(samples, 0, seed)}[name]()
+
+
+SCENES = ('everyday', 'everyday_tune', 'people', 'two_cameras')
+
+
+def write_scene(sc, out: Path, *, name: str, source: str, description: str, storage: str = 'mcap',
+                topic: str = DEFAULT_TOPIC, force: bool = False) -> list[Path]:
+    """One bag per camera (``out`` itself for a lone unnamed camera, else ``out/<camera>``) and, for several
+    cameras, ``out/cameras.yaml`` with every camera's extrinsics in the house frame."""
+    import json
+
+    written = []
+    several = len(sc.cameras) > 1
+    if several:
+        if out.exists() and not force and any(out.iterdir()):
+            raise CommandError(f'{out}: exists already (use --force to replace it)')
+        out.mkdir(parents=True, exist_ok=True)
+    for cam in sc.cameras:
+        rec = sc.recordings[cam.name]
+        path = out / cam.name if several else out
+        bodies = sc.bodies[cam.name]
+        custom = {
+            'movrec.synthesised': 'true', 'movrec.note': SYNTH_NOTE, 'movrec.source': source,
+            'movrec.layout': rec.layout.name, 'movrec.seed': str(sc.seed), 'movrec.scene': name,
+            'movrec.camera': cam.name, 'movrec.camera_pose': json.dumps(cam.extrinsics(), sort_keys=True),
+            'movrec.bodies': json.dumps({str(b): a for b, (a, _, _) in sorted(bodies.items())}, sort_keys=True),
+            'movrec.letters': str(sum(is_letter_label(t.label) for t in rec.tags)),
+            'movrec.tags': 'tags.xml and tags.csv in this directory: one tag per letter and per everyday movement '
+                           '(label _other:<kind>), sensor-time seconds; source names actor and body',
+            'movrec.generator': 'movrec make-bag --scene (movement_common.scene)',
+        }
+        with SkeletonBagWriter(path, storage=storage, topic=topic, custom_data=custom, overwrite=force) as writer:
+            for frame in rec.frames:
+                writer.write(frame)
+            writer.add_file('tags.xml', tags_to_xml(rec.tags))
+            writer.add_file('tags.csv', tags_to_csv(rec.tags))
+            writer.add_file('README.md', _scene_readme(path.name, sc, cam, description, storage, topic))
+        written.append(path)
+    if several:
+        lines = [f'# Camera poses of {out.name} (synthesised scene), frame {HOUSE_FRAME!r}: REP-103, z up, metres.',
+                 '# rotation_xyzw: orientation of frame_id (the layout\'s camera axes) in the house frame.',
+                 'cameras:']
+        for cam in sc.cameras:
+            e = cam.extrinsics()
+            lines += [f'  {cam.name}:', f'    bag: {cam.name}'] + [f'    {k}: {json.dumps(v)}' for k, v in e.items()]
+        (out / 'cameras.yaml').write_text('\n'.join(lines) + '\n', encoding='utf-8')
+        (out / 'README.md').write_text(f'# {out.name}\n\n**{SYNTH_NOTE}**\n\n{description}\n\n'
+                                       f'One rosbag2 directory per camera ({", ".join(c.name for c in sc.cameras)}), '
+                                       'one sensor clock; `cameras.yaml`: the extrinsics. Regenerate with '
+                                       '`bash bags/regenerate.sh` (see bags/README.md).\n', encoding='utf-8')
+    return written
+
+
+def _scene_readme(name: str, sc, cam, description: str, storage: str, topic: str) -> str:
+    rec = sc.recordings[cam.name]
+    n_letters = sum(is_letter_label(t.label) for t in rec.tags)
+    bodies = ', '.join(f'{b} = {a}' for b, (a, _, _) in sorted(sc.bodies[cam.name].items()))
+    return (f'# {name}\n\n**{SYNTH_NOTE}**\n\n{description}\n\n'
+            f'- camera: `{cam.name or "front"}`, frame `{cam.frame_id}`, pose in `house`: {cam.extrinsics()}\n'
+            f'- bodies (tracker id = actor): {bodies}\n'
+            f'- tags: {n_letters} letters, {len(rec.tags) - n_letters} everyday movements (label `_other:<kind>`)\n'
+            f'- skeleton: `{topic}`, `{SKELETON_TYPE}`, layout `{rec.layout.name}`, 30 Hz, storage {storage}\n'
+            f'- seed: {sc.seed}; regenerate with `movrec make-bag --scene` (see bags/README.md)\n')
+
+
+def make_scene_bag(scene_name: str, samples: Sequence[Sample], out: Path, seed: int, *, storage: str = 'mcap',
+                   topic: str = DEFAULT_TOPIC, force: bool = False, source: str = '', description: str = '') -> None:
+    sc = build_scene(scene_name, samples, seed)
+    paths = write_scene(sc, out, name=scene_name, source=source, description=description, storage=storage,
+                        topic=topic, force=force)
+    for cam, path in zip(sc.cameras, paths, strict=True):
+        info = bag_info(path, scan=False)
+        rec = sc.recordings[cam.name]
+        print(f'wrote {path}: {len(rec.tags)} tags, {len(sc.bodies[cam.name])} bodies, {len(rec.frames)} skeletons, '
+              f'{info.duration_ns * 1e-9:.1f} s, {_size(info.size_bytes)}')
+
+
 def run_make_bag(args: argparse.Namespace) -> int:
     if args.bundled:
         if args.data or args.out:
@@ -199,6 +315,10 @@ def run_make_bag(args: argparse.Namespace) -> int:
     _check_2d(samples)
     source = f'{"LASA Handwriting Dataset" if args.data == "lasa" else args.data} ({args.split} split)'
     out = Path(args.out)
+    if args.scene:
+        make_scene_bag(args.scene, samples, out, args.seed, storage=args.storage, topic=args.topic, force=args.force,
+                       source=source)
+        return 0
     rec, info = make_bag(samples, out, layout=LAYOUTS[args.layout], seed=args.seed, storage=args.storage,
                          topic=args.topic, force=args.force, source=source)
     _report_written(out, rec, info)
@@ -227,6 +347,11 @@ def regenerate_bundled(bags_dir: Path, storage: str = 'mcap') -> int:
         rec, info = make_bag(samples, out, layout=KINECT_V1, seed=spec.seed, storage=storage, force=True,
                              source=f'LASA Handwriting Dataset ({spec.split} split)', description=spec.description)
         _report_written(out, rec, info)
+    for spec in BUNDLED_SCENES:
+        samples = select_samples(load_data('lasa', 'test'), spec.select, spec.seed)
+        make_scene_bag(spec.scene, samples, bags_dir / spec.name, spec.seed, storage=storage, force=True,
+                       source='LASA Handwriting Dataset (test split) and movement_common.everyday',
+                       description=spec.description)
     return 0
 
 

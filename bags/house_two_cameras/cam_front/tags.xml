@@ -1,0 +1,13 @@
+<?xml version="1.0" encoding="utf-8"?>
+<tags version="1" time_base="sensor_time_s">
+  <tag label="Khamesh" start="1372636802.266667" end="1372636805.200000" source="lasa:Khamesh:6;action=0;actor=writer;body=1"/>
+  <tag label="BendedLine" start="1372636808.333333" end="1372636813.800000" source="lasa:BendedLine:7;action=1;actor=writer;body=1"/>
+  <tag label="Multi_Models_2" start="1372636817.866667" end="1372636821.033333" source="lasa:Multi_Models_2:5;action=2;actor=writer;body=1"/>
+  <tag label="Multi_Models_3" start="1372636824.900000" end="1372636830.000000" source="lasa:Multi_Models_3:6;action=3;actor=writer;body=1"/>
+  <tag label="Multi_Models_1" start="1372636833.100000" end="1372636835.633333" source="lasa:Multi_Models_1:4;action=4;actor=writer;body=1"/>
+  <tag label="heee" start="1372636838.833333" end="1372636844.800000" source="lasa:heee:7;action=5;actor=writer;body=1"/>
+  <tag label="WShape" start="1372636849.100000" end="1372636854.033333" source="lasa:WShape:7;action=6;actor=writer;body=1"/>
+  <tag label="Sine" start="1372636858.533333" end="1372636864.533333" source="lasa:Sine:5;action=7;actor=writer;body=1"/>
+  <tag label="LShape" start="1372636869.200000" end="1372636873.033333" source="lasa:LShape:4;action=8;actor=writer;body=1"/>
+  <tag label="JShape_2" start="1372636876.900000" end="1372636880.633333" source="lasa:JShape_2:5;action=9;actor=writer;body=1"/>
+</tags>

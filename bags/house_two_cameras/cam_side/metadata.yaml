@@ -1,0 +1,50 @@
+rosbag2_bagfile_information:
+  compression_format: ''
+  compression_mode: ''
+  custom_data:
+    movrec.bodies: '{"5": "writer"}'
+    movrec.camera: cam_side
+    movrec.camera_pose: '{"fov_deg": 57.0, "frame_id": "cam_side_kinect_v1_link",
+      "layout": "kinect_v1", "parent_frame": "house", "pitch_deg": 6.0, "range_m":
+      [0.8, 4.5], "rotation_xyzw": [0.179783005, 0.721070248, 0.649254568, 0.161877345],
+      "translation_m": [0.9, -1.6, 1.1], "yaw_deg": 62.0}'
+    movrec.generator: movrec make-bag --scene (movement_common.scene)
+    movrec.layout: kinect_v1
+    movrec.letters: '10'
+    movrec.note: 'SYNTHESISED, not a real Kinect recording: LASA Handwriting Dataset
+      human demonstrations (tablet handwriting) written in the air by a simulated
+      person on a simulated Kinect skeleton.'
+    movrec.scene: two_cameras
+    movrec.seed: '23'
+    movrec.source: LASA Handwriting Dataset (test split) and 
+      movement_common.everyday
+    movrec.synthesised: 'true'
+    movrec.tags: 'tags.xml and tags.csv in this directory: one tag per letter and
+      per everyday movement (label _other:<kind>), sensor-time seconds; source names
+      actor and body'
+  duration:
+    nanoseconds: 85300000000
+  files:
+  - duration:
+      nanoseconds: 85300000000
+    message_count: 2546
+    path: cam_side.mcap
+    starting_time:
+      nanoseconds_since_epoch: 1372636800013000000
+  message_count: 2546
+  relative_file_paths:
+  - cam_side.mcap
+  ros_distro: rosbags
+  starting_time:
+    nanoseconds_since_epoch: 1372636800013000000
+  storage_identifier: mcap
+  topics_with_message_count:
+  - message_count: 2546
+    topic_metadata:
+      name: /skeleton
+      offered_qos_profiles: []
+      serialization_format: cdr
+      type: movement_interfaces/msg/Skeleton
+      type_description_hash: 
+        RIHS01_e886bf7af2efa406c3de41b24b9e23f973694cab7dbfe1e9309a76ac6c6c9934
+  version: 9

@@ -20,6 +20,7 @@ setup(
     entry_points={
         'console_scripts': [
             'recognition_recorder = movement_ros.recorder:main',
+            'house_fusion = movement_ros.house_fusion:main',
         ],
     },
 )

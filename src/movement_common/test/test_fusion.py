@@ -27,7 +27,7 @@ def ev(rec: str, cam: str, body: str, mid: int, scores, start: float = 10.0, end
 
 def letter(cam: str, body: str, mid: int, start: float = 10.0, end: float = 14.0, c: float = 0.95) -> list[Evidence]:
     rest = (1 - c) / 2
-    return [ev('dmp', cam, body, mid, (c, rest, rest), start, end), ev('hmm', cam, body, mid, (c, rest, rest), start, end)]
+    return [ev(r, cam, body, mid, (c, rest, rest), start, end) for r in ('dmp', 'hmm')]
 
 
 def test_two_cameras_seeing_one_letter_give_one_decision_with_both_views():
@@ -91,7 +91,7 @@ def test_streaming_waits_for_both_recognizers_and_for_the_hold():
 def test_a_silent_recognizer_or_camera_does_not_block_the_others():
     f = HouseFusion(hold_s=0.2, view_timeout_s=2.0)
     f.add(letter('front', 'b1', 1)[0], now=0.0)          # the HMM of this camera never answers
-    f.add_shape('side', 'b2', 1, shape_of(np.linspace(0, 3, 30), np.zeros((30, 3)) + [[0, 0, -0.35]]))
+    f.add_shape('side', 'b2', 1, shape_of(np.linspace(0, 3, 30), np.tile([0.0, 0.0, -0.35], (30, 1))))
     assert f.poll(1.0) == []
     (d,) = f.poll(2.5)
     assert d.label == 'A' and len(d.evidence) == 1

@@ -79,3 +79,35 @@ def test_agreement_between_recognizers():
     assert ag['right_wrong'] == {'both_right': 1, 'dmp_only': 0, 'hmm_only': 1, 'both_wrong': 0}
     pooled = rv.pooled_metrics([run], ['dmp', 'hmm'])
     assert pooled['recognizers']['hmm']['accuracy'] == 1.0 and pooled['recognizers']['hmm']['misses'] == 0
+
+
+# --- movements that are not letters (issue 9) ------------------------------------------------------------
+
+EVERYDAY = [Tag('A', 10.0, 12.0), Tag('_other:wave', 14.0, 16.0), Tag('B', 20.0, 24.0),
+            Tag('_other:reach', 26.0, 27.0), Tag('_other:drink', 30.0, 33.0)]
+
+
+def test_letter_outcomes_count_false_letters_apart_from_insertions():
+    outputs = [(10.0, 12.0, 'A'),              # letter recognized
+               (14.1, 15.0, 'C'), (15.1, 15.9, 'B'),   # a wave split in two, both called letters: 2 false letters
+               (20.0, 24.0, 'unknown'),        # a letter rejected
+               (26.0, 27.0, 'unknown'),        # a reach rejected
+               (40.0, 41.0, 'A')]              # nothing there: a detector insertion
+    o = rv.letter_outcomes(outputs, EVERYDAY, duration_s=1800.0)
+    assert (o['letters'], o['letters_recognized'], o['letters_rejected']) == (2, 1, 1)
+    assert (o['non_letters'], o['non_letters_rejected'], o['false_letters'], o['insertions']) == (3, 2, 2, 1)
+    assert o['false_letters_per_non_letter'] == pytest.approx(2 / 3)
+    assert o['false_letters_per_hour'] == pytest.approx(4.0)
+
+
+def test_analyse_run_keeps_non_letters_out_of_the_letters_and_the_insertions():
+    recs = [rv.Rec('dmp', 'A', 0.9, 10.0, 12.0, 1.0), rv.Rec('dmp', 'B', 0.3, 14.0, 16.0, 2.0),
+            rv.Rec('dmp', 'B', 0.9, 20.0, 24.0, 3.0), rv.Rec('dmp', 'X', 0.5, 50.0, 52.0, 4.0)]
+    run = rv.analyse_run(rv.RunData([], recs), EVERYDAY, ['dmp'], duration_s=3600.0)
+    assert [lt.tag.label for lt in run.letters] == ['A', 'B']
+    assert run.insertions['dmp'] == 1                       # only the one where nothing was tagged
+    o = run.outcomes['dmp']
+    assert (o['false_letters'], o['non_letters_rejected'], o['letters_recognized']) == (1, 2, 2)
+    pooled = rv.pooled_metrics([run], ['dmp'])
+    assert pooled['letters_and_non_letters']['dmp']['false_letters_per_hour'] == pytest.approx(1.0)
+    assert pooled['recognizers']['dmp']['accuracy'] == 1.0

@@ -27,6 +27,7 @@ COMMAND_MODULES = (
     'movrec.commands.demo',
     'movrec.commands.replay_eval',
     'movrec.commands.tag_editor',
+    'movrec.commands.house_eval',
 )
 
 

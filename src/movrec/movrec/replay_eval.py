@@ -77,6 +77,8 @@ class RunData:
     source_stats: dict = field(default_factory=dict)
     detector_stats: dict = field(default_factory=dict)
     letters: list[str] = field(default_factory=list)
+    #: The house_fusion node's LetterEvents (``letters``), as final answers of recognizer ``house``.
+    house: list[Rec] = field(default_factory=list)
 
     def sensor_at(self, wall: float) -> float | None:
         s = self.source_stats
@@ -101,7 +103,8 @@ def read_record_bag(path: str | Path) -> RunData:
     data = RunData()
     with Reader(Path(path)) as reader:
         wanted = [c for c in reader.connections if c.topic in ('/motion/segment', '/skeleton_source/stats',
-                                                               '/motion_detector/stats', '/recognized_letter')
+                                                               '/motion_detector/stats', '/recognized_letter',
+                                                               '/letters')
                   or c.topic.endswith('/recognition')]
         for conn, t_ns, raw in reader.messages(connections=wanted):
             msg = store.deserialize_cdr(raw, conn.msgtype)
@@ -119,6 +122,10 @@ def read_record_bag(path: str | Path) -> RunData:
                     msg.recognizer or name, msg.label, float(msg.confidence),
                     msg.movement_start.sec + 1e-9 * msg.movement_start.nanosec,
                     msg.movement_end.sec + 1e-9 * msg.movement_end.nanosec, recv, bool(msg.partial)))
+            elif conn.topic == '/letters':
+                data.house.append(Rec('house', msg.label, float(msg.confidence),
+                                      msg.movement_start.sec + 1e-9 * msg.movement_start.nanosec,
+                                      msg.movement_end.sec + 1e-9 * msg.movement_end.nanosec, recv))
             elif conn.topic == '/skeleton_source/stats':
                 data.source_stats = json.loads(msg.data)
             elif conn.topic == '/motion_detector/stats':
@@ -217,11 +224,29 @@ class RunRecords:
     segments: list[tuple[float, float]]
     segment_matches: dict[int, int]
     tags: list[Tag]
+    #: Per recognizer (and ``house`` when the house_fusion node's letters were recorded): :func:`letter_outcomes`.
+    outcomes: dict[str, dict] = field(default_factory=dict)
 
 
-def analyse_run(data: RunData, tags: Sequence[Tag], recognizers: Sequence[str]) -> RunRecords:
-    """Pair what one run published with its tags: per letter predictions, latencies and early results."""
-    tags = sorted(tags, key=lambda t: t.start_s)
+def analyse_run(data: RunData, tags: Sequence[Tag], recognizers: Sequence[str],
+                duration_s: float | None = None) -> RunRecords:
+    """Pair what one run published with its tags: per letter predictions, latencies and early results.
+
+    Tags of movements that are not letters (label ``_other:<kind>``) are no letters: a final answer on one
+    is a false letter (:func:`letter_outcomes`), neither a letter nor a detector insertion.
+    """
+    every = sorted(tags, key=lambda t: t.start_s)
+    tags = [t for t in every if is_letter_label(t.label)]
+    others = [t for t in every if not is_letter_label(t.label)]
+    if duration_s is None:
+        stamps = [x.end for x in data.recognitions] + [t.end_s for t in every]
+        first = [x.start for x in data.recognitions] + [t.start_s for t in every]
+        duration_s = max(stamps) - min(first) if stamps else 0.0
+    outcomes = {r: letter_outcomes([(f.start, f.end, f.label) for f in data.recognitions
+                                    if f.recognizer == r and not f.partial], every, duration_s)
+                for r in recognizers}
+    if data.house:
+        outcomes['house'] = letter_outcomes([(f.start, f.end, f.label) for f in data.house], every, duration_s)
     letters = [Letter(t) for t in tags]
     insertions: dict[str, int] = {}
     seg_by_end = sorted(data.segments, key=lambda s: s.end)
@@ -232,7 +257,8 @@ def analyse_run(data: RunData, tags: Sequence[Tag], recognizers: Sequence[str]) 
         finals = [x for x in data.recognitions if x.recognizer == r and not x.partial]
         partials = sorted((x for x in data.recognitions if x.recognizer == r and x.partial), key=lambda x: x.end)
         m = match_by_overlap([(f.start, f.end) for f in finals], tags)
-        insertions[r] = len(finals) - len(m)
+        insertions[r] = sum(1 for i, f in enumerate(finals)
+                            if i not in m and overlap_tag(f.start, f.end, others) is None)
         for i, j in m.items():
             f, letter = finals[i], letters[j]
             letter.pred[r] = f.label
@@ -259,7 +285,7 @@ def analyse_run(data: RunData, tags: Sequence[Tag], recognizers: Sequence[str]) 
             if first is not None:
                 letter.first_correct_ms[r] = 1000.0 * (first.end - t.start_s)
     segments = [(s.start, s.end) for s in seg_by_end]
-    return RunRecords(letters, insertions, segments, match_boundaries(segments, tags), list(tags))
+    return RunRecords(letters, insertions, segments, match_boundaries(segments, tags), list(tags), outcomes)
 
 
 # --- pooled metrics ------------------------------------------------------------------------------------
@@ -351,8 +377,28 @@ def agreement(runs: Sequence[RunRecords], a: str, b: str) -> dict:
             'matrix_rows': a, 'matrix_columns': b}
 
 
+def pooled_outcomes(runs: Sequence[RunRecords]) -> dict[str, dict]:
+    """:func:`letter_outcomes` summed over runs, per recognizer (and ``house``)."""
+    out: dict[str, dict] = {}
+    for run in runs:
+        for name, o in run.outcomes.items():
+            acc = out.setdefault(name, {k: 0 for k in ('letters', 'letters_recognized', 'letters_rejected',
+                                                       'non_letters', 'non_letters_rejected', 'false_letters',
+                                                       'insertions', 'duration_s')})
+            for k in acc:
+                acc[k] += o[k]
+    for acc in out.values():
+        n, hours = acc['non_letters'], acc['duration_s'] / 3600.0
+        acc['letter_accuracy'] = acc['letters_recognized'] / acc['letters'] if acc['letters'] else None
+        acc['non_letter_rejection'] = acc['non_letters_rejected'] / n if n else None
+        acc['false_letters_per_non_letter'] = acc['false_letters'] / n if n else None
+        acc['false_letters_per_hour'] = acc['false_letters'] / hours if hours > 0 else None
+    return out
+
+
 def pooled_metrics(runs: Sequence[RunRecords], recognizers: Sequence[str]) -> dict:
     out = {'recognizers': {r: recognizer_metrics(runs, r) for r in recognizers}, 'detector': detector_metrics(runs)}
+    out['letters_and_non_letters'] = pooled_outcomes(runs)
     if len(recognizers) >= 2:
         out['agreement'] = agreement(runs, recognizers[0], recognizers[1])
     return out

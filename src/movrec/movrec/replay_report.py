@@ -43,6 +43,21 @@ def write_report(report: dict, plots: Sequence[str], path: Path) -> None:
          'path (the same model files on the same LASA demonstrations, the condition applied to the preprocessed '
          'letter). Latency: tag end to final Recognition (detector decision delay in sensor time + recognizer wall '
          'time). *early @0.5*: the newest partial Recognition with at most half of the movement seen is right.', '']
+    L += ['## Letters and movements that are not letters', '',
+          'Per bag tags labelled `_other:<kind>` are movements that are not letters. A *false letter* is a final '
+          'answer other than `unknown` on one of them (a robot would act on it); an *insertion* is an answer where '
+          'no movement was tagged at all. *house*: the house_fusion node\'s `letters`, when it ran.', '',
+          '| condition | output | letters recognized | non-letters rejected | false letters | per non-letter | '
+          'per hour | insertions |', '|---|---|---|---|---|---|---|---|']
+    for c, rc in res.items():
+        for name, o in rc.get('letters_and_non_letters', {}).items():
+            per_n = o['false_letters_per_non_letter']
+            per_h = o['false_letters_per_hour']
+            L.append(f'| {c} | {name} | {o["letters_recognized"]}/{o["letters"]} | '
+                     f'{o["non_letters_rejected"]}/{o["non_letters"]} | {o["false_letters"]} | '
+                     f'{"-" if per_n is None else f"{per_n:.3f}"} | {"-" if per_h is None else f"{per_h:.1f}"} | '
+                     f'{o["insertions"]} |')
+    L += ['']
     L += ['## Tables 2-4 of the thesis, through the graph (accuracy %)', '',
           '| recognizer | ' + ' | '.join(res) + ' |', '|---|' + '---|' * len(res)]
     for r in recs:

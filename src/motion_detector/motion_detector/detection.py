@@ -17,7 +17,8 @@ letters are written in the air in a plane in front of the body, so
   hand is that far in front of the shoulders: raising the arm to the letter and
   lowering it afterwards are not part of the letter;
 - **automatic threshold**: ``noise_factor`` times the noise floor (a low percentile of
-  the filtered signal while no movement is in progress, over ``noise_window_s``),
+  the filtered signal while no movement is in progress, over ``noise_window_s``; with the pen down only
+  frames slower than ``min_threshold`` count, faster ones are movement, not noise),
   never below ``min_threshold``; the fixed ``threshold`` is used until a floor is known;
 - **hysteresis**: a movement starts above the threshold and ends below
   ``hysteresis`` times it;
@@ -205,6 +206,12 @@ class MotionSegmenter:
 
     def _update_noise(self, t: float) -> None:
         if not self._vel:
+            return
+        if self.cfg.pen_depth_m > 0 and not self.pen_up and self.ungated >= self.cfg.min_threshold:
+            # A hand forward (pen down) and faster than any jitter is a movement below the threshold (slow
+            # writing, a body walking in: its person frame lags the walk), not noise. Counted, it raised the
+            # threshold above the letters' own speed, and the letters written meanwhile kept it there (0 of 8
+            # letters detected for 40 s after a writer walked in). On one-person bags the segments are identical.
             return
         self._noise.append((t, self.ungated))  # jitter is there whether the pen is up or down
         while self._noise and self._noise[0][0] < t - self.cfg.noise_window_s:

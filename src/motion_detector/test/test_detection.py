@@ -114,3 +114,32 @@ def test_time_must_increase():
     seg.push(1.0, np.zeros(3))
     with pytest.raises(ValueError):
         seg.push(1.0, np.zeros(3))
+
+
+def test_a_hand_held_forward_while_idle_does_not_raise_the_noise_floor():
+    """A walk-in (the person frame lags: the hand seems far forward and fast) must not blind the detector."""
+    from motion_detector.detection import DetectorConfig, MotionSegmenter
+
+    rng = np.random.default_rng(0)
+    seg = MotionSegmenter(DetectorConfig())
+    rate, t = 30.0, 0.0
+    events = []
+    # 3 s of a fast, forward "hand" (pen down, 1 m/s drift in x, reversing): not a letter, just motion
+    for k in range(90):
+        t = k / rate
+        x = 0.5 * np.sin(2 * np.pi * t / 3.0)
+        events += seg.push(t, np.array([x, 0.0, -0.6]) + rng.normal(0, 0.003, 3))
+    # 20 s at rest (pen up), jitter only
+    for k in range(90, 690):
+        t = k / rate
+        events += seg.push(t, np.array([0.25, -0.55, -0.1]) + rng.normal(0, 0.003, 3))
+    assert seg.on_threshold < 0.1
+    # a letter-like stroke at 0.3 m/s in front is detected
+    before = sum(e.kind == 'end' for e in events)
+    for k in range(690, 840):
+        t = k / rate
+        s = (k - 690) / rate
+        events += seg.push(t, np.array([0.3 * np.sin(s), 0.3 * np.cos(s), -0.4]) + rng.normal(0, 0.003, 3))
+    for k in range(840, 960):
+        events += seg.push(k / rate, np.array([0.25, -0.55, -0.1]) + rng.normal(0, 0.003, 3))
+    assert sum(e.kind == 'end' for e in events) == before + 1

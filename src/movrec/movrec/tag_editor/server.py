@@ -68,7 +68,8 @@ class EditorSession:
     """Everything one editor serves: the recording, its detection, the tags being edited, saving and export."""
 
     def __init__(self, bag: str | os.PathLike, tags: str | os.PathLike | None = None,
-                 export_dir: str | os.PathLike | None = None, detector: dict | None = None) -> None:
+                 export_dir: str | os.PathLike | None = None, detector: dict | None = None,
+                 body: str | int | None = None) -> None:
         self.bag = Path(bag)
         self.tags_path = Path(tags) if tags else self.bag / 'tags.xml'
         if self.tags_path.suffix.lower() not in ('.xml', '.csv'):
@@ -91,8 +92,8 @@ class EditorSession:
         self.open_s = 0.0
         began = time.perf_counter()
         try:
-            self.rec = load_recording(self.bag)
-            self.overview = self.rec.overview()
+            self.rec = load_recording(self.bag, body)
+            self.overview = self._overview()
             self._load_tags()
         except (BagError, TagError, OSError) as exc:
             self.error = str(exc)
@@ -105,6 +106,32 @@ class EditorSession:
         self.start_detection(self.params)
 
     # -- loading ----------------------------------------------------------------------------------
+    def _overview(self) -> dict:
+        """The chosen body's hand speed per bin, and which bodies are seen in which bins (presence rows)."""
+        return {**self.rec.overview(), 'body': self.rec.body.key if self.rec.body else '',
+                'bodies': [self._body_json(b) for b in self.rec.bodies], 'presence': self.rec.presence}
+
+    def _body_json(self, b) -> dict:
+        t0 = self.t0
+        return {'key': b.key, 'topic': b.topic, 'frame_id': b.frame_id, 'body_id': b.body_id,
+                'start': round(b.first_ns * 1e-9 - t0, 3), 'end': round(b.last_ns * 1e-9 - t0, 3),
+                'n_frames': b.n_frames}
+
+    def choose_body(self, body: object) -> None:
+        """Show and detect on another body (``topic#id`` as the page lists them); the tags stay as they are."""
+        if not isinstance(body, (str, int)) or isinstance(body, bool):
+            raise EditorError('body must be one of the keys the page lists (topic#id)')
+        with self.lock:
+            if self.rec is not None and self.rec.body is not None and str(body) == self.rec.body.key:
+                return
+            try:
+                rec = load_recording(self.bag, body)
+            except BagError as exc:
+                raise EditorError(str(exc)) from None
+            self._cancel.set()
+            self.rec, self.detection = rec, None
+            self.overview = self._overview()
+
     @property
     def t0(self) -> float:
         return self.rec.start_ns * 1e-9 if self.rec else 0.0
@@ -142,6 +169,9 @@ class EditorSession:
         """Run the detector in the background with ``params``; a newer run cancels an older one."""
         from motion_detector.detection import DetectorConfig
 
+        if isinstance(params, dict) and 'body' in params:
+            params = dict(params)
+            self.choose_body(params.pop('body'))
         with self.lock:
             merged = {**self.params, **self._checked_params(params)}
             try:
@@ -212,6 +242,7 @@ class EditorSession:
                           'source': t.source} for t in self.model.tags],
                 'detected': [[round(a - t0, 4), round(b - t0, 4)] for a, b in (det.segments if det else [])],
                 'params': dict(self.params), 'detection': dict(self.detect_status),
+                'body': rec.body.key if rec.body else '', 'bodies': [self._body_json(b) for b in rec.bodies],
             }
 
     def frames(self, start: float, end: float) -> dict:

@@ -86,7 +86,7 @@ function renderAll() {
   const d = S.detection;
   $('detect-status').textContent = d.state === 'running' ? `detecting... ${Math.round(100 * d.progress)} %`
     : d.state === 'error' ? `detection failed: ${d.error}` : `${S.detected.length} movements detected (${d.seconds} s)`;
-  renderParams(); renderList(); drawOverview(); drawTimeline(); drawSkeleton();
+  renderParams(); renderList(); renderBodies(); drawOverview(); drawPresence(); drawTimeline(); drawSkeleton();
 }
 
 function renderParams() {
@@ -126,6 +126,39 @@ function drawOverview() {
   g.strokeStyle = '#f08c00'; g.lineWidth = 2;
   g.strokeRect(view[0] / d * w, 1, Math.max(2, (view[1] - view[0]) / d * w), h - 2);
   g.fillStyle = '#c92a2a'; g.fillRect(playhead / d * w - 1, 0, 2, h);
+}
+
+function renderBodies() {
+  const sel = $('body'), bodies = (OV && OV.bodies) || [];
+  if (sel.options.length !== bodies.length) {
+    sel.innerHTML = '';
+    for (const b of bodies) {
+      const o = document.createElement('option');
+      o.value = b.key; o.textContent = `${b.topic}#${b.body_id} (${b.start.toFixed(0)}-${b.end.toFixed(0)} s)`;
+      sel.appendChild(o);
+    }
+  }
+  sel.value = OV ? OV.body : '';
+  sel.disabled = bodies.length < 2;
+}
+
+function drawPresence() {  // one row per body: the bins in which it is seen
+  const c = $('presence'), bodies = (OV && OV.bodies) || [];
+  c.height = Math.max(4, 4 * bodies.length);
+  const w = fitCanvas(c), g = c.getContext('2d'), d = S.duration || 1;
+  g.clearRect(0, 0, w, c.height);
+  bodies.forEach((b, row) => {
+    g.fillStyle = b.key === OV.body ? '#495057' : '#ced4da';
+    for (const k of (OV.presence[b.key] || [])) g.fillRect(k * OV.bin_s / d * w, row * 4, Math.max(1, OV.bin_s / d * w), 3);
+  });
+}
+
+async function chooseBody(key) {
+  try {
+    await api('POST', '/api/detect', { body: key });
+    const [st, ov] = await Promise.all([api('GET', '/api/state'), api('GET', '/api/overview')]);
+    OV = ov; Object.assign(frameCache, { start: 1, end: 0, data: null }); setState(st); say(''); refresh();
+  } catch (e) { say(e.message); renderBodies(); }
 }
 
 let drag = null;
@@ -378,6 +411,7 @@ function setupControls() {
     else if (e.key === '[') $('mark-start').click();
     else if (e.key === ']' && markStart !== null) $('mark-end').click();
   });
+  $('body').addEventListener('change', () => chooseBody($('body').value));
   window.addEventListener('resize', renderAll);
 }
 

@@ -11,7 +11,8 @@ Axes, in the common camera convention of :mod:`movement_common.layouts`
 The origin is the midpoint of the shoulders. Expressed in this frame a hand
 trajectory no longer depends on where the person stands, how far from the
 camera, or how they are turned (yaw) or leaning. Torso joints are noisy, so the
-axes and origin are smoothed exponentially with time constant ``tau_s``; the node
+axes and origin are smoothed exponentially with time constant ``tau_s`` (unless the body moved more than
+:data:`SNAP_M`: a walking person's frame follows them at once); the node
 freezes the frame while a movement is in progress so that one movement is
 expressed in one frame.
 """
@@ -24,6 +25,10 @@ import numpy as np
 
 #: Torso vectors shorter than this (metres) are no torso: the frame is not updated.
 MIN_TORSO_M = 0.05
+#: A shoulder midpoint this far (metres) from the smoothed origin is the body moving, not torso jitter (a few
+#: cm): the frame takes it at once. Smoothed, a person who walked in kept a frame lagging a metre behind for
+#: seconds, and the hand seemed to move in it: the first letter after walking in was lost.
+SNAP_M = 0.25
 
 
 def person_axes(left_shoulder: np.ndarray, right_shoulder: np.ndarray, spine_base: np.ndarray,
@@ -79,8 +84,8 @@ class PersonFrame:
             a = 1.0
         else:
             a = 1.0 - math.exp(-(t - self._t) / self.tau_s)
-        if self._across is None:
-            a = 1.0
+        if self._across is None or np.linalg.norm(origin - self._origin) > SNAP_M:
+            a = 1.0  # first torso, or the body moved (walked) further than smoothing should hide: follow it
         self._across = across if a >= 1.0 else (1 - a) * self._across + a * across
         self._up = up if a >= 1.0 else (1 - a) * self._up + a * up
         self._origin = origin if a >= 1.0 else (1 - a) * self._origin + a * origin

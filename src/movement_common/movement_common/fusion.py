@@ -9,8 +9,9 @@ and nothing for a wave or a reach. This module decides that, ROS-free (the ``hou
   final answer of each recognizer (:class:`Evidence`) and, when known, the detector's geometry of the
   movement (:class:`Shape`).
 - **Group**: views of *different* cameras whose movement intervals overlap (intersection over union at
-  least ``min_iou``) are one real movement. Two views of one camera are never grouped (two bodies of one
-  camera are two people, even if one camera gives both the same id as another camera's body).
+  least ``min_iou``; with ``merge_same_label_only`` also the same best class) are one real movement.
+  Two views of one camera are never grouped (two bodies of one camera are two people, even if one
+  camera gives both the same id as another camera's body).
 - **Decision** (:meth:`LetterGate.judge`): the group's class scores are the mean over its views of the mean
   over recognizers; the label is their argmax. It is a letter only if every test of :class:`GateConfig`
   passes in the group's best view: fused confidence, each recognizer's own score for the label, DMP-HMM
@@ -100,8 +101,13 @@ class GateConfig:
     max_extent_m: float = 0.9
     #: Depth range over in-plane extent above this: the hand moved towards something, it did not write.
     max_planarity: float = 0.6
-    #: Views of different cameras are one movement when their intervals' IoU reaches this.
+    #: Views of different cameras are one movement when their intervals' IoU reaches this ...
     min_iou: float = 0.5
+    #: ... and, when true, their own best classes are the same, so two people seen by two cameras writing
+    #: different letters at the same time stay two letters. Off by default: on one person seen by two
+    #: cameras (120 letters) it reported one letter twice (the cameras disagreed), and merging by time
+    #: alone reported every letter once. (Telling two people apart needs their positions in the house.)
+    merge_same_label_only: bool = False
 
     def __post_init__(self) -> None:
         if not 0.0 <= self.min_confidence <= 1.0 or not 0.0 <= self.min_each <= 1.0:
@@ -204,6 +210,12 @@ class LetterGate:
         return ''
 
 
+def _top(view: View) -> str:
+    """A view's own best class (mean over its recognizers)."""
+    classes = sorted({c for e in view.evidence.values() for c in e.scores})
+    return classes[int(np.argmax(view.mean_scores(classes)))]
+
+
 class HouseFusion:
     """Streaming fusion: :meth:`add` evidence (and shapes) as they come, :meth:`poll` for decisions."""
 
@@ -250,10 +262,13 @@ class HouseFusion:
             if view in group:
                 self._touched[gi] = now
                 return
+        cfg = self.gate.cfg
         for gi, group in enumerate(self._groups):
             if any(v.camera == view.camera for v in group):
                 continue
-            if any(iou(v.start_s, v.end_s, view.start_s, view.end_s) >= self.gate.cfg.min_iou for v in group):
+            if cfg.merge_same_label_only and _top(group[0]) != _top(view):
+                continue
+            if any(iou(v.start_s, v.end_s, view.start_s, view.end_s) >= cfg.min_iou for v in group):
                 group.append(view)
                 self._touched[gi] = now
                 return

@@ -114,3 +114,13 @@ def test_bad_configuration_is_refused():
         GateConfig(min_iou=0.0)
     with pytest.raises(ValueError):
         LetterGate().judge([])
+
+
+def test_two_people_on_two_cameras_writing_different_letters_at_once():
+    front = letter('front', 'b1', 1)
+    side = [ev(r, 'side', 'b1', 1, (0.03, 0.95, 0.02), 10.1, 14.0) for r in ('dmp', 'hmm')]   # same body id!
+    (merged,) = fuse_offline(front + side)                       # default: by time alone, one movement
+    assert len(merged.views) == 2
+    apart = fuse_offline(front + side, config=GateConfig(merge_same_label_only=True))
+    assert sorted(d.label for d in apart) == ['A', 'B'] and all(d.accepted for d in apart)
+    assert sorted(d.camera for d in apart) == ['front', 'side']

@@ -51,6 +51,8 @@ PARAMS = (
     Param('max_planarity', _G.max_planarity, 'depth range over extent above this is a reach, not a letter',
           (0.0, 100.0)),
     Param('min_iou', _G.min_iou, 'views of two cameras with this time overlap (IoU) are one movement', (0.01, 1.0)),
+    Param('merge_same_label_only', _G.merge_same_label_only, 'views of two cameras merge only if their own best '
+          'classes agree (two people writing different letters at once on two cameras stay two letters)'),
     Param('hold_s', 0.5, 'wall time a movement waits for another camera after its last answer', (0.0, 30.0)),
     Param('view_timeout_s', 5.0, 'wall time a view waits for a missing recognizer', (0.1, 600.0)),
 )
@@ -83,7 +85,8 @@ class HouseFusionNode(Node):
         self.p = declare_all(self, PARAMS)
         gate = GateConfig(**{k: self.p[k] for k in ('min_confidence', 'min_each', 'require_agreement',
                                                      'min_duration_s', 'max_duration_s', 'min_extent_m',
-                                                     'max_extent_m', 'max_planarity', 'min_iou')})
+                                                     'max_extent_m', 'max_planarity', 'min_iou',
+                                                     'merge_same_label_only')})
         self.fusion = HouseFusion(self.p['recognizers'], gate, self.p['hold_s'], self.p['view_timeout_s'])
         self.faults = FaultLog(self.get_logger().warning)
         self.messages: dict[tuple[str, str, int], list[Recognition]] = {}

@@ -11,8 +11,8 @@ Axes, in the common camera convention of :mod:`movement_common.layouts`
 The origin is the midpoint of the shoulders. Expressed in this frame a hand
 trajectory no longer depends on where the person stands, how far from the
 camera, or how they are turned (yaw) or leaning. Torso joints are noisy, so the
-axes and origin are smoothed exponentially with time constant ``tau_s`` (unless the body moved more than
-:data:`SNAP_M`: a walking person's frame follows them at once); the node
+axes and origin are smoothed exponentially with time constant ``tau_s`` (the origin never lags by more than
+:data:`MAX_LAG_M`, so a walking person's frame follows them); the node
 freezes the frame while a movement is in progress so that one movement is
 expressed in one frame.
 """
@@ -25,10 +25,10 @@ import numpy as np
 
 #: Torso vectors shorter than this (metres) are no torso: the frame is not updated.
 MIN_TORSO_M = 0.05
-#: A shoulder midpoint this far (metres) from the smoothed origin is the body moving, not torso jitter (a few
-#: cm): the frame takes it at once. Smoothed, a person who walked in kept a frame lagging a metre behind for
-#: seconds, and the hand seemed to move in it: the first letter after walking in was lost.
-SNAP_M = 0.25
+#: The smoothed origin never lags the shoulders' midpoint by more than this (metres): torso jitter and sway
+#: are smaller, a walking body is not. Unbounded, a person who walked in kept a frame lagging a metre behind
+#: for seconds; the hand seemed to move in it, the noise floor rose and the first letter was lost.
+MAX_LAG_M = 0.04
 
 
 def person_axes(left_shoulder: np.ndarray, right_shoulder: np.ndarray, spine_base: np.ndarray,
@@ -84,11 +84,15 @@ class PersonFrame:
             a = 1.0
         else:
             a = 1.0 - math.exp(-(t - self._t) / self.tau_s)
-        if self._across is None or np.linalg.norm(origin - self._origin) > SNAP_M:
-            a = 1.0  # first torso, or the body moved (walked) further than smoothing should hide: follow it
+        if self._across is None:
+            a = 1.0
         self._across = across if a >= 1.0 else (1 - a) * self._across + a * across
         self._up = up if a >= 1.0 else (1 - a) * self._up + a * up
         self._origin = origin if a >= 1.0 else (1 - a) * self._origin + a * origin
+        lag = origin - self._origin
+        dist = float(np.linalg.norm(lag))
+        if dist > MAX_LAG_M:  # the body moves (walks): follow it, keeping only a jitter-sized lag
+            self._origin = origin - lag * (MAX_LAG_M / dist)
         self._t = t
         rot = person_axes(np.zeros(3), self._across, np.zeros(3), self._up)
         if rot is not None:

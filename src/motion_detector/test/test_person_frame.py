@@ -57,16 +57,17 @@ def test_frozen_frame_does_not_move():
 def test_a_body_that_walks_is_followed_at_once_jitter_is_smoothed():
     import pytest
 
-    from motion_detector.person_frame import SNAP_M, PersonFrame
+    from motion_detector.person_frame import MAX_LAG_M, PersonFrame
 
     frame = PersonFrame(tau_s=1.0)
     torso = [np.array(p, float) for p in ((-0.18, 1.4, 2.0), (0.18, 1.4, 2.0), (0.0, 1.0, 2.0), (0.0, 1.45, 2.0))]
     frame.update(0.0, *torso)
     frame.update(0.033, *[p + np.array([0.01, 0, 0]) for p in torso])          # jitter: smoothed
     assert 0 < frame.origin[0] < 0.005
-    step = SNAP_M + 0.3                                              # walked: taken at once
+    step = 0.3                                                       # walked: followed
     for k in range(2, 5):
         frame.update(0.033 * k, *[p + np.array([step * (k - 1), 0, 0]) for p in torso])
-    assert frame.origin[0] == pytest.approx(3 * step)
+    assert frame.origin[0] == pytest.approx(3 * step - MAX_LAG_M)
     hand = frame.origin + np.array([0.2, -0.3, -0.35])
     assert np.allclose(frame.to_person(hand[None])[0], [0.2, -0.3, -0.35], atol=1e-9)
+    assert MAX_LAG_M < 0.05

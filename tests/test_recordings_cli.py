@@ -145,8 +145,11 @@ def test_make_bag_refuses_to_overwrite(tmp_path, capsys, small_bag):
 def test_bundled_bags_exist_and_fit():
     total = sum(p.stat().st_size for p in BAGS.rglob('*') if p.is_file())
     assert total <= 30 * 2**20
-    for name in ('lasa_demo', 'lasa_train', 'lasa_short'):
+    for name in ('lasa_demo', 'lasa_train', 'lasa_short', 'house_everyday', 'house_people'):
         assert (BAGS / name / 'metadata.yaml').is_file() and (BAGS / name / f'{name}.mcap').is_file()
+    for cam in ('cam_front', 'cam_side'):
+        assert (BAGS / 'house_two_cameras' / cam / f'{cam}.mcap').is_file()
+    assert (BAGS / 'house_two_cameras' / 'cameras.yaml').is_file()
     assert 'synthesised' in (BAGS / 'README.md').read_text().lower()
 
 
@@ -200,6 +203,37 @@ def test_regenerating_the_short_bundled_bag_is_identical(tmp_path, capsys, monke
     assert code == 0
     for name in ('lasa_short.mcap', 'metadata.yaml', 'tags.xml', 'tags.csv', 'README.md'):
         assert (tmp_path / 'lasa_short' / name).read_bytes() == (BAGS / 'lasa_short' / name).read_bytes(), name
+
+
+def test_regenerating_a_house_bag_is_identical(tmp_path, capsys, monkeypatch):
+    """The two-camera scene: both cameras' bags, their tags and cameras.yaml, byte for byte."""
+    import movrec.commands.recordings as rc
+
+    monkeypatch.setattr(rc, 'BUNDLED', ())
+    monkeypatch.setattr(rc, 'BUNDLED_SCENES', tuple(b for b in rc.BUNDLED_SCENES if b.name == 'house_two_cameras'))
+    code, out, _ = run(capsys, 'make-bag', '--bundled', '--bags-dir', tmp_path)
+    assert code == 0 and 'cam_side' in out
+    base = BAGS / 'house_two_cameras'
+    for rel in ('cameras.yaml', 'README.md', *(f'{c}/{n}' for c in ('cam_front', 'cam_side')
+                                              for n in (f'{c}.mcap', 'metadata.yaml', 'tags.xml', 'tags.csv'))):
+        assert (tmp_path / 'house_two_cameras' / rel).read_bytes() == (base / rel).read_bytes(), rel
+
+
+def test_make_bag_scene_writes_bodies_and_non_letter_tags(tmp_path, capsys):
+    from movement_common.scene import tag_source_fields
+    from movement_common.tags import read_tags
+
+    out = tmp_path / 'people'
+    code, text, _ = run(capsys, 'make-bag', '--data', 'lasa', '--split', 'test', '--select', '4', '--scene',
+                        'people', '--seed', '3', '--out', out)
+    assert code == 0 and '4 bodies' in text
+    tags = read_tags(out / 'tags.xml')
+    assert any(t.label.startswith('_other:') for t in tags)
+    assert {tag_source_fields(t.source)['actor'] for t in tags if not t.label.startswith('_')} == {
+        'writer', 'second_writer'}
+    code, _, err = run(capsys, 'make-bag', '--data', 'lasa', '--split', 'test', '--select', '4', '--scene',
+                       'two_cameras', '--out', out)
+    assert code != 0 and 'exists already' in err              # a scene never overwrites without --force
 
 
 # --- import-csv and the Azure Kinect convention ------------------------------------------------------------------

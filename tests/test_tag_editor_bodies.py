@@ -70,3 +70,8 @@ def test_each_camera_of_a_two_camera_recording_is_a_bag_of_its_own():
     for cam in ('cam_front', 'cam_side'):
         rec = load_recording(TWO / cam)
         assert rec.n_frames > 2000 and len(rec.bodies) == 1
+
+
+def test_a_one_body_bag_lists_its_one_body():
+    rec = load_recording(ROOT / 'bags' / 'lasa_short')
+    assert rec.fast_path and [b.key for b in rec.bodies] == ['/skeleton#1'] and rec.body.body_id == 1

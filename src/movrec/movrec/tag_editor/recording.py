@@ -160,7 +160,7 @@ def _skeleton_offsets(buf: bytes) -> dict | None:
             'pos': 4 + pos_off, 'conf': 4 + conf_off}
 
 
-def _fast_arrays(path: Path) -> tuple[Layout, np.ndarray, np.ndarray, np.ndarray] | None:
+def _fast_arrays(path: Path) -> tuple[Layout, np.ndarray, np.ndarray, np.ndarray, int, str] | None:
     """Vectorised decoding of one-topic, one-body, fixed-size ``Skeleton`` bags that pass every check, else None."""
     reader = _open_reader(path)
     try:
@@ -199,7 +199,7 @@ def _fast_arrays(path: Path) -> tuple[Layout, np.ndarray, np.ndarray, np.ndarray
     conf = np.ascontiguousarray(arr[:, o['conf']:o['conf'] + n])
     if not np.all(np.isfinite(pos)) or int(conf.max()) > TRACKED or np.any(np.diff(t_ns) <= 0):
         return None
-    return layout, t_ns, layout.to_common(pos), conf
+    return layout, t_ns, layout.to_common(pos), conf, int(body[0]), conns[0].topic
 
 
 @dataclass(frozen=True)
@@ -295,7 +295,7 @@ def load_recording(path: str | os.PathLike, body: str | int | None = None) -> Re
     presence: dict[str, list[int]] = {}
     chosen = None
     if fast is not None:
-        layout, t_ns, pos, conf = fast
+        layout, t_ns, pos, conf, fast_body, fast_topic = fast
     else:
         with SkeletonBagReader(path) as reader:
             every = list(reader.frames())
@@ -318,8 +318,7 @@ def load_recording(path: str | os.PathLike, body: str | int | None = None) -> Re
     end_ns = int(max(t_ns[-1], info.end_ns))
     rec = Recording(path, layout, t_ns, pos, conf, start_ns, end_ns, time.perf_counter() - start, fast is not None)
     if fast is not None:
-        topic = info.topics[0].name if getattr(info, 'topics', None) else ''
-        chosen = BodyPresence(topic, layout.frame_id, -1, int(t_ns[0]), int(t_ns[-1]), int(t_ns.size))
+        chosen = BodyPresence(fast_topic, layout.frame_id, fast_body, int(t_ns[0]), int(t_ns[-1]), int(t_ns.size))
         bodies = [chosen]
         presence = {chosen.key: sorted(set(((t_ns - start_ns) * 1e-9 // OVERVIEW_BIN_S).astype(int).tolist()))}
     rec.body, rec.bodies, rec.presence = chosen, bodies, presence

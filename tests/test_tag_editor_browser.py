@@ -157,3 +157,33 @@ def test_edit_save_export_and_reload_in_a_browser(editor):
     assert driver.find_element(By.ID, 'status').text == 'saved'
     logs = [e for e in driver.get_log('browser') if e['level'] == 'SEVERE']
     assert not logs, logs
+
+
+def test_choose_the_body_in_a_browser(tmp_path):
+    """Several people (issue 9): the body menu lists all four, the presence strip has a row each, and choosing
+    the writer (body 2) detects its ten movements where the first body (an idle bystander) has none."""
+    from selenium.webdriver.support.ui import Select
+
+    people = ROOT / 'bags' / 'house_people'
+    session = EditorSession(people, tmp_path / 'mine.xml', tmp_path / 'export')
+    server = EditorServer(session, 0)
+    server.start()
+    driver = chrome(tmp_path)
+    try:
+        driver.get(server.url)
+        idle(driver, 60)
+        menu = Select(driver.find_element(By.ID, 'body'))
+        assert [o.get_attribute('value') for o in menu.options] == [f'/skeleton#{k}' for k in (1, 2, 3, 4)]
+        assert driver.find_element(By.ID, 'presence').get_attribute('height') == '16'
+        assert driver.find_element(By.ID, 'detect-status').text.startswith('0 movements')
+        menu.select_by_value('/skeleton#2')
+        WebDriverWait(driver, 90).until(lambda d: d.find_element(By.ID, 'detect-status').text.startswith(
+            '10 movements'))
+        assert Select(driver.find_element(By.ID, 'body')).first_selected_option.get_attribute('value') == \
+            '/skeleton#2'
+    finally:
+        driver.quit()
+        server.shutdown()
+        server.server_close()
+        session.close()
+        shutil.rmtree(tmp_path / 'chrome-profile', ignore_errors=True)

@@ -21,6 +21,7 @@ setup(
         'console_scripts': [
             'recognition_recorder = movement_ros.recorder:main',
             'letter_listener = movement_ros.letter_listener:main',
+            'house_fusion = movement_ros.house_fusion:main',
         ],
     },
 )

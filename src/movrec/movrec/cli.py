@@ -30,6 +30,7 @@ COMMAND_MODULES = (
     'movrec.commands.replay_eval',
     'movrec.commands.tag_editor',
     'movrec.commands.autotag',
+    'movrec.commands.house_eval',
 )
 
 

@@ -29,7 +29,9 @@ from __future__ import annotations
 
 import functools
 import os
+import re
 import shutil
+import stat
 import sys
 from collections.abc import Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -39,6 +41,7 @@ from typing import Any
 import numpy as np
 
 from .layouts import LAYOUTS, Layout, get_layout, layout_for_joint_count
+from .outputs import OutputError, check_output_dir, replace_dir, staging_dir, write_text
 
 SKELETON_TYPE = 'movement_interfaces/msg/Skeleton'
 MARKER_ARRAY_TYPE = 'visualization_msgs/msg/MarkerArray'
@@ -52,10 +55,84 @@ NOT_TRACKED, INFERRED, TRACKED = 0, 1, 2
 #: Names of the files of tags stored inside a bag directory (see :mod:`movement_common.tags`).
 TAG_FILES = ('tags.xml', 'tags.csv')
 _MARKER_DELETE, _MARKER_DELETEALL = 2, 3
+#: Largest ``metadata.yaml`` read: a bag of thousands of files and topics has some hundred kB.
+MAX_METADATA_BYTES = 4 << 20
+#: A token of a ROS 2 name (rmw's rules for fully qualified topic names).
+_NAME_TOKEN = re.compile(r'[A-Za-z_][A-Za-z0-9_]*')
+MAX_TOPIC_LENGTH = 255
 
 
 class BagError(ValueError):
     """An unusable bag; the message names the bag (and the topic and message index)."""
+
+
+def check_topic_name(name: object) -> str:
+    """Return ``name`` if it is a fully qualified ROS 2 topic name (``/a/b_c``), else raise :class:`BagError`.
+
+    The rules of ``rmw_validate_full_topic_name``: starts with ``/``, tokens of letters, digits and ``_``
+    separated by single ``/``, no token starting with a digit, no trailing ``/``.
+    """
+    if not isinstance(name, str) or not name:
+        raise BagError('topic name is empty')
+    shown = repr(name[:80])
+    if len(name) > MAX_TOPIC_LENGTH:
+        raise BagError(f'topic name {shown}... is longer than {MAX_TOPIC_LENGTH} characters')
+    if not name.startswith('/'):
+        raise BagError(f'topic name {shown} is not fully qualified; a bag stores names such as /{name.lstrip("~")}')
+    tokens = name[1:].split('/')
+    for token in tokens:
+        if not _NAME_TOKEN.fullmatch(token):
+            why = ('has an empty part (// or a trailing /)' if not token else
+                   f'has the part {token!r}, which starts with a digit' if token[0].isdigit() else
+                   f'has the part {token!r}: only letters, digits and _ are allowed')
+            raise BagError(f'topic name {shown} {why}')
+    return name
+
+
+class _NoAliasLoader:
+    """Built lazily (PyYAML is imported only when a bag is read): a SafeLoader that refuses aliases."""
+
+    cls: Any = None
+
+    @classmethod
+    def get(cls) -> Any:
+        if cls.cls is None:
+            import yaml
+
+            class Loader(yaml.SafeLoader):
+                def compose_node(self, parent: Any, index: Any) -> Any:
+                    if self.check_event(yaml.AliasEvent):
+                        raise yaml.composer.ComposerError(None, None, 'YAML aliases are not allowed in a bag\'s '
+                                                          'metadata', self.peek_event().start_mark)
+                    return super().compose_node(parent, index)
+
+            cls.cls = Loader
+        return cls.cls
+
+
+def read_metadata(path: str | os.PathLike) -> dict:
+    """The ``rosbag2_bagfile_information`` of a bag's ``metadata.yaml``, read with bounds: at most
+    :data:`MAX_METADATA_BYTES`, no YAML aliases (an alias bomb would grow to gigabytes), no deep nesting."""
+    import yaml
+
+    meta = Path(path) / 'metadata.yaml'
+    try:
+        st = meta.stat()
+        if not stat.S_ISREG(st.st_mode):
+            raise BagError(f'{meta}: not a regular file')
+        if st.st_size > MAX_METADATA_BYTES:
+            raise BagError(f'{meta}: {st.st_size} bytes, more than a bag\'s metadata holds ({MAX_METADATA_BYTES})')
+        text = meta.read_text(encoding='utf-8')
+        doc = yaml.load(text, Loader=_NoAliasLoader.get())
+    except FileNotFoundError:
+        raise BagError(f'{meta}: missing metadata.yaml, not a rosbag2 bag') from None
+    except (OSError, UnicodeDecodeError, yaml.YAMLError, RecursionError, ValueError, TypeError) as exc:
+        text = str(exc).strip().replace('\n', ' ')[:300] or type(exc).__name__
+        raise BagError(f'{meta}: cannot read: {text}') from None
+    info = doc.get('rosbag2_bagfile_information') if isinstance(doc, dict) else None
+    if not isinstance(info, dict):
+        raise BagError(f'{meta}: no rosbag2_bagfile_information mapping, not a rosbag2 bag')
+    return info
 
 
 # --- message types -------------------------------------------------------------------------------------
@@ -245,9 +322,7 @@ def _open_reader(path: Path) -> Any:
         raise BagError(f'{path}: no such bag')
     if not path.is_dir():
         raise BagError(f'{path}: not a bag directory (expected a directory with metadata.yaml)')
-    meta = path / 'metadata.yaml'
-    if not meta.is_file():
-        raise BagError(f'{meta}: missing metadata.yaml, not a rosbag2 bag')
+    read_metadata(path)  # bounded and alias-free before rosbags parses it again
     try:
         reader = DirectoryReader(path)
         reader.open()
@@ -262,11 +337,8 @@ def _open_reader(path: Path) -> Any:
 
 def _storage_files(path: Path) -> list[Path]:
     try:
-        import yaml
-
-        info = yaml.safe_load((path / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
-        return [path / Path(p).name for p in info['relative_file_paths']]
-    except Exception:
+        return [path / Path(str(p)).name for p in read_metadata(path)['relative_file_paths']]
+    except (BagError, KeyError, TypeError):
         return []
 
 
@@ -285,15 +357,13 @@ def bag_info(path: str | os.PathLike, scan: bool = True) -> BagInfo:
         meta = reader.metadata
         storage = ''
         try:
-            import yaml
-
-            info = yaml.safe_load((path / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+            info = read_metadata(path)
             storage = str(info.get('storage_identifier', ''))
             version = int(info.get('version', 0))
-            rel = [Path(p).name for p in info.get('relative_file_paths', [])]
-        except Exception as exc:
+            rel = [Path(str(p)).name for p in info.get('relative_file_paths', [])]
+            files = [(name, (path / name).stat().st_size) for name in rel]
+        except (KeyError, TypeError, ValueError, AttributeError, OSError) as exc:
             raise BagError(f'{path / "metadata.yaml"}: cannot read: {exc}') from None
-        files = [(name, (path / name).stat().st_size) for name in rel]
         topics = {c.id: TopicInfo(c.topic, c.msgtype, c.msgcount, c.ext.serialization_format)
                   for c in reader.connections}
         if scan:
@@ -533,10 +603,15 @@ class SkeletonBagWriter:
                  custom_data: Mapping[str, str] | None = None, overwrite: bool = False) -> None:
         if storage not in STORAGES:
             raise BagError(f'unknown storage plugin {storage!r}; use one of {", ".join(STORAGES)}')
+        check_topic_name(topic)
         self.path = Path(path)
+        try:
+            check_output_dir(self.path, 'bag directory')
+        except OutputError as exc:
+            raise BagError(str(exc)) from None
         if self.path.exists() and not overwrite:
             raise BagError(f'{self.path}: exists already (use --force to replace it)')
-        if self.path.exists() and not (self.path / 'metadata.yaml').is_file():
+        if self.path.exists() and not _is_bag(self.path):
             raise BagError(f'{self.path}: exists and is not a bag; not replacing it')
         self.storage, self.topic, self.overwrite = storage, topic, overwrite
         self.custom_data = dict(custom_data or {})
@@ -550,10 +625,7 @@ class SkeletonBagWriter:
         from rosbags.rosbag2 import Writer
         from rosbags.rosbag2.enums import CompressionFormat, CompressionMode, StoragePlugin
 
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        self._tmp_parent = self.path.parent / f'.{self.path.name}.partial-{os.getpid()}'
-        shutil.rmtree(self._tmp_parent, ignore_errors=True)
-        self._tmp_parent.mkdir()
+        self._tmp_parent = staging_dir(self.path)
         plugin = StoragePlugin.MCAP if self.storage == 'mcap' else StoragePlugin.SQLITE3
         try:
             self._writer = Writer(self._tmp_parent / self.path.name, version=9, storage_plugin=plugin)
@@ -592,11 +664,11 @@ class SkeletonBagWriter:
             self._writer.close()
             staged = self._tmp_parent / self.path.name
             for name, text in self._extra.items():
-                (staged / name).write_text(text, encoding='utf-8')
-            if self.path.exists():
-                old = self._tmp_parent / f'{self.path.name}.old'
-                os.replace(self.path, old)
-            os.replace(staged, self.path)
+                write_text(staged / name, text)
+            try:
+                replace_dir(staged, self.path, _is_bag, 'bag')
+            except OutputError as exc:
+                raise BagError(str(exc)) from None
         finally:
             self._cleanup()
 
@@ -604,6 +676,10 @@ class SkeletonBagWriter:
         if self._tmp_parent is not None:
             shutil.rmtree(self._tmp_parent, ignore_errors=True)
             self._tmp_parent = None
+
+
+def _is_bag(path: Path) -> bool:
+    return (path / 'metadata.yaml').is_file()
 
 
 def find_tag_file(bag: str | os.PathLike) -> Path | None:

@@ -11,6 +11,9 @@ label, each holding one CSV file per trajectory::
     ...
 
 The first column is time in seconds (need not be uniform, must increase).
+A class folder's name is its label; a label that is not a plain file name
+(``a/b``, ``a b``) is written percent-encoded (``a%2Fb``, ``a%20b``) and read
+back as the label, so distinct labels never share a folder.
 """
 
 from __future__ import annotations
@@ -19,11 +22,16 @@ import csv
 import importlib.util
 import math
 import os
+import stat
+import urllib.parse
+import warnings
+from array import array
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 
 import numpy as np
 
+from .outputs import open_atomic
 from .trajectory import Sample
 
 #: Demonstrations 1-3 of every LASA shape train the default models, 4-7 test them.
@@ -34,6 +42,10 @@ SPLITS = ('train', 'test', 'all')
 
 class DataError(ValueError):
     """Unusable data; the message names the file (and line) at fault."""
+
+
+class DataWarning(UserWarning):
+    """Data left out or suspicious (a class folder without ``*.csv`` files, labels a model never saw)."""
 
 
 def lasa_directory() -> Path:
@@ -126,34 +138,51 @@ def read_trajectory_csv(path: str | os.PathLike) -> tuple[np.ndarray, np.ndarray
     Raises :class:`DataError` naming the file and line for a missing or bad
     header, a non-numeric or non-finite cell, a row of the wrong width, fewer
     than two rows, or times that do not strictly increase.
+
+    The file is streamed row by row into one flat float64 buffer (8 bytes per
+    value), never held as text or as Python lists of floats: a 2-million-row
+    file needs about the size of its numbers, not 20 times the file.
     """
     path = Path(path)
     try:
-        text = path.read_text(encoding='utf-8-sig')
-    except (OSError, UnicodeDecodeError) as exc:
-        raise DataError(f'{path}: cannot read: {exc}') from None
-    rows = list(csv.reader(text.splitlines()))
-    if not rows or not any(c.strip() for c in rows[0]):
-        raise DataError(f'{path}:1: empty file, expected a header "t,<coordinate names>"')
-    header = [c.strip() for c in rows[0]]
-    if header[0].lower() != 't' or len(header) < 2 or any(not c for c in header[1:]):
-        raise DataError(f'{path}:1: expected a header "t,<coordinate names>", got {",".join(header)!r}')
-    values = []
-    for lineno, row in enumerate(rows[1:], start=2):
-        if not row or all(not c.strip() for c in row):
-            continue
-        if len(row) != len(header):
-            raise DataError(f'{path}:{lineno}: {len(row)} columns, header has {len(header)}')
-        try:
-            nums = parse_numeric_row(row)
-        except ValueError as exc:
-            raise DataError(f'{path}:{lineno}: {exc}') from None
-        if values and nums[0] <= values[-1][1][0]:
-            raise DataError(f'{path}:{lineno}: time {nums[0]:g} does not increase (previous {values[-1][1][0]:g})')
-        values.append((lineno, nums))
-    if len(values) < 2:
-        raise DataError(f'{path}: {len(values)} data rows, at least 2 needed')
-    arr = np.array([v for _, v in values], dtype=float)
+        if not stat.S_ISREG(path.stat().st_mode):
+            raise DataError(f'{path}: not a regular file')
+        fh = open(path, encoding='utf-8-sig', newline='')
+    except OSError as exc:
+        raise DataError(f'{path}: cannot read: {exc.strerror or exc}') from None
+    values = array('d')
+    lineno = 1
+    try:
+        with fh:
+            reader = csv.reader(fh)
+            first = next(reader, [])
+            if not first or not any(c.strip() for c in first):
+                raise DataError(f'{path}:1: empty file, expected a header "t,<coordinate names>"')
+            header = [c.strip() for c in first]
+            if header[0].lower() != 't' or len(header) < 2 or any(not c for c in header[1:]):
+                raise DataError(f'{path}:1: expected a header "t,<coordinate names>", got {",".join(header)[:200]!r}')
+            width = len(header)
+            prev = -math.inf
+            for row in reader:
+                lineno = reader.line_num
+                if not row or all(not c.strip() for c in row):
+                    continue
+                if len(row) != width:
+                    raise DataError(f'{path}:{lineno}: {len(row)} columns, header has {width}')
+                try:
+                    nums = parse_numeric_row(row)
+                except ValueError as exc:
+                    raise DataError(f'{path}:{lineno}: {exc}') from None
+                if nums[0] <= prev:
+                    raise DataError(f'{path}:{lineno}: time {nums[0]:g} does not increase (previous {prev:g})')
+                prev = nums[0]
+                values.extend(nums)
+    except (UnicodeDecodeError, csv.Error, OSError) as exc:
+        raise DataError(f'{path}:{lineno}: cannot read: {exc}') from None
+    n_rows = len(values) // width
+    if n_rows < 2:
+        raise DataError(f'{path}: {n_rows} data rows, at least 2 needed')
+    arr = np.frombuffer(values, dtype=np.float64).reshape(n_rows, width)
     return arr[:, 0], arr[:, 1:], header[1:]
 
 
@@ -179,11 +208,29 @@ def is_number(cell: str) -> bool:
     return True
 
 
+def _class_files(label_dir: Path) -> list[Path]:
+    """The ``*.csv`` files of one class folder; a folder without any is skipped with a :class:`DataWarning`."""
+    try:
+        entries = sorted(label_dir.iterdir())
+    except OSError as exc:
+        warnings.warn(f'{label_dir}: cannot read the folder ({exc.strerror or exc}); class skipped',
+                      DataWarning, stacklevel=3)
+        return []
+    files = [p for p in entries if p.suffix == '.csv' and not p.name.startswith('.')]
+    if not files:
+        near = [p.name for p in entries if p.suffix.lower() == '.csv' and not p.name.startswith('.')]
+        why = (f'{len(near)} file(s) like {near[0]!r}, but the suffix must be lower-case .csv' if near else
+               'it is empty' if not entries else f'{len(entries)} other file(s)')
+        warnings.warn(f'{label_dir}: no *.csv file ({why}); class skipped', DataWarning, stacklevel=3)
+    return files
+
+
 def load_labelled_dir(root: str | os.PathLike) -> list[Sample]:
     """Load a directory of ``<label>/<name>.csv`` trajectories (see the module docstring).
 
     All trajectories must have the same coordinate names. Raises
-    :class:`DataError` for the first bad file, or when there is no usable data.
+    :class:`DataError` for the first bad file, or when there is no usable data;
+    a class folder without ``*.csv`` files is skipped with a :class:`DataWarning`.
     """
     root = Path(root)
     if not root.is_dir():
@@ -191,14 +238,19 @@ def load_labelled_dir(root: str | os.PathLike) -> list[Sample]:
     samples: list[Sample] = []
     names: list[str] | None = None
     first_file = None
-    for label_dir in sorted(p for p in root.iterdir() if p.is_dir() and not p.name.startswith('.')):
-        for csv_path in sorted(label_dir.glob('*.csv')):
+    try:
+        folders = sorted(p for p in root.iterdir() if p.is_dir() and not p.name.startswith('.'))
+    except OSError as exc:
+        raise DataError(f'{root}: cannot read: {exc.strerror or exc}') from None
+    for label_dir in folders:
+        label = label_of_folder(label_dir.name)
+        for csv_path in _class_files(label_dir):
             t, x, cols = read_trajectory_csv(csv_path)
             if names is None:
                 names, first_file = cols, csv_path
             elif cols != names:
                 raise DataError(f'{csv_path}:1: coordinates {cols} differ from {names} in {first_file}')
-            samples.append(Sample(label_dir.name, t, x, source=str(csv_path), meta={'columns': cols}))
+            samples.append(Sample(label, t, x, source=str(csv_path), meta={'columns': cols}))
     if not samples:
         raise DataError(f'{root}: no usable data (expected <label>/<name>.csv files with header t,<coordinates>)')
     return samples
@@ -206,7 +258,7 @@ def load_labelled_dir(root: str | os.PathLike) -> list[Sample]:
 
 def write_labelled_dir(samples: Iterable[Sample], root: str | os.PathLike,
                        columns: Sequence[str] | None = None) -> list[Path]:
-    """Write samples in the labelled-directory format; return the files written."""
+    """Write samples in the labelled-directory format; return the files written (each atomically)."""
     root = Path(root)
     written = []
     counters: dict[str, int] = {}
@@ -214,26 +266,47 @@ def write_labelled_dir(samples: Iterable[Sample], root: str | os.PathLike,
         cols = list(columns or s.meta.get('columns') or [f'x{k}' for k in range(s.dims)])
         if len(cols) != s.dims:
             raise ValueError(f'{len(cols)} column names for {s.dims} coordinates')
-        label = _safe_label(s.label)
-        counters[label] = counters.get(label, 0) + 1
-        path = root / label / f'{label}_{counters[label]:04d}.csv'
-        path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_suffix('.csv.tmp')
-        with tmp.open('w', newline='') as fh:
+        folder = folder_of_label(s.label)
+        counters[folder] = counters.get(folder, 0) + 1
+        path = root / folder / f'{folder}_{counters[folder]:04d}.csv'
+        with open_atomic(path, 'w', what='trajectory file', newline='') as fh:
             writer = csv.writer(fh)
             writer.writerow(['t', *cols])
             for ti, xi in zip(s.t, s.x):
                 writer.writerow([f'{ti:.6f}', *(f'{v:.6f}' for v in xi)])
-        tmp.replace(path)
         written.append(path)
     return written
 
 
-def _safe_label(label: str) -> str:
-    cleaned = ''.join(c if c.isalnum() or c in '-_' else '_' for c in label.strip())
-    if not cleaned or cleaned in ('.', '..'):
-        raise ValueError(f'label {label!r} cannot name a directory')
-    return cleaned
+def folder_of_label(label: str) -> str:
+    """A folder name for ``label``, distinct for distinct labels: letters, digits, ``-`` and ``_`` stay,
+    everything else (``/``, spaces, ``%``, a leading ``.``) is percent-encoded as UTF-8."""
+    if not label:
+        raise ValueError('an empty label cannot name a directory')
+    out = []
+    for k, c in enumerate(label):
+        if c.isalnum() or c in '-_' or (c == '.' and k > 0):
+            out.append(c)
+        else:
+            out.append(''.join(f'%{b:02X}' for b in c.encode('utf-8')))
+    return ''.join(out)
+
+
+def label_of_folder(name: str) -> str:
+    """The label a class folder stands for: the inverse of :func:`folder_of_label` where ``name`` is its output,
+    else the name itself (a folder the user made, such as ``100%``)."""
+    if '%' not in name:
+        return name
+    label = urllib.parse.unquote(name, errors='strict') if _valid_utf8_escapes(name) else name
+    return label if label and folder_of_label(label) == name else name
+
+
+def _valid_utf8_escapes(name: str) -> bool:
+    try:
+        urllib.parse.unquote_to_bytes(name).decode('utf-8')
+    except UnicodeDecodeError:
+        return False
+    return True
 
 
 def load_data(spec: str, split: str = 'all', seed: int = 0) -> list[Sample]:

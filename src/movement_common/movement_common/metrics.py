@@ -11,7 +11,7 @@ import numpy as np
 
 from .corruption import Condition
 from .recognizer import UNKNOWN, Recognizer
-from .trajectory import Sample, head, preprocess_sample
+from .trajectory import Sample, TrajectoryError, head, preprocess_sample
 
 
 def wilson_interval(successes: int, n: int, z: float = 1.96) -> tuple[float, float]:
@@ -22,7 +22,8 @@ def wilson_interval(successes: int, n: int, z: float = 1.96) -> tuple[float, flo
     denom = 1 + z * z / n
     centre = (p + z * z / (2 * n)) / denom
     half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / denom
-    return (max(0.0, centre - half), min(1.0, centre + half))
+    # Rounding puts the bound of 6/6 at 0.9999999999999999 < p: the interval always contains the estimate.
+    return (min(p, max(0.0, centre - half)), max(p, min(1.0, centre + half)))
 
 
 def confusion_matrix(true: Sequence[str], pred: Sequence[str], labels: Sequence[str]) -> np.ndarray:
@@ -109,6 +110,9 @@ def evaluate(recognizer: Recognizer, samples: Sequence[Sample], condition: Condi
              seed: int = 0, prepared: Sequence[np.ndarray] | None = None) -> Evaluation:
     """Classify every sample under ``condition`` and collect predictions, scores and time per letter."""
     condition = condition or Condition()
+    if not samples:
+        raise ValueError('no trajectories to evaluate')
+    check_dims(recognizer, samples)
     if prepared is None:
         p = recognizer.preprocessing
         prepared = prepare(samples, condition, seed, p['n_points'], p['smooth_s'])
@@ -126,6 +130,15 @@ def evaluate(recognizer: Recognizer, samples: Sequence[Sample], condition: Condi
     )
 
 
+def check_dims(recognizer: Recognizer, samples: Sequence[Sample]) -> None:
+    """Raise :class:`TrajectoryError` naming the first file whose dimensions the model does not take."""
+    for s in samples:
+        if s.x.ndim != 2 or s.x.shape[1] != recognizer.n_dims:
+            got = s.x.shape[1] if s.x.ndim == 2 else s.x.ndim
+            raise TrajectoryError(f'{s.source or s.label}: {got}-D trajectory, the model was trained on '
+                                  f'{recognizer.n_dims}-D ones')
+
+
 #: Fractions of a movement at which the early-recognition curve is measured.
 EARLY_FRACTIONS = (0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0)
 
@@ -137,6 +150,7 @@ def early_curve(recognizer: Recognizer, samples: Sequence[Sample], condition: Co
 
     Keys are the fractions as text (``'0.5'``), as in the replay report's curve from the graph.
     """
+    check_dims(recognizer, samples)
     p = recognizer.preprocessing
     prepared = prepare(samples, condition or Condition(), seed, p['n_points'], p['smooth_s'])
     duration = float(p['duration'])

@@ -154,8 +154,12 @@ class Recognizer(ABC):
         dims = {x.shape[1] for x in trajectories}
         if len(dims) != 1:
             raise ValueError(f'trajectories have different dimensions: {sorted(dims)}')
+        classes = sorted(set(labels))
+        if len(classes) < 2:
+            raise ValueError(f'the training set has {len(classes)} class ({", ".join(map(repr, classes))}); a '
+                             'recognizer needs at least 2 (every class a folder of its own)')
         self.n_dims = dims.pop()
-        self.class_names = sorted(set(labels))
+        self.class_names = classes
         started = time.perf_counter()
         summary = self._fit(trajectories, labels)
         self.summary = {
@@ -232,7 +236,31 @@ class Recognizer(ABC):
             raise ModelFileError(f'{source}: inconsistent {cls.kind} model ({exc})') from None
         if not rec.class_names or rec.n_dims is None:
             raise ModelFileError(f'{source}: model has no classes')
+        rec._probe(source)
         return rec
+
+    def _probe(self, source: str) -> None:
+        """Classify one plain trajectory (whole and its beginning): a model whose arrays do not fit its class
+        names or dimensions, or whose scores are not probabilities, is refused at load instead of failing
+        (or answering nonsense) on the first movement."""
+        p = self.preprocessing
+        n_dims = int(self.n_dims or 0)
+        if not 1 <= n_dims <= 64 or not 2 <= p['n_points'] <= 100_000:
+            raise ModelFileError(f'{source}: inconsistent {self.kind} model ({n_dims} dimensions, '
+                                 f'{p["n_points"]} points)')
+        ramp = np.linspace(0.0, 1.0, p['n_points'])
+        x = np.column_stack([np.sin((k + 1) * ramp) for k in range(n_dims)])
+        try:
+            results = [self.classify(x), self.classify(x, partial=True)]
+        except Exception as exc:  # anything a foreign array shape provokes: the file is at fault, not the caller
+            raise ModelFileError(f'{source}: inconsistent {self.kind} model ({type(exc).__name__}: {exc})') from None
+        for r in results:
+            scores = np.asarray(r.scores, dtype=float)
+            if scores.shape != (len(self.class_names),):
+                raise ModelFileError(f'{source}: inconsistent {self.kind} model ({scores.size} scores for '
+                                     f'{len(self.class_names)} class names)')
+            if not (np.isfinite(scores).all() and abs(scores.sum() - 1.0) < 1e-6):
+                raise ModelFileError(f'{source}: broken {self.kind} model (its scores are not probabilities)')
 
     @classmethod
     def load(cls, path) -> Recognizer:

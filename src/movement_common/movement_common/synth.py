@@ -43,6 +43,11 @@ from .trajectory import Sample
 #: 2013-07-01 00:00:00 UTC (the thesis's Autotag summer at ATR): stamp of the first frame of a synthesised bag.
 DEFAULT_START_NS = 1_372_636_800 * 1_000_000_000
 
+#: Longest letter (seconds of its own timing) and longest recording synthesised: a letter's times in the wrong
+#: unit (scaled by 1e12) would otherwise ask for terabytes of frames.
+MAX_LETTER_S = 600.0
+MAX_RECORDING_S = 4 * 3600.0
+
 #: Canonical joints of the simulated body; each layout picks its joints from these.
 CANON = (
     'pelvis', 'spine_mid', 'spine_chest', 'spine_shoulder', 'neck', 'head', 'nose',
@@ -230,9 +235,18 @@ def synthesize(samples: Sequence[Sample], layout: Layout = KINECT_V1, seed: int 
     person = cfg.person
     if not samples:
         raise ValueError('no trajectories to synthesise')
+    total_s = 0.0
     for s in samples:
         if s.x.ndim != 2 or s.x.shape[1] < 2 or len(s.t) < 2:
             raise ValueError(f'{s.source or s.label}: need a 2-D trajectory with at least two points')
+        span = float(s.t[-1] - s.t[0])
+        if not 0 < span <= MAX_LETTER_S:
+            raise ValueError(f'{s.source or s.label}: the letter lasts {span:.3g} s; make-bag writes letters of '
+                             f'at most {MAX_LETTER_S:g} s (are its times in seconds?)')
+        total_s += span
+    if total_s > MAX_RECORDING_S:
+        raise ValueError(f'{len(samples)} letters of {total_s:.0f} s in all: more than the {MAX_RECORDING_S:g} s a '
+                         'synthesised recording may hold; use --select or fewer letters')
     rng = np.random.default_rng(seed)
     order = rng.permutation(len(samples)) if cfg.shuffle else np.arange(len(samples))
     body = _rest_body(person)

@@ -24,8 +24,16 @@ CSV::
     GShape,1372636803.466667,1372636809.100000,lasa:GShape:4
 
 ``source`` is optional (where the movement came from, for traceability).
-Files are written atomically (temporary file, then rename). Every parse
-error raises :class:`TagError` naming the file and line.
+Files are written through :mod:`movement_common.outputs` (checked path,
+temporary file, rename). Every parse error raises :class:`TagError` naming
+the file and line.
+
+Labels are checked the same way in both formats, on reading and on writing
+(:func:`check_label`): non-empty, at most :data:`MAX_LABEL` characters, no
+control or line-separator characters (CR, LF, U+0085, U+2028, U+2029, ...),
+no leading or trailing white space. In the CSV, a text cell that a spreadsheet
+would run as a formula (starting with ``=``, ``+``, ``-``, ``@``, tab or CR) is
+written with a leading ``'`` and read back without it.
 """
 
 from __future__ import annotations
@@ -34,16 +42,28 @@ import csv
 import io
 import math
 import os
+import stat
+import unicodedata
 import xml.parsers.expat
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
+from .outputs import csv_cell_value, csv_safe_cell, write_text
+
 #: Tolerance of tag-time comparisons (float64 resolution of epoch seconds is ~0.25 µs).
 TIME_TOLERANCE_S = 1e-6
 TIME_BASE = 'sensor_time_s'
 CSV_HEADER = ('label', 'start', 'end', 'source')
+#: Longest label (characters): a letter's or a gesture's name, not a paragraph.
+MAX_LABEL = 64
+MAX_SOURCE = 1024
+#: Largest tag file read (a tag per second for a year is ~2 GB; a day of tags is ~5 MB).
+MAX_TAG_FILE_BYTES = 64 << 20
+#: Unicode categories refused in labels and sources: controls, format characters, line and paragraph
+#: separators, unassigned and private-use code points, lone surrogates.
+_BAD_CATEGORIES = {'Cc', 'Cf', 'Zl', 'Zp', 'Cs', 'Co', 'Cn'}
 
 
 class TagError(ValueError):
@@ -70,10 +90,35 @@ class Tag:
         return self.start_s - tolerance <= t_s <= self.end_s + tolerance
 
 
+def label_problem(label: object, what: str = 'label', limit: int = MAX_LABEL) -> str | None:
+    """Why ``label`` is not a usable label (or source text), or None: the one rule of XML, CSV and the editor."""
+    if not isinstance(label, str):
+        return f'{what} must be text'
+    if not label.strip():
+        return f'empty {what}' if what == 'label' else None
+    if len(label) > limit:
+        return f'{what} longer than {limit} characters'
+    bad = next((c for c in label if unicodedata.category(c) in _BAD_CATEGORIES), None)
+    if bad is not None:
+        return f'{what} {label[:40]!r} contains the control or separator character U+{ord(bad):04X}'
+    if label != label.strip():
+        return f'{what} {label[:40]!r} has leading or trailing white space'
+    return None
+
+
+def check_label(label: object, where: str = 'label') -> str:
+    """Return ``label`` or raise :class:`TagError` saying what is wrong with it."""
+    problem = label_problem(label)
+    if problem:
+        raise TagError(f'{where}: {problem}')
+    return label  # type: ignore[return-value]
+
+
 def check_tag(tag: Tag, where: str) -> Tag:
     """Return ``tag`` or raise :class:`TagError` prefixed with ``where`` (file:line)."""
-    if not tag.label or not tag.label.strip():
-        raise TagError(f'{where}: empty label')
+    problem = label_problem(tag.label) or label_problem(tag.source, 'source', MAX_SOURCE)
+    if problem:
+        raise TagError(f'{where}: {problem}')
     if not (math.isfinite(tag.start_s) and math.isfinite(tag.end_s)):
         raise TagError(f'{where}: start and end must be finite numbers')
     if tag.end_s < tag.start_s:
@@ -100,18 +145,8 @@ def tags_to_csv(tags: Iterable[Tag]) -> str:
     writer = csv.writer(buf, lineterminator='\n')
     writer.writerow(CSV_HEADER)
     for tag in tags:
-        writer.writerow([tag.label, _fmt(tag.start_s), _fmt(tag.end_s), tag.source])
+        writer.writerow([csv_safe_cell(tag.label), _fmt(tag.start_s), _fmt(tag.end_s), csv_safe_cell(tag.source)])
     return buf.getvalue()
-
-
-def _atomic_write(path: Path, text: str) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f'.{path.name}.tmp{os.getpid()}')
-    try:
-        tmp.write_text(text, encoding='utf-8')
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
 
 
 def write_tags(path: str | os.PathLike, tags: Sequence[Tag]) -> Path:
@@ -120,9 +155,9 @@ def write_tags(path: str | os.PathLike, tags: Sequence[Tag]) -> Path:
     for k, tag in enumerate(tags, start=1):
         check_tag(tag, f'tag {k}')
     if path.suffix.lower() == '.xml':
-        _atomic_write(path, tags_to_xml(tags))
+        write_text(path, tags_to_xml(tags), what='tag file')
     elif path.suffix.lower() == '.csv':
-        _atomic_write(path, tags_to_csv(tags))
+        write_text(path, tags_to_csv(tags), what='tag file')
     else:
         raise TagError(f'{path}: unknown tag file type (use .xml or .csv)')
     return path
@@ -196,22 +231,31 @@ def parse_tags_xml(text: str, name: str = '<string>') -> list[Tag]:
 
 def parse_tags_csv(text: str, name: str = '<string>') -> list[Tag]:
     """Parse the CSV format (header ``label,start,end[,source]``); errors name ``name`` and the line."""
-    rows = list(csv.reader(text.splitlines()))
-    if not rows:
+    reader = csv.reader(io.StringIO(text, newline=''))
+    tags: list[Tag] = []
+    header: list[str] | None = None
+    try:
+        for row in reader:
+            lineno = reader.line_num
+            if header is None:
+                header = [c.strip().lower() for c in row]
+                if header[:3] != list(CSV_HEADER[:3]) or len(header) > 4 or (len(header) == 4
+                                                                            and header[3] != 'source'):
+                    raise TagError(f'{name}:1: expected a header "label,start,end,source", got '
+                                   f'{",".join(row)[:200]!r}')
+                continue
+            if not row or all(not c.strip() for c in row):
+                continue
+            where = f'{name}:{lineno}'
+            if not 3 <= len(row) <= len(header):
+                raise TagError(f'{where}: {len(row)} columns, header has {len(header)}')
+            t = Tag(csv_cell_value(row[0]), _number(row[1], 'start', where), _number(row[2], 'end', where),
+                    csv_cell_value(row[3]) if len(row) > 3 else '')
+            tags.append(replace(check_tag(t, where), line=lineno))
+    except csv.Error as exc:
+        raise TagError(f'{name}:{reader.line_num}: not readable as CSV ({exc})') from None
+    if header is None:
         raise TagError(f'{name}:1: empty file, expected a header "label,start,end,source"')
-    header = [c.strip().lower() for c in rows[0]]
-    if header[:3] != list(CSV_HEADER[:3]) or len(header) > 4 or (len(header) == 4 and header[3] != 'source'):
-        raise TagError(f'{name}:1: expected a header "label,start,end,source", got {",".join(rows[0])!r}')
-    tags = []
-    for lineno, row in enumerate(rows[1:], start=2):
-        if not row or all(not c.strip() for c in row):
-            continue
-        where = f'{name}:{lineno}'
-        if not 3 <= len(row) <= len(header):
-            raise TagError(f'{where}: {len(row)} columns, header has {len(header)}')
-        t = Tag(row[0].strip(), _number(row[1], 'start', where), _number(row[2], 'end', where),
-                row[3].strip() if len(row) > 3 else '')
-        tags.append(replace(check_tag(t, where), line=lineno))
     return tags
 
 
@@ -219,6 +263,11 @@ def read_tags(path: str | os.PathLike) -> list[Tag]:
     """Read a tag file (``.xml`` or ``.csv``); raise :class:`TagError` naming the file and line."""
     path = Path(path)
     try:
+        st = path.stat()
+        if not stat.S_ISREG(st.st_mode):
+            raise TagError(f'{path}: not a regular file')
+        if st.st_size > MAX_TAG_FILE_BYTES:
+            raise TagError(f'{path}: {st.st_size} bytes, more than a tag file holds ({MAX_TAG_FILE_BYTES})')
         text = path.read_text(encoding='utf-8-sig')
     except FileNotFoundError:
         raise TagError(f'{path}: tag file not found') from None

@@ -21,6 +21,9 @@ DURATION = 10.0
 #: treated as flat: scaling it to range 1 would only magnify sensor noise.
 FLAT_RANGE_FRACTION = 1e-6
 _TINY = float(np.finfo(float).tiny)
+#: Largest magnitude of a time or coordinate: far beyond any unit, small enough that ranges and differences
+#: stay finite (1e308 - (-1e308) is infinite).
+MAX_COORDINATE = 1e100
 
 
 class TrajectoryError(ValueError):
@@ -54,6 +57,8 @@ def check_trajectory(t: np.ndarray, x: np.ndarray, min_points: int = 2) -> tuple
         raise TrajectoryError(f'{t.shape[0]} points, at least {min_points} needed')
     if not (np.isfinite(t).all() and np.isfinite(x).all()):
         raise TrajectoryError('non-finite time or coordinate')
+    if np.abs(x).max() > MAX_COORDINATE or np.abs(t).max() > MAX_COORDINATE:
+        raise TrajectoryError(f'a time or coordinate beyond +-{MAX_COORDINATE:g} (differences would overflow)')
     if (t[1:] <= t[:-1]).any():
         raise TrajectoryError('time is not strictly increasing')
     return t, x
@@ -141,8 +146,14 @@ def smooth_gaussian(x: np.ndarray, sigma: float) -> np.ndarray:
 
 def preprocess_sample(sample: Sample, n_points: int = N_POINTS, duration: float = DURATION,
                       smooth_s: float = 0.0) -> np.ndarray:
-    """Preprocessed positions of one sample (the times are always the same and not returned)."""
-    return preprocess(sample.t, sample.x, n_points, duration, smooth_s)[1]
+    """Preprocessed positions of one sample (the times are always the same and not returned).
+
+    A :class:`TrajectoryError` names the sample's file (its ``source``), so a bad file among thousands is found.
+    """
+    try:
+        return preprocess(sample.t, sample.x, n_points, duration, smooth_s)[1]
+    except TrajectoryError as exc:
+        raise TrajectoryError(f'{sample.source or sample.label}: {exc}') from None
 
 
 def head(x: np.ndarray, fraction: float, duration: float = DURATION) -> np.ndarray:

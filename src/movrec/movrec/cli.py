@@ -5,7 +5,9 @@ Each sub-command lives in a module of :mod:`movrec.commands` that defines
 that runs it. Expected failures (bad data, bad model or bag files, bad
 arguments) are raised as :class:`CommandError` or one of the project's error
 types and end as one ``movrec: error: ...`` line and exit status 2, never a
-traceback.
+traceback. Warnings (skipped folders, labels a model never saw) are one
+``movrec: warning: ...`` line each. SIGTERM unwinds like Ctrl-C, so temporary
+files and half-written bags are removed either way (exit status 143).
 """
 
 from __future__ import annotations
@@ -13,6 +15,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import sys
+import warnings
 
 from .errors import CommandError  # re-exported: commands raise it as movrec.cli.CommandError
 
@@ -34,9 +37,11 @@ COMMAND_MODULES = (
 def expected_errors() -> tuple[type[BaseException], ...]:
     from movement_common.datasets import DataError
     from movement_common.model_io import ModelFileError
+    from movement_common.outputs import OutputError
     from movement_common.trajectory import TrajectoryError
 
-    errors: list[type[BaseException]] = [CommandError, DataError, ModelFileError, TrajectoryError, ValueError]
+    errors: list[type[BaseException]] = [CommandError, DataError, ModelFileError, OutputError, TrajectoryError,
+                                         ValueError]
     try:
         from movement_common.bags import BagError  # recordings support, when installed
         errors.append(BagError)
@@ -55,14 +60,25 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    print(f'movrec: warning: {message}', file=sys.stderr, flush=True)
+
+
 def main(argv: list[str] | None = None) -> int:
+    from movement_common.outputs import Terminated, exit_on_sigterm
+
     parser = build_parser()
     args = parser.parse_args(argv)
+    exit_on_sigterm()
+    warnings.showwarning = _show_warning
     try:
         return int(args.func(args) or 0)
     except expected_errors() as exc:
         print(f'movrec: error: {exc}', file=sys.stderr)
         return 2
+    except Terminated:
+        print('movrec: terminated', file=sys.stderr)
+        return 143
     except KeyboardInterrupt:
         print('movrec: interrupted', file=sys.stderr)
         return 130

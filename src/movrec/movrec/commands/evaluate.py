@@ -3,13 +3,14 @@
 from __future__ import annotations
 
 import argparse
-import json
-from pathlib import Path
+import warnings
 
 from movement_common.corruption import parse_condition
-from movement_common.datasets import load_data
+from movement_common.datasets import DataWarning, load_data
 from movement_common.metrics import early_curve, evaluate, format_confusion
+from movement_common.outputs import check_output, write_json
 
+from ..errors import CommandError
 from ..registry import load_recognizer
 
 
@@ -32,8 +33,19 @@ def register(sub) -> None:
 
 def run(args: argparse.Namespace) -> int:
     condition = parse_condition(args.condition)
+    if args.json:
+        check_output(args.json, 'JSON result')  # before the evaluation, not after it
     rec = load_recognizer(args.model)
     samples = load_data(args.data, args.split, seed=args.seed)
+    if not samples:
+        raise CommandError(f'{args.data}: no {args.split} trajectories to evaluate (a directory\'s test split '
+                           'takes files only from classes with at least 2; use --split all)')
+    unseen = sorted({s.label for s in samples} - set(rec.class_names))
+    if unseen:
+        n = sum(s.label in unseen for s in samples)
+        warnings.warn(f'{n} trajectories have labels the model never saw, they count as wrong: '
+                      f'{", ".join(map(repr, unseen[:10]))}{", ..." if len(unseen) > 10 else ""}', DataWarning,
+                      stacklevel=1)
     result = evaluate(rec, samples, condition, seed=args.seed)
     print(f'{rec.kind}/{rec.config_name} on {args.data}:{args.split} [{condition.name}]: '
           f'accuracy {100 * result.accuracy:.1f} % ({result.correct}/{result.n}), '
@@ -48,6 +60,5 @@ def run(args: argparse.Namespace) -> int:
                'data': args.data, 'split': args.split, 'seed': args.seed, **result.to_dict()}
         if curve is not None:
             out['early_curve'] = curve
-        Path(args.json).parent.mkdir(parents=True, exist_ok=True)
-        Path(args.json).write_text(json.dumps(out, indent=1))
+        write_json(args.json, out, 'JSON result')
     return 0

@@ -9,7 +9,11 @@ regenerates the bags shipped in ``bags/`` (identically: fixed seeds).
 
     timestamp, <joint 0>_x, <joint 0>_y, <joint 0>_z, <joint 0>_state, <joint 1>_x, ...
 
-- ``timestamp``: sensor time of the frame, in ``--time-unit`` (default seconds), strictly increasing;
+- ``timestamp``: sensor time of the frame, strictly increasing, in ``--time-unit``: ``s``, ``ms``, ``us``,
+  ``ns``, or ``auto`` (default): the unit whose frame spacing is between 0.1 ms and 10 s and nearest the
+  Kinect's 1/30 s, with every stamp between 1970 and 2262 (what a ROS time holds); when no unit fits,
+  the import is refused with the spacing and range it found. Stamps are converted exactly (decimal,
+  not float), so nanosecond stamps keep their last digit;
 - one ``x, y, z, state`` group per joint in SDK order: 20 joints = Kinect v1, 25 = Kinect v2
   (so 81 or 101 columns); x, y, z in metres in the SDK's skeleton/camera space;
   ``state`` 0 = not tracked, 1 = inferred, 2 = tracked (the SDKs' tracking-state enums);
@@ -21,6 +25,8 @@ from __future__ import annotations
 
 import argparse
 import csv
+import decimal
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from datetime import UTC, datetime
@@ -38,6 +44,7 @@ from movement_common.bags import (
     SkeletonBagWriter,
     SkeletonFrame,
     bag_info,
+    check_topic_name,
     find_tag_file,
 )
 from movement_common.datasets import is_number, load_data, parse_numeric_row
@@ -74,6 +81,11 @@ BUNDLED = (
 )
 
 TIME_UNITS = {'s': 1_000_000_000, 'ms': 1_000_000, 'us': 1_000, 'ns': 1}
+#: A ROS time (int64 nanoseconds since the epoch) holds 1970 .. 2262.
+MAX_STAMP_NS = 2 ** 63 - 1
+#: Frame spacings ``--time-unit auto`` accepts (seconds), and the one it expects (a Kinect's 30 Hz).
+PLAUSIBLE_SPACING_S = (1e-4, 10.0)
+EXPECTED_SPACING_S = 1 / 30
 
 
 def register(sub) -> None:
@@ -103,7 +115,9 @@ def register(sub) -> None:
     p.add_argument('--out', required=True, help='bag directory to write')
     p.add_argument('--layout', default='auto', choices=('auto', KINECT_V1.name, KINECT_V2.name),
                    help='auto: from the number of columns')
-    p.add_argument('--time-unit', default='s', choices=sorted(TIME_UNITS), help='unit of the timestamp column')
+    p.add_argument('--time-unit', default='auto', choices=['auto', *sorted(TIME_UNITS)],
+                   help='unit of the timestamp column; auto (default): guessed from the frame spacing and the '
+                        'magnitude, or refused with the reason')
     p.add_argument('--body-id', type=int, default=1)
     p.add_argument('--frame-id', default='', help='camera frame (default: the layout\'s)')
     p.add_argument('--tags', help='a tag file (.xml or .csv, sensor-time seconds) to store with the bag')
@@ -130,21 +144,24 @@ def register(sub) -> None:
 # --- make-bag ---------------------------------------------------------------------------------------------
 
 def select_samples(samples: Sequence[Sample], n: int, seed: int) -> list[Sample]:
-    """``n`` samples, one per label in a seeded label order (cycling when ``n`` exceeds the labels)."""
+    """``n`` samples, one per label in a seeded label order, cycling through the labels when ``n`` exceeds
+    them (a label's letters are not repeated until all of its letters were used)."""
+    if not samples:
+        return []
     rng = np.random.default_rng(seed)
-    by_label: dict[str, list[Sample]] = {}
-    for s in samples:
-        by_label.setdefault(s.label, []).append(s)
+    by_label: dict[str, list[int]] = {}
+    for k, s in enumerate(samples):
+        by_label.setdefault(s.label, []).append(k)
     labels = [sorted(by_label)[int(k)] for k in rng.permutation(len(by_label))]
+    left = {label: list(group) for label, group in by_label.items()}
     out: list[Sample] = []
-    round_ = 0
-    while len(out) < n and round_ < max(len(g) for g in by_label.values()):
+    while len(out) < n:
         for label in labels:
-            group = by_label[label]
-            if round_ < len(group) and len(out) < n:
-                pick = [g for g in group if g not in out]
-                out.append(pick[int(rng.integers(len(pick)))])
-        round_ += 1
+            if len(out) >= n:
+                break
+            if not left[label]:
+                left[label] = list(by_label[label])
+            out.append(samples[left[label].pop(int(rng.integers(len(left[label]))))])
     return out
 
 
@@ -153,6 +170,7 @@ def make_bag(samples: Sequence[Sample], out: Path, *, layout: Layout, seed: int,
     """Synthesise and write one bag with tags.xml, tags.csv and README.md inside; return (recording, info)."""
     from movement_common.synth import synthesize
 
+    writer = SkeletonBagWriter(out, storage=storage, topic=topic, overwrite=force)  # checks --out first
     rec = synthesize(samples, layout=layout, seed=seed)
     custom = {
         'movrec.synthesised': 'true',
@@ -164,7 +182,8 @@ def make_bag(samples: Sequence[Sample], out: Path, *, layout: Layout, seed: int,
         'movrec.tags': 'tags.xml and tags.csv in this directory: one tag per letter, sensor-time seconds',
         'movrec.generator': 'movrec make-bag (movement_common.synth)',
     }
-    with SkeletonBagWriter(out, storage=storage, topic=topic, custom_data=custom, overwrite=force) as writer:
+    writer.custom_data = custom
+    with writer:
         for frame in rec.frames:
             writer.write(frame)
         writer.add_file('tags.xml', tags_to_xml(rec.tags))
@@ -193,6 +212,8 @@ def run_make_bag(args: argparse.Namespace) -> int:
         raise CommandError('make-bag needs --data and --out (or --bundled)')
     if args.select < 0:
         raise CommandError('--select must be 0 or more')
+    check_topic_name(args.topic)
+    SkeletonBagWriter(args.out, storage=args.storage, topic=args.topic, overwrite=args.force)  # --out, up front
     samples = load_data(args.data, args.split, seed=args.seed)
     if args.select:
         samples = select_samples(samples, args.select, args.seed)
@@ -232,59 +253,111 @@ def regenerate_bundled(bags_dir: Path, storage: str = 'mcap') -> int:
 
 # --- import-csv -------------------------------------------------------------------------------------------
 
-def read_kinect_csv(path: Path, layout_name: str = 'auto', time_unit: str = 's', body_id: int = 1,
+def read_kinect_csv(path: Path, layout_name: str = 'auto', time_unit: str = 'auto', body_id: int = 1,
                     frame_id: str = '') -> list[SkeletonFrame]:
     """Parse a Kinect skeleton CSV export (see the module docstring); errors name the file and line."""
     try:
-        text = path.read_text(encoding='utf-8-sig')
+        fh = open(path, encoding='utf-8-sig', newline='')
     except FileNotFoundError:
         raise BagError(f'{path}: no such file') from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise BagError(f'{path}: cannot read: {exc}') from None
-    unit = TIME_UNITS[time_unit]
-    frames: list[SkeletonFrame] = []
+    except OSError as exc:
+        raise BagError(f'{path}: cannot read: {exc.strerror or exc}') from None
+    rows: list[tuple[str, str, np.ndarray]] = []  # (where, stamp text, joints x 4)
     layout: Layout | None = None if layout_name == 'auto' else LAYOUTS[layout_name]
     header_checked = False
-    prev_ns: int | None = None
-    for lineno, row in enumerate(csv.reader(text.splitlines()), start=1):
-        cells = [c.strip() for c in row]
-        if not cells or all(not c for c in cells) or cells[0].startswith('#'):
-            continue
-        where = f'{path}:{lineno}'
-        if layout is None or not header_checked:
-            n = len(cells) - 1
-            if n % 4 or not any(lay.n_joints == n // 4 for lay in (KINECT_V1, KINECT_V2)):
-                raise BagError(f'{where}: {len(cells)} columns; expected timestamp then x,y,z,state per joint: '
-                               f'{1 + 4 * KINECT_V1.n_joints} (Kinect v1) or {1 + 4 * KINECT_V2.n_joints} (Kinect v2)')
-            found = KINECT_V1 if n // 4 == KINECT_V1.n_joints else KINECT_V2
-            if layout is not None and layout is not found:
-                raise BagError(f'{where}: {n // 4} joints, but --layout {layout.name} has {layout.n_joints}')
-            layout = found
-        if not header_checked:
-            header_checked = True
-            if not is_number(cells[0]):
-                _check_header(cells, layout, where)
-                continue
-        if len(cells) != 1 + 4 * layout.n_joints:
-            raise BagError(f'{where}: {len(cells)} columns, {layout.name} needs {1 + 4 * layout.n_joints}')
-        try:
-            values = parse_numeric_row(cells)
-        except ValueError as exc:
-            raise BagError(f'{where}: {exc}') from None
-        stamp_ns = round(values[0] * unit)
-        if prev_ns is not None and stamp_ns <= prev_ns:
-            raise BagError(f'{where}: timestamp {cells[0]} does not increase')
-        prev_ns = stamp_ns
-        groups = np.asarray(values[1:]).reshape(layout.n_joints, 4)
-        states = groups[:, 3]
-        if not np.all(np.isin(states, (0, 1, 2))):
-            k = int(np.flatnonzero(~np.isin(states, (0, 1, 2)))[0])
-            raise BagError(f'{where}: state {states[k]:g} of joint {layout.joints[k]} is not 0, 1 or 2')
-        frames.append(SkeletonFrame(stamp_ns=stamp_ns, body_id=body_id, layout=layout, positions=groups[:, :3].copy(),
-                                    confidence=states.astype(np.uint8), frame_id=frame_id or layout.frame_id))
-    if not frames:
+    reader = csv.reader(fh)
+    try:
+        with fh:
+            for row in reader:
+                lineno = reader.line_num
+                cells = [c.strip() for c in row]
+                if not cells or all(not c for c in cells) or cells[0].startswith('#'):
+                    continue
+                where = f'{path}:{lineno}'
+                if layout is None or not header_checked:
+                    n = len(cells) - 1
+                    if n % 4 or not any(lay.n_joints == n // 4 for lay in (KINECT_V1, KINECT_V2)):
+                        raise BagError(f'{where}: {len(cells)} columns; expected timestamp then x,y,z,state per '
+                                       f'joint: {1 + 4 * KINECT_V1.n_joints} (Kinect v1) or '
+                                       f'{1 + 4 * KINECT_V2.n_joints} (Kinect v2)')
+                    found = KINECT_V1 if n // 4 == KINECT_V1.n_joints else KINECT_V2
+                    if layout is not None and layout is not found:
+                        raise BagError(f'{where}: {n // 4} joints, but --layout {layout.name} has {layout.n_joints}')
+                    layout = found
+                if not header_checked:
+                    header_checked = True
+                    if not is_number(cells[0]):
+                        _check_header(cells, layout, where)
+                        continue
+                if len(cells) != 1 + 4 * layout.n_joints:
+                    raise BagError(f'{where}: {len(cells)} columns, {layout.name} needs {1 + 4 * layout.n_joints}')
+                try:
+                    values = parse_numeric_row(cells)
+                except ValueError as exc:
+                    raise BagError(f'{where}: {exc}') from None
+                groups = np.asarray(values[1:]).reshape(layout.n_joints, 4)
+                states = groups[:, 3]
+                if not np.all(np.isin(states, (0, 1, 2))):
+                    k = int(np.flatnonzero(~np.isin(states, (0, 1, 2)))[0])
+                    raise BagError(f'{where}: state {states[k]:g} of joint {layout.joints[k]} is not 0, 1 or 2')
+                rows.append((where, cells[0], groups))
+    except (UnicodeDecodeError, csv.Error) as exc:
+        raise BagError(f'{path}:{reader.line_num}: cannot read: {exc}') from None
+    if not rows:
         raise BagError(f'{path}: no data rows')
+    unit = guess_time_unit([float(r[1]) for r in rows], str(path)) if time_unit == 'auto' else time_unit
+    frames: list[SkeletonFrame] = []
+    prev_ns: int | None = None
+    for where, text, groups in rows:
+        stamp_ns = stamp_to_ns(text, unit, where)
+        if prev_ns is not None and stamp_ns <= prev_ns:
+            raise BagError(f'{where}: timestamp {text} does not increase')
+        prev_ns = stamp_ns
+        frames.append(SkeletonFrame(stamp_ns=stamp_ns, body_id=body_id, layout=layout, positions=groups[:, :3].copy(),
+                                    confidence=groups[:, 3].astype(np.uint8), frame_id=frame_id or layout.frame_id))
     return frames
+
+
+def stamp_to_ns(text: str, unit: str, where: str) -> int:
+    """A timestamp cell in ``unit`` as exact integer nanoseconds, or :class:`BagError` if no ROS time holds it."""
+    try:
+        ns = decimal.Decimal(text) * TIME_UNITS[unit]
+    except decimal.InvalidOperation:
+        raise BagError(f'{where}: timestamp {text!r} is not a number') from None
+    if not ns.is_finite() or not 0 <= ns <= MAX_STAMP_NS:
+        raise BagError(f'{where}: timestamp {text} {unit} is outside what a ROS time holds (0 to '
+                       f'{MAX_STAMP_NS / 1e9:.3g} s, 1970-2262){"; negative" if ns < 0 else ""}'
+                       f'{"" if unit == "ns" else "; wrong --time-unit?"}')
+    return int(ns.to_integral_value(rounding=decimal.ROUND_HALF_EVEN))
+
+
+def guess_time_unit(stamps: Sequence[float], name: str) -> str:
+    """The unit (s, ms, us, ns) of a CSV's timestamps from their magnitude and frame spacing, or a
+    :class:`BagError` with what was found when no unit gives a plausible recording."""
+    t = np.asarray(stamps, dtype=float)
+    steps = np.diff(t)
+    spacing = float(np.median(steps)) if len(steps) else math.nan
+    lo, hi = float(t.min()), float(t.max())
+    best, best_dist = None, math.inf
+    for unit, factor in TIME_UNITS.items():
+        scale = factor * 1e-9
+        if lo < 0 or hi * factor > MAX_STAMP_NS:
+            continue
+        if len(steps):
+            step_s = spacing * scale
+            if not PLAUSIBLE_SPACING_S[0] <= step_s <= PLAUSIBLE_SPACING_S[1]:
+                continue
+            dist = abs(math.log(step_s / EXPECTED_SPACING_S))
+        else:
+            dist = 0.0 if unit == 's' else 1.0
+        if dist < best_dist:
+            best, best_dist = unit, dist
+    if best is None:
+        raise BagError(f'{name}: cannot tell the unit of the timestamps (from {lo:g} to {hi:g}, median spacing '
+                       f'{spacing:g}): in no unit of s, ms, us, ns are frames {PLAUSIBLE_SPACING_S[0] * 1e3:g} ms to '
+                       f'{PLAUSIBLE_SPACING_S[1]:g} s apart with every stamp in 1970-2262 (non-negative); '
+                       'check the column or give --time-unit')
+    return best
 
 
 def _check_header(cells: list[str], layout: Layout, where: str) -> None:
@@ -296,6 +369,8 @@ def _check_header(cells: list[str], layout: Layout, where: str) -> None:
 
 def run_import_csv(args: argparse.Namespace) -> int:
     path = Path(args.csv)
+    check_topic_name(args.topic)
+    SkeletonBagWriter(args.out, storage=args.storage, topic=args.topic, overwrite=args.force)  # --out, up front
     frames = read_kinect_csv(path, args.layout, args.time_unit, args.body_id, args.frame_id)
     tags: list[Tag] = []
     if args.tags:

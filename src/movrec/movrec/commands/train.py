@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 
 from movement_common.datasets import load_data
+from movement_common.outputs import check_output
 
 from ..registry import RECOGNIZERS, recognizer_class
 
@@ -30,6 +31,7 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError(f'unknown {args.recognizer} configuration {args.config!r}; use {", ".join(cls.config_names)}')
     if not 0.0 <= args.reject_below <= 1.0:
         raise ValueError('--reject-below must be in [0, 1]')
+    check_output(args.out, 'model file')  # before the training, not after it
     samples = load_data(args.data, args.split, seed=args.seed)
     rec = cls(args.config, reject_below=args.reject_below).fit_samples(samples)
     rec.save(args.out)

@@ -11,7 +11,7 @@ Rules, the same for every operation (Autotag tags one movement per stretch of ti
 - combining tags makes one tag from the first start to the last end; an
   unselected tag inside that span is refused (select it too);
 - splitting at time ``t`` leaves two tags of at least :data:`MIN_TAG_S` each;
-- labels are non-empty printable text of at most :data:`MAX_LABEL` characters;
+- labels follow the tag files' rule (:func:`movement_common.tags.label_problem`), trimmed first;
 - every change is undoable (and redoable until the next change).
 
 Times are absolute sensor-time seconds, as in :mod:`movement_common.tags`.
@@ -22,10 +22,9 @@ from __future__ import annotations
 from collections.abc import Iterable, Sequence
 from dataclasses import replace
 
-from movement_common.tags import TIME_TOLERANCE_S, Tag
+from movement_common.tags import TIME_TOLERANCE_S, Tag, label_problem
 
 MIN_TAG_S = 0.1
-MAX_LABEL = 64
 #: Label of tags made from detected movements, still to be named by a person.
 DETECTED_LABEL = 'movement'
 HISTORY_LIMIT = 500
@@ -40,16 +39,12 @@ class StaleRevision(TagEditError):
 
 
 def check_label(label: object) -> str:
-    if not isinstance(label, str):
-        raise TagEditError('label must be text')
-    text = label.strip()
-    if not text:
-        raise TagEditError('empty label')
-    if len(text) > MAX_LABEL:
-        raise TagEditError(f'label longer than {MAX_LABEL} characters')
-    if not text.isprintable():
-        raise TagEditError('label contains control characters')
-    return text
+    """The label typed in the page, trimmed, checked by the tag files' own rule (:func:`tags.label_problem`)."""
+    text = label.strip() if isinstance(label, str) else label
+    problem = label_problem(text)
+    if problem:
+        raise TagEditError(problem)
+    return text  # type: ignore[return-value]
 
 
 def _time(value: object, what: str) -> float:

@@ -1,0 +1,271 @@
+"""The one way this project writes an output file: checked first, written aside, renamed into place.
+
+Every file the project writes (model files, JSON results, tag files, bags, exports, reports) goes
+through here, so that a typo or a hostile path can never destroy something else:
+
+- only a regular file (or nothing) is ever replaced: a symlink, a device node (``/dev/null``), a FIFO,
+  a directory, anything under ``/proc``, ``/sys`` or ``/dev``, or a path whose parent is a file is
+  refused with :class:`OutputError` naming the path;
+- :func:`check_output` does that check on its own, so commands call it on ``--out``/``--json`` before
+  the long work (training, evaluation, a replay) starts, not after;
+- the data go to a temporary file in the same directory, flushed to disk, then renamed over the
+  destination (atomic on POSIX): a reader sees the old file or the new one, never half of one;
+- the new file's mode follows the umask (0666 & ~umask, as ``open()`` would make it), not
+  ``mkstemp``'s 0600;
+- the temporary file is removed on any exception, ``KeyboardInterrupt`` and ``SystemExit``
+  included; :func:`exit_on_sigterm` turns SIGTERM into a ``KeyboardInterrupt`` so ``finally`` blocks (and
+  these clean-ups) run on ``kill`` as on Ctrl-C.
+
+Directories (a bag, an export) are built in a hidden staging directory beside the destination and
+swapped in by :func:`replace_dir`. CSV cells that a spreadsheet would execute as a formula are
+neutralised by :func:`csv_safe_cell` (OWASP "CSV injection") and read back by :func:`csv_cell_value`.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import shutil
+import signal
+import stat
+import tempfile
+from collections.abc import Callable, Iterator
+from pathlib import Path
+from typing import IO, Any
+
+#: Trees that hold no user data: kernel interfaces and devices. Nothing is written there.
+FORBIDDEN_ROOTS = ('/proc', '/sys', '/dev')
+#: First characters that make a spreadsheet evaluate a cell (OWASP CSV injection), plus the quote we add.
+CSV_FORMULA_CHARS = ('=', '+', '-', '@', '\t', '\r')
+
+
+class OutputError(ValueError):
+    """An output path that must not be written (not a regular file, no usable parent directory)."""
+
+
+def _kind(mode: int) -> str:
+    for test, name in ((stat.S_ISLNK, 'a symbolic link'), (stat.S_ISDIR, 'a directory'),
+                       (stat.S_ISCHR, 'a character device'), (stat.S_ISBLK, 'a block device'),
+                       (stat.S_ISFIFO, 'a FIFO'), (stat.S_ISSOCK, 'a socket')):
+        if test(mode):
+            return name
+    return 'not a regular file'
+
+
+def _forbidden_root(path: Path) -> str | None:
+    resolved = str(path.resolve(strict=False))
+    return next((root for root in FORBIDDEN_ROOTS if resolved == root or resolved.startswith(root + '/')), None)
+
+
+def _check_parent(path: Path, what: str) -> None:
+    """The nearest existing ancestor must be a writable directory (missing ones are created later)."""
+    parent = path.parent
+    while True:
+        try:
+            st = parent.stat()
+        except FileNotFoundError:
+            if parent == parent.parent:
+                return
+            parent = parent.parent
+            continue
+        except NotADirectoryError:
+            raise OutputError(f'{path}: cannot write the {what}: a parent of it is a file') from None
+        except OSError as exc:
+            raise OutputError(f'{path}: cannot write the {what}: {parent}: {exc.strerror}') from None
+        if not stat.S_ISDIR(st.st_mode):
+            raise OutputError(f'{path}: cannot write the {what}: {parent} is a file, not a directory')
+        if not os.access(parent, os.W_OK | os.X_OK):
+            raise OutputError(f'{path}: cannot write the {what}: no permission to write in {parent}')
+        return
+
+
+def check_output(path: str | os.PathLike, what: str = 'output file') -> Path:
+    """Raise :class:`OutputError` unless ``path`` can be written as a regular file; return it as a Path.
+
+    Call it before long work so a bad ``--out`` fails in a second, not after an hour.
+    """
+    path = Path(path)
+    if not str(path) or path.name in ('', '.', '..'):
+        raise OutputError(f'{path}: not a file name for the {what}')
+    try:
+        st = path.lstat()
+    except FileNotFoundError:
+        st = None
+    except NotADirectoryError:
+        raise OutputError(f'{path}: cannot write the {what}: a parent of it is a file') from None
+    except OSError as exc:
+        raise OutputError(f'{path}: cannot write the {what}: {exc.strerror}') from None
+    if st is not None and not stat.S_ISREG(st.st_mode):
+        raise OutputError(f'{path}: is {_kind(st.st_mode)}; refusing to replace it with the {what}')
+    root = _forbidden_root(path)
+    if root:
+        raise OutputError(f'{path}: refusing to write the {what} into {root}')
+    _check_parent(path, what)
+    return path
+
+
+def check_output_dir(path: str | os.PathLike, what: str = 'output directory') -> Path:
+    """Raise :class:`OutputError` unless ``path`` is a real directory or can be created as one."""
+    path = Path(path)
+    root = _forbidden_root(path)
+    if root:
+        raise OutputError(f'{path}: refusing to write the {what} into {root}')
+    try:
+        st = path.lstat()
+    except FileNotFoundError:
+        st = None
+    except NotADirectoryError:
+        raise OutputError(f'{path}: cannot make the {what}: a parent of it is a file') from None
+    except OSError as exc:
+        raise OutputError(f'{path}: cannot make the {what}: {exc.strerror}') from None
+    if st is not None and not stat.S_ISDIR(st.st_mode):
+        raise OutputError(f'{path}: is {_kind(st.st_mode) if not stat.S_ISREG(st.st_mode) else "a file"}, '
+                          f'not a directory; cannot use it as the {what}')
+    if st is None:
+        _check_parent(path, what)
+    elif not os.access(path, os.W_OK | os.X_OK):
+        raise OutputError(f'{path}: no permission to write in the {what}')
+    return path
+
+
+def current_umask() -> int:
+    """The process umask, read without changing it where Linux tells it (``/proc/self/status``)."""
+    try:
+        for line in Path('/proc/self/status').read_text().splitlines():
+            if line.startswith('Umask:'):
+                return int(line.split()[1], 8)
+    except (OSError, ValueError, IndexError):
+        pass
+    mask = os.umask(0o022)  # fallback: briefly set and restore
+    os.umask(mask)
+    return mask
+
+
+@contextlib.contextmanager
+def open_atomic(path: str | os.PathLike, mode: str = 'w', what: str = 'output file',
+                encoding: str | None = 'utf-8', newline: str | None = None) -> Iterator[IO[Any]]:
+    """A file object for writing ``path`` atomically (see the module docstring); ``mode`` is ``'w'`` or ``'wb'``.
+
+    The destination appears only when the ``with`` block ends without an exception.
+    """
+    if mode not in ('w', 'wb'):
+        raise ValueError(f'open_atomic: mode {mode!r}, use "w" or "wb"')
+    path = check_output(path, what)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f'.{path.name}.', suffix='.tmp')
+    except OSError as exc:
+        raise OutputError(f'{path}: cannot write the {what}: {exc.strerror or exc}') from None
+    try:
+        os.fchmod(fd, 0o666 & ~current_umask())
+        if mode == 'wb':
+            fh = os.fdopen(fd, 'wb')
+        else:
+            fh = os.fdopen(fd, 'w', encoding=encoding, newline=newline)
+        with fh:
+            yield fh
+            fh.flush()
+            os.fsync(fh.fileno())
+        check_output(path, what)  # nothing swapped in meanwhile (a symlink planted during the work)
+        os.replace(tmp, path)
+    except BaseException as exc:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        if isinstance(exc, OSError):  # a full disk, a quota, an I/O error: one line, the old file intact
+            raise OutputError(f'{path}: cannot write the {what}: {exc.strerror or exc}') from None
+        raise
+
+
+def write_bytes(path: str | os.PathLike, data: bytes, what: str = 'output file') -> Path:
+    with open_atomic(path, 'wb', what) as fh:
+        fh.write(data)
+    return Path(path)
+
+
+def write_text(path: str | os.PathLike, text: str, what: str = 'output file') -> Path:
+    with open_atomic(path, 'w', what) as fh:
+        fh.write(text)
+    return Path(path)
+
+
+def write_json(path: str | os.PathLike, data: Any, what: str = 'JSON file', indent: int | None = 1) -> Path:
+    """JSON written atomically (NaN is written as Python's ``json`` does: a result is never lost over it)."""
+    return write_text(path, json.dumps(data, indent=indent) + '\n', what)
+
+
+def write_with(path: str | os.PathLike, writer: Callable[[IO[bytes]], None], what: str = 'output file') -> Path:
+    """Let ``writer(fh)`` fill a binary file (``np.savez``, ``fig.savefig``) that is then renamed into place."""
+    with open_atomic(path, 'wb', what) as fh:
+        writer(fh)
+    return Path(path)
+
+
+def copy_file(src: str | os.PathLike, dst: str | os.PathLike, what: str = 'copy') -> Path:
+    """Copy a regular file's bytes to ``dst`` atomically (a backup before a save)."""
+    with open(src, 'rb') as fin, open_atomic(dst, 'wb', what) as fout:
+        shutil.copyfileobj(fin, fout)
+    return Path(dst)
+
+
+def staging_dir(dest: str | os.PathLike) -> Path:
+    """A fresh hidden directory beside ``dest`` to build a directory output in (``.NAME.partial-PID``)."""
+    dest = Path(dest)
+    staging = dest.parent / f'.{dest.name}.partial-{os.getpid()}'
+    shutil.rmtree(staging, ignore_errors=True)
+    dest.parent.mkdir(parents=True, exist_ok=True)
+    staging.mkdir()
+    return staging
+
+
+def replace_dir(staged: str | os.PathLike, dest: str | os.PathLike, may_replace: Callable[[Path], bool],
+                what: str = 'output directory') -> Path:
+    """Move the finished directory ``staged`` to ``dest``; an existing ``dest`` is replaced only when it is a
+    real directory and ``may_replace(dest)`` says it is one of ours (a bag, an earlier export)."""
+    staged, dest = Path(staged), Path(dest)
+    check_output_dir(dest, what)
+    old = None
+    if dest.exists():
+        if not may_replace(dest):
+            raise OutputError(f'{dest}: exists and is not a {what} this program wrote; not replacing it')
+        old = dest.parent / f'.{dest.name}.old-{os.getpid()}'
+        shutil.rmtree(old, ignore_errors=True)
+        os.replace(dest, old)
+    try:
+        os.replace(staged, dest)
+    except BaseException:
+        if old is not None:
+            os.replace(old, dest)
+        raise
+    if old is not None:
+        shutil.rmtree(old, ignore_errors=True)
+    return dest
+
+
+class Terminated(KeyboardInterrupt):
+    """Raised by the SIGTERM handler of :func:`exit_on_sigterm`: unwinds exactly like Ctrl-C (every handler of
+    ``KeyboardInterrupt`` stops its work cleanly); the command line then exits with 143 (128 + SIGTERM)."""
+
+
+def _raise_terminated(_signum: int, _frame: object) -> None:
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)  # a second TERM must not interrupt the clean-up
+    raise Terminated()
+
+
+def exit_on_sigterm() -> None:
+    """SIGTERM raises :class:`Terminated` (a ``KeyboardInterrupt``) in the main thread, so ``finally`` blocks run
+    and temporary files and ``.partial`` directories are removed, as on Ctrl-C."""
+    if signal.getsignal(signal.SIGTERM) in (signal.SIG_DFL, None):
+        signal.signal(signal.SIGTERM, _raise_terminated)
+
+
+def csv_safe_cell(text: str) -> str:
+    """A text cell a spreadsheet shows as text: one ``'`` before a leading ``= + - @``, tab, CR or ``'``."""
+    return "'" + text if text.startswith((*CSV_FORMULA_CHARS, "'")) else text
+
+
+def csv_cell_value(cell: str) -> str:
+    """Undo :func:`csv_safe_cell`: the quote is dropped only where it was added."""
+    if cell.startswith("'") and cell[1:2] and cell[1] in (*CSV_FORMULA_CHARS, "'"):
+        return cell[1:]
+    return cell

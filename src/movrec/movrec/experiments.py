@@ -8,7 +8,6 @@ corruption is seeded per split and condition), so their figures are paired compa
 
 from __future__ import annotations
 
-import json
 import sys
 import time
 from collections.abc import Callable, Sequence
@@ -20,6 +19,7 @@ import numpy as np
 from movement_common.corruption import parse_condition
 from movement_common.datasets import load_lasa, random_split
 from movement_common.metrics import evaluate, prepare
+from movement_common.outputs import write_json, write_text, write_with
 from movement_common.trajectory import Sample, preprocess_sample
 
 from .registry import recognizer_class
@@ -262,8 +262,8 @@ def write_report(res: Results, out: Path) -> Path:
     if res.notes:
         lines += ['', '## Notes', ''] + [f'- {n}' for n in res.notes]
     report = out / 'report.md'
-    report.write_text('\n'.join(lines) + '\n')
-    (out / 'report.json').write_text(json.dumps(res.to_json(), indent=1))
+    write_json(out / 'report.json', res.to_json(), 'report')
+    write_text(report, '\n'.join(lines) + '\n', 'report')
     return report
 
 
@@ -278,8 +278,10 @@ def write_plots(res: Results, out: Path, random_names: list[str]) -> list[Path]:
     def save(fig, name):
         path = out / name
         fig.tight_layout()
-        fig.savefig(path, dpi=110)
-        plt.close(fig)
+        try:
+            write_with(path, lambda fh: fig.savefig(fh, dpi=110, format=path.suffix.lstrip('.') or 'png'), 'plot')
+        finally:
+            plt.close(fig)
         paths.append(path)
 
     names = [r[0] for r in RECOGNIZERS]

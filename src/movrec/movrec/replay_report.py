@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import functools
+import warnings
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -100,59 +102,86 @@ def write_report(report: dict, plots: Sequence[str], path: Path) -> None:
             L.append(f'| {lab} | ' + ' | '.join(cells) + ' |')
     if plots:
         L += ['', '## Figures', ''] + [f'![{Path(p).stem}]({Path(p).name})' for p in plots]
-    path.write_text('\n'.join(L) + '\n', encoding='utf-8')
+    from movement_common.outputs import write_text
+
+    write_text(path, '\n'.join(L) + '\n', what='report')
+
+
+def write_all(report: dict, records: dict, out_dir: Path, plots: bool = True) -> list[str]:
+    """``report.json``, then ``report.md``, then the plots (and ``report.md`` again with them): a report
+    step never loses what the run measured, and a plot that fails is a warning, not the end."""
+    from movement_common.outputs import write_json
+
+    write_json(out_dir / 'report.json', report, 'report')
+    write_report(report, [], out_dir / 'report.md')
+    files = write_plots(report, records, out_dir) if plots else []
+    if files:
+        write_report(report, files, out_dir / 'report.md')
+    return files
 
 
 def write_plots(report: dict, records: dict, out_dir: Path) -> list[str]:
-    """Accuracy per condition, early curve, confusion matrices, agreement, latency, gallery; returns the files."""
+    """Accuracy per condition, early curve, confusion matrices, agreement, latency, gallery; returns the files.
+
+    Each plot is made on its own: one that fails (odd data, a full disk) is a warning naming it, and the
+    others are still made. The report's numbers are written before this is called.
+    """
     import matplotlib
 
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
+
+    from movement_common.outputs import write_with
 
     res, recs = report['results'], report['recognizers']
     if not res:
         return []
     files = []
     conds = list(res)
+    base = 'original' if 'original' in res else conds[0]
 
     def save(fig, name: str) -> None:
         p = out_dir / name
-        fig.tight_layout()
-        fig.savefig(p, dpi=90)
-        plt.close(fig)
+        try:
+            fig.tight_layout()
+            write_with(p, lambda fh: fig.savefig(fh, dpi=90, format='png'), what='plot')
+        finally:
+            plt.close(fig)
         files.append(str(p))
 
-    fig, ax = plt.subplots(figsize=(1.6 + 1.3 * len(conds), 3.6))
-    w = 0.8 / len(recs)
-    for k, r in enumerate(recs):
-        acc = np.array([res[c]['recognizers'][r]['accuracy'] for c in conds])
-        ci = np.array([res[c]['recognizers'][r]['accuracy_ci95'] for c in conds])
-        x = np.arange(len(conds)) + (k - (len(recs) - 1) / 2) * w
-        ax.bar(x, 100 * acc, w, label=r, yerr=[100 * (acc - ci[:, 0]), 100 * (ci[:, 1] - acc)], capsize=3)
-    ax.set_xticks(np.arange(len(conds)), conds)
-    ax.set_ylabel('accuracy % (95 % CI)')
-    ax.set_ylim(0, 105)
-    ax.legend()
-    save(fig, 'accuracy_by_condition.png')
+    def accuracy() -> None:
+        fig, ax = plt.subplots(figsize=(1.6 + 1.3 * len(conds), 3.6))
+        w = 0.8 / len(recs)
+        for k, r in enumerate(recs):
+            acc = np.array([res[c]['recognizers'][r]['accuracy'] for c in conds], dtype=float)
+            ci = np.array([res[c]['recognizers'][r]['accuracy_ci95'] for c in conds], dtype=float)
+            x = np.arange(len(conds)) + (k - (len(recs) - 1) / 2) * w
+            # Error bars never below 0: rounding puts the Wilson bound of 6/6 a hair under the estimate.
+            yerr = np.clip([100 * (acc - ci[:, 0]), 100 * (ci[:, 1] - acc)], 0.0, None)
+            ax.bar(x, 100 * acc, w, label=r, yerr=yerr, capsize=3)
+        ax.set_xticks(np.arange(len(conds)), conds)
+        ax.set_ylabel('accuracy % (95 % CI)')
+        ax.set_ylim(0, 105)
+        ax.legend()
+        save(fig, 'accuracy_by_condition.png')
 
-    fig, ax = plt.subplots(figsize=(5.5, 3.6))
-    for c in conds:
-        for r in recs:
-            curve = res[c]['recognizers'][r]['early_curve']
-            if c == 'original' or len(conds) == 1:
-                ax.plot([float(f) for f in curve], [100 * (v or 0) for v in curve.values()], marker='o',
-                        label=f'{r} ({c})')
-    ax.axhline(90, color='grey', lw=0.8, ls='--')
-    ax.axvline(0.5, color='grey', lw=0.8, ls=':')
-    ax.set_xlabel('fraction of the movement seen')
-    ax.set_ylabel('accuracy of the newest partial %')
-    ax.set_ylim(0, 105)
-    ax.legend()
-    save(fig, 'early_curve.png')
+    def early() -> None:
+        fig, ax = plt.subplots(figsize=(5.5, 3.6))
+        for c in conds:
+            for r in recs:
+                curve = res[c]['recognizers'][r]['early_curve']
+                if c == 'original' or len(conds) == 1:
+                    ax.plot([float(f) for f in curve], [100 * (v or 0) for v in curve.values()], marker='o',
+                            label=f'{r} ({c})')
+        ax.axhline(90, color='grey', lw=0.8, ls='--')
+        ax.axvline(0.5, color='grey', lw=0.8, ls=':')
+        ax.set_xlabel('fraction of the movement seen')
+        ax.set_ylabel('accuracy of the newest partial %')
+        ax.set_ylim(0, 105)
+        ax.legend()
+        save(fig, 'early_curve.png')
 
-    base = 'original' if 'original' in res else conds[0]
-    for r in recs:
+    def confusion(r: str) -> None:
         st = res[base]['recognizers'][r]
         m = np.asarray(st['confusion'])
         fig, ax = plt.subplots(figsize=(7, 6))
@@ -164,8 +193,10 @@ def write_plots(report: dict, records: dict, out_dir: Path) -> list[str]:
         ax.set_title(f'{r}, {base}: confusion')
         save(fig, f'confusion_{r}.png')
 
-    ag = res[base].get('agreement')
-    if ag:
+    def agreement() -> None:
+        ag = res[base].get('agreement')
+        if not ag:
+            return
         m = np.asarray(ag['matrix'])
         fig, ax = plt.subplots(figsize=(7, 6))
         ax.imshow(m, cmap='Greens')
@@ -176,18 +207,21 @@ def write_plots(report: dict, records: dict, out_dir: Path) -> list[str]:
         ax.set_title(f'agreement {ag["matrix_rows"]} vs {ag["matrix_columns"]}, {base}')
         save(fig, 'agreement.png')
 
-    fig, ax = plt.subplots(figsize=(5.5, 3.6))
-    for r in recs:
-        lat = [lt.latency_ms[r] for run in records.get(base, []) for lt in run.letters if r in lt.latency_ms]
-        if lat:
-            ax.hist(lat, bins=20, alpha=0.6, label=r)
-    ax.set_xlabel('tag end to final Recognition, ms')
-    ax.set_ylabel('letters')
-    ax.legend()
-    save(fig, 'latency.png')
+    def latency() -> None:
+        fig, ax = plt.subplots(figsize=(5.5, 3.6))
+        for r in recs:
+            lat = [lt.latency_ms[r] for run in records.get(base, []) for lt in run.letters if r in lt.latency_ms]
+            if lat:
+                ax.hist(lat, bins=20, alpha=0.6, label=r)
+        ax.set_xlabel('tag end to final Recognition, ms')
+        ax.set_ylabel('letters')
+        ax.legend()
+        save(fig, 'latency.png')
 
-    letters = [lt for run in records.get(base, []) for lt in run.letters if lt.xy is not None and len(lt.xy)][:36]
-    if letters:
+    def gallery() -> None:
+        letters = [lt for run in records.get(base, []) for lt in run.letters if lt.xy is not None and len(lt.xy)][:36]
+        if not letters:
+            return
         cols = 6
         rows = int(np.ceil(len(letters) / cols))
         fig, axes = plt.subplots(rows, cols, figsize=(2.0 * cols, 2.1 * rows), squeeze=False)
@@ -201,4 +235,14 @@ def write_plots(report: dict, records: dict, out_dir: Path) -> list[str]:
             ok = all(lt.pred.get(r) == lt.tag.label for r in recs)
             ax.set_title(f'{lt.tag.label[:14]}\n{preds}', fontsize=6, color='black' if ok else 'red')
         save(fig, 'gallery.png')
+
+    plots = [('accuracy_by_condition', accuracy), ('early_curve', early),
+             *((f'confusion_{r}', functools.partial(confusion, r)) for r in recs),
+             ('agreement', agreement), ('latency', latency), ('gallery', gallery)]
+    for name, make in plots:
+        try:
+            make()
+        except Exception as exc:  # a plot is a view of numbers already written: never lose the run over it
+            plt.close('all')
+            warnings.warn(f'plot {name} not written: {type(exc).__name__}: {exc}', stacklevel=2)
     return files

@@ -9,15 +9,14 @@ machine say little, ratios from one run say more.
 from __future__ import annotations
 
 import argparse
-import json
 import time
-from pathlib import Path
 
 import numpy as np
 
 from movement_common.corruption import parse_condition
 from movement_common.datasets import load_lasa_split
 from movement_common.metrics import evaluate, prepare
+from movement_common.outputs import check_output, write_json
 
 from ..registry import recognizer_class
 
@@ -52,6 +51,8 @@ def _time_recognition(rec, samples, repeats: int) -> float:
 def run(args: argparse.Namespace) -> int:
     if args.repeats < 1:
         raise ValueError('--repeats must be at least 1')
+    if args.json:
+        check_output(args.json, 'JSON result')
     train, test = load_lasa_split('train'), load_lasa_split('test')
     prepared = {c: prepare(test, parse_condition(c), seed=args.seed) for c in CONDITIONS}
     rows = {}
@@ -82,6 +83,5 @@ def run(args: argparse.Namespace) -> int:
             cells.append(f'{100 * a:6.1f} ({a / b if b else float("nan"):4.2f})')
         print(f'{c:<12}' + ''.join(f'{cell:>20}' for cell in cells))
     if args.json:
-        Path(args.json).parent.mkdir(parents=True, exist_ok=True)
-        Path(args.json).write_text(json.dumps({'reference': '/'.join(REFERENCE), 'rows': rows}, indent=1))
+        write_json(args.json, {'reference': '/'.join(REFERENCE), 'rows': rows}, 'JSON result')
     return 0

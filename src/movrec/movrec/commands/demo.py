@@ -22,6 +22,8 @@ from pathlib import Path
 
 import numpy as np
 
+from movement_common.outputs import check_output, write_json
+
 from ..cli import CommandError
 from ..graph import DEFAULT_MAX_LAG_FRAMES, NodeLog, build_graph, keep_recognizers, recorder_spec, repo_root
 from ..matching import TOLERANCE_S, match_tags, overlap_tag
@@ -238,6 +240,8 @@ def run(args: argparse.Namespace) -> int:
     if tag_file is None:
         raise CommandError(f'{bag}: no tag file (tags.xml or tags.csv) inside; give --tags')
     tags = sorted(read_tags(tag_file), key=lambda t: t.start_s)
+    if args.json:
+        check_output(args.json, 'summary')  # before the replay, not after it
     recognizers, models, notes = available_recognizers()
     for n in notes:
         print(f'[demo] {n}', flush=True)
@@ -282,7 +286,6 @@ def run(args: argparse.Namespace) -> int:
                         'shutdown_s': graph.stop_duration_s, 'n_partials': len(col.partials)})
         print(format_summary(summary, recognizers))
         if args.json:
-            Path(args.json).parent.mkdir(parents=True, exist_ok=True)
-            Path(args.json).write_text(json.dumps(summary, indent=1), encoding='utf-8')
+            write_json(args.json, summary, 'summary')
             print(f'[demo] summary written to {args.json}')
     return 0

@@ -336,6 +336,7 @@ def guess_time_unit(stamps: Sequence[float], name: str) -> str:
     :class:`BagError` with what was found when no unit gives a plausible recording."""
     t = np.asarray(stamps, dtype=float)
     steps = np.diff(t)
+    steps = steps[steps > 0]  # stamps that do not increase are reported by line after the conversion
     spacing = float(np.median(steps)) if len(steps) else math.nan
     lo, hi = float(t.min()), float(t.max())
     best, best_dist = None, math.inf

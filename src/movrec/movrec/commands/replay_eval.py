@@ -20,6 +20,8 @@ import sys
 import time
 from pathlib import Path
 
+from movement_common.outputs import check_output, check_output_dir, write_json
+
 from ..cli import CommandError
 from ..graph import DEFAULT_MAX_LAG_FRAMES
 
@@ -174,7 +176,9 @@ def run(args: argparse.Namespace) -> int:
         print(f'[replay-eval] {n}', flush=True)
     if not recognizers:
         raise CommandError('no recognizer is available (see above)')
-    out_dir = Path(args.out)
+    out_dir = check_output_dir(args.out, 'output directory')
+    for name in ('report.json', 'report.md'):
+        check_output(out_dir / name, 'report')
     out_dir.mkdir(parents=True, exist_ok=True)
     print(f'[replay-eval] {len(bags)} bag(s) x {len(conditions)} condition(s) at rate {args.rate}, seed {args.seed}; '
           f'recognizers: {", ".join(recognizers)}; output in {out_dir}', flush=True)
@@ -192,7 +196,7 @@ def run(args: argparse.Namespace) -> int:
                     facts = run_one(b, c, args, recognizers, run_dir, len(tags[b]))
                 except KeyboardInterrupt:
                     return 130
-                facts_file.write_text(json.dumps(facts, indent=1), encoding='utf-8')
+                write_json(facts_file, facts, 'run facts')
             if facts['exit_code'] != 0 or not (run_dir / 'record' / 'metadata.yaml').is_file():
                 facts['error'] = 'the graph failed (see log)'
                 runs.append(facts)
@@ -224,11 +228,9 @@ def run(args: argparse.Namespace) -> int:
     report = {'bags': [str(b) for b in bags], 'rate': args.rate, 'seed': args.seed, 'conditions': conditions,
               'recognizers': recognizers, 'start_offset_s': args.start_offset, 'duration_s': args.duration,
               'runs': runs, 'results': results}
-    from ..replay_report import headline_table, write_plots, write_report
+    from ..replay_report import headline_table, write_all
 
-    plots = [] if args.no_plots else write_plots(report, records, out_dir)
-    (out_dir / 'report.json').write_text(json.dumps(report, indent=1), encoding='utf-8')
-    write_report(report, plots, out_dir / 'report.md')
+    write_all(report, records, out_dir, plots=not args.no_plots)
     print(headline_table(report), flush=True)
     print(f'[replay-eval] report: {out_dir / "report.md"}, {out_dir / "report.json"}', flush=True)
     return 0 if all(r['exit_code'] == 0 and 'error' not in r for r in runs) else 1

@@ -35,6 +35,7 @@ from urllib.parse import parse_qs, urlsplit
 import numpy as np
 
 from movement_common.bags import BagError
+from movement_common.outputs import OutputError, replace_dir, staging_dir, write_text
 from movement_common.tags import Tag, TagError, check_tags_within, read_tags, write_tags
 
 from .model import DETECTED_LABEL, StaleRevision, TagEditError, TagModel
@@ -306,19 +307,16 @@ class EditorSession:
         with self._file_lock():
             if out.exists() and not (out / EXPORT_MARKER).is_file():
                 raise EditorError(f'{out} exists and is not a tag editor export; not replacing it', 409)
-            staging = out.with_name(f'.{out.name}.partial-{os.getpid()}')
-            shutil.rmtree(staging, ignore_errors=True)
-            staging.mkdir(parents=True)
             try:
-                files = write_labelled_dir(samples, staging, columns=['x', 'y', 'z'])
-                (staging / EXPORT_MARKER).write_text(f'bag {self.bag}\ntags {self.tags_path}\n')
-                old = out.with_name(f'.{out.name}.old-{os.getpid()}')
-                if out.exists():
-                    os.replace(out, old)
-                os.replace(staging, out)
-                shutil.rmtree(old, ignore_errors=True)
-            finally:
-                shutil.rmtree(staging, ignore_errors=True)
+                staging = staging_dir(out)
+                try:
+                    files = write_labelled_dir(samples, staging, columns=['x', 'y', 'z'])
+                    write_text(staging / EXPORT_MARKER, f'bag {self.bag}\ntags {self.tags_path}\n')
+                    replace_dir(staging, out, lambda d: (d / EXPORT_MARKER).is_file(), 'tag editor export')
+                finally:
+                    shutil.rmtree(staging, ignore_errors=True)
+            except (OutputError, OSError) as exc:
+                raise EditorError(str(exc), 409) from None
         labels = sorted({s.label for s in samples})
         return {'dir': str(out), 'n_files': len(files), 'labels': labels, 'skipped': skipped}
 

@@ -1,0 +1,104 @@
+"""The one output writer: what it refuses to replace, what it leaves behind, the mode it gives, CSV cells."""
+
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+
+import pytest
+
+from movement_common.outputs import (
+    OutputError,
+    check_output,
+    check_output_dir,
+    csv_cell_value,
+    csv_safe_cell,
+    open_atomic,
+    write_text,
+)
+
+
+def test_a_symlink_is_refused_and_its_target_kept(tmp_path):
+    target = tmp_path / 'precious.txt'
+    target.write_text('keep me')
+    link = tmp_path / 'out.npz'
+    link.symlink_to(target)
+    with pytest.raises(OutputError, match=r'out\.npz: is a symbolic link; refusing to replace it'):
+        write_text(link, 'new')
+    assert link.is_symlink() and target.read_text() == 'keep me'
+
+
+@pytest.mark.parametrize(('path', 'pattern'), [
+    ('/dev/null', r'/dev/null: is a character device; refusing to replace it'),
+    ('/proc/self/movrec.json', r'refusing to write the output file into /proc'),
+])
+def test_devices_and_kernel_paths_are_refused(path, pattern):
+    with pytest.raises(OutputError, match=pattern):
+        check_output(path)
+    assert not os.path.isfile('/dev/null')
+
+
+def test_a_directory_or_a_file_as_parent_is_refused(tmp_path):
+    (tmp_path / 'dir').mkdir()
+    with pytest.raises(OutputError, match=r'dir: is a directory; refusing to replace it'):
+        check_output(tmp_path / 'dir')
+    (tmp_path / 'file').write_text('x')
+    with pytest.raises(OutputError, match=r'file/x\.npz: cannot write the model file: a parent of it is a file'):
+        check_output(tmp_path / 'file' / 'x.npz', 'model file')
+    with pytest.raises(OutputError, match=r'file/a/b\.json: cannot write'):
+        check_output(tmp_path / 'file' / 'a' / 'b.json')
+    with pytest.raises(OutputError, match=r'is a file, not a directory'):
+        check_output_dir(tmp_path / 'file')
+    check_output(tmp_path / 'new' / 'deeper' / 'x.npz')  # missing directories are fine: they are created
+
+
+@pytest.mark.parametrize('umask', [0o022, 0o027, 0o002])
+def test_the_mode_follows_the_umask(tmp_path, umask):
+    old = os.umask(umask)
+    try:
+        write_text(tmp_path / 'm.txt', 'x')
+    finally:
+        os.umask(old)
+    assert (tmp_path / 'm.txt').stat().st_mode & 0o777 == 0o666 & ~umask
+
+
+def test_an_error_midway_leaves_the_old_file_and_no_temporary(tmp_path):
+    path = tmp_path / 'r.json'
+    path.write_text('old')
+    with pytest.raises(RuntimeError), open_atomic(path) as fh:
+        fh.write('half')
+        raise RuntimeError('disk gone')
+    assert path.read_text() == 'old' and sorted(p.name for p in tmp_path.iterdir()) == ['r.json']
+
+
+def test_sigterm_cleans_up_like_ctrl_c(tmp_path):
+    """A process killed by SIGTERM while writing leaves neither its temporary file nor a destination."""
+    script = textwrap.dedent(f'''
+        import sys, time
+        from movement_common.outputs import exit_on_sigterm, open_atomic
+        exit_on_sigterm()
+        try:
+            with open_atomic({str(tmp_path / 'big.bin')!r}, 'wb') as fh:
+                fh.write(b'x' * 1000)
+                print('writing', flush=True)
+                time.sleep(60)
+        except KeyboardInterrupt:
+            sys.exit(143)
+    ''')
+    proc = subprocess.Popen([sys.executable, '-c', script], stdout=subprocess.PIPE, text=True)
+    assert proc.stdout.readline().strip() == 'writing'
+    assert any(p.name.startswith('.big.bin.') for p in tmp_path.iterdir())
+    proc.send_signal(signal.SIGTERM)
+    assert proc.wait(timeout=20) == 143
+    time.sleep(0.1)
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize('text', ['=1+2', '+cmd', '-2+3', '@SUM(A1)', '\tx', '\rx', "'=x", "'", "''x", 'a=b',
+                                  'plain', "it's"])
+def test_csv_cells_a_spreadsheet_would_run_are_neutralised_and_read_back(text):
+    cell = csv_safe_cell(text)
+    assert not cell.startswith(('=', '+', '-', '@', '\t', '\r'))
+    assert csv_cell_value(cell) == text

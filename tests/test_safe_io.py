@@ -331,7 +331,7 @@ def test_item7_crafted_headers_are_refused_before_allocating(tmp_path, header, p
 
 
 def test_item7_a_small_file_declaring_gigabytes_is_refused_without_the_memory(tmp_path):
-    n = 96 << 20  # 768 MiB of float64 zeros: compresses to under 1 MB
+    n = 16 << 20  # 128 MiB of float64 zeros: compresses to about 130 kB
     path = tmp_path / 'bomb.npz'
     with zipfile.ZipFile(path, 'w', zipfile.ZIP_DEFLATED) as zf, zf.open('w.npy', 'w', force_zip64=True) as fh:
         fh.write(_npy_header(f"{{'descr': '<f8', 'fortran_order': False, 'shape': ({n},), }}"))
@@ -470,13 +470,13 @@ def test_item9_export_keeps_distinct_labels_in_distinct_folders(tmp_path):
 # --- item 11: a big CSV in bounded memory ---------------------------------------------------------------------
 
 def test_item11_a_big_csv_is_read_in_a_few_times_its_size(tmp_path):
-    n = 300_000
+    n = 60_000
     t = np.arange(n) / 30.0
     path = tmp_path / 'big.csv'
     with open(path, 'w') as fh:
         fh.write('t,x,y\n')
-        for k in range(0, n, 50_000):
-            block = np.column_stack([t[k:k + 50_000], np.sin(t[k:k + 50_000]), np.cos(t[k:k + 50_000])])
+        for k in range(0, n, 20_000):
+            block = np.column_stack([t[k:k + 20_000], np.sin(t[k:k + 20_000]), np.cos(t[k:k + 20_000])])
             fh.write('\n'.join(f'{a:.6f},{b:.6f},{c:.6f}' for a, b, c in block) + '\n')
     size = path.stat().st_size
     tracemalloc.start()

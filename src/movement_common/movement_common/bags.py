@@ -60,6 +60,11 @@ MAX_METADATA_BYTES = 4 << 20
 #: A token of a ROS 2 name (rmw's rules for fully qualified topic names).
 _NAME_TOKEN = re.compile(r'[A-Za-z_][A-Za-z0-9_]*')
 MAX_TOPIC_LENGTH = 255
+#: Deepest nesting (brackets, or indentation in spaces) a ``metadata.yaml`` may have; rosbag2's has 3 levels.
+#: PyYAML's scanner takes time quadratic in the depth of flow collections: 4 MB of ``[`` would take hours.
+MAX_METADATA_NESTING = 64
+MAX_METADATA_INDENT = 256
+_YAML_QUOTED = re.compile(r"'[^'\n]*'|\"(?:[^\"\\\n]|\\.)*\"")
 
 
 class BagError(ValueError):
@@ -110,6 +115,18 @@ class _NoAliasLoader:
         return cls.cls
 
 
+def _check_nesting(text: str, meta: Path) -> None:
+    """Refuse deeply nested YAML before parsing it (cheap: one pass over the bytes)."""
+    flat = np.frombuffer(_YAML_QUOTED.sub('', text).encode('utf-8', 'replace'), dtype=np.uint8)
+    step = np.zeros(256, dtype=np.int64)
+    step[[ord('['), ord('{')]], step[[ord(']'), ord('}')]] = 1, -1
+    depth = int(np.cumsum(step[flat]).max(initial=0))
+    indent = max((len(ln) - len(ln.lstrip(' -')) for ln in text.splitlines()), default=0)
+    if depth > MAX_METADATA_NESTING or indent > MAX_METADATA_INDENT:
+        raise BagError(f'{meta}: nested {max(depth, indent)} levels deep, more than a bag\'s metadata '
+                       f'(at most {MAX_METADATA_NESTING} brackets, {MAX_METADATA_INDENT} columns of indentation)')
+
+
 def read_metadata(path: str | os.PathLike) -> dict:
     """The ``rosbag2_bagfile_information`` of a bag's ``metadata.yaml``, read with bounds: at most
     :data:`MAX_METADATA_BYTES`, no YAML aliases (an alias bomb would grow to gigabytes), no deep nesting."""
@@ -123,6 +140,7 @@ def read_metadata(path: str | os.PathLike) -> dict:
         if st.st_size > MAX_METADATA_BYTES:
             raise BagError(f'{meta}: {st.st_size} bytes, more than a bag\'s metadata holds ({MAX_METADATA_BYTES})')
         text = meta.read_text(encoding='utf-8')
+        _check_nesting(text, meta)
         doc = yaml.load(text, Loader=_NoAliasLoader.get())
     except FileNotFoundError:
         raise BagError(f'{meta}: missing metadata.yaml, not a rosbag2 bag') from None

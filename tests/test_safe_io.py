@@ -146,7 +146,7 @@ def test_item2_evaluate_json_dir_is_checked_before_evaluating(capsys, tmp_path, 
 def test_item2_model_files_follow_the_umask(capsys, tmp_path, dataset):
     old = os.umask(0o022)
     try:
-        code, out, err = run(capsys, 'train', '--recognizer', 'dmp', '--data', dataset, '--split', 'all',
+        code, _, err = run(capsys, 'train', '--recognizer', 'dmp', '--data', dataset, '--split', 'all',
                              '--out', tmp_path / 'm.npz')
     finally:
         os.umask(old)
@@ -170,7 +170,7 @@ def _kinect_rows(stamps):
 def test_item3_nanosecond_stamps_are_guessed_and_kept_exact(capsys, tmp_path):
     stamps = [str(1_372_636_800_000_000_001 + k * 33_333_333) for k in range(5)]
     (tmp_path / 'k.csv').write_text(_kinect_rows(stamps))
-    code, out, err = run(capsys, 'import-csv', tmp_path / 'k.csv', '--out', tmp_path / 'bag')
+    code, _, err = run(capsys, 'import-csv', tmp_path / 'k.csv', '--out', tmp_path / 'bag')
     assert code == 0, err
     from movement_common.bags import read_frames
     assert [f.stamp_ns for f in read_frames(tmp_path / 'bag')] == [int(s) for s in stamps]
@@ -235,7 +235,7 @@ def test_item4_an_oversized_metadata_file_is_refused(capsys, tmp_path):
 # --- item 6: make-bag ----------------------------------------------------------------------------------------
 
 def test_item6_select_above_the_class_count_cycles(capsys, tmp_path, dataset):
-    code, out, err = run(capsys, 'make-bag', '--data', dataset, '--split', 'all', '--select', '11',
+    code, _, err = run(capsys, 'make-bag', '--data', dataset, '--split', 'all', '--select', '11',
                          '--out', tmp_path / 'bag')
     assert code == 0, err
     tags = read_tags(tmp_path / 'bag' / 'tags.xml')
@@ -409,7 +409,7 @@ def test_item8_no_test_files_is_an_error_and_unseen_labels_a_warning(capsys, tmp
     assert_error(capsys, ['evaluate', '--model', models['dmp'], '--data', root],
                  r'no test trajectories to evaluate')
     other = write_dataset(tmp_path / 'e', labels=('a', 'b', 'zz'), per_class=1)
-    code, out, err = run(capsys, 'evaluate', '--model', models['dmp'], '--data', other, '--split', 'all')
+    code, _, err = run(capsys, 'evaluate', '--model', models['dmp'], '--data', other, '--split', 'all')
     assert code == 0
     assert "movrec: warning: 1 trajectories have labels the model never saw, they count as wrong: 'zz'" in err
 

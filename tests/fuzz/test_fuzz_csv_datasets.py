@@ -5,6 +5,7 @@ Property: a :class:`DataError`/:class:`BagError` naming the file, or data that o
 refused with a clean error, leaving no file behind, or reads back with exactly those labels.
 """
 
+import itertools
 import shutil
 import tempfile
 from pathlib import Path
@@ -100,7 +101,7 @@ def test_kinect_exports(data, unit):
         assert str(path) in str(exc)
         return
     stamps = [f.stamp_ns for f in frames]
-    assert all(0 <= s < 2 ** 63 for s in stamps) and all(b > a for a, b in zip(stamps, stamps[1:]))
+    assert all(0 <= s < 2 ** 63 for s in stamps) and all(b > a for a, b in itertools.pairwise(stamps))
     assert all(np.isfinite(f.positions).all() and f.confidence.max() <= 2 for f in frames)
 
 

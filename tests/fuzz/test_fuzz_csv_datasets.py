@@ -119,3 +119,30 @@ def test_labelled_directories_keep_their_labels(labels):
     back = load_labelled_dir(root)
     assert sorted(s.label for s in back) == sorted(labels)
     assert all(p.suffix == '.csv' for p in root.rglob('*') if p.is_file())
+
+
+FILE_NAMES = st.sampled_from(['a.csv', 'b.csv', 'A.CSV', '.hidden.csv', 'notes.txt', 'x.csv.tmp', 'c.csv'])
+
+
+@given(st.dictionaries(st.sampled_from(['a', 'b', 'a%2Fb', '.git', 'c d', '%', 'empty']),
+                       st.dictionaries(FILE_NAMES, trajectory_csv(), max_size=3), max_size=4))
+def test_labelled_directories(tree):
+    """A directory of class folders with any files: samples with consistent columns, or a clean error."""
+    import warnings
+
+    root = WORK / 'tree'
+    shutil.rmtree(root, ignore_errors=True)
+    root.mkdir()
+    for folder, files in tree.items():
+        (root / folder).mkdir()
+        for name, data in files.items():
+            (root / folder / name).write_bytes(data)
+    with warnings.catch_warnings():
+        warnings.simplefilter('ignore')
+        try:
+            samples = load_labelled_dir(root)
+        except DataError as exc:
+            assert str(root) in str(exc)
+            return
+    assert samples and len({tuple(s.meta['columns']) for s in samples}) == 1
+    assert all(s.source.endswith('.csv') and not Path(s.source).name.startswith('.') for s in samples)

@@ -95,3 +95,15 @@ def test_writes_round_trip_or_refuse(rows):
         assert [(t.label, t.source) for t in back] == [(t.label, t.source) for t in tags]
         assert all(abs(a.start_s - b.start_s) <= 1e-6 * max(1.0, abs(b.start_s)) for a, b in zip(back, tags))
     assert [p.name for p in WORK.iterdir() if p.name.startswith('.')] == []
+
+
+@given(st.binary(max_size=300), st.sampled_from(['t.xml', 't.csv', 't.XML', 't.txt']))
+def test_tag_files_of_any_bytes(data, name):
+    path = WORK / name
+    path.write_bytes(data)
+    try:
+        tags = read_tags(path)
+    except TagError as exc:
+        assert str(path) in str(exc)
+    else:
+        _valid(tags)

@@ -1,6 +1,7 @@
 """Issue 13 (files and parsers): every output through the one writer, bounded parsing, no silent data.
 
-Each test here failed on the code before the fix (see the issue's numbered items in the test names).
+Each test here failed on the code before the fix (see the issue's numbered items in the test names); the
+module imports only names that existed then, so each test fails for its own reason there.
 """
 
 import json
@@ -19,7 +20,7 @@ import numpy as np
 import pytest
 
 from movement_common.bags import SkeletonBagWriter
-from movement_common.datasets import DataWarning, load_labelled_dir, read_trajectory_csv, write_labelled_dir
+from movement_common.datasets import load_labelled_dir, read_trajectory_csv, write_labelled_dir
 from movement_common.layouts import KINECT_V1
 from movement_common.metrics import wilson_interval
 from movement_common.model_io import ModelFileError, load_model
@@ -377,7 +378,7 @@ def test_item8_class_folders_without_csv_are_warned_by_name(tmp_path):
     (root / 'empty').mkdir()
     (root / 'upper').mkdir()
     (root / 'upper' / 'x.CSV').write_text('t,x\n0,0\n1,1\n')
-    with pytest.warns(DataWarning) as record:
+    with pytest.warns(UserWarning) as record:
         samples = load_labelled_dir(root)
     text = ' '.join(str(w.message) for w in record)
     assert 'empty: no *.csv file (it is empty)' in text
@@ -391,7 +392,7 @@ def test_item8_unreadable_class_folder_is_warned(tmp_path):
     (root / 'locked').mkdir()
     (root / 'locked').chmod(0)
     try:
-        with pytest.warns(DataWarning, match='locked: cannot read the folder'):
+        with pytest.warns(UserWarning, match='locked: cannot read the folder'):
             load_labelled_dir(root)
     finally:
         (root / 'locked').chmod(0o755)

@@ -1,8 +1,9 @@
 """The long fuzz run (issue 13): every fuzz target with the ``long`` profile, timed, as a benchmark.
 
 Runs each ``tests/fuzz/test_fuzz_*.py`` file in its own pytest process with ``HYPOTHESIS_PROFILE=long``
-(5 000 cases per property, 4-5 properties a target: at least 20 000 cases a target) and hypothesis's statistics, then prints one line per target (properties,
-cases run, failing cases, wall time) and writes them as JSON. Exit status 1 if any property failed.
+(5 000 cases per property, 4-5 properties a target: at least 20 000 cases a target) and hypothesis's
+statistics, then prints one line per target (properties, cases run, failing cases, wall time) and writes
+them as JSON. Exit status 1 if any property failed.
 
     .venv/bin/python tests/fuzz/long_run.py [--out FILE.json] [--profile long] [TARGET ...]
 """

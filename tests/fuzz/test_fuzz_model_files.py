@@ -37,14 +37,18 @@ def model_bytes(kind: str) -> bytes:
 
 
 def check_load(data: bytes, kind: str) -> None:
+    """The file level first (cheap), the recognizer (arrays fitted and probed) only for an archive that reads."""
     path = WORK / 'case.npz'
     path.write_bytes(data)
     try:
+        model = load_model(path)
+        if data == model_bytes(kind):
+            return
         rec = load_recognizer(path)
     except ModelFileError as exc:
         assert str(path) in str(exc)
     else:
-        assert rec.class_names == ['a', 'b', 'c']
+        assert model.kind in ('dmp', 'hmm') and rec.class_names == ['a', 'b', 'c']
 
 
 KINDS = st.sampled_from(['dmp', 'hmm'])

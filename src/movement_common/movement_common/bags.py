@@ -94,25 +94,17 @@ def check_topic_name(name: object) -> str:
     return name
 
 
-class _NoAliasLoader:
-    """Built lazily (PyYAML is imported only when a bag is read): a SafeLoader that refuses aliases."""
+def _load_yaml_without_aliases(text: str) -> Any:
+    """Safe-load YAML (libyaml when present), refusing any alias: the events are checked before building."""
+    import yaml
 
-    cls: Any = None
-
-    @classmethod
-    def get(cls) -> Any:
-        if cls.cls is None:
-            import yaml
-
-            class Loader(yaml.SafeLoader):
-                def compose_node(self, parent: Any, index: Any) -> Any:
-                    if self.check_event(yaml.AliasEvent):
-                        raise yaml.composer.ComposerError(None, None, 'YAML aliases are not allowed in a bag\'s '
-                                                          'metadata', self.peek_event().start_mark)
-                    return super().compose_node(parent, index)
-
-            cls.cls = Loader
-        return cls.cls
+    loader = getattr(yaml, 'CSafeLoader', yaml.SafeLoader)
+    for event in yaml.parse(text, Loader=loader):
+        if isinstance(event, yaml.AliasEvent):
+            mark = event.start_mark
+            where = f' (line {mark.line + 1})' if mark is not None else ''
+            raise ValueError(f'YAML aliases are not allowed in a bag\'s metadata{where}')
+    return yaml.load(text, Loader=loader)
 
 
 def _check_nesting(text: str, meta: Path) -> None:
@@ -141,7 +133,7 @@ def read_metadata(path: str | os.PathLike) -> dict:
             raise BagError(f'{meta}: {st.st_size} bytes, more than a bag\'s metadata holds ({MAX_METADATA_BYTES})')
         text = meta.read_text(encoding='utf-8')
         _check_nesting(text, meta)
-        doc = yaml.load(text, Loader=_NoAliasLoader.get())
+        doc = _load_yaml_without_aliases(text)
     except FileNotFoundError:
         raise BagError(f'{meta}: missing metadata.yaml, not a rosbag2 bag') from None
     except (OSError, UnicodeDecodeError, yaml.YAMLError, RecursionError, ValueError, TypeError) as exc:
@@ -332,15 +324,15 @@ class BagInfo:
         return sum(size for _, size in self.files)
 
 
-def _open_reader(path: Path) -> Any:
-    """An open rosbags Reader, or :class:`BagError` saying what is wrong with the bag."""
+def _open_reader(path: Path) -> tuple[Any, dict]:
+    """An open rosbags Reader and the bag's checked metadata, or :class:`BagError` saying what is wrong."""
     from rosbags.rosbag2.reader import DirectoryReader
 
     if not path.exists():
         raise BagError(f'{path}: no such bag')
     if not path.is_dir():
         raise BagError(f'{path}: not a bag directory (expected a directory with metadata.yaml)')
-    read_metadata(path)  # bounded and alias-free before rosbags parses it again
+    info = read_metadata(path)  # bounded and alias-free before rosbags parses it again
     try:
         reader = DirectoryReader(path)
         reader.open()
@@ -350,7 +342,7 @@ def _open_reader(path: Path) -> Any:
             raise BagError(f'{path}: cannot open bag: {text}') from None
         files = ', '.join(str(f) for f in _storage_files(path)) or str(path)
         raise BagError(f'{files}: cannot read the storage file, truncated or corrupt? ({text})') from None
-    return reader
+    return reader, info
 
 
 def _storage_files(path: Path) -> list[Path]:
@@ -370,12 +362,11 @@ def _explain(exc: BaseException) -> str:
 def bag_info(path: str | os.PathLike, scan: bool = True) -> BagInfo:
     """What ``ros2 bag info`` prints, plus per-topic rates (``scan`` reads every timestamp for them)."""
     path = Path(path)
-    reader = _open_reader(path)
+    reader, info = _open_reader(path)
     try:
         meta = reader.metadata
         storage = ''
         try:
-            info = read_metadata(path)
             storage = str(info.get('storage_identifier', ''))
             version = int(info.get('version', 0))
             rel = [Path(str(p)).name for p in info.get('relative_file_paths', [])]
@@ -410,7 +401,8 @@ def bag_info(path: str | os.PathLike, scan: bool = True) -> BagInfo:
         end = (meta.end_time - 1) if meta.message_count else 0  # rosbags reports end exclusive
         return BagInfo(path=path, storage=storage, version=version, files=files, start_ns=start, end_ns=end,
                        message_count=count, topics=list(topics.values()), ros_distro=meta.ros_distro or '',
-                       compression=compression, custom_data=dict(meta.custom or {}))
+                       compression=compression,
+                       custom_data=dict(meta.custom) if isinstance(meta.custom, dict) else {})
     finally:
         reader.close()
 
@@ -437,7 +429,7 @@ class SkeletonBagReader:
         self.path = Path(path)
         self.check = check
         self.body_ids = None if body_ids is None else {int(b) for b in body_ids}
-        self._reader = _open_reader(self.path)
+        self._reader, _ = _open_reader(self.path)
         try:
             conns = list(self._reader.connections)
             if topics:

@@ -2,9 +2,9 @@
 
 - ``ci`` (default): derandomized (a fixed seed, the same cases in every run), no example database, a few
   hundred cases per property, so the whole suite stays within about 3 minutes;
-- ``long``: the same properties with 5 000 cases each, at least 20 000 per target (each file has 4 or 5
-  properties), for ``tests/fuzz/long_run.sh`` (a benchmark-style run that prints cases, time and failures
-  per target); not run by CI.
+- ``long``: 1 000 cases a run, seeded by ``--hypothesis-seed`` (not derandomized): ``tests/fuzz/long_run.sh``
+  runs every property in 5 chunks of seeds 1-5, 5 000 cases per property and at least 20 000 per target
+  (4 or 5 properties each), and prints cases, time and failures per target; not run by CI.
 
 Choose with ``pytest --hypothesis-profile=long`` or ``HYPOTHESIS_PROFILE=long``. Test files use plain
 ``@given`` (and ``@settings`` only for per-test extras): the loaded profile sets the rest.
@@ -22,7 +22,7 @@ _COMMON = {
     'suppress_health_check': (HealthCheck.too_slow, HealthCheck.filter_too_much, HealthCheck.data_too_large),
 }
 settings.register_profile('ci', max_examples=150, **_COMMON)
-settings.register_profile('long', max_examples=5_000, **_COMMON)
+settings.register_profile('long', max_examples=1_000, **{**_COMMON, 'derandomize': False})
 settings.load_profile(os.environ.get('HYPOTHESIS_PROFILE', 'ci'))
 
 

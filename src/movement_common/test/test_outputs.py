@@ -102,3 +102,27 @@ def test_csv_cells_a_spreadsheet_would_run_are_neutralised_and_read_back(text):
     cell = csv_safe_cell(text)
     assert not cell.startswith(('=', '+', '-', '@', '\t', '\r'))
     assert csv_cell_value(cell) == text
+
+
+def test_a_full_disk_is_one_error_and_the_old_file_stays(tmp_path, monkeypatch):
+    import errno
+
+    path = tmp_path / 'r.json'
+    path.write_text('old')
+
+    def full(_fd):
+        raise OSError(errno.ENOSPC, 'No space left on device')
+
+    monkeypatch.setattr(os, 'fsync', full)
+    with pytest.raises(OutputError, match=r'r\.json: cannot write the output file: No space left on device'):
+        write_text(path, 'new')
+    assert path.read_text() == 'old' and sorted(p.name for p in tmp_path.iterdir()) == ['r.json']
+
+
+def test_a_bag_is_never_written_through_a_symlink(tmp_path):
+    from movement_common.bags import BagError, SkeletonBagWriter
+
+    (tmp_path / 'elsewhere').mkdir()
+    (tmp_path / 'bag').symlink_to(tmp_path / 'elsewhere')
+    with pytest.raises(BagError, match=r'bag: is a symbolic link, not a directory'):
+        SkeletonBagWriter(tmp_path / 'bag', overwrite=True)

@@ -324,7 +324,12 @@ class BagInfo:
         return sum(size for _, size in self.files)
 
 
-def _open_reader(path: Path) -> tuple[Any, dict]:
+def _open_reader(path: Path) -> Any:
+    """An open rosbags Reader, or :class:`BagError` saying what is wrong with the bag."""
+    return _open_reader_and_metadata(path)[0]
+
+
+def _open_reader_and_metadata(path: Path) -> tuple[Any, dict]:
     """An open rosbags Reader and the bag's checked metadata, or :class:`BagError` saying what is wrong."""
     from rosbags.rosbag2.reader import DirectoryReader
 
@@ -362,7 +367,7 @@ def _explain(exc: BaseException) -> str:
 def bag_info(path: str | os.PathLike, scan: bool = True) -> BagInfo:
     """What ``ros2 bag info`` prints, plus per-topic rates (``scan`` reads every timestamp for them)."""
     path = Path(path)
-    reader, info = _open_reader(path)
+    reader, info = _open_reader_and_metadata(path)
     try:
         meta = reader.metadata
         storage = ''
@@ -429,7 +434,7 @@ class SkeletonBagReader:
         self.path = Path(path)
         self.check = check
         self.body_ids = None if body_ids is None else {int(b) for b in body_ids}
-        self._reader, _ = _open_reader(self.path)
+        self._reader = _open_reader(self.path)
         try:
             conns = list(self._reader.connections)
             if topics:

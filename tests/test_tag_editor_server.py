@@ -199,15 +199,14 @@ def test_operations_save_with_backup_and_export_trains(serve, tmp_path):
                      'mine/mine_0001.csv']
     head = (tmp_path / 'export' / 'mine' / 'mine_0001.csv').read_text().splitlines()
     assert head[0] == 't,x,y,z' and len(head) == 1 + 61  # 2 s at 30 Hz, both ends included
-    # Export again after a change: stale files of the previous export do not survive.
-    c.json('POST', '/api/op', {'op': 'delete', 'rev': st['rev'], 'indices': [8]})
-    c.json('POST', '/api/export', {})
-    assert not (tmp_path / 'export' / 'mine').exists()
-
     from movrec.cli import main
 
     assert main(['train', '--recognizer', 'dtw', '--data', str(tmp_path / 'export'), '--split', 'all',
                  '--out', str(tmp_path / 'm.npz')]) == 0
+    # Export again after a change: stale files of the previous export do not survive.
+    c.json('POST', '/api/op', {'op': 'delete', 'rev': st['rev'], 'indices': [8]})
+    c.json('POST', '/api/export', {})
+    assert not (tmp_path / 'export' / 'mine').exists()
 
 
 def test_detector_parameters_from_the_page_redetect(serve, tmp_path):

@@ -93,10 +93,11 @@ def read_record_bag(path: str | Path) -> RunData:
     """The record bag of one run, decoded with the project's typestore."""
     from rosbags.rosbag2 import Reader
 
-    from movement_common.bags import typestore
+    from movement_common.bags import read_metadata, typestore
 
     store = typestore()
     data = RunData()
+    read_metadata(path)  # bounded and alias-free before rosbags parses it
     with Reader(Path(path)) as reader:
         wanted = [c for c in reader.connections if c.topic in ('/motion/segment', '/skeleton_source/stats',
                                                                '/motion_detector/stats', '/recognized_letter')

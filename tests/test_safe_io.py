@@ -450,6 +450,15 @@ def test_item9_bad_labels_are_refused_in_xml_csv_and_on_writing(tmp_path, label)
     assert list(tmp_path.iterdir()) == []
 
 
+@pytest.mark.parametrize('source', ['\x1f', '\x1c', 'a\rb', ' x'])
+def test_item9_sources_follow_the_same_rule(tmp_path, source):
+    """Found by the long fuzz run: a source of one control character that str.strip() removes was written
+    into tags.xml as a character XML cannot hold, so the file written could not be read."""
+    with pytest.raises(TagError, match=r'source'):
+        write_tags(tmp_path / 'tags.xml', [Tag('a', 1.0, 2.0, source=source)])
+    assert list(tmp_path.iterdir()) == []
+
+
 @pytest.mark.parametrize('label', ['=HYPERLINK("http://x")', '+1', '-2', '@SUM(A1)', "'quoted", 'ok'])
 def test_item9_formula_labels_are_neutralised_in_the_csv_and_read_back(tmp_path, label):
     write_tags(tmp_path / 'tags.csv', [Tag(label, 1.0, 2.0, source='=cmd|x')])

@@ -94,8 +94,10 @@ def label_problem(label: object, what: str = 'label', limit: int = MAX_LABEL) ->
     """Why ``label`` is not a usable label (or source text), or None: the one rule of XML, CSV and the editor."""
     if not isinstance(label, str):
         return f'{what} must be text'
-    if not label.strip():
+    if not label:
         return f'empty {what}' if what == 'label' else None
+    if what == 'label' and not label.strip():
+        return 'empty label'
     if len(label) > limit:
         return f'{what} longer than {limit} characters'
     bad = next((c for c in label if unicodedata.category(c) in _BAD_CATEGORIES), None)

@@ -64,6 +64,11 @@ MAX_TOPIC_LENGTH = 255
 #: PyYAML's scanner takes time quadratic in the depth of flow collections: 4 MB of ``[`` would take hours.
 MAX_METADATA_NESTING = 64
 MAX_METADATA_INDENT = 256
+#: Types of the metadata fields rosbags relies on (a wrong one would surface deep inside it).
+_METADATA_TYPES: dict[str, type | tuple[type, ...]] = {
+    'version': int, 'storage_identifier': str, 'relative_file_paths': list, 'files': list,
+    'topics_with_message_count': list, 'custom_data': dict, 'duration': dict, 'starting_time': dict,
+    'message_count': int, 'compression_format': str, 'compression_mode': str, 'ros_distro': str}
 _YAML_QUOTED = re.compile(r"'[^'\n]*'|\"(?:[^\"\\\n]|\\.)*\"")
 
 
@@ -142,6 +147,10 @@ def read_metadata(path: str | os.PathLike) -> dict:
     info = doc.get('rosbag2_bagfile_information') if isinstance(doc, dict) else None
     if not isinstance(info, dict):
         raise BagError(f'{meta}: no rosbag2_bagfile_information mapping, not a rosbag2 bag')
+    for key, kind in _METADATA_TYPES.items():
+        if key in info and not isinstance(info[key], kind):
+            raise BagError(f'{meta}: {key} is a {type(info[key]).__name__}, expected a '
+                           f'{kind.__name__ if isinstance(kind, type) else kind[0].__name__}')
     return info
 
 
@@ -409,7 +418,15 @@ def bag_info(path: str | os.PathLike, scan: bool = True) -> BagInfo:
                        compression=compression,
                        custom_data=dict(meta.custom) if isinstance(meta.custom, dict) else {})
     finally:
+        _close(reader)
+
+
+def _close(reader: Any) -> None:
+    """Close a rosbags reader; a reader of odd metadata may fail even at that, which must not hide the error."""
+    try:
         reader.close()
+    except Exception:
+        pass
 
 
 # --- reading skeleton frames ------------------------------------------------------------------------------
@@ -463,7 +480,7 @@ class SkeletonBagReader:
         return sorted({c.topic for c in self.connections})
 
     def close(self) -> None:
-        self._reader.close()
+        _close(self._reader)
 
     def __enter__(self) -> SkeletonBagReader:
         return self

@@ -168,9 +168,29 @@ class Recognizer(ABC):
         return self
 
     def fit_samples(self, samples: Sequence[Sample]) -> Recognizer:
+        """Fit on raw samples: the preprocessed letters, then (:meth:`_fit_online`) what needs their own timing."""
         p = self.preprocessing
-        return self.fit([preprocess_sample(s, p['n_points'], p['duration'], p['smooth_s']) for s in samples],
-                        [s.label for s in samples])
+        self.fit([preprocess_sample(s, p['n_points'], p['duration'], p['smooth_s']) for s in samples],
+                 [s.label for s in samples])
+        started = time.perf_counter()
+        online = self._fit_online(list(samples))
+        if online:
+            self.summary['online'] = {**online, 'train_time_s': round(time.perf_counter() - started, 4)}
+        return self
+
+    def _fit_online(self, samples: list[Sample]) -> dict:
+        """Learn incremental early-recognition state from the raw samples (real times); a summary, or {} for none."""
+        return {}
+
+    def online_stream(self):
+        """State for one movement in progress (:class:`movement_common.online.PartialStream`).
+
+        The fallback buffers the points and recognizes the prefix (``partial=True``) at each read-out;
+        recognizers with incremental early recognition override it.
+        """
+        from .online import BufferedStream
+
+        return BufferedStream(self)
 
     def _check_input(self, x: np.ndarray) -> np.ndarray:
         if not self.class_names:
@@ -187,12 +207,15 @@ class Recognizer(ABC):
         started = time.perf_counter()
         x = self._check_input(x)
         scores = self.partial_class_scores(x) if partial else self.class_scores(x)
+        return self.decide(scores, time.perf_counter() - started)
+
+    def decide(self, scores: np.ndarray, processing_time_s: float = 0.0) -> Recognition:
+        """The Recognition for class ``scores``: best class, or unknown below ``reject_below``."""
         best = int(np.argmax(scores))
         confidence = float(scores[best])
         best_label = self.class_names[best]
         label = best_label if confidence >= self.reject_below else UNKNOWN
-        return Recognition(label, best_label, confidence, scores, self.class_names,
-                           time.perf_counter() - started)
+        return Recognition(label, best_label, confidence, scores, self.class_names, processing_time_s)
 
     def recognize(self, t: np.ndarray, x: np.ndarray, partial: bool = False) -> Recognition:
         """Recognize one raw trajectory: preprocess (thesis 4.1.1), then classify.
@@ -265,3 +288,25 @@ class Recognizer(ABC):
     @classmethod
     def load(cls, path) -> Recognizer:
         return cls.from_model_file(load_model(path, kind=cls.kind), source=str(path))
+
+
+#: The recognizer node's defaults for a usable segment (its parameters min_points, min_duration_s, min_extent_m).
+SEGMENT_MIN_POINTS, SEGMENT_MIN_DURATION_S, SEGMENT_MIN_EXTENT_M = 8, 0.25, 0.005
+
+
+def check_segment(t: np.ndarray, x: np.ndarray, min_points: int = SEGMENT_MIN_POINTS,
+                  min_duration_s: float = SEGMENT_MIN_DURATION_S,
+                  min_extent_m: float = SEGMENT_MIN_EXTENT_M) -> tuple[np.ndarray, np.ndarray]:
+    """Clean one trajectory (sort, drop duplicate stamps and non-finite rows) or raise TrajectoryError(kind)."""
+    keep = np.all(np.isfinite(x), axis=1) & np.isfinite(t)
+    t, x = t[keep], x[keep]
+    if len(t) and np.any(np.diff(t) <= 0):
+        order = np.argsort(t, kind='stable')
+        t, x = t[order], x[order]
+        first = np.concatenate([[True], np.diff(t) > 0])
+        t, x = t[first], x[first]
+    if len(t) < min_points or (t[-1] - t[0]) < min_duration_s:
+        raise TrajectoryError('short segment')
+    if float(np.max(np.ptp(x, axis=0))) < min_extent_m:
+        raise TrajectoryError('zero-extent segment')
+    return t, x

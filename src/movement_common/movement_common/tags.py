@@ -24,6 +24,13 @@ CSV::
     GShape,1372636803.466667,1372636809.100000,lasa:GShape:4
 
 ``source`` is optional (where the movement came from, for traceability).
+
+A tag may also carry a **suggestion**: a label a recognizer proposed (``suggested``) with its
+confidence in [0, 1] (``confidence``), as ``movrec autotag --model`` writes them. A suggestion is
+never the tag's label: the label stays what a person (or the generator) gave, ``movement`` for a
+movement nobody has named yet, until a person accepts the suggestion in the tag editor. In XML
+they are the attributes ``suggested`` and ``confidence``; in CSV the columns
+``suggested,confidence`` after ``source``, written only when some tag has a suggestion.
 Files are written through :mod:`movement_common.outputs` (checked path,
 temporary file, rename). Every parse error raises :class:`TagError` naming
 the file and line.
@@ -56,6 +63,7 @@ from .outputs import csv_cell_value, csv_safe_cell, write_text
 TIME_TOLERANCE_S = 1e-6
 TIME_BASE = 'sensor_time_s'
 CSV_HEADER = ('label', 'start', 'end', 'source')
+CSV_SUGGESTION = ('suggested', 'confidence')
 #: Longest label (characters): a letter's or a gesture's name, not a paragraph.
 MAX_LABEL = 64
 MAX_SOURCE = 1024
@@ -78,6 +86,9 @@ class Tag:
     start_s: float
     end_s: float
     source: str = ''
+    #: A recognizer's suggested label ('' = none) and its confidence: never the label itself.
+    suggested: str = ''
+    confidence: float = 0.0
     #: Line of the tag file it was read from (0 when not read from a file); not part of equality.
     line: int = field(default=0, compare=False, repr=False)
 
@@ -125,6 +136,8 @@ def check_tag(tag: Tag, where: str) -> Tag:
         raise TagError(f'{where}: start and end must be finite numbers')
     if tag.end_s < tag.start_s:
         raise TagError(f'{where}: end {tag.end_s:.9f} is before start {tag.start_s:.9f}')
+    if tag.suggested and not (math.isfinite(tag.confidence) and 0.0 <= tag.confidence <= 1.0):
+        raise TagError(f'{where}: suggestion confidence {tag.confidence} is not in [0, 1]')
     return tag
 
 
@@ -136,6 +149,8 @@ def tags_to_xml(tags: Iterable[Tag]) -> str:
     lines = ['<?xml version="1.0" encoding="utf-8"?>', f'<tags version="1" time_base="{TIME_BASE}">']
     for tag in tags:
         src = f' source={quoteattr(tag.source)}' if tag.source else ''
+        if tag.suggested:
+            src += f' suggested={quoteattr(tag.suggested)} confidence="{tag.confidence:.4f}"'
         lines.append(f'  <tag label={quoteattr(tag.label)} start="{_fmt(tag.start_s)}" '
                      f'end="{_fmt(tag.end_s)}"{src}/>')
     lines.append('</tags>')
@@ -145,9 +160,13 @@ def tags_to_xml(tags: Iterable[Tag]) -> str:
 def tags_to_csv(tags: Iterable[Tag]) -> str:
     buf = io.StringIO()
     writer = csv.writer(buf, lineterminator='\n')
-    writer.writerow(CSV_HEADER)
+    tags = list(tags)
+    suggest = any(tag.suggested for tag in tags)
+    writer.writerow(CSV_HEADER + (CSV_SUGGESTION if suggest else ()))
     for tag in tags:
-        writer.writerow([csv_safe_cell(tag.label), _fmt(tag.start_s), _fmt(tag.end_s), csv_safe_cell(tag.source)])
+        extra = [tag.suggested, f'{tag.confidence:.4f}' if tag.suggested else ''] if suggest else []
+        writer.writerow([csv_safe_cell(tag.label), _fmt(tag.start_s), _fmt(tag.end_s), csv_safe_cell(tag.source),
+                         *(csv_safe_cell(c) for c in extra)])
     return buf.getvalue()
 
 
@@ -201,8 +220,10 @@ def parse_tags_xml(text: str, name: str = '<string>') -> list[Tag]:
             if tag != 'tag':
                 raise TagError(f'{where()}: unexpected element <{tag}> in <tags>, expected <tag>')
             label = attrs.get('label', '')
+            suggested = attrs.get('suggested', '')
+            conf = _number(attrs.get('confidence'), 'confidence', where()) if suggested else 0.0
             t = Tag(label, _number(attrs.get('start'), 'start', where()), _number(attrs.get('end'), 'end', where()),
-                    attrs.get('source', ''))
+                    attrs.get('source', ''), suggested, conf)
             tags.append(replace(check_tag(t, where()), line=parser.CurrentLineNumber))
         else:
             raise TagError(f'{where()}: unexpected element <{tag}> inside <tag>')
@@ -232,27 +253,30 @@ def parse_tags_xml(text: str, name: str = '<string>') -> list[Tag]:
 
 
 def parse_tags_csv(text: str, name: str = '<string>') -> list[Tag]:
-    """Parse the CSV format (header ``label,start,end[,source]``); errors name ``name`` and the line."""
+    """Parse the CSV format (header ``label,start,end[,source[,suggested,confidence]]``); errors name ``name``
+    and the line."""
     reader = csv.reader(io.StringIO(text, newline=''))
     tags: list[Tag] = []
     header: list[str] | None = None
+    full = list(CSV_HEADER + CSV_SUGGESTION)
     try:
         for row in reader:
             lineno = reader.line_num
             if header is None:
                 header = [c.strip().lower() for c in row]
-                if header[:3] != list(CSV_HEADER[:3]) or len(header) > 4 or (len(header) == 4
-                                                                            and header[3] != 'source'):
-                    raise TagError(f'{name}:1: expected a header "label,start,end,source", got '
-                                   f'{",".join(row)[:200]!r}')
+                if header[:3] != full[:3] or header != full[:len(header)] or len(header) == 5:
+                    raise TagError(f'{name}:1: expected a header "label,start,end,source" (then '
+                                   f'"suggested,confidence"), got {",".join(row)[:200]!r}')
                 continue
             if not row or all(not c.strip() for c in row):
                 continue
             where = f'{name}:{lineno}'
             if not 3 <= len(row) <= len(header):
                 raise TagError(f'{where}: {len(row)} columns, header has {len(header)}')
+            suggested = csv_cell_value(row[4]) if len(row) > 4 else ''
+            conf = _number(row[5] if len(row) > 5 else None, 'confidence', where) if suggested else 0.0
             t = Tag(csv_cell_value(row[0]), _number(row[1], 'start', where), _number(row[2], 'end', where),
-                    csv_cell_value(row[3]) if len(row) > 3 else '')
+                    csv_cell_value(row[3]) if len(row) > 3 else '', suggested, conf)
             tags.append(replace(check_tag(t, where), line=lineno))
     except csv.Error as exc:
         raise TagError(f'{name}:{reader.line_num}: not readable as CSV ({exc})') from None

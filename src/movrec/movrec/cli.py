@@ -22,6 +22,7 @@ from .errors import CommandError  # re-exported: commands raise it as movrec.cli
 #: Sub-command modules, in the order ``movrec --help`` lists them.
 COMMAND_MODULES = (
     'movrec.commands.train',
+    'movrec.commands.install_models',
     'movrec.commands.evaluate',
     'movrec.commands.experiment',
     'movrec.commands.bench',
@@ -30,6 +31,7 @@ COMMAND_MODULES = (
     'movrec.commands.demo',
     'movrec.commands.replay_eval',
     'movrec.commands.tag_editor',
+    'movrec.commands.autotag',
 )
 
 

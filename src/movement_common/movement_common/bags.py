@@ -148,7 +148,7 @@ def read_metadata(path: str | os.PathLike) -> dict:
     if not isinstance(info, dict):
         raise BagError(f'{meta}: no rosbag2_bagfile_information mapping, not a rosbag2 bag')
     for key, kind in _METADATA_TYPES.items():
-        if key in info and not isinstance(info[key], kind):
+        if info.get(key) is not None and not isinstance(info[key], kind):
             raise BagError(f'{meta}: {key} is a {type(info[key]).__name__}, expected a '
                            f'{kind.__name__ if isinstance(kind, type) else kind[0].__name__}')
     return info

@@ -409,10 +409,16 @@ def recorder_spec(ros_args: list[str]) -> NodeSpec:
                     ros_args=ros_args, awaits_inputs=True)
 
 
-def keep_recognizers(graph: Graph, recognizers: Sequence[str]) -> None:
-    """Drop the recognizer nodes whose kind is not in ``recognizers`` (missing package or model)."""
+def keep_recognizers(graph: Graph, recognizers: Sequence[str], workdir: Path | None = None) -> None:
+    """Drop the recognizer nodes whose kind is not in ``recognizers`` (missing package or model); with
+    ``workdir``, the source then waits only for the ready topics of the recognizers that run."""
     graph.specs = [s for s in graph.specs
                    if not s.name.endswith('_recognizer') or s.name[:-len('_recognizer')] in recognizers]
+    if workdir is not None:
+        ready = ', '.join(_yaml_str(f'{r}_recognizer/ready') for r in recognizers)
+        path = Path(workdir) / 'ready.yaml'
+        path.write_text(f'skeleton_source:\n  ros__parameters:\n    wait_for_ready: [{ready}]\n', encoding='utf-8')
+        graph.params_files.append(path)
 
 
 def build_graph(bags: Sequence[str], params: str | None, rate: float | None, workdir: Path,
@@ -420,10 +426,11 @@ def build_graph(bags: Sequence[str], params: str | None, rate: float | None, wor
                 node_timeout: float | None = None,
                 source_params: dict[str, str | int | float] | None = None,
                 respawn: RespawnPolicy | None = None, only: Sequence[str] | None = None,
-                discovery_range: str | None = None) -> Graph:
+                discovery_range: str | None = None, live: bool = False) -> Graph:
     """The standard graph (plus ``extra`` nodes) with the YAML parameters and the command-line overrides.
-    ``only`` keeps the named nodes (the part of a graph split over hosts that runs on this one)."""
-    params_file = Path(params) if params else default_params_file()
+    ``only`` keeps the named nodes (the part of a graph split over hosts that runs on this one); ``live``: without
+    the skeleton source (live sensors), with ``live.yaml`` unless ``params`` names a file."""
+    params_file = Path(params) if params else default_params_file(live)
     if params_file is not None and not params_file.is_file():
         raise CommandError(f'{params_file}: parameter file not found')
     files = [params_file] if params_file else []
@@ -434,7 +441,7 @@ def build_graph(bags: Sequence[str], params: str | None, rate: float | None, wor
         if not Path(b).is_dir():
             raise CommandError(f'{b}: no such bag directory')
     env = ros_environment(str(workdir / 'ros_log'), discovery_range)
-    specs = [*graph_nodes(), *extra]
+    specs = [*(s for s in graph_nodes() if not (live and s.source)), *extra]
     if only is not None:
         unknown = sorted(set(only) - {s.name for s in specs})
         if unknown:

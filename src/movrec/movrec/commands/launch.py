@@ -1,5 +1,8 @@
 """``movrec launch``: start the recognition graph, one process per node, where ``ros2 launch`` is missing.
 
+With ``--live`` it starts the graph for live sensors (``movrec_bringup/config/live.yaml``: no skeleton_source, no
+sim time, the detector on the Azure Kinect driver's ``body_tracking_data``) and runs until Ctrl-C.
+
 Each node runs as its own process with ``--ros-args`` (node name, the YAML
 parameter file, and an overrides file for ``--bag``/``--rate``). Their output
 is forwarded line by line with a ``[node]`` prefix. The launcher stops every
@@ -38,6 +41,10 @@ def register(sub) -> None:
                    help='bag to replay (repeat for several; default: the YAML file\'s skeleton_source.bags)')
     p.add_argument('--params', metavar='FILE', help='YAML parameter file (default: movrec_bringup config)')
     p.add_argument('--rate', type=float, help='replay rate (overrides the YAML file)')
+    p.add_argument('--live', action='store_true',
+                   help='live sensors: no skeleton_source and no sim time; the detector takes the Azure Kinect '
+                        'driver\'s body_tracking_data (default parameters movrec_bringup/config/live.yaml); runs until '
+                        'Ctrl-C or a node dies'),
     p.add_argument('--only', metavar='NODE[,NODE...]',
                    help='run only these nodes (the part of a graph split over hosts that runs here)')
     p.add_argument('--discovery-range', choices=DISCOVERY_RANGES,
@@ -52,10 +59,13 @@ def register(sub) -> None:
 def run(args: argparse.Namespace) -> int:
     if args.rate is not None and not 0.01 <= args.rate <= 100:
         raise CommandError('--rate must be in [0.01, 100]')
+    if args.live and (args.bag or args.rate is not None):
+        raise CommandError('--live takes no --bag or --rate: the sensors are live')
     only = [n.strip() for n in args.only.split(',') if n.strip()] if args.only else None
     with tempfile.TemporaryDirectory(prefix='movrec-launch.') as tmp:
         graph = build_graph(args.bag, args.params, args.rate, Path(tmp), node_timeout=args.node_timeout,
-                            respawn=respawn_policy(args), only=only, discovery_range=args.discovery_range)
+                            respawn=respawn_policy(args), only=only, discovery_range=args.discovery_range,
+                            live=args.live)
         graph.stop_timeout = args.stop_timeout
         print(f'[launch] ROS_DOMAIN_ID={graph.env["ROS_DOMAIN_ID"]} '
               f'ROS_AUTOMATIC_DISCOVERY_RANGE={graph.env["ROS_AUTOMATIC_DISCOVERY_RANGE"]} '

@@ -29,7 +29,9 @@ from __future__ import annotations
 
 import functools
 import os
+import re
 import shutil
+import stat
 import sys
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -39,6 +41,7 @@ from typing import Any
 import numpy as np
 
 from .layouts import LAYOUTS, Layout, get_layout, layout_for_joint_count
+from .outputs import OutputError, check_output_dir, replace_dir, staging_dir, write_text
 
 SKELETON_TYPE = 'movement_interfaces/msg/Skeleton'
 MARKER_ARRAY_TYPE = 'visualization_msgs/msg/MarkerArray'
@@ -52,10 +55,103 @@ NOT_TRACKED, INFERRED, TRACKED = 0, 1, 2
 #: Names of the files of tags stored inside a bag directory (see :mod:`movement_common.tags`).
 TAG_FILES = ('tags.xml', 'tags.csv')
 _MARKER_DELETE, _MARKER_DELETEALL = 2, 3
+#: Largest ``metadata.yaml`` read: a bag of thousands of files and topics has some hundred kB.
+MAX_METADATA_BYTES = 4 << 20
+#: A token of a ROS 2 name (rmw's rules for fully qualified topic names).
+_NAME_TOKEN = re.compile(r'[A-Za-z_][A-Za-z0-9_]*')
+MAX_TOPIC_LENGTH = 255
+#: Deepest nesting (brackets, or indentation in spaces) a ``metadata.yaml`` may have; rosbag2's has 3 levels.
+#: PyYAML's scanner takes time quadratic in the depth of flow collections: 4 MB of ``[`` would take hours.
+MAX_METADATA_NESTING = 64
+MAX_METADATA_INDENT = 256
+#: Types of the metadata fields rosbags relies on (a wrong one would surface deep inside it).
+_METADATA_TYPES: dict[str, type | tuple[type, ...]] = {
+    'version': int, 'storage_identifier': str, 'relative_file_paths': list, 'files': list,
+    'topics_with_message_count': list, 'custom_data': dict, 'duration': dict, 'starting_time': dict,
+    'message_count': int, 'compression_format': str, 'compression_mode': str, 'ros_distro': str}
+_YAML_QUOTED = re.compile(r"'[^'\n]*'|\"(?:[^\"\\\n]|\\.)*\"")
 
 
 class BagError(ValueError):
     """An unusable bag; the message names the bag (and the topic and message index)."""
+
+
+def check_topic_name(name: object) -> str:
+    """Return ``name`` if it is a fully qualified ROS 2 topic name (``/a/b_c``), else raise :class:`BagError`.
+
+    The rules of ``rmw_validate_full_topic_name``: starts with ``/``, tokens of letters, digits and ``_``
+    separated by single ``/``, no token starting with a digit, no trailing ``/``.
+    """
+    if not isinstance(name, str) or not name:
+        raise BagError('topic name is empty')
+    shown = repr(name[:80])
+    if len(name) > MAX_TOPIC_LENGTH:
+        raise BagError(f'topic name {shown}... is longer than {MAX_TOPIC_LENGTH} characters')
+    if not name.startswith('/'):
+        raise BagError(f'topic name {shown} is not fully qualified; a bag stores names such as /{name.lstrip("~")}')
+    tokens = name[1:].split('/')
+    for token in tokens:
+        if not _NAME_TOKEN.fullmatch(token):
+            why = ('has an empty part (// or a trailing /)' if not token else
+                   f'has the part {token!r}, which starts with a digit' if token[0].isdigit() else
+                   f'has the part {token!r}: only letters, digits and _ are allowed')
+            raise BagError(f'topic name {shown} {why}')
+    return name
+
+
+def _load_yaml_without_aliases(text: str) -> Any:
+    """Safe-load YAML (libyaml when present), refusing any alias: the events are checked before building."""
+    import yaml
+
+    loader = getattr(yaml, 'CSafeLoader', yaml.SafeLoader)
+    for event in yaml.parse(text, Loader=loader):
+        if isinstance(event, yaml.AliasEvent):
+            mark = event.start_mark
+            where = f' (line {mark.line + 1})' if mark is not None else ''
+            raise ValueError(f'YAML aliases are not allowed in a bag\'s metadata{where}')
+    return yaml.load(text, Loader=loader)
+
+
+def _check_nesting(text: str, meta: Path) -> None:
+    """Refuse deeply nested YAML before parsing it (cheap: one pass over the bytes)."""
+    flat = np.frombuffer(_YAML_QUOTED.sub('', text).encode('utf-8', 'replace'), dtype=np.uint8)
+    step = np.zeros(256, dtype=np.int64)
+    step[[ord('['), ord('{')]], step[[ord(']'), ord('}')]] = 1, -1
+    depth = int(np.cumsum(step[flat]).max(initial=0))
+    indent = max((len(ln) - len(ln.lstrip(' -')) for ln in text.splitlines()), default=0)
+    if depth > MAX_METADATA_NESTING or indent > MAX_METADATA_INDENT:
+        raise BagError(f'{meta}: nested {max(depth, indent)} levels deep, more than a bag\'s metadata '
+                       f'(at most {MAX_METADATA_NESTING} brackets, {MAX_METADATA_INDENT} columns of indentation)')
+
+
+def read_metadata(path: str | os.PathLike) -> dict:
+    """The ``rosbag2_bagfile_information`` of a bag's ``metadata.yaml``, read with bounds: at most
+    :data:`MAX_METADATA_BYTES`, no YAML aliases (an alias bomb would grow to gigabytes), no deep nesting."""
+    import yaml
+
+    meta = Path(path) / 'metadata.yaml'
+    try:
+        st = meta.stat()
+        if not stat.S_ISREG(st.st_mode):
+            raise BagError(f'{meta}: not a regular file')
+        if st.st_size > MAX_METADATA_BYTES:
+            raise BagError(f'{meta}: {st.st_size} bytes, more than a bag\'s metadata holds ({MAX_METADATA_BYTES})')
+        text = meta.read_text(encoding='utf-8')
+        _check_nesting(text, meta)
+        doc = _load_yaml_without_aliases(text)
+    except FileNotFoundError:
+        raise BagError(f'{meta}: missing metadata.yaml, not a rosbag2 bag') from None
+    except (OSError, UnicodeDecodeError, yaml.YAMLError, RecursionError, ValueError, TypeError) as exc:
+        text = str(exc).strip().replace('\n', ' ')[:300] or type(exc).__name__
+        raise BagError(f'{meta}: cannot read: {text}') from None
+    info = doc.get('rosbag2_bagfile_information') if isinstance(doc, dict) else None
+    if not isinstance(info, dict):
+        raise BagError(f'{meta}: no rosbag2_bagfile_information mapping, not a rosbag2 bag')
+    for key, kind in _METADATA_TYPES.items():
+        if info.get(key) is not None and not isinstance(info[key], kind):
+            raise BagError(f'{meta}: {key} is a {type(info[key]).__name__}, expected a '
+                           f'{kind.__name__ if isinstance(kind, type) else kind[0].__name__}')
+    return info
 
 
 # --- message types -------------------------------------------------------------------------------------
@@ -239,15 +335,18 @@ class BagInfo:
 
 def _open_reader(path: Path) -> Any:
     """An open rosbags Reader, or :class:`BagError` saying what is wrong with the bag."""
+    return _open_reader_and_metadata(path)[0]
+
+
+def _open_reader_and_metadata(path: Path) -> tuple[Any, dict]:
+    """An open rosbags Reader and the bag's checked metadata, or :class:`BagError` saying what is wrong."""
     from rosbags.rosbag2.reader import DirectoryReader
 
     if not path.exists():
         raise BagError(f'{path}: no such bag')
     if not path.is_dir():
         raise BagError(f'{path}: not a bag directory (expected a directory with metadata.yaml)')
-    meta = path / 'metadata.yaml'
-    if not meta.is_file():
-        raise BagError(f'{meta}: missing metadata.yaml, not a rosbag2 bag')
+    info = read_metadata(path)  # bounded and alias-free before rosbags parses it again
     try:
         reader = DirectoryReader(path)
         reader.open()
@@ -257,16 +356,13 @@ def _open_reader(path: Path) -> Any:
             raise BagError(f'{path}: cannot open bag: {text}') from None
         files = ', '.join(str(f) for f in _storage_files(path)) or str(path)
         raise BagError(f'{files}: cannot read the storage file, truncated or corrupt? ({text})') from None
-    return reader
+    return reader, info
 
 
 def _storage_files(path: Path) -> list[Path]:
     try:
-        import yaml
-
-        info = yaml.safe_load((path / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
-        return [path / Path(p).name for p in info['relative_file_paths']]
-    except Exception:
+        return [path / Path(str(p)).name for p in read_metadata(path)['relative_file_paths']]
+    except (BagError, KeyError, TypeError):
         return []
 
 
@@ -280,20 +376,17 @@ def _explain(exc: BaseException) -> str:
 def bag_info(path: str | os.PathLike, scan: bool = True) -> BagInfo:
     """What ``ros2 bag info`` prints, plus per-topic rates (``scan`` reads every timestamp for them)."""
     path = Path(path)
-    reader = _open_reader(path)
+    reader, info = _open_reader_and_metadata(path)
     try:
         meta = reader.metadata
         storage = ''
         try:
-            import yaml
-
-            info = yaml.safe_load((path / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
             storage = str(info.get('storage_identifier', ''))
             version = int(info.get('version', 0))
-            rel = [Path(p).name for p in info.get('relative_file_paths', [])]
-        except Exception as exc:
+            rel = [Path(str(p)).name for p in info.get('relative_file_paths', [])]
+            files = [(name, (path / name).stat().st_size) for name in rel]
+        except (KeyError, TypeError, ValueError, AttributeError, OSError) as exc:
             raise BagError(f'{path / "metadata.yaml"}: cannot read: {exc}') from None
-        files = [(name, (path / name).stat().st_size) for name in rel]
         topics = {c.id: TopicInfo(c.topic, c.msgtype, c.msgcount, c.ext.serialization_format)
                   for c in reader.connections}
         if scan:
@@ -322,9 +415,18 @@ def bag_info(path: str | os.PathLike, scan: bool = True) -> BagInfo:
         end = (meta.end_time - 1) if meta.message_count else 0  # rosbags reports end exclusive
         return BagInfo(path=path, storage=storage, version=version, files=files, start_ns=start, end_ns=end,
                        message_count=count, topics=list(topics.values()), ros_distro=meta.ros_distro or '',
-                       compression=compression, custom_data=dict(meta.custom or {}))
+                       compression=compression,
+                       custom_data=dict(meta.custom) if isinstance(meta.custom, dict) else {})
     finally:
+        _close(reader)
+
+
+def _close(reader: Any) -> None:
+    """Close a rosbags reader; a reader of odd metadata may fail even at that, which must not hide the error."""
+    try:
         reader.close()
+    except Exception:
+        pass
 
 
 # --- reading skeleton frames ------------------------------------------------------------------------------
@@ -378,7 +480,7 @@ class SkeletonBagReader:
         return sorted({c.topic for c in self.connections})
 
     def close(self) -> None:
-        self._reader.close()
+        _close(self._reader)
 
     def __enter__(self) -> SkeletonBagReader:
         return self
@@ -563,10 +665,15 @@ class SkeletonBagWriter:
                  custom_data: Mapping[str, str] | None = None, overwrite: bool = False) -> None:
         if storage not in STORAGES:
             raise BagError(f'unknown storage plugin {storage!r}; use one of {", ".join(STORAGES)}')
+        check_topic_name(topic)
         self.path = Path(path)
+        try:
+            check_output_dir(self.path, 'bag directory')
+        except OutputError as exc:
+            raise BagError(str(exc)) from None
         if self.path.exists() and not overwrite:
             raise BagError(f'{self.path}: exists already (use --force to replace it)')
-        if self.path.exists() and not (self.path / 'metadata.yaml').is_file():
+        if self.path.exists() and not _is_bag(self.path):
             raise BagError(f'{self.path}: exists and is not a bag; not replacing it')
         self.storage, self.topic, self.overwrite = storage, topic, overwrite
         self.custom_data = dict(custom_data or {})
@@ -580,10 +687,7 @@ class SkeletonBagWriter:
         from rosbags.rosbag2 import Writer
         from rosbags.rosbag2.enums import CompressionFormat, CompressionMode, StoragePlugin
 
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        self._tmp_parent = self.path.parent / f'.{self.path.name}.partial-{os.getpid()}'
-        shutil.rmtree(self._tmp_parent, ignore_errors=True)
-        self._tmp_parent.mkdir()
+        self._tmp_parent = staging_dir(self.path)
         plugin = StoragePlugin.MCAP if self.storage == 'mcap' else StoragePlugin.SQLITE3
         try:
             self._writer = Writer(self._tmp_parent / self.path.name, version=9, storage_plugin=plugin)
@@ -622,11 +726,11 @@ class SkeletonBagWriter:
             self._writer.close()
             staged = self._tmp_parent / self.path.name
             for name, text in self._extra.items():
-                (staged / name).write_text(text, encoding='utf-8')
-            if self.path.exists():
-                old = self._tmp_parent / f'{self.path.name}.old'
-                os.replace(self.path, old)
-            os.replace(staged, self.path)
+                write_text(staged / name, text)
+            try:
+                replace_dir(staged, self.path, _is_bag, 'bag')
+            except OutputError as exc:
+                raise BagError(str(exc)) from None
         finally:
             self._cleanup()
 
@@ -634,6 +738,10 @@ class SkeletonBagWriter:
         if self._tmp_parent is not None:
             shutil.rmtree(self._tmp_parent, ignore_errors=True)
             self._tmp_parent = None
+
+
+def _is_bag(path: Path) -> bool:
+    return (path / 'metadata.yaml').is_file()
 
 
 def find_tag_file(bag: str | os.PathLike) -> Path | None:

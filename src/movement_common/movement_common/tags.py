@@ -31,8 +31,16 @@ never the tag's label: the label stays what a person (or the generator) gave, ``
 movement nobody has named yet, until a person accepts the suggestion in the tag editor. In XML
 they are the attributes ``suggested`` and ``confidence``; in CSV the columns
 ``suggested,confidence`` after ``source``, written only when some tag has a suggestion.
-Files are written atomically (temporary file, then rename). Every parse
-error raises :class:`TagError` naming the file and line.
+Files are written through :mod:`movement_common.outputs` (checked path,
+temporary file, rename). Every parse error raises :class:`TagError` naming
+the file and line.
+
+Labels are checked the same way in both formats, on reading and on writing
+(:func:`check_label`): non-empty, at most :data:`MAX_LABEL` characters, no
+control or line-separator characters (CR, LF, U+0085, U+2028, U+2029, ...),
+no leading or trailing white space. In the CSV, a text cell that a spreadsheet
+would run as a formula (starting with ``=``, ``+``, ``-``, ``@``, tab or CR) is
+written with a leading ``'`` and read back without it.
 """
 
 from __future__ import annotations
@@ -41,17 +49,29 @@ import csv
 import io
 import math
 import os
+import stat
+import unicodedata
 import xml.parsers.expat
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
+from .outputs import csv_cell_value, csv_safe_cell, write_text
+
 #: Tolerance of tag-time comparisons (float64 resolution of epoch seconds is ~0.25 µs).
 TIME_TOLERANCE_S = 1e-6
 TIME_BASE = 'sensor_time_s'
 CSV_HEADER = ('label', 'start', 'end', 'source')
 CSV_SUGGESTION = ('suggested', 'confidence')
+#: Longest label (characters): a letter's or a gesture's name, not a paragraph.
+MAX_LABEL = 64
+MAX_SOURCE = 1024
+#: Largest tag file read (a tag per second for a year is ~2 GB; a day of tags is ~5 MB).
+MAX_TAG_FILE_BYTES = 64 << 20
+#: Unicode categories refused in labels and sources: controls, format characters, line and paragraph
+#: separators, unassigned and private-use code points, lone surrogates.
+_BAD_CATEGORIES = {'Cc', 'Cf', 'Zl', 'Zp', 'Cs', 'Co', 'Cn'}
 
 
 class TagError(ValueError):
@@ -81,10 +101,37 @@ class Tag:
         return self.start_s - tolerance <= t_s <= self.end_s + tolerance
 
 
+def label_problem(label: object, what: str = 'label', limit: int = MAX_LABEL) -> str | None:
+    """Why ``label`` is not a usable label (or source text), or None: the one rule of XML, CSV and the editor."""
+    if not isinstance(label, str):
+        return f'{what} must be text'
+    if not label:
+        return f'empty {what}' if what == 'label' else None
+    if what == 'label' and not label.strip():
+        return 'empty label'
+    if len(label) > limit:
+        return f'{what} longer than {limit} characters'
+    bad = next((c for c in label if unicodedata.category(c) in _BAD_CATEGORIES), None)
+    if bad is not None:
+        return f'{what} {label[:40]!r} contains the control or separator character U+{ord(bad):04X}'
+    if label != label.strip():
+        return f'{what} {label[:40]!r} has leading or trailing white space'
+    return None
+
+
+def check_label(label: object, where: str = 'label') -> str:
+    """Return ``label`` or raise :class:`TagError` saying what is wrong with it."""
+    problem = label_problem(label)
+    if problem:
+        raise TagError(f'{where}: {problem}')
+    return label  # type: ignore[return-value]
+
+
 def check_tag(tag: Tag, where: str) -> Tag:
     """Return ``tag`` or raise :class:`TagError` prefixed with ``where`` (file:line)."""
-    if not tag.label or not tag.label.strip():
-        raise TagError(f'{where}: empty label')
+    problem = label_problem(tag.label) or label_problem(tag.source, 'source', MAX_SOURCE)
+    if problem:
+        raise TagError(f'{where}: {problem}')
     if not (math.isfinite(tag.start_s) and math.isfinite(tag.end_s)):
         raise TagError(f'{where}: start and end must be finite numbers')
     if tag.end_s < tag.start_s:
@@ -118,18 +165,9 @@ def tags_to_csv(tags: Iterable[Tag]) -> str:
     writer.writerow(CSV_HEADER + (CSV_SUGGESTION if suggest else ()))
     for tag in tags:
         extra = [tag.suggested, f'{tag.confidence:.4f}' if tag.suggested else ''] if suggest else []
-        writer.writerow([tag.label, _fmt(tag.start_s), _fmt(tag.end_s), tag.source, *extra])
+        writer.writerow([csv_safe_cell(tag.label), _fmt(tag.start_s), _fmt(tag.end_s), csv_safe_cell(tag.source),
+                         *(csv_safe_cell(c) for c in extra)])
     return buf.getvalue()
-
-
-def _atomic_write(path: Path, text: str) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f'.{path.name}.tmp{os.getpid()}')
-    try:
-        tmp.write_text(text, encoding='utf-8')
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
 
 
 def write_tags(path: str | os.PathLike, tags: Sequence[Tag]) -> Path:
@@ -138,9 +176,9 @@ def write_tags(path: str | os.PathLike, tags: Sequence[Tag]) -> Path:
     for k, tag in enumerate(tags, start=1):
         check_tag(tag, f'tag {k}')
     if path.suffix.lower() == '.xml':
-        _atomic_write(path, tags_to_xml(tags))
+        write_text(path, tags_to_xml(tags), what='tag file')
     elif path.suffix.lower() == '.csv':
-        _atomic_write(path, tags_to_csv(tags))
+        write_text(path, tags_to_csv(tags), what='tag file')
     else:
         raise TagError(f'{path}: unknown tag file type (use .xml or .csv)')
     return path
@@ -215,27 +253,35 @@ def parse_tags_xml(text: str, name: str = '<string>') -> list[Tag]:
 
 
 def parse_tags_csv(text: str, name: str = '<string>') -> list[Tag]:
-    """Parse the CSV format (header ``label,start,end[,source]``); errors name ``name`` and the line."""
-    rows = list(csv.reader(text.splitlines()))
-    if not rows:
-        raise TagError(f'{name}:1: empty file, expected a header "label,start,end,source"')
-    header = [c.strip().lower() for c in rows[0]]
+    """Parse the CSV format (header ``label,start,end[,source[,suggested,confidence]]``); errors name ``name``
+    and the line."""
+    reader = csv.reader(io.StringIO(text, newline=''))
+    tags: list[Tag] = []
+    header: list[str] | None = None
     full = list(CSV_HEADER + CSV_SUGGESTION)
-    if header[:3] != full[:3] or header != full[:len(header)] or len(header) == 5:
-        raise TagError(f'{name}:1: expected a header "label,start,end,source" (then "suggested,confidence"), '
-                       f'got {",".join(rows[0])!r}')
-    tags = []
-    for lineno, row in enumerate(rows[1:], start=2):
-        if not row or all(not c.strip() for c in row):
-            continue
-        where = f'{name}:{lineno}'
-        if not 3 <= len(row) <= len(header):
-            raise TagError(f'{where}: {len(row)} columns, header has {len(header)}')
-        suggested = row[4].strip() if len(row) > 4 else ''
-        conf = _number(row[5] if len(row) > 5 else None, 'confidence', where) if suggested else 0.0
-        t = Tag(row[0].strip(), _number(row[1], 'start', where), _number(row[2], 'end', where),
-                row[3].strip() if len(row) > 3 else '', suggested, conf)
-        tags.append(replace(check_tag(t, where), line=lineno))
+    try:
+        for row in reader:
+            lineno = reader.line_num
+            if header is None:
+                header = [c.strip().lower() for c in row]
+                if header[:3] != full[:3] or header != full[:len(header)] or len(header) == 5:
+                    raise TagError(f'{name}:1: expected a header "label,start,end,source" (then '
+                                   f'"suggested,confidence"), got {",".join(row)[:200]!r}')
+                continue
+            if not row or all(not c.strip() for c in row):
+                continue
+            where = f'{name}:{lineno}'
+            if not 3 <= len(row) <= len(header):
+                raise TagError(f'{where}: {len(row)} columns, header has {len(header)}')
+            suggested = csv_cell_value(row[4]) if len(row) > 4 else ''
+            conf = _number(row[5] if len(row) > 5 else None, 'confidence', where) if suggested else 0.0
+            t = Tag(csv_cell_value(row[0]), _number(row[1], 'start', where), _number(row[2], 'end', where),
+                    csv_cell_value(row[3]) if len(row) > 3 else '', suggested, conf)
+            tags.append(replace(check_tag(t, where), line=lineno))
+    except csv.Error as exc:
+        raise TagError(f'{name}:{reader.line_num}: not readable as CSV ({exc})') from None
+    if header is None:
+        raise TagError(f'{name}:1: empty file, expected a header "label,start,end,source"')
     return tags
 
 
@@ -243,6 +289,11 @@ def read_tags(path: str | os.PathLike) -> list[Tag]:
     """Read a tag file (``.xml`` or ``.csv``); raise :class:`TagError` naming the file and line."""
     path = Path(path)
     try:
+        st = path.stat()
+        if not stat.S_ISREG(st.st_mode):
+            raise TagError(f'{path}: not a regular file')
+        if st.st_size > MAX_TAG_FILE_BYTES:
+            raise TagError(f'{path}: {st.st_size} bytes, more than a tag file holds ({MAX_TAG_FILE_BYTES})')
         text = path.read_text(encoding='utf-8-sig')
     except FileNotFoundError:
         raise TagError(f'{path}: tag file not found') from None

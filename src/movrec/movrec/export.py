@@ -62,17 +62,16 @@ def write_export(samples: Sequence[Sample], out: str | os.PathLike, note: str,
     out = Path(out)
     if out.exists() and not (out / EXPORT_MARKER).is_file():
         raise ExportError(f'{out} exists and is not a tag export; not replacing it')
-    staging = out.with_name(f'.{out.name}.partial-{os.getpid()}')
-    shutil.rmtree(staging, ignore_errors=True)
-    staging.mkdir(parents=True)
+    from movement_common.outputs import OutputError, replace_dir, staging_dir, write_text
+
     try:
-        files = write_labelled_dir(samples, staging, columns=None if columns is None else list(columns))
-        (staging / EXPORT_MARKER).write_text(note if note.endswith('\n') else note + '\n')
-        old = out.with_name(f'.{out.name}.old-{os.getpid()}')
-        if out.exists():
-            os.replace(out, old)
-        os.replace(staging, out)
-        shutil.rmtree(old, ignore_errors=True)
-    finally:
-        shutil.rmtree(staging, ignore_errors=True)
+        staging = staging_dir(out)
+        try:
+            files = write_labelled_dir(samples, staging, columns=None if columns is None else list(columns))
+            write_text(staging / EXPORT_MARKER, note if note.endswith('\n') else note + '\n')
+            replace_dir(staging, out, lambda d: (d / EXPORT_MARKER).is_file(), 'tag export')
+        finally:
+            shutil.rmtree(staging, ignore_errors=True)
+    except (OutputError, OSError) as exc:
+        raise ExportError(str(exc)) from None
     return [out / f.relative_to(staging) for f in files]

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 
 from movement_common.datasets import load_data
+from movement_common.outputs import check_output
 from movement_common.selection import check_training_set
 
 from ..registry import RECOGNIZERS, recognizer_class
@@ -41,6 +42,7 @@ def train(kind: str, config: str | None, data: str, split: str, out, seed: int =
         raise ValueError(f'unknown {kind} configuration {config!r}; use {", ".join(cls.config_names)}')
     if not 0.0 <= reject_below <= 1.0:
         raise ValueError('--reject-below must be in [0, 1]')
+    check_output(out, 'model file')  # before the training, not after it
     samples = load_data(data, split, seed=seed)
     check_training_set(samples)
     rec = cls(config, reject_below=reject_below)

@@ -1,6 +1,6 @@
 """The graph split over two "hosts": network namespaces joined by one veth pair, and the same letters as on one.
 
-Host A runs the skeleton source and the motion detector, host B the two recognizers and a ``recognized_letter``
+Host A runs the skeleton source and the motion detector, host B the two recognizers, the letter gate and a ``recognized_letter``
 consumer, each half under its own ``movrec launch --only``. The namespaces are this test's own: a veth pair
 bridged to nothing else, addresses from the documentation range 198.51.100.0/24, no route to the machine's
 interfaces, removed afterwards even when the test fails. DDS discovery is ``SUBNET`` inside them (the veth's
@@ -121,7 +121,7 @@ def _letters(env: dict[str, str], ns_a: str | None, ns_b: str | None) -> list[st
     try:
         listener = Proc([sys.executable, str(LISTENER)], env, ns_b)
         procs.append(listener)
-        recognizers = Proc([*launch, '--only', 'dmp_recognizer,hmm_recognizer'], env, ns_b)
+        recognizers = Proc([*launch, '--only', 'dmp_recognizer,hmm_recognizer,house_fusion'], env, ns_b)
         procs.append(recognizers)
         detector = Proc([*launch, '--only', 'motion_detector'], env, ns_a)
         procs.append(detector)

@@ -4,10 +4,10 @@ rosbag2_bagfile_information:
   custom_data:
     movrec.bodies: '{"1": "writer"}'
     movrec.camera: ''
-    movrec.camera_pose: '{"fov_deg": 57.0, "frame_id": "kinect_v1_link", "layout":
-      "kinect_v1", "parent_frame": "house", "pitch_deg": 0.0, "range_m": [0.8, 4.5],
-      "rotation_xyzw": [0.5, 0.5, 0.5, 0.5], "translation_m": [0.0, 0.0, 0.9], "yaw_deg":
-      0.0}'
+    movrec.camera_pose: '{"fov_deg": 57.0, "frame_id": "kinect_v1_skeleton_frame",
+      "layout": "kinect_v1", "parent_frame": "house", "pitch_deg": 0.0, "range_m":
+      [0.8, 4.5], "rotation_xyzw": [0.5, 0.5, 0.5, 0.5], "translation_m": [0.0, 0.0,
+      0.9], "yaw_deg": 0.0}'
     movrec.generator: movrec make-bag --scene (movement_common.scene)
     movrec.layout: kinect_v1
     movrec.letters: '40'

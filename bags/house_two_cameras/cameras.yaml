@@ -3,7 +3,7 @@
 cameras:
   cam_front:
     bag: cam_front
-    frame_id: "cam_front_kinect_v1_link"
+    frame_id: "cam_front_kinect_v1_skeleton_frame"
     parent_frame: "house"
     layout: "kinect_v1"
     translation_m: [0.0, 0.0, 0.9]
@@ -14,7 +14,7 @@ cameras:
     range_m: [0.8, 4.5]
   cam_side:
     bag: cam_side
-    frame_id: "cam_side_kinect_v1_link"
+    frame_id: "cam_side_kinect_v1_skeleton_frame"
     parent_frame: "house"
     layout: "kinect_v1"
     translation_m: [0.9, -1.6, 1.1]

@@ -4,7 +4,7 @@ rosbag2_bagfile_information:
   custom_data:
     movrec.bodies: '{"1": "writer"}'
     movrec.camera: cam_front
-    movrec.camera_pose: '{"fov_deg": 57.0, "frame_id": "cam_front_kinect_v1_link",
+    movrec.camera_pose: '{"fov_deg": 57.0, "frame_id": "cam_front_kinect_v1_skeleton_frame",
       "layout": "kinect_v1", "parent_frame": "house", "pitch_deg": 0.0, "range_m":
       [0.8, 4.5], "rotation_xyzw": [0.5, 0.5, 0.5, 0.5], "translation_m": [0.0, 0.0,
       0.9], "yaw_deg": 0.0}'

@@ -4,7 +4,7 @@ rosbag2_bagfile_information:
   custom_data:
     movrec.bodies: '{"5": "writer"}'
     movrec.camera: cam_side
-    movrec.camera_pose: '{"fov_deg": 57.0, "frame_id": "cam_side_kinect_v1_link",
+    movrec.camera_pose: '{"fov_deg": 57.0, "frame_id": "cam_side_kinect_v1_skeleton_frame",
       "layout": "kinect_v1", "parent_frame": "house", "pitch_deg": 6.0, "range_m":
       [0.8, 4.5], "rotation_xyzw": [0.179783005, 0.721070248, 0.649254568, 0.161877345],
       "translation_m": [0.9, -1.6, 1.1], "yaw_deg": 62.0}'

@@ -106,6 +106,8 @@ def graph_nodes() -> list[NodeSpec]:
                  awaits_inputs=True),
         NodeSpec('hmm_recognizer', 'hmm_recognizer', 'hmm_recognizer_node', 'hmm_recognizer.node',
                  awaits_inputs=True),
+        # Publishes recognized_letter (and letters): one gated letter per real movement, never a non-letter.
+        NodeSpec('house_fusion', 'movement_ros', 'house_fusion', 'movement_ros.house_fusion'),
         NodeSpec('skeleton_source', 'skeleton_source', 'skeleton_source_node', 'skeleton_source.node', source=True),
     ]
 

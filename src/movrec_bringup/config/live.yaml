@@ -7,8 +7,9 @@
 
 /**:
   ros__parameters:
-    # Which recognizer also publishes the label on recognized_letter.
-    primary_recognizer: dmp
+    # Who publishes recognized_letter: house_fusion (the letter gate: one letter per real movement, DMP and HMM
+    # fused over every camera, non-letters rejected); or dmp / hmm for that recognizer's raw label.
+    primary_recognizer: house_fusion
 
 /**/motion_detector:
   ros__parameters:
@@ -69,3 +70,9 @@
     min_points: 8
     min_duration_s: 0.25
     min_extent_m: 0.005
+
+/**/house_fusion:
+  ros__parameters:
+    use_sim_time: false
+    recognition_topics: [dmp_recognizer/recognition, hmm_recognizer/recognition]
+    segment_topics: [motion/segments]   # duration, size and planarity of each movement for the gate

@@ -34,6 +34,7 @@ PROCESSING_NODES = (
     ('motion_detector', 'motion_detector_node', 'motion_detector'),
     ('dmp_recognizer', 'dmp_recognizer_node', 'dmp_recognizer'),
     ('hmm_recognizer', 'hmm_recognizer_node', 'hmm_recognizer'),
+    ('movement_ros', 'house_fusion', 'house_fusion'),
 )
 
 

@@ -1,12 +1,12 @@
 """The graph split over two "hosts": network namespaces joined by one veth pair, and the same letters as on one.
 
-Host A runs the skeleton source and the motion detector, host B the two recognizers, the letter gate and a ``recognized_letter``
-consumer, each half under its own ``movrec launch --only``. The namespaces are this test's own: a veth pair
-bridged to nothing else, addresses from the documentation range 198.51.100.0/24, no route to the machine's
-interfaces, removed afterwards even when the test fails. DDS discovery is ``SUBNET`` inside them (the veth's
-subnet) and Fast DDS uses UDP only (``FASTDDS_BUILTIN_TRANSPORTS=UDPv4``), so data really crosses the pair
-instead of shared memory; the test checks the bytes on the pair. Skipped with its reason where namespaces
-cannot be made (not root, no ``ip``).
+Host A runs the skeleton source and the motion detector, host B the two recognizers, the letter gate and a
+``recognized_letter`` consumer, each half under its own ``movrec launch --only``. The namespaces are this
+test's own: a veth pair bridged to nothing else, addresses from the documentation range 198.51.100.0/24, no
+route to the machine's interfaces, removed afterwards even when the test fails. DDS discovery is ``SUBNET``
+inside them (the veth's subnet) and Fast DDS uses UDP only (``FASTDDS_BUILTIN_TRANSPORTS=UDPv4``), so data
+really crosses the pair instead of shared memory; the test checks the bytes on the pair. Skipped with its
+reason where namespaces cannot be made (not root, no ``ip``).
 """
 
 from __future__ import annotations

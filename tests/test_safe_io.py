@@ -401,7 +401,7 @@ def test_item8_unreadable_class_folder_is_warned(tmp_path):
 def test_item8_one_class_is_an_error(capsys, tmp_path):
     root = write_dataset(tmp_path / 'd', labels=('a',))
     assert_error(capsys, ['train', '--recognizer', 'dmp', '--data', root, '--split', 'all',
-                          '--out', tmp_path / 'm.npz'], r"the training set has 1 class \('a'\); .* at least 2")
+                          '--out', tmp_path / 'm.npz'], r"one class \('a'.*at least two classes")
     assert not (tmp_path / 'm.npz').exists()
 
 

@@ -193,6 +193,9 @@ class PersonFrame:
         raw = np.hstack([sel[:, 1] - sel[:, 0], sel[:, 3] - sel[:, 2], 0.5 * (sel[:, 1] + sel[:, 0])])
         y0 = None if self._across is None else np.concatenate([self._across, self._up, self._origin])
         smooth = smooth_exponentially(a, raw, y0)
+        if ui.size and np.any(np.linalg.norm(raw[:, 6:9] - smooth[:, 6:9], axis=1) > MAX_LAG_M):
+            # The body walks: the origin's lag bound (not linear) applies; frame by frame, exactly as update().
+            return self._update_each(t, torso, np.asarray(usable, bool))
         zeros = np.zeros((ui.size, 3))
         rot, rot_ok = person_axes_many(zeros, smooth[:, 0:3], zeros, smooth[:, 3:6])
         good = np.flatnonzero(rot_ok)
@@ -210,6 +213,18 @@ class PersonFrame:
             self._t = float(tu[-1])
         if good.size:
             self.rotation, self.origin = rot[good[-1]].copy(), smooth[good[-1], 6:9].copy()
+        return rots, origins, have
+
+    def _update_each(self, t: np.ndarray, torso: np.ndarray, usable: np.ndarray,
+                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`update_many` by the per-frame loop (for stretches where the lag bound acts)."""
+        n = t.size
+        rots, origins, have = np.empty((n, 3, 3)), np.empty((n, 3)), np.zeros(n, bool)
+        for k in range(n):
+            if usable[k]:
+                self.update(float(t[k]), *torso[k])
+            if self.rotation is not None:
+                rots[k], origins[k], have[k] = self.rotation, self.origin, True
         return rots, origins, have
 
     def to_camera(self, points: np.ndarray) -> np.ndarray:

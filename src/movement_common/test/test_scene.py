@@ -88,7 +88,7 @@ def test_two_cameras_see_the_same_house_points_through_their_extrinsics(letters)
         hb = cams[1].to_house(fb[s].common())
         assert np.abs(ha - hb).max() < 1e-5                       # float32 rounding only
     # each camera its own frame; the quaternion is a unit rotation
-    assert {f.frame_id for f in sc.recordings['b'].frames} == {'b_kinect_v1_link'}
+    assert {f.frame_id for f in sc.recordings['b'].frames} == {'b_kinect_v1_skeleton_frame'}
     q = np.array(cams[1].extrinsics()['rotation_xyzw'])
     assert abs(np.linalg.norm(q) - 1) < 1e-6
 

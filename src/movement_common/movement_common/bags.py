@@ -767,7 +767,8 @@ class _CdrLayout:
     and of every length field (string lengths, sequence counts).
 
     Two messages of one type whose length fields hold the same values have every field at the same
-    offset, so one walk of the first message of a group locates the fields of all of them.
+    offset (the walk reads each length where the previous ones put it), so one walk of one message
+    locates the fields of every message that :meth:`matches` it.
     """
 
     def __init__(self, store: Any, msgtype: str, buf: bytes) -> None:
@@ -776,18 +777,28 @@ class _CdrLayout:
         self._unpack = struct.unpack_from
         self.store, self.buf = store, buf
         self.lengths: list[int] = []
+        self._length_paths: list[str] = []
         self.fields: dict[str, tuple[int, str]] = {}
         self.strings: dict[str, tuple[int, int]] = {}
         self.sequences: dict[str, tuple[int, int]] = {}
         self.end = self._walk(msgtype, 4, '')
+        # The length fields kind by kind (every marker's ``ns`` length, then every marker's frame id ...):
+        # equally spaced, so a few strided reads check them all.
+        kind = [re.sub(r'\.\d+(?=\.|$)', '', p) for p in self._length_paths]
+        by_kind = sorted(range(len(self.lengths)), key=lambda i: (kind[i], self.lengths[i]))
+        self._length_cols = _Offsets([self.lengths[i] for i in by_kind])
+        self._length_values = np.array([self._unpack('<I', buf, self.lengths[i])[0] for i in by_kind], dtype='<u4')
+        #: Derived offsets (e.g. every marker's id), built once per layout by their users.
+        self.derived: dict[str, Any] = {}
 
     @staticmethod
     def _align(off: int, size: int) -> int:
         return 4 + ((off - 4 + size - 1) & ~(size - 1))
 
-    def _count(self, off: int) -> tuple[int, int]:
+    def _count(self, off: int, path: str) -> tuple[int, int]:
         off = self._align(off, 4)
         self.lengths.append(off)
+        self._length_paths.append(path)
         return self._unpack('<I', self.buf, off)[0], off + 4
 
     def _walk(self, msgtype: str, off: int, path: str) -> int:
@@ -801,7 +812,7 @@ class _CdrLayout:
         if kind == 1:  # base type
             typ = arg[0]
             if typ in ('string', 'wstring'):
-                n, off = self._count(off)
+                n, off = self._count(off, path)
                 self.strings[path] = (off, n)
                 return off + n
             size = _CDR_SIZES[typ]
@@ -812,7 +823,7 @@ class _CdrLayout:
             return self._walk(arg, off, path + '.')
         inner, length = arg
         if kind == 4:  # sequence
-            length, off = self._count(off)
+            length, off = self._count(off, path)
         if int(inner[0]) == 1 and inner[1][0] not in ('string', 'wstring'):
             size = _CDR_SIZES[inner[1][0]]
             off = self._align(off, size) if length else off
@@ -822,66 +833,130 @@ class _CdrLayout:
             off = self._field(inner, off, f'{path}.{k}')
         return off
 
-    def matches(self, rows: np.ndarray) -> np.ndarray:
-        """Which rows (messages of this byte length, (M, L) uint8) have this message's length fields."""
+    def matches(self, rows: _Rows) -> np.ndarray:
+        """Which of ``rows`` (messages of one byte length) have this message's length fields."""
+        if rows.length != len(self.buf):
+            return np.zeros(len(rows), dtype=bool)
         if not self.lengths:
             return np.ones(len(rows), dtype=bool)
-        # Length fields are 4-aligned (from the encapsulation header on): compare them as uint32 words.
-        words = np.ndarray((len(rows), rows.shape[1] // 4), dtype='<u4', buffer=rows, strides=(rows.shape[1], 4))
-        cols = np.asarray(self.lengths) // 4
-        return np.all(words[:, cols] == words[0, cols], axis=1)
+        return np.all(rows.columns(self._length_cols, 'uint32') == self._length_values, axis=1)
 
 
-def _column(rows: np.ndarray, off: int, typ: str) -> np.ndarray:
-    return _columns(rows, np.array([off]), typ)[:, 0]
+class _Offsets:
+    """Byte offsets of K fields of one type, as runs of equally spaced offsets (one strided read per run)."""
+
+    def __init__(self, offsets: Sequence[int] | np.ndarray) -> None:
+        self.offsets = np.asarray(offsets, dtype=np.int64)
+        self.runs: list[tuple[int, int, int, int]] = []  # (first column, count, first offset, step)
+        k, n = 0, self.offsets.size
+        while k < n:
+            j = k + 1
+            step = int(self.offsets[j] - self.offsets[k]) if j < n else 0
+            while j < n and step > 0 and self.offsets[j] - self.offsets[j - 1] == step:
+                j += 1
+            self.runs.append((k, j - k, int(self.offsets[k]), step))
+            k = j
+        self.low = int(self.offsets.min()) if n else 0
+        self.high = int(self.offsets.max()) if n else 0
+
+    @property
+    def size(self) -> int:
+        return int(self.offsets.size)
 
 
-def _columns(rows: np.ndarray, offsets: np.ndarray, typ: str) -> np.ndarray:
-    """Scalars of type ``typ`` at every offset of (K,) ``offsets`` of each row of (M, L) bytes: (M, K).
+class _Rows:
+    """M messages of L bytes each lying at equal distances in one buffer (a decompressed mcap chunk, or
+    the messages joined): ``row(i) = buf[start + i * stride : ... + length]``. Fields are read through
+    strided views of ``buf`` (:meth:`columns`), never copied message by message."""
 
-    Read through strided (unaligned) views of the bytes, one per run of equally spaced offsets
-    (the markers of a MarkerArray are), not by gathering bytes.
-    """
-    dt = np.dtype(_CDR_DTYPES[typ])
-    offsets = np.asarray(offsets, dtype=np.int64)
-    m, length = rows.shape
-    out = np.empty((m, offsets.size), dtype=dt)
-    k = 0
-    while k < offsets.size:
-        j = k + 1
-        step = int(offsets[j] - offsets[k]) if j < offsets.size else dt.itemsize
-        while j < offsets.size and offsets[j] - offsets[j - 1] == step and step > 0:
-            j += 1
-        view = np.ndarray((m, j - k), dtype=dt, buffer=rows, offset=int(offsets[k]),
-                          strides=(length, step if j - k > 1 else dt.itemsize))
-        out[:, k:j] = view
-        k = j
-    return out
+    __slots__ = ('_array', 'buf', 'count', 'length', 'start', 'stride')
+
+    def __init__(self, buf: bytes | np.ndarray, start: int, stride: int, count: int, length: int) -> None:
+        if count and (start < 0 or start + (count - 1) * stride + length > len(buf) or stride < length):
+            raise ValueError('messages outside their buffer')
+        self.buf, self.start, self.stride, self.count, self.length = buf, start, stride, count, length
+        self._array: np.ndarray | None = None
+
+    @classmethod
+    def joined(cls, blobs: Sequence[bytes | memoryview]) -> _Rows:
+        """Messages of one length, copied into one buffer."""
+        length = len(blobs[0]) if blobs else 0
+        return cls(b''.join(blobs), 0, length, len(blobs), length)
+
+    @property
+    def array(self) -> np.ndarray:
+        """(M, L) uint8 view of the messages."""
+        if self._array is None:
+            self._array = np.ndarray((self.count, self.length), dtype=np.uint8, buffer=self.buf, offset=self.start,
+                                     strides=(self.stride, 1))
+        return self._array
+
+    def __len__(self) -> int:
+        return self.count
+
+    def first(self, i: int = 0) -> bytes:
+        at = self.start + i * self.stride
+        return bytes(self.buf[at:at + self.length])
+
+    def subset(self, sel: np.ndarray) -> _Rows:
+        """The rows ``sel`` (indices or a mask) as their own contiguous buffer."""
+        picked = np.ascontiguousarray(self.array[sel])
+        return _Rows(picked.reshape(-1), 0, self.length, len(picked), self.length)
+
+    def columns(self, offsets: _Offsets | Sequence[int] | np.ndarray, typ: str) -> np.ndarray:
+        """Scalars of type ``typ`` at every offset of ``offsets`` (K) in each message: (M, K).
+
+        Every run of equally spaced offsets (the markers of a MarkerArray are) is one strided
+        (unaligned) view of the buffer, copied once.
+        """
+        cols = offsets if isinstance(offsets, _Offsets) else _Offsets(offsets)
+        dt = np.dtype(_CDR_DTYPES[typ])
+        out = np.empty((self.count, cols.size), dtype=dt)
+        if not self.count or not cols.size:
+            return out
+        if cols.low < 0 or cols.high + dt.itemsize > self.length:
+            raise ValueError('field outside the message bytes')
+        for first, count, off, step in cols.runs:
+            out[:, first:first + count] = np.ndarray((self.count, count), dtype=dt, buffer=self.buf, offset=self.start
+                                                     + off, strides=(self.stride, step or dt.itemsize))
+        return out
+
+    def column(self, off: int, typ: str) -> np.ndarray:
+        return self.columns(_Offsets([off]), typ)[:, 0]
 
 
-#: Messages decoded together (bounds the memory of a long bag's bytes: 2048 Azure messages ~ 30 MB).
+#: Messages decoded together from rosbags' reader (sqlite3 bags; bounds the memory of a long bag's bytes).
 LEAN_CHUNK = 2048
+#: Field layouts remembered per topic and message length (bodies coming and going change a few lengths).
+_LAYOUT_CACHE = 32
 
 
-def _groups(blobs: list[bytes], store: Any, msgtype: str) -> Iterator[tuple[_CdrLayout, np.ndarray, np.ndarray]]:
-    """(layout, message indices, (M, L) bytes) for groups of messages that share every field offset."""
-    lengths = np.fromiter((len(b) for b in blobs), dtype=np.int64, count=len(blobs))
-    for length in np.unique(lengths):
-        same_length = np.flatnonzero(lengths == length)
-        for c in range(0, same_length.size, LEAN_CHUNK):
-            todo = same_length[c:c + LEAN_CHUNK]
-            rows = np.frombuffer(b''.join([blobs[i] for i in todo]), dtype=np.uint8).reshape(len(todo), int(length))
-            while todo.size:
-                first = bytes(rows[0])
-                if rows.shape[1] < 4 or first[:2] != b'\x00\x01':
-                    raise ValueError('not little-endian CDR')
-                layout = _CdrLayout(store, msgtype, first)
-                same = layout.matches(rows)
-                if same.all():
-                    yield layout, todo, rows
-                    break
-                yield layout, todo[same], rows[same]
-                todo, rows = todo[~same], rows[~same]
+def _groups(rows: _Rows, store: Any, msgtype: str, known: list[_CdrLayout]
+            ) -> Iterator[tuple[_CdrLayout, np.ndarray, _Rows]]:
+    """(layout, row indices, those rows) for the groups of ``rows`` (messages of one byte length) that share
+    every field offset. Layouts in ``known`` are tried first; new ones are added to it."""
+    todo, sub = np.arange(len(rows)), rows
+    for layout in known:
+        same = layout.matches(sub)
+        if same.all():
+            yield layout, todo, sub
+            return
+        if same.any():
+            yield layout, todo[same], sub.subset(same)
+            todo, sub = todo[~same], sub.subset(~same)
+    while todo.size:
+        first = sub.first()
+        if len(first) < 4 or first[:2] != b'\x00\x01':
+            raise ValueError('not little-endian CDR')
+        layout = _CdrLayout(store, msgtype, first)
+        if len(known) < _LAYOUT_CACHE:
+            known.append(layout)
+        same = layout.matches(sub)
+        if same.all():
+            yield layout, todo, sub
+            return
+        yield layout, todo[same], sub.subset(same)
+        todo, sub = todo[~same], sub.subset(~same)
 
 
 @dataclass
@@ -909,84 +984,14 @@ class BodyStream:
         return int(self.t_ns.size)
 
 
-def _stamp_columns(rows: np.ndarray, layout: _CdrLayout, prefix: str) -> np.ndarray:
-    sec = _column(rows, layout.fields[f'{prefix}stamp.sec'][0], 'int32').astype(np.int64)
-    nsec = _column(rows, layout.fields[f'{prefix}stamp.nanosec'][0], 'uint32').astype(np.int64)
+def _stamp_columns(rows: _Rows, layout: _CdrLayout, prefix: str) -> np.ndarray:
+    sec = rows.column(layout.fields[f'{prefix}stamp.sec'][0], 'int32').astype(np.int64)
+    nsec = rows.column(layout.fields[f'{prefix}stamp.nanosec'][0], 'uint32').astype(np.int64)
     return sec * 1_000_000_000 + nsec
 
 
-def _lean_skeletons(blobs: list[bytes], conn: Any) -> list[tuple[int, int, Layout, np.ndarray, np.ndarray, np.ndarray]]:
-    """(order, body, layout, t_ns, positions (M, J, 3), confidence) pieces of ``Skeleton`` messages."""
-    store = _store_for(conn)
-    out = []
-    for lay, index, rows in _groups(blobs, store, SKELETON_TYPE):
-        first = lay.buf
-        name_off, name_len = lay.strings['layout']
-        name = first[name_off:name_off + max(0, name_len - 1)].decode('utf-8', 'replace')
-        pos_off = lay.fields['positions.0.x'][0] if 'positions.0.x' in lay.fields else 0
-        n = sum(1 for k in lay.fields if k.startswith('positions.') and k.endswith('.x'))
-        layout = LAYOUTS.get(name) if name else layout_for_joint_count(n)
-        names = [first[o:o + ln - 1].decode('utf-8', 'replace') for p, (o, ln) in sorted(
-            lay.strings.items(), key=lambda kv: kv[1][0]) if p.startswith('joint_names.')]
-        conf_off, n_conf = lay.sequences['confidence']
-        if layout is None or n != layout.n_joints or n_conf != n or (names and tuple(names) != layout.joints):
-            raise ValueError('not a layout this project knows')
-        # The strings (layout, joint names) must be the first message's in every message of the group.
-        string_bytes = [np.arange(o, o + ln) for p, (o, ln) in lay.strings.items()
-                        if p == 'layout' or p.startswith('joint_names.')]
-        if string_bytes:
-            cols = np.concatenate(string_bytes)
-            if not np.all(rows[:, cols] == rows[0, cols]):
-                raise ValueError('joint names or layout differ between messages')
-        body = _column(rows, lay.fields['body_id'][0], 'uint32').astype(np.int64)
-        t_ns = _stamp_columns(rows, lay, 'header.')
-        pos = np.ascontiguousarray(rows[:, pos_off:pos_off + 24 * n]).view('<f8').reshape(len(rows), n, 3)
-        conf = np.ascontiguousarray(rows[:, conf_off:conf_off + n])
-        for b in np.unique(body):
-            sel = body == b
-            out.append((index[sel], int(b), layout, t_ns[sel], pos[sel], conf[sel]))
-    return out
-
-
-def _lean_markers(blobs: list[bytes], conn: Any) -> list[tuple[int, int, Layout, np.ndarray, np.ndarray, np.ndarray]]:
-    """The same pieces from Azure Kinect ``MarkerArray`` messages (marker id = body_id * 100 + joint)."""
-    store = _store_for(conn)
-    out = []
-    for lay, index, rows in _groups(blobs, store, MARKER_ARRAY_TYPE):
-        k = 0
-        while f'markers.{k}.id' in lay.fields:
-            k += 1
-        if k == 0:
-            continue
-        off = {f: np.array([lay.fields[f'markers.{i}.{f}'][0] for i in range(k)])
-               for f in ('id', 'action', 'pose.position.x', 'pose.position.y', 'pose.position.z',
-                         'header.stamp.sec', 'header.stamp.nanosec')}
-        ids = _columns(rows, off['id'], 'int32').astype(np.int64)
-        action = _columns(rows, off['action'], 'int32')
-        xyz = np.stack([_columns(rows, off[f'pose.position.{a}'], 'float64') for a in 'xyz'], axis=-1)
-        stamp = (_columns(rows, off['header.stamp.sec'], 'int32').astype(np.int64) * 1_000_000_000
-                 + _columns(rows, off['header.stamp.nanosec'], 'uint32').astype(np.int64))
-        keep = (action != _MARKER_DELETE) & (action != _MARKER_DELETEALL)
-        body, joint = np.divmod(ids, 100)
-        for b in np.unique(body[keep]):
-            mine = keep & (body == b)
-            per_row = mine.sum(axis=1)
-            present = per_row > 0
-            n = int(per_row[present][0])
-            layout = layout_for_joint_count(n)
-            if layout is None or np.any(per_row[present] != n):
-                raise ValueError('joint count varies or is unknown')
-            r = np.flatnonzero(present)
-            jj = np.where(mine[r], joint[r], 1 << 30)
-            order = np.argsort(jj, axis=1, kind='stable')[:, :n]
-            if not np.all(np.take_along_axis(jj, order, axis=1) == np.arange(n)):
-                raise ValueError('joint markers missing or repeated')
-            pos = np.take_along_axis(xyz[r], order[:, :, None], axis=1)
-            t_ns = np.take_along_axis(stamp[r], order[:, :1], axis=1).ravel()
-            out.append((index[r], int(b), layout, t_ns, pos, np.full((len(r), n), TRACKED, dtype=np.uint8)))
-    return out
-
-
+#: A piece of one body's stream: (row indices, body id, layout, stamps, positions (M, J, 3), confidence (M, J)).
+_Piece = tuple[np.ndarray, int, Layout, np.ndarray, np.ndarray, np.ndarray]
 JointChoice = Sequence[str] | Callable[[Layout], Sequence[str]] | None
 
 
@@ -995,56 +1000,229 @@ def _joint_columns(layout: Layout, joints: JointChoice) -> list[int]:
     return [layout.index(j) for j in names] if names else list(range(layout.n_joints))
 
 
+def _lean_skeletons(rows: _Rows, lay: _CdrLayout, joints: JointChoice) -> list[_Piece]:
+    """The pieces of ``Skeleton`` messages of one field layout."""
+    first = lay.buf
+    name_off, name_len = lay.strings['layout']
+    name = first[name_off:name_off + max(0, name_len - 1)].decode('utf-8', 'replace')
+    pos_off = lay.fields['positions.0.x'][0] if 'positions.0.x' in lay.fields else 0
+    n = sum(1 for k in lay.fields if k.startswith('positions.') and k.endswith('.x'))
+    layout = LAYOUTS.get(name) if name else layout_for_joint_count(n)
+    names = [first[o:o + ln - 1].decode('utf-8', 'replace') for p, (o, ln) in sorted(
+        lay.strings.items(), key=lambda kv: kv[1][0]) if p.startswith('joint_names.')]
+    conf_off, n_conf = lay.sequences['confidence']
+    if layout is None or n != layout.n_joints or n_conf != n or (names and tuple(names) != layout.joints):
+        raise ValueError('not a layout this project knows')
+    # The strings (layout, joint names) must be the layout's own message's in every message of the group.
+    string_bytes = [np.arange(o, o + ln) for p, (o, ln) in lay.strings.items()
+                    if p == 'layout' or p.startswith('joint_names.')]
+    if string_bytes:
+        cols = np.concatenate(string_bytes)
+        if not np.all(rows.array[:, cols] == np.frombuffer(first, dtype=np.uint8)[cols]):
+            raise ValueError('joint names or layout differ between messages')
+    body = rows.column(lay.fields['body_id'][0], 'uint32').astype(np.int64)
+    t_ns = _stamp_columns(rows, lay, 'header.')
+    keep = _joint_columns(layout, joints)
+    pos = rows.columns(pos_off + 8 * np.arange(3 * n), 'float64').reshape(len(rows), n, 3)[:, keep]
+    conf = rows.array[:, conf_off:conf_off + n][:, keep]
+    out = []
+    for b in np.unique(body):
+        sel = body == b
+        out.append((np.flatnonzero(sel), int(b), layout, t_ns[sel], pos[sel], conf[sel]))
+    return out
+
+
+_MARKER_FIELDS = ('id', 'action', 'pose.position.x', 'header.stamp.sec', 'header.stamp.nanosec')
+
+
+def _marker_offsets(lay: _CdrLayout) -> dict[str, _Offsets]:
+    """Every marker's offsets of the fields :func:`_lean_markers` reads (once per layout)."""
+    got = lay.derived.get('markers')
+    if got is None:
+        k = 0
+        while f'markers.{k}.id' in lay.fields:
+            k += 1
+        got = {f: _Offsets([lay.fields[f'markers.{i}.{f}'][0] for i in range(k)]) for f in _MARKER_FIELDS}
+        for a, shift in (('y', 8), ('z', 16)):  # a Point's y and z follow its x
+            if any(lay.fields[f'markers.{i}.pose.position.{a}'][0] != lay.fields[f'markers.{i}.pose.position.x'][0]
+                   + shift for i in range(k)):
+                raise ValueError('unexpected Point layout')
+        lay.derived['markers'] = got
+    return got
+
+
+def _lean_markers(rows: _Rows, lay: _CdrLayout, joints: JointChoice) -> list[_Piece]:
+    """The pieces of Azure Kinect ``MarkerArray`` messages of one field layout (marker id = body_id * 100 + joint).
+
+    Where every message of the group has the same marker ids and actions (the driver's steady state: the
+    same bodies), the markers of each body are found once and only the joints asked are read.
+    """
+    off = _marker_offsets(lay)
+    k, m = off['id'].size, len(rows)
+    if k == 0 or not m:
+        return []
+    ids = rows.columns(off['id'], 'int32')
+    action = rows.columns(off['action'], 'int32')
+    if np.all(ids == ids[0]) and np.all(action == action[0]):
+        out = []
+        for body, layout, markers in _bodies_of_markers(lay, ids[0], action[0], joints):
+            pos = rows.columns(markers['xyz'], 'float64').reshape(m, -1, 3)
+            t_ns = (rows.column(markers['sec'], 'int32').astype(np.int64) * 1_000_000_000
+                    + rows.column(markers['nanosec'], 'uint32'))
+            out.append((np.arange(m), body, layout, t_ns, pos, np.full(pos.shape[:2], TRACKED, np.uint8)))
+        return out
+    ids = ids.astype(np.int64)
+    keep = (action != _MARKER_DELETE) & (action != _MARKER_DELETEALL)
+    body, joint = np.divmod(ids, 100)
+    xyz = rows.columns((off['pose.position.x'].offsets[:, None] + np.array([0, 8, 16])).ravel(),
+                       'float64').reshape(m, k, 3)
+    stamp = (rows.columns(off['header.stamp.sec'], 'int32').astype(np.int64) * 1_000_000_000
+             + rows.columns(off['header.stamp.nanosec'], 'uint32').astype(np.int64))
+    out = []
+    for b in np.unique(body[keep]):
+        mine = keep & (body == b)
+        per_row = mine.sum(axis=1)
+        present = per_row > 0
+        n = int(per_row[present][0])
+        layout = layout_for_joint_count(n)
+        if layout is None or np.any(per_row[present] != n):
+            raise ValueError('joint count varies or is unknown')
+        r = np.flatnonzero(present)
+        jj = np.where(mine[r], joint[r], 1 << 30)
+        order = np.argsort(jj, axis=1, kind='stable')[:, :n]
+        if not np.all(np.take_along_axis(jj, order, axis=1) == np.arange(n)):
+            raise ValueError('joint markers missing or repeated')
+        cols = _joint_columns(layout, joints)
+        pos = np.take_along_axis(xyz[r], order[:, cols, None], axis=1)
+        t_ns = np.take_along_axis(stamp[r], order[:, :1], axis=1).ravel()
+        out.append((r, int(b), layout, t_ns, pos, np.full((len(r), len(cols)), TRACKED, dtype=np.uint8)))
+    return out
+
+
+def _bodies_of_markers(lay: _CdrLayout, ids: np.ndarray, action: np.ndarray, joints: JointChoice
+                       ) -> list[tuple[int, Layout, dict]]:
+    """(body id, layout, offsets of its stamp and of the asked joints' positions) for each body of a message
+    with these marker ids and actions (remembered per layout: the same bodies come chunk after chunk)."""
+    cache = lay.derived.setdefault('bodies', {})
+    key = (ids.tobytes(), action.tobytes())
+    got = cache.get(key)
+    if got is not None:
+        return got
+    off = _marker_offsets(lay)
+    keep = (action != _MARKER_DELETE) & (action != _MARKER_DELETEALL)
+    body, joint = np.divmod(ids.astype(np.int64), 100)
+    got = []
+    for b in np.unique(body[keep]):
+        mine = np.flatnonzero(keep & (body == b))
+        layout = layout_for_joint_count(mine.size)
+        order = mine[np.argsort(joint[mine], kind='stable')]
+        if layout is None or not np.array_equal(joint[order], np.arange(mine.size)):
+            raise ValueError('joint markers missing, repeated or of an unknown count')
+        chosen = order[_joint_columns(layout, joints)]
+        got.append((int(b), layout, {
+            'xyz': _Offsets((off['pose.position.x'].offsets[chosen, None] + np.array([0, 8, 16])).ravel()),
+            'sec': int(off['header.stamp.sec'].offsets[order[0]]),
+            'nanosec': int(off['header.stamp.nanosec'].offsets[order[0]])}))
+    if len(cache) < _LAYOUT_CACHE:
+        cache[key] = got
+    return got
+
+
+def _message_rows(reader: Any, conns: Sequence[Any]) -> Iterator[tuple[Any, np.ndarray, _Rows | None]]:
+    """(connection, message numbers, M messages of one length) for every message of ``conns``.
+
+    Indexed, chunked mcap bags are read a chunk at a time (:mod:`movement_common.mcap_chunks`): the
+    rows lie in the decompressed chunk where the messages are at equal distances (one topic's messages
+    of one length), else are a copy of just those messages. Other bags go through rosbags' reader,
+    :data:`LEAN_CHUNK` messages at a time. The numbers are the messages' arrival order; the last item
+    is ``(None, rank, None)`` with ``rank[number]`` the message's position in the bag's order.
+    """
+    from . import mcap_chunks
+
+    if mcap_chunks.chunked_storages(reader):
+        order = mcap_chunks.MessageOrder()
+        for got in mcap_chunks.chunk_messages(reader, conns, order):
+            one_length = got.length.min() == got.length.max()
+            for length in (got.length[:1] if one_length else np.unique(got.length)):
+                sel = slice(None) if one_length else np.flatnonzero(got.length == length)
+                start, number, length = got.offset[sel], got.arrival[sel], int(length)
+                step = int(start[1] - start[0]) if start.size > 1 else length
+                if start.size == 1 or np.all(np.diff(start) == step):
+                    rows = _Rows(got.data, int(start[0]), step, start.size, length)
+                else:
+                    rows = _Rows.joined([got.data[a:a + length] for a in start.tolist()])
+                yield got.conn, number, rows
+        yield None, order.rank(), None
+        return
+    blobs: dict[int, list[bytes]] = {c.id: [] for c in conns}
+    numbers: dict[int, list[int]] = {c.id: [] for c in conns}
+    by_id = {c.id: c for c in conns}
+    count = 0
+
+    def flush(cid: int) -> Iterator[tuple[Any, np.ndarray, _Rows]]:
+        chunk, num = blobs[cid], np.array(numbers[cid], dtype=np.int64)
+        blobs[cid], numbers[cid] = [], []
+        lengths = np.fromiter((len(b) for b in chunk), dtype=np.int64, count=len(chunk))
+        for length in np.unique(lengths):
+            sel = np.flatnonzero(lengths == length)
+            yield by_id[cid], num[sel], _Rows.joined([chunk[i] for i in sel])
+
+    for conn, _t, raw in reader.messages(conns):
+        blobs[conn.id].append(raw)
+        numbers[conn.id].append(count)
+        count += 1
+        if len(blobs[conn.id]) >= LEAN_CHUNK:
+            yield from flush(conn.id)
+    for cid in blobs:
+        yield from flush(cid)
+    yield None, np.arange(count, dtype=np.int64), None
+
+
 def read_body_streams(path: str | os.PathLike, joints: JointChoice = None,
                       topics: Sequence[str] | None = None) -> list[BodyStream]:
     """Every body on every skeleton topic of a bag as :class:`BodyStream` arrays, reading only what is needed.
 
     The raw CDR bytes of each message are located once per group of messages with the same field
     offsets (:class:`_CdrLayout`) and the stamps, body ids, positions and confidences are picked out
-    of all of them at once; nothing is deserialised per message. ``joints`` keeps only those joints
-    (names, or a function of the layout giving them: e.g. the right hand and the torso). Messages
-    the lean path does not understand (a foreign
-    definition, big-endian CDR, a layout it does not know, joint markers missing) are read with
-    :class:`SkeletonBagReader`, which names what is wrong. Frames are not checked here (NaN,
-    stamps that do not increase): batch detection treats them as the node does.
+    of all of them at once; nothing is deserialised per message, and mcap chunks are read without a
+    Python object per message (:func:`_message_rows`). ``joints`` keeps only those joints (names, or a
+    function of the layout giving them: e.g. the right hand and the torso). Messages the lean path
+    does not understand (a foreign definition, big-endian CDR, a layout it does not know, joint
+    markers missing) are read with :class:`SkeletonBagReader`, which names what is wrong. Frames are
+    not checked here (NaN, stamps that do not increase): batch detection treats them as the node does.
     """
+    from .mcap_chunks import ChunkError
+
     path = Path(path)
     reader = SkeletonBagReader(path, topics=topics, check=False)
-    pieces: dict[int, list] = {}
+    pieces: dict[int, list[_Piece]] = {}
     fallback: set[int] = set()
+    rank = np.zeros(0, dtype=np.int64)
     try:
         conns = reader.connections
-        blobs: dict[int, list[bytes]] = {c.id: [] for c in conns}
-        seen = dict.fromkeys(blobs, 0)
-        by_id = {c.id: c for c in conns}
-
-        def decode(cid: int) -> None:
-            """The buffered messages of one topic into pieces (bounded memory: a chunk at a time)."""
-            chunk, base = blobs[cid], seen[cid] - len(blobs[cid])
-            blobs[cid] = []
-            if cid in fallback or not chunk:
-                return
-            conn = by_id[cid]
-            try:
-                got = (_lean_skeletons if conn.msgtype == SKELETON_TYPE else _lean_markers)(chunk, conn)
-            except (ValueError, KeyError, IndexError):
-                fallback.add(cid)
-                return
-            pieces.setdefault(cid, []).extend(
-                (idx + base, body, layout, t, pos[:, _joint_columns(layout, joints)],
-                 conf[:, _joint_columns(layout, joints)]) for idx, body, layout, t, pos, conf in got)
-
+        known: dict[tuple[int, int], list[_CdrLayout]] = {}
+        stores = {c.id: _store_for(c) for c in conns}
         try:
-            for conn, _t, raw in reader._reader.messages(conns):
-                blobs[conn.id].append(raw)
-                seen[conn.id] += 1
-                if len(blobs[conn.id]) >= LEAN_CHUNK:
-                    decode(conn.id)
+            for conn, number, rows in _message_rows(reader._reader, conns):
+                if conn is None:
+                    rank = number
+                    continue
+                if conn.id in fallback:
+                    continue
+                lean = _lean_skeletons if conn.msgtype == SKELETON_TYPE else _lean_markers
+                try:
+                    for lay, sel, sub in _groups(rows, stores[conn.id], conn.msgtype,
+                                                 known.setdefault((conn.id, rows.length), [])):
+                        pieces.setdefault(conn.id, []).extend(
+                            (number[sel][idx], body, layout, t, pos, conf)
+                            for idx, body, layout, t, pos, conf in lean(sub, lay, joints))
+                except (ValueError, KeyError, IndexError):
+                    fallback.add(conn.id)
+        except ChunkError as exc:
+            raise BagError(f'{path}: {exc} (truncated or corrupt storage file?)') from None
         except Exception as exc:
-            raise BagError(f'{path}: cannot read message {sum(seen.values())}: {_explain(exc)} (truncated or '
-                           'corrupt storage file?)') from None
-        for cid in blobs:
-            decode(cid)
+            raise BagError(f'{path}: cannot read the messages: {_explain(exc)} (truncated or corrupt storage file?)'
+                           ) from None
     finally:
         reader.close()
     streams: list[BodyStream] = []
@@ -1060,7 +1238,7 @@ def read_body_streams(path: str | os.PathLike, joints: JointChoice = None,
             if len(layouts) != 1:
                 raise BagError(f'{path}: body {body} on {conn.topic} changes skeleton layout')
             layout = parts[0][2]
-            order = np.argsort(np.concatenate([p[0] for p in parts]), kind='stable')
+            order = np.argsort(rank[np.concatenate([p[0] for p in parts])], kind='stable')
             cols = _joint_columns(layout, joints)
             t_ns = np.concatenate([p[3] for p in parts])[order]
             pos = np.concatenate([p[4] for p in parts])[order]

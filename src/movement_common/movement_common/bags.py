@@ -858,10 +858,36 @@ class _Offsets:
             k = j
         self.low = int(self.offsets.min()) if n else 0
         self.high = int(self.offsets.max()) if n else 0
+        self._blocks: dict[int, list[tuple]] = {}
 
     @property
     def size(self) -> int:
         return int(self.offsets.size)
+
+    def blocks(self, itemsize: int) -> list[tuple]:
+        """The runs as strided reads for scalars of ``itemsize`` bytes: runs of the same count and step whose
+        first offsets are a whole number of scalars apart (the same field of every marker) are one
+        read, ``('block', base, count, step, span, picks, columns)``: the view (count, span) from ``base``
+        with strides (step, itemsize), ``picks`` of its last axis, into ``columns``; others are
+        ``('run', first column, count, offset, step)``."""
+        got = self._blocks.get(itemsize)
+        if got is not None:
+            return got
+        by_shape: dict[tuple[int, int, int], list[tuple[int, int, int, int]]] = {}
+        for run in self.runs:
+            by_shape.setdefault((run[1], run[3], run[2] % itemsize), []).append(run)
+        got = []
+        for (count, step, _phase), runs in by_shape.items():
+            if len(runs) < 2 or count < 2:
+                got += [('run', *run) for run in runs]
+                continue
+            firsts = np.array([r[2] for r in runs], dtype=np.int64)
+            base = int(firsts.min())
+            picks = (firsts - base) // itemsize
+            columns = (np.array([r[0] for r in runs])[None, :] + np.arange(count)[:, None]).ravel()
+            got.append(('block', base, count, step, int(picks.max()) + 1, picks, columns))
+        self._blocks[itemsize] = got
+        return got
 
 
 class _Rows:
@@ -916,9 +942,17 @@ class _Rows:
             return out
         if cols.low < 0 or cols.high + dt.itemsize > self.length:
             raise ValueError('field outside the message bytes')
-        for first, count, off, step in cols.runs:
-            out[:, first:first + count] = np.ndarray((self.count, count), dtype=dt, buffer=self.buf, offset=self.start
-                                                     + off, strides=(self.stride, step or dt.itemsize))
+        for read in cols.blocks(dt.itemsize):
+            if read[0] == 'run':
+                _, first, count, off, step = read
+                view = np.ndarray((self.count, count), dtype=dt, buffer=self.buf, offset=self.start + off,
+                                  strides=(self.stride, step or dt.itemsize))
+                out[:, first:first + count] = view
+            else:
+                _, base, count, step, span, picks, columns = read
+                view = np.ndarray((self.count, count, span), dtype=dt, buffer=self.buf, offset=self.start + base,
+                                  strides=(self.stride, step, dt.itemsize))
+                out[:, columns] = view[:, :, picks].reshape(self.count, -1)
         return out
 
     def column(self, off: int, typ: str) -> np.ndarray:
@@ -1064,13 +1098,7 @@ def _lean_markers(rows: _Rows, lay: _CdrLayout, joints: JointChoice) -> list[_Pi
     ids = rows.columns(off['id'], 'int32')
     action = rows.columns(off['action'], 'int32')
     if np.all(ids == ids[0]) and np.all(action == action[0]):
-        out = []
-        for body, layout, markers in _bodies_of_markers(lay, ids[0], action[0], joints):
-            pos = rows.columns(markers['xyz'], 'float64').reshape(m, -1, 3)
-            t_ns = (rows.column(markers['sec'], 'int32').astype(np.int64) * 1_000_000_000
-                    + rows.column(markers['nanosec'], 'uint32'))
-            out.append((np.arange(m), body, layout, t_ns, pos, np.full(pos.shape[:2], TRACKED, np.uint8)))
-        return out
+        return _marker_plan(lay, ids[0], action[0], joints).extract(rows)
     ids = ids.astype(np.int64)
     keep = (action != _MARKER_DELETE) & (action != _MARKER_DELETEALL)
     body, joint = np.divmod(ids, 100)
@@ -1099,33 +1127,66 @@ def _lean_markers(rows: _Rows, lay: _CdrLayout, joints: JointChoice) -> list[_Pi
     return out
 
 
-def _bodies_of_markers(lay: _CdrLayout, ids: np.ndarray, action: np.ndarray, joints: JointChoice
-                       ) -> list[tuple[int, Layout, dict]]:
-    """(body id, layout, offsets of its stamp and of the asked joints' positions) for each body of a message
-    with these marker ids and actions (remembered per layout: the same bodies come chunk after chunk)."""
-    cache = lay.derived.setdefault('bodies', {})
+class _MarkerPlan:
+    """How to read the asked joints of every body from MarkerArray messages of one field layout and one set of
+    marker ids and actions: the offsets of their positions and stamps, and a signature (every length field,
+    every marker id and action) that says whether a message is one of them."""
+
+    def __init__(self, lay: _CdrLayout, ids: np.ndarray, action: np.ndarray, joints: JointChoice) -> None:
+        off = _marker_offsets(lay)
+        self.length = len(lay.buf)
+        self.signature = _Offsets(np.concatenate([lay._length_cols.offsets, off['id'].offsets,
+                                                  off['action'].offsets]))
+        self.expected = np.concatenate([lay._length_values, ids.astype('<i4').view('<u4'),
+                                        action.astype('<i4').view('<u4')])
+        keep = (action != _MARKER_DELETE) & (action != _MARKER_DELETEALL)
+        body, joint = np.divmod(ids.astype(np.int64), 100)
+        self.bodies: list[tuple[int, Layout, int]] = []  # (body id, layout, number of joints read)
+        xyz, stamps = [], []
+        for b in np.unique(body[keep]):
+            mine = np.flatnonzero(keep & (body == b))
+            layout = layout_for_joint_count(mine.size)
+            order = mine[np.argsort(joint[mine], kind='stable')]
+            if layout is None or not np.array_equal(joint[order], np.arange(mine.size)):
+                raise ValueError('joint markers missing, repeated or of an unknown count')
+            chosen = order[_joint_columns(layout, joints)]
+            self.bodies.append((int(b), layout, chosen.size))
+            xyz.append((off['pose.position.x'].offsets[chosen, None] + np.array([0, 8, 16])).ravel())
+            stamps += [off['header.stamp.sec'].offsets[order[0]], off['header.stamp.nanosec'].offsets[order[0]]]
+        self.xyz = _Offsets(np.concatenate(xyz) if xyz else np.zeros(0, np.int64))
+        self.stamps = _Offsets(stamps)
+
+    def read(self, rows: _Rows) -> list[_Piece] | None:
+        """The pieces of ``rows`` if every one of them has this plan's signature, else None."""
+        if rows.length != self.length or not np.all(rows.columns(self.signature, 'uint32') == self.expected):
+            return None
+        return self.extract(rows)
+
+    def extract(self, rows: _Rows) -> list[_Piece]:
+        m = len(rows)
+        xyz = rows.columns(self.xyz, 'float64')
+        stamp = rows.columns(self.stamps, 'uint32')
+        t_ns = stamp.view('<i4')[:, 0::2].astype(np.int64) * 1_000_000_000 + stamp[:, 1::2]
+        out, col = [], 0
+        for i, (body, layout, n) in enumerate(self.bodies):
+            pos = xyz[:, col:col + 3 * n].reshape(m, n, 3)
+            col += 3 * n
+            out.append((np.arange(m), body, layout, t_ns[:, i], pos, np.full((m, n), TRACKED, np.uint8)))
+        return out
+
+
+def _marker_plan(lay: _CdrLayout, ids: np.ndarray, action: np.ndarray, joints: JointChoice) -> _MarkerPlan:
+    """The :class:`_MarkerPlan` of these marker ids and actions (remembered per layout: the same bodies come
+    chunk after chunk)."""
+    cache = lay.derived.setdefault('plans', {})
     key = (ids.tobytes(), action.tobytes())
-    got = cache.get(key)
-    if got is not None:
-        return got
-    off = _marker_offsets(lay)
-    keep = (action != _MARKER_DELETE) & (action != _MARKER_DELETEALL)
-    body, joint = np.divmod(ids.astype(np.int64), 100)
-    got = []
-    for b in np.unique(body[keep]):
-        mine = np.flatnonzero(keep & (body == b))
-        layout = layout_for_joint_count(mine.size)
-        order = mine[np.argsort(joint[mine], kind='stable')]
-        if layout is None or not np.array_equal(joint[order], np.arange(mine.size)):
-            raise ValueError('joint markers missing, repeated or of an unknown count')
-        chosen = order[_joint_columns(layout, joints)]
-        got.append((int(b), layout, {
-            'xyz': _Offsets((off['pose.position.x'].offsets[chosen, None] + np.array([0, 8, 16])).ravel()),
-            'sec': int(off['header.stamp.sec'].offsets[order[0]]),
-            'nanosec': int(off['header.stamp.nanosec'].offsets[order[0]])}))
-    if len(cache) < _LAYOUT_CACHE:
-        cache[key] = got
-    return got
+    plan = cache.get(key)
+    if plan is None:
+        plan = _MarkerPlan(lay, ids, action, joints)
+        if len(cache) < _LAYOUT_CACHE:
+            cache[key] = plan
+    lay.derived['last plan'] = plan
+    return plan
 
 
 def _message_rows(reader: Any, conns: Sequence[Any]) -> Iterator[tuple[Any, np.ndarray, _Rows | None]]:
@@ -1201,6 +1262,7 @@ def read_body_streams(path: str | os.PathLike, joints: JointChoice = None,
     try:
         conns = reader.connections
         known: dict[tuple[int, int], list[_CdrLayout]] = {}
+        plans: dict[int, _MarkerPlan] = {}  # per topic, the last one used: most chunks need nothing else
         stores = {c.id: _store_for(c) for c in conns}
         try:
             for conn, number, rows in _message_rows(reader._reader, conns):
@@ -1210,12 +1272,19 @@ def read_body_streams(path: str | os.PathLike, joints: JointChoice = None,
                 if conn.id in fallback:
                     continue
                 lean = _lean_skeletons if conn.msgtype == SKELETON_TYPE else _lean_markers
+                plan = plans.get(conn.id)
+                got = plan.read(rows) if plan is not None else None
+                if got is not None:
+                    pieces.setdefault(conn.id, []).extend((number, *piece[1:]) for piece in got)
+                    continue
                 try:
                     for lay, sel, sub in _groups(rows, stores[conn.id], conn.msgtype,
                                                  known.setdefault((conn.id, rows.length), [])):
                         pieces.setdefault(conn.id, []).extend(
                             (number[sel][idx], body, layout, t, pos, conf)
                             for idx, body, layout, t, pos, conf in lean(sub, lay, joints))
+                        if 'last plan' in lay.derived:
+                            plans[conn.id] = lay.derived['last plan']
                 except (ValueError, KeyError, IndexError):
                     fallback.add(conn.id)
         except ChunkError as exc:

@@ -1208,7 +1208,7 @@ def _message_rows(reader: Any, conns: Sequence[Any]) -> Iterator[tuple[Any, np.n
                 sel = slice(None) if one_length else np.flatnonzero(got.length == length)
                 start, number, length = got.offset[sel], got.arrival[sel], int(length)
                 step = int(start[1] - start[0]) if start.size > 1 else length
-                if start.size == 1 or np.all(np.diff(start) == step):
+                if start.size == 1 or (step >= length and np.all(np.diff(start) == step)):
                     rows = _Rows(got.data, int(start[0]), step, start.size, length)
                 else:
                     rows = _Rows.joined([got.data[a:a + length] for a in start.tolist()])

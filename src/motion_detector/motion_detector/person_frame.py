@@ -58,14 +58,25 @@ def person_axes_many(left_shoulder: np.ndarray, right_shoulder: np.ndarray, spin
     up = np.asarray(spine_top, float) - np.asarray(spine_base, float)
     finite = np.all(np.isfinite(across), axis=1) & np.all(np.isfinite(up), axis=1)
     with np.errstate(invalid='ignore', divide='ignore'):
-        na, nu = np.linalg.norm(across, axis=1), np.linalg.norm(up, axis=1)
+        na, nu = _norms(across), _norms(up)
         ok = finite & (na >= MIN_TORSO_M) & (nu >= MIN_TORSO_M)
         x = across / na[:, None]
         y = up - np.sum(up * x, axis=1)[:, None] * x
-        ny = np.linalg.norm(y, axis=1)
+        ny = _norms(y)
         ok &= ny >= MIN_TORSO_M * 0.5
         y = y / ny[:, None]
-    return np.stack([x, y, np.cross(x, y)], axis=1), ok
+    out = np.empty((across.shape[0], 3, 3))
+    out[:, 0], out[:, 1] = x, y
+    # x cross y, written out: np.cross's own products and differences, without its per-call axis juggling.
+    out[:, 2, 0] = x[:, 1] * y[:, 2] - x[:, 2] * y[:, 1]
+    out[:, 2, 1] = x[:, 2] * y[:, 0] - x[:, 0] * y[:, 2]
+    out[:, 2, 2] = x[:, 0] * y[:, 1] - x[:, 1] * y[:, 0]
+    return out, ok
+
+
+def _norms(v: np.ndarray) -> np.ndarray:
+    """Row norms of (N, 3) ``v``: what ``np.linalg.norm(v, axis=1)`` computes (the same sum), minus its overhead."""
+    return np.sqrt(np.add.reduce(v * v, axis=1))
 
 
 def _ema_run(keep: np.ndarray, ax: np.ndarray, y0: np.ndarray, block: int = 64) -> np.ndarray:

@@ -958,6 +958,26 @@ class _Rows:
     def column(self, off: int, typ: str) -> np.ndarray:
         return self.columns(_Offsets([off]), typ)[:, 0]
 
+    def equal(self, offsets: _Offsets, typ: str, expected: np.ndarray) -> bool:
+        """Whether every message holds ``expected`` (K) at ``offsets``: :meth:`columns` without building them."""
+        dt = np.dtype(_CDR_DTYPES[typ])
+        if offsets.size and (offsets.low < 0 or offsets.high + dt.itemsize > self.length):
+            raise ValueError('field outside the message bytes')
+        for read in offsets.blocks(dt.itemsize):
+            if read[0] == 'run':
+                _, first, count, off, step = read
+                view = np.ndarray((self.count, count), dtype=dt, buffer=self.buf, offset=self.start + off,
+                                  strides=(self.stride, step or dt.itemsize))
+                if not (view == expected[first:first + count]).all():
+                    return False
+            else:
+                _, base, count, step, span, picks, columns = read
+                view = np.ndarray((self.count, count, span), dtype=dt, buffer=self.buf, offset=self.start + base,
+                                  strides=(self.stride, step, dt.itemsize))
+                if not (view[:, :, picks] == expected[columns].reshape(count, -1)).all():
+                    return False
+        return True
+
 
 #: Messages decoded together from rosbags' reader (sqlite3 bags; bounds the memory of a long bag's bytes).
 LEAN_CHUNK = 2048
@@ -1142,7 +1162,7 @@ class _MarkerPlan:
         keep = (action != _MARKER_DELETE) & (action != _MARKER_DELETEALL)
         body, joint = np.divmod(ids.astype(np.int64), 100)
         self.bodies: list[tuple[int, Layout, int]] = []  # (body id, layout, number of joints read)
-        xyz, stamps = [], []
+        xyz, stamps, chosen_all, stamp_markers = [], [], [], []
         for b in np.unique(body[keep]):
             mine = np.flatnonzero(keep & (body == b))
             layout = layout_for_joint_count(mine.size)
@@ -1151,21 +1171,40 @@ class _MarkerPlan:
                 raise ValueError('joint markers missing, repeated or of an unknown count')
             chosen = order[_joint_columns(layout, joints)]
             self.bodies.append((int(b), layout, chosen.size))
+            chosen_all.append(chosen)
+            stamp_markers.append(order[0])
             xyz.append((off['pose.position.x'].offsets[chosen, None] + np.array([0, 8, 16])).ravel())
             stamps += [off['header.stamp.sec'].offsets[order[0]], off['header.stamp.nanosec'].offsets[order[0]]]
         self.xyz = _Offsets(np.concatenate(xyz) if xyz else np.zeros(0, np.int64))
         self.stamps = _Offsets(stamps)
+        # Markers of one size one after the other (the driver's): every marker's position and stamp is one
+        # (M, markers, 3) view, and the asked ones are picked from it.
+        x, sec, nsec = (off[f].offsets for f in ('pose.position.x', 'header.stamp.sec', 'header.stamp.nanosec'))
+        step = np.diff(x)
+        uniform = step.size and np.all(step == step[0]) and np.array_equal(np.diff(sec), step)
+        self.marker_step = int(step[0]) if uniform \
+            and np.array_equal(nsec - sec, np.full(sec.size, 4)) and step[0] >= 24 else 0
+        self.first_x, self.first_sec, self.n_markers = int(x[0]), int(sec[0]), int(x.size)
+        self.chosen = np.concatenate(chosen_all) if chosen_all else np.zeros(0, np.int64)
+        self.stamp_markers = np.array(stamp_markers, dtype=np.int64)
 
     def read(self, rows: _Rows) -> list[_Piece] | None:
         """The pieces of ``rows`` if every one of them has this plan's signature, else None."""
-        if rows.length != self.length or not np.all(rows.columns(self.signature, 'uint32') == self.expected):
+        if rows.length != self.length or not rows.equal(self.signature, 'uint32', self.expected):
             return None
         return self.extract(rows)
 
     def extract(self, rows: _Rows) -> list[_Piece]:
         m = len(rows)
-        xyz = rows.columns(self.xyz, 'float64')
-        stamp = rows.columns(self.stamps, 'uint32')
+        if self.marker_step and m:
+            at, k = rows.start, self.n_markers
+            xyz = np.ndarray((m, k, 3), dtype='<f8', buffer=rows.buf, offset=at + self.first_x,
+                             strides=(rows.stride, self.marker_step, 8))[:, self.chosen].reshape(m, -1)
+            stamp = np.ndarray((m, k, 2), dtype='<u4', buffer=rows.buf, offset=at + self.first_sec,
+                               strides=(rows.stride, self.marker_step, 4))[:, self.stamp_markers].reshape(m, -1)
+        else:
+            xyz = rows.columns(self.xyz, 'float64')
+            stamp = rows.columns(self.stamps, 'uint32')
         t_ns = stamp.view('<i4')[:, 0::2].astype(np.int64) * 1_000_000_000 + stamp[:, 1::2]
         out, col = [], 0
         for i, (body, layout, n) in enumerate(self.bodies):

@@ -93,7 +93,8 @@ def speed(work: Path, jobs: int, folder_bags: int, per_frame_minutes: float) -> 
         row = {'hours': hours, 'bodies': len(streams), 'size_mb': info.size_bytes / 1e6,
                'movements': sum(len(m) for m in moves), 'lean_read_s': read_s, 'vectorised_detect_s': detect_s,
                'new_wall_s': new_s, 'new_cpu_s': new_cpu, 'new_x_real_time_wall': hours * 3600 / new_s,
-               'new_x_real_time_cpu': hours * 3600 / new_cpu, 'new_hours_per_cpu_s': hours / new_cpu}
+               'new_x_real_time_cpu': hours * 3600 / new_cpu, 'new_hours_per_cpu_s': hours / new_cpu,
+               'lean_read_cpu_s': read_cpu, 'vectorised_detect_cpu_s': detect_cpu, 'load_average': os.getloadavg()}
         if per_frame_minutes > 0:
             (rec, det), pf_s, pf_cpu = _timed(lambda bag=bag: _per_frame_path(bag, per_frame_minutes))
             pf_hours = (rec.t_ns[-1] - rec.t_ns[0]) * 1e-9 / 3600
@@ -114,9 +115,14 @@ def speed(work: Path, jobs: int, folder_bags: int, per_frame_minutes: float) -> 
                          bags_per_camera=4, bodies=2, idle_s=(30.0, 90.0), seed=3)
     for n_jobs in sorted({1, jobs}):
         out = work / f'index_jobs{n_jobs}'
+        before = os.times()
         s, wall, _cpu = _timed(lambda n_jobs=n_jobs, out=out: autotag.run([str(folder)], settings, out, jobs=n_jobs,
                                                                           force=True))
+        after = os.times()  # the worker processes are reaped by now: their CPU time is the children's
+        cpu = sum(getattr(after, f) - getattr(before, f) for f in ('user', 'system', 'children_user',
+                                                                   'children_system'))
         results[f'folder_jobs{n_jobs}'] = {'bags': s['done'], 'hours': s['hours_processed'], 'wall_s': wall,
+                                           'cpu_s': cpu, 'x_real_time_cpu': s['hours_processed'] * 3600 / cpu,
                                            'x_real_time_wall': s['hours_processed'] * 3600 / wall,
                                            'x_real_time_wall_per_process': s['hours_processed'] * 3600 / wall / n_jobs,
                                            'load_average': os.getloadavg()}
@@ -126,6 +132,8 @@ def speed(work: Path, jobs: int, folder_bags: int, per_frame_minutes: float) -> 
     results['house_month'] = {
         'recording_hours': house_month_h,
         'core_hours_at_the_azure_cpu_rate': house_month_h / azure['new_x_real_time_cpu'],
+        'core_hours_at_the_kinect_v2_cpu_rate': house_month_h / results['bags']['kinect_v2_1h']['new_x_real_time_cpu'],
+        'core_hours_at_the_folder_cpu_rate': house_month_h / results[f'folder_jobs{jobs}']['x_real_time_cpu'],
         'machine_hours_on_this_2_core_machine_at_the_folder_rate': house_month_h
         / results[f'folder_jobs{jobs}']['x_real_time_wall']}
     return results

@@ -526,7 +526,13 @@ def test_stalled_requests_time_out_and_free_their_thread(tmp_path, quick_timeout
         session.close()
 
 
-def test_connections_are_bounded_and_a_stalled_one_gives_its_slot_back(tmp_path, quick_timeouts):
+def test_connections_are_bounded_and_a_stalled_one_gives_its_slot_back(tmp_path, monkeypatch):
+    import movrec.tag_editor.server as server_module
+
+    # Idle kept-alive connections keep their slots for the whole test (however slow the machine); only the
+    # stalled body has a short deadline.
+    monkeypatch.setattr(server_module, 'HEADER_TIMEOUT_S', 60.0)
+    monkeypatch.setattr(server_module, 'BODY_TIMEOUT_S', 2.0)
     session = EditorSession(SHORT, tmp_path / 'tags.xml')
     server = EditorServer(session, 0, max_connections=2)
     server.start()
@@ -551,13 +557,46 @@ def test_connections_are_bounded_and_a_stalled_one_gives_its_slot_back(tmp_path,
         # A stalled body holds its slot only until its deadline.
         held[0] = socket.create_connection(('127.0.0.1', port), timeout=5)
         held[0].sendall(b'POST /api/op HTTP/1.1\r\nContent-Length: 50\r\n\r\n{')
-        time.sleep(0.1)
-        assert _statuses(_raw(port, get_close, wait=0.3)) == [503]
-        served_again(within=3)
+        stalled_since = time.monotonic()
+        while (statuses := _statuses(_raw(port, get_close, wait=0.3))) != [503]:  # once the server has taken it
+            assert statuses == [200] and time.monotonic() - stalled_since < 1.5, statuses
+        served_again(within=5)
         for sock in held:
             sock.close()
     finally:
         server.shutdown()
+        server.server_close()
+        session.close()
+
+
+def test_a_signal_during_a_request_threads_start_reaches_the_command(tmp_path, monkeypatch):
+    """SIGTERM or Ctrl-C can land while ``Thread.start`` waits for the request thread, which may already have
+    served its request and given its slot back: the signal must leave ``serve_forever`` (the command then
+    stops) and the connection count must stay right, not turn into a swallowed 'released too many times'."""
+    session = EditorSession(tmp_path / 'nobag', tmp_path / 'tags.xml')
+    server = EditorServer(session, 0, max_connections=2)
+    real_start = threading.Thread.start
+
+    def start_then_signal(thread: threading.Thread) -> None:
+        real_start(thread)
+        thread.join(10)  # the request is served (its slot given back) before the signal lands
+        raise KeyboardInterrupt
+
+    client = socket.create_connection(server.server_address, timeout=5)
+    try:
+        client.sendall(f'GET / HTTP/1.1\r\nHost: 127.0.0.1:{server.server_address[1]}\r\n'
+                       'Connection: close\r\n\r\n'.encode())
+        monkeypatch.setattr(threading.Thread, 'start', start_then_signal)
+        watchdog = threading.Timer(10, server.shutdown)  # a swallowed signal would serve on forever
+        real_start(watchdog)
+        with pytest.raises(KeyboardInterrupt):
+            server.serve_forever(poll_interval=0.05)
+        watchdog.cancel()
+        monkeypatch.undo()
+        assert client.recv(12) == b'HTTP/1.1 500'
+        assert [server._slots.acquire(blocking=False) for _ in range(3)] == [True, True, False]
+    finally:
+        client.close()
         server.server_close()
         session.close()
 

@@ -248,15 +248,21 @@ class Terminated(KeyboardInterrupt):
 
 
 def _raise_terminated(_signum: int, _frame: object) -> None:
-    signal.signal(signal.SIGTERM, signal.SIG_IGN)  # a second TERM must not interrupt the clean-up
+    # A second TERM ends the process at once (as a second Ctrl-C would): if the first one's clean-up hangs, or
+    # code that catches too much swallowed it, the process must still be stoppable without SIGKILL.
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
     raise Terminated()
 
 
-def exit_on_sigterm() -> None:
+def exit_on_sigterm() -> Callable[[], None]:
     """SIGTERM raises :class:`Terminated` (a ``KeyboardInterrupt``) in the main thread, so ``finally`` blocks run
-    and temporary files and ``.partial`` directories are removed, as on Ctrl-C."""
-    if signal.getsignal(signal.SIGTERM) in (signal.SIG_DFL, None):
+    and temporary files and ``.partial`` directories are removed, as on Ctrl-C. Returns a function that puts
+    the previous handler back (a caller that runs a command in-process, such as a test, keeps its own)."""
+    previous = signal.getsignal(signal.SIGTERM)
+    if previous in (signal.SIG_DFL, None):
         signal.signal(signal.SIGTERM, _raise_terminated)
+        return lambda: signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    return lambda: None
 
 
 def csv_safe_cell(text: str) -> str:

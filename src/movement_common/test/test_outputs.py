@@ -96,6 +96,47 @@ def test_sigterm_cleans_up_like_ctrl_c(tmp_path):
     assert list(tmp_path.iterdir()) == []
 
 
+def test_a_second_sigterm_ends_a_process_whose_first_was_swallowed():
+    """Code that catches too much (here: every KeyboardInterrupt) must not make the process deaf to SIGTERM."""
+    script = textwrap.dedent('''
+        import time
+        from movement_common.outputs import exit_on_sigterm
+        exit_on_sigterm()
+        try:
+            print('ready', flush=True)
+            time.sleep(60)
+        except KeyboardInterrupt:
+            print('swallowed', flush=True)
+        time.sleep(60)
+    ''')
+    proc = subprocess.Popen([sys.executable, '-c', script], stdout=subprocess.PIPE, text=True)
+    try:
+        assert proc.stdout.readline().strip() == 'ready'
+        proc.send_signal(signal.SIGTERM)
+        assert proc.stdout.readline().strip() == 'swallowed'
+        proc.send_signal(signal.SIGTERM)
+        assert proc.wait(timeout=20) == -signal.SIGTERM
+    finally:
+        proc.kill()
+        proc.wait()
+
+
+def test_exit_on_sigterm_gives_the_previous_handler_back():
+    from movement_common.outputs import exit_on_sigterm
+
+    before = signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    try:
+        restore = exit_on_sigterm()
+        assert signal.getsignal(signal.SIGTERM) is not signal.SIG_DFL
+        restore()
+        assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)  # a user's nohup-like choice is kept
+        exit_on_sigterm()()
+        assert signal.getsignal(signal.SIGTERM) is signal.SIG_IGN
+    finally:
+        signal.signal(signal.SIGTERM, before)
+
+
 @pytest.mark.parametrize('text', ['=1+2', '+cmd', '-2+3', '@SUM(A1)', '\tx', '\rx', "'=x", "'", "''x", 'a=b',
                                   'plain', "it's"])
 def test_csv_cells_a_spreadsheet_would_run_are_neutralised_and_read_back(text):

@@ -73,7 +73,7 @@ def main(argv: list[str] | None = None) -> int:
 
     parser = build_parser()
     args = parser.parse_args(argv)
-    exit_on_sigterm()
+    restore_sigterm = exit_on_sigterm()
     warnings.showwarning = _show_warning
     try:
         return int(args.func(args) or 0)
@@ -92,6 +92,8 @@ def main(argv: list[str] | None = None) -> int:
 
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0
+    finally:
+        restore_sigterm()
 
 
 if __name__ == '__main__':

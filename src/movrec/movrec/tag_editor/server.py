@@ -766,6 +766,21 @@ class Handler(BaseHTTPRequestHandler):
             self._json(200, session.export())
 
 
+class _Slot:
+    """One connection's hold on the server's connection semaphore, given back exactly once."""
+
+    def __init__(self, slots: threading.BoundedSemaphore) -> None:
+        self._slots = slots
+        self._lock = threading.Lock()
+        self._held = True
+
+    def give_back(self) -> None:
+        with self._lock:
+            if self._held:
+                self._held = False
+                self._slots.release()
+
+
 class EditorServer(ThreadingHTTPServer):
     """A :class:`ThreadingHTTPServer` on 127.0.0.1 serving one :class:`EditorSession`, at most
     ``max_connections`` connections at a time, with a random token for this run embedded in the page."""
@@ -796,17 +811,22 @@ class EditorServer(ThreadingHTTPServer):
         if not self._slots.acquire(blocking=False):
             self._refuse(request)
             return
+        slot = _Slot(self._slots)
+        thread = threading.Thread(target=self._serve_in_thread, args=(request, client_address, slot),
+                                  daemon=True, name='tag-editor-request')
         try:
-            super().process_request(request, client_address)
+            thread.start()
         except BaseException:
-            self._slots.release()
+            # The thread could not start, or a signal (Ctrl-C, SIGTERM) interrupted ``start`` after it did:
+            # give the slot back once (the thread's own give-back is then a no-op) and let the signal through.
+            slot.give_back()
             raise
 
-    def process_request_thread(self, request: socket.socket, client_address: Any) -> None:
+    def _serve_in_thread(self, request: socket.socket, client_address: Any, slot: _Slot) -> None:
         try:
-            super().process_request_thread(request, client_address)
+            self.process_request_thread(request, client_address)
         finally:
-            self._slots.release()
+            slot.give_back()
 
     def _refuse(self, request: socket.socket) -> None:
         """503 and close, without a thread: the connections being served keep theirs."""

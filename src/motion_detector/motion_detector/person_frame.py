@@ -113,6 +113,45 @@ def smooth_exponentially(a: np.ndarray, x: np.ndarray, y0: np.ndarray | None) ->
     return y
 
 
+def smooth_origin_bounded(a: np.ndarray, x: np.ndarray, y0: np.ndarray | None, max_lag: float = MAX_LAG_M,
+                          block: int = 256, walk: int = 32) -> np.ndarray:
+    """:func:`smooth_exponentially` of (N, 3) origins, then each one kept within ``max_lag`` of its frame's raw
+    origin, as :meth:`PersonFrame.update` does (the frame follows a walking body).
+
+    The bound is not linear, but between the frames where it acts the smoother is: each block is smoothed as
+    arrays up to the first frame the bound would move, that frame and the next ``walk`` (a walk lasts) go frame
+    by frame, and the arrays take over again. Equal to the loop to rounding; a person who stands costs what
+    the linear smoother costs, one who walks a few microseconds a frame.
+    """
+    a = np.asarray(a, float)
+    x = np.asarray(x, float)
+    n = a.size
+    y = np.empty_like(x)
+    prev = None if y0 is None else np.asarray(y0, float)
+    pos = 0
+    while pos < n:
+        hi = min(n, pos + block)
+        run = smooth_exponentially(a[pos:hi], x[pos:hi], prev)
+        over = np.linalg.norm(x[pos:hi] - run, axis=1) > max_lag
+        if not over.any():
+            y[pos:hi] = run
+            prev, pos = run[-1], hi
+            continue
+        first = pos + int(np.argmax(over))
+        y[pos:first] = run[:first - pos]
+        if first > pos:
+            prev = run[first - pos - 1]
+        for k in range(first, min(n, first + walk)):
+            o = x[k] if prev is None or a[k] >= 1.0 else (1.0 - a[k]) * prev + a[k] * x[k]
+            lag = x[k] - o
+            dist = float(np.linalg.norm(lag))
+            if dist > max_lag:
+                o = x[k] - lag * (max_lag / dist)
+            y[k] = prev = o
+        pos = min(n, first + walk)
+    return y
+
+
 class PersonFrame:
     """Smoothed person frame; :meth:`to_person` maps camera points into it."""
 
@@ -192,10 +231,9 @@ class PersonFrame:
         sel = torso[ui]
         raw = np.hstack([sel[:, 1] - sel[:, 0], sel[:, 3] - sel[:, 2], 0.5 * (sel[:, 1] + sel[:, 0])])
         y0 = None if self._across is None else np.concatenate([self._across, self._up, self._origin])
-        smooth = smooth_exponentially(a, raw, y0)
-        if ui.size and np.any(np.linalg.norm(raw[:, 6:9] - smooth[:, 6:9], axis=1) > MAX_LAG_M):
-            # The body walks: the origin's lag bound (not linear) applies; frame by frame, exactly as update().
-            return self._update_each(t, torso, np.asarray(usable, bool))
+        smooth = np.empty_like(raw)
+        smooth[:, 0:6] = smooth_exponentially(a, raw[:, 0:6], None if y0 is None else y0[0:6])
+        smooth[:, 6:9] = smooth_origin_bounded(a, raw[:, 6:9], None if y0 is None else y0[6:9])
         zeros = np.zeros((ui.size, 3))
         rot, rot_ok = person_axes_many(zeros, smooth[:, 0:3], zeros, smooth[:, 3:6])
         good = np.flatnonzero(rot_ok)
@@ -213,18 +251,6 @@ class PersonFrame:
             self._t = float(tu[-1])
         if good.size:
             self.rotation, self.origin = rot[good[-1]].copy(), smooth[good[-1], 6:9].copy()
-        return rots, origins, have
-
-    def _update_each(self, t: np.ndarray, torso: np.ndarray, usable: np.ndarray,
-                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """:meth:`update_many` by the per-frame loop (for stretches where the lag bound acts)."""
-        n = t.size
-        rots, origins, have = np.empty((n, 3, 3)), np.empty((n, 3)), np.zeros(n, bool)
-        for k in range(n):
-            if usable[k]:
-                self.update(float(t[k]), *torso[k])
-            if self.rotation is not None:
-                rots[k], origins[k], have[k] = self.rotation, self.origin, True
         return rots, origins, have
 
     def to_camera(self, points: np.ndarray) -> np.ndarray:

@@ -7,7 +7,13 @@ import pytest
 
 from motion_detector.batch import detect_per_frame, detect_recording
 from motion_detector.detection import IDLE, DetectorConfig, MotionSegmenter
-from motion_detector.person_frame import PersonFrame, smooth_exponentially, to_person_many
+from motion_detector.person_frame import (
+    MAX_LAG_M,
+    PersonFrame,
+    smooth_exponentially,
+    smooth_origin_bounded,
+    to_person_many,
+)
 from motion_detector.skeleton_input import hand_and_torso
 from movement_common.bags import read_body_streams
 
@@ -131,3 +137,39 @@ def test_update_many_is_update_per_frame():
     got = to_person_many(hand, *fast.update_many(t, torso, ok))
     np.testing.assert_allclose(got, np.array(want), rtol=0, atol=1e-12)
     np.testing.assert_allclose(fast.rotation, ref.rotation, atol=1e-12)
+
+
+def test_update_many_follows_a_walk_as_the_loop_does():
+    """Stand, walk across the room (the origin's lag bound acts on every frame), stand again, vanish: the
+    block-wise bounded smoother gives the loop's frames, and a standing stretch after a walk is vectorised."""
+    rng = np.random.default_rng(7)
+    n = 1500
+    t = np.arange(n) / 30.0
+    t[900:] += 5.0                                                   # a gap: the next frame restarts the EMA
+    base = np.array([[-0.18, 0.5, 2.0], [0.18, 0.5, 2.0], [0.0, 0.0, 2.0], [0.0, 0.45, 2.0]])
+    offset = np.zeros((n, 3))
+    offset[300:600, 0] = np.linspace(0.0, 3.0, 300)                  # 1 m/s for 10 s
+    offset[600:, 0] = 3.0
+    torso = base[None] + offset[:, None, :] + rng.normal(0, 0.005, (n, 4, 3))
+    ok = rng.random(n) > 0.05
+    hand = base[1] + offset + np.array([0.2, -0.2, -0.3])
+    ref, fast = PersonFrame(1.0), PersonFrame(1.0)
+    want = []
+    for k in range(n):
+        if ok[k]:
+            ref.update(t[k], *torso[k])
+        want.append(ref.to_person(hand[k][None])[0])
+    first, second = fast.update_many(t[:700], torso[:700], ok[:700]), fast.update_many(t[700:], torso[700:], ok[700:])
+    got = np.vstack([to_person_many(hand[:700], *first), to_person_many(hand[700:], *second)])
+    np.testing.assert_allclose(got, np.array(want), rtol=0, atol=1e-9)
+    np.testing.assert_allclose(fast.origin, ref.origin, atol=1e-9)
+    lag = np.linalg.norm(0.5 * (torso[:700, 0] + torso[:700, 1]) - first[1], axis=1)
+    walking = lag[320:600][ok[320:600]]                             # frames that updated the frame
+    assert walking.max() <= MAX_LAG_M + 1e-12 and walking.min() > 0.5 * MAX_LAG_M  # the bound acted
+
+
+def test_bounded_origin_is_the_linear_smoother_where_nobody_walks():
+    rng = np.random.default_rng(3)
+    x = np.array([0.0, 0.5, 2.0]) + rng.normal(0, 0.004, (2000, 3))
+    a = np.full(2000, 0.05)
+    np.testing.assert_allclose(smooth_origin_bounded(a, x, x[0]), smooth_exponentially(a, x, x[0]), atol=1e-12)

@@ -16,6 +16,7 @@ from movement_common.bags import SKELETON_TYPE, SkeletonBagReader, SkeletonBagWr
 from movement_common.datasets import load_lasa
 from movement_common.layouts import KINECT_V1, KINECT_V2
 from movement_common.tags import Tag, read_tags, write_tags
+from movement_common.testing import driver_marker_array
 from movrec.cli import main
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -276,7 +277,6 @@ def test_import_csv_v1_with_header_and_v2_without(tmp_path, capsys):
 def test_azure_and_csv_bags_replay_through_the_same_reader(tmp_path):
     """The same person in a MarkerArray bag (driver convention) and an imported CSV bag: same common-frame hand."""
     store = get_typestore(Stores.ROS2_JAZZY)
-    T = store.types
     hand_common = np.array([[0.30 + 0.01 * k, 0.20 - 0.01 * k, 1.7] for k in range(5)])
     # Kinect v1 CSV: skeleton space is already the common frame.
     rows = []
@@ -293,25 +293,8 @@ def test_azure_and_csv_bags_replay_through_the_same_reader(tmp_path):
         c = w.add_connection('/body_tracking_data', 'visualization_msgs/msg/MarkerArray', typestore=store)
         for k in range(5):
             stamp = round(float(f'{10 + k / 30:.6f}') * 1e9)  # the CSV's microseconds
-            sec, nsec = divmod(stamp, 10**9)
-            header = T['std_msgs/msg/Header'](stamp=T['builtin_interfaces/msg/Time'](sec=sec, nanosec=nsec),
-                                              frame_id='depth_camera_link')
-            markers = []
-            for j in range(32):
-                x, y, z = hand_common[k] if j == 15 else (0.0, 0.1, 2.0)
-                markers.append(T['visualization_msgs/msg/Marker'](
-                    header=header, ns='', id=7 * 100 + j, type=2, action=0,
-                    pose=T['geometry_msgs/msg/Pose'](position=T['geometry_msgs/msg/Point'](x=-x, y=-y, z=z),
-                                                     orientation=T['geometry_msgs/msg/Quaternion'](x=0, y=0, z=0, w=1)),
-                    scale=T['geometry_msgs/msg/Vector3'](x=0.05, y=0.05, z=0.05),
-                    color=T['std_msgs/msg/ColorRGBA'](r=1.0, g=0.0, b=0.0, a=1.0),
-                    lifetime=T['builtin_interfaces/msg/Duration'](sec=0, nanosec=250_000_000), frame_locked=False,
-                    points=[], colors=[], texture_resource='',
-                    texture=T['sensor_msgs/msg/CompressedImage'](header=header, format='', data=np.zeros(0, np.uint8)),
-                    uv_coordinates=[], text='', mesh_resource='',
-                    mesh_file=T['visualization_msgs/msg/MeshFile'](filename='', data=np.zeros(0, np.uint8)),
-                    mesh_use_embedded_materials=False))
-            msg = T['visualization_msgs/msg/MarkerArray'](markers=markers)
+            joints = [hand_common[k] if j == 15 else (0.0, 0.1, 2.0) for j in range(32)]
+            msg = driver_marker_array(store, [(7, [(-x, -y, z) for x, y, z in joints])], stamp)
             w.write(c, stamp, bytes(store.serialize_cdr(msg, 'visualization_msgs/msg/MarkerArray')))
     tracks = {}
     for name in ('csvbag', 'azure'):

@@ -9,6 +9,7 @@ import numpy as np
 from geometry_msgs.msg import Point
 
 from movement_common.layouts import KINECT_V1
+from movement_common.testing import standing_skeleton
 from movement_interfaces.msg import Skeleton
 from movement_ros.conversions import s_to_stamp
 
@@ -18,15 +19,7 @@ REST = np.array([0.25, -0.1, 1.9])
 
 def body(hand: np.ndarray, x0: float = 0.0) -> np.ndarray:
     """A standing skeleton 2 m away (shifted ``x0`` sideways) with the right hand at ``hand`` (+ the shift)."""
-    p = np.zeros((LAY.n_joints, 3))
-    p[:, 2] = 2.0
-    p[LAY.index('HipCenter')] = (0.0, 0.0, 2.0)
-    p[LAY.index('ShoulderCenter')] = (0.0, 0.45, 2.0)
-    p[LAY.index('ShoulderLeft')] = (-0.18, 0.43, 2.0)
-    p[LAY.index('ShoulderRight')] = (0.18, 0.43, 2.0)
-    p[LAY.index('HandRight')] = hand
-    p[:, 0] += x0
-    return p
+    return standing_skeleton(hand, x0, LAY)
 
 
 def skeleton(t: float, pos: np.ndarray, conf=None, layout='kinect_v1', names=None, body_id: int = 1,

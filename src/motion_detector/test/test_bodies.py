@@ -8,6 +8,7 @@ from motion_detector.bodies import CLOCK_JUMP, DUPLICATE, OUT_OF_ORDER, BodyTrac
 from motion_detector.detection import DetectorConfig, MotionSegmenter
 from motion_detector.skeleton_input import read_frame
 from movement_common.layouts import KINECT_V1
+from movement_common.testing import standing_skeleton
 
 LAY = KINECT_V1
 
@@ -17,14 +18,7 @@ def _tracks(timeout_s: float = 1.0, max_bodies: int = 16) -> BodyTracks:
 
 
 def _frame(hand):
-    p = np.zeros((LAY.n_joints, 3))
-    p[:, 2] = 2.0
-    p[LAY.index('HipCenter')] = (0.0, 0.0, 2.0)
-    p[LAY.index('ShoulderCenter')] = (0.0, 0.45, 2.0)
-    p[LAY.index('ShoulderLeft')] = (-0.18, 0.43, 2.0)
-    p[LAY.index('ShoulderRight')] = (0.18, 0.43, 2.0)
-    p[LAY.index('HandRight')] = hand
-    return read_frame(p, np.full(LAY.n_joints, 2, np.uint8), list(LAY.joints), 'kinect_v1')
+    return read_frame(standing_skeleton(hand), np.full(LAY.n_joints, 2, np.uint8), list(LAY.joints), 'kinect_v1')
 
 
 def test_same_sensor_id_on_two_cameras_are_two_bodies():

@@ -26,6 +26,7 @@ from movement_common.bags import (
     typestore,
 )
 from movement_common.layouts import AZURE_KINECT, KINECT_V1, KINECT_V2
+from movement_common.testing import driver_marker_array
 
 T0 = 1_700_000_000 * 10**9
 
@@ -84,31 +85,7 @@ def test_round_trip_through_plain_rosbags(tmp_path, storage, layout):
     assert info.topics[0].rate_hz == pytest.approx(30.0, rel=1e-6)
 
 
-def _marker_array(store, bodies, stamp_ns, frame_id='depth_camera_link', deleteall=False):
-    """A MarkerArray as the Azure Kinect ROS driver publishes it (written here from the driver's convention)."""
-    T = store.types
-    sec, nsec = divmod(stamp_ns, 10**9)
-    header = T['std_msgs/msg/Header'](stamp=T['builtin_interfaces/msg/Time'](sec=sec, nanosec=nsec),
-                                      frame_id=frame_id)
-
-    def marker(mid, pos, action=0):
-        return T['visualization_msgs/msg/Marker'](
-            header=header, ns='', id=mid, type=2, action=action,
-            pose=T['geometry_msgs/msg/Pose'](position=T['geometry_msgs/msg/Point'](x=pos[0], y=pos[1], z=pos[2]),
-                                             orientation=T['geometry_msgs/msg/Quaternion'](x=0, y=0, z=0, w=1)),
-            scale=T['geometry_msgs/msg/Vector3'](x=0.05, y=0.05, z=0.05),
-            color=T['std_msgs/msg/ColorRGBA'](r=0.0, g=0.5, b=1.0, a=1.0),
-            lifetime=T['builtin_interfaces/msg/Duration'](sec=0, nanosec=250_000_000), frame_locked=False,
-            points=[], colors=[], texture_resource='',
-            texture=T['sensor_msgs/msg/CompressedImage'](header=header, format='', data=np.zeros(0, np.uint8)),
-            uv_coordinates=[], text='', mesh_resource='',
-            mesh_file=T['visualization_msgs/msg/MeshFile'](filename='', data=np.zeros(0, np.uint8)),
-            mesh_use_embedded_materials=False)
-
-    markers = [marker(0, (0.0, 0.0, 0.0), action=3)] if deleteall else []
-    for body_id, positions in bodies:
-        markers += [marker(body_id * 100 + j, p) for j, p in enumerate(positions)]
-    return T[MARKER_ARRAY_TYPE](markers=markers)
+_marker_array = driver_marker_array
 
 
 def write_marker_bag(path, messages, topic='/body_tracking_data'):

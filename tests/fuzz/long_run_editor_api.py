@@ -2,6 +2,7 @@
 
     .venv/bin/python tests/fuzz/long_run_editor_api.py                    # 20 000 cases per target
     .venv/bin/python tests/fuzz/long_run_editor_api.py --cases 2000 --only merge,json_body --json out.json
+    .venv/bin/python tests/fuzz/long_run_editor_api.py --cases 5000 --only op_sequence --seed 3   # one of 4 parts
 
 Prints, per target, the cases run, the time and the failures (a failure prints hypothesis's shrunk example),
 and exits 1 if any target failed. Derandomized as in CI, so a run is reproducible; CI runs the same properties
@@ -20,6 +21,8 @@ import time
 import traceback
 from pathlib import Path
 
+import hypothesis
+
 HERE = Path(__file__).resolve().parent
 TARGETS = {  # target name -> test function of the fuzz module
     'json_body': 'test_json_body_parses_within_limits_or_answers_400',
@@ -35,12 +38,16 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument('--cases', type=int, default=20_000, help='cases per target (default 20 000)')
     ap.add_argument('--only', default='', help=f'comma-separated targets ({", ".join(TARGETS)})')
     ap.add_argument('--json', help='also write the figures to this JSON file')
+    ap.add_argument('--seed', type=int, help='explore the cases of this seed instead of the derandomized ones, so '
+                                             'processes of different seeds split a long run between cores')
     args = ap.parse_args(argv)
     only = [t for t in args.only.split(',') if t] or list(TARGETS)
     unknown = set(only) - set(TARGETS)
     if unknown:
         ap.error(f'unknown target(s) {", ".join(sorted(unknown))}')
     os.environ['MOVREC_FUZZ_EXAMPLES'] = str(args.cases)  # read when the module's decorators run
+    if args.seed is not None:
+        os.environ['MOVREC_FUZZ_SEED'] = str(args.seed)
     spec = importlib.util.spec_from_file_location('fuzz_editor_api', HERE / 'test_fuzz_editor_api.py')
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
@@ -58,13 +65,15 @@ def main(argv: list[str] | None = None) -> int:
             progress.clear()
             threading.Thread(target=report_progress, args=(name, began), daemon=True).start()
             try:
-                getattr(module, TARGETS[name])()
+                test = getattr(module, TARGETS[name])
+                (test if args.seed is None else hypothesis.seed(args.seed)(test))()
             except Exception:  # hypothesis re-raises the shrunk failing example
                 failure = traceback.format_exc()
                 print(failure, file=sys.stderr)
             progress.set()
             seconds = time.perf_counter() - began
-            results.append({'target': name, 'cases': module.CASES[name], 'seconds': round(seconds, 1),
+            results.append({'target': name, 'seed': args.seed, 'cases': module.CASES[name],
+                            'seconds': round(seconds, 1),
                             'failures': 1 if failure else 0, 'failure': failure[-2000:]})
             print(f'{name:12s} {module.CASES[name]:7d} cases  {seconds:8.1f} s  '
                   f'{"FAILED" if failure else "no failure"}', flush=True)

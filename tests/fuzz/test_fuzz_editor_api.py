@@ -53,7 +53,9 @@ def _examples(ci: int) -> int:
 
 
 def fuzz(ci: int):
-    return settings(max_examples=_examples(ci), derandomize=True, database=None, deadline=None,
+    # Derandomized (CI's fixed cases) unless the long run gives a seed, so runs of several seeds add up.
+    return settings(max_examples=_examples(ci), derandomize=not os.environ.get('MOVREC_FUZZ_SEED'), database=None,
+                    deadline=None,
                     suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
 
 

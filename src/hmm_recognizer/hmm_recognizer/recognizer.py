@@ -128,10 +128,16 @@ class HmmRecognizer(Recognizer):
 
     @classmethod
     def selection_grid(cls) -> list[tuple[str, list[dict]]]:
-        """``auto``: preprocessing, features (smoothing, velocity; before the states, since a fast oscillation
-        smoothed away needs no states), number of states, topology, covariance."""
+        """``auto``: preprocessing, raw-trajectory smoothing, features (smoothing, velocity; before the states,
+        since a fast oscillation smoothed away needs no states), number of states, topology, covariance.
+
+        The raw smoothing (``smooth_s``, seconds) is searched as the DMP's is: the default's 0.05 s takes the
+        Kinect's jitter off letters of a few seconds, but a Gaussian of 0.05 s keeps 0.7 % of a 10 Hz
+        oscillation (six cycles in 0.6 s), so on quick movements it erases what tells the classes apart.
+        """
         return [
             ('preprocessing', PREPROCESSING_CHOICES),
+            ('smoothing', [{'smooth_s': s} for s in (0.05, 0.0)]),
             ('features', [{'smooth': 5.0, 'velocity_scale': 0.2}, {'smooth': 5.0, 'velocity_scale': 0.0},
                           {'smooth': 2.0, 'velocity_scale': 0.2}, {'smooth': 2.0, 'velocity_scale': 0.5}]),
             ('states', [{'n_states': n} for n in (12, 6, 20, 30)]),

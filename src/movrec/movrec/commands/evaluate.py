@@ -27,6 +27,10 @@ def register(sub) -> None:
     p.add_argument('--early', action='store_true',
                    help='also the early-recognition curve: accuracy on the first 20 %%, 30 %%, ... of each letter '
                         '(classified as a movement in progress)')
+    p.add_argument('--early-bag', metavar='BAG',
+                   help='also the early-recognition curves on a tagged bag\'s own hand trajectories, as the graph '
+                        'sees them (the detector\'s movements, the nodes\' partial rate and start; no ROS): '
+                        '"tag span" and "graph" (movrec/early_bag.py)')
     p.add_argument('--json', metavar='OUT', help='write the full result (records included) as JSON')
     p.set_defaults(func=run)
 
@@ -55,10 +59,20 @@ def run(args: argparse.Namespace) -> int:
     if curve is not None:
         print('early recognition (fraction of the letter seen: accuracy): '
               + ', '.join(f'{float(f):.0%}: {100 * a:.1f} %' for f, a in curve.items()))
+    bag_curves = None
+    if args.early_bag:
+        from ..early_bag import bag_early_curves
+
+        bag_curves = bag_early_curves(rec, args.early_bag)
+        for name in ('tag span', 'graph'):
+            print(f'early recognition on {args.early_bag} ({name}): '
+                  + ', '.join(f'{float(f):.0%}: {100 * a:.1f} %' for f, a in bag_curves[name].items()))
     if args.json:
         out = {'model': str(args.model), 'recognizer': rec.kind, 'config': rec.config_name,
                'data': args.data, 'split': args.split, 'seed': args.seed, **result.to_dict()}
         if curve is not None:
             out['early_curve'] = curve
+        if bag_curves is not None:
+            out['early_bag'] = {'bag': str(args.early_bag), **bag_curves}
         write_json(args.json, out, 'JSON result')
     return 0

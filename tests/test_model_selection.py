@@ -201,3 +201,27 @@ def test_development_sets_are_seeded_and_carry_their_split(tmp_path):
     assert len(train) == 48 and len({s.label for s in train}) == 8 and train[0].dims == 6
     assert {s.source for s in train}.isdisjoint({s.source for s in test})
     assert 'split.json' in (a / 'README.md').read_text()
+
+
+def _fast_oscillations(seed: int) -> list[Sample]:
+    """Three classes of 4, 5 and 6 oscillations of x against y in 0.5-0.8 s at 100 Hz: 5 to 12 Hz, which a
+    Gaussian smoothing of 0.05 s (the defaults' raw smoothing) all but erases (it keeps under 4 % of 8 Hz)."""
+    rng = np.random.default_rng(seed)
+    out = []
+    for cycles in (4, 5, 6):
+        for _ in range(6):
+            duration = rng.uniform(0.5, 0.8)
+            t = np.arange(0.0, duration, 0.01)
+            u = t / t[-1]
+            x = np.column_stack([np.sin(np.pi * u), np.sin(2 * np.pi * cycles * u + rng.normal(0, 0.2))])
+            out.append(Sample(f'osc{cycles}', t, x * rng.uniform(0.1, 0.3) + rng.normal(0, 0.003, x.shape)))
+    return out
+
+
+def test_hmm_selection_turns_the_raw_smoothing_off_for_quick_oscillations():
+    samples = _fast_oscillations(seed=11)
+    train = [s for i, s in enumerate(samples) if i % 6 < 3]
+    test = [s for i, s in enumerate(samples) if i % 6 >= 3]
+    auto = HmmRecognizer('auto', prefix_fractions=[], online=None).fit_samples(train)
+    assert auto.config['smooth_s'] == 0.0, auto.summary['selection']['choice']
+    assert np.mean([auto.recognize(s.t, s.x).label == s.label for s in test]) >= 0.85

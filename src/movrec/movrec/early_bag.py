@@ -157,3 +157,36 @@ def _tag_file(bag: Path) -> Path:
         if (bag / name).is_file():
             return bag / name
     raise FileNotFoundError(f'{bag}: no tags.xml or tags.csv (the letters to score)')
+
+
+def plot_early_curves(panels: dict[str, dict[str, dict[str, float]]], path: str | Path, title: str = '') -> Path:
+    """One panel per recognizer, one line per curve (``{label: {'0.5': accuracy, ...}}``, accuracy in [0, 1]);
+    labels ending in ``before`` are drawn faint and dashed. Written through the project's one writer."""
+    import matplotlib
+
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+
+    from movement_common.outputs import write_with
+
+    fig, axes = plt.subplots(1, len(panels), figsize=(5.5 * len(panels), 4.2), sharey=True, squeeze=False)
+    for ax, (name, curves) in zip(axes[0], panels.items(), strict=True):
+        for i, (label, curve) in enumerate(curves.items()):
+            xs = [float(f) for f in curve]
+            ys = [100 * float(v) for v in curve.values()]
+            before = label.endswith('before')
+            ax.plot(xs, ys, marker='os^Dv'[i % 5], ls='--' if before else '-', alpha=0.45 if before else 1.0,
+                    label=label)
+        ax.axvline(0.5, color='0.5', lw=0.8, ls=':')
+        ax.set_title(f'{name}{": " + title if title else ""}', fontsize=10)
+        ax.set_xlabel('fraction of the letter seen')
+        ax.grid(alpha=0.3)
+    axes[0][0].set_ylabel('newest partial right, %')
+    axes[0][-1].legend(fontsize=7, loc='lower right')
+    path = Path(path)
+    try:
+        fig.tight_layout()
+        write_with(path, lambda fh: fig.savefig(fh, dpi=90, format='png'), what='plot')
+    finally:
+        plt.close(fig)
+    return path

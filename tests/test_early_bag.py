@@ -57,3 +57,15 @@ def test_evaluate_prints_and_stores_the_bag_curves(tmp_path, capsys):
     assert f'early recognition on {BAG} (tag span)' in text and '(graph)' in text
     stored = json.loads(out.read_text())['early_bag']
     assert stored['bag'] == str(BAG) and stored['graph']['1.0'] >= 0.8
+
+
+def test_the_figure_is_a_png_with_one_panel_per_recognizer(tmp_path):
+    from movrec.early_bag import plot_early_curves
+
+    curve = {'0.5': 0.8, '1.0': 0.9}
+    path = plot_early_curves({'DMP': {'offline': curve}, 'HMM': {'offline': curve, 'graph before': curve}},
+                             tmp_path / 'early.png')
+    data = path.read_bytes()
+    assert data[:8] == b'\x89PNG\r\n\x1a\n'
+    width = int.from_bytes(data[16:20], 'big')
+    assert width > 900  # two panels of 5.5 inches at 90 dpi

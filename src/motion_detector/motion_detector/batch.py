@@ -54,7 +54,7 @@ class RecordingDetection:
         return [(s.start, s.end) for s in self.segments]
 
 
-class _NodeLoop:
+class NodeLoop:
     """The node's per-frame step: person frame, segmenter, freezing on start, unfreezing on end or drop."""
 
     def __init__(self, config: DetectorConfig, frame_tau_s: float) -> None:
@@ -103,7 +103,7 @@ def detect_per_frame(t: np.ndarray, hand: np.ndarray, torso: np.ndarray, torso_o
     """
     began = time.perf_counter()
     cfg = config or DetectorConfig()
-    loop = _NodeLoop(cfg, frame_tau_s)
+    loop = NodeLoop(cfg, frame_tau_s)
     t = np.asarray(t, float)
     out = np.full((t.size, 3), np.nan)
     for k in range(t.size):
@@ -125,7 +125,7 @@ def detect_recording(t: np.ndarray, hand: np.ndarray, torso: np.ndarray, torso_o
     """:func:`detect_per_frame`'s result, idle stretches as array operations (see the module docstring)."""
     began = time.perf_counter()
     cfg = config or DetectorConfig()
-    loop = _NodeLoop(cfg, frame_tau_s)
+    loop = NodeLoop(cfg, frame_tau_s)
     seg, frame = loop.segmenter, loop.frame
     t = np.asarray(t, float)
     hand = np.asarray(hand, float)

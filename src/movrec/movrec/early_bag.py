@@ -67,7 +67,7 @@ def graph_parameters() -> tuple[dict, dict]:
 def bag_movements(bag: str | Path, detector: dict | None = None, frame_tau_s: float = 1.0) -> list[BagMovement]:
     """Every movement of every body in ``bag``: the person-frame hand points of the frames during which the
     detector's state was in a movement (what the node publishes as ACTIVE samples), in order."""
-    from motion_detector.batch import _NodeLoop
+    from motion_detector.batch import NodeLoop
     from motion_detector.detection import DetectorConfig
     from motion_detector.skeleton_input import detector_joints, hand_and_torso
     from movement_common.bags import read_body_streams
@@ -76,7 +76,7 @@ def bag_movements(bag: str | Path, detector: dict | None = None, frame_tau_s: fl
     for stream in read_body_streams(bag, joints=detector_joints):
         hand, torso, ok = hand_and_torso(stream.layout, stream.common(), stream.confidence, stream.joints)
         order = np.argsort(stream.t_ns, kind='stable')
-        loop = _NodeLoop(DetectorConfig(**(detector or {})), frame_tau_s)
+        loop = NodeLoop(DetectorConfig(**(detector or {})), frame_tau_s)
         cur_t: list[float] = []
         cur_x: list[np.ndarray] = []
         for k in order:

@@ -3,17 +3,31 @@
 Exit codes: 0 on a normal end (Ctrl-C, SIGTERM, or the node asked to stop),
 1 when the node could not start (missing/corrupt model file, out-of-range
 parameter): one clear ``[FATAL]`` line, never a traceback.
+
+Executor (parameter ``executor`` of every node, read-only): ``events`` (default), rclpy's C++
+``EventsExecutor``, or ``single``, the pure-Python ``SingleThreadedExecutor``. Measured on the demo at rate
+10 (300 frames/s through the whole graph), the Python executor's wait-set rebuilding was 45-80 % of every
+node's CPU; the events executor halves the graph's CPU (docs/scale.md). It is spun with ``spin_once`` in
+a loop: its ``spin()`` fired no timers here (rclpy 9.1.2). After start-up the objects made so far (the
+models, the modules) are frozen out of the garbage collector (``gc.freeze``), so collections do not walk
+them between messages.
 """
 
 from __future__ import annotations
 
+import gc
 import signal
 import sys
 from collections.abc import Callable
 
 from movement_common.model_io import ModelFileError
 
-from .params import ParameterRangeError
+from .params import Param, ParameterRangeError, declare_all
+
+EXECUTOR = Param('executor', 'events', 'events (rclpy\'s C++ EventsExecutor: half the CPU per message) or '
+                 'single (the Python SingleThreadedExecutor)', choices=('events', 'single'))
+#: Longest wait of one spin step: how soon a shutdown (Ctrl-C, SIGTERM) is noticed when nothing arrives.
+SPIN_STEP_S = 0.5
 
 #: Errors that stop a node at start with one message.
 START_ERRORS: tuple[type[BaseException], ...] = (ModelFileError, ParameterRangeError, FileNotFoundError)
@@ -21,6 +35,14 @@ START_ERRORS: tuple[type[BaseException], ...] = (ModelFileError, ParameterRangeE
 
 class StopNode(Exception):
     """Raised from a callback to end the node's spin normally (e.g. the replay is over)."""
+
+
+def spin(executor) -> None:
+    """Spin until shutdown, in steps (the events executor's own ``spin()`` fires no timers here)."""
+    import rclpy
+
+    while rclpy.ok():
+        executor.spin_once(timeout_sec=SPIN_STEP_S)
 
 
 def run_node(make_node: Callable[[], object], name: str, argv: list[str] | None = None,
@@ -44,11 +66,23 @@ def run_node(make_node: Callable[[], object], name: str, argv: list[str] | None 
         except (*START_ERRORS, *extra_errors) as exc:
             rclpy.logging.get_logger(name).fatal(f'cannot start: {exc}')
             return 1
-        executor = SingleThreadedExecutor()
+        try:
+            kind = declare_all(node, (EXECUTOR,))['executor']
+        except ParameterRangeError as exc:
+            rclpy.logging.get_logger(name).fatal(f'cannot start: {exc}')
+            return 1
+        if kind == 'events':
+            from rclpy.experimental import EventsExecutor
+
+            executor = EventsExecutor()
+        else:
+            executor = SingleThreadedExecutor()
         executor.add_node(node)
+        gc.collect()
+        gc.freeze()  # the models and modules loaded at start-up are never garbage: collections skip them
         try:
             if run is None:
-                executor.spin()
+                spin(executor)
             else:
                 run(node, executor)
         except StopNode:

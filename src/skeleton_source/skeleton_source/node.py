@@ -47,7 +47,7 @@ from movement_ros import qos
 from movement_ros.diagnostics import NodeDiagnostics
 from movement_ros.faults import FaultLog
 from movement_ros.params import Param, ParameterRangeError, declare_all
-from movement_ros.runner import run_node
+from movement_ros.runner import run_node, spin
 
 from .condition import StreamCondition
 from .markers import skeleton_markers
@@ -279,7 +279,7 @@ def _run(node: SkeletonSourceNode, executor: SingleThreadedExecutor) -> None:
             executor.spin_once(timeout_sec=0.05)
         return
     node.get_logger().info('idle (on_end: idle); Ctrl-C to stop')
-    executor.spin()
+    spin(executor)
 
 
 if __name__ == '__main__':

@@ -2,7 +2,8 @@
 
 One line per message on ``motion/segments`` (kind ``segment``, with its camera, body and
 movement number), on each ``<recognizer>/recognition`` topic (kind ``recognition``, partial or
-final, with the same key) and on ``recognized_letter`` (kind ``letter``). Every line has ``recv`` (wall time,
+final, with the same key), on ``recognized_letter`` (kind ``letter``) and on each of ``count_topics``
+(kind ``count``: ``topic`` and ``data``, e.g. a detector's ``~/frames_received``). Every line has ``recv`` (wall time,
 ``time.time()``, on receipt in this process), so ``recv`` of a final Recognition
 minus ``recv`` of its segment is the segment-end to recognition latency through DDS.
 The file is flushed per line so a reader can follow it while the graph runs.
@@ -22,6 +23,7 @@ import time
 from pathlib import Path
 
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rclpy.serialization import serialize_message
 from std_msgs.msg import String, UInt64
 
@@ -39,6 +41,8 @@ PARAMS = (
     Param('letter_topic', 'recognized_letter', 'label topic of the primary recognizer'),
     Param('bag', '', 'if set, also record the graph\'s topics into this new bag directory (mcap)'),
     Param('record_skeleton', False, 'also record the skeleton stream (large: 30 frames/s of 20 joints)'),
+    Param('count_topics', Parameter.Type.STRING_ARRAY, 'std_msgs/UInt64 counters to record (kind count, '
+          'latched), e.g. the detectors\' ~/frames_received: frames lost = frames sent - the last count'),
 )
 
 #: Topics of the graph besides segments and recognitions (which go through the JSON path too): topic, type, QoS.
@@ -68,6 +72,9 @@ class RecorderNode(Node):
             watched.append(self.create_subscription(Recognition, f'{name}_recognizer/recognition',
                                                     lambda m, n=name: self.on_recognition(n, m), qos.RECOGNITION))
         self.create_subscription(String, self.p['letter_topic'], self.on_letter, qos.LETTER)
+        for topic in self.p['count_topics']:
+            self.create_subscription(UInt64, topic, lambda m, t=topic: self.write(
+                {'kind': 'count', 'topic': t, 'data': int(m.data)}), qos.LATCHED)
         if self.writer is not None:
             classes = {'movement_interfaces/msg/MotionSample': MotionSample, 'std_msgs/msg/UInt64': UInt64,
                        'std_msgs/msg/String': String}
@@ -113,13 +120,18 @@ class RecorderNode(Node):
             self.writer.write(self.conns[topic], time.time_ns(), bytes(data))
             self.n_recorded += 1
 
+    def record_msg(self, topic: str, msg) -> None:
+        """:meth:`record` for a deserialised message: serialised only when a bag is written."""
+        if self.writer is not None:
+            self.record(topic, serialize_message(msg))
+
     def write(self, rec: dict) -> None:
         rec['recv'] = time.time()
         self.fh.write(json.dumps(rec) + '\n')
         self.fh.flush()
 
     def on_segment(self, msg: MovementSegment) -> None:
-        self.record('motion/segments', serialize_message(msg))
+        self.record_msg('motion/segments', msg)
         key = {'camera': msg.camera, 'body_id': msg.body_id, 'movement_id': int(msg.movement_id)}
         if not msg.positions or len(msg.times) != len(msg.positions):
             self.write({'kind': 'segment', 'n': 0, **key})
@@ -129,7 +141,7 @@ class RecorderNode(Node):
                     'decided': stamp_to_s(msg.header.stamp), **key})
 
     def on_recognition(self, name: str, msg: Recognition) -> None:
-        self.record(f'{name}_recognizer/recognition', serialize_message(msg))
+        self.record_msg(f'{name}_recognizer/recognition', msg)
         self.write({'kind': 'recognition', 'recognizer': msg.recognizer or name, 'label': msg.label,
                     'camera': msg.camera, 'body_id': msg.body_id, 'movement_id': int(msg.movement_id),
                     'confidence': msg.confidence, 'partial': msg.partial,
@@ -137,7 +149,7 @@ class RecorderNode(Node):
                     'processing_ms': 1000.0 * (msg.processing_time.sec + 1e-9 * msg.processing_time.nanosec)})
 
     def on_letter(self, msg: String) -> None:
-        self.record(self.p['letter_topic'], serialize_message(msg))
+        self.record_msg(self.p['letter_topic'], msg)
         self.write({'kind': 'letter', 'label': msg.data})
 
     def close(self) -> None:

@@ -65,6 +65,8 @@ class NodeSpec:
     """The replay: its clean exit ends the run."""
     awaits_inputs: bool = False
     """The replay starts only after this node logged :data:`CONNECTED_MARK` (else its first messages are lost)."""
+    command_prefix: list[str] = field(default_factory=list)
+    """Put before the node's command, e.g. ``['taskset', '-c', '0']`` to pin it to a CPU."""
 
 
 @dataclass
@@ -230,7 +232,7 @@ class Graph:
         """Dead nodes waiting for their restart: name -> monotonic time it is due."""
 
     def command(self, spec: NodeSpec) -> list[str]:
-        cmd = [*find_executable(spec), *spec.args, '--ros-args', '-r', f'__node:={spec.name}']
+        cmd = [*spec.command_prefix, *find_executable(spec), *spec.args, '--ros-args', '-r', f'__node:={spec.name}']
         for p in self.params_files:
             cmd += ['--params-file', str(p)]
         cmd += spec.ros_args

@@ -10,14 +10,14 @@ recognizer serve the whole house. A ``recognition_recorder`` writes what comes o
 Per K it reports, per camera stream, the latency from the movement's end to its final Recognition (the
 detector's decision delay, in sensor time, plus segment to Recognition through DDS, in wall time) and the
 segment-to-Recognition part alone (what the recognizers and DDS cost; the goal is p99 <= 20 ms), frames each
-detector lost against the frames its bag holds, CPU % and peak RSS of every node process (from /proc), and
+detector lost against the frames its bag holds (its latched ``~/frames_received`` count, which the recorder
+records), CPU % and peak RSS of every node process (from /proc), and
 the largest K sustained with 0 dropped frames and p99 <= 20 ms. ROS-free except for the processes it starts.
 """
 
 from __future__ import annotations
 
 import json
-import re
 import threading
 import time
 from collections.abc import Sequence
@@ -202,16 +202,17 @@ def analyse_recording(jsonl: Path, recognizers: Sequence[str]) -> dict:
     return out
 
 
-RECEIVED = re.compile(r'\[(motion_detector_cam\d+)\].*?(\d+) input messages')
-
-
-def detector_counts(log_lines: Sequence[str]) -> dict[str, int]:
-    """Input messages each detector received, from its closing log line."""
-    out = {}
-    for line in log_lines:
-        m = RECEIVED.search(line)
-        if m:
-            out[m.group(1)] = int(m.group(2))
+def detector_counts(jsonl: Path) -> dict[str, int]:
+    """Input messages each detector received: the last ``~/frames_received`` count the recorder got from it
+    (kind ``count``; the topic's first part is the detector's node name)."""
+    out: dict[str, int] = {}
+    for line in jsonl.read_text(encoding='utf-8').splitlines():
+        if '"count"' not in line:
+            continue
+        rec = json.loads(line)
+        if rec.get('kind') == 'count':
+            name = rec['topic'].lstrip('/').split('/')[0]
+            out[name] = max(out.get(name, 0), int(rec['data']))
     return out
 
 

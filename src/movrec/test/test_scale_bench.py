@@ -37,11 +37,15 @@ def test_latencies_per_camera_and_lost_movements(tmp_path):
     assert out['hmm']['lost'] == 2 and out['dmp']['lost'] == 0
 
 
-def test_dropped_frames_come_from_each_detectors_closing_line():
-    lines = ['[motion_detector_cam00] [INFO] [1.0] [motion_detector_cam00]: 1800 input messages, 1800 body frames',
-             '[motion_detector_cam01] [INFO] [1.0] [motion_detector_cam01]: 1795 input messages, 1795 body frames',
-             '[dmp_recognizer] [INFO] 3 input messages']
-    assert detector_counts(lines) == {'motion_detector_cam00': 1800, 'motion_detector_cam01': 1795}
+def test_dropped_frames_come_from_each_detectors_frames_received_count(tmp_path):
+    """The recorder's ``count`` lines (the detectors' latched ~/frames_received): the last, largest count each."""
+    recs = [{'kind': 'count', 'topic': 'motion_detector_cam00/frames_received', 'data': 30},
+            {'kind': 'count', 'topic': 'motion_detector_cam00/frames_received', 'data': 1800},
+            {'kind': 'count', 'topic': '/motion_detector_cam01/frames_received', 'data': 1795},
+            {'kind': 'segment', 'n': 3, 'camera': 'cam00', 'body_id': 'b', 'movement_id': 1},
+            {'kind': 'letter', 'label': 'count'}]
+    assert detector_counts(_lines(tmp_path / 'r.jsonl', recs)) == {'motion_detector_cam00': 1800,
+                                                                   'motion_detector_cam01': 1795}
 
 
 def test_sustained_needs_no_drop_no_loss_and_p99_within_20_ms():

@@ -11,6 +11,7 @@ import json
 import re
 import tempfile
 import time
+from dataclasses import replace
 from pathlib import Path
 
 from ..errors import CommandError
@@ -84,9 +85,13 @@ def run_house(bags: list[Path], params: Path, rate: float, loop: bool, wall_s: f
     rec_file = work / 'recognitions.jsonl'
     specs = [NodeSpec(f'motion_detector_{c}', 'motion_detector', 'motion_detector_node', 'motion_detector.node',
                       ros_args=['-r', f'skeleton:={c}/skeleton']) for c in cams]
+    counters = [f'motion_detector_{c}/frames_received' for c in cams]
     specs += [base['dmp_recognizer'], base['hmm_recognizer'],
-              recorder_spec(['-p', f'out:={rec_file}', '-p', f'recognizers:={json.dumps(list(RECOGNIZERS))}']),
+              recorder_spec(['-p', f'out:={rec_file}', '-p', f'recognizers:={json.dumps(list(RECOGNIZERS))}',
+                             '-p', f'count_topics:={json.dumps(counters)}']),
               base['skeleton_source']]
+    if cpu_list:
+        specs = [replace(s, command_prefix=['taskset', '-c', cpu_list]) for s in specs]
     lines: list[str] = []
     sampler = ProcSampler()
     log = NodeLog(work / 'nodes.log', verbose=False)
@@ -101,9 +106,6 @@ def run_house(bags: list[Path], params: Path, rate: float, loop: bool, wall_s: f
     env = ros_environment(str(work / 'ros_log'))
     graph = Graph(specs, [house_params(params, bags, rate, loop, work / 'house.yaml')], env, out=out,
                   ready_timeout=90.0)
-    if cpu_list:
-        plain = graph.command
-        graph.command = lambda spec: ['taskset', '-c', cpu_list, *plain(spec)]  # type: ignore[method-assign]
     sampler.start()
     started = time.monotonic()
     deadline = started + wall_s if wall_s > 0 else None
@@ -120,7 +122,7 @@ def run_house(bags: list[Path], params: Path, rate: float, loop: bool, wall_s: f
     finally:
         sampler.stop()
         log.close()
-    counts = detector_counts(lines)
+    counts = detector_counts(rec_file) if rec_file.is_file() else {}
     expected = bag_frame_counts(bags)
     dropped = {c: (None if f'motion_detector_{c}' not in counts else max(0, e - counts[f'motion_detector_{c}']))
                for c, e in zip(cams, expected)}

@@ -171,7 +171,8 @@ def summarize(col: Collector, tags, recognizers: list[str], models: dict[str, Pa
         out['letters'].append({
             'time_s': round(m.start - col.t0, 3), 'start': m.start, 'end': m.end, 'true': true,
             **{r: {'label': m.results[r]['label'], 'score': m.results[r]['confidence'],
-                   'latency_ms': m.results[r]['latency_ms'], 'partials_before': m.partials.get(r, 0)}
+                   'latency_ms': m.results[r]['latency_ms'], 'processing_ms': m.results[r].get('processing_ms'),
+                   'partials_before': m.partials.get(r, 0)}
                for r in recognizers if r in m.results}})
     for r in recognizers:
         lat = [m.results[r]['latency_ms'] for m in col.movements if r in m.results]
@@ -180,9 +181,14 @@ def summarize(col: Collector, tags, recognizers: list[str], models: dict[str, Pa
         # Movements the detector closed that got no final Recognition from this recognizer (for example while
         # its node was down and being respawned): reported by time, never silently dropped.
         lost = [round(m.start - col.t0, 3) for m in col.movements if r not in m.results]
+        # The recognizer's own time from the segment's callback to the publish: the rest of the latency is
+        # waiting (for a core, behind earlier messages in the node's queue) and DDS.
+        inside = [m.results[r]['processing_ms'] for m in col.movements
+                  if r in m.results and m.results[r].get('processing_ms') is not None]
         stats = {'accuracy': correct / len(tags) if tags else 0.0, 'correct': correct, 'n': len(tags),
                  'n_recognitions': len(lat), 'latency_ms_p50': percentile(lat, 50),
-                 'latency_ms_p99': percentile(lat, 99), 'lost': lost}
+                 'latency_ms_p99': percentile(lat, 99), 'processing_ms_p50': percentile(inside, 50),
+                 'processing_ms_p99': percentile(inside, 99), 'lost': lost}
         if offline:
             off = offline_accuracy(models[r], tags)
             if off is not None:
@@ -203,6 +209,10 @@ def format_summary(s: dict, recognizers: list[str]) -> str:
         p50 = f'{st["latency_ms_p50"]:7.1f}' if st['latency_ms_p50'] is not None else f'{"-":>7s}'
         p99 = f'{st["latency_ms_p99"]:7.1f}' if st['latency_ms_p99'] is not None else f'{"-":>7s}'
         lines.append(f'{r:12s} {100 * st["accuracy"]:8.1f}% {st["correct"]:>3d}/{st["n"]:<4d} {off} {p50} {p99}')
+    inside = [f'{r} {st["processing_ms_p50"]:.1f} / {st["processing_ms_p99"]:.1f}' for r in recognizers
+              if (st := s['recognizers'][r]).get('processing_ms_p50') is not None]
+    if inside:
+        lines.append('of which inside the recognizer (p50 / p99 ms): ' + ', '.join(inside))
     for r in recognizers:
         lost = s['recognizers'][r].get('lost') or []
         if lost:

@@ -294,8 +294,12 @@ class Graph:
                 with self._lock:
                     self.out(f'[launch] {name} respawned (pid {self.procs[name].pid}, restart {self.restarts[name]})')
 
-    def run(self, poll: Callable[[], None] | None = None, drain_s: float = 1.5) -> int:
-        """Start the nodes (the source last, once the others are ready) and supervise until the end."""
+    def run(self, poll: Callable[[], None] | None = None, drain_s: float = 1.5,
+            drained: Callable[[], bool] | None = None, drain_max_s: float = 10.0) -> int:
+        """Start the nodes (the source last, once the others are ready) and supervise until the end.
+
+        After the source ends the graph runs ``drain_s`` more; with ``drained``, until it returns True (the
+        nodes have caught up), at most ``drain_max_s`` longer."""
         try:
             others = [s for s in self.specs if not s.source]
             for spec in others:
@@ -318,7 +322,8 @@ class Graph:
                     if name in sources and code == 0:
                         self.out(f'[launch] {name} finished; stopping the graph')
                         end = time.monotonic() + drain_s
-                        while time.monotonic() < end:
+                        hard_end = end + (drain_max_s if drained is not None else 0.0)
+                        while time.monotonic() < end or (time.monotonic() < hard_end and not drained()):
                             if poll is not None:
                                 poll()
                             if [d for d in self.dead() if d[0] not in sources]:

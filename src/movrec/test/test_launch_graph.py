@@ -133,3 +133,27 @@ def test_only_runs_the_named_nodes_and_refuses_unknown_ones(tmp_path):
     assert [s.name for s in graph.specs] == ['motion_detector', 'dmp_recognizer']
     with pytest.raises(launch.CommandError, match='no such node: nope'):
         launch.build_graph([], None, None, tmp_path, only=['nope'])
+
+
+def test_the_drain_after_the_replay_lasts_until_the_nodes_caught_up_and_no_longer_than_its_limit(graph):
+    """``drained``: the scale benchmark waits until every detector has counted its bag's frames."""
+    calls: list[float] = []
+
+    def caught_up_after(n: int):
+        def drained() -> bool:
+            calls.append(time.monotonic())
+            return len(calls) >= n
+        return drained
+
+    g = graph(0.0)
+    started = time.monotonic()
+    assert g.run(drain_s=0.1, drained=caught_up_after(20), drain_max_s=20.0) == 0
+    assert len(calls) == 20   # asked until it said yes, then stopped
+    assert time.monotonic() - started < 15.0
+    calls.clear()
+    g = graph(0.0)
+    begun = time.monotonic()
+    assert g.run(drain_s=0.1, drained=caught_up_after(10 ** 9), drain_max_s=1.0) == 0
+    stopped = max(t for t, s in graph.lines if 'replay started' in s)   # this run's replay
+    assert 1.0 <= calls[-1] - stopped < 3.0   # never caught up: the limit ends the drain
+    assert time.monotonic() - begun < 20.0

@@ -114,8 +114,20 @@ def run_house(bags: list[Path], params: Path, rate: float, loop: bool, wall_s: f
         if deadline is not None and time.monotonic() > deadline:
             raise TimeoutError
 
+    expected = bag_frame_counts(bags)
+    detectors = [f'motion_detector_{c}' for c in cams]
+    checked = [0.0, False]
+
+    def drained() -> bool:
+        """Every detector has counted all its bag's frames (read twice a second; a lagging detector catches up)."""
+        if not checked[1] and time.monotonic() - checked[0] >= 0.5:
+            checked[0] = time.monotonic()
+            counts = detector_counts(rec_file) if rec_file.is_file() else {}
+            checked[1] = all(counts.get(d, 0) >= e for d, e in zip(detectors, expected))
+        return bool(checked[1])
+
     try:
-        code = graph.run(poll=poll, drain_s=3.0)
+        code = graph.run(poll=poll, drain_s=3.0, drained=None if loop else drained)
     except TimeoutError:
         time.sleep(3.0)   # the movements in progress at the deadline finish their recognition
         code = graph.stop()
@@ -123,7 +135,6 @@ def run_house(bags: list[Path], params: Path, rate: float, loop: bool, wall_s: f
         sampler.stop()
         log.close()
     counts = detector_counts(rec_file) if rec_file.is_file() else {}
-    expected = bag_frame_counts(bags)
     dropped = {c: (None if f'motion_detector_{c}' not in counts else max(0, e - counts[f'motion_detector_{c}']))
                for c, e in zip(cams, expected)}
     row = {'cameras': len(bags), 'wall_s': round(time.monotonic() - started, 1), 'exit_status': code,

@@ -315,7 +315,11 @@ class RecognizerNode(Node):
 
 def main(kind: str, class_path: str, argv: list[str] | None = None) -> int:
     """Entry point shared by the recognizer packages: ``main('dmp', 'dmp_recognizer.recognizer:DmpRecognizer')``."""
-    return run_node(lambda: RecognizerNode(kind, load_class(class_path)), f'{kind}_recognizer', argv)
+    # The Python executor takes one message per subscription per turn, segments first: a final never waits
+    # behind a backlog of hand samples (the events executor runs callbacks in arrival order; measured with 13
+    # cameras on the loaded machine, finals were then late by up to 2 s and some missed the end of the run).
+    return run_node(lambda: RecognizerNode(kind, load_class(class_path)), f'{kind}_recognizer', argv,
+                    executor='single')
 
 
 if __name__ == '__main__':

@@ -4,11 +4,14 @@ Exit codes: 0 on a normal end (Ctrl-C, SIGTERM, or the node asked to stop),
 1 when the node could not start (missing/corrupt model file, out-of-range
 parameter): one clear ``[FATAL]`` line, never a traceback.
 
-Executor (parameter ``executor`` of every node, read-only): ``events`` (default), rclpy's C++
-``EventsExecutor``, or ``single``, the pure-Python ``SingleThreadedExecutor``. Measured on the demo at rate
-10 (300 frames/s through the whole graph), the Python executor's wait-set rebuilding was 45-80 % of every
-node's CPU; the events executor halves the graph's CPU (docs/scale.md). It is spun with ``spin_once`` in
-a loop: its ``spin()`` fired no timers here (rclpy 9.1.2). After start-up the objects made so far (the
+Executor (parameter ``executor`` of every node, read-only): ``events``, rclpy's C++ ``EventsExecutor``, or
+``single``, the pure-Python ``SingleThreadedExecutor``. Measured on the demo at rate 10 (300 frames/s
+through the whole graph), the Python executor's wait-set rebuilding was 20-80 % of each node's CPU
+(docs/scale.md). The events executor runs callbacks in arrival order, so a recognizer that falls behind
+would make a movement's segment wait behind every hand sample queued before it; the Python executor takes
+one message per subscription per turn, segments first. So the recognizers default to ``single`` (the
+final first) and every other node to ``events``. The events executor is spun with ``spin_once`` in a loop:
+its ``spin()`` fired no timers here (rclpy 9.1.2) and ignored SIGTERM. After start-up the objects made so far (the
 models, the modules) are frozen out of the garbage collector (``gc.freeze``), so collections do not walk
 them between messages.
 """
@@ -24,8 +27,7 @@ from movement_common.model_io import ModelFileError
 
 from .params import Param, ParameterRangeError, declare_all
 
-EXECUTOR = Param('executor', 'events', 'events (rclpy\'s C++ EventsExecutor: half the CPU per message) or '
-                 'single (the Python SingleThreadedExecutor)', choices=('events', 'single'))
+EXECUTORS = ('events', 'single')
 #: Longest wait of one spin step: how soon a shutdown (Ctrl-C, SIGTERM) is noticed when nothing arrives.
 SPIN_STEP_S = 0.5
 
@@ -45,9 +47,17 @@ def spin(executor) -> None:
         executor.spin_once(timeout_sec=SPIN_STEP_S)
 
 
+def executor_param(default: str) -> Param:
+    return Param('executor', default, 'events (rclpy\'s C++ EventsExecutor: less CPU per message, callbacks in '
+                 'arrival order) or single (the Python SingleThreadedExecutor: one message per input per turn)',
+                 choices=EXECUTORS)
+
+
 def run_node(make_node: Callable[[], object], name: str, argv: list[str] | None = None,
-             run: Callable[[object, object], None] | None = None) -> int:
-    """Create the node with ``make_node`` and spin it (or ``run(node, executor)``) until done; return the exit code."""
+             run: Callable[[object, object], None] | None = None, executor: str = 'events') -> int:
+    """Create the node with ``make_node`` and spin it (or ``run(node, executor)``) until done; return the exit code.
+
+    ``executor``: the default of the node's ``executor`` parameter."""
     import rclpy
     from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 
@@ -67,24 +77,24 @@ def run_node(make_node: Callable[[], object], name: str, argv: list[str] | None 
             rclpy.logging.get_logger(name).fatal(f'cannot start: {exc}')
             return 1
         try:
-            kind = declare_all(node, (EXECUTOR,))['executor']
+            kind = declare_all(node, (executor_param(executor),))['executor']
         except ParameterRangeError as exc:
             rclpy.logging.get_logger(name).fatal(f'cannot start: {exc}')
             return 1
         if kind == 'events':
             from rclpy.experimental import EventsExecutor
 
-            executor = EventsExecutor()
+            spinner = EventsExecutor()
         else:
-            executor = SingleThreadedExecutor()
-        executor.add_node(node)
+            spinner = SingleThreadedExecutor()
+        spinner.add_node(node)
         gc.collect()
         gc.freeze()  # the models and modules loaded at start-up are never garbage: collections skip them
         try:
             if run is None:
-                spin(executor)
+                spin(spinner)
             else:
-                run(node, executor)
+                run(node, spinner)
         except StopNode:
             pass
         except (KeyboardInterrupt, ExternalShutdownException):

@@ -160,7 +160,10 @@ class RecorderNode(Node):
 
 
 def main(argv: list[str] | None = None) -> int:
-    return run_node(RecorderNode, 'recognition_recorder', argv)
+    # The Python executor takes a segment before the Recognition of it when both wait (segments are subscribed
+    # first); in the events executor's arrival order a fast final could come first, and the demo's collector
+    # (which pairs a final with a segment already seen) counted 4 of 120 DMP finals as lost at rate 4.
+    return run_node(RecorderNode, 'recognition_recorder', argv, executor='single')
 
 
 if __name__ == '__main__':

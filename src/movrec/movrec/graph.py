@@ -65,6 +65,8 @@ class NodeSpec:
     """The replay: its clean exit ends the run."""
     awaits_inputs: bool = False
     """The replay starts only after this node logged :data:`CONNECTED_MARK` (else its first messages are lost)."""
+    command_prefix: list[str] = field(default_factory=list)
+    """Put before the node's command, e.g. ``['taskset', '-c', '0']`` to pin it to a CPU."""
 
 
 @dataclass
@@ -230,7 +232,7 @@ class Graph:
         """Dead nodes waiting for their restart: name -> monotonic time it is due."""
 
     def command(self, spec: NodeSpec) -> list[str]:
-        cmd = [*find_executable(spec), *spec.args, '--ros-args', '-r', f'__node:={spec.name}']
+        cmd = [*spec.command_prefix, *find_executable(spec), *spec.args, '--ros-args', '-r', f'__node:={spec.name}']
         for p in self.params_files:
             cmd += ['--params-file', str(p)]
         cmd += spec.ros_args
@@ -292,8 +294,12 @@ class Graph:
                 with self._lock:
                     self.out(f'[launch] {name} respawned (pid {self.procs[name].pid}, restart {self.restarts[name]})')
 
-    def run(self, poll: Callable[[], None] | None = None, drain_s: float = 1.5) -> int:
-        """Start the nodes (the source last, once the others are ready) and supervise until the end."""
+    def run(self, poll: Callable[[], None] | None = None, drain_s: float = 1.5,
+            drained: Callable[[], bool] | None = None, drain_max_s: float = 10.0) -> int:
+        """Start the nodes (the source last, once the others are ready) and supervise until the end.
+
+        After the source ends the graph runs ``drain_s`` more; with ``drained``, until it returns True (the
+        nodes have caught up), at most ``drain_max_s`` longer."""
         try:
             others = [s for s in self.specs if not s.source]
             for spec in others:
@@ -316,7 +322,8 @@ class Graph:
                     if name in sources and code == 0:
                         self.out(f'[launch] {name} finished; stopping the graph')
                         end = time.monotonic() + drain_s
-                        while time.monotonic() < end:
+                        hard_end = end + (drain_max_s if drained is not None else 0.0)
+                        while time.monotonic() < end or (time.monotonic() < hard_end and not drained()):
                             if poll is not None:
                                 poll()
                             if [d for d in self.dead() if d[0] not in sources]:

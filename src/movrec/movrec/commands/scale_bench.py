@@ -11,6 +11,7 @@ import json
 import re
 import tempfile
 import time
+from dataclasses import replace
 from pathlib import Path
 
 from ..errors import CommandError
@@ -84,9 +85,13 @@ def run_house(bags: list[Path], params: Path, rate: float, loop: bool, wall_s: f
     rec_file = work / 'recognitions.jsonl'
     specs = [NodeSpec(f'motion_detector_{c}', 'motion_detector', 'motion_detector_node', 'motion_detector.node',
                       ros_args=['-r', f'skeleton:={c}/skeleton']) for c in cams]
+    counters = [f'motion_detector_{c}/frames_received' for c in cams]
     specs += [base['dmp_recognizer'], base['hmm_recognizer'],
-              recorder_spec(['-p', f'out:={rec_file}', '-p', f'recognizers:={json.dumps(list(RECOGNIZERS))}']),
+              recorder_spec(['-p', f'out:={rec_file}', '-p', f'recognizers:={json.dumps(list(RECOGNIZERS))}',
+                             '-p', f'count_topics:={json.dumps(counters)}']),
               base['skeleton_source']]
+    if cpu_list:
+        specs = [replace(s, command_prefix=['taskset', '-c', cpu_list]) for s in specs]
     lines: list[str] = []
     sampler = ProcSampler()
     log = NodeLog(work / 'nodes.log', verbose=False)
@@ -101,9 +106,6 @@ def run_house(bags: list[Path], params: Path, rate: float, loop: bool, wall_s: f
     env = ros_environment(str(work / 'ros_log'))
     graph = Graph(specs, [house_params(params, bags, rate, loop, work / 'house.yaml')], env, out=out,
                   ready_timeout=90.0)
-    if cpu_list:
-        plain = graph.command
-        graph.command = lambda spec: ['taskset', '-c', cpu_list, *plain(spec)]  # type: ignore[method-assign]
     sampler.start()
     started = time.monotonic()
     deadline = started + wall_s if wall_s > 0 else None
@@ -112,16 +114,27 @@ def run_house(bags: list[Path], params: Path, rate: float, loop: bool, wall_s: f
         if deadline is not None and time.monotonic() > deadline:
             raise TimeoutError
 
+    expected = bag_frame_counts(bags)
+    detectors = [f'motion_detector_{c}' for c in cams]
+    checked = [0.0, False]
+
+    def drained() -> bool:
+        """Every detector has counted all its bag's frames (read twice a second; a lagging detector catches up)."""
+        if not checked[1] and time.monotonic() - checked[0] >= 0.5:
+            checked[0] = time.monotonic()
+            counts = detector_counts(rec_file) if rec_file.is_file() else {}
+            checked[1] = all(counts.get(d, 0) >= e for d, e in zip(detectors, expected))
+        return bool(checked[1])
+
     try:
-        code = graph.run(poll=poll, drain_s=3.0)
+        code = graph.run(poll=poll, drain_s=3.0, drained=None if loop else drained)
     except TimeoutError:
         time.sleep(3.0)   # the movements in progress at the deadline finish their recognition
         code = graph.stop()
     finally:
         sampler.stop()
         log.close()
-    counts = detector_counts(lines)
-    expected = bag_frame_counts(bags)
+    counts = detector_counts(rec_file) if rec_file.is_file() else {}
     dropped = {c: (None if f'motion_detector_{c}' not in counts else max(0, e - counts[f'motion_detector_{c}']))
                for c, e in zip(cams, expected)}
     row = {'cameras': len(bags), 'wall_s': round(time.monotonic() - started, 1), 'exit_status': code,

@@ -1,13 +1,14 @@
 """The long fuzz run (issue 13): every fuzz target with the ``long`` profile, timed, as a benchmark.
 
-Runs each property of every ``tests/fuzz/test_fuzz_*.py`` file with ``HYPOTHESIS_PROFILE=long``
+Runs each property of every ``tests/fuzz/test_fuzz_*.py`` file but the editor API's (its own long run is
+``long_run_editor_api.py``) with ``HYPOTHESIS_PROFILE=long``
 (1 000 cases a chunk) in ``--chunks`` chunks of its own seed (``--hypothesis-seed=1..N``, so every chunk
 explores new cases and is reproducible), one pytest process per chunk, ``--jobs`` at a time. The default
 5 chunks give 5 000 cases per property, at least 20 000 per target (4-5 properties each). Prints one line
 per chunk and per target (cases, failing cases, wall time) and rewrites the JSON after each chunk, so a run
 cut short still reports what finished. Exit status 1 if any chunk failed.
 
-    .venv/bin/python tests/fuzz/long_run.py [--out FILE.json] [--chunks 5] [--jobs N] [TARGET ...]
+    .venv/bin/python tests/fuzz/long_run.py [--out FILE.json] [--chunks 5] [--first-seed 1] [--jobs N] [TARGET ...]
 """
 
 from __future__ import annotations
@@ -72,10 +73,15 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument('--profile', default='long')
     p.add_argument('--jobs', type=int, default=1, help='chunks run at once (default 1)')
     p.add_argument('--chunks', type=int, default=5, help='chunks (seeds) per property (default 5)')
+    p.add_argument('--first-seed', type=int, default=1,
+                   help='seed of the first chunk (default 1): a run cut short goes on where it stopped')
     p.add_argument('--out', default=str(HERE / 'long_run.json'))
     args = p.parse_args(argv)
-    targets = [Path(t).resolve() for t in args.targets] or sorted(HERE.glob('test_fuzz_*.py'))
-    jobs = [(t, prop, seed) for seed in range(1, args.chunks + 1) for t in targets for prop in properties(t)]
+    # The editor API's properties have their own long run (long_run_editor_api.py: one server, 20 000 cases each).
+    targets = [Path(t).resolve() for t in args.targets] or sorted(
+        p for p in HERE.glob('test_fuzz_*.py') if p.name != 'test_fuzz_editor_api.py')
+    seeds = range(args.first_seed, args.first_seed + args.chunks)
+    jobs = [(t, prop, seed) for seed in seeds for t in targets for prop in properties(t)]
     rows: list[dict] = []
     started = time.monotonic()
 

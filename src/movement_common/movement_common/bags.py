@@ -940,19 +940,8 @@ class _Rows:
         out = np.empty((self.count, cols.size), dtype=dt)
         if not self.count or not cols.size:
             return out
-        if cols.low < 0 or cols.high + dt.itemsize > self.length:
-            raise ValueError('field outside the message bytes')
-        for read in cols.blocks(dt.itemsize):
-            if read[0] == 'run':
-                _, first, count, off, step = read
-                view = np.ndarray((self.count, count), dtype=dt, buffer=self.buf, offset=self.start + off,
-                                  strides=(self.stride, step or dt.itemsize))
-                out[:, first:first + count] = view
-            else:
-                _, base, count, step, span, picks, columns = read
-                view = np.ndarray((self.count, count, span), dtype=dt, buffer=self.buf, offset=self.start + base,
-                                  strides=(self.stride, step, dt.itemsize))
-                out[:, columns] = view[:, :, picks].reshape(self.count, -1)
+        for where, values in self._views(cols, dt):
+            out[:, where] = values
         return out
 
     def column(self, off: int, typ: str) -> np.ndarray:
@@ -960,23 +949,27 @@ class _Rows:
 
     def equal(self, offsets: _Offsets, typ: str, expected: np.ndarray) -> bool:
         """Whether every message holds ``expected`` (K) at ``offsets``: :meth:`columns` without building them."""
-        dt = np.dtype(_CDR_DTYPES[typ])
-        if offsets.size and (offsets.low < 0 or offsets.high + dt.itemsize > self.length):
+        if not offsets.size:
+            return True
+        return all((values == expected[where]).all()
+                   for where, values in self._views(offsets, np.dtype(_CDR_DTYPES[typ])))
+
+    def _views(self, offsets: _Offsets, dt: np.dtype) -> Iterator[tuple[slice | np.ndarray, np.ndarray]]:
+        """(columns of ``offsets``, (M, k) values there) per block of :meth:`_Offsets.blocks`: a strided view of
+        the buffer for a run of equally spaced offsets, the picked fields of a strided view otherwise."""
+        if offsets.low < 0 or offsets.high + dt.itemsize > self.length:
             raise ValueError('field outside the message bytes')
         for read in offsets.blocks(dt.itemsize):
             if read[0] == 'run':
                 _, first, count, off, step = read
-                view = np.ndarray((self.count, count), dtype=dt, buffer=self.buf, offset=self.start + off,
-                                  strides=(self.stride, step or dt.itemsize))
-                if not (view == expected[first:first + count]).all():
-                    return False
+                yield slice(first, first + count), np.ndarray(
+                    (self.count, count), dtype=dt, buffer=self.buf, offset=self.start + off,
+                    strides=(self.stride, step or dt.itemsize))
             else:
                 _, base, count, step, span, picks, columns = read
                 view = np.ndarray((self.count, count, span), dtype=dt, buffer=self.buf, offset=self.start + base,
                                   strides=(self.stride, step, dt.itemsize))
-                if not (view[:, :, picks] == expected[columns].reshape(count, -1)).all():
-                    return False
-        return True
+                yield columns, view[:, :, picks].reshape(self.count, -1)
 
 
 #: Messages decoded together from rosbags' reader (sqlite3 bags; bounds the memory of a long bag's bytes).

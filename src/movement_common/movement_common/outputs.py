@@ -80,6 +80,18 @@ def _check_parent(path: Path, what: str) -> None:
         return
 
 
+def _lstat_or_none(path: Path, cannot: str) -> os.stat_result | None:
+    """``path.lstat()``, None when nothing is there yet; an :class:`OutputError` saying ``cannot`` otherwise."""
+    try:
+        return path.lstat()
+    except FileNotFoundError:
+        return None
+    except NotADirectoryError:
+        raise OutputError(f'{path}: {cannot}: a parent of it is a file') from None
+    except OSError as exc:
+        raise OutputError(f'{path}: {cannot}: {exc.strerror}') from None
+
+
 def check_output(path: str | os.PathLike, what: str = 'output file') -> Path:
     """Raise :class:`OutputError` unless ``path`` can be written as a regular file; return it as a Path.
 
@@ -88,14 +100,7 @@ def check_output(path: str | os.PathLike, what: str = 'output file') -> Path:
     path = Path(path)
     if not str(path) or path.name in ('', '.', '..'):
         raise OutputError(f'{path}: not a file name for the {what}')
-    try:
-        st = path.lstat()
-    except FileNotFoundError:
-        st = None
-    except NotADirectoryError:
-        raise OutputError(f'{path}: cannot write the {what}: a parent of it is a file') from None
-    except OSError as exc:
-        raise OutputError(f'{path}: cannot write the {what}: {exc.strerror}') from None
+    st = _lstat_or_none(path, f'cannot write the {what}')
     if st is not None and not stat.S_ISREG(st.st_mode):
         raise OutputError(f'{path}: is {_kind(st.st_mode)}; refusing to replace it with the {what}')
     root = _forbidden_root(path)
@@ -111,14 +116,7 @@ def check_output_dir(path: str | os.PathLike, what: str = 'output directory') ->
     root = _forbidden_root(path)
     if root:
         raise OutputError(f'{path}: refusing to write the {what} into {root}')
-    try:
-        st = path.lstat()
-    except FileNotFoundError:
-        st = None
-    except NotADirectoryError:
-        raise OutputError(f'{path}: cannot make the {what}: a parent of it is a file') from None
-    except OSError as exc:
-        raise OutputError(f'{path}: cannot make the {what}: {exc.strerror}') from None
+    st = _lstat_or_none(path, f'cannot make the {what}')
     if st is not None and not stat.S_ISDIR(st.st_mode):
         raise OutputError(f'{path}: is {_kind(st.st_mode) if not stat.S_ISREG(st.st_mode) else "a file"}, '
                           f'not a directory; cannot use it as the {what}')

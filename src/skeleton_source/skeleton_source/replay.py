@@ -49,25 +49,24 @@ def schedule(paths: Sequence[str | os.PathLike], start_offset_s: float = 0.0, lo
         if together:
             first = min(_first_log_time_s(p, topics, body_ids) for p in paths)
             passes = [_frames(p, k, n, topics, body_ids, first) for k, p in enumerate(paths)]
-            for item in heapq.merge(*passes, key=lambda s: s.bag_time_s):
-                if item.offset_s < start_offset_s:
-                    continue
-                if duration_s > 0 and item.offset_s - start_offset_s > duration_s:
-                    break
-                item.offset_s -= start_offset_s
-                yield item
+            yield from _sliced(heapq.merge(*passes, key=lambda s: s.bag_time_s), start_offset_s, duration_s)
         else:
             for k, path in enumerate(paths):
-                for item in _frames(path, k, n, topics, body_ids):
-                    if item.offset_s < start_offset_s:
-                        continue
-                    if duration_s > 0 and item.offset_s - start_offset_s > duration_s:
-                        break
-                    item.offset_s -= start_offset_s
-                    yield item
+                yield from _sliced(_frames(path, k, n, topics, body_ids), start_offset_s, duration_s)
         n += 1
         if not loop or (max_loops is not None and n >= max_loops):
             return
+
+
+def _sliced(items: Iterator[Scheduled], start_offset_s: float, duration_s: float) -> Iterator[Scheduled]:
+    """The items from ``start_offset_s`` on (for ``duration_s`` when > 0), their offsets counted from there."""
+    for item in items:
+        if item.offset_s < start_offset_s:
+            continue
+        if duration_s > 0 and item.offset_s - start_offset_s > duration_s:
+            break
+        item.offset_s -= start_offset_s
+        yield item
 
 
 def _reader(path: str | os.PathLike, topics: Sequence[str] | None,

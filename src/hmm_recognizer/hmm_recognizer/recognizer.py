@@ -52,6 +52,7 @@ from __future__ import annotations
 import contextlib
 import logging
 import warnings
+from dataclasses import dataclass
 from typing import ClassVar
 
 import numpy as np
@@ -110,6 +111,13 @@ _CLIP = 1e3
 #: A scaled forward pass whose per-frame normaliser leaves [1/this, this] is recomputed in the log domain.
 _SCALE_LIMIT = 1e100
 _LOG_ZERO = -1e30
+#: Scaled log emissions are raised to this before the exponential: exp(-700) = 1e-304 instead of the far smaller
+#: value or a subnormal number, which made the exponential and the forward pass ten times slower. Harmless: a
+#: frame's normaliser is at least 1e-100 (else the model is redone in the log domain), so the raised emissions
+#: change it by at most 1e-204 relative, far below the 1e-16 rounding error of every product of the pass.
+_EXP_FLOOR = -700.0
+#: Transitions with more used diagonals than this (ergodic) run per model in hmmlearn's compiled forward pass.
+_BANDED_MAX_DIAGONALS = 5
 _LOG_2PI = float(np.log(2.0 * np.pi))
 #: At most this many letters per class are left out for the score calibration (one EM refit each).
 _CALIBRATION_PER_CLASS = 10
@@ -202,7 +210,7 @@ class HmmRecognizer(Recognizer):
                 report['fallback_classes'].append(name)
         self._fit_background(train_feats)
         self._fit_prefixes(trajectories, labels, rng)
-        self._prepare_partial()
+        self._prepare_scoring()
         report['prefix_models'] = len(self._prefix_class)
         self._noise_baseline = self._baseline_noise(trajectories)
         self._temperature = self._calibrate_temperature(trajectories, labels, rng)
@@ -311,11 +319,14 @@ class HmmRecognizer(Recognizer):
         return online.HmmStream(int(self.n_dims or 2), {k: cfg[k] for k in online.FEATURE_DEFAULTS}, models, bg,
                                 float(self.config['outlier_prob']), temperature)
 
-    def _prepare_partial(self) -> None:
-        """Derived state for early recognition, made whenever the learned models change: the whole-letter and
-        beginning models stacked for one forward pass, and the class each belongs to."""
+    def _prepare_scoring(self) -> None:
+        """Derived state for scoring, made whenever the learned models change: the background density's weights,
+        the whole-letter models and, for early recognition, the whole-letter and beginning models stacked for one
+        forward pass, and the class each belongs to."""
         full = (self._startprob, self._transmat, self._means, self._covars)
-        self._partial_models = tuple(np.concatenate([a, b]) for a, b in zip(full, self._prefix, strict=True))
+        self._stack = _ModelStack.of(*full)
+        self._bg_weights = _full_weights(self._bg_mean[None], self._bg_cov[None])
+        self._partial_stack = _ModelStack.of(*(np.concatenate([a, b]) for a, b in zip(full, self._prefix, strict=True)))
         self._partial_owner = np.concatenate([np.arange(len(self.class_names)), self._prefix_class])
 
     def _augment(self, seqs: list[np.ndarray], rng: np.random.Generator) -> list[np.ndarray]:
@@ -482,34 +493,32 @@ class HmmRecognizer(Recognizer):
             for j, x in enumerate(own[:_CALIBRATION_PER_CLASS]):
                 params = self._refit(full, [self._features(o) for i, o in enumerate(own) if i != j], rng)
                 ll = self._frame_loglik(x)
-                ll[ci] = self._frame_loglik(x, tuple(p[None] for p in params))[0]
+                ll[ci] = self._frame_loglik(x, _ModelStack.of(*(p[None] for p in params)))[0]
                 logits.append(ll)
                 true.append(ci)
         t = fit_temperature(np.asarray(logits), np.asarray(true)) if logits else 1.0
         return t if np.isfinite(t) and t > 1e-6 else 1.0
 
     # -- scoring ----------------------------------------------------------------------------
-    def _frame_loglik(self, x: np.ndarray, models: tuple | None = None) -> np.ndarray:
-        """Forward log-likelihood of the query under every class model (or under ``models``: stacked start,
-        transition, mean and covariance arrays), divided by its length."""
-        startprob, transmat, means, covs = models or (self._startprob, self._transmat, self._means, self._covars)
+    def _frame_loglik(self, x: np.ndarray, stack: _ModelStack | None = None) -> np.ndarray:
+        """Forward log-likelihood of the query under every class model (or under the models of ``stack``),
+        divided by its length."""
+        stack = stack or self._stack
         x = np.clip(np.asarray(x, dtype=float), -_CLIP, _CLIP)
         f = self._features(x)
-        c, k, dim = means.shape
+        dim = stack.means.shape[2]
+        added = None
         if self.config['noise_compensation']:
             excess = np.maximum(features.estimate_noise_var(x) - self._noise_baseline, 0.0)
-            reps = dim // len(excess)
-            gains = self._noise_gains(len(x), len(excess))
-            covs = covs + np.diag(gains * np.tile(excess, reps))
-        log_b = _gaussian_logpdf(f, means.reshape(-1, dim), covs.reshape(-1, dim, dim))
-        log_b = np.ascontiguousarray(log_b.reshape(c, k, -1).transpose(0, 2, 1))  # (C, T, K)
+            added = self._noise_gains(len(x), len(excess)) * np.tile(excess, dim // len(excess))
+        log_b = stack.log_emissions(f, added)  # (T, K, C)
         eps = float(self.config['outlier_prob'])
-        bg = _gaussian_logpdf(f, self._bg_mean[None], self._bg_cov[None])[0] if eps > 0 else None
+        bg = (_full_terms(f) @ self._bg_weights)[:, 0] if eps > 0 else None
         ends = int(self.config['end_states'])
         if self.config['forward'] == 'log':
-            total = _forward_log(startprob, transmat, _with_background(log_b, bg, eps), ends)
+            total = _forward_log(stack.start, stack.trans, _with_background(log_b.transpose(2, 0, 1), bg, eps), ends)
         else:
-            total = _forward_scaled(startprob, transmat, log_b, bg, eps, ends)
+            total = _forward_scaled(stack, log_b, bg, eps, ends)
         return np.nan_to_num(total / len(f), nan=-1e300, neginf=-1e300, posinf=1e300)
 
     def _noise_gains(self, n: int, d: int) -> np.ndarray:
@@ -526,7 +535,7 @@ class HmmRecognizer(Recognizer):
         """Each class scores its best model among the whole-letter one and its beginnings (``prefix_fractions``)."""
         if not len(self._prefix_class):
             return self.class_scores(x)
-        ll = self._frame_loglik(x, self._partial_models)
+        ll = self._frame_loglik(x, self._partial_stack)
         best = np.full(len(self.class_names), -np.inf)
         np.maximum.at(best, self._partial_owner, ll)
         return softmax(best / self._temperature)
@@ -585,7 +594,7 @@ class HmmRecognizer(Recognizer):
             bg = (np.asarray(arrays['online_bg_mean'], dtype=float).reshape(do),
                   np.asarray(arrays['online_bg_var'], dtype=float).reshape(do))
             self._online = (models, bg, float(np.asarray(arrays['online_temperature'])))
-        self._prepare_partial()
+        self._prepare_scoring()
 
     def n_learned_parameters(self) -> int:
         """Thesis equation 18: N^2 + d^2 N + d N, with d the observation dimension."""
@@ -639,80 +648,173 @@ def _floor_covariances(covars: np.ndarray, floor: float) -> tuple[np.ndarray, in
     return 0.5 * (fixed + np.swapaxes(fixed, -1, -2)), n_reg
 
 
-def _gaussian_logpdf(f: np.ndarray, means: np.ndarray, covs: np.ndarray) -> np.ndarray:
-    """Log densities (m, T) of frames f (T, D) under m Gaussians (means (m, D), covs (m, D, D)).
+@dataclass(frozen=True)
+class _ModelStack:
+    """C stacked HMMs (start (C, K), transitions (C, K, K), means (C, K, D), covariances (C, K, D, D)) with what
+    every scoring pass would otherwise derive again, laid out state-major (K, C) so that a pass over all models
+    works on contiguous (K, C) rows per frame: the means, the variances when all covariances are diagonal, and
+    the transition diagonals that are used (a left-right model has three) as per-model coefficients."""
 
-    Expanded as f'Pf - 2 mu'Pf + mu'P mu so that all m Gaussians take two matrix products.
-    Diagonal covariances (the default model's, also after noise compensation adds a
-    diagonal) skip the m Cholesky factorisations: they were most of a recognition's time.
-    """
-    d = covs.shape[-1]
-    var = np.diagonal(covs, axis1=1, axis2=2)
-    if not np.any(covs.reshape(len(covs), -1)[:, np.flatnonzero(~np.eye(d, dtype=bool))]):
-        inv = 1.0 / var
-        maha = (f * f) @ inv.T - 2.0 * (f @ (means * inv).T) + np.sum(means * means * inv, axis=1)
-        logdet = np.sum(np.log(var), axis=1)
-        return -0.5 * ((d * _LOG_2PI + logdet)[None, :] + np.maximum(maha, 0.0)).T
+    start: np.ndarray
+    trans: np.ndarray
+    means: np.ndarray
+    covs: np.ndarray
+    #: (K * C, D) means, state-major (row k * C + c is state k of model c).
+    state_means: np.ndarray
+    #: (K * C, D) variances, state-major, when every covariance is diagonal; else None.
+    state_variances: np.ndarray | None
+    #: Offsets j - i of the transitions i -> j that are non-zero in some model, ascending.
+    offsets: tuple[int, ...]
+    #: (len(offsets), K, C): ``band[n, j, c] = trans[c, j - offsets[n], j]`` (0 outside the matrix).
+    band: np.ndarray
+
+    @classmethod
+    def of(cls, start: np.ndarray, trans: np.ndarray, means: np.ndarray, covs: np.ndarray) -> _ModelStack:
+        c, k, d = means.shape
+        state_covs = covs.transpose(1, 0, 2, 3).reshape(k * c, d, d)
+        diagonal = not np.any(state_covs.reshape(k * c, -1)[:, np.flatnonzero(~np.eye(d, dtype=bool))])
+        variances = np.diagonal(state_covs, axis1=1, axis2=2).copy() if diagonal else None
+        used = np.any(trans != 0, axis=0)
+        offsets = tuple(sorted({int(j - i) for i, j in zip(*np.nonzero(used), strict=True)})) or (0,)
+        band = np.zeros((len(offsets), k, c))
+        for n, m in enumerate(offsets):
+            j = np.arange(max(m, 0), min(k + m, k))
+            band[n, j] = trans[:, j - m, j].T
+        return cls(start, trans, means, covs, np.ascontiguousarray(means.transpose(1, 0, 2)).reshape(k * c, d),
+                   variances, offsets, band)
+
+    def log_emissions(self, f: np.ndarray, added_variance: np.ndarray | None = None) -> np.ndarray:
+        """Log densities (T, K, C) of frames f (T, D) under every state, each covariance plus the diagonal
+        ``added_variance`` (D,) if given (noise compensation)."""
+        c, k, d = self.means.shape
+        if self.state_variances is not None:
+            var = self.state_variances if added_variance is None else self.state_variances + added_variance
+            return (_frame_terms(f) @ _diag_weights(self.state_means, var)).reshape(len(f), k, c)
+        covs = self.covs.transpose(1, 0, 2, 3).reshape(k * c, d, d)
+        if added_variance is not None:
+            covs = covs + np.diag(added_variance)
+        return _gaussian_logpdf(f, self.state_means, covs).T.reshape(len(f), k, c)
+
+
+def _frame_terms(f: np.ndarray) -> np.ndarray:
+    """[f^2, f, 1] per frame (T, 2D + 1): diagonal Gaussian log densities are these times :func:`_diag_weights`."""
+    return np.concatenate([f * f, f, np.ones((len(f), 1))], axis=1)
+
+
+def _diag_weights(means: np.ndarray, var: np.ndarray) -> np.ndarray:
+    """(2D + 1, m) weights of m diagonal Gaussians (means, variances (m, D)) such that
+    ``_frame_terms(f) @ weights`` are their log densities: -(f - mu)^2 / 2 var expanded, plus the normaliser."""
+    inv = 1.0 / var
+    const = -0.5 * (var.shape[1] * _LOG_2PI + np.sum(np.log(var), axis=1) + np.sum(means * means * inv, axis=1))
+    return np.concatenate([-0.5 * inv, means * inv, const[:, None]], axis=1).T
+
+
+def _full_terms(f: np.ndarray) -> np.ndarray:
+    """[vec(f f'), f, 1] per frame (T, D^2 + D + 1): full-covariance Gaussian log densities are these times
+    :func:`_full_weights`."""
+    return np.concatenate([(f[:, :, None] * f[:, None, :]).reshape(len(f), -1), f, np.ones((len(f), 1))], axis=1)
+
+
+def _full_weights(means: np.ndarray, covs: np.ndarray) -> np.ndarray:
+    """(D^2 + D + 1, m) weights of m Gaussians (means (m, D), covs (m, D, D)) such that
+    ``_full_terms(f) @ weights`` are their log densities: -(f - mu)' P (f - mu) / 2 expanded, plus the normaliser."""
     chol = np.linalg.cholesky(covs)
     eye = np.broadcast_to(np.eye(covs.shape[-1]), covs.shape)
     chol_inv = np.linalg.solve(chol, eye)
     prec = np.matmul(np.swapaxes(chol_inv, 1, 2), chol_inv)  # (m, D, D)
     pm = np.einsum('mij,mj->mi', prec, means)
-    quad = prec.reshape(len(prec), -1) @ (f[:, :, None] * f[:, None, :]).reshape(len(f), -1).T
-    maha = np.maximum(quad - 2.0 * (pm @ f.T) + np.einsum('mi,mi->m', pm, means)[:, None], 0.0)
     logdet = 2.0 * np.sum(np.log(np.diagonal(chol, axis1=1, axis2=2)), axis=1)
-    return -0.5 * ((f.shape[1] * _LOG_2PI + logdet)[:, None] + maha)
+    const = -0.5 * (means.shape[1] * _LOG_2PI + logdet + np.einsum('mi,mi->m', pm, means))
+    return np.concatenate([-0.5 * prec.reshape(len(prec), -1), pm, const[:, None]], axis=1).T
 
 
-def _forward_scaled(start: np.ndarray, trans: np.ndarray, log_b: np.ndarray, bg: np.ndarray | None, eps: float,
-                    end_states: int = 0) -> np.ndarray:
-    """Log-likelihood per model (start (C, K), trans (C, K, K), log emissions (C, T, K), background (T,)).
+def _gaussian_logpdf(f: np.ndarray, means: np.ndarray, covs: np.ndarray) -> np.ndarray:
+    """Log densities (m, T) of frames f (T, D) under m Gaussians (means (m, D), covs (m, D, D)).
 
-    Emissions are scaled per class and frame by their largest value and the
-    scaled forward pass runs in hmmlearn's compiled code (NumPy if that private
-    module is missing or the sequence must end in the last states). Scaling is
-    exact only while no state's forward mass underflows relative to the best,
-    which the outlier background (bounded emission ratios) makes safe; models
-    whose normaliser still leaves [1/1e100, 1e100] are redone in the log domain.
+    Expanded as f'Pf - 2 mu'Pf + mu'P mu so that all m Gaussians take one matrix product.
+    Diagonal covariances (the default model's, also after noise compensation adds a
+    diagonal) skip the m Cholesky factorisations: they were most of a recognition's time.
     """
-    shift = log_b.max(axis=2)
+    d = covs.shape[-1]
+    if not np.any(covs.reshape(len(covs), -1)[:, np.flatnonzero(~np.eye(d, dtype=bool))]):
+        return (_frame_terms(f) @ _diag_weights(means, np.diagonal(covs, axis1=1, axis2=2))).T
+    return (_full_terms(f) @ _full_weights(means, covs)).T
+
+
+def _forward_scaled(stack: _ModelStack, log_b: np.ndarray, bg: np.ndarray | None, eps: float,
+                    end_states: int = 0) -> np.ndarray:
+    """Log-likelihood per model of ``stack`` (log emissions (T, K, C), background (T,)).
+
+    Emissions are scaled per frame and model by their largest value and the scaled forward pass runs over
+    all models at once along the used transition diagonals (:func:`_forward_banded`), or, for wide
+    (ergodic) transitions, per model in hmmlearn's compiled code. Scaling is exact only while no state's
+    forward mass underflows relative to the best, which the outlier background (bounded emission ratios)
+    makes safe; models whose normaliser still leaves [1/1e100, 1e100] are redone in the log domain.
+    """
+    shift = log_b.max(axis=1)  # (T, C)
     if bg is not None:
-        shift = np.maximum(shift, bg)
-    b = np.exp(log_b - shift[:, :, None])
+        np.maximum(shift, bg[:, None], out=shift)
+    b = log_b - shift[:, None, :]
+    np.maximum(b, _EXP_FLOOR, out=b)
+    np.exp(b, out=b)
     if bg is not None:
         b *= 1.0 - eps
-        b += eps * np.exp(bg - shift)[:, :, None]
-    out = np.empty(len(b))
-    redo = []
-    if end_states <= 0 and _hmmc is not None:
-        for c in range(len(b)):
+        b += (eps * np.exp(bg[:, None] - shift))[:, None, :]
+    n_models = b.shape[2]
+    if len(stack.offsets) > _BANDED_MAX_DIAGONALS and end_states <= 0 and _hmmc is not None:
+        out = np.empty(n_models)
+        low = np.zeros(n_models, dtype=bool)
+        for c in range(n_models):
             try:
-                out[c], _, scaling = _hmmc.forward_scaling(start[c], trans[c], b[c])
+                out[c], _, scaling = _hmmc.forward_scaling(stack.start[c], stack.trans[c],
+                                                           np.ascontiguousarray(b[:, :, c]))
             except ValueError:  # underflow
-                redo.append(c)
+                low[c] = True
                 continue
-            if np.max(scaling) > _SCALE_LIMIT:
-                redo.append(c)
+            low[c] = np.max(scaling) > _SCALE_LIMIT
     else:
-        tiny = np.finfo(float).tiny
-        norms = np.empty((b.shape[1], len(b)))
-        alpha = (start * b[:, 0])[:, None, :]
-        for t in range(b.shape[1]):
-            if t:
-                alpha = np.matmul(alpha, trans)
-                alpha *= b[:, t, None, :]
-            norm = alpha.sum(axis=2)
-            norm += tiny
-            norms[t] = norm[:, 0]
-            alpha /= norm[:, :, None]
-        out = np.log(norms).sum(axis=0)
+        out, min_norm, alpha = _forward_banded(stack, b)
         if end_states > 0:
-            out += np.log(alpha[:, 0, -end_states:].sum(axis=1) + tiny)
-        redo = np.flatnonzero(np.min(norms, axis=0) < 1.0 / _SCALE_LIMIT).tolist()
-    out += shift.sum(axis=1)
-    if redo:
-        out[redo] = _forward_log(start[redo], trans[redo], _with_background(log_b[redo], bg, eps), end_states)
+            out += np.log(alpha[-end_states:].sum(axis=0) + np.finfo(float).tiny)
+        low = ~(min_norm >= 1.0 / _SCALE_LIMIT)  # NaN after a zero normaliser is low too
+    out += shift.sum(axis=0)
+    redo = np.flatnonzero(low)
+    if len(redo):
+        out[redo] = _forward_log(stack.start[redo], stack.trans[redo],
+                                 _with_background(log_b[:, :, redo].transpose(2, 0, 1), bg, eps), end_states)
     return out
+
+
+def _forward_banded(stack: _ModelStack, b: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Scaled forward pass of all C models at once (scaled emissions b (T, K, C)), state j at frame t taking
+    ``alpha[t-1, j - m] * trans[j - m, j]`` for each used diagonal offset m: a left-right model costs three
+    products per frame instead of K x K, and the C models one NumPy call per diagonal instead of one call each
+    (the Python loop over frames, not arithmetic, is what this costs).
+
+    Returns the summed log normalisers (C,), the smallest normaliser (C,) and the last normalised alpha (K, C).
+    Each model is its own column, so a model whose normaliser is 0 (NaN from there) spoils only itself.
+    """
+    t_len, k, c = b.shape
+    lo, hi = max(max(stack.offsets), 0), max(-min(stack.offsets), 0)
+    padded = np.zeros((lo + k + hi, c))  # alpha with zero rows where j - m leaves the states
+    alpha = padded[lo:lo + k]
+    sources = [(padded[lo - m:lo - m + k], coef) for m, coef in zip(stack.offsets, stack.band, strict=True)]
+    (first, first_coef), rest = sources[0], sources[1:]
+    norms = np.empty((t_len, c))
+    new, term = np.empty((k, c)), np.empty((k, c))
+    np.multiply(stack.start.T, b[0], out=new)
+    with np.errstate(divide='ignore', invalid='ignore'):
+        for t in range(t_len):
+            if t:
+                np.multiply(first, first_coef, out=new)
+                for source, coef in rest:
+                    np.multiply(source, coef, out=term)
+                    new += term
+                new *= b[t]
+            norm = norms[t]
+            np.add.reduce(new, axis=0, out=norm)
+            np.divide(new, norm, out=alpha)
+        return np.log(norms).sum(axis=0), norms.min(axis=0), alpha.copy()
 
 
 def _with_background(log_b: np.ndarray, bg: np.ndarray | None, eps: float) -> np.ndarray:

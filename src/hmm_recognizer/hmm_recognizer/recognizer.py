@@ -506,12 +506,7 @@ class HmmRecognizer(Recognizer):
         stack = stack or self._stack
         x = np.clip(np.asarray(x, dtype=float), -_CLIP, _CLIP)
         f = self._features(x)
-        dim = stack.means.shape[2]
-        added = None
-        if self.config['noise_compensation']:
-            excess = np.maximum(features.estimate_noise_var(x) - self._noise_baseline, 0.0)
-            added = self._noise_gains(len(x), len(excess)) * np.tile(excess, dim // len(excess))
-        log_b = stack.log_emissions(f, added)  # (T, K, C)
+        log_b = stack.log_emissions(f, self._added_variance(x))  # (T, K, C)
         eps = float(self.config['outlier_prob'])
         bg = (_full_terms(f) @ self._bg_weights)[:, 0] if eps > 0 else None
         ends = int(self.config['end_states'])
@@ -520,6 +515,14 @@ class HmmRecognizer(Recognizer):
         else:
             total = _forward_scaled(stack, log_b, bg, eps, ends)
         return np.nan_to_num(total / len(f), nan=-1e300, neginf=-1e300, posinf=1e300)
+
+    def _added_variance(self, x: np.ndarray) -> np.ndarray | None:
+        """Noise compensation: the query's white-noise variance in excess of the training letters', through the
+        feature filters' gains, per feature (added to every emission variance); None when it is off."""
+        if not self.config['noise_compensation']:
+            return None
+        excess = np.maximum(features.estimate_noise_var(x) - self._noise_baseline, 0.0)
+        return self._noise_gains(len(x), len(excess)) * np.tile(excess, self.n_features // len(excess))
 
     def _noise_gains(self, n: int, d: int) -> np.ndarray:
         cache = self.__dict__.setdefault('_gain_cache', {})

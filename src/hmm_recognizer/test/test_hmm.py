@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from hmmlearn.hmm import GaussianHMM
+from scipy.stats import multivariate_normal
 
 from hmm_recognizer import features
 from hmm_recognizer import recognizer as hmm_module
@@ -146,3 +147,104 @@ def test_confidence_is_high_on_clean_letters_and_falls_with_noise(data):
     clean = np.mean([s.max() for s in evaluate(rec, test).scores])
     noisy = np.mean([s.max() for s in evaluate(rec, test, parse_condition('snr:1')).scores])
     assert 0.85 <= clean < 0.999 and noisy < clean - 0.1, (clean, noisy)
+
+
+class _ReferenceHMM(GaussianHMM):
+    """hmmlearn's log-domain forward pass over emissions that SciPy computes state by state (each covariance plus
+    the noise-compensation diagonal, mixed with the outlier background): a scoring independent of the
+    recognizer's stacked, banded, scaled one."""
+
+    def __init__(self, model: tuple, added: np.ndarray, background: tuple, eps: float):
+        start, trans, means, covs = model
+        super().__init__(len(start), covariance_type='full', implementation='log')
+        self.startprob_, self.transmat_, self.means_, self.covars_ = start, trans, means, covs + np.diag(added)
+        self.background, self.eps = background, eps
+
+    def _compute_log_likelihood(self, X: np.ndarray) -> np.ndarray:
+        ll = np.column_stack([multivariate_normal(m, c).logpdf(X) for m, c in zip(self.means_, self.covars_)])
+        if self.eps > 0:
+            bg = multivariate_normal(*self.background).logpdf(X)[:, None]
+            ll = np.logaddexp(np.log1p(-self.eps) + ll, np.log(self.eps) + bg)
+        return ll
+
+
+def _reference_loglik(rec: HmmRecognizer, x: np.ndarray, stack) -> np.ndarray:
+    """Total log-likelihood of preprocessed ``x`` under each model of ``stack``, by :class:`_ReferenceHMM`."""
+    f = rec._features(x)
+    added = rec._added_variance(x)
+    added = np.zeros(f.shape[1]) if added is None else added
+    eps = float(rec.config['outlier_prob'])
+    return np.array([_ReferenceHMM((stack.start[c], stack.trans[c], stack.means[c], stack.covs[c]), added,
+                                   (rec._bg_mean, rec._bg_cov), eps).score(f) for c in range(len(stack.start))])
+
+
+def _letters(data) -> dict[str, list[np.ndarray]]:
+    """Test letters as they are, with white noise (the noise compensation at work), and reversed or rotated by a
+    third (no state's forward mass is where the emissions are: what strains a scaled forward pass)."""
+    clean = [preprocess_sample(s) for s in data[1]]
+    rng = np.random.default_rng(3)
+    return {'clean': clean, 'noisy': [x + 0.05 * rng.standard_normal(x.shape) for x in clean[::4]],
+            'odd': [x[::-1] for x in clean[::4]] + [np.roll(x, 50, axis=0) for x in clean[::4]]}
+
+
+def _assert_scores_match_reference(rec: HmmRecognizer, xs: list[np.ndarray], stacks: list) -> None:
+    for x in xs:
+        for stack in stacks:
+            ours = rec._frame_loglik(x, stack) * len(x)
+            ref = _reference_loglik(rec, x, stack)
+            np.testing.assert_allclose(ours, ref, rtol=1e-9)
+            assert np.argmax(ours) == np.argmax(ref)
+        np.testing.assert_array_equal(rec.log_likelihoods(x), rec._frame_loglik(x, rec._stack) * len(x))
+
+
+@pytest.mark.parametrize('options', [
+    {'prefix_fractions': [0.5]},  # the default: noise compensation, outlier background, banded scaled pass
+    {'topology': 'ergodic', 'n_states': 5, 'prefix_fractions': []},  # wide transitions: hmmlearn's compiled pass
+])
+def test_stacked_scoring_matches_hmmlearn_per_model(data, options, monkeypatch):
+    """The one-pass scoring of all models (whole-letter and beginning ones) gives each model's log-likelihood as
+    hmmlearn scores it alone, hence the same labels, on clean, noisy, reversed and rotated letters."""
+    rec = HmmRecognizer('default', online=None, temperature=1.0, **options).fit_samples(data[0])
+    letters = _letters(data)
+    assert all(np.max(rec._added_variance(x)) > 0 for x in letters['noisy'])
+    stacks = [rec._stack] + ([rec._partial_stack] if options['prefix_fractions'] else [])
+    _assert_scores_match_reference(rec, [x for xs in letters.values() for x in xs], stacks)
+    if options.get('topology') == 'ergodic':  # without hmmlearn's compiled pass the banded one takes every diagonal
+        assert len(rec._stack.offsets) > hmm_module._BANDED_MAX_DIAGONALS
+        monkeypatch.setattr(hmm_module, '_hmmc', None)
+        _assert_scores_match_reference(rec, letters['clean'][::3] + letters['odd'], [rec._stack])
+
+
+def test_models_whose_scaled_pass_underflows_are_redone_in_the_log_domain(data, monkeypatch):
+    """Without the outlier background some models' frame normalisers fall below 1e-100: those are redone in the
+    log domain and the labels stay hmmlearn's (a hopeless model that is not redone can lose a few % of its
+    log-likelihood to states whose relative mass underflowed, as before the stacked pass: that is what the
+    background prevents); with the limit at 1 every model is redone, and the scores are hmmlearn's to 1e-9."""
+    rec = HmmRecognizer('default', online=None, temperature=1.0, outlier_prob=0.0, prefix_fractions=[])
+    rec.fit_samples(data[0])
+    letters = _letters(data)
+    redone = []
+    log_forward = hmm_module._forward_log
+    monkeypatch.setattr(hmm_module, '_forward_log', lambda start, *rest: (redone.append(len(start)),
+                                                                          log_forward(start, *rest))[1])
+    for x in letters['clean'] + letters['odd'] + letters['noisy']:
+        assert np.argmax(rec.log_likelihoods(x)) == np.argmax(_reference_loglik(rec, x, rec._stack))
+    assert redone, 'no model was redone in the log domain'
+    redone.clear()
+    monkeypatch.setattr(hmm_module, '_SCALE_LIMIT', 1.0)
+    xs = letters['clean'][::3] + letters['odd'] + letters['noisy']
+    _assert_scores_match_reference(rec, xs, [rec._stack])
+    assert set(redone) == {len(rec.class_names)}  # every pass redid every model
+
+
+def test_scaled_pass_with_end_states_matches_the_log_domain_pass(data):
+    """Sequences forced to end in the last states: the banded scaled pass equals the exact log-domain one."""
+    rec = HmmRecognizer('default', online=None, temperature=1.0, prefix_fractions=[], end_states=2)
+    rec.fit_samples(data[0])
+    xs = [preprocess_sample(s) for s in data[1][::2]]
+    scaled = np.array([rec.log_likelihoods(x) for x in xs])
+    rec.config = {**rec.config, 'forward': 'log'}
+    exact = np.array([rec.log_likelihoods(x) for x in xs])
+    np.testing.assert_allclose(scaled, exact, rtol=1e-9)
+    rec.config = {**rec.config, 'end_states': 0}
+    assert not np.allclose(np.array([rec.log_likelihoods(x) for x in xs]), exact, rtol=1e-6)

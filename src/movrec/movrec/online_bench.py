@@ -31,10 +31,23 @@ def _pcts(values: list[float]) -> dict[str, float]:
     return {'p50': float(np.percentile(a, 50)), 'p99': float(np.percentile(a, 99)), 'max': float(a.max())}
 
 
-def bench_model(path: str, letters: int = 120, rescore_every: int = 8) -> dict:
+def final_cpu_ms(rec, samples: list, repeats: int = 3) -> dict:
+    """CPU ms per final recognition (``recognize`` of each whole raw letter, preprocessing included): the median
+    of ``repeats`` passes over ``samples`` and every pass's figure."""
+    passes = []
+    for _ in range(repeats):
+        started = time.process_time()
+        for s in samples:
+            rec.recognize(s.t, s.x)
+        passes.append(1e3 * (time.process_time() - started) / len(samples))
+    return {'median': float(np.median(passes)), 'passes': passes}
+
+
+def bench_model(path: str, letters: int = 120, rescore_every: int = 8, repeats: int = 3) -> dict:
     """Per-update figures of one model file on the first ``letters`` canonical test letters."""
     rec = load_recognizer(path)
     samples = load_lasa_split('test')[:letters]
+    final_cpu = final_cpu_ms(rec, samples, repeats)
     add, readout, update, rescore, final = [], [], [], [], []
     for s in samples:
         n = max(int((s.t[-1] - s.t[0]) * SENSOR_HZ), 10)
@@ -62,7 +75,7 @@ def bench_model(path: str, letters: int = 120, rescore_every: int = 8) -> dict:
     curve = early_curve(rec, samples)
     return {'model': str(path), 'kind': rec.kind, 'letters': len(samples), 'updates': len(update),
             'add_ms': _pcts(add), 'readout_ms': _pcts(readout), 'update_ms': _pcts(update),
-            'rescored_partial_ms': _pcts(rescore), 'final_ms': _pcts(final),
+            'rescored_partial_ms': _pcts(rescore), 'final_ms': _pcts(final), 'final_cpu_ms': final_cpu,
             'incremental': type(session.stream).__name__ != 'BufferedStream', 'early_curve': curve}
 
 
@@ -73,4 +86,6 @@ def format_row(row: dict) -> str:
             f'update (add + read-out) p50 {u["p50"]:.3f} p99 {u["p99"]:.3f} max {u["max"]:.2f} ms | '
             f'add p50 {row["add_ms"]["p50"]:.3f} read-out p50 {row["readout_ms"]["p50"]:.3f} ms | '
             f'prefix rescored p50 {r["p50"]:.2f} p99 {r["p99"]:.2f} ms ({r["p50"] / max(u["p50"], 1e-9):.0f}x) | '
-            f'final p50 {f["p50"]:.2f} ms | {row["updates"]} updates\n     early curve (fraction: %) {curve}')
+            f'final p50 {f["p50"]:.2f} ms, CPU {row["final_cpu_ms"]["median"]:.3f} ms '
+            f'(median of {len(row["final_cpu_ms"]["passes"])} passes) | {row["updates"]} updates\n'
+            f'     early curve (fraction: %) {curve}')

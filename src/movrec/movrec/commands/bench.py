@@ -31,7 +31,8 @@ def register(sub) -> None:
                        description='Per-letter recognition time (preprocessing included), training time and '
                                    'accuracy under each condition, for each recognizer and a DTW-1NN reference '
                                    '(dtaidistance, band 15) on the same letters in the same run.')
-    p.add_argument('--repeats', type=int, default=3, help='passes over the test letters for the timing')
+    p.add_argument('--repeats', type=int, default=3,
+                   help='passes over the test letters for the timing (with --online: of the final CPU time)')
     p.add_argument('--seed', type=int, default=0, help='seed of the corruptions')
     p.add_argument('--json', metavar='OUT', help='write all figures as JSON')
     p.add_argument('--online', nargs='+', metavar='MODEL',
@@ -97,7 +98,7 @@ def _run_online(args: argparse.Namespace) -> int:
 
     rows = []
     for path in args.online:
-        rows.append(bench_model(path))
+        rows.append(bench_model(path, repeats=args.repeats))
         print(format_row(rows[-1]), flush=True)
     if args.json:
         write_json(args.json, {'online': rows}, 'JSON result')

@@ -116,6 +116,9 @@ _LOG_ZERO = -1e30
 #: frame's normaliser is at least 1e-100 (else the model is redone in the log domain), so the raised emissions
 #: change it by at most 1e-204 relative, far below the 1e-16 rounding error of every product of the pass.
 _EXP_FLOOR = -700.0
+#: The scaled forward pass rescales its variables to sum to this every _RESCALE_EVERY frames (see _forward_banded).
+_RESCALE_TO = 2.0 ** 500
+_RESCALE_EVERY = 8
 #: Transitions with more used diagonals than this (ergodic) run per model in hmmlearn's compiled forward pass.
 _BANDED_MAX_DIAGONALS = 5
 _LOG_2PI = float(np.log(2.0 * np.pi))
@@ -789,35 +792,51 @@ def _forward_scaled(stack: _ModelStack, log_b: np.ndarray, bg: np.ndarray | None
 
 
 def _forward_banded(stack: _ModelStack, b: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Scaled forward pass of all C models at once (scaled emissions b (T, K, C)), state j at frame t taking
-    ``alpha[t-1, j - m] * trans[j - m, j]`` for each used diagonal offset m: a left-right model costs three
+    """Scaled forward pass of all C models at once (scaled emissions b (T, K, C), each <= 1), state j at frame t
+    taking ``alpha[t-1, j - m] * trans[j - m, j]`` for each used diagonal offset m: a left-right model costs three
     products per frame instead of K x K, and the C models one NumPy call per diagonal instead of one call each
     (the Python loop over frames, not arithmetic, is what this costs).
 
-    Returns the summed log normalisers (C,), the smallest normaliser (C,) and the last normalised alpha (K, C).
-    Each model is its own column, so a model whose normaliser is 0 (NaN from there) spoils only itself.
+    The forward variables are rescaled to sum to ``_RESCALE_TO`` (2^500) every ``_RESCALE_EVERY`` frames instead
+    of to 1 every frame (the rescaling was a third of the loop), and a model is reported low (to be redone in the
+    log domain) when the product of the normalisers between two rescalings falls below 1/_SCALE_LIMIT. Nothing
+    is lost against rescaling every frame: the mass never grows (emissions <= 1, transition rows sum to 1), so
+    between rescalings it stays above 2^500 / 1e100 = 3e50, and every state whose share of it a per-frame
+    rescaling keeps as a normal number (>= 2.2e-308) stays one; each per-frame normaliser is at least that
+    product, so every model a per-frame pass would redo is redone.
+
+    Returns the summed log normalisers (C,), the smallest product of normalisers between rescalings (C,) and the
+    last alpha (K, C) normalised to 1. Each model is its own column, so a model whose normaliser is 0 (NaN from
+    there) spoils only itself.
     """
     t_len, k, c = b.shape
     lo, hi = max(max(stack.offsets), 0), max(-min(stack.offsets), 0)
-    padded = np.zeros((lo + k + hi, c))  # alpha with zero rows where j - m leaves the states
-    alpha = padded[lo:lo + k]
-    sources = [(padded[lo - m:lo - m + k], coef) for m, coef in zip(stack.offsets, stack.band, strict=True)]
-    (first, first_coef), rest = sources[0], sources[1:]
-    norms = np.empty((t_len, c))
-    new, term = np.empty((k, c)), np.empty((k, c))
-    np.multiply(stack.start.T, b[0], out=new)
-    with np.errstate(divide='ignore', invalid='ignore'):
+    # two alpha buffers, read from one and written to the other, with zero rows where j - m leaves the states
+    buffers = [np.zeros((lo + k + hi, c)) for _ in range(2)]
+    steps = []  # per parity of t: the alpha written, and the (shifted alpha read, coefficient) of each diagonal
+    for written, read in ((buffers[0], buffers[1]), (buffers[1], buffers[0])):
+        sources = [(read[lo - m:lo - m + k], coef) for m, coef in zip(stack.offsets, stack.band, strict=True)]
+        steps.append((written[lo:lo + k], sources[0], sources[1:]))
+    n_rescales = -(-t_len // _RESCALE_EVERY)
+    products = np.empty((n_rescales, c))
+    term = np.empty((k, c))
+    with np.errstate(divide='ignore', invalid='ignore', over='ignore'):
         for t in range(t_len):
+            new, (first, first_coef), rest = steps[t % 2]
             if t:
                 np.multiply(first, first_coef, out=new)
                 for source, coef in rest:
                     np.multiply(source, coef, out=term)
                     new += term
                 new *= b[t]
-            norm = norms[t]
-            np.add.reduce(new, axis=0, out=norm)
-            np.divide(new, norm, out=alpha)
-        return np.log(norms).sum(axis=0), norms.min(axis=0), alpha.copy()
+            else:
+                np.multiply(stack.start.T * _RESCALE_TO, b[0], out=new)
+            if (t + 1) % _RESCALE_EVERY == 0 or t == t_len - 1:
+                product = products[t // _RESCALE_EVERY]
+                np.add.reduce(new, axis=0, out=product)
+                product *= 1.0 / _RESCALE_TO
+                np.divide(new, product, out=new)
+        return np.log(products).sum(axis=0), products.min(axis=0), new / _RESCALE_TO
 
 
 def _with_background(log_b: np.ndarray, bg: np.ndarray | None, eps: float) -> np.ndarray:

@@ -216,10 +216,10 @@ def test_stacked_scoring_matches_hmmlearn_per_model(data, options, monkeypatch):
 
 
 def test_models_whose_scaled_pass_underflows_are_redone_in_the_log_domain(data, monkeypatch):
-    """Without the outlier background some models' frame normalisers fall below 1e-100: those are redone in the
-    log domain and the labels stay hmmlearn's (a hopeless model that is not redone can lose a few % of its
-    log-likelihood to states whose relative mass underflowed, as before the stacked pass: that is what the
-    background prevents); with the limit at 1 every model is redone, and the scores are hmmlearn's to 1e-9."""
+    """Without the outlier background (emission ratios unbounded) many models' normalisers fall below 1e-100 on
+    noisy, reversed and rotated letters: those models are redone in the log domain, and every score is still
+    hmmlearn's to 1e-9 (the per-frame check of before missed some, whose scores were off by up to 13 %); with the
+    limit at 1 every model is redone, and the scores are the same."""
     rec = HmmRecognizer('default', online=None, temperature=1.0, outlier_prob=0.0, prefix_fractions=[])
     rec.fit_samples(data[0])
     letters = _letters(data)
@@ -227,12 +227,11 @@ def test_models_whose_scaled_pass_underflows_are_redone_in_the_log_domain(data, 
     log_forward = hmm_module._forward_log
     monkeypatch.setattr(hmm_module, '_forward_log', lambda start, *rest: (redone.append(len(start)),
                                                                           log_forward(start, *rest))[1])
-    for x in letters['clean'] + letters['odd'] + letters['noisy']:
-        assert np.argmax(rec.log_likelihoods(x)) == np.argmax(_reference_loglik(rec, x, rec._stack))
+    xs = letters['clean'][::3] + letters['odd'] + letters['noisy']
+    _assert_scores_match_reference(rec, xs, [rec._stack])
     assert redone, 'no model was redone in the log domain'
     redone.clear()
     monkeypatch.setattr(hmm_module, '_SCALE_LIMIT', 1.0)
-    xs = letters['clean'][::3] + letters['odd'] + letters['noisy']
     _assert_scores_match_reference(rec, xs, [rec._stack])
     assert set(redone) == {len(rec.class_names)}  # every pass redid every model
 

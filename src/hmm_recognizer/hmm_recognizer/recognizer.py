@@ -108,13 +108,16 @@ _CONFIGS: dict[str, dict] = {
 
 #: Query coordinates are clipped to this magnitude (preprocessed letters span 1), so any finite input scores finitely.
 _CLIP = 1e3
-#: A scaled forward pass whose per-frame normaliser leaves [1/this, this] is recomputed in the log domain.
+#: A model whose scaled forward pass needs a normaliser below 1/this (per frame in hmmlearn's pass, over the
+#: frames between two rescalings in _forward_banded) is recomputed in the log domain.
 _SCALE_LIMIT = 1e100
 _LOG_ZERO = -1e30
-#: Scaled log emissions are raised to this before the exponential: exp(-700) = 1e-304 instead of the far smaller
-#: value or a subnormal number, which made the exponential and the forward pass ten times slower. Harmless: a
-#: frame's normaliser is at least 1e-100 (else the model is redone in the log domain), so the raised emissions
-#: change it by at most 1e-204 relative, far below the 1e-16 rounding error of every product of the pass.
+#: Scaled log emissions are raised to this before the exponential: exp(-700) = 1e-304 instead of a far smaller
+#: value or a subnormal number, which made the exponential and the forward pass ten times slower. It only touches
+#: emissions below 1e-304 of the frame's largest, which the exponential already rounded (subnormals) or lost (0):
+#: they add at most 1e-204 of the frame's mass (its normaliser is at least 1e-100, else the model is redone), so
+#: a path through them would have to be favoured 1e195 times over the rest afterwards to move a log-likelihood by
+#: 1e-9 (the tests compare with hmmlearn's exact log-domain pass on clean, noisy, reversed and rotated letters).
 _EXP_FLOOR = -700.0
 #: The scaled forward pass rescales its variables to sum to this every _RESCALE_EVERY frames (see _forward_banded).
 _RESCALE_TO = 2.0 ** 500
@@ -506,7 +509,7 @@ class HmmRecognizer(Recognizer):
     def _frame_loglik(self, x: np.ndarray, stack: _ModelStack | None = None) -> np.ndarray:
         """Forward log-likelihood of the query under every class model (or under the models of ``stack``),
         divided by its length."""
-        stack = stack or self._stack
+        stack = self._stack if stack is None else stack
         x = np.clip(np.asarray(x, dtype=float), -_CLIP, _CLIP)
         f = self._features(x)
         log_b = stack.log_emissions(f, self._added_variance(x))  # (T, K, C)
@@ -755,7 +758,7 @@ def _forward_scaled(stack: _ModelStack, log_b: np.ndarray, bg: np.ndarray | None
     all models at once along the used transition diagonals (:func:`_forward_banded`), or, for wide
     (ergodic) transitions, per model in hmmlearn's compiled code. Scaling is exact only while no state's
     forward mass underflows relative to the best, which the outlier background (bounded emission ratios)
-    makes safe; models whose normaliser still leaves [1/1e100, 1e100] are redone in the log domain.
+    makes safe; models whose normalisers still fall below 1 / _SCALE_LIMIT are redone in the log domain.
     """
     shift = log_b.max(axis=1)  # (T, C)
     if bg is not None:

@@ -20,6 +20,7 @@ setup(
     entry_points={
         'console_scripts': [
             'motion_detector_node = motion_detector.node:main',
+            'motion_detector_group = motion_detector.group:main',
         ],
     },
 )

@@ -13,6 +13,7 @@ starts clean (new id, new frame, new threshold, no movement in progress).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 
@@ -49,10 +50,27 @@ class BodyState:
     detected: list[tuple[float, float]] = field(default_factory=list)
     hand: np.ndarray | None = None
     """The hand of the last frame in the person frame (None when it was not usable)."""
+    sampled_active: bool | None = None
+    """Whether the last MotionSample sent for this body was ACTIVE (None: none sent yet)."""
+    sampled_t: float = -math.inf
+    """Sensor time (s) of that sample."""
 
     @property
     def in_movement(self) -> bool:
         return self.segmenter.in_movement
+
+    def sample_due(self, t: float, idle_period_s: float) -> bool:
+        """Whether frame ``t`` gets a MotionSample: every frame of a movement, the first idle frame after one (the
+        edge consumers close the movement on), and while idle one frame per ``idle_period_s`` (0: every frame).
+
+        Why: a house's people mostly stand still; idle samples every frame were most of the graph's messages."""
+        if self.in_movement or self.sampled_active is not False or idle_period_s <= 0:
+            return True
+        return t - self.sampled_t >= idle_period_s or t < self.sampled_t
+
+    def sampled(self, t: float, active: bool) -> None:
+        """Note the sample just sent."""
+        self.sampled_active, self.sampled_t = active, t
 
     def check_stamp(self, t: float, clock_jump_s: float) -> str | None:
         """None if ``t`` follows the last frame; else the kind of problem (a clock jump also restarts the body:

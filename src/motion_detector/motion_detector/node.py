@@ -9,7 +9,8 @@ the same code as the bag reader (:func:`movement_common.bags.frames_from_markers
 One segmentation state per camera frame and sensor body id (:mod:`motion_detector.bodies`): person
 frame, threshold, movement in progress. Outputs, per body:
 
-- ``motion/samples`` (MotionSample), every frame with a tracked hand: camera, REP-155-style body id,
+- ``motion/samples`` (MotionSample), every frame of a movement with a tracked hand, the first idle frame after
+  it, and while the body is idle one frame per ``idle_sample_period_s``: camera, REP-155-style body id,
   movement number, IDLE/ACTIVE and the hand, stamped with the frame's sensor time;
 - ``motion/segments`` (MovementSegment) at each movement's end: the hand's path (gaps bridged); the
   header stamp is the sensor time at which the end was decided.
@@ -34,6 +35,7 @@ from pathlib import Path
 import numpy as np
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from std_msgs.msg import UInt64
 from std_srvs.srv import Trigger
 from visualization_msgs.msg import MarkerArray
@@ -66,6 +68,8 @@ PARAMS = (
     Param('input_qos', 'sensor', 'sensor (best effort, newest 5: live drivers) or replay (reliable 600: a bag '
           'replay that must not lose frames)', choices=('sensor', 'replay')),
     Param('camera', '', 'name of the camera in the house (MotionSample.camera, frame names); empty = a lone camera'),
+    Param('idle_sample_period_s', 1.0, 'while a body is idle its MotionSample goes out once per this many seconds '
+          '(and always at the end of a movement); 0 = every frame', (0.0, 3600.0), read_only=False),
     Param('body_timeout_s', 1.0, 'a body not seen for this long (node clock) is forgotten; if it comes back it '
           'starts clean', (0.05, 600.0), read_only=False),
     Param('max_bodies', 16, 'most bodies followed at once (the longest unseen is dropped first)', (1, 1000)),
@@ -107,8 +111,12 @@ PARAMS = (
 
 
 class MotionDetectorNode(Node):
-    def __init__(self) -> None:
-        super().__init__('motion_detector')
+    def __init__(self, name: str = 'motion_detector', camera: str | None = None) -> None:
+        """``camera`` (:mod:`motion_detector.group`): this node is that camera's detector in a group; its inputs
+        are read under the camera's name (``<camera>/skeleton``) and its ``camera`` parameter is the name."""
+        overrides = None if camera is None else [Parameter('camera', value=camera)]
+        super().__init__(name, parameter_overrides=overrides)
+        prefix = '' if camera is None else f'{camera}/'
         self.p = declare_all(self, PARAMS)
         self.cfg = DetectorConfig(**{k: self.p[k] for k in DetectorConfig.names()})
         self.bodies = BodyTracks(lambda: MotionSegmenter(self.cfg), self.p['frame_tau_s'], self.p['body_timeout_s'],
@@ -120,11 +128,15 @@ class MotionDetectorNode(Node):
         sensor_qos = qos.input_profile(self.p['input_qos'])
         inputs = []
         if self.p['input'] in ('skeleton', 'both'):
-            self.create_subscription(Skeleton, 'skeleton', self.on_skeleton, sensor_qos)
-            inputs.append('skeleton')
+            self.skeleton_input = f'{prefix}skeleton'
+            self.create_subscription(Skeleton, self.skeleton_input, self.on_skeleton, sensor_qos)
+            inputs.append(self.skeleton_input)
         if self.p['input'] in ('markers', 'both'):
-            self.create_subscription(MarkerArray, self.p['markers_topic'], self.on_markers, sensor_qos)
-            inputs.append(self.p['markers_topic'])
+            markers = self.p['markers_topic']
+            markers = markers if markers.startswith(('/', '~')) else prefix + markers
+            self.create_subscription(MarkerArray, markers, self.on_markers, sensor_qos)
+            inputs.append(markers)
+            self.markers_input = markers
         self.create_service(Trigger, '~/write_tags', self.on_write_tags)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(10.0, self.faults.summary, clock=steady)
@@ -167,7 +179,7 @@ class MotionDetectorNode(Node):
 
     def on_skeleton(self, msg: Skeleton) -> None:
         self._received()
-        self.diagnostics.input('skeleton', stamp_to_s(msg.header.stamp))
+        self.diagnostics.input(self.skeleton_input, stamp_to_s(msg.header.stamp))
         positions = np.array([(p.x, p.y, p.z) for p in msg.positions], dtype=float).reshape(-1, 3)
         conf = np.frombuffer(bytes(msg.confidence), dtype=np.uint8) if len(msg.confidence) else np.zeros(0, np.uint8)
         self.process(msg.header.frame_id, int(msg.body_id), msg.header.stamp, positions, conf,
@@ -179,7 +191,7 @@ class MotionDetectorNode(Node):
         for kind, detail in problems:
             self.faults.report(kind, detail)
         for frame in frames:
-            self.diagnostics.input(self.p['markers_topic'], frame.stamp_s)
+            self.diagnostics.input(self.markers_input, frame.stamp_s)
             stamp = s_to_stamp(0.0)
             stamp.sec, stamp.nanosec = divmod(int(frame.stamp_ns), 1_000_000_000)
             self.process(frame.frame_id, frame.body_id, stamp, frame.positions, frame.confidence,
@@ -224,7 +236,7 @@ class MotionDetectorNode(Node):
             state.frame_name = frame_id or camera_frame_id(self.p['camera'], frame.layout)
         for event in state.step(t, frame):
             self.on_event(state, event, t)
-        if state.hand is not None:
+        if state.hand is not None and state.sample_due(t, self.p['idle_sample_period_s']):
             self.publish_sample(state, stamp, state.hand)
 
     def expire(self) -> None:
@@ -257,6 +269,7 @@ class MotionDetectorNode(Node):
         msg.header.frame_id = self.output_frame_id(state)
         msg.camera, msg.body_id, msg.movement_id = self.p['camera'], state.body_id, state.movement_id
         msg.state = MotionSample.ACTIVE if state.in_movement and not force_idle else MotionSample.IDLE
+        state.sampled(stamp_to_s(stamp), msg.state == MotionSample.ACTIVE)
         if hand is not None:
             p = self.to_output(state, hand[None, :])[0]
             msg.position.x, msg.position.y, msg.position.z = float(p[0]), float(p[1]), float(p[2])

@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+from types import SimpleNamespace
+
 import numpy as np
 
-from motion_detector.bodies import CLOCK_JUMP, DUPLICATE, OUT_OF_ORDER, BodyTracks
+from motion_detector.bodies import CLOCK_JUMP, DUPLICATE, OUT_OF_ORDER, BodyState, BodyTracks
 from motion_detector.detection import DetectorConfig, MotionSegmenter
 from motion_detector.skeleton_input import read_frame
 from movement_common.layouts import KINECT_V1
@@ -72,3 +74,30 @@ def test_stamps_per_body_and_movement_numbers():
     last = s.last_t
     assert s.check_stamp(last, 1.0) == DUPLICATE and s.check_stamp(last - 0.1, 1.0) == OUT_OF_ORDER
     assert s.check_stamp(last - 30.0, 1.0) == CLOCK_JUMP and s.last_t is None  # restarted, same body
+
+
+def test_idle_samples_once_a_period_but_every_movement_frame_and_the_edge_after_it():
+    segmenter = SimpleNamespace(in_movement=False)   # stands for the segmenter's verdict per frame
+    state = BodyState('', 1, 'body_1', segmenter, None, 0.0)
+    sent = []
+
+    def frame(t: float, moving: bool) -> None:
+        segmenter.in_movement = moving
+        if state.sample_due(t, 1.0):
+            state.sampled(t, moving)
+            sent.append((round(t, 3), moving))
+
+    for k in range(90):          # 3 s idle: the first frame, then one a second
+        frame(k / 30, False)
+    for k in range(90, 120):     # 1 s of a movement: every frame
+        frame(k / 30, True)
+    for k in range(120, 150):    # idle again: the edge at once, then a second later
+        frame(k / 30, False)
+    frame(200.0, False)
+    frame(5.0, False)            # the clock went back (a looping bag): a sample at once
+    idle_before = [t for t, m in sent if not m and t < 3]
+    assert idle_before == [0.0, 1.0, 2.0]
+    assert [t for t, m in sent if m] == [round(k / 30, 3) for k in range(90, 120)]
+    assert [t for t, m in sent if not m and t >= 3] == [4.0, 200.0, 5.0]
+    state.sampled_active = None
+    assert all(state.sample_due(t, 0.0) for t in (0.0, 0.01))   # 0: every frame

@@ -58,6 +58,16 @@ def run_node(make_node: Callable[[], object], name: str, argv: list[str] | None 
     """Create the node with ``make_node`` and spin it (or ``run(node, executor)``) until done; return the exit code.
 
     ``executor``: the default of the node's ``executor`` parameter."""
+    if run is None:
+        return run_nodes(lambda: [make_node()], name, argv, executor)
+    return run_nodes(lambda: [make_node()], name, argv, executor, run=lambda nodes, spinner: run(nodes[0], spinner))
+
+
+def run_nodes(make_nodes: Callable[[], list], name: str, argv: list[str] | None = None, executor: str = 'events',
+              run: Callable[[list, object], None] | None = None) -> int:
+    """Several nodes in one process on one executor (as a component container does in C++), else as
+    :func:`run_node`: one DDS participant and one wake-up serve them all, which is what a machine with many
+    low-rate inputs (a house's cameras) runs out of first. The first node's ``executor`` parameter decides."""
     import rclpy
     from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 
@@ -68,33 +78,34 @@ def run_node(make_node: Callable[[], object], name: str, argv: list[str] | None 
     except ImportError:
         pass
     rclpy.init(args=sys.argv if argv is None else argv)
-    node = None
+    nodes: list = []
     code = 0
     try:
         try:
-            node = make_node()
+            nodes = list(make_nodes())
         except (*START_ERRORS, *extra_errors) as exc:
             rclpy.logging.get_logger(name).fatal(f'cannot start: {exc}')
             return 1
         try:
-            kind = declare_all(node, (executor_param(executor),))['executor']
+            kinds = [declare_all(node, (executor_param(executor),))['executor'] for node in nodes]
         except ParameterRangeError as exc:
             rclpy.logging.get_logger(name).fatal(f'cannot start: {exc}')
             return 1
-        if kind == 'events':
+        if kinds and kinds[0] == 'events':
             from rclpy.experimental import EventsExecutor
 
             spinner = EventsExecutor()
         else:
             spinner = SingleThreadedExecutor()
-        spinner.add_node(node)
+        for node in nodes:
+            spinner.add_node(node)
         gc.collect()
         gc.freeze()  # the models and modules loaded at start-up are never garbage: collections skip them
         try:
             if run is None:
                 spin(spinner)
             else:
-                run(node, spinner)
+                run(nodes, spinner)
         except StopNode:
             pass
         except (KeyboardInterrupt, ExternalShutdownException):
@@ -104,13 +115,13 @@ def run_node(make_node: Callable[[], object], name: str, argv: list[str] | None 
         # interrupt the closing summary: the node is stopping anyway.
         signal.signal(signal.SIGINT, signal.SIG_IGN)
         signal.signal(signal.SIGTERM, signal.SIG_IGN)
-        if node is not None:
+        for node in nodes:
             close = getattr(node, 'close', None)
             if close is not None:
                 try:
                     close()
                 except Exception as exc:  # a failing summary must not turn a clean stop into a crash
-                    print(f'[{name}] error while closing: {exc}', file=sys.stderr)
+                    print(f'[{node.get_name()}] error while closing: {exc}', file=sys.stderr)
             node.destroy_node()
         if rclpy.ok():
             rclpy.shutdown()

@@ -67,6 +67,9 @@ class NodeSpec:
     """The replay starts only after this node logged :data:`CONNECTED_MARK` (else its first messages are lost)."""
     command_prefix: list[str] = field(default_factory=list)
     """Put before the node's command, e.g. ``['taskset', '-c', '0']`` to pin it to a CPU."""
+    nodes: int = 1
+    """Nodes in the process. One is renamed ``name`` (``__node``); a group (``motion_detector_group``) names its
+    own and is ready once every one of them logged ready."""
 
 
 @dataclass
@@ -232,7 +235,9 @@ class Graph:
         """Dead nodes waiting for their restart: name -> monotonic time it is due."""
 
     def command(self, spec: NodeSpec) -> list[str]:
-        cmd = [*spec.command_prefix, *find_executable(spec), *spec.args, '--ros-args', '-r', f'__node:={spec.name}']
+        cmd = [*spec.command_prefix, *find_executable(spec), *spec.args, '--ros-args']
+        if spec.nodes == 1:
+            cmd += ['-r', f'__node:={spec.name}']
         for p in self.params_files:
             cmd += ['--params-file', str(p)]
         cmd += spec.ros_args
@@ -241,10 +246,14 @@ class Graph:
         return cmd
 
     def _forward(self, name: str, stream) -> None:
+        spec = next((s for s in self.specs if s.name == name), None)
+        ready_lines = 0
         for raw in iter(stream.readline, b''):
             line = raw.decode('utf-8', 'replace').rstrip('\n')
             if READY_MARK in line:
-                self.ready.add(name)
+                ready_lines += 1
+                if spec is None or ready_lines >= spec.nodes:
+                    self.ready.add(name)
             if CONNECTED_MARK in line:
                 self.connected.add(name)
             with self._lock:

@@ -33,16 +33,21 @@ from movement_common.tags import tags_to_csv, tags_to_xml
 SECOND_PERSON_OFFSET_M = 0.9
 
 
-def camera_bag(out: Path, camera: int, people: int, duration_s: float, seed: int) -> tuple[Path, int, int]:
+def camera_bag(out: Path, camera: int, people: int, duration_s: float, seed: int,
+               phase: bool = True) -> tuple[Path, int, int]:
     """The bag of camera ``camera`` (made once, then reused): ``people`` persons writing LASA test letters for at
-    least ``duration_s`` of sensor time. Returns (path, frames, letters)."""
+    least ``duration_s`` of sensor time. Returns (path, frames, letters).
+
+    ``phase``: the camera's frames start at a random fraction of a frame period (seeded per camera), as free-running
+    cameras do; without it every camera's frame n has the same stamp (cameras locked to one trigger), which makes
+    every frame period begin with a burst of K frames."""
     from dataclasses import replace as dc_replace
 
     from movement_common.datasets import load_lasa_split
     from movement_common.layouts import KINECT_V1
-    from movement_common.synth import synthesize
+    from movement_common.synth import SynthConfig, synthesize
 
-    path = out / f'cam{camera:02d}_p{people}_{int(duration_s)}s_seed{seed}'
+    path = out / f'cam{camera:02d}_p{people}_{int(duration_s)}s_seed{seed}{"" if phase else "_locked"}'
     meta = path / 'scale.json'
     if meta.is_file():
         info = json.loads(meta.read_text())
@@ -61,6 +66,9 @@ def camera_bag(out: Path, camera: int, people: int, duration_s: float, seed: int
                 f = dc_replace(f, positions=pos)
             frames.append(f)
         tags += rec.tags
+    if phase:
+        shift_ns = int(np.random.default_rng([seed, camera, 1]).uniform(0.0, 1e9 / SynthConfig().rate_hz))
+        frames = [dc_replace(f, stamp_ns=f.stamp_ns + shift_ns) for f in frames]
     t0 = min(f.stamp_ns for f in frames)
     end_ns = t0 + int(duration_s * 1e9)
     frames = sorted((f for f in frames if f.stamp_ns <= end_ns), key=lambda f: (f.stamp_ns, f.body_id))

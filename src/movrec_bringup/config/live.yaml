@@ -19,6 +19,7 @@
     markers_topic: body_tracking_data
     camera: ""                   # camera name in the house; empty: a lone camera
     body_timeout_s: 1.0          # a body unseen this long is forgotten (comes back clean, with a new id)
+    idle_sample_period_s: 1.0    # an idle body's MotionSample once a second (every frame of a movement); 0: every frame
     max_bodies: 16
     layout: auto
     joint: ""                    # empty: the layout's right hand

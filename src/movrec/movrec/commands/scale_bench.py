@@ -36,6 +36,12 @@ def register(sub) -> None:
     p.add_argument('--seed', type=int, default=0)
     p.add_argument('--cpu-list', default='', metavar='LIST',
                    help='pin every node to these CPUs (taskset -c LIST), e.g. 0 to see what one core does')
+    p.add_argument('--phase', choices=('random', 'locked'), default='random',
+                   help='random: each camera\'s frames start at its own fraction of a frame period, as free-running '
+                        'cameras do (default); locked: every camera\'s frame n has the same stamp (one trigger)')
+    p.add_argument('--detectors', choices=('group', 'per-camera'), default='group',
+                   help='group: every camera\'s detector in one motion_detector_group process (default); '
+                        'per-camera: one motion_detector_node process per camera')
     p.add_argument('--params', metavar='FILE', help='YAML parameter file (default ros2_ws/config/recognition.yaml)')
     p.add_argument('--out', default='out/scale', help='output directory (default out/scale)')
     p.set_defaults(func=run)
@@ -75,16 +81,24 @@ def house_params(base: Path, bags: list[Path], rate: float, loop: bool, out: Pat
     return out
 
 
+def detector_specs(cams: list[str], grouped: bool) -> list[NodeSpec]:
+    """The detectors of these cameras: one group process, or one process each (reading ``<camera>/skeleton``)."""
+    if grouped:
+        return [NodeSpec('motion_detector_group', 'motion_detector', 'motion_detector_group', 'motion_detector.group',
+                         args=list(cams), nodes=len(cams))]
+    return [NodeSpec(f'motion_detector_{c}', 'motion_detector', 'motion_detector_node', 'motion_detector.node',
+                     ros_args=['-r', f'skeleton:={c}/skeleton']) for c in cams]
+
+
 def run_house(bags: list[Path], params: Path, rate: float, loop: bool, wall_s: float, work: Path,
-              cpu_list: str) -> dict:
+              cpu_list: str, grouped: bool = True) -> dict:
     """Run the graph once on these camera bags; the measured row."""
     from ..scale_bench import ProcSampler, analyse_recording, bag_frame_counts, detector_counts
 
     cams = [f'cam{k:02d}' for k in range(len(bags))]
     base = {s.name: s for s in graph_nodes()}
     rec_file = work / 'recognitions.jsonl'
-    specs = [NodeSpec(f'motion_detector_{c}', 'motion_detector', 'motion_detector_node', 'motion_detector.node',
-                      ros_args=['-r', f'skeleton:={c}/skeleton']) for c in cams]
+    specs = detector_specs(cams, grouped)
     counters = [f'motion_detector_{c}/frames_received' for c in cams]
     specs += [base['dmp_recognizer'], base['hmm_recognizer'],
               recorder_spec(['-p', f'out:={rec_file}', '-p', f'recognizers:={json.dumps(list(RECOGNIZERS))}',
@@ -157,15 +171,17 @@ def run(args: argparse.Namespace) -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     results: dict = {'rate': args.rate, 'duration_s': args.duration, 'seed': args.seed, 'cpu_list': args.cpu_list,
-                     'runs': []}
+                     'detectors': args.detectors, 'phase': args.phase, 'runs': []}
     print(f'{"people":>6s} {"K":>3s} {"frames":>7s} {"dropped":>7s} {"moves":>5s} '
           f'{"dmp p50/p99 ms":>15s} {"hmm p50/p99 ms":>15s} {"lost":>5s} {"cpu % (top)":>26s} {"rss MB":>7s} ok',
           flush=True)
     for n_people in people:
         for k in cameras:
-            bags = [camera_bag(out / 'bags', c, n_people, args.duration, args.seed)[0] for c in range(k)]
+            bags = [camera_bag(out / 'bags', c, n_people, args.duration, args.seed, args.phase == 'random')[0]
+                    for c in range(k)]
             with tempfile.TemporaryDirectory(prefix='movrec-scale.') as tmp:
-                row = run_house(bags, params, args.rate, args.loop, args.wall, Path(tmp), args.cpu_list)
+                row = run_house(bags, params, args.rate, args.loop, args.wall, Path(tmp), args.cpu_list,
+                                args.detectors == 'group')
             row['people'] = n_people
             row['sustained'] = bool(row['latency']) and sustained(row, RECOGNIZERS)
             results['runs'].append(row)

@@ -54,8 +54,13 @@ def test_each_camera_gets_its_own_node_inputs_and_movements_and_idle_samples_are
     from movement_ros import qos
 
     log = tmp_path / 'group.log'
-    proc = _group(['cam_a', 'cam_b', '--ros-args', '-p', 'input_qos:=replay', '-p', 'idle_sample_period_s:=1.0',
-                   '-p', 'body_timeout_s:=30.0'], tmp_path, log)
+    params = tmp_path / 'house.yaml'
+    # The common section reaches every camera's node; a camera's own section wins over it.
+    params.write_text('/**/motion_detector:\n  ros__parameters:\n    input_qos: replay\n    body_timeout_s: 30.0\n'
+                      '    idle_sample_period_s: 0.5\n'
+                      '/**/motion_detector_cam_b:\n  ros__parameters:\n    idle_sample_period_s: 2.0\n',
+                      encoding='utf-8')
+    proc = _group(['cam_a', 'cam_b', '--ros-args', '--params-file', str(params)], tmp_path, log)
     monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     ctx = rclpy.Context()
     rclpy.init(context=ctx, domain_id=int(os.environ.get('ROS_DOMAIN_ID', '57')))
@@ -106,16 +111,18 @@ def test_each_camera_gets_its_own_node_inputs_and_movements_and_idle_samples_are
     seg = segments[0]
     assert seg.body_id.endswith('1') and len(seg.positions) > 40
     by_cam = {c: [s for s in samples if s.camera == c] for c in ('cam_a', 'cam_b')}
-    # The standing body: idle throughout, one sample a second of its ~6.7 s instead of one per frame.
+    # The standing body: idle throughout, one sample per 2 s (its own section) of its ~6.7 s, not one per frame.
     idle = by_cam['cam_b']
     assert idle and all(s.state == MotionSample.IDLE for s in idle)
-    assert 5 <= len(idle) <= 9, len(idle)
+    assert 3 <= len(idle) <= 4, len(idle)
     stamps = [s.header.stamp.sec + s.header.stamp.nanosec * 1e-9 for s in idle]
-    assert min(np.diff(stamps)) >= 1.0 - 1e-6
+    assert min(np.diff(stamps)) >= 2.0 - 1e-6
     # The writer: every frame of the movement, then the idle edge that closes it, then one a second.
     writer = by_cam['cam_a']
     states = [s.state for s in writer]
     first, last = states.index(MotionSample.ACTIVE), len(states) - 1 - states[::-1].index(MotionSample.ACTIVE)
+    # Before it, the 2 s of rest at one sample per 0.5 s (the common section, not the node's default of 1 s).
+    assert 4 <= first <= 5, states[:first]
     active = writer[first:last + 1]
     assert all(s.state == MotionSample.ACTIVE for s in active) and len(active) > 40
     t_active = [s.header.stamp.sec + s.header.stamp.nanosec * 1e-9 for s in active]

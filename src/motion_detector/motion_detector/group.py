@@ -3,9 +3,11 @@
 Each camera gets its own :class:`~motion_detector.node.MotionDetectorNode`, named ``motion_detector_<CAMERA>``
 with parameter ``camera`` = CAMERA, reading ``<CAMERA>/skeleton`` (and ``<CAMERA>/<markers_topic>``); all
 publish the shared ``motion/samples`` and ``motion/segments``. Each is still a node of its own: its name, its
-parameters (YAML section ``/**/motion_detector_<CAMERA>``), ``~/frames_received``, ``~/write_tags``,
-diagnostics. Why one process: a detector per process costs every 30 Hz camera a DDS participant and a wake-up
-per frame, and with 13 cameras on 2 cores those were most of the house's CPU (docs/scale.md).
+parameters (the common ``motion_detector`` section of the parameter file, then its own
+``/**/motion_detector_<CAMERA>`` section, which wins), ``~/frames_received``, ``~/write_tags``, diagnostics.
+
+Why one process: a detector per process costs every 30 Hz camera a DDS participant and a wake-up per frame,
+and with 13 cameras on 2 cores those were most of the house's CPU (docs/scale.md).
 """
 
 from __future__ import annotations
@@ -22,8 +24,7 @@ _CAMERA_NAME = re.compile(r'[A-Za-z][A-Za-z0-9_]*')
 GROUP_USAGE = ('usage: motion_detector_group CAMERA [CAMERA ...] [--ros-args ...]\n'
                'One motion detector per camera in one process: node motion_detector_<CAMERA> (parameter camera = '
                'CAMERA) reads <CAMERA>/skeleton and <CAMERA>/<markers_topic>; all publish motion/samples and '
-               'motion/segments. Parameters by node name (YAML sections /**/motion_detector_<CAMERA>, or '
-               '/**/motion_detector_* ... via --params-file).')
+               'motion/segments. Parameters: the /**/motion_detector section, then /**/motion_detector_<CAMERA>.')
 
 
 def group_cameras(args: list[str]) -> list[str]:
@@ -49,8 +50,32 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError as exc:
         print(f'[FATAL] [motion_detector_group]: cannot start: {exc}', file=sys.stderr)
         return 1
-    return run_nodes(lambda: [MotionDetectorNode(f'motion_detector_{c}', camera=c) for c in cameras],
-                     'motion_detector_group', args)
+
+    def make_nodes() -> list[MotionDetectorNode]:
+        base = common_parameters()
+        return [MotionDetectorNode(f'motion_detector_{c}', camera=c, defaults=base) for c in cameras]
+
+    return run_nodes(make_nodes, 'motion_detector_group', args)
+
+
+def common_parameters() -> dict:
+    """The values a node named ``motion_detector`` would get from this process's arguments (its YAML section,
+    ``/**`` sections, ``-p``): what every camera's node starts from. rcl matches parameter-file sections by whole
+    node names only (no ``motion_detector_*``), so a short-lived node of that name reads them."""
+    from rclpy.node import Node
+
+    from movement_ros.params import declare_all
+
+    from .node import PARAMS
+
+    probe = Node('motion_detector', start_parameter_services=False, enable_rosout=False)
+    try:
+        values = declare_all(probe, PARAMS)
+        values['use_sim_time'] = bool(probe.get_parameter('use_sim_time').value)
+    finally:
+        probe.destroy_node()
+    values.pop('camera', None)
+    return values
 
 
 if __name__ == '__main__':

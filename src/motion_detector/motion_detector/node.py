@@ -111,13 +111,18 @@ PARAMS = (
 
 
 class MotionDetectorNode(Node):
-    def __init__(self, name: str = 'motion_detector', camera: str | None = None) -> None:
+    def __init__(self, name: str = 'motion_detector', camera: str | None = None,
+                 defaults: dict | None = None) -> None:
         """``camera`` (:mod:`motion_detector.group`): this node is that camera's detector in a group; its inputs
-        are read under the camera's name (``<camera>/skeleton``) and its ``camera`` parameter is the name."""
+        are read under the camera's name (``<camera>/skeleton``) and its ``camera`` parameter is the name.
+        ``defaults``: parameter values used where the node's own overrides say nothing (the group's common
+        ``motion_detector`` section, ``use_sim_time`` included)."""
         overrides = None if camera is None else [Parameter('camera', value=camera)]
         super().__init__(name, parameter_overrides=overrides)
+        if defaults and defaults.get('use_sim_time') and not self.get_parameter('use_sim_time').value:
+            self.set_parameters([Parameter('use_sim_time', value=True)])
         prefix = '' if camera is None else f'{camera}/'
-        self.p = declare_all(self, PARAMS)
+        self.p = declare_all(self, PARAMS, defaults)
         self.cfg = DetectorConfig(**{k: self.p[k] for k in DetectorConfig.names()})
         self.bodies = BodyTracks(lambda: MotionSegmenter(self.cfg), self.p['frame_tau_s'], self.p['body_timeout_s'],
                                  self.p['max_bodies'])

@@ -10,7 +10,7 @@ Parameters declared with ``read_only=False`` can be tuned on a running node;
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -48,12 +48,18 @@ class Param:
         return d
 
 
-def declare_all(node: Node, params: tuple[Param, ...] | list[Param]) -> dict[str, Any]:
-    """Declare every parameter and return their values; raise :class:`ParameterRangeError` when out of range."""
+def declare_all(node: Node, params: tuple[Param, ...] | list[Param],
+                defaults: Mapping[str, Any] | None = None) -> dict[str, Any]:
+    """Declare every parameter and return their values; raise :class:`ParameterRangeError` when out of range.
+
+    ``defaults`` replace the parameters' own defaults (the node's overrides still win): how the nodes of a group
+    process take a common section's values (:mod:`motion_detector.group`)."""
     values: dict[str, Any] = {}
     for p in params:
         try:
-            if isinstance(p.default, Parameter.Type):  # typed, no default (e.g. an empty string array)
+            if defaults is not None and p.name in defaults and defaults[p.name] != []:
+                value = node.declare_parameter(p.name, defaults[p.name], p.descriptor()).value
+            elif isinstance(p.default, Parameter.Type):  # typed, no default (e.g. an empty string array)
                 node.declare_parameter(p.name, p.default, p.descriptor())
                 try:
                     value = node.get_parameter(p.name).value

@@ -75,3 +75,16 @@ def test_house_params_give_every_camera_a_detector_section_and_the_source_all_ba
     assert src['output_topics'] == ['cam00/skeleton', 'cam01/skeleton']
     assert src['bags'] == [str(b.resolve()) for b in bags]
     assert doc[f'{prefix}dmp_recognizer'] == {'ros__parameters': {'reject_below': -1.0}}
+
+
+def test_the_detectors_of_a_house_are_one_group_process_or_one_process_per_camera():
+    from movrec.commands.scale_bench import detector_specs
+    from movrec.graph import Graph
+
+    group, = detector_specs(['cam00', 'cam01'], grouped=True)
+    assert group.executable == 'motion_detector_group' and group.args == ['cam00', 'cam01'] and group.nodes == 2
+    cmd = Graph([group], [], {}).command(group)
+    assert cmd[-3:] == ['cam00', 'cam01', '--ros-args']   # no __node rename: it names its nodes itself
+    single = detector_specs(['cam00', 'cam01'], grouped=False)
+    assert [s.name for s in single] == ['motion_detector_cam00', 'motion_detector_cam01']
+    assert '__node:=motion_detector_cam01' in Graph(single, [], {}).command(single[1])

@@ -18,6 +18,7 @@ the largest K sustained with 0 dropped frames and p99 <= 20 ms. ROS-free except 
 from __future__ import annotations
 
 import json
+import re
 import threading
 import time
 from collections.abc import Sequence
@@ -221,6 +222,20 @@ def detector_counts(jsonl: Path) -> dict[str, int]:
         if rec.get('kind') == 'count':
             name = rec['topic'].lstrip('/').split('/')[0]
             out[name] = max(out.get(name, 0), int(rec['data']))
+    return out
+
+
+_CLOSING_COUNT = re.compile(r'\[(motion_detector\w*)\]: (\d+) input messages')
+
+
+def closing_counts(lines: Sequence[str]) -> dict[str, int]:
+    """Input messages each detector node received, from its closing summary line (``N input messages, ...``):
+    the count that does not depend on the last ``~/frames_received`` reaching the recorder before it stops."""
+    out: dict[str, int] = {}
+    for line in lines:
+        m = _CLOSING_COUNT.search(line)
+        if m:
+            out[m.group(1)] = max(out.get(m.group(1), 0), int(m.group(2)))
     return out
 
 

@@ -88,3 +88,12 @@ def test_the_detectors_of_a_house_are_one_group_process_or_one_process_per_camer
     single = detector_specs(['cam00', 'cam01'], grouped=False)
     assert [s.name for s in single] == ['motion_detector_cam00', 'motion_detector_cam01']
     assert '__node:=motion_detector_cam01' in Graph(single, [], {}).command(single[1])
+
+
+def test_a_detectors_closing_line_counts_its_frames_when_its_last_count_message_was_not_recorded():
+    from movrec.scale_bench import closing_counts
+
+    lines = ['[motion_detector_group] [INFO] [1.5] [motion_detector_cam00]: 1791 input messages, 1791 body frames',
+             '[motion_detector_cam01] [INFO] [1.6] [motion_detector_cam01]: 12 input messages, 12 body frames',
+             '[hmm_recognizer] [INFO] [1.7] [hmm_recognizer]: 3 input messages']
+    assert closing_counts(lines) == {'motion_detector_cam00': 1791, 'motion_detector_cam01': 12}

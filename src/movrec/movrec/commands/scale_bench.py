@@ -93,7 +93,7 @@ def detector_specs(cams: list[str], grouped: bool) -> list[NodeSpec]:
 def run_house(bags: list[Path], params: Path, rate: float, loop: bool, wall_s: float, work: Path,
               cpu_list: str, grouped: bool = True) -> dict:
     """Run the graph once on these camera bags; the measured row."""
-    from ..scale_bench import ProcSampler, analyse_recording, bag_frame_counts, detector_counts
+    from ..scale_bench import ProcSampler, analyse_recording, bag_frame_counts, closing_counts, detector_counts
 
     cams = [f'cam{k:02d}' for k in range(len(bags))]
     base = {s.name: s for s in graph_nodes()}
@@ -149,6 +149,8 @@ def run_house(bags: list[Path], params: Path, rate: float, loop: bool, wall_s: f
         sampler.stop()
         log.close()
     counts = detector_counts(rec_file) if rec_file.is_file() else {}
+    for name, n in closing_counts(lines).items():
+        counts[name] = max(counts.get(name, 0), n)
     dropped = {c: (None if f'motion_detector_{c}' not in counts else max(0, e - counts[f'motion_detector_{c}']))
                for c, e in zip(cams, expected)}
     row = {'cameras': len(bags), 'wall_s': round(time.monotonic() - started, 1), 'exit_status': code,

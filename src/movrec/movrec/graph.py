@@ -67,9 +67,10 @@ class NodeSpec:
     """The replay starts only after this node logged :data:`CONNECTED_MARK` (else its first messages are lost)."""
     command_prefix: list[str] = field(default_factory=list)
     """Put before the node's command, e.g. ``['taskset', '-c', '0']`` to pin it to a CPU."""
+    group: bool = False
+    """A process of several nodes (``motion_detector_group``) that name themselves: no ``__node`` rename."""
     nodes: int = 1
-    """Nodes in the process. One is renamed ``name`` (``__node``); a group (``motion_detector_group``) names its
-    own and is ready once every one of them logged ready."""
+    """Nodes in the process: it is ready once every one of them logged ready."""
 
 
 @dataclass
@@ -236,7 +237,7 @@ class Graph:
 
     def command(self, spec: NodeSpec) -> list[str]:
         cmd = [*spec.command_prefix, *find_executable(spec), *spec.args, '--ros-args']
-        if spec.nodes == 1:
+        if not spec.group:
             cmd += ['-r', f'__node:={spec.name}']
         for p in self.params_files:
             cmd += ['--params-file', str(p)]

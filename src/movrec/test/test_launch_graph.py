@@ -54,6 +54,29 @@ def test_a_node_never_connected_delays_the_replay_by_the_timeout_only(graph):
     assert any('replay started' in s for _, s in lines)
 
 
+#: A stand-in group process: its first node is ready at once, its second after argv[1] seconds.
+TWO_NODES = """
+import sys, time
+print('[a]: first; ready', flush=True)
+time.sleep(float(sys.argv[1]))
+print('[b]: second; ready', flush=True)
+time.sleep(30)
+"""
+
+
+def test_a_group_process_is_ready_once_every_node_in_it_said_so(monkeypatch):
+    programs = {'group': TWO_NODES, 'source': SOURCE}
+    monkeypatch.setattr(launch, 'find_executable', lambda spec: [sys.executable, '-c', programs[spec.executable]])
+    lines: list[tuple[float, str]] = []
+    specs = [NodeSpec('detectors', 'pkg', 'group', 'none', args=['1.0'], group=True, nodes=2),
+             NodeSpec('source', 'pkg', 'source', 'none', source=True)]
+    g = Graph(specs, [], env={'PATH': '/usr/bin:/bin'}, out=lambda s: lines.append((time.monotonic(), s)),
+              stop_timeout=3.0, ready_timeout=20.0)
+    assert '__node:=detectors' not in ' '.join(g.command(specs[0]))
+    assert g.run(drain_s=0.1) == 0, lines
+    assert _when(lines, 'second; ready') < _when(lines, 'started source') < _when(lines, 'replay started'), lines
+
+
 #: A stand-in node that gets ready, then dies with status 3 after argv[1] seconds (if argv[1] >= 0), else idles.
 READY_THEN_DIE = """
 import sys, time

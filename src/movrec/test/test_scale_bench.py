@@ -85,6 +85,8 @@ def test_the_detectors_of_a_house_are_one_group_process_or_one_process_per_camer
     assert group.executable == 'motion_detector_group' and group.args == ['cam00', 'cam01'] and group.nodes == 2
     cmd = Graph([group], [], {}).command(group)
     assert cmd[-3:] == ['cam00', 'cam01', '--ros-args']   # no __node rename: it names its nodes itself
+    lone, = detector_specs(['cam00'], grouped=True)
+    assert Graph([lone], [], {}).command(lone)[-2:] == ['cam00', '--ros-args']
     single = detector_specs(['cam00', 'cam01'], grouped=False)
     assert [s.name for s in single] == ['motion_detector_cam00', 'motion_detector_cam01']
     assert '__node:=motion_detector_cam01' in Graph(single, [], {}).command(single[1])

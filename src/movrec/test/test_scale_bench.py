@@ -75,3 +75,27 @@ def test_house_params_give_every_camera_a_detector_section_and_the_source_all_ba
     assert src['output_topics'] == ['cam00/skeleton', 'cam01/skeleton']
     assert src['bags'] == [str(b.resolve()) for b in bags]
     assert doc[f'{prefix}dmp_recognizer'] == {'ros__parameters': {'reject_below': -1.0}}
+
+
+def test_the_detectors_of_a_house_are_one_group_process_or_one_process_per_camera():
+    from movrec.commands.scale_bench import detector_specs
+    from movrec.graph import Graph
+
+    group, = detector_specs(['cam00', 'cam01'], grouped=True)
+    assert group.executable == 'motion_detector_group' and group.args == ['cam00', 'cam01'] and group.nodes == 2
+    cmd = Graph([group], [], {}).command(group)
+    assert cmd[-3:] == ['cam00', 'cam01', '--ros-args']   # no __node rename: it names its nodes itself
+    lone, = detector_specs(['cam00'], grouped=True)
+    assert Graph([lone], [], {}).command(lone)[-2:] == ['cam00', '--ros-args']
+    single = detector_specs(['cam00', 'cam01'], grouped=False)
+    assert [s.name for s in single] == ['motion_detector_cam00', 'motion_detector_cam01']
+    assert '__node:=motion_detector_cam01' in Graph(single, [], {}).command(single[1])
+
+
+def test_a_detectors_closing_line_counts_its_frames_when_its_last_count_message_was_not_recorded():
+    from movrec.scale_bench import closing_counts
+
+    lines = ['[motion_detector_group] [INFO] [1.5] [motion_detector_cam00]: 1791 input messages, 1791 body frames',
+             '[motion_detector_cam01] [INFO] [1.6] [motion_detector_cam01]: 12 input messages, 12 body frames',
+             '[hmm_recognizer] [INFO] [1.7] [hmm_recognizer]: 3 input messages']
+    assert closing_counts(lines) == {'motion_detector_cam00': 1791, 'motion_detector_cam01': 12}

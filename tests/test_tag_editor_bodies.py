@@ -75,3 +75,36 @@ def test_each_camera_of_a_two_camera_recording_is_a_bag_of_its_own():
 def test_a_one_body_bag_lists_its_one_body():
     rec = load_recording(ROOT / 'bags' / 'lasa_short')
     assert rec.fast_path and [b.key for b in rec.bodies] == ['/skeleton#1'] and rec.body.body_id == 1
+
+
+def test_the_lean_arrays_of_every_body_equal_the_checked_readers(monkeypatch):
+    import numpy as np
+
+    import movrec.tag_editor.recording as recording
+
+    for body in ('/skeleton#1', '/skeleton#2', '/skeleton#4'):
+        lean = load_recording(PEOPLE, body)
+        with monkeypatch.context() as m:
+            m.setattr(recording, '_lean_streams', lambda path: None)
+            checked = load_recording(PEOPLE, body)
+        assert lean.fast_path and not checked.fast_path
+        assert np.array_equal(lean.t_ns, checked.t_ns) and np.array_equal(lean.confidence, checked.confidence)
+        assert np.array_equal(lean.positions, checked.positions)
+        assert [b.key for b in lean.bodies] == [b.key for b in checked.bodies]
+        assert lean.body.frame_id == checked.body.frame_id and lean.body.n_frames == checked.body.n_frames
+
+
+def test_a_frame_the_reader_refuses_is_refused_with_the_readers_words(tmp_path):
+    import numpy as np
+
+    from movement_common.bags import SkeletonBagWriter, read_frames
+
+    frames = read_frames(ROOT / 'bags' / 'lasa_short')[:200]
+    bad = frames[120].positions.copy()
+    bad[3, 1] = np.nan
+    frames[120] = type(frames[120])(**{**frames[120].__dict__, 'positions': bad})
+    with SkeletonBagWriter(tmp_path / 'nan') as w:
+        for f in frames:
+            w.write(f)
+    with pytest.raises(BagError, match=r'message 120 on /skeleton: NaN or infinite coordinates at joint 3'):
+        load_recording(tmp_path / 'nan')

@@ -142,7 +142,7 @@ def test_detection_is_the_node_path_and_finds_the_letters(short_session, short_f
 def test_a_one_body_bag_reader_fallback_gives_the_same_arrays(tmp_path, monkeypatch):
     import movrec.tag_editor.recording as recording
 
-    monkeypatch.setattr(recording, '_fast_arrays', lambda path: None)
+    monkeypatch.setattr(recording, '_lean_streams', lambda path: None)
     slow = load_recording(SHORT)
     assert not slow.fast_path and slow.n_frames == 2587
 

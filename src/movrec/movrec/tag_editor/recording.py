@@ -3,12 +3,11 @@
 Why arrays: the page asks for frame windows, an overview and re-detections many
 times; a 1-hour 30 Hz bag is ~108 000 frames and decoding each message through
 the rosbags typestore costs ~250 µs (half a minute for an hour). So
-:func:`load_recording` decodes this project's fixed-size ``Skeleton`` messages
-in one vectorised pass (every message of one topic and layout has the same
-byte length and the same strings; only stamp, body id, positions and confidence
-vary) and checks what :class:`~movement_common.bags.SkeletonBagReader` checks.
-Anything else (MarkerArray bags, varying strings, a failed check) goes through
-``SkeletonBagReader``, which also gives the precise :class:`BagError`.
+:func:`load_recording` reads every body of every camera topic into arrays with the lean
+reader :func:`~movement_common.bags.read_body_streams` (Skeleton and MarkerArray bags, no
+message deserialised) and checks what :class:`~movement_common.bags.SkeletonBagReader`
+checks; a bag that fails a check goes through ``SkeletonBagReader``, which gives the
+precise :class:`BagError`.
 
 Detection is the node's own path (:mod:`motion_detector.batch`, tested equal to the
 node's per-frame loop): per frame the torso updates the :class:`PersonFrame`, the hand
@@ -19,7 +18,6 @@ movement's start event to its end; idle stretches are computed as array operatio
 from __future__ import annotations
 
 import os
-import struct
 import threading
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -28,15 +26,8 @@ from pathlib import Path
 import numpy as np
 
 from motion_detector.batch import Cancelled  # noqa: F401 (raised by run_detection; the server catches it)
-from movement_common.bags import (
-    SKELETON_TYPE,
-    TRACKED,
-    BagError,
-    SkeletonBagReader,
-    _open_reader,
-    bag_info,
-)
-from movement_common.layouts import LAYOUTS, Layout
+from movement_common.bags import TRACKED, BagError, SkeletonBagReader, bag_info, read_body_streams
+from movement_common.layouts import Layout
 
 #: Width of an overview bin (s): a 1-hour bag gives 7200 bins, a few hundred kB of JSON.
 OVERVIEW_BIN_S = 0.5
@@ -114,87 +105,19 @@ class Recording:
 
 # --- loading ----------------------------------------------------------------------------------------------
 
-def _cdr_string(buf: bytes, off: int) -> tuple[str, int]:
-    off = (off + 3) & ~3
-    (n,) = struct.unpack_from('<I', buf, off)
-    return buf[off + 4:off + 4 + n - 1].decode('utf-8', 'replace'), off + 4 + n
-
-
-def _skeleton_offsets(buf: bytes) -> dict | None:
-    """Byte offsets of the varying fields of one little-endian CDR ``Skeleton``; None if it is not one."""
-    if len(buf) < 16 or buf[0:2] != b'\x00\x01':
-        return None
+def _lean_streams(path: Path) -> list | None:
+    """Every body of every skeleton topic in arrays (:func:`~movement_common.bags.read_body_streams`), if every
+    frame passes what :class:`SkeletonBagReader` checks (finite joints, known confidences, stamps that increase per
+    body); else None, and the reader names what is wrong."""
     try:
-        body = buf[4:]  # CDR alignment counts from after the 4-byte encapsulation header
-        off = 8  # stamp sec, nanosec
-        _, off = _cdr_string(body, off)  # frame_id
-        off = (off + 3) & ~3
-        body_off = off
-        off += 4
-        layout, off = _cdr_string(body, off)
-        off = (off + 3) & ~3
-        (n_names,) = struct.unpack_from('<I', body, off)
-        off += 4
-        names = []
-        for _ in range(n_names):
-            name, off = _cdr_string(body, off)
-            names.append(name)
-        off = (off + 3) & ~3
-        (n_pos,) = struct.unpack_from('<I', body, off)
-        off += 4
-        off = (off + 7) & ~7
-        pos_off = off
-        off += 24 * n_pos
-        (n_conf,) = struct.unpack_from('<I', body, off)
-        conf_off = off + 4
-        if conf_off + n_conf != len(body) and (conf_off + n_conf + 3) & ~3 != len(body):
+        streams = read_body_streams(path)
+    except BagError:
+        return None
+    for st in streams:
+        if (not st.n_frames or not np.all(np.isfinite(st.positions)) or int(st.confidence.max(initial=0)) > TRACKED
+                or np.any(np.diff(st.t_ns) <= 0)):
             return None
-    except (struct.error, IndexError):
-        return None
-    return {'layout': layout, 'names': names, 'n': n_pos, 'n_conf': n_conf, 'body': 4 + body_off,
-            'pos': 4 + pos_off, 'conf': 4 + conf_off}
-
-
-def _fast_arrays(path: Path) -> tuple[Layout, np.ndarray, np.ndarray, np.ndarray, int, str] | None:
-    """Vectorised decoding of one-topic, one-body, fixed-size ``Skeleton`` bags that pass every check, else None."""
-    reader = _open_reader(path)
-    try:
-        conns = [c for c in reader.connections if c.msgtype == SKELETON_TYPE]
-        if len(conns) != 1 or len(reader.connections) != 1:
-            return None
-        blobs = [bytes(raw) for _, _, raw in reader.messages(conns)]
-    except Exception:
-        return None  # the reader gives the precise error
-    finally:
-        reader.close()
-    if not blobs or len({len(b) for b in blobs}) != 1:
-        return None
-    o = _skeleton_offsets(blobs[0])
-    if o is None or o['layout'] not in LAYOUTS:
-        return None
-    layout = LAYOUTS[o['layout']]
-    n = o['n']
-    if n != layout.n_joints or o['n_conf'] != n or (o['names'] and tuple(o['names']) != layout.joints):
-        return None
-    arr = np.frombuffer(b''.join(blobs), dtype=np.uint8).reshape(len(blobs), -1)
-    varying = np.zeros(arr.shape[1], dtype=bool)
-    varying[4:12] = True
-    varying[o['body']:o['body'] + 4] = True
-    varying[o['pos']:o['pos'] + 24 * n] = True
-    varying[o['conf']:o['conf'] + n] = True
-    if not np.all(arr[:, ~varying] == arr[0, ~varying]):
-        return None
-    body = np.ascontiguousarray(arr[:, o['body']:o['body'] + 4]).view('<u4').ravel()
-    if np.any(body != body[0]):
-        return None  # several bodies: the reader path picks the first
-    sec = np.ascontiguousarray(arr[:, 4:8]).view('<i4').ravel().astype(np.int64)
-    nsec = np.ascontiguousarray(arr[:, 8:12]).view('<u4').ravel().astype(np.int64)
-    t_ns = sec * 1_000_000_000 + nsec
-    pos = np.ascontiguousarray(arr[:, o['pos']:o['pos'] + 24 * n]).view('<f8').reshape(len(blobs), n, 3)
-    conf = np.ascontiguousarray(arr[:, o['conf']:o['conf'] + n])
-    if not np.all(np.isfinite(pos)) or int(conf.max()) > TRACKED or np.any(np.diff(t_ns) <= 0):
-        return None
-    return layout, t_ns, layout.to_common(pos), conf, int(body[0]), conns[0].topic
+    return streams or None
 
 
 @dataclass(frozen=True)
@@ -285,12 +208,20 @@ def load_recording(path: str | os.PathLike, body: str | int | None = None) -> Re
     path = Path(path)
     start = time.perf_counter()
     info = bag_info(path, scan=False)
-    fast = _fast_arrays(path) if body in (None, '') else None
-    bodies: list[BodyPresence] = []
-    presence: dict[str, list[int]] = {}
-    chosen = None
-    if fast is not None:
-        layout, t_ns, pos, conf, fast_body, fast_topic = fast
+    streams = _lean_streams(path)
+    if streams is not None:
+        start_ns = int(min(min(int(st.t_ns[0]) for st in streams), info.start_ns or 2**63 - 1))
+        order = sorted(streams, key=lambda st: (int(st.t_ns[0]), st.topic, st.body_id))
+        bodies = [BodyPresence(st.topic, st.frame_id, st.body_id, int(st.t_ns[0]), int(st.t_ns[-1]), st.n_frames)
+                  for st in order]
+        presence = {b.key: sorted(set(((st.t_ns - start_ns) * 1e-9 // OVERVIEW_BIN_S).astype(int).tolist()))
+                    for b, st in zip(bodies, order)}
+        try:
+            chosen = choose_body(bodies, body)
+        except BagError as exc:
+            raise BagError(f'{path}: {exc}') from None
+        st = order[bodies.index(chosen)]
+        layout, t_ns, pos, conf = st.layout, st.t_ns, st.common(), st.confidence.astype(np.uint8)
     else:
         with SkeletonBagReader(path) as reader:
             every = list(reader.frames())
@@ -311,11 +242,7 @@ def load_recording(path: str | os.PathLike, body: str | int | None = None) -> Re
         raise BagError(f'{path}: no skeleton frames')
     start_ns = int(min(t_ns[0], info.start_ns or t_ns[0]))
     end_ns = int(max(t_ns[-1], info.end_ns))
-    rec = Recording(path, layout, t_ns, pos, conf, start_ns, end_ns, time.perf_counter() - start, fast is not None)
-    if fast is not None:
-        chosen = BodyPresence(fast_topic, layout.frame_id, fast_body, int(t_ns[0]), int(t_ns[-1]), int(t_ns.size))
-        bodies = [chosen]
-        presence = {chosen.key: sorted(set(((t_ns - start_ns) * 1e-9 // OVERVIEW_BIN_S).astype(int).tolist()))}
+    rec = Recording(path, layout, t_ns, pos, conf, start_ns, end_ns, time.perf_counter() - start, streams is not None)
     rec.body, rec.bodies, rec.presence = chosen, bodies, presence
     rec.body_id = int(chosen.body_id) if chosen is not None else -1
     return rec

@@ -31,7 +31,6 @@ import functools
 import os
 import re
 import shutil
-import stat
 import sys
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -129,16 +128,17 @@ def read_metadata(path: str | os.PathLike) -> dict:
     :data:`MAX_METADATA_BYTES`, no YAML aliases (an alias bomb would grow to gigabytes), no deep nesting."""
     import yaml
 
+    from .inputs import FileTooLarge, NotARegularFile, read_text_bounded
+
     meta = Path(path) / 'metadata.yaml'
     try:
-        st = meta.stat()
-        if not stat.S_ISREG(st.st_mode):
-            raise BagError(f'{meta}: not a regular file')
-        if st.st_size > MAX_METADATA_BYTES:
-            raise BagError(f'{meta}: {st.st_size} bytes, more than a bag\'s metadata holds ({MAX_METADATA_BYTES})')
-        text = meta.read_text(encoding='utf-8')
+        text = read_text_bounded(meta, MAX_METADATA_BYTES)
         _check_nesting(text, meta)
         doc = _load_yaml_without_aliases(text)
+    except NotARegularFile:
+        raise BagError(f'{meta}: not a regular file') from None
+    except FileTooLarge as exc:
+        raise BagError(f'{meta}: {exc.size} bytes, more than a bag\'s metadata holds ({MAX_METADATA_BYTES})') from None
     except FileNotFoundError:
         raise BagError(f'{meta}: missing metadata.yaml, not a rosbag2 bag') from None
     except (OSError, UnicodeDecodeError, yaml.YAMLError, RecursionError, ValueError, TypeError) as exc:

@@ -28,7 +28,6 @@ import csv
 import importlib.util
 import math
 import os
-import stat
 import urllib.parse
 import warnings
 from array import array
@@ -150,10 +149,12 @@ def read_trajectory_csv(path: str | os.PathLike) -> tuple[np.ndarray, np.ndarray
     file needs about the size of its numbers, not 20 times the file.
     """
     path = Path(path)
+    from .inputs import NotARegularFile, open_regular
+
     try:
-        if not stat.S_ISREG(path.stat().st_mode):
-            raise DataError(f'{path}: not a regular file')
-        fh = open(path, encoding='utf-8-sig', newline='')
+        fh = open_regular(path, 'r', encoding='utf-8-sig', newline='')
+    except NotARegularFile:
+        raise DataError(f'{path}: not a regular file') from None
     except OSError as exc:
         raise DataError(f'{path}: cannot read: {exc.strerror or exc}') from None
     values = array('d')

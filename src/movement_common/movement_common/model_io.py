@@ -16,7 +16,6 @@ from __future__ import annotations
 import json
 import math
 import os
-import stat
 import struct
 import tokenize
 import zipfile
@@ -184,10 +183,10 @@ def load_model(path: str | os.PathLike, kind: str | None = None) -> ModelFile:
     """Read a model file; raise :class:`ModelFileError` with a clear reason if it is unusable (never a traceback,
     never more memory than the file's size justifies)."""
     path = Path(path)
+    from .inputs import NotARegularFile, open_regular
+
     try:
-        if not stat.S_ISREG(path.stat().st_mode):  # before open(): a FIFO would block it
-            raise ModelFileError(f'{path}: not a file')
-        with open(path, 'rb') as fh:
+        with open_regular(path) as fh:
             st = os.fstat(fh.fileno())
             if not zipfile.is_zipfile(fh):
                 raise ModelFileError(f'{path}: truncated or not a model file (not a complete .npz archive)')
@@ -197,7 +196,7 @@ def load_model(path: str | os.PathLike, kind: str | None = None) -> ModelFile:
         raise
     except FileNotFoundError:
         raise ModelFileError(f'{path}: model file not found') from None
-    except (IsADirectoryError, NotADirectoryError):
+    except (NotARegularFile, IsADirectoryError, NotADirectoryError):
         raise ModelFileError(f'{path}: not a file') from None
     except (zipfile.BadZipFile, zipfile.LargeZipFile, zlib.error, EOFError, OSError, NotImplementedError,
             RuntimeError, struct.error) as exc:

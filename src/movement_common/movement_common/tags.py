@@ -49,7 +49,6 @@ import csv
 import io
 import math
 import os
-import stat
 import unicodedata
 import xml.parsers.expat
 from collections.abc import Iterable, Sequence
@@ -287,14 +286,15 @@ def parse_tags_csv(text: str, name: str = '<string>') -> list[Tag]:
 
 def read_tags(path: str | os.PathLike) -> list[Tag]:
     """Read a tag file (``.xml`` or ``.csv``); raise :class:`TagError` naming the file and line."""
+    from .inputs import FileTooLarge, NotARegularFile, read_text_bounded
+
     path = Path(path)
     try:
-        st = path.stat()
-        if not stat.S_ISREG(st.st_mode):
-            raise TagError(f'{path}: not a regular file')
-        if st.st_size > MAX_TAG_FILE_BYTES:
-            raise TagError(f'{path}: {st.st_size} bytes, more than a tag file holds ({MAX_TAG_FILE_BYTES})')
-        text = path.read_text(encoding='utf-8-sig')
+        text = read_text_bounded(path, MAX_TAG_FILE_BYTES, encoding='utf-8-sig')
+    except NotARegularFile:
+        raise TagError(f'{path}: not a regular file') from None
+    except FileTooLarge as exc:
+        raise TagError(f'{path}: {exc.size} bytes, more than a tag file holds ({MAX_TAG_FILE_BYTES})') from None
     except FileNotFoundError:
         raise TagError(f'{path}: tag file not found') from None
     except (OSError, UnicodeDecodeError) as exc:

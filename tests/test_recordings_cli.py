@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 import re
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -19,25 +20,12 @@ from movement_common.tags import Tag, read_tags, write_tags
 from movement_common.testing import driver_marker_array
 from movrec.cli import main
 
+sys.path.insert(0, str(Path(__file__).parent))
+from cli_errors import assert_error, run
+
 ROOT = Path(__file__).resolve().parents[1]
 BAGS = ROOT / 'bags'
 T0 = 1_372_636_800 * 10**9
-
-
-def run(capsys, *argv: str) -> tuple[int, str, str]:
-    code = main([str(a) for a in argv])
-    out, err = capsys.readouterr()
-    return code, out, err
-
-
-def assert_error(capsys, argv, pattern):
-    """Exit 2 with exactly one 'movrec: error: ...' line matching ``pattern``, no traceback."""
-    code, _, err = run(capsys, *argv)
-    assert code == 2, err
-    lines = err.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith('movrec: error: '), err
-    assert 'Traceback' not in err
-    assert re.search(pattern, lines[0]), lines[0]
 
 
 def _frames(n=10, layout=KINECT_V1):

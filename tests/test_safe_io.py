@@ -6,7 +6,6 @@ module imports only names that existed then, so each test fails for its own reas
 
 import json
 import os
-import re
 import signal
 import subprocess
 import sys
@@ -27,26 +26,19 @@ from movement_common.model_io import ModelFileError, load_model
 from movement_common.synth import synthesize
 from movement_common.tags import Tag, TagError, parse_tags_csv, parse_tags_xml, read_tags, write_tags
 from movement_common.trajectory import Sample
-from movrec.cli import main
 from movrec.registry import load_recognizer, recognizer_class
 
-VENV_BIN = Path(sys.executable).parent
-
-
-def run(capsys, *argv):
-    code = main([str(a) for a in argv])
-    out, err = capsys.readouterr()
-    return code, out, err
+sys.path.insert(0, str(Path(__file__).parent))
+from cli_errors import assert_error as _assert_error
+from cli_errors import run
 
 
 def assert_error(capsys, argv, pattern):
-    code, _, err = run(capsys, *argv)
-    assert code == 2, err
-    assert 'Traceback' not in err
-    lines = [ln for ln in err.strip().splitlines() if not ln.startswith('movrec: warning:')]
-    assert len(lines) == 1 and lines[0].startswith('movrec: error: '), err
-    assert re.search(pattern, lines[0]), lines[0]
-    return err
+    """One clear error line; the warnings some of these inputs give first are allowed."""
+    return _assert_error(capsys, argv, pattern, warnings_allowed=True)
+
+
+VENV_BIN = Path(sys.executable).parent
 
 
 def shape(label: str, k: int, n: int = 40, dims: int = 2) -> tuple[np.ndarray, np.ndarray]:

@@ -252,7 +252,8 @@ def plot(results: dict, path: Path) -> None:
         ax2.plot(ks, [sum(v['cpu_pct'] for v in r['processes'].values()) for r in runs], '-o',
                  label=f'{n_people} person(s)/camera')
     ax1.axhline(20.0, color='grey', lw=0.8, ls=':')
-    ax1.set(xlabel='cameras K', ylabel='segment -> final Recognition p99 (ms)', title='Latency')
+    ax1.set_yscale('log')   # the goal (20 ms) and an overloaded house (hundreds of ms) on one axis
+    ax1.set(xlabel='cameras K', ylabel='segment -> final Recognition p99 (ms, log)', title='Latency (goal 20 ms)')
     ax2.axhline(100.0 * __import__('os').cpu_count(), color='grey', lw=0.8, ls=':')
     ax2.set(xlabel='cameras K', ylabel='CPU % (all node processes)', title='CPU (100 % = one core)')
     for ax in (ax1, ax2):

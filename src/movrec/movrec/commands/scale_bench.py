@@ -185,13 +185,14 @@ def run(args: argparse.Namespace) -> int:
                 row = run_house(bags, params, args.rate, args.loop, args.wall, Path(tmp), args.cpu_list,
                                 args.detectors == 'group')
             row['people'] = n_people
-            row['sustained'] = bool(row['latency']) and sustained(row, RECOGNIZERS)
+            # A looping run (the soak) counts no dropped frames: it is judged by its RSS, deaths and lost movements.
+            row['sustained'] = None if args.loop else bool(row['latency']) and sustained(row, RECOGNIZERS)
             results['runs'].append(row)
             (out / 'scale.json').write_text(json.dumps(results, indent=1), encoding='utf-8')
             print(format_row(row), flush=True)
             if args.loop:
                 print(format_soak(row), flush=True)
-    for n_people in people:
+    for n_people in people if not args.loop else ():
         ok = [r['cameras'] for r in results['runs'] if r['people'] == n_people and r['sustained']]
         results[f'largest_k_{n_people}_people'] = max(ok) if ok else 0
         print(f'largest K sustained in real time with {n_people} person(s) per camera: {max(ok) if ok else 0}')
@@ -219,7 +220,8 @@ def format_row(row: dict) -> str:
     dropped = row['dropped_frames'] if row['dropped_frames'] is not None else '-'
     return (f'{row["people"]:>6d} {row["cameras"]:>3d} {row["frames_expected"]:>7d} {dropped!s:>7s} '
             f'{lat.get("n_segments", 0):>5d} {cell("dmp"):>15s} {cell("hmm"):>15s} {lost:>5d} '
-            f'{f"{total_cpu:.0f} ({cpu})":>26s} {rss:>7.0f} {"yes" if row.get("sustained") else "no"}')
+            f'{f"{total_cpu:.0f} ({cpu})":>26s} {rss:>7.0f} '
+            f'{"-" if row.get("sustained") is None else "yes" if row["sustained"] else "no"}')
 
 
 def format_soak(row: dict) -> str:
@@ -227,9 +229,10 @@ def format_soak(row: dict) -> str:
     lines = [f'soak: {row["wall_s"]:.0f} s wall, {row["latency"].get("n_segments", 0)} movements, '
              f'restarts {row["restarts"] or "none"}, deaths {len(row["died"])}']
     for name, st in sorted(row['processes'].items()):
-        growth = 100.0 * (st['rss_mb_end'] - st['rss_mb_warm']) / max(1e-9, st['rss_mb_warm'])
-        lines.append(f'  {name:28s} cpu {st["cpu_pct"]:5.1f} %  rss {st["rss_mb_warm"]:6.1f} -> '
-                     f'{st["rss_mb_end"]:6.1f} MB ({growth:+.1f} %), max {st["rss_mb_max"]:.1f}')
+        # The highest RSS after the warm-up, not the last sample (taken while the node stops and frees memory).
+        growth = 100.0 * (st['rss_mb_max'] - st['rss_mb_warm']) / max(1e-9, st['rss_mb_warm'])
+        lines.append(f'  {name:28s} cpu {st["cpu_pct"]:5.1f} %  rss after warm-up {st["rss_mb_warm"]:6.1f} MB, '
+                     f'highest since {st["rss_mb_max"]:6.1f} MB ({growth:+.1f} %), last {st["rss_mb_end"]:.1f}')
     return '\n'.join(lines)
 
 

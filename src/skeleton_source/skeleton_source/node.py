@@ -15,8 +15,9 @@ can count dropped frames and map wall time to bag time); operations read
 holds back while it is more than that many frames ahead of what the motion detector
 reports as received (``lag_topic``, std_msgs/UInt64), and shifts its pacing by the time held: on a
 saturated machine a fast replay slows down instead of overflowing the detector's
-queue (reliable keep-last 600) and losing frames. Time held is in ``~/stats``. At the end it exits (``on_end: exit``,
-the process ends with status 0) or stays up publishing nothing (``idle``).
+queue (reliable keep-last 600) and losing frames. A hold lasts at most ``lag_timeout_s``; a detector whose count
+then still does not move holds nothing more until it counts again. Time held is in ``~/stats``. At the end it
+exits (``on_end: exit``, the process ends with status 0) or stays up publishing nothing (``idle``).
 
 Before the first frame it waits (at most ``wait_timeout_s``) for ``wait_for_subscribers`` skeleton
 subscribers and for every latched ``std_msgs/Bool`` topic in ``wait_for_ready`` to be true (the
@@ -118,6 +119,8 @@ class SkeletonSourceNode(Node):
         self.held_s = 0.0
         self.n_holds = 0
         self._lag_base, self._lag_count = 0, 0
+        #: The detector's count when a hold last timed out: no new hold until the count moves again.
+        self._lag_stalled: int | None = None
         if self.p['max_lag_frames'] > 0:
             self.create_subscription(UInt64, self.p['lag_topic'], self.on_lag_count, qos.LATCHED)
         self.ready = {topic: False for topic in self.p['wait_for_ready']}
@@ -158,6 +161,8 @@ class SkeletonSourceNode(Node):
             self.get_logger().warning(f'{self.p["lag_topic"]}: the detector restarted; lag counted afresh')
         self._lag_count = count
         self.received = self._lag_base + count
+        if count != self._lag_stalled:
+            self._lag_stalled = None
 
     def on_ready(self, topic: str, msg: Bool) -> None:
         self.ready[topic] = bool(msg.data)
@@ -170,13 +175,19 @@ class SkeletonSourceNode(Node):
     def _hold(self, executor: SingleThreadedExecutor) -> None:
         """Wait while the detector is more than max_lag_frames behind (only once it has reported at all)."""
         limit = self.p['max_lag_frames']
-        if not limit or self.received is None or self.n - self.received <= limit:
+        if not limit or self.received is None or self.n - self.received <= limit or self._lag_stalled is not None:
             return
         held_from = time.monotonic()
         while self.n - self.received > limit:
             if time.monotonic() - held_from > self.p['lag_timeout_s']:
                 self.get_logger().warning(f'detector still {self.n - self.received} frames behind after '
-                                          f'{self.p["lag_timeout_s"]:.0f} s; going on')
+                                          f'{self.p["lag_timeout_s"]:.0f} s; going on without holding until it '
+                                          'counts again')
+                # A detector that stopped counting (dead, or its publisher replaced) must not hold every following
+                # frame for the whole timeout again; once it counts again the lag starts afresh from here.
+                self._lag_stalled = self._lag_count
+                self._lag_base = self.n - self._lag_count
+                self.received = self._lag_base + self._lag_count
                 break
             executor.spin_once(timeout_sec=0.01)
         held = time.monotonic() - held_from

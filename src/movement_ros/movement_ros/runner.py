@@ -58,9 +58,8 @@ def run_node(make_node: Callable[[], object], name: str, argv: list[str] | None 
     """Create the node with ``make_node`` and spin it (or ``run(node, executor)``) until done; return the exit code.
 
     ``executor``: the default of the node's ``executor`` parameter."""
-    if run is None:
-        return run_nodes(lambda: [make_node()], name, argv, executor)
-    return run_nodes(lambda: [make_node()], name, argv, executor, run=lambda nodes, spinner: run(nodes[0], spinner))
+    one = None if run is None else (lambda nodes, spinner: run(nodes[0], spinner))
+    return run_nodes(lambda: [make_node()], name, argv, executor, run=one)
 
 
 def run_nodes(make_nodes: Callable[[], list], name: str, argv: list[str] | None = None, executor: str = 'events',

@@ -187,7 +187,7 @@ class SkeletonSourceNode(Node):
                 # frame for the whole timeout again; once it counts again the lag starts afresh from here.
                 self._lag_stalled = self._lag_count
                 self._lag_base = self.n - self._lag_count
-                self.received = self._lag_base + self._lag_count
+                self.received = self.n
                 break
             executor.spin_once(timeout_sec=0.01)
         held = time.monotonic() - held_from

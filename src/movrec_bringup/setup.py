@@ -14,6 +14,8 @@ setup(
         ('share/' + package_name, ['package.xml']),
         ('share/' + package_name + '/launch', sorted(glob('launch/*.launch.py'))),
         ('share/' + package_name + '/config', sorted(glob('config/*.yaml'))),
+        # House models (movement_common/house.py): not parameter files, so kept apart from them.
+        ('share/' + package_name + '/config/houses', sorted(glob('config/houses/*.yaml'))),
     ],
     install_requires=['setuptools'],
     zip_safe=True,

@@ -36,6 +36,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .everyday import PRESETS, EverydayParams, movement_path, other_label
+from .house import DEFAULT_MERGE_DISTANCE_M, HOUSE_FRAME, HouseModel, make_camera, matrix_quaternion
 from .layouts import KINECT_V1, Layout
 from .synth import (
     _CI,
@@ -49,9 +50,6 @@ from .synth import (
 )
 from .tags import Tag
 from .trajectory import Sample
-
-#: Name of the house frame the camera poses are given in.
-HOUSE_FRAME = 'house'
 
 
 @dataclass(frozen=True)
@@ -101,22 +99,19 @@ class Camera:
 
 
 def _quaternion(r: np.ndarray) -> list[float]:
-    """(x, y, z, w) of a rotation matrix (Shepperd's method), rounded to 9 decimals, w >= 0."""
-    tr = float(np.trace(r))
-    if tr > 0:
-        s = math.sqrt(tr + 1.0) * 2
-        q = [(r[2, 1] - r[1, 2]) / s, (r[0, 2] - r[2, 0]) / s, (r[1, 0] - r[0, 1]) / s, 0.25 * s]
-    else:
-        i = int(np.argmax(np.diag(r)))
-        j, k = (i + 1) % 3, (i + 2) % 3
-        s = math.sqrt(1.0 + r[i, i] - r[j, j] - r[k, k]) * 2
-        q = [0.0, 0.0, 0.0, (r[k, j] - r[j, k]) / s]
-        q[i] = 0.25 * s
-        q[j] = (r[j, i] + r[i, j]) / s
-        q[k] = (r[k, i] + r[i, k]) / s
-    if q[3] < 0:
-        q = [-v for v in q]
-    return [round(float(v), 9) + 0.0 for v in q]
+    """(x, y, z, w) of a rotation matrix, rounded to 9 decimals, w >= 0."""
+    return [round(v, 9) + 0.0 for v in matrix_quaternion(r)]
+
+
+def house_model(cameras: Sequence[Camera], rooms: dict[str, str] | None = None,
+                shared_views: Sequence[Sequence[str]] = (), merge_distance_m: float = DEFAULT_MERGE_DISTANCE_M,
+                ) -> HouseModel:
+    """The house file of a scene's cameras (:mod:`movement_common.house`): each camera's body pose (yaw, pitch)
+    and its frame, ``rooms`` (camera -> room; default its own name) and the cameras that share a view."""
+    cams = {c.name: make_camera(c.name, (c.x_m, c.y_m, c.z_m), (0.0, c.pitch_deg, c.yaw_deg),
+                                (rooms or {}).get(c.name, c.name), c.layout, c.frame_id) for c in cameras}
+    shared = frozenset(frozenset((a, b)) for g in shared_views for a in g for b in g if a != b)
+    return HouseModel(cams, shared, float(merge_distance_m), HOUSE_FRAME, 'synthesised scene')
 
 
 @dataclass(frozen=True)

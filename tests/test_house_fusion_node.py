@@ -1,4 +1,5 @@
-"""The house_fusion node over DDS: one letter per real movement, non-letters and bad input logged, not published.
+"""The house_fusion node over DDS: one letter per real movement and room, typed events (movement ended, letter,
+correction) with one event id, a dead recognizer no obstacle, non-letters and bad input logged, not published.
 
 Each ROS process runs under ``timeout -s KILL``; DDS on loopback, the run's ROS_DOMAIN_ID.
 """
@@ -25,8 +26,10 @@ def test_house_fusion_publishes_each_letter_once_and_rejects_the_rest(tmp_path):
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST', ROS_DOMAIN_ID=DOMAIN,
                ROS_LOG_DIR=str(tmp_path / 'log'), PYTHONUNBUFFERED='1', RCUTILS_COLORIZED_OUTPUT='0')
     log = tmp_path / 'fusion.log'
+    house = tmp_path / 'house.yaml'
+    house.write_text(HOUSE)
     node = subprocess.Popen(['timeout', '-s', 'KILL', '60', PY, '-m', 'movement_ros.house_fusion',
-                             '--ros-args', '-p', 'hold_s:=0.3'],
+                             '--ros-args', '-p', f'house_file:={house}'],
                             env=env, stdout=open(log, 'w'), stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
     try:
         feed = subprocess.run(['timeout', '-s', 'KILL', '50', PY, str(ROOT / 'tests' / 'graph_helpers' /
@@ -42,10 +45,46 @@ def test_house_fusion_publishes_each_letter_once_and_rejects_the_rest(tmp_path):
         except subprocess.TimeoutExpired:
             node.kill()
     text = log.read_text()
-    assert got['labels'] == ['A', 'C'], text
-    first, second = got['letters']
-    assert first['label'] == 'A' and first['cams'] == ['front', 'side'] and first['n'] == 4
-    assert second == {'label': 'C', 'body': 'b1', 'camera': 'side', 'n': 2, 'cams': ['side']}
+    labels = got['labels']
+    assert sorted(labels[:2]) == ['A', 'B'] and sorted(labels[2:4]) == ['A', 'C'] and labels[4:] == ['B'], text
+    events = got['letters']
+    letters = [e for e in events if e['kind'] == 0]
+    assert len(letters) == 4 and len({e['id'] for e in events if e['kind'] != 3}) == 4, events
+    a = next(e for e in letters if e['cams'] == ['front', 'side'])
+    assert a['label'] == 'A' and a['n'] == 4 and a['room'] == 'living' and a['frame'] == 'house'
+    assert all(abs(v - w) < 0.06 for v, w in zip(a['position'], (2.0, 0.0, 1.0), strict=True)), a
+    kitchen = next(e for e in letters if e['camera'] == 'kitchen')
+    assert kitchen['label'] == 'B' and kitchen['room'] == 'kitchen' and kitchen['position'][0] != kitchen['position'][0]
+    c = next(e for e in letters if e['label'] == 'C')
+    assert c['camera'] == 'side' and c['body'] == 'b1' and c['n'] == 1        # the HMM never answered
+    lone = [e for e in events if e['camera'] == '']
+    assert [e['kind'] for e in lone] == [3, 0, 1] and len({e['id'] for e in lone}) == 1
+    assert [e['label'] for e in lone[1:]] == ['A', 'B'] and lone[2]['revision'] == 1
+    ended = [e for e in events if e['kind'] == 3]
+    assert len(ended) == 4 and all(e['label'] == '' for e in ended)         # one per movement with a segment
+    for e in letters:
+        assert next(x for x in events if x['id'] == e['id'])['kind'] == 3   # the movement's end came first
     assert 'no letter (confidence' in text
+    assert "camera 'kitchen' is not in the house file" in text
     assert 'unusable recognition' in text and 'no class scores' in text
     assert node.returncode in (0, -2, 130), text
+
+
+HOUSE = """
+cameras:
+  - {name: front, room: living, position: [0, 0, 1], rpy_deg: [0, 0, 0]}
+  - {name: side, room: living, position: [2, -2, 1], rpy_deg: [0, 0, 90]}
+shared_views: [[front, side]]
+"""
+
+
+def test_house_fusion_refuses_a_bad_house_file_with_one_line(tmp_path):
+    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST', ROS_DOMAIN_ID=DOMAIN,
+               ROS_LOG_DIR=str(tmp_path / 'log'), RCUTILS_COLORIZED_OUTPUT='0')
+    house = tmp_path / 'house.yaml'
+    house.write_text(HOUSE.replace('[[front, side]]', '[[front, garage]]'))
+    run = subprocess.run(['timeout', '-s', 'KILL', '60', PY, '-m', 'movement_ros.house_fusion', '--ros-args',
+                          '-p', f'house_file:={house}'], env=env, capture_output=True, text=True, timeout=70)
+    assert run.returncode == 1
+    out = run.stdout + run.stderr
+    assert 'cannot start' in out and "names camera(s) ['garage']" in out and 'Traceback' not in out, out

@@ -25,6 +25,12 @@ from .detection import Event, MotionSegmenter
 from .person_frame import PersonFrame
 from .skeleton_input import FrameInput
 
+
+def torso_point(spine_base: np.ndarray, spine_top: np.ndarray) -> np.ndarray:
+    """The body's position: midway between spine base (pelvis) and spine top, in the joints' frame."""
+    return 0.5 * (np.asarray(spine_base, float) + np.asarray(spine_top, float))
+
+
 DUPLICATE, OUT_OF_ORDER, CLOCK_JUMP = 'duplicate stamp', 'stamp out of order', 'clock jump'
 
 
@@ -54,6 +60,9 @@ class BodyState:
     """Whether the last MotionSample sent for this body was ACTIVE (None: none sent yet)."""
     sampled_t: float = -math.inf
     """Sensor time (s) of that sample."""
+    torso_sum: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    torso_n: int = 0
+    """Sum and count of the torso points (common axes) since the current or last movement started."""
 
     @property
     def in_movement(self) -> bool:
@@ -108,11 +117,20 @@ class BodyState:
             if event.kind == 'start':
                 self.movement_id += 1
                 self.frame.frozen = True
+                self.torso_sum, self.torso_n = np.zeros(3), 0
             else:
                 self.frame.frozen = False
                 if event.kind == 'end' and event.segment is not None:
                     self.detected.append((event.segment.start, event.segment.end))
+        if frame.torso is not None and (self.in_movement or any(e.kind == 'end' for e in events)):
+            self.torso_sum = self.torso_sum + torso_point(frame.torso[2], frame.torso[3])
+            self.torso_n += 1
         return events
+
+    def body_position(self) -> np.ndarray:
+        """Mean torso point (common axes) over the current or last movement; NaN when it was never tracked.
+        Where the person stood, which the house's fusion needs to tell two people at once apart."""
+        return self.torso_sum / self.torso_n if self.torso_n else np.full(3, np.nan)
 
 
 class BodyTracks:

@@ -290,6 +290,7 @@ class MotionDetectorNode(Node):
             msg = arrays_to_segment(seg.t, self.to_output(state, seg.x), self.output_frame_id(state),
                                     self.p['camera'], state.body_id, state.movement_id,
                                     decided_s=max(now_t, float(seg.t[-1])))
+            self.fill_body_position(msg, state)
             self.segment_pub.publish(msg)
             self.n_movements += 1
             self.detected.append((state.body_id, seg.start, seg.end))
@@ -307,6 +308,14 @@ class MotionDetectorNode(Node):
             else:
                 self.get_logger().warning(f'movement {a:.2f}-{b:.2f} s of body {state.body_id} dropped: '
                                           f'{event.reason}')
+
+    def fill_body_position(self, msg: MovementSegment, state: BodyState) -> None:
+        """The torso's mean over the movement in the camera's skeleton frame (the layout's own axes), whatever
+        ``output_frame``: the house file places that frame in the house."""
+        p = state.body_position()
+        if state.layout is not None:
+            p = state.layout.from_common(p)
+        msg.body_position.x, msg.body_position.y, msg.body_position.z = (float(v) for v in p)
 
     def publish_count(self) -> None:
         """Input messages received (every one, before any check), published when it changed."""

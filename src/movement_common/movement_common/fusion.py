@@ -1,35 +1,41 @@
 """House-level fusion: from every recognizer's final answer on every camera and body to one letter per movement.
 
-Why: in a house several cameras see one person, two recognizers (DMP, HMM) answer for each movement,
-and most arm movements are not letters. A robot must get each real letter once, from whoever wrote it,
-and nothing for a wave or a reach. This module decides that, ROS-free (the ``house_fusion`` node of
-``movement_ros`` is a thin wrapper around :class:`HouseFusion`).
+Why: in a house several cameras see one person, two recognizers (DMP, HMM) answer for each movement, people
+in different rooms write at the same time, and most arm movements are not letters. A robot must get each
+real letter once, from whoever wrote it and in which room, as soon as it is known, and nothing for a wave or
+a reach. This module decides that, ROS-free (the ``house_fusion`` node of ``movement_ros`` is a thin wrapper
+around :class:`HouseFusion`).
 
-- **View**: one movement of one body on one camera, ``(camera, body_id, movement_id)``; it collects the
-  final answer of each recognizer (:class:`Evidence`) and, when known, the detector's geometry of the
-  movement (:class:`Shape`).
-- **Group**: views of *different* cameras whose movement intervals overlap (intersection over union at
-  least ``min_iou``; with ``merge_same_label_only`` also the same best class) are one real movement.
-  Two views of one camera are never grouped (two bodies of one camera are two people, even if one
-  camera gives both the same id as another camera's body).
+- **View**: one movement of one body on one camera, ``(camera, body_id, movement_id)``, at its latest
+  revision (a higher revision of the detector's segment, or of a recognizer's answer, replaces the view's
+  evidence); it collects the final answer of each recognizer (:class:`Evidence`), the detector's geometry
+  of the movement (:class:`Shape`) and where the body stood in the house frame (:class:`SegmentInfo`'s
+  body position through the :class:`~movement_common.house.HouseModel`).
+- **Group**: one real movement. A view joins a group only if its camera *shares a view* with a camera of
+  the group (the house file says which do), the bodies stand within the house's merge distance, and the
+  movements overlap in time (IoU at least ``min_iou``): never by time alone. Without a house file, or for a
+  camera the file does not place, every camera is its own room and nothing is merged. Two views of one
+  camera are never grouped (two bodies of one camera are two people).
 - **Decision** (:meth:`LetterGate.judge`): the group's class scores are the mean over its views of the mean
   over recognizers; the label is their argmax. It is a letter only if every test of :class:`GateConfig`
   passes in the group's best view: fused confidence, each recognizer's own score for the label, DMP-HMM
   agreement, and when the shape is known duration, extent and planarity of the hand's path. Thresholds
   were chosen on the ``tune`` everyday bag, never on the evaluation bags (see ``docs/house.md``).
-- A group is decided once all its views have every expected recognizer's answer (or ``view_timeout_s``
-  passed, e.g. a recognizer crashed) and no new view joined for ``hold_s`` (another camera may still be
-  recognizing it). Times given to :meth:`HouseFusion.poll` are the caller's monotonic clock (wall time in the
-  node), so a camera that falls silent never blocks the others.
+- **When** (:class:`HouseFusion`): on events, not after a fixed hold; see the class docstring. Times given
+  to its methods are the caller's monotonic clock (wall time in the node), so a camera or recognizer that
+  falls silent never blocks the others.
 """
 
 from __future__ import annotations
 
+import uuid
 from collections import deque
 from collections.abc import Iterable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
+
+from .house import HouseModel
 
 
 @dataclass(frozen=True)
@@ -45,6 +51,8 @@ class Evidence:
     scores: dict[str, float]
     start_s: float
     end_s: float
+    #: The detector's revision of the movement this answer is for (a higher one replaces the view's evidence).
+    revision: int = 0
 
     @property
     def view(self) -> tuple[str, str, int]:
@@ -103,10 +111,9 @@ class GateConfig:
     max_planarity: float = 0.6
     #: Views of different cameras are one movement when their intervals' IoU reaches this ...
     min_iou: float = 0.5
-    #: ... and, when true, their own best classes are the same, so two people seen by two cameras writing
-    #: different letters at the same time stay two letters. Off by default: on one person seen by two
-    #: cameras (120 letters) it reported one letter twice (the cameras disagreed), and merging by time
-    #: alone reported every letter once. (Telling two people apart needs their positions in the house.)
+    #: ... and, when true, their own best classes are the same. Off by default: on one person seen by two
+    #: cameras (120 letters) it reported one letter twice (the cameras disagreed). Two people are told apart
+    #: by their positions in the house (the house file's merge distance), not by their letters.
     merge_same_label_only: bool = False
 
     def __post_init__(self) -> None:
@@ -121,14 +128,50 @@ OPEN_GATE = GateConfig(min_confidence=0.0, min_each=0.0, require_agreement=False
                        max_duration_s=1e9, min_extent_m=0.0, max_extent_m=1e9, max_planarity=1e9)
 
 
+#: LetterEvent kinds (the message's constants).
+LETTER, CORRECTION, RETRACTION, MOVEMENT_ENDED = 0, 1, 2, 3
+KIND_NAMES = {LETTER: 'letter', CORRECTION: 'correction', RETRACTION: 'retraction', MOVEMENT_ENDED: 'ended'}
+#: A recognizer that missed this many answers in a row (nothing heard from it in between, partials included) is
+#: dead: no view waits for it until it is heard again. One miss is not enough: a recognizer may skip a movement
+#: it finds too short.
+DEAD_AFTER_MISSED = 2
+
+
+@dataclass(frozen=True)
+class SegmentInfo:
+    """What fusion needs of the detector's MovementSegment: the view, its revision and times, its shape and
+    where the body stood (the camera's skeleton frame, see ``MovementSegment.body_position``)."""
+
+    camera: str
+    body_id: str
+    movement_id: int
+    start_s: float
+    end_s: float
+    revision: int = 0
+    shape: Shape | None = None
+    body_position: tuple[float, float, float] | None = None
+
+    @property
+    def view(self) -> tuple[str, str, int]:
+        return self.camera, self.body_id, self.movement_id
+
+
 @dataclass
 class View:
+    """One movement of one body on one camera: its latest revision's evidence, shape and house position."""
+
     camera: str
     body_id: str
     movement_id: int
     evidence: dict[str, Evidence] = field(default_factory=dict)
     shape: Shape | None = None
     first_seen: float = 0.0
+    revision: int = 0
+    #: The detector's times of the latest revision (None: known from the evidence only).
+    span: tuple[float, float] | None = None
+    #: Where the body stood, house frame (None: no segment, or a camera the house file does not place).
+    position: np.ndarray | None = None
+    has_segment: bool = False
 
     @property
     def key(self) -> tuple[str, str, int]:
@@ -136,10 +179,14 @@ class View:
 
     @property
     def start_s(self) -> float:
+        if self.span is not None:
+            return self.span[0]
         return min(e.start_s for e in self.evidence.values())
 
     @property
     def end_s(self) -> float:
+        if self.span is not None:
+            return self.span[1]
         return max(e.end_s for e in self.evidence.values())
 
     def mean_scores(self, classes: Sequence[str]) -> np.ndarray:
@@ -148,7 +195,8 @@ class View:
 
 @dataclass
 class Decision:
-    """What the house makes of one real movement: a letter (``accepted``) or not, and why."""
+    """What the house makes of one real movement: a letter (``accepted``) or not, and why; as an event
+    (``kind``, ``event_id``) once :class:`HouseFusion` sends it."""
 
     label: str
     confidence: float
@@ -160,6 +208,15 @@ class Decision:
     end_s: float
     evidence: list[Evidence]
     views: list[tuple[str, str, int]]
+    kind: int = LETTER
+    event_id: str = ''
+    room: str = ''
+    #: The writer's position in the house frame (mean over the views that have one), or None.
+    position: tuple[float, float, float] | None = None
+    revision: int = 0
+    #: Caller's clock when the event was made, and when the last evidence it used arrived (fusion's own delay).
+    decided_at: float = 0.0
+    last_input_at: float = 0.0
 
 
 def iou(a0: float, a1: float, b0: float, b1: float) -> float:
@@ -216,97 +273,367 @@ def _top(view: View) -> str:
     return classes[int(np.argmax(view.mean_scores(classes)))]
 
 
+@dataclass
+class _Group:
+    event_id: str
+    views: list[View]
+    created: float
+    #: When every view had its answers (or stopped waiting for them); the wait for other cameras counts from it.
+    ready_since: float | None = None
+    decided: bool = False
+    decided_at: float = 0.0
+    #: The last LETTER/CORRECTION sent (None: none, or retracted since).
+    sent: Decision | None = None
+    ended_sent: bool = False
+    last_input_at: float = 0.0
+
+    @property
+    def cameras(self) -> set[str]:
+        return {v.camera for v in self.views}
+
+
+@dataclass
+class _Liveness:
+    """What fusion knows of one recognizer: when it was last heard, how late its finals come, whether it
+    missed its last answer (then nobody waits for it until it is heard again)."""
+
+    heard_at: float | None = None
+    lags: deque = field(default_factory=lambda: deque(maxlen=64))
+    #: Answers missed since it was last heard; from ``DEAD_AFTER_MISSED`` on it is not waited for.
+    missed: int = 0
+    #: False when the node sees no publisher of the recognizer's topic (never started, or gone).
+    present: bool = True
+
+
 class HouseFusion:
-    """Streaming fusion: :meth:`add` evidence (and shapes) as they come, :meth:`poll` for decisions."""
+    """Streaming fusion on events: :meth:`add_segment`, :meth:`add`, :meth:`add_activity` as inputs come, and
+    :meth:`poll` for the events they decide (call it after every input, and on a short timer for the timeouts).
+
+    A group (one real movement) is decided as soon as every view has the final of every recognizer that is
+    alive for that view's latest revision, and no camera sharing a view with the group's cameras has a
+    movement still open (ACTIVE, no segment yet) of a body near the group's position or of unknown position;
+    that wait is bounded by ``open_wait_s`` from the moment the answers were in. A missing recognizer is
+    waited for at most its learnt answer time (``lag_factor`` x the slowest of its recent finals after the
+    segment, at least ``min_answer_wait_s``), never more than ``answer_timeout_s`` (0.1 s); one that missed
+    its last two answers, or whose topic has no publisher, is not waited for at all until it is heard again.
+    Views that arrive after the decision (a later revision, another camera, a late recognizer) are judged
+    again with the group: a letter that changes is a CORRECTION, one that is no longer a letter a RETRACTION,
+    both with the first event's ``event_id``; an unchanged decision sends nothing. A decided group is kept for
+    ``keep_s`` (caller's clock) for that.
+    """
 
     def __init__(self, recognizers: Iterable[str] = ('dmp', 'hmm'), config: GateConfig | None = None,
-                 hold_s: float = 0.5, view_timeout_s: float = 5.0):
+                 house: HouseModel | None = None, answer_timeout_s: float = 0.1, min_answer_wait_s: float = 0.03,
+                 lag_factor: float = 3.0, open_wait_s: float = 0.3, keep_s: float = 30.0, id_prefix: str = ''):
         self.recognizers = tuple(recognizers)
         self.gate = LetterGate(config)
-        self.hold_s, self.view_timeout_s = float(hold_s), float(view_timeout_s)
+        self.house = house or HouseModel.empty()
+        self.answer_timeout_s, self.min_answer_wait_s = float(answer_timeout_s), float(min_answer_wait_s)
+        self.lag_factor, self.open_wait_s, self.keep_s = float(lag_factor), float(open_wait_s), float(keep_s)
+        self._prefix = id_prefix or uuid.uuid4().hex[:8]
+        self._n_events = 0
         self._views: dict[tuple[str, str, int], View] = {}
-        self._shapes: dict[tuple[str, str, int], Shape] = {}
-        self._groups: list[list[View]] = []
-        self._touched: list[float] = []
-        #: Views already decided (bounded): a late answer for one of them is counted, not a new movement.
+        self._group_of: dict[tuple[str, str, int], _Group] = {}
+        self._groups: list[_Group] = []
+        self._live = {r: _Liveness() for r in self.recognizers}
+        #: Open movements seen in the detectors' samples: (camera, body) -> (movement_id, caller time it opened).
+        self._open: dict[tuple[str, str], tuple[int, float]] = {}
+        #: Last house position of each body (from its segments): where an open movement's body probably is.
+        self._where: dict[tuple[str, str], np.ndarray] = {}
+        #: Views of groups already forgotten (bounded): an answer for one of them is late, not a new movement.
         self._decided: deque[tuple[str, str, int]] = deque(maxlen=10000)
+        self._outbox: list[Decision] = []
         self.n_late = 0
         self.n_duplicate = 0
+        #: Per recognizer, views decided without its answer (it was dead or slow).
+        self.n_missed = {r: 0 for r in self.recognizers}
+
+    # -- liveness -----------------------------------------------------------------------------------
+    def heard(self, recognizer: str, now: float) -> None:
+        """Any message of a recognizer (a partial too): it is alive."""
+        live = self._live.get(recognizer)
+        if live is not None:
+            live.heard_at, live.missed, live.present = now, 0, True
+
+    def set_present(self, recognizer: str, present: bool) -> None:
+        """Whether the recognizer's topic has a publisher (the node checks the graph): absent ones are not
+        waited for."""
+        live = self._live.get(recognizer)
+        if live is not None:
+            live.present = present
+
+    def answer_wait_s(self, recognizer: str) -> float:
+        """How long a view waits for this recognizer's final after its segment (or first answer)."""
+        live = self._live[recognizer]
+        if not live.present or live.missed >= DEAD_AFTER_MISSED:
+            return 0.0
+        if not live.lags:
+            return self.answer_timeout_s
+        return min(self.answer_timeout_s, max(self.min_answer_wait_s, self.lag_factor * max(live.lags)))
 
     # -- input --------------------------------------------------------------------------------------
     def add_shape(self, camera: str, body_id: str, movement_id: int, shape: Shape) -> None:
-        key = (camera, body_id, movement_id)
-        self._shapes[key] = shape
-        if key in self._views:
-            self._views[key].shape = shape
+        """The shape alone (compatibility): prefer :meth:`add_segment`."""
+        view = self._views.get((camera, body_id, movement_id))
+        if view is not None:
+            view.shape = shape
+
+    def add_activity(self, camera: str, body_id: str, movement_id: int, active: bool, now: float) -> None:
+        """A detector's MotionSample state: an ACTIVE body has a movement open that may still join a group."""
+        key = (camera, body_id)
+        if active:
+            if self._open.get(key, (None,))[0] != movement_id:
+                self._open[key] = (int(movement_id), now)
+        else:
+            self._open.pop(key, None)
+
+    def add_segment(self, seg: SegmentInfo, now: float) -> str:
+        """The detector closed (or re-closed, a higher revision) a movement; '' or what was wrong with it."""
+        key = seg.view
+        if self._open.get(key[:2], (None,))[0] == key[2]:
+            del self._open[key[:2]]
+        view = self._views.get(key)
+        if view is None:
+            if key in self._decided:
+                self.n_late += 1
+                return f'late segment for movement {key} (already decided)'
+            view = View(*key, first_seen=now, revision=seg.revision)
+            self._views[key] = view
+        elif seg.revision < view.revision or (seg.revision == view.revision and view.has_segment):
+            self.n_late += 1
+            return f'segment revision {seg.revision} of movement {key} after revision {view.revision}: ignored'
+        elif seg.revision > view.revision:
+            self._new_revision(view, seg.revision, now)
+        view.has_segment, view.span, view.shape = True, (seg.start_s, seg.end_s), seg.shape
+        if seg.body_position is not None:
+            view.position = self.house.to_house(seg.camera, seg.body_position)
+            if view.position is not None:
+                self._where[key[:2]] = view.position
+        self._regroup(view)
+        group = self._place(view, now)
+        if not group.ended_sent:
+            group.ended_sent = True
+            self._outbox.append(self._event(group, MOVEMENT_ENDED, None, now))
+        return ''
 
     def add(self, ev: Evidence, now: float) -> str:
-        """Take one final answer; returns '' or what was wrong with it (duplicate, late: already decided)."""
+        """Take one final answer; returns '' or what was wrong with it (duplicate, late: superseded or decided)."""
         key = ev.view
+        self.heard(ev.recognizer, now)
         view = self._views.get(key)
         if view is None:
             if key in self._decided:
                 self.n_late += 1
                 return f'late answer of {ev.recognizer} for movement {key} (already decided)'
-            view = View(*key, shape=self._shapes.get(key), first_seen=now)
+            view = View(*key, first_seen=now, revision=ev.revision)
             self._views[key] = view
+        if ev.revision < view.revision:
+            self.n_late += 1
+            return f'answer of {ev.recognizer} for revision {ev.revision} of movement {key} (now {view.revision})'
+        if ev.revision > view.revision:
+            self._new_revision(view, ev.revision, now)
         if ev.recognizer in view.evidence:
             self.n_duplicate += 1
             return f'second answer of {ev.recognizer} for movement {key} ignored'
         view.evidence[ev.recognizer] = ev
+        live = self._live.get(ev.recognizer)
+        if live is not None:
+            live.lags.append(max(0.0, now - view.first_seen))
         self._place(view, now)
         return ''
 
-    def _place(self, view: View, now: float) -> None:
-        for gi, group in enumerate(self._groups):
-            if view in group:
-                self._touched[gi] = now
-                return
+    def _new_revision(self, view: View, revision: int, now: float) -> None:
+        """A later closing of a movement replaces its evidence; its group is judged again."""
+        view.revision, view.evidence, view.first_seen = revision, {}, now
+        view.has_segment = False
+        group = self._group_of.get(view.key)
+        if group is not None:
+            group.ready_since = None
+            group.decided = False
+
+    def _place(self, view: View, now: float) -> _Group:
+        group = self._group_of.get(view.key)
+        if group is None:
+            group = self._best_group(view)
+            if group is None:
+                self._n_events += 1
+                group = _Group(f'{self._prefix}-{self._n_events}', [], now)
+                self._groups.append(group)
+            group.views.append(view)
+            self._group_of[view.key] = group
+        group.last_input_at = now
+        if group.decided or group.ready_since is not None:
+            # New evidence for a group that was ready (or decided): judge again once it is complete.
+            group.ready_since = None if not group.decided else group.ready_since
+            group.decided = False
+        return group
+
+    def _regroup(self, view: View) -> None:
+        """A view that answers made a group of its own before its segment said where the body stood may belong
+        to another camera's group: moved there while it has sent no letter."""
+        group = self._group_of.get(view.key)
+        if group is None or len(group.views) != 1 or group.sent is not None or view.position is None:
+            return
+        target = self._best_group(view)
+        if target is None:
+            return
+        self._groups.remove(group)
+        del self._group_of[view.key]
+        if group.ended_sent and not target.ended_sent:
+            target.event_id, target.ended_sent = group.event_id, True
+
+    def _mergeable(self, view: View, group: _Group) -> float | None:
+        """Distance (m) from the view's body to the nearest body of the group on a camera sharing its view, if
+        they can be one person: different cameras that share a view, bodies within the house's merge distance,
+        movements overlapping in time (IoU at least ``min_iou``). None otherwise; never by time alone."""
         cfg = self.gate.cfg
-        for gi, group in enumerate(self._groups):
-            if any(v.camera == view.camera for v in group):
+        if view.position is None or view.camera in group.cameras or (not view.evidence and view.span is None):
+            return None
+        best = None
+        for v in group.views:
+            if v.position is None or not self.house.shares_view(v.camera, view.camera):
                 continue
-            if cfg.merge_same_label_only and _top(group[0]) != _top(view):
+            d = float(np.linalg.norm(v.position - view.position))
+            if d > self.house.merge_distance_m or iou(v.start_s, v.end_s, view.start_s, view.end_s) < cfg.min_iou:
                 continue
-            if any(iou(v.start_s, v.end_s, view.start_s, view.end_s) >= cfg.min_iou for v in group):
-                group.append(view)
-                self._touched[gi] = now
-                return
-        self._groups.append([view])
-        self._touched.append(now)
+            if cfg.merge_same_label_only and v.evidence and view.evidence and _top(v) != _top(view):
+                continue
+            best = d if best is None else min(best, d)
+        return best
+
+    def _best_group(self, view: View) -> _Group | None:
+        scored = [(d, g) for g in self._groups if (d := self._mergeable(view, g)) is not None]
+        return min(scored, key=lambda x: x[0])[1] if scored else None
 
     # -- output -------------------------------------------------------------------------------------
-    def _complete(self, view: View, now: float) -> bool:
-        return all(r in view.evidence for r in self.recognizers) or now - view.first_seen >= self.view_timeout_s
+    def _answers_in(self, group: _Group, now: float) -> bool:
+        for v in group.views:
+            for r in self.recognizers:
+                if r not in v.evidence and now - v.first_seen < self.answer_wait_s(r):
+                    return False
+        return any(v.evidence for v in group.views)
+
+    def _open_nearby(self, group: _Group) -> bool:
+        """Whether a camera sharing a view with the group has an open movement of a body that may be its writer."""
+        positions = [v.position for v in group.views if v.position is not None]
+        if not positions:
+            return False
+        cams = group.cameras
+        for (camera, body), _ in self._open.items():
+            if camera in cams or not any(self.house.shares_view(camera, c) for c in cams):
+                continue
+            where = self._where.get((camera, body))
+            if where is None or min(float(np.linalg.norm(where - p)) for p in positions) <= self.house.merge_distance_m:
+                return True
+        return False
+
+    def _event(self, group: _Group, kind: int, d: Decision | None, now: float) -> Decision:
+        if d is None:
+            v = group.views[0]
+            d = Decision('', 0.0, False, 'movement ended', v.camera, v.body_id, v.start_s, v.end_s, [], [v.key])
+        best = next((v for v in group.views if (v.camera, v.body_id) == (d.camera, d.body_id)), group.views[0])
+        positions = [v.position for v in group.views if v.position is not None]
+        pos = tuple(float(c) for c in np.mean(positions, axis=0)) if positions else None
+        return replace(d, kind=kind, event_id=group.event_id, room=self.house.room_of(best.camera), position=pos,
+                       revision=max(v.revision for v in group.views), decided_at=now,
+                       last_input_at=group.last_input_at)
+
+    def _decide(self, group: _Group, now: float) -> None:
+        group.decided, group.decided_at = True, now
+        for v in group.views:
+            for r in self.recognizers:
+                if r not in v.evidence:
+                    self.n_missed[r] += 1
+                    self._live[r].missed += 1
+        d = self.gate.judge(group.views)
+        old = group.sent
+        if d.accepted and old is None:
+            kind = LETTER
+        elif d.accepted and old.label != d.label:
+            kind = CORRECTION
+        elif not d.accepted and old is not None:
+            kind = RETRACTION
+            d = replace(d, label=old.label)
+        else:
+            group.sent = d if d.accepted else None
+            self._outbox.append(self._event(group, -1, d, now))   # judged, nothing to send (kind -1)
+            return
+        group.sent = d if kind != RETRACTION else None
+        self._outbox.append(self._event(group, kind, d, now))
 
     def poll(self, now: float, flush: bool = False) -> list[Decision]:
-        """Decisions of the groups that are complete and quiet for ``hold_s`` (all of them when ``flush``)."""
-        out: list[Decision] = []
-        keep_g, keep_t = [], []
-        for group, touched in zip(self._groups, self._touched, strict=True):
-            if flush or (now - touched >= self.hold_s and all(self._complete(v, now) for v in group)):
-                out.append(self.gate.judge(group))
-                for v in group:
+        """Events decided since the last call, in order: MOVEMENT_ENDED, LETTER, CORRECTION, RETRACTION, and
+        (kind -1) judgements that send nothing (a rejected movement, an unchanged decision), for logging.
+        ``flush``: decide everything pending now (offline, or at shutdown)."""
+        for group in self._groups:
+            if group.decided:
+                continue
+            if not (flush or self._answers_in(group, now)):
+                continue
+            if group.ready_since is None:
+                group.ready_since = now
+            if flush or not self._open_nearby(group) or now - group.ready_since >= self.open_wait_s:
+                self._decide(group, now)
+        keep = []
+        for group in self._groups:
+            if group.decided and (flush or now - max(group.decided_at, group.last_input_at) >= self.keep_s):
+                for v in group.views:
                     self._decided.append(v.key)
                     self._views.pop(v.key, None)
-                    self._shapes.pop(v.key, None)
+                    self._group_of.pop(v.key, None)
             else:
-                keep_g.append(group)
-                keep_t.append(touched)
-        self._groups, self._touched = keep_g, keep_t
-        return sorted(out, key=lambda d: d.end_s)
+                keep.append(group)
+        self._groups = keep
+        out, self._outbox = self._outbox, []
+        return out
 
     @property
     def pending(self) -> int:
-        return len(self._groups)
+        """Groups not decided yet."""
+        return sum(not g.decided for g in self._groups)
+
+
+def final_letters(events: Iterable[Decision]) -> list[Decision]:
+    """What a robot ends up with: per event id the last LETTER or CORRECTION, unless a RETRACTION came after it."""
+    last: dict[str, Decision | None] = {}
+    for e in events:
+        if e.kind in (LETTER, CORRECTION):
+            last[e.event_id] = e
+        elif e.kind == RETRACTION:
+            last[e.event_id] = None
+    return sorted((d for d in last.values() if d is not None), key=lambda d: d.end_s)
 
 
 def fuse_offline(evidence: Iterable[Evidence], shapes: dict[tuple[str, str, int], Shape] | None = None,
-                 recognizers: Iterable[str] = ('dmp', 'hmm'), config: GateConfig | None = None) -> list[Decision]:
-    """Every decision for a whole recording's evidence at once (offline evaluation, tests)."""
-    fusion = HouseFusion(recognizers, config)
+                 recognizers: Iterable[str] = ('dmp', 'hmm'), config: GateConfig | None = None,
+                 house: HouseModel | None = None, segments: Iterable[SegmentInfo] = (),
+                 answer_lag_s: float = 0.005) -> list[Decision]:
+    """A whole recording through :class:`HouseFusion` as the node would see it, in sensor time: each movement
+    open (ACTIVE) from its start, its segment at its end, each recognizer's answer ``answer_lag_s`` later.
+    Returns every event (:func:`final_letters` for what a robot is left with; rejections as kind -1)."""
+    fusion = HouseFusion(recognizers, config, house, id_prefix='offline')
+    evidence = list(evidence)
+    segs = {s.view: s for s in segments}
     for key, shape in (shapes or {}).items():
-        fusion.add_shape(*key, shape)
-    for ev in sorted(evidence, key=lambda e: (e.end_s, e.camera, e.body_id, e.recognizer)):
-        fusion.add(ev, 0.0)
-    return fusion.poll(0.0, flush=True)
+        if key not in segs:
+            ends = [e for e in evidence if e.view == key]
+            if ends:
+                segs[key] = SegmentInfo(*key, min(e.start_s for e in ends), max(e.end_s for e in ends), shape=shape)
+    inputs: list[tuple[float, int, object]] = []
+    for s in segs.values():
+        inputs.append((s.start_s, 0, s))
+        inputs.append((s.end_s, 1, s))
+    order = {r: k for k, r in enumerate(fusion.recognizers)}
+    for e in evidence:
+        inputs.append((e.end_s + answer_lag_s * (1 + order.get(e.recognizer, 0)), 2, e))
+    out: list[Decision] = []
+    for now, what, item in sorted(inputs, key=lambda x: (x[0], x[1])):
+        out += fusion.poll(now)
+        if what == 0:
+            fusion.add_activity(item.camera, item.body_id, item.movement_id, True, now)
+        elif what == 1:
+            fusion.add_segment(item, now)
+        else:
+            fusion.add(item, now)
+        out += fusion.poll(now)
+    return out + fusion.poll(inputs[-1][0] + 1e3 if inputs else 0.0, flush=True)

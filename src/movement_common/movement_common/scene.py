@@ -147,6 +147,8 @@ class Scene:
     seed: int
     #: Per camera, per body id: the actor it is and its first and last stamp (ns).
     bodies: dict[str, dict[int, tuple[str, int, int]]] = field(default_factory=dict)
+    #: The house file of the scene (rooms, poses, shared views), when it has several cameras.
+    house: HouseModel | None = None
 
 
 def tag_source_fields(source: str) -> dict[str, str]:
@@ -332,7 +334,33 @@ TWO_CAMERAS = (Camera('cam_front', 0.0, 0.0, 0.9, 0.0),
 
 
 def two_camera_scene(letters: Sequence[Sample], n_other: int = 0, seed: int = 0) -> Scene:
-    """One person writing ``letters`` (and ``n_other`` everyday movements) seen by both :data:`TWO_CAMERAS`."""
+    """One person writing ``letters`` (and ``n_other`` everyday movements) seen by both :data:`TWO_CAMERAS`, which
+    share a view of the living room."""
     rng = np.random.default_rng([seed, 0])
     actor = Actor('writer', 2.0, 0.0, 195.0, _mixed(letters, n_other, rng))
-    return synthesize_scene([actor], TWO_CAMERAS, seed)
+    sc = synthesize_scene([actor], TWO_CAMERAS, seed)
+    sc.house = house_model(TWO_CAMERAS, {c.name: 'living_room' for c in TWO_CAMERAS}, [[c.name for c in TWO_CAMERAS]])
+    return sc
+
+
+#: Rooms of :func:`rooms_scene` lie this far apart along x: no camera sees another room's writer.
+ROOM_SPACING_M = 12.0
+
+
+def rooms_scene(letters: Sequence[Sample], rooms: int = 13, seed: int = 0) -> Scene:
+    """One writer per room, one camera per room, everybody writing at overlapping times, and every room's tracker
+    calling its writer body 1 (the ids collide across cameras, as with one tracker per room). ``letters`` are
+    shared out between the rooms (room k writes letters k, k + rooms, ...); each room starts within a second
+    of the others and pauses 1-3 s between letters, so letters of different rooms overlap in time. The house
+    file: each camera its own room, no shared views."""
+    if rooms < 1 or len(letters) < rooms:
+        raise ValueError(f'a scene of {rooms} rooms needs at least as many letters (got {len(letters)})')
+    rng = np.random.default_rng([seed, 0])
+    cameras = [Camera(f'room_{k + 1:02d}', ROOM_SPACING_M * k, 0.0, 0.9, 0.0, phase_ms=float(rng.uniform(0, 33)))
+               for k in range(rooms)]
+    actors = [Actor(f'writer_{k + 1:02d}', ROOM_SPACING_M * k + 2.0, float(rng.uniform(-0.3, 0.3)),
+                    float(rng.uniform(170, 190)), tuple(letters[k::rooms]), start_s=1.5 + float(rng.uniform(0, 1)))
+              for k in range(rooms)]
+    sc = synthesize_scene(actors, cameras, seed)
+    sc.house = house_model(cameras, {c.name: c.name.replace('room_', 'room ') for c in cameras})
+    return sc

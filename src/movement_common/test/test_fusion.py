@@ -6,34 +6,103 @@ import numpy as np
 import pytest
 
 from movement_common.fusion import (
+    CORRECTION,
+    LETTER,
+    MOVEMENT_ENDED,
     OPEN_GATE,
+    RETRACTION,
     Evidence,
     GateConfig,
     HouseFusion,
     LetterGate,
+    SegmentInfo,
     View,
+    final_letters,
     fuse_offline,
     shape_of,
 )
+from movement_common.house import HouseModel, make_camera
 
 CLASSES = ('A', 'B', 'C')
 
 
-def ev(rec: str, cam: str, body: str, mid: int, scores, start: float = 10.0, end: float = 14.0) -> Evidence:
+def ev(rec: str, cam: str, body: str, mid: int, scores, start: float = 10.0, end: float = 14.0,
+       revision: int = 0) -> Evidence:
     s = dict(zip(CLASSES, scores, strict=True))
     label = max(s, key=s.get)
-    return Evidence(rec, cam, body, mid, label, s[label], s, start, end)
+    return Evidence(rec, cam, body, mid, label, s[label], s, start, end, revision)
 
 
-def letter(cam: str, body: str, mid: int, start: float = 10.0, end: float = 14.0, c: float = 0.95) -> list[Evidence]:
-    rest = (1 - c) / 2
-    return [ev(r, cam, body, mid, (c, rest, rest), start, end) for r in ('dmp', 'hmm')]
+def letter(cam: str, body: str, mid: int, start: float = 10.0, end: float = 14.0, c: float = 0.95,
+           k: int = 0, revision: int = 0) -> list[Evidence]:
+    scores = [(1 - c) / 2] * 3
+    scores[k] = c
+    return [ev(r, cam, body, mid, scores, start, end, revision) for r in ('dmp', 'hmm')]
 
 
-def test_two_cameras_seeing_one_letter_give_one_decision_with_both_views():
-    out = fuse_offline(letter('front', 'b1', 1) + letter('side', 'b7', 3, 10.05, 14.1))
-    assert len(out) == 1 and out[0].accepted and out[0].label == 'A'
-    assert sorted(v[0] for v in out[0].views) == ['front', 'side'] and len(out[0].evidence) == 4
+def judged(events):
+    """The judgements among fusion's events (sent or not), without the MOVEMENT_ENDED ones."""
+    return [e for e in events if e.kind != MOVEMENT_ENDED]
+
+
+#: A living room seen by two cameras (front at the origin looking along +x, side at (2, -2) looking along +y)
+#: and a kitchen far away, seen by a third camera.
+HOUSE = HouseModel({'front': make_camera('front', (0, 0, 1), (0, 0, 0), 'living'),
+                    'side': make_camera('side', (2, -2, 1), (0, 0, 90), 'living'),
+                    'kitchen': make_camera('kitchen', (20, 0, 1), (0, 0, 180), 'kitchen')},
+                   frozenset({frozenset(('front', 'side'))}), 0.5)
+
+
+def seg(cam: str, body: str, mid: int, at_house=(2.0, 0.0, 1.0), start: float = 10.0, end: float = 14.0,
+        revision: int = 0) -> SegmentInfo:
+    """A segment of a body standing at ``at_house``, its body position in the camera's own frame."""
+    p = HOUSE.cameras[cam].from_house(np.array(at_house, float)) if cam in HOUSE.cameras else (0.0, 0.0, 2.0)
+    return SegmentInfo(cam, body, mid, start, end, revision, None, tuple(float(v) for v in p))
+
+
+def test_two_cameras_sharing_a_view_of_one_writer_give_one_letter_with_both_views():
+    out = fuse_offline(letter('front', 'b1', 1) + letter('side', 'b7', 3, 10.05, 14.1), house=HOUSE,
+                       segments=[seg('front', 'b1', 1), seg('side', 'b7', 3, (2.2, 0.1, 1.0), 10.05, 14.1)])
+    (d,) = final_letters(out)
+    assert d.label == 'A' and d.room == 'living' and np.allclose(d.position, (2.1, 0.05, 1.0))
+    assert sorted(v[0] for v in d.views) == ['front', 'side'] and len(d.evidence) == 4
+    assert [e.kind for e in out].count(MOVEMENT_ENDED) == 1 and [e.kind for e in out].count(LETTER) == 1
+
+
+def test_without_a_house_file_every_camera_is_its_own_room_and_nothing_is_merged():
+    out = fuse_offline(letter('front', 'b1', 1) + letter('side', 'b7', 3, 10.05, 14.1),
+                       segments=[seg('front', 'b1', 1), seg('side', 'b7', 3, (2.2, 0.1, 1.0), 10.05, 14.1)])
+    letters = final_letters(out)
+    assert sorted((d.camera, d.room) for d in letters) == [('front', 'front'), ('side', 'side')]
+    assert all(d.position is None for d in letters)
+
+
+def test_two_people_far_apart_seen_by_cameras_sharing_a_view_are_two_letters():
+    out = fuse_offline(letter('front', 'b1', 1) + letter('side', 'b7', 3, 10.05, 14.1, k=1), house=HOUSE,
+                       segments=[seg('front', 'b1', 1), seg('side', 'b7', 3, (2.0, 1.5, 1.0), 10.05, 14.1)])
+    assert sorted((d.camera, d.label) for d in final_letters(out)) == [('front', 'A'), ('side', 'B')]
+
+
+def test_thirteen_rooms_writing_at_once_with_one_body_id_are_thirteen_letters_each_in_its_room():
+    """Each room's tracker calls its writer body 1; all write at overlapping times; nobody shares a view."""
+    cams = {f'room_{k}': make_camera(f'room_{k}', (10.0 * k, 0, 1), (0, 0, 0), f'room {k}') for k in range(13)}
+    house = HouseModel(cams, frozenset(), 0.6)
+    evidence, segments = [], []
+    for k, name in enumerate(cams):
+        start = 10.0 + 0.1 * k
+        evidence += letter(name, '1_1', 1, start, start + 3.0, k=k % 3)
+        p = cams[name].from_house(np.array([10.0 * k + 2.0, 0.0, 1.0]))
+        segments.append(SegmentInfo(name, '1_1', 1, start, start + 3.0, 0, None, tuple(p)))
+    letters = final_letters(fuse_offline(evidence, house=house, segments=segments))
+    assert len(letters) == 13
+    assert sorted(d.room for d in letters) == sorted(f'room {k}' for k in range(13))
+    assert [d.label for d in sorted(letters, key=lambda d: int(d.camera[5:]))] == [CLASSES[k % 3] for k in range(13)]
+    assert len({d.event_id for d in letters}) == 13
+
+
+def test_the_same_body_id_in_two_rooms_at_the_same_time_is_never_merged_even_without_positions():
+    out = fuse_offline(letter('front', '1_1', 1) + letter('kitchen', '1_1', 1, k=1), house=HOUSE)
+    assert sorted(d.label for d in final_letters(out)) == ['A', 'B']
 
 
 def test_two_bodies_of_one_camera_at_the_same_time_are_two_letters():
@@ -53,15 +122,15 @@ def test_successive_letters_of_one_body_stay_apart():
 
 
 def test_low_confidence_is_rejected_and_says_why():
-    (d,) = fuse_offline([ev('dmp', 'c', 'b', 1, (0.3, 0.35, 0.35)), ev('hmm', 'c', 'b', 1, (0.2, 0.5, 0.3))])
+    (d,) = judged(fuse_offline([ev('dmp', 'c', 'b', 1, (0.3, 0.35, 0.35)), ev('hmm', 'c', 'b', 1, (0.2, 0.5, 0.3))]))
     assert not d.accepted and 'confidence' in d.reason
 
 
 def test_disagreement_rejects_even_when_confident_on_average():
     evs = [ev('dmp', 'c', 'b', 1, (0.98, 0.01, 0.01)), ev('hmm', 'c', 'b', 1, (0.4, 0.59, 0.01))]
-    (d,) = fuse_offline(evs, config=GateConfig(min_confidence=0.5, min_each=0.0))
+    (d,) = judged(fuse_offline(evs, config=GateConfig(min_confidence=0.5, min_each=0.0)))
     assert d.label == 'A' and not d.accepted and 'hmm says B' in d.reason
-    (d,) = fuse_offline(evs, config=GateConfig(min_confidence=0.5, min_each=0.0, require_agreement=False))
+    (d,) = judged(fuse_offline(evs, config=GateConfig(min_confidence=0.5, min_each=0.0, require_agreement=False)))
     assert d.accepted
 
 
@@ -77,36 +146,6 @@ def test_shape_tests_reject_a_reach_that_the_recognizers_liked():
     assert LetterGate(OPEN_GATE).judge([View('c', 'b', 1, view.evidence, shape_of(t, reach))]).accepted
 
 
-def test_streaming_waits_for_both_recognizers_and_for_the_hold():
-    f = HouseFusion(hold_s=0.5, view_timeout_s=5.0)
-    a, b = letter('front', 'b1', 1)
-    f.add(a, now=0.0)
-    assert f.poll(1.0) == []            # the HMM has not answered
-    f.add(b, now=1.0)
-    assert f.poll(1.2) == []            # another camera may still come
-    (d,) = f.poll(1.6)
-    assert d.accepted and f.pending == 0
-
-
-def test_a_silent_recognizer_or_camera_does_not_block_the_others():
-    f = HouseFusion(hold_s=0.2, view_timeout_s=2.0)
-    f.add(letter('front', 'b1', 1)[0], now=0.0)          # the HMM of this camera never answers
-    f.add_shape('side', 'b2', 1, shape_of(np.linspace(0, 3, 30), np.tile([0.0, 0.0, -0.35], (30, 1))))
-    assert f.poll(1.0) == []
-    (d,) = f.poll(2.5)
-    assert d.label == 'A' and len(d.evidence) == 1
-
-
-def test_late_and_duplicate_answers_are_counted_not_new_letters():
-    f = HouseFusion(hold_s=0.0)
-    a, b = letter('front', 'b1', 1)
-    f.add(a, 0.0)
-    assert 'second answer' in f.add(a, 0.0) and f.n_duplicate == 1
-    f.add(b, 0.0)
-    assert len(f.poll(1.0)) == 1
-    assert 'late' in f.add(b, 2.0) and f.n_late == 1 and f.poll(3.0) == []
-
-
 def test_bad_configuration_is_refused():
     with pytest.raises(ValueError):
         GateConfig(min_confidence=1.5)
@@ -116,11 +155,129 @@ def test_bad_configuration_is_refused():
         LetterGate().judge([])
 
 
-def test_two_people_on_two_cameras_writing_different_letters_at_once():
-    front = letter('front', 'b1', 1)
-    side = [ev(r, 'side', 'b1', 1, (0.03, 0.95, 0.02), 10.1, 14.0) for r in ('dmp', 'hmm')]   # same body id!
-    (merged,) = fuse_offline(front + side)                       # default: by time alone, one movement
-    assert len(merged.views) == 2
-    apart = fuse_offline(front + side, config=GateConfig(merge_same_label_only=True))
-    assert sorted(d.label for d in apart) == ['A', 'B'] and all(d.accepted for d in apart)
-    assert sorted(d.camera for d in apart) == ['front', 'side']
+def test_the_letter_goes_out_when_the_last_final_is_in_and_movement_ended_at_the_segment():
+    f = HouseFusion()
+    a, b = letter('front', 'b1', 1)
+    f.add_segment(seg('front', 'b1', 1), now=0.0)
+    (ended,) = f.poll(0.0)
+    assert ended.kind == MOVEMENT_ENDED and ended.camera == 'front' and ended.event_id and ended.label == ''
+    f.add(a, now=0.004)
+    assert f.poll(0.004) == []                     # the HMM is alive and not late yet
+    f.add(b, now=0.006)
+    (d,) = f.poll(0.006)                           # no hold: decided on the last final itself
+    assert d.kind == LETTER and d.event_id == ended.event_id and d.decided_at == 0.006 and f.pending == 0
+
+
+def test_a_dead_recognizer_costs_at_most_a_tenth_of_a_second_then_nothing():
+    f = HouseFusion()
+    f.add_segment(seg('front', 'b1', 1), 0.0)
+    f.add(letter('front', 'b1', 1)[0], 0.003)      # the HMM never answers
+    assert judged(f.poll(0.05)) == []
+    (d,) = judged(f.poll(0.1))
+    assert d.kind == LETTER and d.label == 'A' and len(d.evidence) == 1 and f.n_missed['hmm'] == 1
+    f.add_segment(seg('front', 'b1', 2, start=20, end=23), 30.0)
+    f.add(letter('front', 'b1', 2, 20, 23)[0], 30.003)
+    assert judged(f.poll(30.05)) == []              # one miss may be a movement it skipped: waited for again
+    assert len(judged(f.poll(30.1))) == 1
+    f.add_segment(seg('front', 'b1', 4, start=25, end=28), 35.0)
+    f.add(letter('front', 'b1', 4, 25, 28)[0], 35.003)
+    (d,) = judged(f.poll(35.003))                   # it missed its last two answers: nobody waits for it now
+    assert d.kind == LETTER
+    f.set_present('dmp', False)                     # no publisher left: not waited for either
+    f.heard('hmm', 31.0)
+    f.add_segment(seg('front', 'b1', 3, start=40, end=43), 50.0)
+    f.add(letter('front', 'b1', 3, 40, 43)[1], 50.002)
+    assert [e.kind for e in judged(f.poll(50.002))] == [LETTER]
+
+
+def test_the_wait_for_a_recognizer_follows_its_own_answer_times():
+    f = HouseFusion()
+    for k in range(5):
+        f.add_segment(seg('front', 'b1', k + 1, start=10 * k, end=10 * k + 3), 10.0 * k)
+        for e in letter('front', 'b1', k + 1, 10 * k, 10 * k + 3):
+            f.add(e, 10.0 * k + 0.004)
+        f.poll(10.0 * k + 0.004)
+    assert f.answer_wait_s('hmm') == pytest.approx(0.03)    # 3 x 4 ms, at least 30 ms
+    f.add_segment(seg('front', 'b1', 9, start=90, end=93), 100.0)
+    f.add(letter('front', 'b1', 9, 90, 93)[0], 100.004)
+    assert judged(f.poll(100.02)) == [] and len(judged(f.poll(100.031))) == 1
+
+
+def test_an_open_movement_of_a_nearby_body_on_a_camera_sharing_the_view_holds_the_decision():
+    f = HouseFusion(house=HOUSE, open_wait_s=0.3)
+    f.add_activity('side', 'b7', 3, True, 9.0)          # the side camera still sees the movement going on
+    f.add_activity('kitchen', 'b2', 1, True, 9.0)       # the kitchen does not share the view: irrelevant
+    f.add_segment(seg('front', 'b1', 1), 14.0)
+    for e in letter('front', 'b1', 1):
+        f.add(e, 14.005)
+    assert judged(f.poll(14.005)) == []
+    f.add_segment(seg('side', 'b7', 3, (2.1, 0.0, 1.0), 10.05, 14.1), 14.1)
+    for e in letter('side', 'b7', 3, 10.05, 14.1):
+        f.add(e, 14.105)
+    (d,) = judged(f.poll(14.105))
+    assert d.kind == LETTER and len(d.views) == 2
+    # Bounded: a camera whose movement stays open does not hold the letter longer than open_wait_s.
+    f.add_activity('side', 'b7', 4, True, 19.0)
+    f.add_segment(seg('front', 'b1', 2, start=20, end=23), 23.0)
+    for e in letter('front', 'b1', 2, 20, 23):
+        f.add(e, 23.005)
+    assert judged(f.poll(23.005)) == [] and judged(f.poll(23.2)) == []
+    assert [e.kind for e in judged(f.poll(23.31))] == [LETTER]
+
+
+def test_a_view_whose_answers_came_before_its_segment_still_joins_the_other_camera():
+    f = HouseFusion(house=HOUSE)
+    f.add_segment(seg('front', 'b1', 1), 14.0)
+    side = letter('side', 'b7', 3, 10.05, 14.1)
+    f.add(side[0], 14.002)                          # the side camera's DMP answer before the side segment
+    f.add_segment(seg('side', 'b7', 3, (2.1, 0.0, 1.0), 10.05, 14.1), 14.003)
+    for e in [*letter('front', 'b1', 1), side[1]]:
+        f.add(e, 14.005)
+    (d,) = judged(f.poll(14.005))
+    assert d.kind == LETTER and len(d.views) == 2 and len(d.evidence) == 4
+
+
+def test_a_later_view_of_another_camera_joins_the_decided_letter_not_a_second_one():
+    f = HouseFusion(house=HOUSE)
+    f.add_segment(seg('front', 'b1', 1), 14.0)
+    for e in letter('front', 'b1', 1):
+        f.add(e, 14.005)
+    events = f.poll(14.005)
+    f.add_segment(seg('side', 'b7', 3, (2.1, 0.0, 1.0), 10.05, 14.1), 15.0)
+    for e in letter('side', 'b7', 3, 10.05, 14.1):
+        f.add(e, 15.005)
+    events += f.poll(15.005)
+    assert [e.kind for e in events] == [MOVEMENT_ENDED, LETTER, -1]      # judged again, unchanged: nothing sent
+    assert len(events[-1].views) == 2
+
+
+def test_a_higher_revision_replaces_the_evidence_and_a_changed_letter_is_corrected_or_retracted():
+    f = HouseFusion()
+    f.add_segment(seg('front', 'b1', 1, end=13.0), 13.0)
+    for e in letter('front', 'b1', 1, 10, 13):
+        f.add(e, 13.005)
+    first = judged(f.poll(13.005))[0]
+    assert first.kind == LETTER and first.label == 'A' and first.revision == 0
+    f.add_segment(seg('front', 'b1', 1, end=14.0, revision=1), 14.0)       # the movement went on
+    assert 'revision 0' in f.add(letter('front', 'b1', 1, 10, 13)[1], 14.001) and f.n_late == 1
+    for e in letter('front', 'b1', 1, 10, 14, k=1, revision=1):
+        f.add(e, 14.005)
+    (corr,) = judged(f.poll(14.005))
+    assert corr.kind == CORRECTION and corr.label == 'B' and corr.event_id == first.event_id and corr.revision == 1
+    f.add_segment(seg('front', 'b1', 1, end=15.0, revision=2), 15.0)
+    for e in letter('front', 'b1', 1, 10, 15, c=0.34, revision=2):       # now nobody is sure: no letter
+        f.add(e, 15.005)
+    (ret,) = judged(f.poll(15.005))
+    assert ret.kind == RETRACTION and ret.label == 'B' and ret.event_id == first.event_id
+    assert final_letters([first, corr, ret]) == []
+
+
+def test_late_and_duplicate_answers_are_counted_not_new_letters():
+    f = HouseFusion(keep_s=1.0)
+    a, b = letter('front', 'b1', 1)
+    f.add(a, 0.0)
+    assert 'second answer' in f.add(a, 0.0) and f.n_duplicate == 1
+    f.add(b, 0.0)
+    assert len(judged(f.poll(0.0))) == 1
+    assert judged(f.poll(2.0)) == []                     # forgotten after keep_s
+    assert 'late' in f.add(b, 2.0) and f.n_late == 1 and f.poll(3.0) == []

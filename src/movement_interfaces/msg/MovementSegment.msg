@@ -13,3 +13,10 @@ builtin_interfaces/Time end
 # Right-hand positions in metres, one per tracked frame, and their times in seconds since `start`.
 geometry_msgs/Point[] positions
 float64[] times
+# 0 for the first closing of a movement; +1 each time the detector publishes the same movement (camera,
+# body_id, movement_id) again because it went on (a later end). A higher revision replaces a lower one.
+uint32 revision
+# The body's torso (spine base and spine top mid) averaged over the movement, metres, in the camera's
+# skeleton frame (the frame of its Skeleton messages, which the house file places in the house); NaN when
+# the torso was never tracked.
+geometry_msgs/Point body_position

@@ -20,3 +20,5 @@ builtin_interfaces/Time movement_end
 bool partial
 # Wall-clock time the recognizer spent on this movement.
 builtin_interfaces/Duration processing_time
+# The MovementSegment revision this answer is for (0 for the first closing; finals are published per revision).
+uint32 revision

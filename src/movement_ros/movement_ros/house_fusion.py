@@ -1,32 +1,53 @@
 """house_fusion node: one typed letter per real movement, from every recognizer on every camera and body.
 
 Subscribes the final ``Recognition`` of each recognizer (parameter ``recognition_topics``, relative names,
-default ``dmp_recognizer/recognition`` and ``hmm_recognizer/recognition``; partial ones are skipped) and,
-if ``segment_topics`` names any, the detectors' ``MovementSegment`` (for duration, extent and planarity).
-:class:`movement_common.fusion.HouseFusion` groups the views of one movement across cameras, fuses DMP
-and HMM and rejects what is not a letter. Publishes each accepted letter once on ``letters``
-(``movement_interfaces/LetterEvent``: label, fused confidence, body, camera, times, every Recognition it
-used) and its label on ``recognized_letter`` (std_msgs/String), both reliable and volatile: a robot acts on
-new letters, not on a replay of old ones. Rejected movements are logged with the reason.
+default ``dmp_recognizer/recognition`` and ``hmm_recognizer/recognition``; partial ones only say that the
+recognizer is alive), the detectors' ``MovementSegment`` (``segment_topics``: shape, body position,
+revision) and ``MotionSample`` (``sample_topics``: which movements are still open).
+:class:`movement_common.fusion.HouseFusion` groups the views of one movement across the cameras that share a
+view in the house file (``house_file``, :mod:`movement_common.house`) and stand at one place, fuses DMP and
+HMM and rejects what is not a letter; without a house file every camera is its own room, never merged.
 
-Decisions are made on the node's steady (wall) clock, so a camera or recognizer that falls silent never
-holds the others back: a view waits at most ``view_timeout_s`` for its missing recognizers.
-Bad input (no class scores, a non-finite score, a second answer for one movement) is logged once per kind
-and counted; the node goes on.
+Publishes on ``letters`` (``movement_interfaces/LetterEvent``) a MOVEMENT_ENDED event as soon as a segment
+arrives, then LETTER once the movement is judged a letter, and CORRECTION / RETRACTION (same ``event_id``)
+if a later revision or another camera changes the decision; ``recognized_letter`` (std_msgs/String) carries
+the labels of LETTER and CORRECTION only. Both reliable and volatile: a robot acts on new letters, not on a
+replay of old ones. Rejected movements are logged with the reason.
+
+Decisions are made on events (the last final in; no camera sharing the view still has a nearby movement open,
+for at most ``open_wait_s``), on the node's steady clock, so a camera or recognizer that falls silent never
+holds the others back: a missing recognizer is waited for at most ``answer_timeout_s`` (0.09 s, polled every
+10 ms: at most 0.1 s), not at all once it missed two answers in a row or its topic has no publisher. Bad input
+(no class scores, a non-finite score, a second answer for one movement) is logged once per kind and counted; the
+node goes on.
 """
 
 from __future__ import annotations
 
 import math
 import time
+from collections import OrderedDict
 
+import numpy as np
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-from rclpy.parameter import Parameter
 from std_msgs.msg import String
 
-from movement_common.fusion import Evidence, GateConfig, HouseFusion, Shape, shape_of
-from movement_interfaces.msg import LetterEvent, MovementSegment, Recognition
+from movement_common.fusion import (
+    CORRECTION,
+    KIND_NAMES,
+    LETTER,
+    MOVEMENT_ENDED,
+    RETRACTION,
+    Decision,
+    Evidence,
+    GateConfig,
+    HouseFusion,
+    SegmentInfo,
+    shape_of,
+)
+from movement_common.house import HouseModel, load_house
+from movement_interfaces.msg import LetterEvent, MotionSample, MovementSegment, Recognition
 
 from . import qos
 from .conversions import s_to_stamp, stamp_to_s
@@ -35,11 +56,18 @@ from .params import Param, declare_all
 from .runner import run_node
 
 _G = GateConfig()
+#: Recognition messages kept to be attached to their LetterEvent (bounded: a recognizer's answers for views that
+#: are never decided must not grow the node).
+MAX_KEPT_MESSAGES = 20000
 PARAMS = (
     Param('recognition_topics', ['dmp_recognizer/recognition', 'hmm_recognizer/recognition'],
           'Recognition topics of the recognizers to fuse (one per recognizer and camera namespace)'),
-    Param('segment_topics', Parameter.Type.STRING_ARRAY,
-          'MovementSegment topics of the detectors (shape tests); empty: judge on the recognitions alone'),
+    Param('segment_topics', ['motion/segments'],
+          "MovementSegment topics of the detectors: shape tests, the body's position, revisions, MOVEMENT_ENDED"),
+    Param('sample_topics', ['motion/samples'],
+          'MotionSample topics of the detectors: movements still open on other cameras (empty: not watched)'),
+    Param('house_file', '', 'house model YAML (cameras, rooms, poses, shared views; movement_common/house.py); '
+          'empty: every camera is its own room and no two cameras are merged'),
     Param('recognizers', ['dmp', 'hmm'], 'recognizer kinds a movement waits for before it is decided'),
     Param('min_confidence', _G.min_confidence, 'fused confidence a letter needs', (0.0, 1.0)),
     Param('min_each', _G.min_each, "each recognizer's own score for the fused label", (0.0, 1.0)),
@@ -50,11 +78,17 @@ PARAMS = (
     Param('max_extent_m', _G.max_extent_m, 'largest letter', (0.0, 5.0)),
     Param('max_planarity', _G.max_planarity, 'depth range over extent above this is a reach, not a letter',
           (0.0, 100.0)),
-    Param('min_iou', _G.min_iou, 'views of two cameras with this time overlap (IoU) are one movement', (0.01, 1.0)),
+    Param('min_iou', _G.min_iou, 'views of two cameras sharing a view must overlap this much in time (IoU)',
+          (0.01, 1.0)),
     Param('merge_same_label_only', _G.merge_same_label_only, 'views of two cameras merge only if their own best '
-          'classes agree (two people writing different letters at once on two cameras stay two letters)'),
-    Param('hold_s', 0.5, 'wall time a movement waits for another camera after its last answer', (0.0, 30.0)),
-    Param('view_timeout_s', 5.0, 'wall time a view waits for a missing recognizer', (0.1, 600.0)),
+          'classes agree too'),
+    Param('answer_timeout_s', 0.09, 'longest wall time a movement waits for a missing recognizer (less once its '
+          'answer times are known; none once it missed two in a row or has no publisher); with the 10 ms poll '
+          'at most 0.1 s', (0.0, 10.0)),
+    Param('open_wait_s', 0.3, 'longest wall time a movement waits for a nearby movement still open on a camera '
+          'sharing its view', (0.0, 10.0)),
+    Param('keep_s', 30.0, 'wall time a decided movement is kept for corrections (later revisions, late views)',
+          (0.1, 3600.0)),
 )
 
 
@@ -62,7 +96,8 @@ def evidence_of(msg: Recognition) -> Evidence:
     """A final Recognition as fusion evidence; ValueError when it cannot be used.
 
     A recognizer that does not number movements (``movement_id`` 0) gets the movement's start stamp
-    as its number, so two movements of one body never share a view.
+    as its number, so two movements of one body never share a view. ``camera`` is the camera's name as the
+    detector's ``camera`` parameter ('' for a lone camera), never a frame id.
     """
     if not msg.results:
         raise ValueError('no class scores')
@@ -72,11 +107,31 @@ def evidence_of(msg: Recognition) -> Evidence:
     start, end = stamp_to_s(msg.movement_start), stamp_to_s(msg.movement_end)
     if not end >= start:
         raise ValueError(f'movement ends ({end:.3f} s) before it starts ({start:.3f} s)')
-    start_ms = int(msg.movement_start.sec) * 1000 + int(msg.movement_start.nanosec) // 1_000_000
-    movement = int(msg.movement_id) or start_ms
-    camera = msg.camera or msg.header.frame_id
-    return Evidence(msg.recognizer, camera, msg.body_id, movement, msg.label, float(msg.confidence), scores,
-                    start, end)
+    return Evidence(msg.recognizer, msg.camera, msg.body_id, _movement(msg.movement_id, msg.movement_start),
+                    msg.label, float(msg.confidence), scores, start, end, int(getattr(msg, 'revision', 0)))
+
+
+def _movement(movement_id: int, start) -> int:
+    return int(movement_id) or int(start.sec) * 1000 + int(start.nanosec) // 1_000_000
+
+
+def segment_of(msg: MovementSegment) -> SegmentInfo:
+    """A MovementSegment as fusion input (shape when the path allows one); ValueError when it cannot be used."""
+    if len(msg.times) != len(msg.positions):
+        raise ValueError(f'{len(msg.positions)} positions, {len(msg.times)} times')
+    start, end = stamp_to_s(msg.start), stamp_to_s(msg.end)
+    if not end >= start:
+        raise ValueError(f'segment ends ({end:.3f} s) before it starts ({start:.3f} s)')
+    shape = None
+    if len(msg.positions) >= 2:
+        t = start + np.asarray(msg.times, float)
+        x = np.array([(p.x, p.y, p.z) for p in msg.positions], float)
+        if np.all(np.isfinite(x)) and np.all(np.isfinite(t)):
+            shape = shape_of(t, x)
+    bp = getattr(msg, 'body_position', None)
+    position = None if bp is None else (float(bp.x), float(bp.y), float(bp.z))
+    return SegmentInfo(msg.camera, msg.body_id, _movement(msg.movement_id, msg.start), start, end,
+                       int(getattr(msg, 'revision', 0)), shape, position)
 
 
 class HouseFusionNode(Node):
@@ -87,25 +142,52 @@ class HouseFusionNode(Node):
                                                      'min_duration_s', 'max_duration_s', 'min_extent_m',
                                                      'max_extent_m', 'max_planarity', 'min_iou',
                                                      'merge_same_label_only')})
-        self.fusion = HouseFusion(self.p['recognizers'], gate, self.p['hold_s'], self.p['view_timeout_s'])
+        self.house = load_house(self.p['house_file']) if self.p['house_file'] else HouseModel.empty()
+        self.fusion = HouseFusion(self.p['recognizers'], gate, self.house, answer_timeout_s=self.p['answer_timeout_s'],
+                                  open_wait_s=self.p['open_wait_s'], keep_s=self.p['keep_s'])
         self.faults = FaultLog(self.get_logger().warning)
-        self.messages: dict[tuple[str, str, int], list[Recognition]] = {}
-        self.frames: dict[tuple[str, str, int], str] = {}
+        self.messages: OrderedDict[tuple, Recognition] = OrderedDict()
+        self.cameras_seen: set[str] = set()
         self.letter_pub = self.create_publisher(LetterEvent, 'letters', qos.RECOGNITION)
         self.label_pub = self.create_publisher(String, 'recognized_letter', qos.RECOGNITION)
+        self.topic_kind: dict[str, str] = {}
         for topic in self.p['recognition_topics']:
-            self.create_subscription(Recognition, topic, self.on_recognition, qos.RECOGNITION)
+            self.create_subscription(Recognition, topic, lambda m, t=topic: self.on_recognition(m, t), qos.RECOGNITION)
+            kind = next((k for k in self.p['recognizers'] if topic.split('/')[0].startswith(k)), None)
+            if kind is not None:
+                self.topic_kind[topic] = kind
         for topic in self.p['segment_topics']:
             self.create_subscription(MovementSegment, topic, self.on_segment, qos.SEGMENT)
+        for topic in self.p['sample_topics']:
+            self.create_subscription(MotionSample, topic, self.on_sample, qos.SAMPLES)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
-        self.create_timer(0.05, self.poll, clock=steady)
+        self.create_timer(0.01, self.poll, clock=steady)
+        self.create_timer(0.5, self.check_publishers, clock=steady)
         self.create_timer(10.0, self.faults.summary, clock=steady)
-        self.n_letters = self.n_rejected = 0
-        self.get_logger().info(f'fusing {", ".join(self.p["recognition_topics"])}; letters need confidence >= '
-                               f'{gate.min_confidence:.2f}{" and DMP-HMM agreement" if gate.require_agreement else ""}'
-                               '; ready')
+        self.n_letters = self.n_rejected = self.n_corrections = self.n_retractions = 0
+        #: Fusion's own delay per LETTER: wall time from the last input it used to the event (seconds).
+        self.delays: list[float] = []
+        where = (f'house {self.p["house_file"]} ({len(self.house.cameras)} cameras, '
+                 f'{len(self.house.shared)} shared views)' if self.p['house_file'] else
+                 'no house file: every camera is its own room')
+        self.get_logger().info(f'fusing {", ".join(self.p["recognition_topics"])}; {where}; letters need confidence '
+                               f'>= {gate.min_confidence:.2f}'
+                               f'{" and DMP-HMM agreement" if gate.require_agreement else ""}; ready')
 
-    def on_recognition(self, msg: Recognition) -> None:
+    # -- input ------------------------------------------------------------------------------------------
+    def _camera(self, camera: str) -> None:
+        if camera in self.cameras_seen:
+            return
+        self.cameras_seen.add(camera)
+        if self.p['house_file'] and not self.house.knows(camera):
+            self.get_logger().warning(f'camera {camera or "(lone, unnamed)"!r} is not in the house file '
+                                      f'{self.p["house_file"]}: it is its own room and merged with nobody')
+
+    def on_recognition(self, msg: Recognition, topic: str = '') -> None:
+        now = time.monotonic()
+        if msg.recognizer:
+            self.topic_kind.setdefault(topic, msg.recognizer)
+        self.fusion.heard(msg.recognizer, now)
         if msg.partial:
             return
         try:
@@ -113,53 +195,84 @@ class HouseFusionNode(Node):
         except ValueError as exc:
             self.faults.report('unusable recognition', f'{msg.recognizer} on {msg.camera or "?"}: {exc}')
             return
-        problem = self.fusion.add(ev, time.monotonic())
+        self._camera(ev.camera)
+        problem = self.fusion.add(ev, now)
         if problem:
             self.faults.report('late or duplicate recognition', problem)
             return
-        self.messages.setdefault(ev.view, []).append(msg)
-        self.frames[ev.view] = msg.header.frame_id
+        self.messages[(ev.view, ev.recognizer, ev.revision)] = msg
+        while len(self.messages) > MAX_KEPT_MESSAGES:
+            self.messages.popitem(last=False)
+        self.poll()
 
     def on_segment(self, msg: MovementSegment) -> None:
-        import numpy as np
-
-        if len(msg.positions) < 2 or len(msg.times) != len(msg.positions):
-            self.faults.report('unusable segment', f'{len(msg.positions)} positions, {len(msg.times)} times')
-            return
-        t = np.asarray(msg.times, float)
-        x = np.array([(p.x, p.y, p.z) for p in msg.positions], float)
         try:
-            shape: Shape = shape_of(t, x)
+            seg = segment_of(msg)
         except ValueError as exc:
             self.faults.report('unusable segment', str(exc))
             return
-        self.fusion.add_shape(msg.camera or msg.header.frame_id, msg.body_id, int(msg.movement_id), shape)
+        self._camera(seg.camera)
+        problem = self.fusion.add_segment(seg, time.monotonic())
+        if problem:
+            self.faults.report('late segment', problem)
+        self.poll()
 
+    def on_sample(self, msg: MotionSample) -> None:
+        self.fusion.add_activity(msg.camera, msg.body_id, int(msg.movement_id), msg.state == MotionSample.ACTIVE,
+                                 time.monotonic())
+
+    def check_publishers(self) -> None:
+        """A recognizer whose topic has no publisher (never started, or gone) is not waited for."""
+        for topic, kind in self.topic_kind.items():
+            self.fusion.set_present(kind, self.count_publishers(topic) > 0)
+
+    # -- output -----------------------------------------------------------------------------------------
     def poll(self) -> None:
         for d in self.fusion.poll(time.monotonic()):
-            msgs = [m for v in d.views for m in self.messages.pop(v, [])]
-            frame = next((self.frames.get(v, '') for v in d.views if v[:2] == (d.camera, d.body_id)), '')
-            for v in d.views:
-                self.frames.pop(v, None)
-            if not d.accepted:
-                self.n_rejected += 1
-                self.get_logger().info(f'movement {d.start_s:.2f}-{d.end_s:.2f} s of {d.body_id or "?"} on '
-                                       f'{d.camera or "?"}: no letter ({d.reason}; best {d.label} {d.confidence:.2f})')
+            if d.kind == -1:
+                if not d.accepted:
+                    self.n_rejected += 1
+                    self.get_logger().info(f'movement {d.start_s:.2f}-{d.end_s:.2f} s of {d.body_id or "?"} on '
+                                           f'{d.camera or "?"}: no letter ({d.reason}; best {d.label} '
+                                           f'{d.confidence:.2f})')
                 continue
-            self.n_letters += 1
-            ev = LetterEvent()
-            ev.header.stamp = s_to_stamp(d.end_s)
-            ev.header.frame_id = frame
-            ev.label, ev.confidence, ev.body_id, ev.camera = d.label, float(d.confidence), d.body_id, d.camera
-            ev.movement_start, ev.movement_end = s_to_stamp(d.start_s), s_to_stamp(d.end_s)
-            ev.evidence = msgs
-            self.letter_pub.publish(ev)
+            self.publish(d)
+
+    def publish(self, d: Decision) -> None:
+        ev = LetterEvent()
+        ev.header.stamp = s_to_stamp(d.end_s)
+        ev.header.frame_id = self.house.frame
+        ev.kind, ev.event_id, ev.room, ev.revision = d.kind, d.event_id, d.room, int(d.revision)
+        ev.label, ev.confidence, ev.body_id, ev.camera = d.label, float(d.confidence), d.body_id, d.camera
+        p = d.position if d.position is not None else (math.nan,) * 3
+        ev.position.x, ev.position.y, ev.position.z = (float(v) for v in p)
+        ev.movement_start, ev.movement_end = s_to_stamp(d.start_s), s_to_stamp(d.end_s)
+        ev.evidence = [m for e in d.evidence if (m := self.messages.get((e.view, e.recognizer, e.revision)))]
+        self.letter_pub.publish(ev)
+        if d.kind == MOVEMENT_ENDED:
+            return
+        if d.kind in (LETTER, CORRECTION):
             self.label_pub.publish(String(data=d.label))
-            self.get_logger().info(f'letter {d.label} ({d.confidence:.2f}) by {d.body_id or "?"} on '
-                                   f'{d.camera or "?"}, {len(d.views)} view(s), {len(msgs)} recognitions')
+        if d.kind == LETTER:
+            self.n_letters += 1
+            self.delays.append(d.decided_at - d.last_input_at)
+        self.n_corrections += d.kind == CORRECTION
+        self.n_retractions += d.kind == RETRACTION
+        self.get_logger().info(f'{KIND_NAMES[d.kind]} {d.label} ({d.confidence:.2f}) by {d.body_id or "?"} on '
+                               f'{d.camera or "?"} in {d.room or "?"}, {len(d.views)} view(s), '
+                               f'{len(ev.evidence)} recognitions, event {d.event_id}, fusion delay '
+                               f'{1e3 * (d.decided_at - d.last_input_at):.1f} ms')
 
     def close(self) -> None:
-        self.get_logger().info(f'{self.n_letters} letters, {self.n_rejected} movements rejected')
+        delay = ''
+        if self.delays:
+            ms = 1e3 * np.asarray(self.delays)
+            delay = f'; fusion delay after the last input p50 {np.percentile(ms, 50):.1f} ms, ' \
+                    f'p99 {np.percentile(ms, 99):.1f} ms'
+        missed = ', '.join(f'{r} {n}' for r, n in self.fusion.n_missed.items() if n)
+        self.get_logger().info(f'{self.n_letters} letters, {self.n_corrections} corrections, {self.n_retractions} '
+                               f'retractions, {self.n_rejected} movements rejected'
+                               f'{"; decided without " + missed if missed else ""}{delay}')
         self.faults.summary(final=True)
 
 

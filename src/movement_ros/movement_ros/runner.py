@@ -73,7 +73,8 @@ def run_nodes(make_nodes: Callable[[], list], name: str, argv: list[str] | None 
     extra_errors: tuple[type[BaseException], ...] = ()
     try:
         from movement_common.bags import BagError
-        extra_errors = (BagError,)
+        from movement_common.house import HouseError
+        extra_errors = (BagError, HouseError)
     except ImportError:
         pass
     rclpy.init(args=sys.argv if argv is None else argv)

@@ -5,7 +5,9 @@ Why offline: it is exact and fast (no DDS, no replay clock), so thresholds can b
 recording and checked on others, and tests can assert figures. Per body: the tag editor's
 :func:`~movrec.tag_editor.recording.run_detection` (the detector node's per-frame path: person frame,
 :class:`MotionSegmenter`), then for each segment the recognizer node's ``check_segment`` and
-``Recognizer.recognize`` on its x, y; then :func:`movement_common.fusion.fuse_offline` over every camera.
+``Recognizer.recognize`` on its x, y, and the body's torso over the movement (the detector node's
+``body_position``); then :func:`movement_common.fusion.fuse_offline` over every camera, with the house model
+(rooms, poses, shared views) when there is one: without it every camera is its own room.
 """
 
 from __future__ import annotations
@@ -13,9 +15,23 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
+import numpy as np
+
 from movement_common.bags import SkeletonFrame
 from movement_common.everyday import is_letter_label
-from movement_common.fusion import Decision, Evidence, GateConfig, Shape, fuse_offline, shape_of
+from movement_common.fusion import (
+    CORRECTION,
+    RETRACTION,
+    Decision,
+    Evidence,
+    GateConfig,
+    SegmentInfo,
+    Shape,
+    final_letters,
+    fuse_offline,
+    shape_of,
+)
+from movement_common.house import HouseModel
 from movement_common.recognizer import Recognizer
 from movement_common.scene import tag_source_fields
 from movement_common.tags import Tag
@@ -45,6 +61,23 @@ class BodyResult:
     segments: list[tuple[float, float]]
     evidence: list[list[Evidence]]
     shapes: list[Shape | None]
+    #: Per segment the torso's mean in the camera's skeleton frame (None: never tracked).
+    positions: list[tuple[float, float, float] | None] = field(default_factory=list)
+
+
+def body_position(frames: Sequence[SkeletonFrame], start_s: float, end_s: float) -> tuple[float, float, float] | None:
+    """The torso (spine base and top mid, as the detector node's ``body_position``) averaged over the frames of
+    ``start_s``-``end_s``, in the frames' own camera frame; None when no frame there has it tracked."""
+    from motion_detector.bodies import torso_point
+
+    pts = []
+    for f in frames:
+        if not start_s <= f.stamp_ns * 1e-9 <= end_s:
+            continue
+        a, b = f.layout.index(f.layout.spine_base), f.layout.index(f.layout.spine_top)
+        if f.confidence[a] and f.confidence[b] and np.all(np.isfinite(f.positions[[a, b]])):
+            pts.append(torso_point(f.positions[a], f.positions[b]))
+    return tuple(float(v) for v in np.mean(pts, axis=0)) if pts else None
 
 
 def recognize_body(frames: Sequence[SkeletonFrame], camera: str, models: Mapping[str, Recognizer],
@@ -58,7 +91,7 @@ def recognize_body(frames: Sequence[SkeletonFrame], camera: str, models: Mapping
     rec = recording_of_frames(frames)
     det = run_detection(rec, detector or {})
     body = int(frames[0].body_id)
-    evidence, shapes, segments = [], [], []
+    evidence, shapes, segments, positions = [], [], [], []
     for k, (t, x) in enumerate(det.trajectories):
         views = []
         for name, model in models.items():
@@ -76,7 +109,8 @@ def recognize_body(frames: Sequence[SkeletonFrame], camera: str, models: Mapping
             evidence.append(views)
             shapes.append(shape_of(t, x))
             segments.append((float(t[0]), float(t[-1])))
-    return BodyResult(camera, body, segments, evidence, shapes)
+            positions.append(body_position(frames, float(t[0]), float(t[-1])))
+    return BodyResult(camera, body, segments, evidence, shapes, positions)
 
 
 def recognize_camera(frames: Sequence[SkeletonFrame], camera: str, models: Mapping[str, Recognizer],
@@ -97,7 +131,10 @@ def body_of_tag(tag: Tag) -> int | None:
 class SceneResult:
     per_camera: dict[str, dict] = field(default_factory=dict)
     house: dict = field(default_factory=dict)
+    #: The letters the house is left with (per event, the last LETTER or CORRECTION not retracted).
     decisions: list[Decision] = field(default_factory=list)
+    #: Every event fusion made, in order (MOVEMENT_ENDED, LETTER, CORRECTION, RETRACTION, -1 for judgements).
+    events: list[Decision] = field(default_factory=list)
 
 
 def _body_outputs(res: BodyResult, recognizer: str) -> list[tuple[float, float, str]]:
@@ -107,14 +144,14 @@ def _body_outputs(res: BodyResult, recognizer: str) -> list[tuple[float, float, 
 def evaluate_scene(cameras: Mapping[str, tuple[Sequence[SkeletonFrame], Sequence[Tag]]],
                    models: Mapping[str, Recognizer], gate: GateConfig | None = None,
                    detector: dict | None = None, results: Mapping[str, list[BodyResult]] | None = None,
-                   ) -> SceneResult:
+                   house: HouseModel | None = None) -> SceneResult:
     """Per camera: each recognizer's letter outcomes, every body on its own tags (attribution: the tag's body);
     house level: the gate's decisions over all cameras, each real movement (actor + origin) counted once."""
     out = SceneResult()
     results = dict(results) if results is not None else {
         cam: recognize_camera(frames, cam, models, detector) for cam, (frames, _) in cameras.items()}
     all_ev: list[Evidence] = []
-    shapes: dict[tuple[str, str, int], Shape] = {}
+    segments: list[SegmentInfo] = []
     for cam, (frames, tags) in cameras.items():
         duration = (frames[-1].stamp_ns - frames[0].stamp_ns) * 1e-9
         cam_out: dict = {}
@@ -126,12 +163,17 @@ def evaluate_scene(cameras: Mapping[str, tuple[Sequence[SkeletonFrame], Sequence
         cam_out['bodies'] = sorted(b.body_id for b in results[cam])
         out.per_camera[cam] = cam_out
         for b in results[cam]:
-            for views, shape in zip(b.evidence, b.shapes, strict=True):
+            for k, (views, shape) in enumerate(zip(b.evidence, b.shapes, strict=True)):
                 all_ev += views
-                if shape is not None:
-                    shapes[(cam, str(b.body_id), views[0].movement_id)] = shape
-    out.decisions = fuse_offline(all_ev, shapes, tuple(models), gate)
+                (t0, t1), where = b.segments[k], (b.positions[k] if b.positions else None)
+                segments.append(SegmentInfo(cam, str(b.body_id), views[0].movement_id, t0, t1, 0, shape, where))
+    out.events = fuse_offline(all_ev, None, tuple(models), gate, house=house, segments=segments)
+    out.decisions = final_letters(out.events)
     out.house = house_outcomes(out.decisions, cameras)
+    out.house['corrections'] = sum(e.kind == CORRECTION for e in out.events)
+    out.house['retractions'] = sum(e.kind == RETRACTION for e in out.events)
+    rooms = [d.room for d in out.decisions]
+    out.house['letters_with_room'] = sum(bool(r) for r in rooms)
     return out
 
 
@@ -217,4 +259,7 @@ def summary_line(name: str, d: dict) -> str:
             f'rejected {d["non_letters_rejected"]}/{d["non_letters"]} ({pct(d["non_letter_rejection"])}), false '
             f'letters {d["false_letters"]} ({"n/a" if per_hour is None else f"{per_hour:.1f}"} per hour), '
             f'insertions {d["insertions"]}')
-    return text + (f', duplicates {d["duplicates"]}' if 'duplicates' in d else '')
+    text += f', duplicates {d["duplicates"]}' if 'duplicates' in d else ''
+    if d.get('corrections') or d.get('retractions'):
+        text += f', corrections {d["corrections"]}, retractions {d["retractions"]}'
+    return text

@@ -76,4 +76,8 @@
   ros__parameters:
     use_sim_time: false
     recognition_topics: [dmp_recognizer/recognition, hmm_recognizer/recognition]
-    segment_topics: [motion/segments]   # duration, size and planarity of each movement for the gate
+    segment_topics: [motion/segments]   # shape for the gate, body position, revisions, MOVEMENT_ENDED events
+    sample_topics: [motion/samples]     # movements still open on cameras sharing a view
+    # The house model (movement_common/house.py; example: config/houses/example_house.yaml): rooms, camera
+    # poses, shared views. Empty: every camera is its own room and no two cameras are ever merged.
+    house_file: ''

@@ -5,10 +5,12 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 from pathlib import Path
 
 from movement_common.bags import SkeletonBagReader, find_tag_file
 from movement_common.fusion import OPEN_GATE, GateConfig
+from movement_common.house import HouseError, HouseModel, load_house
 from movement_common.tags import read_tags
 
 from ..errors import CommandError
@@ -26,6 +28,10 @@ def register(sub) -> None:
     p.add_argument('--gate', default='default', choices=('default', 'open'),
                    help='default: the house_fusion defaults; open: no rejection (the recognizers as they are)')
     p.add_argument('--min-confidence', type=float, help='override the gate\'s min_confidence')
+    p.add_argument('--house', metavar='FILE',
+                   help='house model YAML (rooms, camera poses, shared views; movement_common/house.py): only cameras '
+                        'sharing a view, with bodies within its merge distance, are merged. Default: a directory\'s '
+                        'own house.yaml (as make-bag --scene writes); none: every camera is its own room')
     p.add_argument('--json', metavar='OUT', help='write every figure as JSON')
     p.set_defaults(func=run)
 
@@ -55,6 +61,23 @@ def load_cameras(path: Path) -> dict:
     return cams
 
 
+def house_for(path: Path, house_file: str | None, cams: dict) -> tuple[HouseModel, str]:
+    """The house model for a bag or directory (``--house``, else the directory's ``house.yaml``, else none) and
+    a line saying which; a camera the file does not name is a warning (its own room)."""
+    if house_file is None and path.is_dir() and (path / 'house.yaml').is_file():
+        house_file = str(path / 'house.yaml')
+    if house_file is None:
+        return HouseModel.empty(), 'no house file (every camera its own room)'
+    try:
+        house = load_house(house_file)
+    except HouseError as exc:
+        raise CommandError(str(exc)) from None
+    for cam in house.unknown(cams):
+        print(f'warning: camera {cam or "(lone)"!r} is not in {house_file}: its own room, merged with nobody',
+              file=sys.stderr)
+    return house, f'house {house_file}'
+
+
 def run(args: argparse.Namespace) -> int:
     from .. import house_eval as he
 
@@ -67,14 +90,15 @@ def run(args: argparse.Namespace) -> int:
     for bag in args.bags:
         path = Path(bag)
         cams = load_cameras(path)
+        house, where = house_for(path, args.house, cams)
         results = {c: he.recognize_camera(fr, c, models) for c, (fr, _) in cams.items()}
-        entry = {}
+        entry = {'house': where}
         for name, g in (('open', OPEN_GATE), (args.gate, gate)):
-            out = he.evaluate_scene(cams, models, g, results=results)
+            out = he.evaluate_scene(cams, models, g, results=results, house=house)
             entry[name] = out.house
             entry['per_camera'] = out.per_camera
         report['bags'][str(path)] = entry
-        print(f'== {path}: {len(cams)} camera(s), bodies ' +
+        print(f'== {path}: {len(cams)} camera(s), {where}, bodies ' +
               ', '.join(f'{c or "camera"}: {entry["per_camera"][c]["bodies"]}' for c in cams))
         for c in cams:
             for r in models:

@@ -109,7 +109,8 @@ def register(sub) -> None:
                    help='a house scene instead of one person: everyday (letters + as many everyday non-letter '
                         'movements, evaluation ranges), everyday_tune (the same with the tuning ranges), people '
                         '(several people, two writing at once, people walking in and out), two_cameras (one '
-                        'writer seen by two cameras: one bag per camera and cameras.yaml in --out)')
+                        'writer seen by two cameras: one bag per camera, cameras.yaml and house.yaml in --out), rooms '
+                        '(13 rooms, one camera and one writer each, all body 1, writing at overlapping times)')
     p.add_argument('--bundled', action='store_true',
                    help=f'regenerate the bundled bags ({", ".join(b.name for b in BUNDLED)}) identically')
     p.add_argument('--bags-dir', default=str(REPO_BAGS), help='where --bundled writes (default: the repo\'s bags/)')
@@ -241,10 +242,11 @@ def build_scene(name: str, samples: Sequence[Sample], seed: int):
     return {'everyday': lambda: scene.everyday_scene(samples, n, 'test', seed),
             'everyday_tune': lambda: scene.everyday_scene(samples, n, 'tune', seed),
             'people': lambda: scene.people_scene(samples, seed),
-            'two_cameras': lambda: scene.two_camera_scene(samples, 0, seed)}[name]()
+            'two_cameras': lambda: scene.two_camera_scene(samples, 0, seed),
+            'rooms': lambda: scene.rooms_scene(samples, 13, seed)}[name]()
 
 
-SCENES = ('everyday', 'everyday_tune', 'people', 'two_cameras')
+SCENES = ('everyday', 'everyday_tune', 'people', 'two_cameras', 'rooms')
 
 
 def write_scene(sc, out: Path, *, name: str, source: str, description: str, storage: str = 'mcap',
@@ -288,6 +290,11 @@ def write_scene(sc, out: Path, *, name: str, source: str, description: str, stor
             e = cam.extrinsics()
             lines += [f'  {cam.name}:', f'    bag: {cam.name}'] + [f'    {k}: {json.dumps(v)}' for k, v in e.items()]
         (out / 'cameras.yaml').write_text('\n'.join(lines) + '\n', encoding='utf-8')
+        if sc.house is not None:
+            from movement_common.house import write_house
+
+            write_house(out / 'house.yaml', sc.house, f'House model of {out.name} (synthesised scene; '
+                        'movement_common/house.py): rooms, camera poses, shared views.')
         (out / 'README.md').write_text(f'# {out.name}\n\n**{SYNTH_NOTE}**\n\n{description}\n\n'
                                        f'One rosbag2 directory per camera ({", ".join(c.name for c in sc.cameras)}), '
                                        'one sensor clock; `cameras.yaml`: the extrinsics. Regenerate with '

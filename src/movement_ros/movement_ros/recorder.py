@@ -41,6 +41,8 @@ PARAMS = (
     Param('letter_topic', 'recognized_letter', 'label topic of the primary recognizer'),
     Param('bag', '', 'if set, also record the graph\'s topics into this new bag directory (mcap)'),
     Param('record_skeleton', False, 'also record the skeleton stream (large: 30 frames/s of 20 joints)'),
+    Param('letter_events_topic', '', 'if set, house_fusion\'s LetterEvents there are recorded too (kind '
+          'letter_event: event kind, id, label, camera, body, room, the evidence\'s views)'),
     Param('count_topics', Parameter.Type.STRING_ARRAY, 'std_msgs/UInt64 counters to record (kind count, '
           'latched), e.g. the detectors\' ~/frames_received: frames lost = frames sent - the last count'),
 )
@@ -72,6 +74,10 @@ class RecorderNode(Node):
             watched.append(self.create_subscription(Recognition, f'{name}_recognizer/recognition',
                                                     lambda m, n=name: self.on_recognition(n, m), qos.RECOGNITION))
         self.create_subscription(String, self.p['letter_topic'], self.on_letter, qos.LETTER)
+        if self.p['letter_events_topic']:
+            from movement_interfaces.msg import LetterEvent
+
+            self.create_subscription(LetterEvent, self.p['letter_events_topic'], self.on_letter_event, qos.RECOGNITION)
         for topic in self.p['count_topics']:
             self.create_subscription(UInt64, topic, lambda m, t=topic: self.write(
                 {'kind': 'count', 'topic': t, 'data': int(m.data)}), qos.LATCHED)
@@ -151,6 +157,13 @@ class RecorderNode(Node):
     def on_letter(self, msg: String) -> None:
         self.record_msg(self.p['letter_topic'], msg)
         self.write({'kind': 'letter', 'label': msg.data})
+
+    def on_letter_event(self, msg) -> None:
+        self.write({'kind': 'letter_event', 'event_kind': int(msg.kind), 'event_id': msg.event_id, 'label': msg.label,
+                    'camera': msg.camera, 'body_id': msg.body_id, 'room': msg.room, 'revision': int(msg.revision),
+                    'start': stamp_to_s(msg.movement_start), 'end': stamp_to_s(msg.movement_end),
+                    'position': [msg.position.x, msg.position.y, msg.position.z],
+                    'evidence': [[e.camera, e.body_id, int(e.movement_id), e.recognizer] for e in msg.evidence]})
 
     def close(self) -> None:
         self.fh.close()

@@ -189,7 +189,8 @@ def _sum_outcomes(per: list[dict], duration_s: float) -> dict:
 
 
 def house_outcomes(decisions: Sequence[Decision],
-                   cameras: Mapping[str, tuple[Sequence[SkeletonFrame], Sequence[Tag]]]) -> dict:
+                   cameras: Mapping[str, tuple[Sequence[SkeletonFrame], Sequence[Tag]]],
+                   duration_s: float | None = None) -> dict:
     """Letters once per real movement: accepted decisions against the movements of every actor, merged over
     cameras (a movement = actor + origin in the tags' source). A letter counts if exactly one accepted decision
     overlaps it with its label, from a view of that actor; a second one is a duplicate."""
@@ -214,7 +215,8 @@ def house_outcomes(decisions: Sequence[Decision],
     for k in keys:
         item = truth[k]
         hits = [i for i, d in enumerate(accepted) if overlap(d.start_s, d.end_s, item['start'], item['end']) > 0
-                and actor_of.get((d.camera, d.body_id), k[0]) == k[0]]
+                and actor_of.get((d.camera, d.body_id), actor_of.get((d.camera, d.body_id.split('_')[0]), k[0]))
+                == k[0]]
         used.update(hits)
         if is_letter_label(item['label']):
             if any(accepted[i].label == item['label'] for i in hits):
@@ -227,7 +229,8 @@ def house_outcomes(decisions: Sequence[Decision],
         if i not in used and any(overlap(d.start_s, d.end_s, truth[k]['start'], truth[k]['end']) > 0 for k in keys):
             wrong_body += 1
     insertions = len(accepted) - len(used) - wrong_body
-    duration = max((fr[-1].stamp_ns - fr[0].stamp_ns) * 1e-9 for fr, _ in cameras.values())
+    duration = duration_s if duration_s is not None else max((fr[-1].stamp_ns - fr[0].stamp_ns) * 1e-9
+                                                             for fr, _ in cameras.values())
     return {'letters': n_letters, 'letters_recognized': correct,
             'letter_accuracy': correct / n_letters if n_letters else None, 'duplicates': duplicates,
             'non_letters': n_others, 'non_letters_rejected': n_others - len(others_hit),

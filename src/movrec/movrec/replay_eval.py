@@ -101,6 +101,7 @@ def read_record_bag(path: str | Path) -> RunData:
 
     store = typestore()
     data = RunData()
+    house_events: dict[str, Rec] = {}
     read_metadata(path)  # bounded and alias-free before rosbags parses it
     with Reader(Path(path)) as reader:
         wanted = [c for c in reader.connections if c.topic in ('/motion/segments', '/skeleton_source/stats',
@@ -125,15 +126,25 @@ def read_record_bag(path: str | Path) -> RunData:
                     msg.movement_start.sec + 1e-9 * msg.movement_start.nanosec,
                     msg.movement_end.sec + 1e-9 * msg.movement_end.nanosec, recv, bool(msg.partial)))
             elif conn.topic == '/letters':
-                data.house.append(Rec('house', msg.label, float(msg.confidence),
-                                      msg.movement_start.sec + 1e-9 * msg.movement_start.nanosec,
-                                      msg.movement_end.sec + 1e-9 * msg.movement_end.nanosec, recv))
+                # What a robot is left with: per event the last LETTER (0) or CORRECTION (1), unless a RETRACTION
+                # (2) came after it; MOVEMENT_ENDED (3) carries no label.
+                kind = int(getattr(msg, 'kind', 0))
+                if kind in (0, 1):
+                    event = getattr(msg, 'event_id', '') or str(len(house_events))
+                    first = house_events.get(event)   # a correction keeps the time the letter first went out
+                    house_events[event] = Rec('house', msg.label, float(msg.confidence),
+                                              msg.movement_start.sec + 1e-9 * msg.movement_start.nanosec,
+                                              msg.movement_end.sec + 1e-9 * msg.movement_end.nanosec,
+                                              first.recv if first is not None else recv)
+                elif kind == 2:
+                    house_events.pop(getattr(msg, 'event_id', ''), None)
             elif conn.topic == '/skeleton_source/stats':
                 data.source_stats = json.loads(msg.data)
             elif conn.topic == '/motion_detector/frames_received':
                 data.detector_stats = {'received': int(msg.data)}
             else:
                 data.letters.append(msg.data)
+    data.house = sorted(house_events.values(), key=lambda r: r.recv)
     return data
 
 

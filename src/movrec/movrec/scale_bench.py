@@ -248,3 +248,75 @@ def sustained(row: dict, recognizers: Sequence[str], p99_ms: float = 20.0) -> bo
         if st['lost'] or st['segment_to_final_ms_p99'] is None or st['segment_to_final_ms_p99'] > p99_ms:
             return False
     return True
+
+
+def analyse_letters(jsonl: Path, truth: dict[str, list] | None = None, duration_s: float | None = None) -> dict:
+    """What ``house_fusion`` published (its LetterEvents, recorded with ``letter_events_topic``): per LETTER the
+    fusion's own part of the latency (its receipt minus the receipt of the last final Recognition it used: the
+    decision time after the last final) and segment -> LETTER (from the first segment of the movement), segment
+    -> MOVEMENT_ENDED; corrections and retractions. With ``truth`` (camera -> tags, as a scene directory's bags
+    hold them) also the letters against the real movements (:func:`movrec.house_eval.house_outcomes`: correct,
+    false, duplicates) and how many name their camera's room."""
+    from types import SimpleNamespace
+
+    recs = [json.loads(line) for line in jsonl.read_text(encoding='utf-8').splitlines() if line.strip()]
+    finals: dict[tuple, dict] = {}
+    segs: dict[tuple, dict] = {}
+    for r in recs:
+        key = (r.get('camera', ''), r.get('body_id', ''), r.get('movement_id', 0))
+        if r['kind'] == 'segment' and r.get('n'):
+            segs.setdefault(key, r)
+        elif r['kind'] == 'recognition' and not r['partial']:
+            finals[(*key, r['recognizer'])] = r
+    events = [r for r in recs if r['kind'] == 'letter_event']
+    fusion_ms, seg_letter_ms, seg_ended_ms = [], [], []
+    for e in events:
+        views = {tuple(v[:3]) for v in e['evidence']}
+        if e['event_kind'] == 0:
+            used = [finals[tuple(v)]['recv'] for v in e['evidence'] if tuple(v) in finals]
+            if used:
+                fusion_ms.append(1000.0 * (e['recv'] - max(used)))
+            first = [segs[v]['recv'] for v in views if v in segs]
+            if first:
+                seg_letter_ms.append(1000.0 * (e['recv'] - min(first)))
+        elif e['event_kind'] == 3:
+            seg = next((s for k, s in segs.items() if k[:2] == (e['camera'], e['body_id'])
+                        and abs(s['start'] - e['start']) < 2e-3), None)
+            if seg is not None:
+                seg_ended_ms.append(1000.0 * (e['recv'] - seg['recv']))
+    last: dict[str, dict | None] = {}
+    for e in events:
+        if e['event_kind'] in (0, 1):
+            last[e['event_id']] = e
+        elif e['event_kind'] == 2:
+            last[e['event_id']] = None
+    kept = [e for e in last.values() if e is not None]
+    out = {'letter_events': sum(e['event_kind'] == 0 for e in events),
+           'corrections': sum(e['event_kind'] == 1 for e in events),
+           'retractions': sum(e['event_kind'] == 2 for e in events),
+           'movement_ended': sum(e['event_kind'] == 3 for e in events), 'letters_kept': len(kept),
+           'fusion_after_last_final_ms_p50': percentile(fusion_ms, 50),
+           'fusion_after_last_final_ms_p99': percentile(fusion_ms, 99),
+           'fusion_after_last_final_ms_max': round(max(fusion_ms), 2) if fusion_ms else None,
+           'segment_to_letter_ms_p50': percentile(seg_letter_ms, 50),
+           'segment_to_letter_ms_p99': percentile(seg_letter_ms, 99),
+           'segment_to_movement_ended_ms_p50': percentile(seg_ended_ms, 50),
+           'segment_to_movement_ended_ms_p99': percentile(seg_ended_ms, 99)}
+    if truth is not None:
+        from .house_eval import house_outcomes
+
+        decisions = [SimpleNamespace(start_s=e['start'], end_s=e['end'], label=e['label'], camera=e['camera'],
+                                     body_id=e['body_id'], accepted=True) for e in kept]
+        out['house'] = house_outcomes(decisions, {c: ((), tags) for c, tags in truth.items()},
+                                      duration_s if duration_s is not None else 0.0)
+        out['rooms'] = sorted({e['room'] for e in kept})
+    return out
+
+
+def bag_skeleton_count(bag: Path) -> int:
+    """Skeleton frames in a bag (every message of its skeleton topics, from metadata.yaml)."""
+    import yaml
+
+    info = yaml.safe_load((bag / 'metadata.yaml').read_text(encoding='utf-8'))['rosbag2_bagfile_information']
+    return sum(int(t['message_count']) for t in info['topics_with_message_count']
+               if t['topic_metadata']['type'] == 'movement_interfaces/msg/Skeleton')

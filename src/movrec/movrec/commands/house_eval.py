@@ -31,7 +31,7 @@ def register(sub) -> None:
     p.add_argument('--house', metavar='FILE',
                    help='house model YAML (rooms, camera poses, shared views; movement_common/house.py): only cameras '
                         'sharing a view, with bodies within its merge distance, are merged. Default: a directory\'s '
-                        'own house.yaml (as make-bag --scene writes); none: every camera is its own room')
+                        'own house.yaml (as make-bag --scene writes); "none" or no file: every camera is its own room')
     p.add_argument('--json', metavar='OUT', help='write every figure as JSON')
     p.set_defaults(func=run)
 
@@ -66,7 +66,7 @@ def house_for(path: Path, house_file: str | None, cams: dict) -> tuple[HouseMode
     a line saying which; a camera the file does not name is a warning (its own room)."""
     if house_file is None and path.is_dir() and (path / 'house.yaml').is_file():
         house_file = str(path / 'house.yaml')
-    if house_file is None:
+    if house_file is None or house_file == 'none':
         return HouseModel.empty(), 'no house file (every camera its own room)'
     try:
         house = load_house(house_file)

@@ -42,6 +42,14 @@ def register(sub) -> None:
     p.add_argument('--detectors', choices=('group', 'per-camera'), default='group',
                    help='group: every camera\'s detector in one motion_detector_group process (default); '
                         'per-camera: one motion_detector_node process per camera')
+    p.add_argument('--house', metavar='FILE',
+                   help='house model YAML (movement_common/house.py): the cameras are its cameras (the first K) and '
+                        'house_fusion runs with it; reports fusion\'s part of the latency (LetterEvent after the '
+                        'last final Recognition) and its corrections')
+    p.add_argument('--scene', metavar='DIR',
+                   help='play a scene directory (movrec make-bag --scene: one tagged bag per camera and house.yaml) '
+                        'instead of synthesised cameras: K is its number of cameras, house_fusion runs with its '
+                        'house.yaml (or --house), and the letters on `letters` are matched to the tags')
     p.add_argument('--params', metavar='FILE', help='YAML parameter file (default ros2_ws/config/recognition.yaml)')
     p.add_argument('--out', default='out/scale', help='output directory (default out/scale)')
     p.set_defaults(func=run)
@@ -57,8 +65,10 @@ def _ints(text: str, what: str) -> list[int]:
     return values
 
 
-def house_params(base: Path, bags: list[Path], rate: float, loop: bool, out: Path) -> Path:
-    """The parameter file of a K-camera house: the base file's sections, one detector section per camera."""
+def house_params(base: Path, bags: list[Path], rate: float, loop: bool, out: Path, cams: list[str] | None = None,
+                 house_file: str = '') -> Path:
+    """The parameter file of a K-camera house: the base file's sections, one detector section per camera (named
+    ``cams``, default cam00, cam01, ...), and house_fusion's ``house_file``."""
     import yaml
 
     doc = yaml.safe_load(base.read_text(encoding='utf-8')) or {}
@@ -70,13 +80,17 @@ def house_params(base: Path, bags: list[Path], rate: float, loop: bool, out: Pat
     det_key, src_key = key_of('motion_detector'), key_of('skeleton_source')
     det = dict((doc.pop(det_key, None) or {}).get('ros__parameters', {}))
     src = dict((doc.get(src_key) or {}).get('ros__parameters', {}))
-    cams = [f'cam{k:02d}' for k in range(len(bags))]
+    cams = cams or [f'cam{k:02d}' for k in range(len(bags))]
     src.update(bags=[str(b.resolve()) for b in bags], together=True, output_topics=[f'{c}/skeleton' for c in cams],
                rate=float(rate), loop=bool(loop), max_lag_frames=0, wait_for_subscribers=1, markers_topic='')
     doc[src_key] = {'ros__parameters': src}
     prefix = det_key[: -len('motion_detector')]
     for c in cams:
         doc[f'{prefix}motion_detector_{c}'] = {'ros__parameters': dict(det, camera=c)}
+    if house_file:
+        fusion_key = key_of('house_fusion')
+        fusion = dict((doc.get(fusion_key) or {}).get('ros__parameters', {}))
+        doc[fusion_key] = {'ros__parameters': dict(fusion, house_file=str(Path(house_file).resolve()))}
     out.write_text(yaml.safe_dump(doc, sort_keys=False), encoding='utf-8')
     return out
 
@@ -91,19 +105,24 @@ def detector_specs(cams: list[str], grouped: bool) -> list[NodeSpec]:
 
 
 def run_house(bags: list[Path], params: Path, rate: float, loop: bool, wall_s: float, work: Path,
-              cpu_list: str, grouped: bool = True) -> dict:
-    """Run the graph once on these camera bags; the measured row."""
+              cpu_list: str, grouped: bool = True, cams: list[str] | None = None, house_file: str = '',
+              expected: list[int] | None = None) -> dict:
+    """Run the graph once on these camera bags (cameras named ``cams``; with ``house_file`` house_fusion too); the
+    measured row."""
     from ..scale_bench import ProcSampler, analyse_recording, bag_frame_counts, closing_counts, detector_counts
 
-    cams = [f'cam{k:02d}' for k in range(len(bags))]
+    cams = cams or [f'cam{k:02d}' for k in range(len(bags))]
     base = {s.name: s for s in graph_nodes()}
     rec_file = work / 'recognitions.jsonl'
     specs = detector_specs(cams, grouped)
     counters = [f'motion_detector_{c}/frames_received' for c in cams]
+    letters = ['-p', 'letter_events_topic:=letters'] if house_file else []
     specs += [base['dmp_recognizer'], base['hmm_recognizer'],
               recorder_spec(['-p', f'out:={rec_file}', '-p', f'recognizers:={json.dumps(list(RECOGNIZERS))}',
-                             '-p', f'count_topics:={json.dumps(counters)}']),
+                             '-p', f'count_topics:={json.dumps(counters)}', *letters]),
               base['skeleton_source']]
+    if house_file:
+        specs.insert(-1, base['house_fusion'])
     if cpu_list:
         specs = [replace(s, command_prefix=['taskset', '-c', cpu_list]) for s in specs]
     lines: list[str] = []
@@ -118,7 +137,7 @@ def run_house(bags: list[Path], params: Path, rate: float, loop: bool, wall_s: f
             sampler.watch(m.group(1) or m.group(2), int(m.group(3)))
 
     env = ros_environment(str(work / 'ros_log'))
-    graph = Graph(specs, [house_params(params, bags, rate, loop, work / 'house.yaml')], env, out=out,
+    graph = Graph(specs, [house_params(params, bags, rate, loop, work / 'params.yaml', cams, house_file)], env, out=out,
                   ready_timeout=90.0)
     sampler.start()
     started = time.monotonic()
@@ -128,7 +147,7 @@ def run_house(bags: list[Path], params: Path, rate: float, loop: bool, wall_s: f
         if deadline is not None and time.monotonic() > deadline:
             raise TimeoutError
 
-    expected = bag_frame_counts(bags)
+    expected = expected or bag_frame_counts(bags)
     detectors = [f'motion_detector_{c}' for c in cams]
     checked = [0.0, False]
 
@@ -160,7 +179,77 @@ def run_house(bags: list[Path], params: Path, rate: float, loop: bool, wall_s: f
            'dropped_by_camera': dropped, 'processes': sampler.summary(),
            'restarts': dict(graph.restarts), 'died': [s for s in lines if ' died (' in s]}
     row['latency'] = analyse_recording(rec_file, RECOGNIZERS) if rec_file.is_file() else {}
+    if house_file and rec_file.is_file():
+        from ..scale_bench import analyse_letters
+
+        row['letters'] = analyse_letters(rec_file)
+    row['_recording'] = rec_file.read_text(encoding='utf-8') if rec_file.is_file() else ''
     return row
+
+
+def house_cameras(house_file: str, k: int) -> list[str]:
+    """The first ``k`` camera names of a house file (checked: one clear error for a bad file)."""
+    from movement_common.house import HouseError, load_house
+
+    try:
+        house = load_house(house_file)
+    except HouseError as exc:
+        raise CommandError(str(exc)) from None
+    if len(house.cameras) < k:
+        raise CommandError(f'--house {house_file}: {len(house.cameras)} cameras, --cameras asks for {k}')
+    return list(house.cameras)[:k]
+
+
+def run_scene(args: argparse.Namespace, params: Path, out: Path, results: dict) -> int:
+    """One run on a scene directory's camera bags with house_fusion; the letters against the tags."""
+    from movement_common.bags import find_tag_file
+    from movement_common.tags import read_tags
+
+    from ..scale_bench import analyse_letters, bag_skeleton_count
+
+    scene = Path(args.scene)
+    bags = sorted(p for p in scene.iterdir() if (p / 'metadata.yaml').is_file()) if scene.is_dir() else []
+    if not bags:
+        raise CommandError(f'--scene {scene}: no camera bags in it')
+    house_file = args.house or (str(scene / 'house.yaml') if (scene / 'house.yaml').is_file() else '')
+    if not house_file:
+        raise CommandError(f'--scene {scene}: no house.yaml in it (give --house)')
+    cams = [b.name for b in bags]
+    house_cameras(house_file, 0)
+    truth = {}
+    for b in bags:
+        tag_file = find_tag_file(b)
+        truth[b.name] = read_tags(tag_file) if tag_file is not None else []
+    expected = [bag_skeleton_count(b) for b in bags]
+    with tempfile.TemporaryDirectory(prefix='movrec-scale.') as tmp:
+        row = run_house(bags, params, args.rate, False, 0.0, Path(tmp), args.cpu_list, args.detectors == 'group',
+                        cams, house_file, expected)
+        rec = row.pop('_recording', '')
+        (out / 'scene_recording.jsonl').write_text(rec, encoding='utf-8')
+    duration = max((max(t.end_s for t in tags) - min(t.start_s for t in tags)) for tags in truth.values() if tags)
+    row['letters'] = analyse_letters(out / 'scene_recording.jsonl', truth, duration)
+    row.update(people=0, scene=str(scene), house=house_file)   # people 0: a scene's own people
+    results['runs'].append(row)
+    (out / 'scale.json').write_text(json.dumps(results, indent=1), encoding='utf-8')
+    print(format_row(row), flush=True)
+    print(format_letters(row['letters']), flush=True)
+    return 0 if not row['failed'] else 1
+
+
+def format_letters(d: dict) -> str:
+    """house_fusion's events and its part of the latency, one line (and the letters against the tags)."""
+    text = (f'  letters: {d["letter_events"]} LETTER, {d["corrections"]} CORRECTION, {d["retractions"]} RETRACTION, '
+            f'{d["movement_ended"]} MOVEMENT_ENDED; fusion after the last final p50/p99/max '
+            f'{d["fusion_after_last_final_ms_p50"]}/{d["fusion_after_last_final_ms_p99"]}/'
+            f'{d["fusion_after_last_final_ms_max"]} ms; segment -> LETTER p50/p99 {d["segment_to_letter_ms_p50"]}/'
+            f'{d["segment_to_letter_ms_p99"]} ms; segment -> MOVEMENT_ENDED p50/p99 '
+            f'{d["segment_to_movement_ended_ms_p50"]}/{d["segment_to_movement_ended_ms_p99"]} ms')
+    h = d.get('house')
+    if h:
+        text += (f'\n  against the tags: {h["letters_recognized"]}/{h["letters"]} letters right, '
+                 f'{h["false_letters"]} false, {h["duplicates"]} duplicates, {h["wrong_body"]} from the wrong body, '
+                 f'{h["insertions"]} insertions; rooms named: {len(d.get("rooms", []))}')
+    return text
 
 
 def run(args: argparse.Namespace) -> int:
@@ -177,19 +266,25 @@ def run(args: argparse.Namespace) -> int:
     print(f'{"people":>6s} {"K":>3s} {"frames":>7s} {"dropped":>7s} {"moves":>5s} '
           f'{"dmp p50/p99 ms":>15s} {"hmm p50/p99 ms":>15s} {"lost":>5s} {"cpu % (top)":>26s} {"rss MB":>7s} ok',
           flush=True)
+    if args.scene:
+        return run_scene(args, params, out, results)
+    house_cams = house_cameras(args.house, max(cameras)) if args.house else None
     for n_people in people:
         for k in cameras:
             bags = [camera_bag(out / 'bags', c, n_people, args.duration, args.seed, args.phase == 'random')[0]
                     for c in range(k)]
             with tempfile.TemporaryDirectory(prefix='movrec-scale.') as tmp:
                 row = run_house(bags, params, args.rate, args.loop, args.wall, Path(tmp), args.cpu_list,
-                                args.detectors == 'group')
+                                args.detectors == 'group', house_cams[:k] if house_cams else None, args.house or '')
+            row.pop('_recording', None)
             row['people'] = n_people
             # A looping run (the soak) counts no dropped frames: it is judged by its RSS, deaths and lost movements.
             row['sustained'] = None if args.loop else bool(row['latency']) and sustained(row, RECOGNIZERS)
             results['runs'].append(row)
             (out / 'scale.json').write_text(json.dumps(results, indent=1), encoding='utf-8')
             print(format_row(row), flush=True)
+            if row.get('letters'):
+                print(format_letters(row['letters']), flush=True)
             if args.loop:
                 print(format_soak(row), flush=True)
     for n_people in people if not args.loop else ():

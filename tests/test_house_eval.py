@@ -10,7 +10,16 @@ import pytest
 
 from movement_common.datasets import load_lasa
 from movement_common.fusion import OPEN_GATE, GateConfig
-from movement_common.scene import Actor, Camera, everyday_scene, people_scene, synthesize_scene, two_camera_scene
+from movement_common.scene import (
+    Actor,
+    Camera,
+    everyday_scene,
+    house_model,
+    people_scene,
+    rooms_scene,
+    synthesize_scene,
+    two_camera_scene,
+)
 
 he = pytest.importorskip('movrec.house_eval')
 
@@ -37,12 +46,40 @@ def cams_of(scene) -> dict:
 def test_two_cameras_seeing_one_writer_report_every_letter_once(models, letters):
     sc = two_camera_scene(letters, seed=5)
     cams = cams_of(sc)
-    out = he.evaluate_scene(cams, models)
+    results = {c: he.recognize_camera(fr, c, models) for c, (fr, _) in cams.items()}
+    out = he.evaluate_scene(cams, models, house=sc.house, results=results)
     for cam in cams:                                 # each camera on its own recognizes them
         assert out.per_camera[cam]['dmp']['letters_recognized'] == len(letters)
     h = out.house
     assert (h['letters_recognized'], h['duplicates'], h['accepted']) == (len(letters), 0, len(letters))
     assert all({v[0] for v in d.views} == set(cams) for d in out.decisions)   # with the evidence of both
+    assert {d.room for d in out.decisions} == {'living_room'}
+    # The writer stood at (2, 0) in the house: both cameras' torsos put it there, within the merge distance.
+    assert all(abs(d.position[0] - 2.0) < 0.3 and abs(d.position[1]) < 0.3 for d in out.decisions)
+    # Without the house file the cameras are two rooms: every letter comes once from each.
+    alone = he.evaluate_scene(cams, models, results=results)
+    assert alone.house['duplicates'] == len(letters) and {d.room for d in alone.decisions} == set(cams)
+
+
+def test_thirteen_rooms_writing_at_once_with_body_1_each_give_every_letter_once_in_its_room(models):
+    letters = load_lasa(demos=[4, 5, 6], shapes=SHAPES)[:13]
+    sc = rooms_scene(letters, 13, seed=9)
+    assert all(set(b) == {1} for b in sc.bodies.values())          # every room's tracker says body 1
+    cams = cams_of(sc)
+    out = he.evaluate_scene(cams, models, house=sc.house)
+    own = sum(out.per_camera[c]['dmp']['letters_recognized'] for c in cams)
+    h = out.house
+    assert h['letters_recognized'] >= own - 0 and h['duplicates'] == 0 and h['false_letters'] == 0
+    assert h['accepted'] <= len(letters) and h['insertions'] == 0 and h['wrong_body'] == 0
+    assert sorted(d.room for d in out.decisions) == sorted(sc.house.room_of(d.camera) for d in out.decisions)
+    assert len({d.room for d in out.decisions}) == h['accepted']    # one letter per room, each naming its own
+
+
+def test_a_camera_missing_from_the_house_file_is_its_own_room(models, letters):
+    sc = two_camera_scene(letters[:3], seed=5)
+    house = house_model(sc.cameras[:1])            # the side camera is not in the file
+    out = he.evaluate_scene(cams_of(sc), models, house=house)
+    assert out.house['duplicates'] == 3 and {d.room for d in out.decisions} == {'cam_front', 'cam_side'}
 
 
 def test_a_camera_that_falls_silent_leaves_the_other_one_reporting(models, letters):
@@ -51,7 +88,7 @@ def test_a_camera_that_falls_silent_leaves_the_other_one_reporting(models, lette
     cut = side.tags[2].start_s                                              # the side camera dies here
     cams = {'cam_front': (front.frames, front.tags),
             'cam_side': ([f for f in side.frames if f.stamp_s < cut], [t for t in side.tags if t.end_s < cut])}
-    out = he.evaluate_scene(cams, models)
+    out = he.evaluate_scene(cams, models, house=sc.house)
     assert out.house['letters_recognized'] == len(letters) and out.house['duplicates'] == 0
     assert sum(len(d.views) == 1 for d in out.decisions) == len(letters) - 2
 

@@ -6,7 +6,7 @@ import pytest
 import yaml
 
 from movrec.commands.scale_bench import house_params
-from movrec.scale_bench import analyse_recording, detector_counts, sustained
+from movrec.scale_bench import analyse_letters, analyse_recording, detector_counts, sustained
 
 
 def _lines(path, records):
@@ -99,3 +99,47 @@ def test_a_detectors_closing_line_counts_its_frames_when_its_last_count_message_
              '[motion_detector_cam01] [INFO] [1.6] [motion_detector_cam01]: 12 input messages, 12 body frames',
              '[hmm_recognizer] [INFO] [1.7] [hmm_recognizer]: 3 input messages']
     assert closing_counts(lines) == {'motion_detector_cam00': 1791, 'motion_detector_cam01': 12}
+
+
+def test_with_a_house_the_cameras_take_its_names_and_house_fusion_reads_it(tmp_path):
+    base = tmp_path / 'base.yaml'
+    base.write_text(yaml.safe_dump({'/**/motion_detector': {'ros__parameters': {'threshold': 0.08}},
+                                    '/**/house_fusion': {'ros__parameters': {'min_confidence': 0.5}}}))
+    house = tmp_path / 'h.yaml'
+    house.write_text('cameras: [{name: kitchen, position: [0, 0, 1], rpy_deg: [0, 0, 0]}]\n')
+    doc = yaml.safe_load(house_params(base, [tmp_path / 'a'], 1.0, False, tmp_path / 'p.yaml', ['kitchen'],
+                                      str(house)).read_text())
+    assert doc['/**/motion_detector_kitchen']['ros__parameters']['camera'] == 'kitchen'
+    assert doc['/**/house_fusion']['ros__parameters'] == {'min_confidence': 0.5, 'house_file': str(house.resolve())}
+
+
+def test_fusions_part_of_the_latency_and_the_letters_a_robot_keeps(tmp_path):
+    from movement_common.tags import Tag
+
+    seg = {'kind': 'segment', 'n': 50, 'start': 10.0, 'end': 13.0, 'decided': 13.2}
+    fin = {'kind': 'recognition', 'partial': False, 'label': 'A'}
+    key = {'camera': 'kitchen', 'body_id': '1_1', 'movement_id': 1}
+    ev = {'kind': 'letter_event', 'camera': 'kitchen', 'body_id': '1_1', 'room': 'kitchen', 'start': 10.0,
+          'end': 13.0, 'event_id': 'x-1', 'revision': 0}
+    views = [['kitchen', '1_1', 1, 'dmp'], ['kitchen', '1_1', 1, 'hmm']]
+    recs = [dict(seg, **key, recv=100.0),
+            dict(ev, event_kind=3, label='', evidence=[], recv=100.001),
+            dict(fin, recognizer='dmp', **key, recv=100.004),
+            dict(fin, recognizer='hmm', **key, recv=100.010),
+            dict(ev, event_kind=0, label='A', evidence=views, recv=100.012),
+            # a second movement: its letter is corrected, a third one's is retracted
+            dict(seg, **dict(key, movement_id=2), start=20.0, end=23.0, recv=110.0),
+            dict(fin, recognizer='dmp', **dict(key, movement_id=2), recv=110.005),
+            dict(ev, event_kind=0, label='B', event_id='x-2', start=20.0, end=23.0,
+                 evidence=[['kitchen', '1_1', 2, 'dmp']], recv=110.1),
+            dict(ev, event_kind=1, label='C', event_id='x-2', start=20.0, end=23.0, evidence=[], recv=110.2),
+            dict(ev, event_kind=0, label='A', event_id='x-3', start=30.0, end=33.0, evidence=[], recv=120.0),
+            dict(ev, event_kind=2, label='A', event_id='x-3', start=30.0, end=33.0, evidence=[], recv=120.1)]
+    truth = {'kitchen': [Tag('A', 10.0, 13.0, 'lasa:A;action=0;actor=w;body=1'),
+                         Tag('C', 20.0, 23.0, 'lasa:C;action=1;actor=w;body=1')]}
+    out = analyse_letters(_lines(tmp_path / 'r.jsonl', recs), truth, 60.0)
+    assert out['letter_events'] == 3 and out['corrections'] == 1 and out['retractions'] == 1
+    assert out['movement_ended'] == 1 and out['letters_kept'] == 2
+    assert out['fusion_after_last_final_ms_p50'] == pytest.approx(48.5)    # 2 ms and 95 ms after the last final
+    assert out['segment_to_movement_ended_ms_p50'] == pytest.approx(1.0)
+    assert out['house']['letters_recognized'] == 2 and out['house']['duplicates'] == 0 and out['rooms'] == ['kitchen']

@@ -110,6 +110,10 @@ def test_each_camera_gets_its_own_node_inputs_and_movements_and_idle_samples_are
     assert [s.camera for s in segments] == ['cam_a']
     seg = segments[0]
     assert seg.body_id.endswith('1') and len(seg.positions) > 40
+    # Where the writer stood, in the camera's own frame (the person frame is the segment's): hip and shoulder
+    # centre of the standing skeleton 2 m in front, whatever the output frame.
+    bp = seg.body_position
+    assert abs(bp.x) < 1e-6 and abs(bp.y - 0.225) < 1e-6 and abs(bp.z - 2.0) < 1e-6, bp
     by_cam = {c: [s for s in samples if s.camera == c] for c in ('cam_a', 'cam_b')}
     # The standing body: idle throughout, one sample per 2 s (its own section) of its ~6.7 s, not one per frame.
     idle = by_cam['cam_b']

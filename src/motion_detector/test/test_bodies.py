@@ -101,3 +101,24 @@ def test_idle_samples_once_a_period_but_every_movement_frame_and_the_edge_after_
     assert [t for t, m in sent if not m and t >= 3] == [4.0, 200.0, 5.0]
     state.sampled_active = None
     assert all(state.sample_due(t, 0.0) for t in (0.0, 0.01))   # 0: every frame
+
+
+def test_the_body_position_is_the_torso_over_the_movement():
+    """Where the person stood (MovementSegment.body_position): the spine mid averaged over the movement's frames,
+    in the camera's coordinates; NaN before any movement."""
+    tracks = _tracks()
+    s, _ = tracks.get('cam', 1, 0.0)
+    assert np.all(np.isnan(s.body_position()))
+    rest, plane = np.array([0.25, -0.1, 1.9]), np.array([0.2, 0.4, 1.6])
+    hands = [rest] * 60 + [rest + (plane - rest) * (k + 1) / 20 for k in range(20)]
+    hands += [plane + 0.15 * np.array([np.sin(a), 1 - np.cos(a), 0]) for a in np.linspace(0, 2 * np.pi, 60)]
+    hands += [plane + (rest - plane) * (k + 1) / 20 for k in range(20)] + [rest] * 60
+    ended = None
+    for k, hand in enumerate(hands):
+        x0 = 0.5 if k >= 60 else 0.0                 # the person stepped sideways before writing
+        frame = read_frame(standing_skeleton(hand - [x0, 0, 0], x0), np.full(LAY.n_joints, 2, np.uint8),
+                           list(LAY.joints), 'kinect_v1')
+        if any(e.kind == 'end' for e in s.step(10.0 + k / 30, frame)):
+            ended = s.body_position()
+    assert ended is not None
+    np.testing.assert_allclose(ended, [0.5, 0.225, 2.0], atol=1e-9)   # hip centre (0) and shoulder centre (0.45)

@@ -195,7 +195,7 @@ def test_regenerating_the_short_bundled_bag_is_identical(tmp_path, capsys, monke
 
 
 def test_regenerating_a_house_bag_is_identical(tmp_path, capsys, monkeypatch):
-    """The two-camera scene: both cameras' bags, their tags and cameras.yaml, byte for byte."""
+    """The two-camera scene: both cameras' bags, their tags, cameras.yaml and house.yaml, byte for byte."""
     import movrec.commands.recordings as rc
 
     monkeypatch.setattr(rc, 'BUNDLED', ())
@@ -203,7 +203,7 @@ def test_regenerating_a_house_bag_is_identical(tmp_path, capsys, monkeypatch):
     code, out, _ = run(capsys, 'make-bag', '--bundled', '--bags-dir', tmp_path)
     assert code == 0 and 'cam_side' in out
     base = BAGS / 'house_two_cameras'
-    for rel in ('cameras.yaml', 'README.md', *(f'{c}/{n}' for c in ('cam_front', 'cam_side')
+    for rel in ('cameras.yaml', 'house.yaml', 'README.md', *(f'{c}/{n}' for c in ('cam_front', 'cam_side')
                                               for n in (f'{c}.mcap', 'metadata.yaml', 'tags.xml', 'tags.csv'))):
         assert (tmp_path / 'house_two_cameras' / rel).read_bytes() == (base / rel).read_bytes(), rel
 
@@ -223,6 +223,21 @@ def test_make_bag_scene_writes_bodies_and_non_letter_tags(tmp_path, capsys):
     code, _, err = run(capsys, 'make-bag', '--data', 'lasa', '--split', 'test', '--select', '4', '--scene',
                        'two_cameras', '--out', out)
     assert code != 0 and 'exists already' in err              # a scene never overwrites without --force
+
+
+def test_make_bag_rooms_scene_writes_thirteen_cameras_with_body_1_and_their_house_file(tmp_path, capsys):
+    from movement_common.house import load_house
+    from movement_common.tags import read_tags
+
+    out = tmp_path / 'rooms'
+    code, _, _ = run(capsys, 'make-bag', '--data', 'lasa', '--split', 'test', '--select', '13', '--scene',
+                        'rooms', '--seed', '3', '--out', out)
+    assert code == 0
+    house = load_house(out / 'house.yaml')
+    cams = sorted(p.name for p in out.iterdir() if (p / 'metadata.yaml').is_file())
+    assert cams == sorted(house.cameras) and len(cams) == 13 and not house.shared
+    assert len({house.room_of(c) for c in cams}) == 13
+    assert all('body=1' in t.source for c in cams for t in read_tags(out / c / 'tags.xml'))
 
 
 # --- import-csv and the Azure Kinect convention ------------------------------------------------------------------

@@ -108,3 +108,20 @@ def test_a_frame_the_reader_refuses_is_refused_with_the_readers_words(tmp_path):
             w.write(f)
     with pytest.raises(BagError, match=r'message 120 on /skeleton: NaN or infinite coordinates at joint 3'):
         load_recording(tmp_path / 'nan')
+
+
+def test_with_the_house_file_the_body_menu_names_each_bodys_camera_and_room():
+    from movement_common.house import load_house
+
+    house = load_house(TWO / 'house.yaml')
+    session = EditorSession(TWO / 'cam_side', tags=None, house=house)
+    try:
+        (body,) = session.state()['bodies']
+        assert (body['camera'], body['room']) == ('cam_side', 'living_room')
+    finally:
+        session.close()
+    session = EditorSession(TWO / 'cam_side', tags=None)
+    try:
+        assert session.state()['bodies'][0]['room'] == ''     # without a house file: no room
+    finally:
+        session.close()

@@ -47,6 +47,7 @@ from urllib.parse import parse_qs, urlsplit
 import numpy as np
 
 from movement_common.bags import BagError
+from movement_common.house import HouseModel
 from movement_common.tags import Tag, TagError, check_tags_within, read_tags, write_tags
 
 from .model import DETECTED_LABEL, MergeConflict, StaleRevision, TagEditError, TagModel, merge_tags
@@ -96,8 +97,12 @@ class EditorSession:
 
     def __init__(self, bag: str | os.PathLike, tags: str | os.PathLike | None = None,
                  export_dir: str | os.PathLike | None = None, detector: dict | None = None,
-                 body: str | int | None = None) -> None:
+                 body: str | int | None = None, house: HouseModel | None = None) -> None:
         self.bag = Path(bag)
+        #: The house file's cameras by the frame of their skeletons: which camera and room each body is seen by;
+        #: a frame the file does not name falls back to the camera named as the bag's directory (a scene's layout).
+        self.house_frames = {c.frame_id: c for c in house.cameras.values()} if house is not None else {}
+        self.house_camera = house.cameras.get(self.bag.resolve().name) if house is not None else None
         self.tags_path = Path(tags) if tags else self.bag / 'tags.xml'
         if self.tags_path.suffix.lower() not in ('.xml', '.csv'):
             raise TagError(f'{self.tags_path}: unknown tag file type (use .xml or .csv)')
@@ -145,9 +150,10 @@ class EditorSession:
 
     def _body_json(self, b) -> dict:
         t0 = self.t0
+        cam = self.house_frames.get(b.frame_id, self.house_camera)
         return {'key': b.key, 'topic': b.topic, 'frame_id': b.frame_id, 'body_id': b.body_id,
                 'start': round(b.first_ns * 1e-9 - t0, 3), 'end': round(b.last_ns * 1e-9 - t0, 3),
-                'n_frames': b.n_frames}
+                'n_frames': b.n_frames, 'camera': cam.name if cam else '', 'room': cam.room if cam else ''}
 
     def choose_body(self, body: object) -> None:
         """Show and detect on another body (``topic#id`` as the page lists them); the tags stay as they are."""

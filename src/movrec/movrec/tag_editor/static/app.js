@@ -142,7 +142,8 @@ function renderBodies() {
     sel.innerHTML = '';
     for (const b of bodies) {
       const o = document.createElement('option');
-      o.value = b.key; o.textContent = `${b.topic}#${b.body_id} (${b.start.toFixed(0)}-${b.end.toFixed(0)} s)`;
+      const room = b.room ? `, ${b.camera} in ${b.room}` : '';
+      o.value = b.key; o.textContent = `${b.topic}#${b.body_id} (${b.start.toFixed(0)}-${b.end.toFixed(0)} s${room})`;
       sel.appendChild(o);
     }
   }

@@ -135,6 +135,8 @@ KIND_NAMES = {LETTER: 'letter', CORRECTION: 'correction', RETRACTION: 'retractio
 #: dead: no view waits for it until it is heard again. One miss is not enough: a recognizer may skip a movement
 #: it finds too short.
 DEAD_AFTER_MISSED = 2
+#: An ACTIVE body is sampled every frame; one not heard of for this long has no movement open any more.
+OPEN_STALE_S = 1.0
 
 
 @dataclass(frozen=True)
@@ -336,7 +338,7 @@ class HouseFusion:
         self._group_of: dict[tuple[str, str, int], _Group] = {}
         self._groups: list[_Group] = []
         self._live = {r: _Liveness() for r in self.recognizers}
-        #: Open movements seen in the detectors' samples: (camera, body) -> (movement_id, caller time it opened).
+        #: Open movements seen in the detectors' samples: (camera, body) -> (movement_id, caller time last seen).
         self._open: dict[tuple[str, str], tuple[int, float]] = {}
         #: Last house position of each body (from its segments): where an open movement's body probably is.
         self._where: dict[tuple[str, str], np.ndarray] = {}
@@ -372,18 +374,13 @@ class HouseFusion:
         return min(self.answer_timeout_s, max(self.min_answer_wait_s, self.lag_factor * max(live.lags)))
 
     # -- input --------------------------------------------------------------------------------------
-    def add_shape(self, camera: str, body_id: str, movement_id: int, shape: Shape) -> None:
-        """The shape alone (compatibility): prefer :meth:`add_segment`."""
-        view = self._views.get((camera, body_id, movement_id))
-        if view is not None:
-            view.shape = shape
-
     def add_activity(self, camera: str, body_id: str, movement_id: int, active: bool, now: float) -> None:
-        """A detector's MotionSample state: an ACTIVE body has a movement open that may still join a group."""
+        """A detector's MotionSample state: an ACTIVE body has a movement open that may still join a group.
+        An open movement not confirmed for ``OPEN_STALE_S`` (its detector died, or the samples stopped) no longer
+        holds anybody back."""
         key = (camera, body_id)
         if active:
-            if self._open.get(key, (None,))[0] != movement_id:
-                self._open[key] = (int(movement_id), now)
+            self._open[key] = (int(movement_id), now)
         else:
             self._open.pop(key, None)
 
@@ -513,13 +510,15 @@ class HouseFusion:
                     return False
         return any(v.evidence for v in group.views)
 
-    def _open_nearby(self, group: _Group) -> bool:
+    def _open_nearby(self, group: _Group, now: float) -> bool:
         """Whether a camera sharing a view with the group has an open movement of a body that may be its writer."""
         positions = [v.position for v in group.views if v.position is not None]
         if not positions:
             return False
         cams = group.cameras
-        for (camera, body), _ in self._open.items():
+        for (camera, body), (_, seen) in self._open.items():
+            if now - seen > OPEN_STALE_S:
+                continue
             if camera in cams or not any(self.house.shares_view(camera, c) for c in cams):
                 continue
             where = self._where.get((camera, body))
@@ -572,7 +571,7 @@ class HouseFusion:
                 continue
             if group.ready_since is None:
                 group.ready_since = now
-            if flush or not self._open_nearby(group) or now - group.ready_since >= self.open_wait_s:
+            if flush or not self._open_nearby(group, now) or now - group.ready_since >= self.open_wait_s:
                 self._decide(group, now)
         keep = []
         for group in self._groups:
@@ -621,7 +620,8 @@ def fuse_offline(evidence: Iterable[Evidence], shapes: dict[tuple[str, str, int]
                 segs[key] = SegmentInfo(*key, min(e.start_s for e in ends), max(e.end_s for e in ends), shape=shape)
     inputs: list[tuple[float, int, object]] = []
     for s in segs.values():
-        inputs.append((s.start_s, 0, s))
+        # ACTIVE samples from the start to the end (a few a second are enough for the fusion's staleness rule)
+        inputs += [(t, 0, s) for t in np.arange(s.start_s, s.end_s, OPEN_STALE_S / 4)]
         inputs.append((s.end_s, 1, s))
     order = {r: k for k, r in enumerate(fusion.recognizers)}
     for e in evidence:

@@ -205,8 +205,8 @@ def test_the_wait_for_a_recognizer_follows_its_own_answer_times():
 
 def test_an_open_movement_of_a_nearby_body_on_a_camera_sharing_the_view_holds_the_decision():
     f = HouseFusion(house=HOUSE, open_wait_s=0.3)
-    f.add_activity('side', 'b7', 3, True, 9.0)          # the side camera still sees the movement going on
-    f.add_activity('kitchen', 'b2', 1, True, 9.0)       # the kitchen does not share the view: irrelevant
+    f.add_activity('side', 'b7', 3, True, 13.9)         # the side camera still sees the movement going on
+    f.add_activity('kitchen', 'b2', 1, True, 13.9)      # the kitchen does not share the view: irrelevant
     f.add_segment(seg('front', 'b1', 1), 14.0)
     for e in letter('front', 'b1', 1):
         f.add(e, 14.005)
@@ -217,12 +217,18 @@ def test_an_open_movement_of_a_nearby_body_on_a_camera_sharing_the_view_holds_th
     (d,) = judged(f.poll(14.105))
     assert d.kind == LETTER and len(d.views) == 2
     # Bounded: a camera whose movement stays open does not hold the letter longer than open_wait_s.
-    f.add_activity('side', 'b7', 4, True, 19.0)
+    f.add_activity('side', 'b7', 4, True, 22.9)
     f.add_segment(seg('front', 'b1', 2, start=20, end=23), 23.0)
     for e in letter('front', 'b1', 2, 20, 23):
         f.add(e, 23.005)
     assert judged(f.poll(23.005)) == [] and judged(f.poll(23.2)) == []
     assert [e.kind for e in judged(f.poll(23.31))] == [LETTER]
+    # A movement whose samples stopped (its detector died) holds nobody back.
+    f.add_activity('side', 'b7', 5, True, 30.0)
+    f.add_segment(seg('front', 'b1', 3, start=29, end=31.5), 31.5)
+    for e in letter('front', 'b1', 3, 29, 31.5):
+        f.add(e, 31.505)
+    assert [e.kind for e in judged(f.poll(31.505))] == [LETTER]
 
 
 def test_a_view_whose_answers_came_before_its_segment_still_joins_the_other_camera():

@@ -389,17 +389,13 @@ class HouseFusion:
         key = seg.view
         if self._open.get(key[:2], (None,))[0] == key[2]:
             del self._open[key[:2]]
-        view = self._views.get(key)
+        view, new = self._view_for(key, seg.revision, now)
         if view is None:
-            if key in self._decided:
-                self.n_late += 1
-                return f'late segment for movement {key} (already decided)'
-            view = View(*key, first_seen=now, revision=seg.revision)
-            self._views[key] = view
-        elif seg.revision < view.revision or (seg.revision == view.revision and view.has_segment):
+            return f'late segment for movement {key} (already decided)'
+        if not new and (seg.revision < view.revision or (seg.revision == view.revision and view.has_segment)):
             self.n_late += 1
             return f'segment revision {seg.revision} of movement {key} after revision {view.revision}: ignored'
-        elif seg.revision > view.revision:
+        if seg.revision > view.revision:
             self._new_revision(view, seg.revision, now)
         view.has_segment, view.span, view.shape = True, (seg.start_s, seg.end_s), seg.shape
         if seg.body_position is not None:
@@ -417,13 +413,9 @@ class HouseFusion:
         """Take one final answer; returns '' or what was wrong with it (duplicate, late: superseded or decided)."""
         key = ev.view
         self.heard(ev.recognizer, now)
-        view = self._views.get(key)
+        view, _ = self._view_for(key, ev.revision, now)
         if view is None:
-            if key in self._decided:
-                self.n_late += 1
-                return f'late answer of {ev.recognizer} for movement {key} (already decided)'
-            view = View(*key, first_seen=now, revision=ev.revision)
-            self._views[key] = view
+            return f'late answer of {ev.recognizer} for movement {key} (already decided)'
         if ev.revision < view.revision:
             self.n_late += 1
             return f'answer of {ev.recognizer} for revision {ev.revision} of movement {key} (now {view.revision})'
@@ -438,6 +430,17 @@ class HouseFusion:
             live.lags.append(max(0.0, now - view.first_seen))
         self._place(view, now)
         return ''
+
+    def _view_for(self, key: tuple[str, str, int], revision: int, now: float) -> tuple[View | None, bool]:
+        """The view of ``key`` and whether it is new; None (counted late) for a movement already forgotten."""
+        view = self._views.get(key)
+        if view is not None:
+            return view, False
+        if key in self._decided:
+            self.n_late += 1
+            return None, False
+        view = self._views[key] = View(*key, first_seen=now, revision=revision)
+        return view, True
 
     def _new_revision(self, view: View, revision: int, now: float) -> None:
         """A later closing of a movement replaces its evidence; its group is judged again."""

@@ -215,9 +215,7 @@ def parse_house(doc: object, source: str = '<house>') -> HouseModel:
     problems: list[str] = []
     if not isinstance(doc, Mapping):
         raise HouseError(f'{source}: a house file is a mapping with cameras: [...] (got {type(doc).__name__})')
-    extra = sorted(set(map(str, doc)) - _TOP_KEYS)
-    if extra:
-        problems.append(f'unknown key(s) {extra} (known: {sorted(_TOP_KEYS)})')
+    _unknown_keys(doc, _TOP_KEYS, '', problems)
     frame = doc.get('frame', HOUSE_FRAME)
     if not isinstance(frame, str) or not frame:
         problems.append(f'frame must be a non-empty name, not {frame!r}')
@@ -292,6 +290,13 @@ def write_house(path: str | Path, model: HouseModel, comment: str = '') -> Path:
     return path
 
 
+def _unknown_keys(mapping: Mapping, known: set[str], where: str, problems: list[str]) -> None:
+    """A misspelt key is a problem, not silently a default."""
+    extra = sorted(set(map(str, mapping)) - known)
+    if extra:
+        problems.append(f'{where}unknown key(s) {extra} (known: {sorted(known)})')
+
+
 def _number(value: object) -> float | None:
     if isinstance(value, bool) or not isinstance(value, int | float):
         return None
@@ -317,9 +322,7 @@ def _camera(entry: object, i: int, problems: list[str]) -> HouseCamera | None:
     n0 = len(problems)
     if not isinstance(name, str) or not CAMERA_NAME.fullmatch(name):
         problems.append(f'{where}: name must be a ROS name token (a letter, then letters, digits, _), not {name!r}')
-    extra = sorted(set(map(str, entry)) - _CAMERA_KEYS)
-    if extra:
-        problems.append(f'{where}: unknown key(s) {extra} (known: {sorted(_CAMERA_KEYS)})')
+    _unknown_keys(entry, _CAMERA_KEYS, f'{where}: ', problems)
     room = entry.get('room', name)
     if not isinstance(room, str) or not room:
         problems.append(f'{where}: room must be a non-empty text, not {room!r}')

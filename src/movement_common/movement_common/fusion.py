@@ -29,7 +29,7 @@ around :class:`HouseFusion`).
 from __future__ import annotations
 
 import uuid
-from collections import deque
+from collections import OrderedDict, deque
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field, replace
 
@@ -137,6 +137,8 @@ KIND_NAMES = {LETTER: 'letter', CORRECTION: 'correction', RETRACTION: 'retractio
 DEAD_AFTER_MISSED = 2
 #: An ACTIVE body is sampled every frame; one not heard of for this long has no movement open any more.
 OPEN_STALE_S = 1.0
+#: Bodies whose last position fusion keeps.
+MAX_BODIES_REMEMBERED = 4096
 
 
 @dataclass(frozen=True)
@@ -341,7 +343,8 @@ class HouseFusion:
         #: Open movements seen in the detectors' samples: (camera, body) -> (movement_id, caller time last seen).
         self._open: dict[tuple[str, str], tuple[int, float]] = {}
         #: Last house position of each body (from its segments): where an open movement's body probably is.
-        self._where: dict[tuple[str, str], np.ndarray] = {}
+        #: Bounded (body ids are per appearance, so a house running for weeks sees many).
+        self._where: OrderedDict[tuple[str, str], np.ndarray] = OrderedDict()
         #: Views of groups already forgotten (bounded): an answer for one of them is late, not a new movement.
         self._decided: deque[tuple[str, str, int]] = deque(maxlen=10000)
         self._outbox: list[Decision] = []
@@ -402,6 +405,9 @@ class HouseFusion:
             view.position = self.house.to_house(seg.camera, seg.body_position)
             if view.position is not None:
                 self._where[key[:2]] = view.position
+                self._where.move_to_end(key[:2])
+                while len(self._where) > MAX_BODIES_REMEMBERED:
+                    self._where.popitem(last=False)
         self._regroup(view)
         group = self._place(view, now)
         if not group.ended_sent:

@@ -97,9 +97,9 @@ def main() -> int:
         recognition('hmm', '', 'b2', 1, (0.05, 0.90, 0.05), 140.0, 143.0, revision=1),
     ]
     for m in sent:
-        if m == 'pause':
-            end = time.monotonic() + 0.5
-            while time.monotonic() < end:
+        if m == 'pause':   # the lone camera's first letter is out before the movement goes on
+            end = time.monotonic() + 20.0
+            while time.monotonic() < end and not any(e['camera'] == '' and e['kind'] == 0 for e in got['letters']):
                 rclpy.spin_once(node, timeout_sec=0.05)
             continue
         (seg_pub if isinstance(m, MovementSegment) else pubs[m.recognizer]).publish(m)

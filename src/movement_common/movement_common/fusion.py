@@ -328,13 +328,17 @@ class HouseFusion:
 
     def __init__(self, recognizers: Iterable[str] = ('dmp', 'hmm'), config: GateConfig | None = None,
                  house: HouseModel | None = None, answer_timeout_s: float = 0.1, min_answer_wait_s: float = 0.03,
-                 lag_factor: float = 3.0, open_wait_s: float = 0.3, keep_s: float = 30.0, id_prefix: str = ''):
+                 lag_factor: float = 3.0, open_wait_s: float = 0.3, keep_s: float = 30.0, id_prefix: str = '',
+                 expect_segments: bool = False):
         self.recognizers = tuple(recognizers)
         self.gate = LetterGate(config)
         self.house = house or HouseModel.empty()
         self.answer_timeout_s, self.min_answer_wait_s = float(answer_timeout_s), float(min_answer_wait_s)
         self.lag_factor, self.open_wait_s, self.keep_s = float(lag_factor), float(open_wait_s), float(keep_s)
         self._prefix = id_prefix or uuid.uuid4().hex[:8]
+        #: The detectors' segments are subscribed: a view whose answers came first waits for its segment (where the
+        #: body stood, so it can join another camera's view) as it would for a recognizer, at most answer_timeout_s.
+        self.expect_segments = bool(expect_segments)
         self._n_events = 0
         self._views: dict[tuple[str, str, int], View] = {}
         self._group_of: dict[tuple[str, str, int], _Group] = {}
@@ -408,7 +412,7 @@ class HouseFusion:
                 self._where.move_to_end(key[:2])
                 while len(self._where) > MAX_BODIES_REMEMBERED:
                     self._where.popitem(last=False)
-        self._regroup(view)
+        self._regroup(view, now)
         group = self._place(view, now)
         if not group.ended_sent:
             group.ended_sent = True
@@ -474,18 +478,22 @@ class HouseFusion:
             group.decided = False
         return group
 
-    def _regroup(self, view: View) -> None:
+    def _regroup(self, view: View, now: float) -> None:
         """A view that answers made a group of its own before its segment said where the body stood may belong
-        to another camera's group: moved there while it has sent no letter."""
+        to another camera's group: moved there. If its own group already sent a letter (the segment came later
+        than the answer wait), that letter is retracted: it was the other group's movement seen twice."""
         group = self._group_of.get(view.key)
-        if group is None or len(group.views) != 1 or group.sent is not None or view.position is None:
+        if group is None or len(group.views) != 1 or view.position is None:
             return
         target = self._best_group(view)
         if target is None:
             return
         self._groups.remove(group)
         del self._group_of[view.key]
-        if group.ended_sent and not target.ended_sent:
+        if group.sent is not None:
+            gone = replace(group.sent, accepted=False, reason=f'the same movement as event {target.event_id}')
+            self._outbox.append(self._event(group, RETRACTION, gone, now))
+        elif group.ended_sent and not target.ended_sent:
             target.event_id, target.ended_sent = group.event_id, True
 
     def _mergeable(self, view: View, group: _Group) -> float | None:
@@ -514,6 +522,8 @@ class HouseFusion:
     # -- output -------------------------------------------------------------------------------------
     def _answers_in(self, group: _Group, now: float) -> bool:
         for v in group.views:
+            if self.expect_segments and not v.has_segment and now - v.first_seen < self.answer_timeout_s:
+                return False
             for r in self.recognizers:
                 if r not in v.evidence and now - v.first_seen < self.answer_wait_s(r):
                     return False
@@ -619,9 +629,9 @@ def fuse_offline(evidence: Iterable[Evidence], shapes: dict[tuple[str, str, int]
     """A whole recording through :class:`HouseFusion` as the node would see it, in sensor time: each movement
     open (ACTIVE) from its start, its segment at its end, each recognizer's answer ``answer_lag_s`` later.
     Returns every event (:func:`final_letters` for what a robot is left with; rejections as kind -1)."""
-    fusion = HouseFusion(recognizers, config, house, id_prefix='offline')
-    evidence = list(evidence)
     segs = {s.view: s for s in segments}
+    fusion = HouseFusion(recognizers, config, house, id_prefix='offline', expect_segments=bool(segs))
+    evidence = list(evidence)
     for key, shape in (shapes or {}).items():
         if key not in segs:
             ends = [e for e in evidence if e.view == key]

@@ -287,3 +287,40 @@ def test_late_and_duplicate_answers_are_counted_not_new_letters():
     assert len(judged(f.poll(0.0))) == 1
     assert judged(f.poll(2.0)) == []                     # forgotten after keep_s
     assert 'late' in f.add(b, 2.0) and f.n_late == 1 and f.poll(3.0) == []
+
+
+def test_with_segments_expected_answers_that_came_first_wait_for_where_the_body_stood():
+    """DDS gives no order between the detector's topic and the recognizers': a view answered before its segment
+    arrived waits for it (at most the answer timeout), so it can still join the other camera's view."""
+    def run(expect: bool):
+        f = HouseFusion(house=HOUSE, expect_segments=expect)
+        for e in letter('front', 'b1', 1):
+            f.add(e, 14.001)
+        out = judged(f.poll(14.002))
+        f.add_segment(seg('front', 'b1', 1), 14.003)
+        f.add_segment(seg('side', 'b7', 3, (2.1, 0.0, 1.0), 10.05, 14.1), 14.003)
+        for e in letter('side', 'b7', 3, 10.05, 14.1):
+            f.add(e, 14.005)
+        return out + judged(f.poll(14.005))
+    (d,) = run(True)
+    assert d.kind == LETTER and len(d.views) == 2
+    early = run(False)
+    assert early[0].kind == LETTER and len(early[0].views) == 1          # sent before the segments said where
+    f = HouseFusion(expect_segments=True)
+    for e in letter('front', 'b1', 1):
+        f.add(e, 0.0)
+    assert judged(f.poll(0.05)) == [] and len(judged(f.poll(0.1))) == 1     # a segment that never comes: bounded
+
+
+def test_a_letter_sent_before_its_segment_showed_it_was_another_cameras_movement_is_retracted():
+    f = HouseFusion(house=HOUSE, expect_segments=True)
+    f.add_segment(seg('front', 'b1', 1), 14.0)
+    for e in [*letter('front', 'b1', 1), *letter('side', 'b7', 3, 10.05, 14.1)]:
+        f.add(e, 14.005)
+    events = judged(f.poll(14.2))          # the side segment is late beyond the wait: two letters went out
+    assert [e.kind for e in events] == [LETTER, LETTER]
+    f.add_segment(seg('side', 'b7', 3, (2.1, 0.0, 1.0), 10.05, 14.1), 14.3)
+    later = judged(f.poll(14.3))
+    side = next(e for e in events if e.camera == 'side')
+    assert (later[0].kind, later[0].event_id) == (RETRACTION, side.event_id)
+    assert len(final_letters(events + later)) == 1 and len(later[-1].views) == 2

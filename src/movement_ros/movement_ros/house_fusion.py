@@ -144,13 +144,15 @@ class HouseFusionNode(Node):
                                                      'merge_same_label_only')})
         self.house = load_house(self.p['house_file']) if self.p['house_file'] else HouseModel.empty()
         self.fusion = HouseFusion(self.p['recognizers'], gate, self.house, answer_timeout_s=self.p['answer_timeout_s'],
-                                  open_wait_s=self.p['open_wait_s'], keep_s=self.p['keep_s'])
+                                  open_wait_s=self.p['open_wait_s'], keep_s=self.p['keep_s'],
+                                  expect_segments=bool(self.p['segment_topics']))
         self.faults = FaultLog(self.get_logger().warning)
         self.messages: OrderedDict[tuple, Recognition] = OrderedDict()
         self.cameras_seen: set[str] = set()
         self.letter_pub = self.create_publisher(LetterEvent, 'letters', qos.RECOGNITION)
         self.label_pub = self.create_publisher(String, 'recognized_letter', qos.RECOGNITION)
         self.topic_kind: dict[str, str] = {}
+        self.no_publisher: dict[str, int] = {}
         for topic in self.p['recognition_topics']:
             self.create_subscription(Recognition, topic, lambda m, t=topic: self.on_recognition(m, t), qos.RECOGNITION)
             kind = next((k for k in self.p['recognizers'] if topic.split('/')[0].startswith(k)), None)
@@ -222,9 +224,16 @@ class HouseFusionNode(Node):
                                  time.monotonic())
 
     def check_publishers(self) -> None:
-        """A recognizer whose topic has no publisher (never started, or gone) is not waited for."""
+        """A recognizer whose topic has had no publisher at two checks in a row (never started, or gone; one check
+        may fall in discovery's first moments) is not waited for; heard from again, it is."""
         for topic, kind in self.topic_kind.items():
-            self.fusion.set_present(kind, self.count_publishers(topic) > 0)
+            if self.count_publishers(topic) > 0:
+                self.no_publisher[topic] = 0
+                self.fusion.set_present(kind, True)
+            else:
+                self.no_publisher[topic] = self.no_publisher.get(topic, 0) + 1
+                if self.no_publisher[topic] >= 2:
+                    self.fusion.set_present(kind, False)
 
     # -- output -----------------------------------------------------------------------------------------
     def poll(self) -> None:

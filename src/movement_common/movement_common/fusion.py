@@ -298,10 +298,9 @@ class _Group:
 
 @dataclass
 class _Liveness:
-    """What fusion knows of one recognizer: when it was last heard, how late its finals come, whether it
-    missed its last answer (then nobody waits for it until it is heard again)."""
+    """What fusion knows of one recognizer: how late its finals come after the segment, how many answers it
+    missed since it was last heard (from two on nobody waits for it), whether its topic has a publisher."""
 
-    heard_at: float | None = None
     lags: deque = field(default_factory=lambda: deque(maxlen=64))
     #: Answers missed since it was last heard; from ``DEAD_AFTER_MISSED`` on it is not waited for.
     missed: int = 0
@@ -358,11 +357,11 @@ class HouseFusion:
         self.n_missed = {r: 0 for r in self.recognizers}
 
     # -- liveness -----------------------------------------------------------------------------------
-    def heard(self, recognizer: str, now: float) -> None:
+    def heard(self, recognizer: str) -> None:
         """Any message of a recognizer (a partial too): it is alive."""
         live = self._live.get(recognizer)
         if live is not None:
-            live.heard_at, live.missed, live.present = now, 0, True
+            live.missed, live.present = 0, True
 
     def set_present(self, recognizer: str, present: bool) -> None:
         """Whether the recognizer's topic has a publisher (the node checks the graph): absent ones are not
@@ -422,7 +421,7 @@ class HouseFusion:
     def add(self, ev: Evidence, now: float) -> str:
         """Take one final answer; returns '' or what was wrong with it (duplicate, late: superseded or decided)."""
         key = ev.view
-        self.heard(ev.recognizer, now)
+        self.heard(ev.recognizer)
         view, _ = self._view_for(key, ev.revision, now)
         if view is None:
             return f'late answer of {ev.recognizer} for movement {key} (already decided)'

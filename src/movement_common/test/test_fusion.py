@@ -184,7 +184,7 @@ def test_a_dead_recognizer_costs_at_most_a_tenth_of_a_second_then_nothing():
     (d,) = judged(f.poll(35.003))                   # it missed its last two answers: nobody waits for it now
     assert d.kind == LETTER
     f.set_present('dmp', False)                     # no publisher left: not waited for either
-    f.heard('hmm', 31.0)
+    f.heard('hmm')
     f.add_segment(seg('front', 'b1', 3, start=40, end=43), 50.0)
     f.add(letter('front', 'b1', 3, 40, 43)[1], 50.002)
     assert [e.kind for e in judged(f.poll(50.002))] == [LETTER]

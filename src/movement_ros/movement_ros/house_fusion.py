@@ -189,7 +189,7 @@ class HouseFusionNode(Node):
         now = time.monotonic()
         if msg.recognizer:
             self.topic_kind.setdefault(topic, msg.recognizer)
-        self.fusion.heard(msg.recognizer, now)
+        self.fusion.heard(msg.recognizer)
         if msg.partial:
             return
         try:

@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import json
 import re
+import shutil
 import tempfile
 import time
 from dataclasses import replace
@@ -226,6 +227,8 @@ def run_scene(args: argparse.Namespace, params: Path, out: Path, results: dict) 
                         cams, house_file, expected)
         rec = row.pop('_recording', '')
         (out / 'scene_recording.jsonl').write_text(rec, encoding='utf-8')
+        if (Path(tmp) / 'nodes.log').is_file():   # house_fusion's own summary (its delay after the last input)
+            shutil.copyfile(Path(tmp) / 'nodes.log', out / 'scene_nodes.log')
     duration = max((max(t.end_s for t in tags) - min(t.start_s for t in tags)) for tags in truth.values() if tags)
     row['letters'] = analyse_letters(out / 'scene_recording.jsonl', truth, duration)
     row.update(people=0, scene=str(scene), house=house_file)   # people 0: a scene's own people

@@ -6,6 +6,8 @@ detector, both default models, then the house fusion and the letter gate over ev
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import pytest
 
 from movement_common.datasets import load_lasa
@@ -126,3 +128,19 @@ def test_two_bodies_with_the_same_id_on_two_cameras_stay_two_people(models, lett
     out = he.evaluate_scene(cams_of(sc), models)
     assert out.house['letters_recognized'] == len(letters) and out.house['wrong_body'] == 0
     assert sorted({d.camera for d in out.decisions if d.accepted}) == ['a', 'b']
+
+
+def test_a_bad_house_file_is_one_clear_error_of_every_command_that_reads_it(capsys, tmp_path):
+    import sys
+
+    sys.path.insert(0, str(Path(__file__).parent))
+    from cli_errors import assert_error
+
+    bad = tmp_path / 'house.yaml'
+    bad.write_text('cameras:\n  - {name: cam_front, position: [0, .nan, 1], rpy_deg: [0, 0, 0]}\n'
+                   'shared_views: [[cam_front, cam_attic]]\n')
+    two = Path(__file__).resolve().parents[1] / 'bags' / 'house_two_cameras'
+    for argv in (['house-eval', two, '--house', bad], ['scale-bench', '--house', bad, '--cameras', '1'],
+                 ['tag-editor', two / 'cam_front', '--house', bad, '--port', '0']):
+        err = assert_error(capsys, argv, r'house\.yaml: .*position must be three finite numbers')
+        assert "['cam_attic']" in err

@@ -73,7 +73,7 @@ def house_for(path: Path, house_file: str | None, cams: dict) -> tuple[HouseMode
     except HouseError as exc:
         raise CommandError(str(exc)) from None
     for cam in house.unknown(cams):
-        print(f'warning: camera {cam or "(lone)"!r} is not in {house_file}: its own room, merged with nobody',
+        print(f'movrec: warning: camera {cam or "(lone)"!r} is not in {house_file}: its own room, merged with nobody',
               file=sys.stderr)
     return house, f'house {house_file}'
 

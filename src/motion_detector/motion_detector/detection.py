@@ -46,6 +46,9 @@ from dataclasses import dataclass, field, fields
 
 import numpy as np
 
+#: What a detector can follow (:attr:`DetectorConfig.signal`).
+SIGNALS = ('hand', 'body')
+
 
 @dataclass
 class DetectorConfig:
@@ -79,12 +82,20 @@ class DetectorConfig:
     """The pen depth is averaged over this much time (short: the pen must lift as soon as the hand retracts)."""
     max_depth_ratio: float = 0.0
     """Frames whose filtered depth speed exceeds this times the in-plane speed are reaching, not writing; 0 = off."""
+    max_threshold: float = 0.0
+    """The automatic threshold never goes above this (m/s); 0 = no bound. A person who never keeps still (an
+    actions recording: one action after the other) raises the noise floor with movement, not jitter."""
+    signal: str = 'hand'
+    """What moves: ``hand`` (the joint followed, the right hand: letters) or ``body`` (the largest movement of
+    the hands, elbows, head and knees relative to the torso: actions, :mod:`motion_detector.actions`)."""
 
     def __post_init__(self) -> None:
         if self.window_s <= 0 or self.threshold <= 0 or not 0 < self.hysteresis <= 1:
             raise ValueError('window_s and threshold must be positive and hysteresis in (0, 1]')
         if self.min_duration_s > self.max_duration_s:
             raise ValueError('min_duration_s must not exceed max_duration_s')
+        if self.signal not in SIGNALS:
+            raise ValueError(f'signal must be one of {", ".join(SIGNALS)}, not {self.signal!r}')
 
     @classmethod
     def names(cls) -> list[str]:
@@ -158,8 +169,13 @@ class MotionSegmenter:
     @property
     def on_threshold(self) -> float:
         if self.cfg.auto_threshold and self._noise_floor is not None:
-            return max(self.cfg.min_threshold, self.cfg.noise_factor * self._noise_floor)
+            return self.auto_threshold_of(self._noise_floor)
         return self.cfg.threshold
+
+    def auto_threshold_of(self, floor: float) -> float:
+        """The automatic threshold for a noise floor: ``noise_factor`` times it, within the configured bounds."""
+        on = max(self.cfg.min_threshold, self.cfg.noise_factor * floor)
+        return min(on, self.cfg.max_threshold) if self.cfg.max_threshold > 0 else on
 
     @property
     def off_threshold(self) -> float:
@@ -378,7 +394,7 @@ class MotionSegmenter:
             candidates = np.flatnonzero(f > np.where(known, cfg.min_threshold, cfg.threshold))
             for i in candidates:
                 floor = floor_at(int(i))
-                on = cfg.threshold if floor is None else max(cfg.min_threshold, cfg.noise_factor * floor)
+                on = cfg.threshold if floor is None else self.auto_threshold_of(floor)
                 if f[i] > on:
                     stop = int(i)
                     break
@@ -526,3 +542,53 @@ def detect_segments(t: np.ndarray, x: np.ndarray, config: DetectorConfig | None 
         (segments if ev.kind == 'end' else drops).append(ev.segment if ev.kind == 'end' else ev)
     drops = [d for d in drops if d.kind == 'drop']
     return segments, drops
+
+
+# -- detection profiles ------------------------------------------------------------------------------------
+
+#: Named sets of detector settings; one home for the node, ``movrec autotag`` and the tag editor.
+#: ``letters``: the recognition graph's (a letter written in the air by the right hand: the virtual pen, the
+#: writing plane), the defaults of :class:`DetectorConfig`. ``actions``: Autotag's, any movement of the hands,
+#: arms, head or legs relative to the torso, either side (:mod:`motion_detector.actions`): no pen, no plane;
+#: a pause of 0.3 s ends an action (two actions in a row get a tag each, a person draws the boundary there);
+#: actions last up to a minute (walking across a room, brushing teeth).
+PROFILES: dict[str, dict[str, object]] = {
+    'letters': {},
+    'actions': {
+        'signal': 'body', 'window_s': 0.3, 'threshold': 0.15, 'noise_factor': 4.0, 'min_threshold': 0.08,
+        'max_threshold': 0.3,
+        'hysteresis': 0.5, 'min_duration_s': 0.5, 'merge_gap_s': 0.3, 'max_duration_s': 60.0,
+        'refine_s': 0.2, 'refine_window_s': 0.2, 'plane_only': False, 'pen_depth_m': 0.0,
+    },
+}
+#: The node's and the graph's profile (recognition of letters), and Autotag's (finding every action).
+GRAPH_PROFILE, AUTOTAG_PROFILE = 'letters', 'actions'
+
+
+def profile_settings(name: str, overrides: dict | None = None) -> dict:
+    """Every :class:`DetectorConfig` field of profile ``name`` with ``overrides`` on top (checked: unknown names
+    and values the config refuses are a ``ValueError`` that says which)."""
+    if name not in PROFILES:
+        raise ValueError(f'unknown detection profile {name!r} (known: {", ".join(PROFILES)})')
+    unknown = sorted(set(overrides or {}) - set(DetectorConfig.names()))
+    if unknown:
+        raise ValueError(f'unknown detector parameter(s) {", ".join(unknown)} '
+                         f'(known: {", ".join(DetectorConfig.names())})')
+    merged = {**vars(DetectorConfig()), **PROFILES[name], **(overrides or {})}
+    for key, value in merged.items():
+        default = getattr(DetectorConfig, key)
+        if isinstance(default, bool | str):
+            ok = type(value) is type(default)
+        else:
+            ok = isinstance(value, int | float) and not isinstance(value, bool)
+            value = float(value) if ok else value
+        if not ok:
+            raise ValueError(f'detector parameter {key}: {value!r} is not a {type(default).__name__}')
+        merged[key] = value
+    DetectorConfig(**merged)
+    return merged
+
+
+def profile_config(name: str, overrides: dict | None = None) -> DetectorConfig:
+    """:func:`profile_settings` as a :class:`DetectorConfig`."""
+    return DetectorConfig(**profile_settings(name, overrides))

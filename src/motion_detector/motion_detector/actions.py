@@ -1,0 +1,333 @@
+"""Actions: any movement of the hands, arms, head or legs relative to the torso (the ``actions`` profile).
+
+The ``letters`` profile follows one joint, the right hand, through a virtual pen in a writing plane: right for
+letters written in the air, wrong for what people do in a house (drinking, brushing hair with the left hand,
+sitting down, picking something up). Here every frame gives, for each of a few joints of both sides
+(:func:`action_joints`: both hands, both elbows, the head, both knees) in the person frame
+(:mod:`motion_detector.person_frame`, origin between the shoulders), its displacement over the last
+``window_s`` divided by the time it took; the *activity* is the largest of them. A displacement over a window,
+like the letters' averaged velocity, lets sensor jitter cancel while a movement keeps its direction; the
+largest joint makes either hand, or the legs, count on their own instead of being diluted by the still ones.
+
+The activity goes through the letters' own :class:`~motion_detector.detection.MotionSegmenter` (automatic
+threshold from the noise floor, hysteresis, merging, minimum and maximum duration, bridging, boundary
+refinement at the slowest instant): the segmenter is handed a point moving along a line at the activity's
+speed (its position is the activity integrated over time), with its own velocity averaging off, so its
+filtered speed *is* the activity. Nothing of the letters path changes. Each movement's trajectory, for the
+recognizers and the export, is the right hand in the person frame over the movement's span.
+
+The person frame is not frozen during an action: an action may move the torso itself (sitting down, bending to
+pick something up), and the frame follows it.
+
+:class:`ActionSegmenter` is fed one frame at a time (the node); :func:`detect_actions` runs the same over a
+whole recording with the activity as array operations and the segmenter's idle stretches vectorised
+(:meth:`MotionSegmenter.advance_idle`), equal to the frame-by-frame loop.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import replace
+
+import numpy as np
+
+from movement_common.layouts import Layout
+
+from .detection import IDLE, DetectorConfig, Event, MotionSegmenter, Segment
+
+#: Joints whose movement relative to the torso is an action, by role; the first name a layout has is used.
+ACTION_ROLES: tuple[tuple[str, ...], ...] = (
+    ('HandRight', 'HAND_RIGHT'), ('HandLeft', 'HAND_LEFT'),
+    ('ElbowRight', 'ELBOW_RIGHT'), ('ElbowLeft', 'ELBOW_LEFT'),
+    ('Head', 'HEAD'),
+    ('KneeRight', 'KNEE_RIGHT'), ('KneeLeft', 'KNEE_LEFT'),
+)
+#: The segmenter's own velocity average covers only the current frame: the activity is already a windowed one.
+INNER_WINDOW_S = 1e-6
+
+
+def action_joints(layout: Layout) -> list[str]:
+    """The joints of ``layout`` whose movement relative to the torso is an action (see :data:`ACTION_ROLES`)."""
+    names = set(layout.joints)
+    out = []
+    for role in ACTION_ROLES:
+        found = next((n for n in role if n in names), None)
+        if found is not None:
+            out.append(found)
+    return out
+
+
+def inner_config(cfg: DetectorConfig) -> DetectorConfig:
+    """The segmenter's settings on the activity line: no pen, no plane, no averaging of its own."""
+    return replace(cfg, window_s=INNER_WINDOW_S, plane_only=False, pen_depth_m=0.0, max_depth_ratio=0.0)
+
+
+def activity_many(t: np.ndarray, points: np.ndarray, window_s: float, max_gap_s: float) -> np.ndarray:
+    """Activity per frame: the largest joint displacement over ``window_s`` per second (m/s).
+
+    ``t`` (N,) increasing, ``points`` (N, K, 3) person frame, NaN where a joint is untracked. The reference of
+    frame k is the last frame at or before ``t_k - window_s``; it must be at most ``window_s + max_gap_s`` back.
+    NaN where no joint is tracked in the frame; 0 where no reference exists yet.
+    """
+    t = np.asarray(t, float)
+    p = np.asarray(points, float)
+    n = t.size
+    out = np.full(n, np.nan)
+    if n == 0:
+        return out
+    tracked = np.any(np.all(np.isfinite(p), axis=2), axis=1)
+    ref = np.searchsorted(t, t - window_s, side='right') - 1
+    has = (ref >= 0) & (t - t[np.maximum(ref, 0)] <= window_s + max_gap_s)
+    r = np.maximum(ref, 0)
+    with np.errstate(invalid='ignore', divide='ignore'):
+        disp = np.sqrt(np.add.reduce((p - p[r]) ** 2, axis=2)) / (t - t[r])[:, None]
+    disp = np.where(has[:, None] & np.isfinite(disp), disp, -np.inf)
+    best = disp.max(axis=1) if p.shape[1] else np.full(n, -np.inf)
+    out[tracked] = np.maximum(best[tracked], 0.0)
+    return out
+
+
+class ActivitySignal:
+    """:func:`activity_many` one frame at a time (the same arithmetic)."""
+
+    def __init__(self, window_s: float, max_gap_s: float) -> None:
+        self.window_s, self.max_gap_s = window_s, max_gap_s
+        self._hist: deque[tuple[float, np.ndarray]] = deque()
+
+    def reset(self) -> None:
+        self._hist.clear()
+
+    def push(self, t: float, points: np.ndarray) -> float | None:
+        """Activity of frame ``t`` (None when no joint is tracked: the frame is untracked)."""
+        p = np.asarray(points, float)
+        self._hist.append((t, p))
+        while len(self._hist) > 1 and self._hist[1][0] <= t - self.window_s:
+            self._hist.popleft()
+        if not np.any(np.all(np.isfinite(p), axis=1)):
+            return None
+        t0, p0 = self._hist[0]
+        if not (t0 <= t - self.window_s and t - t0 <= self.window_s + self.max_gap_s):
+            return 0.0
+        with np.errstate(invalid='ignore', divide='ignore'):
+            disp = np.sqrt(np.add.reduce((p - p0) ** 2, axis=1)) / (t - t0)
+        disp = disp[np.isfinite(disp)]
+        return max(float(disp.max()), 0.0) if disp.size else 0.0
+
+
+def hand_segment(seg: Segment, t: np.ndarray, hand: np.ndarray) -> Segment | None:
+    """The movement ``seg`` (found on the activity line) as the right hand's trajectory over its span, the hand's
+    gaps bridged; None when the hand is tracked in fewer than two of its frames."""
+    sel = np.flatnonzero((t >= seg.start - 1e-9) & (t <= seg.end + 1e-9))
+    ts, hs = t[sel], hand[sel]
+    ok = np.all(np.isfinite(hs), axis=1)
+    if ok.sum() < 2:
+        return None
+    lo, hi = np.flatnonzero(ok)[[0, -1]]
+    ts, hs, ok = ts[lo:hi + 1], hs[lo:hi + 1], ok[lo:hi + 1]
+    x = np.column_stack([np.interp(ts, ts[ok], hs[ok, k]) for k in range(3)])
+    return Segment(ts, x, int((~ok).sum()), seg.cut)
+
+
+class ActionSegmenter:
+    """The node's segmenter for the ``actions`` profile: push each frame's action joints and right hand."""
+
+    def __init__(self, config: DetectorConfig | None = None) -> None:
+        self.cfg = config or DetectorConfig()
+        self.inner = MotionSegmenter(inner_config(self.cfg))
+        self.signal = ActivitySignal(self.cfg.window_s, self.cfg.max_bridge_s)
+        self._line = 0.0
+        self._line_t: float | None = None
+        self._hand_t: deque[float] = deque()
+        self._hand: deque[np.ndarray] = deque()
+
+    def reset(self) -> None:
+        self.inner.reset()
+        self.signal.reset()
+        self._line, self._line_t = 0.0, None
+        self._hand_t.clear()
+        self._hand.clear()
+
+    @property
+    def state(self) -> str:
+        return self.inner.state
+
+    @property
+    def in_movement(self) -> bool:
+        return self.inner.in_movement
+
+    @property
+    def last_t(self) -> float | None:
+        return self.inner.last_t
+
+    def push(self, t: float, points: np.ndarray | None, hand: np.ndarray | None) -> list[Event]:
+        """Feed one frame: ``points`` (K, 3) the :func:`action_joints` in the person frame (NaN rows untracked,
+        None when nothing is), ``hand`` (3,) the right hand there (None when untracked)."""
+        if self.inner.last_t is not None and t <= self.inner.last_t:
+            raise ValueError(f'time must increase ({t} after {self.inner.last_t})')
+        events = self._gap(t)
+        a = None if points is None else self.signal.push(t, points)
+        if a is not None:
+            if self._line_t is not None:
+                self._line += a * (t - self._line_t)
+            self._line_t = t
+        self._hand_t.append(t)
+        self._hand.append(np.full(3, np.nan) if hand is None else np.asarray(hand, float).reshape(3))
+        events += self.inner.push(t, None if a is None else np.array([self._line, 0.0, 0.0]))
+        out = [self._with_hand(e) for e in events]
+        if self.inner.state == IDLE:
+            keep = self.cfg.pad_s + self.cfg.refine_s + 1.0
+            while self._hand_t and self._hand_t[0] < t - keep:
+                self._hand_t.popleft()
+                self._hand.popleft()
+        return out
+
+    def finish(self) -> list[Event]:
+        return [self._with_hand(e) for e in self.inner.finish()]
+
+    def _gap(self, t: float) -> list[Event]:
+        """No frame for longer than ``max_bridge_s`` (the recording or the tracker paused): an action in progress
+        ends at the last frame before the gap instead of being dropped as untracked."""
+        return ends_at_gap(self.inner, t)
+
+    def _with_hand(self, ev: Event) -> Event:
+        if ev.kind != 'end' or ev.segment is None:
+            return ev
+        seg = hand_segment(ev.segment, np.asarray(self._hand_t), np.asarray(self._hand).reshape(-1, 3))
+        if seg is None:
+            return Event('drop', ev.t, reason='right hand not tracked during the action', span=ev.span)
+        return Event('end', ev.t, segment=seg, span=ev.span)
+
+
+def ends_at_gap(inner: MotionSegmenter, t: float) -> list[Event]:
+    """:meth:`ActionSegmenter._gap` on the segmenter of the activity line."""
+    if inner.in_movement and inner.last_t is not None and t - inner.last_t > inner.cfg.max_bridge_s:
+        return inner.finish()
+    return []
+
+
+def line_positions(t: np.ndarray, activity: np.ndarray) -> np.ndarray:
+    """(N, 3) points on the activity line (NaN rows where the activity is): :meth:`ActionSegmenter.push`'s."""
+    valid = np.isfinite(activity)
+    vi = np.flatnonzero(valid)
+    steps = np.zeros(vi.size)
+    if vi.size > 1:
+        steps[1:] = activity[vi[1:]] * (t[vi[1:]] - t[vi[:-1]])
+    out = np.full((t.size, 3), np.nan)
+    out[vi, 0] = np.cumsum(steps)
+    out[vi, 1:] = 0.0
+    return out
+
+
+# --- a whole recording ---------------------------------------------------------------------------------------
+
+def body_joints(layout: Layout) -> list[str]:
+    """Joints to read for either profile: the letters' (right hand, torso), then the :func:`action_joints`."""
+    from .skeleton_input import detector_joints
+
+    first = detector_joints(layout)
+    return first + [j for j in action_joints(layout) if j not in first]
+
+
+def person_points(t: np.ndarray, points: np.ndarray, torso: np.ndarray, torso_ok: np.ndarray,
+                  frame_tau_s: float) -> np.ndarray:
+    """(N, K, 3) camera points in the person frame of every frame, the frame never frozen (as the node's for
+    actions): :meth:`PersonFrame.update_many` once over the recording."""
+    from .person_frame import PersonFrame, to_person_many
+
+    rots, origins, have = PersonFrame(frame_tau_s).update_many(t, torso, torso_ok)
+    p = np.asarray(points, float)
+    out = np.empty_like(p)
+    for k in range(p.shape[1]):
+        out[:, k] = to_person_many(p[:, k], rots, origins, have)
+    return out
+
+
+def detect_actions(t: np.ndarray, points: np.ndarray, hand: np.ndarray, torso: np.ndarray, torso_ok: np.ndarray,
+                   config: DetectorConfig, frame_tau_s: float = 1.0, per_frame: bool = False,
+                   progress=None, cancelled=None):
+    """The ``actions`` detection of one body's recording: :class:`ActionSegmenter`'s segments.
+
+    ``points`` (N, K, 3) the :func:`action_joints` and ``hand`` (N, 3) the right hand, common axes, NaN where
+    untracked; ``torso``/``torso_ok`` as :func:`motion_detector.skeleton_input.hand_and_torso` gives. The
+    activity is computed as array operations; the segmenter runs idle stretches through
+    :meth:`MotionSegmenter.advance_idle` and movements frame by frame (``per_frame``: every frame through
+    :meth:`ActionSegmenter.push`, the reference). Returns a :class:`motion_detector.batch.RecordingDetection`.
+    """
+    import time
+
+    from .batch import FIRST_BLOCK, MAX_BLOCK, RecordingDetection, _check
+
+    began = time.perf_counter()
+    t = np.asarray(t, float)
+    n = t.size
+    pts = person_points(t, np.concatenate([points, np.asarray(hand, float)[:, None]], axis=1), torso, torso_ok,
+                        frame_tau_s)
+    joints_p, hand_p = pts[:, :-1], pts[:, -1]
+    segments: list[Segment] = []
+    drops: list[Event] = []
+
+    def take(events: list[Event]) -> None:
+        for ev in events:
+            if ev.kind == 'end':
+                seg = hand_segment(ev.segment, t, hand_p)
+                if seg is None:
+                    drops.append(Event('drop', ev.t, reason='right hand not tracked during the action', span=ev.span))
+                else:
+                    segments.append(seg)
+            elif ev.kind == 'drop':
+                drops.append(ev)
+
+    if per_frame:
+        seg = ActionSegmenter(config)
+        for k in range(n):
+            if k % 2000 == 0:
+                _check(n, k, progress, cancelled)
+            h = hand_p[k] if np.all(np.isfinite(hand_p[k])) else None
+            for ev in seg.push(float(t[k]), joints_p[k], h):
+                (segments if ev.kind == 'end' else drops).append(ev.segment if ev.kind == 'end' else ev)
+        for ev in seg.finish():
+            (segments if ev.kind == 'end' else drops).append(ev.segment if ev.kind == 'end' else ev)
+        drops = [d for d in drops if d.kind == 'drop']
+    else:
+        line = line_positions(t, activity_many(t, joints_p, config.window_s, config.max_bridge_s))
+        inner = MotionSegmenter(inner_config(config))
+        k, block = 0, FIRST_BLOCK
+        while k < n:
+            if inner.state == IDLE:
+                _check(n, k, progress, cancelled)
+                b1 = min(n, k + block)
+                m = inner.advance_idle(t[k:b1], line[k:b1])
+                if m == b1 - k:
+                    k, block = b1, min(2 * block, MAX_BLOCK)
+                    continue
+                k, block = k + m, FIRST_BLOCK  # frame k starts a movement: push() it
+            x = line[k]
+            take(ends_at_gap(inner, float(t[k])))
+            take(inner.push(float(t[k]), x if np.isfinite(x[0]) else None))
+            k += 1
+        take(inner.finish())
+    if progress is not None:
+        progress(1.0)
+    return RecordingDetection(segments, drops, hand_p, time.perf_counter() - began, vars(config).copy())
+
+
+def detect_stream(layout: Layout, positions: np.ndarray, confidence: np.ndarray, joints, t: np.ndarray,
+                  config: DetectorConfig, frame_tau_s: float = 1.0, per_frame: bool = False,
+                  progress=None, cancelled=None):
+    """One body's detection with the profile's signal: the letters' (right hand) or the actions' (body).
+
+    ``positions`` (N, J, 3) common axes and ``confidence`` (N, J) of the ``joints`` named (None: all of the
+    layout's); for ``body`` they must include :func:`body_joints`.
+    """
+    from .batch import detect_per_frame, detect_recording
+    from .skeleton_input import NOT_TRACKED, hand_and_torso
+
+    hand, torso, ok = hand_and_torso(layout, positions, confidence, joints)
+    if config.signal != 'body':
+        detect = detect_per_frame if per_frame else detect_recording
+        return detect(t, hand, torso, ok, config, frame_tau_s, progress, cancelled)
+    names = list(joints) if joints is not None else list(layout.joints)
+    cols = [names.index(j) for j in action_joints(layout)]
+    pts = np.array(positions[:, cols], dtype=float)
+    pts[(confidence[:, cols] == NOT_TRACKED) | ~np.all(np.isfinite(pts), axis=2)] = np.nan
+    return detect_actions(t, pts, hand, torso, ok, config, frame_tau_s, per_frame, progress, cancelled)

@@ -39,7 +39,7 @@ def _bags(root):
 
 
 def _run(root, **kw):
-    return autotag.run([str(root)], autotag.Settings(models=kw.pop('models', [])), root, jobs=1, **kw)
+    return autotag.run([str(root)], autotag.Settings(models=kw.pop("models", []), profile=kw.pop("profile", "letters")), root, jobs=1, **kw)
 
 
 def test_index_matches_the_generation_tags_for_every_camera_and_body(tree):
@@ -210,8 +210,8 @@ def test_vectorised_detection_is_the_node_loop_on_every_body_of_the_house(house)
     n = 0
     for bag in _bags(house):
         for stream in read_body_streams(bag):
-            fast = autotag.detect_body(stream, autotag.Settings())[0]
-            slow = autotag.detect_body(stream, autotag.Settings(), per_frame=True)[0]
+            fast = autotag.detect_body(stream, autotag.Settings(profile="letters"))[0]
+            slow = autotag.detect_body(stream, autotag.Settings(profile="letters"), per_frame=True)[0]
             assert [(m.start, m.end) for m in fast] == [(m.start, m.end) for m in slow]
             n += len(slow)
     assert n >= 7  # 8 letters in the house
@@ -228,7 +228,7 @@ def test_ctrl_c_on_a_running_command_leaves_every_file_whole(house, tmp_path):
         for bag in _bags(house):
             shutil.copytree(bag, root / f'copy{k}' / bag.parent.name / bag.name)
     env = dict(os.environ, PYTHONUNBUFFERED='1')
-    proc = subprocess.Popen([sys.executable, '-m', 'movrec.cli', 'autotag', str(root), '--jobs', '2', '--quiet'],
+    proc = subprocess.Popen([sys.executable, '-m', 'movrec.cli', 'autotag', str(root), '--jobs', '2', '--quiet', '--profile', 'letters'],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env)
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline and not list(root.rglob(autotag.SIDECAR)) and proc.poll() is None:

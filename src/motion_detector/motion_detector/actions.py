@@ -140,6 +140,18 @@ class ActionSegmenter:
         self._hand_t: deque[float] = deque()
         self._hand: deque[np.ndarray] = deque()
 
+    @property
+    def cfg(self) -> DetectorConfig:
+        return self._cfg
+
+    @cfg.setter
+    def cfg(self, cfg: DetectorConfig) -> None:
+        """New settings at run time (the node's ``ros2 param set``): the segmenter's and the signal's."""
+        self._cfg = cfg
+        if hasattr(self, 'inner'):
+            self.inner.cfg = inner_config(cfg)
+            self.signal.window_s, self.signal.max_gap_s = cfg.window_s, cfg.max_bridge_s
+
     def reset(self) -> None:
         self.inner.reset()
         self.signal.reset()
@@ -196,6 +208,11 @@ class ActionSegmenter:
         if seg is None:
             return Event('drop', ev.t, reason='right hand not tracked during the action', span=ev.span)
         return Event('end', ev.t, segment=seg, span=ev.span)
+
+
+def make_segmenter(cfg: DetectorConfig) -> MotionSegmenter | ActionSegmenter:
+    """The segmenter of a profile's signal: the letters' on the hand, or the actions' on the body."""
+    return ActionSegmenter(cfg) if cfg.signal == 'body' else MotionSegmenter(cfg)
 
 
 def ends_at_gap(inner: MotionSegmenter, t: float) -> list[Event]:

@@ -21,6 +21,7 @@ import numpy as np
 
 from movement_common.layouts import Layout
 
+from .actions import ActionSegmenter, action_joints
 from .detection import Event, MotionSegmenter
 from .person_frame import PersonFrame
 from .skeleton_input import FrameInput
@@ -103,6 +104,8 @@ class BodyState:
             self.frame.update(t, *frame.torso)
         hand = None if frame.hand is None else self.frame.to_person(frame.hand[None, :])[0]
         self.hand = hand
+        if isinstance(self.segmenter, ActionSegmenter):
+            return self._step_actions(t, frame, hand)
         events = self.segmenter.push(t, hand)
         for event in events:
             if event.kind == 'start':
@@ -112,6 +115,22 @@ class BodyState:
                 self.frame.frozen = False
                 if event.kind == 'end' and event.segment is not None:
                     self.detected.append((event.segment.start, event.segment.end))
+        return events
+
+
+    def _step_actions(self, t: float, frame: FrameInput, hand: np.ndarray | None) -> list[Event]:
+        """The ``actions`` profile: every action joint in the person frame, which is never frozen (an action may
+        move the torso itself: sitting down, bending)."""
+        points = None
+        if frame.joints is not None and frame.layout is not None:
+            cols = [frame.layout.index(j) for j in action_joints(frame.layout)]
+            points = self.frame.to_person(frame.joints[cols])
+        events = self.segmenter.push(t, points, hand)
+        for event in events:
+            if event.kind == 'start':
+                self.movement_id += 1
+            elif event.kind == 'end' and event.segment is not None:
+                self.detected.append((event.segment.start, event.segment.end))
         return events
 
 

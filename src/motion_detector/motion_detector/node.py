@@ -50,11 +50,16 @@ from movement_ros.faults import FaultLog
 from movement_ros.params import Param, declare_all, on_set_parameters
 from movement_ros.runner import run_node
 
+from .actions import make_segmenter
 from .bodies import CLOCK_JUMP, BodyState, BodyTracks
-from .detection import DetectorConfig, MotionSegmenter
+from .detection import GRAPH_PROFILE, PROFILES, SIGNALS, DetectorConfig, profile_settings
 from .skeleton_input import read_frame
 
 _D = DetectorConfig()
+PROFILE_PARAM = Param('profile', GRAPH_PROFILE, 'detection profile giving the detector parameters\' defaults: '
+                      'letters (the right hand writing in the air: the recognition graph) or actions (any movement '
+                      'of the hands, arms, head or legs relative to the torso: Autotag); parameters set explicitly '
+                      'win', choices=tuple(PROFILES))
 #: ``~/frames_received`` goes out every this many input frames (1 s of a 30 Hz camera, 0.1 s at rate 10).
 COUNT_EVERY = 30
 PARAMS = (
@@ -101,6 +106,10 @@ PARAMS = (
     Param('plane_only', _D.plane_only, 'measure displacement in the writing plane (person x, y) only'),
     Param('max_depth_ratio', _D.max_depth_ratio, 'depth speed above this x in-plane speed is reaching; 0 = off',
           (0.0, 100.0), read_only=False),
+    Param('max_threshold', _D.max_threshold, 'the automatic threshold never goes above this, m/s; 0 = no bound',
+          (0.0, 10.0), read_only=False),
+    Param('signal', _D.signal, 'hand (the joint followed: letters) or body (hands, elbows, head, knees relative '
+          'to the torso: actions)', choices=SIGNALS),
     Param('refine_s', _D.refine_s, 'boundaries snap to the slowest instant this close; 0 = off', (0.0, 2.0)),
     Param('refine_window_s', _D.refine_window_s, 'speed averaging window of the boundary refinement', (0.02, 2.0)),
     Param('lag_fraction', _D.lag_fraction, 'boundaries move back by this fraction of window_s', (0.0, 1.0)),
@@ -122,9 +131,10 @@ class MotionDetectorNode(Node):
         if defaults and defaults.get('use_sim_time') and not self.get_parameter('use_sim_time').value:
             self.set_parameters([Parameter('use_sim_time', value=True)])
         prefix = '' if camera is None else f'{camera}/'
-        self.p = declare_all(self, PARAMS, defaults)
+        self.p = declare_all(self, (PROFILE_PARAM,), defaults)
+        self.p.update(declare_all(self, PARAMS, {**profile_settings(self.p['profile']), **(defaults or {})}))
         self.cfg = DetectorConfig(**{k: self.p[k] for k in DetectorConfig.names()})
-        self.bodies = BodyTracks(lambda: MotionSegmenter(self.cfg), self.p['frame_tau_s'], self.p['body_timeout_s'],
+        self.bodies = BodyTracks(lambda: make_segmenter(self.cfg), self.p['frame_tau_s'], self.p['body_timeout_s'],
                                  self.p['max_bodies'])
         self.faults = FaultLog(self.get_logger().warning)
         self.sample_pub = self.create_publisher(MotionSample, 'motion/samples', qos.SAMPLES)
@@ -158,7 +168,9 @@ class MotionDetectorNode(Node):
         self.detected: list[tuple[str, float, float]] = []
         self.publish_count()
         self.get_logger().info(
-            f'following {self.p["joint"] or "the right hand"} of every body ({self.p["layout"]} layout) on '
+            f'profile {self.p["profile"]}: following '
+            f'{"the body" if self.cfg.signal == "body" else self.p["joint"] or "the right hand"} of every body '
+            f'({self.p["layout"]} layout) on '
             f'{", ".join(inputs)} ({self.p["input_qos"]} QoS), output frame {self.p["output_frame"]}, threshold '
             f'{"auto" if self.cfg.auto_threshold else self.cfg.threshold}; ready')
 

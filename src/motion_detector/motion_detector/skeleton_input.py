@@ -23,6 +23,8 @@ class FrameInput:
     torso: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None
     layout: Layout | None
     faults: list[tuple[str, str]]
+    joints: np.ndarray | None = None
+    """Every joint (J, 3) in common axes, NaN where not tracked or not finite (the ``actions`` profile's input)."""
 
 
 def resolve_layout(wanted: str, msg_layout: str, n: int) -> tuple[Layout | None, str]:
@@ -80,7 +82,9 @@ def read_frame(positions: np.ndarray, confidence: np.ndarray, joint_names: list[
             torso = (pts[0], pts[1], pts[2], pts[3])
         elif hand is not None and not all(np.all(np.isfinite(p)) for p in pts):
             faults.append(('non-finite coordinates', 'a torso joint is NaN or infinite'))
-    return FrameInput(hand, torso, layout, faults)
+    joints = pos.copy()
+    joints[(np.asarray(confidence) == NOT_TRACKED) | ~np.all(np.isfinite(joints), axis=1)] = np.nan
+    return FrameInput(hand, torso, layout, faults, joints)
 
 
 def detector_joints(layout: Layout) -> list[str]:

@@ -114,21 +114,24 @@ class Settings:
     """What a bag's result depends on: a stored result made with other settings is redone."""
 
     detector: dict = field(default_factory=dict)
+    """Detector parameters on top of the profile's (``--params FILE``)."""
     frame_tau_s: float = 1.0
     models: list[str] = field(default_factory=list)
+    profile: str = 'actions'
+    """Detection profile (:data:`motion_detector.detection.PROFILES`): Autotag's default finds every action."""
 
     def config(self) -> Any:
-        from motion_detector.detection import DetectorConfig
+        from motion_detector.detection import profile_config
 
-        return DetectorConfig(**self.detector)
+        return profile_config(self.profile, self.detector)
 
     def signature(self) -> dict:
         models = []
         for m in self.models:
             st = Path(m).stat()
             models.append({'path': str(Path(m).resolve()), 'size': st.st_size, 'mtime_ns': st.st_mtime_ns})
-        return {'format': FORMAT_VERSION, 'detector': asdict(self.config()), 'frame_tau_s': self.frame_tau_s,
-                'models': models}
+        return {'format': FORMAT_VERSION, 'profile': self.profile, 'detector': asdict(self.config()),
+                'frame_tau_s': self.frame_tau_s, 'models': models}
 
 
 def camera_of(bag: Path, topic: str) -> str:
@@ -194,16 +197,16 @@ def suggest(recognizers: Sequence[Any], t: np.ndarray, x: np.ndarray) -> tuple[s
 def detect_body(stream: BodyStream, settings: Settings, recognizers: Sequence[Any] = (),
                 per_frame: bool = False, camera: str = '') -> tuple[list[Movement], np.ndarray, np.ndarray]:
     """The node's detection on one body's stream: movements, the person-frame hand per frame, times (s)."""
-    from motion_detector.batch import detect_per_frame, detect_recording
-    from motion_detector.skeleton_input import hand_and_torso
+    from motion_detector.actions import detect_stream
 
-    detect = detect_per_frame if per_frame else detect_recording
-    hand, torso, ok = hand_and_torso(stream.layout, stream.common(), stream.confidence, stream.joints)
+    common = stream.common()
     t = stream.t_ns * 1e-9
     moves: list[Movement] = []
-    hand_person = np.full_like(hand, np.nan)
+    hand_person = np.full((t.size, 3), np.nan)
+    cfg = settings.config()
     for idx in node_parts(stream.t_ns):
-        det = detect(t[idx], hand[idx], torso[idx], ok[idx], settings.config(), settings.frame_tau_s)
+        det = detect_stream(stream.layout, common[idx], stream.confidence[idx], stream.joints, t[idx], cfg,
+                            settings.frame_tau_s, per_frame)
         hand_person[idx] = det.hand_person
         for seg in det.segments:
             label, conf, scores = suggest(recognizers, seg.t, seg.x) if recognizers else ('', 0.0, {})
@@ -276,10 +279,21 @@ def sidecar_fresh(bag: Path, signature: dict) -> dict | None:
     return data if fresh and data.get('settings') == signature else None
 
 
-def stored_movements(bag: Path, detector: dict, frame_tau_s: float = 1.0) -> list[dict] | None:
+def stored_profile(bag: Path) -> tuple[str, dict] | None:
+    """The profile and detector settings autotag used on ``bag`` (None if it has no readable result)."""
+    data = read_sidecar(bag)
+    settings = data.get('settings', {}) if data else {}
+    if not isinstance(settings.get('detector'), dict):
+        return None
+    return str(settings.get('profile', 'letters')), settings['detector']
+
+
+def stored_movements(bag: Path, detector: dict, frame_tau_s: float = 1.0, profile: str = 'letters',
+                     ) -> list[dict] | None:
     """The movements autotag stored for ``bag`` if they are newer than the bag's files and were detected with
-    ``detector`` (DetectorConfig fields): what the tag editor shows at once instead of detecting again."""
-    from motion_detector.detection import DetectorConfig
+    ``detector`` (DetectorConfig fields) on top of ``profile``: what the tag editor shows at once instead of
+    detecting again."""
+    from motion_detector.detection import profile_config
 
     data = read_sidecar(bag)
     try:
@@ -289,7 +303,8 @@ def stored_movements(bag: Path, detector: dict, frame_tau_s: float = 1.0) -> lis
     if not fresh:
         return None
     settings = data.get('settings', {})
-    if settings.get('detector') != asdict(DetectorConfig(**detector)) or settings.get('frame_tau_s') != frame_tau_s:
+    wanted = asdict(profile_config(profile, detector))
+    if settings.get('detector') != wanted or settings.get('frame_tau_s') != frame_tau_s:
         return None
     return list(data.get('movements', []))
 
@@ -337,9 +352,11 @@ def process_bag(bag: Path, settings: Settings, recognizers: Sequence[Any] = (), 
         res.seconds = time.perf_counter() - began
         return res
     try:
+        from motion_detector.actions import body_joints
         from motion_detector.skeleton_input import detector_joints
 
-        streams = read_body_streams(bag, joints=None if export == 'all' else detector_joints)
+        wanted = body_joints if settings.config().signal == 'body' else detector_joints
+        streams = read_body_streams(bag, joints=None if export == 'all' else wanted)
         if not streams:
             raise BagError(f'{bag}: no skeleton frames')
         movements: list[Movement] = []
@@ -506,7 +523,7 @@ def run(paths: Sequence[str], settings: Settings, out: Path, jobs: int = 0, forc
                 raise
     progress.show(final=True)
     wall = time.perf_counter() - began
-    summary = write_index(results, out, paths, wall, jobs)
+    summary = write_index(results, out, paths, wall, jobs, settings)
     if export_dir:
         summary['export'] = _write_export(results, Path(export_dir), all_joints)
     return summary
@@ -536,7 +553,8 @@ def _rel(bag: str, roots: Sequence[str]) -> str:
     return bag
 
 
-def write_index(results: Sequence[BagResult], out: Path, roots: Sequence[str], wall_s: float, jobs: int) -> dict:
+def write_index(results: Sequence[BagResult], out: Path, roots: Sequence[str], wall_s: float, jobs: int,
+                settings: Settings | None = None) -> dict:
     """``autotag_index.csv``/``.json``, ``autotag_report.md``/``.png`` in ``out``; the summary as a dict."""
     out.mkdir(parents=True, exist_ok=True)
     rows: list[dict] = []
@@ -577,6 +595,13 @@ def write_index(results: Sequence[BagResult], out: Path, roots: Sequence[str], w
         'real_time_factor': hours * 3600.0 / wall_s if wall_s > 0 else 0.0,
         'per_camera': per_camera,
     }
+    if settings is not None:
+        from motion_detector.detection import profile_settings
+
+        base = profile_settings(settings.profile)
+        summary['profile'] = settings.profile
+        summary['detector'] = asdict(settings.config())
+        summary['detector_changes'] = {k: v for k, v in summary['detector'].items() if base[k] != v}
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator='\n')
     w.writerow(INDEX_COLUMNS)
@@ -595,6 +620,11 @@ def _write_report(summary: dict, out: Path) -> None:
              f'movements; {summary["hours_processed"]:.2f} h processed in {summary["wall_s"]:.1f} s with '
              f'{summary["jobs"]} processes ({summary["real_time_factor"]:,.0f}x real time).', '',
              '| camera | bags | hours | movements | per hour |', '|---|---|---|---|---|']
+    if 'profile' in summary:
+        changes = summary['detector_changes']
+        lines[3:3] = [f'Detection profile **{summary["profile"]}**' + (
+            ', with ' + ', '.join(f'{k} = {v}' for k, v in sorted(changes.items())) if changes
+            else ', its own settings') + ' (all of them: autotag_index.json, summary.detector).', '']
     for cam, c in sorted(summary['per_camera'].items()):
         lines.append(f'| {cam} | {c["bags"]} | {c["hours"]:.2f} | {c["movements"]} | {c["per_hour"]:.1f} |')
     if summary['failed']:

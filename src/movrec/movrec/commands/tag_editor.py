@@ -20,6 +20,8 @@ def register(sub) -> None:
                                         'beside the tag file)')
     p.add_argument('--body', help='the body whose hand is shown and detected on: TOPIC#ID, or ID when one camera '
                                   'has it (default: the first body seen); the page lists them all')
+    p.add_argument('--profile', choices=('actions', 'letters'),
+                   help='detection profile (default: the one movrec autotag used on this bag, else letters)')
     p.add_argument('--port', type=int, default=8765, help='port on 127.0.0.1 (0 = any free port; default 8765)')
     p.add_argument('--verbose', action='store_true', help='log every request')
     p.set_defaults(func=run)
@@ -31,7 +33,7 @@ def run(args: argparse.Namespace) -> int:
 
     if not 0 <= args.port <= 65535:
         raise CommandError('--port must be in 0-65535')
-    session = EditorSession(args.bag, args.tags, args.export_dir, body=args.body)
+    session = EditorSession(args.bag, args.tags, args.export_dir, body=args.body, profile=args.profile)
     try:
         server = EditorServer(session, args.port, verbose=args.verbose)
     except OSError as exc:

@@ -270,15 +270,16 @@ class Detection:
 
 def run_detection(rec: Recording, config: dict, frame_tau_s: float = 1.0,
                   progress: Callable[[float], None] | None = None,
-                  cancelled: threading.Event | None = None, per_frame: bool = False) -> Detection:
+                  cancelled: threading.Event | None = None, per_frame: bool = False,
+                  profile: str = 'letters') -> Detection:
     """The motion detector node's path over the whole recording (:mod:`motion_detector.batch`: the node's code,
-    idle stretches as array operations; ``per_frame`` runs the node's loop frame by frame instead)."""
-    from motion_detector.batch import detect_per_frame, detect_recording
-    from motion_detector.detection import DetectorConfig
+    idle stretches as array operations; ``per_frame`` runs the node's loop frame by frame instead), with the
+    ``profile``'s settings and ``config`` on top."""
+    from motion_detector.actions import detect_stream
+    from motion_detector.detection import profile_config
 
-    hand, torso, torso_ok = rec.hand_and_torso()
-    detect = detect_per_frame if per_frame else detect_recording
-    result = detect(rec.t_s, hand, torso, torso_ok, DetectorConfig(**config), frame_tau_s, progress, cancelled)
+    result = detect_stream(rec.layout, rec.positions, rec.confidence, None, rec.t_s, profile_config(profile, config),
+                           frame_tau_s, per_frame, progress, cancelled)
     return Detection(result.spans, [(float(d.span[0]), float(d.span[1]), d.reason) for d in result.drops],
                      result.hand_person, dict(config), result.seconds,
                      trajectories=[(seg.t, seg.x) for seg in result.segments])

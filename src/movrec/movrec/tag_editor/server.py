@@ -59,6 +59,7 @@ PAGE_PARAMS: dict[str, tuple[type, float, float]] = {
     'min_duration_s': (float, 0.0, 60.0), 'merge_gap_s': (float, 0.0, 10.0), 'max_duration_s': (float, 0.1, 600.0),
 }
 MAX_WINDOW_S = 40.0
+GRAPH_PROFILE = 'letters'
 from ..export import EXPORT_MARKER  # noqa: E402,F401  (re-exported: the marker of an export directory)
 
 # Limits of one request. The page's own requests are far below each of them (bodies of a few hundred bytes,
@@ -96,8 +97,11 @@ class EditorSession:
 
     def __init__(self, bag: str | os.PathLike, tags: str | os.PathLike | None = None,
                  export_dir: str | os.PathLike | None = None, detector: dict | None = None,
-                 body: str | int | None = None) -> None:
+                 body: str | int | None = None, profile: str | None = None) -> None:
+        """``profile``: the detection profile (:data:`motion_detector.detection.PROFILES`); None = the one
+        ``movrec autotag`` used on this bag, else ``letters``."""
         self.bag = Path(bag)
+        self.profile = profile
         self.tags_path = Path(tags) if tags else self.bag / 'tags.xml'
         if self.tags_path.suffix.lower() not in ('.xml', '.csv'):
             raise TagError(f'{self.tags_path}: unknown tag file type (use .xml or .csv)')
@@ -129,9 +133,16 @@ class EditorSession:
         except (BagError, TagError, OSError) as exc:
             self.error = str(exc)
             return
-        from motion_detector.detection import DetectorConfig
+        from ..autotag import stored_profile
 
-        self.params = {k: getattr(DetectorConfig(), k) for k in PAGE_PARAMS}
+        if self.profile is None:
+            stored = stored_profile(self.bag)
+            self.profile = stored[0] if stored else GRAPH_PROFILE
+        try:
+            self.params = self._profile_params(self.profile)
+        except EditorError as exc:
+            self.error = str(exc)
+            return
         self.params.update(self._checked_params(detector or {}))
         if not self._detection_from_index():
             self.start_detection(self.params)
@@ -205,7 +216,7 @@ class EditorSession:
         """Autotag's stored movements of this body, if made with these parameters: no detection to wait for."""
         from ..autotag import stored_movements
 
-        moves = stored_movements(self.bag, self.params)
+        moves = stored_movements(self.bag, self.params, profile=self.profile)
         if moves is None:
             return False
         mine = sorted((m for m in moves if int(m.get('body', -1)) == self.rec.body_id), key=lambda m: m['start'])
@@ -217,6 +228,16 @@ class EditorSession:
             self.model.replace_all(self._detected_tags())
             self.saved_rev = -1
         return True
+
+    @staticmethod
+    def _profile_params(profile: object) -> dict:
+        """The page's parameters as the profile sets them."""
+        from motion_detector.detection import PROFILES, profile_settings
+
+        if not isinstance(profile, str) or profile not in PROFILES:
+            raise EditorError(f'unknown detection profile {profile!r} (known: {", ".join(PROFILES)})')
+        base = profile_settings(profile)
+        return {k: base[k] for k in PAGE_PARAMS}
 
     @staticmethod
     def _checked_params(params: object) -> dict:
@@ -239,17 +260,23 @@ class EditorSession:
 
     def start_detection(self, params: dict) -> None:
         """Run the detector in the background with ``params``; a newer run cancels an older one."""
-        from motion_detector.detection import DetectorConfig
+        from motion_detector.detection import profile_config
 
         if isinstance(params, dict) and 'body' in params:
             params = dict(params)
             self.choose_body(params.pop('body'))
+        profile = self.profile
+        if isinstance(params, dict) and 'profile' in params:  # another profile: its settings, then the page's
+            params = dict(params)
+            profile = params.pop('profile')
+            base = self._profile_params(profile)
         with self.lock:
-            merged = {**self.params, **self._checked_params(params)}
+            merged = {**(base if profile != self.profile else self.params), **self._checked_params(params)}
             try:
-                DetectorConfig(**merged)
+                profile_config(profile, merged)
             except ValueError as exc:
                 raise EditorError(str(exc)) from None
+            self.profile = profile
             self._cancel.set()
             self._cancel = cancel = threading.Event()
             self.params = merged
@@ -266,7 +293,7 @@ class EditorSession:
                     self.detect_status['progress'] = round(p, 3)
 
         try:
-            result = run_detection(self.rec, params, progress=progress, cancelled=cancel)
+            result = run_detection(self.rec, params, progress=progress, cancelled=cancel, profile=self.profile)
         except Cancelled:
             return
         except Exception as exc:  # a detector bug must not kill the editor: show it
@@ -316,7 +343,7 @@ class EditorSession:
                           'source': t.source, 'suggested': t.suggested, 'confidence': round(t.confidence, 4)}
                          for t in self.model.tags],
                 'detected': [[round(a - t0, 4), round(b - t0, 4)] for a, b in (det.segments if det else [])],
-                'params': dict(self.params), 'detection': dict(self.detect_status),
+                'params': dict(self.params), 'profile': self.profile, 'detection': dict(self.detect_status),
                 'body': rec.body.key if rec.body else '', 'bodies': [self._body_json(b) for b in rec.bodies],
             }
 
@@ -456,7 +483,7 @@ class EditorSession:
             tags = list(self.model.tags)
             hand, t = self.detection.hand_person, self.rec.t_s
         if hand is None:  # opened from autotag's index: the trajectories are computed now (seconds for an hour)
-            hand = run_detection(self.rec, self.params).hand_person
+            hand = run_detection(self.rec, self.params, profile=self.profile).hand_person
         samples, skipped = tag_samples(tags, t, hand, str(self.bag), self.t0)
         try:
             with self._file_lock():

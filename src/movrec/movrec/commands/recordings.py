@@ -27,6 +27,7 @@ import argparse
 import csv
 import decimal
 import math
+import sys
 from collections.abc import Sequence
 from dataclasses import dataclass
 from datetime import UTC, datetime
@@ -55,6 +56,8 @@ from movement_common.tags import Tag, check_tags_within, read_tags, tags_to_csv,
 from movement_common.trajectory import Sample
 
 from ..cli import CommandError
+from ..house_synth import TRUTH_FILE
+from ..real_formats import UNITS
 
 REPO_BAGS = Path(__file__).resolve().parents[4] / 'bags'
 SYNTH_NOTE = ('SYNTHESISED, not a real Kinect recording: LASA Handwriting Dataset human demonstrations '
@@ -132,6 +135,44 @@ def register(sub) -> None:
     p.add_argument('--topic', default=DEFAULT_TOPIC)
     p.add_argument('--force', action='store_true', help='replace an existing bag')
     p.set_defaults(func=run_import_csv)
+
+    p = sub.add_parser('import-utkinect', help='import UTKinect-Action3D skeleton sequences (with their actions) '
+                                               'into bags',
+                       description='Each joints_sXX_eYY.txt (Kinect v1, frame numbers of the 30 Hz depth stream) '
+                                   'becomes the bag OUT/sXX_eYY with its annotated actions as tags (from '
+                                   'actionLabel.txt beside the files, or --labels). A bad file is one line and the '
+                                   'import goes on; the exit status is then 1.')
+    p.add_argument('paths', nargs='+', metavar='PATH', help='joints_sXX_eYY.txt files or folders holding them')
+    p.add_argument('--out', required=True, help='folder for the bags (one per sequence)')
+    p.add_argument('--labels', help='actionLabel.txt (default: the one beside each file, if any)')
+    p.add_argument('--annotations', default='tags', choices=('tags', 'truth', 'none'),
+                   help='where the annotated actions go: tags (tags.xml/tags.csv: a person\'s tags, kept by '
+                        'autotag), truth (truth.xml, apart: to measure autotag against) or none')
+    p.add_argument('--storage', default='mcap', choices=STORAGES)
+    p.add_argument('--topic', default=DEFAULT_TOPIC)
+    p.add_argument('--force', action='store_true', help='replace existing bags')
+    p.set_defaults(func=run_import_utkinect)
+
+    p = sub.add_parser('import-mocap-csv', help='import motion-capture joint-position CSVs (CMU, SFU, Berkeley '
+                                                'MHAD conversions) into bags',
+                       description='Columns time (s), then <joint>.x,.y,.z (y up); a joint map config.json says '
+                                   'which columns are which joints. Each CSV (.csv or .csv.gz) becomes the bag '
+                                   'OUT/<name> with one tag over the whole recording (the action it holds). A bad '
+                                   'file is one line and the import goes on; the exit status is then 1.')
+    p.add_argument('paths', nargs='+', metavar='CSV', help='joint-position CSV files (.csv or .csv.gz)')
+    p.add_argument('--config', required=True, help='joint map (JSON: Joints: {Name: {x-column, y-column, z-column}})')
+    p.add_argument('--out', required=True, help='folder for the bags (one per file)')
+    p.add_argument('--unit', default='cm', choices=sorted(UNITS), help='unit of the coordinates (default cm)')
+    p.add_argument('--rate', type=float, default=30.0,
+                   help='keep frames at most this often, Hz (default 30, a Kinect\'s; 0 = every frame)')
+    p.add_argument('--label', default='', help='the action\'s label (default: the file name)')
+    p.add_argument('--annotations', default='tags', choices=('tags', 'truth', 'none'),
+                   help='where the annotated actions go: tags (tags.xml/tags.csv: a person\'s tags, kept by '
+                        'autotag), truth (truth.xml, apart: to measure autotag against) or none')
+    p.add_argument('--storage', default='mcap', choices=STORAGES)
+    p.add_argument('--topic', default=DEFAULT_TOPIC)
+    p.add_argument('--force', action='store_true', help='replace existing bags')
+    p.set_defaults(func=run_import_mocap)
 
     p = sub.add_parser('bag', help='inspect recordings: bag info, bag validate',
                        description='Inspect and check skeleton bags (mcap or sqlite3).')
@@ -516,6 +557,79 @@ def run_import_csv(args: argparse.Namespace) -> int:
     print(f'wrote {out}: {len(frames)} {frames[0].layout.name} frames, {info.duration_ns * 1e-9:.2f} s, '
           f'{_size(info.size_bytes)}{f"; {len(tags)} tags" if tags else ""}')
     return 0
+
+
+def _write_imported(rec, out: Path, args: argparse.Namespace, source: str) -> str:
+    """One imported recording as a bag with its tags; the line to print."""
+    custom = {'movrec.synthesised': 'false', 'movrec.source': source, 'movrec.layout': rec.frames[0].layout.name}
+    with SkeletonBagWriter(out, storage=args.storage, topic=args.topic, custom_data=custom,
+                           overwrite=args.force) as writer:
+        for frame in rec.frames:
+            writer.write(frame)
+        if rec.tags and args.annotations == 'tags':
+            writer.add_file('tags.xml', tags_to_xml(rec.tags))
+            writer.add_file('tags.csv', tags_to_csv(rec.tags))
+        elif rec.tags and args.annotations == 'truth':
+            writer.add_file(TRUTH_FILE, tags_to_xml(rec.tags))
+    span = rec.frames[-1].stamp_s - rec.frames[0].stamp_s
+    notes = f' ({"; ".join(rec.notes)})' if rec.notes else ''
+    return f'wrote {out}: {len(rec.frames)} frames, {span:.1f} s, {len(rec.tags)} tags{notes}'
+
+
+def _import_each(items: Sequence[tuple[Path, object]], convert) -> int:
+    """Convert every input; a bad one is one ``failed:`` line and the rest go on. Exit status 1 if any failed."""
+    failed = 0
+    for path, item in items:
+        try:
+            print(convert(path, item), flush=True)
+        except (BagError, OSError, ValueError) as exc:
+            failed += 1
+            print(f'failed: {exc if str(path) in str(exc) else f"{path}: {exc}"}', file=sys.stderr, flush=True)
+    return 1 if failed or not items else 0
+
+
+def run_import_utkinect(args: argparse.Namespace) -> int:
+    from ..real_formats import UTKINECT_NAME, read_utkinect, read_utkinect_labels
+
+    check_topic_name(args.topic)
+    files: list[Path] = []
+    empty = 0
+    for p in map(Path, args.paths):
+        found = sorted(p.glob('joints_s*_e*.txt')) if p.is_dir() else [p]
+        if not found:
+            empty += 1
+            print(f'failed: {p}: no joints_sXX_eYY.txt files', file=sys.stderr)
+        files += found
+    label_cache: dict[Path, dict | None] = {}
+
+    def labels_for(f: Path) -> dict | None:
+        src = Path(args.labels) if args.labels else f.with_name('actionLabel.txt')
+        if src not in label_cache:
+            label_cache[src] = read_utkinect_labels(src) if (args.labels or src.exists()) else None
+        return label_cache[src]
+
+    def convert(f: Path, _item: object) -> str:
+        rec = read_utkinect(f, labels_for(f))
+        m = UTKINECT_NAME.search(f.name)
+        return _write_imported(rec, Path(args.out) / (m.group(1) if m else f.stem), args,
+                               f'UTKinect-Action3D {f.name} (movrec import-utkinect)')
+
+    return max(_import_each([(f, None) for f in files], convert), 1 if empty else 0)
+
+
+def run_import_mocap(args: argparse.Namespace) -> int:
+    from ..real_formats import read_joint_map, read_mocap_csv
+
+    check_topic_name(args.topic)
+    if args.rate < 0:
+        raise CommandError('--rate must be 0 (every frame) or more')
+    joint_map = read_joint_map(Path(args.config))
+
+    def convert(f: Path, _item: object) -> str:
+        rec = read_mocap_csv(f, joint_map, args.unit, args.label, args.rate)
+        return _write_imported(rec, Path(args.out) / rec.name, args, f'{f.name} (movrec import-mocap-csv)')
+
+    return _import_each([(Path(p), None) for p in args.paths], convert)
 
 
 # --- bag info / validate ----------------------------------------------------------------------------------

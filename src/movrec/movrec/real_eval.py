@@ -1,0 +1,112 @@
+"""How well Autotag's tags match the annotated actions of real recordings (``python -m movrec.real_eval``).
+
+For every bag under the folders that holds annotations (``truth.xml``, as ``movrec import-utkinect`` /
+``import-mocap-csv --annotations truth`` write them) and autotag's result (``autotag.json``), each annotated
+action is
+
+- **found** when a detected movement overlaps it;
+- **its own** when one detected movement overlaps it and no other annotated action (two actions in one tag
+  are not told apart: a person would have to split it);
+- **bounded** when, in addition, both boundaries are within ``--tolerance`` (0.5 s) of the annotation's (only
+  for annotations that have boundaries: a whole-file annotation has none).
+
+Detected movements overlapping no annotation are counted apart; over stretches where the annotation says
+nobody acts (``idle`` labels, or whole recordings annotated ``idle``) they are the false tags per 10 minutes.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections import defaultdict
+from pathlib import Path
+
+from movement_common.tags import Tag, read_tags
+
+from .house_synth import TRUTH_FILE
+
+IDLE_LABEL = 'idle'
+
+
+def match_actions(truth: list[Tag], spans: list[tuple[float, float]], bounded: bool, tolerance: float = 0.5,
+                  ) -> dict:
+    """Per annotated action: found, own, bounded (see the module docstring); and the unmatched detections."""
+    rows = []
+    used: set[int] = set()
+    acts = [t for t in truth if t.label != IDLE_LABEL]
+    for tg in acts:
+        over = [i for i, (s, e) in enumerate(spans) if min(e, tg.end_s) - max(s, tg.start_s) > 0]
+        used.update(over)
+        own = len(over) == 1 and not any(
+            o is not tg and min(spans[over[0]][1], o.end_s) - max(spans[over[0]][0], o.start_s) > 0 for o in acts)
+        ok_b = own and abs(spans[over[0]][0] - tg.start_s) <= tolerance and abs(
+            spans[over[0]][1] - tg.end_s) <= tolerance
+        rows.append({'label': tg.label, 'start': tg.start_s, 'end': tg.end_s, 'found': bool(over), 'own': own,
+                     'bounded': bool(ok_b) if bounded else None,
+                     'detected': [list(spans[i]) for i in over]})
+    idle = [t for t in truth if t.label == IDLE_LABEL]
+    idle_s = sum(t.end_s - t.start_s for t in idle)
+    in_idle = sum(1 for i, (s, e) in enumerate(spans) if i not in used and any(
+        min(e, t.end_s) - max(s, t.start_s) > 0 for t in idle))
+    return {'actions': rows, 'unmatched': len(spans) - len(used), 'idle_s': idle_s, 'idle_tags': in_idle}
+
+
+def evaluate(paths: list[str], tolerance: float = 0.5) -> dict:
+    from .autotag import find_bags, read_sidecar
+
+    bags, _problems = find_bags(paths)
+    per_set: dict[str, dict] = defaultdict(lambda: defaultdict(float))
+    details = []
+    for bag in bags:
+        truth_path = bag / TRUTH_FILE
+        side = read_sidecar(bag)
+        if not truth_path.exists() or side is None:
+            continue
+        truth = read_tags(truth_path)
+        spans = [(float(m['start']), float(m['end'])) for m in side['movements']]
+        bounded = not all(t.source.startswith('file ') for t in truth)
+        res = match_actions(truth, spans, bounded, tolerance)
+        name = bag.parent.name
+        s = per_set[name]
+        s['recordings'] += 1
+        s['hours'] += float(side.get('hours', 0.0))
+        s['actions'] += len(res['actions'])
+        s['found'] += sum(r['found'] for r in res['actions'])
+        s['own'] += sum(r['own'] for r in res['actions'])
+        if bounded:
+            s['with_bounds'] += len(res['actions'])
+            s['bounded'] += sum(bool(r['bounded']) for r in res['actions'])
+        s['unmatched'] += res['unmatched']
+        s['idle_s'] += res['idle_s']
+        s['idle_tags'] += res['idle_tags']
+        details.append({'bag': str(bag), **res})
+    out = {}
+    for name, s in per_set.items():
+        n = max(s['actions'], 1)
+        out[name] = {**s, 'found_pct': 100 * s['found'] / n, 'own_pct': 100 * s['own'] / n,
+                     'bounded_pct': 100 * s['bounded'] / s['with_bounds'] if s['with_bounds'] else None,
+                     'idle_tags_per_10min': 600 * s['idle_tags'] / s['idle_s'] if s['idle_s'] else None}
+    return {'sets': out, 'details': details}
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
+    ap.add_argument('paths', nargs='+', help='folders of autotagged bags with truth.xml (one folder per set)')
+    ap.add_argument('--tolerance', type=float, default=0.5)
+    ap.add_argument('--json', help='write the figures (and per action) here')
+    args = ap.parse_args(argv)
+    res = evaluate(args.paths, args.tolerance)
+    for name, s in sorted(res['sets'].items()):
+        b = '-' if s['bounded_pct'] is None else f'{s["bounded_pct"]:.1f} %'
+        i = '-' if s['idle_tags_per_10min'] is None else f'{s["idle_tags_per_10min"]:.2f}'
+        print(f'{name}: {int(s["recordings"])} recordings, {s["hours"] * 60:.1f} min, {int(s["actions"])} actions: '
+              f'found {s["found_pct"]:.1f} %, own tag {s["own_pct"]:.1f} %, boundaries within {args.tolerance} s '
+              f'{b}; {int(s["unmatched"])} tags on no action; idle tags per 10 min {i}')
+    if args.json:
+        Path(args.json).write_text(json.dumps(res, indent=1) + '\n', encoding='utf-8')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -39,7 +39,8 @@ def _bags(root):
 
 
 def _run(root, **kw):
-    return autotag.run([str(root)], autotag.Settings(models=kw.pop("models", []), profile=kw.pop("profile", "letters")), root, jobs=1, **kw)
+    settings = autotag.Settings(models=kw.pop("models", []), profile=kw.pop("profile", "letters"))
+    return autotag.run([str(root)], settings, root, jobs=1, **kw)
 
 
 def test_index_matches_the_generation_tags_for_every_camera_and_body(tree):
@@ -228,7 +229,8 @@ def test_ctrl_c_on_a_running_command_leaves_every_file_whole(house, tmp_path):
         for bag in _bags(house):
             shutil.copytree(bag, root / f'copy{k}' / bag.parent.name / bag.name)
     env = dict(os.environ, PYTHONUNBUFFERED='1')
-    proc = subprocess.Popen([sys.executable, '-m', 'movrec.cli', 'autotag', str(root), '--jobs', '2', '--quiet', '--profile', 'letters'],
+    proc = subprocess.Popen([sys.executable, '-m', 'movrec.cli', 'autotag', str(root), '--jobs', '2', '--quiet',
+                             '--profile', 'letters'],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env)
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline and not list(root.rglob(autotag.SIDECAR)) and proc.poll() is None:

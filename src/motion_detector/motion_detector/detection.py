@@ -551,13 +551,16 @@ def detect_segments(t: np.ndarray, x: np.ndarray, config: DetectorConfig | None 
 #: writing plane), the defaults of :class:`DetectorConfig`. ``actions``: Autotag's, any movement of the hands,
 #: arms, head or legs relative to the torso, either side (:mod:`motion_detector.actions`): no pen, no plane;
 #: a pause of 0.3 s ends an action (two actions in a row get a tag each, a person draws the boundary there);
-#: actions last up to a minute (walking across a room, brushing teeth).
+#: actions last up to a minute (walking across a room, brushing teeth). The displacement window is 0.6 s: a
+#: joint's jitter does not grow with it, a movement does (a Kinect's hand jitter of about 1 cm is 0.1 m/s over
+#: 0.3 s, where the synthesised letters' rests never fell below the end threshold). The automatic threshold
+#: stays within 0.08-0.25 m/s: a person who keeps moving between actions (UTKinect-Action3D) raised the noise
+#: floor with movement until no action started.
 PROFILES: dict[str, dict[str, object]] = {
     'letters': {},
     'actions': {
-        'signal': 'body', 'window_s': 0.3, 'threshold': 0.15, 'noise_factor': 4.0, 'min_threshold': 0.08,
-        'max_threshold': 0.3,
-        'hysteresis': 0.5, 'min_duration_s': 0.5, 'merge_gap_s': 0.3, 'max_duration_s': 60.0,
+        'signal': 'body', 'window_s': 0.6, 'threshold': 0.15, 'noise_factor': 4.0, 'min_threshold': 0.08,
+        'max_threshold': 0.25, 'hysteresis': 0.6, 'min_duration_s': 0.5, 'merge_gap_s': 0.3, 'max_duration_s': 60.0,
         'refine_s': 0.2, 'refine_window_s': 0.2, 'plane_only': False, 'pen_depth_m': 0.0,
     },
 }

@@ -73,20 +73,23 @@ def _per_frame_path(bag: Path, minutes: float):
     return rec, run_detection(rec, {}, per_frame=True)
 
 
-def speed(work: Path, jobs: int, folder_bags: int, per_frame_minutes: float) -> dict:
+def speed(work: Path, jobs: int, folder_bags: int, per_frame_minutes: float, profile: str = 'actions') -> dict:
+    from motion_detector.actions import body_joints
     from motion_detector.skeleton_input import detector_joints
     from movement_common.bags import bag_info, read_body_streams
 
     from . import autotag
 
-    results: dict = {'machine_cores': os.cpu_count(), 'load_average_at_start': os.getloadavg(), 'bags': {}}
-    settings = autotag.Settings()
+    results: dict = {'machine_cores': os.cpu_count(), 'load_average_at_start': os.getloadavg(), 'bags': {},
+                     'profile': profile}
+    settings = autotag.Settings(profile=profile)
+    wanted = body_joints if settings.config().signal == 'body' else detector_joints
     read_body_streams(Path(__file__).resolve().parents[3] / 'bags' / 'lasa_short')  # imports, typestore
     for name, azure, bodies in (('azure_2_bodies_1h', True, 2), ('kinect_v2_1h', False, 1)):
         bag = _hour_bag(work / name, azure, bodies, seed=7 if azure else 8)
         info = bag_info(bag, scan=False)
         hours = info.duration_ns * 1e-9 / 3600
-        streams, read_s, read_cpu = _timed(lambda bag=bag: read_body_streams(bag, joints=detector_joints))
+        streams, read_s, read_cpu = _timed(lambda bag=bag: read_body_streams(bag, joints=wanted))
         moves, detect_s, detect_cpu = _timed(lambda streams=streams: [autotag.detect_body(s, settings)[0]
                                                                       for s in streams])
         new_s, new_cpu = read_s + detect_s, read_cpu + detect_cpu
@@ -195,6 +198,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument('--folder-bags', type=int, default=24)
     p.add_argument('--per-frame-minutes', type=float, default=10.0,
                    help='time the per-frame path on the first this many minutes of each 1-hour bag (0: not at all)')
+    p.add_argument('--profile', default='actions', choices=('actions', 'letters'), help='speed: detection profile')
     p.add_argument('--json', help='write the results here')
     p.add_argument('--clean', action='store_true', help='regenerate the bags')
     a = p.parse_args(argv)
@@ -202,7 +206,10 @@ def main(argv: list[str] | None = None) -> int:
     if a.clean:
         shutil.rmtree(work, ignore_errors=True)
     work.mkdir(parents=True, exist_ok=True)
-    res = speed(work, a.jobs, a.folder_bags, a.per_frame_minutes) if a.what == 'speed' else evaluate_tree(work, a.jobs)
+    if a.what == 'speed':
+        res = speed(work, a.jobs, a.folder_bags, a.per_frame_minutes, a.profile)
+    else:
+        res = evaluate_tree(work, a.jobs)
     text = json.dumps(res, indent=1)
     print(text)
     if a.json:

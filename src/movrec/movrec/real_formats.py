@@ -242,7 +242,7 @@ def read_mocap_csv(path: Path, joint_map: dict[str, tuple[int, int, int]], unit:
             if t <= last_t:
                 raise BagError(f'{where}: time {cells[0]} does not increase')
             last_t = t
-            if rate_hz > 0 and t - kept_t < 1.0 / rate_hz - 1e-9:
+            if rate_hz > 0 and t - kept_t < 1.0 / rate_hz - 1e-3:  # a millisecond: rounded stamps
                 continue
             kept_t = t
             pos = np.zeros((KINECT_V2.n_joints, 3))

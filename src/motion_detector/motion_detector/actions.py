@@ -249,13 +249,13 @@ def person_points(t: np.ndarray, points: np.ndarray, torso: np.ndarray, torso_ok
                   frame_tau_s: float) -> np.ndarray:
     """(N, K, 3) camera points in the person frame of every frame, the frame never frozen (as the node's for
     actions): :meth:`PersonFrame.update_many` once over the recording."""
-    from .person_frame import PersonFrame, to_person_many
+    from .person_frame import PersonFrame
 
     rots, origins, have = PersonFrame(frame_tau_s).update_many(t, torso, torso_ok)
     p = np.asarray(points, float)
-    out = np.empty_like(p)
-    for k in range(p.shape[1]):
-        out[:, k] = to_person_many(p[:, k], rots, origins, have)
+    out = p.copy()
+    # to_person_many for every joint at once: (p - origin) @ R^T per frame.
+    out[have] = np.matmul(p[have] - origins[have][:, None, :], np.swapaxes(rots[have], 1, 2))
     return out
 
 

@@ -554,12 +554,12 @@ def detect_segments(t: np.ndarray, x: np.ndarray, config: DetectorConfig | None 
 #: actions last up to a minute (walking across a room, brushing teeth). The displacement window is 0.6 s: a
 #: joint's jitter does not grow with it, a movement does (a Kinect's hand jitter of about 1 cm is 0.1 m/s over
 #: 0.3 s, where the synthesised letters' rests never fell below the end threshold). The automatic threshold
-#: stays within 0.08-0.25 m/s: a person who keeps moving between actions (UTKinect-Action3D) raised the noise
-#: floor with movement until no action started.
+#: stays within 0.12-0.25 m/s (a hand carried to the mouth moves at 0.3-0.5 m/s): a person who keeps moving
+#: between actions (UTKinect-Action3D) raised the noise floor with movement until no action started.
 PROFILES: dict[str, dict[str, object]] = {
     'letters': {},
     'actions': {
-        'signal': 'body', 'window_s': 0.6, 'threshold': 0.15, 'noise_factor': 4.0, 'min_threshold': 0.08,
+        'signal': 'body', 'window_s': 0.6, 'threshold': 0.15, 'noise_factor': 4.0, 'min_threshold': 0.12,
         'max_threshold': 0.25, 'hysteresis': 0.6, 'min_duration_s': 0.5, 'merge_gap_s': 0.3, 'max_duration_s': 60.0,
         'refine_s': 0.2, 'refine_window_s': 0.2, 'plane_only': False, 'pen_depth_m': 0.0,
     },

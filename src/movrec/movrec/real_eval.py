@@ -90,12 +90,85 @@ def evaluate(paths: list[str], tolerance: float = 0.5) -> dict:
     return {'sets': out, 'details': details}
 
 
+def name_actions(bag: Path, labels: set[str] | None = None) -> int:
+    """What a person does in the tag editor on an autotagged bag (through the editor's own API, in-process):
+    where autotag found an annotated action, the tags over it are replaced by one tag with the action's name
+    and the annotation's boundaries (delete, create, as on the page); then Save. Returns the tags named."""
+    from .tag_editor.server import EditorSession
+
+    truth = [t for t in read_tags(bag / TRUTH_FILE) if labels is None or t.label in labels]
+    session = EditorSession(bag)
+    if session.error:
+        raise ValueError(session.error)
+    session.wait_detection(600)
+    t0 = session.t0
+    found = [(t['start'] + t0, t['end'] + t0) for t in session.state()['tags']]
+    named = 0
+    for tg in truth:
+        if not any(min(e, tg.end_s) - max(s, tg.start_s) > 0 for s, e in found):
+            continue  # autotag did not find it: nothing to name
+        tags = session.state()['tags']
+        over = [i for i, t in enumerate(tags) if min(t['end'], tg.end_s - t0) - max(t['start'], tg.start_s - t0) > 0]
+        if any(tags[i]['label'] != 'movement' for i in over):
+            continue  # overlaps an action named already (annotations that overlap)
+        if over:  # one tag over several actions is split: the person draws each action's own boundaries
+            session.op({'op': 'delete', 'indices': over})
+        session.op({'op': 'create', 'start': tg.start_s - t0, 'end': tg.end_s - t0, 'label': tg.label})
+        named += 1
+    session.save()
+    session.close()
+    return named
+
+
+def vocabulary(root: Path, work: Path, train_people: set[str], labels: set[str] | None = None) -> dict:
+    """Teach the recognizers the annotated actions of a set through autotag, the tag editor, export and train;
+    test every recognizer and DTW-1NN on the people held out. ``root`` holds one bag per recording, named
+    ``sXX_...`` by person (``movrec import-utkinect --annotations truth``)."""
+    from .cli import main as movrec
+
+    bags = sorted(p.parent for p in root.rglob(TRUTH_FILE))
+    out: dict = {'train_people': sorted(train_people), 'named': {}, 'accuracy': {}}
+    split = {'train': work / 'train', 'test': work / 'test'}
+    for part in split.values():
+        part.mkdir(parents=True, exist_ok=True)
+    for bag in bags:
+        part = 'train' if bag.name.split('_')[0] in train_people else 'test'
+        dest = split[part] / bag.name
+        if not dest.exists():
+            import shutil
+
+            shutil.copytree(bag, dest)
+    for part, folder in split.items():
+        if movrec(['autotag', str(folder), '--jobs', '1', '--quiet']) not in (0,):
+            raise RuntimeError(f'autotag failed on {folder}')
+        out['named'][part] = sum(name_actions(b, labels) for b in sorted(folder.iterdir()) if b.is_dir())
+        movrec(['autotag', str(folder), '--jobs', '1', '--quiet', '--export', str(work / f'{part}_trajectories')])
+    for kind in ('dmp', 'hmm', 'dtw'):
+        model = work / f'{kind}.npz'
+        movrec(['train', '--recognizer', kind, '--data', str(work / 'train_trajectories'), '--split', 'all',
+                '--out', str(model)] + (['--config', 'auto'] if kind != 'dtw' else []))
+        res_path = work / f'{kind}_eval.json'
+        movrec(['evaluate', '--model', str(model), '--data', str(work / 'test_trajectories'), '--split', 'all',
+                '--json', str(res_path)])
+        out['accuracy'][kind] = json.loads(res_path.read_text())['accuracy']
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     ap.add_argument('paths', nargs='+', help='folders of autotagged bags with truth.xml (one folder per set)')
     ap.add_argument('--tolerance', type=float, default=0.5)
     ap.add_argument('--json', help='write the figures (and per action) here')
+    ap.add_argument('--vocabulary', metavar='WORK', help='instead: teach the actions of the first folder (train: the '
+                                                          'people of --train-people) and test on the others')
+    ap.add_argument('--train-people', default='s01,s02,s03,s04,s05')
+    ap.add_argument('--labels', default='', help='only these actions (comma-separated; default all)')
     args = ap.parse_args(argv)
+    if args.vocabulary:
+        res = vocabulary(Path(args.paths[0]), Path(args.vocabulary), set(args.train_people.split(',')),
+                         set(args.labels.split(',')) if args.labels else None)
+        print(json.dumps(res, indent=1))
+        return 0
     res = evaluate(args.paths, args.tolerance)
     for name, s in sorted(res['sets'].items()):
         b = '-' if s['bounded_pct'] is None else f'{s["bounded_pct"]:.1f} %'

@@ -63,6 +63,7 @@ PROFILE_PARAM = Param('profile', GRAPH_PROFILE, 'detection profile giving the de
 #: ``~/frames_received`` goes out every this many input frames (1 s of a 30 Hz camera, 0.1 s at rate 10).
 COUNT_EVERY = 30
 PARAMS = (
+    PROFILE_PARAM,  # first: it gives the detector parameters' defaults
     Param('layout', 'auto', 'skeleton layout; auto = from the message (layout field, else joint count)',
           choices=('auto', *LAYOUTS)),
     Param('joint', '', 'joint to follow; empty = the layout\'s right hand'),
@@ -131,8 +132,8 @@ class MotionDetectorNode(Node):
         if defaults and defaults.get('use_sim_time') and not self.get_parameter('use_sim_time').value:
             self.set_parameters([Parameter('use_sim_time', value=True)])
         prefix = '' if camera is None else f'{camera}/'
-        self.p = declare_all(self, (PROFILE_PARAM,), defaults)
-        self.p.update(declare_all(self, PARAMS, {**profile_settings(self.p['profile']), **(defaults or {})}))
+        self.p = declare_all(self, PARAMS[:1], defaults)
+        self.p.update(declare_all(self, PARAMS[1:], {**profile_settings(self.p['profile']), **(defaults or {})}))
         self.cfg = DetectorConfig(**{k: self.p[k] for k in DetectorConfig.names()})
         self.bodies = BodyTracks(lambda: make_segmenter(self.cfg), self.p['frame_tau_s'], self.p['body_timeout_s'],
                                  self.p['max_bodies'])

@@ -13,6 +13,10 @@
 
 /**/motion_detector:
   ros__parameters:
+    # Detection profile: the defaults of the detector parameters below (letters: the right hand writing in the
+    # air; actions: any movement of the hands, arms, head or legs relative to the torso, as movrec autotag
+    # finds them). Parameters written here win over the profile's: for actions, leave them out.
+    profile: letters
     use_sim_time: false
     input: markers               # the Azure Kinect ROS driver's body_tracking_data; skeleton | both
     input_qos: sensor            # best effort, newest 5: matches any driver, never queues stale frames

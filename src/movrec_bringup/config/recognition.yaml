@@ -29,6 +29,10 @@
 
 /**/motion_detector:
   ros__parameters:
+    # Detection profile: the defaults of the detector parameters below (letters: the right hand writing in the
+    # air; actions: any movement of the hands, arms, head or legs relative to the torso, as movrec autotag
+    # finds them). Parameters written here win over the profile's: for actions, leave them out.
+    profile: letters
     use_sim_time: true
     input: skeleton              # skeleton | markers (Azure Kinect driver body_tracking_data) | both
     input_qos: replay            # replay: reliable 600, lossless; live drivers: sensor (best effort)

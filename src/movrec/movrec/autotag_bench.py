@@ -163,7 +163,8 @@ def evaluate_tree(work: Path, jobs: int) -> dict:
     if not tree.is_dir():
         write_house_tree(tree, _tree_samples(), cameras=3, bags_per_camera=2, bodies=2, idle_s=(20.0, 60.0), seed=1)
     models = _default_models()
-    summary = autotag.run([str(tree)], autotag.Settings(models=models), work / 'eval_index', jobs=jobs, force=True)
+    settings = autotag.Settings(models=models, profile='letters')
+    summary = autotag.run([str(tree)], settings, work / 'eval_index', jobs=jobs, force=True)
     index = json.loads((work / 'eval_index' / 'autotag_index.json').read_text())
     by_bag: dict[str, list] = {}
     for row in index['movements']:

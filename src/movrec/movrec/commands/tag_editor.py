@@ -23,6 +23,8 @@ def register(sub) -> None:
     p.add_argument('--house', metavar='FILE',
                    help='house model YAML (movement_common/house.py): the body menu names the camera and room of each '
                         'body, found by the frame of its skeletons')
+    p.add_argument('--profile', choices=('actions', 'letters'),
+                   help='detection profile (default: the one movrec autotag used on this bag, else letters)')
     p.add_argument('--port', type=int, default=8765, help='port on 127.0.0.1 (0 = any free port; default 8765)')
     p.add_argument('--verbose', action='store_true', help='log every request')
     p.set_defaults(func=run)
@@ -42,7 +44,8 @@ def run(args: argparse.Namespace) -> int:
             house = load_house(args.house)
         except HouseError as exc:
             raise CommandError(str(exc)) from None
-    session = EditorSession(args.bag, args.tags, args.export_dir, body=args.body, house=house)
+    session = EditorSession(args.bag, args.tags, args.export_dir, body=args.body, house=house,
+                            profile=args.profile)
     try:
         server = EditorServer(session, args.port, verbose=args.verbose)
     except OSError as exc:

@@ -72,12 +72,17 @@ class NodeLoop:
 
     def _events(self, events: list[Event]) -> None:
         for ev in events:
-            if ev.kind == 'start':
+            if ev.kind in ('start', 'resume'):
                 self.frame.frozen = True
                 continue
             if ev.kind == 'end':
-                self.segments.append(ev.segment)
-            elif ev.kind == 'drop':
+                if ev.revision > 0:
+                    self.segments[-1] = ev.segment  # the same movement, extended: offline only its last revision
+                else:
+                    self.segments.append(ev.segment)
+                self.frame.frozen = not ev.final  # it may still go on, in the same frame
+                continue
+            if ev.kind == 'drop':
                 self.drops.append(ev)
             self.frame.frozen = False
 

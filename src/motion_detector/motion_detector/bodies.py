@@ -42,7 +42,8 @@ class BodyState:
     last_t: float | None = None
     """Sensor time (s) of its last accepted frame."""
     movement_id: int = 0
-    """Number of its current (in a movement) or last movement; 0 before the first."""
+    """Number of its current (in a movement) or last movement; 0 before the first. A movement that goes on after
+    it was published (a revision) keeps its number."""
     layout: Layout | None = None
     frame_name: str = ''
     """Frame of the body's camera coordinates (the message's frame id, else the camera's default)."""
@@ -105,13 +106,18 @@ class BodyState:
         self.hand = hand
         events = self.segmenter.push(t, hand)
         for event in events:
-            if event.kind == 'start':
-                self.movement_id += 1
+            if event.kind in ('start', 'resume'):
+                self.movement_id += event.kind == 'start'  # a resumed movement keeps its number
                 self.frame.frozen = True
+            elif event.kind == 'end' and event.segment is not None:
+                span = (event.segment.start, event.segment.end)
+                if event.revision > 0 and self.detected:
+                    self.detected[-1] = span
+                else:
+                    self.detected.append(span)
+                self.frame.frozen = not event.final  # a movement that may go on stays in its frame
             else:
                 self.frame.frozen = False
-                if event.kind == 'end' and event.segment is not None:
-                    self.detected.append((event.segment.start, event.segment.end))
         return events
 
 

@@ -26,7 +26,14 @@ letters are written in the air in a plane in front of the body, so
   snaps to the slowest instant (3-D speed, centred ``refine_window_s`` average) within
   ``refine_s`` of it: the end of the arm's rise and the start of its lowering;
   ``lag_fraction`` of a window and ``pad_s`` can move boundaries further;
-- **gap merging**: a pause shorter than ``merge_gap_s`` does not end a movement (lifting the pen does);
+- **speed from displacement**: the filtered velocity is the displacement over the last ``window_s`` divided by
+  its time base (at least ``window_s``), not a mean of frame-to-frame velocities: frames that arrive bunched
+  (a driver that stalls and catches up, 4-8 ms apart) weigh by the time they span, so their jitter is no speed;
+- **early end, revisions**: the end is published once the hand has been still for ``end_hold_s`` and the
+  boundary refinement has its data (about 0.15-0.25 s after the hand stopped), not after ``merge_gap_s``; if
+  the hand moves on within ``merge_gap_s`` (pen down) the movement goes on, and its end is published again,
+  extended, with ``revision`` + 1. Lifting the pen ends a movement for good;
+
 - **minimum / maximum duration**: shorter movements are dropped, longer ones are cut;
 - **untracked frames** (``None``) inside a movement are bridged by linear
   interpolation when the gap is at most ``max_bridge_s``; a movement with a longer
@@ -59,6 +66,11 @@ class DetectorConfig:
     hysteresis: float = 0.5
     min_duration_s: float = 0.5
     merge_gap_s: float = 1.0
+    """A pause shorter than this does not end a movement for good: the movement is published as soon as the hand
+    is still (``end_hold_s``) and re-published extended (``revision`` + 1) if the hand moves on within this time."""
+    end_hold_s: float = 0.1
+    """The hand must have been below the off threshold this long (and half ``refine_window_s``, so the refined
+    end is final) before a movement's end is published."""
     max_duration_s: float = 10.0
     pad_s: float = 0.0
     max_bridge_s: float = 0.6
@@ -113,17 +125,24 @@ class Segment:
 @dataclass
 class Event:
     kind: str
-    """``start`` (a movement began), ``end`` (``segment`` holds it) or ``drop`` (``reason`` says why)."""
+    """``start`` (a movement began), ``end`` (``segment`` holds it), ``drop`` (``reason`` says why), ``resume`` (a
+    published movement goes on) or ``close`` (a published movement is over for good, unchanged)."""
     t: float
     segment: Segment | None = None
     reason: str = ''
     span: tuple[float, float] = field(default=(0.0, 0.0))
+    revision: int = 0
+    """``end``: 0 for the first publication of the movement, + 1 for each extended one."""
+    final: bool = True
+    """``end``: no further revision can follow (pen lifted, cut, or no merging)."""
 
 
 #: Percentile of the idle signal taken as the noise floor.
 NOISE_PERCENTILE = 20.0
 
-IDLE, ACTIVE, ENDING, REFRACTORY = 'idle', 'active', 'ending', 'refractory'
+IDLE, ACTIVE, ENDING, HOLDING, REFRACTORY = 'idle', 'active', 'ending', 'holding', 'refractory'
+#: A continuation must move the end by this much to be published as a revision (less is the same movement).
+MIN_EXTENSION_S = 0.1
 
 
 class MotionSegmenter:
@@ -139,8 +158,8 @@ class MotionSegmenter:
         self._hist_t: deque[float] = deque()
         self._hist_x: deque[np.ndarray | None] = deque()
         self._hist_f: deque[float] = deque()
-        self._vel: deque[tuple[float, np.ndarray]] = deque()
-        self._vel_sum = np.zeros(3)
+        self._pts: deque[tuple[float, np.ndarray]] = deque()
+        """Tracked frames since the last unbridgeable gap; the first is the reference ``window_s`` back."""
         self._pos: deque[tuple[float, float]] = deque()
         self._depth_sum = 0.0
         self._last_valid: tuple[float, np.ndarray] | None = None
@@ -149,6 +168,9 @@ class MotionSegmenter:
         self._below_since = 0.0
         self._start = 0.0
         self._end = 0.0
+        self.revision = -1
+        """Revision of the movement's last publication; -1 while it has none."""
+        self._published_end: float | None = None
         self.filtered = 0.0
         self.ungated = 0.0
         self.pen_up = False
@@ -172,28 +194,27 @@ class MotionSegmenter:
     def _update_filter(self, t: float, x: np.ndarray | None) -> None:
         w = self.cfg.window_s
         if x is not None:
-            if self._last_valid is not None:
-                t0, x0 = self._last_valid
-                dt = t - t0
-                if 0 < dt <= self.cfg.max_bridge_s + 1e-9:
-                    v = (x - x0) / dt
-                    self._vel.append((t, v))
-                    self._vel_sum += v
-                elif dt > self.cfg.max_bridge_s:
-                    self._vel.clear()
-                    self._vel_sum = np.zeros(3)
+            if self._last_valid is not None and t - self._last_valid[0] > self.cfg.max_bridge_s + 1e-9:
+                self._pts.clear()  # an unbridgeable gap: no velocity across it
+            self._pts.append((t, x))
+            while len(self._pts) > 1 and self._pts[1][0] <= t - w:
+                self._pts.popleft()
             self._last_valid = (t, x)
             self._pos.append((t, -float(x[2])))
             self._depth_sum += -float(x[2])
-        while self._vel and self._vel[0][0] <= t - w:
-            self._vel_sum -= self._vel.popleft()[1]
         while self._pos and self._pos[0][0] <= t - self.cfg.pen_window_s:
             self._depth_sum -= self._pos.popleft()[1]
-        self.filtered = self._signal(x) if self._vel else 0.0
+        self.filtered = self._signal() if len(self._pts) > 1 else 0.0
 
-    def _signal(self, x: np.ndarray | None) -> float:
-        """The filtered speed that the threshold sees (0 when the pen is up)."""
-        mean = self._vel_sum / len(self._vel)
+    def _signal(self) -> float:
+        """The filtered speed that the threshold sees (0 when the pen is up).
+
+        Displacement from the last frame at least ``window_s`` back, over the time between (at least
+        ``window_s``): with regular frames the mean of the frame-to-frame velocities, with irregular ones
+        robust (a bunch of frames 4 ms apart made jitter read as 0.29 m/s as a mean of per-frame velocities).
+        """
+        (t0, x0), (t1, x1) = self._pts[0], self._pts[-1]
+        mean = (x1 - x0) / max(t1 - t0, self.cfg.window_s)
         cfg = self.cfg
         planar = float(np.hypot(mean[0], mean[1]))
         self.ungated = planar if cfg.plane_only else float(np.linalg.norm(mean))
@@ -205,7 +226,7 @@ class MotionSegmenter:
         return planar if cfg.plane_only else float(np.linalg.norm(mean))
 
     def _update_noise(self, t: float) -> None:
-        if not self._vel:
+        if len(self._pts) < 2:
             return
         if self.cfg.pen_depth_m > 0 and not self.pen_up and self.ungated >= self.cfg.min_threshold:
             # A hand forward (pen down) and faster than any jitter is a movement below the threshold (slow
@@ -234,15 +255,16 @@ class MotionSegmenter:
         cfg, lag = self.cfg, self.cfg.window_s * self.cfg.lag_fraction
         events: list[Event] = []
         if x is None:
-            # Untracked: hold the filter and the state; a movement whose hand stays lost too long is dropped.
+            # Untracked: hold the filter and the state; a movement whose hand stays lost too long is dropped
+            # (a published one stays as published: only its continuation is lost).
             self._hist_f.append(self.filtered)
             lost = t - self._last_valid[0] if self._last_valid is not None else 0.0
-            if self.in_movement and lost > cfg.max_bridge_s:
-                events.append(Event('drop', t, reason=f'hand untracked for more than {cfg.max_bridge_s:.2f} s',
-                                    span=(self._start, t)))
+            if self.state in (ACTIVE, ENDING, HOLDING) and lost > cfg.max_bridge_s:
+                why = f'hand untracked for more than {cfg.max_bridge_s:.2f} s'
+                events.append(Event('close', t, reason=why) if self._published_end is not None
+                              else Event('drop', t, reason=why, span=(self._start, t)))
                 self.state = IDLE
-                self._vel.clear()
-                self._vel_sum = np.zeros(3)
+                self._pts.clear()
                 self._last_valid = None
                 self.filtered = 0.0
             if self.state == IDLE:
@@ -256,6 +278,7 @@ class MotionSegmenter:
             if f > self.on_threshold:
                 self.state = ACTIVE
                 self._start = self._onset_time(t) - lag - cfg.pad_s
+                self.revision, self._published_end = -1, None
                 events.append(Event('start', t))
             else:
                 self._trim(t)
@@ -271,20 +294,73 @@ class MotionSegmenter:
         elif self.state == ENDING:
             if f > self.on_threshold:
                 self.state = ACTIVE  # a short pause: merge with what follows
-            elif t - self._below_since >= max(0.0 if self.pen_up else cfg.merge_gap_s,  # pen up: no merging
-                                              cfg.pad_s, cfg.refine_s + cfg.refine_window_s / 2):
-                events.append(self._finish())
+            elif self._end_decided(t):
+                final = cfg.merge_gap_s <= 0
+                event = self._finish(final=final)
+                waited = t - self._below_since
+                if event.kind == 'drop' and not final and waited < (
+                        min(cfg.merge_gap_s, self._pen_up_wait) if self.pen_up else cfg.merge_gap_s):
+                    pass  # too short so far (the end of the arm's rise?): the letter may follow, wait as before
+                elif event.kind == 'drop' or final:
+                    events.append(event)
+                    self.state = IDLE
+                    self._trim(t)
+                else:
+                    events.append(event)
+                    self.state = HOLDING
+        elif self.state == HOLDING:
+            # Published; a movement that goes on within merge_gap_s (pen down) is the same movement, extended.
+            if f > self.on_threshold and t - self._below_since < cfg.merge_gap_s:
+                self.state = ACTIVE
+                events.append(Event('resume', t))
+            elif t - self._below_since >= (min(cfg.merge_gap_s, self._pen_up_wait) if self.pen_up else cfg.merge_gap_s):
+                # The pen lifted (for longer than a flicker of the depth): the movement is over for good.
                 self.state = IDLE
+                events.append(Event('close', t))
                 self._trim(t)
         elif self.state == REFRACTORY and f < self.off_threshold:
             self.state = IDLE
         return events
 
+    @property
+    def _pen_up_wait(self) -> float:
+        """How long after the hand went below the threshold a lifted pen ends a movement for good (the pen depth
+        flickers: a brief lift inside a letter must not split it)."""
+        return self.cfg.refine_s + self.cfg.refine_window_s / 2
+
+    def _end_decided(self, t: float) -> bool:
+        """Whether a movement ENDING at ``t`` can be published now: the hand has been still ``end_hold_s`` (or
+        the pen lifted) and the refined boundaries are final.
+
+        The refined end is the slowest instant before the hand went below the off threshold; its speed is a
+        centred average over ``refine_window_s``, so it is final once half that window has passed (likewise
+        for the start); when the pen lifted, once half that window has passed the refined end. That is the
+        whole wait, about 0.15-0.3 s after the hand stopped, not ``merge_gap_s``.
+        A movement still too short to keep waits ``merge_gap_s`` as before: it may be the end of the arm's
+        rise, and the letter follows (:meth:`push`)."""
+        cfg = self.cfg
+        waited = t - self._below_since
+        if waited < max(0.0 if self.pen_up else cfg.end_hold_s, cfg.pad_s):
+            return False
+        if cfg.refine_s <= 0:
+            return True
+        h = cfg.refine_window_s / 2
+        if t < self._start + cfg.refine_s + h - 1e-9:
+            return False
+        if t >= self._end + h - 1e-9:
+            return True
+        if not self.pen_up:
+            return False
+        # The pen lifted: the hand is on its way down, fast, so the speeds not final yet (within h of now) are
+        # no minimum; the end is final once the refined one has its half window.
+        _, b = self._refine(np.asarray(self._hist_t), self._start, self._end)
+        return t >= b + h - 1e-9
+
     def advance_idle(self, t: np.ndarray, x: np.ndarray) -> int:
         """Push frames while they leave the segmenter idle, as array operations; return how many were consumed.
 
-        The same arithmetic as :meth:`push` in the idle state (velocities, the sliding averages of
-        the velocity and the pen depth, the noise floor, the threshold), computed for a whole block
+        The same arithmetic as :meth:`push` in the idle state (the displacement over the window, the sliding
+        average of the pen depth, the noise floor, the threshold), computed for a whole block
         of frames at once: stops before the first frame at which :meth:`push` would start a
         movement, with the segmenter in exactly the state that :meth:`push` would have left (running
         sums are summed afresh, equal to rounding). ``x`` rows with a NaN are untracked frames.
@@ -306,33 +382,21 @@ class MotionSegmenter:
         vi = np.flatnonzero(valid)
         tv, xv = t[vi], x[vi]
         nv = vi.size
-        # Frame-to-frame velocities against the previous tracked frame (the one before the block first).
-        prev_t = np.empty(nv)
-        prev_x = np.empty((nv, 3))
-        has_prev = np.ones(nv, dtype=bool)
-        if nv:
-            prev_t[1:], prev_x[1:] = tv[:-1], xv[:-1]
-            if self._last_valid is not None:
-                prev_t[0], prev_x[0] = self._last_valid[0], self._last_valid[1]
-            else:
-                has_prev[0] = False
-                prev_t[0], prev_x[0] = tv[0], xv[0]
-        dt = tv - prev_t
-        append = has_prev & (dt > 0) & (dt <= cfg.max_bridge_s + 1e-9)
-        clear = has_prev & ~append & (dt > cfg.max_bridge_s)
-        with np.errstate(invalid='ignore', divide='ignore'):
-            vel = (xv - prev_x) / np.where(append, dt, 1.0)[:, None]
-        old_vt = np.array([e[0] for e in self._vel])
-        old_vv = np.array([e[1] for e in self._vel]).reshape(-1, 3)
-        ev_t = np.concatenate([old_vt, tv[append]])
-        ev_v = np.concatenate([old_vv, vel[append]])
-        hi = len(self._vel) + np.cumsum(append)
-        base = np.maximum.accumulate(np.where(clear, hi, 0)) if nv else hi
-        lo = np.maximum(base, np.searchsorted(ev_t, tv - cfg.window_s, side='right'))
-        cs = np.vstack([np.zeros((1, 3)), np.cumsum(ev_v, axis=0)])
-        count = hi - lo
-        with np.errstate(invalid='ignore', divide='ignore'):
-            mean = (cs[hi] - cs[lo]) / np.maximum(count, 1)[:, None]
+        # Tracked frames since the last unbridgeable gap (the segmenter's own first), then the block's.
+        old_pt = np.array([e[0] for e in self._pts])
+        old_px = np.array([e[1] for e in self._pts]).reshape(-1, 3)
+        n_old = old_pt.size
+        e_t = np.concatenate([old_pt, tv])
+        e_x = np.concatenate([old_px, xv])
+        own = n_old + np.arange(nv)
+        prev_t = np.concatenate([[self._last_valid[0] if self._last_valid is not None else np.nan], tv[:-1]])[:nv]
+        gap = ~(tv - prev_t <= cfg.max_bridge_s + 1e-9)  # also the very first tracked frame (prev NaN)
+        start = np.maximum.accumulate(np.where(gap, own, 0)) if nv else own
+        # The reference: the last frame at least window_s back, not before the gap.
+        ref = np.maximum(start, np.searchsorted(e_t, tv - cfg.window_s, side='right') - 1)
+        count = own - ref
+        base = np.maximum(tv - e_t[ref], cfg.window_s)
+        mean = (xv - e_x[ref]) / base[:, None]
         planar = np.hypot(mean[:, 0], mean[:, 1])
         ungated = planar if cfg.plane_only else np.linalg.norm(mean, axis=1)
         # Pen depth: the (briefly averaged) hand must be forward enough.
@@ -390,8 +454,7 @@ class MotionSegmenter:
         q = stop - 1  # last tracked frame consumed
         if q >= 0:
             self._last_valid = (float(tv[q]), xv[q].copy())
-            self._vel = deque((float(ev_t[k]), ev_v[k].copy()) for k in range(lo[q], hi[q]))
-            self._vel_sum = ev_v[lo[q]:hi[q]].sum(axis=0) if count[q] else np.zeros(3)
+            self._pts = deque((float(e_t[k]), e_x[k].copy()) for k in range(ref[q], own[q] + 1))
             pos_d = np.concatenate([old_pd, -xv[:, 2]])
             self._pos = deque((float(ep_t[k]), float(pos_d[k])) for k in range(lop[q], hip[q]))
             self._depth_sum = float(pos_d[lop[q]:hip[q]].sum())
@@ -423,7 +486,10 @@ class MotionSegmenter:
         self._trim(float(t[-1]))
 
     def finish(self) -> list[Event]:
-        """End of the recording: close a movement in progress."""
+        """End of the recording: close a movement in progress (a published one: its continuation, if any)."""
+        if self.state == HOLDING:
+            self.state = IDLE
+            return [Event('close', self.last_t or 0.0)]
         if self.state not in (ACTIVE, ENDING) or self.last_t is None:
             return []
         if self.state == ACTIVE:
@@ -446,7 +512,20 @@ class MotionSegmenter:
             self._hist_x.popleft()
             self._hist_f.popleft()
 
-    def _finish(self, cut: bool = False) -> Event:
+    def _finish(self, cut: bool = False, final: bool = True) -> Event:
+        """The movement from its start to its end as an ``end`` event (revision + 1 when one was published), a
+        ``drop``, or for a continuation that changes nothing (or cannot be used) a ``close``."""
+        event = self._segment(cut)
+        if self._published_end is not None:
+            if event.kind != 'end' or event.segment.end < self._published_end + MIN_EXTENSION_S:
+                return Event('close', event.t, reason=event.reason or 'the continuation changes nothing')
+        if event.kind == 'end':
+            self.revision += 1
+            self._published_end = event.segment.end
+            event.revision, event.final = self.revision, final or cut
+        return event
+
+    def _segment(self, cut: bool = False) -> Event:
         cfg = self.cfg
         t0, t1 = self._start, self._end
         ts = np.asarray(self._hist_t)
@@ -514,15 +593,22 @@ class MotionSegmenter:
 
 def detect_segments(t: np.ndarray, x: np.ndarray, config: DetectorConfig | None = None,
                     ) -> tuple[list[Segment], list[Event]]:
-    """Run the streaming segmenter over a whole recording (NaN rows = untracked); return segments and drops."""
+    """Run the streaming segmenter over a whole recording (NaN rows = untracked); return segments and drops.
+
+    Offline there is no hurry: each movement is its last revision (the full merge)."""
     seg = MotionSegmenter(config)
     t = np.asarray(t, dtype=float)
     x = np.asarray(x, dtype=float)
-    segments, drops = [], []
-    for ti, xi in zip(t, x, strict=True):
-        for ev in seg.push(float(ti), xi if np.all(np.isfinite(xi)) else None):
-            (segments if ev.kind == 'end' else drops).append(ev.segment if ev.kind == 'end' else ev)
-    for ev in seg.finish():
-        (segments if ev.kind == 'end' else drops).append(ev.segment if ev.kind == 'end' else ev)
-    drops = [d for d in drops if d.kind == 'drop']
+    segments: list[Segment] = []
+    drops: list[Event] = []
+    events = [ev for ti, xi in zip(t, x, strict=True) for ev in seg.push(float(ti), xi if np.all(np.isfinite(xi))
+                                                                          else None)]
+    for ev in events + seg.finish():
+        if ev.kind == 'end':
+            if ev.revision > 0:
+                segments[-1] = ev.segment
+            else:
+                segments.append(ev.segment)
+        elif ev.kind == 'drop':
+            drops.append(ev)
     return segments, drops

@@ -12,8 +12,9 @@ frame, threshold, movement in progress. Outputs, per body:
 - ``motion/samples`` (MotionSample), every frame of a movement with a tracked hand, the first idle frame after
   it, and while the body is idle one frame per ``idle_sample_period_s``: camera, REP-155-style body id,
   movement number, IDLE/ACTIVE and the hand, stamped with the frame's sensor time;
-- ``motion/segments`` (MovementSegment) at each movement's end: the hand's path (gaps bridged); the
-  header stamp is the sensor time at which the end was decided.
+- ``motion/segments`` (MovementSegment) at each movement's end, as soon as the hand is still (about 0.15-0.3 s
+  after it stopped): the hand's path (gaps bridged); the header stamp is the sensor time at which the end was
+  decided. A movement that goes on within ``merge_gap_s`` is published again, extended, with ``revision`` + 1.
 
 Coordinates are in the body's person frame ``body_<id>_skeleton_frame``
 (:mod:`motion_detector.person_frame`, :func:`movement_common.layouts.body_frame_id`) unless
@@ -88,8 +89,10 @@ PARAMS = (
     Param('noise_window_s', _D.noise_window_s, 'history of the noise floor estimate', (1.0, 600.0)),
     Param('hysteresis', _D.hysteresis, 'a movement ends below hysteresis x threshold', (0.05, 1.0), read_only=False),
     Param('min_duration_s', _D.min_duration_s, 'shorter movements are dropped', (0.0, 60.0), read_only=False),
-    Param('merge_gap_s', _D.merge_gap_s, 'pauses shorter than this do not end a movement', (0.0, 10.0),
-          read_only=False),
+    Param('merge_gap_s', _D.merge_gap_s, 'a movement that goes on after a pause shorter than this is the same '
+          'movement, re-published extended (revision + 1)', (0.0, 10.0), read_only=False),
+    Param('end_hold_s', _D.end_hold_s, 'a movement\'s end is published once the hand has been still this long '
+          '(and the refined end is final)', (0.0, 10.0), read_only=False),
     Param('max_duration_s', _D.max_duration_s, 'longer movements are cut here', (0.1, 600.0), read_only=False),
     Param('pad_s', _D.pad_s, 'context added before and after each movement', (0.0, 2.0)),
     Param('max_bridge_s', _D.max_bridge_s, 'longest untracked gap bridged inside a movement', (0.0, 5.0)),
@@ -154,6 +157,7 @@ class MotionDetectorNode(Node):
         self._count_sent = -1
         self.n_frames = 0
         self.n_movements = 0
+        self.n_revisions = 0
         self.n_dropped = 0
         self.detected: list[tuple[str, float, float]] = []
         self.publish_count()
@@ -289,12 +293,17 @@ class MotionDetectorNode(Node):
             # can be measured whatever the replay rate.
             msg = arrays_to_segment(seg.t, self.to_output(state, seg.x), self.output_frame_id(state),
                                     self.p['camera'], state.body_id, state.movement_id,
-                                    decided_s=max(now_t, float(seg.t[-1])))
+                                    decided_s=max(now_t, float(seg.t[-1])), revision=event.revision)
             self.segment_pub.publish(msg)
-            self.n_movements += 1
-            self.detected.append((state.body_id, seg.start, seg.end))
+            if event.revision > 0:
+                self.n_revisions += 1
+                self.detected[-1] = (state.body_id, seg.start, seg.end)  # the same movement, extended
+            else:
+                self.n_movements += 1
+                self.detected.append((state.body_id, seg.start, seg.end))
             note = f', {seg.n_bridged} untracked frames bridged' if seg.n_bridged else ''
             note += ', cut at max_duration_s' if seg.cut else ''
+            note += f', revision {event.revision}: it went on' if event.revision else ''
             self.get_logger().info(f'movement {seg.start:.2f}-{seg.end:.2f} s of body {state.body_id} '
                                    f'(#{state.movement_id}, {len(seg.t)} frames{note})')
             if self.p['tag_file']:
@@ -317,7 +326,7 @@ class MotionDetectorNode(Node):
 
     def diagnostic_values(self) -> dict[str, object]:
         return {'bodies': len(self.bodies), 'bodies seen': self.bodies.n_appearances, 'frames': self.n_frames,
-                'movements': self.n_movements, 'dropped movements': self.n_dropped,
+                'movements': self.n_movements, 'revisions': self.n_revisions, 'dropped movements': self.n_dropped,
                 'threshold (m/s)': 'auto' if self.cfg.auto_threshold else self.cfg.threshold}
 
     def on_write_tags(self, request, response):

@@ -33,7 +33,7 @@ def segment_to_arrays(msg) -> tuple[np.ndarray, np.ndarray]:
 
 
 def arrays_to_segment(t: np.ndarray, x: np.ndarray, frame_id: str, camera: str = '', body_id: str = '',
-                      movement_id: int = 0, decided_s: float | None = None):
+                      movement_id: int = 0, decided_s: float | None = None, revision: int = 0):
     """Absolute times and positions (n, 3) of one movement to a MovementSegment (times relative to ``start``;
     the header stamp is ``decided_s``, the sensor time at which the end was decided, else the last sample)."""
     from geometry_msgs.msg import Point
@@ -43,6 +43,7 @@ def arrays_to_segment(t: np.ndarray, x: np.ndarray, frame_id: str, camera: str =
     msg = MovementSegment()
     msg.header.frame_id = frame_id
     msg.camera, msg.body_id, msg.movement_id = camera, body_id, int(movement_id)
+    msg.revision = int(revision)
     t = np.asarray(t, dtype=float)
     if len(t):
         msg.start, msg.end = s_to_stamp(t[0]), s_to_stamp(t[-1])

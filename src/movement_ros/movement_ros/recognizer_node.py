@@ -2,7 +2,9 @@
 
 It subscribes to ``motion/segments`` (MovementSegment: the whole right-hand trajectory of one body's
 movement, person frame) and publishes a final ``movement_interfaces/Recognition`` on ``~/recognition``
-for every usable movement, saying whose it was (camera, body id, movement number); the primary
+for every usable movement and every revision of it (a movement that went on after its end was published
+comes again, extended, with ``revision`` + 1, and gets its own final with that revision), saying whose it
+was (camera, body id, movement number); the primary
 recognizer (parameter ``primary_recognizer``) also publishes the label on ``recognized_letter``
 (relative, volatile: a late joiner gets no old letters). From ``motion/samples`` (MotionSample) it keeps
 one buffer per camera, body and movement (:class:`MovementBuffer`): while a body's movement is ACTIVE it
@@ -203,12 +205,15 @@ class RecognizerNode(Node):
         if result is None:
             return
         t_used, rec = result
-        self.publish(rec, key, t_used[0], t_used[-1], msg.header.frame_id, partial=False, started=started)
+        # One final per revision: a movement that went on is recognized again, whole, and says which revision.
+        self.publish(rec, key, t_used[0], t_used[-1], msg.header.frame_id, partial=False, started=started,
+                     revision=int(msg.revision))
         self.n_final += 1
         self.final_ms.append(1000.0 * (time.perf_counter() - started))
         if self.letter_pub is not None:
             self.letter_pub.publish(String(data=rec.label))
-        who = f'body {msg.body_id}' + (f' on {msg.camera}' if msg.camera else '')
+        who = f'body {msg.body_id}' + (f' on {msg.camera}' if msg.camera else '') + (
+            f' (revision {msg.revision})' if msg.revision else '')
         self.get_logger().info(
             f'movement {t_used[0]:.2f}-{t_used[-1]:.2f} s of {who}: {rec.label} ({rec.confidence:.2f}) '
             f'in {self.final_ms[-1]:.1f} ms')
@@ -225,12 +230,13 @@ class RecognizerNode(Node):
             return None
 
     def publish(self, rec, key: MovementKey, t0: float, t1: float, frame_id: str, partial: bool,
-                started: float) -> None:
+                started: float, revision: int = 0) -> None:
         msg = Recognition()
         msg.header.stamp = s_to_stamp(t1)
         msg.header.frame_id = frame_id
         msg.recognizer = self.kind
         msg.camera, msg.body_id, msg.movement_id = key
+        msg.revision = revision
         msg.label = rec.label
         msg.confidence = float(rec.confidence)
         msg.results = [ClassHypothesis(class_id=c, score=float(s))

@@ -132,7 +132,8 @@ class RecorderNode(Node):
 
     def on_segment(self, msg: MovementSegment) -> None:
         self.record_msg('motion/segments', msg)
-        key = {'camera': msg.camera, 'body_id': msg.body_id, 'movement_id': int(msg.movement_id)}
+        key = {'camera': msg.camera, 'body_id': msg.body_id, 'movement_id': int(msg.movement_id),
+               'revision': int(msg.revision)}
         if not msg.positions or len(msg.times) != len(msg.positions):
             self.write({'kind': 'segment', 'n': 0, **key})
             return
@@ -144,7 +145,7 @@ class RecorderNode(Node):
         self.record_msg(f'{name}_recognizer/recognition', msg)
         self.write({'kind': 'recognition', 'recognizer': msg.recognizer or name, 'label': msg.label,
                     'camera': msg.camera, 'body_id': msg.body_id, 'movement_id': int(msg.movement_id),
-                    'confidence': msg.confidence, 'partial': msg.partial,
+                    'revision': int(msg.revision), 'confidence': msg.confidence, 'partial': msg.partial,
                     'start': stamp_to_s(msg.movement_start), 'end': stamp_to_s(msg.movement_end),
                     'processing_ms': 1000.0 * (msg.processing_time.sec + 1e-9 * msg.processing_time.nanosec)})
 

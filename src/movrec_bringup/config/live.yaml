@@ -35,6 +35,7 @@
     hysteresis: 0.5
     min_duration_s: 0.5
     merge_gap_s: 1.0
+    end_hold_s: 0.1
     max_duration_s: 10.0
     pad_s: 0.0
     max_bridge_s: 0.6

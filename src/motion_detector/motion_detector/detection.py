@@ -112,6 +112,10 @@ class Segment:
     n_bridged: int = 0
     cut: bool = False
     """True when the movement was cut at ``max_duration_s``."""
+    decided: float = float('nan')
+    """Sensor time of the frame at which this (revision of the) movement was published."""
+    first_decided: float = float('nan')
+    """Sensor time at which the movement's first revision was published."""
 
     @property
     def start(self) -> float:
@@ -143,6 +147,7 @@ NOISE_PERCENTILE = 20.0
 IDLE, ACTIVE, ENDING, HOLDING, REFRACTORY = 'idle', 'active', 'ending', 'holding', 'refractory'
 #: A continuation must move the end by this much to be published as a revision (less is the same movement).
 MIN_EXTENSION_S = 0.1
+UNCHANGED = 'the continuation changes nothing'
 
 
 class MotionSegmenter:
@@ -171,6 +176,7 @@ class MotionSegmenter:
         self.revision = -1
         """Revision of the movement's last publication; -1 while it has none."""
         self._published_end: float | None = None
+        self._first_decided = float('nan')
         self.filtered = 0.0
         self.ungated = 0.0
         self.pen_up = False
@@ -301,7 +307,9 @@ class MotionSegmenter:
                 if event.kind == 'drop' and not final and waited < (
                         min(cfg.merge_gap_s, self._pen_up_wait) if self.pen_up else cfg.merge_gap_s):
                     pass  # too short so far (the end of the arm's rise?): the letter may follow, wait as before
-                elif event.kind == 'drop' or final:
+                elif event.kind == 'close' and event.reason == UNCHANGED and not final:
+                    self.state = HOLDING  # a blip: the published movement may still go on
+                elif event.kind in ('drop', 'close') or final:
                     events.append(event)
                     self.state = IDLE
                     self._trim(t)
@@ -517,10 +525,15 @@ class MotionSegmenter:
         ``drop``, or for a continuation that changes nothing (or cannot be used) a ``close``."""
         event = self._segment(cut)
         if self._published_end is not None:
-            if event.kind != 'end' or event.segment.end < self._published_end + MIN_EXTENSION_S:
-                return Event('close', event.t, reason=event.reason or 'the continuation changes nothing')
+            if event.kind != 'end':
+                return Event('close', event.t, reason=event.reason)  # the published movement stays as it was
+            if event.segment.end < self._published_end + MIN_EXTENSION_S:
+                return Event('close', event.t, reason=UNCHANGED)
         if event.kind == 'end':
             self.revision += 1
+            if self.revision == 0:
+                self._first_decided = self.last_t
+            event.segment.decided, event.segment.first_decided = self.last_t, self._first_decided
             self._published_end = event.segment.end
             event.revision, event.final = self.revision, final or cut
         return event

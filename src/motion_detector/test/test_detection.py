@@ -143,3 +143,64 @@ def test_a_hand_held_forward_while_idle_does_not_raise_the_noise_floor():
     for k in range(840, 960):
         events += seg.push(k / rate, np.array([0.25, -0.55, -0.1]) + rng.normal(0, 0.003, 3))
     assert sum(e.kind == 'end' for e in events) == before + 1
+
+
+def test_frames_bunched_by_a_stalling_driver_are_no_movement():
+    """A driver that stalls 0.22 s and catches up sends frames 4-8 ms apart: the jitter of a still hand over a few
+    milliseconds is no speed (a mean of frame-to-frame velocities read it as 0.2-0.3 m/s and started movements)."""
+    t, x = _recording([], 30.0, noise=0.003)   # a still hand held forward (pen down), jitter only
+    t_bunched = stall_and_catch_up_s(t, seed=1)
+    assert np.min(np.diff(t_bunched)) < 0.009 and np.max(np.diff(t_bunched)) > 0.2
+    peaks, movements = [], []
+    for times in (t, t_bunched):
+        seg = MotionSegmenter()
+        signal, ends = [], []
+        for ti, xi in zip(times, x, strict=True):
+            ends += [e for e in seg.push(ti, xi) if e.kind == 'end']
+            signal.append(seg.ungated)
+        peaks.append(max(signal[60:]))   # after the first 2 s (fixed threshold until a noise floor is known)
+        movements.append(len(ends))
+    assert movements == [0, 0]
+    assert peaks[1] < 1.3 * peaks[0] < 0.1, peaks
+
+
+def test_bunched_frames_leave_the_letters_as_they_were():
+    truth = [(3.0, 5.0), (9.0, 11.5), (15.0, 16.5), (21.0, 23.0)]
+    t, x = _recording(truth, 26.0)
+    t_bunched = stall_and_catch_up_s(t, seed=4)
+    clean, _ = detect_segments(t, x)
+    assert len(clean) == len(truth) and _match(clean, truth) == len(truth)
+    # The same frames (stamped later by up to the stall) are the same movements.
+    on_bunched = [(t_bunched[np.searchsorted(t, s.start)], t_bunched[np.searchsorted(t, s.end)]) for s in clean]
+    segments, _ = detect_segments(t_bunched, x)
+    assert len(segments) == len(truth) and _match(segments, on_bunched) == len(truth)
+
+
+def stall_and_catch_up_s(t: np.ndarray, seed: int) -> np.ndarray:
+    from movement_common.synth import stall_and_catch_up
+
+    return stall_and_catch_up(np.round(t * 1e9).astype(np.int64), np.random.default_rng(seed)) * 1e-9
+
+
+def test_a_movement_is_published_as_soon_as_the_hand_is_still_and_revised_when_it_goes_on():
+    """The end goes out about 0.15-0.3 s after the hand stopped, not after merge_gap_s; a pause shorter than
+    merge_gap_s followed by more of the movement re-publishes it extended (revision 1), offline the full merge."""
+    t, x = _recording([(2.0, 3.5), (3.9, 5.0)], 9.0)
+    seg = MotionSegmenter(DetectorConfig(merge_gap_s=1.0))
+    ends = [e for ti, xi in zip(t, x, strict=True) for e in seg.push(ti, xi) if e.kind == 'end']
+    assert [e.revision for e in ends] == [0, 1]
+    first, second = ends
+    assert abs(first.segment.end - 3.5) <= 0.2 and first.t - 3.5 <= 0.35 and not first.final
+    assert abs(second.segment.start - first.segment.start) < 1e-9 and abs(second.segment.end - 5.0) <= 0.2
+    assert second.t - 5.0 <= 0.35
+    segments, _ = detect_segments(t, x, DetectorConfig(merge_gap_s=1.0))
+    assert len(segments) == 1 and abs(segments[0].end - second.segment.end) < 1e-9
+
+
+def test_a_pause_longer_than_the_merge_gap_gives_two_movements_without_revisions():
+    t, x = _recording([(2.0, 3.5), (5.0, 6.5)], 9.0)
+    seg = MotionSegmenter(DetectorConfig(merge_gap_s=1.0))
+    events = [e for ti, xi in zip(t, x, strict=True) for e in seg.push(ti, xi)]
+    ends = [e for e in events if e.kind == 'end']
+    assert [e.revision for e in ends] == [0, 0]
+    assert [e.kind for e in events if e.kind in ('start', 'resume', 'close')] == ['start', 'close', 'start', 'close']

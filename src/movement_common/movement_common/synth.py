@@ -376,3 +376,29 @@ def synthesize(samples: Sequence[Sample], layout: Layout = KINECT_V1, seed: int 
     tags = [Tag(s.label, int(stamps[a]) * 1e-9, int(stamps[b]) * 1e-9, s.source) for a, b, s in periods]
     return Recording(frames=frames, tags=tags, layout=layout, seed=seed, n_frames_total=n,
                      sources=[samples[int(k)].source for k in order])
+
+
+def stall_and_catch_up(stamps_ns: np.ndarray, rng: np.random.Generator, every_s: tuple[float, float] = (1.5, 4.0),
+                       stall_s: float = 0.22, gap_ms: tuple[float, float] = (4.0, 8.0)) -> np.ndarray:
+    """Stamps of a live driver that stalls and catches up, as a reviewer's Azure Kinect driver did.
+
+    Every ``every_s`` (drawn per stall) the driver sends nothing for ``stall_s``, then the frames it held, and
+    the ones that follow until it has caught up, ``gap_ms`` apart (drawn per frame), each stamped on arrival
+    (wall-clock stamps). The frames' contents are unchanged: the sensor sampled them at its own rate. Returns the
+    new stamps (ns, increasing) for ``stamps_ns`` (increasing)."""
+    stamps = np.asarray(stamps_ns, dtype=np.int64)
+    out = np.empty_like(stamps)
+    next_stall = stamps[0] + int(rng.uniform(*every_s) * 1e9) if stamps.size else 0
+    resume = -1
+    clock = -1
+    for k, s in enumerate(stamps):
+        if s >= next_stall and resume < s:
+            resume = next_stall + int(stall_s * 1e9)
+            next_stall = resume + int(rng.uniform(*every_s) * 1e9)
+        gap = int(rng.uniform(*gap_ms) * 1e6)
+        if s < resume:  # held back by the stall: sent when it ends, bunched
+            out[k] = max(resume, clock + gap)
+        else:           # after it: bunched until the driver has caught up with its own clock
+            out[k] = max(int(s), clock + gap) if clock >= 0 else int(s)
+        clock = int(out[k])
+    return out

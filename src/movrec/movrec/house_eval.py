@@ -10,8 +10,11 @@ recording and checked on others, and tests can assert figures. Per body: the tag
 
 from __future__ import annotations
 
+import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
+
+import numpy as np
 
 from movement_common.bags import SkeletonFrame
 from movement_common.everyday import is_letter_label
@@ -45,6 +48,10 @@ class BodyResult:
     segments: list[tuple[float, float]]
     evidence: list[list[Evidence]]
     shapes: list[Shape | None]
+    decided: list[float] = field(default_factory=list)
+    """Per segment: sensor time at which the detector published it."""
+    recognition_ms: list[float] = field(default_factory=list)
+    """Per segment: wall time of the slower recognizer's final recognition here (the nodes run in parallel)."""
 
 
 def recognize_body(frames: Sequence[SkeletonFrame], camera: str, models: Mapping[str, Recognizer],
@@ -58,10 +65,11 @@ def recognize_body(frames: Sequence[SkeletonFrame], camera: str, models: Mapping
     rec = recording_of_frames(frames)
     det = run_detection(rec, detector or {})
     body = int(frames[0].body_id)
-    evidence, shapes, segments = [], [], []
+    evidence, shapes, segments, decided, recognition_ms = [], [], [], [], []
     for k, (t, x) in enumerate(det.trajectories):
-        views = []
+        views, spent = [], 0.0
         for name, model in models.items():
+            began = time.perf_counter()
             dims = int(model.n_dims or 2)
             try:
                 tc, xc = check_segment(t, x[:, :dims], defaults['min_points'], defaults['min_duration_s'],
@@ -69,6 +77,7 @@ def recognize_body(frames: Sequence[SkeletonFrame], camera: str, models: Mapping
             except TrajectoryError:
                 continue
             r = model.recognize(tc, xc)
+            spent = max(spent, time.perf_counter() - began)
             views.append(Evidence(name, camera, str(body), k + 1, r.label, float(r.confidence),
                                   dict(zip(r.class_names, map(float, r.scores), strict=True)),
                                   float(tc[0]), float(tc[-1])))
@@ -76,7 +85,40 @@ def recognize_body(frames: Sequence[SkeletonFrame], camera: str, models: Mapping
             evidence.append(views)
             shapes.append(shape_of(t, x))
             segments.append((float(t[0]), float(t[-1])))
-    return BodyResult(camera, body, segments, evidence, shapes)
+            decided.append(det.decided[k] if k < len(det.decided) else float('nan'))
+            recognition_ms.append(1000.0 * spent)
+    return BodyResult(camera, body, segments, evidence, shapes, decided, recognition_ms)
+
+
+def latency_from_hand_end(results: Sequence[BodyResult], tags: Sequence[Tag]) -> dict:
+    """From the end of the hand's movement (the tag's end) to the final Recognition, offline: the detector's
+    decision (its publication time in sensor time, as the node's) plus the recognition (this process's wall
+    time of the slower recognizer), p50 / p99 ms over the segments that overlap a tag of their body."""
+    decision, recognition = [], []
+    for b in results:
+        mine = [t for t in tags if body_of_tag(t) in (None, b.body_id)]
+        for (a, e), d, ms in zip(b.segments, b.decided, b.recognition_ms, strict=True):
+            best = max(mine, key=lambda t: overlap(a, e, t.start_s, t.end_s), default=None)
+            if best is None or overlap(a, e, best.start_s, best.end_s) <= 0 or d != d:
+                continue
+            decision.append(1000.0 * (d - best.end_s))
+            recognition.append(ms)
+
+    def pct(values: list[float], q: float) -> float | None:
+        return round(float(np.percentile(values, q)), 1) if values else None
+
+    hand = [a + b for a, b in zip(decision, recognition, strict=True)]
+    return {'n': len(hand), 'hand_end_ms_p50': pct(hand, 50), 'hand_end_ms_p99': pct(hand, 99),
+            'decision_ms_p50': pct(decision, 50), 'decision_ms_p99': pct(decision, 99),
+            'recognition_ms_p50': pct(recognition, 50), 'recognition_ms_p99': pct(recognition, 99)}
+
+
+def latency_line(name: str, d: dict) -> str:
+    def ms(v):
+        return '-' if v is None else f'{v:.0f}'
+    return (f'{name}: hand end to final Recognition p50/p99 {ms(d["hand_end_ms_p50"])}/{ms(d["hand_end_ms_p99"])} '
+            f'ms = decision {ms(d["decision_ms_p50"])}/{ms(d["decision_ms_p99"])} + recognition '
+            f'{ms(d["recognition_ms_p50"])}/{ms(d["recognition_ms_p99"])} (offline, {d["n"]} movements)')
 
 
 def recognize_camera(frames: Sequence[SkeletonFrame], camera: str, models: Mapping[str, Recognizer],
@@ -124,6 +166,7 @@ def evaluate_scene(cameras: Mapping[str, tuple[Sequence[SkeletonFrame], Sequence
             cam_out[r] = _sum_outcomes(per, duration)
         # Attribution: letters whose tag is a body's, recognized correctly by that body's stream.
         cam_out['bodies'] = sorted(b.body_id for b in results[cam])
+        cam_out['latency'] = latency_from_hand_end(results[cam], tags)
         out.per_camera[cam] = cam_out
         for b in results[cam]:
             for views, shape in zip(b.evidence, b.shapes, strict=True):

@@ -15,11 +15,12 @@ left without a tag an *insertion*. Accuracy = correct / tags (a miss counts as w
 Times: tags and Recognitions carry sensor time; receipts carry wall time. The
 source publishes its pacing origin (wall time of the first frame, its bag time,
 rate), so ``sensor_at(wall) = bag0 + (wall - wall0) * rate``. The end-to-final
-latency is the sensor time from the tag's end until the detector decided the
-movement had ended (the segment's header stamp; the detector's decision delay, which
+latency (from the end of the hand's movement: the tag's end) is the *decision*, the sensor time from the tag's
+end until the detector decided the movement had ended (the segment's header stamp; the detector's decision delay, which
 does not depend on the replay rate; ``sensor_at`` of its receipt when the stamp is
-missing) plus the wall time from the segment's receipt to the final Recognition's
-(the recognizer's work and DDS): what a live run would see. A detector lagging
+missing), plus the *recognition*, the wall time from the segment's receipt to the final Recognition's
+(the recognizer's work and DDS): what a live run would see. A movement that went on after its end was published
+is re-published (``revision`` + 1): each movement counts once, as its newest revision. A detector lagging
 behind a fast replay is not counted (it would be multiplied by the rate).
 """
 
@@ -56,6 +57,9 @@ class Rec:
     end: float
     recv: float
     partial: bool = False
+    key: tuple = ()
+    """(camera, body id, movement number) of the movement; () when unknown."""
+    revision: int = 0
 
 
 @dataclass
@@ -66,6 +70,23 @@ class Segment:
     decided: float | None = None
     """Sensor time at which the detector decided the end (the MovementSegment's header stamp)."""
     xy: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)), repr=False)
+    key: tuple = ()
+    revision: int = 0
+
+
+def last_revisions(items: Sequence, kind=lambda x: ()) -> list:
+    """Each movement once, as its newest revision (a movement that went on is re-published extended; the newer
+    one replaces the older). Items without a key are all kept."""
+    newest: dict = {}
+    keep = []
+    for x in items:
+        if not x.key:
+            keep.append(x)
+            continue
+        k = (kind(x), x.key)
+        if k not in newest or x.revision >= newest[k].revision:
+            newest[k] = x
+    return keep + list(newest.values())
 
 
 @dataclass
@@ -117,13 +138,16 @@ def read_record_bag(path: str | Path) -> RunData:
                 st = [t0 + float(dt) for dt in msg.times]
                 xy = np.array([(p.x, p.y) for p in msg.positions])
                 decided = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
-                data.segments.append(Segment(st[0], st[-1], recv, decided if decided >= st[-1] else None, xy))
+                data.segments.append(Segment(st[0], st[-1], recv, decided if decided >= st[-1] else None, xy,
+                                             (msg.camera, msg.body_id, int(msg.movement_id)),
+                                             int(getattr(msg, 'revision', 0))))
             elif conn.topic.endswith('/recognition'):
                 name = conn.topic.strip('/').split('/')[0].removesuffix('_recognizer')
                 data.recognitions.append(Rec(
                     msg.recognizer or name, msg.label, float(msg.confidence),
                     msg.movement_start.sec + 1e-9 * msg.movement_start.nanosec,
-                    msg.movement_end.sec + 1e-9 * msg.movement_end.nanosec, recv, bool(msg.partial)))
+                    msg.movement_end.sec + 1e-9 * msg.movement_end.nanosec, recv, bool(msg.partial),
+                    (msg.camera, msg.body_id, int(msg.movement_id)), int(getattr(msg, 'revision', 0))))
             elif conn.topic == '/letters':
                 data.house.append(Rec('house', msg.label, float(msg.confidence),
                                       msg.movement_start.sec + 1e-9 * msg.movement_start.nanosec,
@@ -212,7 +236,12 @@ class Letter:
     tag: Tag
     pred: dict[str, str | None] = field(default_factory=dict)
     latency_ms: dict[str, float] = field(default_factory=dict)
+    """End of the hand's movement (the tag's end) to the final Recognition: ``decision_ms`` + ``processing_ms``."""
+    decision_ms: dict[str, float] = field(default_factory=dict)
+    """The tag's end to the detector's decision (sensor time)."""
     processing_ms: dict[str, float] = field(default_factory=dict)
+    """The segment's receipt to the final Recognition's (wall time: recognition and DDS)."""
+    revisions: dict[str, int] = field(default_factory=dict)
     first_correct_ms: dict[str, float] = field(default_factory=dict)
     early: dict[str, list[tuple[float, bool]]] = field(default_factory=dict)
     """Per recognizer: (fraction of the tag seen, correct?) of each partial, in order."""
@@ -244,19 +273,23 @@ def analyse_run(data: RunData, tags: Sequence[Tag], recognizers: Sequence[str],
         stamps = [x.end for x in data.recognitions] + [t.end_s for t in every]
         first = [x.start for x in data.recognitions] + [t.start_s for t in every]
         duration_s = max(stamps) - min(first) if stamps else 0.0
-    outcomes = {r: letter_outcomes([(f.start, f.end, f.label) for f in data.recognitions
-                                    if f.recognizer == r and not f.partial], every, duration_s)
+    # A movement that went on after its end was published comes again (revision + 1): its newest revision is
+    # the answer, the older ones are no extra movements.
+    all_finals = last_revisions([x for x in data.recognitions if not x.partial], kind=lambda x: x.recognizer)
+    segments_now = last_revisions(data.segments)
+    outcomes = {r: letter_outcomes([(f.start, f.end, f.label) for f in all_finals if f.recognizer == r],
+                                   every, duration_s)
                 for r in recognizers}
     if data.house:
         outcomes['house'] = letter_outcomes([(f.start, f.end, f.label) for f in data.house], every, duration_s)
     letters = [Letter(t) for t in tags]
     insertions: dict[str, int] = {}
-    seg_by_end = sorted(data.segments, key=lambda s: s.end)
+    seg_by_end = sorted(segments_now, key=lambda s: s.end)
     seg_match = match_by_overlap([(s.start, s.end) for s in seg_by_end], tags)
     for i, j in seg_match.items():
         letters[j].xy = seg_by_end[i].xy
     for r in recognizers:
-        finals = [x for x in data.recognitions if x.recognizer == r and not x.partial]
+        finals = sorted((x for x in all_finals if x.recognizer == r), key=lambda x: x.end)
         partials = sorted((x for x in data.recognitions if x.recognizer == r and x.partial), key=lambda x: x.end)
         m = match_by_overlap([(f.start, f.end) for f in finals], tags)
         insertions[r] = sum(1 for i, f in enumerate(finals)
@@ -264,13 +297,16 @@ def analyse_run(data: RunData, tags: Sequence[Tag], recognizers: Sequence[str],
         for i, j in m.items():
             f, letter = finals[i], letters[j]
             letter.pred[r] = f.label
-            seg = min(seg_by_end, key=lambda s: abs(s.end - f.end), default=None)
+            letter.revisions[r] = f.revision
+            same = [s for s in seg_by_end if f.key and s.key == f.key]
+            seg = same[0] if same else min(seg_by_end, key=lambda s: abs(s.end - f.end), default=None)
             if seg is not None and abs(seg.end - f.end) < 0.05:
                 decided = seg.decided if seg.decided is not None else data.sensor_at(seg.recv)
                 processing = 1000.0 * (f.recv - seg.recv)
                 letter.processing_ms[r] = processing
                 if decided is not None:
-                    letter.latency_ms[r] = 1000.0 * (decided - letter.tag.end_s) + processing
+                    letter.decision_ms[r] = 1000.0 * (decided - letter.tag.end_s)
+                    letter.latency_ms[r] = letter.decision_ms[r] + processing
         for letter in letters:
             if letter.pred.get(r) is None:
                 continue
@@ -329,8 +365,10 @@ def recognizer_metrics(runs: Sequence[RunRecords], recognizer: str) -> dict:
         'accuracy': correct / n if n else 0.0, 'accuracy_ci95': [lo, hi], 'n': n, 'correct': correct,
         'misses': misses, 'insertions': sum(run.insertions.get(recognizer, 0) for run in runs),
         'latency_ms': percentiles([lt.latency_ms[recognizer] for lt in letters if recognizer in lt.latency_ms]),
+        'decision_ms': percentiles([lt.decision_ms[recognizer] for lt in letters if recognizer in lt.decision_ms]),
         'processing_ms': percentiles([lt.processing_ms[recognizer] for lt in letters
                                       if recognizer in lt.processing_ms]),
+        'revised': sum(lt.revisions.get(recognizer, 0) > 0 for lt in letters),
         'first_correct_partial_ms': percentiles([lt.first_correct_ms[recognizer] for lt in letters
                                                  if recognizer in lt.first_correct_ms]),
         'first_correct_partial_n': sum(recognizer in lt.first_correct_ms for lt in letters),

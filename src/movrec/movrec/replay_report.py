@@ -21,7 +21,7 @@ def _ms(v: float | None) -> str:
 def headline_table(report: dict) -> str:
     """One row per condition and recognizer: accuracy [95 % CI], n, misses, insertions, latency, early @0.5."""
     head = ('| condition | recognizer | accuracy % [95 % CI] | offline % | n | misses | insertions | '
-            'latency p50/p95/p99 ms | early @0.5 % | dropped frames |')
+            'hand end to final p50/p95/p99 ms (decision + recognition p50) | early @0.5 % | dropped frames |')
     lines = [head, '|' + '---|' * 10]
     for c, res in report['results'].items():
         dropped = sum(r.get('dropped_frames') or 0 for r in report['runs'] if r['condition'] == c)
@@ -30,7 +30,8 @@ def headline_table(report: dict) -> str:
             lat = st['latency_ms']
             lines.append(f'| {c} | {r} | {_pct(st["accuracy"])} [{_pct(lo)}, {_pct(hi)}] | '
                          f'{_pct(st.get("offline_accuracy"))} | {st["n"]} | {st["misses"]} | {st["insertions"]} | '
-                         f'{_ms(lat["p50"])}/{_ms(lat["p95"])}/{_ms(lat["p99"])} | '
+                         f'{_ms(lat["p50"])}/{_ms(lat["p95"])}/{_ms(lat["p99"])} '
+                         f'({_ms((st.get("decision_ms") or {}).get("p50"))} + {_ms(st["processing_ms"]["p50"])}) | '
                          f'{_pct(st["early_curve"].get("0.5"))} | {dropped} |')
     return '\n'.join(lines)
 
@@ -90,13 +91,18 @@ def write_report(report: dict, plots: Sequence[str], path: Path) -> None:
             fc = st['first_correct_partial_ms']
             L.append(f'| {c} | {r} | ' + ' | '.join(_pct(v) for v in st['early_curve'].values())
                      + f' | {_ms(fc["p50"])}/{_ms(fc["p95"])} (n {st["first_correct_partial_n"]}) |')
-    L += ['', '## Latency and processing (ms)', '', '| condition | recognizer | end-to-final p50/p95/p99 | '
-          'segment-to-final (wall) p50/p95/p99 |', '|---|---|---|---|']
+    L += ['', '## Latency from the end of the hand\'s movement (ms)', '',
+          'Hand end (the tag\'s end) to the final Recognition = decision (tag end to the detector\'s decision, sensor '
+          'time) + recognition (segment to final Recognition, wall time). Each movement as its newest revision.', '',
+          '| condition | recognizer | hand end to final p50/p95/p99 | decision p50/p95/p99 | '
+          'recognition (wall) p50/p95/p99 | letters revised |', '|---|---|---|---|---|---|']
     for c, rc in res.items():
         for r, st in rc['recognizers'].items():
             a, b = st['latency_ms'], st['processing_ms']
+            d = st.get('decision_ms') or {'p50': None, 'p95': None, 'p99': None}
             L.append(f'| {c} | {r} | {_ms(a["p50"])}/{_ms(a["p95"])}/{_ms(a["p99"])} | '
-                     f'{_ms(b["p50"])}/{_ms(b["p95"])}/{_ms(b["p99"])} |')
+                     f'{_ms(d["p50"])}/{_ms(d["p95"])}/{_ms(d["p99"])} | '
+                     f'{_ms(b["p50"])}/{_ms(b["p95"])}/{_ms(b["p99"])} | {st.get("revised", 0)} |')
     L += ['', '## Agreement between recognizers', '']
     for c, rc in res.items():
         ag = rc.get('agreement')
@@ -228,7 +234,7 @@ def write_plots(report: dict, records: dict, out_dir: Path) -> list[str]:
             lat = [lt.latency_ms[r] for run in records.get(base, []) for lt in run.letters if r in lt.latency_ms]
             if lat:
                 ax.hist(lat, bins=20, alpha=0.6, label=r)
-        ax.set_xlabel('tag end to final Recognition, ms')
+        ax.set_xlabel('end of the hand\'s movement (tag end) to final Recognition, ms')
         ax.set_ylabel('letters')
         ax.legend()
         save(fig, 'latency.png')

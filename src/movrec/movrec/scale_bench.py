@@ -7,8 +7,9 @@ topic per camera) at real-time speed, as live cameras would deliver. Every camer
 ``motion/samples`` and ``motion/segments`` topics, whose messages carry camera and body, so one DMP and one HMM
 recognizer serve the whole house. A ``recognition_recorder`` writes what comes out.
 
-Per K it reports, per camera stream, the latency from the movement's end to its final Recognition (the
-detector's decision delay, in sensor time, plus segment to Recognition through DDS, in wall time) and the
+Per K it reports, per camera stream, the latency from the end of the hand's movement (the tag's end) to its final
+Recognition, split into the detector's decision (sensor time) and segment to Recognition through DDS (wall time),
+and the
 segment-to-Recognition part alone (what the recognizers and DDS cost; the goal is p99 <= 20 ms), frames each
 detector lost against the frames its bag holds (its latched ``~/frames_received`` count, which the recorder
 records), CPU % and peak RSS of every node process (from /proc), and
@@ -167,10 +168,15 @@ def percentile(values: Sequence[float], q: float) -> float | None:
     return round(float(np.percentile(values, q)), 2) if len(values) else None
 
 
-def analyse_recording(jsonl: Path, recognizers: Sequence[str]) -> dict:
-    """Per camera and recognizer: latency end -> final Recognition and segment -> final Recognition (ms), and
-    movements without a final Recognition (lost). A final Recognition belongs to the latest segment of its
-    (camera, body, movement) key, so keys that recur (a looping replay) are counted each time."""
+def analyse_recording(jsonl: Path, recognizers: Sequence[str], tags: dict[str, Sequence] | None = None) -> dict:
+    """Per camera and recognizer: latency from the end of the hand's movement (the tag's end, when ``tags`` names
+    the camera's tags) to the final Recognition, split into the detector's decision (tag end to the segment's
+    decision stamp, sensor time) and the recognition (segment to final Recognition, wall time), and movements
+    without a final Recognition (lost). A final Recognition belongs to the latest segment of its (camera, body,
+    movement) key and the same revision: a revision replaces its movement's older one; keys that recur (a
+    looping replay) are counted each time."""
+    from .matching import overlap_tag
+
     segments: list[dict] = []
     latest: dict[tuple, int] = {}
     for line in jsonl.read_text(encoding='utf-8').splitlines():
@@ -179,17 +185,24 @@ def analyse_recording(jsonl: Path, recognizers: Sequence[str]) -> dict:
         rec = json.loads(line)
         key = (rec.get('camera', ''), rec.get('body_id', ''), rec.get('movement_id', 0))
         if rec['kind'] == 'segment' and rec.get('n'):
+            if rec.get('revision', 0) > 0 and key in latest:
+                segments[latest[key]] = dict(rec, finals={})   # the same movement, extended
+                continue
             latest[key] = len(segments)
             segments.append(dict(rec, finals={}))
         elif rec['kind'] == 'recognition' and not rec['partial'] and key in latest:
-            segments[latest[key]]['finals'].setdefault(rec['recognizer'], rec)
-    out: dict = {'cameras': {}, 'n_segments': len(segments)}
-    pooled: dict[str, list[float]] = {r: [] for r in recognizers}
+            seg = segments[latest[key]]
+            if rec.get('revision', 0) == seg.get('revision', 0):
+                seg['finals'].setdefault(rec['recognizer'], rec)
+    out: dict = {'cameras': {}, 'n_segments': len(segments),
+                 'revised': sum(1 for s in segments if s.get('revision', 0) > 0)}
+    pooled: dict[str, dict[str, list[float]]] = {r: {'seg': [], 'hand': [], 'decision': []} for r in recognizers}
     for cam in sorted({s['camera'] for s in segments}):
         mine = [s for s in segments if s['camera'] == cam]
+        cam_tags = list((tags or {}).get(cam, ()))
         per: dict = {'movements': len(mine), 'bodies': len({s['body_id'] for s in mine})}
         for r in recognizers:
-            seg_ms, end_ms, lost = [], [], 0
+            seg_ms, end_ms, hand_ms, decision_ms, lost = [], [], [], [], 0
             for seg in mine:
                 f = seg['finals'].get(r)
                 if f is None:
@@ -197,16 +210,29 @@ def analyse_recording(jsonl: Path, recognizers: Sequence[str]) -> dict:
                     continue
                 dds = 1000.0 * (f['recv'] - seg['recv'])
                 seg_ms.append(dds)
-                if seg.get('decided') is not None:
-                    end_ms.append(1000.0 * (seg['decided'] - seg['end']) + dds)
-            pooled[r] += seg_ms
+                if seg.get('decided') is None:
+                    continue
+                end_ms.append(1000.0 * (seg['decided'] - seg['end']) + dds)
+                j = overlap_tag(seg['start'], seg['end'], cam_tags) if cam_tags else None
+                if j is not None:
+                    decision_ms.append(1000.0 * (seg['decided'] - cam_tags[j].end_s))
+                    hand_ms.append(decision_ms[-1] + dds)
+            for name, values in (('seg', seg_ms), ('hand', hand_ms), ('decision', decision_ms)):
+                pooled[r][name] += values
             per[r] = {'lost': lost, 'segment_to_final_ms_p50': percentile(seg_ms, 50),
                       'segment_to_final_ms_p99': percentile(seg_ms, 99),
-                      'end_to_final_ms_p50': percentile(end_ms, 50), 'end_to_final_ms_p99': percentile(end_ms, 99)}
+                      'end_to_final_ms_p50': percentile(end_ms, 50), 'end_to_final_ms_p99': percentile(end_ms, 99),
+                      'hand_end_to_final_ms_p50': percentile(hand_ms, 50),
+                      'hand_end_to_final_ms_p99': percentile(hand_ms, 99),
+                      'decision_ms_p50': percentile(decision_ms, 50), 'decision_ms_p99': percentile(decision_ms, 99)}
         out['cameras'][cam] = per
     for r in recognizers:
-        out[r] = {'segment_to_final_ms_p50': percentile(pooled[r], 50),
-                  'segment_to_final_ms_p99': percentile(pooled[r], 99),
+        p = pooled[r]
+        out[r] = {'segment_to_final_ms_p50': percentile(p['seg'], 50),
+                  'segment_to_final_ms_p99': percentile(p['seg'], 99),
+                  'hand_end_to_final_ms_p50': percentile(p['hand'], 50),
+                  'hand_end_to_final_ms_p99': percentile(p['hand'], 99),
+                  'decision_ms_p50': percentile(p['decision'], 50), 'decision_ms_p99': percentile(p['decision'], 99),
                   'lost': sum(c[r]['lost'] for c in out['cameras'].values())}
     return out
 

@@ -1,12 +1,15 @@
 """``movrec demo``: the main job. Run the whole graph on a tagged bag and report every movement.
 
 Starts the graph of ``movrec launch`` (each node its own process) plus a
-``recognition_recorder``; prints one line per movement as its final
-recognitions arrive (time, true label from the bag's tag file, DMP label and
-score, HMM label and score, latency from the segment to the last final
-Recognition) and a summary: accuracy of each recognizer, their agreement,
-letters missed or extra, segment F1 against the tags, latency percentiles,
-and the offline accuracy of the same models on the same letters (the LASA
+``recognition_recorder``; prints one line per movement (and per revision of a
+movement that went on) as its final recognitions arrive (time, true label from
+the bag's tag file, DMP label and score, HMM label and score, latency from the
+end of the hand's movement, the tag's end, to the last final Recognition) and a
+summary: accuracy of each recognizer, their agreement, letters missed or extra,
+segment F1 against the tags, latency percentiles from the end of the hand's
+movement split into the detector's decision (tag end to the segment's decision
+stamp, sensor time) and the recognition (segment to final Recognition, wall
+time), and the offline accuracy of the same models on the same letters (the LASA
 demonstrations named in the tags' ``source``) for comparison.
 ``--json OUT`` writes the same summary as JSON.
 """
@@ -50,6 +53,10 @@ class Movement:
     printed: bool = False
     key: tuple | None = None
     """(camera, body id, movement number) as the detector named it."""
+    decided: float | None = None
+    """Sensor time at which the detector decided the end (the segment's header stamp)."""
+    revision: int = 0
+    tag_end: float | None = None
 
 
 class Collector:
@@ -91,17 +98,32 @@ class Collector:
         kind = rec['kind']
         if kind == 'segment' and rec.get('n'):
             j = overlap_tag(rec['start'], rec['end'], self.tags)
-            self.movements.append(Movement(rec['start'], rec['end'], rec['recv'], rec['n'],
-                                           self.tags[j].label if j is not None else None, key=_key(rec)))
+            true = self.tags[j].label if j is not None else None
+            tag_end = self.tags[j].end_s if j is not None else None
+            same = [m for m in self.movements if m.key is not None and m.key == _key(rec)]
+            if same and rec.get('revision', 0) > same[-1].revision:
+                # The movement went on: the same movement, extended; its new finals replace the old ones.
+                m = same[-1]
+                m.start, m.end, m.recv, m.n, m.true, m.tag_end = rec['start'], rec['end'], rec['recv'], rec['n'], \
+                    true, tag_end
+                m.decided, m.revision, m.printed = rec.get('decided'), rec['revision'], False
+                m.results = {}
+                return
+            self.movements.append(Movement(rec['start'], rec['end'], rec['recv'], rec['n'], true, key=_key(rec),
+                                           decided=rec.get('decided'), revision=rec.get('revision', 0),
+                                           tag_end=tag_end))
         elif kind == 'recognition':
             name = rec['recognizer']
             if rec['partial']:
                 self.partials.append(rec)
                 return
             m = self._movement_for(rec)
-            if m is None:
-                return
+            if m is None or rec.get('revision', 0) < m.revision:
+                return  # (an older revision's final arriving late: the newer one is the answer)
             rec['latency_ms'] = 1000.0 * (rec['recv'] - m.recv)
+            if m.decided is not None and m.tag_end is not None:
+                rec['decision_ms'] = 1000.0 * (m.decided - m.tag_end)
+                rec['hand_end_ms'] = rec['decision_ms'] + rec['latency_ms']
             # Early recognitions of this movement that arrived before its final one.
             m.partials[name] = sum(1 for p in self.partials if p['recognizer'] == name and p['recv'] < rec['recv']
                                    and m.start <= p['end'] <= m.end + 0.5)  # its newest point is in the movement
@@ -121,8 +143,9 @@ class Collector:
                 continue
             ok = '+' if res['label'] == m.true else ' '
             cells.append(f'{ok}{res["label"][:15]:15s} {res["confidence"]:5.2f}')
-        lat = max((m.results[r]['latency_ms'] for r in self.recognizers if r in m.results), default=float('nan'))
-        cells.append(f'{lat:7.1f} ms')
+        lat = max((m.results[r].get('hand_end_ms', float('nan')) for r in self.recognizers if r in m.results),
+                  default=float('nan'))
+        cells.append(f'{lat:7.1f} ms' + (f'  (revision {m.revision})' if m.revision else ''))
         return '  '.join(cells)
 
 
@@ -160,6 +183,12 @@ def summarize(col: Collector, tags, recognizers: list[str], models: dict[str, Pa
     precision = tp / len(segs) if segs else 0.0
     recall = tp / len(tags) if tags else 0.0
     f1 = 2 * precision * recall / (precision + recall) if precision + recall else 0.0
+    for i, j in matched.items():  # the tag the boundaries match, for the decision delay
+        m = col.movements[i]
+        for res in m.results.values():
+            if m.decided is not None:
+                res['decision_ms'] = 1000.0 * (m.decided - tags[j].end_s)
+                res['hand_end_ms'] = res['decision_ms'] + res['latency_ms']
     found = {j for j in matched.values()}
     missed = [tags[j].label for j in range(len(tags)) if j not in found]
     extra = [f'{m.start - col.t0:.2f}s' for i, m in enumerate(col.movements) if i not in matched]
@@ -170,8 +199,10 @@ def summarize(col: Collector, tags, recognizers: list[str], models: dict[str, Pa
         true = tags[matched[i]].label if i in matched else m.true
         out['letters'].append({
             'time_s': round(m.start - col.t0, 3), 'start': m.start, 'end': m.end, 'true': true,
+            'revision': m.revision,
             **{r: {'label': m.results[r]['label'], 'score': m.results[r]['confidence'],
-                   'latency_ms': m.results[r]['latency_ms'], 'processing_ms': m.results[r].get('processing_ms'),
+                   'latency_ms': m.results[r]['latency_ms'], 'decision_ms': m.results[r].get('decision_ms'),
+                   'hand_end_ms': m.results[r].get('hand_end_ms'), 'processing_ms': m.results[r].get('processing_ms'),
                    'partials_before': m.partials.get(r, 0)}
                for r in recognizers if r in m.results}})
     for r in recognizers:
@@ -185,9 +216,19 @@ def summarize(col: Collector, tags, recognizers: list[str], models: dict[str, Pa
         # waiting (for a core, behind earlier messages in the node's queue) and DDS.
         inside = [m.results[r]['processing_ms'] for m in col.movements
                   if r in m.results and m.results[r].get('processing_ms') is not None]
+        hand = [m.results[r]['hand_end_ms'] for m in col.movements
+                if r in m.results and m.results[r].get('hand_end_ms') is not None]
+        decision = [m.results[r]['decision_ms'] for m in col.movements
+                    if r in m.results and m.results[r].get('decision_ms') is not None]
+        # latency_ms: segment to final Recognition (the recognition part); hand_end_ms: from the end of the
+        # hand's movement (the tag's end), = decision_ms + latency_ms.
         stats = {'accuracy': correct / len(tags) if tags else 0.0, 'correct': correct, 'n': len(tags),
                  'n_recognitions': len(lat), 'latency_ms_p50': percentile(lat, 50),
-                 'latency_ms_p99': percentile(lat, 99), 'processing_ms_p50': percentile(inside, 50),
+                 'latency_ms_p99': percentile(lat, 99),
+                 'hand_end_ms_p50': percentile(hand, 50), 'hand_end_ms_p99': percentile(hand, 99),
+                 'decision_ms_p50': percentile(decision, 50), 'decision_ms_p99': percentile(decision, 99),
+                 'revised': sum(1 for m in col.movements if m.revision > 0),
+                 'processing_ms_p50': percentile(inside, 50),
                  'processing_ms_p99': percentile(inside, 99), 'lost': lost}
         if offline:
             off = offline_accuracy(models[r], tags)
@@ -202,13 +243,24 @@ def summarize(col: Collector, tags, recognizers: list[str], models: dict[str, Pa
 
 
 def format_summary(s: dict, recognizers: list[str]) -> str:
-    lines = ['', f'{"recognizer":12s} {"accuracy":>9s} {"correct":>8s} {"offline":>8s} {"p50 ms":>7s} {"p99 ms":>7s}']
+    def ms(v: float | None) -> str:
+        return f'{v:7.1f}' if v is not None else f'{"-":>7s}'
+
+    lines = ['', 'latency from the end of the hand\'s movement (the tag\'s end) to the final Recognition = decision '
+             '(tag end to the detector\'s decision, sensor time) + recognition (segment to final Recognition)',
+             f'{"recognizer":12s} {"accuracy":>9s} {"correct":>8s} {"offline":>8s}   {"hand end p50/p99 ms":>19s}  '
+             f'{"decision p50/p99":>17s}  {"recognition p50/p99":>19s}']
     for r in recognizers:
         st = s['recognizers'][r]
         off = f'{100 * st["offline_accuracy"]:7.1f}%' if 'offline_accuracy' in st else f'{"-":>8s}'
-        p50 = f'{st["latency_ms_p50"]:7.1f}' if st['latency_ms_p50'] is not None else f'{"-":>7s}'
-        p99 = f'{st["latency_ms_p99"]:7.1f}' if st['latency_ms_p99'] is not None else f'{"-":>7s}'
-        lines.append(f'{r:12s} {100 * st["accuracy"]:8.1f}% {st["correct"]:>3d}/{st["n"]:<4d} {off} {p50} {p99}')
+        lines.append(f'{r:12s} {100 * st["accuracy"]:8.1f}% {st["correct"]:>3d}/{st["n"]:<4d} {off}   '
+                     f'{ms(st.get("hand_end_ms_p50"))} / {ms(st.get("hand_end_ms_p99"))}  '
+                     f'{ms(st.get("decision_ms_p50"))} / {ms(st.get("decision_ms_p99"))}  '
+                     f'{ms(st["latency_ms_p50"])} / {ms(st["latency_ms_p99"])}')
+    revised = max((s['recognizers'][r].get('revised', 0) for r in recognizers), default=0)
+    if revised:
+        lines.append(f'{revised} movement(s) went on after their end was published and were revised (the newest '
+                     'revision counts)')
     inside = [f'{r} {st["processing_ms_p50"]:.1f} / {st["processing_ms_p99"]:.1f}' for r in recognizers
               if (st := s['recognizers'][r]).get('processing_ms_p50') is not None]
     if inside:
@@ -305,7 +357,7 @@ def run(args: argparse.Namespace) -> int:
         print(f'[demo] {bag} ({len(tags)} tagged letters) at rate {args.rate}; recognizers: {", ".join(recognizers)}',
               flush=True)
         header = f'{"time":>9s}  {"true":16s}  ' + '  '.join(f'{r + " (score)":22s}' for r in recognizers) \
-            + '  latency'
+            + '  hand end to final'
         print(header, flush=True)
         col = Collector(rec_file, tags, recognizers, t0, lambda s: print(s, flush=True))
         started = time.monotonic()

@@ -79,6 +79,7 @@ def run(args: argparse.Namespace) -> int:
         for c in cams:
             for r in models:
                 print('  ' + he.summary_line(f'{c or "camera"} {r}', entry['per_camera'][c][r]))
+            print('  ' + he.latency_line(f'{c or "camera"}', entry['per_camera'][c]['latency']))
         print('  ' + he.summary_line('house, no gate', entry['open']))
         print('  ' + he.summary_line(f'house, {args.gate} gate', entry[args.gate]))
     if args.json:

@@ -159,8 +159,20 @@ def run_house(bags: list[Path], params: Path, rate: float, loop: bool, wall_s: f
            if not loop else None,
            'dropped_by_camera': dropped, 'processes': sampler.summary(),
            'restarts': dict(graph.restarts), 'died': [s for s in lines if ' died (' in s]}
-    row['latency'] = analyse_recording(rec_file, RECOGNIZERS) if rec_file.is_file() else {}
+    row['latency'] = analyse_recording(rec_file, RECOGNIZERS, camera_tags(bags, cams)) if rec_file.is_file() else {}
     return row
+
+
+def camera_tags(bags: list[Path], cams: list[str]) -> dict[str, list]:
+    """Each camera's tags (its bag's tag file): the ends of the hands' movements the latency counts from."""
+    from movement_common.bags import find_tag_file
+    from movement_common.tags import read_tags
+
+    out = {}
+    for cam, bag in zip(cams, bags, strict=True):
+        tag_file = find_tag_file(bag)
+        out[cam] = sorted(read_tags(tag_file), key=lambda t: t.start_s) if tag_file else []
+    return out
 
 
 def run(args: argparse.Namespace) -> int:
@@ -174,9 +186,11 @@ def run(args: argparse.Namespace) -> int:
     out.mkdir(parents=True, exist_ok=True)
     results: dict = {'rate': args.rate, 'duration_s': args.duration, 'seed': args.seed, 'cpu_list': args.cpu_list,
                      'detectors': args.detectors, 'phase': args.phase, 'runs': []}
+    print('latency ms, p50/p99: hand end = from the end of the hand\'s movement (tag end) to the final '
+          'Recognition = decision + segment -> final', flush=True)
     print(f'{"people":>6s} {"K":>3s} {"frames":>7s} {"dropped":>7s} {"moves":>5s} '
-          f'{"dmp p50/p99 ms":>15s} {"hmm p50/p99 ms":>15s} {"lost":>5s} {"cpu % (top)":>26s} {"rss MB":>7s} ok',
-          flush=True)
+          f'{"dmp seg->final":>15s} {"hmm seg->final":>15s} {"hand end dmp":>15s} {"hand end hmm":>15s} '
+          f'{"decision":>15s} {"lost":>5s} {"cpu % (top)":>26s} {"rss MB":>7s} ok', flush=True)
     for n_people in people:
         for k in cameras:
             bags = [camera_bag(out / 'bags', c, n_people, args.duration, args.seed, args.phase == 'random')[0]
@@ -205,10 +219,10 @@ def run(args: argparse.Namespace) -> int:
 def format_row(row: dict) -> str:
     lat = row.get('latency') or {}
 
-    def cell(r: str) -> str:
+    def cell(r: str, what: str = 'segment_to_final_ms') -> str:
         st = lat.get(r) or {}
-        p50, p99 = st.get('segment_to_final_ms_p50'), st.get('segment_to_final_ms_p99')
-        return f'{p50 or float("nan"):6.1f}/{p99 or float("nan"):7.1f}'
+        p50, p99 = st.get(f'{what}_p50'), st.get(f'{what}_p99')
+        return f'{p50 if p50 is not None else float("nan"):6.1f}/{p99 if p99 is not None else float("nan"):7.1f}'
 
     procs = row['processes']
     top = sorted(procs.items(), key=lambda kv: -kv[1]['cpu_pct'])[:2]
@@ -219,7 +233,9 @@ def format_row(row: dict) -> str:
     lost = sum((lat.get(r) or {}).get('lost', 0) for r in RECOGNIZERS)
     dropped = row['dropped_frames'] if row['dropped_frames'] is not None else '-'
     return (f'{row["people"]:>6d} {row["cameras"]:>3d} {row["frames_expected"]:>7d} {dropped!s:>7s} '
-            f'{lat.get("n_segments", 0):>5d} {cell("dmp"):>15s} {cell("hmm"):>15s} {lost:>5d} '
+            f'{lat.get("n_segments", 0):>5d} {cell("dmp"):>15s} {cell("hmm"):>15s} '
+            f'{cell("dmp", "hand_end_to_final_ms"):>15s} {cell("hmm", "hand_end_to_final_ms"):>15s} '
+            f'{cell("dmp", "decision_ms"):>15s} {lost:>5d} '
             f'{f"{total_cpu:.0f} ({cpu})":>26s} {rss:>7.0f} '
             f'{"-" if row.get("sustained") is None else "yes" if row["sustained"] else "no"}')
 

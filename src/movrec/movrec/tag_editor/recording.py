@@ -266,6 +266,8 @@ class Detection:
     source: str = 'detector'
     #: Per segment, the detector's (times s, person-frame positions (n, 3)) as the node hands them on.
     trajectories: list[tuple[np.ndarray, np.ndarray]] = field(default_factory=list)
+    #: Per segment, the sensor time at which the detector published it (its newest revision), when detected here.
+    decided: list[float] = field(default_factory=list)
 
 
 def run_detection(rec: Recording, config: dict, frame_tau_s: float = 1.0,
@@ -281,4 +283,5 @@ def run_detection(rec: Recording, config: dict, frame_tau_s: float = 1.0,
     result = detect(rec.t_s, hand, torso, torso_ok, DetectorConfig(**config), frame_tau_s, progress, cancelled)
     return Detection(result.spans, [(float(d.span[0]), float(d.span[1]), d.reason) for d in result.drops],
                      result.hand_person, dict(config), result.seconds,
-                     trajectories=[(seg.t, seg.x) for seg in result.segments])
+                     trajectories=[(seg.t, seg.x) for seg in result.segments],
+                     decided=[float(seg.decided) for seg in result.segments])

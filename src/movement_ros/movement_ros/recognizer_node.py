@@ -153,6 +153,8 @@ class RecognizerNode(Node):
                                            extra=self.diagnostic_values)
         on_set_parameters(self, PARAMS, self.apply_parameters)
         self.open: dict[MovementKey, MovementBuffer] = {}
+        #: Movements whose segment was recognized, kept while they may still go on (a revision): newest last.
+        self.held: dict[MovementKey, MovementBuffer] = {}
         #: Per (camera, body): the newest movement whose segment was recognized. Its samples still queued behind
         #: the segment (a lagging subscriber) open no new buffer: partials after the final are wasted work.
         self.closed: dict[tuple[str, str], int] = {}
@@ -190,7 +192,12 @@ class RecognizerNode(Node):
         started = time.perf_counter()
         self.diagnostics.input('motion/segments', stamp_to_s(msg.header.stamp))
         key = (msg.camera, msg.body_id, int(msg.movement_id))
-        self.open.pop(key, None)  # the movement is over: its early recognitions too
+        buf = self.open.pop(key, None)  # the movement is over for now: its early recognitions too
+        if buf is not None:
+            # It may go on (the detector then re-publishes it, revision + 1): its samples continue this buffer.
+            self.held[key] = buf
+            while len(self.held) > self.p['max_open_movements']:
+                del self.held[next(iter(self.held))]
         self.closed[key[:2]] = max(key[2], self.closed.pop(key[:2], 0))  # re-inserted: newest last
         while len(self.closed) > 4 * self.p['max_open_movements']:
             del self.closed[next(iter(self.closed))]
@@ -260,6 +267,8 @@ class RecognizerNode(Node):
                 del self.open[k]
             return
         buf = self.open.get(key)
+        if buf is None and key in self.held:
+            buf = self.open[key] = self.held.pop(key)  # a published movement goes on: its partials too
         if buf is None:
             if key[2] <= self.closed.get(key[:2], 0):
                 return  # that movement is already recognized (its segment overtook these samples)
@@ -280,6 +289,8 @@ class RecognizerNode(Node):
         # Older movements of the same body are over (a lost end sample must not keep them open).
         for k in [k for k in self.open if k[:2] == key[:2] and k[2] < key[2]]:
             del self.open[k]
+        for k in [k for k in self.held if k[:2] == key[:2] and k[2] < key[2]]:
+            del self.held[k]
         buf = MovementBuffer(key, OnlineMovement(self.recognizer, self.p['partial_trim_s'], self.p['min_points'],
                                                  self.p['min_duration_s']))
         self.open[key] = buf

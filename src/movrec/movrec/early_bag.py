@@ -66,9 +66,10 @@ def graph_parameters() -> tuple[dict, dict]:
 
 def bag_movements(bag: str | Path, detector: dict | None = None, frame_tau_s: float = 1.0) -> list[BagMovement]:
     """Every movement of every body in ``bag``: the person-frame hand points of the frames during which the
-    detector's state was in a movement (what the node publishes as ACTIVE samples), in order."""
+    detector's state was in a movement (what the node publishes as ACTIVE samples; a movement that goes on after
+    it was published continues its buffer, as in the recognizer nodes), in order."""
     from motion_detector.batch import NodeLoop
-    from motion_detector.detection import DetectorConfig
+    from motion_detector.detection import HOLDING, DetectorConfig
     from motion_detector.skeleton_input import detector_joints, hand_and_torso
     from movement_common.bags import read_body_streams
 
@@ -86,7 +87,7 @@ def bag_movements(bag: str | Path, detector: dict | None = None, frame_tau_s: fl
                 if h is not None and (not cur_t or tk > cur_t[-1]):  # the node skips untracked or repeated stamps
                     cur_t.append(tk)
                     cur_x.append(np.asarray(h, dtype=float))
-            elif cur_t:
+            elif cur_t and loop.segmenter.state != HOLDING:  # a published movement may go on: same buffer
                 out.append(BagMovement(np.asarray(cur_t), np.asarray(cur_x)))
                 cur_t, cur_x = [], []
         if cur_t:

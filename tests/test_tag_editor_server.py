@@ -125,11 +125,16 @@ def test_detection_is_the_node_path_and_finds_the_letters(short_session, short_f
         hand = None if fi.hand is None else frame.to_person(fi.hand[None, :])[0]
         hands.append(np.full(3, np.nan) if hand is None else hand)
         for ev in seg.push(t, hand):
-            if ev.kind == 'start':
+            if ev.kind in ('start', 'resume'):   # a movement that goes on after it was published stays frozen
                 frame.frozen = True
                 continue
             if ev.kind == 'end':
-                found.append((ev.segment.start, ev.segment.end))
+                if ev.revision:
+                    found[-1] = (ev.segment.start, ev.segment.end)   # the same movement, extended
+                else:
+                    found.append((ev.segment.start, ev.segment.end))
+                frame.frozen = not ev.final
+                continue
             frame.frozen = False
     assert det.segments == found  # identical; the hand equal to rounding (idle stretches are array operations)
     np.testing.assert_allclose(det.hand_person, np.array(hands), rtol=0, atol=1e-9)

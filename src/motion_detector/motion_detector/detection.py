@@ -30,10 +30,10 @@ letters are written in the air in a plane in front of the body, so
   its time base (at least ``window_s``), not a mean of frame-to-frame velocities: frames that arrive bunched
   (a driver that stalls and catches up, 4-8 ms apart) weigh by the time they span, so their jitter is no speed;
 - **early end, revisions**: the end is published once the hand has been still for ``end_hold_s`` and the
-  boundary refinement has its data (about 0.15-0.25 s after the hand stopped), not after ``merge_gap_s``; if
-  the hand moves on within ``merge_gap_s`` (pen down) the movement goes on, and its end is published again,
-  extended, with ``revision`` + 1. Lifting the pen ends a movement for good;
-
+  boundary refinement has its data (about 0.15-0.3 s after the hand stopped, or after the pen lifted), not
+  after ``merge_gap_s``; if the hand moves on within ``merge_gap_s`` (pen down) the movement goes on, and its
+  end is published again, extended, with ``revision`` + 1 (offline, :func:`detect_segments` keeps the last
+  revision: the full merge). Lifting the pen for longer than a flicker ends a movement for good;
 - **minimum / maximum duration**: shorter movements are dropped, longer ones are cut;
 - **untracked frames** (``None``) inside a movement are bridged by linear
   interpolation when the gap is at most ``max_bridge_s``; a movement with a longer

@@ -11,8 +11,8 @@ right, y up, z from the sensor to the person; the sensor is ``sensor_height_m``
 above the floor) and converted to the chosen layout's camera frame at the end.
 Per letter: the right hand rises from the rest pose (minimum-jerk) to the
 letter's first point, writes the letter in a vertical plane in front of the
-right shoulder at the demonstration's own timing, lowers back to rest, and the
-person pauses 1-3 s. The letter is scaled to a height of 0.35-0.5 m (less for
+right shoulder at the demonstration's own timing, is held there ``hold_s`` (none by
+default), lowers back to rest, and the person pauses 1-3 s. The letter is scaled to a height of 0.35-0.5 m (less for
 flat shapes, which are at most 0.55 m wide) and keeps the writer's orientation: the
 demonstration's x runs to the person's right, y up. The arms follow by two-link
 inverse kinematics, so the hand is always within reach of the shoulder.
@@ -119,6 +119,8 @@ class SynthConfig:
     tail_s: float = 1.0
     rise_s: tuple[float, float] = (0.7, 1.1)
     lower_s: tuple[float, float] = (0.7, 1.1)
+    #: The hand held still in the writing plane after the letter before the arm is lowered (0: lowered at once).
+    hold_s: tuple[float, float] = (0.0, 0.0)
     pause_s: tuple[float, float] = (1.0, 3.0)
     #: Letter height, unless that would make it wider than ``max_width_m`` (flat shapes end up lower).
     letter_height_m: tuple[float, float] = (0.35, 0.5)
@@ -244,6 +246,9 @@ def letter_path(sample: Sample, rng: np.random.Generator, cfg: SynthConfig, shou
     letter[:, 2] = centre[2]
     rise = _min_jerk(rest_r, letter[0], max(2, round(rng.uniform(*cfg.rise_s) * cfg.rate_hz)))
     lower = _min_jerk(letter[-1], rest_r, max(2, round(rng.uniform(*cfg.lower_s) * cfg.rate_hz)))
+    if cfg.hold_s[1] > 0:
+        hold = np.repeat(letter[-1:], round(rng.uniform(*cfg.hold_s) * cfg.rate_hz), axis=0)
+        lower = np.concatenate([hold, lower])
     pause = np.repeat(rest_r[None], max(1, round(rng.uniform(*cfg.pause_s) * cfg.rate_hz)), axis=0)
     return rise, letter, lower, pause
 

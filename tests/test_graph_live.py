@@ -52,7 +52,15 @@ def _run(tmp: Path, live: bool) -> tuple[list[dict], str]:
     log = '\n'.join(lines)
     assert code == 0, log[-4000:]
     recs = [json.loads(x) for x in out.read_text().splitlines() if x.strip()]
-    return [r for r in recs if r['kind'] == 'recognition' and not r['partial']], log
+    # Each movement once, as its newest revision (a movement that went on after its end was published is
+    # re-published extended and recognized again).
+    newest: dict = {}
+    for r in recs:
+        if r['kind'] == 'recognition' and not r['partial']:
+            key = (r['camera'], r['body_id'], r['movement_id'])
+            if key not in newest or r['revision'] >= newest[key]['revision']:
+                newest[key] = r
+    return sorted(newest.values(), key=lambda r: r['start']), log
 
 
 def test_live_markers_give_the_labels_of_the_replay(tmp_path):

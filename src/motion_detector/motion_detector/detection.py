@@ -565,7 +565,7 @@ class MotionSegmenter:
         t, valid = t[lo:hi + 1], valid[lo:hi + 1]
         vx = np.stack([x for x in xs[lo:hi + 1] if x is not None])
         x = np.column_stack([np.interp(t, t[valid], vx[:, k]) for k in range(3)])
-        return Event('end', t1, segment=Segment(t, x, int((~valid).sum()), cut), span=span)
+        return Event('end', t1, segment=Segment(even_out_bunches(t), x, int((~valid).sum()), cut), span=span)
 
 
     def _slowest(self, ts: np.ndarray, speed: np.ndarray, lo: float, hi: float, latest: bool) -> float | None:
@@ -602,6 +602,33 @@ class MotionSegmenter:
         a = t0 if a is None else a
         b = t1 if b is None else b
         return (a, b) if b > a else (t0, t1)
+
+
+def even_out_bunches(t: np.ndarray) -> np.ndarray:
+    """Sample times with the frames a stalled driver sent bunched spread evenly over the stall.
+
+    A driver that stalls and catches up stamps the frames it held on arrival, a few ms apart, after a gap: the
+    hand's path is the sensor's, its timing is not, and recognizers that resample in time would see a jump. A run
+    of frames closer than half the median frame period after a gap longer than 1.5 of it is re-timed linearly
+    from the last frame before the gap to the last frame of the run (where the driver had caught up). Regular
+    streams, dropped frames and untracked gaps are left as they are."""
+    t = np.array(t, dtype=float)
+    if t.size < 4:
+        return t
+    dt = np.diff(t)
+    nominal = float(np.median(dt))
+    short = dt < 0.5 * nominal
+    k = 0
+    while k < dt.size:
+        if short[k]:
+            j = k
+            while j < dt.size and short[j]:
+                j += 1              # frames k+1 .. j arrived bunched after frame k
+            a = k - 1 if k >= 1 and dt[k - 1] > 1.5 * nominal else k
+            t[a:j + 1] = np.linspace(t[a], t[j], j - a + 1)
+            k = j
+        k += 1
+    return t
 
 
 def detect_segments(t: np.ndarray, x: np.ndarray, config: DetectorConfig | None = None,

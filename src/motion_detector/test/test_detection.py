@@ -174,6 +174,10 @@ def test_bunched_frames_leave_the_letters_as_they_were():
     on_bunched = [(t_bunched[np.searchsorted(t, s.start)], t_bunched[np.searchsorted(t, s.end)]) for s in clean]
     segments, _ = detect_segments(t_bunched, x)
     assert len(segments) == len(truth) and _match(segments, on_bunched) == len(truth)
+    # ... and the recognizers get the path with the sensor's timing: the bunched frames spread over the stall.
+    stalled = [s for s in segments if np.min(np.diff(t_bunched[(t_bunched >= s.start) & (t_bunched <= s.end)]))
+               < 0.5 / FPS]
+    assert stalled and all(np.min(np.diff(s.t)) > 0.5 / FPS for s in segments)
 
 
 def stall_and_catch_up_s(t: np.ndarray, seed: int) -> np.ndarray:

@@ -33,7 +33,7 @@ import numpy as np
 
 from movement_common.layouts import Layout
 
-from .detection import IDLE, DetectorConfig, Event, MotionSegmenter, Segment
+from .detection import IDLE, DetectorConfig, Event, MotionSegmenter, Segment, keep_revision
 
 #: Joints whose movement relative to the torso is an action, by role; the first name a layout has is used.
 ACTION_ROLES: tuple[tuple[str, ...], ...] = (
@@ -207,7 +207,16 @@ class ActionSegmenter:
         seg = hand_segment(ev.segment, np.asarray(self._hand_t), np.asarray(self._hand).reshape(-1, 3))
         if seg is None:
             return Event('drop', ev.t, reason='right hand not tracked during the action', span=ev.span)
-        return Event('end', ev.t, segment=seg, span=ev.span)
+        return Event('end', ev.t, segment=seg, span=ev.span, revision=ev.revision, final=ev.final)
+
+
+def keep_events(segments: list[Segment], drops: list[Event], events: list[Event]) -> None:
+    """Offline: the segments (each movement its last revision) and the drops of :class:`ActionSegmenter` events."""
+    for ev in events:
+        if ev.kind == 'end':
+            keep_revision(segments, ev.segment, ev.revision)
+        elif ev.kind == 'drop':
+            drops.append(ev)
 
 
 def make_segmenter(cfg: DetectorConfig) -> MotionSegmenter | ActionSegmenter:
@@ -290,7 +299,7 @@ def detect_actions(t: np.ndarray, points: np.ndarray, hand: np.ndarray, torso: n
                 if seg is None:
                     drops.append(Event('drop', ev.t, reason='right hand not tracked during the action', span=ev.span))
                 else:
-                    segments.append(seg)
+                    keep_revision(segments, seg, ev.revision)
             elif ev.kind == 'drop':
                 drops.append(ev)
 
@@ -300,11 +309,9 @@ def detect_actions(t: np.ndarray, points: np.ndarray, hand: np.ndarray, torso: n
             if k % 2000 == 0:
                 _check(n, k, progress, cancelled)
             h = hand_p[k] if np.all(np.isfinite(hand_p[k])) else None
-            for ev in seg.push(float(t[k]), joints_p[k], h):
-                (segments if ev.kind == 'end' else drops).append(ev.segment if ev.kind == 'end' else ev)
-        for ev in seg.finish():
-            (segments if ev.kind == 'end' else drops).append(ev.segment if ev.kind == 'end' else ev)
-        drops = [d for d in drops if d.kind == 'drop']
+            events = seg.push(float(t[k]), joints_p[k], h)
+            keep_events(segments, drops, events)
+        keep_events(segments, drops, seg.finish())
     else:
         line = line_positions(t, activity_many(t, joints_p, config.window_s, config.max_bridge_s))
         inner = MotionSegmenter(inner_config(config))

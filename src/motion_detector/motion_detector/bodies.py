@@ -49,7 +49,8 @@ class BodyState:
     last_t: float | None = None
     """Sensor time (s) of its last accepted frame."""
     movement_id: int = 0
-    """Number of its current (in a movement) or last movement; 0 before the first."""
+    """Number of its current (in a movement) or last movement; 0 before the first. A movement that goes on after
+    it was published (a revision) keeps its number."""
     layout: Layout | None = None
     frame_name: str = ''
     """Frame of the body's camera coordinates (the message's frame id, else the camera's default)."""
@@ -113,28 +114,40 @@ class BodyState:
             self.frame.update(t, *frame.torso)
         hand = None if frame.hand is None else self.frame.to_person(frame.hand[None, :])[0]
         self.hand = hand
-        if isinstance(self.segmenter, ActionSegmenter):
-            return self._step_actions(t, frame, hand)
-        events = self.segmenter.push(t, hand)
-        for event in events:
-            if event.kind == 'start':
-                self.movement_id += 1
-                self.frame.frozen = True
-                self.torso_sum, self.torso_n = np.zeros(3), 0
-            else:
-                self.frame.frozen = False
-                if event.kind == 'end' and event.segment is not None:
-                    self.detected.append((event.segment.start, event.segment.end))
+        events = (self._step_actions(t, frame, hand) if isinstance(self.segmenter, ActionSegmenter)
+                  else self._step_letters(t, hand))
         if frame.torso is not None and (self.in_movement or any(e.kind == 'end' for e in events)):
             self.torso_sum = self.torso_sum + torso_point(frame.torso[2], frame.torso[3])
             self.torso_n += 1
         return events
 
+    def _step_letters(self, t: float, hand: np.ndarray | None) -> list[Event]:
+        events = self.segmenter.push(t, hand)
+        for event in events:
+            if event.kind in ('start', 'resume'):
+                self.movement_id += event.kind == 'start'  # a resumed movement keeps its number
+                self.frame.frozen = True
+                if event.kind == 'start':
+                    self.torso_sum, self.torso_n = np.zeros(3), 0
+            elif event.kind == 'end' and event.segment is not None:
+                self._record(event)
+                self.frame.frozen = not event.final  # a movement that may go on stays in its frame
+            else:
+                self.frame.frozen = False
+        return events
+
+    def _record(self, event: Event) -> None:
+        """A published movement's span; a revision replaces the movement's earlier one."""
+        span = (event.segment.start, event.segment.end)
+        if event.revision > 0 and self.detected:
+            self.detected[-1] = span
+        else:
+            self.detected.append(span)
+
     def body_position(self) -> np.ndarray:
         """Mean torso point (common axes) over the current or last movement; NaN when it was never tracked.
         Where the person stood, which the house's fusion needs to tell two people at once apart."""
         return self.torso_sum / self.torso_n if self.torso_n else np.full(3, np.nan)
-
 
     def _step_actions(self, t: float, frame: FrameInput, hand: np.ndarray | None) -> list[Event]:
         """The ``actions`` profile: every action joint in the person frame, which is never frozen (an action may
@@ -147,8 +160,9 @@ class BodyState:
         for event in events:
             if event.kind == 'start':
                 self.movement_id += 1
+                self.torso_sum, self.torso_n = np.zeros(3), 0
             elif event.kind == 'end' and event.segment is not None:
-                self.detected.append((event.segment.start, event.segment.end))
+                self._record(event)
         return events
 
 

@@ -2,7 +2,9 @@
 
 It subscribes to ``motion/segments`` (MovementSegment: the whole right-hand trajectory of one body's
 movement, person frame) and publishes a final ``movement_interfaces/Recognition`` on ``~/recognition``
-for every usable movement, saying whose it was (camera, body id, movement number); the primary
+for every usable movement and every revision of it (a movement that went on after its end was published
+comes again, extended, with ``revision`` + 1, and gets its own final with that revision), saying whose it
+was (camera, body id, movement number); the primary
 recognizer (parameter ``primary_recognizer``) also publishes the label on ``recognized_letter``
 (relative, volatile: a late joiner gets no old letters). From ``motion/samples`` (MotionSample) it keeps
 one buffer per camera, body and movement (:class:`MovementBuffer`): while a body's movement is ACTIVE it
@@ -151,6 +153,8 @@ class RecognizerNode(Node):
                                            extra=self.diagnostic_values)
         on_set_parameters(self, PARAMS, self.apply_parameters)
         self.open: dict[MovementKey, MovementBuffer] = {}
+        #: Movements whose segment was recognized, kept while they may still go on (a revision): newest last.
+        self.held: dict[MovementKey, MovementBuffer] = {}
         #: Per (camera, body): the newest movement whose segment was recognized. Its samples still queued behind
         #: the segment (a lagging subscriber) open no new buffer: partials after the final are wasted work.
         self.closed: dict[tuple[str, str], int] = {}
@@ -188,7 +192,12 @@ class RecognizerNode(Node):
         started = time.perf_counter()
         self.diagnostics.input('motion/segments', stamp_to_s(msg.header.stamp))
         key = (msg.camera, msg.body_id, int(msg.movement_id))
-        self.open.pop(key, None)  # the movement is over: its early recognitions too
+        buf = self.open.pop(key, None)  # the movement is over for now: its early recognitions too
+        if buf is not None:
+            # It may go on (the detector then re-publishes it, revision + 1): its samples continue this buffer.
+            self.held[key] = buf
+            while len(self.held) > self.p['max_open_movements']:
+                del self.held[next(iter(self.held))]
         self.closed[key[:2]] = max(key[2], self.closed.pop(key[:2], 0))  # re-inserted: newest last
         while len(self.closed) > 4 * self.p['max_open_movements']:
             del self.closed[next(iter(self.closed))]
@@ -203,12 +212,15 @@ class RecognizerNode(Node):
         if result is None:
             return
         t_used, rec = result
-        self.publish(rec, key, t_used[0], t_used[-1], msg.header.frame_id, partial=False, started=started)
+        # One final per revision: a movement that went on is recognized again, whole, and says which revision.
+        self.publish(rec, key, t_used[0], t_used[-1], msg.header.frame_id, partial=False, started=started,
+                     revision=int(msg.revision))
         self.n_final += 1
         self.final_ms.append(1000.0 * (time.perf_counter() - started))
         if self.letter_pub is not None:
             self.letter_pub.publish(String(data=rec.label))
-        who = f'body {msg.body_id}' + (f' on {msg.camera}' if msg.camera else '')
+        who = f'body {msg.body_id}' + (f' on {msg.camera}' if msg.camera else '') + (
+            f' (revision {msg.revision})' if msg.revision else '')
         self.get_logger().info(
             f'movement {t_used[0]:.2f}-{t_used[-1]:.2f} s of {who}: {rec.label} ({rec.confidence:.2f}) '
             f'in {self.final_ms[-1]:.1f} ms')
@@ -225,12 +237,13 @@ class RecognizerNode(Node):
             return None
 
     def publish(self, rec, key: MovementKey, t0: float, t1: float, frame_id: str, partial: bool,
-                started: float) -> None:
+                started: float, revision: int = 0) -> None:
         msg = Recognition()
         msg.header.stamp = s_to_stamp(t1)
         msg.header.frame_id = frame_id
         msg.recognizer = self.kind
         msg.camera, msg.body_id, msg.movement_id = key
+        msg.revision = revision
         msg.label = rec.label
         msg.confidence = float(rec.confidence)
         msg.results = [ClassHypothesis(class_id=c, score=float(s))
@@ -254,6 +267,8 @@ class RecognizerNode(Node):
                 del self.open[k]
             return
         buf = self.open.get(key)
+        if buf is None and key in self.held:
+            buf = self.open[key] = self.held.pop(key)  # a published movement goes on: its partials too
         if buf is None:
             if key[2] <= self.closed.get(key[:2], 0):
                 return  # that movement is already recognized (its segment overtook these samples)
@@ -274,6 +289,8 @@ class RecognizerNode(Node):
         # Older movements of the same body are over (a lost end sample must not keep them open).
         for k in [k for k in self.open if k[:2] == key[:2] and k[2] < key[2]]:
             del self.open[k]
+        for k in [k for k in self.held if k[:2] == key[:2] and k[2] < key[2]]:
+            del self.held[k]
         buf = MovementBuffer(key, OnlineMovement(self.recognizer, self.p['partial_trim_s'], self.p['min_points'],
                                                  self.p['min_duration_s']))
         self.open[key] = buf

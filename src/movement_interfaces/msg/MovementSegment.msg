@@ -7,9 +7,6 @@ string camera
 string body_id
 # The movement_id of the MotionSamples of this movement.
 uint32 movement_id
-# 0 for the first closing of the movement; +1 each time the detector re-publishes it (same camera, body_id,
-# movement_id) because it went on: the newer revision replaces the older (extended end).
-uint32 revision
 # Sensor time of the first and the last sample of the movement.
 builtin_interfaces/Time start
 builtin_interfaces/Time end

@@ -7,8 +7,6 @@ string recognizer
 string camera
 string body_id
 uint32 movement_id
-# The MovementSegment revision this final recognition is of (partials: the revision being extended, 0 at first).
-uint32 revision
 # Recognized class, or "unknown" when the confidence is below the reject threshold.
 string label
 # Score of the best class, in [0, 1].

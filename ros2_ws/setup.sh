@@ -38,7 +38,7 @@ if [ ! -x "$PY" ]; then
 fi
 touch "$VENV/COLCON_IGNORE"   # the venv holds ament packages of its own; colcon must not crawl it
 
-deps_hash=$(hash_of "$ROOT/ros2_ws/requirements.txt" "$ROOT/ros2_ws/constraints.txt")
+deps_hash=$(hash_of "$ROOT/requirements.txt" "$ROOT/ros2_ws/requirements.txt" "$ROOT/ros2_ws/constraints.txt")
 if ! up_to_date deps "$deps_hash"; then
   say "installing pinned Python packages (about a minute on an empty pip cache)"
   "$PY" -m pip install --disable-pip-version-check -q 'pip>=23' wheel

@@ -9,11 +9,6 @@
 
   <exec_depend>movement_common</exec_depend>
   <exec_depend>movement_ros</exec_depend>
-  <exec_depend>movement_interfaces</exec_depend>
-  <exec_depend>rclpy</exec_depend>
-  <exec_depend>std_msgs</exec_depend>
-  <exec_depend>nav_msgs</exec_depend>
-  <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
 

@@ -9,15 +9,10 @@
 
   <exec_depend>movement_common</exec_depend>
   <exec_depend>movement_ros</exec_depend>
-  <exec_depend>movement_interfaces</exec_depend>
-  <exec_depend>rclpy</exec_depend>
-  <exec_depend>std_msgs</exec_depend>
-  <exec_depend>nav_msgs</exec_depend>
-  <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
-  <!-- hmmlearn has no rosdep key: installed by the README's Jazzy pip step (a venv with system site
-       packages), or by ros2_ws/setup.sh here -->
+  <!-- hmmlearn has no rosdep key: listed in the repository's requirements.txt, which the README's Jazzy pip
+       step installs (a venv with system site packages), and ros2_ws/setup.sh here -->
 
   <test_depend>python3-pytest</test_depend>
 

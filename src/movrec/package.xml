@@ -13,7 +13,6 @@
   <exec_depend>skeleton_source</exec_depend>
   <exec_depend>motion_detector</exec_depend>
   <exec_depend>movement_ros</exec_depend>
-  <exec_depend>movement_interfaces</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>

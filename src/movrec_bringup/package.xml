@@ -13,6 +13,7 @@
   <exec_depend>motion_detector</exec_depend>
   <exec_depend>dmp_recognizer</exec_depend>
   <exec_depend>hmm_recognizer</exec_depend>
+  <exec_depend>movement_ros</exec_depend>   <!-- house_fusion -->
 
   <export>
     <build_type>ament_python</build_type>

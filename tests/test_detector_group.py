@@ -35,12 +35,12 @@ def _group(args: list[str], tmp: Path, log: Path) -> subprocess.Popen:
 def test_a_camera_name_that_is_no_ros_name_stops_the_group_at_start_with_one_line(tmp_path):
     log = tmp_path / 'group.log'
     proc = _group(['cam_a', 'living room'], tmp_path, log)
-    assert proc.wait(timeout=60) == 1
+    assert proc.wait(timeout=60) == 78   # EX_CONFIG (runner.START_FAILURE)
     text = log.read_text()
     assert 'camera names must be ROS name tokens' in text and "'living room'" in text
     assert 'Traceback' not in text
     proc = _group([], tmp_path, log)
-    assert proc.wait(timeout=60) == 1
+    assert proc.wait(timeout=60) == 78   # EX_CONFIG (runner.START_FAILURE)
     assert 'usage: motion_detector_group CAMERA' in log.read_text()
 
 

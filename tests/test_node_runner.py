@@ -75,6 +75,6 @@ def test_timers_fire_and_a_signal_stops_the_node_cleanly(tmp_path, executor, sto
 def test_an_unknown_executor_stops_the_node_at_start_with_one_line(tmp_path):
     log = tmp_path / 'detector.log'
     proc = _node('motion_detector.node', [], ['-p', 'executor:=threads'], _env(tmp_path), log)
-    assert proc.wait(timeout=60) == 1
+    assert proc.wait(timeout=60) == 78   # EX_CONFIG: a restart would repeat it (runner.START_FAILURE)
     text = log.read_text()
     assert 'cannot start' in text and 'executor' in text and 'Traceback' not in text

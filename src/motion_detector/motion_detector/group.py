@@ -15,7 +15,7 @@ from __future__ import annotations
 import re
 import sys
 
-from movement_ros.runner import run_nodes
+from movement_ros.runner import START_FAILURE, run_nodes
 
 from .node import MotionDetectorNode
 
@@ -49,7 +49,7 @@ def main(argv: list[str] | None = None) -> int:
         cameras = group_cameras(remove_ros_args(args)[1:])
     except ValueError as exc:
         print(f'[FATAL] [motion_detector_group]: cannot start: {exc}', file=sys.stderr)
-        return 1
+        return START_FAILURE
 
     def make_nodes() -> list[MotionDetectorNode]:
         base = common_parameters()

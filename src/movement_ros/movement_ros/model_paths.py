@@ -9,6 +9,10 @@ The default models are trained, not shipped (the DMP one is 1.6 MB), so they are
 3. ``ros2_ws/models/<kind>_default.npz`` of the source checkout above this file or the working directory,
    where ``ros2_ws/setup.sh`` trains them for the editable venv.
 
+4. the user cache, ``$MOVREC_CACHE_DIR`` or ``$XDG_CACHE_HOME/movrec/models`` (``~/.cache/movrec/models``):
+   where a recognizer node started with ``auto_train: true`` trains its default model on first start when
+   none of the above exists (an install tree on which ``movrec install-models`` never ran).
+
 A node's ``model_path`` parameter overrides all of them.
 """
 
@@ -18,6 +22,7 @@ import os
 from pathlib import Path
 
 MODELS_DIR_ENV = 'MOVREC_MODELS_DIR'
+CACHE_DIR_ENV = 'MOVREC_CACHE_DIR'
 
 
 def default_model_name(kind: str) -> str:
@@ -60,6 +65,44 @@ def source_tree_model(kind: str) -> Path | None:
     return None
 
 
+def user_cache_dir() -> Path:
+    """Where models trained on first start go: ``$MOVREC_CACHE_DIR``, else ``$XDG_CACHE_HOME/movrec/models``,
+    else ``~/.cache/movrec/models`` (the XDG base directory rules: a per-user cache, safe to delete)."""
+    env = os.environ.get(CACHE_DIR_ENV)
+    if env:
+        return Path(env)
+    xdg = os.environ.get('XDG_CACHE_HOME')
+    return (Path(xdg) if xdg and Path(xdg).is_absolute() else Path.home() / '.cache') / 'movrec' / 'models'
+
+
+def auto_train_target(kind: str) -> Path:
+    """Where a missing default model is trained: ``$MOVREC_MODELS_DIR`` when set (the only place looked at
+    then), else the user cache."""
+    env = os.environ.get(MODELS_DIR_ENV)
+    return (Path(env) if env else user_cache_dir()) / default_model_name(kind)
+
+
+def train_default_model(recognizer_cls, out: Path, log=None) -> Path:
+    """Train the ``default`` configuration on the LASA training demonstrations (what ``ros2_ws/setup.sh`` and
+    ``movrec install-models`` train) into ``out``, written atomically: a node killed while training, or two
+    started at once, never leaves half a model file where the next start would read it."""
+    from movement_common.datasets import load_data
+    from movement_common.selection import check_training_set
+
+    samples = load_data('lasa', 'train')
+    check_training_set(samples)
+    rec = recognizer_cls('default')
+    rec.fit_samples(samples, log=log)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = out.with_name(f'{out.stem}.{os.getpid()}.part{out.suffix}')
+    try:
+        rec.save(tmp)
+        tmp.replace(out)
+    finally:
+        tmp.unlink(missing_ok=True)
+    return out
+
+
 def model_candidates(kind: str) -> list[Path]:
     """Every place looked at, in order (see the module docstring)."""
     name = default_model_name(kind)
@@ -72,6 +115,7 @@ def model_candidates(kind: str) -> list[Path]:
         found.append(share / name)
     src = source_tree_model(kind)
     found.append(src if src is not None else Path.cwd() / 'ros2_ws' / 'models' / name)
+    found.append(user_cache_dir() / name)
     return found
 
 

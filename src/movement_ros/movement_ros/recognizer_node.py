@@ -53,14 +53,17 @@ from movement_interfaces.msg import ClassHypothesis, MotionSample, MovementSegme
 from . import qos
 from .connections import InputWatch
 from .conversions import s_to_duration, s_to_stamp, segment_to_arrays, stamp_to_s
-from .diagnostics import NodeDiagnostics
+from .diagnostics import NodeDiagnostics, event_input
 from .faults import FaultLog
-from .model_paths import default_model_path
+from .model_paths import auto_train_target, default_model_path, model_candidates, train_default_model
 from .params import Param, declare_all, on_set_parameters
 from .runner import run_node
 
 PARAMS = (
     Param('model_path', '', 'model file (.npz); empty means the default model the README set-up trains'),
+    Param('auto_train', False, 'when model_path is empty and no default model is found, train it on the LASA '
+          'training demonstrations into the user cache (~/.cache/movrec/models) before starting (first start of '
+          'an install tree; tens of seconds)'),
     Param('reject_below', -1.0, 'label a movement "unknown" when its confidence is below this; -1 keeps the '
           'threshold stored in the model file', (-1.0, 1.0), read_only=False),
     Param('primary_recognizer', 'dmp', 'the recognizer kind that also publishes letter_topic'),
@@ -130,6 +133,8 @@ class RecognizerNode(Node):
         self.kind = kind
         self.p = declare_all(self, PARAMS)
         path = Path(self.p['model_path']) if self.p['model_path'] else default_model_path(kind)
+        if not self.p['model_path'] and not path.is_file() and self.p['auto_train']:
+            path = self._train_default(kind, recognizer_cls)
         self.recognizer = load_model_for(kind, recognizer_cls, path)
         self.dims = int(self.recognizer.n_dims or 2)
         self.model_reject_below = self.recognizer.reject_below
@@ -147,7 +152,7 @@ class RecognizerNode(Node):
                   self.create_subscription(MotionSample, 'motion/samples', self.on_sample, qos.SAMPLES)]
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(10.0, self.faults.summary, clock=steady)
-        self.diagnostics = NodeDiagnostics(self, self.faults, ('motion/segments', 'motion/samples'),
+        self.diagnostics = NodeDiagnostics(self, self.faults, (event_input('motion/segments'), 'motion/samples'),
                                            extra=self.diagnostic_values)
         on_set_parameters(self, PARAMS, self.apply_parameters)
         self.open: dict[MovementKey, MovementBuffer] = {}
@@ -162,6 +167,20 @@ class RecognizerNode(Node):
             f'{kind} model {path} ({len(self.recognizer.class_names)} classes, {self.dims}-D); '
             f'primary: {self.is_primary}; partial rate {self.p["partial_rate_hz"]} Hz of movement time; ready')
         self.input_watch = InputWatch(self, inputs, on_connected=lambda: self.ready_pub.publish(Bool(data=True)))
+
+    def _train_default(self, kind: str, recognizer_cls: type[Recognizer]) -> Path:
+        """First start without a model (``auto_train``): train the default one where the next start finds it."""
+        target = auto_train_target(kind)
+        looked = ', '.join(str(c) for c in model_candidates(kind))
+        self.get_logger().warning(f'no default {kind} model ({looked}); auto_train: training it on the LASA '
+                                  f'training demonstrations into {target}')
+        started = time.monotonic()
+        try:
+            train_default_model(recognizer_cls, target)
+        except (ValueError, OSError) as exc:  # DataError (no LASA wheel), an unwritable cache
+            raise ModelFileError(f'auto_train of the default {kind} model into {target} failed: {exc}') from None
+        self.get_logger().info(f'trained the default {kind} model in {time.monotonic() - started:.1f} s: {target}')
+        return target
 
     def _warm_up(self) -> None:
         """One final and one partial recognition of a made-up stroke before ready: the first calls are slow

@@ -1,8 +1,10 @@
 """Run one node per process the same way everywhere: init, spin in the main thread, clean exit codes.
 
 Exit codes: 0 on a normal end (Ctrl-C, SIGTERM, or the node asked to stop),
-1 when the node could not start (missing/corrupt model file, out-of-range
-parameter): one clear ``[FATAL]`` line, never a traceback.
+:data:`START_FAILURE` (78, ``EX_CONFIG`` of sysexits.h) when the node could not start (missing/corrupt model
+file, out-of-range parameter): one clear ``[FATAL]`` line, never a traceback. A supervisor tells the two kinds of
+death apart by it: a restart repeats a configuration error (the launch file's exit handler ends the launch on
+78), while a crash or a kill later on (1, a signal) is worth a respawn.
 
 Executor (parameter ``executor`` of every node, read-only): ``events``, rclpy's C++ ``EventsExecutor``, or
 ``single``, the pure-Python ``SingleThreadedExecutor``. Measured on the demo at rate 10 (300 frames/s
@@ -28,6 +30,8 @@ from movement_common.model_io import ModelFileError
 from .params import Param, ParameterRangeError, declare_all
 
 EXECUTORS = ('events', 'single')
+#: Exit status of a node that cannot start (a configuration error): EX_CONFIG.
+START_FAILURE = 78
 #: Longest wait of one spin step: how soon a shutdown (Ctrl-C, SIGTERM) is noticed when nothing arrives.
 SPIN_STEP_S = 0.5
 
@@ -84,12 +88,12 @@ def run_nodes(make_nodes: Callable[[], list], name: str, argv: list[str] | None 
             nodes = list(make_nodes())
         except (*START_ERRORS, *extra_errors) as exc:
             rclpy.logging.get_logger(name).fatal(f'cannot start: {exc}')
-            return 1
+            return START_FAILURE
         try:
             kinds = [declare_all(node, (executor_param(executor),))['executor'] for node in nodes]
         except ParameterRangeError as exc:
             rclpy.logging.get_logger(name).fatal(f'cannot start: {exc}')
-            return 1
+            return START_FAILURE
         if kinds and kinds[0] == 'events':
             from rclpy.experimental import EventsExecutor
 

@@ -67,6 +67,7 @@
   ros__parameters:
     use_sim_time: true
     model_path: ""               # empty: the default model (movement_ros/model_paths.py)
+    auto_train: true             # no default model anywhere: train it into ~/.cache/movrec/models first
     reject_below: -1.0            # "unknown" below this confidence (e.g. 0.5); -1: the model file's threshold
     partial_rate_hz: 10.0
     partial_max_duty: 0.2
@@ -79,6 +80,7 @@
   ros__parameters:
     use_sim_time: true
     model_path: ""               # empty: the default model (movement_ros/model_paths.py)
+    auto_train: true             # no default model anywhere: train it into ~/.cache/movrec/models first
     reject_below: -1.0            # "unknown" below this confidence (e.g. 0.5); -1: the model file's threshold
     partial_rate_hz: 10.0
     partial_max_duty: 0.2

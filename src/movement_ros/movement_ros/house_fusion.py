@@ -17,6 +17,7 @@ and counted; the node goes on.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 
@@ -25,37 +26,51 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from std_msgs.msg import String
 
-from movement_common.fusion import Evidence, GateConfig, HouseFusion, Shape, shape_of
+from movement_common.fusion import Evidence, GateConfig, HouseFusion, LetterGate, Shape, shape_of
 from movement_interfaces.msg import LetterEvent, MovementSegment, Recognition
 
 from . import qos
 from .conversions import s_to_stamp, stamp_to_s
+from .diagnostics import NodeDiagnostics, event_input
 from .faults import FaultLog
-from .params import Param, declare_all
+from .params import Param, declare_all, on_set_parameters
 from .runner import run_node
 
 _G = GateConfig()
+RW = {'read_only': False}   # the gate and its timing: tunable on a running house
 PARAMS = (
     Param('recognition_topics', ['dmp_recognizer/recognition', 'hmm_recognizer/recognition'],
           'Recognition topics of the recognizers to fuse (one per recognizer and camera namespace)'),
     Param('segment_topics', Parameter.Type.STRING_ARRAY,
           'MovementSegment topics of the detectors (shape tests); empty: judge on the recognitions alone'),
     Param('recognizers', ['dmp', 'hmm'], 'recognizer kinds a movement waits for before it is decided'),
-    Param('min_confidence', _G.min_confidence, 'fused confidence a letter needs', (0.0, 1.0)),
-    Param('min_each', _G.min_each, "each recognizer's own score for the fused label", (0.0, 1.0)),
-    Param('require_agreement', _G.require_agreement, 'every recognizer must have the fused label on top'),
-    Param('min_duration_s', _G.min_duration_s, 'shortest letter (with segment_topics)', (0.0, 60.0)),
-    Param('max_duration_s', _G.max_duration_s, 'longest letter (with segment_topics)', (0.0, 600.0)),
-    Param('min_extent_m', _G.min_extent_m, 'smallest letter, larger of width and height', (0.0, 5.0)),
-    Param('max_extent_m', _G.max_extent_m, 'largest letter', (0.0, 5.0)),
+    Param('min_confidence', _G.min_confidence, 'fused confidence a letter needs', (0.0, 1.0), **RW),
+    Param('min_each', _G.min_each, "each recognizer's own score for the fused label", (0.0, 1.0), **RW),
+    Param('require_agreement', _G.require_agreement, 'every recognizer must have the fused label on top', **RW),
+    Param('min_duration_s', _G.min_duration_s, 'shortest letter (with segment_topics)', (0.0, 60.0), **RW),
+    Param('max_duration_s', _G.max_duration_s, 'longest letter (with segment_topics)', (0.0, 600.0), **RW),
+    Param('min_extent_m', _G.min_extent_m, 'smallest letter, larger of width and height', (0.0, 5.0), **RW),
+    Param('max_extent_m', _G.max_extent_m, 'largest letter', (0.0, 5.0), **RW),
     Param('max_planarity', _G.max_planarity, 'depth range over extent above this is a reach, not a letter',
-          (0.0, 100.0)),
-    Param('min_iou', _G.min_iou, 'views of two cameras with this time overlap (IoU) are one movement', (0.01, 1.0)),
+          (0.0, 100.0), **RW),
+    Param('min_iou', _G.min_iou, 'views of two cameras with this time overlap (IoU) are one movement', (0.01, 1.0),
+          **RW),
     Param('merge_same_label_only', _G.merge_same_label_only, 'views of two cameras merge only if their own best '
-          'classes agree (two people writing different letters at once on two cameras stay two letters)'),
-    Param('hold_s', 0.5, 'wall time a movement waits for another camera after its last answer', (0.0, 30.0)),
-    Param('view_timeout_s', 5.0, 'wall time a view waits for a missing recognizer', (0.1, 600.0)),
+          'classes agree (two people writing different letters at once on two cameras stay two letters)', **RW),
+    Param('hold_s', 0.5, 'wall time a movement waits for another camera after its last answer', (0.0, 30.0), **RW),
+    Param('view_timeout_s', 5.0, 'wall time a view waits for a missing recognizer', (0.1, 600.0), **RW),
 )
+#: The parameters that make the GateConfig; with ``hold_s`` and ``view_timeout_s`` they can change on a running house
+#: (``ros2 param set /house_fusion min_confidence 0.6``): the next decision uses them.
+GATE_FIELDS = tuple(p.name for p in PARAMS if p.name in {f.name for f in dataclasses.fields(GateConfig)})
+
+
+def gate_config(values: dict) -> GateConfig:
+    """The GateConfig of a node's parameter values; ValueError naming the conflict when they do not fit."""
+    for lo, hi in (('min_duration_s', 'max_duration_s'), ('min_extent_m', 'max_extent_m')):
+        if values[lo] > values[hi]:
+            raise ValueError(f'{lo} ({values[lo]}) above {hi} ({values[hi]})')
+    return GateConfig(**{k: values[k] for k in GATE_FIELDS})
 
 
 def evidence_of(msg: Recognition) -> Evidence:
@@ -83,20 +98,22 @@ class HouseFusionNode(Node):
     def __init__(self) -> None:
         super().__init__('house_fusion')
         self.p = declare_all(self, PARAMS)
-        gate = GateConfig(**{k: self.p[k] for k in ('min_confidence', 'min_each', 'require_agreement',
-                                                     'min_duration_s', 'max_duration_s', 'min_extent_m',
-                                                     'max_extent_m', 'max_planarity', 'min_iou',
-                                                     'merge_same_label_only')})
+        gate = gate_config(self.p)
         self.fusion = HouseFusion(self.p['recognizers'], gate, self.p['hold_s'], self.p['view_timeout_s'])
+        on_set_parameters(self, PARAMS, self.apply_parameters)
         self.faults = FaultLog(self.get_logger().warning)
         self.messages: dict[tuple[str, str, int], list[Recognition]] = {}
         self.frames: dict[tuple[str, str, int], str] = {}
         self.letter_pub = self.create_publisher(LetterEvent, 'letters', qos.RECOGNITION)
         self.label_pub = self.create_publisher(String, 'recognized_letter', qos.RECOGNITION)
         for topic in self.p['recognition_topics']:
-            self.create_subscription(Recognition, topic, self.on_recognition, qos.RECOGNITION)
+            self.create_subscription(Recognition, topic, lambda m, t=topic: self.on_recognition(m, t),
+                                     qos.RECOGNITION)
         for topic in self.p['segment_topics']:
-            self.create_subscription(MovementSegment, topic, self.on_segment, qos.SEGMENT)
+            self.create_subscription(MovementSegment, topic, lambda m, t=topic: self.on_segment(m, t), qos.SEGMENT)
+        self.diagnostics = NodeDiagnostics(
+            self, self.faults, [event_input(t) for t in (*self.p['recognition_topics'], *self.p['segment_topics'])],
+            extra=self.diagnostic_values)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(0.05, self.poll, clock=steady)
         self.create_timer(10.0, self.faults.summary, clock=steady)
@@ -105,7 +122,19 @@ class HouseFusionNode(Node):
                                f'{gate.min_confidence:.2f}{" and DMP-HMM agreement" if gate.require_agreement else ""}'
                                '; ready')
 
-    def on_recognition(self, msg: Recognition) -> None:
+    def apply_parameters(self, changes: dict) -> str | None:
+        """A new gate (checked whole: a change that leaves min above max is refused) for the next decision."""
+        values = {**self.p, **changes}
+        try:
+            gate = gate_config(values)
+        except ValueError as exc:
+            return str(exc)
+        self.fusion.gate = LetterGate(gate)
+        self.fusion.hold_s, self.fusion.view_timeout_s = float(values['hold_s']), float(values['view_timeout_s'])
+        return None
+
+    def on_recognition(self, msg: Recognition, topic: str = '') -> None:
+        self.diagnostics.input(topic)
         if msg.partial:
             return
         try:
@@ -120,9 +149,10 @@ class HouseFusionNode(Node):
         self.messages.setdefault(ev.view, []).append(msg)
         self.frames[ev.view] = msg.header.frame_id
 
-    def on_segment(self, msg: MovementSegment) -> None:
+    def on_segment(self, msg: MovementSegment, topic: str = '') -> None:
         import numpy as np
 
+        self.diagnostics.input(topic)
         if len(msg.positions) < 2 or len(msg.times) != len(msg.positions):
             self.faults.report('unusable segment', f'{len(msg.positions)} positions, {len(msg.times)} times')
             return
@@ -157,6 +187,12 @@ class HouseFusionNode(Node):
             self.label_pub.publish(String(data=d.label))
             self.get_logger().info(f'letter {d.label} ({d.confidence:.2f}) by {d.body_id or "?"} on '
                                    f'{d.camera or "?"}, {len(d.views)} view(s), {len(msgs)} recognitions')
+
+    def diagnostic_values(self) -> dict[str, object]:
+        g = self.fusion.gate.cfg
+        return {'letters': self.n_letters, 'movements rejected': self.n_rejected,
+                'movements pending': self.fusion.pending, 'min_confidence': g.min_confidence,
+                'require_agreement': g.require_agreement}
 
     def close(self) -> None:
         self.get_logger().info(f'{self.n_letters} letters, {self.n_rejected} movements rejected')

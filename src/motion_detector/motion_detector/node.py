@@ -45,7 +45,7 @@ from movement_common.layouts import LAYOUTS, body_frame_id, camera_frame_id
 from movement_interfaces.msg import MotionSample, MovementSegment, Skeleton
 from movement_ros import qos
 from movement_ros.conversions import arrays_to_segment, s_to_stamp, stamp_to_s
-from movement_ros.diagnostics import NodeDiagnostics
+from movement_ros.diagnostics import NodeDiagnostics, sensor_input
 from movement_ros.faults import FaultLog
 from movement_ros.params import Param, declare_all, on_set_parameters
 from movement_ros.runner import run_node
@@ -70,6 +70,8 @@ PARAMS = (
     Param('camera', '', 'name of the camera in the house (MotionSample.camera, frame names); empty = a lone camera'),
     Param('idle_sample_period_s', 1.0, 'while a body is idle its MotionSample goes out once per this many seconds '
           '(and always at the end of a movement); 0 = every frame', (0.0, 3600.0), read_only=False),
+    Param('stale_after_s', 5.0, '/diagnostics says STALE when no sensor input came for this long (wall time): '
+          'the camera or its driver stopped, or nobody is in view', (0.5, 3600.0)),
     Param('body_timeout_s', 1.0, 'a body not seen for this long (node clock) is forgotten; if it comes back it '
           'starts clean', (0.05, 600.0), read_only=False),
     Param('max_bodies', 16, 'most bodies followed at once (the longest unseen is dropped first)', (1, 1000)),
@@ -147,7 +149,8 @@ class MotionDetectorNode(Node):
         self.create_timer(10.0, self.faults.summary, clock=steady)
         self.create_timer(0.5, self.publish_count, clock=steady)
         self.create_timer(0.2, self.expire, clock=steady)
-        self.diagnostics = NodeDiagnostics(self, self.faults, tuple(inputs), hardware_id=self.p['camera'],
+        streams = [sensor_input(i, self.p['stale_after_s']) for i in inputs]
+        self.diagnostics = NodeDiagnostics(self, self.faults, streams, hardware_id=self.p['camera'],
                                            extra=self.diagnostic_values)
         on_set_parameters(self, PARAMS, self.apply_parameters)
         self.n_received = 0
@@ -184,7 +187,7 @@ class MotionDetectorNode(Node):
 
     def on_skeleton(self, msg: Skeleton) -> None:
         self._received()
-        self.diagnostics.input(self.skeleton_input, stamp_to_s(msg.header.stamp))
+        self.diagnostics.input(self.skeleton_input, stamp_to_s(msg.header.stamp), msg.header.frame_id)
         positions = np.array([(p.x, p.y, p.z) for p in msg.positions], dtype=float).reshape(-1, 3)
         conf = np.frombuffer(bytes(msg.confidence), dtype=np.uint8) if len(msg.confidence) else np.zeros(0, np.uint8)
         self.process(msg.header.frame_id, int(msg.body_id), msg.header.stamp, positions, conf,
@@ -196,7 +199,7 @@ class MotionDetectorNode(Node):
         for kind, detail in problems:
             self.faults.report(kind, detail)
         for frame in frames:
-            self.diagnostics.input(self.markers_input, frame.stamp_s)
+            self.diagnostics.input(self.markers_input, frame.stamp_s, frame.frame_id)
             stamp = s_to_stamp(0.0)
             stamp.sec, stamp.nanosec = divmod(int(frame.stamp_ns), 1_000_000_000)
             self.process(frame.frame_id, frame.body_id, stamp, frame.positions, frame.confidence,

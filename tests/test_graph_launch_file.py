@@ -228,3 +228,31 @@ def test_the_checker_refuses_the_parameters_of_the_old_launch_file(tmp_path):
     found = problems(launch.nodes[0])
     assert any('bags=' in p and 'STRING where STRING_ARRAY' in p for p in found), found
     assert any('rate=10 is INTEGER where DOUBLE' in p for p in found), found
+
+
+def test_processing_nodes_respawn_and_a_node_that_cannot_start_ends_the_launch():
+    from movement_ros.runner import START_FAILURE
+
+    launch = run_launch(LAUNCH, {'bag': BAG}, source_share)
+    processing = [n for n in launch.nodes if n.package != 'skeleton_source']
+    assert {n.name for n in processing} == {'motion_detector', 'dmp_recognizer', 'hmm_recognizer', 'house_fusion'}
+    assert all(n.respawn and n.respawn_delay and n.respawn_delay <= 2.0 for n in processing)
+    source = next(n for n in launch.nodes if n.package == 'skeleton_source')
+    assert not source.respawn                                   # a restarted replay would restart the bag
+    assert sorted(launch.exit_handlers) == sorted(n.name for n in processing)
+    for name, handler in launch.exit_handlers.items():
+        ends = handler(standin.ProcessExited(None, f'{name}-1', START_FAILURE), None)
+        shutdown = [e for e in ends or () if isinstance(e, standin.EmitEvent) and isinstance(e.event, standin.Shutdown)]
+        assert shutdown and name in shutdown[0].event.reason, name
+        assert handler(standin.ProcessExited(None, f'{name}-1', -9), None) is None   # killed: left to respawn
+        assert handler(standin.ProcessExited(None, f'{name}-1', 1), None) is None    # crashed: left to respawn
+    assert not any(n.respawn for n in run_launch(LAUNCH, {'bag': BAG, 'respawn': 'false'}, source_share).nodes)
+
+
+def test_each_node_can_be_disabled():
+    launch = run_launch(LAUNCH, {'bag': BAG, 'enable_hmm_recognizer': 'false', 'enable_skeleton_source': 'false'},
+                        source_share)
+    assert sorted(n.name for n in launch.nodes) == ['dmp_recognizer', 'house_fusion', 'motion_detector']
+    assert 'hmm_recognizer' not in launch.exit_handlers and launch.shutdown_on_exit_of == []
+    live = run_launch(LAUNCH, {'mode': 'live', 'enable_motion_detector': 'false'}, source_share)
+    assert sorted(n.name for n in live.nodes) == ['dmp_recognizer', 'hmm_recognizer', 'house_fusion']

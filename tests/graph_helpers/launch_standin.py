@@ -326,6 +326,7 @@ class Node(Action):
         if unknown:
             raise LaunchError(f'Node arguments not modelled: {sorted(unknown)}')
         super().__init__(condition=condition)
+        self.respawn, self.respawn_delay = respawn, respawn_delay
         self.package, self.executable, self.name, self.namespace = package, executable, name, namespace
         self.parameters, self.remappings = list(parameters or ()), list(remappings or ())
         self.arguments, self.ros_arguments = list(arguments or ()), list(ros_arguments or ())
@@ -406,6 +407,8 @@ class LaunchedNode:
     parameters: dict[str, Any]
     """Effective values: every parameter file section that matches, then the dicts, in the order given."""
     parameter_files: list[Path] = field(default_factory=list)
+    respawn: bool = False
+    respawn_delay: float | None = None
 
     @property
     def fqn(self) -> str:
@@ -418,6 +421,17 @@ class Launch:
     nodes: list[LaunchedNode]
     arguments: dict[str, str]
     shutdown_on_exit_of: list[str]
+    exit_handlers: dict[str, Callable] = field(default_factory=dict)
+    """Node name -> the function OnProcessExit calls with (event, context) when that node's process ends."""
+
+
+@dataclass
+class ProcessExited:
+    """The event launch hands an ``on_exit`` function (``launch.events.process.ProcessExited``)."""
+
+    action: Any
+    name: str
+    returncode: int
 
 
 def load_description(launch_file: Path) -> LaunchDescription:
@@ -444,6 +458,7 @@ def run_launch(launch_file: Path, arguments: Mapping[str, str], find_share: Call
     declared: set[str] = set()
     nodes: list[tuple[Node, LaunchedNode]] = []
     shutdown_on: list[str] = []
+    exit_handlers: dict[str, Callable] = {}
     for entity in description.entities:
         if entity.condition is not None and not entity.condition.evaluate(context):
             continue
@@ -460,8 +475,13 @@ def run_launch(launch_file: Path, arguments: Mapping[str, str], find_share: Call
             nodes.append((entity, _evaluate_node(entity, context)))
         elif isinstance(entity, RegisterEventHandler):
             target = entity.handler.target
-            if any(isinstance(e, EmitEvent) and isinstance(e.event, Shutdown) for e in entity.handler.on_exit or ()):
-                shutdown_on += [launched.name for node, launched in nodes if node is target]
+            targets = [launched.name for node, launched in nodes if node is target]
+            if not targets:
+                raise LaunchError('an exit handler for a node that is not started (its condition is false)')
+            if callable(entity.handler.on_exit):
+                exit_handlers[targets[0]] = entity.handler.on_exit
+            elif any(isinstance(e, EmitEvent) and isinstance(e.event, Shutdown) for e in entity.handler.on_exit or ()):
+                shutdown_on += targets
         elif isinstance(entity, LogInfo):
             pass
         else:
@@ -469,7 +489,7 @@ def run_launch(launch_file: Path, arguments: Mapping[str, str], find_share: Call
     unknown = set(arguments) - declared
     if unknown:
         raise LaunchError(f'arguments not declared by the launch file: {sorted(unknown)}')
-    return Launch([n for _, n in nodes], dict(context.launch_configurations), shutdown_on)
+    return Launch([n for _, n in nodes], dict(context.launch_configurations), shutdown_on, exit_handlers)
 
 
 def _evaluate_node(node: Node, context: Context) -> LaunchedNode:
@@ -477,6 +497,9 @@ def _evaluate_node(node: Node, context: Context) -> LaunchedNode:
     namespace = perform(context, normalize(node.namespace)) if node.namespace else ''
     launched = LaunchedNode(perform(context, normalize(node.package)), perform(context, normalize(node.executable)),
                             name, namespace, {})
+    respawn = node.respawn if isinstance(node.respawn, bool) else coerce_to_type(
+        perform(context, normalize(node.respawn)), bool)
+    launched.respawn, launched.respawn_delay = respawn, node.respawn_delay
     for entry in node.parameters:
         if isinstance(entry, Mapping):
             launched.parameters.update(evaluate_parameter_dict(context, entry))

@@ -22,6 +22,7 @@ from __future__ import annotations
 import argparse
 import ctypes
 import os
+import re
 import shutil
 import signal
 import subprocess
@@ -198,7 +199,8 @@ def write_overrides(path: Path, bags: Sequence[str], rate: float | None,
         lines.append(f'    {key}: {_yaml_str(value) if isinstance(value, str) else repr(value)}')
     if not lines:
         return None
-    path.write_text('skeleton_source:\n  ros__parameters:\n' + '\n'.join(lines) + '\n', encoding='utf-8')
+    # /**/: rcl applies a plain 'skeleton_source:' section only in the root namespace (movrec launch --namespace)
+    path.write_text('/**/skeleton_source:\n  ros__parameters:\n' + '\n'.join(lines) + '\n', encoding='utf-8')
     return path
 
 
@@ -212,8 +214,9 @@ class Graph:
     def __init__(self, specs: Sequence[NodeSpec], params_files: Sequence[Path], env: dict[str, str],
                  out: Callable[[str], None] = print, node_timeout: float | None = None,
                  stop_timeout: float = 5.0, ready_timeout: float = 60.0,
-                 respawn: RespawnPolicy | None = None):
+                 respawn: RespawnPolicy | None = None, namespace: str = ''):
         self.specs = list(specs)
+        self.namespace = namespace
         self.respawn = respawn or RespawnPolicy()
         self.params_files = [Path(p) for p in params_files]
         self.env = env
@@ -239,6 +242,8 @@ class Graph:
         cmd = [*spec.command_prefix, *find_executable(spec), *spec.args, '--ros-args']
         if not spec.group:
             cmd += ['-r', f'__node:={spec.name}']
+        if self.namespace:
+            cmd += ['-r', f'__ns:={self.namespace}']
         for p in self.params_files:
             cmd += ['--params-file', str(p)]
         cmd += spec.ros_args
@@ -436,7 +441,7 @@ def keep_recognizers(graph: Graph, recognizers: Sequence[str], workdir: Path | N
     if workdir is not None:
         ready = ', '.join(_yaml_str(f'{r}_recognizer/ready') for r in recognizers)
         path = Path(workdir) / 'ready.yaml'
-        path.write_text(f'skeleton_source:\n  ros__parameters:\n    wait_for_ready: [{ready}]\n', encoding='utf-8')
+        path.write_text(f'/**/skeleton_source:\n  ros__parameters:\n    wait_for_ready: [{ready}]\n', encoding='utf-8')
         graph.params_files.append(path)
 
 
@@ -445,10 +450,12 @@ def build_graph(bags: Sequence[str], params: str | None, rate: float | None, wor
                 node_timeout: float | None = None,
                 source_params: dict[str, str | int | float] | None = None,
                 respawn: RespawnPolicy | None = None, only: Sequence[str] | None = None,
-                discovery_range: str | None = None, live: bool = False) -> Graph:
+                discovery_range: str | None = None, live: bool = False, namespace: str = '') -> Graph:
     """The standard graph (plus ``extra`` nodes) with the YAML parameters and the command-line overrides.
     ``only`` keeps the named nodes (the part of a graph split over hosts that runs on this one); ``live``: without
-    the skeleton source (live sensors), with ``live.yaml`` unless ``params`` names a file."""
+    the skeleton source (live sensors), with ``live.yaml`` unless ``params`` names a file; ``namespace``: every node
+    in it (``-r __ns:=``; relative topics follow, ``/clock`` and ``/diagnostics`` stay global)."""
+    namespace = check_namespace(namespace)
     params_file = Path(params) if params else default_params_file(live)
     if params_file is not None and not params_file.is_file():
         raise CommandError(f'{params_file}: parameter file not found')
@@ -466,4 +473,15 @@ def build_graph(bags: Sequence[str], params: str | None, rate: float | None, wor
         if unknown:
             raise CommandError(f'no such node: {", ".join(unknown)} (nodes: {", ".join(s.name for s in specs)})')
         specs = [s for s in specs if s.name in only]
-    return Graph(specs, files, env, out=out, node_timeout=node_timeout, respawn=respawn)
+    return Graph(specs, files, env, out=out, node_timeout=node_timeout, respawn=respawn, namespace=namespace)
+
+
+def check_namespace(namespace: str) -> str:
+    """``kitchen`` or ``/house/kitchen`` as an absolute ROS namespace; CommandError for anything rcl refuses."""
+    if not namespace or namespace == '/':
+        return ''
+    ns = '/' + namespace.strip('/')
+    if not re.fullmatch(r'(/[A-Za-z_][A-Za-z0-9_]*)+', ns) or '__' in ns:
+        raise CommandError(f'{namespace!r} is no ROS namespace (tokens of letters, digits and _, not starting '
+                           'with a digit, separated by /)')
+    return ns

@@ -47,6 +47,9 @@ def register(sub) -> None:
                         'Ctrl-C or a node dies'),
     p.add_argument('--only', metavar='NODE[,NODE...]',
                    help='run only these nodes (the part of a graph split over hosts that runs here)')
+    p.add_argument('--namespace', default='', metavar='NS',
+                   help='run every node in this namespace (e.g. kitchen: /kitchen/recognized_letter), as '
+                        'ros2 launch ... namespace:=NS')
     p.add_argument('--discovery-range', choices=DISCOVERY_RANGES,
                    help='ROS_AUTOMATIC_DISCOVERY_RANGE for the nodes (default: the environment\'s, else LOCALHOST)')
     p.add_argument('--node-timeout', type=float, metavar='S', help='wrap every node in timeout -s KILL S')
@@ -65,11 +68,12 @@ def run(args: argparse.Namespace) -> int:
     with tempfile.TemporaryDirectory(prefix='movrec-launch.') as tmp:
         graph = build_graph(args.bag, args.params, args.rate, Path(tmp), node_timeout=args.node_timeout,
                             respawn=respawn_policy(args), only=only, discovery_range=args.discovery_range,
-                            live=args.live)
+                            live=args.live, namespace=args.namespace)
         graph.stop_timeout = args.stop_timeout
         print(f'[launch] ROS_DOMAIN_ID={graph.env["ROS_DOMAIN_ID"]} '
               f'ROS_AUTOMATIC_DISCOVERY_RANGE={graph.env["ROS_AUTOMATIC_DISCOVERY_RANGE"]} '
-              f'ROS_LOG_DIR={graph.env["ROS_LOG_DIR"]} nodes: {", ".join(s.name for s in graph.specs)}', flush=True)
+              f'ROS_LOG_DIR={graph.env["ROS_LOG_DIR"]} namespace={graph.namespace or "/"} '
+              f'nodes: {", ".join(s.name for s in graph.specs)}', flush=True)
         try:
             code = graph.run()
         except KeyboardInterrupt:

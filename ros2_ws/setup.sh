@@ -70,25 +70,7 @@ while IFS= read -r f; do iface_files+=("$f"); done < <(find "$ROOT/src/movement_
 iface_hash=$(hash_of "${iface_files[@]}")
 if ! up_to_date interfaces "$iface_hash" || ! "$PY" -c 'import movement_interfaces.msg' 2>/dev/null; then
   say "generating and installing movement_interfaces"
-  PYINC=$("$PY" -c 'import sysconfig; print(sysconfig.get_paths()["include"])')
-  NPINC=$("$PY" -c 'import numpy; print(numpy.get_include())')
-  # (|| true: once patched nothing matches, and grep's status 1 must not fail the pipeline under pipefail)
-  { grep -rl --include='*.cmake' '/opt/python/cp311-cp311/' "$VENV/share" 2>/dev/null || true; } | while read -r f; do
-    sed -i -e "s#/opt/python/cp311-cp311/include/python3.11#$PYINC#g" \
-           -e "s#/opt/python/cp311-cp311/lib/python3.11/site-packages/numpy/_core/include#$NPINC#g" "$f"
-  done
-  BUILD="$VENV/build/movement_interfaces"
-  rm -rf "$BUILD"
-  mkdir -p "$BUILD"
-  (
-    export AMENT_PREFIX_PATH="$VENV" CMAKE_PREFIX_PATH="$VENV"
-    cmake -S "$ROOT/src/movement_interfaces" -B "$BUILD" -DCMAKE_BUILD_TYPE=Release \
-        -DCMAKE_INSTALL_PREFIX="$VENV" -DPython3_EXECUTABLE="$PY" -DBUILD_TESTING=OFF >"$BUILD/configure.log" 2>&1 \
-      || { tail -30 "$BUILD/configure.log" >&2; exit 1; }
-    cmake --build "$BUILD" -j2 >"$BUILD/build.log" 2>&1 || { tail -30 "$BUILD/build.log" >&2; exit 1; }
-    cmake --install "$BUILD" >"$BUILD/install.log" 2>&1 || { tail -30 "$BUILD/install.log" >&2; exit 1; }
-  )
-  "$PY" -c 'import movement_interfaces.msg' || { say "movement_interfaces does not import after the build"; exit 1; }
+  bash "$ROOT/ros2_ws/build_interfaces.sh" "$ROOT/src/movement_interfaces"
   echo "$iface_hash" > "$STAMPS/interfaces"
 fi
 

@@ -430,7 +430,7 @@ class ProcessExited:
     """The event launch hands an ``on_exit`` function (``launch.events.process.ProcessExited``)."""
 
     action: Any
-    name: str
+    process_name: str
     returncode: int
 
 

@@ -55,7 +55,7 @@ def stop_on_start_failure(event, context):
     to respawn."""
     if event.returncode != START_FAILURE:
         return None
-    why = f'{event.name} cannot start (exit status {START_FAILURE}: a configuration error, see its ' \
+    why = f'{event.process_name} cannot start (exit status {START_FAILURE}: a configuration error, see its ' \
           'FATAL line); a respawn would fail again: stopping the launch'
     return [LogInfo(msg=why), EmitEvent(event=Shutdown(reason=why))]
 

@@ -36,6 +36,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .everyday import PRESETS, EverydayParams, movement_path, other_label
+from .house import DEFAULT_MERGE_DISTANCE_M, HOUSE_FRAME, HouseModel, make_camera, matrix_quaternion
 from .layouts import KINECT_V1, Layout
 from .synth import (
     _CI,
@@ -49,9 +50,6 @@ from .synth import (
 )
 from .tags import Tag
 from .trajectory import Sample
-
-#: Name of the house frame the camera poses are given in.
-HOUSE_FRAME = 'house'
 
 
 @dataclass(frozen=True)
@@ -101,22 +99,19 @@ class Camera:
 
 
 def _quaternion(r: np.ndarray) -> list[float]:
-    """(x, y, z, w) of a rotation matrix (Shepperd's method), rounded to 9 decimals, w >= 0."""
-    tr = float(np.trace(r))
-    if tr > 0:
-        s = math.sqrt(tr + 1.0) * 2
-        q = [(r[2, 1] - r[1, 2]) / s, (r[0, 2] - r[2, 0]) / s, (r[1, 0] - r[0, 1]) / s, 0.25 * s]
-    else:
-        i = int(np.argmax(np.diag(r)))
-        j, k = (i + 1) % 3, (i + 2) % 3
-        s = math.sqrt(1.0 + r[i, i] - r[j, j] - r[k, k]) * 2
-        q = [0.0, 0.0, 0.0, (r[k, j] - r[j, k]) / s]
-        q[i] = 0.25 * s
-        q[j] = (r[j, i] + r[i, j]) / s
-        q[k] = (r[k, i] + r[i, k]) / s
-    if q[3] < 0:
-        q = [-v for v in q]
-    return [round(float(v), 9) + 0.0 for v in q]
+    """(x, y, z, w) of a rotation matrix, rounded to 9 decimals, w >= 0."""
+    return [round(v, 9) + 0.0 for v in matrix_quaternion(r)]
+
+
+def house_model(cameras: Sequence[Camera], rooms: dict[str, str] | None = None,
+                shared_views: Sequence[Sequence[str]] = (), merge_distance_m: float = DEFAULT_MERGE_DISTANCE_M,
+                ) -> HouseModel:
+    """The house file of a scene's cameras (:mod:`movement_common.house`): each camera's body pose (yaw, pitch)
+    and its frame, ``rooms`` (camera -> room; default its own name) and the cameras that share a view."""
+    cams = {c.name: make_camera(c.name, (c.x_m, c.y_m, c.z_m), (0.0, c.pitch_deg, c.yaw_deg),
+                                (rooms or {}).get(c.name, c.name), c.layout, c.frame_id) for c in cameras}
+    shared = frozenset(frozenset((a, b)) for g in shared_views for a in g for b in g if a != b)
+    return HouseModel(cams, shared, float(merge_distance_m), HOUSE_FRAME, 'synthesised scene')
 
 
 @dataclass(frozen=True)
@@ -152,6 +147,8 @@ class Scene:
     seed: int
     #: Per camera, per body id: the actor it is and its first and last stamp (ns).
     bodies: dict[str, dict[int, tuple[str, int, int]]] = field(default_factory=dict)
+    #: The house file of the scene (rooms, poses, shared views), when it has several cameras.
+    house: HouseModel | None = None
 
 
 def tag_source_fields(source: str) -> dict[str, str]:
@@ -337,7 +334,33 @@ TWO_CAMERAS = (Camera('cam_front', 0.0, 0.0, 0.9, 0.0),
 
 
 def two_camera_scene(letters: Sequence[Sample], n_other: int = 0, seed: int = 0) -> Scene:
-    """One person writing ``letters`` (and ``n_other`` everyday movements) seen by both :data:`TWO_CAMERAS`."""
+    """One person writing ``letters`` (and ``n_other`` everyday movements) seen by both :data:`TWO_CAMERAS`, which
+    share a view of the living room."""
     rng = np.random.default_rng([seed, 0])
     actor = Actor('writer', 2.0, 0.0, 195.0, _mixed(letters, n_other, rng))
-    return synthesize_scene([actor], TWO_CAMERAS, seed)
+    sc = synthesize_scene([actor], TWO_CAMERAS, seed)
+    sc.house = house_model(TWO_CAMERAS, {c.name: 'living_room' for c in TWO_CAMERAS}, [[c.name for c in TWO_CAMERAS]])
+    return sc
+
+
+#: Rooms of :func:`rooms_scene` lie this far apart along x: no camera sees another room's writer.
+ROOM_SPACING_M = 12.0
+
+
+def rooms_scene(letters: Sequence[Sample], rooms: int = 13, seed: int = 0) -> Scene:
+    """One writer per room, one camera per room, everybody writing at overlapping times, and every room's tracker
+    calling its writer body 1 (the ids collide across cameras, as with one tracker per room). ``letters`` are
+    shared out between the rooms (room k writes letters k, k + rooms, ...); each room starts within a second
+    of the others and pauses 1-3 s between letters, so letters of different rooms overlap in time. The house
+    file: each camera its own room, no shared views."""
+    if rooms < 1 or len(letters) < rooms:
+        raise ValueError(f'a scene of {rooms} rooms needs at least as many letters (got {len(letters)})')
+    rng = np.random.default_rng([seed, 0])
+    cameras = [Camera(f'room_{k + 1:02d}', ROOM_SPACING_M * k, 0.0, 0.9, 0.0, phase_ms=float(rng.uniform(0, 33)))
+               for k in range(rooms)]
+    actors = [Actor(f'writer_{k + 1:02d}', ROOM_SPACING_M * k + 2.0, float(rng.uniform(-0.3, 0.3)),
+                    float(rng.uniform(170, 190)), tuple(letters[k::rooms]), start_s=1.5 + float(rng.uniform(0, 1)))
+              for k in range(rooms)]
+    sc = synthesize_scene(actors, cameras, seed)
+    sc.house = house_model(cameras, {c.name: c.name.replace('room_', 'room ') for c in cameras})
+    return sc

@@ -3,7 +3,8 @@
 #   1. .venv/ at the repository root with every Python package at the version of constraints.txt
 #      (ROS 2 Kilted from PyPI wheels, numpy/scipy, hmmlearn, rosbags, ...);
 #   2. this workspace's ament_python packages installed editable into it (console scripts in .venv);
-#   3. the movement_interfaces messages generated with rosidl and installed into .venv;
+#   3. the movement_interfaces messages generated with rosidl and installed into .venv, and the tf2_msgs and
+#      hri_msgs messages this project publishes (not on PyPI; ros2_ws/interfaces);
 #   4. the default DMP and HMM models trained on the LASA training demonstrations;
 #   5. Debian's chromium and chromium-driver for the tag editor's browser test (root and apt needed; without
 #      them that one test is skipped with the reason printed here).
@@ -65,7 +66,8 @@ ln -sfn ../lib/movrec/movrec "$VENV/bin/movrec"
 
 # --- 3. interface package (rosidl) -------------------------------------------------------------------
 # The message wheels' exported CMake files name the wheel build machine's Python; point them at ours.
-iface_files=("$ROOT/src/movement_interfaces/CMakeLists.txt" "$ROOT/src/movement_interfaces/package.xml")
+iface_files=("$ROOT/src/movement_interfaces/CMakeLists.txt" "$ROOT/src/movement_interfaces/package.xml"
+             "$ROOT/ros2_ws/build_interfaces.sh")
 while IFS= read -r f; do iface_files+=("$f"); done < <(find "$ROOT/src/movement_interfaces/msg" -name '*.msg' | sort)
 iface_hash=$(hash_of "${iface_files[@]}")
 if ! up_to_date interfaces "$iface_hash" || ! "$PY" -c 'import movement_interfaces.msg' 2>/dev/null; then
@@ -73,6 +75,19 @@ if ! up_to_date interfaces "$iface_hash" || ! "$PY" -c 'import movement_interfac
   bash "$ROOT/ros2_ws/build_interfaces.sh" "$ROOT/src/movement_interfaces"
   echo "$iface_hash" > "$STAMPS/interfaces"
 fi
+# ROS 2 messages this project publishes that PyPI does not carry (tf2_msgs, hri_msgs): generated from their
+# official definitions (ros2_ws/interfaces/README.md); a ROS 2 install has its own.
+for dir in "$ROOT"/ros2_ws/interfaces/*/; do
+  name="$(basename "$dir")"
+  files=("$ROOT/ros2_ws/build_interfaces.sh")
+  while IFS= read -r f; do files+=("$f"); done < <(find "$dir" -type f | sort)
+  h=$(hash_of "${files[@]}")
+  if ! up_to_date "iface-$name" "$h" || ! "$PY" -c "import $name.msg" 2>/dev/null; then
+    say "generating and installing $name (not on PyPI)"
+    bash "$ROOT/ros2_ws/build_interfaces.sh" "$dir"
+    echo "$h" > "$STAMPS/iface-$name"
+  fi
+done
 
 # --- 4. default models --------------------------------------------------------------------------------
 # Retrained whenever the recognizer code or the shared core changes, so they always match the code.

@@ -41,6 +41,7 @@ from std_srvs.srv import Trigger
 from visualization_msgs.msg import MarkerArray
 
 from movement_common.bags import frames_from_markers
+from movement_common.house import matrix_quaternion
 from movement_common.layouts import LAYOUTS, body_frame_id, camera_frame_id
 from movement_interfaces.msg import MotionSample, MovementSegment, Skeleton
 from movement_ros import qos
@@ -49,6 +50,7 @@ from movement_ros.diagnostics import NodeDiagnostics, sensor_input
 from movement_ros.faults import FaultLog
 from movement_ros.params import Param, declare_all, on_set_parameters
 from movement_ros.runner import run_node
+from movement_ros.tf import TfBroadcaster, transform
 
 from .bodies import CLOCK_JUMP, BodyState, BodyTracks
 from .detection import DetectorConfig, MotionSegmenter
@@ -78,6 +80,8 @@ PARAMS = (
     Param('output_frame', 'person', 'person (body_<id>_skeleton_frame) or camera (the camera\'s own coordinates)',
           choices=('person', 'camera')),
     Param('frame_tau_s', 1.0, 'smoothing time constant of the person frame', (0.0, 60.0)),
+    Param('tf_rate_hz', 10.0, 'each body\'s frame (body_<id>_skeleton_frame in its camera\'s skeleton frame) on '
+          '/tf this often per second of sensor time; 0: not published', (0.0, 100.0)),
     Param('clock_jump_s', 1.0, 'a stamp this far back is a clock jump (looping bag): start afresh', (0.01, 3600.0)),
     Param('window_s', _D.window_s, 'sliding-average window of the frame-to-frame velocity', (0.02, 5.0)),
     Param('threshold', _D.threshold, 'fixed threshold on the filtered hand speed, m/s', (0.001, 10.0), read_only=False),
@@ -132,6 +136,8 @@ class MotionDetectorNode(Node):
         self.sample_pub = self.create_publisher(MotionSample, 'motion/samples', qos.SAMPLES)
         self.segment_pub = self.create_publisher(MovementSegment, 'motion/segments', qos.SEGMENT)
         self.count_pub = self.create_publisher(UInt64, '~/frames_received', qos.LATCHED)
+        self.tf = TfBroadcaster(self) if self.p['tf_rate_hz'] > 0 else None
+        self._tf_sent: dict[str, float] = {}
         sensor_qos = qos.input_profile(self.p['input_qos'])
         inputs = []
         if self.p['input'] in ('skeleton', 'both'):
@@ -246,12 +252,30 @@ class MotionDetectorNode(Node):
             self.on_event(state, event, t)
         if state.hand is not None and state.sample_due(t, self.p['idle_sample_period_s']):
             self.publish_sample(state, stamp, state.hand)
+        self.publish_tf(state, stamp, t)
+
+    def publish_tf(self, state: BodyState, stamp, t: float) -> None:
+        """The body's person frame in its camera's skeleton frame, at most ``tf_rate_hz`` per second of sensor
+        time (and again after a clock jump back)."""
+        if self.tf is None or state.layout is None or not state.frame.ready:
+            return
+        last = self._tf_sent.get(state.body_id)
+        if last is not None and 0.0 <= t - last < 1.0 / self.p['tf_rate_hz']:
+            return
+        pose = state.frame.pose_in_camera(state.layout.axis_signs)
+        if pose is None:
+            return
+        self._tf_sent[state.body_id] = t
+        translation, rotation = pose
+        self.tf.send([transform(state.frame_name or state.camera_frame, body_frame_id(state.body_id, self.p['camera']),
+                                stamp, translation, matrix_quaternion(rotation))])
 
     def expire(self) -> None:
         for state in self.bodies.expire(self.now_s()):
             self.forget(state, f'not seen for {self.bodies.timeout_s:.1f} s')
 
     def forget(self, state: BodyState, why: str) -> None:
+        self._tf_sent.pop(state.body_id, None)
         if state.in_movement:
             self.faults.report('body lost in a movement', f'body {state.body_id} {why}: its movement is abandoned')
             self.publish_sample(state, s_to_stamp(state.last_t or 0.0), None, force_idle=True)

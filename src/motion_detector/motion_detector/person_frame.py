@@ -271,6 +271,16 @@ class PersonFrame:
             return p.copy()
         return p @ self.rotation + self.origin
 
+    def pose_in_camera(self, axis_signs=(1.0, 1.0, 1.0)) -> tuple[np.ndarray, np.ndarray] | None:
+        """(translation (3,), rotation (3, 3)) of the person frame in the camera frame whose axes are the common
+        ones times ``axis_signs`` (a layout's own axes): what ``/tf`` carries for ``body_<id>_skeleton_frame``, so
+        that ``rotation @ p + translation`` is :meth:`to_camera` of a person point ``p`` in those axes. None
+        until a torso has been seen."""
+        if self.rotation is None:
+            return None
+        signs = np.diag(np.asarray(axis_signs, float))
+        return signs @ self.origin, signs @ self.rotation.T
+
     def to_person(self, points: np.ndarray) -> np.ndarray:
         """Camera points (..., 3) in the person frame; the identity until a torso has been seen."""
         p = np.asarray(points, float)

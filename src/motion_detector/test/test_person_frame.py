@@ -71,3 +71,23 @@ def test_a_body_that_walks_is_followed_at_once_jitter_is_smoothed():
     hand = frame.origin + np.array([0.2, -0.3, -0.35])
     assert np.allclose(frame.to_person(hand[None])[0], [0.2, -0.3, -0.35], atol=1e-9)
     assert MAX_LAG_M < 0.05
+
+
+def test_the_pose_on_tf_maps_person_points_where_to_camera_puts_them():
+    """What /tf carries for body_<id>_skeleton_frame: rotation @ p + translation equals to_camera(p) in the
+    camera's own axes (Kinect: the common ones; Azure Kinect: optical, x and y flipped), a proper rotation."""
+    from movement_common.layouts import LAYOUTS
+
+    frame = PersonFrame(tau_s=0.0)
+    assert frame.pose_in_camera() is None
+    # A person 2 m away, turned 30 degrees, leaning a little.
+    c, s = np.cos(np.radians(30)), np.sin(np.radians(30))
+    across, up = np.array([0.4 * c, 0.02, 0.4 * s]), np.array([0.0, 0.5, 0.05])
+    mid = np.array([0.3, 0.4, 2.0])
+    assert frame.update(0.0, mid - across / 2, mid + across / 2, mid - up, mid)
+    points = np.array([[0.1, 0.2, -0.3], [0.0, 0.0, 0.0], [-0.25, 0.1, 0.05]])
+    for layout in ('kinect_v1', 'azure_kinect'):
+        signs = LAYOUTS[layout].axis_signs
+        translation, rotation = frame.pose_in_camera(signs)
+        assert np.allclose(points @ rotation.T + translation, LAYOUTS[layout].from_common(frame.to_camera(points)))
+        assert np.allclose(rotation @ rotation.T, np.eye(3)) and np.isclose(np.linalg.det(rotation), 1.0)

@@ -57,6 +57,7 @@ from .diagnostics import NodeDiagnostics, event_input
 from .faults import FaultLog
 from .params import Param, declare_all, on_set_parameters
 from .runner import run_node
+from .tf import StaticTfBroadcaster
 
 _G = GateConfig()
 RW = {'read_only': False}   # the gate and its timing: tunable on a running house
@@ -156,6 +157,8 @@ class HouseFusionNode(Node):
         self.p = declare_all(self, PARAMS)
         gate = gate_config(self.p)
         self.house = load_house(self.p['house_file']) if self.p['house_file'] else HouseModel.empty()
+        # Each camera's skeleton frame in the house frame, so /tf places every body (the detectors' body frames).
+        self.n_static = StaticTfBroadcaster(self).send(self.house.static_transforms())
         self.fusion = HouseFusion(self.p['recognizers'], gate, self.house, answer_timeout_s=self.p['answer_timeout_s'],
                                   open_wait_s=self.p['open_wait_s'], keep_s=self.p['keep_s'])
         on_set_parameters(self, PARAMS, self.apply_parameters)

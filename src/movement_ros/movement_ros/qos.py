@@ -24,6 +24,8 @@ Inside the graph:
   ``movrec replay-eval``; operations read ``/diagnostics``).
 - ``DIAGNOSTICS``: reliable, keep last 10, as ``diagnostic_updater``.
 - ``MARKERS``: reliable, keep last 5 (RViz and Foxglove subscribe reliable by default).
+- ``TF`` / ``TF_STATIC``: as tf2's broadcasters: ``/tf`` reliable volatile keep last 100, ``/tf_static``
+  reliable transient local keep last 1 (one message with every static transform, so a late listener has them).
 """
 
 from __future__ import annotations
@@ -52,6 +54,8 @@ SEGMENT = _reliable(50)
 RECOGNITION = _reliable(50)
 DIAGNOSTICS = _reliable(10)
 MARKERS = _reliable(5)
+TF = _reliable(100)
+TF_STATIC = _reliable(1, latched=True)
 INPUT_PROFILES = {'sensor': SENSOR, 'replay': SKELETON_REPLAY}
 
 

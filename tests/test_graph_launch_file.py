@@ -256,3 +256,10 @@ def test_each_node_can_be_disabled():
     assert 'hmm_recognizer' not in launch.exit_handlers and launch.shutdown_on_exit_of == []
     live = run_launch(LAUNCH, {'mode': 'live', 'enable_motion_detector': 'false'}, source_share)
     assert sorted(n.name for n in live.nodes) == ['dmp_recognizer', 'hmm_recognizer', 'house_fusion']
+
+
+def test_the_ros4hri_bridge_is_optional():
+    assert 'hri_bridge' not in {n.name for n in run_launch(LAUNCH, {'bag': BAG}, source_share).nodes}
+    launch = run_launch(LAUNCH, {'bag': BAG, 'enable_hri_bridge': 'true'}, source_share)
+    bridge = next(n for n in launch.nodes if n.name == 'hri_bridge')
+    assert bridge.respawn and 'hri_bridge' in launch.exit_handlers and problems(bridge) == []

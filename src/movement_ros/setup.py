@@ -22,6 +22,7 @@ setup(
             'recognition_recorder = movement_ros.recorder:main',
             'letter_listener = movement_ros.letter_listener:main',
             'house_fusion = movement_ros.house_fusion:main',
+            'hri_bridge = movement_ros.hri_bridge:main',
         ],
     },
 )

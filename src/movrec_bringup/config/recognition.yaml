@@ -98,3 +98,8 @@
     # The house model (movement_common/house.py; example: config/houses/example_house.yaml): rooms, camera
     # poses, shared views. Empty: every camera is its own room and no two cameras are ever merged.
     house_file: ''
+
+/**/hri_bridge:                  # ROS4HRI /humans/bodies (enable_hri_bridge:=true; movrec launch --only hri_bridge)
+  ros__parameters:
+    body_timeout_s: 1.0
+    tracked_rate_hz: 10.0

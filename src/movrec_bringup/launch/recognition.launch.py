@@ -44,6 +44,10 @@ PROCESSING_NODES = (
     ('hmm_recognizer', 'hmm_recognizer_node', 'hmm_recognizer'),
     ('movement_ros', 'house_fusion', 'house_fusion'),
 )
+#: Processing nodes that run only when asked (``enable_<name>:=true``): the ROS4HRI bridge.
+OPTIONAL_NODES = (
+    ('movement_ros', 'hri_bridge', 'hri_bridge'),
+)
 #: Exit status of a node that cannot start (movement_ros.runner.START_FAILURE, EX_CONFIG of sysexits.h).
 START_FAILURE = 78
 #: Seconds before a dead processing node is started again (movrec launch's first delay).
@@ -84,11 +88,11 @@ def generate_launch_description():
         Node(package=package, executable=executable, name=name, namespace=namespace, output='screen',
              condition=enabled(name), respawn=LaunchConfiguration('respawn'), respawn_delay=RESPAWN_DELAY_S,
              parameters=[params_file, {'use_sim_time': ParameterValue(use_sim_time, value_type=bool)}])
-        for package, executable, name in PROCESSING_NODES
+        for package, executable, name in (*PROCESSING_NODES, *OPTIONAL_NODES)
     ]
     supervision = [RegisterEventHandler(OnProcessExit(target_action=node, on_exit=stop_on_start_failure),
                                         condition=enabled(name))
-                   for node, (_, _, name) in zip(processing, PROCESSING_NODES, strict=True)]
+                   for node, (_, _, name) in zip(processing, (*PROCESSING_NODES, *OPTIONAL_NODES), strict=True)]
     return LaunchDescription([
         DeclareLaunchArgument('mode', default_value='replay', choices=['replay', 'live'],
                               description='replay: skeleton_source plays bag; live: a driver publishes skeleton'),
@@ -110,6 +114,9 @@ def generate_launch_description():
         *[DeclareLaunchArgument(f'enable_{name}', default_value='true', choices=['true', 'false'],
                                 description=f'run {name}')
           for name in (*(n for _, _, n in PROCESSING_NODES), 'skeleton_source')],
+        *[DeclareLaunchArgument(f'enable_{name}', default_value='false', choices=['true', 'false'],
+                                description=f'run {name} (ROS4HRI /humans/bodies from the detectors\' body frames)')
+          for _, _, name in OPTIONAL_NODES],
         *processing,
         *supervision,
         source,

@@ -12,7 +12,8 @@ its camera's skeleton frame, ``tf_rate_hz``) and publishes, under REP-155's abso
 
 Ids are short random strings, one per appearance and never handed out twice (:mod:`movement_common.hri_ids`),
 also after a detector restart (which reuses its own ``<sensor>_<n>`` ids: its silence ends them first). A body
-is gone when its frame was not updated for ``body_timeout_s`` (wall time). Optional in the launch file (``enable_hri_bridge:=true``).
+is gone when its frame was not updated for ``body_timeout_s`` (wall time). Optional in the launch file
+(``enable_hri_bridge:=true``).
 """
 
 from __future__ import annotations

@@ -99,7 +99,7 @@
     # poses, shared views. Empty: every camera is its own room and no two cameras are ever merged.
     house_file: ''
 
-/**/hri_bridge:                  # ROS4HRI /humans/bodies (enable_hri_bridge:=true; movrec launch --only hri_bridge)
+/**/hri_bridge:                  # ROS4HRI /humans/bodies (ros2 launch ... enable_hri_bridge:=true)
   ros__parameters:
     body_timeout_s: 1.0
     tracked_rate_hz: 10.0

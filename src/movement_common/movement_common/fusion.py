@@ -29,7 +29,7 @@ around :class:`HouseFusion`).
 from __future__ import annotations
 
 import uuid
-from collections import deque
+from collections import OrderedDict, deque
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field, replace
 
@@ -137,6 +137,8 @@ KIND_NAMES = {LETTER: 'letter', CORRECTION: 'correction', RETRACTION: 'retractio
 DEAD_AFTER_MISSED = 2
 #: An ACTIVE body is sampled every frame; one not heard of for this long has no movement open any more.
 OPEN_STALE_S = 1.0
+#: Bodies whose last position fusion keeps.
+MAX_BODIES_REMEMBERED = 4096
 
 
 @dataclass(frozen=True)
@@ -296,10 +298,9 @@ class _Group:
 
 @dataclass
 class _Liveness:
-    """What fusion knows of one recognizer: when it was last heard, how late its finals come, whether it
-    missed its last answer (then nobody waits for it until it is heard again)."""
+    """What fusion knows of one recognizer: how late its finals come after the segment, how many answers it
+    missed since it was last heard (from two on nobody waits for it), whether its topic has a publisher."""
 
-    heard_at: float | None = None
     lags: deque = field(default_factory=lambda: deque(maxlen=64))
     #: Answers missed since it was last heard; from ``DEAD_AFTER_MISSED`` on it is not waited for.
     missed: int = 0
@@ -326,13 +327,17 @@ class HouseFusion:
 
     def __init__(self, recognizers: Iterable[str] = ('dmp', 'hmm'), config: GateConfig | None = None,
                  house: HouseModel | None = None, answer_timeout_s: float = 0.1, min_answer_wait_s: float = 0.03,
-                 lag_factor: float = 3.0, open_wait_s: float = 0.3, keep_s: float = 30.0, id_prefix: str = ''):
+                 lag_factor: float = 3.0, open_wait_s: float = 0.3, keep_s: float = 30.0, id_prefix: str = '',
+                 expect_segments: bool = False):
         self.recognizers = tuple(recognizers)
         self.gate = LetterGate(config)
         self.house = house or HouseModel.empty()
         self.answer_timeout_s, self.min_answer_wait_s = float(answer_timeout_s), float(min_answer_wait_s)
         self.lag_factor, self.open_wait_s, self.keep_s = float(lag_factor), float(open_wait_s), float(keep_s)
         self._prefix = id_prefix or uuid.uuid4().hex[:8]
+        #: The detectors' segments are subscribed: a view whose answers came first waits for its segment (where the
+        #: body stood, so it can join another camera's view) as it would for a recognizer, at most answer_timeout_s.
+        self.expect_segments = bool(expect_segments)
         self._n_events = 0
         self._views: dict[tuple[str, str, int], View] = {}
         self._group_of: dict[tuple[str, str, int], _Group] = {}
@@ -341,7 +346,8 @@ class HouseFusion:
         #: Open movements seen in the detectors' samples: (camera, body) -> (movement_id, caller time last seen).
         self._open: dict[tuple[str, str], tuple[int, float]] = {}
         #: Last house position of each body (from its segments): where an open movement's body probably is.
-        self._where: dict[tuple[str, str], np.ndarray] = {}
+        #: Bounded (body ids are per appearance, so a house running for weeks sees many).
+        self._where: OrderedDict[tuple[str, str], np.ndarray] = OrderedDict()
         #: Views of groups already forgotten (bounded): an answer for one of them is late, not a new movement.
         self._decided: deque[tuple[str, str, int]] = deque(maxlen=10000)
         self._outbox: list[Decision] = []
@@ -351,11 +357,11 @@ class HouseFusion:
         self.n_missed = {r: 0 for r in self.recognizers}
 
     # -- liveness -----------------------------------------------------------------------------------
-    def heard(self, recognizer: str, now: float) -> None:
+    def heard(self, recognizer: str) -> None:
         """Any message of a recognizer (a partial too): it is alive."""
         live = self._live.get(recognizer)
         if live is not None:
-            live.heard_at, live.missed, live.present = now, 0, True
+            live.missed, live.present = 0, True
 
     def set_present(self, recognizer: str, present: bool) -> None:
         """Whether the recognizer's topic has a publisher (the node checks the graph): absent ones are not
@@ -402,7 +408,10 @@ class HouseFusion:
             view.position = self.house.to_house(seg.camera, seg.body_position)
             if view.position is not None:
                 self._where[key[:2]] = view.position
-        self._regroup(view)
+                self._where.move_to_end(key[:2])
+                while len(self._where) > MAX_BODIES_REMEMBERED:
+                    self._where.popitem(last=False)
+        self._regroup(view, now)
         group = self._place(view, now)
         if not group.ended_sent:
             group.ended_sent = True
@@ -412,7 +421,7 @@ class HouseFusion:
     def add(self, ev: Evidence, now: float) -> str:
         """Take one final answer; returns '' or what was wrong with it (duplicate, late: superseded or decided)."""
         key = ev.view
-        self.heard(ev.recognizer, now)
+        self.heard(ev.recognizer)
         view, _ = self._view_for(key, ev.revision, now)
         if view is None:
             return f'late answer of {ev.recognizer} for movement {key} (already decided)'
@@ -468,18 +477,22 @@ class HouseFusion:
             group.decided = False
         return group
 
-    def _regroup(self, view: View) -> None:
+    def _regroup(self, view: View, now: float) -> None:
         """A view that answers made a group of its own before its segment said where the body stood may belong
-        to another camera's group: moved there while it has sent no letter."""
+        to another camera's group: moved there. If its own group already sent a letter (the segment came later
+        than the answer wait), that letter is retracted: it was the other group's movement seen twice."""
         group = self._group_of.get(view.key)
-        if group is None or len(group.views) != 1 or group.sent is not None or view.position is None:
+        if group is None or len(group.views) != 1 or view.position is None:
             return
         target = self._best_group(view)
         if target is None:
             return
         self._groups.remove(group)
         del self._group_of[view.key]
-        if group.ended_sent and not target.ended_sent:
+        if group.sent is not None:
+            gone = replace(group.sent, accepted=False, reason=f'the same movement as event {target.event_id}')
+            self._outbox.append(self._event(group, RETRACTION, gone, now))
+        elif group.ended_sent and not target.ended_sent:
             target.event_id, target.ended_sent = group.event_id, True
 
     def _mergeable(self, view: View, group: _Group) -> float | None:
@@ -508,6 +521,8 @@ class HouseFusion:
     # -- output -------------------------------------------------------------------------------------
     def _answers_in(self, group: _Group, now: float) -> bool:
         for v in group.views:
+            if self.expect_segments and not v.has_segment and now - v.first_seen < self.answer_timeout_s:
+                return False
             for r in self.recognizers:
                 if r not in v.evidence and now - v.first_seen < self.answer_wait_s(r):
                     return False
@@ -613,9 +628,9 @@ def fuse_offline(evidence: Iterable[Evidence], shapes: dict[tuple[str, str, int]
     """A whole recording through :class:`HouseFusion` as the node would see it, in sensor time: each movement
     open (ACTIVE) from its start, its segment at its end, each recognizer's answer ``answer_lag_s`` later.
     Returns every event (:func:`final_letters` for what a robot is left with; rejections as kind -1)."""
-    fusion = HouseFusion(recognizers, config, house, id_prefix='offline')
-    evidence = list(evidence)
     segs = {s.view: s for s in segments}
+    fusion = HouseFusion(recognizers, config, house, id_prefix='offline', expect_segments=bool(segs))
+    evidence = list(evidence)
     for key, shape in (shapes or {}).items():
         if key not in segs:
             ends = [e for e in evidence if e.view == key]

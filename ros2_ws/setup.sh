@@ -3,7 +3,8 @@
 #   1. .venv/ at the repository root with every Python package at the version of constraints.txt
 #      (ROS 2 Kilted from PyPI wheels, numpy/scipy, hmmlearn, rosbags, ...);
 #   2. this workspace's ament_python packages installed editable into it (console scripts in .venv);
-#   3. the movement_interfaces messages generated with rosidl and installed into .venv;
+#   3. the movement_interfaces messages generated with rosidl and installed into .venv, and the tf2_msgs and
+#      hri_msgs messages this project publishes (not on PyPI; ros2_ws/interfaces);
 #   4. the default DMP and HMM models trained on the LASA training demonstrations;
 #   5. Debian's chromium and chromium-driver for the tag editor's browser test (root and apt needed; without
 #      them that one test is skipped with the reason printed here).
@@ -38,7 +39,7 @@ if [ ! -x "$PY" ]; then
 fi
 touch "$VENV/COLCON_IGNORE"   # the venv holds ament packages of its own; colcon must not crawl it
 
-deps_hash=$(hash_of "$ROOT/ros2_ws/requirements.txt" "$ROOT/ros2_ws/constraints.txt")
+deps_hash=$(hash_of "$ROOT/requirements.txt" "$ROOT/ros2_ws/requirements.txt" "$ROOT/ros2_ws/constraints.txt")
 if ! up_to_date deps "$deps_hash"; then
   say "installing pinned Python packages (about a minute on an empty pip cache)"
   "$PY" -m pip install --disable-pip-version-check -q 'pip>=23' wheel
@@ -65,32 +66,28 @@ ln -sfn ../lib/movrec/movrec "$VENV/bin/movrec"
 
 # --- 3. interface package (rosidl) -------------------------------------------------------------------
 # The message wheels' exported CMake files name the wheel build machine's Python; point them at ours.
-iface_files=("$ROOT/src/movement_interfaces/CMakeLists.txt" "$ROOT/src/movement_interfaces/package.xml")
+iface_files=("$ROOT/src/movement_interfaces/CMakeLists.txt" "$ROOT/src/movement_interfaces/package.xml"
+             "$ROOT/ros2_ws/build_interfaces.sh")
 while IFS= read -r f; do iface_files+=("$f"); done < <(find "$ROOT/src/movement_interfaces/msg" -name '*.msg' | sort)
 iface_hash=$(hash_of "${iface_files[@]}")
 if ! up_to_date interfaces "$iface_hash" || ! "$PY" -c 'import movement_interfaces.msg' 2>/dev/null; then
   say "generating and installing movement_interfaces"
-  PYINC=$("$PY" -c 'import sysconfig; print(sysconfig.get_paths()["include"])')
-  NPINC=$("$PY" -c 'import numpy; print(numpy.get_include())')
-  # (|| true: once patched nothing matches, and grep's status 1 must not fail the pipeline under pipefail)
-  { grep -rl --include='*.cmake' '/opt/python/cp311-cp311/' "$VENV/share" 2>/dev/null || true; } | while read -r f; do
-    sed -i -e "s#/opt/python/cp311-cp311/include/python3.11#$PYINC#g" \
-           -e "s#/opt/python/cp311-cp311/lib/python3.11/site-packages/numpy/_core/include#$NPINC#g" "$f"
-  done
-  BUILD="$VENV/build/movement_interfaces"
-  rm -rf "$BUILD"
-  mkdir -p "$BUILD"
-  (
-    export AMENT_PREFIX_PATH="$VENV" CMAKE_PREFIX_PATH="$VENV"
-    cmake -S "$ROOT/src/movement_interfaces" -B "$BUILD" -DCMAKE_BUILD_TYPE=Release \
-        -DCMAKE_INSTALL_PREFIX="$VENV" -DPython3_EXECUTABLE="$PY" -DBUILD_TESTING=OFF >"$BUILD/configure.log" 2>&1 \
-      || { tail -30 "$BUILD/configure.log" >&2; exit 1; }
-    cmake --build "$BUILD" -j2 >"$BUILD/build.log" 2>&1 || { tail -30 "$BUILD/build.log" >&2; exit 1; }
-    cmake --install "$BUILD" >"$BUILD/install.log" 2>&1 || { tail -30 "$BUILD/install.log" >&2; exit 1; }
-  )
-  "$PY" -c 'import movement_interfaces.msg' || { say "movement_interfaces does not import after the build"; exit 1; }
+  bash "$ROOT/ros2_ws/build_interfaces.sh" "$ROOT/src/movement_interfaces"
   echo "$iface_hash" > "$STAMPS/interfaces"
 fi
+# ROS 2 messages this project publishes that PyPI does not carry (tf2_msgs, hri_msgs): generated from their
+# official definitions (ros2_ws/interfaces/README.md); a ROS 2 install has its own.
+for dir in "$ROOT"/ros2_ws/interfaces/*/; do
+  name="$(basename "$dir")"
+  files=("$ROOT/ros2_ws/build_interfaces.sh")
+  while IFS= read -r f; do files+=("$f"); done < <(find "$dir" -type f | sort)
+  h=$(hash_of "${files[@]}")
+  if ! up_to_date "iface-$name" "$h" || ! "$PY" -c "import $name.msg" 2>/dev/null; then
+    say "generating and installing $name (not on PyPI)"
+    bash "$ROOT/ros2_ws/build_interfaces.sh" "$dir"
+    echo "$h" > "$STAMPS/iface-$name"
+  fi
+done
 
 # --- 4. default models --------------------------------------------------------------------------------
 # Retrained whenever the recognizer code or the shared core changes, so they always match the code.

@@ -105,7 +105,7 @@ def test_missing_or_corrupt_model_stops_the_node_with_one_message(tmp_path, cont
     log = tmp_path / 'rec.log'
     cmd = [PY, '-m', 'dmp_recognizer.node', '--ros-args', '-p', f'model_path:={model}']
     proc = _start(cmd, _env(tmp_path), log, 30)
-    assert proc.wait(timeout=40) == 1
+    assert proc.wait(timeout=40) == 78   # EX_CONFIG (runner.START_FAILURE)
     text = log.read_text()
     assert text.count('[FATAL]') == 1 and str(model) in text and 'Traceback' not in text, text
 
@@ -113,6 +113,6 @@ def test_missing_or_corrupt_model_stops_the_node_with_one_message(tmp_path, cont
 def test_out_of_range_parameter_is_refused_with_its_range(tmp_path):
     log = tmp_path / 'md.log'
     proc = _start([PY, '-m', 'motion_detector.node', '--ros-args', '-p', 'window_s:=100.0'], _env(tmp_path), log, 30)
-    assert proc.wait(timeout=40) == 1
+    assert proc.wait(timeout=40) == 78   # EX_CONFIG (runner.START_FAILURE)
     text = log.read_text()
     assert 'window_s' in text and '[0.02, 5.0]' in text and 'Traceback' not in text, text

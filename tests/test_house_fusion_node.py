@@ -93,6 +93,6 @@ def test_house_fusion_refuses_a_bad_house_file_with_one_line(tmp_path):
     house.write_text(HOUSE.replace('[[front, side]]', '[[front, garage]]'))
     run = subprocess.run(['timeout', '-s', 'KILL', '60', PY, '-m', 'movement_ros.house_fusion', '--ros-args',
                           '-p', f'house_file:={house}'], env=env, capture_output=True, text=True, timeout=70)
-    assert run.returncode == 1
+    assert run.returncode == 78   # EX_CONFIG (runner.START_FAILURE): a restart would fail again
     out = run.stdout + run.stderr
     assert 'cannot start' in out and "names camera(s) ['garage']" in out and 'Traceback' not in out, out

@@ -42,14 +42,16 @@ from std_srvs.srv import Trigger
 from visualization_msgs.msg import MarkerArray
 
 from movement_common.bags import frames_from_markers
+from movement_common.house import matrix_quaternion
 from movement_common.layouts import LAYOUTS, body_frame_id, camera_frame_id
 from movement_interfaces.msg import MotionSample, MovementSegment, Skeleton
 from movement_ros import qos
 from movement_ros.conversions import arrays_to_segment, s_to_stamp, stamp_to_s
-from movement_ros.diagnostics import NodeDiagnostics
+from movement_ros.diagnostics import NodeDiagnostics, sensor_input
 from movement_ros.faults import FaultLog
 from movement_ros.params import Param, declare_all, on_set_parameters
 from movement_ros.runner import run_node
+from movement_ros.tf import TfBroadcaster, transform
 
 from .actions import make_segmenter
 from .bodies import CLOCK_JUMP, BodyState, BodyTracks
@@ -77,12 +79,16 @@ PARAMS = (
     Param('camera', '', 'name of the camera in the house (MotionSample.camera, frame names); empty = a lone camera'),
     Param('idle_sample_period_s', 1.0, 'while a body is idle its MotionSample goes out once per this many seconds '
           '(and always at the end of a movement); 0 = every frame', (0.0, 3600.0), read_only=False),
+    Param('stale_after_s', 5.0, '/diagnostics says STALE when no sensor input came for this long (wall time): '
+          'the camera or its driver stopped, or nobody is in view', (0.5, 3600.0)),
     Param('body_timeout_s', 1.0, 'a body not seen for this long (node clock) is forgotten; if it comes back it '
           'starts clean', (0.05, 600.0), read_only=False),
     Param('max_bodies', 16, 'most bodies followed at once (the longest unseen is dropped first)', (1, 1000)),
     Param('output_frame', 'person', 'person (body_<id>_skeleton_frame) or camera (the camera\'s own coordinates)',
           choices=('person', 'camera')),
     Param('frame_tau_s', 1.0, 'smoothing time constant of the person frame', (0.0, 60.0)),
+    Param('tf_rate_hz', 10.0, 'each body\'s frame (body_<id>_skeleton_frame in its camera\'s skeleton frame) on '
+          '/tf this often per second of sensor time; 0: not published', (0.0, 100.0)),
     Param('clock_jump_s', 1.0, 'a stamp this far back is a clock jump (looping bag): start afresh', (0.01, 3600.0)),
     Param('window_s', _D.window_s, 'sliding-average window of the frame-to-frame velocity', (0.02, 5.0)),
     Param('threshold', _D.threshold, 'fixed threshold on the filtered hand speed, m/s', (0.001, 10.0), read_only=False),
@@ -144,6 +150,8 @@ class MotionDetectorNode(Node):
         self.sample_pub = self.create_publisher(MotionSample, 'motion/samples', qos.SAMPLES)
         self.segment_pub = self.create_publisher(MovementSegment, 'motion/segments', qos.SEGMENT)
         self.count_pub = self.create_publisher(UInt64, '~/frames_received', qos.LATCHED)
+        self.tf = TfBroadcaster(self) if self.p['tf_rate_hz'] > 0 else None
+        self._tf_sent: dict[str, float] = {}
         sensor_qos = qos.input_profile(self.p['input_qos'])
         inputs = []
         if self.p['input'] in ('skeleton', 'both'):
@@ -161,7 +169,8 @@ class MotionDetectorNode(Node):
         self.create_timer(10.0, self.faults.summary, clock=steady)
         self.create_timer(0.5, self.publish_count, clock=steady)
         self.create_timer(0.2, self.expire, clock=steady)
-        self.diagnostics = NodeDiagnostics(self, self.faults, tuple(inputs), hardware_id=self.p['camera'],
+        streams = [sensor_input(i, self.p['stale_after_s']) for i in inputs]
+        self.diagnostics = NodeDiagnostics(self, self.faults, streams, hardware_id=self.p['camera'],
                                            extra=self.diagnostic_values)
         on_set_parameters(self, PARAMS, self.apply_parameters)
         self.n_received = 0
@@ -201,7 +210,7 @@ class MotionDetectorNode(Node):
 
     def on_skeleton(self, msg: Skeleton) -> None:
         self._received()
-        self.diagnostics.input(self.skeleton_input, stamp_to_s(msg.header.stamp))
+        self.diagnostics.input(self.skeleton_input, stamp_to_s(msg.header.stamp), msg.header.frame_id)
         positions = np.array([(p.x, p.y, p.z) for p in msg.positions], dtype=float).reshape(-1, 3)
         conf = np.frombuffer(bytes(msg.confidence), dtype=np.uint8) if len(msg.confidence) else np.zeros(0, np.uint8)
         self.process(msg.header.frame_id, int(msg.body_id), msg.header.stamp, positions, conf,
@@ -213,7 +222,7 @@ class MotionDetectorNode(Node):
         for kind, detail in problems:
             self.faults.report(kind, detail)
         for frame in frames:
-            self.diagnostics.input(self.markers_input, frame.stamp_s)
+            self.diagnostics.input(self.markers_input, frame.stamp_s, frame.frame_id)
             stamp = s_to_stamp(0.0)
             stamp.sec, stamp.nanosec = divmod(int(frame.stamp_ns), 1_000_000_000)
             self.process(frame.frame_id, frame.body_id, stamp, frame.positions, frame.confidence,
@@ -260,12 +269,30 @@ class MotionDetectorNode(Node):
             self.on_event(state, event, t)
         if state.hand is not None and state.sample_due(t, self.p['idle_sample_period_s']):
             self.publish_sample(state, stamp, state.hand)
+        self.publish_tf(state, stamp, t)
+
+    def publish_tf(self, state: BodyState, stamp, t: float) -> None:
+        """The body's person frame in its camera's skeleton frame, at most ``tf_rate_hz`` per second of sensor
+        time (and again after a clock jump back)."""
+        if self.tf is None or state.layout is None or not state.frame.ready:
+            return
+        last = self._tf_sent.get(state.body_id)
+        if last is not None and 0.0 <= t - last < 1.0 / self.p['tf_rate_hz']:
+            return
+        pose = state.frame.pose_in_camera(state.layout.axis_signs)
+        if pose is None:
+            return
+        self._tf_sent[state.body_id] = t
+        translation, rotation = pose
+        self.tf.send([transform(state.frame_name or state.camera_frame, body_frame_id(state.body_id, self.p['camera']),
+                                stamp, translation, matrix_quaternion(rotation))])
 
     def expire(self) -> None:
         for state in self.bodies.expire(self.now_s()):
             self.forget(state, f'not seen for {self.bodies.timeout_s:.1f} s')
 
     def forget(self, state: BodyState, why: str) -> None:
+        self._tf_sent.pop(state.body_id, None)
         if state.in_movement:
             self.faults.report('body lost in a movement', f'body {state.body_id} {why}: its movement is abandoned')
             self.publish_sample(state, s_to_stamp(state.last_t or 0.0), None, force_idle=True)

@@ -24,6 +24,7 @@ node goes on.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from collections import OrderedDict
@@ -43,6 +44,7 @@ from movement_common.fusion import (
     Evidence,
     GateConfig,
     HouseFusion,
+    LetterGate,
     SegmentInfo,
     shape_of,
 )
@@ -51,11 +53,14 @@ from movement_interfaces.msg import LetterEvent, MotionSample, MovementSegment, 
 
 from . import qos
 from .conversions import s_to_stamp, stamp_to_s
+from .diagnostics import NodeDiagnostics, event_input
 from .faults import FaultLog
-from .params import Param, declare_all
+from .params import Param, declare_all, on_set_parameters
 from .runner import run_node
+from .tf import StaticTfBroadcaster
 
 _G = GateConfig()
+RW = {'read_only': False}   # the gate and its timing: tunable on a running house
 #: Recognition messages kept to be attached to their LetterEvent (bounded: a recognizer's answers for views that
 #: are never decided must not grow the node).
 MAX_KEPT_MESSAGES = 20000
@@ -69,27 +74,39 @@ PARAMS = (
     Param('house_file', '', 'house model YAML (cameras, rooms, poses, shared views; movement_common/house.py); '
           'empty: every camera is its own room and no two cameras are merged'),
     Param('recognizers', ['dmp', 'hmm'], 'recognizer kinds a movement waits for before it is decided'),
-    Param('min_confidence', _G.min_confidence, 'fused confidence a letter needs', (0.0, 1.0)),
-    Param('min_each', _G.min_each, "each recognizer's own score for the fused label", (0.0, 1.0)),
-    Param('require_agreement', _G.require_agreement, 'every recognizer must have the fused label on top'),
-    Param('min_duration_s', _G.min_duration_s, 'shortest letter (with segment_topics)', (0.0, 60.0)),
-    Param('max_duration_s', _G.max_duration_s, 'longest letter (with segment_topics)', (0.0, 600.0)),
-    Param('min_extent_m', _G.min_extent_m, 'smallest letter, larger of width and height', (0.0, 5.0)),
-    Param('max_extent_m', _G.max_extent_m, 'largest letter', (0.0, 5.0)),
+    Param('min_confidence', _G.min_confidence, 'fused confidence a letter needs', (0.0, 1.0), **RW),
+    Param('min_each', _G.min_each, "each recognizer's own score for the fused label", (0.0, 1.0), **RW),
+    Param('require_agreement', _G.require_agreement, 'every recognizer must have the fused label on top', **RW),
+    Param('min_duration_s', _G.min_duration_s, 'shortest letter (with segment_topics)', (0.0, 60.0), **RW),
+    Param('max_duration_s', _G.max_duration_s, 'longest letter (with segment_topics)', (0.0, 600.0), **RW),
+    Param('min_extent_m', _G.min_extent_m, 'smallest letter, larger of width and height', (0.0, 5.0), **RW),
+    Param('max_extent_m', _G.max_extent_m, 'largest letter', (0.0, 5.0), **RW),
     Param('max_planarity', _G.max_planarity, 'depth range over extent above this is a reach, not a letter',
-          (0.0, 100.0)),
+          (0.0, 100.0), **RW),
     Param('min_iou', _G.min_iou, 'views of two cameras sharing a view must overlap this much in time (IoU)',
-          (0.01, 1.0)),
+          (0.01, 1.0), **RW),
     Param('merge_same_label_only', _G.merge_same_label_only, 'views of two cameras merge only if their own best '
-          'classes agree too'),
+          'classes agree too', **RW),
     Param('answer_timeout_s', 0.09, 'longest wall time a movement waits for a missing recognizer (less once its '
           'answer times are known; none once it missed two in a row or has no publisher); with the 10 ms poll '
-          'at most 0.1 s', (0.0, 10.0)),
+          'at most 0.1 s', (0.0, 10.0), **RW),
     Param('open_wait_s', 0.3, 'longest wall time a movement waits for a nearby movement still open on a camera '
-          'sharing its view', (0.0, 10.0)),
+          'sharing its view', (0.0, 10.0), **RW),
     Param('keep_s', 30.0, 'wall time a decided movement is kept for corrections (later revisions, late views)',
-          (0.1, 3600.0)),
+          (0.1, 3600.0), **RW),
 )
+#: The parameters that make the GateConfig; they and the timing ones can change on a running house
+#: (``ros2 param set /house_fusion min_confidence 0.6``): the next decision uses them.
+GATE_FIELDS = tuple(p.name for p in PARAMS if p.name in {f.name for f in dataclasses.fields(GateConfig)})
+TIMING = ('answer_timeout_s', 'open_wait_s', 'keep_s')
+
+
+def gate_config(values: dict) -> GateConfig:
+    """The GateConfig of a node's parameter values; ValueError naming the conflict when they do not fit."""
+    for lo, hi in (('min_duration_s', 'max_duration_s'), ('min_extent_m', 'max_extent_m')):
+        if values[lo] > values[hi]:
+            raise ValueError(f'{lo} ({values[lo]}) above {hi} ({values[hi]})')
+    return GateConfig(**{k: values[k] for k in GATE_FIELDS})
 
 
 def evidence_of(msg: Recognition) -> Evidence:
@@ -138,14 +155,14 @@ class HouseFusionNode(Node):
     def __init__(self) -> None:
         super().__init__('house_fusion')
         self.p = declare_all(self, PARAMS)
-        gate = GateConfig(**{k: self.p[k] for k in ('min_confidence', 'min_each', 'require_agreement',
-                                                     'min_duration_s', 'max_duration_s', 'min_extent_m',
-                                                     'max_extent_m', 'max_planarity', 'min_iou',
-                                                     'merge_same_label_only')})
+        gate = gate_config(self.p)
         self.house = load_house(self.p['house_file']) if self.p['house_file'] else HouseModel.empty()
+        # Each camera's skeleton frame in the house frame, so /tf places every body (the detectors' body frames).
+        self.n_static = StaticTfBroadcaster(self).send(self.house.static_transforms())
         self.fusion = HouseFusion(self.p['recognizers'], gate, self.house, answer_timeout_s=self.p['answer_timeout_s'],
                                   open_wait_s=self.p['open_wait_s'], keep_s=self.p['keep_s'],
                                   expect_segments=bool(self.p['segment_topics']))
+        on_set_parameters(self, PARAMS, self.apply_parameters)
         self.faults = FaultLog(self.get_logger().warning)
         self.messages: OrderedDict[tuple, Recognition] = OrderedDict()
         self.cameras_seen: set[str] = set()
@@ -159,9 +176,12 @@ class HouseFusionNode(Node):
             if kind is not None:
                 self.topic_kind[topic] = kind
         for topic in self.p['segment_topics']:
-            self.create_subscription(MovementSegment, topic, self.on_segment, qos.SEGMENT)
+            self.create_subscription(MovementSegment, topic, lambda m, t=topic: self.on_segment(m, t), qos.SEGMENT)
         for topic in self.p['sample_topics']:
             self.create_subscription(MotionSample, topic, self.on_sample, qos.SAMPLES)
+        self.diagnostics = NodeDiagnostics(
+            self, self.faults, [event_input(t) for t in (*self.p['recognition_topics'], *self.p['segment_topics'])],
+            extra=self.diagnostic_values)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(0.01, self.poll, clock=steady)
         self.create_timer(0.5, self.check_publishers, clock=steady)
@@ -176,6 +196,19 @@ class HouseFusionNode(Node):
                                f'>= {gate.min_confidence:.2f}'
                                f'{" and DMP-HMM agreement" if gate.require_agreement else ""}; ready')
 
+    def apply_parameters(self, changes: dict) -> str | None:
+        """A new gate (checked whole: a change that leaves min above max is refused) and timing for the next
+        decision."""
+        values = {**self.p, **changes}
+        try:
+            gate = gate_config(values)
+        except ValueError as exc:
+            return str(exc)
+        self.fusion.gate = LetterGate(gate)
+        for name in TIMING:
+            setattr(self.fusion, name, float(values[name]))
+        return None
+
     # -- input ------------------------------------------------------------------------------------------
     def _camera(self, camera: str) -> None:
         if camera in self.cameras_seen:
@@ -186,6 +219,7 @@ class HouseFusionNode(Node):
                                       f'{self.p["house_file"]}: it is its own room and merged with nobody')
 
     def on_recognition(self, msg: Recognition, topic: str = '') -> None:
+        self.diagnostics.input(topic)
         now = time.monotonic()
         if msg.recognizer:
             self.topic_kind.setdefault(topic, msg.recognizer)
@@ -207,7 +241,8 @@ class HouseFusionNode(Node):
             self.messages.popitem(last=False)
         self.poll()
 
-    def on_segment(self, msg: MovementSegment) -> None:
+    def on_segment(self, msg: MovementSegment, topic: str = '') -> None:
+        self.diagnostics.input(topic)
         try:
             seg = segment_of(msg)
         except ValueError as exc:
@@ -271,6 +306,12 @@ class HouseFusionNode(Node):
                                f'{d.camera or "?"} in {d.room or "?"}, {len(d.views)} view(s), '
                                f'{len(ev.evidence)} recognitions, event {d.event_id}, fusion delay '
                                f'{1e3 * (d.decided_at - d.last_input_at):.1f} ms')
+
+    def diagnostic_values(self) -> dict[str, object]:
+        g = self.fusion.gate.cfg
+        return {'letters': self.n_letters, 'corrections': self.n_corrections, 'retractions': self.n_retractions,
+                'movements rejected': self.n_rejected, 'min_confidence': g.min_confidence,
+                'require_agreement': g.require_agreement}
 
     def close(self) -> None:
         delay = ''

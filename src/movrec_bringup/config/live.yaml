@@ -56,7 +56,8 @@
 /**/dmp_recognizer:
   ros__parameters:
     use_sim_time: false
-    model_path: ""               # empty: ros2_ws/models/dmp_default.npz
+    model_path: ""               # empty: the default model (movement_ros/model_paths.py)
+    auto_train: true             # no default model anywhere: train it into ~/.cache/movrec/models first
     reject_below: -1.0            # "unknown" below this confidence (e.g. 0.5); -1: the model file's threshold
     partial_rate_hz: 10.0
     partial_max_duty: 0.2
@@ -68,7 +69,8 @@
 /**/hmm_recognizer:
   ros__parameters:
     use_sim_time: false
-    model_path: ""               # empty: ros2_ws/models/hmm_default.npz
+    model_path: ""               # empty: the default model (movement_ros/model_paths.py)
+    auto_train: true             # no default model anywhere: train it into ~/.cache/movrec/models first
     reject_below: -1.0            # "unknown" below this confidence (e.g. 0.5); -1: the model file's threshold
     partial_rate_hz: 10.0
     partial_max_duty: 0.2
@@ -86,3 +88,8 @@
     # The house model (movement_common/house.py; example: config/houses/example_house.yaml): rooms, camera
     # poses, shared views. Empty: every camera is its own room and no two cameras are ever merged.
     house_file: ''
+
+/**/hri_bridge:                  # ROS4HRI /humans/bodies (ros2 launch ... enable_hri_bridge:=true)
+  ros__parameters:
+    body_timeout_s: 1.0
+    tracked_rate_hz: 10.0

@@ -37,6 +37,8 @@ the training demos, where the choices were made; see ``movrec experiment thesis`
 - scores: softmax(-log(distance) / T) with T fitted on the training examples left out one at a
   time; the confidence of a right answer is about 0.99, of a wrong one 0.45 (canonical test
   letters; a fixed temperature on distances gave 1.00 to both);
+- open set: a final whose nearest template is much farther than the held-out training letters' own
+  class is (:mod:`movement_common.open_set`, calibrated on those same held-out distances) is ``unknown``;
 - raw trajectories are smoothed (Gaussian, 0.05 s) before preprocessing, against sensor jitter.
 
 ``auto`` - ``default`` with its hyperparameters chosen on the training data by cross-validation
@@ -330,6 +332,7 @@ class DmpRecognizer(Recognizer):
                           else np.abs(diff).sum(axis=1)).min())
             logits.append(self._logits(d))
             true.append(k)
+        self._held_out = (np.asarray(logits), np.asarray(true)) if logits else None  # open-set calibration
         return fit_temperature(np.asarray(logits), np.asarray(true)) if logits else 1.0
 
     @staticmethod
@@ -341,6 +344,12 @@ class DmpRecognizer(Recognizer):
 
     def class_scores(self, x: np.ndarray) -> np.ndarray:
         return softmax(self._logits(self._class_distances(self.features(x))) / self._temperature)
+
+    def scores_and_novelty(self, x: np.ndarray) -> tuple[np.ndarray, float]:
+        """Scores and novelty from one distance computation: the novelty is the log of the squared distance to
+        the nearest template over the held-out training letters' typical one (movement_common.open_set)."""
+        logits = self._logits(self._class_distances(self.features(x)))
+        return softmax(logits / self._temperature), self._novelty(logits)
 
     def partial_class_scores(self, x: np.ndarray) -> np.ndarray:
         if self._partial is None:

@@ -45,6 +45,8 @@ were worse between their fractions.
 Scores are a softmax of per-frame log-likelihoods divided by a temperature fitted
 on the training letters left out one at a time (:func:`fit_temperature`): about
 0.99 for a right answer and 0.6 for a wrong one on the canonical test letters.
+Open set: a final whose best per-frame log-likelihood falls far below those held-out letters' own
+(:mod:`movement_common.open_set`, calibrated on them) is ``unknown``, its scores kept.
 """
 
 from __future__ import annotations
@@ -139,6 +141,9 @@ class HmmRecognizer(Recognizer):
     cv_overrides: ClassVar[dict] = {'prefix_fractions': [], 'temperature': 1.0, 'n_iter': 10, 'max_attempts': 1}
     #: EM fits are the cost of selection: three folds (fits on 2/3 of the data) instead of five.
     cv_max_folds: ClassVar[int] = 3
+    #: Wider than the DMP's: a sensor's stream (segment ends, jitter in the velocity features) lowers the
+    #: per-frame log-likelihood of known letters more than it moves the DMP's distances (docs/open_set.md).
+    open_set_kappa: ClassVar[float] = 4.0
 
     @classmethod
     def selection_grid(cls) -> list[tuple[str, list[dict]]]:
@@ -502,6 +507,7 @@ class HmmRecognizer(Recognizer):
                 ll[ci] = self._frame_loglik(x, _ModelStack.of(*(p[None] for p in params)))[0]
                 logits.append(ll)
                 true.append(ci)
+        self._held_out = (np.asarray(logits), np.asarray(true)) if logits else None  # open-set calibration
         t = fit_temperature(np.asarray(logits), np.asarray(true)) if logits else 1.0
         return t if np.isfinite(t) and t > 1e-6 else 1.0
 
@@ -539,6 +545,12 @@ class HmmRecognizer(Recognizer):
 
     def class_scores(self, x: np.ndarray) -> np.ndarray:
         return softmax(self._frame_loglik(x) / self._temperature)
+
+    def scores_and_novelty(self, x: np.ndarray) -> tuple[np.ndarray, float]:
+        """Scores and novelty from one forward pass: the novelty is how many nats per frame the best class's
+        log-likelihood falls below the held-out training letters' typical one (movement_common.open_set)."""
+        ll = self._frame_loglik(x)
+        return softmax(ll / self._temperature), self._novelty(ll)
 
     def partial_class_scores(self, x: np.ndarray) -> np.ndarray:
         """Each class scores its best model among the whole-letter one and its beginnings (``prefix_fractions``)."""

@@ -15,7 +15,8 @@ and nothing for a wave or a reach. This module decides that, ROS-free (the ``hou
 - **Decision** (:meth:`LetterGate.judge`): the group's class scores are the mean over its views of the mean
   over recognizers; the label is their argmax. It is a letter only if every test of :class:`GateConfig`
   passes in the group's best view: fused confidence, each recognizer's own score for the label, DMP-HMM
-  agreement, and when the shape is known duration, extent and planarity of the hand's path. Thresholds
+  agreement, no recognizer saying ``unknown`` (open set: a shape none of its classes explains; ``open_set``),
+  and when the shape is known duration, extent and planarity of the hand's path. Thresholds
   were chosen on the ``tune`` everyday bag, never on the evaluation bags (see ``docs/house.md``).
 - A group is decided once all its views have every expected recognizer's answer (or ``view_timeout_s``
   passed, e.g. a recognizer crashed) and no new view joined for ``hold_s`` (another camera may still be
@@ -30,6 +31,8 @@ from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
+
+from .recognizer import UNKNOWN
 
 
 @dataclass(frozen=True)
@@ -108,17 +111,25 @@ class GateConfig:
     #: cameras (120 letters) it reported one letter twice (the cameras disagreed), and merging by time
     #: alone reported every letter once. (Telling two people apart needs their positions in the house.)
     merge_same_label_only: bool = False
+    #: Open set: no letter when ``any`` recognizer of the best view labels the movement ``unknown`` (its
+    #: calibrated fit measure says no class explains it; its scores are still fused), or only when ``all`` do;
+    #: ``off`` ignores the labels. ``any``: on the development shapes each recognizer misses different ones.
+    open_set: str = 'any'
 
     def __post_init__(self) -> None:
+        if self.open_set not in OPEN_SET_MODES:
+            raise ValueError(f'open_set must be one of {", ".join(OPEN_SET_MODES)}, not {self.open_set!r}')
         if not 0.0 <= self.min_confidence <= 1.0 or not 0.0 <= self.min_each <= 1.0:
             raise ValueError('min_confidence and min_each must lie in [0, 1]')
         if not 0.0 < self.min_iou <= 1.0:
             raise ValueError('min_iou must lie in (0, 1]')
 
 
+OPEN_SET_MODES = ('any', 'all', 'off')
+
 #: Letting everything through: the recognizers' own labels, no rejection (for comparisons).
 OPEN_GATE = GateConfig(min_confidence=0.0, min_each=0.0, require_agreement=False, min_duration_s=0.0,
-                       max_duration_s=1e9, min_extent_m=0.0, max_extent_m=1e9, max_planarity=1e9)
+                       max_duration_s=1e9, min_extent_m=0.0, max_extent_m=1e9, max_planarity=1e9, open_set='off')
 
 
 @dataclass
@@ -194,6 +205,9 @@ class LetterGate:
         cfg = self.cfg
         if conf < cfg.min_confidence:
             return f'confidence {conf:.2f} < {cfg.min_confidence:.2f}'
+        unknown = [e.recognizer for e in view.evidence.values() if e.label == UNKNOWN]
+        if unknown and (cfg.open_set == 'any' or (cfg.open_set == 'all' and len(unknown) == len(view.evidence))):
+            return f'no known shape ({", ".join(sorted(unknown))}: unknown)'
         for e in view.evidence.values():
             if cfg.require_agreement and e.label != label and max(e.scores, key=e.scores.get) != label:
                 return f'{e.recognizer} says {e.label}'

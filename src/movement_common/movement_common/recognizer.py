@@ -4,11 +4,15 @@ Recognizers work on preprocessed trajectories (:func:`movement_common.trajectory
 :meth:`Recognizer.recognize` takes raw times and positions and preprocesses them first.
 Scores are one number per class in [0, 1] that sum to 1, so that results of
 different methods can be compared and a confidence threshold can reject
-movements that are no known class ("unknown").
+uncertain answers ("unknown"). Scores cannot see a movement that is no known class at all (a softmax
+over the known classes always has a best one): for that each recognizer also gives an absolute fit
+measure, its novelty, calibrated at training (:mod:`movement_common.open_set`); a final recognition beyond
+the threshold is ``unknown`` too, with its scores kept.
 """
 
 from __future__ import annotations
 
+import math
 import time
 from abc import ABC, abstractmethod
 from collections.abc import Sequence
@@ -17,6 +21,7 @@ from typing import ClassVar
 
 import numpy as np
 
+from . import open_set
 from .model_io import ModelFile, ModelFileError, load_model, save_model
 from .trajectory import DURATION, N_POINTS, Sample, TrajectoryError, preprocess, preprocess_sample
 
@@ -28,7 +33,8 @@ class Recognition:
     """The outcome for one movement."""
 
     label: str
-    """The recognized class, or :data:`UNKNOWN` when the confidence is below the reject threshold."""
+    """The recognized class, or :data:`UNKNOWN` when the confidence is below the reject threshold or the
+    movement is novel (no class explains it: ``novelty`` beyond the model's open-set threshold)."""
     best_label: str
     """The highest-scoring class, even when rejected."""
     confidence: float
@@ -36,6 +42,9 @@ class Recognition:
     """One score per class, aligned with the recognizer's ``class_names``; sums to 1."""
     class_names: Sequence[str]
     processing_time_s: float = 0.0
+    novelty: float = math.nan
+    """How badly the best class explains the movement (:mod:`movement_common.open_set`; 0 for a typical known
+    letter); NaN when not measured (partial recognitions, models without open-set calibration)."""
 
     @property
     def rejected(self) -> bool:
@@ -105,12 +114,19 @@ class Recognizer(ABC):
     cv_overrides: ClassVar[dict] = {}
     #: At most this many cross-validation folds (fewer when the smallest class is smaller: leave-one-out).
     cv_max_folds: ClassVar[int] = 5
+    #: Open-set threshold in units of the held-out training letters' q90 novelty (:mod:`.open_set`), chosen per
+    #: recognizer on the development set (``movrec experiment open-set``, docs/open_set.md).
+    open_set_kappa: ClassVar[float] = open_set.KAPPA
 
     def __init__(self, config_name: str = 'default', reject_below: float = 0.0, **overrides):
         self.config_name = config_name
         self._overrides = dict(overrides)
         self.config = self.make_config(self._base_config_name, **overrides)
         self.reject_below = float(reject_below)
+        #: Open-set calibration learned by :meth:`fit` (None: never ``unknown`` for novelty); ``use_open_set``
+        #: turns the test off at run time.
+        self.open_set: open_set.OpenSetCalibration | None = None
+        self.use_open_set = True
         self.class_names: list[str] = []
         self.n_dims: int | None = None
         self.summary: dict = {}
@@ -128,6 +144,15 @@ class Recognizer(ABC):
     @abstractmethod
     def class_scores(self, x: np.ndarray) -> np.ndarray:
         """Scores in [0, 1] summing to 1, one per class, for one preprocessed trajectory."""
+
+    def scores_and_novelty(self, x: np.ndarray) -> tuple[np.ndarray, float]:
+        """Class scores and novelty (:meth:`open_set.OpenSetCalibration.novelty` of the raw class logits) of one
+        whole preprocessed movement, from one pass. The fallback measures no novelty (NaN)."""
+        return self.class_scores(x), math.nan
+
+    def _novelty(self, logits: np.ndarray) -> float:
+        """Novelty of raw class logits under this model's calibration; NaN without one."""
+        return self.open_set.novelty(logits) if self.open_set is not None else math.nan
 
     def partial_class_scores(self, x: np.ndarray) -> np.ndarray:
         """Scores for the beginning of a movement still in progress (early recognition).
@@ -195,10 +220,16 @@ class Recognizer(ABC):
         self.n_dims = dims.pop()
         self.class_names = classes
         started = time.perf_counter()
+        self._held_out = None
         summary = self._fit(trajectories, labels)
         self.summary = {
             'n_train': len(trajectories), 'n_classes': len(self.class_names), 'n_dims': self.n_dims,
             'train_time_s': round(time.perf_counter() - started, 4), **summary}
+        # Subclasses leave their held-out calibration logits in _held_out: (logits (n, classes), true classes).
+        self.open_set = (open_set.calibrate(*self._held_out, kappa=self.open_set_kappa)
+                         if self._held_out is not None else None)
+        if self.open_set is not None:
+            self.summary['open_set'] = self.open_set.summary()
         return self
 
     def fit_samples(self, samples: Sequence[Sample], log=None) -> Recognizer:
@@ -251,16 +282,19 @@ class Recognizer(ABC):
         """Recognize one preprocessed trajectory (``partial``: only the beginning of a movement)."""
         started = time.perf_counter()
         x = self._check_input(x)
-        scores = self.partial_class_scores(x) if partial else self.class_scores(x)
-        return self.decide(scores, time.perf_counter() - started)
+        # A beginning is not tested for novelty: the start of a letter need not look like any whole one.
+        scores, novelty = (self.partial_class_scores(x), math.nan) if partial else self.scores_and_novelty(x)
+        return self.decide(scores, time.perf_counter() - started, novelty)
 
-    def decide(self, scores: np.ndarray, processing_time_s: float = 0.0) -> Recognition:
-        """The Recognition for class ``scores``: best class, or unknown below ``reject_below``."""
+    def decide(self, scores: np.ndarray, processing_time_s: float = 0.0, novelty: float = math.nan) -> Recognition:
+        """The Recognition for class ``scores``: best class, or unknown below ``reject_below`` or when
+        ``novelty`` is beyond the open-set threshold (the scores are kept either way)."""
         best = int(np.argmax(scores))
         confidence = float(scores[best])
         best_label = self.class_names[best]
-        label = best_label if confidence >= self.reject_below else UNKNOWN
-        return Recognition(label, best_label, confidence, scores, self.class_names, processing_time_s)
+        novel = self.use_open_set and self.open_set is not None and self.open_set.is_novel(novelty)
+        label = best_label if confidence >= self.reject_below and not novel else UNKNOWN
+        return Recognition(label, best_label, confidence, scores, self.class_names, processing_time_s, novelty)
 
     def recognize(self, t: np.ndarray, x: np.ndarray, partial: bool = False) -> Recognition:
         """Recognize one raw trajectory: preprocess (thesis 4.1.1), then classify.
@@ -279,7 +313,10 @@ class Recognizer(ABC):
             raise RuntimeError('cannot save an unfitted recognizer')
         config = {**self.config, 'config_name': self.config_name, 'reject_below': self.reject_below,
                   'n_dims': self.n_dims}
-        return ModelFile(self.kind, config, self.class_names, self.get_arrays(), self.summary)
+        arrays = self.get_arrays()
+        if self.open_set is not None:
+            arrays = {**arrays, open_set.ARRAY: self.open_set.to_array()}
+        return ModelFile(self.kind, config, self.class_names, arrays, self.summary)
 
     def save(self, path) -> None:
         save_model(path, self.to_model_file())
@@ -299,6 +336,9 @@ class Recognizer(ABC):
             rec.n_dims = int(n_dims) if n_dims is not None else None
             rec.summary = model.summary
             rec.set_arrays(model.arrays)
+            # Absent in model files made before open-set rejection: such a model never says unknown for novelty.
+            if open_set.ARRAY in model.arrays:
+                rec.open_set = open_set.OpenSetCalibration.from_array(model.arrays[open_set.ARRAY])
         except (KeyError, ValueError, TypeError, IndexError) as exc:
             raise ModelFileError(f'{source}: inconsistent {cls.kind} model ({exc})') from None
         if not rec.class_names or rec.n_dims is None:

@@ -124,3 +124,28 @@ def test_two_people_on_two_cameras_writing_different_letters_at_once():
     apart = fuse_offline(front + side, config=GateConfig(merge_same_label_only=True))
     assert sorted(d.label for d in apart) == ['A', 'B'] and all(d.accepted for d in apart)
     assert sorted(d.camera for d in apart) == ['front', 'side']
+
+
+def _unknown(e: Evidence) -> Evidence:
+    """The same answer labelled unknown by its recognizer (open set: scores kept)."""
+    return Evidence(e.recognizer, e.camera, e.body_id, e.movement_id, 'unknown', e.confidence, e.scores,
+                    e.start_s, e.end_s)
+
+
+def test_a_movement_a_recognizer_calls_unknown_is_no_letter_though_its_scores_agree():
+    dmp, hmm = letter('front', 'b1', 1, c=0.97)
+    out = fuse_offline([_unknown(dmp), hmm])
+    assert len(out) == 1 and not out[0].accepted
+    assert 'unknown' in out[0].reason and out[0].label == 'A'
+    assert fuse_offline([dmp, hmm])[0].accepted
+
+
+def test_open_set_all_needs_every_recognizer_unknown_and_off_ignores_it():
+    dmp, hmm = letter('front', 'b1', 1, c=0.97)
+    every = GateConfig(open_set='all')
+    assert fuse_offline([_unknown(dmp), hmm], config=every)[0].accepted
+    assert not fuse_offline([_unknown(dmp), _unknown(hmm)], config=every)[0].accepted
+    assert fuse_offline([_unknown(dmp), _unknown(hmm)], config=GateConfig(open_set='off'))[0].accepted
+    assert fuse_offline([_unknown(dmp), _unknown(hmm)], config=OPEN_GATE)[0].accepted
+    with pytest.raises(ValueError):
+        GateConfig(open_set='some')

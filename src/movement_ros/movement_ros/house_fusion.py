@@ -53,6 +53,8 @@ PARAMS = (
     Param('min_iou', _G.min_iou, 'views of two cameras with this time overlap (IoU) are one movement', (0.01, 1.0)),
     Param('merge_same_label_only', _G.merge_same_label_only, 'views of two cameras merge only if their own best '
           'classes agree (two people writing different letters at once on two cameras stay two letters)'),
+    Param('open_set', _G.open_set, 'no letter when any (or all) recognizers of the best view say unknown (a shape '
+          'none of their classes explains); off: ignore their labels', choices=('any', 'all', 'off')),
     Param('hold_s', 0.5, 'wall time a movement waits for another camera after its last answer', (0.0, 30.0)),
     Param('view_timeout_s', 5.0, 'wall time a view waits for a missing recognizer', (0.1, 600.0)),
 )
@@ -86,7 +88,7 @@ class HouseFusionNode(Node):
         gate = GateConfig(**{k: self.p[k] for k in ('min_confidence', 'min_each', 'require_agreement',
                                                      'min_duration_s', 'max_duration_s', 'min_extent_m',
                                                      'max_extent_m', 'max_planarity', 'min_iou',
-                                                     'merge_same_label_only')})
+                                                     'merge_same_label_only', 'open_set')})
         self.fusion = HouseFusion(self.p['recognizers'], gate, self.p['hold_s'], self.p['view_timeout_s'])
         self.faults = FaultLog(self.get_logger().warning)
         self.messages: dict[tuple[str, str, int], list[Recognition]] = {}

@@ -63,6 +63,9 @@ PARAMS = (
     Param('model_path', '', 'model file (.npz); empty means the default model the README set-up trains'),
     Param('reject_below', -1.0, 'label a movement "unknown" when its confidence is below this; -1 keeps the '
           'threshold stored in the model file', (-1.0, 1.0), read_only=False),
+    Param('open_set', True, 'label a final "unknown" (scores kept) when the model\'s calibrated fit measure says none '
+          'of its classes explains the movement (movement_common/open_set.py); false: the best class always',
+          read_only=False),
     Param('primary_recognizer', 'dmp', 'the recognizer kind that also publishes letter_topic'),
     Param('letter_topic', 'recognized_letter', 'where the primary recognizer publishes the label (relative: '
           'follows the namespace; volatile: no old letters to late joiners)'),
@@ -135,6 +138,10 @@ class RecognizerNode(Node):
         self.model_reject_below = self.recognizer.reject_below
         if self.p['reject_below'] >= 0:
             self.recognizer.reject_below = float(self.p['reject_below'])
+        self.recognizer.use_open_set = bool(self.p['open_set'])
+        if self.recognizer.open_set is None:
+            self.get_logger().warning(f'{path} has no open-set calibration (trained before it existed): shapes '
+                                      'outside its vocabulary get a letter; retrain it (movrec train)')
         self._warm_up()
         self.faults = FaultLog(self.get_logger().warning)
         self.is_primary = self.p['primary_recognizer'] == kind
@@ -181,6 +188,8 @@ class RecognizerNode(Node):
         if 'reject_below' in changes:
             v = float(changes['reject_below'])
             self.recognizer.reject_below = v if v >= 0 else self.model_reject_below
+        if 'open_set' in changes:
+            self.recognizer.use_open_set = bool(changes['open_set'])
         return None
 
     # -- final recognition -------------------------------------------------------------------
@@ -302,7 +311,10 @@ class RecognizerNode(Node):
         return {'final recognitions': self.n_final, 'partial recognitions': self.n_partial,
                 'movements in progress': len(self.open),
                 'final recognition p50 (ms)': f'{np.percentile(ms, 50):.1f}' if ms.size else '-',
-                'reject_below': self.recognizer.reject_below}
+                'reject_below': self.recognizer.reject_below,
+                'open_set threshold': (f'{self.recognizer.open_set.threshold:.3f}'
+                                       if self.recognizer.open_set is not None and self.recognizer.use_open_set
+                                       else 'off')}
 
     def close(self) -> None:
         ms = np.asarray(self.final_ms)

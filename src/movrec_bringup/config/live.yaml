@@ -53,6 +53,7 @@
     use_sim_time: false
     model_path: ""               # empty: ros2_ws/models/dmp_default.npz
     reject_below: -1.0            # "unknown" below this confidence (e.g. 0.5); -1: the model file's threshold
+    open_set: true                # "unknown" (scores kept) for a shape none of the classes explains (calibrated)
     partial_rate_hz: 10.0
     partial_max_duty: 0.2
     partial_trim_s: 0.3           # partials start at the end of the arm's approach (movement_ros/partial.py)
@@ -65,6 +66,7 @@
     use_sim_time: false
     model_path: ""               # empty: ros2_ws/models/hmm_default.npz
     reject_below: -1.0            # "unknown" below this confidence (e.g. 0.5); -1: the model file's threshold
+    open_set: true                # "unknown" (scores kept) for a shape none of the classes explains (calibrated)
     partial_rate_hz: 10.0
     partial_max_duty: 0.2
     partial_trim_s: 0.3           # partials start at the end of the arm's approach (movement_ros/partial.py)

@@ -68,6 +68,7 @@
     use_sim_time: true
     model_path: ""               # empty: the default model (movement_ros/model_paths.py)
     reject_below: -1.0            # "unknown" below this confidence (e.g. 0.5); -1: the model file's threshold
+    open_set: true                # "unknown" (scores kept) for a shape none of the classes explains (calibrated)
     partial_rate_hz: 10.0
     partial_max_duty: 0.2
     partial_trim_s: 0.3           # partials start at the end of the arm's approach (movement_ros/partial.py)
@@ -80,6 +81,7 @@
     use_sim_time: true
     model_path: ""               # empty: the default model (movement_ros/model_paths.py)
     reject_below: -1.0            # "unknown" below this confidence (e.g. 0.5); -1: the model file's threshold
+    open_set: true                # "unknown" (scores kept) for a shape none of the classes explains (calibrated)
     partial_rate_hz: 10.0
     partial_max_duty: 0.2
     partial_trim_s: 0.3           # partials start at the end of the arm's approach (movement_ros/partial.py)

@@ -12,9 +12,11 @@ def register(sub) -> None:
     p = sub.add_parser('experiment', help='run the thesis experiments on LASA and write a report',
                        description='Tables 1-4 and figures 60, 64, 66, 71 of the thesis for the thesis and default '
                                    'DMP and HMM recognizers and a DTW-1NN reference: markdown, JSON and PNG plots.')
-    p.add_argument('name', choices=('thesis', 'beyond-lasa'),
+    p.add_argument('name', choices=('thesis', 'beyond-lasa', 'open-set'),
                    help='thesis: chapter IV on LASA; beyond-lasa: development sets of other movement data, each '
-                        'recognizer trained and evaluated with movrec train/evaluate against DTW-1NN')
+                        'recognizer trained and evaluated with movrec train/evaluate against DTW-1NN; open-set: '
+                        'unknown for LASA classes held out of training and for generated shapes outside the '
+                        'vocabulary, against known letters kept, over a sweep of the open-set threshold')
     p.add_argument('--splits', type=int, default=None,
                    help='seeded random 3/4 LASA splits besides the canonical one (thesis: 10, beyond-lasa: 3)')
     p.add_argument('--sets', help='beyond-lasa: comma-separated development sets (default: all of '
@@ -22,6 +24,9 @@ def register(sub) -> None:
     p.add_argument('--data-dir', type=Path, help='beyond-lasa: where the sets are written (default: OUT/sets)')
     p.add_argument('--seed', type=int, default=0, help='seed of the first random split')
     p.add_argument('--quick', action='store_true', help='a small version (6 shapes, 1 split, short sweeps)')
+    p.add_argument('--folds', type=int, default=3, help='open-set: folds of held-out LASA classes')
+    p.add_argument('--per-family', type=int, default=6,
+                   help='open-set: generated examples of each shape family per fold (movrec/novel_shapes.py)')
     p.add_argument('--out', required=True, type=Path, help='directory for report.md, report.json and plots')
     p.set_defaults(func=run)
 
@@ -31,6 +36,15 @@ def run(args: argparse.Namespace) -> int:
         args.splits = 10 if args.name == 'thesis' else 3
     if args.splits < 0:
         raise ValueError('--splits must be 0 or more')
+    if args.name == 'open-set':
+        from .. import open_set_eval
+
+        if args.folds < 2 or args.per_family < 1:
+            raise ValueError('--folds must be 2 or more and --per-family 1 or more')
+        report = open_set_eval.main(args.out, args.folds, args.per_family, args.seed)
+        print(report.read_text())
+        print(f'report: {report}')
+        return 0
     if args.name == 'beyond-lasa':
         from .. import beyond_lasa, devsets
 

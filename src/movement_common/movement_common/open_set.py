@@ -1,0 +1,92 @@
+"""Open-set rejection: is a movement any of the known classes at all?
+
+Why: class scores are a softmax over the known classes, so they say which class fits *best*, never whether
+any fits. A circle gets a letter with a high confidence when one letter happens to be less bad than the
+others. An absolute fit measure can tell: how far the best class's raw statistic (the recognizer's logit
+before the temperature: -log squared distance to the nearest template for the DMP, the per-frame
+log-likelihood for the HMM) falls below what that statistic is for training letters the model did not see.
+
+Calibration uses training data only, and the held-out logits each recognizer already computes for its
+temperature (every training letter scored by a model fitted without it):
+
+- ``reference``: the median of the held-out letters' logit for their own class; a query's **novelty** is
+  ``reference - max(logits)`` (0 for a typical letter of a known class, larger the worse the best class fits:
+  for the DMP twice the log of the distance ratio, for the HMM nats per frame);
+- ``threshold = kappa * q90`` of the held-out letters' novelty (their spread above the typical letter):
+  a movement beyond it is ``unknown``. ``kappa`` (:data:`KAPPA`, or a recognizer's ``open_set_kappa``) is the
+  one number chosen on a development set (LASA classes held out of training and generated shapes outside
+  the vocabulary, ``movrec experiment open-set``; LASA *training* letters written by the synthetic Kinect
+  skeleton for what a sensor stream does to known letters), never on the shapes it is judged on;
+- for the record: how many held-out letters the threshold would reject (``known_rejected``) and how many
+  training letters scored *without their own class* (leave-class-out: a shape the model never learned) it
+  rejects (``held_out_class_rejected``).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+#: Threshold in units of the held-out training letters' 90th-percentile novelty (chosen on the development set).
+KAPPA = 2.0
+#: A spread below this (nats or log-distance units) is taken as this: a perfectly repeatable training set must
+#: not make the threshold zero.
+MIN_SPREAD = 0.05
+#: The model-file array holding the calibration: reference, threshold, q90, known rejected, held-out rejected.
+ARRAY = 'open_set'
+
+
+@dataclass(frozen=True)
+class OpenSetCalibration:
+    """Novelty reference and threshold of one trained model."""
+
+    reference: float
+    threshold: float
+    q90: float = math.nan
+    known_rejected: float = math.nan
+    held_out_class_rejected: float = math.nan
+
+    def novelty(self, logits: np.ndarray) -> float:
+        """How far the best class's logit falls below the typical held-out training letter's (0: typical)."""
+        return float(self.reference - np.max(np.asarray(logits, dtype=float)))
+
+    def is_novel(self, novelty: float) -> bool:
+        return math.isfinite(novelty) and novelty > self.threshold
+
+    def to_array(self) -> np.ndarray:
+        return np.array([self.reference, self.threshold, self.q90, self.known_rejected,
+                         self.held_out_class_rejected], dtype=float)
+
+    @classmethod
+    def from_array(cls, a: np.ndarray) -> OpenSetCalibration:
+        v = np.asarray(a, dtype=float).reshape(-1)
+        if len(v) < 2 or not np.all(np.isfinite(v[:2])):
+            raise ValueError('open_set needs a finite reference and threshold')
+        return cls(*(float(x) for x in v[:5]))
+
+    def summary(self) -> dict:
+        return {k: round(float(v), 4) for k, v in (
+            ('reference', self.reference), ('threshold', self.threshold), ('q90', self.q90),
+            ('known_rejected', self.known_rejected), ('held_out_class_rejected', self.held_out_class_rejected))
+            if math.isfinite(v)}
+
+
+def calibrate(logits: np.ndarray, true: np.ndarray, kappa: float = KAPPA) -> OpenSetCalibration | None:
+    """The calibration from held-out logits (n, classes) of training letters and their class indices; None
+    when there is too little to calibrate on (fewer than 5 letters)."""
+    z = np.asarray(logits, dtype=float)
+    y = np.asarray(true, dtype=int)
+    if z.ndim != 2 or len(z) != len(y) or len(y) < 5 or not np.all(np.isfinite(z)):
+        return None
+    own = z[np.arange(len(y)), y]
+    reference = float(np.median(own))
+    known = reference - own
+    q90 = max(float(np.quantile(known, 0.9)), MIN_SPREAD)
+    threshold = kappa * q90
+    others = z.copy()
+    others[np.arange(len(y)), y] = -np.inf
+    held_out = reference - others.max(axis=1) if z.shape[1] > 1 else np.zeros(0)
+    return OpenSetCalibration(reference, threshold, q90, float(np.mean(known > threshold)),
+                              float(np.mean(held_out > threshold)) if held_out.size else math.nan)

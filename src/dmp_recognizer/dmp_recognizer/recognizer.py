@@ -56,6 +56,7 @@ from typing import ClassVar
 
 import numpy as np
 
+from movement_common import open_set
 from movement_common.augmentation import random_time_warps
 from movement_common.recognizer import Recognizer, fit_temperature, softmax
 from movement_common.selection import PREPROCESSING_CHOICES
@@ -315,7 +316,7 @@ class DmpRecognizer(Recognizer):
         likely probabilities (:func:`fit_temperature`).
         """
         leave_out = self.config['template'] == 'examples'
-        logits, true = [], []
+        logits, true, held_out = [], [], []
         seen: dict[str, int] = {}
         for i, x in enumerate(trajectories):
             seen[labels[i]] = seen.get(labels[i], 0) + 1
@@ -332,7 +333,8 @@ class DmpRecognizer(Recognizer):
                           else np.abs(diff).sum(axis=1)).min())
             logits.append(self._logits(d))
             true.append(k)
-        self._held_out = (np.asarray(logits), np.asarray(true)) if logits else None  # open-set calibration
+            held_out.append(self._logits(self._without_noise(d, x)))
+        self._held_out = (np.asarray(held_out), np.asarray(true)) if logits else None  # open-set calibration
         return fit_temperature(np.asarray(logits), np.asarray(true)) if logits else 1.0
 
     @staticmethod
@@ -348,8 +350,18 @@ class DmpRecognizer(Recognizer):
     def scores_and_novelty(self, x: np.ndarray) -> tuple[np.ndarray, float]:
         """Scores and novelty from one distance computation: the novelty is the log of the squared distance to
         the nearest template over the held-out training letters' typical one (movement_common.open_set)."""
-        logits = self._logits(self._class_distances(self.features(x)))
-        return softmax(logits / self._temperature), self._novelty(logits)
+        d = self._class_distances(self.features(x))
+        return softmax(self._logits(d) / self._temperature), self._novelty(self._logits(self._without_noise(d, x)))
+
+    def _without_noise(self, d: np.ndarray, x: np.ndarray) -> np.ndarray:
+        """Squared distances less what white noise on ``x`` adds to them on average (its variance times the
+        feature map's squared norm), floored at a tenth: noise moves a letter away from every template alike,
+        which the scores' distance ratios ignore but an absolute fit measure must not count as novelty."""
+        linear = self._linear_map()
+        if linear is None or self.config['distance'] != 'l2':
+            return d
+        gain = float(np.sum(linear * linear))
+        return np.maximum(d - gain * float(np.sum(open_set.white_noise_variance(x))), 0.1 * d)
 
     def partial_class_scores(self, x: np.ndarray) -> np.ndarray:
         if self._partial is None:

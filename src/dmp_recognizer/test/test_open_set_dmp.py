@@ -68,3 +68,17 @@ def test_the_threshold_round_trips_and_old_model_files_still_load(fitted, tmp_pa
     assert legacy.open_set is None
     r = legacy.recognize(*circle())
     assert r.label == r.best_label and np.isnan(r.novelty)
+
+
+def test_white_noise_on_a_known_letter_is_not_taken_for_novelty(fitted):
+    from movement_common.corruption import parse_condition
+    from movement_common.metrics import evaluate
+
+    test = load_lasa((4, 5, 6, 7), SHAPES)
+    with_open_set = evaluate(fitted, test, parse_condition('snr:10'), seed=1).accuracy
+    fitted.use_open_set = False
+    try:
+        without = evaluate(fitted, test, parse_condition('snr:10'), seed=1).accuracy
+    finally:
+        fitted.use_open_set = True
+    assert with_open_set >= without - 1 / len(test)

@@ -73,6 +73,18 @@ class OpenSetCalibration:
             if math.isfinite(v)}
 
 
+def white_noise_variance(x: np.ndarray) -> np.ndarray:
+    """Per-coordinate variance of white noise on a smooth trajectory (n, d), from the median absolute second
+    difference (6 s^2 for white noise of variance s^2; the median ignores corners). A fit measure that grows
+    with noise (a distance) subtracts what the noise is expected to add, so a noisy known letter is not
+    taken for a shape of its own. (The HMM's noise compensation has its own copy, hmm_recognizer.features.)"""
+    x = np.asarray(x, dtype=float)
+    if x.ndim != 2 or len(x) < 3:
+        return np.zeros(x.shape[-1] if x.ndim == 2 else 1)
+    mad = np.median(np.abs(np.diff(x, n=2, axis=0)), axis=0)
+    return (mad / (0.6745 * np.sqrt(6.0))) ** 2
+
+
 def calibrate(logits: np.ndarray, true: np.ndarray, kappa: float = KAPPA) -> OpenSetCalibration | None:
     """The calibration from held-out logits (n, classes) of training letters and their class indices; None
     when there is too little to calibrate on (fewer than 5 letters)."""

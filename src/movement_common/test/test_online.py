@@ -69,6 +69,8 @@ class _Spy:
         return Recognizer.decide(self, scores, processing_time_s)
 
     reject_below = 0.0
+    open_set = None  # no open-set calibration, as a model from before it
+    use_open_set = True
 
 
 def test_points_reach_the_stream_from_the_letter_start_once_it_is_decided():

@@ -56,3 +56,12 @@ def test_array_round_trip_and_bad_arrays():
         open_set.OpenSetCalibration.from_array(np.array([np.nan, 1.0]))
     with pytest.raises(ValueError):
         open_set.OpenSetCalibration.from_array(np.array([1.0]))
+
+
+def test_white_noise_variance_is_recovered_on_a_smooth_trajectory_with_corners():
+    rng = np.random.default_rng(3)
+    u = np.linspace(0.0, 1.0, 400)
+    smooth = np.column_stack([np.abs(u - 0.5), np.sin(2 * np.pi * u)])  # a corner in x
+    est = open_set.white_noise_variance(smooth + rng.normal(0.0, [0.01, 0.03], smooth.shape))
+    np.testing.assert_allclose(est, [0.01 ** 2, 0.03 ** 2], rtol=0.25)
+    assert np.all(open_set.white_noise_variance(smooth) < 1e-6)

@@ -23,6 +23,7 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
+from movement_common.everyday import other_label
 from movement_common.trajectory import Sample
 
 Points = np.ndarray
@@ -225,3 +226,16 @@ def novel_shapes(per_family: int = 10, seed: int = 0, families: Sequence[str] | 
     """``per_family`` seeded examples of every family (all of :data:`FAMILIES` by default)."""
     rng = np.random.default_rng(seed)
     return [write_shape(f, rng) for f in (families or FAMILIES) for _ in range(per_family)]
+
+
+def novel_movements(n: int, seed: int = 0) -> list[Sample]:
+    """``n`` shapes, the families in turn, labelled as non-letters (``_other:novel_<family>``: the house
+    evaluations count an answer on them as a false letter) for a synthesised scene (``make-bag --scene novel``)."""
+    rng = np.random.default_rng([seed, 7])
+    names = list(FAMILIES)
+    out = []
+    for i in range(n):
+        s = write_shape(names[i % len(names)], rng)
+        family = s.label.split(':', 1)[1]
+        out.append(Sample(other_label(f'novel_{family}'), s.t, s.x, source=f'novel:{family}:{i}'))
+    return out

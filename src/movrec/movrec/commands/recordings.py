@@ -109,7 +109,9 @@ def register(sub) -> None:
                    help='a house scene instead of one person: everyday (letters + as many everyday non-letter '
                         'movements, evaluation ranges), everyday_tune (the same with the tuning ranges), people '
                         '(several people, two writing at once, people walking in and out), two_cameras (one '
-                        'writer seen by two cameras: one bag per camera and cameras.yaml in --out)')
+                        'writer seen by two cameras: one bag per camera and cameras.yaml in --out), novel (letters '
+                        'and as many shapes outside the vocabulary, movrec/novel_shapes.py, tagged '
+                        '_other:novel_<family>: the open-set development scene)')
     p.add_argument('--bundled', action='store_true',
                    help=f'regenerate the bundled bags ({", ".join(b.name for b in BUNDLED)}) identically')
     p.add_argument('--bags-dir', default=str(REPO_BAGS), help='where --bundled writes (default: the repo\'s bags/)')
@@ -241,10 +243,17 @@ def build_scene(name: str, samples: Sequence[Sample], seed: int):
     return {'everyday': lambda: scene.everyday_scene(samples, n, 'test', seed),
             'everyday_tune': lambda: scene.everyday_scene(samples, n, 'tune', seed),
             'people': lambda: scene.people_scene(samples, seed),
-            'two_cameras': lambda: scene.two_camera_scene(samples, 0, seed)}[name]()
+            'two_cameras': lambda: scene.two_camera_scene(samples, 0, seed),
+            'novel': lambda: scene.everyday_scene([*samples, *_novel(n, seed)], 0, 'test', seed)}[name]()
 
 
-SCENES = ('everyday', 'everyday_tune', 'people', 'two_cameras')
+def _novel(n: int, seed: int):
+    from ..novel_shapes import novel_movements
+
+    return novel_movements(n, seed)
+
+
+SCENES = ('everyday', 'everyday_tune', 'people', 'two_cameras', 'novel')
 
 
 def write_scene(sc, out: Path, *, name: str, source: str, description: str, storage: str = 'mcap',

@@ -82,3 +82,10 @@ def test_white_noise_on_a_known_letter_is_not_taken_for_novelty(fitted):
     finally:
         fitted.use_open_set = True
     assert with_open_set >= without - 1 / len(test)
+
+
+def test_the_thesis_configuration_rejects_nothing_for_novelty():
+    rec = DmpRecognizer('thesis').fit_samples(load_lasa((1, 2, 3), SHAPES))
+    assert rec.open_set is None
+    r = rec.recognize(*circle())
+    assert r.label == r.best_label and np.isnan(r.novelty)

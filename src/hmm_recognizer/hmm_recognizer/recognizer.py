@@ -141,9 +141,9 @@ class HmmRecognizer(Recognizer):
     cv_overrides: ClassVar[dict] = {'prefix_fractions': [], 'temperature': 1.0, 'n_iter': 10, 'max_attempts': 1}
     #: EM fits are the cost of selection: three folds (fits on 2/3 of the data) instead of five.
     cv_max_folds: ClassVar[int] = 3
-    #: Wider than the DMP's: a sensor's stream (segment ends, jitter in the velocity features) lowers the
-    #: per-frame log-likelihood of known letters more than it moves the DMP's distances (docs/open_set.md).
-    open_set_kappa: ClassVar[float] = 4.0
+    #: Wider than the DMP's: another hand's timing and small deformations lower the per-frame log-likelihood of a
+    #: known letter far more than they move the DMP's distances (chosen as the DMP's, docs/open_set.md).
+    open_set_kappa: ClassVar[float] = 5.0
 
     @classmethod
     def selection_grid(cls) -> list[tuple[str, list[dict]]]:

@@ -14,9 +14,9 @@ temperature (every training letter scored by a model fitted without it):
   for the DMP twice the log of the distance ratio, for the HMM nats per frame);
 - ``threshold = kappa * q90`` of the held-out letters' novelty (their spread above the typical letter):
   a movement beyond it is ``unknown``. ``kappa`` (:data:`KAPPA`, or a recognizer's ``open_set_kappa``) is the
-  one number chosen on a development set (LASA classes held out of training and generated shapes outside
-  the vocabulary, ``movrec experiment open-set``; LASA *training* letters written by the synthetic Kinect
-  skeleton for what a sensor stream does to known letters), never on the shapes it is judged on;
+  one number chosen on a development set (``movrec experiment open-set``, LASA training demonstrations only):
+  where the share of generated shapes outside the vocabulary it rejects equals the share of held-out known
+  letters, rewritten with the same human-like variability, it keeps; never on the shapes it is judged on;
 - for the record: how many held-out letters the threshold would reject (``known_rejected``) and how many
   training letters scored *without their own class* (leave-class-out: a shape the model never learned) it
   rejects (``held_out_class_rejected``).
@@ -29,8 +29,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-#: Threshold in units of the held-out training letters' 90th-percentile novelty (chosen on the development set).
-KAPPA = 2.0
+#: Threshold in units of the held-out training letters' 90th-percentile novelty (the DMP's; chosen on the
+#: development set, docs/open_set.md).
+KAPPA = 3.0
 #: A spread below this (nats or log-distance units) is taken as this: a perfectly repeatable training set must
 #: not make the threshold zero.
 MIN_SPREAD = 0.05

@@ -226,8 +226,9 @@ class Recognizer(ABC):
             'n_train': len(trajectories), 'n_classes': len(self.class_names), 'n_dims': self.n_dims,
             'train_time_s': round(time.perf_counter() - started, 4), **summary}
         # Subclasses leave their held-out calibration logits in _held_out: (logits (n, classes), true classes).
+        # The thesis configurations reproduce the thesis, which rejects nothing for novelty.
         self.open_set = (open_set.calibrate(*self._held_out, kappa=self.open_set_kappa)
-                         if self._held_out is not None else None)
+                         if self._held_out is not None and self._base_config_name != 'thesis' else None)
         if self.open_set is not None:
             self.summary['open_set'] = self.open_set.summary()
         return self

@@ -203,6 +203,18 @@ def write_shape(family: str, rng: np.random.Generator, rate_hz: float = 30.0) ->
         hook = (p[-1] if end else p[0]) + 0.06 * np.array([[np.cos(th), np.sin(th)]])
         p = np.vstack([p, hook]) if end else np.vstack([hook, p])
     p = _round_corners(p, rng.uniform(0.005, 0.03))
+    return Sample(f'_novel:{family}', *_write_path(p, rng, rate_hz))
+
+
+def rewrite(sample: Sample, rng: np.random.Generator, rate_hz: float = 30.0) -> Sample:
+    """A known letter written again with the variability of :func:`write_shape` (rotation, aspect, shear, size,
+    power-law timing, jitter, drift): what the open-set threshold must still accept of another writer."""
+    p = np.asarray(sample.x, dtype=float)[:, :2]
+    return Sample(sample.label, *_write_path(p - p.mean(axis=0), rng, rate_hz), source=sample.source)
+
+
+def _write_path(p: Points, rng: np.random.Generator, rate_hz: float) -> tuple[np.ndarray, np.ndarray]:
+    """Times and positions of a person writing the path ``p`` (in drawing order) in the air, as a sensor sees it."""
     angle = np.deg2rad(rng.uniform(-20, 20))
     rot = np.array([[np.cos(angle), -np.sin(angle)], [np.sin(angle), np.cos(angle)]])
     shear = np.array([[1.0, rng.uniform(-0.15, 0.15)], [0.0, 1.0]])
@@ -219,7 +231,7 @@ def write_shape(family: str, rng: np.random.Generator, rate_hz: float = 30.0) ->
     x = np.column_stack([np.interp(t, t_path, p[:, k]) for k in range(2)])
     x += rng.normal(0.0, rng.uniform(0.002, 0.01) * scale, x.shape)
     x += np.outer(t / duration, rng.normal(0.0, 0.02 * scale, 2))
-    return Sample(f'_novel:{family}', t, x)
+    return t, x
 
 
 def novel_shapes(per_family: int = 10, seed: int = 0, families: Sequence[str] | None = None) -> list[Sample]:

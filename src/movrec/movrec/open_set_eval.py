@@ -9,7 +9,9 @@ test letters whose accuracy it must keep. Each fold here:
   demonstrations of the others (leave-demo-out);
 - trains each recognizer (its ``default`` configuration, open-set calibration included) on the remaining
   two demonstrations of the kept classes;
-- scores **known** letters (the held-out demonstration of each kept class), **held-out classes** (every
+- scores **known** letters (the held-out demonstration of each kept class), the same **rewritten** with the
+  variability of the generated shapes (:func:`movrec.novel_shapes.rewrite`: another writer, as far as this
+  can say), **held-out classes** (every
   training demonstration of the classes left out) and **generated shapes** (:mod:`movrec.novel_shapes`,
   a seed per fold; the families nearly a LASA shape are reported apart).
 
@@ -28,10 +30,10 @@ import numpy as np
 from movement_common.datasets import load_lasa
 from movement_common.outputs import check_output, write_json, write_text
 
-from .novel_shapes import NEAR_VOCABULARY, novel_shapes
+from .novel_shapes import NEAR_VOCABULARY, novel_shapes, rewrite
 from .registry import recognizer_class
 
-KAPPAS = (1.0, 1.5, 2.0, 2.5, 3.0, 4.0)
+KAPPAS = (2.0, 2.5, 3.0, 4.0, 5.0, 6.0)
 
 
 def _ratios(rec, samples) -> tuple[np.ndarray, np.ndarray]:
@@ -52,8 +54,8 @@ def run(folds: int = 3, per_family: int = 6, seed: int = 0, recognizers=('dmp', 
     held = np.array_split(rng.permutation(classes), folds)
     result: dict = {'folds': folds, 'kappas': list(KAPPAS), 'recognizers': {}}
     for kind in recognizers:
-        parts: dict[str, list] = {'known': [], 'known_right': [], 'held_out_classes': [], 'shapes': [],
-                                  'shapes_near': []}
+        parts: dict[str, list] = {'known': [], 'known_right': [], 'rewritten': [], 'rewritten_right': [],
+                                  'held_out_classes': [], 'shapes': [], 'shapes_near': []}
         for f, out_classes in enumerate(held):
             out_set = set(out_classes)
             left_demo = f % 3  # which of each kept class's three demonstrations is left out
@@ -70,6 +72,10 @@ def run(folds: int = 3, per_family: int = 6, seed: int = 0, recognizers=('dmp', 
             k_ratio, k_label = _ratios(rec, known)
             parts['known'] += list(k_ratio)
             parts['known_right'] += list(k_label == np.array([s.label for s in known]))
+            rewritten = [rewrite(s, np.random.default_rng([seed, f, i])) for i, s in enumerate(known)]
+            r_ratio, r_label = _ratios(rec, rewritten)
+            parts['rewritten'] += list(r_ratio)
+            parts['rewritten_right'] += list(r_label == np.array([s.label for s in known]))
             parts['held_out_classes'] += list(_ratios(rec, [s for s in demos if s.label in out_set])[0])
             shapes = novel_shapes(per_family, seed=seed * 100 + f)
             ratios = _ratios(rec, shapes)[0]
@@ -78,17 +84,20 @@ def run(folds: int = 3, per_family: int = 6, seed: int = 0, recognizers=('dmp', 
             parts['shapes_near'] += list(ratios[near])
         right = np.array(parts['known_right'], dtype=bool)
         known = np.array(parts['known'])
+        r_right = np.array(parts['rewritten_right'], dtype=bool)
+        rewritten = np.array(parts['rewritten'])
         rows = {}
         for kappa in KAPPAS:
             rows[str(kappa)] = {
                 'known_right_kept': float(np.mean(known[right] <= kappa)) if right.any() else None,
                 'known_rejected': int(np.sum(known > kappa)),
+                'rewritten_right_kept': float(np.mean(rewritten[r_right] <= kappa)) if r_right.any() else None,
                 'held_out_classes_rejected': float(np.mean(np.array(parts['held_out_classes']) > kappa)),
                 'shapes_rejected': float(np.mean(np.array(parts['shapes']) > kappa)),
                 'shapes_near_rejected': float(np.mean(np.array(parts['shapes_near']) > kappa)),
             }
         result['recognizers'][kind] = {
-            'n_known': len(known), 'n_known_right': int(right.sum()),
+            'n_known': len(known), 'n_known_right': int(right.sum()), 'n_rewritten_right': int(r_right.sum()),
             'n_held_out_classes': len(parts['held_out_classes']), 'n_shapes': len(parts['shapes']),
             'n_shapes_near': len(parts['shapes_near']), 'by_kappa': rows,
             'kappa': recognizer_class(kind).open_set_kappa,
@@ -102,15 +111,18 @@ def report(res: dict) -> str:
              'others out of training; models trained on the other two demonstrations (LASA demos 1-3 only: the '
              'canonical test letters are never used). A shape is `unknown` when its novelty exceeds kappa times '
              'the model\'s held-out q90; each recognizer\'s own kappa is marked *.', '',
-             '| recognizer | kappa | known letters: right ones kept | known rejected | held-out LASA classes '
-             'rejected | generated shapes rejected | nearly-vocabulary shapes rejected |',
-             '|---|---|---|---|---|---|---|']
+             '| recognizer | kappa | known letters: right ones kept | known rejected | known letters rewritten: right '
+             'ones kept | held-out LASA classes rejected | generated shapes rejected | nearly-vocabulary shapes '
+             'rejected |',
+             '|---|---|---|---|---|---|---|---|']
     for kind, r in res['recognizers'].items():
         for kappa, row in r['by_kappa'].items():
             mark = '*' if float(kappa) == r['kappa'] else ''
             kept = f'{100 * row["known_right_kept"]:.1f} %' if row['known_right_kept'] is not None else '-'
+            rkept = f'{100 * row["rewritten_right_kept"]:.1f} %' if row['rewritten_right_kept'] is not None else '-'
             lines.append(f'| {kind} | {kappa}{mark} | {kept} of {r["n_known_right"]} | {row["known_rejected"]} of '
-                         f'{r["n_known"]} | {100 * row["held_out_classes_rejected"]:.1f} % of '
+                         f'{r["n_known"]} | {rkept} of {r["n_rewritten_right"]} | '
+                         f'{100 * row["held_out_classes_rejected"]:.1f} % of '
                          f'{r["n_held_out_classes"]} | {100 * row["shapes_rejected"]:.1f} % of {r["n_shapes"]} | '
                          f'{100 * row["shapes_near_rejected"]:.1f} % of {r["n_shapes_near"]} |')
     return '\n'.join(lines) + '\n'

@@ -135,10 +135,12 @@ def offline_accuracy(model_path: Path, tags, condition=None, seed: int = 0) -> t
     condition of :mod:`movement_common.corruption` if given (``movrec evaluate``'s path)."""
     from movement_common.datasets import load_lasa
     from movement_common.metrics import evaluate
+    from movement_common.scene import tag_source_fields
 
     from ..registry import load_recognizer
 
-    wanted = [t.source for t in tags if t.source.startswith('lasa:')]
+    # A scene's tags carry ';action=...;body=...' after the origin.
+    wanted = [tag_source_fields(t.source)['origin'] for t in tags if t.source.startswith('lasa:')]
     if not wanted:
         return None
     shapes = sorted({s.split(':')[1] for s in wanted})

@@ -36,8 +36,11 @@ def probe(tmp_path_factory):
     logs = {name: open(tmp / f'{name}.log', 'w') for name in ('md', 'rec')}
     nodes = [subprocess.Popen(['timeout', '-s', 'KILL', '120', PY, '-m', 'motion_detector.node'], env=env,
                               stdout=logs['md'], stderr=subprocess.STDOUT),
+             # open_set off at start: the probe's made-up stroke (a circle) is in no vocabulary; the probe turns
+             # it on at run time.
              subprocess.Popen(['timeout', '-s', 'KILL', '120', PY, '-m', 'dmp_recognizer.node', '--ros-args', '-p',
-                               f'model_path:={MODEL}'], env=env, stdout=logs['rec'], stderr=subprocess.STDOUT)]
+                               f'model_path:={MODEL}', '-p', 'open_set:=false'], env=env, stdout=logs['rec'],
+                              stderr=subprocess.STDOUT)]
     tag_file = tmp / 'tags.xml'
     try:
         proc = subprocess.run(['timeout', '-s', 'KILL', '100', PY,
@@ -95,6 +98,14 @@ def test_reject_below_changed_at_run_time_takes_effect(probe):
     assert [f['label'] for f in after['finals']] == ['unknown'] and after['late_letters'] == ['unknown'], after
 
 
+def test_open_set_turned_on_at_run_time_makes_the_circle_unknown_with_its_scores(probe):
+    checks, _, _, _ = probe
+    on = checks['after open_set true']
+    assert on['accepted'] == [True, True] and len(on['finals']) == 1, on
+    final = on['finals'][0]
+    assert final['label'] == 'unknown' and final['n_results'] == 30 and abs(final['score_sum'] - 1.0) < 1e-6, on
+
+
 def test_detector_threshold_changed_at_run_time_takes_effect(probe):
     checks, _, _, _ = probe
     assert checks['threshold 5.0'] == {'accepted': [True, True], 'new_segments': []}
@@ -105,8 +116,8 @@ def test_tag_writing_service(probe):
     assert checks['write_tags without tag_file']['success'] is False
     assert checks['write_tags']['success'] is True, checks['write_tags']
     tags = read_tags(tag_file)
-    # Every movement detected (one, two at once, one), each with the body that made it.
-    assert sorted(t.source.split(':')[1].split('_')[0] for t in tags) == ['1', '2', '2', '2'], tags
+    # Every movement detected (one, two at once, one, one), each with the body that made it.
+    assert sorted(t.source.split(':')[1].split('_')[0] for t in tags) == ['1', '2', '2', '2', '2'], tags
 
 
 def test_diagnostics_say_rate_lag_and_faults_per_node(probe):
@@ -116,11 +127,11 @@ def test_diagnostics_say_rate_lag_and_faults_per_node(probe):
     assert md is not None and rec is not None, st
     assert float(md['skeleton rate (Hz)']) > 0 or int(md['skeleton messages']) > 0, md
     # Bodies unseen for body_timeout_s (1 s, while the probe sets parameters) come back as new bodies.
-    assert int(md['bodies seen']) >= 2 and int(md['movements']) == 4 and int(md['bad inputs']) == 0, md
+    assert int(md['bodies seen']) >= 2 and int(md['movements']) == 5 and int(md['bad inputs']) == 0, md
     # The lag is a number (its size depends on the machine's load); a WARN says why.
     float(md['lag (s)'])
     assert md['level'] == 0 or md['message'] != 'ok', md
-    assert int(rec['final recognitions']) == 4 and 'motion/samples rate (Hz)' in rec and 'lag (s)' in rec, rec
+    assert int(rec['final recognitions']) == 5 and 'motion/samples rate (Hz)' in rec and 'lag (s)' in rec, rec
     assert codes == [0, 0] and 'Traceback' not in text, text
 
 

@@ -54,7 +54,8 @@ class Probe:
     def on_recognition(self, m: Recognition) -> None:
         if not m.partial:
             self.finals.append({'body_id': m.body_id, 'movement_id': m.movement_id, 'label': m.label,
-                                'confidence': m.confidence, 'camera': m.camera})
+                                'confidence': m.confidence, 'camera': m.camera,
+                                'score_sum': sum(h.score for h in m.results), 'n_results': len(m.results)})
 
     def on_diagnostics(self, m: DiagnosticArray) -> None:
         for st in m.status:
@@ -132,6 +133,15 @@ def main() -> int:
     p.write()
     p.spin(10.0, until=lambda: len(p.finals) > n_finals and p.late_letters)
     say('after reject_below 1.0', finals=p.finals[n_finals:], late_letters=list(p.late_letters))
+
+    # open_set at run time (the node started with it off): the circle, in no LASA vocabulary, is unknown with its
+    # scores kept although its confidence passes reject_below.
+    f = rec_params.set_parameters([Parameter('reject_below', value=0.0), Parameter('open_set', value=True)])
+    p.spin(10.0, until=f.done)
+    n_finals = len(p.finals)
+    p.write()
+    p.spin(10.0, until=lambda: len(p.finals) > n_finals)
+    say('after open_set true', accepted=[r.successful for r in f.result().results], finals=p.finals[n_finals:])
 
     # The detector's threshold at run time: far above any hand speed, the next movement is not one.
     det_params = AsyncParameterClient(p.node, 'motion_detector')

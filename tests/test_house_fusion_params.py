@@ -26,7 +26,7 @@ def fusion(tmp_path):
                PYTHONUNBUFFERED='1', RCUTILS_COLORIZED_OUTPUT='0')
     log = tmp_path / 'fusion.log'
     proc = subprocess.Popen(['timeout', '-s', 'KILL', '90', sys.executable, '-m', 'movement_ros.house_fusion',
-                             '--ros-args', '-r', f'__ns:={NS}', '-p', 'hold_s:=0.2'],
+                             '--ros-args', '-r', f'__ns:={NS}'],
                             env=env, stdout=open(log, 'w'), stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     yield log

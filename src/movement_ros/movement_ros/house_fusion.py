@@ -87,6 +87,8 @@ PARAMS = (
           (0.01, 1.0), **RW),
     Param('merge_same_label_only', _G.merge_same_label_only, 'views of two cameras merge only if their own best '
           'classes agree too', **RW),
+    Param('open_set', _G.open_set, 'no letter when any (or all) recognizers of the best view say unknown (a shape '
+          'none of their classes explains); off: ignore their labels', choices=('any', 'all', 'off'), **RW),
     Param('answer_timeout_s', 0.09, 'longest wall time a movement waits for a missing recognizer (less once its '
           'answer times are known; none once it missed two in a row or has no publisher); with the 10 ms poll '
           'at most 0.1 s', (0.0, 10.0), **RW),

@@ -113,7 +113,9 @@ def register(sub) -> None:
                         'movements, evaluation ranges), everyday_tune (the same with the tuning ranges), people '
                         '(several people, two writing at once, people walking in and out), two_cameras (one '
                         'writer seen by two cameras: one bag per camera, cameras.yaml and house.yaml in --out), rooms '
-                        '(13 rooms, one camera and one writer each, all body 1, writing at overlapping times)')
+                        '(13 rooms, one camera and one writer each, all body 1, writing at overlapping times), novel '
+                        '(letters and as many shapes outside the vocabulary, movrec/novel_shapes.py, tagged '
+                        '_other:novel_<family>: the open-set development scene)')
     p.add_argument('--bundled', action='store_true',
                    help=f'regenerate the bundled bags ({", ".join(b.name for b in BUNDLED)}) identically')
     p.add_argument('--bags-dir', default=str(REPO_BAGS), help='where --bundled writes (default: the repo\'s bags/)')

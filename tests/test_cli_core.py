@@ -8,6 +8,7 @@ from pathlib import Path
 import pytest
 
 from movement_common.datasets import load_lasa, write_labelled_dir
+from movement_common.model_io import load_model
 from movrec.cli import main
 
 MOVREC = [sys.executable, '-m', 'movrec.cli']
@@ -42,6 +43,39 @@ def test_train_and_evaluate_on_a_user_directory(small_dir, tmp_path):
     record = result['records'][0]
     assert set(record) == {'source', 'true', 'predicted', 'scores'}
     assert abs(sum(record['scores'].values()) - 1.0) < 1e-4
+
+
+def test_a_train_and_a_test_folder_are_the_split(tmp_path, capsys):
+    """A user's train/ and test/ folders: train uses all of train/, evaluate all of test/, and both say so."""
+    shapes = ['GShape', 'Sine', 'Zshape', 'WShape', 'Angle']
+    write_labelled_dir(load_lasa(demos=[1, 2, 3], shapes=shapes), tmp_path / 'data' / 'train', columns=['x', 'y'])
+    write_labelled_dir(load_lasa(demos=[4, 5, 6, 7], shapes=shapes), tmp_path / 'data' / 'test', columns=['x', 'y'])
+    model, out = tmp_path / 'dmp.npz', tmp_path / 'eval.json'
+    assert main(['train', '--recognizer', 'dmp', '--config', 'default', '--data', str(tmp_path / 'data'),
+                 '--out', str(model)]) == 0
+    assert 'data: 15 of 35 trajectories' in capsys.readouterr().out
+    assert load_model(model).summary['n_train'] == 15
+    assert main(['evaluate', '--model', str(model), '--data', str(tmp_path / 'data'), '--json', str(out)]) == 0
+    assert 'data: 20 of 35 trajectories' in capsys.readouterr().out
+    result = json.loads(out.read_text())
+    assert result['n'] == 20 and result['accuracy'] >= 0.9
+    assert {Path(r['source']).parent.parent.name for r in result['records']} == {'test'}
+
+
+def test_a_plain_directory_is_used_whole(small_dir, tmp_path, capsys):
+    """No split in the data and no --split: train and evaluate take every trajectory and say why."""
+    model = tmp_path / 'dmp.npz'
+    assert main(['train', '--recognizer', 'dmp', '--config', 'default', '--data', str(small_dir),
+                 '--out', str(model)]) == 0
+    printed = capsys.readouterr().out
+    assert 'data: 35 of 35 trajectories' in printed and 'used whole' in printed
+    assert load_model(model).summary['n_train'] == 35
+    out = tmp_path / 'eval.json'
+    assert main(['evaluate', '--model', str(model), '--data', str(small_dir), '--json', str(out)]) == 0
+    assert json.loads(out.read_text())['n'] == 35
+    assert main(['evaluate', '--model', str(model), '--data', str(small_dir), '--split', 'test']) == 0
+    printed = capsys.readouterr().out
+    assert 'data: 20 of 35 trajectories' in printed and 'seeded per-class split' in printed
 
 
 def test_thesis_dmp_trains_and_evaluates_on_lasa(tmp_path):

@@ -12,10 +12,13 @@ label, each holding one CSV file per trajectory::
 
 The first column is time in seconds (need not be uniform, must increase).
 
-A directory may fix its own train/test split in ``split.json`` (``{"train": [...], "test": [...]}``,
-paths of the CSV files relative to the directory): ``--split train``/``test`` then take those files, so
-a split chosen before anyone looked at test accuracy stays the split. Without it the split is a seeded
-per-class permutation (:func:`split_samples`).
+Data are taken as given (:func:`select_data`): a directory holding ``train/`` and ``test/`` folders (each
+in this format) is that split; a directory may also fix its split in ``split.json`` (``{"train": [...],
+"test": [...]}``, paths of the CSV files relative to the directory), so a split chosen before anyone looked
+at test accuracy stays the split. With either, ``train`` trains on the train part and ``evaluate`` scores
+the test part unless ``--split`` says otherwise. A plain directory is used whole; only an explicit
+``--split train``/``test`` cuts it, by a seeded per-class permutation (:func:`split_samples`). Every
+command says how many trajectories of how many it used, and why the others were left out.
 
 A class folder's name is its label; a label that is not a plain file name
 (``a/b``, ``a b``) is written percent-encoded (``a%2Fb``, ``a%20b``) and read
@@ -32,6 +35,7 @@ import urllib.parse
 import warnings
 from array import array
 from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -349,13 +353,87 @@ def _split_from_file(samples: list[Sample], root: Path, split: str) -> list[Samp
     return chosen
 
 
-def load_data(spec: str, split: str = 'all', seed: int = 0) -> list[Sample]:
-    """``lasa`` (canonical demo split) or a labelled directory (its ``split.json``, else a seeded per-class split)."""
+#: The two folders of a directory that is its own split.
+SPLIT_FOLDERS = ('train', 'test')
+
+
+def _is_split_layout(root: Path) -> bool:
+    """Whether ``root`` holds ``train/`` and ``test/`` folders of class folders (not two classes of CSVs)."""
+    def has_class_folders(folder: Path) -> bool:
+        try:
+            return any(p.is_dir() and not p.name.startswith('.') for p in folder.iterdir())
+        except OSError:
+            return False
+    return all((root / name).is_dir() and has_class_folders(root / name) for name in SPLIT_FOLDERS)
+
+
+@dataclass
+class DataChoice:
+    """The trajectories a command uses, out of how many the data hold, and why (one line for the user)."""
+
+    samples: list[Sample]
+    total: int
+    split: str
+    note: str
+
+    def summary(self, spec: str) -> str:
+        return f'data: {len(self.samples)} of {self.total} trajectories of {spec} ({self.split}): {self.note}'
+
+
+def select_data(spec: str, split: str | None = None, role: str = 'train', seed: int = 0) -> DataChoice:
+    """The data as given: ``split`` None takes ``role`` (``train`` or ``test``) of a split the data carry
+    (LASA's demos, ``train/`` + ``test/`` folders, ``split.json``) and a plain directory whole."""
+    if split is not None and split not in SPLITS:
+        raise DataError(f'unknown split {split!r}; use one of {", ".join(SPLITS)}')
+    if role not in ('train', 'test'):
+        raise ValueError(f'role must be train or test, not {role!r}')
     if spec == 'lasa':
-        return load_lasa_split(split)
+        split = split or role
+        demos = {'train': '1-3', 'test': '4-7', 'all': '1-7'}[split]
+        return DataChoice(load_lasa_split(split), 7 * len(lasa_shape_names()), split,
+                          f'the canonical LASA split, demonstrations {demos} of each shape'
+                          + ('' if split == 'all' else f'; demonstrations {"4-7" if split == "train" else "1-3"} '
+                             f'are the {"test" if split == "train" else "train"} split'))
+    root = Path(spec)
+    if root.is_dir() and _is_split_layout(root):
+        split = split or role
+        parts = {name: load_labelled_dir(root / name) for name in SPLIT_FOLDERS}
+        cols = [parts[name][0].meta.get('columns') for name in SPLIT_FOLDERS]
+        if cols[0] != cols[1]:
+            raise DataError(f'{root}: coordinates {cols[1]} of test/ differ from {cols[0]} of train/')
+        others = sorted(p.name for p in root.iterdir() if p.is_dir() and not p.name.startswith('.')
+                        and p.name not in SPLIT_FOLDERS)
+        if others:
+            warnings.warn(f'{root}: folder(s) {", ".join(others)} beside train/ and test/ are not used',
+                          DataWarning, stacklevel=2)
+        total = len(parts['train']) + len(parts['test'])
+        if split == 'all':
+            return DataChoice(parts['train'] + parts['test'], total, split, 'train/ and test/ together')
+        other = 'test' if split == 'train' else 'train'
+        return DataChoice(parts[split], total, split,
+                          f'the folder {split}/; the {len(parts[other])} of {other}/ are the {other} split')
     samples = load_labelled_dir(spec)
-    if split != 'all' and (Path(spec) / SPLIT_FILE).is_file():
-        if split not in SPLITS:
-            raise DataError(f'unknown split {split!r}; use one of {", ".join(SPLITS)}')
-        return _split_from_file(samples, Path(spec), split)
-    return split_samples(samples, split, seed=seed)
+    if (root / SPLIT_FILE).is_file():
+        split = split or role
+        if split == 'all':
+            return DataChoice(samples, len(samples), split, f'the whole directory ({SPLIT_FILE} not applied)')
+        chosen = _split_from_file(samples, root, split)
+        other = _split_from_file(samples, root, 'test' if split == 'train' else 'train')
+        rest = len(samples) - len(chosen) - len(other)
+        return DataChoice(chosen, len(samples), split,
+                          f'the {split} files of {SPLIT_FILE}; {len(other)} are its '
+                          f'{"test" if split == "train" else "train"} files'
+                          + (f', {rest} are in neither list' if rest else ''))
+    if split in (None, 'all'):
+        return DataChoice(samples, len(samples), 'all',
+                          'a plain directory is used whole (--split train/test cuts a seeded per-class split)')
+    chosen = split_samples(samples, split, seed=seed)
+    return DataChoice(chosen, len(samples), split,
+                      f'--split {split}: a seeded per-class split (seed {seed}, 4/7 of each class test); '
+                      f'the other {len(samples) - len(chosen)} are the {"test" if split == "train" else "train"} '
+                      'split (a class of one example is all train)')
+
+
+def load_data(spec: str, split: str = 'all', seed: int = 0) -> list[Sample]:
+    """The samples of :func:`select_data` for an explicit ``split``."""
+    return select_data(spec, split, seed=seed).samples

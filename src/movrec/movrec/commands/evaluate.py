@@ -6,7 +6,7 @@ import argparse
 import warnings
 
 from movement_common.corruption import parse_condition
-from movement_common.datasets import DataWarning, load_data
+from movement_common.datasets import DataWarning, select_data
 from movement_common.metrics import early_curve, evaluate, format_confusion
 from movement_common.outputs import check_output, write_json
 
@@ -20,7 +20,10 @@ def register(sub) -> None:
                                    'and print accuracy and the confusion matrix.')
     p.add_argument('--model', required=True)
     p.add_argument('--data', required=True, help='"lasa" or a directory of <label>/<name>.csv files')
-    p.add_argument('--split', default='test', choices=('train', 'test', 'all'))
+    p.add_argument('--split', default=None, choices=('train', 'test', 'all'),
+                   help='default: the test part of a split the data carry (LASA demos 4-7, a test/ folder '
+                        'beside train/, split.json), else every trajectory of a directory; train/test on a '
+                        'plain directory: the seeded per-class split of movrec train --split')
     p.add_argument('--condition', default='original',
                    help='original, broken-pen, snr:DB or broken-pen+snr:DB (applied after preprocessing)')
     p.add_argument('--seed', type=int, default=0, help='seed of the corruption (and of a directory split)')
@@ -40,9 +43,11 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         check_output(args.json, 'JSON result')  # before the evaluation, not after it
     rec = load_recognizer(args.model)
-    samples = load_data(args.data, args.split, seed=args.seed)
+    choice = select_data(args.data, args.split, role='test', seed=args.seed)
+    print(choice.summary(args.data), flush=True)
+    samples, split = choice.samples, choice.split
     if not samples:
-        raise CommandError(f'{args.data}: no {args.split} trajectories to evaluate (a directory\'s test split '
+        raise CommandError(f'{args.data}: no {split} trajectories to evaluate (a seeded test split '
                            'takes files only from classes with at least 2; use --split all)')
     unseen = sorted({s.label for s in samples} - set(rec.class_names))
     if unseen:
@@ -51,7 +56,7 @@ def run(args: argparse.Namespace) -> int:
                       f'{", ".join(map(repr, unseen[:10]))}{", ..." if len(unseen) > 10 else ""}', DataWarning,
                       stacklevel=1)
     result = evaluate(rec, samples, condition, seed=args.seed)
-    print(f'{rec.kind}/{rec.config_name} on {args.data}:{args.split} [{condition.name}]: '
+    print(f'{rec.kind}/{rec.config_name} on {args.data}:{split} [{condition.name}]: '
           f'accuracy {100 * result.accuracy:.1f} % ({result.correct}/{result.n}), '
           f'{1000 * result.seconds_per_letter:.3f} ms per letter')
     print(format_confusion(result))
@@ -69,7 +74,8 @@ def run(args: argparse.Namespace) -> int:
                   + ', '.join(f'{float(f):.0%}: {100 * a:.1f} %' for f, a in bag_curves[name].items()))
     if args.json:
         out = {'model': str(args.model), 'recognizer': rec.kind, 'config': rec.config_name,
-               'data': args.data, 'split': args.split, 'seed': args.seed, **result.to_dict()}
+               'data': args.data, 'split': split, 'seed': args.seed, 'n_data': choice.total,
+               'data_note': choice.note, **result.to_dict()}
         if curve is not None:
             out['early_curve'] = curve
         if bag_curves is not None:

@@ -47,7 +47,7 @@ from movement_common.bags import (
     check_topic_name,
     find_tag_file,
 )
-from movement_common.datasets import is_number, load_data, parse_numeric_row
+from movement_common.datasets import is_number, load_data, parse_numeric_row, select_data
 from movement_common.everyday import is_letter_label
 from movement_common.layouts import KINECT_V1, KINECT_V2, LAYOUTS, Layout
 from movement_common.scene import HOUSE_FRAME
@@ -95,8 +95,9 @@ def register(sub) -> None:
                        description='A simulated person writes each demonstration in the air in front of a '
                                    'simulated Kinect; writes the bag and its tags (tags.xml, tags.csv) inside it.')
     p.add_argument('--data', help='"lasa" or a directory of <label>/<name>.csv files')
-    p.add_argument('--split', default='test', choices=('train', 'test', 'all'),
-                   help='LASA: train = demos 1-3, test = 4-7; a directory: a seeded per-class split')
+    p.add_argument('--split', default=None, choices=('train', 'test', 'all'),
+                   help='default: the test part of a split the data carry (LASA demos 4-7, test/, split.json), '
+                        'else a directory whole; train/test on a plain directory: a seeded per-class split')
     p.add_argument('--select', type=int, default=0, metavar='N',
                    help='only N letters, one per shape as far as possible (seeded); 0 = all')
     p.add_argument('--out', help='bag directory to write, e.g. bags/NAME')
@@ -330,7 +331,9 @@ def run_make_bag(args: argparse.Namespace) -> int:
         raise CommandError('--select must be 0 or more')
     check_topic_name(args.topic)
     SkeletonBagWriter(args.out, storage=args.storage, topic=args.topic, overwrite=args.force)  # --out, up front
-    samples = load_data(args.data, args.split, seed=args.seed)
+    choice = select_data(args.data, args.split, role='test', seed=args.seed)
+    print(choice.summary(args.data), flush=True)
+    samples, args.split = choice.samples, choice.split
     if args.select:
         samples = select_samples(samples, args.select, args.seed)
     _check_2d(samples)

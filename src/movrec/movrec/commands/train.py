@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from movement_common.datasets import load_data
+from movement_common.datasets import select_data
 from movement_common.outputs import check_output
 from movement_common.selection import check_training_set
 
@@ -20,8 +20,10 @@ def register(sub) -> None:
                         'on the training data); default: auto for a directory of your own, default for lasa')
     p.add_argument('--select', action='store_true', help='the same as --config auto')
     p.add_argument('--data', required=True, help='"lasa" or a directory of <label>/<name>.csv files')
-    p.add_argument('--split', default='train', choices=('train', 'test', 'all'),
-                   help='LASA: train = demos 1-3, test = 4-7; a directory: a seeded per-class split')
+    p.add_argument('--split', default=None, choices=('train', 'test', 'all'),
+                   help='default: the train part of a split the data carry (LASA demos 1-3, a train/ folder '
+                        'beside test/, split.json), else a directory whole; train/test on a plain directory: a '
+                        'seeded per-class split')
     p.add_argument('--seed', type=int, default=0, help='seed of the split of a directory')
     p.add_argument('--reject-below', type=float, default=0.0, metavar='P',
                    help='answer "unknown" when the best score is below P (0 = never)')
@@ -29,7 +31,8 @@ def register(sub) -> None:
     p.set_defaults(func=run)
 
 
-def train(kind: str, config: str | None, data: str, split: str, out, seed: int = 0, reject_below: float = 0.0) -> None:
+def train(kind: str, config: str | None, data: str, split: str | None, out, seed: int = 0,
+          reject_below: float = 0.0) -> None:
     """Fit ``kind``/``config`` on the data and write its model file (also ``movrec install-models``).
 
     ``config`` None: ``auto`` (selection on the training data) for a directory of one's own, when the
@@ -43,7 +46,9 @@ def train(kind: str, config: str | None, data: str, split: str, out, seed: int =
     if not 0.0 <= reject_below <= 1.0:
         raise ValueError('--reject-below must be in [0, 1]')
     check_output(out, 'model file')  # before the training, not after it
-    samples = load_data(data, split, seed=seed)
+    choice = select_data(data, split, role='train', seed=seed)
+    print(choice.summary(data), flush=True)
+    samples = choice.samples
     check_training_set(samples)
     rec = cls(config, reject_below=reject_below)
     if config == 'auto':

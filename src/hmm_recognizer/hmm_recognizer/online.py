@@ -46,6 +46,33 @@ from movement_common.recognizer import softmax
 FEATURE_DEFAULTS = {'rate_hz': 20.0, 'lag': 3, 'speed_floor': 0.3, 'log_speed': True, 'position': 0.5}
 
 
+#: A class needs an example of at least this many feature frames for its online model (see :func:`rate_for`).
+MIN_FRAMES = 5
+
+
+def rate_for(samples: list, options: dict) -> float | None:
+    """The feature rate that gives the longest example of every class ``MIN_FRAMES`` frames: ``rate_hz`` when
+    it does, else a higher one up to the data's own sampling rate (median), else None (too short for any)."""
+    longest: dict[str, float] = {}
+    steps = []
+    for s in samples:
+        t = np.asarray(s.t, dtype=float)
+        span = float(t[-1] - t[0]) if len(t) > 1 else 0.0
+        longest[s.label] = max(longest.get(s.label, 0.0), span)
+        if span > 0:
+            steps.append(span / (len(t) - 1))
+    lag = int(options['lag'])
+    rate = float(options['rate_hz'])
+    shortest = min(longest.values())
+    if shortest * rate + 1 - lag >= MIN_FRAMES:
+        return rate
+    if shortest <= 0 or not steps:
+        return None
+    needed = (MIN_FRAMES + lag - 1) / shortest
+    data_rate = 1.0 / float(np.median(steps))
+    return float(np.ceil(needed)) if needed <= data_rate * (1 + 1e-9) else None
+
+
 class CausalFeatures:
     """Streaming features of one movement: feed raw points with :meth:`add`, read new frames from :attr:`frames`."""
 

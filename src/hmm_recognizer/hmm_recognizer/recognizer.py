@@ -262,6 +262,18 @@ class HmmRecognizer(Recognizer):
         options = {k: cfg[k] for k in online.FEATURE_DEFAULTS}
         dims = int(self.n_dims or 2)
         rng = np.random.default_rng(int(self.config['seed']))
+        rate = online.rate_for(samples, options)
+        if rate is None:
+            warnings.warn('hmm: some class has no training example long enough for the online features; '
+                          'partials rescore the movement so far instead (the offline models are trained)',
+                          RuntimeWarning, stacklevel=3)
+            return {'skipped': 'examples too short for the online features'}
+        if rate != options['rate_hz']:
+            warnings.warn(f'hmm: online features at {rate:.0f} Hz instead of {options["rate_hz"]:.0f} Hz, so that '
+                          f'every class has an example of {online.MIN_FRAMES} frames or more', RuntimeWarning,
+                          stacklevel=3)
+            options['rate_hz'] = rate
+            cfg = self.config['online'] = {**cfg, 'rate_hz': rate}
         feats, labels = [], []
         for s in samples:
             x = np.asarray(s.x, dtype=float)[:, :dims]
@@ -286,8 +298,11 @@ class HmmRecognizer(Recognizer):
                 if len({labels[i] for i in held}) < len(self.class_names) or \
                         len({labels[i] for i, p in enumerate(part) if p}) < len(self.class_names):
                     continue
-                fold_models, fold_bg = self._fit_online_models([f for f, p in zip(feats, part) if p],
-                                                               [lab for lab, p in zip(labels, part) if p], rng)
+                try:
+                    fold_models, fold_bg = self._fit_online_models([f for f, p in zip(feats, part) if p],
+                                                                   [lab for lab, p in zip(labels, part) if p], rng)
+                except ValueError:  # a class whose long-enough examples are all held out: no fold
+                    continue
                 for i in held:
                     for fraction in (0.3, 0.5, 0.7, 1.0):
                         n = max(1, round(fraction * len(feats[i])))

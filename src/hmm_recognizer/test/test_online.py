@@ -10,6 +10,7 @@ from hmm_recognizer.recognizer import HmmRecognizer, _forward_log, _gaussian_log
 from movement_common.datasets import load_lasa
 from movement_common.model_io import load_model, save_model
 from movement_common.online import BufferedStream, OnlineMovement
+from movement_common.trajectory import Sample
 
 SHAPES = ['Angle', 'CShape', 'GShape', 'Sshape', 'WShape']
 
@@ -117,3 +118,43 @@ def test_a_one_dimensional_movement_streams_too(data):
     for t, x in zip(s.t[:400], s.x[:400, :1], strict=True):
         session.add(t, x)
     assert session.partial() is not None and session.stream.features.n_features == 3  # direction, speed, position
+
+
+def _short_strokes(seed: int, per_class: int = 6) -> list[Sample]:
+    """Three classes of 2-D strokes of 7-29 points at 100 Hz (0.06-0.28 s), shorter than the 20 Hz online
+    features need (lag 3 plus a few frames) for the shortest: what a digit-pen or gesture set gives."""
+    rng = np.random.default_rng(seed)
+    out = []
+    for label, angle in (('1', 0.0), ('7', 2.0), ('8', 4.0)):
+        for _ in range(per_class):
+            n = int(rng.integers(7, 30)) if label != '8' else int(rng.integers(7, 14))
+            u = np.linspace(0.0, 1.0, n)
+            x = np.column_stack([np.cos(angle * u) * u, np.sin(angle * u) * u + 0.1 * u ** 2])
+            out.append(Sample(label, np.arange(n) / 100.0, x + rng.normal(0, 0.005, x.shape), f'{label}:{len(out)}'))
+    return out
+
+
+def test_examples_too_short_for_the_online_features_still_train_the_hmm():
+    """Short examples: the offline model is trained, the online features run at a rate that gives every class
+    frames (a warning says so), and a movement in progress reads partials from the stream."""
+    train, test = _short_strokes(0), _short_strokes(1, per_class=3)
+    with pytest.warns(RuntimeWarning, match='online features at'):
+        rec = HmmRecognizer('default').fit_samples(train)
+    assert rec.config['online']['rate_hz'] > online.FEATURE_DEFAULTS['rate_hz']
+    assert sum(rec.recognize(s.t, s.x).label == s.label for s in test) >= 8
+    session = OnlineMovement(rec)
+    for t, x in zip(test[0].t, test[0].x, strict=True):
+        session.add(t, x)
+    assert isinstance(session.stream, online.HmmStream) and session.partial() is not None
+
+
+def test_examples_too_short_at_their_own_rate_fall_back_to_rescored_partials():
+    """A class whose every example is a few points: no online models at all (a warning), partials rescore."""
+    train = [s if s.label != '8' else Sample(s.label, s.t[:4], s.x[:4], s.source) for s in _short_strokes(2)]
+    with pytest.warns(RuntimeWarning, match='rescore the movement so far'):
+        rec = HmmRecognizer('default').fit_samples(train)
+    assert rec.summary['online'].get('skipped')
+    session = OnlineMovement(rec)
+    for t, x in zip(train[0].t, train[0].x, strict=True):
+        session.add(t, x)
+    assert isinstance(session.stream, BufferedStream) and session.partial() is not None

@@ -32,7 +32,9 @@ the training demos, where the choices were made; see ``movrec experiment thesis`
 - early recognition (``recognize(..., partial=True)``) compares the part of a movement seen
   so far, preprocessed on its own, with the beginnings (20 %, 30 %, ... 90 %) of the training
   examples: on the canonical split 78 % correct at half of a letter, against 23 % when the half
-  is compared with whole letters.
+  is compared with whole letters. Beginnings keep their aspect ratio (``prefix_scale='joint'``:
+  one factor for all coordinates, made from the raw training examples): a stroke that goes
+  mostly right is no longer blown up into a diagonal by scaling its small vertical range to 1.
 
 - scores: softmax(-log(distance) / T) with T fitted on the training examples left out one at a
   time; the confidence of a right answer is about 0.99, of a wrong one 0.45 (canonical test
@@ -50,14 +52,15 @@ extraction is one (28 x 150) matrix product, so recognition takes microseconds.
 from __future__ import annotations
 
 import math
+import time
 from typing import ClassVar
 
 import numpy as np
 
-from movement_common.augmentation import random_time_warps
+from movement_common.augmentation import random_time_warps, writer_variations
 from movement_common.recognizer import Recognizer, fit_temperature, softmax
 from movement_common.selection import PREPROCESSING_CHOICES
-from movement_common.trajectory import DURATION, N_POINTS, head
+from movement_common.trajectory import DURATION, N_POINTS, head, preprocess, preprocess_sample
 
 from .dmp import Dmp, DmpParameters, TrajectoryFitter, fit
 
@@ -67,15 +70,24 @@ THESIS = {
     'fit': 'lwr', 'ridge': 0.0, 'fit_endpoints': False,
     'feature': 'weights', 'weight_scaling': 'minmax', 'distance': 'l1',
     'template': 'mean_trajectory', 'augment': 0, 'warp_strength': 0.0,
-    'prefix_fractions': [], 'prefix_copies': 0, 'smooth_s': 0.0,
+    'prefix_fractions': [], 'prefix_copies': 0, 'smooth_s': 0.0, 'prefix_scale': 'range',
+    'augment_writers': 0, 'writer_degrees': 30.0,
 }
+#: Beginnings compared with a movement in progress (``prefix_scale`` other than ``scale``: 1.0 too, since
+#: the whole templates are then in other units). Every 5 %: the one nearest to how much of the movement was
+#: written is in the search, whatever the writer's speed. Chosen on random 3/4 LASA splits (seeds 100-102,
+#: never the canonical test letters), correct at 30 / 50 / 70 % seen: in the joint scale every 10 % 66.7 /
+#: 89.2 / 90.0 %, every 5 % 68.3 / 89.2 / 90.0 % (range-scaled every 10 %, seeds 100-101: 53.8 / 76.7 / 89.2 %;
+#: also tried, no better: arc-length resampling, writer-variation copies, a prior on the elapsed time).
+PREFIX_FRACTIONS = [round(0.05 * k, 2) for k in range(2, 20)]
 DEFAULT = {
     'n_basis': 12, 'K': 25.0, 'D': 10.0, 'alpha': math.log(100.0), 'width': 0.0, 'spacing': 'time',
     'amplitude': 'none', 'amplitude_floor': 1e-10,
     'fit': 'trajectory', 'ridge': 1e-8, 'fit_endpoints': True,
     'feature': 'reproduction', 'weight_scaling': 'none', 'distance': 'l2',
     'template': 'examples', 'augment': 42, 'warp_strength': 0.08,
-    'prefix_fractions': [0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9], 'prefix_copies': 4, 'smooth_s': 0.05,
+    'prefix_fractions': PREFIX_FRACTIONS, 'prefix_copies': 4, 'smooth_s': 0.05, 'prefix_scale': 'joint',
+    'augment_writers': 0, 'writer_degrees': 30.0,
 }
 CONFIGS = {'thesis': THESIS, 'default': DEFAULT}
 TEMPLATES = ('mean_trajectory', 'class_mean_weights', 'examples')
@@ -118,7 +130,9 @@ class DmpRecognizer(Recognizer):
         owner_of = np.array([rec.class_names.index(label) for label in labels])
         feats, owners, groups = [], [], []
         for i, x in enumerate(xs):
-            for xi in [x, *random_time_warps(x, int(c['augment']), float(c['warp_strength']), rng)]:
+            for xi in [x, *random_time_warps(x, int(c['augment']), float(c['warp_strength']), rng),
+                       *writer_variations(x, int(c['augment_writers']), rng, float(c['writer_degrees']),
+                                          translate=c['translate'], scale=c['scale'])]:
                 feats.append(rec.features(xi))
                 owners.append(owner_of[i])
                 groups.append(i)
@@ -233,13 +247,16 @@ class DmpRecognizer(Recognizer):
             groups = []
             for i, (x, lab) in enumerate(zip(trajectories, labels)):
                 k = self.class_names.index(lab)
-                for xi in [x, *random_time_warps(x, int(c['augment']), float(c['warp_strength']), rng)]:
+                for xi in [x, *random_time_warps(x, int(c['augment']), float(c['warp_strength']), rng),
+                           *writer_variations(x, int(c['augment_writers']), rng, float(c['writer_degrees']),
+                                              translate=c['translate'], scale=c['scale'])]:
                     feats.append(self.features(xi))
                     owners.append(k)
                     groups.append(i)
         order = np.argsort(owners, kind='stable')
         self._templates = np.asarray(feats, dtype=float)[order]
         self._template_class = np.asarray(owners, dtype=int)[order]
+        self._prefix_scale = c['scale']  # until _fit_online makes them from the raw examples in prefix_scale
         self._prefix_templates, self._prefix_class = self._make_prefix_templates(trajectories, labels, rng)
         self._prepare()
         self._temperature = self._calibrate(trajectories, labels_arr, np.asarray(groups)[order])
@@ -248,7 +265,33 @@ class DmpRecognizer(Recognizer):
                 'temperature': self._temperature,
                 'max_abs_weight': float(np.max(np.abs(self._templates))) if self._templates.size else 0.0}
 
-    def _make_prefix_templates(self, trajectories, labels, rng) -> tuple[np.ndarray, np.ndarray]:
+    def _fit_online(self, samples: list) -> dict:
+        """Prefix templates in ``prefix_scale`` when it is not ``scale``: the range of a whole preprocessed
+        letter is lost, so they are made again from the raw examples."""
+        c = self.config
+        scale = c.get('prefix_scale', c['scale'])
+        if not c['prefix_fractions'] or scale == c['scale']:
+            return {}
+        xs = [preprocess_sample(s, **{**self.preprocessing, 'scale': scale}) for s in samples]
+        rng = np.random.default_rng(int(c['seed']) + 1)
+        self._prefix_templates, self._prefix_class = self._make_prefix_templates(
+            xs, [s.label for s in samples], rng, scale)
+        self._prefix_scale = scale
+        self._prepare()
+        return {'prefix_templates': len(self._prefix_templates), 'prefix_scale': scale}
+
+    def recognize(self, t: np.ndarray, x: np.ndarray, partial: bool = False):
+        """As :meth:`Recognizer.recognize`; a beginning is preprocessed in the prefix templates' scale."""
+        if not partial or self._prefix_scale == self.config['scale']:
+            return super().recognize(t, x, partial)
+        started = time.perf_counter()
+        _, xp = preprocess(t, x, **{**self.preprocessing, 'scale': self._prefix_scale})
+        result = self.classify(xp, partial=True)
+        result.processing_time_s = time.perf_counter() - started
+        return result
+
+    def _make_prefix_templates(self, trajectories, labels, rng, scale: str | None = None
+                               ) -> tuple[np.ndarray, np.ndarray]:
         """Templates of the beginnings of each training example, for early recognition.
 
         The first fraction f of a movement, preprocessed on its own (resampled, start at 0,
@@ -256,13 +299,15 @@ class DmpRecognizer(Recognizer):
         exactly that, for every fraction in ``prefix_fractions`` and a few re-timed copies.
         """
         c = self.config
+        scale = scale or c['scale']
+        fractions = [*c['prefix_fractions'], *([1.0] if scale != c['scale'] else [])]
         feats, owners = [], []
         for x, lab in zip(trajectories, labels):
             k = self.class_names.index(lab)
             copies = [x, *random_time_warps(x, int(c['prefix_copies']), float(c['warp_strength']), rng)]
             for xi in copies:
-                for fraction in c['prefix_fractions']:
-                    feats.append(self.features(head(xi, fraction, float(c['duration']), c['translate'], c['scale'])))
+                for fraction in fractions:
+                    feats.append(self.features(head(xi, fraction, float(c['duration']), c['translate'], scale)))
                     owners.append(k)
         if not feats:
             return np.zeros((0, self._templates.shape[1])), np.zeros(0, dtype=int)
@@ -284,8 +329,9 @@ class DmpRecognizer(Recognizer):
         # Early recognition searches the beginnings and the whole movements together.
         self._partial = None
         if len(self._prefix_templates):
-            both = np.concatenate([self._templates, self._prefix_templates])
-            owner = np.concatenate([self._template_class, self._prefix_class])
+            own_scale = self._prefix_scale != self.config['scale']  # whole templates are in other units then
+            both = self._prefix_templates if own_scale else np.concatenate([self._templates, self._prefix_templates])
+            owner = self._prefix_class if own_scale else np.concatenate([self._template_class, self._prefix_class])
             order = np.argsort(owner, kind='stable')
             both, owner = both[order], owner[order]
             offsets = np.concatenate([[0], np.cumsum(np.bincount(owner, minlength=len(self.class_names)))[:-1]])
@@ -359,7 +405,8 @@ class DmpRecognizer(Recognizer):
     def get_arrays(self) -> dict[str, np.ndarray]:
         return {'templates': self._templates, 'template_class': self._template_class,
                 'prefix_templates': self._prefix_templates, 'prefix_class': self._prefix_class,
-                'temperature': np.array([self._temperature])}
+                'temperature': np.array([self._temperature]),
+                'prefix_own_scale': np.array([float(self._prefix_scale != self.config['scale'])])}
 
     def set_arrays(self, arrays: dict[str, np.ndarray]) -> None:
         self._map_cache = None  # built from the loaded configuration on first use
@@ -368,6 +415,8 @@ class DmpRecognizer(Recognizer):
         self._temperature = float(np.asarray(arrays['temperature']).reshape(-1)[0])
         self._prefix_templates = np.asarray(arrays['prefix_templates'], dtype=float)
         self._prefix_class = np.asarray(arrays['prefix_class'], dtype=int)
+        own = float(np.asarray(arrays.get('prefix_own_scale', [0.0])).reshape(-1)[0])  # absent in older files
+        self._prefix_scale = str(self.config.get('prefix_scale', self.config['scale'])) if own else self.config['scale']
         if self._templates.ndim != 2 or len(self._templates) != len(self._template_class):
             raise ValueError('templates and their classes do not match')
         if len(self._prefix_templates) != len(self._prefix_class):

@@ -97,3 +97,43 @@ def test_confidence_is_high_on_clean_letters_and_falls_with_noise(data):
     clean = np.mean([s.max() for s in evaluate(rec, test).scores])
     noisy = np.mean([s.max() for s in evaluate(rec, test, parse_condition('snr:1')).scores])
     assert 0.85 <= clean < 0.999 and noisy < clean - 0.1, (clean, noisy)
+
+
+def _flat_or_steep(seed: int, per_class: int = 5) -> list:
+    """Two classes that begin with the same stroke, only steeper for one (rising 10 % or 100 % of its
+    length), and end in different curls: scaled to range 1 per coordinate, their beginnings are identical
+    (noise-free, so that the flat one's noise, magnified tenfold, does not tell them apart either)."""
+    from movement_common.trajectory import Sample
+
+    rng = np.random.default_rng(seed)
+    out = []
+    for label, rise in (('flat', 0.1), ('steep', 1.0)):
+        for _ in range(per_class):
+            t = np.linspace(0.0, rng.uniform(1.5, 2.5), 200)
+            u = t / t[-1]
+            first = np.minimum(u / 0.6, 1.0)
+            x = np.column_stack([first, rise * first]) * rng.uniform(0.9, 1.1)
+            curl = np.clip((u - 0.6) / 0.4, 0.0, None)
+            x += np.column_stack([0.3 * np.sin(np.pi * curl), 0.3 * (1 - np.cos(np.pi * curl))])
+            out.append(Sample(label, t, x, f'{label}:{len(out)}'))
+    return out
+
+
+def test_beginnings_keep_their_proportions(tmp_path):
+    """Early recognition tells a flat beginning from a steep one (the default's prefix_scale='joint'); with
+    every coordinate of the beginning scaled to range 1 (the former prefixes) both look the same. The
+    beginnings' own scale survives the model file."""
+    train, test = _flat_or_steep(0), _flat_or_steep(1)
+    rec = DmpRecognizer('default').fit_samples(train)
+
+    def half(s):
+        keep = s.t <= s.t[0] + 0.4 * (s.t[-1] - s.t[0])
+        return s.t[keep], s.x[keep]
+
+    assert all(rec.recognize(*half(s), partial=True).label == s.label for s in test)
+    ranged = DmpRecognizer('default', prefix_scale='range').fit_samples(train)
+    assert sum(ranged.recognize(*half(s), partial=True).label == s.label for s in test) <= 0.6 * len(test)
+    rec.save(tmp_path / 'dmp.npz')
+    loaded = DmpRecognizer.load(tmp_path / 'dmp.npz')
+    np.testing.assert_array_equal(loaded.recognize(*half(test[0]), partial=True).scores,
+                                  rec.recognize(*half(test[0]), partial=True).scores)

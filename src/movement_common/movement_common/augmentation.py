@@ -69,3 +69,27 @@ def random_time_warps(x: np.ndarray, copies: int, strength: float, rng: np.rando
             w = gaps_warp(x.shape[0], rng)
         out.append(time_warp(x, w))
     return out
+
+
+def writer_variations(x: np.ndarray, copies: int, rng: np.random.Generator, degrees: float = 30.0,
+                      log_scale: float = 0.25, warp: float = 0.1, translate: str = 'start',
+                      scale: str = 'range') -> list[np.ndarray]:
+    """``copies`` versions of a preprocessed trajectory as other people might write it: re-timed by a smooth
+    warp, turned by up to ``degrees`` in the plane of its first two coordinates, each coordinate scaled by
+    exp(N(0, ``log_scale``)) (another aspect ratio), then normalised again (``translate``, ``scale``).
+
+    A model trained on a few people's examples otherwise knows only their slant, proportions and speed
+    profile; these copies teach it what changes between writers, at no cost at recognition time.
+    """
+    from .trajectory import normalize_positions
+
+    out = []
+    for _ in range(int(copies)):
+        y = time_warp(x, smooth_warp(x.shape[0], rng, warp))
+        if y.shape[1] >= 2 and degrees > 0:
+            a = np.deg2rad(rng.uniform(-degrees, degrees))
+            turn = np.array([[np.cos(a), np.sin(a)], [-np.sin(a), np.cos(a)]])
+            y = np.hstack([y[:, :2] @ turn, y[:, 2:]])
+        y = y * np.exp(rng.normal(0.0, log_scale, y.shape[1]))
+        out.append(normalize_positions(y, translate, scale))
+    return out

@@ -8,7 +8,7 @@ import pytest
 
 from dmp_recognizer.recognizer import DmpRecognizer
 from hmm_recognizer.recognizer import HmmRecognizer
-from movement_common.datasets import load_data, load_labelled_dir, write_labelled_dir, write_split
+from movement_common.datasets import load_data, load_labelled_dir, load_lasa, write_labelled_dir, write_split
 from movement_common.model_io import load_model
 from movement_common.selection import SelectionError, check_training_set, stratified_folds
 from movement_common.trajectory import Sample, TrajectoryError, normalize_positions
@@ -225,3 +225,63 @@ def test_hmm_selection_turns_the_raw_smoothing_off_for_quick_oscillations():
     auto = HmmRecognizer('auto', prefix_fractions=[], online=None).fit_samples(train)
     assert auto.config['smooth_s'] == 0.0, auto.summary['selection']['choice']
     assert np.mean([auto.recognize(s.t, s.x).label == s.label for s in test]) >= 0.85
+
+
+def test_the_writers_set_transforms_only_its_test_people(tmp_path):
+    """lasa-writers: its training letters are LASA's as written (same duration); every test letter is
+    another person's: turned by 15-35 degrees against the same demonstration."""
+    from movement_common.trajectory import preprocess
+    from movrec.devsets import make_set
+
+    root = make_set('lasa-writers', tmp_path / 'w', seed=0)
+    train, test = load_data(str(root), 'train'), load_data(str(root), 'test')
+    assert len(train) == 90 and len(test) == 120
+    lasa = {(s.label, round(s.t[-1] - s.t[0], 6)): s for s in load_lasa()}
+
+    def heading(x):  # direction from start to the point farthest from it
+        d = x - x[0]
+        far = d[np.argmax(np.linalg.norm(d, axis=1))]
+        return np.degrees(np.arctan2(far[1], far[0]))
+
+    matched = [lasa.get((s.label, round(s.t[-1] - s.t[0], 6))) for s in train]
+    assert all(m is not None for m in matched)  # same demonstrations, same timing
+    turns = []
+    for s in test:
+        candidates = [o for o in lasa.values() if o.label == s.label]
+        x = preprocess(s.t, s.x, scale='joint')[1]
+        turns.append(min(abs((heading(x) - heading(preprocess(o.t, o.x, scale='joint')[1]) + 180) % 360 - 180)
+                         for o in candidates))
+    assert np.median(turns) > 10
+
+
+def _other_writers(samples: list[Sample], seed: int) -> list[Sample]:
+    """The same letters written by other people: turned by 20-30 degrees either way, one axis stretched."""
+    rng = np.random.default_rng(seed)
+    out = []
+    for s in samples:
+        a = np.deg2rad(rng.uniform(20, 30) * rng.choice([-1, 1]))
+        turn = np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]])
+        out.append(Sample(s.label, s.t, (s.x @ turn.T) * rng.uniform(0.8, 1.25, 2), s.source))
+    return out
+
+
+@pytest.mark.parametrize('kind', ['dmp', 'hmm'])
+def test_writer_variations_recognize_other_writers(kind):
+    """Training copies turned and re-proportioned as other people write (``augment_writers``) recognize letters
+    written turned and stretched far better than the same model without them; ``auto`` adds them, since the
+    held-out training letters (the same writers) are not clearly better without."""
+    from movement_common.metrics import evaluate
+    from movrec.registry import recognizer_class
+
+    shapes = ['Angle', 'CShape', 'GShape', 'JShape', 'Sshape', 'WShape', 'Zshape', 'Leaf_1']
+    train = load_lasa(demos=(1, 2, 3), shapes=shapes)
+    test = _other_writers(load_lasa(demos=(4, 5, 6, 7), shapes=shapes), seed=4)
+    cls = recognizer_class(kind)
+    copies = cls.auto_prefer['augment_writers']
+    plain = evaluate(cls('default').fit_samples(train), test).accuracy
+    varied = evaluate(cls('default', augment_writers=copies).fit_samples(train), test).accuracy
+    assert varied >= plain + 0.1, (plain, varied)
+    if kind == 'dmp':  # the HMM's selection is the same code, at a minute's cost
+        auto = cls('auto').fit_samples(train)
+        assert auto.config['augment_writers'] == copies
+        assert auto.summary['selection']['candidates'][-1]['stage'] == 'writers'

@@ -101,11 +101,14 @@ class DmpRecognizer(Recognizer):
     config_names = ('thesis', 'default', 'auto')
     #: Cross-validation scores whole movements only: no prefix templates.
     cv_overrides: ClassVar[dict] = {'prefix_fractions': [], 'prefix_copies': 0}
+    #: ``auto`` adds 30 writer variations of each example unless clearly worse (:mod:`movement_common.selection`).
+    auto_prefer: ClassVar[dict] = {'augment_writers': 30}
 
     @classmethod
     def selection_grid(cls) -> list[tuple[str, list[dict]]]:
         """``auto``: preprocessing, number of basis functions (their width follows from their spacing),
-        stiffness (critically damped), raw-trajectory smoothing, time-warp augmentation."""
+        stiffness (critically damped), raw-trajectory smoothing, time-warp augmentation; then writer variations
+        (``auto_prefer``)."""
         return [
             ('preprocessing', PREPROCESSING_CHOICES),
             ('basis', [{'n_basis': n} for n in (12, 6, 24, 40)]),

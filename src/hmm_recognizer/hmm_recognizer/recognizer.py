@@ -58,6 +58,7 @@ from typing import ClassVar
 import numpy as np
 from hmmlearn.hmm import GaussianHMM
 
+from movement_common.augmentation import writer_variations
 from movement_common.corruption import add_white_noise, broken_pen
 from movement_common.recognizer import Recognizer, fit_temperature, softmax
 from movement_common.selection import PREPROCESSING_CHOICES
@@ -92,7 +93,7 @@ _CONFIGS: dict[str, dict] = {
         'noise_compensation': False, 'outlier_prob': 0.0, 'end_states': 0,
         'augment_copies': 0, 'augment_snr_db': [10.0, 40.0], 'temperature': None, 'em_implementation': 'scaling',
         'forward': 'log', 'prefix_fractions': [], 'smooth_s': 0.0, 'online': None,
-        'translate': 'start', 'scale': 'range',
+        'translate': 'start', 'scale': 'range', 'augment_writers': 0, 'writer_degrees': 30.0,
     },
     'default': {
         'n_states': 12, 'topology': 'left-right', 'covariance_type': 'diag',
@@ -101,7 +102,7 @@ _CONFIGS: dict[str, dict] = {
         'noise_compensation': True, 'outlier_prob': 1e-3, 'end_states': 0,
         'augment_copies': 0, 'augment_snr_db': [10.0, 40.0], 'temperature': None, 'em_implementation': 'scaling',
         'forward': 'scaled', 'prefix_fractions': [0.3, 0.45, 0.6, 0.75, 0.9], 'smooth_s': 0.05,
-        'translate': 'start', 'scale': 'range',
+        'translate': 'start', 'scale': 'range', 'augment_writers': 0, 'writer_degrees': 30.0,
         'online': {**online.FEATURE_DEFAULTS, 'n_states': 20, 'jitter_copies': 2, 'jitter': 0.02},
     },
 }
@@ -139,6 +140,8 @@ class HmmRecognizer(Recognizer):
     cv_overrides: ClassVar[dict] = {'prefix_fractions': [], 'temperature': 1.0, 'n_iter': 10, 'max_attempts': 1}
     #: EM fits are the cost of selection: three folds (fits on 2/3 of the data) instead of five.
     cv_max_folds: ClassVar[int] = 3
+    #: ``auto`` adds 4 writer variations of each example unless clearly worse (:mod:`movement_common.selection`).
+    auto_prefer: ClassVar[dict] = {'augment_writers': 4}
 
     @classmethod
     def selection_grid(cls) -> list[tuple[str, list[dict]]]:
@@ -351,10 +354,13 @@ class HmmRecognizer(Recognizer):
         self._partial_owner = np.concatenate([np.arange(len(self.class_names)), self._prefix_class])
 
     def _augment(self, seqs: list[np.ndarray], rng: np.random.Generator) -> list[np.ndarray]:
-        """Multi-condition training copies: broken pen and/or white noise at a random SNR."""
+        """Multi-condition training copies: broken pen and/or white noise at a random SNR; and
+        ``augment_writers`` copies of each as other people write it (turned, proportions, speed profile)."""
         copies = int(self.config['augment_copies'])
         lo, hi = (float(v) for v in self.config['augment_snr_db'])
-        out = []
+        out = [y for x in seqs for y in writer_variations(
+            x, int(self.config.get('augment_writers', 0)), rng, float(self.config.get('writer_degrees', 30.0)),
+            translate=self.config['translate'], scale=self.config['scale'])]
         for x in seqs:
             for j in range(copies):
                 y = x

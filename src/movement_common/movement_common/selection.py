@@ -17,6 +17,9 @@ training examples best. It never sees anything but the training samples it is gi
   paired difference, or as many right with a clearly lower held-out negative log-likelihood after
   temperature scaling (wider margins); otherwise the earlier choice, and so the LASA-proven default, stays.
   With three examples per class a one-example difference is noise, and following it cost test accuracy.
+- After the search the recognizer's ``auto_prefer`` overrides are added (training copies as other people would
+  write them: a user's test people are not the training people, which held-out training examples cannot
+  show) unless the held-out examples are clearly better without them.
 - Cross-validation fits skip what does not change the decision (early-recognition models, score
   calibration: the recognizer's ``cv_overrides``), and samples are preprocessed once per distinct
   preprocessing.
@@ -203,6 +206,11 @@ def select_config(cls, samples: Sequence[Sample], base: str = 'default', seed: i
             got = held_out(candidate, stage)
             if clearly_better(got, best):
                 best, current = got, candidate
+    prefer = clean({**current, **getattr(cls, 'auto_prefer', {})})
+    if prefer != current:
+        got = held_out(prefer, 'writers')
+        if not clearly_better(best, got):
+            best, current = got, prefer
     report['choice'] = current
     report['cv_accuracy'] = float(best[0].mean())
     report['cv_nll'] = round(float(best[1].mean()), 4)

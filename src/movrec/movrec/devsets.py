@@ -7,6 +7,11 @@ and a ``README.md`` that says what it is. Everything is seeded: the same seed wr
 - ``lasa-transformed``: every LASA demonstration rotated (+-30 deg), scaled (x0.3-3), moved, re-timed by
   a random smooth warp, 0.5 to 10 s long, sampled irregularly at 20-200 Hz, with a little noise;
   3 train / 4 test per shape, a random split (not the canonical one).
+- ``lasa-writers``: the test people write differently from the training people: 3 demonstrations per shape
+  (a random split) train as recorded, re-sampled at 50-150 Hz; every one of the other 4 is written by
+  another "person": rotated by 15-35 deg either way, scaled x0.5-2 (each axis a further x0.8-1.25),
+  moved, 0.4-2.5 times as fast, re-timed by a strong smooth warp, sampled at 20-200 Hz, with a little
+  noise. What a model trained on some people meets in another's home.
 - ``lasa-1d``: one coordinate of LASA (the vertical one): 1-D data, 3 train / 4 test per shape.
 - ``oscillations``: 2-D movements with 1 to 6 oscillations per coordinate (the class), amplitude and
   phase jitter, random timing, 0.5 to 10 s, 25-150 Hz, starting anywhere; 8 train / 8 test per class.
@@ -73,6 +78,28 @@ def lasa_transformed(rng: np.random.Generator) -> tuple[list[Sample], list[str],
         x += rng.normal(0.0, 0.003 * np.ptp(x, axis=0).max(), x.shape)
         out.append(Sample(s.label, t, x))
     return out, ['x', 'y'], 3
+
+
+def lasa_writers(rng: np.random.Generator) -> tuple[list[Sample], list[str], np.ndarray]:
+    samples = load_lasa()
+    train = _split([s.label for s in samples], 3, rng)
+    out = []
+    for s, is_train in zip(samples, train, strict=True):
+        span = float(s.t[-1] - s.t[0])
+        u0 = (s.t - s.t[0]) / span
+        if is_train:
+            t = _times(span, rng.uniform(50, 150), rng)
+            x = np.column_stack([np.interp(t / t[-1], u0, s.x[:, k]) for k in range(2)])
+        else:
+            t = _times(span / rng.uniform(0.4, 2.5), rng.uniform(20, 200), rng)
+            u = _warped_phase(t, rng, 0.15)
+            x = np.column_stack([np.interp(u, u0, s.x[:, k]) for k in range(2)])
+            angle = np.deg2rad(rng.uniform(15, 35) * rng.choice([-1, 1]))
+            rot = np.array([[np.cos(angle), -np.sin(angle)], [np.sin(angle), np.cos(angle)]])
+            x = (x @ rot.T) * rng.uniform(0.5, 2.0) * rng.uniform(0.8, 1.25, 2) + rng.uniform(-300, 300, 2)
+        x += rng.normal(0.0, 0.003 * np.ptp(x, axis=0).max(), x.shape)
+        out.append(Sample(s.label, t, x))
+    return out, ['x', 'y'], train
 
 
 def lasa_1d(rng: np.random.Generator) -> tuple[list[Sample], list[str], int]:
@@ -179,6 +206,7 @@ SETS: dict[str, Callable] = {
     'imu6d': imu6d,
     'many-classes': many_classes,
     'bag-export': bag_export,
+    'lasa-writers': lasa_writers,  # last: a set's seed is its place in this table
 }
 
 
@@ -200,7 +228,10 @@ def make_set(name: str, out: Path, seed: int = 0) -> Path:
     else:
         samples, columns, n_train = SETS[name](rng)
     files = write_labelled_dir(samples, out, columns=columns)
-    train = _split([s.label for s in samples], n_train, rng)
+    if isinstance(n_train, np.ndarray):  # the set chose its split (its test part is made differently)
+        train, n_train = n_train, int(n_train.sum()) // len({s.label for s in samples})
+    else:
+        train = _split([s.label for s in samples], n_train, rng)
     write_split(out, [f for f, k in zip(files, train) if k], [f for f, k in zip(files, train) if not k])
     doc = _doc(name)
     lengths = [s.t[-1] - s.t[0] for s in samples]

@@ -60,6 +60,7 @@ from typing import ClassVar
 import numpy as np
 from hmmlearn.hmm import GaussianHMM
 
+from movement_common.augmentation import writer_variations
 from movement_common.corruption import add_white_noise, broken_pen
 from movement_common.recognizer import Recognizer, fit_temperature, softmax
 from movement_common.selection import PREPROCESSING_CHOICES
@@ -94,7 +95,7 @@ _CONFIGS: dict[str, dict] = {
         'noise_compensation': False, 'outlier_prob': 0.0, 'end_states': 0,
         'augment_copies': 0, 'augment_snr_db': [10.0, 40.0], 'temperature': None, 'em_implementation': 'scaling',
         'forward': 'log', 'prefix_fractions': [], 'smooth_s': 0.0, 'online': None,
-        'translate': 'start', 'scale': 'range',
+        'translate': 'start', 'scale': 'range', 'augment_writers': 0, 'writer_degrees': 30.0,
     },
     'default': {
         'n_states': 12, 'topology': 'left-right', 'covariance_type': 'diag',
@@ -103,7 +104,7 @@ _CONFIGS: dict[str, dict] = {
         'noise_compensation': True, 'outlier_prob': 1e-3, 'end_states': 0,
         'augment_copies': 0, 'augment_snr_db': [10.0, 40.0], 'temperature': None, 'em_implementation': 'scaling',
         'forward': 'scaled', 'prefix_fractions': [0.3, 0.45, 0.6, 0.75, 0.9], 'smooth_s': 0.05,
-        'translate': 'start', 'scale': 'range',
+        'translate': 'start', 'scale': 'range', 'augment_writers': 0, 'writer_degrees': 30.0,
         'online': {**online.FEATURE_DEFAULTS, 'n_states': 20, 'jitter_copies': 2, 'jitter': 0.02},
     },
 }
@@ -144,6 +145,8 @@ class HmmRecognizer(Recognizer):
     #: Wider than the DMP's: another hand's timing and small deformations lower the per-frame log-likelihood of a
     #: known letter far more than they move the DMP's distances (chosen as the DMP's, docs/open_set.md).
     open_set_kappa: ClassVar[float] = 5.0
+    #: ``auto`` adds 4 writer variations of each example unless clearly worse (:mod:`movement_common.selection`).
+    auto_prefer: ClassVar[dict] = {'augment_writers': 4}
 
     @classmethod
     def selection_grid(cls) -> list[tuple[str, list[dict]]]:
@@ -267,6 +270,18 @@ class HmmRecognizer(Recognizer):
         options = {k: cfg[k] for k in online.FEATURE_DEFAULTS}
         dims = int(self.n_dims or 2)
         rng = np.random.default_rng(int(self.config['seed']))
+        rate = online.rate_for(samples, options)
+        if rate is None:
+            warnings.warn('hmm: some class has no training example long enough for the online features; '
+                          'partials rescore the movement so far instead (the offline models are trained)',
+                          RuntimeWarning, stacklevel=3)
+            return {'skipped': 'examples too short for the online features'}
+        if rate != options['rate_hz']:
+            warnings.warn(f'hmm: online features at {rate:.0f} Hz instead of {options["rate_hz"]:.0f} Hz, so that '
+                          f'every class has an example of {online.MIN_FRAMES} frames or more', RuntimeWarning,
+                          stacklevel=3)
+            options['rate_hz'] = rate
+            cfg = self.config['online'] = {**cfg, 'rate_hz': rate}
         feats, labels = [], []
         for s in samples:
             x = np.asarray(s.x, dtype=float)[:, :dims]
@@ -291,8 +306,11 @@ class HmmRecognizer(Recognizer):
                 if len({labels[i] for i in held}) < len(self.class_names) or \
                         len({labels[i] for i, p in enumerate(part) if p}) < len(self.class_names):
                     continue
-                fold_models, fold_bg = self._fit_online_models([f for f, p in zip(feats, part) if p],
-                                                               [lab for lab, p in zip(labels, part) if p], rng)
+                try:
+                    fold_models, fold_bg = self._fit_online_models([f for f, p in zip(feats, part) if p],
+                                                                   [lab for lab, p in zip(labels, part) if p], rng)
+                except ValueError:  # a class whose long-enough examples are all held out: no fold
+                    continue
                 for i in held:
                     for fraction in (0.3, 0.5, 0.7, 1.0):
                         n = max(1, round(fraction * len(feats[i])))
@@ -341,10 +359,13 @@ class HmmRecognizer(Recognizer):
         self._partial_owner = np.concatenate([np.arange(len(self.class_names)), self._prefix_class])
 
     def _augment(self, seqs: list[np.ndarray], rng: np.random.Generator) -> list[np.ndarray]:
-        """Multi-condition training copies: broken pen and/or white noise at a random SNR."""
+        """Multi-condition training copies: broken pen and/or white noise at a random SNR; and
+        ``augment_writers`` copies of each as other people write it (turned, proportions, speed profile)."""
         copies = int(self.config['augment_copies'])
         lo, hi = (float(v) for v in self.config['augment_snr_db'])
-        out = []
+        out = [y for x in seqs for y in writer_variations(
+            x, int(self.config.get('augment_writers', 0)), rng, float(self.config.get('writer_degrees', 30.0)),
+            translate=self.config['translate'], scale=self.config['scale'])]
         for x in seqs:
             for j in range(copies):
                 y = x

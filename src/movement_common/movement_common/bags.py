@@ -39,6 +39,7 @@ from typing import Any
 
 import numpy as np
 
+from .inputs import MAX_SPAN_S
 from .layouts import LAYOUTS, Layout, get_layout, layout_for_joint_count
 from .outputs import OutputError, check_output_dir, replace_dir, staging_dir, write_text
 
@@ -68,11 +69,15 @@ _METADATA_TYPES: dict[str, type | tuple[type, ...]] = {
     'version': int, 'storage_identifier': str, 'relative_file_paths': list, 'files': list,
     'topics_with_message_count': list, 'custom_data': dict, 'duration': dict, 'starting_time': dict,
     'message_count': int, 'compression_format': str, 'compression_mode': str, 'ros_distro': str}
-_YAML_QUOTED = re.compile(r"'[^'\n]*'|\"(?:[^\"\\\n]|\\.)*\"")
 
 
 class BagError(ValueError):
     """An unusable bag; the message names the bag (and the topic and message index)."""
+
+
+class StorageError(BagError):
+    """A storage file that is corrupt or hostile in a way no other reader should be tried on (a decompression
+    bomb, a chunk index that lies): the lean reader's fallback to rosbags' reader is not taken."""
 
 
 def check_topic_name(name: object) -> str:
@@ -99,28 +104,45 @@ def check_topic_name(name: object) -> str:
 
 
 def _load_yaml_without_aliases(text: str) -> Any:
-    """Safe-load YAML (libyaml when present), refusing any alias: the events are checked before building."""
+    """Safe-load YAML (libyaml when present), refusing any alias and nesting deeper than
+    :data:`MAX_METADATA_NESTING`: both are checked on the parser's event stream before anything is built,
+    and the stream stops at the first level too deep, so a hostile text costs the parse of its beginning.
+
+    The parser's own events, not a pre-check of the text: what counts as a quoted string or a bracket is
+    what the parser says (a regular expression for quoted strings took time quadratic in a line of escaped
+    quotes, and any mismatch between its idea of a string and the parser's could hide nesting)."""
     import yaml
 
     loader = getattr(yaml, 'CSafeLoader', yaml.SafeLoader)
+    depth = 0
     for event in yaml.parse(text, Loader=loader):
-        if isinstance(event, yaml.AliasEvent):
+        if isinstance(event, (yaml.SequenceStartEvent, yaml.MappingStartEvent)):
+            depth += 1
+            if depth > MAX_METADATA_NESTING:
+                mark = event.start_mark
+                where = f' (line {mark.line + 1})' if mark is not None else ''
+                raise _TooDeep(f'nested more than {MAX_METADATA_NESTING} levels deep{where}, more than a bag\'s '
+                               f'metadata (at most {MAX_METADATA_NESTING} levels)')
+        elif isinstance(event, (yaml.SequenceEndEvent, yaml.MappingEndEvent)):
+            depth -= 1
+        elif isinstance(event, yaml.AliasEvent):
             mark = event.start_mark
             where = f' (line {mark.line + 1})' if mark is not None else ''
             raise ValueError(f'YAML aliases are not allowed in a bag\'s metadata{where}')
     return yaml.load(text, Loader=loader)
 
 
+class _TooDeep(ValueError):
+    """YAML nested deeper than a bag's metadata is."""
+
+
 def _check_nesting(text: str, meta: Path) -> None:
-    """Refuse deeply nested YAML before parsing it (cheap: one pass over the bytes)."""
-    flat = np.frombuffer(_YAML_QUOTED.sub('', text).encode('utf-8', 'replace'), dtype=np.uint8)
-    step = np.zeros(256, dtype=np.int64)
-    step[[ord('['), ord('{')]], step[[ord(']'), ord('}')]] = 1, -1
-    depth = int(np.cumsum(step[flat]).max(initial=0))
+    """Refuse deep indentation before parsing (one linear pass over the lines; bracket nesting is counted on
+    the parser's events by :func:`_load_yaml_without_aliases`)."""
     indent = max((len(ln) - len(ln.lstrip(' -')) for ln in text.splitlines()), default=0)
-    if depth > MAX_METADATA_NESTING or indent > MAX_METADATA_INDENT:
-        raise BagError(f'{meta}: nested {max(depth, indent)} levels deep, more than a bag\'s metadata '
-                       f'(at most {MAX_METADATA_NESTING} brackets, {MAX_METADATA_INDENT} columns of indentation)')
+    if indent > MAX_METADATA_INDENT:
+        raise BagError(f'{meta}: indented {indent} columns deep, more than a bag\'s metadata '
+                       f'(at most {MAX_METADATA_NESTING} levels, {MAX_METADATA_INDENT} columns of indentation)')
 
 
 def read_metadata(path: str | os.PathLike) -> dict:
@@ -141,6 +163,8 @@ def read_metadata(path: str | os.PathLike) -> dict:
         raise BagError(f'{meta}: {exc.size} bytes, more than a bag\'s metadata holds ({MAX_METADATA_BYTES})') from None
     except FileNotFoundError:
         raise BagError(f'{meta}: missing metadata.yaml, not a rosbag2 bag') from None
+    except _TooDeep as exc:
+        raise BagError(f'{meta}: {exc}') from None
     except (OSError, UnicodeDecodeError, yaml.YAMLError, RecursionError, ValueError, TypeError) as exc:
         text = str(exc).strip().replace('\n', ' ')[:300] or type(exc).__name__
         raise BagError(f'{meta}: cannot read: {text}') from None
@@ -346,16 +370,42 @@ def _open_reader_and_metadata(path: Path) -> tuple[Any, dict]:
         raise BagError(f'{path}: no such bag')
     if not path.is_dir():
         raise BagError(f'{path}: not a bag directory (expected a directory with metadata.yaml)')
+    from .inputs import NotARegularFile, check_regular
+    from .mcap_chunks import ChunkError, check_chunk_index, install_bounded_decompressors
+
     info = read_metadata(path)  # bounded and alias-free before rosbags parses it again
+    sizes = {}
+    for rel in info.get('relative_file_paths') or []:
+        # rosbags opens these itself: a FIFO would block its open() for ever, a /dev/zero link never end.
+        storage_file = path / Path(str(rel)).name
+        try:
+            sizes[storage_file.name] = check_regular(storage_file)
+        except NotARegularFile:
+            raise BagError(f'{storage_file}: not a regular file') from None
+        except FileNotFoundError:
+            continue  # rosbags names the missing file
+        except OSError as exc:
+            raise BagError(f'{storage_file}: cannot read: {exc.strerror or exc}') from None
+    install_bounded_decompressors()
     try:
         reader = DirectoryReader(path)
         reader.open()
+    except ChunkError as exc:
+        raise StorageError(f'{path}: {exc} (truncated or corrupt storage file?)') from None
     except Exception as exc:
         text = _explain(exc)
         if any(word in text for word in ('metadata', 'Storage plugin', 'YAML', 'missing', 'version', 'Compression')):
             raise BagError(f'{path}: cannot open bag: {text}') from None
         files = ', '.join(str(f) for f in _storage_files(path)) or str(path)
         raise BagError(f'{files}: cannot read the storage file, truncated or corrupt? ({text})') from None
+    try:
+        for storage in getattr(reader, 'storages', []):
+            name = getattr(getattr(storage, 'path', None), 'name', '')
+            if name in sizes:
+                check_chunk_index(storage, sizes[name])
+    except ChunkError as exc:
+        _close(reader)
+        raise StorageError(f'{path}: {exc}') from None
     return reader, info
 
 
@@ -1022,6 +1072,8 @@ class BodyStream:
     positions: np.ndarray
     confidence: np.ndarray
     frame_id: str = ''
+    #: What was dropped on reading (frames too far in time: :func:`bound_span`), one sentence each.
+    warnings: list[str] = field(default_factory=list)
 
     def common(self) -> np.ndarray:
         return self.layout.to_common(self.positions)
@@ -1320,7 +1372,7 @@ def read_body_streams(path: str | os.PathLike, joints: JointChoice = None,
                 except (ValueError, KeyError, IndexError):
                     fallback.add(conn.id)
         except ChunkError as exc:
-            raise BagError(f'{path}: {exc} (truncated or corrupt storage file?)') from None
+            raise StorageError(f'{path}: {exc} (truncated or corrupt storage file?)') from None
         except Exception as exc:
             raise BagError(f'{path}: cannot read the messages: {_explain(exc)} (truncated or corrupt storage file?)'
                            ) from None
@@ -1346,7 +1398,44 @@ def read_body_streams(path: str | os.PathLike, joints: JointChoice = None,
             conf = np.concatenate([p[5] for p in parts])[order]
             streams.append(BodyStream(conn.topic, body, layout, tuple(layout.joints[c] for c in cols), t_ns, pos, conf,
                                       layout.frame_id))
-    return streams
+    return _bounded(streams, path)
+
+
+class SpanWarning(UserWarning):
+    """Frames dropped because their stamps lie too far from the rest of the recording (:func:`bound_span`)."""
+
+
+def bound_span(t_ns: np.ndarray, where: str, limit_s: float = MAX_SPAN_S) -> tuple[np.ndarray, str]:
+    """Which frames to keep so that one body's recording spans at most ``limit_s`` (:data:`MAX_SPAN_S`): those
+    in the window of that length holding the most frames. Returns the mask and a warning naming the first frame
+    dropped ('' when none is): one far-future stamp must not make a recording of 215 235 hours."""
+    t = np.asarray(t_ns, dtype=np.int64)
+    if t.size < 2 or int(t.max()) - int(t.min()) <= limit_s * 1e9:
+        return np.ones(t.size, dtype=bool), ''
+    width = int(limit_s * 1e9)
+    ts = np.sort(t)
+    ends = np.searchsorted(ts, ts + np.minimum(width, np.iinfo(np.int64).max - ts), 'right')
+    lo = int(ts[int(np.argmax(ends - np.arange(ts.size)))])
+    keep = (t >= lo) & (t - lo <= width)
+    first = int(np.flatnonzero(~keep)[0])
+    warning = (f'{where}: {int((~keep).sum())} frame(s) dropped whose stamps lie more than {limit_s:.0f} s from '
+               f'the rest of the recording, the first frame {first} (stamp {format_ns(int(t[first]))})')
+    return keep, warning
+
+
+def _bounded(streams: list[BodyStream], path: Path) -> list[BodyStream]:
+    """Every stream cut to :data:`MAX_SPAN_S` by :func:`bound_span`, each cut warned about (:class:`SpanWarning`)."""
+    import warnings
+
+    out = []
+    for s in streams:
+        keep, warning = bound_span(s.t_ns, f'{path}: {s.topic} body {s.body_id}')
+        if warning:
+            warnings.warn(warning, SpanWarning, stacklevel=3)
+            s = BodyStream(s.topic, s.body_id, s.layout, s.joints, s.t_ns[keep], s.positions[keep],
+                           s.confidence[keep], s.frame_id, [*s.warnings, warning])
+        out.append(s)
+    return out
 
 
 def _streams_from_reader(path: Path, topic: str, joints: JointChoice) -> list[BodyStream]:

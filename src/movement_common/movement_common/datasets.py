@@ -149,7 +149,7 @@ def read_trajectory_csv(path: str | os.PathLike) -> tuple[np.ndarray, np.ndarray
     file needs about the size of its numbers, not 20 times the file.
     """
     path = Path(path)
-    from .inputs import NotARegularFile, open_regular
+    from .inputs import LineTooLong, NotARegularFile, bounded_lines, open_regular
 
     try:
         fh = open_regular(path, 'r', encoding='utf-8-sig', newline='')
@@ -161,7 +161,7 @@ def read_trajectory_csv(path: str | os.PathLike) -> tuple[np.ndarray, np.ndarray
     lineno = 1
     try:
         with fh:
-            reader = csv.reader(fh)
+            reader = csv.reader(bounded_lines(fh))
             first = next(reader, [])
             if not first or not any(c.strip() for c in first):
                 raise DataError(f'{path}:1: empty file, expected a header "t,<coordinate names>"')
@@ -184,6 +184,8 @@ def read_trajectory_csv(path: str | os.PathLike) -> tuple[np.ndarray, np.ndarray
                     raise DataError(f'{path}:{lineno}: time {nums[0]:g} does not increase (previous {prev:g})')
                 prev = nums[0]
                 values.extend(nums)
+    except LineTooLong as exc:
+        raise DataError(f'{path}: {exc}') from None
     except (UnicodeDecodeError, csv.Error, OSError) as exc:
         raise DataError(f'{path}:{lineno}: cannot read: {exc}') from None
     n_rows = len(values) // width
@@ -249,8 +251,13 @@ def load_labelled_dir(root: str | os.PathLike) -> list[Sample]:
         folders = sorted(p for p in root.iterdir() if p.is_dir() and not p.name.startswith('.'))
     except OSError as exc:
         raise DataError(f'{root}: cannot read: {exc.strerror or exc}') from None
+    from .tags import label_problem
+
     for label_dir in folders:
         label = label_of_folder(label_dir.name)
+        problem = label_problem(label)  # the tag files' rule: the label goes into models and tag files
+        if problem:
+            raise DataError(f'{label_dir}: the class folder\'s name is not a usable label ({problem}); rename it')
         for csv_path in _class_files(label_dir):
             t, x, cols = read_trajectory_csv(csv_path)
             if names is None:
@@ -318,6 +325,8 @@ def _valid_utf8_escapes(name: str) -> bool:
 
 #: A labelled directory's own split (see the module docstring).
 SPLIT_FILE = 'split.json'
+#: Largest ``split.json`` read: the names of a million trajectory files.
+MAX_SPLIT_BYTES = 64 << 20
 
 
 def write_split(root: str | os.PathLike, train: Iterable[str | os.PathLike], test: Iterable[str | os.PathLike]) -> Path:
@@ -335,13 +344,20 @@ def write_split(root: str | os.PathLike, train: Iterable[str | os.PathLike], tes
 
 
 def _split_from_file(samples: list[Sample], root: Path, split: str) -> list[Sample]:
-    import json
+
+    from .inputs import FileTooLarge, NotARegularFile, read_json_bounded
 
     path = root / SPLIT_FILE
-    try:
-        spec = json.loads(path.read_text())
+    try:  # bounded, regular files only: a FIFO or a /dev/zero link there must not hang or fill memory
+        spec = read_json_bounded(path, MAX_SPLIT_BYTES)
         wanted = set(spec[split])
-    except (OSError, ValueError, KeyError, TypeError) as exc:
+        if not all(isinstance(w, str) for w in wanted):
+            raise TypeError('file names must be text')
+    except NotARegularFile:
+        raise DataError(f'{path}: not a regular file') from None
+    except FileTooLarge as exc:
+        raise DataError(f'{path}: {exc.size} bytes, more than a split file holds ({MAX_SPLIT_BYTES})') from None
+    except (OSError, ValueError, KeyError, TypeError, RecursionError) as exc:
         raise DataError(f'{path}: unusable split file ({exc!r}); expected {{"train": [...], "test": [...]}}') from None
     chosen = [s for s in samples if Path(s.source).resolve().relative_to(root.resolve()).as_posix() in wanted]
     if len(chosen) != len(wanted):
@@ -354,7 +370,7 @@ def load_data(spec: str, split: str = 'all', seed: int = 0) -> list[Sample]:
     if spec == 'lasa':
         return load_lasa_split(split)
     samples = load_labelled_dir(spec)
-    if split != 'all' and (Path(spec) / SPLIT_FILE).is_file():
+    if split != 'all' and os.path.lexists(Path(spec) / SPLIT_FILE):  # a FIFO there is refused, not ignored
         if split not in SPLITS:
             raise DataError(f'unknown split {split!r}; use one of {", ".join(SPLITS)}')
         return _split_from_file(samples, Path(spec), split)

@@ -97,9 +97,14 @@ def chunk_messages(reader: Any, connections: Sequence[Any], order: MessageOrder)
                 continue
             data = _read_chunk(storage, chunk)
             channel, offset, length, log_time = _records(data, storage.path.name, chunk.chunk_start_offset)
-            keep = (log_time >= chunk.message_start_time) & (log_time <= chunk.message_end_time)
+            outside = (log_time < chunk.message_start_time) | (log_time > chunk.message_end_time)
+            if outside.any():  # rosbags would drop them without a word: a narrowed index must not lose messages
+                first = int(np.flatnonzero(outside)[0])
+                raise ChunkError(f'{storage.path.name}: chunk at byte {chunk.chunk_start_offset}: '
+                                 f'{int(outside.sum())} of {outside.size} messages lie outside the time range its '
+                                 f'index declares ({chunk.message_start_time} to {chunk.message_end_time} ns; the '
+                                 f'first at {int(log_time[first])} ns): the index is wrong, re-index the file')
             sort = np.argsort(log_time, kind='stable')  # rosbags sorts each chunk's messages by log time
-            sort = sort[keep[sort]]
             for cid, conn in connmap.items():
                 sel = sort[channel[sort] == cid]
                 if sel.size:
@@ -128,17 +133,97 @@ def _read_chunk(storage: Any, chunk: Any) -> np.ndarray:
                                      where), dtype=np.uint8)
 
 
-def _decompress(data: bytes, codec: str, size: int, crc: int, where: str) -> bytes:
-    """rosbags' ``decompress`` (its codecs; the uncompressed size and the CRC checked) with a CRC-32 that runs
-    at memory speed: zlib's costs as much as the zstd decompression itself on 15 kB MarkerArray messages."""
-    from rosbags.rosbag2.storage_mcap import DECOMPRESSORS
+#: Largest chunk decompressed (its declared uncompressed size): rosbag2 writes chunks of about 1 MB. A chunk
+#: declaring more is refused before anything is allocated, and no chunk ever yields more than it declares.
+MAX_CHUNK_BYTES = 256 << 20
 
-    if codec not in DECOMPRESSORS:
-        raise ChunkError(f'{where}: unsupported chunk compression {codec!r}')
+
+def _decompressor(codec: str) -> Any:
+    if codec == 'zstd':
+        try:
+            from compression import zstd  # Python 3.14
+        except ImportError:
+            from backports import zstd  # what rosbags uses before 3.14
+        return zstd.ZstdDecompressor()
+    if codec == 'lz4':
+        from lz4.frame import LZ4FrameDecompressor
+
+        return LZ4FrameDecompressor()
+    raise ChunkError(f'unsupported chunk compression {codec!r}')
+
+
+def bounded_decompress(data: bytes, codec: str, size: int, where: str = 'chunk') -> bytes:
+    """``data`` decompressed with ``codec`` ('' none, 'zstd', 'lz4'), at most the ``size`` bytes it declares: a
+    declared size over :data:`MAX_CHUNK_BYTES` is refused before any work, and decompression stops one byte past
+    ``size`` (a decompression bomb of a 146 kB bag once took 4.25 GB before its size was compared).
+    :class:`ChunkError` naming ``where`` for either, and for truncated or corrupt data."""
+    if not 0 <= size <= MAX_CHUNK_BYTES:
+        raise ChunkError(f'{where}: declares {size} uncompressed bytes, more than a chunk holds '
+                         f'(at most {MAX_CHUNK_BYTES})')
+    if codec == '':
+        return bytes(data)
+    pieces, got, rest = [], 0, bytes(data)
     try:
-        raw = DECOMPRESSORS[codec](data, size)
+        while rest:  # a chunk may hold several frames one after the other
+            dec = _decompressor(codec)
+            piece = dec.decompress(rest, max_length=size + 1 - got)
+            got += len(piece)
+            pieces.append(piece)
+            if got > size:
+                raise ChunkError(f'{where}: decompresses to more than the {size} bytes it declares')
+            if not dec.eof:
+                raise ChunkError(f'{where}: compressed data cut off ({codec})')
+            rest = dec.unused_data
+    except ChunkError:
+        raise
     except Exception as exc:
         raise ChunkError(f'{where}: cannot decompress ({codec}): {str(exc).strip() or type(exc).__name__}') from None
+    return b''.join(pieces)
+
+
+def install_bounded_decompressors() -> None:
+    """Make rosbags' own chunk decompression (its reader's ``DECOMPRESSORS``, used when it reads a bag itself)
+    bounded the same way: by the declared size and :data:`MAX_CHUNK_BYTES`. Idempotent."""
+    from rosbags.rosbag2 import storage_mcap
+
+    table = storage_mcap.DECOMPRESSORS
+    for codec in ('zstd', 'lz4'):
+        if codec in table and not getattr(table[codec], 'bounded', False):
+            def bounded(data: bytes, size: int, codec: str = codec) -> bytes:
+                return bounded_decompress(data, codec, size)
+
+            bounded.bounded = True  # type: ignore[attr-defined]
+            table[codec] = bounded
+
+
+def check_chunk_index(storage: Any, file_size: int) -> None:
+    """The chunk index of an open rosbags ``McapReader`` against its file, before any chunk is read: every chunk
+    lies within the file, its compressed data within its record, and declares at most :data:`MAX_CHUNK_BYTES`
+    (a forged index must not make a reader allocate what the file cannot hold)."""
+    name = storage.path.name
+    for chunk in getattr(storage, 'chunks', None) or []:
+        where = f'{name}: chunk at byte {chunk.chunk_start_offset}'
+        if not (0 <= chunk.chunk_start_offset and 0 <= chunk.chunk_length
+                and chunk.chunk_start_offset + chunk.chunk_length <= file_size):
+            raise ChunkError(f'{where}: its index says {chunk.chunk_length} bytes, past the end of the file '
+                             f'({file_size} bytes)')
+        if not 0 <= chunk.compressed_size <= chunk.chunk_length:
+            raise ChunkError(f'{where}: {chunk.compressed_size} compressed bytes in a record of {chunk.chunk_length}')
+        if not 0 <= chunk.uncompressed_size <= MAX_CHUNK_BYTES:
+            raise ChunkError(f'{where}: declares {chunk.uncompressed_size} uncompressed bytes, more than a chunk '
+                             f'holds (at most {MAX_CHUNK_BYTES})')
+        if chunk.message_end_time < chunk.message_start_time:
+            raise ChunkError(f'{where}: its index ends ({chunk.message_end_time}) before it starts '
+                             f'({chunk.message_start_time})')
+
+
+def _decompress(data: bytes, codec: str, size: int, crc: int, where: str) -> bytes:
+    """rosbags' ``decompress`` (its codecs; the uncompressed size and the CRC checked), bounded by
+    :func:`bounded_decompress`, with a CRC-32 that runs at memory speed: zlib's costs as much as the zstd
+    decompression itself on 15 kB MarkerArray messages."""
+    if codec not in ('', 'zstd', 'lz4'):
+        raise ChunkError(f'{where}: unsupported chunk compression {codec!r}')
+    raw = bounded_decompress(data, codec, size, where)
     if len(raw) != size:
         raise ChunkError(f'{where}: {len(raw)} bytes decompressed, the chunk says {size}')
     if crc and _crc32(raw) != crc:

@@ -167,6 +167,11 @@ def _check_meta(path: Path, meta: object, arrays: dict[str, np.ndarray]) -> dict
     names = meta.get('class_names', [])
     if not all(isinstance(n, str) and n for n in names) or len(set(names)) != len(names):
         raise ModelFileError(f'{path}: corrupt model file (class names must be distinct non-empty texts)')
+    from .tags import label_problem
+
+    problem = next((p for p in map(label_problem, names) if p), None)
+    if problem:  # the one label rule: these names become labels in messages and tag files
+        raise ModelFileError(f'{path}: corrupt model file (class name: {problem})')
     listed = meta.get('arrays', [])
     if not all(isinstance(n, str) for n in listed):
         raise ModelFileError(f'{path}: corrupt model file (array list)')

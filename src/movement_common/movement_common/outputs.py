@@ -24,13 +24,14 @@ neutralised by :func:`csv_safe_cell` (OWASP "CSV injection") and read back by :f
 from __future__ import annotations
 
 import contextlib
+import errno
 import json
 import os
 import shutil
 import signal
 import stat
 import tempfile
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from typing import IO, Any
 
@@ -200,10 +201,109 @@ def write_with(path: str | os.PathLike, writer: Callable[[IO[bytes]], None], wha
 
 
 def copy_file(src: str | os.PathLike, dst: str | os.PathLike, what: str = 'copy') -> Path:
-    """Copy a regular file's bytes to ``dst`` atomically (a backup before a save)."""
-    with open(src, 'rb') as fin, open_atomic(dst, 'wb', what) as fout:
+    """Copy a regular file's bytes to ``dst`` atomically (a backup before a save); a FIFO or device as ``src``
+    is refused (:class:`~movement_common.inputs.NotARegularFile`), never read."""
+    from .inputs import open_regular
+
+    with open_regular(src) as fin, open_atomic(dst, 'wb', what) as fout:
         shutil.copyfileobj(fin, fout)
     return Path(dst)
+
+
+def write_together(files: Sequence[tuple[str | os.PathLike, bytes]], what: str = 'output file') -> list[Path]:
+    """Several files replaced as one: every one is written and flushed aside first, then all are renamed into
+    place; if any cannot be written (a full disk), none is replaced. Should a rename fail half way, the ones
+    already renamed get their previous content back (kept as a hard link meanwhile), so the files never
+    disagree (a tag file and its twin)."""
+    staged: list[tuple[Path, str]] = []
+    kept: list[tuple[Path, str | None]] = []
+    try:
+        for dest, data in files:
+            dest = check_output(dest, what)
+            try:
+                dest.parent.mkdir(parents=True, exist_ok=True)
+                fd, tmp = tempfile.mkstemp(dir=dest.parent, prefix=f'.{dest.name}.', suffix='.tmp')
+            except OSError as exc:
+                raise OutputError(f'{dest}: cannot write the {what}: {exc.strerror or exc}') from None
+            staged.append((dest, tmp))
+            try:
+                os.fchmod(fd, 0o666 & ~current_umask())
+                with os.fdopen(fd, 'wb') as fh:
+                    fh.write(data)
+                    fh.flush()
+                    os.fsync(fh.fileno())
+            except OSError as exc:
+                raise OutputError(f'{dest}: cannot write the {what}: {exc.strerror or exc}') from None
+        for dest, _tmp in staged:
+            check_output(dest, what)
+            old = None
+            if dest.exists():
+                old = _link_aside(dest)
+            kept.append((dest, old))
+        for dest, tmp in staged:
+            os.replace(tmp, dest)
+    except BaseException as exc:
+        done = {d for d, t in staged if not os.path.lexists(t)}
+        for dest, old in kept:
+            if dest in done:
+                with contextlib.suppress(OSError):
+                    if old is not None:
+                        os.replace(old, dest)
+                    else:
+                        os.unlink(dest)
+        for _dest, tmp in staged:
+            with contextlib.suppress(OSError):
+                os.unlink(tmp)
+        for _dest, old in kept:
+            if old is not None:
+                with contextlib.suppress(OSError):
+                    os.unlink(old)
+        if isinstance(exc, OSError):
+            raise OutputError(f'cannot write the {what}s: {exc.strerror or exc}; none of them was changed') from None
+        raise
+    for _dest, old in kept:
+        if old is not None:
+            with contextlib.suppress(OSError):
+                os.unlink(old)
+    return [Path(d) for d, _ in staged]
+
+
+def _link_aside(path: Path) -> str:
+    """A hard link to ``path`` under an unpredictable name beside it (``link`` never follows or replaces what
+    is at the new name); its previous content, kept while a group of files is replaced."""
+    import secrets
+
+    for _ in range(8):
+        aside = str(path.with_name(f'.{path.name}.{secrets.token_hex(8)}.old'))
+        try:
+            os.link(path, aside, follow_symlinks=False)
+            return aside
+        except FileExistsError:
+            continue
+    raise OutputError(f'{path}: cannot keep the previous file aside')
+
+
+def open_lock(path: str | os.PathLike) -> IO[bytes]:
+    """A lock file opened (created if missing) for ``flock``: never through a symbolic link (``O_NOFOLLOW``: a
+    dangling link would create its target, anywhere), without blocking (a FIFO), and only a regular file;
+    :class:`OutputError` otherwise. Nothing is written into it."""
+    path = Path(path)
+    flags = os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW | os.O_NONBLOCK | getattr(os, 'O_CLOEXEC', 0)
+    try:
+        fd = os.open(path, flags, 0o666 & ~current_umask())
+    except OSError as exc:
+        if exc.errno == errno.ELOOP:
+            raise OutputError(f'{path}: is a symbolic link; refusing to use it as a lock file') from None
+        raise OutputError(f'{path}: cannot open the lock file: {exc.strerror or exc}') from None
+    try:
+        st = os.fstat(fd)
+        if not stat.S_ISREG(st.st_mode):
+            raise OutputError(f'{path}: is {_kind(st.st_mode)}; refusing to use it as a lock file')
+        os.set_blocking(fd, True)
+        return os.fdopen(fd, 'rb')
+    except BaseException:
+        os.close(fd)
+        raise
 
 
 def staging_dir(dest: str | os.PathLike) -> Path:

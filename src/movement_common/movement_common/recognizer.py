@@ -185,6 +185,11 @@ class Recognizer(ABC):
         labels = [str(label) for label in labels]
         if len(trajectories) != len(labels) or not trajectories:
             raise ValueError('need as many labels as trajectories, and at least one of each')
+        from .tags import label_problem
+
+        problem = next((p for p in map(label_problem, set(labels)) if p), None)
+        if problem:  # the tag files' rule, the same everywhere: a class name becomes a label in tag files
+            raise ValueError(f'class name: {problem}')
         dims = {x.shape[1] for x in trajectories}
         if len(dims) != 1:
             raise ValueError(f'trajectories have different dimensions: {sorted(dims)}')

@@ -56,7 +56,8 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
-from .outputs import csv_cell_value, csv_safe_cell, write_text
+from .inputs import MAX_SPAN_S
+from .outputs import csv_cell_value, csv_safe_cell, write_text, write_together
 
 #: Tolerance of tag-time comparisons (float64 resolution of epoch seconds is ~0.25 µs).
 TIME_TOLERANCE_S = 1e-6
@@ -66,6 +67,8 @@ CSV_SUGGESTION = ('suggested', 'confidence')
 #: Longest label (characters): a letter's or a gesture's name, not a paragraph.
 MAX_LABEL = 64
 MAX_SOURCE = 1024
+#: Longest line of a CSV tag file (label, source, suggestion and numbers: a few kB at most).
+MAX_TAG_LINE = 64 << 10
 #: Largest tag file read (a tag per second for a year is ~2 GB; a day of tags is ~5 MB).
 MAX_TAG_FILE_BYTES = 64 << 20
 #: Unicode categories refused in labels and sources: controls, format characters, line and paragraph
@@ -128,13 +131,17 @@ def check_label(label: object, where: str = 'label') -> str:
 
 def check_tag(tag: Tag, where: str) -> Tag:
     """Return ``tag`` or raise :class:`TagError` prefixed with ``where`` (file:line)."""
-    problem = label_problem(tag.label) or label_problem(tag.source, 'source', MAX_SOURCE)
+    problem = (label_problem(tag.label) or label_problem(tag.source, 'source', MAX_SOURCE)
+               or (label_problem(tag.suggested, 'suggestion') if tag.suggested else None))
     if problem:
         raise TagError(f'{where}: {problem}')
     if not (math.isfinite(tag.start_s) and math.isfinite(tag.end_s)):
         raise TagError(f'{where}: start and end must be finite numbers')
     if tag.end_s < tag.start_s:
         raise TagError(f'{where}: end {tag.end_s:.9f} is before start {tag.start_s:.9f}')
+    if tag.end_s - tag.start_s > MAX_SPAN_S:
+        raise TagError(f'{where}: the tag lasts {tag.end_s - tag.start_s:.0f} s, more than any recording '
+                       f'({MAX_SPAN_S:.0f} s)')
     if tag.suggested and not (math.isfinite(tag.confidence) and 0.0 <= tag.confidence <= 1.0):
         raise TagError(f'{where}: suggestion confidence {tag.confidence} is not in [0, 1]')
     return tag
@@ -169,18 +176,29 @@ def tags_to_csv(tags: Iterable[Tag]) -> str:
     return buf.getvalue()
 
 
-def write_tags(path: str | os.PathLike, tags: Sequence[Tag]) -> Path:
-    """Write tags atomically; the format follows the suffix (``.xml`` or ``.csv``)."""
+def tags_text(path: str | os.PathLike, tags: Sequence[Tag]) -> str:
+    """The text of a tag file of ``tags`` (format from the suffix, ``.xml`` or ``.csv``), every tag checked first."""
     path = Path(path)
     for k, tag in enumerate(tags, start=1):
         check_tag(tag, f'tag {k}')
     if path.suffix.lower() == '.xml':
-        write_text(path, tags_to_xml(tags), what='tag file')
-    elif path.suffix.lower() == '.csv':
-        write_text(path, tags_to_csv(tags), what='tag file')
-    else:
-        raise TagError(f'{path}: unknown tag file type (use .xml or .csv)')
-    return path
+        return tags_to_xml(tags)
+    if path.suffix.lower() == '.csv':
+        return tags_to_csv(tags)
+    raise TagError(f'{path}: unknown tag file type (use .xml or .csv)')
+
+
+def write_tags(path: str | os.PathLike, tags: Sequence[Tag]) -> Path:
+    """Write tags atomically; the format follows the suffix (``.xml`` or ``.csv``)."""
+    write_text(path, tags_text(path, tags), what='tag file')
+    return Path(path)
+
+
+def write_tag_files(paths: Sequence[str | os.PathLike], tags: Sequence[Tag]) -> list[Path]:
+    """The same tags into several tag files (``tags.xml`` and its twin ``tags.csv``) as one change: if any of them
+    cannot be written (a full disk), none is replaced, so the twins never disagree."""
+    texts = [(p, tags_text(p, tags).encode('utf-8')) for p in paths]
+    return write_together(texts, 'tag file')
 
 
 def _number(text: str | None, what: str, where: str) -> float:
@@ -254,7 +272,9 @@ def parse_tags_xml(text: str, name: str = '<string>') -> list[Tag]:
 def parse_tags_csv(text: str, name: str = '<string>') -> list[Tag]:
     """Parse the CSV format (header ``label,start,end[,source[,suggested,confidence]]``); errors name ``name``
     and the line."""
-    reader = csv.reader(io.StringIO(text, newline=''))
+    from .inputs import LineTooLong, bounded_lines
+
+    reader = csv.reader(bounded_lines(io.StringIO(text, newline=''), MAX_TAG_LINE))
     tags: list[Tag] = []
     header: list[str] | None = None
     full = list(CSV_HEADER + CSV_SUGGESTION)
@@ -279,6 +299,8 @@ def parse_tags_csv(text: str, name: str = '<string>') -> list[Tag]:
             tags.append(replace(check_tag(t, where), line=lineno))
     except csv.Error as exc:
         raise TagError(f'{name}:{reader.line_num}: not readable as CSV ({exc})') from None
+    except LineTooLong as exc:
+        raise TagError(f'{name}: {exc}') from None
     if header is None:
         raise TagError(f'{name}:1: empty file, expected a header "label,start,end,source"')
     return tags

@@ -33,6 +33,7 @@ import io
 import json
 import os
 import time
+import warnings
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
@@ -40,8 +41,10 @@ from typing import Any
 
 import numpy as np
 
-from movement_common.bags import TAG_FILES, BagError, BodyStream, read_body_streams
-from movement_common.tags import Tag, TagError, read_tags, write_tags
+from movement_common.bags import MAX_SPAN_S, TAG_FILES, BagError, BodyStream, SpanWarning, read_body_streams
+from movement_common.inputs import read_json_bounded
+from movement_common.outputs import csv_safe_cell, open_lock, write_text, write_with
+from movement_common.tags import Tag, TagError, read_tags, write_tag_files
 
 from .export import DETECTED_LABEL
 
@@ -239,9 +242,9 @@ def merge_tags(existing: Sequence[Tag], detected: Sequence[Tag]) -> tuple[list[T
 
 @contextlib.contextmanager
 def tag_file_lock(tags_path: Path) -> Any:
-    """The tag editor's lock on a tag file (``.tags.xml.lock``): a save and autotag never interleave."""
-    lock = tags_path.with_name(f'.{tags_path.name}.lock')
-    with open(lock, 'a') as fh:
+    """The tag editor's lock on a tag file (``.tags.xml.lock``): a save and autotag never interleave. Opened by
+    :func:`~movement_common.outputs.open_lock` (never through a link, never a FIFO)."""
+    with open_lock(tags_path.with_name(f'.{tags_path.name}.lock')) as fh:
         fcntl.flock(fh, fcntl.LOCK_EX)
         try:
             yield
@@ -250,20 +253,63 @@ def tag_file_lock(tags_path: Path) -> Any:
 
 
 def _atomic_text(path: Path, text: str) -> None:
-    tmp = path.with_name(f'.{path.name}.tmp{os.getpid()}')
-    try:
-        tmp.write_text(text, encoding='utf-8')
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
+    """Through the project's one writer: an unpredictable ``O_EXCL`` temporary name, never written through a link."""
+    write_text(path, text, what=path.name)
+
+
+#: Largest ``autotag.json`` read: a day of one camera's movements is some hundred kB.
+MAX_SIDECAR_BYTES = 64 << 20
+
+
+def _is_num(x: object, lo: float = -float('inf'), hi: float = float('inf')) -> bool:
+    return isinstance(x, (int, float)) and not isinstance(x, bool) and lo <= x <= hi and x == x
+
+
+def _is_int(x: object, lo: int = 0, hi: int = 2 ** 62) -> bool:
+    return isinstance(x, int) and not isinstance(x, bool) and lo <= x <= hi
+
+
+def _is_text(x: object, limit: int = 4096) -> bool:
+    return isinstance(x, str) and len(x) <= limit
+
+
+def sidecar_problem(data: object) -> str | None:
+    """What makes ``data`` not an ``autotag.json`` this version wrote (None: it is one). Every field the index,
+    the report and the tag editor use is checked for its type and range, so a forged or damaged file means
+    "detect again", never a ``KeyError`` deep in the run."""
+    if not isinstance(data, dict) or data.get('format') != FORMAT_VERSION:
+        return 'not an autotag.json of this version'
+    if not isinstance(data.get('settings'), dict):
+        return 'settings missing'
+    if not _is_num(data.get('hours'), 0.0, MAX_SPAN_S / 3600.0) or not _is_int(data.get('frames')):
+        return 'hours or frames missing or out of range'
+    streams, moves = data.get('streams'), data.get('movements')
+    if not isinstance(streams, list) or not isinstance(moves, list):
+        return 'streams or movements missing'
+    for s in streams:
+        if not (isinstance(s, dict) and _is_text(s.get('camera')) and _is_text(s.get('topic'))
+                and _is_int(s.get('body'), -2 ** 63, 2 ** 63) and _is_text(s.get('layout', ''))
+                and _is_int(s.get('frames')) and _is_num(s.get('hours'), 0.0, MAX_SPAN_S / 3600.0)):
+            return 'a stream entry is malformed'
+    for m in moves:
+        if not (isinstance(m, dict) and _is_text(m.get('camera')) and _is_text(m.get('topic'))
+                and _is_int(m.get('body'), -2 ** 63, 2 ** 63) and _is_num(m.get('start'), 0.0, 1e10)
+                and _is_num(m.get('end'), 0.0, 1e10) and m['start'] <= m['end']
+                and m['end'] - m['start'] <= MAX_SPAN_S and _is_num(m.get('duration', 0.0), 0.0, MAX_SPAN_S)
+                and _is_text(m.get('suggested', '')) and _is_num(m.get('confidence', 0.0), 0.0, 1.0)
+                and _is_text(m.get('label', DETECTED_LABEL)) and isinstance(m.get('scores', {}), dict)):
+            return 'a movement entry is malformed'
+    return None
 
 
 def read_sidecar(bag: Path) -> dict | None:
+    """``BAG/autotag.json`` if it is one this version wrote (:func:`sidecar_problem`), read through the bounded,
+    regular-file-only opener; anything else (a FIFO, a device, a forged or truncated file) is None: detect again."""
     try:
-        data = json.loads((bag / SIDECAR).read_text(encoding='utf-8'))
-    except (OSError, ValueError):
+        data = read_json_bounded(bag / SIDECAR, MAX_SIDECAR_BYTES)
+    except (OSError, ValueError, RecursionError):
         return None
-    return data if isinstance(data, dict) and data.get('format') == FORMAT_VERSION else None
+    return data if sidecar_problem(data) is None else None  # type: ignore[return-value]
 
 
 def sidecar_fresh(bag: Path, signature: dict) -> dict | None:
@@ -308,6 +354,8 @@ class BagResult:
     seconds: float = 0.0
     note: str = ''
     samples: list = field(default_factory=list)
+    #: What reading dropped (frames too far in time), one sentence each: printed as ``warning:`` lines.
+    warnings: list = field(default_factory=list)
 
 
 def _labels_from_tags(movements: list[dict], tags: Sequence[Tag]) -> None:
@@ -339,7 +387,9 @@ def process_bag(bag: Path, settings: Settings, recognizers: Sequence[Any] = (), 
     try:
         from motion_detector.skeleton_input import detector_joints
 
-        streams = read_body_streams(bag, joints=None if export == 'all' else detector_joints)
+        with warnings.catch_warnings():  # reported once, as the result's warning: lines
+            warnings.simplefilter('ignore', SpanWarning)
+            streams = read_body_streams(bag, joints=None if export == 'all' else detector_joints)
         if not streams:
             raise BagError(f'{bag}: no skeleton frames')
         movements: list[Movement] = []
@@ -361,8 +411,7 @@ def process_bag(bag: Path, settings: Settings, recognizers: Sequence[Any] = (), 
         with tag_file_lock(tags_path):
             existing = read_tags(tags_path) if tags_path.exists() else []
             merged, kept = merge_tags(existing, detected)
-            for path in (tags_path, tags_path.with_suffix('.csv')):
-                write_tags(path, merged)
+            write_tag_files((tags_path, tags_path.with_suffix('.csv')), merged)
         rows = [{**asdict(m), 'duration': m.duration} for m in movements]
         _labels_from_tags(rows, merged)
         hours = max((i['hours'] for i in infos), default=0.0)
@@ -372,7 +421,8 @@ def process_bag(bag: Path, settings: Settings, recognizers: Sequence[Any] = (), 
             'frames': frames}, indent=1) + '\n')
         note = f'{kept} tags of a person kept, suggestions added' if kept else ''
         return BagResult(str(bag), 'done', movements=rows, streams=infos, hours=hours, frames=frames,
-                         seconds=time.perf_counter() - began, note=note, samples=samples)
+                         seconds=time.perf_counter() - began, note=note, samples=samples,
+                         warnings=[w for st in streams for w in st.warnings])
     except (BagError, TagError, OSError, ValueError) as exc:
         return BagResult(str(bag), 'failed', error=str(exc), seconds=time.perf_counter() - began)
 
@@ -398,16 +448,142 @@ def _export_samples(bag: Path, per_stream: Sequence[tuple], tags: Sequence[Tag],
 # --- the run -------------------------------------------------------------------------------------------
 
 _WORKER: dict = {}
-
-
-def _init_worker(settings: Settings) -> None:
-    os.environ.setdefault('OMP_NUM_THREADS', '1')
-    _WORKER['settings'] = settings
-    _WORKER['recognizers'] = load_recognizers(settings.models)
+#: How many times a bag whose worker process died (killed by the kernel for memory, a crash) is tried.
+WORKER_ATTEMPTS = 2
 
 
 def _work(bag: str, force: bool, export: str) -> BagResult:
     return process_bag(Path(bag), _WORKER['settings'], _WORKER['recognizers'], force, export)
+
+
+def _die_with_parent(parent: int) -> None:
+    """Ask Linux to send this worker SIGTERM when its parent dies (``prctl(PR_SET_PDEATHSIG)``): a killed
+    ``autotag`` must not leave workers running. Its SIGTERM handler unwinds, so temporary files are removed."""
+    import ctypes
+    import signal
+
+    with contextlib.suppress(OSError, AttributeError):
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(1, int(signal.SIGTERM), 0, 0, 0)  # PR_SET_PDEATHSIG
+    if os.getppid() != parent:  # the parent died before the request took effect
+        os._exit(1)
+
+
+def _exit_143(_signum: int, _frame: object) -> None:
+    raise SystemExit(143)  # unwinds: open_atomic's clean-up removes a temporary file being written
+
+
+def _worker_main(conn: Any, parent: int, settings: Settings, force: bool, export: str) -> None:
+    """One worker: bags in by the pipe, results out, until the pipe closes (the parent gone) or says stop."""
+    import signal
+
+    _die_with_parent(parent)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle: it stops the workers
+    signal.signal(signal.SIGTERM, _exit_143)
+    os.environ.setdefault('OMP_NUM_THREADS', '1')
+    try:
+        _WORKER['settings'] = settings
+        _WORKER['recognizers'] = load_recognizers(settings.models)
+        while True:
+            try:
+                bag = conn.recv()
+            except (EOFError, OSError):
+                return
+            if bag is None:
+                return
+            conn.send(_work(bag, force, export))
+    except (BrokenPipeError, EOFError, SystemExit):
+        return
+
+
+class _Pool:
+    """Worker processes that each hold one bag at a time, so that a worker which dies (the kernel's OOM killer, a
+    crash in a library) costs that bag alone: it is tried again once in a fresh worker, then reported as failed.
+    Workers die with their parent (:func:`_die_with_parent`, and their pipe's end)."""
+
+    def __init__(self, jobs: int, settings: Settings, force: bool, export: str) -> None:
+        import multiprocessing
+
+        self.ctx = multiprocessing.get_context('fork')
+        self.jobs, self.args = jobs, (os.getpid(), settings, force, export)
+        self.idle: list[tuple[Any, Any]] = []
+        self.busy: dict[Any, tuple[Any, str]] = {}  # conn -> (process, bag)
+
+    def _start(self) -> tuple[Any, Any]:
+        mine, theirs = self.ctx.Pipe()
+        proc = self.ctx.Process(target=_worker_main, args=(theirs, *self.args), daemon=True)
+        proc.start()
+        theirs.close()
+        return proc, mine
+
+    def run(self, bags: Sequence[str], take: Callable[[BagResult], None]) -> None:
+        from multiprocessing.connection import wait
+
+        queue = [(b, 1) for b in bags]
+        tries: dict[str, int] = {}
+        try:
+            while queue or self.busy:
+                while queue and len(self.busy) < self.jobs:
+                    bag, attempt = queue.pop(0)
+                    proc, conn = self.idle.pop() if self.idle else self._start()
+                    try:
+                        conn.send(bag)
+                    except OSError:  # died while idle: a fresh one
+                        proc, conn = self._start()
+                        conn.send(bag)
+                    tries[bag] = attempt
+                    self.busy[conn] = (proc, bag)
+                ready = set(wait([*self.busy, *(p.sentinel for p, _b in self.busy.values())]))
+                for conn, (proc, bag) in list(self.busy.items()):
+                    if conn not in ready and proc.sentinel not in ready:
+                        continue
+                    res = None
+                    with contextlib.suppress(EOFError, OSError):
+                        if conn.poll():
+                            res = conn.recv()
+                    if res is None:
+                        proc.join(0.1)
+                        if proc.is_alive():
+                            continue
+                    del self.busy[conn]
+                    if res is not None:
+                        self.idle.append((proc, conn))
+                        take(res)
+                        continue
+                    conn.close()
+                    why = _death(proc.exitcode)
+                    if tries[bag] < WORKER_ATTEMPTS:
+                        queue.insert(0, (bag, tries[bag] + 1))
+                    else:
+                        take(BagResult(bag, 'failed', error=f'{bag}: the worker reading it died ({why}), '
+                                                            f'{WORKER_ATTEMPTS} times; bag skipped'))
+        finally:
+            self.close()
+
+    def close(self) -> None:
+        workers = [*self.idle, *((p, c) for c, (p, _b) in self.busy.items())]
+        for _proc, conn in workers:
+            with contextlib.suppress(OSError):
+                conn.send(None)
+            conn.close()
+        for proc, _conn in workers:
+            proc.join(2.0)
+            if proc.is_alive():
+                proc.terminate()
+                proc.join(2.0)
+        self.idle.clear()
+        self.busy.clear()
+
+
+def _death(exitcode: int | None) -> str:
+    import signal
+
+    if exitcode is not None and exitcode < 0:
+        with contextlib.suppress(ValueError):
+            name = signal.Signals(-exitcode).name
+            return f'{name}{", probably out of memory" if name == "SIGKILL" else ""}'
+        return f'signal {-exitcode}'
+    return f'exit status {exitcode}'
 
 
 def load_recognizers(models: Sequence[str]) -> list[Any]:
@@ -435,6 +611,8 @@ class Progress:
             self.hours += res.hours
         if res.status == 'failed':
             self._print_line(f'failed: {res.error}')
+        for warning in res.warnings:
+            self._print_line(f'warning: {warning}')
         self.show()
 
     def _print_line(self, text: str) -> None:
@@ -469,8 +647,6 @@ def run(paths: Sequence[str], settings: Settings, out: Path, jobs: int = 0, forc
         export_dir: str = '', all_joints: bool = False, stream: Any = None,
         on_result: Callable[[BagResult], None] | None = None) -> dict:
     """Autotag every bag under ``paths``; write the index and the report into ``out``; return the summary."""
-    from concurrent.futures import ProcessPoolExecutor, as_completed
-
     began = time.perf_counter()
     bags, problems = find_bags(paths)
     recognizers = load_recognizers(settings.models)  # a bad model file fails here, once, before any work
@@ -495,15 +671,7 @@ def run(paths: Sequence[str], settings: Settings, out: Path, jobs: int = 0, forc
         for bag in bags:
             take(_work(str(bag), force, export))
     else:
-        with ProcessPoolExecutor(max_workers=jobs, initializer=_init_worker, initargs=(settings,)) as pool:
-            futures = [pool.submit(_work, str(b), force, export) for b in bags]
-            try:
-                for fut in as_completed(futures):
-                    take(fut.result())
-            except BaseException:
-                for f in futures:
-                    f.cancel()
-                raise
+        _Pool(jobs, settings, force, export).run([str(b) for b in bags], take)
     progress.show(final=True)
     wall = time.perf_counter() - began
     summary = write_index(results, out, paths, wall, jobs)
@@ -581,11 +749,23 @@ def write_index(results: Sequence[BagResult], out: Path, roots: Sequence[str], w
     w = csv.writer(buf, lineterminator='\n')
     w.writerow(INDEX_COLUMNS)
     for row in rows:
-        w.writerow([row.get(k, '') for k in INDEX_COLUMNS])
+        # Folder names, topics and labels come from the recordings tree: a cell a spreadsheet would run as a
+        # formula (``=HYPERLINK(...)``) is written as text.
+        w.writerow([csv_safe_cell(v) if isinstance(v, str) else v for v in (row.get(k, '') for k in INDEX_COLUMNS)])
     _atomic_text(out / 'autotag_index.csv', buf.getvalue())
     _atomic_text(out / 'autotag_index.json', json.dumps({'summary': summary, 'movements': rows}, indent=1) + '\n')
     _write_report(summary, out)
     return summary
+
+
+def _md_text(text: object) -> str:
+    """A name from the recordings tree as one inert piece of a Markdown line or table cell: control characters
+    (a newline would start a new line of the report) shown as ``\\xNN``; ``|``, ``<``, brackets and backquotes
+    escaped; a leading formula character guarded as in the CSV (the table is often pasted into a spreadsheet)."""
+    import re
+
+    shown = ''.join(c if c.isprintable() else f'\\x{ord(c):02x}' for c in str(text))
+    return csv_safe_cell(re.sub(r'([\\`|<>\[\]])', r'\\\1', shown))
 
 
 def _write_report(summary: dict, out: Path) -> None:
@@ -596,9 +776,9 @@ def _write_report(summary: dict, out: Path) -> None:
              f'{summary["jobs"]} processes ({summary["real_time_factor"]:,.0f}x real time).', '',
              '| camera | bags | hours | movements | per hour |', '|---|---|---|---|---|']
     for cam, c in sorted(summary['per_camera'].items()):
-        lines.append(f'| {cam} | {c["bags"]} | {c["hours"]:.2f} | {c["movements"]} | {c["per_hour"]:.1f} |')
+        lines.append(f'| {_md_text(cam)} | {c["bags"]} | {c["hours"]:.2f} | {c["movements"]} | {c["per_hour"]:.1f} |')
     if summary['failed']:
-        lines += ['', '## Failed', ''] + [f'- {f["bag"]}: {f["error"]}' for f in summary['failed']]
+        lines += ['', '## Failed', ''] + [f'- {_md_text(f["bag"])}: {_md_text(f["error"])}' for f in summary['failed']]
     lines += ['', '![movements per hour per camera](autotag_report.png)', '']
     _atomic_text(out / 'autotag_report.md', '\n'.join(lines))
     try:
@@ -615,7 +795,7 @@ def _write_report(summary: dict, out: Path) -> None:
     ax.set_ylabel('movements per hour')
     ax.set_title(f'Autotag: {summary["movements"]} movements in {summary["hours"]:.1f} h')
     fig.tight_layout()
-    tmp = out / f'.autotag_report.png.tmp{os.getpid()}.png'
-    fig.savefig(tmp, dpi=110)
-    plt.close(fig)
-    os.replace(tmp, out / 'autotag_report.png')
+    try:
+        write_with(out / 'autotag_report.png', lambda fh: fig.savefig(fh, format='png', dpi=110), 'report plot')
+    finally:
+        plt.close(fig)

@@ -381,16 +381,20 @@ def regenerate_bundled(bags_dir: Path, storage: str = 'mcap') -> int:
 def read_kinect_csv(path: Path, layout_name: str = 'auto', time_unit: str = 'auto', body_id: int = 1,
                     frame_id: str = '') -> list[SkeletonFrame]:
     """Parse a Kinect skeleton CSV export (see the module docstring); errors name the file and line."""
-    try:
-        fh = open(path, encoding='utf-8-sig', newline='')
+    from movement_common.inputs import LineTooLong, NotARegularFile, bounded_lines, open_regular
+
+    try:  # the one opener: a FIFO or a /dev/zero link given as the export is refused, never read
+        fh = open_regular(path, 'r', encoding='utf-8-sig', newline='')
     except FileNotFoundError:
         raise BagError(f'{path}: no such file') from None
+    except NotARegularFile:
+        raise BagError(f'{path}: not a regular file') from None
     except OSError as exc:
         raise BagError(f'{path}: cannot read: {exc.strerror or exc}') from None
     rows: list[tuple[str, str, np.ndarray]] = []  # (where, stamp text, joints x 4)
     layout: Layout | None = None if layout_name == 'auto' else LAYOUTS[layout_name]
     header_checked = False
-    reader = csv.reader(fh)
+    reader = csv.reader(bounded_lines(fh))  # a 60 MB line is refused before it is split into cells
     try:
         with fh:
             for row in reader:
@@ -426,7 +430,9 @@ def read_kinect_csv(path: Path, layout_name: str = 'auto', time_unit: str = 'aut
                     k = int(np.flatnonzero(~np.isin(states, (0, 1, 2)))[0])
                     raise BagError(f'{where}: state {states[k]:g} of joint {layout.joints[k]} is not 0, 1 or 2')
                 rows.append((where, cells[0], groups))
-    except (UnicodeDecodeError, csv.Error) as exc:
+    except LineTooLong as exc:
+        raise BagError(f'{path}: {exc}; not a Kinect skeleton export') from None
+    except (UnicodeDecodeError, csv.Error, OSError) as exc:
         raise BagError(f'{path}:{reader.line_num}: cannot read: {exc}') from None
     if not rows:
         raise BagError(f'{path}: no data rows')

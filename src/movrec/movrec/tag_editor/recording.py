@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import os
 import threading
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -26,7 +27,18 @@ from pathlib import Path
 import numpy as np
 
 from motion_detector.batch import Cancelled  # noqa: F401 (raised by run_detection; the server catches it)
-from movement_common.bags import TRACKED, BagError, SkeletonBagReader, bag_info, read_body_streams
+from movement_common.bags import (
+    MAX_SPAN_S,
+    TRACKED,
+    BagError,
+    SkeletonBagReader,
+    SpanWarning,
+    StorageError,
+    bag_info,
+    bound_span,
+    format_ns,
+    read_body_streams,
+)
 from movement_common.layouts import Layout
 
 #: Width of an overview bin (s): a 1-hour bag gives 7200 bins, a few hundred kB of JSON.
@@ -111,6 +123,8 @@ def _lean_streams(path: Path) -> list | None:
     body); else None, and the reader names what is wrong."""
     try:
         streams = read_body_streams(path)
+    except StorageError:
+        raise  # corrupt or hostile storage: rosbags' reader would not do better (it drops messages silently)
     except BagError:
         return None
     for st in streams:
@@ -197,6 +211,14 @@ def recording_of_frames(frames, path: str | os.PathLike = '') -> Recording:
     return Recording(Path(path), layout, t_ns, pos, conf, int(t_ns[0]), int(t_ns[-1]))
 
 
+def _bag_start(info, first_ns: int, last_ns: int) -> int:
+    """The bag's start (its metadata's, when earlier than the frames and no more than :data:`MAX_SPAN_S` before the
+    last of them), else the first frame's."""
+    if info.start_ns and last_ns - int(MAX_SPAN_S * 1e9) <= info.start_ns < first_ns:
+        return int(info.start_ns)
+    return int(first_ns)
+
+
 def load_recording(path: str | os.PathLike, body: str | int | None = None) -> Recording:
     """One body of a bag's skeleton streams in arrays (``body``: see :func:`choose_body`; default the first seen).
 
@@ -210,7 +232,8 @@ def load_recording(path: str | os.PathLike, body: str | int | None = None) -> Re
     info = bag_info(path, scan=False)
     streams = _lean_streams(path)
     if streams is not None:
-        start_ns = int(min(min(int(st.t_ns[0]) for st in streams), info.start_ns or 2**63 - 1))
+        first = min(int(st.t_ns[0]) for st in streams)
+        start_ns = _bag_start(info, first, max(int(st.t_ns[-1]) for st in streams))
         order = sorted(streams, key=lambda st: (int(st.t_ns[0]), st.topic, st.body_id))
         bodies = [BodyPresence(st.topic, st.frame_id, st.body_id, int(st.t_ns[0]), int(st.t_ns[-1]), st.n_frames)
                   for st in order]
@@ -227,8 +250,8 @@ def load_recording(path: str | os.PathLike, body: str | int | None = None) -> Re
             every = list(reader.frames())
         if not every:
             raise BagError(f'{path}: no skeleton frames')
-        bodies, presence = body_presence(every, start_ns=int(min(every[0].stamp_ns, info.start_ns or
-                                                                 every[0].stamp_ns)))
+        stamps = [f.stamp_ns for f in every]
+        bodies, presence = body_presence(every, start_ns=_bag_start(info, min(stamps), max(stamps)))
         try:
             chosen = choose_body(bodies, body)
         except BagError as exc:
@@ -238,10 +261,23 @@ def load_recording(path: str | os.PathLike, body: str | int | None = None) -> Re
             layout, t_ns, pos, conf = frame_arrays(frames)
         except BagError as exc:
             raise BagError(f'{path}: {exc}') from None
+        keep, warning = bound_span(t_ns, f'{path}: {chosen.topic} body {chosen.body_id}')
+        if warning:
+            warnings.warn(warning, SpanWarning, stacklevel=2)
+            t_ns, pos, conf = t_ns[keep], pos[keep], conf[keep]
     if t_ns.size == 0:
         raise BagError(f'{path}: no skeleton frames')
-    start_ns = int(min(t_ns[0], info.start_ns or t_ns[0]))
-    end_ns = int(max(t_ns[-1], info.end_ns))
+    start_ns, end_ns = int(t_ns.min()), int(t_ns.max())
+    # The bag's own start and end (its metadata) widen the span only as far as a recording can last: a forged
+    # duration must not make an overview of gigabytes.
+    limit = int(MAX_SPAN_S * 1e9)
+    start_ns = _bag_start(info, start_ns, end_ns)
+    if start_ns < info.end_ns <= start_ns + limit and info.end_ns > end_ns:
+        end_ns = int(info.end_ns)
+    if info.message_count and (info.start_ns < end_ns - limit or info.end_ns > start_ns + limit):
+        warnings.warn(f'{path}: metadata.yaml says the bag spans {format_ns(info.start_ns)} to '
+                      f'{format_ns(info.end_ns)} s, more than {MAX_SPAN_S:.0f} s around its frames; '
+                      'the frames\' span is used', SpanWarning, stacklevel=2)
     rec = Recording(path, layout, t_ns, pos, conf, start_ns, end_ns, time.perf_counter() - start, streams is not None)
     rec.body, rec.bodies, rec.presence = chosen, bodies, presence
     rec.body_id = int(chosen.body_id) if chosen is not None else -1

@@ -34,7 +34,6 @@ import json
 import os
 import re
 import secrets
-import shutil
 import socket
 import sys
 import threading
@@ -47,7 +46,17 @@ from urllib.parse import parse_qs, urlsplit
 import numpy as np
 
 from movement_common.bags import BagError
-from movement_common.tags import Tag, TagError, check_tags_within, read_tags, write_tags
+from movement_common.inputs import FileTooLarge, NotARegularFile, read_bytes_bounded
+from movement_common.outputs import OutputError, copy_file, open_lock
+from movement_common.tags import (
+    MAX_TAG_FILE_BYTES,
+    Tag,
+    TagError,
+    check_tags_within,
+    read_tags,
+    tags_text,
+    write_tag_files,
+)
 
 from .model import DETECTED_LABEL, MergeConflict, StaleRevision, TagEditError, TagModel, merge_tags
 from .recording import Cancelled, Detection, Recording, load_recording, run_detection
@@ -181,10 +190,15 @@ class EditorSession:
         """Content hashes of the tag file and its twin (None: absent): changed when anyone saved them."""
         out = []
         for path in tag_paths(self.tags_path):
-            try:
-                out.append(hashlib.sha256(path.read_bytes()).hexdigest())
+            try:  # the tag files' own opener: a FIFO or /dev/zero planted there is refused, never read
+                out.append(hashlib.sha256(read_bytes_bounded(path, MAX_TAG_FILE_BYTES)).hexdigest())
             except FileNotFoundError:
                 out.append(None)
+            except NotARegularFile:
+                raise TagError(f'{path}: not a regular file') from None
+            except FileTooLarge as exc:
+                raise TagError(f'{path}: {exc.size} bytes, more than a tag file holds ({MAX_TAG_FILE_BYTES})') \
+                    from None
             except OSError as exc:
                 raise TagError(f'{path}: cannot read: {exc}') from None
         return tuple(out)
@@ -357,8 +371,8 @@ class EditorSession:
             lock_path = self.tags_path.with_name(f'.{tag_paths(self.tags_path)[0].name}.lock')
             try:
                 lock_path.parent.mkdir(parents=True, exist_ok=True)
-                fh = open(lock_path, 'a')
-            except OSError as exc:
+                fh = open_lock(lock_path)  # never through a link, never a FIFO
+            except (OSError, OutputError) as exc:
                 raise EditorError(f'cannot lock {lock_path}: {exc}', 500) from None
             with fh:
                 fcntl.flock(fh, fcntl.LOCK_EX)
@@ -396,7 +410,7 @@ class EditorSession:
                 try:
                     written, backups = self._write(tags)
                     self.base, self.base_sig = list(tags), self._signature()
-                except (OSError, TagError) as exc:
+                except (OSError, TagError, OutputError) as exc:
                     raise EditorError(f'not saved: {exc}', 500) from None
             if merged and tags != ours:
                 self.model.replace_all(tags)
@@ -419,18 +433,21 @@ class EditorSession:
                               'other version (Undo then brings yours back)', 409) from None
 
     def _write(self, tags: list[Tag]) -> tuple[list[str], list[str]]:
-        """Both tag files, each atomically, after copying the previous ones to ``<tags>.bak.*`` (under the lock)."""
-        written, backups = [], []
-        for path in tag_paths(self.tags_path):
-            if path.exists():
+        """Both tag files as one change (both or neither), after copying the previous ones to ``<tags>.bak.*``
+        (under the lock)."""
+        paths = tag_paths(self.tags_path)
+        for p in paths:
+            tags_text(p, tags)  # the files' own checks (labels, times) before any backup is made
+        backups = []
+        for path in paths:
+            if os.path.lexists(path):
                 bak = path.with_name(f'{path.stem}.bak{path.suffix}')  # still readable as a tag file
-                tmp = path.with_name(f'.{bak.name}.tmp{os.getpid()}')
-                shutil.copy2(path, tmp)
-                os.replace(tmp, bak)
+                copy_file(path, bak, 'tag file backup')  # O_EXCL temporary, unpredictable name, renamed
                 backups.append(str(bak))
-            write_tags(path, tags)
-            written.append(str(path))
-        return written, backups
+        # Both files or neither: a full disk while writing the second must not leave the twins different (the
+        # next save would take that for another editor's work and refuse with a 409).
+        write_tag_files(paths, tags)
+        return [str(p) for p in paths], backups
 
     def reload(self) -> dict:
         """The tag file as it is on disk now becomes the tags (one undoable step) and the base of the next save."""
@@ -510,17 +527,11 @@ def _constant(text: str) -> float:
     raise _NumberTooBig(f'{text} is not a JSON number')
 
 
-_JSON_STRING = re.compile(r'"(?:[^"\\]|\\.)*"', re.DOTALL)
-_BRACKETS = re.compile(r'[\[\]{}]')
-
-
 def _json_depth(text: str) -> int:
-    """The deepest nesting of arrays and objects (brackets inside strings do not count)."""
-    depth = deepest = 0
-    for m in _BRACKETS.finditer(_JSON_STRING.sub('""', text)):
-        depth += 1 if m.group() in '[{' else -1
-        deepest = max(deepest, depth)
-    return deepest
+    """The deepest nesting of arrays and objects (brackets inside strings do not count); linear time."""
+    from movement_common.inputs import json_depth
+
+    return json_depth(text)
 
 
 def parse_json_body(raw: bytes) -> Any:
@@ -560,17 +571,41 @@ class ConnectionWatch:
     def __init__(self) -> None:
         self._lock = threading.Lock()
         self._deadlines: dict[Handler, float] = {}
+        self._waiting: dict[Handler, float] = {}  # handlers waiting for a request, since when
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, daemon=True, name='tag-editor-watch')
         self._thread.start()
 
-    def arm(self, handler: Handler, seconds: float) -> None:
+    def arm(self, handler: Handler, seconds: float, waiting: bool = False) -> None:
+        """Give ``handler``'s current phase ``seconds``; ``waiting``: it waits for a request (idle, or its
+        request line and headers), and may be closed early by :meth:`evict_waiting` when connections run out."""
         with self._lock:
-            self._deadlines[handler] = time.monotonic() + seconds
+            now = time.monotonic()
+            self._deadlines[handler] = now + seconds
+            if waiting:
+                self._waiting[handler] = now
+            else:
+                self._waiting.pop(handler, None)
 
     def disarm(self, handler: Handler) -> None:
         with self._lock:
             self._deadlines.pop(handler, None)
+            self._waiting.pop(handler, None)
+
+    def evict_waiting(self) -> bool:
+        """Close the connection that has waited longest without a complete request: connections opened and left
+        silent (half-open, or a slow client) must not lock the real user out until their time-out. Whether one
+        was closed."""
+        with self._lock:
+            if not self._waiting:
+                return False
+            handler = min(self._waiting, key=self._waiting.__getitem__)
+            del self._waiting[handler]
+            self._deadlines.pop(handler, None)
+        handler.timed_out = True
+        with contextlib.suppress(OSError):
+            handler.connection.shutdown(socket.SHUT_RDWR)
+        return True
 
     def _run(self) -> None:
         while not self._stop.wait(0.1):
@@ -579,6 +614,7 @@ class ConnectionWatch:
                 late = [h for h, deadline in self._deadlines.items() if deadline < now]
                 for h in late:
                     del self._deadlines[h]
+                    self._waiting.pop(h, None)
             for h in late:
                 h.timed_out = True
                 with contextlib.suppress(OSError):
@@ -599,8 +635,19 @@ class Handler(BaseHTTPRequestHandler):
         if self.server.verbose:
             sys.stderr.write('tag-editor: ' + fmt % args + '\n')
 
+    def parse_request(self) -> bool:
+        """The standard parsing, but an HTTP/0.9 request (``GET /`` without a version) is refused with a full
+        HTTP/1.0 answer: HTTP/0.9 has no headers, so its answer would carry none of the security headers."""
+        if not super().parse_request():
+            return False
+        if self.request_version == 'HTTP/0.9':
+            self.request_version = 'HTTP/1.0'
+            self._error(505, 'HTTP/0.9 is not served; use HTTP/1.0 or later')
+            return False
+        return True
+
     def handle_one_request(self) -> None:
-        self.server.watch.arm(self, HEADER_TIMEOUT_S)  # idle, then the request line and headers
+        self.server.watch.arm(self, HEADER_TIMEOUT_S, waiting=True)  # idle, then the request line and headers
         try:
             super().handle_one_request()
         except OSError:  # the watcher shut the socket down, or the client went away
@@ -705,10 +752,14 @@ class Handler(BaseHTTPRequestHandler):
         self.server.watch.disarm(self)  # the headers are in; the body has a deadline of its own
         try:
             raw = self._read_body()
+            # Only the origin form (``/path?query``): an absolute form (``http://host/api/...``) names its route
+            # in a way the checks below would not see as one of the API's (http.server reduces ``//`` itself).
+            if not self.path.startswith('/'):
+                raise EditorError('the request target must be a path starting with /', 400)
             self._check_host()
             if method == 'POST':
                 self._check_post()
-            elif self.path.startswith('/api/'):  # reads cost work (frames): only for the page's own requests
+            elif urlsplit(self.path).path.startswith('/api/'):  # reads cost work (frames): the page's own only
                 self._check_origin()
             self._dispatch(method, raw)
         except _Drop:
@@ -809,8 +860,11 @@ class EditorServer(ThreadingHTTPServer):
 
     def process_request(self, request: socket.socket, client_address: Any) -> None:
         if not self._slots.acquire(blocking=False):
-            self._refuse(request)
-            return
+            # Every slot taken: the connection waiting longest for a request gives its slot up (silent
+            # connections cannot lock the user out); only when every one is busy answering is this one refused.
+            if not (self.watch.evict_waiting() and self._slots.acquire(timeout=2.0)):
+                self._refuse(request)
+                return
         slot = _Slot(self._slots)
         thread = threading.Thread(target=self._serve_in_thread, args=(request, client_address, slot),
                                   daemon=True, name='tag-editor-request')

@@ -80,23 +80,23 @@ def test_a_second_run_skips_done_bags_and_redoes_changed_ones(tree):
 
 
 def test_an_interrupted_run_leaves_finished_bags_complete_and_no_half_written_file(tree, monkeypatch):
-    real = autotag.write_tags
+    real = autotag.write_tag_files
     calls = []
 
-    def write_then_stop(path, tags):
-        calls.append(path)
-        if len(calls) == 3:  # the second bag's tags.xml: the user presses Ctrl-C
+    def write_then_stop(paths, tags):
+        calls.append(paths)
+        if len(calls) == 2:  # the second bag's tags.xml and tags.csv: the user presses Ctrl-C
             raise KeyboardInterrupt
-        return real(path, tags)
+        return real(paths, tags)
 
-    monkeypatch.setattr(autotag, 'write_tags', write_then_stop)
+    monkeypatch.setattr(autotag, 'write_tag_files', write_then_stop)
     with pytest.raises(KeyboardInterrupt):
         _run(tree)
     first, second = _bags(tree)
     assert (first / autotag.SIDECAR).is_file() and read_tags(first / 'tags.xml')
     assert not (second / autotag.SIDECAR).exists() and not (second / 'tags.xml').exists()
     assert not [p for p in tree.rglob('*') if '.tmp' in p.name or '.partial' in p.name]
-    monkeypatch.setattr(autotag, 'write_tags', real)
+    monkeypatch.setattr(autotag, 'write_tag_files', real)
     s = _run(tree)
     assert s['skipped'] == 1 and s['done'] == 1
 

@@ -460,6 +460,20 @@ def test_item6_one_far_future_stamp_is_dropped_with_a_warning_naming_the_frame(t
     assert (rec.end_ns - rec.start_ns) * 1e-9 < 3600 and far not in rec.t_ns
 
 
+def test_item6_a_first_frame_seconds_ahead_of_the_rest_is_no_traceback(tmp_path):
+    """Found by the fuzz suite's far stamps: the frame is a part of its own (a clock jump back follows it), and
+    detection on a part without one velocity sample indexed an empty noise history."""
+    frames = read_frames(SHORT)
+    logged = [f.stamp_ns for f in frames]
+    frames[0] = dataclasses.replace(frames[0], stamp_ns=frames[0].stamp_ns + 5 * 10 ** 9)
+    bag = tmp_path / 'ahead'
+    with SkeletonBagWriter(bag) as w:
+        for f, t in zip(frames, logged):
+            w.write(f, log_time_ns=t)
+    res = autotag.process_bag(bag, _settings())
+    assert res.status == 'done' and res.movements
+
+
 def test_item6_a_tag_lasting_years_is_refused():
     from movement_common.tags import TagError, parse_tags_csv
 

@@ -26,6 +26,7 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parents[1]
 STATS = re.compile(r'(\d+) passing, (\d+) failing, and (\d+) invalid test cases')
+PEAK_RSS = re.compile(r'fuzz peak RSS: (\d+) MiB')
 
 
 def properties(path: Path) -> list[str]:
@@ -45,17 +46,19 @@ def run_property(path: Path, prop: str, profile: str, seed: int) -> dict:
     for m in STATS.finditer(proc.stdout):
         passing, failing, invalid = passing + int(m[1]), failing + int(m[2]), invalid + int(m[3])
     tail = proc.stdout.strip().splitlines()[-1:] if proc.stdout.strip() else [proc.stderr[-300:]]
+    rss = PEAK_RSS.search(proc.stdout)
     return {'target': path.name, 'property': prop, 'seed': seed, 'cases': passing + failing, 'failing_cases': failing,
             'invalid_cases': invalid, 'failed': proc.returncode not in (0, 5), 'exit_code': proc.returncode,
             'wall_s': round(wall, 1), 'ms_per_case': round(1000 * wall / max(1, passing + failing), 2),
-            'tail': tail}
+            'peak_rss_mib': int(rss[1]) if rss else None, 'tail': tail}
 
 
 def summary(rows: list[dict]) -> dict:
     targets: dict[str, dict] = {}
     for r in rows:
         t = targets.setdefault(r['target'], {'properties': set(), 'cases': 0, 'failing_cases': 0, 'failed': [],
-                                             'wall_s': 0.0})
+                                             'wall_s': 0.0, 'peak_rss_mib': 0})
+        t['peak_rss_mib'] = max(t['peak_rss_mib'], r.get('peak_rss_mib') or 0)
         t['properties'].add(r['property'])
         t['cases'] += r['cases']
         t['failing_cases'] += r['failing_cases']
@@ -92,7 +95,8 @@ def main(argv: list[str] | None = None) -> int:
                                               'targets': summary(rows)}, indent=1) + '\n')
         print(f'{row["target"]}::{row["property"]:<45} seed {row["seed"]} {row["cases"]:>6} cases '
               f'{row["failing_cases"]:>3} failing '
-              f'{row["wall_s"]:>8.1f} s  {"FAILED" if row["failed"] else "ok"}', flush=True)
+              f'{row["wall_s"]:>8.1f} s {row["peak_rss_mib"] or "?":>5} MiB  {"FAILED" if row["failed"] else "ok"}',
+              flush=True)
         return row
 
     with ThreadPoolExecutor(max(1, args.jobs)) as pool:
@@ -100,7 +104,7 @@ def main(argv: list[str] | None = None) -> int:
     targets_summary = summary(rows)
     for name, t in targets_summary.items():
         print(f'{name:<32} {t["properties"]} properties {t["cases"]:>7} cases {t["failing_cases"]:>3} failing '
-              f'{t["wall_s"]:>8.1f} s (summed)  {" ".join(t["failed"]) or "ok"}')
+              f'{t["wall_s"]:>8.1f} s (summed) peak RSS {t["peak_rss_mib"]} MiB  {" ".join(t["failed"]) or "ok"}')
     print(f'total: {sum(t["cases"] for t in targets_summary.values())} cases in {time.monotonic() - started:.0f} s')
     return 1 if any(t['failed'] for t in targets_summary.values()) else 0
 

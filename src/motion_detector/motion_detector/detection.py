@@ -358,7 +358,10 @@ class MotionSegmenter:
         noise_v = np.concatenate([old_nv, ungated[has_vel]])
         hin = len(self._noise) + np.cumsum(has_vel)  # entries after frame i (own entry at hin - 1)
         lon = np.searchsorted(noise_t, tv - cfg.noise_window_s, side='left')
-        span_ok = has_vel & (tv - noise_t[np.minimum(lon, noise_t.size - 1)] >= min(2.0, cfg.noise_window_s / 2))
+        if noise_t.size:
+            span_ok = has_vel & (tv - noise_t[np.minimum(lon, noise_t.size - 1)] >= min(2.0, cfg.noise_window_s / 2))
+        else:  # no velocity yet at all (a part of one frame, after a clock jump): no noise floor to judge
+            span_ok = np.zeros(nv, dtype=bool)
         last_ok = np.maximum.accumulate(np.where(span_ok, np.arange(nv), -1)) if nv else np.zeros(0, int)
         floors: dict[int, float] = {}
 

@@ -161,6 +161,8 @@ def bounded_decompress(data: bytes, codec: str, size: int, where: str = 'chunk')
         raise ChunkError(f'{where}: declares {size} uncompressed bytes, more than a chunk holds '
                          f'(at most {MAX_CHUNK_BYTES})')
     if codec == '':
+        if len(data) > size:
+            raise ChunkError(f'{where}: holds {len(data)} bytes, more than the {size} bytes it declares')
         return bytes(data)
     pieces, got, rest = [], 0, bytes(data)
     try:
@@ -215,6 +217,16 @@ def check_chunk_index(storage: Any, file_size: int) -> None:
         if chunk.message_end_time < chunk.message_start_time:
             raise ChunkError(f'{where}: its index ends ({chunk.message_end_time}) before it starts '
                              f'({chunk.message_start_time})')
+        bio = getattr(storage, 'bio', None)
+        if bio is not None:  # the record's own time range: an index narrowed alone would make rosbags drop messages
+            bio.seek(chunk.chunk_start_offset)
+            head = bio.read(25)
+            if len(head) == 25:
+                op, _size, start, end = struct.unpack('<BQqq', head)
+                if op == _OP_CHUNK and (start, end) != (chunk.message_start_time, chunk.message_end_time):
+                    raise ChunkError(f'{where}: its index says messages from {chunk.message_start_time} to '
+                                     f'{chunk.message_end_time} ns, the chunk itself {start} to {end}: the index is '
+                                     'wrong, re-index the file')
 
 
 def _decompress(data: bytes, codec: str, size: int, crc: int, where: str) -> bytes:

@@ -781,6 +781,11 @@ def _write_report(summary: dict, out: Path) -> None:
         lines += ['', '## Failed', ''] + [f'- {_md_text(f["bag"])}: {_md_text(f["error"])}' for f in summary['failed']]
     lines += ['', '![movements per hour per camera](autotag_report.png)', '']
     _atomic_text(out / 'autotag_report.md', '\n'.join(lines))
+    _write_plot(summary, out)
+
+
+def _write_plot(summary: dict, out: Path) -> None:
+    """``autotag_report.png``: movements per hour per camera (nothing when matplotlib is missing)."""
     try:
         import matplotlib
 

@@ -529,16 +529,17 @@ def test_stalled_requests_time_out_and_free_their_thread(tmp_path, quick_timeout
 def test_connections_are_bounded_and_a_stalled_one_gives_its_slot_back(tmp_path, monkeypatch):
     import movrec.tag_editor.server as server_module
 
-    # Idle kept-alive connections keep their slots for the whole test (however slow the machine); only the
-    # stalled body has a short deadline.
+    # Connections waiting for a request keep their slots for the whole test unless a newcomer needs one (however
+    # slow the machine); stalled bodies keep theirs until their deadline, long at first.
     monkeypatch.setattr(server_module, 'HEADER_TIMEOUT_S', 60.0)
-    monkeypatch.setattr(server_module, 'BODY_TIMEOUT_S', 2.0)
+    monkeypatch.setattr(server_module, 'BODY_TIMEOUT_S', 60.0)
     session = EditorSession(SHORT, tmp_path / 'tags.xml')
     server = EditorServer(session, 0, max_connections=2)
     server.start()
     port = server.server_address[1]
     get = _request(port, 'GET', '/api/overview', b'', (f'Host: 127.0.0.1:{port}',))
     get_close = get.replace(b'\r\n\r\n', b'\r\nConnection: close\r\n\r\n')
+    stall = b'POST /api/op HTTP/1.1\r\nContent-Length: 50\r\n\r\n{'
 
     def served_again(within: float) -> None:
         deadline = time.monotonic() + within
@@ -546,17 +547,29 @@ def test_connections_are_bounded_and_a_stalled_one_gives_its_slot_back(tmp_path,
             assert statuses == [503] and time.monotonic() < deadline, statuses
             time.sleep(0.05)
 
+    def stalled() -> socket.socket:
+        sock = socket.create_connection(('127.0.0.1', port), timeout=5)
+        sock.sendall(stall)
+        return sock
+
     try:
-        held = [socket.create_connection(('127.0.0.1', port), timeout=5) for _ in range(2)]
-        for sock in held:  # both are being served (kept alive after an answer)
+        idle = [socket.create_connection(('127.0.0.1', port), timeout=5) for _ in range(2)]
+        for sock in idle:  # both served, then kept alive waiting for another request
             sock.sendall(get)
             assert sock.recv(12) == b'HTTP/1.1 200'
-        assert _statuses(_raw(port, b'')) == [503]
+        # Waiting connections give their slot up to a newcomer (issue 20: silent connections locked the user out).
+        assert _statuses(_raw(port, get_close)) == [200]
+        for sock in idle:
+            sock.close()
+        held = [stalled(), stalled()]  # both busy receiving a body: nothing to give up
+        deadline = time.monotonic() + 5
+        while _statuses(_raw(port, get_close, wait=0.3)) != [503]:  # once the server has taken both
+            assert time.monotonic() < deadline
         held[0].close()
-        served_again(within=2)
+        served_again(within=5)
         # A stalled body holds its slot only until its deadline.
-        held[0] = socket.create_connection(('127.0.0.1', port), timeout=5)
-        held[0].sendall(b'POST /api/op HTTP/1.1\r\nContent-Length: 50\r\n\r\n{')
+        monkeypatch.setattr(server_module, 'BODY_TIMEOUT_S', 2.0)
+        held[0] = stalled()
         stalled_since = time.monotonic()
         while (statuses := _statuses(_raw(port, get_close, wait=0.3))) != [503]:  # once the server has taken it
             assert statuses == [200] and time.monotonic() - stalled_since < 1.5, statuses

@@ -269,8 +269,9 @@ def write_together(files: Sequence[tuple[str | os.PathLike, bytes]], what: str =
 
 
 def _link_aside(path: Path) -> str:
-    """A hard link to ``path`` under an unpredictable name beside it (``link`` never follows or replaces what
-    is at the new name); its previous content, kept while a group of files is replaced."""
+    """``path``'s previous content kept beside it under an unpredictable name while a group of files is replaced:
+    a hard link (``link`` never follows or replaces what is at the new name), or where the file system has none
+    (FAT, exFAT: a USB stick) a copy into an ``O_EXCL`` temporary file."""
     import secrets
 
     for _ in range(8):
@@ -280,6 +281,20 @@ def _link_aside(path: Path) -> str:
             return aside
         except FileExistsError:
             continue
+        except OSError as exc:
+            if exc.errno not in (errno.EPERM, errno.EOPNOTSUPP, errno.ENOTSUP, errno.EMLINK, errno.EXDEV):
+                raise
+            from .inputs import open_regular
+
+            fd, aside = tempfile.mkstemp(dir=path.parent, prefix=f'.{path.name}.', suffix='.old')
+            try:
+                with open_regular(path) as fin, os.fdopen(fd, 'wb') as fout:
+                    shutil.copyfileobj(fin, fout)
+            except BaseException:
+                with contextlib.suppress(OSError):
+                    os.unlink(aside)
+                raise
+            return aside
     raise OutputError(f'{path}: cannot keep the previous file aside')
 
 

@@ -167,3 +167,51 @@ def test_a_bag_is_never_written_through_a_symlink(tmp_path):
     (tmp_path / 'bag').symlink_to(tmp_path / 'elsewhere')
     with pytest.raises(BagError, match=r'bag: is a symbolic link, not a directory'):
         SkeletonBagWriter(tmp_path / 'bag', overwrite=True)
+
+
+# --- several files as one change (issue 20: a tag file and its twin) -----------------------------------------
+
+@pytest.mark.parametrize('no_hard_links', [False, True])
+def test_write_together_puts_every_file_back_when_a_rename_fails(tmp_path, monkeypatch, no_hard_links):
+    import errno
+
+    from movement_common import outputs
+
+    a, b = tmp_path / 'a.xml', tmp_path / 'a.csv'
+    a.write_text('old a')
+    b.write_text('old b')
+    if no_hard_links:  # FAT, exFAT: the previous content is copied aside instead
+        def no_link(*_a, **_k):
+            raise OSError(errno.EPERM, 'Operation not permitted')
+
+        monkeypatch.setattr(outputs.os, 'link', no_link)
+    real_replace = os.replace
+
+    def second_fails(src, dst):
+        if str(dst) == str(b):
+            raise OSError(errno.EIO, 'Input/output error')
+        return real_replace(src, dst)
+
+    monkeypatch.setattr(outputs.os, 'replace', second_fails)
+    with pytest.raises(outputs.OutputError, match='none of them was changed'):
+        outputs.write_together([(a, b'new a'), (b, b'new b')])
+    assert (a.read_text(), b.read_text()) == ('old a', 'old b')
+    assert sorted(p.name for p in tmp_path.iterdir()) == ['a.csv', 'a.xml']
+    monkeypatch.setattr(outputs.os, 'replace', real_replace)
+    outputs.write_together([(a, b'new a'), (b, b'new b')])
+    assert (a.read_text(), b.read_text()) == ('new a', 'new b')
+    assert sorted(p.name for p in tmp_path.iterdir()) == ['a.csv', 'a.xml']
+
+
+def test_open_lock_never_follows_a_link_or_opens_a_fifo(tmp_path):
+    from movement_common.outputs import OutputError, open_lock
+
+    (tmp_path / 'dangling.lock').symlink_to(tmp_path / 'target')
+    with pytest.raises(OutputError, match='symbolic link'):
+        open_lock(tmp_path / 'dangling.lock')
+    assert not (tmp_path / 'target').exists()
+    os.mkfifo(tmp_path / 'fifo.lock')
+    with pytest.raises(OutputError, match='FIFO'):
+        open_lock(tmp_path / 'fifo.lock')
+    with open_lock(tmp_path / 'new.lock') as fh:
+        assert os.fstat(fh.fileno()).st_size == 0

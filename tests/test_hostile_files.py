@@ -629,7 +629,10 @@ def test_also_silent_connections_cannot_lock_the_user_out(tmp_path, monkeypatch)
         session.close()
 
 
-def test_also_a_narrowed_chunk_index_loses_no_message_silently(tmp_path):
+@pytest.mark.parametrize('record_too', [False, True])
+def test_also_a_narrowed_chunk_index_loses_no_message_silently(tmp_path, record_too):
+    from movement_common.bags import read_body_streams
+
     bag = _copy_short(tmp_path)
     mcap = bag / 'lasa_short.mcap'
     chunk = _chunks(mcap)[0]
@@ -637,10 +640,14 @@ def test_also_a_narrowed_chunk_index_loses_no_message_silently(tmp_path):
     key = struct.pack('<QQQ', chunk.message_start_time, chunk.message_end_time, chunk.chunk_start_offset)
     at = data.find(key)
     assert at > 0 and data.find(key, at + 1) < 0
-    narrowed = chunk.message_start_time + (chunk.message_end_time - chunk.message_start_time) // 10
-    data[at + 8:at + 16] = struct.pack('<Q', narrowed)  # the chunk index's end time
+    narrowed = struct.pack('<Q', chunk.message_start_time + (chunk.message_end_time - chunk.message_start_time) // 10)
+    data[at + 8:at + 16] = narrowed  # the chunk index's end time
+    if record_too:  # the chunk record's own end time as well: only the messages themselves tell
+        data[chunk.chunk_start_offset + 17:chunk.chunk_start_offset + 25] = narrowed
     mcap.write_bytes(bytes(data))
-    from movement_common.bags import read_body_streams
-
-    with pytest.raises(BagError, match='outside the time range its index declares'):
+    with pytest.raises(BagError, match='the index is wrong'):
         read_body_streams(bag)
+    if not record_too:  # rosbags' own reader (bag info, the frame reader) is refused the bag as well
+        for read in (bag_info, read_frames):
+            with pytest.raises(BagError, match='the index is wrong'):
+                read(bag)

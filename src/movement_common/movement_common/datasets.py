@@ -273,7 +273,14 @@ def load_labelled_dir(root: str | os.PathLike) -> list[Sample]:
 def write_labelled_dir(samples: Iterable[Sample], root: str | os.PathLike,
                        columns: Sequence[str] | None = None) -> list[Path]:
     """Write samples in the labelled-directory format; return the files written (each atomically)."""
+    from .tags import label_problem
+
     root = Path(root)
+    samples = list(samples)
+    for s in samples:  # the one label rule, before anything is written: what is written can be read back
+        problem = label_problem(s.label)
+        if problem:
+            raise ValueError(f'class {s.label[:40]!r}: {problem}')
     written = []
     counters: dict[str, int] = {}
     for s in samples:

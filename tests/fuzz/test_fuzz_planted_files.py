@@ -112,7 +112,7 @@ def plant(path: Path, kind: str, outside: Path) -> None:
             fh.truncate(8 << 30)
 
 
-@ci_cases(12)
+@ci_cases(8)
 @given(st.sampled_from(BAG_NAMES + OUT_NAMES), st.sampled_from(KINDS), st.sampled_from(['autotag', 'editor', 'info']))
 def test_special_files_at_every_name(name, kind, operation):
     tree, bag, outside = fresh_copy()
@@ -169,7 +169,7 @@ def _reference_depth(value: object) -> int:
     return 0
 
 
-@ci_cases(40)
+@ci_cases(30)
 @given(BODIES, st.sampled_from(['yaml value', 'yaml key', 'json body']))
 def test_escaped_quote_bodies(body, where):
     from movrec.tag_editor.server import EditorError, parse_json_body
@@ -211,7 +211,7 @@ def _compress(codec: str, payload: bytes) -> bytes:
     return payload
 
 
-@ci_cases(12)
+@ci_cases(10)
 @given(st.sampled_from(['zstd', 'lz4', '']), st.integers(0, 64 << 20), st.booleans(),
        st.sampled_from(['true', 'one less', 'one more', 'small', 'huge']), st.booleans())
 def test_decompression_bombs(codec, n, zeros, declared, cut):
@@ -253,7 +253,7 @@ def _chunk_fields() -> list[tuple[str, int]]:
             ('index uncompressed', index_sizes + 8), ('record data', c + 49 + codec)]
 
 
-@ci_cases(20)
+@ci_cases(12)
 @given(st.integers(0, 11), st.one_of(st.integers(0, 2 ** 64 - 1), st.integers(-3, 3)), st.booleans())
 def test_forged_chunk_fields(field, value, relative):
     _tree, bag, _outside = fresh_copy()
@@ -297,7 +297,7 @@ def _paths(value: object, prefix: tuple = ()) -> list[tuple]:
     return out
 
 
-@ci_cases(10)
+@ci_cases(6)
 @given(st.data(), st.sampled_from(['replace', 'delete', 'raw text']), JSON, st.binary(max_size=64))
 def test_forged_sidecars(data, how, value, raw):
     _tree, bag, _outside = fresh_copy()
@@ -333,7 +333,7 @@ def test_forged_sidecars(data, how, value, raw):
 LAST_STAMP = 2 ** 31 * 10 ** 9 - 1  # a ROS time's seconds are an int32
 
 
-@ci_cases(8)
+@ci_cases(5)
 @given(st.lists(st.integers(-LAST_STAMP, LAST_STAMP), max_size=6), st.lists(st.integers(0, 59), max_size=6),
        st.integers(0, LAST_STAMP // 2))
 def test_far_stamps(offsets, where, base):

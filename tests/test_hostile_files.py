@@ -127,6 +127,24 @@ def test_item2_autotag_never_writes_through_planted_temporary_names(tmp_path):
         assert f.is_file() and not f.is_symlink(), f
 
 
+def test_item2_a_bag_is_never_built_in_a_planted_staging_directory(tmp_path):
+    outside = tmp_path / 'outside'
+    outside.mkdir()
+    (tmp_path / f'.bag.partial-{os.getpid()}').symlink_to(outside)  # the name the writer once used
+    frames = read_frames(SHORT)[:20]
+    with SkeletonBagWriter(tmp_path / 'bag') as w:
+        for f in frames:
+            w.write(f)
+    assert list(outside.iterdir()) == [] and len(read_frames(tmp_path / 'bag')) == 20
+    assert oct((tmp_path / 'bag').stat().st_mode & 0o777) == oct(0o777 & ~_umask())
+
+
+def _umask() -> int:
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
 def test_item2_a_dangling_lock_link_is_refused_not_followed(tmp_path):
     bag = _copy_short(tmp_path / 'tree')
     target = tmp_path / 'created-by-autotag'

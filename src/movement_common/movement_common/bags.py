@@ -1506,9 +1506,7 @@ def write_marker_bag(path: str | os.PathLike, instants: Iterable[Sequence[Skelet
 
     path = Path(path)
     store = typestore()
-    tmp = path.parent / f'.{path.name}.partial-{os.getpid()}'
-    shutil.rmtree(tmp, ignore_errors=True)
-    tmp.mkdir(parents=True)
+    tmp = staging_dir(path)
     templates: dict[tuple, tuple[bytearray, list, list]] = {}
     count = 0
     try:

@@ -322,12 +322,12 @@ def open_lock(path: str | os.PathLike) -> IO[bytes]:
 
 
 def staging_dir(dest: str | os.PathLike) -> Path:
-    """A fresh hidden directory beside ``dest`` to build a directory output in (``.NAME.partial-PID``)."""
+    """A fresh hidden directory beside ``dest`` to build a directory output in (``.NAME.partial-XXXXXXXX``: made
+    by ``mkdtemp``, an unpredictable name that nothing planted can be at; mode as ``mkdir`` gives it)."""
     dest = Path(dest)
-    staging = dest.parent / f'.{dest.name}.partial-{os.getpid()}'
-    shutil.rmtree(staging, ignore_errors=True)
     dest.parent.mkdir(parents=True, exist_ok=True)
-    staging.mkdir()
+    staging = Path(tempfile.mkdtemp(dir=dest.parent, prefix=f'.{dest.name}.partial-'))
+    os.chmod(staging, 0o777 & ~current_umask())
     return staging
 
 
@@ -341,8 +341,9 @@ def replace_dir(staged: str | os.PathLike, dest: str | os.PathLike, may_replace:
     if dest.exists():
         if not may_replace(dest):
             raise OutputError(f'{dest}: exists and is not a {what} this program wrote; not replacing it')
-        old = dest.parent / f'.{dest.name}.old-{os.getpid()}'
-        shutil.rmtree(old, ignore_errors=True)
+        import secrets
+
+        old = dest.parent / f'.{dest.name}.old-{secrets.token_hex(8)}'  # unpredictable: nothing planted there
         os.replace(dest, old)
     try:
         os.replace(staged, dest)

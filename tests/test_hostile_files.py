@@ -551,6 +551,18 @@ def test_item8_folder_names_are_inert_in_the_index_and_the_report(tmp_path):
     assert '| =HYPERLINK' not in report and "| '=HYPERLINK" in report
 
 
+def test_item8_column_names_are_guarded_in_written_trajectory_csvs(tmp_path):
+    from movement_common.datasets import read_trajectory_csv, write_labelled_dir
+    from movement_common.trajectory import Sample
+
+    t = np.linspace(0, 1, 5)
+    paths = write_labelled_dir([Sample('a', t, np.column_stack([t, t]), meta={'columns': ['=cmd|x', 'y']})],
+                               tmp_path)
+    header = paths[0].read_text().splitlines()[0]
+    assert header == "t,'=cmd|x,y"
+    assert read_trajectory_csv(paths[0])[2] == ['=cmd|x', 'y']
+
+
 # --- 9. one label rule everywhere -------------------------------------------------------------------------------
 
 def test_item9_class_folder_names_follow_the_label_rule(tmp_path):

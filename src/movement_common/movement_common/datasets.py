@@ -36,7 +36,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .outputs import open_atomic
+from .outputs import csv_cell_value, csv_safe_cell, open_atomic
 from .trajectory import Sample
 
 #: Demonstrations 1-3 of every LASA shape train the default models, 4-7 test them.
@@ -165,7 +165,7 @@ def read_trajectory_csv(path: str | os.PathLike) -> tuple[np.ndarray, np.ndarray
             first = next(reader, [])
             if not first or not any(c.strip() for c in first):
                 raise DataError(f'{path}:1: empty file, expected a header "t,<coordinate names>"')
-            header = [c.strip() for c in first]
+            header = [csv_cell_value(c.strip()) for c in first]
             if header[0].lower() != 't' or len(header) < 2 or any(not c for c in header[1:]):
                 raise DataError(f'{path}:1: expected a header "t,<coordinate names>", got {",".join(header)[:200]!r}')
             width = len(header)
@@ -292,7 +292,7 @@ def write_labelled_dir(samples: Iterable[Sample], root: str | os.PathLike,
         path = root / folder / f'{folder}_{counters[folder]:04d}.csv'
         with open_atomic(path, 'w', what='trajectory file', newline='') as fh:
             writer = csv.writer(fh)
-            writer.writerow(['t', *cols])
+            writer.writerow(['t', *map(csv_safe_cell, cols)])  # names from an input's header: formula-guarded
             for ti, xi in zip(s.t, s.x):
                 writer.writerow([f'{ti:.6f}', *(f'{v:.6f}' for v in xi)])
         written.append(path)

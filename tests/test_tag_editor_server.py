@@ -557,8 +557,9 @@ def test_connections_are_bounded_and_a_stalled_one_gives_its_slot_back(tmp_path,
         for sock in idle:  # both served, then kept alive waiting for another request
             sock.sendall(get)
             assert sock.recv(12) == b'HTTP/1.1 200'
-        # Waiting connections give their slot up to a newcomer (issue 20: silent connections locked the user out).
-        assert _statuses(_raw(port, get_close)) == [200]
+        # Waiting connections give their slot up to a newcomer (issue 20: silent connections locked the user out),
+        # from the moment each is back waiting for its next request (just after its answer went out).
+        served_again(within=5)
         for sock in idle:
             sock.close()
         held = [stalled(), stalled()]  # both busy receiving a body: nothing to give up

@@ -141,7 +141,7 @@ def json_depth(text: str) -> int:
     (``"(?:[^"\\]|\\.)*"`` on a body of escaped quotes) takes time quadratic in its length."""
     depth = deepest = 0
     in_string = False
-    # Only the characters that change the state matter; the rest are skipped a run at a time by ``find``.
+    # Only the characters that change the state matter; the rest are skipped a run at a time (one character class).
     i, n = 0, len(text)
     while i < n:
         if in_string:

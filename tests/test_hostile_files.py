@@ -285,7 +285,7 @@ def _chunks(mcap: Path) -> list:
 def _bomb_bag(tmp_path: Path, expands_to: int = 1 << 30) -> Path:
     """The short bag with its first chunk's zstd data replaced by a frame of zeros expanding to ``expands_to``
     bytes (padded to the same length with a zstd skippable frame): the chunk still declares its real size."""
-    from backports import zstd
+    from rosbags.rosbag2.storage_mcap import zstd
 
     bag = _copy_short(tmp_path, 'bomb')
     mcap = bag / 'lasa_short.mcap'

@@ -201,7 +201,7 @@ def test_escaped_quote_bodies(body, where):
 
 def _compress(codec: str, payload: bytes) -> bytes:
     if codec == 'zstd':
-        from backports import zstd
+        from rosbags.rosbag2.storage_mcap import zstd
 
         return zstd.compress(payload, level=1)
     if codec == 'lz4':

@@ -140,10 +140,8 @@ MAX_CHUNK_BYTES = 256 << 20
 
 def _decompressor(codec: str) -> Any:
     if codec == 'zstd':
-        try:
-            from compression import zstd  # Python 3.14
-        except ImportError:
-            from backports import zstd  # what rosbags uses before 3.14
+        from rosbags.rosbag2.storage_mcap import zstd  # the zstd rosbags reads with (3.14's, else backports')
+
         return zstd.ZstdDecompressor()
     if codec == 'lz4':
         from lz4.frame import LZ4FrameDecompressor

@@ -40,7 +40,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .outputs import open_atomic
+from .outputs import csv_cell_value, csv_safe_cell, open_atomic
 from .trajectory import Sample
 
 #: Demonstrations 1-3 of every LASA shape train the default models, 4-7 test them.
@@ -153,7 +153,7 @@ def read_trajectory_csv(path: str | os.PathLike) -> tuple[np.ndarray, np.ndarray
     file needs about the size of its numbers, not 20 times the file.
     """
     path = Path(path)
-    from .inputs import NotARegularFile, open_regular
+    from .inputs import LineTooLong, NotARegularFile, bounded_lines, open_regular
 
     try:
         fh = open_regular(path, 'r', encoding='utf-8-sig', newline='')
@@ -165,11 +165,11 @@ def read_trajectory_csv(path: str | os.PathLike) -> tuple[np.ndarray, np.ndarray
     lineno = 1
     try:
         with fh:
-            reader = csv.reader(fh)
+            reader = csv.reader(bounded_lines(fh))
             first = next(reader, [])
             if not first or not any(c.strip() for c in first):
                 raise DataError(f'{path}:1: empty file, expected a header "t,<coordinate names>"')
-            header = [c.strip() for c in first]
+            header = [csv_cell_value(c.strip()) for c in first]
             if header[0].lower() != 't' or len(header) < 2 or any(not c for c in header[1:]):
                 raise DataError(f'{path}:1: expected a header "t,<coordinate names>", got {",".join(header)[:200]!r}')
             width = len(header)
@@ -188,6 +188,8 @@ def read_trajectory_csv(path: str | os.PathLike) -> tuple[np.ndarray, np.ndarray
                     raise DataError(f'{path}:{lineno}: time {nums[0]:g} does not increase (previous {prev:g})')
                 prev = nums[0]
                 values.extend(nums)
+    except LineTooLong as exc:
+        raise DataError(f'{path}: {exc}') from None
     except (UnicodeDecodeError, csv.Error, OSError) as exc:
         raise DataError(f'{path}:{lineno}: cannot read: {exc}') from None
     n_rows = len(values) // width
@@ -253,8 +255,13 @@ def load_labelled_dir(root: str | os.PathLike) -> list[Sample]:
         folders = sorted(p for p in root.iterdir() if p.is_dir() and not p.name.startswith('.'))
     except OSError as exc:
         raise DataError(f'{root}: cannot read: {exc.strerror or exc}') from None
+    from .tags import label_problem
+
     for label_dir in folders:
         label = label_of_folder(label_dir.name)
+        problem = label_problem(label)  # the tag files' rule: the label goes into models and tag files
+        if problem:
+            raise DataError(f'{label_dir}: the class folder\'s name is not a usable label ({problem}); rename it')
         for csv_path in _class_files(label_dir):
             t, x, cols = read_trajectory_csv(csv_path)
             if names is None:
@@ -270,7 +277,14 @@ def load_labelled_dir(root: str | os.PathLike) -> list[Sample]:
 def write_labelled_dir(samples: Iterable[Sample], root: str | os.PathLike,
                        columns: Sequence[str] | None = None) -> list[Path]:
     """Write samples in the labelled-directory format; return the files written (each atomically)."""
+    from .tags import label_problem
+
     root = Path(root)
+    samples = list(samples)
+    for s in samples:  # the one label rule, before anything is written: what is written can be read back
+        problem = label_problem(s.label)
+        if problem:
+            raise ValueError(f'class {s.label[:40]!r}: {problem}')
     written = []
     counters: dict[str, int] = {}
     for s in samples:
@@ -282,7 +296,7 @@ def write_labelled_dir(samples: Iterable[Sample], root: str | os.PathLike,
         path = root / folder / f'{folder}_{counters[folder]:04d}.csv'
         with open_atomic(path, 'w', what='trajectory file', newline='') as fh:
             writer = csv.writer(fh)
-            writer.writerow(['t', *cols])
+            writer.writerow(['t', *map(csv_safe_cell, cols)])  # names from an input's header: formula-guarded
             for ti, xi in zip(s.t, s.x):
                 writer.writerow([f'{ti:.6f}', *(f'{v:.6f}' for v in xi)])
         written.append(path)
@@ -322,6 +336,8 @@ def _valid_utf8_escapes(name: str) -> bool:
 
 #: A labelled directory's own split (see the module docstring).
 SPLIT_FILE = 'split.json'
+#: Largest ``split.json`` read: the names of a million trajectory files.
+MAX_SPLIT_BYTES = 64 << 20
 
 
 def write_split(root: str | os.PathLike, train: Iterable[str | os.PathLike], test: Iterable[str | os.PathLike]) -> Path:
@@ -339,13 +355,20 @@ def write_split(root: str | os.PathLike, train: Iterable[str | os.PathLike], tes
 
 
 def _split_from_file(samples: list[Sample], root: Path, split: str) -> list[Sample]:
-    import json
+
+    from .inputs import FileTooLarge, NotARegularFile, read_json_bounded
 
     path = root / SPLIT_FILE
-    try:
-        spec = json.loads(path.read_text())
+    try:  # bounded, regular files only: a FIFO or a /dev/zero link there must not hang or fill memory
+        spec = read_json_bounded(path, MAX_SPLIT_BYTES)
         wanted = set(spec[split])
-    except (OSError, ValueError, KeyError, TypeError) as exc:
+        if not all(isinstance(w, str) for w in wanted):
+            raise TypeError('file names must be text')
+    except NotARegularFile:
+        raise DataError(f'{path}: not a regular file') from None
+    except FileTooLarge as exc:
+        raise DataError(f'{path}: {exc.size} bytes, more than a split file holds ({MAX_SPLIT_BYTES})') from None
+    except (OSError, ValueError, KeyError, TypeError, RecursionError) as exc:
         raise DataError(f'{path}: unusable split file ({exc!r}); expected {{"train": [...], "test": [...]}}') from None
     chosen = [s for s in samples if Path(s.source).resolve().relative_to(root.resolve()).as_posix() in wanted]
     if len(chosen) != len(wanted):
@@ -413,7 +436,7 @@ def select_data(spec: str, split: str | None = None, role: str = 'train', seed: 
         return DataChoice(parts[split], total, split,
                           f'the folder {split}/; the {len(parts[other])} of {other}/ are the {other} split')
     samples = load_labelled_dir(spec)
-    if (root / SPLIT_FILE).is_file():
+    if os.path.lexists(root / SPLIT_FILE):   # a FIFO there is refused by the reader, not ignored
         split = split or role
         if split == 'all':
             return DataChoice(samples, len(samples), split, f'the whole directory ({SPLIT_FILE} not applied)')

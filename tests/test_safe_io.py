@@ -399,7 +399,8 @@ def test_item8_one_class_is_an_error(capsys, tmp_path):
 
 def test_item8_no_test_files_is_an_error_and_unseen_labels_a_warning(capsys, tmp_path, models):
     root = write_dataset(tmp_path / 'd', per_class=1)
-    assert_error(capsys, ['evaluate', '--model', models['dmp'], '--data', root],
+    # A plain directory is used whole; only --split cuts it, and a class of one example is all train.
+    assert_error(capsys, ['evaluate', '--model', models['dmp'], '--data', root, '--split', 'test'],
                  r'no test trajectories to evaluate')
     other = write_dataset(tmp_path / 'e', labels=('a', 'b', 'zz'), per_class=1)
     code, _, err = run(capsys, 'evaluate', '--model', models['dmp'], '--data', other, '--split', 'all')

@@ -22,7 +22,7 @@ ROOT = Path(__file__).resolve().parents[1]
 VENV = Path(sys.prefix)
 MODELS = ROOT / 'ros2_ws' / 'models'
 
-pytestmark = [pytest.mark.ros, pytest.mark.slow]
+pytestmark = [pytest.mark.ros, pytest.mark.slow, pytest.mark.timeout(1200)]
 
 
 def _load(name: str, path: Path):
@@ -39,30 +39,29 @@ def launch_checks():
     return _load('movrec_test_graph_launch_file', ROOT / 'tests' / 'test_graph_launch_file.py')
 
 
-def build_env() -> dict[str, str]:
-    """The recipe of ros2_ws/setup.sh: the wheels' ament prefix is the venv."""
-    env = dict(os.environ)
+def build_env(base: dict[str, str] | None = None) -> dict[str, str]:
+    """The recipe of ros2_ws/setup.sh: the wheels' ament prefix is the venv (on ``base``: a test's ROS env)."""
+    env = dict(os.environ if base is None else base)
     env.update(VIRTUAL_ENV=str(VENV), AMENT_PREFIX_PATH=str(VENV), CMAKE_PREFIX_PATH=str(VENV),
                PATH=f'{VENV / "bin"}{os.pathsep}{env.get("PATH", "")}')
     env.pop('MOVREC_MODELS_DIR', None)
     return env
 
 
-def in_install(install: Path, command: str, cwd: Path, timeout: int) -> subprocess.CompletedProcess:
-    """``source install/setup.bash`` then ``command`` in bash, bounded by timeout -s KILL."""
+def in_install(procs, install: Path, command: str, cwd: Path, timeout: int) -> subprocess.CompletedProcess:
+    """``source install/setup.bash`` then ``command`` in bash: a process group that dies with the test."""
     script = f'source {install}/setup.bash && {command}'
-    return subprocess.run(['timeout', '-s', 'KILL', str(timeout), 'bash', '-c', script], cwd=cwd, env=build_env(),
-                          capture_output=True, text=True, timeout=timeout + 30)
+    return procs.run(['bash', '-c', script], timeout=timeout, cwd=cwd, env=build_env(procs.env))
 
 
 @pytest.fixture(scope='module')
-def install(tmp_path_factory) -> Path:
+def install(tmp_path_factory, procs_module) -> Path:
     base = tmp_path_factory.mktemp('colcon')
-    cmd = ['timeout', '-s', 'KILL', '900', str(VENV / 'bin' / 'colcon'), '--log-base', str(base / 'log'), 'build',
+    cmd = [str(VENV / 'bin' / 'colcon'), '--log-base', str(base / 'log'), 'build',
            '--base-paths', str(ROOT / 'src'), '--build-base', str(base / 'build'),
            '--install-base', str(base / 'install'), '--event-handlers', 'console_cohesion-', 'summary+',
            '--cmake-args', '-DBUILD_TESTING=OFF']
-    done = subprocess.run(cmd, cwd=base, env=build_env(), capture_output=True, text=True, timeout=960)
+    done = procs_module.run(cmd, timeout=960, cwd=base, env=build_env(procs_module.env))
     assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
     return base / 'install'
 
@@ -95,12 +94,12 @@ def test_installed_launch_file_finds_its_installed_config(install, monkeypatch):
     assert [p for n in launch.nodes for p in checks.problems(n)] == []
 
 
-def test_installed_executables_replay_a_bag_with_models_from_the_share_directory(install, tmp_path):
+def test_installed_executables_replay_a_bag_with_models_from_the_share_directory(install, tmp_path, procs):
     if not all((MODELS / f'{k}_default.npz').is_file() for k in ('dmp', 'hmm')):
         pytest.skip('default models not trained (run bash ros2_ws/setup.sh)')
     movrec = install / 'movrec' / 'lib' / 'movrec' / 'movrec'
     # The documented step: train into share/ (the DMP, a few seconds), or copy models trained elsewhere (the HMM).
-    done = in_install(install, f'{movrec} install-models --recognizer dmp && '
+    done = in_install(procs, install, f'{movrec} install-models --recognizer dmp && '
                                f'{movrec} install-models --recognizer hmm --from {MODELS}', tmp_path, 300)
     assert done.returncode == 0, done.stdout + done.stderr
     for kind in ('dmp', 'hmm'):
@@ -113,15 +112,15 @@ def test_installed_executables_replay_a_bag_with_models_from_the_share_directory
              'print(json.dumps({"modules": [movrec.__file__, movement_ros.__file__], '
              '"exes": [find_executable(s)[0] for s in graph_nodes()], "params": str(default_params_file()), '
              '"models": [str(default_model_path(k)) for k in ("dmp", "hmm")]}))')
-    done = in_install(install, f'python3 -c {probe!r}', tmp_path, 60)
+    done = in_install(procs, install, f'python3 -c {probe!r}', tmp_path, 60)
     assert done.returncode == 0, done.stderr
     where = json.loads(done.stdout.strip().splitlines()[-1])
     paths = [p for v in where.values() for p in ([v] if isinstance(v, str) else v)]
     assert all(Path(p).is_relative_to(install) for p in paths), where
 
     out = tmp_path / 'demo.json'
-    done = in_install(install, f'{movrec} demo --bag {ROOT / "bags" / "lasa_short"} --rate 10 --json {out} --verbose',
-                      tmp_path, 240)
+    done = in_install(procs, install, f'{movrec} demo --bag {ROOT / "bags" / "lasa_short"} --rate 10 --json {out} '
+                                      '--verbose', tmp_path, 240)
     assert done.returncode == 0, done.stdout[-4000:] + done.stderr[-2000:]
     summary = json.loads(out.read_text())
     assert summary['segment_f1'] == 1.0 and summary['n_segments'] == summary['n_tags'] == 10

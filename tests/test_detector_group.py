@@ -6,7 +6,6 @@ Real DDS on loopback: the test publishes a writing hand on ``cam_a/skeleton`` an
 
 from __future__ import annotations
 
-import os
 import subprocess
 import sys
 import time
@@ -21,30 +20,24 @@ rclpy = pytest.importorskip('rclpy')
 sys.path.insert(0, str(Path(__file__).parent / 'graph_helpers'))
 
 
-def _env(tmp: Path) -> dict[str, str]:
-    return dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
-                ROS_DOMAIN_ID=os.environ.get('ROS_DOMAIN_ID', '57'), ROS_LOG_DIR=str(tmp / 'log'),
-                PYTHONUNBUFFERED='1')
+def _group(procs, args: list[str], log: Path) -> subprocess.Popen:
+    return procs.popen([sys.executable, '-m', 'motion_detector.group', *args], stdout=open(log, 'w'),
+                       stderr=subprocess.STDOUT)
 
 
-def _group(args: list[str], tmp: Path, log: Path) -> subprocess.Popen:
-    return subprocess.Popen(['timeout', '-s', 'KILL', '90', sys.executable, '-m', 'motion_detector.group', *args],
-                            env=_env(tmp), stdout=open(log, 'w'), stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
-
-
-def test_a_camera_name_that_is_no_ros_name_stops_the_group_at_start_with_one_line(tmp_path):
+def test_a_camera_name_that_is_no_ros_name_stops_the_group_at_start_with_one_line(tmp_path, procs):
     log = tmp_path / 'group.log'
-    proc = _group(['cam_a', 'living room'], tmp_path, log)
+    proc = _group(procs, ['cam_a', 'living room'], log)
     assert proc.wait(timeout=60) == 1
     text = log.read_text()
     assert 'camera names must be ROS name tokens' in text and "'living room'" in text
     assert 'Traceback' not in text
-    proc = _group([], tmp_path, log)
+    proc = _group(procs, [], log)
     assert proc.wait(timeout=60) == 1
     assert 'usage: motion_detector_group CAMERA' in log.read_text()
 
 
-def test_each_camera_gets_its_own_node_inputs_and_movements_and_idle_samples_are_thinned(tmp_path, monkeypatch):
+def test_each_camera_gets_its_own_node_inputs_and_movements_and_idle_samples_are_thinned(tmp_path, procs, ros_env):
     import numpy as np
     from rclpy.executors import SingleThreadedExecutor
     from skeletons import REST, body, skeleton, writing_hands
@@ -60,10 +53,9 @@ def test_each_camera_gets_its_own_node_inputs_and_movements_and_idle_samples_are
                       '    idle_sample_period_s: 0.5\n'
                       '/**/motion_detector_cam_b:\n  ros__parameters:\n    idle_sample_period_s: 2.0\n',
                       encoding='utf-8')
-    proc = _group(['cam_a', 'cam_b', '--ros-args', '--params-file', str(params)], tmp_path, log)
-    monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    proc = _group(procs, ['cam_a', 'cam_b', '--ros-args', '--params-file', str(params)], log)
     ctx = rclpy.Context()
-    rclpy.init(context=ctx, domain_id=int(os.environ.get('ROS_DOMAIN_ID', '57')))
+    rclpy.init(context=ctx, domain_id=int(ros_env['ROS_DOMAIN_ID']))
     node = rclpy.create_node('group_probe', context=ctx)
     executor = SingleThreadedExecutor(context=ctx)
     executor.add_node(node)
@@ -102,8 +94,7 @@ def test_each_camera_gets_its_own_node_inputs_and_movements_and_idle_samples_are
         executor.shutdown()
         node.destroy_node()
         rclpy.shutdown(context=ctx)
-        proc.terminate()
-        proc.wait(timeout=30)
+        procs.stop(proc, timeout=30)
     text = log.read_text()
     assert '[motion_detector_cam_a]' in text and '[motion_detector_cam_b]' in text, text
     assert 'cam_a/skeleton' in text and 'cam_b/skeleton' in text

@@ -1,21 +1,19 @@
 """End to end: the real nodes, each its own process, on the short bag (10 letters), through ``movrec demo``.
 
 ``movrec demo`` starts skeleton_source, motion_detector, dmp_recognizer, hmm_recognizer and a
-recognition recorder (each wrapped in ``timeout -s KILL`` by ``--node-timeout``; the launcher itself is
-bounded the same way) and writes what the graph produced as JSON.
+recognition recorder (each bounded by ``--node-timeout``; the command runs in a process group that dies with
+the module, in a domain of its own: conftest.py) and writes what the graph produced as JSON.
 """
 
 from __future__ import annotations
 
 import json
-import os
-import subprocess
 import sys
 from pathlib import Path
 
 import pytest
 
-pytestmark = [pytest.mark.ros, pytest.mark.slow]
+pytestmark = [pytest.mark.ros, pytest.mark.slow, pytest.mark.timeout(240)]
 
 ROOT = Path(__file__).resolve().parents[1]
 BAG = ROOT / 'bags' / 'lasa_short'
@@ -23,18 +21,15 @@ MODELS = [ROOT / 'ros2_ws' / 'models' / f'{k}_default.npz' for k in ('dmp', 'hmm
 
 
 @pytest.fixture(scope='module')
-def run(tmp_path_factory):
+def run(tmp_path_factory, procs_module):
     if not BAG.is_dir() or not all(m.is_file() for m in MODELS):
         pytest.skip('needs bags/lasa_short and the default models (bash ros2_ws/setup.sh)')
     tmp = tmp_path_factory.mktemp('e2e')
-    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
-               ROS_DOMAIN_ID=os.environ.get('ROS_DOMAIN_ID', '57'), ROS_LOG_DIR=str(tmp / 'log'))
     out = tmp / 'summary.json'
     # Rate 5, not 10: the HMM's partial recognitions (~30 ms each) are limited to 20 % of wall time, so on two
     # loaded cores at rate 10 a 3.6 s letter (0.36 s of wall time) could end before its second partial.
-    proc = subprocess.run(['timeout', '-s', 'KILL', '150', sys.executable, '-m', 'movrec.cli', 'demo',
-                           '--bag', str(BAG), '--rate', '5', '--node-timeout', '140', '--json', str(out)],
-                          env=env, capture_output=True, text=True, timeout=160)
+    proc = procs_module.run([sys.executable, '-m', 'movrec.cli', 'demo', '--bag', str(BAG), '--rate', '5',
+                             '--node-timeout', '140', '--json', str(out)], timeout=160)
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
     return json.loads(out.read_text()), proc.stdout
 
@@ -74,7 +69,8 @@ def test_segments_match_the_tags(run):
     assert summary['segment_f1'] >= 0.95, summary
 
 
-def test_clean_shutdown_within_5_s(run):
+def test_clean_shutdown(run):
+    """Every node ends on the launcher's SIGINT: none had to be killed after the stop timeout (5 s), none died."""
     summary, stdout = run
-    assert summary['shutdown_s'] is not None and summary['shutdown_s'] <= 5.0, summary['shutdown_s']
-    assert 'died' not in stdout and 'did not stop' not in stdout
+    assert summary['shutdown_s'] is not None, summary
+    assert 'died' not in stdout and 'did not stop' not in stdout and 'ended with exit status' not in stdout

@@ -1,13 +1,11 @@
 """Bad input and faults: every kind is fed to the running nodes, which stay alive and say why, once.
 
-Each ROS process (the nodes and the feeder) runs under ``timeout -s KILL``; DDS on loopback,
-a domain of its own for this module.
+Each ROS process (the nodes and the feeder) runs in a process group that dies with the test, in a domain of the
+test's own (conftest.py); the nodes are fed once their latched ``~/ready`` is true.
 """
 
 from __future__ import annotations
 
-import os
-import signal
 import subprocess
 import sys
 import tempfile
@@ -20,23 +18,14 @@ pytestmark = pytest.mark.ros
 
 ROOT = Path(__file__).resolve().parents[1]
 PY = sys.executable
-DOMAIN = os.environ.get('ROS_DOMAIN_ID', '57')  # the run's own (ros2_ws/env.sh), so parallel suites do not meet
 DTW = 'movement_common.baselines:DtwNearestNeighbour'
 
 
-def _env(tmp: Path) -> dict[str, str]:
-    env = dict(os.environ)
-    env.update(ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST', ROS_DOMAIN_ID=DOMAIN, ROS_LOG_DIR=str(tmp / 'log'),
-               PYTHONUNBUFFERED='1', RCUTILS_COLORIZED_OUTPUT='0')
-    return env
+def _start(procs, cmd: list[str], log: Path) -> subprocess.Popen:
+    return procs.popen(cmd, stdout=open(log, 'w'), stderr=subprocess.STDOUT)
 
 
-def _start(cmd: list[str], env, log: Path, limit: int = 60) -> subprocess.Popen:
-    return subprocess.Popen(['timeout', '-s', 'KILL', str(limit), *cmd], env=env, stdout=open(log, 'w'),
-                            stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
-
-
-def _wait_for(log: Path, text: str, timeout: float = 30.0) -> str:
+def _wait_for(log: Path, text: str, timeout: float = 60.0) -> str:
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
         content = log.read_text() if log.exists() else ''
@@ -55,23 +44,17 @@ def dtw_model():
         yield path
 
 
-def _stop(proc: subprocess.Popen) -> int:
-    if proc.poll() is None:
-        proc.send_signal(signal.SIGINT)  # timeout forwards it to the node
-    return proc.wait(timeout=10)
-
-
-def test_nodes_survive_every_bad_input_and_say_why(dtw_model, tmp_path):
-    env = _env(tmp_path)
+def test_nodes_survive_every_bad_input_and_say_why(dtw_model, tmp_path, procs, ready_watch):
     md_log, rec_log, feed_log = tmp_path / 'md.log', tmp_path / 'rec.log', tmp_path / 'feed.log'
-    md = _start([PY, '-m', 'motion_detector.node', '--ros-args', '-p', 'clock_jump_s:=1.0', '-p', 'input:=both',
-                 '-p', 'input_qos:=replay', '-p', 'body_timeout_s:=1.0'], env, md_log)
-    rec = _start([PY, '-m', 'movement_ros.recognizer_node', 'dtw', DTW, '--ros-args', '-r', '__node:=dtw_recognizer',
-                  '-p', f'model_path:={dtw_model}', '-p', 'primary_recognizer:=dtw'], env, rec_log)
+    md = _start(procs, [PY, '-m', 'motion_detector.node', '--ros-args', '-p', 'clock_jump_s:=1.0', '-p', 'input:=both',
+                        '-p', 'input_qos:=replay', '-p', 'body_timeout_s:=1.0'], md_log)
+    rec = _start(procs, [PY, '-m', 'movement_ros.recognizer_node', 'dtw', DTW, '--ros-args',
+                         '-r', '__node:=dtw_recognizer', '-p', f'model_path:={dtw_model}',
+                         '-p', 'primary_recognizer:=dtw'], rec_log)
     try:
-        _wait_for(md_log, '; ready')
-        _wait_for(rec_log, '; ready')
-        feeder = _start([PY, str(ROOT / 'tests' / 'graph_helpers' / 'feed_bad_inputs.py')], env, feed_log, 60)
+        late = ready_watch.wait(['motion_detector', 'dtw_recognizer'], 60.0)
+        assert not late, (late, md_log.read_text(), rec_log.read_text())
+        feeder = _start(procs, [PY, str(ROOT / 'tests' / 'graph_helpers' / 'feed_bad_inputs.py')], feed_log)
         assert feeder.wait(timeout=70) == 0, feed_log.read_text()
         assert 'fed good movement' in feed_log.read_text()
         md_text = _wait_for(md_log, 'movement ')  # the good movement after all the bad input
@@ -90,7 +73,7 @@ def test_nodes_survive_every_bad_input_and_say_why(dtw_model, tmp_path):
         for kind in ('short segment', 'zero-extent segment', 'empty segment'):
             assert rec_text.count(f'bad input [{kind}]') == 1, (kind, rec_text)
     finally:
-        codes = (_stop(md), _stop(rec))
+        codes = (procs.stop(md), procs.stop(rec))
     assert codes == (0, 0)
     md_text = md_log.read_text()
     assert 'bad input totals:' in md_text and 'non-finite coordinates x4' in md_text, md_text
@@ -98,21 +81,21 @@ def test_nodes_survive_every_bad_input_and_say_why(dtw_model, tmp_path):
 
 
 @pytest.mark.parametrize('content', [None, b'not a model at all', b'PK\x03\x04truncated'])
-def test_missing_or_corrupt_model_stops_the_node_with_one_message(tmp_path, content):
+def test_missing_or_corrupt_model_stops_the_node_with_one_message(tmp_path, procs, content):
     model = tmp_path / 'model.npz'
     if content is not None:
         model.write_bytes(content)
     log = tmp_path / 'rec.log'
     cmd = [PY, '-m', 'dmp_recognizer.node', '--ros-args', '-p', f'model_path:={model}']
-    proc = _start(cmd, _env(tmp_path), log, 30)
+    proc = _start(procs, cmd, log)
     assert proc.wait(timeout=40) == 1
     text = log.read_text()
     assert text.count('[FATAL]') == 1 and str(model) in text and 'Traceback' not in text, text
 
 
-def test_out_of_range_parameter_is_refused_with_its_range(tmp_path):
+def test_out_of_range_parameter_is_refused_with_its_range(tmp_path, procs):
     log = tmp_path / 'md.log'
-    proc = _start([PY, '-m', 'motion_detector.node', '--ros-args', '-p', 'window_s:=100.0'], _env(tmp_path), log, 30)
+    proc = _start(procs, [PY, '-m', 'motion_detector.node', '--ros-args', '-p', 'window_s:=100.0'], log)
     assert proc.wait(timeout=40) == 1
     text = log.read_text()
     assert 'window_s' in text and '[0.02, 5.0]' in text and 'Traceback' not in text, text

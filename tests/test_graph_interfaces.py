@@ -3,13 +3,13 @@
 A motion_detector and a dmp_recognizer with their default parameters (live: no sim time, sensor-data input
 QoS) are probed by tests/graph_helpers/probe_interfaces.py: two bodies with the writer second, a best-effort
 skeleton publisher, a late joiner on ``recognized_letter``, parameters changed at run time, the tag-writing
-service and ``/diagnostics``. Every ROS process runs under ``timeout -s KILL``.
+service and ``/diagnostics``. Every ROS process runs in a process group that dies with the test, in a domain
+of its own (conftest.py).
 """
 
 from __future__ import annotations
 
 import json
-import os
 import subprocess
 import sys
 from pathlib import Path
@@ -26,27 +26,20 @@ MODEL = ROOT / 'ros2_ws' / 'models' / 'dmp_default.npz'
 
 
 @pytest.fixture(scope='module')
-def probe(tmp_path_factory):
+def probe(tmp_path_factory, procs_module):
     if not MODEL.is_file():
         pytest.skip('needs the default DMP model (bash ros2_ws/setup.sh)')
     tmp = tmp_path_factory.mktemp('interfaces')
-    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
-               ROS_DOMAIN_ID=os.environ.get('ROS_DOMAIN_ID', '57'),
-               ROS_LOG_DIR=str(tmp / 'log'), PYTHONUNBUFFERED='1', RCUTILS_COLORIZED_OUTPUT='0')
     logs = {name: open(tmp / f'{name}.log', 'w') for name in ('md', 'rec')}
-    nodes = [subprocess.Popen(['timeout', '-s', 'KILL', '120', PY, '-m', 'motion_detector.node'], env=env,
-                              stdout=logs['md'], stderr=subprocess.STDOUT),
-             subprocess.Popen(['timeout', '-s', 'KILL', '120', PY, '-m', 'dmp_recognizer.node', '--ros-args', '-p',
-                               f'model_path:={MODEL}'], env=env, stdout=logs['rec'], stderr=subprocess.STDOUT)]
+    nodes = [procs_module.popen([PY, '-m', 'motion_detector.node'], stdout=logs['md'], stderr=subprocess.STDOUT),
+             procs_module.popen([PY, '-m', 'dmp_recognizer.node', '--ros-args', '-p', f'model_path:={MODEL}'],
+                                stdout=logs['rec'], stderr=subprocess.STDOUT)]
     tag_file = tmp / 'tags.xml'
     try:
-        proc = subprocess.run(['timeout', '-s', 'KILL', '100', PY,
-                               str(ROOT / 'tests' / 'graph_helpers' / 'probe_interfaces.py'), str(tag_file)],
-                              env=env, capture_output=True, text=True, timeout=110)
+        proc = procs_module.run([PY, str(ROOT / 'tests' / 'graph_helpers' / 'probe_interfaces.py'), str(tag_file)],
+                                timeout=110)
     finally:
-        for n in nodes:
-            n.send_signal(2)
-        codes = [n.wait(timeout=15) for n in nodes]
+        codes = [procs_module.stop(n, timeout=15) for n in nodes]
         for fh in logs.values():
             fh.close()
     text = '\n'.join((tmp / f'{name}.log').read_text() for name in logs)
@@ -124,22 +117,17 @@ def test_diagnostics_say_rate_lag_and_faults_per_node(probe):
     assert codes == [0, 0] and 'Traceback' not in text, text
 
 
-def test_the_replay_waits_for_the_ready_topics(tmp_path):
+def test_the_replay_waits_for_the_ready_topics(tmp_path, procs):
     """As under ``ros2 launch`` (no launcher that waits): the source holds the first frame until every
     ``wait_for_ready`` topic is true."""
-    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
-               ROS_DOMAIN_ID=os.environ.get('ROS_DOMAIN_ID', '57'), ROS_LOG_DIR=str(tmp_path / 'log'),
-               PYTHONUNBUFFERED='1', RCUTILS_COLORIZED_OUTPUT='0')
     bag = ROOT / 'bags' / 'lasa_short'
     log = tmp_path / 'source.log'
     with open(log, 'w') as fh:
-        source = subprocess.Popen(['timeout', '-s', 'KILL', '60', PY, '-m', 'skeleton_source.node', '--ros-args',
-                                   '-p', f"bags:=['{bag}']", '-p', 'rate:=10.0', '-p', 'duration:=1.0',
-                                   '-p', "wait_for_ready:=['probe/ready']", '-p', 'wait_for_subscribers:=1',
-                                   '-p', 'wait_timeout_s:=30.0'], env=env, stdout=fh, stderr=subprocess.STDOUT)
-        gate = subprocess.run(['timeout', '-s', 'KILL', '40', PY, str(ROOT / 'tests' / 'graph_helpers' /
-                                                                      'ready_gate.py')],
-                              env=env, capture_output=True, text=True, timeout=50)
+        source = procs.popen([PY, '-m', 'skeleton_source.node', '--ros-args', '-p', f"bags:=['{bag}']",
+                              '-p', 'rate:=10.0', '-p', 'duration:=1.0', '-p', "wait_for_ready:=['probe/ready']",
+                              '-p', 'wait_for_subscribers:=1', '-p', 'wait_timeout_s:=30.0'],
+                             stdout=fh, stderr=subprocess.STDOUT)
+        gate = procs.run([PY, str(ROOT / 'tests' / 'graph_helpers' / 'ready_gate.py')], timeout=50)
         assert source.wait(timeout=40) == 0
     text = log.read_text()
     times = json.loads(gate.stdout.strip().splitlines()[-1])

@@ -3,8 +3,8 @@
 A stand-in for the driver (tests/graph_helpers/publish_markers.py, a process of its own) publishes the first
 25 s of ``bags/lasa_short`` as ``body_tracking_data`` MarkerArrays in real time, stamped with the wall clock;
 the graph runs with ``movrec_bringup/config/live.yaml`` (no sim time, sensor-data QoS, no bag code). Its final labels
-must be those of the replay of the same 25 s (``skeleton_source``, ``recognition.yaml``). Every node runs
-under ``timeout -s KILL`` (``node_timeout``); the launcher's own supervision stops them.
+must be those of the replay of the same 25 s (``skeleton_source``, ``recognition.yaml``). The launcher bounds
+every node (``node_timeout``) and stops them; the graph runs in a domain of the test's own (conftest.py).
 
 The stand-in publishes reliable (as the driver's default QoS) and the detector takes it reliable here
 (``input_qos: replay`` on top of live.yaml): with live.yaml's best-effort input a machine under a load of 30
@@ -22,7 +22,7 @@ import pytest
 
 from movrec.graph import NodeSpec, build_graph, keep_recognizers, recorder_spec
 
-pytestmark = [pytest.mark.ros, pytest.mark.slow]
+pytestmark = [pytest.mark.ros, pytest.mark.slow, pytest.mark.timeout(300)]
 
 ROOT = Path(__file__).resolve().parents[1]
 BAG = ROOT / 'bags' / 'lasa_short'
@@ -55,9 +55,10 @@ def _run(tmp: Path, live: bool) -> tuple[list[dict], str]:
     return [r for r in recs if r['kind'] == 'recognition' and not r['partial']], log
 
 
-def test_live_markers_give_the_labels_of_the_replay(tmp_path):
+def test_live_markers_give_the_labels_of_the_replay(tmp_path, ros_env, monkeypatch):
     if not BAG.is_dir() or not MODEL.is_file():
         pytest.skip('needs bags/lasa_short and the default models (bash ros2_ws/setup.sh)')
+    monkeypatch.setenv('ROS_DOMAIN_ID', ros_env['ROS_DOMAIN_ID'])  # build_graph takes the process's domain
     replay, _ = _run(tmp_path / 'replay', live=False)
     live, log = _run(tmp_path / 'live', live=True)
     assert len(replay) == 3, replay

@@ -22,13 +22,12 @@ from pathlib import Path
 
 import pytest
 
-pytestmark = pytest.mark.ros
+pytestmark = [pytest.mark.ros, pytest.mark.slow, pytest.mark.timeout(400)]
 
 ROOT = Path(__file__).resolve().parents[1]
 BAG = ROOT / 'bags' / 'lasa_short'
 MODELS = [ROOT / 'ros2_ws' / 'models' / f'{k}_default.npz' for k in ('dmp', 'hmm')]
 LISTENER = Path(__file__).parent / 'graph_helpers' / 'letter_listener.py'
-DOMAIN = os.environ.get('ROS_DOMAIN_ID', '57')
 SUFFIX = str(os.getpid() % 100000)
 NS_A, NS_B = f'mvrecA{SUFFIX}', f'mvrecB{SUFFIX}'
 VETH_A, VETH_B = f'mva{SUFFIX}', f'mvb{SUFFIX}'
@@ -75,11 +74,11 @@ def two_hosts():
 
 
 class Proc:
-    """A process whose output lines are collected by a thread, bounded by ``timeout -s KILL``."""
+    """A process (the leader of a process group that :meth:`stop` ends) whose output lines a thread collects."""
 
-    def __init__(self, cmd: list[str], env: dict[str, str], netns: str | None, limit: int = 150):
-        prefix = ['ip', 'netns', 'exec', netns] if netns else []
-        self.popen = subprocess.Popen([*prefix, 'timeout', '-s', 'KILL', str(limit), *cmd], env=env,
+    def __init__(self, cmd: list[str], env: dict[str, str], netns: str | None):
+        prefix = ['ip', 'netns', 'exec', netns] if netns else []  # ip execs the command: same process
+        self.popen = subprocess.Popen([*prefix, *cmd], env=env,
                                       stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
                                       start_new_session=True)
         self.lines: list[str] = []
@@ -126,12 +125,16 @@ def _letters(env: dict[str, str], ns_a: str | None, ns_b: str | None) -> list[st
         detector = Proc([*launch, '--only', 'motion_detector'], env, ns_a)
         procs.append(detector)
         assert listener.wait_for('listening', timeout=30), listener.output
-        # The replay starts only when both recognizers on B have matched the detector on A.
-        assert recognizers.wait_for('inputs connected', count=2, timeout=90), recognizers.output + detector.output
+        # The replay starts only when B's nodes are ready (their latched ~/ready, as the launcher reads them: the
+        # recognizers' once they have matched the detector on A).
+        assert detector.wait_for('[launch] ready:', timeout=90), detector.output
+        assert recognizers.wait_for('[launch] ready:', timeout=90), recognizers.output + detector.output
         source = Proc([*launch, '--only', 'skeleton_source', '--bag', str(BAG), '--rate', RATE], env, ns_a)
         procs.append(source)
         assert source.popen.wait(timeout=140) == 0, source.output
-        time.sleep(3.0)   # the last movement's end and its recognition travel after the replay's end
+        # The last movement's end and its recognition travel after the replay's end; then a moment for extras.
+        listener.wait_for('letter ', count=10, timeout=20.0)
+        time.sleep(1.0)
         return [s.split(' ', 1)[1] for s in listener.lines if s.startswith('letter ')]
     finally:
         for p in reversed(procs):
@@ -145,9 +148,8 @@ def _veth_bytes(ns: str, dev: str) -> int:
     return int(lines[rx + 1].split()[0])
 
 
-def test_split_over_two_hosts_gives_the_same_letters_as_one_host(two_hosts, tmp_path):
-    base = dict(os.environ, ROS_DOMAIN_ID=DOMAIN, PYTHONUNBUFFERED='1', RCUTILS_COLORIZED_OUTPUT='0',
-                FASTDDS_BUILTIN_TRANSPORTS='UDPv4')
+def test_split_over_two_hosts_gives_the_same_letters_as_one_host(two_hosts, tmp_path, ros_env):
+    base = dict(ros_env, FASTDDS_BUILTIN_TRANSPORTS='UDPv4')
     one_host = _letters(dict(base, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST', ROS_LOG_DIR=str(tmp_path / 'l1')),
                         None, None)
     assert len(one_host) == 10, one_host

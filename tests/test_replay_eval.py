@@ -2,20 +2,19 @@
 
 Runs: the whole bag at rate 10 under ``original`` and ``broken-pen``; the first three letters (a 24.5 s slice)
 at rate 1. Checks zero dropped frames, the same final labels at rate 1 and rate 10, and the fields of
-report.json. Every ROS process runs under ``timeout -s KILL`` (``--node-timeout``, and the command itself).
+report.json. The command runs in a process group that dies with the module, in a domain of its own
+(conftest.py); the launcher bounds each node (``--node-timeout``).
 """
 
 from __future__ import annotations
 
 import json
-import os
-import subprocess
 import sys
 from pathlib import Path
 
 import pytest
 
-pytestmark = [pytest.mark.ros, pytest.mark.slow]
+pytestmark = [pytest.mark.ros, pytest.mark.slow, pytest.mark.timeout(400)]
 
 ROOT = Path(__file__).resolve().parents[1]
 BAG = ROOT / 'bags' / 'lasa_short'
@@ -23,34 +22,26 @@ MODELS = [ROOT / 'ros2_ws' / 'models' / f'{k}_default.npz' for k in ('dmp', 'hmm
 SLICE_S = 24.5  # Leaf_1, Khamesh, JShape
 
 
-#: The domain of the run (ros2_ws/env.sh: 57 unless set): developers running the suite at once on one machine
-#: each export a ROS_DOMAIN_ID of their own, so no graph replays into another's (a shared fixed one did).
-DOMAIN = os.environ.get('ROS_DOMAIN_ID', '57')
-
-
-def replay_eval(tmp: Path, name: str, *args: str) -> tuple[dict, str]:
-    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST', ROS_DOMAIN_ID=DOMAIN,
-               ROS_LOG_DIR=str(tmp / 'log'))
+def replay_eval(procs, tmp: Path, name: str, *args: str) -> tuple[dict, str]:
     out = tmp / name
-    proc = subprocess.run(['timeout', '-s', 'KILL', '170', sys.executable, '-m', 'movrec.cli', 'replay-eval',
-                           str(BAG), '--out', str(out), '--node-timeout', '120', *args],
-                          env=env, capture_output=True, text=True, timeout=180)
+    proc = procs.run([sys.executable, '-m', 'movrec.cli', 'replay-eval', str(BAG), '--out', str(out),
+                      '--node-timeout', '120', *args], timeout=180)
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
     return json.loads((out / 'report.json').read_text()), proc.stdout
 
 
 @pytest.fixture(scope='module')
-def fast(tmp_path_factory):
+def fast(tmp_path_factory, procs_module):
     if not BAG.is_dir() or not all(m.is_file() for m in MODELS):
         pytest.skip('needs bags/lasa_short and the default models (bash ros2_ws/setup.sh)')
     tmp = tmp_path_factory.mktemp('replay_eval')
-    return (*replay_eval(tmp, 'rate10', '--rate', '10', '--conditions', 'original,broken-pen'), tmp)
+    return (*replay_eval(procs_module, tmp, 'rate10', '--rate', '10', '--conditions', 'original,broken-pen'), tmp)
 
 
 @pytest.fixture(scope='module')
-def slow_slice(fast):
-    return replay_eval(fast[2], 'rate1', '--rate', '1', '--conditions', 'original', '--duration', str(SLICE_S),
-                       '--no-plots', '--no-offline')[0]
+def slow_slice(fast, procs_module):
+    return replay_eval(procs_module, fast[2], 'rate1', '--rate', '1', '--conditions', 'original',
+                       '--duration', str(SLICE_S), '--no-plots', '--no-offline')[0]
 
 
 def test_zero_dropped_frames_at_rate_10(fast):

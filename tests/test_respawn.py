@@ -20,7 +20,7 @@ from pathlib import Path
 
 import pytest
 
-pytestmark = pytest.mark.ros
+pytestmark = [pytest.mark.ros, pytest.mark.slow, pytest.mark.timeout(240)]
 
 ROOT = Path(__file__).resolve().parents[1]
 BAG = ROOT / 'bags' / 'lasa_short'
@@ -29,17 +29,14 @@ MOVEMENT_LINE = re.compile(r'^\s*\d+\.\d+s\s')
 
 
 @pytest.mark.parametrize('victim', ['hmm_recognizer', 'motion_detector'])
-def test_a_killed_node_is_respawned_and_the_following_letters_are_recognized(tmp_path, victim):
+def test_a_killed_node_is_respawned_and_the_following_letters_are_recognized(tmp_path, procs, victim):
     """The HMM recognizer, or the detector that every recognizer depends on: the others survive its restart."""
     if not BAG.is_dir() or not all(m.is_file() for m in MODELS):
         pytest.skip('needs bags/lasa_short and the default models (bash ros2_ws/setup.sh)')
-    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
-               ROS_DOMAIN_ID=os.environ.get('ROS_DOMAIN_ID', '57'), ROS_LOG_DIR=str(tmp_path / 'log'))
     out = tmp_path / 'summary.json'
-    proc = subprocess.Popen(['timeout', '-s', 'KILL', '170', sys.executable, '-m', 'movrec.cli', 'demo',
-                             '--bag', str(BAG), '--rate', '2', '--verbose', '--respawn', '--respawn-delay', '0.5',
-                             '--node-timeout', '160', '--json', str(out)],
-                            env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    proc = procs.popen([sys.executable, '-m', 'movrec.cli', 'demo', '--bag', str(BAG), '--rate', '2', '--verbose',
+                        '--respawn', '--respawn-delay', '0.5', '--node-timeout', '160', '--json', str(out)],
+                       stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     lines: list[str] = []
     reader = threading.Thread(target=lambda: lines.extend(ln.rstrip('\n') for ln in proc.stdout), daemon=True)
     reader.start()
@@ -53,7 +50,8 @@ def test_a_killed_node_is_respawned_and_the_following_letters_are_recognized(tmp
             os.killpg(pid, signal.SIGKILL)
             killed_at = len(movements)
         time.sleep(0.1)
-    proc.wait(timeout=10)
+    if proc.poll() is None:
+        procs.stop(proc)
     reader.join(timeout=5)
     text = '\n'.join(lines)
     assert killed_at is not None, text[-3000:]

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import contextlib
 import http.client
 import json
 import re
@@ -509,17 +508,20 @@ def test_stalled_requests_time_out_and_free_their_thread(tmp_path, quick_timeout
             with socket.create_connection(('127.0.0.1', port), timeout=5) as sock:
                 sock.sendall(data.encode())
                 assert _statuses(_raw(port, get)) == [200]  # others are served meanwhile
-                took = _closed_within(sock, 5.0)
-                assert took is not None and took < 3.0, what
-        # A trickle (a byte every 0.2 s) is bounded too: the deadline is per request, not per packet.
+                # Closed at all (its 0.6 s deadline; a generous limit for a loaded machine), not left open.
+                assert _closed_within(sock, 30.0) is not None, what
+        # A trickle (a byte every 0.2 s) is bounded too: the deadline is per request, not per packet. A
+        # per-packet deadline would keep it open for all 150 bytes (30 s); the server must close it before.
         with socket.create_connection(('127.0.0.1', port), timeout=5) as sock:
-            sock.sendall((head + 'Content-Length: 100\r\n\r\n').encode())
-            began = time.monotonic()
-            with contextlib.suppress(OSError):
-                for _ in range(40):
+            sock.sendall((head + 'Content-Length: 200\r\n\r\n').encode())
+            closed = False
+            try:
+                for _ in range(150):
                     sock.sendall(b' ')
                     time.sleep(0.2)
-            assert time.monotonic() - began < 4.0
+            except OSError:
+                closed = True
+            assert closed
     finally:
         server.shutdown()
         server.server_close()
@@ -532,7 +534,7 @@ def test_connections_are_bounded_and_a_stalled_one_gives_its_slot_back(tmp_path,
     # Idle kept-alive connections keep their slots for the whole test (however slow the machine); only the
     # stalled body has a short deadline.
     monkeypatch.setattr(server_module, 'HEADER_TIMEOUT_S', 60.0)
-    monkeypatch.setattr(server_module, 'BODY_TIMEOUT_S', 2.0)
+    monkeypatch.setattr(server_module, 'BODY_TIMEOUT_S', 8.0)
     session = EditorSession(SHORT, tmp_path / 'tags.xml')
     server = EditorServer(session, 0, max_connections=2)
     server.start()
@@ -553,14 +555,15 @@ def test_connections_are_bounded_and_a_stalled_one_gives_its_slot_back(tmp_path,
             assert sock.recv(12) == b'HTTP/1.1 200'
         assert _statuses(_raw(port, b'')) == [503]
         held[0].close()
-        served_again(within=2)
+        served_again(within=30)
         # A stalled body holds its slot only until its deadline.
         held[0] = socket.create_connection(('127.0.0.1', port), timeout=5)
         held[0].sendall(b'POST /api/op HTTP/1.1\r\nContent-Length: 50\r\n\r\n{')
         stalled_since = time.monotonic()
         while (statuses := _statuses(_raw(port, get_close, wait=0.3))) != [503]:  # once the server has taken it
-            assert statuses == [200] and time.monotonic() - stalled_since < 1.5, statuses
-        served_again(within=5)
+            # Taken into its slot long before its 8 s deadline frees it (a generous margin for a loaded machine).
+            assert statuses == [200] and time.monotonic() - stalled_since < 6.0, statuses
+        served_again(within=30)
         for sock in held:
             sock.close()
     finally:

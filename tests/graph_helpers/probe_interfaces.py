@@ -1,6 +1,6 @@
 """Probe a running motion_detector + dmp_recognizer pair through their ROS interfaces; print what it saw as JSON.
 
-Run under ``timeout -s KILL`` by tests/test_graph_interfaces.py (DDS settings from the environment), with the
+Run by tests/test_graph_interfaces.py (DDS settings from the environment), with the
 tag file path as argument. One JSON object per line: ``{"check": name, ...}``. Skeletons go out best effort
 (sensor-data QoS, as a live driver publishes), two bodies per frame, the writer being the second body.
 """

@@ -1,7 +1,7 @@
 """A recognizer stand-in for the replay's ready gate: ``probe/ready`` (latched Bool) false, true after 3 s.
 
 Subscribes to ``skeleton`` as the detector does and prints, as JSON, the wall time it turned ready and the
-wall time the first skeleton arrived. Run under ``timeout -s KILL`` by tests/test_graph_interfaces.py.
+wall time the first skeleton arrived. Run by tests/test_graph_interfaces.py in a process group of its own.
 """
 
 from __future__ import annotations

@@ -36,7 +36,7 @@ from pathlib import Path
 import numpy as np
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-from std_msgs.msg import Bool, String
+from std_msgs.msg import String
 
 from movement_common.model_io import ModelFileError, load_model
 from movement_common.online import OnlineMovement
@@ -51,7 +51,7 @@ from movement_common.trajectory import TrajectoryError
 from movement_interfaces.msg import ClassHypothesis, MotionSample, MovementSegment, Recognition
 
 from . import qos
-from .connections import InputWatch
+from .connections import InputWatch, ReadyFlag
 from .conversions import s_to_duration, s_to_stamp, segment_to_arrays, stamp_to_s
 from .diagnostics import NodeDiagnostics
 from .faults import FaultLog
@@ -141,8 +141,7 @@ class RecognizerNode(Node):
         self.pub = self.create_publisher(Recognition, '~/recognition', qos.RECOGNITION)
         self.letter_pub = (self.create_publisher(String, self.p['letter_topic'], qos.LETTER)
                            if self.is_primary else None)
-        self.ready_pub = self.create_publisher(Bool, '~/ready', qos.LATCHED)
-        self.ready_pub.publish(Bool(data=False))
+        self.ready_flag = ReadyFlag(self)
         inputs = [self.create_subscription(MovementSegment, 'motion/segments', self.on_segment, qos.SEGMENT),
                   self.create_subscription(MotionSample, 'motion/samples', self.on_sample, qos.SAMPLES)]
         steady = Clock(clock_type=ClockType.STEADY_TIME)
@@ -161,7 +160,7 @@ class RecognizerNode(Node):
         self.get_logger().info(
             f'{kind} model {path} ({len(self.recognizer.class_names)} classes, {self.dims}-D); '
             f'primary: {self.is_primary}; partial rate {self.p["partial_rate_hz"]} Hz of movement time; ready')
-        self.input_watch = InputWatch(self, inputs, on_connected=lambda: self.ready_pub.publish(Bool(data=True)))
+        self.input_watch = InputWatch(self, inputs, on_connected=self.ready_flag.set)
 
     def _warm_up(self) -> None:
         """One final and one partial recognition of a made-up stroke before ready: the first calls are slow

@@ -30,7 +30,7 @@ from std_msgs.msg import String, UInt64
 from movement_interfaces.msg import MotionSample, MovementSegment, Recognition
 
 from . import qos
-from .connections import InputWatch
+from .connections import InputWatch, ReadyFlag
 from .conversions import segment_to_arrays, stamp_to_s
 from .params import Param, declare_all
 from .runner import run_node
@@ -93,7 +93,8 @@ class RecorderNode(Node):
         self.get_logger().info(f'recording to {self.p["out"]}; ready')
         # recognized_letter has a publisher only if the primary recognizer runs, the skeleton source starts
         # after this: neither is waited for.
-        self.input_watch = InputWatch(self, watched)
+        self.ready_flag = ReadyFlag(self)  # true once the graph's outputs are connected
+        self.input_watch = InputWatch(self, watched, on_connected=self.ready_flag.set)
 
     def _open_bag(self, path: Path) -> None:
         from rosbags.rosbag2 import Writer

@@ -25,6 +25,7 @@ from collections.abc import Callable
 
 from movement_common.model_io import ModelFileError
 
+from .connections import ensure_ready_flag
 from .params import Param, ParameterRangeError, declare_all
 
 EXECUTORS = ('events', 'single')
@@ -97,6 +98,7 @@ def run_nodes(make_nodes: Callable[[], list], name: str, argv: list[str] | None 
         else:
             spinner = SingleThreadedExecutor()
         for node in nodes:
+            ensure_ready_flag(node)  # ~/ready (latched): what launchers and tests wait for
             spinner.add_node(node)
         gc.collect()
         gc.freeze()  # the models and modules loaded at start-up are never garbage: collections skip them

@@ -1,4 +1,5 @@
-"""InputWatch against real DDS matching, in one process on a domain of its own (loopback only)."""
+"""InputWatch, the nodes' ``~/ready`` and the ReadyWatch that reads it, against real DDS in one process, on a
+domain of the test's own (conftest.py, loopback only)."""
 
 import os
 import time
@@ -11,10 +12,9 @@ rclpy = pytest.importorskip('rclpy')
 
 
 @pytest.fixture
-def context(monkeypatch):
-    monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+def context(ros_env):
     ctx = rclpy.Context()
-    rclpy.init(context=ctx, domain_id=71)
+    rclpy.init(context=ctx, domain_id=int(ros_env['ROS_DOMAIN_ID']))
     yield ctx
     rclpy.shutdown(context=ctx)
 
@@ -62,3 +62,24 @@ def test_nothing_to_watch_is_connected_at_once(context):
         assert InputWatch(node, []).connected
     finally:
         node.destroy_node()
+
+
+def test_ready_watch_sees_a_node_turn_ready_and_only_then(context, ros_env):
+    """A node's ``~/ready`` is latched: a watch that starts late still gets it; false until the node sets it."""
+    from movement_ros.connections import ReadyFlag, ReadyWatch, ensure_ready_flag
+
+    late = rclpy.create_node('late_node', context=context)
+    built = rclpy.create_node('built_node', context=context)
+    try:
+        late.ready_flag = ReadyFlag(late)        # a node that says when it is ready (a recognizer: once connected)
+        assert ensure_ready_flag(late) is late.ready_flag and not late.ready_flag.value
+        assert ensure_ready_flag(built).value    # any other node: ready once built
+        with ReadyWatch(ros_env) as watch:
+            assert watch.wait(['built_node', 'late_node'], 5.0) == ['late_node']   # latched, seen though late
+            assert watch.wait(['late_node'], 1.0) == ['late_node']
+            late.ready_flag.set()
+            assert watch.wait(['late_node'], 30.0) == []
+            assert watch.wait(['nobody'], 0.2) == ['nobody']
+    finally:
+        late.destroy_node()
+        built.destroy_node()

@@ -4,16 +4,20 @@ Each node runs as its own process with ``--ros-args`` (node name, the YAML
 parameter file, and an overrides file for ``--bag``/``--rate``). Their output
 is forwarded line by line with a ``[node]`` prefix. :class:`Graph` stops every
 node with SIGINT (then SIGKILL after ``stop_timeout``) on Ctrl-C or when the
-replay ends (the skeleton source exits 0). A node that dies after it was ready
+replay ends (the skeleton source exits 0). The source starts once every other node's latched ``~/ready``
+is true (:class:`movement_ros.connections.ReadyWatch`; a recognizer's turns true once its inputs are
+connected), never on a log line. A node that dies after it was ready
 is started again when the :class:`RespawnPolicy` allows it (with a back-off,
 as ``ros2 launch``'s ``respawn=True, respawn_delay``); otherwise, and for a node
 that dies before it ever got ready (a configuration error), the graph stops.
 
 DDS stays on loopback unless the caller chose otherwise: ``ROS_AUTOMATIC_DISCOVERY_RANGE`` is
-``LOCALHOST`` unless set (a graph split over hosts sets ``SUBNET`` or a discovery server), a fixed
-``ROS_DOMAIN_ID`` (57 unless set) and a temporary ``ROS_LOG_DIR`` unless set.
+``LOCALHOST`` unless set (a graph split over hosts sets ``SUBNET`` or a discovery server), the caller's
+``ROS_DOMAIN_ID`` or, when unset, a free one locked for the life of the command
+(:mod:`movement_ros.domains`), and a temporary ``ROS_LOG_DIR`` unless set.
 Children are tied to the launcher (``PR_SET_PDEATHSIG``) so a killed launcher
-leaves no node behind; ``node_timeout`` also wraps each in ``timeout -s KILL``.
+leaves no node behind; a node still running ``node_timeout`` s after its start gets SIGKILL (the node's
+own process group, no ``timeout`` wrapper between: a signal reaches the node once).
 Used by ``movrec launch``, ``movrec demo`` and ``movrec replay-eval``.
 """
 
@@ -33,18 +37,16 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from movement_ros.connections import CONNECTED_MARK
+from movement_ros.domains import DomainError, ensure_domain
 from movement_ros.model_paths import package_share
 
 from .errors import CommandError
 
-DEFAULT_DOMAIN_ID = '57'
 #: The discovery ranges of ROS 2 (``ROS_AUTOMATIC_DISCOVERY_RANGE``); loopback is the default here.
 DISCOVERY_RANGES = ('LOCALHOST', 'SUBNET', 'SYSTEM_DEFAULT', 'OFF')
 #: ``movrec demo`` and ``replay-eval``: the source holds back while this many frames (10 s of a 30 Hz bag) ahead
 #: of the detector, so a fast replay on a loaded machine never overflows the detector's reliable queue.
 DEFAULT_MAX_LAG_FRAMES = 300
-READY_MARK = '; ready'
 #: The package whose share/ holds the launch file and the parameter file (src/movrec_bringup in the checkout).
 BRINGUP_PACKAGE = 'movrec_bringup'
 PARAMS_DIR = Path('config')
@@ -63,14 +65,16 @@ class NodeSpec:
     ros_args: list[str] = field(default_factory=list)
     source: bool = False
     """The replay: its clean exit ends the run."""
-    awaits_inputs: bool = False
-    """The replay starts only after this node logged :data:`CONNECTED_MARK` (else its first messages are lost)."""
     command_prefix: list[str] = field(default_factory=list)
     """Put before the node's command, e.g. ``['taskset', '-c', '0']`` to pin it to a CPU."""
     group: bool = False
     """A process of several nodes (``motion_detector_group``) that name themselves: no ``__node`` rename."""
-    nodes: int = 1
-    """Nodes in the process: it is ready once every one of them logged ready."""
+    ready_nodes: list[str] | None = None
+    """The nodes of the process whose ``~/ready`` the launcher waits for (a group's); default: ``name``."""
+
+    @property
+    def ready_names(self) -> list[str]:
+        return list(self.ready_nodes) if self.ready_nodes is not None else [self.name]
 
 
 @dataclass
@@ -108,10 +112,8 @@ def respawn_policy(args: argparse.Namespace) -> RespawnPolicy:
 def graph_nodes() -> list[NodeSpec]:
     return [
         NodeSpec('motion_detector', 'motion_detector', 'motion_detector_node', 'motion_detector.node'),
-        NodeSpec('dmp_recognizer', 'dmp_recognizer', 'dmp_recognizer_node', 'dmp_recognizer.node',
-                 awaits_inputs=True),
-        NodeSpec('hmm_recognizer', 'hmm_recognizer', 'hmm_recognizer_node', 'hmm_recognizer.node',
-                 awaits_inputs=True),
+        NodeSpec('dmp_recognizer', 'dmp_recognizer', 'dmp_recognizer_node', 'dmp_recognizer.node'),
+        NodeSpec('hmm_recognizer', 'hmm_recognizer', 'hmm_recognizer_node', 'hmm_recognizer.node'),
         # Publishes recognized_letter (and letters): one gated letter per real movement, never a non-letter.
         NodeSpec('house_fusion', 'movement_ros', 'house_fusion', 'movement_ros.house_fusion'),
         NodeSpec('skeleton_source', 'skeleton_source', 'skeleton_source_node', 'skeleton_source.node', source=True),
@@ -156,15 +158,23 @@ def find_executable(spec: NodeSpec) -> list[str]:
     return [sys.executable, '-m', spec.module]
 
 
-def ros_environment(log_dir: str | None = None, discovery_range: str | None = None) -> dict[str, str]:
+def ros_environment(log_dir: str | None = None, discovery_range: str | None = None,
+                    say: Callable[[str], None] | None = None) -> dict[str, str]:
     """The caller's environment with DDS on loopback unless the caller (``discovery_range`` or the environment)
-    chose another range, a fixed domain unless set, and a log directory."""
+    chose another range, the caller's domain or a free one (locked while this process lives; ``say`` or stderr
+    gets one line naming it), and a log directory."""
+    try:
+        picked = ensure_domain()
+    except DomainError as exc:
+        raise CommandError(str(exc)) from None
+    if picked is not None:
+        (say or (lambda line: print(line, file=sys.stderr, flush=True)))(
+            f'[launch] ROS_DOMAIN_ID unset: using free domain {picked} (locked while this runs)')
     env = dict(os.environ)
     if discovery_range is not None:
         env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = discovery_range
     if env.get('ROS_AUTOMATIC_DISCOVERY_RANGE', '') not in DISCOVERY_RANGES:
         env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
-    env.setdefault('ROS_DOMAIN_ID', DEFAULT_DOMAIN_ID)
     if not env.get('ROS_LOG_DIR'):
         env['ROS_LOG_DIR'] = log_dir or tempfile.mkdtemp(prefix='movrec-roslog.')
     env.setdefault('RMW_IMPLEMENTATION', 'rmw_fastrtps_cpp')
@@ -212,7 +222,7 @@ class Graph:
     def __init__(self, specs: Sequence[NodeSpec], params_files: Sequence[Path], env: dict[str, str],
                  out: Callable[[str], None] = print, node_timeout: float | None = None,
                  stop_timeout: float = 5.0, ready_timeout: float = 60.0,
-                 respawn: RespawnPolicy | None = None):
+                 respawn: RespawnPolicy | None = None, readiness: Callable[[dict[str, str]], object] | None = None):
         self.specs = list(specs)
         self.respawn = respawn or RespawnPolicy()
         self.params_files = [Path(p) for p in params_files]
@@ -223,7 +233,12 @@ class Graph:
         self.ready_timeout = ready_timeout
         self.procs: dict[str, subprocess.Popen] = {}
         self.ready: set[str] = set()
-        self.connected: set[str] = set()
+        """Processes that were ready once (every node of theirs had ``~/ready`` true)."""
+        self.readiness = readiness
+        """Makes the watch of the ``~/ready`` topics from the environment (default :class:`ReadyWatch`); it has
+        ``watch(name)``, ``poll(timeout_s)``, ``is_ready(name)`` and ``close()``."""
+        self._watch = None
+        self._timed_out: set[str] = set()
         self._lock = threading.Lock()
         self._threads: list[threading.Thread] = []
         self.failed: list[str] = []
@@ -242,21 +257,11 @@ class Graph:
         for p in self.params_files:
             cmd += ['--params-file', str(p)]
         cmd += spec.ros_args
-        if self.node_timeout:
-            cmd = ['timeout', '-s', 'KILL', str(int(self.node_timeout)), *cmd]
         return cmd
 
     def _forward(self, name: str, stream) -> None:
-        spec = next((s for s in self.specs if s.name == name), None)
-        ready_lines = 0
         for raw in iter(stream.readline, b''):
             line = raw.decode('utf-8', 'replace').rstrip('\n')
-            if READY_MARK in line:
-                ready_lines += 1
-                if spec is None or ready_lines >= spec.nodes:
-                    self.ready.add(name)
-            if CONNECTED_MARK in line:
-                self.connected.add(name)
             with self._lock:
                 self.out(f'[{name}] {line}')
         stream.close()
@@ -281,7 +286,8 @@ class Graph:
     def _schedule_respawn(self, name: str, code: int) -> bool:
         """Plan the restart of a dead node if the policy allows it; False if the graph must stop instead."""
         spec = next((s for s in self.specs if s.name == name), None)
-        if not self.respawn.enabled or spec is None or spec.source or name not in self.ready:
+        if (not self.respawn.enabled or spec is None or spec.source or name not in self.ready
+                or name in self._timed_out):
             return False
         now = time.monotonic()
         lived = now - self._started_at.get(name, now)
@@ -311,15 +317,15 @@ class Graph:
         After the source ends the graph runs ``drain_s`` more; with ``drained``, until it returns True (the
         nodes have caught up), at most ``drain_max_s`` longer."""
         try:
+            self._open_watch()
             others = [s for s in self.specs if not s.source]
             for spec in others:
                 self.start(spec)
-            if not self._wait_for('ready', self.ready, {s.name for s in others}):
+            if not self._wait_for_ready({s.name for s in others}):
                 return self._died()
-            if any(s.source for s in self.specs) and not self._wait_for(
-                    'connected', self.connected, {s.name for s in others if s.awaits_inputs}):
-                return self._died()
-            time.sleep(0.3)  # the subscriptions have matched; give the publishers' side of the match a moment
+            if self.ready:
+                self.out(f'[launch] ready: {", ".join(sorted(self.ready))}')
+            self._pause(0.3)  # the subscriptions have matched; give the publishers' side of the match a moment
             for spec in self.specs:
                 if spec.source:
                     self.start(spec)
@@ -338,26 +344,79 @@ class Graph:
                                 poll()
                             if [d for d in self.dead() if d[0] not in sources]:
                                 return self._died()
-                            time.sleep(0.05)
+                            self._pause(0.05)
                         return self.stop()
                     if not self._schedule_respawn(name, code):
                         return self._died()
-                time.sleep(0.05)
+                self._pause(0.05)
         except KeyboardInterrupt:
             self.out('[launch] interrupted; stopping the graph')
             self.stop()
             raise
+        finally:
+            self._close_watch()
 
-    def _wait_for(self, what: str, have: set[str], want: set[str]) -> bool:
-        """Wait until every node in ``want`` is in ``have``; False if a node died meanwhile. After
-        ``ready_timeout`` it goes on with a line saying which nodes are late."""
+    def _open_watch(self) -> None:
+        if self._watch is None:
+            if self.readiness is not None:
+                self._watch = self.readiness(self.env)
+            else:
+                from movement_ros.connections import ReadyWatch
+
+                self._watch = ReadyWatch(self.env)
+        for spec in self.specs:
+            if not spec.source:
+                for name in spec.ready_names:
+                    self._watch.watch(name)
+
+    def _close_watch(self) -> None:
+        if self._watch is not None:
+            self._watch.close()
+            self._watch = None
+        self._timed_out: set[str] = set()
+
+    def _pause(self, seconds: float) -> None:
+        """Wait ``seconds`` while taking the ``~/ready`` messages that arrive; a process whose nodes all say ready
+        joins :attr:`ready`."""
+        self._enforce_node_timeout()
+        if self._watch is None:
+            time.sleep(seconds)
+            return
+        end = time.monotonic() + seconds
+        while True:
+            self._watch.poll(max(0.0, min(0.05, end - time.monotonic())))
+            for spec in self.specs:
+                if (spec.name not in self.ready and not spec.source
+                        and all(self._watch.is_ready(n) for n in spec.ready_names)):
+                    self.ready.add(spec.name)
+            if time.monotonic() >= end:
+                return
+
+    def _enforce_node_timeout(self) -> None:
+        if not self.node_timeout:
+            return
+        now = time.monotonic()
+        for name, p in self.procs.items():
+            if p.poll() is None and now - self._started_at.get(name, now) > self.node_timeout:
+                with self._lock:
+                    self.out(f'[launch] {name} still running after its node timeout of {self.node_timeout:.0f} s; '
+                             'killing it')
+                self._timed_out.add(name)
+                try:
+                    os.killpg(p.pid, signal.SIGKILL)
+                except ProcessLookupError:
+                    pass
+
+    def _wait_for_ready(self, want: set[str]) -> bool:
+        """Wait until every process in ``want`` is ready; False if a node died meanwhile. After ``ready_timeout``
+        it goes on with a line saying which nodes are late."""
         deadline = time.monotonic() + self.ready_timeout
-        while want - have and time.monotonic() < deadline:
+        while want - self.ready and time.monotonic() < deadline:
             if self.dead():
                 return False
-            time.sleep(0.05)
-        if want - have:
-            self.out(f'[launch] not {what} after {self.ready_timeout:.0f} s: {", ".join(sorted(want - have))}')
+            self._pause(0.05)
+        if want - self.ready:
+            self.out(f'[launch] not ready after {self.ready_timeout:.0f} s: {", ".join(sorted(want - self.ready))}')
         return True
 
     def _died(self) -> int:
@@ -425,7 +484,7 @@ class NodeLog:
 def recorder_spec(ros_args: list[str]) -> NodeSpec:
     """The recognition recorder node that ``movrec demo`` and ``movrec replay-eval`` run beside the graph."""
     return NodeSpec('recognition_recorder', 'movement_ros', 'recognition_recorder', 'movement_ros.recorder',
-                    ros_args=ros_args, awaits_inputs=True)
+                    ros_args=ros_args)
 
 
 def keep_recognizers(graph: Graph, recognizers: Sequence[str], workdir: Path | None = None) -> None:

@@ -239,7 +239,7 @@ def register(sub) -> None:
     p.add_argument('--params', metavar='FILE', help='YAML parameter file (default: movrec_bringup config)')
     p.add_argument('--json', metavar='OUT', help='write the summary as JSON')
     p.add_argument('--no-offline', action='store_true', help='skip the offline accuracy on the same letters')
-    p.add_argument('--node-timeout', type=float, metavar='S', help='wrap every node in timeout -s KILL S')
+    p.add_argument('--node-timeout', type=float, metavar='S', help='kill a node still running S s after it started')
     p.add_argument('--max-lag-frames', type=int, default=DEFAULT_MAX_LAG_FRAMES, metavar='N',
                    help=f'the source holds back while N frames ahead of the detector (default '
                         f'{DEFAULT_MAX_LAG_FRAMES}; 0 = never, as ros2 bag play)')

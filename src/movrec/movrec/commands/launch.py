@@ -19,7 +19,7 @@ discovery server: docs/deploy.md). DDS stays on loopback unless the caller sets
 ``ROS_AUTOMATIC_DISCOVERY_RANGE`` or ``--discovery-range``; ``ROS_DOMAIN_ID`` is
 57 unless set; ``ROS_LOG_DIR`` is temporary unless set. Children are tied to the
 launcher (``PR_SET_PDEATHSIG``) so a killed launcher leaves no node behind;
-``--node-timeout`` also wraps each in ``timeout -s KILL``.
+``--node-timeout`` kills a node still running that long after its start.
 """
 
 from __future__ import annotations
@@ -49,7 +49,7 @@ def register(sub) -> None:
                    help='run only these nodes (the part of a graph split over hosts that runs here)')
     p.add_argument('--discovery-range', choices=DISCOVERY_RANGES,
                    help='ROS_AUTOMATIC_DISCOVERY_RANGE for the nodes (default: the environment\'s, else LOCALHOST)')
-    p.add_argument('--node-timeout', type=float, metavar='S', help='wrap every node in timeout -s KILL S')
+    p.add_argument('--node-timeout', type=float, metavar='S', help='kill a node still running S s after it started')
     p.add_argument('--stop-timeout', type=float, default=5.0, metavar='S',
                    help='seconds a node gets to stop after SIGINT before SIGKILL (default 5)')
     add_respawn_arguments(p)

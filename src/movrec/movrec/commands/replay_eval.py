@@ -49,7 +49,7 @@ def register(sub) -> None:
     p.add_argument('--no-offline', action='store_true', help='skip the offline evaluation of the same letters')
     p.add_argument('--no-plots', action='store_true', help='skip the PNG plots')
     p.add_argument('--record-skeleton', action='store_true', help='also record the (conditioned) skeleton stream')
-    p.add_argument('--node-timeout', type=float, metavar='S', help='wrap every node in timeout -s KILL S')
+    p.add_argument('--node-timeout', type=float, metavar='S', help='kill a node still running S s after it started')
     p.add_argument('--reuse', action='store_true',
                    help='analyse the record bags of an earlier run in DIR again instead of replaying')
     p.add_argument('--verbose', action='store_true', help='print the nodes\' logs (default: to a file per run)')

@@ -85,7 +85,7 @@ def detector_specs(cams: list[str], grouped: bool) -> list[NodeSpec]:
     """The detectors of these cameras: one group process, or one process each (reading ``<camera>/skeleton``)."""
     if grouped:
         return [NodeSpec('motion_detector_group', 'motion_detector', 'motion_detector_group', 'motion_detector.group',
-                         args=list(cams), group=True, nodes=len(cams))]
+                         args=list(cams), group=True, ready_nodes=[f'motion_detector_{c}' for c in cams])]
     return [NodeSpec(f'motion_detector_{c}', 'motion_detector', 'motion_detector_node', 'motion_detector.node',
                      ros_args=['-r', f'skeleton:={c}/skeleton']) for c in cams]
 

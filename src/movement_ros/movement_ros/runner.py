@@ -18,6 +18,7 @@ them between messages.
 
 from __future__ import annotations
 
+import faulthandler
 import gc
 import signal
 import sys
@@ -31,6 +32,8 @@ from .params import Param, ParameterRangeError, declare_all
 EXECUTORS = ('events', 'single')
 #: Longest wait of one spin step: how soon a shutdown (Ctrl-C, SIGTERM) is noticed when nothing arrives.
 SPIN_STEP_S = 0.5
+#: A teardown still running after this long dumps every thread's stack to stderr (before the launcher's SIGKILL).
+TEARDOWN_DUMP_S = 4.0
 
 #: Errors that stop a node at start with one message.
 START_ERRORS: tuple[type[BaseException], ...] = (ModelFileError, ParameterRangeError, FileNotFoundError)
@@ -79,6 +82,7 @@ def run_nodes(make_nodes: Callable[[], list], name: str, argv: list[str] | None 
         pass
     rclpy.init(args=sys.argv if argv is None else argv)
     nodes: list = []
+    spinner = None
     code = 0
     try:
         try:
@@ -112,10 +116,21 @@ def run_nodes(make_nodes: Callable[[], list], name: str, argv: list[str] | None 
         except (KeyboardInterrupt, ExternalShutdownException):
             pass
     finally:
-        # A second Ctrl-C (``timeout`` forwards a signal to the child and then to its whole group) must not
-        # interrupt the closing summary: the node is stopping anyway.
+        # A second Ctrl-C (a shell, or a supervisor signalling the whole process group) must not interrupt the
+        # closing summary: the node is stopping anyway.
         signal.signal(signal.SIGINT, signal.SIG_IGN)
         signal.signal(signal.SIGTERM, signal.SIG_IGN)
+        # If the teardown ever hangs, the stacks of every thread go to stderr (the launcher's log) before the
+        # launcher's SIGKILL (5 s after its SIGINT), so the hang can be diagnosed.
+        faulthandler.dump_traceback_later(TEARDOWN_DUMP_S, exit=False)
+        if spinner is not None:
+            # The executor lets go of the nodes first, while everything is alive (rclpy's order: executor,
+            # nodes, context). Before, the nodes were destroyed while the events executor still had their
+            # timers in its timer thread and its callbacks on their subscriptions, and the executor itself was
+            # torn down only after rclpy.shutdown(), when run_nodes returned: house_fusion (a 20 Hz steady
+            # timer, the node most often inside a timer call) printed its summary and then sometimes did not
+            # exit (2 of 4 suite runs under load; its stack was never caught, hence the dump above).
+            spinner.shutdown(timeout_sec=SPIN_STEP_S * 4)
         for node in nodes:
             close = getattr(node, 'close', None)
             if close is not None:
@@ -126,4 +141,5 @@ def run_nodes(make_nodes: Callable[[], list], name: str, argv: list[str] | None 
             node.destroy_node()
         if rclpy.ok():
             rclpy.shutdown()
+        del spinner
     return code

@@ -82,7 +82,8 @@ def test_the_detectors_of_a_house_are_one_group_process_or_one_process_per_camer
     from movrec.graph import Graph
 
     group, = detector_specs(['cam00', 'cam01'], grouped=True)
-    assert group.executable == 'motion_detector_group' and group.args == ['cam00', 'cam01'] and group.nodes == 2
+    assert group.executable == 'motion_detector_group' and group.args == ['cam00', 'cam01']
+    assert group.ready_names == ['motion_detector_cam00', 'motion_detector_cam01']   # the launcher waits for both
     cmd = Graph([group], [], {}).command(group)
     assert cmd[-3:] == ['cam00', 'cam01', '--ros-args']   # no __node rename: it names its nodes itself
     lone, = detector_specs(['cam00'], grouped=True)

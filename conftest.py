@@ -58,11 +58,14 @@ def pytest_report_header(config: pytest.Config) -> str:
 
 
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
-    """The layer of each test from where it lives and whether it starts ROS."""
+    """The layer of each test from where it lives and whether it starts ROS; the fuzz suite (hypothesis, about
+    3 minutes) is slow as a whole."""
     for item in items:
+        rel = Path(str(item.fspath)).resolve().relative_to(ROOT).parts
+        if rel[:2] == ('tests', 'fuzz'):
+            item.add_marker(pytest.mark.slow)
         if item.get_closest_marker('ros'):
             continue
-        rel = Path(str(item.fspath)).resolve().relative_to(ROOT).parts
         item.add_marker(pytest.mark.unit if rel[0] == 'src' else pytest.mark.cli)
 
 
@@ -90,6 +93,13 @@ def ros_env_module(tmp_path_factory: pytest.TempPathFactory) -> Iterator[dict[st
         yield ros_environment(tmp_path_factory.mktemp('ros_log'), lock.domain)
 
 
+def _default_signals() -> None:
+    """In the child: SIGINT and SIGTERM at their defaults (an xdist worker ignores SIGINT, and children inherit
+    that), so a SIGINT at teardown stops the process as Ctrl-C would."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+
+
 class ProcessGroups:
     """Processes of one test, each the leader of a session (process group) of its own, all ended at teardown."""
 
@@ -100,7 +110,7 @@ class ProcessGroups:
     def popen(self, cmd: Sequence[str], env: dict[str, str] | None = None, **kw) -> subprocess.Popen:
         kw.setdefault('stdin', subprocess.DEVNULL)
         proc = subprocess.Popen(list(map(str, cmd)), env=self.env if env is None else env, start_new_session=True,
-                                **kw)
+                                preexec_fn=_default_signals, **kw)
         self.procs.append(proc)
         return proc
 

@@ -26,6 +26,7 @@ def small_dir(tmp_path_factory):
     return root
 
 
+@pytest.mark.slow
 def test_train_and_evaluate_on_a_user_directory(small_dir, tmp_path):
     model = tmp_path / 'dmp.npz'
     assert main(['train', '--recognizer', 'dmp', '--data', str(small_dir), '--split', 'train',

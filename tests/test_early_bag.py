@@ -34,6 +34,7 @@ def test_the_detector_gives_one_movement_per_letter_starting_before_it():
         assert 25 < 1 / np.median(np.diff(m.t)) < 35
 
 
+@pytest.mark.slow
 def test_bag_curves_rise_to_the_final_and_a_missed_letter_counts_wrong(hmm):
     tags = read_tags(BAG / 'tags.xml')
     curves = bag_early_curves(hmm, BAG, tags)

@@ -14,6 +14,8 @@ from movement_common.selection import SelectionError, check_training_set, strati
 from movement_common.trajectory import Sample, TrajectoryError, normalize_positions
 from movrec.cli import main
 
+pytestmark = pytest.mark.slow  # minutes of training: the full run, not --quick
+
 
 def _family(n_classes: int, per_class: int, dims: int, seed: int, level: bool = False) -> list[Sample]:
     """Seeded movements: class c oscillates c + 1 times in its own channel mix; with ``level`` the classes

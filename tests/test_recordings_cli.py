@@ -151,6 +151,7 @@ def test_bundled_tags_are_every_letter_of_the_split(name, demos):
     assert all(t.label == t.source.split(':')[1] for t in tags)
 
 
+@pytest.mark.slow
 def test_bundled_demo_bag_info_and_validate(capsys):
     code, out, _ = run(capsys, 'bag', 'info', BAGS / 'lasa_demo')
     assert code == 0
@@ -184,6 +185,7 @@ def test_bundled_short_bag_tags_match_the_letters_written():
         assert hand[before, 2].mean() > hand[m, 2].mean() + 0.05
 
 
+@pytest.mark.slow
 def test_regenerating_the_short_bundled_bag_is_identical(tmp_path, capsys, monkeypatch):
     import movrec.commands.recordings as rc
 

@@ -247,6 +247,7 @@ def test_item6_absurd_time_scaling_is_refused_with_the_bound(capsys, tmp_path):
                  r'a0\.csv: the letter lasts 2e\+12 s; make-bag writes letters of at most 600 s')
 
 
+@pytest.mark.slow
 def test_item6_sigterm_leaves_no_partial_bag(tmp_path):
     out = tmp_path / 'bag'
     proc = subprocess.Popen([str(VENV_BIN / 'movrec'), 'make-bag', '--data', 'lasa', '--split', 'all',
@@ -471,6 +472,7 @@ def test_item9_export_keeps_distinct_labels_in_distinct_folders(tmp_path):
 
 # --- item 11: a big CSV in bounded memory ---------------------------------------------------------------------
 
+@pytest.mark.slow
 def test_item11_a_big_csv_is_read_in_a_few_times_its_size(tmp_path):
     n = 60_000
     t = np.arange(n) / 30.0
@@ -500,6 +502,7 @@ def _report(correct: int, n: int) -> dict:
     return {'results': {'original': {'recognizers': {'dmp': st}}}, 'recognizers': ['dmp']}
 
 
+@pytest.mark.slow
 def test_item12_six_of_six_plots_its_interval(tmp_path):
     from movrec.replay_report import write_plots
     lo, hi = wilson_interval(6, 6)

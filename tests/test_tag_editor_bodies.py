@@ -77,6 +77,7 @@ def test_a_one_body_bag_lists_its_one_body():
     assert rec.fast_path and [b.key for b in rec.bodies] == ['/skeleton#1'] and rec.body.body_id == 1
 
 
+@pytest.mark.slow
 def test_the_lean_arrays_of_every_body_equal_the_checked_readers(monkeypatch):
     import numpy as np
 

@@ -85,6 +85,7 @@ def seek(driver, t: float) -> None:
     driver.execute_script('arguments[0].blur()', box)
 
 
+@pytest.mark.slow
 def test_edit_save_export_and_reload_in_a_browser(editor):
     driver, server, session, tmp = editor
     driver.get(server.url)

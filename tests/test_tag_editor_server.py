@@ -651,6 +651,7 @@ def test_two_editors_changing_the_same_tag_get_a_conflict_and_keep_their_edits(s
     assert read_tags(tagged.with_suffix('.csv')) == [] and b_session.model.tags[0].label == 'again'
 
 
+@pytest.mark.slow
 def test_two_editor_processes_on_one_bag_merge_their_saves(serve, tagged):
     proc = subprocess.Popen([sys.executable, '-m', 'movrec.cli', 'tag-editor', str(SHORT), '--tags', str(tagged),
                              '--port', '0'], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)

@@ -61,6 +61,7 @@ def test_accuracy_well_above_chance(fitted, data):
     assert evaluate(fitted, data[1]).accuracy >= floor
 
 
+@pytest.mark.slow
 def test_early_recognition_knows_beginnings_better_than_whole_letter_models(data):
     """Half a letter: the online models (forward variables advanced point by point) and, without them, the models
     of the classes' beginnings (the prefix preprocessed on its own) both beat the whole-letter models alone."""
@@ -106,6 +107,7 @@ def test_forward_pass_matches_hmmlearn(data, monkeypatch):
     np.testing.assert_allclose(rec.log_likelihoods(x), ours, rtol=1e-9)
 
 
+@pytest.mark.slow
 @pytest.mark.filterwarnings('ignore::RuntimeWarning')
 def test_degenerate_classes_are_fitted_and_reported(data):
     good = [preprocess_sample(s) for s in data[0][:6]]
@@ -141,6 +143,7 @@ def test_bad_configuration_is_refused():
     assert HmmRecognizer('default').kind == 'hmm'
 
 
+@pytest.mark.slow
 def test_confidence_is_high_on_clean_letters_and_falls_with_noise(data):
     train, test = data
     rec = HmmRecognizer('default', prefix_fractions=[]).fit_samples(train)
@@ -201,6 +204,7 @@ def _assert_scores_match_reference(rec: HmmRecognizer, xs: list[np.ndarray], sta
     {'prefix_fractions': [0.5]},  # the default: noise compensation, outlier background, banded scaled pass
     {'topology': 'ergodic', 'n_states': 5, 'prefix_fractions': []},  # wide transitions: hmmlearn's compiled pass
 ])
+@pytest.mark.slow
 def test_stacked_scoring_matches_hmmlearn_per_model(data, options, monkeypatch):
     """The one-pass scoring of all models (whole-letter and beginning ones) gives each model's log-likelihood as
     hmmlearn scores it alone, hence the same labels, on clean, noisy, reversed and rotated letters."""
@@ -215,6 +219,7 @@ def test_stacked_scoring_matches_hmmlearn_per_model(data, options, monkeypatch):
         _assert_scores_match_reference(rec, letters['clean'][::3] + letters['odd'], [rec._stack])
 
 
+@pytest.mark.slow
 def test_models_whose_scaled_pass_underflows_are_redone_in_the_log_domain(data, monkeypatch):
     """Without the outlier background (emission ratios unbounded) many models' normalisers fall below 1e-100 on
     noisy, reversed and rotated letters: those models are redone in the log domain, and every score is still

@@ -109,6 +109,7 @@ def test_online_models_survive_the_model_file_and_older_files_fall_back(fitted, 
     np.testing.assert_array_equal(session.partial().scores, older.recognize(s.t[:500], s.x[:500], partial=True).scores)
 
 
+@pytest.mark.slow
 def test_a_one_dimensional_movement_streams_too(data):
     train = [type(s)(s.label, s.t, s.x[:, :1], s.source) for s in data[0]]
     rec = HmmRecognizer('default').fit_samples(train)

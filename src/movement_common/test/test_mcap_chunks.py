@@ -114,6 +114,7 @@ def _messages(instants, vary: bool = True) -> list:
 
 @pytest.mark.parametrize(('storage', 'compression'), [('mcap', 'zstd'), ('mcap', ''),
                                                       ('sqlite3', '')])
+@pytest.mark.slow
 def test_layouts_varying_from_message_to_message(tmp_path, monkeypatch, storage, compression):
     _write(tmp_path / 'bag', {'/body_tracking_data': _messages(_instants())}, storage, compression)
     streams = _assert_same(tmp_path / 'bag', monkeypatch)
@@ -130,6 +131,7 @@ def test_the_chunk_reader_is_used_for_mcap(tmp_path, monkeypatch):
     assert calls
 
 
+@pytest.mark.slow
 def test_several_cameras_interleaved_in_one_chunk(tmp_path, monkeypatch):
     instants = _instants(20.0)
     _write(tmp_path / 'bag', {'/kitchen/body_tracking_data': _messages(instants),
@@ -138,6 +140,7 @@ def test_several_cameras_interleaved_in_one_chunk(tmp_path, monkeypatch):
     assert {s.topic for s in streams} == {'/kitchen/body_tracking_data', '/hall/body_tracking_data'}
 
 
+@pytest.mark.slow
 def test_messages_written_out_of_log_time_order(tmp_path, monkeypatch):
     """Chunks overlapping in time: the order is rosbags' merge of the chunks, not the order in the file."""
     msgs = _messages(_instants(30.0))
@@ -168,6 +171,7 @@ def _with_crc(path: Path) -> Path:
     return data
 
 
+@pytest.mark.slow
 def test_chunk_crcs_are_checked_and_a_corrupt_position_is_an_error(tmp_path, monkeypatch):
     _write(tmp_path / 'bag', {'/body_tracking_data': _messages(_instants(10.0), vary=False)}, compression='')
     data = _with_crc(tmp_path / 'bag')

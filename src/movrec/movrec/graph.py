@@ -188,7 +188,11 @@ def ros_environment(log_dir: str | None = None, discovery_range: str | None = No
 
 
 def _tie_to_parent() -> None:
-    """In the child: get SIGTERM when the launcher dies (Linux), so no node outlives it."""
+    """In the child: get SIGTERM when the launcher dies (Linux), so no node outlives it; SIGINT and SIGTERM at
+    their defaults, whatever the launcher inherited (a launcher started with SIGINT ignored, as under nohup or a
+    pytest-xdist worker, would otherwise hand that on and its SIGINT would stop nothing)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
     try:
         ctypes.CDLL('libc.so.6', use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
     except OSError:

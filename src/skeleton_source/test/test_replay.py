@@ -53,6 +53,7 @@ def test_pacer_delay_shifts_later_frames():
     assert p.due(101.0, 9.0) == pytest.approx(5.6)
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not BAG.is_dir(), reason='bundled bag missing')
 def test_together_merges_bags_by_time_on_one_clock():
     """Two cameras' bags play at once: frames interleave in time order, each keeps its bag index."""

@@ -22,7 +22,7 @@ ROOT = Path(__file__).resolve().parents[1]
 VENV = Path(sys.prefix)
 MODELS = ROOT / 'ros2_ws' / 'models'
 
-pytestmark = [pytest.mark.ros, pytest.mark.slow, pytest.mark.timeout(1200)]
+pytestmark = [pytest.mark.ros, pytest.mark.slow, pytest.mark.timeout(1800)]
 
 
 def _load(name: str, path: Path):

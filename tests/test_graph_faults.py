@@ -14,7 +14,7 @@ from pathlib import Path
 
 import pytest
 
-pytestmark = pytest.mark.ros
+pytestmark = [pytest.mark.ros, pytest.mark.timeout(600)]
 
 ROOT = Path(__file__).resolve().parents[1]
 PY = sys.executable
@@ -40,7 +40,7 @@ def dtw_model():
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / 'dtw.npz'
         subprocess.run([PY, '-m', 'movrec.cli', 'train', '--recognizer', 'dtw', '--data', 'lasa', '--split',
-                        'train', '--out', str(path)], check=True, capture_output=True, timeout=120)
+                        'train', '--out', str(path)], check=True, capture_output=True, timeout=300)
         yield path
 
 

@@ -18,7 +18,7 @@ import pytest
 
 from movement_common.tags import read_tags
 
-pytestmark = pytest.mark.ros
+pytestmark = [pytest.mark.ros, pytest.mark.timeout(600)]
 
 ROOT = Path(__file__).resolve().parents[1]
 PY = sys.executable

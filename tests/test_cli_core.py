@@ -82,6 +82,7 @@ def test_bad_csv_in_a_directory_names_the_file(tmp_path):
 
 
 @pytest.mark.slow
+@pytest.mark.timeout(900)   # CPU-bound: 300 s ran out with three suites on the two loaded cores
 def test_quick_thesis_experiment_writes_report_and_plots(tmp_path):
     proc = run('experiment', 'thesis', '--quick', '--out', str(tmp_path))
     assert proc.returncode == 0, proc.stderr[-2000:]

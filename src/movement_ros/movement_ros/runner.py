@@ -124,12 +124,12 @@ def run_nodes(make_nodes: Callable[[], list], name: str, argv: list[str] | None 
         # launcher's SIGKILL (5 s after its SIGINT), so the hang can be diagnosed.
         faulthandler.dump_traceback_later(TEARDOWN_DUMP_S, exit=False)
         if spinner is not None:
-            # The executor lets go of the nodes first, while everything is alive (rclpy's order: executor,
-            # nodes, context). Before, the nodes were destroyed while the events executor still had their
-            # timers in its timer thread and its callbacks on their subscriptions, and the executor itself was
-            # torn down only after rclpy.shutdown(), when run_nodes returned: house_fusion (a 20 Hz steady
-            # timer, the node most often inside a timer call) printed its summary and then sometimes did not
-            # exit (2 of 4 suite runs under load; its stack was never caught, hence the dump above).
+            # The executor lets go of the nodes first (rclpy's order: executor, nodes, context); before, the
+            # nodes were destroyed while the events executor still had their timers and subscription callbacks.
+            # Not the whole story of the exit hang: the dump above caught one (dmp_recognizer, 'single'
+            # executor, a loaded machine) in Node.destroy_node -> destroy_when_not_in_use (rcl/rmw node fini),
+            # after rclpy's own SIGINT handler had already shut the context down. Next step: rclpy.init with
+            # its signal handlers off and our own SIGINT/SIGTERM handling, so nodes die before the context.
             spinner.shutdown(timeout_sec=SPIN_STEP_S * 4)
         for node in nodes:
             close = getattr(node, 'close', None)

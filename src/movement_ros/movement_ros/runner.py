@@ -57,6 +57,10 @@ def executor_param(default: str) -> Param:
                  choices=EXECUTORS)
 
 
+def _interrupt(signum, frame) -> None:
+    raise KeyboardInterrupt
+
+
 def run_node(make_node: Callable[[], object], name: str, argv: list[str] | None = None,
              run: Callable[[object, object], None] | None = None, executor: str = 'events') -> int:
     """Create the node with ``make_node`` and spin it (or ``run(node, executor)``) until done; return the exit code.
@@ -80,7 +84,13 @@ def run_nodes(make_nodes: Callable[[], list], name: str, argv: list[str] | None 
         extra_errors = (BagError,)
     except ImportError:
         pass
-    rclpy.init(args=sys.argv if argv is None else argv)
+    from rclpy.signals import SignalHandlerOptions
+
+    # Our own Ctrl-C and SIGTERM (KeyboardInterrupt in the main thread, seen between spin steps), not rclpy's:
+    # its handler shuts the context down at once, and the nodes destroyed after that hung once in rcl's node fini.
+    rclpy.init(args=sys.argv if argv is None else argv, signal_handler_options=SignalHandlerOptions.NO)
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    signal.signal(signal.SIGTERM, _interrupt)
     nodes: list = []
     spinner = None
     code = 0
@@ -128,8 +138,8 @@ def run_nodes(make_nodes: Callable[[], list], name: str, argv: list[str] | None 
             # nodes were destroyed while the events executor still had their timers and subscription callbacks.
             # Not the whole story of the exit hang: the dump above caught one (dmp_recognizer, 'single'
             # executor, a loaded machine) in Node.destroy_node -> destroy_when_not_in_use (rcl/rmw node fini),
-            # after rclpy's own SIGINT handler had already shut the context down. Next step: rclpy.init with
-            # its signal handlers off and our own SIGINT/SIGTERM handling, so nodes die before the context.
+            # after rclpy's own SIGINT handler had already shut the context down; hence rclpy.init above without
+            # rclpy's signal handlers: the nodes are destroyed while the context is still valid.
             spinner.shutdown(timeout_sec=SPIN_STEP_S * 4)
         for node in nodes:
             close = getattr(node, 'close', None)

@@ -27,6 +27,7 @@ def small_dir(tmp_path_factory):
     return root
 
 
+@pytest.mark.slow
 def test_train_and_evaluate_on_a_user_directory(small_dir, tmp_path):
     model = tmp_path / 'dmp.npz'
     assert main(['train', '--recognizer', 'dmp', '--data', str(small_dir), '--split', 'train',
@@ -115,6 +116,7 @@ def test_bad_csv_in_a_directory_names_the_file(tmp_path):
 
 
 @pytest.mark.slow
+@pytest.mark.timeout(900)   # CPU-bound: 300 s ran out with three suites on the two loaded cores
 def test_quick_thesis_experiment_writes_report_and_plots(tmp_path):
     proc = run('experiment', 'thesis', '--quick', '--out', str(tmp_path))
     assert proc.returncode == 0, proc.stderr[-2000:]

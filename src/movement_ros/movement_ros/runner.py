@@ -20,6 +20,7 @@ them between messages.
 
 from __future__ import annotations
 
+import faulthandler
 import gc
 import signal
 import sys
@@ -27,6 +28,7 @@ from collections.abc import Callable
 
 from movement_common.model_io import ModelFileError
 
+from .connections import ensure_ready_flag
 from .params import Param, ParameterRangeError, declare_all
 
 EXECUTORS = ('events', 'single')
@@ -34,6 +36,8 @@ EXECUTORS = ('events', 'single')
 START_FAILURE = 78
 #: Longest wait of one spin step: how soon a shutdown (Ctrl-C, SIGTERM) is noticed when nothing arrives.
 SPIN_STEP_S = 0.5
+#: A teardown still running after this long dumps every thread's stack to stderr (before the launcher's SIGKILL).
+TEARDOWN_DUMP_S = 4.0
 
 #: Errors that stop a node at start with one message.
 START_ERRORS: tuple[type[BaseException], ...] = (ModelFileError, ParameterRangeError, FileNotFoundError)
@@ -55,6 +59,10 @@ def executor_param(default: str) -> Param:
     return Param('executor', default, 'events (rclpy\'s C++ EventsExecutor: less CPU per message, callbacks in '
                  'arrival order) or single (the Python SingleThreadedExecutor: one message per input per turn)',
                  choices=EXECUTORS)
+
+
+def _interrupt(signum, frame) -> None:
+    raise KeyboardInterrupt
 
 
 def run_node(make_node: Callable[[], object], name: str, argv: list[str] | None = None,
@@ -81,8 +89,15 @@ def run_nodes(make_nodes: Callable[[], list], name: str, argv: list[str] | None 
         extra_errors = (BagError, HouseError)
     except ImportError:
         pass
-    rclpy.init(args=sys.argv if argv is None else argv)
+    from rclpy.signals import SignalHandlerOptions
+
+    # Our own Ctrl-C and SIGTERM (KeyboardInterrupt in the main thread, seen between spin steps), not rclpy's:
+    # its handler shuts the context down at once, and the nodes destroyed after that hung once in rcl's node fini.
+    rclpy.init(args=sys.argv if argv is None else argv, signal_handler_options=SignalHandlerOptions.NO)
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    signal.signal(signal.SIGTERM, _interrupt)
     nodes: list = []
+    spinner = None
     code = 0
     try:
         try:
@@ -102,6 +117,7 @@ def run_nodes(make_nodes: Callable[[], list], name: str, argv: list[str] | None 
         else:
             spinner = SingleThreadedExecutor()
         for node in nodes:
+            ensure_ready_flag(node)  # ~/ready (latched): what launchers and tests wait for
             spinner.add_node(node)
         gc.collect()
         gc.freeze()  # the models and modules loaded at start-up are never garbage: collections skip them
@@ -115,10 +131,21 @@ def run_nodes(make_nodes: Callable[[], list], name: str, argv: list[str] | None 
         except (KeyboardInterrupt, ExternalShutdownException):
             pass
     finally:
-        # A second Ctrl-C (``timeout`` forwards a signal to the child and then to its whole group) must not
-        # interrupt the closing summary: the node is stopping anyway.
+        # A second Ctrl-C (a shell, or a supervisor signalling the whole process group) must not interrupt the
+        # closing summary: the node is stopping anyway.
         signal.signal(signal.SIGINT, signal.SIG_IGN)
         signal.signal(signal.SIGTERM, signal.SIG_IGN)
+        # If the teardown ever hangs, the stacks of every thread go to stderr (the launcher's log) before the
+        # launcher's SIGKILL (5 s after its SIGINT), so the hang can be diagnosed.
+        faulthandler.dump_traceback_later(TEARDOWN_DUMP_S, exit=False)
+        if spinner is not None:
+            # The executor lets go of the nodes first (rclpy's order: executor, nodes, context); before, the
+            # nodes were destroyed while the events executor still had their timers and subscription callbacks.
+            # Not the whole story of the exit hang: the dump above caught one (dmp_recognizer, 'single'
+            # executor, a loaded machine) in Node.destroy_node -> destroy_when_not_in_use (rcl/rmw node fini),
+            # after rclpy's own SIGINT handler had already shut the context down; hence rclpy.init above without
+            # rclpy's signal handlers: the nodes are destroyed while the context is still valid.
+            spinner.shutdown(timeout_sec=SPIN_STEP_S * 4)
         for node in nodes:
             close = getattr(node, 'close', None)
             if close is not None:
@@ -129,4 +156,5 @@ def run_nodes(make_nodes: Callable[[], list], name: str, argv: list[str] | None 
             node.destroy_node()
         if rclpy.ok():
             rclpy.shutdown()
+        del spinner
     return code

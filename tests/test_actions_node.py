@@ -1,6 +1,5 @@
 """The motion detector node in the actions profile: the profile parameter gives the defaults, explicit ones win."""
 
-import os
 import sys
 from pathlib import Path
 
@@ -12,9 +11,8 @@ sys.path.insert(0, str(Path(__file__).parent))
 
 
 @pytest.fixture
-def ros(monkeypatch):
-    monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-    rclpy.init(domain_id=int(os.environ.get('ROS_DOMAIN_ID', '57')))
+def ros(ros_env):
+    rclpy.init(domain_id=int(ros_env['ROS_DOMAIN_ID']))
     yield
     rclpy.shutdown()
 

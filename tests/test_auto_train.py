@@ -3,7 +3,6 @@ where the next start finds it (movement_ros/model_paths.py), and without it stop
 
 from __future__ import annotations
 
-import os
 import subprocess
 import sys
 import time
@@ -17,17 +16,10 @@ from movement_ros import model_paths
 pytestmark = pytest.mark.ros
 
 
-def _env(tmp: Path, models: Path) -> dict[str, str]:
-    return dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
-                ROS_DOMAIN_ID=os.environ.get('ROS_DOMAIN_ID', '57'), ROS_LOG_DIR=str(tmp / 'log'),
-                PYTHONUNBUFFERED='1', RCUTILS_COLORIZED_OUTPUT='0', MOVREC_MODELS_DIR=str(models))
-
-
-def _start(tmp: Path, models: Path, log: Path, *ros_args: str) -> subprocess.Popen:
-    return subprocess.Popen(['timeout', '-s', 'KILL', '240', sys.executable, '-m', 'dmp_recognizer.node',
-                             '--ros-args', '-r', '__ns:=/auto_train_test', *ros_args],
-                            env=_env(tmp, models), stdout=open(log, 'w'), stderr=subprocess.STDOUT,
-                            stdin=subprocess.DEVNULL)
+def _start(procs, models: Path, log: Path, *ros_args: str) -> subprocess.Popen:
+    return procs.popen([sys.executable, '-m', 'dmp_recognizer.node', '--ros-args', '-r', '__ns:=/auto_train_test',
+                        *ros_args], env=dict(procs.env, MOVREC_MODELS_DIR=str(models)), stdout=open(log, 'w'),
+                       stderr=subprocess.STDOUT)
 
 
 def _wait_ready(proc: subprocess.Popen, log: Path, timeout: float = 200.0) -> str:
@@ -42,24 +34,24 @@ def _wait_ready(proc: subprocess.Popen, log: Path, timeout: float = 200.0) -> st
     raise AssertionError(f'not ready (exit {proc.poll()}):\n{log.read_text()}')
 
 
-def test_without_auto_train_a_missing_model_stops_the_node_at_start(tmp_path):
+def test_without_auto_train_a_missing_model_stops_the_node_at_start(tmp_path, procs):
     log = tmp_path / 'no_model.log'
-    proc = _start(tmp_path, tmp_path / 'empty', log)
+    proc = _start(procs, tmp_path / 'empty', log)
     assert proc.wait(timeout=120) == 78, log.read_text()   # EX_CONFIG: the launch file ends the launch on it
     text = log.read_text()
     assert 'cannot start' in text and 'dmp_default.npz' in text and 'Traceback' not in text
 
 
-def test_auto_train_trains_the_default_model_once_and_the_next_start_loads_it(tmp_path):
+def test_auto_train_trains_the_default_model_once_and_the_next_start_loads_it(tmp_path, procs):
     models = tmp_path / 'models'
-    first = _wait_ready(_start(tmp_path, models, tmp_path / 'first.log', '-p', 'auto_train:=true'),
+    first = _wait_ready(_start(procs, models, tmp_path / 'first.log', '-p', 'auto_train:=true'),
                         tmp_path / 'first.log')
     trained = models / 'dmp_default.npz'
     assert 'auto_train: training it' in first and 'trained the default dmp model' in first, first
     assert load_model(trained).kind == 'dmp'
     assert [p.name for p in models.iterdir()] == ['dmp_default.npz']   # no partial file left behind
     stamp = trained.stat().st_mtime_ns
-    second = _wait_ready(_start(tmp_path, models, tmp_path / 'second.log', '-p', 'auto_train:=true'),
+    second = _wait_ready(_start(procs, models, tmp_path / 'second.log', '-p', 'auto_train:=true'),
                          tmp_path / 'second.log')
     assert 'training' not in second and str(trained) in second, second
     assert trained.stat().st_mtime_ns == stamp

@@ -3,8 +3,6 @@ the camera falls silent, an hour-ahead stamp flagged, dropped frames counted; ho
 
 from __future__ import annotations
 
-import os
-import signal
 import subprocess
 import sys
 import time
@@ -20,31 +18,18 @@ NS = '/diagnostics_test'
 
 
 @pytest.fixture
-def nodes(tmp_path):
-    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
-               ROS_DOMAIN_ID=os.environ.get('ROS_DOMAIN_ID', '57'), ROS_LOG_DIR=str(tmp_path / 'log'),
-               PYTHONUNBUFFERED='1', RCUTILS_COLORIZED_OUTPUT='0')
-    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+def nodes(tmp_path, procs):
     logs = {n: tmp_path / f'{n}.log' for n in ('detector', 'fusion')}
-    procs = [subprocess.Popen(['timeout', '-s', 'KILL', '120', sys.executable, '-m', module, '--ros-args',
-                               '-r', f'__ns:={NS}', *args], env=env, stdout=open(logs[name], 'w'),
-                              stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
-             for name, module, args in (
-                 ('detector', 'motion_detector.node', ['-p', 'input_qos:=sensor', '-p', 'stale_after_s:=2.0',
-                                                        '-p', 'body_timeout_s:=5.0']),
-                 ('fusion', 'movement_ros.house_fusion', []))]
-    yield logs
-    for p in procs:
-        if p.poll() is None:
-            p.send_signal(signal.SIGINT)
-    for p in procs:
-        try:
-            p.wait(timeout=15)
-        except subprocess.TimeoutExpired:
-            p.kill()
+    for name, module, args in (
+            ('detector', 'motion_detector.node', ['-p', 'input_qos:=sensor', '-p', 'stale_after_s:=2.0',
+                                                   '-p', 'body_timeout_s:=5.0']),
+            ('fusion', 'movement_ros.house_fusion', [])):
+        procs.popen([sys.executable, '-m', module, '--ros-args', '-r', f'__ns:={NS}', *args],
+                    stdout=open(logs[name], 'w'), stderr=subprocess.STDOUT)
+    return logs
 
 
-def test_levels_follow_their_causes_and_clear(nodes):
+def test_levels_follow_their_causes_and_clear(nodes, ros_env):
     import rclpy
     from diagnostic_msgs.msg import DiagnosticArray
     from rclpy.node import Node
@@ -53,7 +38,7 @@ def test_levels_follow_their_causes_and_clear(nodes):
     from movement_interfaces.msg import Skeleton
     from movement_ros import qos
 
-    rclpy.init()
+    rclpy.init(domain_id=int(ros_env['ROS_DOMAIN_ID']))
     node = Node('diagnostics_tester', namespace=NS)
     statuses: dict[str, list[tuple[int, str, dict[str, str]]]] = {}
 

@@ -3,8 +3,6 @@ the next decision follows the new threshold, refused values (out of range, min a
 
 from __future__ import annotations
 
-import os
-import signal
 import subprocess
 import sys
 import time
@@ -20,25 +18,14 @@ NS = '/fusion_params_test'
 
 
 @pytest.fixture
-def fusion(tmp_path):
-    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
-               ROS_DOMAIN_ID=os.environ.get('ROS_DOMAIN_ID', '57'), ROS_LOG_DIR=str(tmp_path / 'log'),
-               PYTHONUNBUFFERED='1', RCUTILS_COLORIZED_OUTPUT='0')
+def fusion(tmp_path, procs):
     log = tmp_path / 'fusion.log'
-    proc = subprocess.Popen(['timeout', '-s', 'KILL', '90', sys.executable, '-m', 'movement_ros.house_fusion',
-                             '--ros-args', '-r', f'__ns:={NS}'],
-                            env=env, stdout=open(log, 'w'), stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
-    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-    yield log
-    if proc.poll() is None:
-        proc.send_signal(signal.SIGINT)
-    try:
-        proc.wait(timeout=15)
-    except subprocess.TimeoutExpired:
-        proc.kill()
+    procs.popen([sys.executable, '-m', 'movement_ros.house_fusion', '--ros-args', '-r', f'__ns:={NS}'],
+                stdout=open(log, 'w'), stderr=subprocess.STDOUT)
+    return log
 
 
-def test_min_confidence_set_at_run_time_decides_the_next_movement(fusion):
+def test_min_confidence_set_at_run_time_decides_the_next_movement(fusion, ros_env):
     import rclpy
     from feed_house_fusion import recognition
     from rclpy.node import Node
@@ -48,7 +35,7 @@ def test_min_confidence_set_at_run_time_decides_the_next_movement(fusion):
     from movement_interfaces.msg import LetterEvent, Recognition
     from movement_ros import qos
 
-    rclpy.init()
+    rclpy.init(domain_id=int(ros_env['ROS_DOMAIN_ID']))
     node = Node('fusion_param_tester', namespace=NS)
     try:
         pubs = {r: node.create_publisher(Recognition, f'{r}_recognizer/recognition', qos.RECOGNITION)

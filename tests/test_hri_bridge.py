@@ -20,14 +20,12 @@ sys.path.insert(0, str(ROOT / 'tests' / 'graph_helpers'))
 NS = '/hri_test'
 
 
-def _start(module: str, env: dict, log: Path, *args: str) -> subprocess.Popen:
-    return subprocess.Popen(['timeout', '-s', 'KILL', '120', sys.executable, '-m', module, '--ros-args',
-                             '-r', f'__ns:={NS}', *args], env=env, stdout=open(log, 'a'),
-                            stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
-                            start_new_session=True)
+def _start(procs, module: str, log: Path, *args: str) -> subprocess.Popen:
+    return procs.popen([sys.executable, '-m', module, '--ros-args', '-r', f'__ns:={NS}', *args],
+                       stdout=open(log, 'a'), stderr=subprocess.STDOUT)
 
 
-def test_the_bridge_lists_the_bodies_the_detector_sees_and_never_reuses_an_id(tmp_path):
+def test_the_bridge_lists_the_bodies_the_detector_sees_and_never_reuses_an_id(tmp_path, procs, ros_env):
     import rclpy
     from geometry_msgs.msg import PointStamped
     from hri_msgs.msg import IdsList
@@ -38,15 +36,11 @@ def test_the_bridge_lists_the_bodies_the_detector_sees_and_never_reuses_an_id(tm
     from movement_interfaces.msg import Skeleton
     from movement_ros import qos
 
-    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
-               ROS_DOMAIN_ID=os.environ.get('ROS_DOMAIN_ID', '57'), ROS_LOG_DIR=str(tmp_path / 'log'),
-               PYTHONUNBUFFERED='1', RCUTILS_COLORIZED_OUTPUT='0')
-    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     det_log, bridge_log = tmp_path / 'detector.log', tmp_path / 'bridge.log'
     detector_args = ('-p', 'input_qos:=sensor', '-p', 'body_timeout_s:=0.5')
-    detector = _start('motion_detector.node', env, det_log, *detector_args)
-    bridge = _start('movement_ros.hri_bridge', env, bridge_log, '-p', 'body_timeout_s:=0.6')
-    rclpy.init()
+    detector = _start(procs, 'motion_detector.node', det_log, *detector_args)
+    bridge = _start(procs, 'movement_ros.hri_bridge', bridge_log, '-p', 'body_timeout_s:=0.6')
+    rclpy.init(domain_id=int(ros_env['ROS_DOMAIN_ID']))
     node = Node('hri_tester', namespace=NS)
     tracked: list[list[str]] = []
     frames: set[str] = set()
@@ -93,7 +87,7 @@ def test_the_bridge_lists_the_bodies_the_detector_sees_and_never_reuses_an_id(tm
         assert kept < first
         os.killpg(detector.pid, signal.SIGKILL)                         # a detector restart: ids 1_1 ... again
         detector.wait(timeout=10)
-        detector = _start('motion_detector.node', env, det_log, *detector_args)
+        detector = _start(procs, 'motion_detector.node', det_log, *detector_args)
         assert stream(30, (1, 2), lambda: len(tracked[-1]) == 2 and not set(tracked[-1]) & first), \
             (tracked[-5:], bridge_log.read_text())
         every = set().union(*map(set, tracked))
@@ -102,10 +96,4 @@ def test_the_bridge_lists_the_bodies_the_detector_sees_and_never_reuses_an_id(tm
         node.destroy_node()
         rclpy.shutdown()
         for p in (detector, bridge):
-            if p.poll() is None:
-                p.send_signal(signal.SIGINT)
-        for p in (detector, bridge):
-            try:
-                p.wait(timeout=15)
-            except subprocess.TimeoutExpired:
-                p.kill()
+            procs.stop(p, timeout=15)

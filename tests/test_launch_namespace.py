@@ -3,8 +3,6 @@ and none on /recognized_letter (as ``ros2 launch ... namespace:=kitchen``)."""
 
 from __future__ import annotations
 
-import os
-import signal
 import subprocess
 import sys
 import time
@@ -29,31 +27,23 @@ def test_namespaces_are_checked_and_made_absolute():
 
 
 @pytest.mark.ros
-def test_the_graph_runs_in_the_namespace(tmp_path):
+def test_the_graph_runs_in_the_namespace(tmp_path, procs):
     if not (ROOT / 'ros2_ws' / 'models' / 'dmp_default.npz').is_file():
         pytest.skip('needs the default models (bash ros2_ws/setup.sh)')
-    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
-               ROS_DOMAIN_ID=os.environ.get('ROS_DOMAIN_ID', '57'), ROS_LOG_DIR=str(tmp_path / 'log'),
-               PYTHONUNBUFFERED='1')
     logs = {ns: tmp_path / f'listener{ns.replace("/", "_")}.log' for ns in ('/kitchen', '/')}
-    listeners = [subprocess.Popen(['timeout', '-s', 'KILL', '150', sys.executable, str(LISTENER), '--ros-args',
-                                   '-r', f'__ns:={ns}'], env=env, stdout=open(log, 'w'), stderr=subprocess.STDOUT)
+    listeners = [procs.popen([sys.executable, str(LISTENER), '--ros-args', '-r', f'__ns:={ns}'],
+                             stdout=open(log, 'w'), stderr=subprocess.STDOUT)
                  for ns, log in logs.items()]
     try:
         deadline = time.monotonic() + 30
         while time.monotonic() < deadline and not all('listening' in log.read_text() for log in logs.values()):
             time.sleep(0.1)
-        run = subprocess.run(['timeout', '-s', 'KILL', '140', sys.executable, '-m', 'movrec.cli', 'launch',
-                              '--bag', str(BAG), '--rate', '10', '--namespace', 'kitchen', '--no-respawn',
-                              '--node-timeout', '130'], env=env, capture_output=True, text=True, timeout=150)
+        run = procs.run([sys.executable, '-m', 'movrec.cli', 'launch', '--bag', str(BAG), '--rate', '10',
+                         '--namespace', 'kitchen', '--no-respawn', '--node-timeout', '130'], timeout=150)
         time.sleep(1.0)
     finally:
         for p in listeners:
-            p.send_signal(signal.SIGINT)
-            try:
-                p.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                p.kill()
+            procs.stop(p, timeout=10)
     assert run.returncode == 0, run.stdout[-3000:]
     assert 'namespace=/kitchen' in run.stdout
     kitchen = [ln for ln in logs['/kitchen'].read_text().splitlines() if ln.startswith('letter ')]

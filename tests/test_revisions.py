@@ -34,21 +34,19 @@ def _letter(n: int) -> tuple[np.ndarray, np.ndarray]:
     return (tq[:n], x[:n]) if n > 0 else (tq, x)
 
 
-def test_each_revision_of_a_movement_gets_its_own_final(tmp_path, monkeypatch):
-    from probe import node_env, probe_node
+def test_each_revision_of_a_movement_gets_its_own_final(tmp_path, procs, ros_env):
+    from probe import probe_node
 
     from movement_interfaces.msg import MotionSample, MovementSegment, Recognition
     from movement_ros import qos
     from movement_ros.conversions import arrays_to_segment
 
     log = tmp_path / 'dmp.log'
-    proc = subprocess.Popen(['timeout', '-s', 'KILL', '90', sys.executable, '-m', 'movement_ros.recognizer_node',
-                             'dmp', 'dmp_recognizer.recognizer:DmpRecognizer'], env=node_env(tmp_path),
-                            stdout=open(log, 'w'), stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
-    monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    proc = procs.popen([sys.executable, '-m', 'movement_ros.recognizer_node', 'dmp',
+                        'dmp_recognizer.recognizer:DmpRecognizer'], stdout=open(log, 'w'), stderr=subprocess.STDOUT)
     finals: list[Recognition] = []
     try:
-        with probe_node('revision_probe') as (node, spin_until):
+        with probe_node('revision_probe', int(ros_env['ROS_DOMAIN_ID'])) as (node, spin_until):
             seg_pub = node.create_publisher(MovementSegment, 'motion/segments', qos.SEGMENT)
             sample_pub = node.create_publisher(MotionSample, 'motion/samples', qos.SAMPLES)
             node.create_subscription(Recognition, 'dmp_recognizer/recognition',
@@ -64,8 +62,7 @@ def test_each_revision_of_a_movement_gets_its_own_final(tmp_path, monkeypatch):
                                                   decided_s=100.0 + t[-1] + 0.2, revision=rev))
                 assert spin_until(lambda rev=rev: len(finals) == rev + 1, 30.0), log.read_text()
     finally:
-        proc.terminate()
-        proc.wait(timeout=30)
+        procs.stop(proc, timeout=30)
     assert [f.revision for f in finals] == [0, 1]
     assert all(f.movement_id == 1 and f.body_id == '1_1' for f in finals)
     first, second = (f.movement_end.sec + 1e-9 * f.movement_end.nanosec for f in finals)

@@ -4,8 +4,6 @@ generated here from the official definition: its type hash is Jazzy's."""
 
 from __future__ import annotations
 
-import os
-import signal
 import subprocess
 import sys
 import time
@@ -37,7 +35,7 @@ def test_the_generated_tf2_msgs_has_the_type_hash_of_jazzy():
 
 
 @pytest.mark.ros
-def test_body_frames_on_tf_and_camera_frames_on_tf_static(tmp_path):
+def test_body_frames_on_tf_and_camera_frames_on_tf_static(tmp_path, procs, ros_env):
     import rclpy
     from rclpy.node import Node
     from skeletons import REST, body, skeleton
@@ -49,18 +47,13 @@ def test_body_frames_on_tf_and_camera_frames_on_tf_static(tmp_path):
 
     house = tmp_path / 'house.yaml'
     house.write_text(HOUSE)
-    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
-               ROS_DOMAIN_ID=os.environ.get('ROS_DOMAIN_ID', '57'), ROS_LOG_DIR=str(tmp_path / 'log'),
-               PYTHONUNBUFFERED='1', RCUTILS_COLORIZED_OUTPUT='0')
-    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     logs = {n: tmp_path / f'{n}.log' for n in ('detector', 'fusion')}
-    procs = [subprocess.Popen(['timeout', '-s', 'KILL', '90', sys.executable, '-m', module, '--ros-args',
-                               '-r', f'__ns:={NS}', *args], env=env, stdout=open(logs[name], 'w'),
-                              stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
+    nodes = [procs.popen([sys.executable, '-m', module, '--ros-args', '-r', f'__ns:={NS}', *args],
+                         stdout=open(logs[name], 'w'), stderr=subprocess.STDOUT)
              for name, module, args in (
                  ('detector', 'motion_detector.node', ['-p', 'camera:=front', '-p', 'input_qos:=sensor']),
                  ('fusion', 'movement_ros.house_fusion', ['-p', f'house_file:={house}']))]
-    rclpy.init()
+    rclpy.init(domain_id=int(ros_env['ROS_DOMAIN_ID']))
     node = Node('tf_tester', namespace=NS)
     got: dict[str, list] = {'tf': [], 'static': []}
     try:
@@ -80,13 +73,8 @@ def test_body_frames_on_tf_and_camera_frames_on_tf_static(tmp_path):
     finally:
         node.destroy_node()
         rclpy.shutdown()
-        for p in procs:
-            p.send_signal(signal.SIGINT)
-        for p in procs:
-            try:
-                p.wait(timeout=15)
-            except subprocess.TimeoutExpired:
-                p.kill()
+        for p in nodes:
+            procs.stop(p, timeout=15)
     static = {t.child_frame_id: t for t in got['static']}
     assert set(static) == {'front_skeleton_frame', 'side_skeleton_frame'}, logs['fusion'].read_text()
     model = load_house(house)

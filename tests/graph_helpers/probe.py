@@ -1,30 +1,22 @@
-"""A probe node of the test itself on its own context (the test's ROS_DOMAIN_ID, loopback), spun in this thread."""
+"""A probe node of the test itself on its own context (the test's domain; the run's loopback discovery), spun in
+this thread."""
 
 from __future__ import annotations
 
-import os
 import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
-from pathlib import Path
-
-
-def node_env(tmp: Path) -> dict[str, str]:
-    """The environment of a node the test starts: loopback discovery, the test's domain, logs under ``tmp``."""
-    return dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
-                ROS_DOMAIN_ID=os.environ.get('ROS_DOMAIN_ID', '57'), ROS_LOG_DIR=str(tmp / 'log'),
-                PYTHONUNBUFFERED='1')
 
 
 @contextmanager
-def probe_node(name: str) -> Iterator[tuple[object, Callable[[Callable[[], bool], float], bool]]]:
-    """(node, spin_until): ``spin_until(cond, seconds)`` spins the node until ``cond()`` or the time is up."""
+def probe_node(name: str, domain: int) -> Iterator[tuple[object, Callable[[Callable[[], bool], float], bool]]]:
+    """(node, spin_until) in ROS ``domain`` (the test's ``ros_env``): ``spin_until(cond, seconds)`` spins the node
+    until ``cond()`` or the time is up."""
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
 
-    os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     ctx = rclpy.Context()
-    rclpy.init(context=ctx, domain_id=int(os.environ.get('ROS_DOMAIN_ID', '57')))
+    rclpy.init(context=ctx, domain_id=int(domain))
     node = rclpy.create_node(name, context=ctx)
     executor = SingleThreadedExecutor(context=ctx)
     executor.add_node(node)

@@ -93,6 +93,16 @@ PLAUSIBLE_SPACING_S = (1e-4, 10.0)
 EXPECTED_SPACING_S = 1 / 30
 
 
+def _import_outputs(p) -> None:
+    """The options every importer of annotated real recordings shares: where the annotations go, the bags."""
+    p.add_argument('--annotations', default='tags', choices=('tags', 'truth', 'none'),
+                   help='where the annotated actions go: tags (tags.xml/tags.csv: a person\'s tags, kept by '
+                        'autotag), truth (truth.xml, apart: to measure autotag against) or none')
+    p.add_argument('--storage', default='mcap', choices=STORAGES)
+    p.add_argument('--topic', default=DEFAULT_TOPIC)
+    p.add_argument('--force', action='store_true', help='replace existing bags')
+
+
 def register(sub) -> None:
     p = sub.add_parser('make-bag', help='synthesise a Kinect skeleton bag (with ground-truth tags) from letters',
                        description='A simulated person writes each demonstration in the air in front of a '
@@ -149,12 +159,7 @@ def register(sub) -> None:
     p.add_argument('paths', nargs='+', metavar='PATH', help='joints_sXX_eYY.txt files or folders holding them')
     p.add_argument('--out', required=True, help='folder for the bags (one per sequence)')
     p.add_argument('--labels', help='actionLabel.txt (default: the one beside each file, if any)')
-    p.add_argument('--annotations', default='tags', choices=('tags', 'truth', 'none'),
-                   help='where the annotated actions go: tags (tags.xml/tags.csv: a person\'s tags, kept by '
-                        'autotag), truth (truth.xml, apart: to measure autotag against) or none')
-    p.add_argument('--storage', default='mcap', choices=STORAGES)
-    p.add_argument('--topic', default=DEFAULT_TOPIC)
-    p.add_argument('--force', action='store_true', help='replace existing bags')
+    _import_outputs(p)
     p.set_defaults(func=run_import_utkinect)
 
     p = sub.add_parser('import-mocap-csv', help='import motion-capture joint-position CSVs (CMU, SFU, Berkeley '
@@ -170,12 +175,7 @@ def register(sub) -> None:
     p.add_argument('--rate', type=float, default=30.0,
                    help='keep frames at most this often, Hz (default 30, a Kinect\'s; 0 = every frame)')
     p.add_argument('--label', default='', help='the action\'s label (default: the file name)')
-    p.add_argument('--annotations', default='tags', choices=('tags', 'truth', 'none'),
-                   help='where the annotated actions go: tags (tags.xml/tags.csv: a person\'s tags, kept by '
-                        'autotag), truth (truth.xml, apart: to measure autotag against) or none')
-    p.add_argument('--storage', default='mcap', choices=STORAGES)
-    p.add_argument('--topic', default=DEFAULT_TOPIC)
-    p.add_argument('--force', action='store_true', help='replace existing bags')
+    _import_outputs(p)
     p.set_defaults(func=run_import_mocap)
 
     p = sub.add_parser('bag', help='inspect recordings: bag info, bag validate',

@@ -141,6 +141,15 @@ def current_umask() -> int:
     return mask
 
 
+def _temp_beside(path: Path, what: str) -> tuple[int, str]:
+    """A new temporary file in ``path``'s directory (O_EXCL, an unpredictable name), made with its parents."""
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        return tempfile.mkstemp(dir=path.parent, prefix=f'.{path.name}.', suffix='.tmp')
+    except OSError as exc:
+        raise OutputError(f'{path}: cannot write the {what}: {exc.strerror or exc}') from None
+
+
 @contextlib.contextmanager
 def open_atomic(path: str | os.PathLike, mode: str = 'w', what: str = 'output file',
                 encoding: str | None = 'utf-8', newline: str | None = None) -> Iterator[IO[Any]]:
@@ -151,11 +160,7 @@ def open_atomic(path: str | os.PathLike, mode: str = 'w', what: str = 'output fi
     if mode not in ('w', 'wb'):
         raise ValueError(f'open_atomic: mode {mode!r}, use "w" or "wb"')
     path = check_output(path, what)
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f'.{path.name}.', suffix='.tmp')
-    except OSError as exc:
-        raise OutputError(f'{path}: cannot write the {what}: {exc.strerror or exc}') from None
+    fd, tmp = _temp_beside(path, what)
     try:
         os.fchmod(fd, 0o666 & ~current_umask())
         if mode == 'wb':
@@ -220,11 +225,7 @@ def write_together(files: Sequence[tuple[str | os.PathLike, bytes]], what: str =
     try:
         for dest, data in files:
             dest = check_output(dest, what)
-            try:
-                dest.parent.mkdir(parents=True, exist_ok=True)
-                fd, tmp = tempfile.mkstemp(dir=dest.parent, prefix=f'.{dest.name}.', suffix='.tmp')
-            except OSError as exc:
-                raise OutputError(f'{dest}: cannot write the {what}: {exc.strerror or exc}') from None
+            fd, tmp = _temp_beside(dest, what)
             staged.append((dest, tmp))
             try:
                 os.fchmod(fd, 0o666 & ~current_umask())

@@ -15,8 +15,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.ndimage import gaussian_filter1d
 
-#: Median absolute deviation of a standard normal variable (MAD / this = sigma).
-_MAD_TO_SIGMA = 0.6744897501960817
+from movement_common.open_set import white_noise_variance
 
 
 def extract(x: np.ndarray, smooth: float, velocity_scale: float) -> np.ndarray:
@@ -55,17 +54,7 @@ def noise_gains(n_points: int, n_dims: int, smooth: float, velocity_scale: float
     return np.repeat(per_feature, n_dims)
 
 
-def estimate_noise_var(x: np.ndarray) -> np.ndarray:
-    """Robust per-dimension estimate of white-noise variance on a trajectory (n, d).
-
-    The preprocessed movements are smooth, so their second differences are
-    almost all noise (variance 6 s^2 for white noise of variance s^2); the
-    median absolute value ignores the few large differences at corners and at
-    broken-pen jumps.
-    """
-    x = np.asarray(x, dtype=float)
-    if len(x) < 3:
-        return np.zeros(x.shape[1])
-    d2 = np.diff(x, n=2, axis=0)
-    sigma = np.median(np.abs(d2), axis=0) / _MAD_TO_SIGMA / np.sqrt(6.0)
-    return sigma ** 2
+#: Robust per-dimension white-noise variance of a smooth trajectory (n, d): one estimator for the DMP's open set
+#: and the HMM's noise compensation (second differences' median absolute value; corners and broken-pen jumps
+#: are the few large ones).
+estimate_noise_var = white_noise_variance

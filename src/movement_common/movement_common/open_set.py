@@ -74,16 +74,20 @@ class OpenSetCalibration:
             if math.isfinite(v)}
 
 
+#: Median absolute deviation of a standard normal variable.
+MAD_TO_SIGMA = 0.6744897501960817
+
+
 def white_noise_variance(x: np.ndarray) -> np.ndarray:
     """Per-coordinate variance of white noise on a smooth trajectory (n, d), from the median absolute second
     difference (6 s^2 for white noise of variance s^2; the median ignores corners). A fit measure that grows
     with noise (a distance) subtracts what the noise is expected to add, so a noisy known letter is not
-    taken for a shape of its own. (The HMM's noise compensation has its own copy, hmm_recognizer.features.)"""
+    taken for a shape of its own. The HMM's noise compensation uses it too (hmm_recognizer.features)."""
     x = np.asarray(x, dtype=float)
     if x.ndim != 2 or len(x) < 3:
         return np.zeros(x.shape[-1] if x.ndim == 2 else 1)
     mad = np.median(np.abs(np.diff(x, n=2, axis=0)), axis=0)
-    return (mad / (0.6745 * np.sqrt(6.0))) ** 2
+    return (mad / MAD_TO_SIGMA / np.sqrt(6.0)) ** 2
 
 
 def calibrate(logits: np.ndarray, true: np.ndarray, kappa: float = KAPPA) -> OpenSetCalibration | None:

@@ -33,6 +33,7 @@ import numpy as np
 
 from movement_common.layouts import Layout
 
+from .changes import FLAT, UP, Splitter, fill_gaps, torso_streams
 from .detection import IDLE, DetectorConfig, Event, MotionSegmenter, Segment, keep_revision
 
 #: Joints whose movement relative to the torso is an action, by role; the first name a layout has is used.
@@ -128,6 +129,20 @@ def hand_segment(seg: Segment, t: np.ndarray, hand: np.ndarray) -> Segment | Non
     return Segment(ts, x, int((~ok).sum()), seg.cut)
 
 
+def hand_piece(t: np.ndarray, hand: np.ndarray, start: float, end: float, at: float) -> Event:
+    """The ``end`` event of the right hand's trajectory over [``start``, ``end``] (a piece of a movement), or the
+    ``drop`` that says why there is none; ``at`` is the event's time."""
+    seg = hand_segment(Segment(np.array([start, end]), np.zeros((2, 3))), t, hand)
+    if seg is None:
+        return Event('drop', at, reason='right hand not tracked during the action', span=(start, end))
+    return Event('end', at, segment=seg, span=(start, end))
+
+
+def make_splitter(cfg: DetectorConfig) -> Splitter:
+    """The change-point splitter of a profile's movements (:mod:`motion_detector.changes`)."""
+    return Splitter(cfg.split_penalty, cfg.min_duration_s)
+
+
 class ActionSegmenter:
     """The node's segmenter for the ``actions`` profile: push each frame's action joints and right hand."""
 
@@ -135,10 +150,14 @@ class ActionSegmenter:
         self.cfg = config or DetectorConfig()
         self.inner = MotionSegmenter(inner_config(self.cfg))
         self.signal = ActivitySignal(self.cfg.window_s, self.cfg.max_bridge_s)
+        self.walk = ActivitySignal(self.cfg.window_s, self.cfg.max_bridge_s)
+        self.rise = ActivitySignal(self.cfg.window_s, self.cfg.max_bridge_s)
+        self.splitter = make_splitter(self.cfg)
         self._line = 0.0
         self._line_t: float | None = None
         self._hand_t: deque[float] = deque()
         self._hand: deque[np.ndarray] = deque()
+        self._kind: deque[np.ndarray] = deque()
 
     @property
     def cfg(self) -> DetectorConfig:
@@ -150,14 +169,19 @@ class ActionSegmenter:
         self._cfg = cfg
         if hasattr(self, 'inner'):
             self.inner.cfg = inner_config(cfg)
-            self.signal.window_s, self.signal.max_gap_s = cfg.window_s, cfg.max_bridge_s
+            for sig in (self.signal, self.walk, self.rise):
+                sig.window_s, sig.max_gap_s = cfg.window_s, cfg.max_bridge_s
+            self.splitter.penalty, self.splitter.min_len_s = cfg.split_penalty, cfg.min_duration_s
 
     def reset(self) -> None:
         self.inner.reset()
-        self.signal.reset()
+        for sig in (self.signal, self.walk, self.rise):
+            sig.reset()
+        self.splitter.reset()
         self._line, self._line_t = 0.0, None
         self._hand_t.clear()
         self._hand.clear()
+        self._kind.clear()
 
     @property
     def state(self) -> str:
@@ -171,9 +195,11 @@ class ActionSegmenter:
     def last_t(self) -> float | None:
         return self.inner.last_t
 
-    def push(self, t: float, points: np.ndarray | None, hand: np.ndarray | None) -> list[Event]:
+    def push(self, t: float, points: np.ndarray | None, hand: np.ndarray | None,
+             torso: np.ndarray | None = None) -> list[Event]:
         """Feed one frame: ``points`` (K, 3) the :func:`action_joints` in the person frame (NaN rows untracked,
-        None when nothing is), ``hand`` (3,) the right hand there (None when untracked)."""
+        None when nothing is), ``hand`` (3,) the right hand there (None when untracked), ``torso`` (3,) the body's
+        position in common axes (:func:`motion_detector.bodies.torso_point`; None when untracked)."""
         if self.inner.last_t is not None and t <= self.inner.last_t:
             raise ValueError(f'time must increase ({t} after {self.inner.last_t})')
         events = self._gap(t)
@@ -184,30 +210,43 @@ class ActionSegmenter:
             self._line_t = t
         self._hand_t.append(t)
         self._hand.append(np.full(3, np.nan) if hand is None else np.asarray(hand, float).reshape(3))
+        body = np.full(3, np.nan) if torso is None else np.asarray(torso, float).reshape(3)
+        walk, rise = self.walk.push(t, (body * FLAT)[None]), self.rise.push(t, (body * UP)[None])
+        self._kind.append(np.array([np.nan if v is None else v for v in (walk, rise, a)]))
         events += self.inner.push(t, None if a is None else np.array([self._line, 0.0, 0.0]))
-        out = [self._with_hand(e) for e in events]
+        out = self._pieces(events)
         if self.inner.state == IDLE:
             keep = self.cfg.pad_s + self.cfg.refine_s + 1.0
             while self._hand_t and self._hand_t[0] < t - keep:
                 self._hand_t.popleft()
                 self._hand.popleft()
+                self._kind.popleft()
         return out
 
     def finish(self) -> list[Event]:
-        return [self._with_hand(e) for e in self.inner.finish()]
+        return self._pieces(self.inner.finish())
 
     def _gap(self, t: float) -> list[Event]:
         """No frame for longer than ``max_bridge_s`` (the recording or the tracker paused): an action in progress
         ends at the last frame before the gap instead of being dropped as untracked."""
         return ends_at_gap(self.inner, t)
 
-    def _with_hand(self, ev: Event) -> Event:
-        if ev.kind != 'end' or ev.segment is None:
-            return ev
-        seg = hand_segment(ev.segment, np.asarray(self._hand_t), np.asarray(self._hand).reshape(-1, 3))
-        if seg is None:
-            return Event('drop', ev.t, reason='right hand not tracked during the action', span=ev.span)
-        return Event('end', ev.t, segment=seg, span=ev.span, revision=ev.revision, final=ev.final)
+    def _pieces(self, events: list[Event]) -> list[Event]:
+        """The segmenter's events with each movement split at its change points, each piece the right hand's."""
+        if not any(e.kind == 'end' for e in events):
+            return events
+        t = np.asarray(self._hand_t)
+        hand = np.asarray(self._hand).reshape(-1, 3)
+        kind = np.asarray(self._kind).reshape(-1, 3)
+
+        def stream(lo: float, hi: float) -> tuple[np.ndarray, np.ndarray]:
+            sel = (t >= lo - 1e-9) & (t <= hi + 1e-9)
+            return t[sel], fill_gaps(kind[sel])
+
+        out: list[Event] = []
+        for ev in events:
+            out += self.splitter.split(ev, stream, lambda a, b, at=ev.t: hand_piece(t, hand, a, b, at))
+        return out
 
 
 def keep_events(segments: list[Segment], drops: list[Event], events: list[Event]) -> None:
@@ -268,6 +307,16 @@ def person_points(t: np.ndarray, points: np.ndarray, torso: np.ndarray, torso_ok
     return out
 
 
+def body_point(torso: np.ndarray, torso_ok: np.ndarray) -> np.ndarray:
+    """(N, 3) the body's position per frame (:func:`motion_detector.bodies.torso_point` of the torso joints that
+    :func:`motion_detector.skeleton_input.hand_and_torso` gives), NaN where the torso is unusable."""
+    from .bodies import torso_point
+
+    out = torso_point(np.asarray(torso, float)[:, 2], np.asarray(torso, float)[:, 3])
+    out[~np.asarray(torso_ok, bool)] = np.nan
+    return out
+
+
 def detect_actions(t: np.ndarray, points: np.ndarray, hand: np.ndarray, torso: np.ndarray, torso_ok: np.ndarray,
                    config: DetectorConfig, frame_tau_s: float = 1.0, per_frame: bool = False,
                    progress=None, cancelled=None):
@@ -292,28 +341,37 @@ def detect_actions(t: np.ndarray, points: np.ndarray, hand: np.ndarray, torso: n
     segments: list[Segment] = []
     drops: list[Event] = []
 
+    splitter = make_splitter(config)
+    kind: list[np.ndarray] = []  # the kind stream, computed when a movement is first split
+
+    def stream(lo: float, hi: float) -> tuple[np.ndarray, np.ndarray]:
+        if not kind:
+            kind.append(np.column_stack([torso_streams(t, body_point(torso, torso_ok), config.window_s,
+                                                       config.max_bridge_s), activity]))
+        a, b = np.searchsorted(t, lo - 1e-9, side='left'), np.searchsorted(t, hi + 1e-9, side='right')
+        return t[a:b], fill_gaps(kind[0][a:b])
+
     def take(events: list[Event]) -> None:
         for ev in events:
-            if ev.kind == 'end':
-                seg = hand_segment(ev.segment, t, hand_p)
-                if seg is None:
-                    drops.append(Event('drop', ev.t, reason='right hand not tracked during the action', span=ev.span))
-                else:
-                    keep_revision(segments, seg, ev.revision)
-            elif ev.kind == 'drop':
-                drops.append(ev)
+            for piece in splitter.split(ev, stream, lambda a, b, at=ev.t: hand_piece(t, hand_p, a, b, at)):
+                if piece.kind == 'end':
+                    keep_revision(segments, piece.segment, piece.revision)
+                elif piece.kind == 'drop':
+                    drops.append(piece)
 
     if per_frame:
         seg = ActionSegmenter(config)
+        body = body_point(torso, torso_ok)
         for k in range(n):
             if k % 2000 == 0:
                 _check(n, k, progress, cancelled)
             h = hand_p[k] if np.all(np.isfinite(hand_p[k])) else None
-            events = seg.push(float(t[k]), joints_p[k], h)
+            events = seg.push(float(t[k]), joints_p[k], h, body[k] if np.all(np.isfinite(body[k])) else None)
             keep_events(segments, drops, events)
         keep_events(segments, drops, seg.finish())
     else:
-        line = line_positions(t, activity_many(t, joints_p, config.window_s, config.max_bridge_s))
+        activity = activity_many(t, joints_p, config.window_s, config.max_bridge_s)
+        line = line_positions(t, activity)
         inner = MotionSegmenter(inner_config(config))
         k, block = 0, FIRST_BLOCK
         while k < n:

@@ -156,7 +156,8 @@ class BodyState:
         if frame.joints is not None and frame.layout is not None:
             cols = [frame.layout.index(j) for j in action_joints(frame.layout)]
             points = self.frame.to_person(frame.joints[cols])
-        events = self.segmenter.push(t, points, hand)
+        body = None if frame.torso is None else torso_point(frame.torso[2], frame.torso[3])
+        events = self.segmenter.push(t, points, hand, body)
         for event in events:
             if event.kind == 'start':
                 self.movement_id += 1

@@ -97,6 +97,10 @@ class DetectorConfig:
     max_threshold: float = 0.0
     """The automatic threshold never goes above this (m/s); 0 = no bound. A person who never keeps still (an
     actions recording: one action after the other) raises the noise floor with movement, not jitter."""
+    split_penalty: float = 0.0
+    """``body`` signal: split a movement where the kind of movement changes (walking, rising or sitting, arm work,
+    posture; :mod:`motion_detector.changes`) when the split lowers the squared error of the kind stream by more
+    than this ((m/s)^2 s); 0 = off."""
     signal: str = 'hand'
     """What moves: ``hand`` (the joint followed, the right hand: letters) or ``body`` (the largest movement of
     the hands, elbows, head and knees relative to the torso: actions, :mod:`motion_detector.actions`)."""
@@ -690,12 +694,15 @@ def keep_revision(segments: list[Segment], segment: Segment, revision: int) -> N
 #: 0.3 s, where the synthesised letters' rests never fell below the end threshold). The automatic threshold
 #: stays within 0.12-0.25 m/s (a hand carried to the mouth moves at 0.3-0.5 m/s): a person who keeps moving
 #: between actions (UTKinect-Action3D) raised the noise floor with movement until no action started.
+#: A movement is split where the kind of movement changes (:mod:`motion_detector.changes`) at a penalty of 1.5
+#: (m/s)^2 s: the smallest of those tried (0.05-1.5) that splits none of the whole-recording actions of MHAD, SFU
+#: and CMU; lower ones tag more of UTKinect's touching actions apart but cut a cartwheel or a skip in two.
 PROFILES: dict[str, dict[str, object]] = {
     'letters': {},
     'actions': {
         'signal': 'body', 'window_s': 0.6, 'threshold': 0.15, 'noise_factor': 4.0, 'min_threshold': 0.12,
         'max_threshold': 0.25, 'hysteresis': 0.6, 'min_duration_s': 0.5, 'merge_gap_s': 0.3, 'max_duration_s': 60.0,
-        'refine_s': 0.2, 'refine_window_s': 0.2, 'plane_only': False, 'pen_depth_m': 0.0,
+        'refine_s': 0.2, 'refine_window_s': 0.2, 'plane_only': False, 'pen_depth_m': 0.0, 'split_penalty': 1.5,
     },
 }
 #: The node's and the graph's profile (recognition of letters), and Autotag's (finding every action).

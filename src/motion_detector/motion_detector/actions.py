@@ -342,14 +342,15 @@ def detect_actions(t: np.ndarray, points: np.ndarray, hand: np.ndarray, torso: n
     drops: list[Event] = []
 
     splitter = make_splitter(config)
-    kind: list[np.ndarray] = []  # the kind stream, computed when a movement is first split
+    reach = config.window_s + config.max_bridge_s + 1.0  # frames before a span its torso speeds can look back to
 
     def stream(lo: float, hi: float) -> tuple[np.ndarray, np.ndarray]:
-        if not kind:
-            kind.append(np.column_stack([torso_streams(t, body_point(torso, torso_ok), config.window_s,
-                                                       config.max_bridge_s), activity]))
-        a, b = np.searchsorted(t, lo - 1e-9, side='left'), np.searchsorted(t, hi + 1e-9, side='right')
-        return t[a:b], fill_gaps(kind[0][a:b])
+        """The kind stream over [lo, hi], computed on that stretch only (movements are a few % of a house)."""
+        r, a = np.searchsorted(t, [lo - reach, lo - 1e-9])
+        b = np.searchsorted(t, hi + 1e-9, side='right')
+        body = body_point(torso[r:b], torso_ok[r:b])
+        speeds = torso_streams(t[r:b], body, config.window_s, config.max_bridge_s)[a - r:]
+        return t[a:b], fill_gaps(np.column_stack([speeds, activity[a:b]]))
 
     def take(events: list[Event]) -> None:
         for ev in events:

@@ -139,8 +139,10 @@ class Splitter:
         seg: Segment = ev.segment
         revising = ev.revision > 0 and self._last_start is not None
         lo = self._last_start if revising else seg.start
-        t, x = stream(lo, seg.end)
-        cuts = [float(t[k]) for k in split_points(t, x, self.penalty, self.min_len_s)] if t.size else []
+        cuts: list[float] = []
+        if self.penalty > 0 and seg.end - lo >= 2 * self.min_len_s:
+            t, x = stream(lo, seg.end)
+            cuts = [float(t[k]) for k in split_points(t, x, self.penalty, self.min_len_s)]
         edges = [lo, *cuts, seg.end]
         out = []
         for i, (a, b) in enumerate(pairwise(edges)):

@@ -120,6 +120,9 @@ PARAMS = (
           (0.0, 10.0), read_only=False),
     Param('signal', _D.signal, 'hand (the joint followed: letters) or body (hands, elbows, head, knees relative '
           'to the torso: actions)', choices=SIGNALS),
+    Param('split_penalty', _D.split_penalty, 'body signal: a movement is split where the kind of movement changes '
+          '(walking, rising, activity) when that lowers the squared error of their speeds by more than this, '
+          '(m/s)^2 s; 0 = off', (0.0, 100.0), read_only=False),
     Param('refine_s', _D.refine_s, 'boundaries snap to the slowest instant this close; 0 = off', (0.0, 2.0)),
     Param('refine_window_s', _D.refine_window_s, 'speed averaging window of the boundary refinement', (0.02, 2.0)),
     Param('lag_fraction', _D.lag_fraction, 'boundaries move back by this fraction of window_s', (0.0, 1.0)),

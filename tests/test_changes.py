@@ -4,8 +4,8 @@ import numpy as np
 
 from motion_detector.actions import ActionSegmenter, detect_stream
 from motion_detector.bodies import BodyTracks
-from motion_detector.changes import fill_gaps, split_points
-from motion_detector.detection import profile_config
+from motion_detector.changes import Splitter, fill_gaps, split_points
+from motion_detector.detection import Event, Segment, keep_revision, profile_config
 from motion_detector.skeleton_input import read_frame
 from movement_common.layouts import KINECT_V2
 
@@ -103,3 +103,31 @@ def test_split_movements_are_the_same_per_frame_vectorised_and_in_the_node_s_bod
         if e.kind == 'end':
             state._record(e)
     assert np.allclose(state.detected, fast.spans, atol=1e-6)
+
+
+def test_a_revision_re_splits_only_the_last_published_piece_so_published_pieces_never_change():
+    t = np.arange(0, 12.0, 1 / 30)
+    kind = np.where(t < 3.0, 0.1, np.where(t < 8.0, 0.9, 0.2))[:, None] * np.ones((1, 3))
+
+    def stream(lo, hi):
+        sel = (t >= lo - 1e-9) & (t <= hi + 1e-9)
+        return t[sel], kind[sel]
+
+    def piece(a, b):
+        return Event('end', b, segment=Segment(np.array([a, b]), np.zeros((2, 3))), span=(a, b))
+
+    def end(a, b, revision, final):
+        return Event('end', b, segment=Segment(np.array([a, b]), np.zeros((2, 3))), revision=revision, final=final)
+
+    sp = Splitter(penalty=0.5, min_len_s=0.5)
+    first = sp.split(end(0.0, 6.0, 0, False), stream, piece)  # published when the body paused at 6 s
+    assert [(round(e.segment.start, 2), round(e.segment.end, 2), e.revision, e.final) for e in first] == [
+        (0.0, 3.0, 0, True), (3.0, 6.0, 0, False)]
+    again = sp.split(end(0.0, 11.0, 1, True), stream, piece)  # it went on: the whole movement, revision 1
+    assert [(round(e.segment.start, 2), round(e.segment.end, 2), e.revision, e.final) for e in again] == [
+        (3.0, 8.0, 1, True), (8.0, 11.0, 0, True)]
+    kept: list = []
+    for e in first + again:
+        keep_revision(kept, e.segment, e.revision)
+    assert [(round(s.start, 2), round(s.end, 2)) for s in kept] == [(0.0, 3.0), (3.0, 8.0), (8.0, 11.0)]
+    assert sp.split(Event('close', 12.0), stream, piece)[0].kind == 'close'  # other events pass through

@@ -27,41 +27,39 @@ LAUNCH_ROS = os.environ.get('MOVREC_LAUNCH_ROS_PATH', '')
 RUNNER = ROOT / 'tests' / 'graph_helpers' / 'run_real_launch.py'
 BAG = ROOT / 'bags' / 'lasa_short'
 
-pytestmark = [pytest.mark.ros, pytest.mark.slow, pytest.mark.skipif(
+pytestmark = [pytest.mark.ros, pytest.mark.slow, pytest.mark.timeout(1200), pytest.mark.skipif(
     not LAUNCH_ROS, reason='MOVREC_LAUNCH_ROS_PATH is not set: the real ros2/launch and launch_ros are not '
                            'installable here; see tests/graph_helpers/prepare_launch_ros.sh')]
 NODES = ('skeleton_source', 'motion_detector', 'dmp_recognizer', 'hmm_recognizer', 'house_fusion')
 
 
 @pytest.fixture(scope='module')
-def install(tmp_path_factory) -> Path:
+def install(tmp_path_factory, procs_module) -> Path:
     """colcon build --symlink-install of the ament_python packages (movement_interfaces is in the venv)."""
     base = tmp_path_factory.mktemp('colcon')
     env = dict(os.environ, VIRTUAL_ENV=str(VENV), AMENT_PREFIX_PATH=str(VENV), CMAKE_PREFIX_PATH=str(VENV),
                PATH=f'{VENV / "bin"}{os.pathsep}{os.environ.get("PATH", "")}')
-    done = subprocess.run(['timeout', '-s', 'KILL', '900', str(VENV / 'bin' / 'colcon'), '--log-base',
-                           str(base / 'log'), 'build', '--base-paths', str(ROOT / 'src'), '--build-base',
-                           str(base / 'build'), '--install-base', str(base / 'install'), '--symlink-install',
-                           '--packages-ignore', 'movement_interfaces', '--event-handlers', 'console_cohesion-'],
-                          cwd=base, env=env, capture_output=True, text=True, timeout=960)
+    done = procs_module.run([VENV / 'bin' / 'colcon', '--log-base', base / 'log', 'build', '--base-paths',
+                             ROOT / 'src', '--build-base', base / 'build', '--install-base', base / 'install',
+                             '--symlink-install', '--packages-ignore', 'movement_interfaces', '--event-handlers',
+                             'console_cohesion-'], timeout=900, env=env, cwd=base)
     assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
     return base / 'install'
 
 
 class Launch:
-    """``ros2 launch movrec_bringup recognition.launch.py ARGS`` from the install tree, output collected."""
+    """``ros2 launch movrec_bringup recognition.launch.py ARGS`` from the install tree in the test's domain, in a
+    process group that dies with the test (``procs``), output collected."""
 
-    def __init__(self, install: Path, tmp: Path, args: list[str], timeout: int = 240):
+    def __init__(self, install: Path, tmp: Path, args: list[str], procs, ros_env: dict[str, str]):
         launch_file = install / 'movrec_bringup' / 'share' / 'movrec_bringup' / 'launch' / 'recognition.launch.py'
         script = (f'source {install}/setup.bash && export PYTHONPATH={LAUNCH_ROS}:$PYTHONPATH && '
                   f'exec {VENV / "bin" / "python"} {RUNNER} {launch_file} {" ".join(args)}')
-        env = dict(os.environ, AMENT_PREFIX_PATH=str(VENV), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
-                   ROS_DOMAIN_ID=os.environ.get('ROS_DOMAIN_ID', '57'), ROS_LOG_DIR=str(tmp / 'log'),
-                   PYTHONUNBUFFERED='1', RCUTILS_COLORIZED_OUTPUT='0')
+        env = dict(ros_env, AMENT_PREFIX_PATH=str(VENV))
         env.pop('MOVREC_MODELS_DIR', None)
-        self.proc = subprocess.Popen(['timeout', '-s', 'KILL', str(timeout), 'bash', '-c', script], cwd=tmp,
-                                     env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-                                     start_new_session=True)
+        self.procs = procs
+        self.proc = procs.popen(['bash', '-c', script], env=env, cwd=tmp, stdout=subprocess.PIPE,
+                                stderr=subprocess.STDOUT, text=True)
         self.lines: list[str] = []
         self.reader = threading.Thread(target=self._read, daemon=True)
         self.reader.start()
@@ -87,45 +85,43 @@ class Launch:
         raise AssertionError(f'{pattern!r} not seen:\n' + self.text[-5000:])
 
     def stop(self) -> int:
-        if self.proc.poll() is None:
-            os.killpg(self.proc.pid, signal.SIGINT)
-            try:
-                self.proc.wait(timeout=30)
-            except subprocess.TimeoutExpired:
-                os.killpg(self.proc.pid, signal.SIGKILL)
+        code = self.procs.stop(self.proc, timeout=30)
         self.reader.join(timeout=5)
-        return self.proc.wait()
+        return code
 
 
-def _diagnostics_names(seconds: float, want: set[str]) -> set[str]:
-    """Status names seen on /diagnostics, until ``want`` are all seen or ``seconds`` passed."""
+def _diagnostics_names(ros_env: dict[str, str], seconds: float, want: set[str]) -> set[str]:
+    """Status names seen on /diagnostics in the test's domain, until ``want`` are all seen or ``seconds`` passed."""
     import rclpy
     from diagnostic_msgs.msg import DiagnosticArray
-    from rclpy.node import Node
+    from rclpy.executors import SingleThreadedExecutor
 
     from movement_ros import qos
 
-    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-    rclpy.init()
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=int(ros_env['ROS_DOMAIN_ID']))
     try:
-        node = Node('diagnostics_names')
+        node = rclpy.create_node('diagnostics_names', context=ctx)
+        executor = SingleThreadedExecutor(context=ctx)
+        executor.add_node(node)
         seen: set[str] = set()
         node.create_subscription(DiagnosticArray, '/diagnostics', lambda m: seen.update(s.name for s in m.status),
                                  qos.DIAGNOSTICS)
         end = time.monotonic() + seconds
         while time.monotonic() < end and not want <= seen:
-            rclpy.spin_once(node, timeout_sec=0.1)
+            executor.spin_once(timeout_sec=0.1)
+        executor.shutdown()
         node.destroy_node()
         return seen
     finally:
-        rclpy.shutdown()
+        rclpy.shutdown(context=ctx)
 
 
-def test_a_killed_recognizer_is_respawned_and_recognizes_the_next_letter(install, tmp_path):
-    launch = Launch(install, tmp_path, [f'bag:={BAG}', 'rate:=1.0'])
+def test_a_killed_recognizer_is_respawned_and_recognizes_the_next_letter(install, tmp_path, procs, ros_env):
+    launch = Launch(install, tmp_path, [f'bag:={BAG}', 'rate:=1.0'], procs, ros_env)
     try:
         pid = int(launch.wait_for(r'\[dmp_recognizer_node-\d+\]: process started with pid \[(\d+)\]', 60).group(1))
-        names = _diagnostics_names(40.0, set(NODES))
+        names = _diagnostics_names(ros_env, 40.0, set(NODES))
         assert set(NODES) <= names, names                         # every node on /diagnostics
         launch.wait_for(r'\[dmp_recognizer\]: movement .* of body', 120)
         launch.wait_for(r'\[dmp_recognizer\]: movement .* of body', 60,
@@ -154,11 +150,11 @@ def test_a_killed_recognizer_is_respawned_and_recognizes_the_next_letter(install
     assert after >= 3, text[-4000:]
 
 
-def test_a_recognizer_that_cannot_start_ends_the_launch(install, tmp_path):
+def test_a_recognizer_that_cannot_start_ends_the_launch(install, tmp_path, procs, ros_env):
     params = tmp_path / 'broken.yaml'
     config = (install / 'movrec_bringup' / 'share' / 'movrec_bringup' / 'config' / 'recognition.yaml').read_text()
     params.write_text(config + '\n/**/hmm_recognizer:\n  ros__parameters:\n    model_path: /nonexistent/hmm.npz\n')
-    launch = Launch(install, tmp_path, [f'bag:={BAG}', f'params_file:={params}'], timeout=120)
+    launch = Launch(install, tmp_path, [f'bag:={BAG}', f'params_file:={params}'], procs, ros_env)
     try:
         code = launch.proc.wait(timeout=110)
     finally:

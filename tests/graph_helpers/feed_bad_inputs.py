@@ -4,7 +4,8 @@ The house's bad inputs too (issue 9): Azure Kinect markers of a body with missin
 camera reporting the same body id (then falling silent), and a body id that jumps: the good movement
 comes from the body's new id.
 
-Run under ``timeout -s KILL`` by tests/test_graph_faults.py; DDS settings come from the environment.
+Started by tests/test_graph_faults.py through the ``procs`` fixture (a process group that dies with the test);
+the ROS domain and DDS settings come from the environment (``ros_env``).
 Prints ``fed <kind>`` per scenario so the test can tell what was sent.
 """
 

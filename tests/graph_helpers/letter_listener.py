@@ -1,6 +1,7 @@
 """A robot-side consumer for tests: print every label on ``recognized_letter`` as ``letter <label>``.
 
-Run under ``timeout -s KILL``; DDS settings come from the environment. Subscribes reliable and volatile,
+Started by the tests through the ``procs`` fixture (a process group that dies with the test); the ROS domain and
+DDS settings come from the environment (``ros_env``). Subscribes reliable and volatile,
 which matches a volatile or a transient-local publisher; ends on SIGINT/SIGTERM.
 """
 

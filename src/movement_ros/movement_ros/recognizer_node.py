@@ -7,7 +7,8 @@ comes again, extended, with ``revision`` + 1, and gets its own final with that r
 was (camera, body id, movement number); the primary
 recognizer (parameter ``primary_recognizer``) also publishes the label on ``recognized_letter``
 (relative, volatile: a late joiner gets no old letters). From ``motion/samples`` (MotionSample) it keeps
-one buffer per camera, body and movement (:class:`MovementBuffer`): while a body's movement is ACTIVE it
+one buffer per camera, body and movement (:class:`movement_common.movement_book.MovementBook`, which also
+tells a restarted detector's reused body ids): while a body's movement is ACTIVE it
 recognizes the trajectory seen so far at ``partial_rate_hz`` of movement time and publishes those results
 with ``partial: true``; a partial starts where the letter does (``partial_trim_s``,
 :func:`movement_common.online.letter_start`), not with the end of the arm's approach. The rate counts sensor
@@ -29,10 +30,8 @@ or through the thin ``dmp_recognizer_node`` / ``hmm_recognizer_node`` entry poin
 from __future__ import annotations
 
 import importlib
-import math
 import sys
 import time
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -41,6 +40,7 @@ from rclpy.node import Node
 from std_msgs.msg import String
 
 from movement_common.model_io import ModelFileError, load_model
+from movement_common.movement_book import MovementBook, MovementBuffer, MovementKey
 from movement_common.online import OnlineMovement
 from movement_common.recognizer import (
     SEGMENT_MIN_DURATION_S,
@@ -91,32 +91,6 @@ PARAMS = (
           'longest untouched is dropped first', (1, 10000)),
 )
 
-#: (camera, body id, movement id): one body's movement, as MotionSample and MovementSegment name it.
-MovementKey = tuple[str, str, int]
-
-
-@dataclass
-class MovementBuffer:
-    """One body's movement in progress: its online recognition state and when it was last read out."""
-
-    key: MovementKey
-    movement: OnlineMovement
-    last_partial_t: float = -math.inf
-    touched: float = 0.0
-    """Wall time (time.monotonic) of the last sample: the oldest untouched buffer goes first when too many."""
-    last_t: float = -math.inf
-
-    def push(self, t: float, p: tuple[float, float, float]) -> bool:
-        """Add one sample; False (not added) when it is not later than the last one."""
-        try:
-            self.movement.add(t, p)   # the recognizer's incremental state advances with every point
-        except ValueError:
-            return False
-        self.last_t = t
-        self.touched = time.monotonic()
-        return True
-
-
 def load_class(class_path: str) -> type[Recognizer]:
     module, _, name = class_path.partition(':')
     return getattr(importlib.import_module(module), name)
@@ -163,12 +137,8 @@ class RecognizerNode(Node):
         self.diagnostics = NodeDiagnostics(self, self.faults, (event_input('motion/segments'), 'motion/samples'),
                                            extra=self.diagnostic_values)
         on_set_parameters(self, PARAMS, self.apply_parameters)
-        self.open: dict[MovementKey, MovementBuffer] = {}
-        #: Movements whose segment was recognized, kept while they may still go on (a revision): newest last.
-        self.held: dict[MovementKey, MovementBuffer] = {}
-        #: Per (camera, body): the newest movement whose segment was recognized. Its samples still queued behind
-        #: the segment (a lagging subscriber) open no new buffer: partials after the final are wasted work.
-        self.closed: dict[tuple[str, str], int] = {}
+        #: Movements in progress, held (may go on) and closed, per camera and body (movement_common.movement_book).
+        self.book: MovementBook[OnlineMovement] = MovementBook(self._new_movement, self.p['max_open_movements'])
         self.partial_free_at = 0.0
         self.n_final = 0
         self.n_partial = 0
@@ -219,15 +189,7 @@ class RecognizerNode(Node):
         started = time.perf_counter()
         self.diagnostics.input('motion/segments', stamp_to_s(msg.header.stamp))
         key = (msg.camera, msg.body_id, int(msg.movement_id))
-        buf = self.open.pop(key, None)  # the movement is over for now: its early recognitions too
-        if buf is not None:
-            # It may go on (the detector then re-publishes it, revision + 1): its samples continue this buffer.
-            self.held[key] = buf
-            while len(self.held) > self.p['max_open_movements']:
-                del self.held[next(iter(self.held))]
-        self.closed[key[:2]] = max(key[2], self.closed.pop(key[:2], 0))  # re-inserted: newest last
-        while len(self.closed) > 4 * self.p['max_open_movements']:
-            del self.closed[next(iter(self.closed))]
+        self.book.segment(key)  # over for now: its early recognitions too (a revision continues its buffer)
         if not msg.positions:
             self.faults.report('empty segment', f'a motion/segments message without positions (body {msg.body_id})')
             return
@@ -286,45 +248,23 @@ class RecognizerNode(Node):
         t = stamp_to_s(msg.header.stamp)
         self.diagnostics.input('motion/samples', t)
         key = (msg.camera, msg.body_id, int(msg.movement_id))
-        if msg.state != MotionSample.ACTIVE:
-            if key[2] < self.closed.get(key[:2], 0):
-                del self.closed[key[:2]]  # its number went back: a restarted detector reuses the body id
-            # This body is idle: its movements up to this one are over (their segments may still come).
-            for k in [k for k in self.open if k[:2] == key[:2] and k[2] <= key[2]]:
-                del self.open[k]
-            return
-        buf = self.open.get(key)
-        if buf is None and key in self.held:
-            buf = self.open[key] = self.held.pop(key)  # a published movement goes on: its partials too
-        if buf is None:
-            if key[2] <= self.closed.get(key[:2], 0):
-                return  # that movement is already recognized (its segment overtook these samples)
-            buf = self._open(key)
         p = (msg.position.x, msg.position.y, msg.position.z)
-        if not all(math.isfinite(v) for v in p):
-            return  # the motion detector already reports untracked hands
-        if not buf.push(t, p):
-            self.faults.report('hand stamp out of order', f'body {msg.body_id}: {t:.3f} s after {buf.last_t:.3f} s')
-            return
-        self._maybe_partial(buf, msg.header.frame_id)
+        result = self.book.sample(key, msg.state == MotionSample.ACTIVE, t, p)
+        if result.restarted:
+            self.get_logger().info(f'body {msg.body_id}{" on " + msg.camera if msg.camera else ""}: movement numbers '
+                                   'went back (a restarted detector reuses its body ids); its movements start afresh')
+        for dropped in result.dropped:
+            self.faults.report('too many open movements', f'movement {dropped} dropped')
+        if result.fault is not None:
+            self.faults.report(*result.fault)
+        if result.buffer is not None:
+            self._maybe_partial(result.buffer, msg.header.frame_id)
 
-    def _open(self, key: MovementKey) -> MovementBuffer:
-        while len(self.open) >= self.p['max_open_movements']:
-            oldest = min(self.open, key=lambda k: self.open[k].touched)
-            self.faults.report('too many open movements', f'movement {oldest} dropped')
-            del self.open[oldest]
-        # Older movements of the same body are over (a lost end sample must not keep them open).
-        for k in [k for k in self.open if k[:2] == key[:2] and k[2] < key[2]]:
-            del self.open[k]
-        for k in [k for k in self.held if k[:2] == key[:2] and k[2] < key[2]]:
-            del self.held[k]
-        buf = MovementBuffer(key, OnlineMovement(self.recognizer, self.p['partial_trim_s'], self.p['min_points'],
-                                                 self.p['min_duration_s']))
-        self.open[key] = buf
+    def _new_movement(self) -> OnlineMovement:
         self.partial_free_at = 0.0  # the duty limit starts afresh: every movement gets early results
-        return buf
+        return OnlineMovement(self.recognizer, self.p['partial_trim_s'], self.p['min_points'], self.p['min_duration_s'])
 
-    def _maybe_partial(self, buf: MovementBuffer, frame_id: str) -> None:
+    def _maybe_partial(self, buf: MovementBuffer[OnlineMovement], frame_id: str) -> None:
         rate = self.p['partial_rate_hz']
         if rate <= 0:
             return
@@ -344,7 +284,7 @@ class RecognizerNode(Node):
     def diagnostic_values(self) -> dict[str, object]:
         ms = np.asarray(self.final_ms[-200:])
         return {'final recognitions': self.n_final, 'partial recognitions': self.n_partial,
-                'movements in progress': len(self.open),
+                'movements in progress': len(self.book),
                 'final recognition p50 (ms)': f'{np.percentile(ms, 50):.1f}' if ms.size else '-',
                 'reject_below': self.recognizer.reject_below,
                 'open_set threshold': (f'{self.recognizer.open_set.threshold:.3f}'

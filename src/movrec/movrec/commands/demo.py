@@ -67,6 +67,8 @@ class Collector:
         self.movements: list[Movement] = []
         self.letters: list[str] = []
         self.partials: list[dict] = []
+        #: Finals whose segment (or revision) the recorder has not written yet.
+        self.early: list[dict] = []
         self._pos = 0
         self._buf = ''
         self.print = printer
@@ -85,12 +87,12 @@ class Collector:
                 self.handle(json.loads(line))
 
     def _movement_for(self, rec: dict) -> Movement | None:
-        """The movement a Recognition is about: the same camera, body and movement number (else the same end)."""
+        """The movement a final Recognition is about: the same camera, body and movement number, and its span
+        inside the segment's (without a key: the same end). None when its segment has not come (yet)."""
         key = _key(rec)
         if key is not None:
-            same = [m for m in self.movements if m.key == key]
-            if same:
-                return same[-1]
+            same = [m for m in self.movements if m.key == key and _within(rec, m)]
+            return same[-1] if same else None
         near = [m for m in self.movements if abs(m.end - rec['end']) < 0.05]
         return near[-1] if near else None
 
@@ -108,31 +110,50 @@ class Collector:
                     true, tag_end
                 m.decided, m.revision, m.printed = rec.get('decided'), rec['revision'], False
                 m.results = {}
-                return
-            self.movements.append(Movement(rec['start'], rec['end'], rec['recv'], rec['n'], true, key=_key(rec),
-                                           decided=rec.get('decided'), revision=rec.get('revision', 0),
-                                           tag_end=tag_end))
+            else:
+                # (A restarted detector numbers its movements from 1 again: the same key is a new movement.)
+                m = Movement(rec['start'], rec['end'], rec['recv'], rec['n'], true, key=_key(rec),
+                             decided=rec.get('decided'), revision=rec.get('revision', 0), tag_end=tag_end)
+                self.movements.append(m)
+            # Finals that came before this segment (a recognizer can answer before the recorder takes the segment
+            # from the detector: two publishers, no order between them) are this movement's if they fit it.
+            for early in [e for e in self.early if e['revision'] == m.revision and self._movement_for(e) is m]:
+                self.early.remove(early)
+                self._take(m, early)
         elif kind == 'recognition':
-            name = rec['recognizer']
             if rec['partial']:
                 self.partials.append(rec)
                 return
+            rec.setdefault('revision', 0)
             m = self._movement_for(rec)
-            if m is None or rec.get('revision', 0) < m.revision:
+            if m is None or rec['revision'] > m.revision:
+                self.early.append(rec)  # its segment (or that revision of it) has not come yet
+                return
+            if rec['revision'] < m.revision:
                 return  # (an older revision's final arriving late: the newer one is the answer)
-            rec['latency_ms'] = 1000.0 * (rec['recv'] - m.recv)
-            if m.decided is not None and m.tag_end is not None:
-                rec['decision_ms'] = 1000.0 * (m.decided - m.tag_end)
-                rec['hand_end_ms'] = rec['decision_ms'] + rec['latency_ms']
-            # Early recognitions of this movement that arrived before its final one.
-            m.partials[name] = sum(1 for p in self.partials if p['recognizer'] == name and p['recv'] < rec['recv']
-                                   and m.start <= p['end'] <= m.end + 0.5)  # its newest point is in the movement
-            m.results[name] = rec
-            if not m.printed and all(r in m.results for r in self.recognizers):
-                m.printed = True
-                self.print(self.line(m))
+            self._take(m, rec)
         elif kind == 'letter':
             self.letters.append(rec['label'])
+
+    def _take(self, m: Movement, rec: dict) -> None:
+        """``rec`` is the final of ``m`` (its current revision) by its recognizer."""
+        name = rec['recognizer']
+        rec['latency_ms'] = 1000.0 * (rec['recv'] - m.recv)
+        if m.decided is not None and m.tag_end is not None:
+            rec['decision_ms'] = 1000.0 * (m.decided - m.tag_end)
+            rec['hand_end_ms'] = rec['decision_ms'] + rec['latency_ms']
+        # Early recognitions of this movement that arrived before its final one.
+        m.partials[name] = sum(1 for p in self.partials if p['recognizer'] == name and p['recv'] < rec['recv']
+                               and m.start <= p['end'] <= m.end + 0.5)  # its newest point is in the movement
+        m.results[name] = rec
+        if not m.printed and all(r in m.results for r in self.recognizers):
+            m.printed = True
+            self.print(self.line(m))
+
+    def answered(self) -> bool:
+        """Every recognizer has answered the newest movement (its current revision): a recognizer takes segments in
+        order, so nothing more is owed for the ones before (a movement it missed is lost, and listed so)."""
+        return not self.movements or all(r in self.movements[-1].results for r in self.recognizers)
 
     def line(self, m: Movement) -> str:
         cells = [f'{m.start - self.t0:8.2f}s', f'{(m.true or "(none)"):16s}']
@@ -151,6 +172,15 @@ class Collector:
 
 def _key(rec: dict) -> tuple | None:
     return (rec['camera'], rec['body_id'], rec['movement_id']) if 'body_id' in rec else None
+
+
+#: Slack of the span test (stamps carry nanoseconds; the JSON lines floats).
+SPAN_SLACK_S = 1e-3
+
+
+def _within(rec: dict, m: Movement) -> bool:
+    """A final's span (the trajectory it recognized: the segment's, maybe trimmed) lies inside the movement's."""
+    return m.start - SPAN_SLACK_S <= rec['start'] and rec['end'] <= m.end + SPAN_SLACK_S
 
 
 def offline_accuracy(model_path: Path, tags, condition=None, seed: int = 0) -> tuple[float, int] | None:
@@ -364,7 +394,9 @@ def run(args: argparse.Namespace) -> int:
         col = Collector(rec_file, tags, recognizers, t0, lambda s: print(s, flush=True))
         started = time.monotonic()
         try:
-            code = graph.run(poll=col.poll)
+            # After the replay, until every recognizer has answered the newest movement (at most drain_max_s more):
+            # on a loaded machine the last finals can come seconds after the source's end.
+            code = graph.run(poll=col.poll, drained=col.answered)
         except KeyboardInterrupt:
             log.close()
             return 130

@@ -20,7 +20,8 @@ Coordinates are in the body's person frame ``body_<id>_skeleton_frame``
 (:mod:`motion_detector.person_frame`, :func:`movement_common.layouts.body_frame_id`) unless
 ``output_frame`` is ``camera``. ``~/write_tags`` (std_srvs/Trigger) writes the movements detected so far
 as an Autotag-style tag file to ``tag_file`` (also rewritten after each movement when set).
-``~/frames_received`` (std_msgs/UInt64, latched) counts the input frames for the replay's flow control;
+``~/frames_received`` (std_msgs/UInt64, latched) counts the input frames for the replay's flow control (the
+first count, 0, once an input subscription has matched a publisher: a held replay then goes on);
 ``/diagnostics`` carries input rates, lag, bodies and bad-input counts. Thresholds, durations, the pen,
 ``body_timeout_s`` and ``tag_file`` can be changed at run time (``ros2 param set``).
 
@@ -46,6 +47,7 @@ from movement_common.house import matrix_quaternion
 from movement_common.layouts import LAYOUTS, body_frame_id, camera_frame_id
 from movement_interfaces.msg import MotionSample, MovementSegment, Skeleton
 from movement_ros import qos
+from movement_ros.connections import InputWatch
 from movement_ros.conversions import arrays_to_segment, s_to_stamp, stamp_to_s
 from movement_ros.diagnostics import NodeDiagnostics, sensor_input
 from movement_ros.faults import FaultLog
@@ -153,15 +155,15 @@ class MotionDetectorNode(Node):
         self.tf = TfBroadcaster(self) if self.p['tf_rate_hz'] > 0 else None
         self._tf_sent: dict[str, float] = {}
         sensor_qos = qos.input_profile(self.p['input_qos'])
-        inputs = []
+        inputs, subscriptions = [], []
         if self.p['input'] in ('skeleton', 'both'):
             self.skeleton_input = f'{prefix}skeleton'
-            self.create_subscription(Skeleton, self.skeleton_input, self.on_skeleton, sensor_qos)
+            subscriptions.append(self.create_subscription(Skeleton, self.skeleton_input, self.on_skeleton, sensor_qos))
             inputs.append(self.skeleton_input)
         if self.p['input'] in ('markers', 'both'):
             markers = self.p['markers_topic']
             markers = markers if markers.startswith(('/', '~')) else prefix + markers
-            self.create_subscription(MarkerArray, markers, self.on_markers, sensor_qos)
+            subscriptions.append(self.create_subscription(MarkerArray, markers, self.on_markers, sensor_qos))
             inputs.append(markers)
             self.markers_input = markers
         self.create_service(Trigger, '~/write_tags', self.on_write_tags)
@@ -175,12 +177,15 @@ class MotionDetectorNode(Node):
         on_set_parameters(self, PARAMS, self.apply_parameters)
         self.n_received = 0
         self._count_sent = -1
+        self._counting = False
         self.n_frames = 0
         self.n_movements = 0
         self.n_revisions = 0
         self.n_dropped = 0
         self.detected: list[tuple[str, float, float]] = []
-        self.publish_count()
+        # The first count goes out once an input has a publisher: a replay held for a restarted detector goes on
+        # when this one can receive, not while its subscription is still unmatched (those frames would be lost).
+        self.input_watch = InputWatch(self, subscriptions[:1], on_connected=self._start_counting)
         self.get_logger().info(
             f'profile {self.p["profile"]}: following '
             f'{"the body" if self.cfg.signal == "body" else self.p["joint"] or "the right hand"} of every body '
@@ -366,9 +371,14 @@ class MotionDetectorNode(Node):
             p = state.layout.from_common(p)
         msg.body_position.x, msg.body_position.y, msg.body_position.z = (float(v) for v in p)
 
+    def _start_counting(self) -> None:
+        self._counting = True
+        self.publish_count()
+
     def publish_count(self) -> None:
-        """Input messages received (every one, before any check), published when it changed."""
-        if self.n_received == self._count_sent:
+        """Input messages received (every one, before any check), published when it changed (from the first
+        frame, or once the input is connected)."""
+        if not (self._counting or self.n_received) or self.n_received == self._count_sent:
             return
         self._count_sent = self.n_received
         self.count_pub.publish(UInt64(data=self.n_received))

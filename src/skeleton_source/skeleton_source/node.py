@@ -16,7 +16,9 @@ holds back while it is more than that many frames ahead of what the motion detec
 reports as received (``lag_topic``, std_msgs/UInt64), and shifts its pacing by the time held: on a
 saturated machine a fast replay slows down instead of overflowing the detector's
 queue (reliable keep-last 600) and losing frames. A hold lasts at most ``lag_timeout_s``; a detector whose count
-then still does not move holds nothing more until it counts again. Time held is in ``~/stats``. At the end it
+then still does not move holds nothing more until it counts again. Time held is in ``~/stats``. After the last
+frame it waits, the same way, until the detector has counted every frame (a graph stopped at the source's end
+would lose the detector's queue, and with it the last movement). At the end it
 exits (``on_end: exit``, the process ends with status 0) or stays up publishing nothing (``idle``).
 
 Before the first frame it waits (at most ``wait_timeout_s``) for ``wait_for_subscribers`` skeleton
@@ -53,6 +55,9 @@ from movement_ros.runner import run_node, spin
 from .condition import StreamCondition
 from .markers import skeleton_markers
 from .replay import Pacer, check_bags, schedule
+
+#: The end of replay waits for the detector's count at most this long after it last moved (it reports every 0.5 s).
+END_QUIET_S = 3.0
 
 PARAMS = (
     Param('bags', Parameter.Type.STRING_ARRAY, 'bag directories to replay, one after the other (or together)'),
@@ -118,6 +123,7 @@ class SkeletonSourceNode(Node):
         self.received: int | None = None
         self.held_s = 0.0
         self.n_holds = 0
+        self.end_wait_s = 0.0
         self._lag_base, self._lag_count = 0, 0
         #: The detector's count when a hold last timed out: no new hold until the count moves again.
         self._lag_stalled: int | None = None
@@ -197,6 +203,26 @@ class SkeletonSourceNode(Node):
         if self.origin is not None:
             self.origin = (self.origin[0] + held, self.origin[1])
 
+    def _wait_for_detector(self, executor: SingleThreadedExecutor) -> None:
+        """At the end (with ``max_lag_frames``): wait until the detector has counted every frame, so a graph
+        stopped at the source's end does not lose what is still in the detector's queue (its last movement).
+        At most ``lag_timeout_s``, and no longer than ``END_QUIET_S`` after its count last moved (frames lost
+        while a restarted detector was away never come)."""
+        if not self.p['max_lag_frames'] or self.received is None or self._lag_stalled is not None:
+            return
+        started = moved = time.monotonic()
+        count = self._lag_count
+        while self.received < self.n:
+            now = time.monotonic()
+            if self._lag_count != count:
+                count, moved = self._lag_count, now
+            if now - started > self.p['lag_timeout_s'] or now - moved > END_QUIET_S:
+                self.get_logger().warning(f'end of replay: the detector counted {self.n - self.received} frames '
+                                          f'fewer than were sent (lost), after {now - started:.1f} s')
+                break
+            executor.spin_once(timeout_sec=0.05)
+        self.end_wait_s = time.monotonic() - started
+
     def publish_stats(self, done: bool = False) -> None:
         """Frames published so far and the pacing origin (latched: a late recorder still gets the last one)."""
         wall0, bag0 = self.origin if self.origin else (None, None)
@@ -252,12 +278,14 @@ class SkeletonSourceNode(Node):
                                        f'{self.n / max(1e-9, now - started):.0f} frames/s')
                 self.publish_stats()
             last = item
+        self._wait_for_detector(executor)
         self.publish_stats(done=True)
         self.get_logger().info(f'end of replay: {self.n} frames in {time.monotonic() - started:.1f} s'
                                + (f' (bag time {last.offset_s:.1f} s)' if last else '')
                                + (f', {self.n_withheld} withheld by the condition' if self.n_withheld else '')
                                + (f', held {self.held_s:.1f} s for the detector ({self.n_holds} times)'
-                                  if self.n_holds else ''))
+                                  if self.n_holds else '')
+                               + (f', {self.end_wait_s:.1f} s for it to catch up' if self.end_wait_s >= 0.05 else ''))
 
     def _wait_for_subscribers(self, executor: SingleThreadedExecutor) -> None:
         want = self.p['wait_for_subscribers']

@@ -41,7 +41,7 @@ def test_a_final_before_its_segment_is_kept(tmp_path):
     col = collect([segment(1, 0.0, 2.0), final('dmp', 1, 0.0, 2.0, 'A'), final('hmm', 2, 3.0, 5.0, 'B'),
                    segment(2, 3.0, 5.0), final('dmp', 2, 3.0, 5.0, 'B'), final('hmm', 1, 0.0, 2.0, 'A')], tmp_path)
     assert labels(col) == [{'dmp': 'A', 'hmm': 'A'}, {'hmm': 'B', 'dmp': 'B'}]
-    assert col.answered()
+    assert col.answered() and col.n_early == 1 and not col.early
 
 
 def test_a_revision_final_before_the_revision_segment_is_not_wiped_by_it(tmp_path):

@@ -69,6 +69,7 @@ class Collector:
         self.partials: list[dict] = []
         #: Finals whose segment (or revision) the recorder has not written yet.
         self.early: list[dict] = []
+        self.n_early = 0
         self._pos = 0
         self._buf = ''
         self.print = printer
@@ -128,6 +129,7 @@ class Collector:
             m = self._movement_for(rec)
             if m is None or rec['revision'] > m.revision:
                 self.early.append(rec)  # its segment (or that revision of it) has not come yet
+                self.n_early += 1
                 return
             if rec['revision'] < m.revision:
                 return  # (an older revision's final arriving late: the newer one is the answer)
@@ -413,6 +415,7 @@ def run(args: argparse.Namespace) -> int:
                 print(col.line(m))
         summary = summarize(col, tags, recognizers, models, not args.no_offline)
         summary.update({'bag': str(bag), 'rate': args.rate, 'wall_time_s': round(time.monotonic() - started, 2),
+                        'finals_before_segment': col.n_early,
                         'shutdown_s': graph.stop_duration_s, 'n_partials': len(col.partials),
                         'restarts': dict(graph.restarts)})
         print(format_summary(summary, recognizers))

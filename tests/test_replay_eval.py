@@ -24,8 +24,10 @@ SLICE_S = 24.5  # Leaf_1, Khamesh, JShape
 
 def replay_eval(procs, tmp: Path, name: str, *args: str) -> tuple[dict, str]:
     out = tmp / name
+    # A generous limit, not a timing: beside two CPU hogs and the suite, two rate-10 replays took 180 s (each held
+    # about 20 s for the detector, and waits at the end until the detector has every frame).
     proc = procs.run([sys.executable, '-m', 'movrec.cli', 'replay-eval', str(BAG), '--out', str(out),
-                      '--node-timeout', '120', *args], timeout=180)
+                      '--node-timeout', '120', *args], timeout=300)
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
     return json.loads((out / 'report.json').read_text()), proc.stdout
 

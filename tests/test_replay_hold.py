@@ -78,7 +78,7 @@ def test_the_replay_ends_only_once_the_detector_has_counted_every_frame(tmp_path
     def on_frame(_msg) -> None:
         received[0] += 1
         last_frame[0] = time.monotonic()
-        if received[0] % 500 == 0:     # mid-replay reports, as a busy detector's; the last ones come late
+        if received[0] % 100 == 0:     # mid-replay reports, as a busy detector's; the last ones come late
             report(received[0])
 
     def report(n: int) -> None:
@@ -90,7 +90,7 @@ def test_the_replay_ends_only_once_the_detector_has_counted_every_frame(tmp_path
     report(0)
     started = time.monotonic()
     proc = procs.popen([sys.executable, '-m', 'skeleton_source.node', '--ros-args', '-p', f'bags:=["{BAG}"]',
-                        '-p', 'rate:=10.0', '-p', 'max_lag_frames:=100000', '-p', 'wait_for_subscribers:=1',
+                        '-p', 'rate:=10.0', '-p', 'max_lag_frames:=300', '-p', 'wait_for_subscribers:=1',
                         '-p', 'end_delay_s:=0.0', '-p', 'markers_topic:=""'],
                        stdout=open(log, 'w'), stderr=subprocess.STDOUT)
     at_exit = None
@@ -106,5 +106,6 @@ def test_the_replay_ends_only_once_the_detector_has_counted_every_frame(tmp_path
     text = log.read_text()
     assert code == 0, text[-2000:]
     # It ended after the full count, not with the last 87 frames unreported (before: at once after the last frame).
+    # (The flow control, max_lag_frames, keeps a slow stand-in from losing frames on a loaded machine.)
     assert at_exit == received[0] == 2587, (at_exit, received[0], text[-2000:])
     assert 'fewer than were sent' not in text, text[-2000:]

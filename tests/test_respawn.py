@@ -65,11 +65,28 @@ def test_a_killed_node_is_respawned_and_the_following_letters_are_recognized(tmp
         st = summary['recognizers'][name]
         # Nothing silently dropped: every movement has a recognition or is listed as lost.
         assert st['n_recognitions'] + len(st['lost']) == len(letters), (name, st)
-        # The graph is whole again: the last four letters (the kill came after the third) are recognized.
-        assert all(name in m for m in letters[-4:]), letters[-4:]
     if victim == 'hmm_recognizer':
         assert len(letters) == 10 and summary['recognizers']['dmp']['n_recognitions'] == 10
+        # The graph is whole again: every letter the detector closed once the new HMM process was connected is
+        # recognized by it. (Not "the last four": the replay does not wait for a restarting recognizer, and
+        # beside the suite and two CPU hogs its model load took 33 s, the replay of letters 2 to 8.)
+        back = _stamp_of(lines, r'\[hmm_recognizer\] .*inputs connected', after=f'[launch] {victim} respawned')
+        closed_after = {float(m.group(2)) for s in lines
+                        if (m := re.search(r'^\[motion_detector\] \[INFO\] \[([\d.]+)\].*: movement ([\d.]+)-', s))
+                        and float(m.group(1)) > back}
+        owed = [m for m in letters if any(abs(m['start'] - a) < 0.006 for a in closed_after)]  # (printed to 0.01 s)
+        assert owed and all('hmm' in m for m in owed), (back, letters)
     else:
+        # The graph is whole again: the last four letters (the kill came after the third line) are recognized.
+        for name in ('dmp', 'hmm'):
+            assert all(name in m for m in letters[-4:]), letters[-4:]
         # The source holds the replay while the detector is away (max_lag_frames), so at most the letter in
         # progress at the kill is cut short.
         assert len(letters) >= 9, letters
+
+
+def _stamp_of(lines: list[str], pattern: str, after: str) -> float:
+    """The log stamp (wall time, s) of the first line matching ``pattern`` after the line containing ``after``."""
+    start = next(i for i, s in enumerate(lines) if after in s)
+    line = next(s for s in lines[start:] if re.search(pattern, s))
+    return float(re.search(r'\[(\d+\.\d+)\]', line).group(1))

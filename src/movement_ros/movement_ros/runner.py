@@ -61,8 +61,22 @@ def executor_param(default: str) -> Param:
                  choices=EXECUTORS)
 
 
+class _Stop:
+    """Whether a stop signal came: SIGINT/SIGTERM raise KeyboardInterrupt in the main thread, but one that lands
+    while rclpy's C++ builds a message (``take_message``) comes out of the spin as a RuntimeError instead
+    (pybind11: "Unable to convert call argument"); after a stop signal that is still the stop, not a crash."""
+
+    requested = False
+
+
 def _interrupt(signum, frame) -> None:
+    _Stop.requested = True
     raise KeyboardInterrupt
+
+
+def stopping(exc: BaseException) -> bool:
+    """``exc``, out of the spin, is how the stop signal surfaced (not a failure of the node)."""
+    return isinstance(exc, KeyboardInterrupt) or _Stop.requested
 
 
 def run_node(make_node: Callable[[], object], name: str, argv: list[str] | None = None,
@@ -94,7 +108,8 @@ def run_nodes(make_nodes: Callable[[], list], name: str, argv: list[str] | None 
     # Our own Ctrl-C and SIGTERM (KeyboardInterrupt in the main thread, seen between spin steps), not rclpy's:
     # its handler shuts the context down at once, and the nodes destroyed after that hung once in rcl's node fini.
     rclpy.init(args=sys.argv if argv is None else argv, signal_handler_options=SignalHandlerOptions.NO)
-    signal.signal(signal.SIGINT, signal.default_int_handler)
+    _Stop.requested = False
+    signal.signal(signal.SIGINT, _interrupt)
     signal.signal(signal.SIGTERM, _interrupt)
     nodes: list = []
     spinner = None
@@ -130,6 +145,10 @@ def run_nodes(make_nodes: Callable[[], list], name: str, argv: list[str] | None 
             pass
         except (KeyboardInterrupt, ExternalShutdownException):
             pass
+        except Exception as exc:
+            if not stopping(exc):
+                raise
+            rclpy.logging.get_logger(name).debug(f'stop signal inside rclpy: {exc}')
     finally:
         # A second Ctrl-C (a shell, or a supervisor signalling the whole process group) must not interrupt the
         # closing summary: the node is stopping anyway.

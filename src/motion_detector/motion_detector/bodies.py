@@ -22,7 +22,7 @@ import numpy as np
 from movement_common.layouts import Layout
 
 from .actions import ActionSegmenter, action_joints
-from .detection import Event, MotionSegmenter
+from .detection import IDLE, Event, MotionSegmenter
 from .person_frame import PersonFrame
 from .skeleton_input import FrameInput
 
@@ -46,6 +46,9 @@ class BodyState:
     frame: PersonFrame
     last_seen: float
     """Node clock time (s) of its last frame: drives the expiry."""
+    heard_at: float = -math.inf
+    """Steady (monotonic) time (s) at which its last frame arrived: a silent camera is judged on it, as a
+    replay's simulated clock stops when the replay does."""
     last_t: float | None = None
     """Sensor time (s) of its last accepted frame."""
     movement_id: int = 0
@@ -83,14 +86,19 @@ class BodyState:
         """Note the sample just sent."""
         self.sampled_active, self.sampled_t = active, t
 
-    def check_stamp(self, t: float, clock_jump_s: float) -> str | None:
+    def check_stamp(self, t: float, clock_jump_s: float,
+                    closed: Callable[[list[Event]], None] | None = None) -> str | None:
         """None if ``t`` follows the last frame; else the kind of problem (a clock jump also restarts the body:
-        a looping bag or a restarted driver; the frame is then used)."""
+        a looping bag or a restarted driver; the frame is then used). At a clock jump the movement in progress
+        is closed first (:meth:`finish`: the last action before a bag loops) and its events go to ``closed``."""
         if self.last_t is None or t > self.last_t:
             return None
         if t == self.last_t:
             return DUPLICATE
         if t < self.last_t - clock_jump_s:
+            events = self.finish()
+            if closed is not None:
+                closed(events)
             self.restart()
             return CLOCK_JUMP
         return OUT_OF_ORDER
@@ -114,15 +122,28 @@ class BodyState:
             self.frame.update(t, *frame.torso)
         hand = None if frame.hand is None else self.frame.to_person(frame.hand[None, :])[0]
         self.hand = hand
-        events = (self._step_actions(t, frame, hand) if isinstance(self.segmenter, ActionSegmenter)
-                  else self._step_letters(t, hand))
+        if isinstance(self.segmenter, ActionSegmenter):
+            events = self._step_actions(t, frame, hand)
+        else:
+            events = self._note_letters(self.segmenter.push(t, hand))
         if frame.torso is not None and (self.in_movement or any(e.kind == 'end' for e in events)):
             self.torso_sum = self.torso_sum + torso_point(frame.torso[2], frame.torso[3])
             self.torso_n += 1
         return events
 
-    def _step_letters(self, t: float, hand: np.ndarray | None) -> list[Event]:
-        events = self.segmenter.push(t, hand)
+    def finish(self) -> list[Event]:
+        """The stream stopped (end of a replay, a camera silent for longer than the gap limit, the body lost, a
+        clock jump, the node shutting down): the movement in progress is closed as at the end of a recording
+        (:meth:`MotionSegmenter.finish`, the same boundaries, minimum duration and checks as offline) instead of
+        being lost; a ROS user expects the last action of a clip to be recognized. Returns its events."""
+        if self.segmenter.state == IDLE:
+            return []
+        events = self.segmenter.finish()
+        if isinstance(self.segmenter, ActionSegmenter):
+            return self._note_actions(events)
+        return self._note_letters(events)
+
+    def _note_letters(self, events: list[Event]) -> list[Event]:
         for event in events:
             if event.kind in ('start', 'resume'):
                 self.movement_id += event.kind == 'start'  # a resumed movement keeps its number
@@ -156,7 +177,9 @@ class BodyState:
         if frame.joints is not None and frame.layout is not None:
             cols = [frame.layout.index(j) for j in action_joints(frame.layout)]
             points = self.frame.to_person(frame.joints[cols])
-        events = self.segmenter.push(t, points, hand)
+        return self._note_actions(self.segmenter.push(t, points, hand))
+
+    def _note_actions(self, events: list[Event]) -> list[Event]:
         for event in events:
             if event.kind == 'start':
                 self.movement_id += 1

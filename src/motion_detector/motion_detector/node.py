@@ -15,6 +15,9 @@ frame, threshold, movement in progress. Outputs, per body:
 - ``motion/segments`` (MovementSegment) at each movement's end, as soon as the hand is still (about 0.15-0.3 s
   after it stopped): the hand's path (gaps bridged); the header stamp is the sensor time at which the end was
   decided. A movement that goes on within ``merge_gap_s`` is published again, extended, with ``revision`` + 1.
+  A movement in progress when its stream stops is closed and published as at the end of a recording: frames
+  stopped for longer than ``max_bridge_s`` (steady time: a replay that ended, a camera gone quiet), the body
+  forgotten, a clock jump (a looping bag), the node shutting down.
 
 Coordinates are in the body's person frame ``body_<id>_skeleton_frame``
 (:mod:`motion_detector.person_frame`, :func:`movement_common.layouts.body_frame_id`) unless
@@ -30,6 +33,7 @@ Bad input never stops the node: each kind is logged once, then counted.
 from __future__ import annotations
 
 import sys
+import time
 from dataclasses import replace
 from pathlib import Path
 
@@ -55,7 +59,7 @@ from movement_ros.tf import TfBroadcaster, transform
 
 from .actions import make_segmenter
 from .bodies import CLOCK_JUMP, BodyState, BodyTracks
-from .detection import GRAPH_PROFILE, PROFILES, SIGNALS, DetectorConfig, profile_settings
+from .detection import GRAPH_PROFILE, IDLE, PROFILES, SIGNALS, DetectorConfig, profile_settings
 from .skeleton_input import read_frame
 
 _D = DetectorConfig()
@@ -63,6 +67,8 @@ PROFILE_PARAM = Param('profile', GRAPH_PROFILE, 'detection profile giving the de
                       'letters (the right hand writing in the air: the recognition graph) or actions (any movement '
                       'of the hands, arms, head or legs relative to the torso: Autotag); parameters set explicitly '
                       'win', choices=tuple(PROFILES))
+#: How often (steady time) the node looks for bodies whose frames stopped in a movement (:meth:`close_silent`).
+SILENCE_TICK_S = 0.1
 #: ``~/frames_received`` goes out every this many input frames (1 s of a 30 Hz camera, 0.1 s at rate 10).
 COUNT_EVERY = 30
 PARAMS = (
@@ -169,6 +175,8 @@ class MotionDetectorNode(Node):
         self.create_timer(10.0, self.faults.summary, clock=steady)
         self.create_timer(0.5, self.publish_count, clock=steady)
         self.create_timer(0.2, self.expire, clock=steady)
+        self._silence_tick = time.monotonic()
+        self.create_timer(SILENCE_TICK_S, self.close_silent, clock=steady)
         streams = [sensor_input(i, self.p['stale_after_s']) for i in inputs]
         self.diagnostics = NodeDiagnostics(self, self.faults, streams, hardware_id=self.p['camera'],
                                            extra=self.diagnostic_values)
@@ -249,16 +257,15 @@ class MotionDetectorNode(Node):
             self.get_logger().info(f'body {state.body_id} appeared (sensor id {sensor_id}'
                                    f'{", frame " + frame_id if frame_id else ""})')
         t = stamp_to_s(stamp)
-        was_moving = state.in_movement
-        problem = state.check_stamp(t, self.p['clock_jump_s'])
+        last_t = state.last_t
+        problem = state.check_stamp(t, self.p['clock_jump_s'],
+                                    lambda events: self.publish_closed(state, events, 'at a clock jump'))
         if problem is not None:
-            detail = f'body {state.body_id}: {state.last_t if state.last_t is not None else t:.3f} s -> {t:.3f} s'
+            detail = f'body {state.body_id}: {last_t if last_t is not None else t:.3f} s -> {t:.3f} s'
             self.faults.report(problem, detail)
             if problem != CLOCK_JUMP:
                 return
-            if was_moving:
-                self.get_logger().warning(f'body {state.body_id}: movement in progress abandoned at a clock jump')
-                self.publish_sample(state, stamp, None, force_idle=True)
+        state.heard_at = time.monotonic()
         self.n_frames += 1
         frame = read_frame(positions, conf, joint_names, msg_layout, self.p['layout'], self.p['joint'])
         for kind, detail in frame.faults:
@@ -291,11 +298,34 @@ class MotionDetectorNode(Node):
         for state in self.bodies.expire(self.now_s()):
             self.forget(state, f'not seen for {self.bodies.timeout_s:.1f} s')
 
+    def close_silent(self) -> None:
+        """A body whose frames stopped for longer than ``max_bridge_s`` (steady time: the end of a replay, whose
+        simulated clock stops with it; a camera or driver gone quiet) has its movement in progress closed and
+        published, as a gap in the stream closes it. A tick that comes late (the process was not scheduled, and
+        frames may be waiting in the queue) judges nothing."""
+        now = time.monotonic()
+        late = now - self._silence_tick > 2 * SILENCE_TICK_S + 0.25
+        self._silence_tick = now
+        if late:
+            return
+        for state in self.bodies:
+            if state.segmenter.state != IDLE and now - state.heard_at > self.cfg.max_bridge_s:
+                self.publish_closed(state, state.finish(),
+                                    f'its frames stopped {now - state.heard_at:.1f} s ago')
+
+    def publish_closed(self, state: BodyState, events: list, why: str) -> None:
+        """Publish the events of a movement closed because its stream stopped (:meth:`BodyState.finish`)."""
+        t = state.last_t or 0.0
+        for event in events:
+            if event.kind == 'end':
+                self.get_logger().info(f'body {state.body_id}: movement in progress closed ({why})')
+            self.on_event(state, event, t)
+        if events:
+            self.publish_sample(state, s_to_stamp(t), None, force_idle=True)
+
     def forget(self, state: BodyState, why: str) -> None:
         self._tf_sent.pop(state.body_id, None)
-        if state.in_movement:
-            self.faults.report('body lost in a movement', f'body {state.body_id} {why}: its movement is abandoned')
-            self.publish_sample(state, s_to_stamp(state.last_t or 0.0), None, force_idle=True)
+        self.publish_closed(state, state.finish(), f'body {why}')
         self.get_logger().info(f'body {state.body_id} gone ({why}; {state.n_frames} frames, '
                                f'{len(state.detected)} movements)')
 
@@ -399,6 +429,10 @@ class MotionDetectorNode(Node):
         return True, f'{len(tags)} movements written to {written}'
 
     def close(self) -> None:
+        """Shutting down: every movement in progress is closed and published (the last action of a clip), then
+        the summary."""
+        for state in self.bodies:
+            self.publish_closed(state, state.finish(), 'the node is shutting down')
         self.publish_count()
         self.get_logger().info(f'{self.n_received} input messages, {self.n_frames} body frames, '
                                f'{self.bodies.n_appearances} bodies, {self.n_movements} movements, '

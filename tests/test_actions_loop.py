@@ -1,6 +1,9 @@
-"""The loop a house runs, on real people: autotag, name in the tag editor, export, train, suggestions accepted."""
+"""The loop a house runs, on real people: autotag, name in the tag editor, export, train, suggestions accepted,
+and the graph recognizes the taught action live."""
 
+import json
 import shutil
+import sys
 from pathlib import Path
 
 import pytest
@@ -8,14 +11,16 @@ import pytest
 from movement_common.tags import read_tags
 from movrec import autotag
 from movrec.cli import main
-from movrec.real_eval import name_actions
+from movrec.real_eval import graph_params, live_labels, name_actions
 
 REAL = Path('/work/shared/real-recordings')
-pytestmark = pytest.mark.skipif(not (REAL / 'BerkeleyMHAD.config.json').is_file(),
-                                reason=f'the real recordings are not on this machine ({REAL})')
+pytestmark = [pytest.mark.skipif(not (REAL / 'BerkeleyMHAD.config.json').is_file(),
+                                 reason=f'the real recordings are not on this machine ({REAL})'),
+              pytest.mark.ros, pytest.mark.slow, pytest.mark.timeout(600)]
 
 
-def test_real_actions_taught_through_autotag_the_editor_export_and_train_come_back_as_suggestions(tmp_path):
+def test_real_actions_taught_through_autotag_the_editor_export_and_train_are_suggested_and_recognized_live(
+        tmp_path, procs):
     from movrec.tag_editor.server import EditorSession
 
     house = tmp_path / 'house'
@@ -48,3 +53,16 @@ def test_real_actions_taught_through_autotag_the_editor_export_and_train_come_ba
     tags = read_tags(later / held_out.name / 'tags.xml')
     assert [t.label for t in tags] == ['jumping']
     assert autotag.read_sidecar(later / held_out.name)['movements'][0]['suggested'] == 'jumping'
+    # Live: the held-out recording replayed at real time through the graph (movrec demo: skeleton_source,
+    # the detector in the actions profile, the recognizer on the taught model). The jumping fills the recording,
+    # so the movement is still in progress when the replay ends: the detector must close and publish it.
+    held = later / held_out.name
+    summary = tmp_path / 'live.json'
+    proc = procs.run([sys.executable, '-m', 'movrec.cli', 'demo', '--bag', str(held), '--tags',
+                      str(held / 'truth.xml'), '--params', str(graph_params(tmp_path / 'graph.yaml', {'dmp': model})),
+                      '--rate', '1', '--no-offline', '--no-respawn', '--node-timeout', '200', '--json', str(summary)],
+                     timeout=240)
+    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
+    movements = json.loads(summary.read_text())['letters']
+    rows = live_labels(read_tags(held / 'truth.xml'), movements, ['dmp'])
+    assert [(r['label'], r['dmp']) for r in rows] == [('jumping', 'jumping')], (movements, proc.stdout[-3000:])

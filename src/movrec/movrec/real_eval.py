@@ -154,6 +154,109 @@ def vocabulary(root: Path, work: Path, train_people: set[str], labels: set[str] 
     return out
 
 
+#: Between two clips of :func:`clips_bag`: no frame for this long (more than any gap limit), as a camera that
+#: goes silent, or separate recordings.
+CLIP_GAP_S = 3.0
+
+
+def clips_bag(bags: list[Path], out: Path, labels: set[str] | None = None, gap_s: float = CLIP_GAP_S) -> int:
+    """One bag of every annotated action of ``bags`` cut at its annotated boundaries, the clips one after the
+    other with ``gap_s`` without frames between them (and ``truth.xml`` for the clips): recordings that hold one
+    action each, as Florence 3D or MSR Action3D give them, made of continuous ones. Returns the clips written."""
+    from dataclasses import replace
+
+    from movement_common.bags import SkeletonBagWriter, read_frames
+    from movement_common.tags import tags_to_xml
+
+    clips: list[Tag] = []
+    t_next = int(10e9)  # a clock that starts at 0 reads as unset to ROS
+    with SkeletonBagWriter(out, custom_data={'movrec.synthesised': 'false',
+                                             'movrec.source': 'annotated actions cut out (movrec.real_eval)'},
+                           overwrite=True) as writer:
+        for bag in bags:
+            frames = read_frames(bag)
+            for tg in read_tags(bag / TRUTH_FILE):
+                if tg.label == IDLE_LABEL or (labels is not None and tg.label not in labels):
+                    continue
+                part = [f for f in frames if tg.start_s - 1e-6 <= f.stamp_s <= tg.end_s + 1e-6]
+                if len(part) < 2:
+                    continue
+                shift = t_next - part[0].stamp_ns
+                for f in part:
+                    writer.write(replace(f, stamp_ns=f.stamp_ns + shift, log_time_ns=f.stamp_ns + shift, raw=None))
+                clips.append(Tag(tg.label, (part[0].stamp_ns + shift) * 1e-9, (part[-1].stamp_ns + shift) * 1e-9,
+                                 source=f'{bag.name} {tg.start_s:.2f}-{tg.end_s:.2f} s'))
+                t_next = part[-1].stamp_ns + shift + int(gap_s * 1e9)
+        writer.add_file(TRUTH_FILE, tags_to_xml(clips))
+    return len(clips)
+
+
+def graph_params(dest: Path, models: dict[str, Path]) -> Path:
+    """The recognition graph's parameter file (the packaged ``recognition.yaml``) with the detector in the
+    ``actions`` profile (its detector parameters left to the profile, which they would override) and each
+    recognizer on its taught model."""
+    import yaml
+
+    from motion_detector.detection import DetectorConfig
+
+    from .graph import default_params_file
+
+    doc = yaml.safe_load(default_params_file().read_text(encoding='utf-8'))
+    det = doc['/**/motion_detector']['ros__parameters']
+    for name in DetectorConfig.names():
+        det.pop(name, None)
+    det['profile'] = 'actions'
+    for kind, path in models.items():
+        doc[f'/**/{kind}_recognizer']['ros__parameters']['model_path'] = str(path)
+    dest.write_text(yaml.safe_dump(doc, sort_keys=False), encoding='utf-8')
+    return dest
+
+
+def live_labels(truth: list[Tag], movements: list[dict], recognizers: list[str]) -> list[dict]:
+    """Per annotated action, what the graph said: the label of the movement that overlaps it most (its last
+    revision), per recognizer; None when no movement overlaps it. A movement over several actions counts for each
+    (it can be right for one of them at most)."""
+    rows = []
+    for tg in truth:
+        if tg.label == IDLE_LABEL:
+            continue
+        best, most = None, 0.0
+        for m in movements:
+            over = min(m['end'], tg.end_s) - max(m['start'], tg.start_s)
+            if over > most:
+                best, most = m, over
+        rows.append({'label': tg.label, 'start': tg.start_s, 'end': tg.end_s,
+                     **{r: (best[r]['label'] if best is not None and r in best else None) for r in recognizers}})
+    return rows
+
+
+def live(bags: list[Path], models: dict[str, Path], work: Path, rate: float = 1.0) -> dict:
+    """The taught actions recognized live: each bag replayed through the graph (``movrec demo``, the detector in
+    the actions profile, the recognizers on ``models``) at ``rate``; per annotated action (``truth.xml``) the label
+    of the movement that overlaps it most (:func:`live_labels`)."""
+    from .cli import main as movrec
+
+    work.mkdir(parents=True, exist_ok=True)
+    params = graph_params(work / 'graph.yaml', models)
+    rows: list[dict] = []
+    recognizers = sorted(models)
+    for bag in bags:
+        out = work / f'{bag.name}.json'
+        code = movrec(['demo', '--bag', str(bag), '--tags', str(bag / TRUTH_FILE), '--params', str(params),
+                       '--rate', str(rate), '--no-offline', '--json', str(out), '--no-respawn'])
+        if code != 0:
+            raise RuntimeError(f'movrec demo failed on {bag} (exit status {code})')
+        summary = json.loads(out.read_text(encoding='utf-8'))
+        rows += [{'bag': bag.name, **r}
+                 for r in live_labels(read_tags(bag / TRUTH_FILE), summary['letters'], recognizers)]
+    n = max(len(rows), 1)
+    res = {'rate': rate, 'actions': len(rows),
+           'found': sum(any(r[k] is not None for k in recognizers) for r in rows) / n,
+           'accuracy': {k: sum(r[k] == r['label'] for r in rows) / n for k in recognizers}, 'rows': rows}
+    (work / 'live.json').write_text(json.dumps(res, indent=1) + '\n', encoding='utf-8')
+    return res
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     ap.add_argument('paths', nargs='+', help='folders of autotagged bags with truth.xml (one folder per set)')
@@ -163,10 +266,22 @@ def main(argv: list[str] | None = None) -> int:
                                                           'people of --train-people) and test on the others')
     ap.add_argument('--train-people', default='s01,s02,s03,s04,s05')
     ap.add_argument('--labels', default='', help='only these actions (comma-separated; default all)')
+    ap.add_argument('--live-rate', type=float, default=0.0, metavar='R',
+                    help='with --vocabulary: then replay the held-out recordings through the graph at this rate '
+                         '(1 = real time), whole and as one clip per annotated action (default 0: not)')
     args = ap.parse_args(argv)
     if args.vocabulary:
-        res = vocabulary(Path(args.paths[0]), Path(args.vocabulary), set(args.train_people.split(',')),
-                         set(args.labels.split(',')) if args.labels else None)
+        labels = set(args.labels.split(',')) if args.labels else None
+        work = Path(args.vocabulary)
+        res = vocabulary(Path(args.paths[0]), work, set(args.train_people.split(',')), labels)
+        if args.live_rate > 0:
+            models = {k: work / f'{k}.npz' for k in ('dmp', 'hmm')}
+            held_out = sorted(b for b in (work / 'test').iterdir() if (b / TRUTH_FILE).exists())
+            clips = work / 'live' / 'held_out_clips'
+            clips_bag(held_out, clips, labels)
+            for name, bags in (('live_recordings', held_out), ('live_clips', [clips])):
+                res[name] = live(bags, models, work / 'live' / name, args.live_rate)
+                res[name].pop('rows')  # per action: WORK/live/<name>/live.json
         print(json.dumps(res, indent=1))
         return 0
     res = evaluate(args.paths, args.tolerance)

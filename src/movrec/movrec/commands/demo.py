@@ -364,7 +364,10 @@ def run(args: argparse.Namespace) -> int:
         col = Collector(rec_file, tags, recognizers, t0, lambda s: print(s, flush=True))
         started = time.monotonic()
         try:
-            code = graph.run(poll=col.poll)
+            # After the replay the graph runs on until every movement has its final recognitions: the detector
+            # publishes the movement still in progress at the end of the bag once its frames stopped.
+            code = graph.run(poll=col.poll, drained=lambda: all(all(r in m.results for r in recognizers)
+                                                               for m in col.movements))
         except KeyboardInterrupt:
             log.close()
             return 130

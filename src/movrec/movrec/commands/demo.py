@@ -397,7 +397,8 @@ def run(args: argparse.Namespace) -> int:
         started = time.monotonic()
         try:
             # After the replay, until every recognizer has answered the newest movement (at most drain_max_s more):
-            # on a loaded machine the last finals can come seconds after the source's end.
+            # on a loaded machine the last finals can come seconds after the source's end, and the detector
+            # publishes the movement still in progress at the end of the bag once its frames stopped.
             code = graph.run(poll=col.poll, drained=col.answered)
         except KeyboardInterrupt:
             log.close()

@@ -240,14 +240,30 @@ def novel_shapes(per_family: int = 10, seed: int = 0, families: Sequence[str] | 
     return [write_shape(f, rng) for f in (families or FAMILIES) for _ in range(per_family)]
 
 
-def novel_movements(n: int, seed: int = 0) -> list[Sample]:
+def novel_movements(n: int, seed: int = 0, shapes: Sequence[Sample] | None = None) -> list[Sample]:
     """``n`` shapes, the families in turn, labelled as non-letters (``_other:novel_<family>``: the house
-    evaluations count an answer on them as a false letter) for a synthesised scene (``make-bag --scene novel``)."""
+    evaluations count an answer on them as a false letter) for a synthesised scene (``make-bag --scene novel``).
+    Generated here by default; from ``shapes`` (labelled ``_novel:<family>``, e.g. other people's gesture logs,
+    :mod:`movrec.gesture_logs`) when given: a seeded choice, each family's examples before any is repeated."""
     rng = np.random.default_rng([seed, 7])
-    names = list(FAMILIES)
+    if shapes is None:
+        names = list(FAMILIES)
+        chosen = [write_shape(names[i % len(names)], rng) for i in range(n)]
+    else:
+        by_family: dict[str, list[Sample]] = {}
+        for s in shapes:
+            by_family.setdefault(s.label.split(':', 1)[-1], []).append(s)
+        if not by_family:
+            raise ValueError('no shapes to choose from')
+        order = [sorted(by_family)[int(k)] for k in rng.permutation(len(by_family))]
+        left = {f: [by_family[f][int(k)] for k in rng.permutation(len(by_family[f]))] for f in order}
+        chosen = []
+        while len(chosen) < n:
+            for f in order:
+                if len(chosen) < n:
+                    chosen.append(left[f].pop() if left[f] else by_family[f][int(rng.integers(len(by_family[f])))])
     out = []
-    for i in range(n):
-        s = write_shape(names[i % len(names)], rng)
-        family = s.label.split(':', 1)[1]
-        out.append(Sample(other_label(f'novel_{family}'), s.t, s.x, source=f'novel:{family}:{i}'))
+    for i, s in enumerate(chosen):
+        family = s.label.split(':', 1)[-1]
+        out.append(Sample(other_label(f'novel_{family}'), s.t, s.x, source=s.source or f'novel:{family}:{i}'))
     return out

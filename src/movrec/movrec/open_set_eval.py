@@ -28,7 +28,9 @@ from pathlib import Path
 import numpy as np
 
 from movement_common.datasets import load_lasa
+from movement_common.fusion import LetterGate
 from movement_common.outputs import check_output, write_json, write_text
+from movement_common.recognizer import UNKNOWN
 
 from .novel_shapes import NEAR_VOCABULARY, novel_shapes, rewrite
 from .registry import recognizer_class
@@ -136,4 +138,124 @@ def main(out: Path, folds: int = 3, per_family: int = 6, seed: int = 0) -> Path:
     write_json(out / 'report.json', res)
     path = out / 'report.md'
     write_text(path, report(res))
+    return path
+
+
+# --- judged on other people's shapes ----------------------------------------------------------------------
+
+def _share(flags) -> float | None:
+    flags = np.asarray(flags, dtype=bool)
+    return float(flags.mean()) if flags.size else None
+
+
+def gate_passes(recognitions: dict[str, object], gate) -> bool:
+    """Whether the house gate (:class:`movement_common.fusion.LetterGate`) would send a letter for one movement
+    seen by one camera, from each recognizer's final Recognition. No shape: pen logs have no depth or body,
+    so only the recognizers' part of the gate (confidence, agreement, each score, open set) is judged."""
+    from movement_common.fusion import Evidence, View
+
+    view = View('', '1', 0)
+    for kind, r in recognitions.items():
+        view.evidence[kind] = Evidence(kind, '', '1', 0, r.label, float(r.confidence),
+                                       dict(zip(r.class_names, (float(v) for v in r.scores), strict=True)), 0.0, 1.0)
+    return gate.judge([view]).accepted
+
+
+def judge(shapes, letters, models: dict, near) -> dict:
+    """Per recognizer how many ``shapes`` (movements outside the vocabulary) are ``unknown``, how many pass the
+    house gate (``open_set`` any, all, off), and each recognizer's accuracy on the known ``letters`` with and
+    without the open set: the issue's three figures. ``near(sample)``: nearly a vocabulary shape (counted
+    apart: it may fairly pass)."""
+    from dataclasses import replace
+
+    from movement_common.fusion import GateConfig
+
+    is_near = np.array([bool(near(s)) for s in shapes])
+    families = np.array([s.label.split(':', 1)[-1] for s in shapes])
+    res: dict = {'n_shapes': len(shapes), 'n_near': int(is_near.sum()), 'n_letters': len(letters),
+                 'recognizers': {}, 'gate': {}, 'families': sorted(set(families))}
+    recs: dict[str, list] = {}
+    for kind, model in models.items():
+        model.use_open_set = True
+        recs[kind] = [model.recognize(s.t, s.x) for s in shapes]
+        unknown = np.array([r.label == UNKNOWN for r in recs[kind]])
+        truth = [s.label for s in letters]
+        with_os = [model.recognize(s.t, s.x) for s in letters]
+        model.use_open_set = False
+        without = [model.recognize(s.t, s.x) for s in letters]
+        model.use_open_set = True
+        res['recognizers'][kind] = {
+            'unknown_far': _share(unknown[~is_near]), 'unknown_near': _share(unknown[is_near]),
+            'unknown_all': _share(unknown),
+            'unknown_by_family': {f: _share(unknown[families == f]) for f in res['families']},
+            'best_by_family': {f: _most_common([r.best_label for r, g in zip(recs[kind], families) if g == f])
+                               for f in res['families']},
+            'letters_right': float(np.mean([r.label == y for r, y in zip(with_os, truth)])) if letters else None,
+            'letters_right_without_open_set': (float(np.mean([r.label == y for r, y in zip(without, truth)]))
+                                               if letters else None),
+            'letters_unknown': int(sum(r.label == UNKNOWN for r in with_os)),
+            'threshold': model.open_set.threshold if model.open_set is not None else None}
+    for mode in ('any', 'all', 'off'):
+        gate = LetterGate(replace(GateConfig(), open_set=mode))
+        passed = np.array([gate_passes({k: recs[k][i] for k in recs}, gate) for i in range(len(shapes))])
+        res['gate'][mode] = {'letter_far': _share(passed[~is_near]), 'letter_near': _share(passed[is_near]),
+                             'letter_all': _share(passed),
+                             'letter_by_family': {f: _share(passed[families == f]) for f in res['families']}}
+    return res
+
+
+def _most_common(labels: list[str]) -> str:
+    if not labels:
+        return ''
+    values, counts = np.unique(labels, return_counts=True)
+    return str(values[int(np.argmax(counts))])
+
+
+def judge_report(res: dict, source: str) -> str:
+    def pct(v):
+        return '-' if v is None else f'{100 * v:.1f} %'
+
+    lines = ['# Open set judged on other people\'s shapes', '',
+             f'Shapes: {res["n_shapes"]} from `{source}` ({res["n_near"]} nearly a vocabulary shape, counted apart); '
+             f'letters: {res["n_letters"]} canonical LASA test letters (demos 4-7). The default models (trained on '
+             'LASA demos 1-3, kappa as chosen on the development sets) - nothing here was tuned on these shapes. '
+             'Gate: the house gate\'s recognizer tests (confidence, agreement, each score, open set) on one view; '
+             'no shape test (pen logs have no body).', '',
+             '| recognizer | unknown: shapes | nearly-vocabulary shapes | all | letters right (open set) | '
+             'letters right (no open set) | letters unknown |', '|---|---|---|---|---|---|---|']
+    for kind, r in res['recognizers'].items():
+        lines.append(f'| {kind} | {pct(r["unknown_far"])} | {pct(r["unknown_near"])} | {pct(r["unknown_all"])} | '
+                     f'{pct(r["letters_right"])} | {pct(r["letters_right_without_open_set"])} | '
+                     f'{r["letters_unknown"]} |')
+    lines += ['', '| gate open_set | no letter: shapes | nearly-vocabulary shapes | all |', '|---|---|---|---|']
+    for mode, g in res['gate'].items():
+        lines.append(f'| {mode} | {pct(None if g["letter_far"] is None else 1 - g["letter_far"])} | '
+                     f'{pct(None if g["letter_near"] is None else 1 - g["letter_near"])} | '
+                     f'{pct(None if g["letter_all"] is None else 1 - g["letter_all"])} |')
+    kinds = list(res['recognizers'])
+    lines += ['', '| shape | ' + ' | '.join(f'{k} unknown (best class)' for k in kinds) + ' | gate (any): no letter |',
+              '|---|' + '---|' * (len(kinds) + 1)]
+    for f in res['families']:
+        cells = [f'{pct(res["recognizers"][k]["unknown_by_family"][f])} ({res["recognizers"][k]["best_by_family"][f]})'
+                 for k in kinds]
+        passed = res['gate']['any']['letter_by_family'][f]
+        lines.append(f'| {f} | ' + ' | '.join(cells) + f' | {pct(None if passed is None else 1 - passed)} |')
+    return '\n'.join(lines) + '\n'
+
+
+def main_judge(out: Path, source: Path) -> Path:
+    """``movrec experiment open-set --judge LOGS``: the default models on other people's gesture logs."""
+    from .gesture_logs import is_near_vocabulary, load_gesture_logs
+    from .house_eval import load_default_models
+
+    out = Path(out)
+    check_output(out / 'judged.md')
+    shapes = load_gesture_logs(source)
+    letters = load_lasa(demos=[4, 5, 6, 7])
+    res = judge(shapes, letters, load_default_models(), is_near_vocabulary)
+    res['source'] = str(source)
+    out.mkdir(parents=True, exist_ok=True)
+    write_json(out / 'judged.json', res)
+    path = out / 'judged.md'
+    write_text(path, judge_report(res, Path(source).name))
     return path

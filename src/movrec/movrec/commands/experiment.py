@@ -6,6 +6,7 @@ import argparse
 from pathlib import Path
 
 from .. import experiments
+from ..errors import CommandError
 
 
 def register(sub) -> None:
@@ -27,6 +28,11 @@ def register(sub) -> None:
     p.add_argument('--folds', type=int, default=3, help='open-set: folds of held-out LASA classes')
     p.add_argument('--per-family', type=int, default=6,
                    help='open-set: generated examples of each shape family per fold (movrec/novel_shapes.py)')
+    p.add_argument('--judge', type=Path, metavar='LOGS',
+                   help='open-set: instead of the development sets, judge the default models on other people\'s '
+                        'shapes: a directory or .zip of $1-style gesture logs (XML, movrec/gesture_logs.py; not '
+                        'bundled). Writes judged.md and judged.json: unknown per recognizer, letters through the '
+                        'gate, letter accuracy with and without the open set')
     p.add_argument('--out', required=True, type=Path, help='directory for report.md, report.json and plots')
     p.set_defaults(func=run)
 
@@ -39,6 +45,16 @@ def run(args: argparse.Namespace) -> int:
     if args.name == 'open-set':
         from .. import open_set_eval
 
+        if args.judge is not None:
+            from ..gesture_logs import GestureLogError
+
+            try:
+                report = open_set_eval.main_judge(args.out, args.judge)
+            except GestureLogError as exc:
+                raise CommandError(str(exc)) from None
+            print(report.read_text())
+            print(f'report: {report}')
+            return 0
         if args.folds < 2 or args.per_family < 1:
             raise ValueError('--folds must be 2 or more and --per-family 1 or more')
         report = open_set_eval.main(args.out, args.folds, args.per_family, args.seed)

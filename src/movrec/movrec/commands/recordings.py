@@ -125,8 +125,12 @@ def register(sub) -> None:
                         '(several people, two writing at once, people walking in and out), two_cameras (one '
                         'writer seen by two cameras: one bag per camera, cameras.yaml and house.yaml in --out), rooms '
                         '(13 rooms, one camera and one writer each, all body 1, writing at overlapping times), novel '
-                        '(letters and as many shapes outside the vocabulary, movrec/novel_shapes.py, tagged '
-                        '_other:novel_<family>: the open-set development scene)')
+                        '(letters and as many shapes outside the vocabulary, movrec/novel_shapes.py or --novel, '
+                        'tagged _other:novel_<family>: the open-set scene)')
+    p.add_argument('--novel', metavar='LOGS',
+                   help='with --scene novel: the shapes outside the vocabulary come from other people\'s gesture '
+                        'logs (a directory or .zip of $1-style XML, movrec/gesture_logs.py), a seeded choice, '
+                        'instead of generated ones')
     p.add_argument('--bundled', action='store_true',
                    help=f'regenerate the bundled bags ({", ".join(b.name for b in BUNDLED)}) identically')
     p.add_argument('--bags-dir', default=str(REPO_BAGS), help='where --bundled writes (default: the repo\'s bags/)')
@@ -278,19 +282,24 @@ BUNDLED_SCENES = (
 )
 
 
-def build_scene(name: str, samples: Sequence[Sample], seed: int):
-    """The :mod:`movement_common.scene` scene ``name`` for these letters."""
+def build_scene(name: str, samples: Sequence[Sample], seed: int, novel: Sequence[Sample] | None = None):
+    """The :mod:`movement_common.scene` scene ``name`` for these letters (``novel``: the shapes outside the
+    vocabulary of the ``novel`` scene; default generated)."""
     from movement_common import scene
+
+    from ..novel_shapes import novel_movements
 
     n = len(samples)
     return {'everyday': lambda: scene.everyday_scene(samples, n, 'test', seed),
             'everyday_tune': lambda: scene.everyday_scene(samples, n, 'tune', seed),
             'people': lambda: scene.people_scene(samples, seed),
             'two_cameras': lambda: scene.two_camera_scene(samples, 0, seed),
-            'rooms': lambda: scene.rooms_scene(samples, 13, seed)}[name]()
+            'rooms': lambda: scene.rooms_scene(samples, 13, seed),
+            'novel': lambda: scene.everyday_scene([*samples, *novel_movements(n, seed, novel)], 0, 'test', seed),
+            }[name]()
 
 
-SCENES = ('everyday', 'everyday_tune', 'people', 'two_cameras', 'rooms')
+SCENES = ('everyday', 'everyday_tune', 'people', 'two_cameras', 'rooms', 'novel')
 
 
 def write_scene(sc, out: Path, *, name: str, source: str, description: str, storage: str = 'mcap',
@@ -359,8 +368,9 @@ def _scene_readme(name: str, sc, cam, description: str, storage: str, topic: str
 
 
 def make_scene_bag(scene_name: str, samples: Sequence[Sample], out: Path, seed: int, *, storage: str = 'mcap',
-                   topic: str = DEFAULT_TOPIC, force: bool = False, source: str = '', description: str = '') -> None:
-    sc = build_scene(scene_name, samples, seed)
+                   topic: str = DEFAULT_TOPIC, force: bool = False, source: str = '', description: str = '',
+                   novel: Sequence[Sample] | None = None) -> None:
+    sc = build_scene(scene_name, samples, seed, novel)
     paths = write_scene(sc, out, name=scene_name, source=source, description=description, storage=storage,
                         topic=topic, force=force)
     for cam, path in zip(sc.cameras, paths, strict=True):
@@ -389,9 +399,20 @@ def run_make_bag(args: argparse.Namespace) -> int:
     _check_2d(samples)
     source = f'{"LASA Handwriting Dataset" if args.data == "lasa" else args.data} ({args.split} split)'
     out = Path(args.out)
+    if args.novel and args.scene != 'novel':
+        raise CommandError('--novel goes with --scene novel')
     if args.scene:
+        novel = None
+        if args.novel:
+            from ..gesture_logs import GestureLogError, load_gesture_logs
+
+            try:
+                novel = load_gesture_logs(args.novel)
+            except GestureLogError as exc:
+                raise CommandError(str(exc)) from None
+            source += f' and other people\'s gestures ({Path(args.novel).name}, movrec/gesture_logs.py)'
         make_scene_bag(args.scene, samples, out, args.seed, storage=args.storage, topic=args.topic, force=args.force,
-                       source=source)
+                       source=source, novel=novel)
         return 0
     rec, info = make_bag(samples, out, layout=LAYOUTS[args.layout], seed=args.seed, storage=args.storage,
                          topic=args.topic, force=args.force, source=source)

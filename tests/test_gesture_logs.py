@@ -130,3 +130,25 @@ def test_the_judged_gate_counts_a_shape_any_recognizer_calls_unknown_as_no_lette
     assert gate_passes(both, LetterGate(GateConfig()))
     unsure = {'dmp': recognition('Angle', [0.4, 0.35, 0.25]), 'hmm': recognition('Angle', [0.4, 0.35, 0.25])}
     assert not gate_passes(unsure, LetterGate(GateConfig()))
+
+
+def test_judge_counts_unknowns_gate_and_letters_per_recognizer(tmp_path):
+    from movement_common.datasets import load_lasa
+    from movrec.house_eval import load_default_models
+    from movrec.open_set_eval import judge, judge_report
+
+    write_logs(tmp_path)
+    shapes = load_gesture_logs(tmp_path)
+    letters = load_lasa(demos=[4], shapes=['GShape', 'Sshape'])
+    models = load_default_models()
+    res = judge(shapes, letters, models, is_near_vocabulary)
+    assert res['n_shapes'] == 8 and res['n_near'] == 4 and res['families'] == ['check', 'circle']
+    for kind, r in res['recognizers'].items():
+        assert models[kind].use_open_set   # left as it was found
+        unknown = [models[kind].recognize(s.t, s.x).label == UNKNOWN for s in shapes]
+        assert r['unknown_all'] == pytest.approx(np.mean(unknown))
+        assert r['letters_right'] == 1.0 and r['letters_right_without_open_set'] == 1.0
+    # the gate never sends more letters with the open set than without it
+    assert res['gate']['any']['letter_all'] <= res['gate']['all']['letter_all'] <= res['gate']['off']['letter_all']
+    text = judge_report(res, 'logs')
+    assert '| circle |' in text and '| dmp |' in text and '| any |' in text

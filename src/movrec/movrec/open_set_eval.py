@@ -253,7 +253,7 @@ def main_judge(out: Path, source: Path) -> Path:
     shapes = load_gesture_logs(source)
     letters = load_lasa(demos=[4, 5, 6, 7])
     res = judge(shapes, letters, load_default_models(), is_near_vocabulary)
-    res['source'] = str(source)
+    res['source'] = Path(source).name   # where the user keeps the logs is theirs
     out.mkdir(parents=True, exist_ok=True)
     write_json(out / 'judged.json', res)
     path = out / 'judged.md'

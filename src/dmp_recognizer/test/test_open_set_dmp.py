@@ -89,3 +89,25 @@ def test_the_thesis_configuration_rejects_nothing_for_novelty():
     assert rec.open_set is None
     r = rec.recognize(*circle())
     assert r.label == r.best_label and np.isnan(r.novelty)
+
+
+def test_a_closed_stroke_is_unknown_even_where_a_class_fits_it(fitted):
+    from dataclasses import replace
+
+    from movement_common.open_set import closure
+    from movement_common.trajectory import preprocess
+
+    # No training letter of this vocabulary ends where it started, so the bound is a share of theirs.
+    trained = [preprocess(s.t, s.x, **fitted.preprocessing)[1] for s in load_lasa((1, 2, 3), SHAPES)]
+    assert 0 < fitted.open_set.min_closure < min(closure(x) for x in trained)
+    loose = replace(fitted.open_set, threshold=1e9)   # the fit measure alone would accept anything
+    kept = fitted.open_set
+    fitted.open_set = loose
+    try:
+        r = fitted.recognize(*circle())
+        assert r.label == UNKNOWN and r.novelty == np.inf and r.best_label in SHAPES
+        letter = load_lasa((4,), ['Sshape'])[0]
+        assert fitted.recognize(letter.t, letter.x).label == 'Sshape'
+        assert fitted.recognize(*circle(), partial=True).label != UNKNOWN   # partials are not tested
+    finally:
+        fitted.open_set = kept

@@ -19,7 +19,14 @@ temperature (every training letter scored by a model fitted without it):
   letters, rewritten with the same human-like variability, it keeps; never on the shapes it is judged on;
 - for the record: how many held-out letters the threshold would reject (``known_rejected``) and how many
   training letters scored *without their own class* (leave-class-out: a shape the model never learned) it
-  rejects (``held_out_class_rejected``).
+  rejects (``held_out_class_rejected``);
+- ``min_closure``: a second, shape-level test. A movement that ends where it started (a circle, a triangle, a
+  star) while every training letter goes from a start to somewhere else is none of them, however well its
+  curvature fits one class (the DMP matches a circle to DoubleBendedLine, the HMM to GShape). The
+  **closure** of a path is the distance from its start to its end over its largest extent; the bound is
+  :data:`CLOSURE_FACTOR` x the smallest closure among the training letters, so a vocabulary with a closed
+  letter (an O) gets a bound near 0 and the test never fires. The factor was chosen on the development sets
+  (docs/open_set.md); a final below the bound has novelty ``inf``.
 """
 
 from __future__ import annotations
@@ -35,7 +42,13 @@ KAPPA = 3.0
 #: A spread below this (nats or log-distance units) is taken as this: a perfectly repeatable training set must
 #: not make the threshold zero.
 MIN_SPREAD = 0.05
-#: The model-file array holding the calibration: reference, threshold, q90, known rejected, held-out rejected.
+#: A final whose closure is below this share of the training letters' smallest closure is novel (closed where
+#: no letter is). On the development folds 0.3-0.8 turned no rewritten known letter unknown; 0.5 keeps a margin.
+CLOSURE_FACTOR = 0.5
+#: Share of a path's points at each end whose mean is its start and end for :func:`closure`.
+CLOSURE_END_SHARE = 0.05
+#: The model-file array holding the calibration: reference, threshold, q90, known rejected, held-out rejected,
+#: min closure (absent in older files: no closure test).
 ARRAY = 'open_set'
 
 
@@ -48,30 +61,62 @@ class OpenSetCalibration:
     q90: float = math.nan
     known_rejected: float = math.nan
     held_out_class_rejected: float = math.nan
+    #: Closure (:func:`closure`) below which a final is novel; NaN: no closure test.
+    min_closure: float = math.nan
 
     def novelty(self, logits: np.ndarray) -> float:
         """How far the best class's logit falls below the typical held-out training letter's (0: typical)."""
         return float(self.reference - np.max(np.asarray(logits, dtype=float)))
 
+    def is_closed(self, x: np.ndarray) -> bool:
+        """Whether the whole movement ``x`` ends near its start where no training letter does (the recognizer
+        then gives it novelty ``inf``)."""
+        return math.isfinite(self.min_closure) and closure(x) < self.min_closure
+
     def is_novel(self, novelty: float) -> bool:
-        return math.isfinite(novelty) and novelty > self.threshold
+        return not math.isnan(novelty) and novelty > self.threshold   # inf: closed where no letter is
 
     def to_array(self) -> np.ndarray:
         return np.array([self.reference, self.threshold, self.q90, self.known_rejected,
-                         self.held_out_class_rejected], dtype=float)
+                         self.held_out_class_rejected, self.min_closure], dtype=float)
 
     @classmethod
     def from_array(cls, a: np.ndarray) -> OpenSetCalibration:
         v = np.asarray(a, dtype=float).reshape(-1)
         if len(v) < 2 or not np.all(np.isfinite(v[:2])):
             raise ValueError('open_set needs a finite reference and threshold')
-        return cls(*(float(x) for x in v[:5]))
+        return cls(*(float(x) for x in v[:6]))
 
     def summary(self) -> dict:
         return {k: round(float(v), 4) for k, v in (
             ('reference', self.reference), ('threshold', self.threshold), ('q90', self.q90),
-            ('known_rejected', self.known_rejected), ('held_out_class_rejected', self.held_out_class_rejected))
+            ('known_rejected', self.known_rejected), ('held_out_class_rejected', self.held_out_class_rejected),
+            ('min_closure', self.min_closure))
             if math.isfinite(v)}
+
+
+def _end_point(x: np.ndarray) -> np.ndarray:
+    """Where a path starts (its first point), from a straight line fitted to its first :data:`CLOSURE_END_SHARE`
+    of points: less noisy than the point itself, and unbiased where the path curves (a mean would move it
+    along the curve)."""
+    k = max(2, round(CLOSURE_END_SHARE * len(x)))
+    i = np.arange(k, dtype=float)
+    a = np.vstack([np.ones(k), i]).T
+    coef, *_ = np.linalg.lstsq(a, x[:k], rcond=None)
+    return coef[0]
+
+
+def closure(x: np.ndarray) -> float:
+    """Distance from a path's start to its end over its largest extent: ~0 for a closed stroke, about 1 for a
+    stroke from one side to the other. Scale- and translation-free (the raw and the preprocessed movement give
+    the same value); robust to sensor noise: the ends are line fits over a few points (:func:`_end_point`), the
+    extent is per coordinate between the 2nd and 98th percentiles."""
+    x = np.asarray(x, dtype=float)
+    if x.ndim != 2 or len(x) < 3:
+        return math.nan
+    lo, hi = np.percentile(x, 2, axis=0), np.percentile(x, 98, axis=0)
+    extent = float(np.max(hi - lo))
+    return float(np.linalg.norm(_end_point(x[::-1]) - _end_point(x)) / extent) if extent > 0 else math.nan
 
 
 #: Median absolute deviation of a standard normal variable.
@@ -90,9 +135,11 @@ def white_noise_variance(x: np.ndarray) -> np.ndarray:
     return (mad / MAD_TO_SIGMA / np.sqrt(6.0)) ** 2
 
 
-def calibrate(logits: np.ndarray, true: np.ndarray, kappa: float = KAPPA) -> OpenSetCalibration | None:
-    """The calibration from held-out logits (n, classes) of training letters and their class indices; None
-    when there is too little to calibrate on (fewer than 5 letters)."""
+def calibrate(logits: np.ndarray, true: np.ndarray, kappa: float = KAPPA, closures: np.ndarray | None = None,
+              closure_factor: float = CLOSURE_FACTOR) -> OpenSetCalibration | None:
+    """The calibration from held-out logits (n, classes) of training letters and their class indices (and the
+    training letters' ``closures``, for the closure bound); None when there is too little to calibrate on
+    (fewer than 5 letters)."""
     z = np.asarray(logits, dtype=float)
     y = np.asarray(true, dtype=int)
     if z.ndim != 2 or len(z) != len(y) or len(y) < 5 or not np.all(np.isfinite(z)):
@@ -105,5 +152,8 @@ def calibrate(logits: np.ndarray, true: np.ndarray, kappa: float = KAPPA) -> Ope
     others = z.copy()
     others[np.arange(len(y)), y] = -np.inf
     held_out = reference - others.max(axis=1) if z.shape[1] > 1 else np.zeros(0)
+    c = np.asarray(closures, dtype=float) if closures is not None else np.zeros(0)
+    c = c[np.isfinite(c)]
+    min_closure = closure_factor * float(c.min()) if c.size else math.nan
     return OpenSetCalibration(reference, threshold, q90, float(np.mean(known > threshold)),
-                              float(np.mean(held_out > threshold)) if held_out.size else math.nan)
+                              float(np.mean(held_out > threshold)) if held_out.size else math.nan, min_closure)

@@ -235,7 +235,8 @@ class Recognizer(ABC):
             'train_time_s': round(time.perf_counter() - started, 4), **summary}
         # Subclasses leave their held-out calibration logits in _held_out: (logits (n, classes), true classes).
         # The thesis configurations reproduce the thesis, which rejects nothing for novelty.
-        self.open_set = (open_set.calibrate(*self._held_out, kappa=self.open_set_kappa)
+        closures = [open_set.closure(x) for x in trajectories]
+        self.open_set = (open_set.calibrate(*self._held_out, kappa=self.open_set_kappa, closures=closures)
                          if self._held_out is not None and self._base_config_name != 'thesis' else None)
         if self.open_set is not None:
             self.summary['open_set'] = self.open_set.summary()
@@ -293,6 +294,8 @@ class Recognizer(ABC):
         x = self._check_input(x)
         # A beginning is not tested for novelty: the start of a letter need not look like any whole one.
         scores, novelty = (self.partial_class_scores(x), math.nan) if partial else self.scores_and_novelty(x)
+        if not partial and self.open_set is not None and self.open_set.is_closed(x):
+            novelty = math.inf   # closed where no training letter is (open_set.OpenSetCalibration.min_closure)
         return self.decide(scores, time.perf_counter() - started, novelty)
 
     def decide(self, scores: np.ndarray, processing_time_s: float = 0.0, novelty: float = math.nan) -> Recognition:

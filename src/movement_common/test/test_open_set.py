@@ -51,7 +51,7 @@ def test_too_little_or_broken_data_gives_no_calibration():
 def test_array_round_trip_and_bad_arrays():
     cal = open_set.calibrate(*_held_out())
     again = open_set.OpenSetCalibration.from_array(cal.to_array())
-    assert again == cal
+    np.testing.assert_array_equal(again.to_array(), cal.to_array())   # NaN (no closure test) kept as NaN
     with pytest.raises(ValueError):
         open_set.OpenSetCalibration.from_array(np.array([np.nan, 1.0]))
     with pytest.raises(ValueError):
@@ -65,3 +65,37 @@ def test_white_noise_variance_is_recovered_on_a_smooth_trajectory_with_corners()
     est = open_set.white_noise_variance(smooth + rng.normal(0.0, [0.01, 0.03], smooth.shape))
     np.testing.assert_allclose(est, [0.01 ** 2, 0.03 ** 2], rtol=0.25)
     assert np.all(open_set.white_noise_variance(smooth) < 1e-6)
+
+
+def test_closure_is_start_to_end_over_the_largest_extent():
+    a = np.linspace(0.0, 2 * np.pi, 100)
+    assert open_set.closure(np.column_stack([np.cos(a), np.sin(a)])) < 0.002   # the ends: line fits on a curve
+    line = np.column_stack([np.linspace(0, 3, 50), np.zeros(50)])
+    assert open_set.closure(line) == pytest.approx(1.0, rel=0.05)   # extent between the 2nd and 98th percentiles
+    assert open_set.closure(5.0 * line + 7.0) == pytest.approx(open_set.closure(line))   # scale- and translation-free
+    assert math.isnan(open_set.closure(np.zeros((4, 2)))) and math.isnan(open_set.closure(np.zeros((2, 2))))
+    # noise at the ends does not open a closed stroke
+    rng = np.random.default_rng(0)
+    noisy = np.column_stack([np.cos(a), np.sin(a)]) + rng.normal(0.0, 0.03, (100, 2))
+    assert open_set.closure(noisy) < 0.1
+
+
+def test_the_closure_bound_follows_the_training_letters_and_round_trips():
+    logits, true = _held_out()
+    closures = np.linspace(0.3, 1.0, len(true))
+    cal = open_set.calibrate(logits, true, closures=closures)
+    assert cal.min_closure == pytest.approx(open_set.CLOSURE_FACTOR * 0.3)
+    a = np.linspace(0.0, 2 * np.pi, 60)
+    ring = np.column_stack([np.cos(a), np.sin(a)])
+    assert cal.is_closed(ring) and not cal.is_closed(ring[:30])   # a half circle is open
+    assert cal.is_novel(math.inf)   # what a recognizer gives a closed final
+    assert open_set.OpenSetCalibration.from_array(cal.to_array()) == cal   # every value finite: plain equality
+    # A vocabulary with a closed letter: the bound is near 0, a ring is not refused for being closed.
+    gap = np.column_stack([np.cos(0.97 * a), np.sin(0.97 * a)])   # a ring left 3 % open, as people draw one
+    assert cal.is_closed(gap)
+    with_o = open_set.calibrate(logits, true, closures=np.r_[0.001, closures[1:]])
+    assert not with_o.is_closed(gap)
+    # Model files before the closure test (five values) and calibrations without closures: no closure test.
+    old = open_set.OpenSetCalibration.from_array(cal.to_array()[:5])
+    assert math.isnan(old.min_closure) and not old.is_closed(ring)
+    assert not open_set.calibrate(logits, true).is_closed(ring)

@@ -45,8 +45,10 @@ MIN_SPREAD = 0.05
 #: A final whose closure is below this share of the training letters' smallest closure is novel (closed where
 #: no letter is). On the development folds 0.3-0.8 turned no rewritten known letter unknown; 0.5 keeps a margin.
 CLOSURE_FACTOR = 0.5
-#: Share of a path's points at each end whose mean is its start and end for :func:`closure`.
+#: Share of a path's points at each end whose line fit gives its start and end for :func:`closure`.
 CLOSURE_END_SHARE = 0.05
+#: A closure counts as closed only this many noise standard deviations (:func:`closure_noise`) below the bound.
+CLOSURE_NOISE_Z = 2.0
 #: The model-file array holding the calibration: reference, threshold, q90, known rejected, held-out rejected,
 #: min closure (absent in older files: no closure test).
 ARRAY = 'open_set'
@@ -70,8 +72,13 @@ class OpenSetCalibration:
 
     def is_closed(self, x: np.ndarray) -> bool:
         """Whether the whole movement ``x`` ends near its start where no training letter does (the recognizer
-        then gives it novelty ``inf``)."""
-        return math.isfinite(self.min_closure) and closure(x) < self.min_closure
+        then gives it novelty ``inf``), beyond doubt: its closure plus twice what its white noise can take off
+        the start-to-end distance (:func:`closure_noise`) is below the bound. Noise can bring the two ends of a
+        letter together; it cannot make a letter of a closed stroke."""
+        if not math.isfinite(self.min_closure):
+            return False
+        c = closure(x)
+        return math.isfinite(c) and c + CLOSURE_NOISE_Z * closure_noise(x) < self.min_closure
 
     def is_novel(self, novelty: float) -> bool:
         return not math.isnan(novelty) and novelty > self.threshold   # inf: closed where no letter is
@@ -117,6 +124,20 @@ def closure(x: np.ndarray) -> float:
     lo, hi = np.percentile(x, 2, axis=0), np.percentile(x, 98, axis=0)
     extent = float(np.max(hi - lo))
     return float(np.linalg.norm(_end_point(x[::-1]) - _end_point(x)) / extent) if extent > 0 else math.nan
+
+
+def closure_noise(x: np.ndarray) -> float:
+    """Standard deviation of :func:`closure` that the path's white noise (:func:`white_noise_variance`) alone
+    causes: each end is a line fit's intercept over k points (variance 2(2k-1)/(k(k+1)) of a point's), the
+    distance the difference of two ends, over the same extent."""
+    x = np.asarray(x, dtype=float)
+    if x.ndim != 2 or len(x) < 3:
+        return math.nan
+    k = max(2, round(CLOSURE_END_SHARE * len(x)))
+    var_end = white_noise_variance(x) * 2 * (2 * k - 1) / (k * (k + 1))
+    lo, hi = np.percentile(x, 2, axis=0), np.percentile(x, 98, axis=0)
+    extent = float(np.max(hi - lo))
+    return float(np.sqrt(2 * var_end.sum()) / extent) if extent > 0 else math.nan
 
 
 #: Median absolute deviation of a standard normal variable.

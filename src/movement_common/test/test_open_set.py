@@ -99,3 +99,14 @@ def test_the_closure_bound_follows_the_training_letters_and_round_trips():
     old = open_set.OpenSetCalibration.from_array(cal.to_array()[:5])
     assert math.isnan(old.min_closure) and not old.is_closed(ring)
     assert not open_set.calibrate(logits, true).is_closed(ring)
+
+
+def test_noise_that_brings_a_letters_ends_together_does_not_make_it_closed(monkeypatch):
+    cal = open_set.OpenSetCalibration(0.0, 1.0, min_closure=0.15)
+    a = np.linspace(0.0, 1.9 * np.pi, 150)   # open by a little more than the bound (closure about 0.16)
+    arc = np.column_stack([np.cos(a), np.sin(a)])
+    assert not cal.is_closed(arc) and 0.15 < open_set.closure(arc) < 0.2
+    noisy = [arc + np.random.default_rng(k).normal(0.0, 0.05, arc.shape) for k in range(20)]
+    assert not any(cal.is_closed(x) for x in noisy)
+    monkeypatch.setattr(open_set, 'CLOSURE_NOISE_Z', 0.0)   # the closure alone would call some of them closed
+    assert any(cal.is_closed(x) for x in noisy)

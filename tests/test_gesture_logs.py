@@ -152,3 +152,26 @@ def test_judge_counts_unknowns_gate_and_letters_per_recognizer(tmp_path):
     assert res['gate']['any']['letter_all'] <= res['gate']['all']['letter_all'] <= res['gate']['off']['letter_all']
     text = judge_report(res, 'logs')
     assert '| circle |' in text and '| dmp |' in text and '| any |' in text
+
+
+def test_the_novel_scene_bag_holds_other_peoples_shapes_and_bad_logs_are_one_line(tmp_path, capsys):
+    from movement_common.tags import read_tags
+    from movrec.cli import main
+
+    write_logs(tmp_path / 'logs')
+    out = tmp_path / 'bag'
+    assert main(['make-bag', '--data', 'lasa', '--split', 'test', '--select', '3', '--seed', '2', '--scene', 'novel',
+                 '--novel', str(tmp_path / 'logs'), '--out', str(out)]) == 0
+    tags = read_tags(out / 'tags.xml')
+    shapes = [t for t in tags if not is_letter_label(t.label)]
+    assert len(tags) == 6 and len(shapes) == 3 and all('dollar1:' in t.source for t in shapes)
+    capsys.readouterr()
+    assert main(['make-bag', '--data', 'lasa', '--select', '2', '--scene', 'novel', '--novel',
+                 str(tmp_path / 'missing'), '--out', str(tmp_path / 'b2')]) != 0
+    assert 'missing: no such file or directory' in capsys.readouterr().err
+    assert main(['make-bag', '--data', 'lasa', '--select', '2', '--scene', 'rooms', '--novel',
+                 str(tmp_path / 'logs'), '--out', str(tmp_path / 'b3')]) != 0
+    assert '--novel goes with --scene novel' in capsys.readouterr().err
+    (tmp_path / 'logs' / 's02' / 'fast' / 'x01.xml').write_bytes(b'<Gesture')
+    assert main(['experiment', 'open-set', '--judge', str(tmp_path / 'logs'), '--out', str(tmp_path / 'r')]) != 0
+    assert 'x01.xml: not XML' in capsys.readouterr().err and not (tmp_path / 'r' / 'judged.md').exists()

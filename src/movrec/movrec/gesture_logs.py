@@ -38,6 +38,8 @@ import numpy as np
 
 from movement_common.trajectory import Sample
 
+from .errors import CommandError
+
 #: $1 gestures nearly a LASA shape, and which: caret and v are LASA's Angle (upside down for v), a check mark
 #: close to Khamesh, the left square bracket LASA's Sharpc.
 NEAR_VOCABULARY = {'caret': 'Angle', 'v': 'Angle', 'check': 'Khamesh', 'left_sq_bracket': 'Sharpc'}
@@ -47,8 +49,8 @@ SPEEDS = ('slow', 'medium', 'fast')
 _NUMBERED = re.compile(r'^(.*?)[-_~]?(\d+)$')
 
 
-class GestureLogError(ValueError):
-    """A gesture file that cannot be read, with its name and why."""
+class GestureLogError(CommandError, ValueError):
+    """A gesture file that cannot be read, with its name and why (the command line prints it as one line)."""
 
 
 def gesture_family(name: str) -> str:

@@ -6,7 +6,6 @@ import argparse
 from pathlib import Path
 
 from .. import experiments
-from ..errors import CommandError
 
 
 def register(sub) -> None:
@@ -46,12 +45,7 @@ def run(args: argparse.Namespace) -> int:
         from .. import open_set_eval
 
         if args.judge is not None:
-            from ..gesture_logs import GestureLogError
-
-            try:
-                report = open_set_eval.main_judge(args.out, args.judge)
-            except GestureLogError as exc:
-                raise CommandError(str(exc)) from None
+            report = open_set_eval.main_judge(args.out, args.judge)
             print(report.read_text())
             print(f'report: {report}')
             return 0

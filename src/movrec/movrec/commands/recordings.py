@@ -404,12 +404,9 @@ def run_make_bag(args: argparse.Namespace) -> int:
     if args.scene:
         novel = None
         if args.novel:
-            from ..gesture_logs import GestureLogError, load_gesture_logs
+            from ..gesture_logs import load_gesture_logs
 
-            try:
-                novel = load_gesture_logs(args.novel)
-            except GestureLogError as exc:
-                raise CommandError(str(exc)) from None
+            novel = load_gesture_logs(args.novel)   # a bad file: one line naming it (GestureLogError)
             source += f' and other people\'s gestures ({Path(args.novel).name}, movrec/gesture_logs.py)'
         make_scene_bag(args.scene, samples, out, args.seed, storage=args.storage, topic=args.topic, force=args.force,
                        source=source, novel=novel)

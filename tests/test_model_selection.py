@@ -287,3 +287,46 @@ def test_writer_variations_recognize_other_writers(kind):
         auto = cls('auto').fit_samples(train)
         assert auto.config['augment_writers'] == copies
         assert auto.summary['selection']['candidates'][-1]['stage'] == 'writers'
+
+
+def test_dmp_cross_validation_in_one_go_scores_writer_probes_as_fits_per_fold():
+    """The writer probes (copies of held-out examples as other people write them) are scored by the model of
+    their origin's fold: the DMP's one-distance-matrix cross-validation decides as fitting per fold does, for
+    the examples and for the probes."""
+    from movement_common.recognizer import Recognizer
+    from movement_common.selection import writer_probes
+    from movement_common.trajectory import preprocess_sample
+
+    samples = load_lasa(demos=(1, 2, 3), shapes=['Angle', 'CShape', 'GShape', 'Sshape'])
+    xs = [preprocess_sample(s) for s in samples]
+    labels = [s.label for s in samples]
+    folds, k = stratified_folds(labels)
+    probes = writer_probes(xs, 2, 30.0, 'start', 'range')
+    assert len(probes) == 2 * len(xs) and {i for i, _ in probes} == set(range(len(xs)))
+    lean = {'augment': 0, 'prefix_fractions': [], 'prefix_copies': 0}
+    fast = DmpRecognizer.cross_validated_logits('default', lean, xs, labels, folds, k, probes=probes)
+    per_fold = Recognizer.cross_validated_logits.__func__(DmpRecognizer, 'default', lean, xs, labels, folds, k,
+                                                          probes=probes)
+    assert fast.shape == (3 * len(xs), 4)
+    np.testing.assert_array_equal(fast.argmax(axis=1), per_fold.argmax(axis=1))
+    np.testing.assert_array_equal(np.argsort(fast, axis=1), np.argsort(per_fold, axis=1))
+    # a probe is its origin turned and re-proportioned, not a copy of it
+    assert min(np.abs(x - xs[i]).max() for i, x in probes) > 0.01
+
+
+@pytest.mark.timeout(900)  # 10 s of CPU, minutes of wall time on the loaded machine
+def test_the_writer_variations_are_judged_on_held_out_letters_as_other_people_write_them():
+    """LASA's canonical training letters: each shape's three come from one writer, so the held-out ones are no
+    better recognized with the writer variations (fewer right, wider NLL: the selection dropped them), but
+    written as other people would write them they are; ``auto`` keeps the variations, and the report says on
+    how many probes the decision was taken."""
+    from movement_common.datasets import load_lasa_split
+
+    auto = DmpRecognizer('auto').fit_samples(load_lasa_split('train'))
+    cands = auto.summary['selection']['candidates']
+    without, with_writers = cands[-2], cands[-1]
+    assert (without['stage'], with_writers['stage']) == ('as writers', 'writers')
+    assert without['writer_probes'] == with_writers['writer_probes'] == 2 * 90
+    assert with_writers['cv_correct'] <= without['cv_correct']
+    assert with_writers['writer_probes_correct'] >= without['writer_probes_correct'] + 10
+    assert auto.config['augment_writers'] == DmpRecognizer.auto_prefer['augment_writers']

@@ -122,14 +122,14 @@ class DmpRecognizer(Recognizer):
         ]
 
     @classmethod
-    def cross_validated_logits(cls, base, overrides, xs, labels, folds, k) -> np.ndarray:
+    def cross_validated_logits(cls, base, overrides, xs, labels, folds, k, probes=()) -> np.ndarray:
         """Cross-validation of nearest-template recognition in one go: the templates of every training example
         (with its time-warped copies) are made once, and each held-out example is compared with the templates
         of the examples outside its fold. Same decision as fitting per fold, ``k`` times cheaper."""
         rec = cls(base, **overrides)
         c = rec.config
         if c['template'] != 'examples':
-            return super().cross_validated_logits(base, overrides, xs, labels, folds, k)
+            return super().cross_validated_logits(base, overrides, xs, labels, folds, k, probes)
         rec.n_dims = int(xs[0].shape[1])
         rec.class_names = sorted(set(labels))
         rng = np.random.default_rng(int(c['seed']))
@@ -145,13 +145,14 @@ class DmpRecognizer(Recognizer):
         order = np.argsort(owners, kind='stable')
         templates = np.asarray(feats)[order]
         t_class, t_fold = np.asarray(owners)[order], folds[np.asarray(groups)[order]]
-        queries = np.array([rec.features(x) for x in xs])
-        logits = np.zeros((len(xs), len(rec.class_names)))
+        queries = np.array([rec.features(x) for x in [*xs, *(p for _, p in probes)]])
+        q_folds = np.concatenate([folds, folds[[i for i, _ in probes]]]).astype(int) if len(probes) else folds
+        logits = np.zeros((len(queries), len(rec.class_names)))
         for f in range(k):
             keep = t_fold != f
             tk, ck = templates[keep], t_class[keep]
             offsets = np.concatenate([[0], np.cumsum(np.bincount(ck, minlength=len(rec.class_names)))[:-1]])
-            for block in np.array_split(np.flatnonzero(folds == f), max(1, int(np.sum(folds == f)) // 64)):
+            for block in np.array_split(np.flatnonzero(q_folds == f), max(1, int(np.sum(q_folds == f)) // 64)):
                 q = queries[block]
                 if c['distance'] == 'l2':
                     d = (tk * tk).sum(axis=1)[None, :] - 2.0 * q @ tk.T + (q * q).sum(axis=1)[:, None]

@@ -186,12 +186,13 @@ class Recognizer(ABC):
 
     @classmethod
     def cross_validated_logits(cls, base: str, overrides: dict, xs: Sequence[np.ndarray], labels: Sequence[str],
-                               folds: np.ndarray, k: int) -> np.ndarray:
-        """Class logits (n, classes in sorted order) of each preprocessed example in ``xs`` from a model fitted
-        on the other folds. Subclasses may do the same faster (the DMP recognizer: one distance matrix)."""
+                               folds: np.ndarray, k: int, probes: Sequence[tuple[int, np.ndarray]] = ()) -> np.ndarray:
+        """Class logits (n + len(probes), classes in sorted order) of each preprocessed example in ``xs``, then of
+        each probe (origin index, trajectory), from a model fitted on the folds other than the example's (the
+        origin's). Subclasses may do the same faster (the DMP recognizer: one distance matrix)."""
         from .selection import cross_validate
 
-        return cross_validate(lambda: cls(base, **overrides), xs, labels, folds, k)
+        return cross_validate(lambda: cls(base, **overrides), xs, labels, folds, k, probes)
 
     @property
     def _base_config_name(self) -> str:

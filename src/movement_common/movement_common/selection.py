@@ -18,8 +18,12 @@ training examples best. It never sees anything but the training samples it is gi
   temperature scaling (wider margins); otherwise the earlier choice, and so the LASA-proven default, stays.
   With three examples per class a one-example difference is noise, and following it cost test accuracy.
 - After the search the recognizer's ``auto_prefer`` overrides are added (training copies as other people would
-  write them: a user's test people are not the training people, which held-out training examples cannot
-  show) unless the held-out examples are clearly better without them.
+  write them: a user's test people are not the training people) unless the held-out examples are clearly
+  better without them. Held-out training examples come from the training people, so they cannot show what
+  the variations are for: this one decision is judged on each held-out example together with
+  :data:`WRITER_PROBES` copies of it as other people would write it (turned, re-proportioned, re-timed:
+  :func:`writer_probes`, drawn apart from the training copies), scored by the same fold's model. The test
+  split is never seen; what the probes assume is how much people differ (``writer_degrees``).
 - Cross-validation fits skip what does not change the decision (early-recognition models, score
   calibration: the recognizer's ``cv_overrides``), and samples are preprocessed once per distinct
   preprocessing.
@@ -84,19 +88,39 @@ def stratified_folds(labels: Sequence[str], max_folds: int = MAX_FOLDS, seed: in
 
 
 def cross_validate(make: Callable[[], object], xs: Sequence[np.ndarray], labels: Sequence[str],
-                   folds: np.ndarray, k: int) -> np.ndarray:
-    """Held-out class logits (n, classes in sorted order): for each fold, fit ``make()`` on the others and
-    score it (log of the class scores)."""
+                   folds: np.ndarray, k: int, probes: Sequence[tuple[int, np.ndarray]] = ()) -> np.ndarray:
+    """Held-out class logits (n + len(probes), classes in sorted order): for each fold, fit ``make()`` on the
+    others and score it (log of the class scores) on the fold's examples and on the ``probes`` (origin example
+    index, preprocessed trajectory) whose origin is in the fold (rows after the n examples', in order)."""
     labels = np.asarray(labels)
-    logits = np.zeros((len(labels), len(set(labels.tolist()))))
+    logits = np.zeros((len(labels) + len(probes), len(set(labels.tolist()))))
+    queries = [*xs, *(x for _, x in probes)]
+    query_folds = np.concatenate([folds, folds[[i for i, _ in probes]]]).astype(int) if len(probes) else folds
     for f in range(k):
         train = np.flatnonzero(folds != f)
         with warnings.catch_warnings():  # a candidate that fits badly is judged by its held-out accuracy
             warnings.simplefilter('ignore')
             rec = make().fit([xs[i] for i in train], labels[train].tolist())
-        for i in np.flatnonzero(folds == f):
-            logits[i] = np.log(np.maximum(rec.class_scores(xs[i]), 1e-300))
+        for i in np.flatnonzero(query_folds == f):
+            logits[i] = np.log(np.maximum(rec.class_scores(queries[i]), 1e-300))
     return logits
+
+
+#: Copies of each held-out example, as other people would write it, that judge the writer variations.
+WRITER_PROBES = 2
+#: Their seed, apart from the training copies' (the recognizers' ``seed``), so no probe is a training copy.
+WRITER_PROBE_SEED = 7919
+
+
+def writer_probes(xs: Sequence[np.ndarray], copies: int, degrees: float, translate: str, scale: str,
+                  seed: int = WRITER_PROBE_SEED) -> list[tuple[int, np.ndarray]]:
+    """``copies`` versions of each preprocessed example as another person would write it
+    (:func:`~movement_common.augmentation.writer_variations`), each with the index of its origin."""
+    from .augmentation import writer_variations
+
+    rng = np.random.default_rng(seed)
+    return [(i, y) for i, x in enumerate(xs)
+            for y in writer_variations(x, copies, rng, degrees, translate=translate, scale=scale)]
 
 
 def held_out_nll(logits: np.ndarray, true: np.ndarray) -> np.ndarray:
@@ -166,8 +190,9 @@ def select_config(cls, samples: Sequence[Sample], base: str = 'default', seed: i
     names = sorted(counts)
     true = np.array([names.index(label) for label in labels])
 
-    def held_out(overrides: dict, stage: str) -> tuple[np.ndarray, np.ndarray]:
-        key = _key(overrides)
+    def held_out(overrides: dict, stage: str, with_writers: bool = False) -> tuple[np.ndarray, np.ndarray]:
+        """Right and NLL per held-out example (and per writer probe of each, after them, ``with_writers``)."""
+        key = _key(overrides) + ('+writers' if with_writers else '')
         if key in scores:
             return scores[key]
         t0 = time.perf_counter()
@@ -176,19 +201,30 @@ def select_config(cls, samples: Sequence[Sample], base: str = 'default', seed: i
         pkey = _key(probe.preprocessing)
         if pkey not in prepared:
             prepared[pkey] = [preprocess_sample(s, **probe.preprocessing) for s in samples]
+        probes: list[tuple[int, np.ndarray]] = []
+        if with_writers:
+            pp = probe.preprocessing
+            probes = writer_probes(prepared[pkey], WRITER_PROBES, float(probe.config.get('writer_degrees', 30.0)),
+                                   pp['translate'], pp['scale'])
         lean = {**fixed_overrides, **cls.cv_overrides}
-        logits = cls.cross_validated_logits(base, lean, prepared[pkey], labels, folds, k)
-        right = logits.argmax(axis=1) == true
-        nlls = held_out_nll(logits, true)
+        logits = cls.cross_validated_logits(base, lean, prepared[pkey], labels, folds, k, probes=probes)
+        truth = np.concatenate([true, true[[i for i, _ in probes]]]).astype(int) if probes else true
+        right = logits.argmax(axis=1) == truth
+        nlls = held_out_nll(logits, truth)
         scores[key] = (right, nlls)
-        correct, nll = int(right.sum()), float(nlls.mean())
+        n = len(samples)
+        correct, nll = int(right[:n].sum()), float(nlls[:n].mean())
         seconds = time.perf_counter() - t0
-        report['candidates'].append({'stage': stage, 'overrides': overrides, 'cv_correct': correct,
-                                     'cv_accuracy': correct / len(samples), 'cv_nll': round(nll, 4),
-                                     'seconds': round(seconds, 3)})
+        entry = {'stage': stage, 'overrides': overrides, 'cv_correct': correct, 'cv_accuracy': correct / n,
+                 'cv_nll': round(nll, 4), 'seconds': round(seconds, 3)}
+        line = f'({correct}/{n}, NLL {nll:.3f}'
+        if probes:
+            entry['writer_probes'] = len(probes)
+            entry['writer_probes_correct'] = int(right[n:].sum())
+            line += f'; as other writers {int(right[n:].sum())}/{len(probes)}'
+        report['candidates'].append(entry)
         if log:
-            log(f'  {stage:<14} {_describe(overrides):<60} CV {100 * correct / len(samples):5.1f} % '
-                f'({correct}/{len(samples)}, NLL {nll:.3f}, {seconds:.1f} s)')
+            log(f'  {stage:<14} {_describe(overrides):<60} CV {100 * correct / n:5.1f} % {line}, {seconds:.1f} s)')
         return right, nlls
 
     defaults = cls.make_config(base)
@@ -207,10 +243,12 @@ def select_config(cls, samples: Sequence[Sample], base: str = 'default', seed: i
             if clearly_better(got, best):
                 best, current = got, candidate
     prefer = clean({**current, **getattr(cls, 'auto_prefer', {})})
-    if prefer != current:
-        got = held_out(prefer, 'writers')
-        if not clearly_better(best, got):
-            best, current = got, prefer
+    if prefer != current:  # judged with each held-out example also as other people would write it
+        without = held_out(current, 'as writers', with_writers=True)
+        got = held_out(prefer, 'writers', with_writers=True)
+        if not clearly_better(without, got):
+            current = prefer
+            best = tuple(a[:len(samples)] for a in got)
     report['choice'] = current
     report['cv_accuracy'] = float(best[0].mean())
     report['cv_nll'] = round(float(best[1].mean()), 4)

@@ -330,3 +330,25 @@ def test_the_writer_variations_are_judged_on_held_out_letters_as_other_people_wr
     assert with_writers['cv_correct'] <= without['cv_correct']
     assert with_writers['writer_probes_correct'] >= without['writer_probes_correct'] + 10
     assert auto.config['augment_writers'] == DmpRecognizer.auto_prefer['augment_writers']
+
+
+def _results(n: int, wrong: list[int], probes: int, probes_wrong: list[int]) -> tuple[np.ndarray, np.ndarray]:
+    right = np.ones(n + probes, dtype=bool)
+    right[wrong] = False
+    right[[n + i for i in probes_wrong]] = False
+    return right, np.where(right, 0.1, 2.0)
+
+
+def test_a_loss_on_the_training_peoples_letters_is_not_outvoted_by_a_few_probes():
+    """The writers decision weighs each held-out example as much as its two probes together: five more of 90
+    training letters wrong for eleven more of 180 probes right (lasa-1d's HMM) keeps the plain model; four more
+    wrong for 48 more right (lasa-writers' HMM) takes the variations."""
+    from movement_common.selection import clearly_better, weigh_writers
+
+    without, with_writers = _results(90, list(range(8)), 180, list(range(60))), \
+        _results(90, list(range(13)), 180, list(range(49)))
+    assert not clearly_better(weigh_writers(with_writers, 90), weigh_writers(without, 90))
+    without, with_writers = _results(90, list(range(4)), 180, list(range(78))), \
+        _results(90, list(range(8)), 180, list(range(30)))
+    assert clearly_better(weigh_writers(with_writers, 90), weigh_writers(without, 90))
+    assert weigh_writers(without, 90)[0].shape == (2 * 90 + 180,)

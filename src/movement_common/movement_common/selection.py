@@ -17,12 +17,13 @@ training examples best. It never sees anything but the training samples it is gi
   paired difference, or as many right with a clearly lower held-out negative log-likelihood after
   temperature scaling (wider margins); otherwise the earlier choice, and so the LASA-proven default, stays.
   With three examples per class a one-example difference is noise, and following it cost test accuracy.
-- After the search the recognizer's ``auto_prefer`` overrides are added (training copies as other people would
-  write them: a user's test people are not the training people) unless the held-out examples are clearly
-  better without them. Held-out training examples come from the training people, so they cannot show what
-  the variations are for: this one decision is judged on each held-out example together with
-  :data:`WRITER_PROBES` copies of it as other people would write it (turned, re-proportioned, re-timed:
-  :func:`writer_probes`, drawn apart from the training copies), scored by the same fold's model. The test
+- After the search the recognizer's ``auto_prefer`` overrides (training copies as other people would write
+  them: a user's test people are not the training people) are tried. Held-out training examples come from
+  the training people, so they cannot show what the variations are for: this one decision is judged on each
+  held-out example together with :data:`WRITER_PROBES` copies of it as other people would write it (turned,
+  re-proportioned, re-timed: :func:`writer_probes`, drawn apart from the training copies), scored by the
+  same fold's model, each example weighing as much as its probes together (the training people may be the
+  users too). Like any other alternative, the variations are kept only when clearly better so. The test
   split is never seen; what the probes assume is how much people differ (``writer_degrees``).
 - Cross-validation fits skip what does not change the decision (early-recognition models, score
   calibration: the recognizer's ``cv_overrides``), and samples are preprocessed once per distinct
@@ -110,6 +111,14 @@ def cross_validate(make: Callable[[], object], xs: Sequence[np.ndarray], labels:
 WRITER_PROBES = 2
 #: Their seed, apart from the training copies' (the recognizers' ``seed``), so no probe is a training copy.
 WRITER_PROBE_SEED = 7919
+
+
+def weigh_writers(result: tuple[np.ndarray, np.ndarray], n: int,
+                  copies: int = WRITER_PROBES) -> tuple[np.ndarray, np.ndarray]:
+    """Per-example results (the ``n`` held-out examples, then their writer probes) with each example repeated
+    ``copies`` times: it weighs as much as its probes together, so a loss on the training people's own
+    letters is not outvoted by small gains on the probes."""
+    return tuple(np.concatenate([np.tile(a[:n], copies), a[n:]]) for a in result)
 
 
 def writer_probes(xs: Sequence[np.ndarray], copies: int, degrees: float, translate: str, scale: str,
@@ -246,7 +255,8 @@ def select_config(cls, samples: Sequence[Sample], base: str = 'default', seed: i
     if prefer != current:  # judged with each held-out example also as other people would write it
         without = held_out(current, 'as writers', with_writers=True)
         got = held_out(prefer, 'writers', with_writers=True)
-        if not clearly_better(without, got):
+        n = len(samples)
+        if clearly_better(weigh_writers(got, n), weigh_writers(without, n)):
             current = prefer
             best = tuple(a[:len(samples)] for a in got)
     report['choice'] = current

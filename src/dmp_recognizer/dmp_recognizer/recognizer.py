@@ -104,7 +104,8 @@ class DmpRecognizer(Recognizer):
     config_names = ('thesis', 'default', 'auto')
     #: Cross-validation scores whole movements only: no prefix templates.
     cv_overrides: ClassVar[dict] = {'prefix_fractions': [], 'prefix_copies': 0}
-    #: ``auto`` adds 30 writer variations of each example unless clearly worse (:mod:`movement_common.selection`).
+    #: ``auto`` adds 30 writer variations of each example when clearly better on held-out letters as other people
+    #: write them (:mod:`movement_common.selection`).
     auto_prefer: ClassVar[dict] = {'augment_writers': 30}
 
     @classmethod

@@ -145,7 +145,8 @@ class HmmRecognizer(Recognizer):
     #: Wider than the DMP's: another hand's timing and small deformations lower the per-frame log-likelihood of a
     #: known letter far more than they move the DMP's distances (chosen as the DMP's, docs/open_set.md).
     open_set_kappa: ClassVar[float] = 5.0
-    #: ``auto`` adds 4 writer variations of each example unless clearly worse (:mod:`movement_common.selection`).
+    #: ``auto`` adds 4 writer variations of each example when clearly better on held-out letters as other people
+    #: write them (:mod:`movement_common.selection`).
     auto_prefer: ClassVar[dict] = {'augment_writers': 4}
 
     @classmethod

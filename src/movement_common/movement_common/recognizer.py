@@ -112,7 +112,8 @@ class Recognizer(ABC):
     config_names: ClassVar[tuple[str, ...]] = ('thesis', 'default')
     #: Settings for the fits inside cross-validation that leave the decision unchanged but save time.
     cv_overrides: ClassVar[dict] = {}
-    #: Overrides ``auto`` adds after its search unless the training data clearly say otherwise
+    #: Overrides ``auto`` tries after its search (writer variations), kept when clearly better on held-out
+    #: examples and on copies of them as other people would write them
     #: (:func:`movement_common.selection.select_config`).
     auto_prefer: ClassVar[dict] = {}
     #: At most this many cross-validation folds (fewer when the smallest class is smaller: leave-one-out).

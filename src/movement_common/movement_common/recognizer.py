@@ -112,7 +112,8 @@ class Recognizer(ABC):
     config_names: ClassVar[tuple[str, ...]] = ('thesis', 'default')
     #: Settings for the fits inside cross-validation that leave the decision unchanged but save time.
     cv_overrides: ClassVar[dict] = {}
-    #: Overrides ``auto`` adds after its search unless the training data clearly say otherwise
+    #: Overrides ``auto`` tries after its search (writer variations), kept when clearly better on held-out
+    #: examples and on copies of them as other people would write them
     #: (:func:`movement_common.selection.select_config`).
     auto_prefer: ClassVar[dict] = {}
     #: At most this many cross-validation folds (fewer when the smallest class is smaller: leave-one-out).
@@ -186,12 +187,13 @@ class Recognizer(ABC):
 
     @classmethod
     def cross_validated_logits(cls, base: str, overrides: dict, xs: Sequence[np.ndarray], labels: Sequence[str],
-                               folds: np.ndarray, k: int) -> np.ndarray:
-        """Class logits (n, classes in sorted order) of each preprocessed example in ``xs`` from a model fitted
-        on the other folds. Subclasses may do the same faster (the DMP recognizer: one distance matrix)."""
+                               folds: np.ndarray, k: int, probes: Sequence[tuple[int, np.ndarray]] = ()) -> np.ndarray:
+        """Class logits (n + len(probes), classes in sorted order) of each preprocessed example in ``xs``, then of
+        each probe (origin index, trajectory), from a model fitted on the folds other than the example's (the
+        origin's). Subclasses may do the same faster (the DMP recognizer: one distance matrix)."""
         from .selection import cross_validate
 
-        return cross_validate(lambda: cls(base, **overrides), xs, labels, folds, k)
+        return cross_validate(lambda: cls(base, **overrides), xs, labels, folds, k, probes)
 
     @property
     def _base_config_name(self) -> str:

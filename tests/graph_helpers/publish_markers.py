@@ -8,6 +8,10 @@ delayed by a loaded machine does not bunch the stamps), paced by the bag time. J
 v1 bags lack take their nearest neighbour (the neck and clavicles the shoulder centre, hand tip and thumb
 the hand, face points the head); a joint the bag marks NOT_TRACKED is sent as NaN, which the detector
 rejects as the replay does. The bag is read here, in the test's publisher, never in the graph under test.
+
+``--stall SEED``: the driver stalls and catches up (:func:`movement_common.synth.stall_and_catch_up`: every
+1.5-4 s nothing for 0.22 s, then the held frames 4-8 ms apart, each stamped and sent on arrival), as a
+reviewer's Azure Kinect driver did.
 """
 
 from __future__ import annotations
@@ -22,7 +26,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from movement_common.bags import NOT_TRACKED, SkeletonBagReader
 from movement_common.layouts import AZURE_KINECT
-from movement_common.synth import CANON_OF
+from movement_common.synth import CANON_OF, stall_and_catch_up
 from movement_ros import qos
 from movement_ros.conversions import s_to_stamp
 
@@ -62,6 +66,7 @@ def main() -> int:
     rclpy.init(args=sys.argv)
     args = rclpy.utilities.remove_ros_args(sys.argv)
     bag, duration = args[1], float(args[2])
+    stall_seed = int(args[args.index('--stall') + 1]) if '--stall' in args else None
     node = Node('azure_kinect_stand_in')
     pub = node.create_publisher(MarkerArray, 'body_tracking_data', qos.SKELETON_REPLAY)  # reliable, deep
     deadline = time.monotonic() + 20
@@ -70,15 +75,19 @@ def main() -> int:
     with SkeletonBagReader(bag) as reader:
         frames = list(reader.frames())
     bag0, wall0 = frames[0].stamp_s, time.monotonic() + 0.5
+    sent_s = [f.stamp_s for f in frames]  # when each frame is sent (and stamped), bag time
+    if stall_seed is not None:
+        sent_s = list(stall_and_catch_up(np.array([f.stamp_ns for f in frames], dtype=np.int64),
+                                         np.random.default_rng(stall_seed)) * 1e-9)
     epoch0 = time.time() + 0.5  # stamps: the capture time a driver would give, wall clock, the bag's spacing
     n = 0
-    for frame in frames:
+    for frame, sent in zip(frames, sent_s, strict=True):
         if frame.stamp_s - bag0 > duration:
             break
-        due = wall0 + frame.stamp_s - bag0
+        due = wall0 + sent - bag0
         while time.monotonic() < due:
             rclpy.spin_once(node, timeout_sec=max(0.0, min(0.01, due - time.monotonic())))
-        pub.publish(marker_array(frame.body_id, azure_positions(frame), s_to_stamp(epoch0 + frame.stamp_s - bag0)))
+        pub.publish(marker_array(frame.body_id, azure_positions(frame), s_to_stamp(epoch0 + sent - bag0)))
         n += 1
     print(f'published {n} marker arrays in {time.monotonic() - wall0:.1f} s', flush=True)
     end = time.monotonic() + 1.0

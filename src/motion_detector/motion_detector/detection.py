@@ -71,9 +71,18 @@ class DetectorConfig:
     merge_gap_s: float = 1.0
     """A pause shorter than this does not end a movement for good: the movement is published as soon as the hand
     is still (``end_hold_s``) and re-published extended (``revision`` + 1) if the hand moves on within this time."""
-    end_hold_s: float = 0.1
+    end_hold_s: float = 0.3
     """The hand must have been below the off threshold this long (and half ``refine_window_s``, so the refined
     end is final) before a movement's end is published."""
+    lift_depth_m: float = 0.06
+    """Pen lift at its onset: the hand (its median over 0.15 s) this far behind the movement's own writing depth
+    (the median depth of its frames), retreating at ``lift_speed`` or faster and going down, is the arm being
+    lowered: the movement ends for good at once, its end set back to where the retreat began (so the lowering is
+    not in the segment). Whatever the depth a person writes at, unlike the absolute ``pen_depth_m``; 0 = off.
+    At 0.03-0.05 m a Kinect's depth noise (1.5 cm per frame, outliers of 5 cm) cut letters of the bundled bags."""
+    lift_speed: float = 0.2
+    """Retreat speed (m/s, towards the body) that confirms a pen lift (``lift_depth_m``): a writing plane that
+    drifts slowly in depth is no lift."""
     max_duration_s: float = 10.0
     pad_s: float = 0.0
     max_bridge_s: float = 0.6
@@ -159,6 +168,9 @@ IDLE, ACTIVE, ENDING, HOLDING, REFRACTORY = 'idle', 'active', 'ending', 'holding
 #: A continuation must move the end by this much to be published as a revision (less is the same movement).
 MIN_EXTENSION_S = 0.1
 UNCHANGED = 'the continuation changes nothing'
+#: The pen-lift test compares the hand's median position over the last this many seconds with the one before
+#: (medians: a Kinect's depth has single-frame outliers of several centimetres; 0.1 s let them cut letters).
+LIFT_WINDOW_S = 0.15
 
 
 class MotionSegmenter:
@@ -188,6 +200,8 @@ class MotionSegmenter:
         """Revision of the movement's last publication; -1 while it has none."""
         self._published_end: float | None = None
         self._first_decided = float('nan')
+        self._depths: list[float] = []
+        """Depth (person frame -z) of each tracked frame of the movement in progress: its writing depth."""
         self.filtered = 0.0
         self.ungated = 0.0
         self.pen_up = False
@@ -295,12 +309,18 @@ class MotionSegmenter:
         self._update_filter(t, x)
         self._hist_f.append(self.filtered)
         f = self.filtered
+        if self.state in (ACTIVE, ENDING, HOLDING):
+            self._depths.append(-float(x[2]))
+            onset = self._lift_onset(t)
+            if onset is not None:
+                return events + self._lifted(t, onset)
         if self.state == IDLE:
             self._update_noise(t)
             if f > self.on_threshold:
                 self.state = ACTIVE
                 self._start = self._onset_time(t) - lag - cfg.pad_s
                 self.revision, self._published_end = -1, None
+                self._depths = []
                 events.append(Event('start', t))
             else:
                 self._trim(t)
@@ -345,6 +365,53 @@ class MotionSegmenter:
         elif self.state == REFRACTORY and f < self.off_threshold:
             self.state = IDLE
         return events
+
+    def _lift_onset(self, t: float) -> float | None:
+        """When the pen lifts at ``t`` (:attr:`DetectorConfig.lift_depth_m`): the last instant the hand was still
+        at the movement's writing depth, where the lowering began; None while it writes (or the test is off).
+
+        The hand's median over the last :data:`LIFT_WINDOW_S` must be ``lift_depth_m`` behind the median depth of
+        the movement's frames, and lower and at least ``lift_speed`` x the window further back than its median over
+        the window before."""
+        cfg = self.cfg
+        if cfg.lift_depth_m <= 0 or len(self._depths) < 6 or t < self._start + cfg.min_duration_s:
+            return None
+        w = LIFT_WINDOW_S
+        now, before = [], []
+        for ti, xi in zip(reversed(self._hist_t), reversed(self._hist_x), strict=True):
+            if ti <= t - 2 * w:
+                break
+            if xi is not None:
+                (now if ti > t - w else before).append(xi)
+        if len(now) < 2 or len(before) < 2:
+            return None
+        # Medians: a Kinect's depth has single-frame outliers of several centimetres.
+        now_x, before_x = np.median(now, axis=0), np.median(before, axis=0)
+        writing = float(np.median(self._depths))
+        if writing + float(now_x[2]) < cfg.lift_depth_m:
+            return None
+        if (float(now_x[2]) - float(before_x[2])) / w < cfg.lift_speed or now_x[1] >= before_x[1]:
+            return None  # not retreating fast enough, or not downwards: no arm lowering
+        # The retreat's onset: the last frame still within a third of lift_depth_m of the writing depth.
+        for ti, xi in zip(reversed(self._hist_t), reversed(self._hist_x), strict=True):
+            if ti < self._start:
+                break
+            if xi is not None and -float(xi[2]) >= writing - cfg.lift_depth_m / 3:
+                return ti
+        return self._start
+
+    def _lifted(self, t: float, onset: float) -> list[Event]:
+        """The pen lifted (the arm leaves the writing plane): the movement is over for good, its end where the
+        retreat began (the refinement snaps it to the slowest instant before); published at once unless an
+        earlier revision already holds that end."""
+        if self.state == HOLDING:
+            self.state = REFRACTORY
+            return [Event('close', t)]
+        if self.state == ACTIVE or onset < self._end:
+            self._end = onset
+        event = self._finish(final=True)
+        self.state = REFRACTORY  # the lowering that follows is no new movement
+        return [event]
 
     @property
     def _pen_up_wait(self) -> float:

@@ -187,16 +187,17 @@ def stall_and_catch_up_s(t: np.ndarray, seed: int) -> np.ndarray:
 
 
 def test_a_movement_is_published_as_soon_as_the_hand_is_still_and_revised_when_it_goes_on():
-    """The end goes out about 0.15-0.3 s after the hand stopped, not after merge_gap_s; a pause shorter than
-    merge_gap_s followed by more of the movement re-publishes it extended (revision 1), offline the full merge."""
-    t, x = _recording([(2.0, 3.5), (3.9, 5.0)], 9.0)
+    """The end goes out once the hand has been still end_hold_s (0.3 s: about 0.35-0.5 s after it stopped), not
+    after merge_gap_s; a pause longer than that but shorter than merge_gap_s followed by more of the movement
+    re-publishes it extended (revision 1), offline the full merge."""
+    t, x = _recording([(2.0, 3.5), (4.2, 5.3)], 9.0)
     seg = MotionSegmenter(DetectorConfig(merge_gap_s=1.0))
     ends = [e for ti, xi in zip(t, x, strict=True) for e in seg.push(ti, xi) if e.kind == 'end']
     assert [e.revision for e in ends] == [0, 1]
     first, second = ends
-    assert abs(first.segment.end - 3.5) <= 0.2 and first.t - 3.5 <= 0.35 and not first.final
-    assert abs(second.segment.start - first.segment.start) < 1e-9 and abs(second.segment.end - 5.0) <= 0.2
-    assert second.t - 5.0 <= 0.35
+    assert abs(first.segment.end - 3.5) <= 0.2 and first.t - 3.5 <= 0.55 and not first.final
+    assert abs(second.segment.start - first.segment.start) < 1e-9 and abs(second.segment.end - 5.3) <= 0.2
+    assert second.t - 5.3 <= 0.55
     segments, _ = detect_segments(t, x, DetectorConfig(merge_gap_s=1.0))
     assert len(segments) == 1 and abs(segments[0].end - second.segment.end) < 1e-9
 
@@ -208,3 +209,53 @@ def test_a_pause_longer_than_the_merge_gap_gives_two_movements_without_revisions
     ends = [e for e in events if e.kind == 'end']
     assert [e.revision for e in ends] == [0, 0]
     assert [e.kind for e in events if e.kind in ('start', 'resume', 'close')] == ['start', 'close', 'start', 'close']
+
+
+def _min_jerk(a, b, k):
+    s = np.arange(1, k + 1) / (k + 1)
+    s = 10 * s ** 3 - 15 * s ** 4 + 6 * s ** 5
+    return a + s[:, None] * (b - a)
+
+
+def _far_letter_then_lowered(depth: float, seed: int = 5):
+    """Rest, rise into a writing plane ``depth`` in front of the shoulders, a 3 s letter, the arm lowered at once
+    (0.9 s, minimum jerk), rest; 5 mm jitter and single-frame depth outliers of 6 cm inside the letter (a Kinect's).
+    Returns t, x and the letter's start and end."""
+    rng = np.random.default_rng(seed)
+    rest, start = np.array([0.07, -0.58, -0.10]), np.array([0.0, 0.0, -depth])
+    rise = _min_jerk(rest, start, 27)
+    s = 0.5 - 0.5 * np.cos(np.pi * np.linspace(0, 1, 90))
+    letter = start + np.column_stack([0.2 * np.sin(2 * np.pi * s), 0.3 * np.sin(np.pi * s), np.zeros(90)])
+    lower = _min_jerk(letter[-1], rest, 27)
+    x = np.concatenate([np.repeat(rest[None], 60, 0), rise, letter, lower, np.repeat(rest[None], 60, 0)])
+    x += rng.normal(0, 0.005, x.shape)
+    a = 60 + len(rise)
+    x[a + 5:a + len(letter) - 5:7, 2] += 0.06   # outliers towards the body, one frame each
+    t = np.arange(len(x)) / FPS
+    return t, x, t[a], t[a + len(letter) - 1]
+
+
+@pytest.mark.parametrize('depth', [0.35, 0.55])
+def test_an_arm_lowered_after_the_letter_ends_it_where_the_letter_ends(depth):
+    """The lowering is detected at its onset (the hand leaving the letter's own writing depth, downwards), so the
+    end is published about 0.3 s after the letter's end and the lowering is not in the segment, whatever the depth
+    a person writes at; the absolute virtual pen (0.3 m) lifts later the further forward the letter was written,
+    and with it the end (0.55 m: about 0.5 s after it, 0.2 s of the lowering in the segment)."""
+    t, x, t_start, t_end = _far_letter_then_lowered(depth)
+    seg = MotionSegmenter()
+    ends = [e for ti, xi in zip(t, x, strict=True) for e in seg.push(ti, xi) if e.kind == 'end']
+    assert len(ends) == 1, [(e.segment.start, e.segment.end, e.revision) for e in ends]
+    end = ends[0]
+    assert end.segment.start < t_start + 0.2
+    assert abs(end.segment.end - t_end) <= 0.1, (end.segment.end, t_end)
+    assert end.segment.decided - t_end <= 0.4, (end.segment.decided, t_end)
+
+
+def test_a_pause_inside_the_writing_plane_is_not_published_as_the_end():
+    """A writer who pauses 0.4 s inside a letter (pen down, hand still) and goes on: the letter is published once,
+    whole, not at the pause and then revised (a robot acts on the first letter it is told)."""
+    t, x = _recording([(2.0, 3.5), (3.9, 5.0)], 9.0)
+    seg = MotionSegmenter()
+    ends = [e for ti, xi in zip(t, x, strict=True) for e in seg.push(ti, xi) if e.kind == 'end']
+    assert [e.revision for e in ends] == [0], [(e.segment.start, e.segment.end, e.revision) for e in ends]
+    assert abs(ends[0].segment.end - 5.0) <= 0.2 and abs(ends[0].segment.start - 2.0) <= 0.2

@@ -30,13 +30,14 @@ MODEL = ROOT / 'ros2_ws' / 'models' / 'dmp_default.npz'
 SECONDS = 25.0  # the first three letters of the bag
 
 
-def _run(tmp: Path, live: bool) -> tuple[list[dict], str]:
+def _run(tmp: Path, live: bool, stall: int | None = None) -> tuple[list[dict], str]:
     tmp.mkdir()
     out = tmp / 'recognitions.jsonl'
     lines: list[str] = []
     recorder = recorder_spec(['-p', f'out:={out}', '-p', 'recognizers:=["dmp"]'])
     if live:
-        publisher = NodeSpec('driver', 'none', 'none', 'publish_markers', args=[str(BAG), str(SECONDS)], source=True)
+        args = [str(BAG), str(SECONDS)] + (['--stall', str(stall)] if stall is not None else [])
+        publisher = NodeSpec('driver', 'none', 'none', 'publish_markers', args=args, source=True)
         graph = build_graph([], None, None, tmp, extra=[recorder, publisher], out=lines.append, node_timeout=90,
                             live=True)
         lossless = tmp / 'lossless.yaml'
@@ -73,3 +74,23 @@ def test_live_markers_give_the_labels_of_the_replay(tmp_path, ros_env, monkeypat
     assert [r['label'] for r in live] == [r['label'] for r in replay], (live, replay, log[-3000:])
     assert all(r['body_id'] for r in live) and 'skeleton_source' not in log, log[-3000:]
     assert 'on body_tracking_data (replay QoS)' in log and 'use_sim_time' not in log, log[-3000:]
+
+
+def test_a_stalling_driver_and_the_arm_lowered_after_each_letter_change_no_letter(tmp_path, ros_env, monkeypatch):
+    """Issue 18: a driver that stalls 0.22 s and catches up (frames 4-8 ms apart, stamped on arrival) every 1.5-4 s,
+    live through the real nodes, gives the replay's letters; and the arm lowered straight after each letter (as
+    the bag's writer does) is not in the movement: each movement ends within 0.15 s of its letter's end."""
+    if not BAG.is_dir() or not MODEL.is_file():
+        pytest.skip('needs bags/lasa_short and the default models (bash ros2_ws/setup.sh)')
+    from movement_common.tags import read_tags
+
+    monkeypatch.setenv('ROS_DOMAIN_ID', ros_env['ROS_DOMAIN_ID'])
+    replay, _ = _run(tmp_path / 'replay', live=False)
+    stalled, log = _run(tmp_path / 'stalled', live=True, stall=7)
+    assert len(replay) == 3, replay
+    assert [r['label'] for r in stalled] == [r['label'] for r in replay], (stalled, replay, log[-3000:])
+    tags = sorted(read_tags(BAG / 'tags.csv'), key=lambda tag: tag.start_s)[:3]
+    assert all(abs(r['end'] - tag.end_s) <= 0.15 for r, tag in zip(replay, tags, strict=True)), (replay, tags)
+    # Live, stamps are the wall clock: the same movements, the same length (the stall re-timed evenly).
+    assert all(abs((a['end'] - a['start']) - (b['end'] - b['start'])) <= 0.15
+               for a, b in zip(stalled, replay, strict=True)), (stalled, replay)

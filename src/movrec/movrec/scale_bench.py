@@ -280,22 +280,31 @@ def analyse_letters(jsonl: Path, truth: dict[str, list] | None = None, duration_
     """What ``house_fusion`` published (its LetterEvents, recorded with ``letter_events_topic``): per LETTER the
     fusion's own part of the latency (its receipt minus the receipt of the last final Recognition it used: the
     decision time after the last final) and segment -> LETTER (from the first segment of the movement), segment
-    -> MOVEMENT_ENDED; corrections and retractions. With ``truth`` (camera -> tags, as a scene directory's bags
-    hold them) also the letters against the real movements (:func:`movrec.house_eval.house_outcomes`: correct,
-    false, duplicates) and how many name their camera's room."""
+    -> MOVEMENT_ENDED; corrections and retractions, and how many first LETTERs were later changed (a robot acts
+    on the first). With ``truth`` (camera -> tags, as a scene directory's bags hold them) also the letters against
+    the real movements (:func:`movrec.house_eval.house_outcomes`: correct, false, duplicates), how many name their
+    camera's room, and per first LETTER the latency a robot sees, from the end of the hand's movement (the tag's
+    end) to the LETTER, split into the detector's decision (sensor time: the segment's stamp minus the tag's end),
+    the recognition (segment -> the last final Recognition used, receipt times) and the fusion (that final -> the
+    LETTER)."""
     from types import SimpleNamespace
+
+    from .matching import overlap_tag
 
     recs = [json.loads(line) for line in jsonl.read_text(encoding='utf-8').splitlines() if line.strip()]
     finals: dict[tuple, dict] = {}
     segs: dict[tuple, dict] = {}
+    by_revision: dict[tuple, dict] = {}
     for r in recs:
         key = (r.get('camera', ''), r.get('body_id', ''), r.get('movement_id', 0))
         if r['kind'] == 'segment' and r.get('n'):
             segs.setdefault(key, r)
+            by_revision.setdefault((*key, r.get('revision', 0)), r)
         elif r['kind'] == 'recognition' and not r['partial']:
             finals[(*key, r['recognizer'])] = r
     events = [r for r in recs if r['kind'] == 'letter_event']
     fusion_ms, seg_letter_ms, seg_ended_ms = [], [], []
+    hand: dict[str, list[float]] = {'letter': [], 'decision': [], 'recognition': [], 'fusion': []}
     for e in events:
         views = {tuple(v[:3]) for v in e['evidence']}
         if e['event_kind'] == 0:
@@ -305,6 +314,17 @@ def analyse_letters(jsonl: Path, truth: dict[str, list] | None = None, duration_
             first = [segs[v]['recv'] for v in views if v in segs]
             if first:
                 seg_letter_ms.append(1000.0 * (e['recv'] - min(first)))
+            # The view whose segment (the revision the LETTER was decided on) came first, against its tag.
+            seen = sorted((by_revision.get((*v, e.get('revision', 0)), segs.get(v)) for v in views if v in segs),
+                          key=lambda sg: sg['recv'])
+            tags = (truth or {}).get(seen[0]['camera'], ()) if seen else ()
+            j = overlap_tag(seen[0]['start'], seen[0]['end'], list(tags)) if tags else None
+            if j is not None and seen[0].get('decided') is not None and used:
+                decision = 1000.0 * (seen[0]['decided'] - list(tags)[j].end_s)
+                hand['decision'].append(decision)
+                hand['recognition'].append(1000.0 * (max(used) - seen[0]['recv']))
+                hand['fusion'].append(1000.0 * (e['recv'] - max(used)))
+                hand['letter'].append(decision + 1000.0 * (e['recv'] - seen[0]['recv']))
         elif e['event_kind'] == 3:
             seg = next((s for k, s in segs.items() if k[:2] == (e['camera'], e['body_id'])
                         and abs(s['start'] - e['start']) < 2e-3), None)
@@ -317,7 +337,10 @@ def analyse_letters(jsonl: Path, truth: dict[str, list] | None = None, duration_
         elif e['event_kind'] == 2:
             last[e['event_id']] = None
     kept = [e for e in last.values() if e is not None]
+    lettered = {e['event_id'] for e in events if e['event_kind'] == 0}
+    changed = {e['event_id'] for e in events if e['event_kind'] in (1, 2) and e['event_id'] in lettered}
     out = {'letter_events': sum(e['event_kind'] == 0 for e in events),
+           'first_letters_changed': len(changed),
            'corrections': sum(e['event_kind'] == 1 for e in events),
            'retractions': sum(e['event_kind'] == 2 for e in events),
            'movement_ended': sum(e['event_kind'] == 3 for e in events), 'letters_kept': len(kept),
@@ -328,6 +351,9 @@ def analyse_letters(jsonl: Path, truth: dict[str, list] | None = None, duration_
            'segment_to_letter_ms_p99': percentile(seg_letter_ms, 99),
            'segment_to_movement_ended_ms_p50': percentile(seg_ended_ms, 50),
            'segment_to_movement_ended_ms_p99': percentile(seg_ended_ms, 99)}
+    for name, values in hand.items():
+        out[f'hand_end_{name}_ms_p50' if name != 'letter' else 'hand_end_to_letter_ms_p50'] = percentile(values, 50)
+        out[f'hand_end_{name}_ms_p99' if name != 'letter' else 'hand_end_to_letter_ms_p99'] = percentile(values, 99)
     if truth is not None:
         from .house_eval import house_outcomes
 

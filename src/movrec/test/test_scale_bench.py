@@ -129,7 +129,7 @@ def test_fusions_part_of_the_latency_and_the_letters_a_robot_keeps(tmp_path):
             dict(fin, recognizer='hmm', **key, recv=100.010),
             dict(ev, event_kind=0, label='A', evidence=views, recv=100.012),
             # a second movement: its letter is corrected, a third one's is retracted
-            dict(seg, **dict(key, movement_id=2), start=20.0, end=23.0, recv=110.0),
+            dict(seg, **dict(key, movement_id=2), start=20.0, end=23.0, decided=23.3, recv=110.0),
             dict(fin, recognizer='dmp', **dict(key, movement_id=2), recv=110.005),
             dict(ev, event_kind=0, label='B', event_id='x-2', start=20.0, end=23.0,
                  evidence=[['kitchen', '1_1', 2, 'dmp']], recv=110.1),
@@ -144,3 +144,10 @@ def test_fusions_part_of_the_latency_and_the_letters_a_robot_keeps(tmp_path):
     assert out['fusion_after_last_final_ms_p50'] == pytest.approx(48.5)    # 2 ms and 95 ms after the last final
     assert out['segment_to_movement_ended_ms_p50'] == pytest.approx(1.0)
     assert out['house']['letters_recognized'] == 2 and out['house']['duplicates'] == 0 and out['rooms'] == ['kitchen']
+    # What a robot sees, from the end of the hand's movement to the first LETTER: A 200 ms decision + 10 ms
+    # recognition + 2 ms fusion, B 300 + 5 + 95 (x-3 has no evidence to place it); two first letters changed.
+    assert out['hand_end_to_letter_ms_p50'] == pytest.approx((212 + 400) / 2)
+    assert out['hand_end_decision_ms_p50'] == pytest.approx(250)
+    assert out['hand_end_recognition_ms_p50'] == pytest.approx(7.5)
+    assert out['hand_end_fusion_ms_p50'] == pytest.approx(48.5)
+    assert out['first_letters_changed'] == 2

@@ -247,6 +247,13 @@ def format_letters(d: dict) -> str:
             f'{d["fusion_after_last_final_ms_max"]} ms; segment -> LETTER p50/p99 {d["segment_to_letter_ms_p50"]}/'
             f'{d["segment_to_letter_ms_p99"]} ms; segment -> MOVEMENT_ENDED p50/p99 '
             f'{d["segment_to_movement_ended_ms_p50"]}/{d["segment_to_movement_ended_ms_p99"]} ms')
+    text += f'; {d.get("first_letters_changed", 0)} first LETTERs later corrected or retracted'
+    if d.get('hand_end_to_letter_ms_p50') is not None:
+        text += (f'\n  hand end (tag end) -> first LETTER p50/p99 {d["hand_end_to_letter_ms_p50"]}/'
+                 f'{d["hand_end_to_letter_ms_p99"]} ms = decision {d["hand_end_decision_ms_p50"]}/'
+                 f'{d["hand_end_decision_ms_p99"]} + recognition {d["hand_end_recognition_ms_p50"]}/'
+                 f'{d["hand_end_recognition_ms_p99"]} + fusion {d["hand_end_fusion_ms_p50"]}/'
+                 f'{d["hand_end_fusion_ms_p99"]} (p50s and p99s do not add up)')
     h = d.get('house')
     if h:
         text += (f'\n  against the tags: {h["letters_recognized"]}/{h["letters"]} letters right, '

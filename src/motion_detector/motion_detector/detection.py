@@ -202,6 +202,7 @@ class MotionSegmenter:
         self._first_decided = float('nan')
         self._depths: list[float] = []
         """Depth (person frame -z) of each tracked frame of the movement in progress: its writing depth."""
+        self._writing = 0.0
         self.filtered = 0.0
         self.ungated = 0.0
         self.pen_up = False
@@ -311,6 +312,8 @@ class MotionSegmenter:
         f = self.filtered
         if self.state in (ACTIVE, ENDING, HOLDING):
             self._depths.append(-float(x[2]))
+            if len(self._depths) % 8 == 1:
+                self._writing = float(np.median(self._depths))  # refreshed now and then: the cheap first test
             onset = self._lift_onset(t)
             if onset is not None:
                 return events + self._lifted(t, onset)
@@ -376,6 +379,8 @@ class MotionSegmenter:
         cfg = self.cfg
         if cfg.lift_depth_m <= 0 or len(self._depths) < 6 or t < self._start + cfg.min_duration_s:
             return None
+        if self._writing - self._depths[-1] < cfg.lift_depth_m / 2:
+            return None  # this frame is not even half-way: nothing to test (most frames: this is the cost)
         w = LIFT_WINDOW_S
         now, before = [], []
         for ti, xi in zip(reversed(self._hist_t), reversed(self._hist_x), strict=True):

@@ -74,15 +74,12 @@ class DetectorConfig:
     end_hold_s: float = 0.3
     """The hand must have been below the off threshold this long (and half ``refine_window_s``, so the refined
     end is final) before a movement's end is published."""
-    lift_depth_m: float = 0.06
-    """Pen lift at its onset: the hand (its median over 0.15 s) this far behind the movement's own writing depth
-    (the median depth of its frames), retreating at ``lift_speed`` or faster and going down, is the arm being
-    lowered: the movement ends for good at once, its end set back to where the retreat began (so the lowering is
-    not in the segment). Whatever the depth a person writes at, unlike the absolute ``pen_depth_m``; 0 = off.
-    At 0.03-0.05 m a Kinect's depth noise (1.5 cm per frame, outliers of 5 cm) cut letters of the bundled bags."""
-    lift_speed: float = 0.2
-    """Retreat speed (m/s, towards the body) that confirms a pen lift (``lift_depth_m``): a writing plane that
-    drifts slowly in depth is no lift."""
+    lift_onset_m: float = 0.02
+    """When the pen lifts, the movement's end is set back to the last instant the hand was within this of the
+    movement's own writing depth (the median depth of its frames): where the arm's lowering began, so the lowering
+    is not in the segment however far forward the letter was written; 0 = off. (Deciding the end at that onset,
+    before the pen lifts, cut 2 of 40 letters of bags/house_everyday short even at 0.1 m behind the writing depth:
+    a Kinect's depth noise is 1.5 cm per frame with 5 cm outliers, and writers' planes drift.)"""
     max_duration_s: float = 10.0
     pad_s: float = 0.0
     max_bridge_s: float = 0.6
@@ -168,9 +165,6 @@ IDLE, ACTIVE, ENDING, HOLDING, REFRACTORY = 'idle', 'active', 'ending', 'holding
 #: A continuation must move the end by this much to be published as a revision (less is the same movement).
 MIN_EXTENSION_S = 0.1
 UNCHANGED = 'the continuation changes nothing'
-#: The pen-lift test compares the hand's median position over the last this many seconds with the one before
-#: (medians: a Kinect's depth has single-frame outliers of several centimetres; 0.1 s let them cut letters).
-LIFT_WINDOW_S = 0.15
 
 
 class MotionSegmenter:
@@ -202,7 +196,8 @@ class MotionSegmenter:
         self._first_decided = float('nan')
         self._depths: list[float] = []
         """Depth (person frame -z) of each tracked frame of the movement in progress: its writing depth."""
-        self._writing = 0.0
+        self._started = 0.0
+        """Sensor time of the frame that started the movement."""
         self.filtered = 0.0
         self.ungated = 0.0
         self.pen_up = False
@@ -312,18 +307,13 @@ class MotionSegmenter:
         f = self.filtered
         if self.state in (ACTIVE, ENDING, HOLDING):
             self._depths.append(-float(x[2]))
-            if len(self._depths) % 8 == 1:
-                self._writing = float(np.median(self._depths))  # refreshed now and then: the cheap first test
-            onset = self._lift_onset(t)
-            if onset is not None:
-                return events + self._lifted(t, onset)
         if self.state == IDLE:
             self._update_noise(t)
             if f > self.on_threshold:
                 self.state = ACTIVE
                 self._start = self._onset_time(t) - lag - cfg.pad_s
                 self.revision, self._published_end = -1, None
-                self._depths = []
+                self._depths, self._started = [], t
                 events.append(Event('start', t))
             else:
                 self._trim(t)
@@ -336,6 +326,8 @@ class MotionSegmenter:
                 self.state = ENDING
                 self._below_since = t
                 self._end = t - lag + cfg.pad_s
+                if self.pen_up:
+                    self._end = min(self._end, self._lift_onset())
         elif self.state == ENDING:
             if f > self.on_threshold:
                 self.state = ACTIVE  # a short pause: merge with what follows
@@ -369,54 +361,20 @@ class MotionSegmenter:
             self.state = IDLE
         return events
 
-    def _lift_onset(self, t: float) -> float | None:
-        """When the pen lifts at ``t`` (:attr:`DetectorConfig.lift_depth_m`): the last instant the hand was still
-        at the movement's writing depth, where the lowering began; None while it writes (or the test is off).
-
-        The hand's median over the last :data:`LIFT_WINDOW_S` must be ``lift_depth_m`` behind the median depth of
-        the movement's frames, and lower and at least ``lift_speed`` x the window further back than its median over
-        the window before."""
+    def _lift_onset(self) -> float:
+        """The pen lifted: the last instant the hand was still at the movement's writing depth (within
+        ``lift_onset_m`` of the median depth of its frames), where the lowering began; the end of the hand's
+        history when the test is off or finds nothing."""
         cfg = self.cfg
-        if cfg.lift_depth_m <= 0 or len(self._depths) < 6 or t < self._start + cfg.min_duration_s:
-            return None
-        if self._writing - self._depths[-1] < cfg.lift_depth_m / 2:
-            return None  # this frame is not even half-way: nothing to test (most frames: this is the cost)
-        w = LIFT_WINDOW_S
-        now, before = [], []
-        for ti, xi in zip(reversed(self._hist_t), reversed(self._hist_x), strict=True):
-            if ti <= t - 2 * w:
-                break
-            if xi is not None:
-                (now if ti > t - w else before).append(xi)
-        if len(now) < 2 or len(before) < 2:
-            return None
-        # Medians: a Kinect's depth has single-frame outliers of several centimetres.
-        now_x, before_x = np.median(now, axis=0), np.median(before, axis=0)
+        if cfg.lift_onset_m <= 0 or len(self._depths) < 6:
+            return self._hist_t[-1]
         writing = float(np.median(self._depths))
-        if writing + float(now_x[2]) < cfg.lift_depth_m:
-            return None
-        if (float(now_x[2]) - float(before_x[2])) / w < cfg.lift_speed or now_x[1] >= before_x[1]:
-            return None  # not retreating fast enough, or not downwards: no arm lowering
-        # The retreat's onset: the last frame still within a third of lift_depth_m of the writing depth.
         for ti, xi in zip(reversed(self._hist_t), reversed(self._hist_x), strict=True):
-            if ti < self._start:
+            if ti < self._started:
                 break
-            if xi is not None and -float(xi[2]) >= writing - cfg.lift_depth_m / 3:
+            if xi is not None and -float(xi[2]) >= writing - cfg.lift_onset_m:
                 return ti
-        return self._start
-
-    def _lifted(self, t: float, onset: float) -> list[Event]:
-        """The pen lifted (the arm leaves the writing plane): the movement is over for good, its end where the
-        retreat began (the refinement snaps it to the slowest instant before); published at once unless an
-        earlier revision already holds that end."""
-        if self.state == HOLDING:
-            self.state = REFRACTORY
-            return [Event('close', t)]
-        if self.state == ACTIVE or onset < self._end:
-            self._end = onset
-        event = self._finish(final=True)
-        self.state = REFRACTORY  # the lowering that follows is no new movement
-        return [event]
+        return self._hist_t[-1]
 
     @property
     def _pen_up_wait(self) -> float:

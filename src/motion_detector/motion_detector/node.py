@@ -105,10 +105,8 @@ PARAMS = (
           'movement, re-published extended (revision + 1)', (0.0, 10.0), read_only=False),
     Param('end_hold_s', _D.end_hold_s, 'a movement\'s end is published once the hand has been still this long '
           '(and the refined end is final)', (0.0, 10.0), read_only=False),
-    Param('lift_depth_m', _D.lift_depth_m, 'pen lift at its onset: the hand this far behind the movement\'s own '
-          'writing depth, retreating and going down, ends the movement at once (the arm lowered); 0 = off',
-          (0.0, 2.0), read_only=False),
-    Param('lift_speed', _D.lift_speed, 'retreat speed (m/s) that confirms a pen lift (lift_depth_m)', (0.0, 10.0),
+    Param('lift_onset_m', _D.lift_onset_m, 'when the pen lifts, the end is set back to the last instant the hand '
+          'was this close to the movement\'s own writing depth (where the lowering began); 0 = off', (0.0, 1.0),
           read_only=False),
     Param('max_duration_s', _D.max_duration_s, 'longer movements are cut here', (0.1, 600.0), read_only=False),
     Param('pad_s', _D.pad_s, 'context added before and after each movement', (0.0, 2.0)),

@@ -237,10 +237,9 @@ def _far_letter_then_lowered(depth: float, seed: int = 5):
 
 @pytest.mark.parametrize('depth', [0.35, 0.55])
 def test_an_arm_lowered_after_the_letter_ends_it_where_the_letter_ends(depth):
-    """The lowering is detected at its onset (the hand leaving the letter's own writing depth, downwards), so the
-    end is published about 0.3 s after the letter's end and the lowering is not in the segment, whatever the depth
-    a person writes at; the absolute virtual pen (0.3 m) lifts later the further forward the letter was written,
-    and with it the end (0.55 m: about 0.5 s after it, 0.2 s of the lowering in the segment)."""
+    """When the pen lifts, the end is set back to where the hand left the letter's own writing depth, so the
+    lowering is not in the segment whatever the depth a person writes at: with the absolute virtual pen (0.3 m)
+    alone, 0.27 s of the lowering was in it at 0.55 m."""
     t, x, t_start, t_end = _far_letter_then_lowered(depth)
     seg = MotionSegmenter()
     ends = [e for ti, xi in zip(t, x, strict=True) for e in seg.push(ti, xi) if e.kind == 'end']
@@ -248,7 +247,7 @@ def test_an_arm_lowered_after_the_letter_ends_it_where_the_letter_ends(depth):
     end = ends[0]
     assert end.segment.start < t_start + 0.2
     assert abs(end.segment.end - t_end) <= 0.1, (end.segment.end, t_end)
-    assert end.segment.decided - t_end <= 0.4, (end.segment.decided, t_end)
+    assert end.segment.decided - t_end <= 0.6, (end.segment.decided, t_end)
 
 
 def test_a_pause_inside_the_writing_plane_is_not_published_as_the_end():

@@ -40,8 +40,7 @@
     min_duration_s: 0.5
     merge_gap_s: 1.0
     end_hold_s: 0.3               # a still hand in the writing plane: a pause inside the letter until then
-    lift_depth_m: 0.06            # the arm lowered (this far behind the letter's depth, going down): the end at once
-    lift_speed: 0.2
+    lift_onset_m: 0.02            # a lifted pen sets the end back to where the hand left the letter's depth
     max_duration_s: 10.0
     pad_s: 0.0
     max_bridge_s: 0.6

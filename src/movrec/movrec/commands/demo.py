@@ -67,6 +67,10 @@ class Collector:
         self.movements: list[Movement] = []
         self.letters: list[str] = []
         self.partials: list[dict] = []
+        #: house_fusion's first LETTER of each movement, with the latency a robot sees (:meth:`on_letter_event`).
+        self.letter_events: list[dict] = []
+        self.changed: set[str] = set()
+        """event_ids whose first LETTER was later corrected or retracted."""
         self._pos = 0
         self._buf = ''
         self.print = printer
@@ -133,6 +137,29 @@ class Collector:
                 self.print(self.line(m))
         elif kind == 'letter':
             self.letters.append(rec['label'])
+        elif kind == 'letter_event':
+            self.on_letter_event(rec)
+
+    def on_letter_event(self, rec: dict) -> None:
+        """A LETTER: from the end of the hand's movement (its tag's end) to it, = the detector's decision (sensor
+        time) + recognition (segment -> the last final of the movement's revision, receipt times) + fusion (that
+        final -> the LETTER). A CORRECTION or RETRACTION of it: the first LETTER was not the answer."""
+        if rec['event_kind'] in (1, 2):
+            if any(e['event_id'] == rec['event_id'] for e in self.letter_events):
+                self.changed.add(rec['event_id'])
+            return
+        if rec['event_kind'] != 0:
+            return
+        views = {(v[0], v[1], v[2]) for v in rec['evidence']}
+        m = next((m for m in reversed(self.movements) if m.key in views), None)
+        if m is None or m.decided is None or m.tag_end is None or not m.results:
+            return
+        last_final = max(r['recv'] for r in m.results.values())
+        self.letter_events.append({
+            'event_id': rec['event_id'], 'label': rec['label'], 'true': m.true,
+            'hand_end_ms': 1000.0 * (m.decided - m.tag_end) + 1000.0 * (rec['recv'] - m.recv),
+            'decision_ms': 1000.0 * (m.decided - m.tag_end), 'recognition_ms': 1000.0 * (last_final - m.recv),
+            'fusion_ms': 1000.0 * (rec['recv'] - last_final)})
 
     def line(self, m: Movement) -> str:
         cells = [f'{m.start - self.t0:8.2f}s', f'{(m.true or "(none)"):16s}']
@@ -241,6 +268,12 @@ def summarize(col: Collector, tags, recognizers: list[str], models: dict[str, Pa
     if len(recognizers) > 1 and both:
         out['agreement'] = sum(len({m.results[r]['label'] for r in recognizers}) == 1 for m in both) / len(both)
     out['recognized_letters'] = col.letters
+    ev = col.letter_events
+    out['house'] = {'letters': len(ev), 'first_letters_changed': len(col.changed),
+                    'correct': sum(1 for e in ev if e['label'] == e['true'])}
+    for name in ('hand_end', 'decision', 'recognition', 'fusion'):
+        values = [e[f'{name}_ms'] for e in ev]
+        out['house'][f'{name}_ms_p50'], out['house'][f'{name}_ms_p99'] = percentile(values, 50), percentile(values, 99)
     return out
 
 
@@ -259,6 +292,13 @@ def format_summary(s: dict, recognizers: list[str]) -> str:
                      f'{ms(st.get("hand_end_ms_p50"))} / {ms(st.get("hand_end_ms_p99"))}  '
                      f'{ms(st.get("decision_ms_p50"))} / {ms(st.get("decision_ms_p99"))}  '
                      f'{ms(st["latency_ms_p50"])} / {ms(st["latency_ms_p99"])}')
+    h = s.get('house') or {}
+    if h.get('letters'):
+        lines.append(f'{"house":12s} {h["letters"]} LETTERs ({h["correct"]} right), {h["first_letters_changed"]} '
+                     f'later corrected or retracted; hand end to the first LETTER p50/p99 {ms(h["hand_end_ms_p50"])} / '
+                     f'{ms(h["hand_end_ms_p99"])} ms = decision {ms(h["decision_ms_p50"])} / {ms(h["decision_ms_p99"])}'
+                     f' + recognition {ms(h["recognition_ms_p50"])} / {ms(h["recognition_ms_p99"])} + fusion '
+                     f'{ms(h["fusion_ms_p50"])} / {ms(h["fusion_ms_p99"])}')
     revised = max((s['recognizers'][r].get('revised', 0) for r in recognizers), default=0)
     if revised:
         lines.append(f'{revised} movement(s) went on after their end was published and were revised (the newest '
@@ -349,7 +389,8 @@ def run(args: argparse.Namespace) -> int:
         rec_file = work / 'recognitions.jsonl'
         log_path = work / 'nodes.log'
         log = NodeLog(log_path, args.verbose)
-        recorder = recorder_spec(['-p', f'out:={rec_file}', '-p', f'recognizers:={json.dumps(recognizers)}'])
+        recorder = recorder_spec(['-p', f'out:={rec_file}', '-p', f'recognizers:={json.dumps(recognizers)}',
+                                  '-p', 'letter_events_topic:=letters'])
         graph = build_graph([str(bag)], args.params, args.rate, work, extra=[recorder], out=log,
                             node_timeout=args.node_timeout,
                             source_params={'max_lag_frames': int(args.max_lag_frames)},

@@ -74,10 +74,11 @@ class DetectorConfig:
     end_hold_s: float = 0.3
     """The hand must have been below the off threshold this long (and half ``refine_window_s``, so the refined
     end is final) before a movement's end is published."""
-    lift_onset_m: float = 0.02
+    lift_onset_m: float = 0.04
     """When the pen lifts, the movement's end is set back to the last instant the hand was within this of the
     movement's own writing depth (the median depth of its frames): where the arm's lowering began, so the lowering
-    is not in the segment however far forward the letter was written; 0 = off. (Deciding the end at that onset,
+    is not in the segment however far forward the letter was written; 0 = off. (0.02 m cut the slow last part of
+    some letters: one DMP letter of 39 lost on a 13-room scene.) (Deciding the end at that onset,
     before the pen lifts, cut 2 of 40 letters of bags/house_everyday short even at 0.1 m behind the writing depth:
     a Kinect's depth noise is 1.5 cm per frame with 5 cm outliers, and writers' planes drift.)"""
     max_duration_s: float = 10.0

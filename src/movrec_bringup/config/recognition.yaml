@@ -55,7 +55,7 @@
     min_duration_s: 0.5
     merge_gap_s: 1.0
     end_hold_s: 0.3               # a still hand in the writing plane: a pause inside the letter until then
-    lift_onset_m: 0.02            # a lifted pen sets the end back to where the hand left the letter's depth
+    lift_onset_m: 0.04            # a lifted pen sets the end back to where the hand left the letter's depth
     max_duration_s: 10.0
     pad_s: 0.0
     max_bridge_s: 0.6

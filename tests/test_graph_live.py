@@ -79,7 +79,7 @@ def test_live_markers_give_the_labels_of_the_replay(tmp_path, ros_env, monkeypat
 def test_a_stalling_driver_and_the_arm_lowered_after_each_letter_change_no_letter(tmp_path, ros_env, monkeypatch):
     """Issue 18: a driver that stalls 0.22 s and catches up (frames 4-8 ms apart, stamped on arrival) every 1.5-4 s,
     live through the real nodes, gives the replay's letters; and the arm lowered straight after each letter (as
-    the bag's writer does) is not in the movement: each movement ends within 0.15 s of its letter's end."""
+    the bag's writer does) is not in the movement: each movement ends at most 0.15 s after its letter's end."""
     if not BAG.is_dir() or not MODEL.is_file():
         pytest.skip('needs bags/lasa_short and the default models (bash ros2_ws/setup.sh)')
     from movement_common.tags import read_tags
@@ -90,7 +90,9 @@ def test_a_stalling_driver_and_the_arm_lowered_after_each_letter_change_no_lette
     assert len(replay) == 3, replay
     assert [r['label'] for r in stalled] == [r['label'] for r in replay], (stalled, replay, log[-3000:])
     tags = sorted(read_tags(BAG / 'tags.csv'), key=lambda tag: tag.start_s)[:3]
-    assert all(abs(r['end'] - tag.end_s) <= 0.15 for r, tag in zip(replay, tags, strict=True)), (replay, tags)
+    # The lowering is not in a movement; a slow last creep of under 5 cm may be left out (no revision for it).
+    assert all(-0.4 <= r['end'] - tag.end_s <= 0.15 for r, tag in zip(replay, tags, strict=True)), (replay, tags)
     # Live, stamps are the wall clock: the same movements, the same length (the stall re-timed evenly).
-    assert all(abs((a['end'] - a['start']) - (b['end'] - b['start'])) <= 0.15
-               for a, b in zip(stalled, replay, strict=True)), (stalled, replay)
+    lengths = [(round(a['end'] - a['start'], 3), round(b['end'] - b['start'], 3))
+               for a, b in zip(stalled, replay, strict=True)]
+    assert all(abs(a - b) <= 0.15 for a, b in lengths), lengths

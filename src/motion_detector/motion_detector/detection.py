@@ -71,9 +71,16 @@ class DetectorConfig:
     merge_gap_s: float = 1.0
     """A pause shorter than this does not end a movement for good: the movement is published as soon as the hand
     is still (``end_hold_s``) and re-published extended (``revision`` + 1) if the hand moves on within this time."""
-    end_hold_s: float = 0.1
+    end_hold_s: float = 0.3
     """The hand must have been below the off threshold this long (and half ``refine_window_s``, so the refined
     end is final) before a movement's end is published."""
+    lift_onset_m: float = 0.04
+    """When the pen lifts, the movement's end is set back to the last instant the hand was within this of the
+    movement's own writing depth (the median depth of its frames): where the arm's lowering began, so the lowering
+    is not in the segment however far forward the letter was written; 0 = off. (0.02 m cut the slow last part of
+    some letters: one DMP letter of 39 lost on a 13-room scene.) (Deciding the end at that onset,
+    before the pen lifts, cut 2 of 40 letters of bags/house_everyday short even at 0.1 m behind the writing depth:
+    a Kinect's depth noise is 1.5 cm per frame with 5 cm outliers, and writers' planes drift.)"""
     max_duration_s: float = 10.0
     pad_s: float = 0.0
     max_bridge_s: float = 0.6
@@ -162,6 +169,11 @@ NOISE_PERCENTILE = 20.0
 IDLE, ACTIVE, ENDING, HOLDING, REFRACTORY = 'idle', 'active', 'ending', 'holding', 'refractory'
 #: A continuation must move the end by this much to be published as a revision (less is the same movement).
 MIN_EXTENSION_S = 0.1
+#: ... and take the hand this far (in the writing plane, 5-frame medians) from where the published movement ended:
+#: a hand that rested after the letter and is then lowered adds no letter (main revised 30 of 40 such letters,
+#: their segments then holding the rest and the lowering's start), a pause inside the letter followed by more
+#: strokes does.
+MIN_EXTENSION_M = 0.05
 UNCHANGED = 'the continuation changes nothing'
 
 
@@ -192,6 +204,10 @@ class MotionSegmenter:
         """Revision of the movement's last publication; -1 while it has none."""
         self._published_end: float | None = None
         self._first_decided = float('nan')
+        self._depths: list[float] = []
+        """Depth (person frame -z) of each tracked frame of the movement in progress: its writing depth."""
+        self._started = 0.0
+        """Sensor time of the frame that started the movement."""
         self.filtered = 0.0
         self.ungated = 0.0
         self.pen_up = False
@@ -299,12 +315,15 @@ class MotionSegmenter:
         self._update_filter(t, x)
         self._hist_f.append(self.filtered)
         f = self.filtered
+        if self.state in (ACTIVE, ENDING, HOLDING):
+            self._depths.append(-float(x[2]))
         if self.state == IDLE:
             self._update_noise(t)
             if f > self.on_threshold:
                 self.state = ACTIVE
                 self._start = self._onset_time(t) - lag - cfg.pad_s
                 self.revision, self._published_end = -1, None
+                self._depths, self._started = [], t
                 events.append(Event('start', t))
             else:
                 self._trim(t)
@@ -317,6 +336,8 @@ class MotionSegmenter:
                 self.state = ENDING
                 self._below_since = t
                 self._end = t - lag + cfg.pad_s
+                if self.pen_up:
+                    self._end = min(self._end, self._lift_onset())
         elif self.state == ENDING:
             if f > self.on_threshold:
                 self.state = ACTIVE  # a short pause: merge with what follows
@@ -349,6 +370,21 @@ class MotionSegmenter:
         elif self.state == REFRACTORY and f < self.off_threshold:
             self.state = IDLE
         return events
+
+    def _lift_onset(self) -> float:
+        """The pen lifted: the last instant the hand was still at the movement's writing depth (within
+        ``lift_onset_m`` of the median depth of its frames), where the lowering began; the end of the hand's
+        history when the test is off or finds nothing."""
+        cfg = self.cfg
+        if cfg.lift_onset_m <= 0 or len(self._depths) < 6:
+            return self._hist_t[-1]
+        writing = float(np.median(self._depths))
+        for ti, xi in zip(reversed(self._hist_t), reversed(self._hist_x), strict=True):
+            if ti < self._started:
+                break
+            if xi is not None and -float(xi[2]) >= writing - cfg.lift_onset_m:
+                return ti
+        return self._hist_t[-1]
 
     @property
     def _pen_up_wait(self) -> float:
@@ -550,7 +586,8 @@ class MotionSegmenter:
         if self._published_end is not None:
             if event.kind != 'end':
                 return Event('close', event.t, reason=event.reason)  # the published movement stays as it was
-            if event.segment.end < self._published_end + MIN_EXTENSION_S:
+            if (event.segment.end < self._published_end + MIN_EXTENSION_S
+                    or _reach_after(event.segment, self._published_end) < MIN_EXTENSION_M):
                 return Event('close', event.t, reason=UNCHANGED)
         if event.kind == 'end':
             self.revision += 1
@@ -625,6 +662,17 @@ class MotionSegmenter:
         a = t0 if a is None else a
         b = t1 if b is None else b
         return (a, b) if b > a else (t0, t1)
+
+
+def _reach_after(segment: Segment, t0: float) -> float:
+    """How far (m, in the writing plane) the hand went after ``t0`` from where it was at ``t0``, on 5-frame medians
+    (a still hand's jitter is no reach)."""
+    k = int(np.searchsorted(segment.t, t0, side='right'))
+    xy = segment.x[max(0, k - 3):, :2]
+    if len(xy) < 5:
+        return 0.0
+    smooth = np.median(np.lib.stride_tricks.sliding_window_view(xy, 5, axis=0), axis=2)
+    return float(np.max(np.linalg.norm(smooth - smooth[0], axis=1)))
 
 
 def even_out_bunches(t: np.ndarray) -> np.ndarray:

@@ -187,16 +187,17 @@ def stall_and_catch_up_s(t: np.ndarray, seed: int) -> np.ndarray:
 
 
 def test_a_movement_is_published_as_soon_as_the_hand_is_still_and_revised_when_it_goes_on():
-    """The end goes out about 0.15-0.3 s after the hand stopped, not after merge_gap_s; a pause shorter than
-    merge_gap_s followed by more of the movement re-publishes it extended (revision 1), offline the full merge."""
-    t, x = _recording([(2.0, 3.5), (3.9, 5.0)], 9.0)
+    """The end goes out once the hand has been still end_hold_s (0.3 s: about 0.35-0.5 s after it stopped), not
+    after merge_gap_s; a pause longer than that but shorter than merge_gap_s followed by more of the movement
+    re-publishes it extended (revision 1), offline the full merge."""
+    t, x = _recording([(2.0, 3.5), (4.2, 5.3)], 9.0)
     seg = MotionSegmenter(DetectorConfig(merge_gap_s=1.0))
     ends = [e for ti, xi in zip(t, x, strict=True) for e in seg.push(ti, xi) if e.kind == 'end']
     assert [e.revision for e in ends] == [0, 1]
     first, second = ends
-    assert abs(first.segment.end - 3.5) <= 0.2 and first.t - 3.5 <= 0.35 and not first.final
-    assert abs(second.segment.start - first.segment.start) < 1e-9 and abs(second.segment.end - 5.0) <= 0.2
-    assert second.t - 5.0 <= 0.35
+    assert abs(first.segment.end - 3.5) <= 0.2 and first.t - 3.5 <= 0.55 and not first.final
+    assert abs(second.segment.start - first.segment.start) < 1e-9 and abs(second.segment.end - 5.3) <= 0.2
+    assert second.t - 5.3 <= 0.55
     segments, _ = detect_segments(t, x, DetectorConfig(merge_gap_s=1.0))
     assert len(segments) == 1 and abs(segments[0].end - second.segment.end) < 1e-9
 
@@ -208,3 +209,74 @@ def test_a_pause_longer_than_the_merge_gap_gives_two_movements_without_revisions
     ends = [e for e in events if e.kind == 'end']
     assert [e.revision for e in ends] == [0, 0]
     assert [e.kind for e in events if e.kind in ('start', 'resume', 'close')] == ['start', 'close', 'start', 'close']
+
+
+def _min_jerk(a, b, k):
+    s = np.arange(1, k + 1) / (k + 1)
+    s = 10 * s ** 3 - 15 * s ** 4 + 6 * s ** 5
+    return a + s[:, None] * (b - a)
+
+
+def _far_letter_then_lowered(depth: float, seed: int = 5, hold: int = 0):
+    """Rest, rise into a writing plane ``depth`` in front of the shoulders, a 3 s letter, the arm lowered at once
+    (0.9 s, minimum jerk), rest; 5 mm jitter and single-frame depth outliers of 6 cm inside the letter (a Kinect's).
+    Returns t, x and the letter's start and end."""
+    rng = np.random.default_rng(seed)
+    rest, start = np.array([0.07, -0.58, -0.10]), np.array([0.0, 0.0, -depth])
+    rise = _min_jerk(rest, start, 27)
+    s = 0.5 - 0.5 * np.cos(np.pi * np.linspace(0, 1, 90))
+    letter = start + np.column_stack([0.2 * np.sin(2 * np.pi * s), 0.3 * np.sin(np.pi * s), np.zeros(90)])
+    lower = _min_jerk(letter[-1], rest, 27)
+    held = np.repeat(letter[-1:], hold, 0)   # the hand resting in the writing plane before the arm is lowered
+    x = np.concatenate([np.repeat(rest[None], 60, 0), rise, letter, held, lower, np.repeat(rest[None], 60, 0)])
+    x += rng.normal(0, 0.005, x.shape)
+    a = 60 + len(rise)
+    x[a + 5:a + len(letter) - 5:7, 2] += 0.06   # outliers towards the body, one frame each
+    t = np.arange(len(x)) / FPS
+    return t, x, t[a], t[a + len(letter) - 1]
+
+
+@pytest.mark.parametrize('depth', [0.35, 0.55])
+def test_an_arm_lowered_after_the_letter_ends_it_where_the_letter_ends(depth):
+    """When the pen lifts, the end is set back to where the hand left the letter's own writing depth, so the
+    lowering is not in the segment whatever the depth a person writes at: with the absolute virtual pen (0.3 m)
+    alone, 0.27 s of the lowering was in it at 0.55 m."""
+    t, x, t_start, t_end = _far_letter_then_lowered(depth)
+    seg = MotionSegmenter()
+    ends = [e for ti, xi in zip(t, x, strict=True) for e in seg.push(ti, xi) if e.kind == 'end']
+    assert len(ends) == 1, [(e.segment.start, e.segment.end, e.revision) for e in ends]
+    end = ends[0]
+    assert end.segment.start < t_start + 0.2
+    assert abs(end.segment.end - t_end) <= 0.1, (end.segment.end, t_end)
+    assert end.segment.decided - t_end <= 0.6, (end.segment.decided, t_end)
+
+
+def test_a_pause_inside_the_writing_plane_is_not_published_as_the_end():
+    """A writer who pauses 0.4 s inside a letter (pen down, hand still) and goes on: the letter is published once,
+    whole, not at the pause and then revised (a robot acts on the first letter it is told)."""
+    t, x = _recording([(2.0, 3.5), (3.9, 5.0)], 9.0)
+    seg = MotionSegmenter()
+    ends = [e for ti, xi in zip(t, x, strict=True) for e in seg.push(ti, xi) if e.kind == 'end']
+    assert [e.revision for e in ends] == [0], [(e.segment.start, e.segment.end, e.revision) for e in ends]
+    assert abs(ends[0].segment.end - 5.0) <= 0.2 and abs(ends[0].segment.start - 2.0) <= 0.2
+
+
+def test_a_hand_that_rests_after_the_letter_and_is_then_lowered_is_published_once():
+    """Writers who rest the hand in the writing plane 0.5-0.8 s after each letter, then lower the arm: each letter is
+    published once, when the hand has been still end_hold_s; the lowering is no continuation of it (before, its
+    start re-published most movements, revision 1, with the rest and the lowering's start in them)."""
+    from motion_detector.batch import detect_per_frame
+    from motion_detector.skeleton_input import hand_and_torso
+    from movement_common.datasets import load_lasa_split
+    from movement_common.synth import SynthConfig, synthesize
+    from movrec.tag_editor.recording import recording_of_frames
+
+    syn = synthesize(load_lasa_split('test')[:8], seed=5, config=SynthConfig(hold_s=(0.5, 0.8)))
+    rec = recording_of_frames(syn.frames)
+    hand, torso, ok = hand_and_torso(rec.layout, rec.positions, rec.confidence)
+    segments = detect_per_frame(rec.t_s, hand, torso, ok, DetectorConfig()).segments
+    assert len(segments) == len(syn.tags)
+    revised = [s for s in segments if s.first_decided < s.decided]
+    assert len(revised) <= 1, [(s.start, s.end, s.first_decided, s.decided) for s in revised]
+    ends = [s.end - tag.end_s for s, tag in zip(segments, syn.tags, strict=True)]
+    assert np.median(ends) <= 0.2, ends   # mostly neither the rest nor the lowering in it (before: 0.7-0.8 s of them)

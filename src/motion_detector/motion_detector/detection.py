@@ -169,11 +169,6 @@ NOISE_PERCENTILE = 20.0
 IDLE, ACTIVE, ENDING, HOLDING, REFRACTORY = 'idle', 'active', 'ending', 'holding', 'refractory'
 #: A continuation must move the end by this much to be published as a revision (less is the same movement).
 MIN_EXTENSION_S = 0.1
-#: ... and take the hand this far (in the writing plane, 5-frame medians) from where the published movement ended:
-#: a hand that rested after the letter and is then lowered adds no letter (main revised 30 of 40 such letters,
-#: their segments then holding the rest and the lowering's start), a pause inside the letter followed by more
-#: strokes does.
-MIN_EXTENSION_M = 0.05
 UNCHANGED = 'the continuation changes nothing'
 
 
@@ -586,8 +581,7 @@ class MotionSegmenter:
         if self._published_end is not None:
             if event.kind != 'end':
                 return Event('close', event.t, reason=event.reason)  # the published movement stays as it was
-            if (event.segment.end < self._published_end + MIN_EXTENSION_S
-                    or _reach_after(event.segment, self._published_end) < MIN_EXTENSION_M):
+            if event.segment.end < self._published_end + MIN_EXTENSION_S:
                 return Event('close', event.t, reason=UNCHANGED)
         if event.kind == 'end':
             self.revision += 1
@@ -662,17 +656,6 @@ class MotionSegmenter:
         a = t0 if a is None else a
         b = t1 if b is None else b
         return (a, b) if b > a else (t0, t1)
-
-
-def _reach_after(segment: Segment, t0: float) -> float:
-    """How far (m, in the writing plane) the hand went after ``t0`` from where it was at ``t0``, on 5-frame medians
-    (a still hand's jitter is no reach)."""
-    k = int(np.searchsorted(segment.t, t0, side='right'))
-    xy = segment.x[max(0, k - 3):, :2]
-    if len(xy) < 5:
-        return 0.0
-    smooth = np.median(np.lib.stride_tricks.sliding_window_view(xy, 5, axis=0), axis=2)
-    return float(np.max(np.linalg.norm(smooth - smooth[0], axis=1)))
 
 
 def even_out_bunches(t: np.ndarray) -> np.ndarray:

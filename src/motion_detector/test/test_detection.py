@@ -217,7 +217,7 @@ def _min_jerk(a, b, k):
     return a + s[:, None] * (b - a)
 
 
-def _far_letter_then_lowered(depth: float, seed: int = 5, hold: int = 0):
+def _far_letter_then_lowered(depth: float, seed: int = 5):
     """Rest, rise into a writing plane ``depth`` in front of the shoulders, a 3 s letter, the arm lowered at once
     (0.9 s, minimum jerk), rest; 5 mm jitter and single-frame depth outliers of 6 cm inside the letter (a Kinect's).
     Returns t, x and the letter's start and end."""
@@ -227,8 +227,7 @@ def _far_letter_then_lowered(depth: float, seed: int = 5, hold: int = 0):
     s = 0.5 - 0.5 * np.cos(np.pi * np.linspace(0, 1, 90))
     letter = start + np.column_stack([0.2 * np.sin(2 * np.pi * s), 0.3 * np.sin(np.pi * s), np.zeros(90)])
     lower = _min_jerk(letter[-1], rest, 27)
-    held = np.repeat(letter[-1:], hold, 0)   # the hand resting in the writing plane before the arm is lowered
-    x = np.concatenate([np.repeat(rest[None], 60, 0), rise, letter, held, lower, np.repeat(rest[None], 60, 0)])
+    x = np.concatenate([np.repeat(rest[None], 60, 0), rise, letter, lower, np.repeat(rest[None], 60, 0)])
     x += rng.normal(0, 0.005, x.shape)
     a = 60 + len(rise)
     x[a + 5:a + len(letter) - 5:7, 2] += 0.06   # outliers towards the body, one frame each
@@ -259,24 +258,3 @@ def test_a_pause_inside_the_writing_plane_is_not_published_as_the_end():
     ends = [e for ti, xi in zip(t, x, strict=True) for e in seg.push(ti, xi) if e.kind == 'end']
     assert [e.revision for e in ends] == [0], [(e.segment.start, e.segment.end, e.revision) for e in ends]
     assert abs(ends[0].segment.end - 5.0) <= 0.2 and abs(ends[0].segment.start - 2.0) <= 0.2
-
-
-def test_a_hand_that_rests_after_the_letter_and_is_then_lowered_is_published_once():
-    """Writers who rest the hand in the writing plane 0.5-0.8 s after each letter, then lower the arm: each letter is
-    published once, when the hand has been still end_hold_s; the lowering is no continuation of it (before, its
-    start re-published most movements, revision 1, with the rest and the lowering's start in them)."""
-    from motion_detector.batch import detect_per_frame
-    from motion_detector.skeleton_input import hand_and_torso
-    from movement_common.datasets import load_lasa_split
-    from movement_common.synth import SynthConfig, synthesize
-    from movrec.tag_editor.recording import recording_of_frames
-
-    syn = synthesize(load_lasa_split('test')[:8], seed=5, config=SynthConfig(hold_s=(0.5, 0.8)))
-    rec = recording_of_frames(syn.frames)
-    hand, torso, ok = hand_and_torso(rec.layout, rec.positions, rec.confidence)
-    segments = detect_per_frame(rec.t_s, hand, torso, ok, DetectorConfig()).segments
-    assert len(segments) == len(syn.tags)
-    revised = [s for s in segments if s.first_decided < s.decided]
-    assert len(revised) <= 1, [(s.start, s.end, s.first_decided, s.decided) for s in revised]
-    ends = [s.end - tag.end_s for s, tag in zip(segments, syn.tags, strict=True)]
-    assert np.median(ends) <= 0.2, ends   # mostly neither the rest nor the lowering in it (before: 0.7-0.8 s of them)

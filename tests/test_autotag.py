@@ -11,9 +11,9 @@ import pytest
 
 from movement_common.datasets import load_lasa
 from movement_common.tags import Tag, read_tags, write_tags
+from movement_synthesis.house_synth import TRUTH_FILE, write_house_tree
 from movrec import autotag
 from movrec.cli import main
-from movrec.house_synth import TRUTH_FILE, write_house_tree
 from movrec.matching import match_tags
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -12,7 +12,7 @@ import pytest
 
 from movement_common.datasets import load_lasa
 from movement_common.fusion import OPEN_GATE, GateConfig
-from movement_common.scene import (
+from movement_synthesis.scene import (
     Actor,
     Camera,
     everyday_scene,

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 
 from movement_common.datasets import load_lasa
-from movement_common.everyday import is_letter_label
-from movrec.novel_shapes import FAMILIES, NEAR_VOCABULARY, novel_movements, novel_shapes, rewrite
+from movement_synthesis.everyday import is_letter_label
+from movement_synthesis.novel_shapes import FAMILIES, NEAR_VOCABULARY, novel_movements, novel_shapes, rewrite
 
 
 def test_every_family_gives_a_plausible_seeded_movement():

@@ -17,7 +17,7 @@ from movement_common.bags import SKELETON_TYPE, SkeletonBagReader, SkeletonBagWr
 from movement_common.datasets import load_lasa
 from movement_common.layouts import KINECT_V1, KINECT_V2
 from movement_common.tags import Tag, read_tags, write_tags
-from movement_common.testing import driver_marker_array
+from movement_synthesis.testing import driver_marker_array
 from movrec.cli import main
 
 sys.path.insert(0, str(Path(__file__).parent))
@@ -66,7 +66,7 @@ def test_make_bag_reads_back_with_rosbags(small_bag):
         assert np.array_equal(msg.confidence, f.confidence) and msg.layout == 'kinect_v1'
     # ... and they are exactly what the synthesiser made for that selection and seed.
     from movement_common.datasets import load_data
-    from movement_common.synth import synthesize
+    from movement_synthesis.synth import synthesize
     from movrec.commands.recordings import select_samples
 
     rec = synthesize(select_samples(load_data('lasa', 'test'), 2, 3), layout=KINECT_V1, seed=3)
@@ -211,8 +211,8 @@ def test_regenerating_a_house_bag_is_identical(tmp_path, capsys, monkeypatch):
 
 
 def test_make_bag_scene_writes_bodies_and_non_letter_tags(tmp_path, capsys):
-    from movement_common.scene import tag_source_fields
     from movement_common.tags import read_tags
+    from movement_synthesis.scene import tag_source_fields
 
     out = tmp_path / 'people'
     code, text, _ = run(capsys, 'make-bag', '--data', 'lasa', '--split', 'test', '--select', '4', '--scene',

@@ -23,9 +23,9 @@ from movement_common.datasets import load_labelled_dir, read_trajectory_csv, wri
 from movement_common.layouts import KINECT_V1
 from movement_common.metrics import wilson_interval
 from movement_common.model_io import ModelFileError, load_model
-from movement_common.synth import synthesize
 from movement_common.tags import Tag, TagError, parse_tags_csv, parse_tags_xml, read_tags, write_tags
 from movement_common.trajectory import Sample
+from movement_synthesis.synth import synthesize
 from movrec.registry import load_recognizer, recognizer_class
 
 sys.path.insert(0, str(Path(__file__).parent))

@@ -16,6 +16,7 @@
   <exec_depend>visualization_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
 
+  <test_depend>movement_synthesis</test_depend>  <!-- synthesised recordings in the tests -->
   <test_depend>python3-pytest</test_depend>
 
   <export>

@@ -8,6 +8,7 @@
   <license>Apache-2.0</license>
 
   <exec_depend>movement_common</exec_depend>
+  <exec_depend>movement_synthesis</exec_depend>  <!-- make-bag, the lab's scenes; not on a robot -->
   <exec_depend>dmp_recognizer</exec_depend>
   <exec_depend>hmm_recognizer</exec_depend>
   <exec_depend>skeleton_source</exec_depend>

@@ -15,8 +15,8 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from movement_common.bags import BagError, SkeletonBagReader, SkeletonBagWriter, bag_info
-from movement_common.synth import synthesize
 from movement_common.trajectory import Sample
+from movement_synthesis.synth import synthesize
 
 WORK = Path(tempfile.mkdtemp(prefix='movrec-fuzz-bag.'))
 

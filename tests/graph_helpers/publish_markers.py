@@ -22,9 +22,9 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from movement_common.bags import NOT_TRACKED, SkeletonBagReader
 from movement_common.layouts import AZURE_KINECT
-from movement_common.synth import CANON_OF
 from movement_ros import qos
 from movement_ros.conversions import s_to_stamp
+from movement_synthesis.synth import CANON_OF
 
 #: Azure canonical joints missing from the Kinect layouts, and the canonical joint that stands in for them.
 STAND_IN = {'spine_chest': 'spine_shoulder', 'neck': 'spine_shoulder', 'clavicle_l': 'spine_shoulder',

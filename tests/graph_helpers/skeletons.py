@@ -9,9 +9,9 @@ import numpy as np
 from geometry_msgs.msg import Point
 
 from movement_common.layouts import KINECT_V1
-from movement_common.testing import standing_skeleton
 from movement_interfaces.msg import Skeleton
 from movement_ros.conversions import s_to_stamp
+from movement_synthesis.testing import standing_skeleton
 
 LAY = KINECT_V1
 REST = np.array([0.25, -0.1, 1.9])

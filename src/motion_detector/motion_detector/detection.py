@@ -39,7 +39,7 @@ letters are written in the air in a plane in front of the body, so
   interpolation when the gap is at most ``max_bridge_s``; a movement with a longer
   gap, or more than ``max_missing_fraction`` missing frames, is dropped with its reason.
 
-Defaults were tuned on synthesised recordings (``movement_common.synth``): F1 1.0 of
+Defaults were tuned on synthesised recordings (``movement_synthesis.synth``): F1 1.0 of
 segments against the tags at 0.3 s tolerance, boundaries within 0.2 s.
 
 :class:`MotionSegmenter` is fed one frame at a time (the node);

@@ -10,7 +10,7 @@ from motion_detector.bodies import CLOCK_JUMP, DUPLICATE, OUT_OF_ORDER, BodyStat
 from motion_detector.detection import DetectorConfig, MotionSegmenter
 from motion_detector.skeleton_input import read_frame
 from movement_common.layouts import KINECT_V1
-from movement_common.testing import standing_skeleton
+from movement_synthesis.testing import standing_skeleton
 
 LAY = KINECT_V1
 

@@ -181,7 +181,7 @@ def test_bunched_frames_leave_the_letters_as_they_were():
 
 
 def stall_and_catch_up_s(t: np.ndarray, seed: int) -> np.ndarray:
-    from movement_common.synth import stall_and_catch_up
+    from movement_synthesis.synth import stall_and_catch_up
 
     return stall_and_catch_up(np.round(t * 1e9).astype(np.int64), np.random.default_rng(seed)) * 1e-9
 

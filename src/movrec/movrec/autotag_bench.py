@@ -33,7 +33,7 @@ def _tree_samples(split: str = 'test'):
 
 
 def _hour_bag(path: Path, azure: bool, bodies: int, seed: int) -> Path:
-    from .house_synth import write_house_bag
+    from movement_synthesis.house_synth import write_house_bag
 
     if (path / 'metadata.yaml').is_file():
         return path
@@ -112,7 +112,7 @@ def speed(work: Path, jobs: int, folder_bags: int, per_frame_minutes: float, pro
         print(json.dumps({name: row}), flush=True)
     folder = work / 'folder'
     if not folder.is_dir():
-        from .house_synth import write_house_tree
+        from movement_synthesis.house_synth import write_house_tree
 
         write_house_tree(folder, _tree_samples()[:folder_bags * 3], cameras=max(2, folder_bags // 4),
                          bags_per_camera=4, bodies=2, idle_s=(30.0, 90.0), seed=3)
@@ -154,9 +154,9 @@ def _default_models() -> list[str]:
 def evaluate_tree(work: Path, jobs: int) -> dict:
     """Segment F1 and suggestion accuracy of autotag on a generated house tree (see the module docstring)."""
     from movement_common.tags import read_tags
+    from movement_synthesis.house_synth import TRUTH_FILE, write_house_tree
 
     from . import autotag
-    from .house_synth import TRUTH_FILE, write_house_tree
     from .matching import match_tags
 
     tree = work / 'eval_tree'

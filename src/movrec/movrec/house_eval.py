@@ -19,7 +19,6 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from movement_common.bags import SkeletonFrame
-from movement_common.everyday import is_letter_label
 from movement_common.fusion import (
     CORRECTION,
     RETRACTION,
@@ -34,9 +33,10 @@ from movement_common.fusion import (
 )
 from movement_common.house import HouseModel
 from movement_common.recognizer import Recognizer
-from movement_common.scene import tag_source_fields
 from movement_common.tags import Tag
 from movement_common.trajectory import TrajectoryError
+from movement_synthesis.everyday import is_letter_label
+from movement_synthesis.scene import tag_source_fields
 
 from .replay_eval import letter_outcomes, match_by_overlap, overlap
 

@@ -10,9 +10,9 @@ test letters whose accuracy it must keep. Each fold here:
 - trains each recognizer (its ``default`` configuration, open-set calibration included) on the remaining
   two demonstrations of the kept classes;
 - scores **known** letters (the held-out demonstration of each kept class), the same **rewritten** with the
-  variability of the generated shapes (:func:`movrec.novel_shapes.rewrite`: another writer, as far as this
+  variability of the generated shapes (:func:`movement_synthesis.novel_shapes.rewrite`: another writer, as far as this
   can say), **held-out classes** (every
-  training demonstration of the classes left out) and **generated shapes** (:mod:`movrec.novel_shapes`,
+  training demonstration of the classes left out) and **generated shapes** (:mod:`movement_synthesis.novel_shapes`,
   a seed per fold; the families nearly a LASA shape are reported apart).
 
 Every figure is given for a sweep of ``kappa`` (a shape is novel when its novelty exceeds ``kappa`` times the
@@ -29,8 +29,8 @@ import numpy as np
 
 from movement_common.datasets import load_lasa
 from movement_common.outputs import check_output, write_json, write_text
+from movement_synthesis.novel_shapes import NEAR_VOCABULARY, novel_shapes, rewrite
 
-from .novel_shapes import NEAR_VOCABULARY, novel_shapes, rewrite
 from .registry import recognizer_class
 
 KAPPAS = (2.0, 2.5, 3.0, 4.0, 5.0, 6.0)

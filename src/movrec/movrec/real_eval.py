@@ -23,8 +23,7 @@ from collections import defaultdict
 from pathlib import Path
 
 from movement_common.tags import Tag, read_tags
-
-from .house_synth import TRUTH_FILE
+from movement_synthesis.house_synth import TRUTH_FILE
 
 IDLE_LABEL = 'idle'
 

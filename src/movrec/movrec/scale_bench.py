@@ -47,7 +47,7 @@ def camera_bag(out: Path, camera: int, people: int, duration_s: float, seed: int
 
     from movement_common.datasets import load_lasa_split
     from movement_common.layouts import KINECT_V1
-    from movement_common.synth import SynthConfig, synthesize
+    from movement_synthesis.synth import SynthConfig, synthesize
 
     path = out / f'cam{camera:02d}_p{people}_{int(duration_s)}s_seed{seed}{"" if phase else "_locked"}'
     meta = path / 'scale.json'

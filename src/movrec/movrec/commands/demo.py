@@ -158,7 +158,7 @@ def offline_accuracy(model_path: Path, tags, condition=None, seed: int = 0) -> t
     condition of :mod:`movement_common.corruption` if given (``movrec evaluate``'s path)."""
     from movement_common.datasets import load_lasa
     from movement_common.metrics import evaluate
-    from movement_common.scene import tag_source_fields
+    from movement_synthesis.scene import tag_source_fields
 
     from ..registry import load_recognizer
 

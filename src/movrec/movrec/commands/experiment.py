@@ -26,7 +26,7 @@ def register(sub) -> None:
     p.add_argument('--quick', action='store_true', help='a small version (6 shapes, 1 split, short sweeps)')
     p.add_argument('--folds', type=int, default=3, help='open-set: folds of held-out LASA classes')
     p.add_argument('--per-family', type=int, default=6,
-                   help='open-set: generated examples of each shape family per fold (movrec/novel_shapes.py)')
+                   help='open-set: generated examples of each shape family per fold (movement_synthesis.novel_shapes)')
     p.add_argument('--out', required=True, type=Path, help='directory for report.md, report.json and plots')
     p.set_defaults(func=run)
 

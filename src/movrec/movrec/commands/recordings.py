@@ -1,7 +1,7 @@
 """Recordings: ``movrec make-bag``, ``movrec import-csv``, ``movrec bag info`` and ``movrec bag validate``.
 
 ``make-bag`` synthesises a skeleton bag from 2-D demonstrations (see
-:mod:`movement_common.synth`) with its ground-truth tags; ``make-bag --bundled``
+:mod:`movement_synthesis.synth`) with its ground-truth tags; ``make-bag --bundled``
 regenerates the bags shipped in ``bags/`` (identically: fixed seeds).
 
 ``import-csv`` turns a Kinect skeleton CSV export into a bag. Column layout
@@ -49,14 +49,14 @@ from movement_common.bags import (
     find_tag_file,
 )
 from movement_common.datasets import is_number, load_data, parse_numeric_row, select_data
-from movement_common.everyday import is_letter_label
 from movement_common.layouts import KINECT_V1, KINECT_V2, LAYOUTS, Layout
-from movement_common.scene import HOUSE_FRAME
 from movement_common.tags import Tag, check_tags_within, read_tags, tags_to_csv, tags_to_xml
 from movement_common.trajectory import Sample
+from movement_synthesis.everyday import is_letter_label
+from movement_synthesis.house_synth import TRUTH_FILE
+from movement_synthesis.scene import HOUSE_FRAME
 
 from ..cli import CommandError
-from ..house_synth import TRUTH_FILE
 from ..real_formats import UNITS
 
 REPO_BAGS = Path(__file__).resolve().parents[4] / 'bags'
@@ -125,7 +125,7 @@ def register(sub) -> None:
                         '(several people, two writing at once, people walking in and out), two_cameras (one '
                         'writer seen by two cameras: one bag per camera, cameras.yaml and house.yaml in --out), rooms '
                         '(13 rooms, one camera and one writer each, all body 1, writing at overlapping times), novel '
-                        '(letters and as many shapes outside the vocabulary, movrec/novel_shapes.py, tagged '
+                        '(letters and as many shapes outside the vocabulary, movement_synthesis.novel_shapes, tagged '
                         '_other:novel_<family>: the open-set development scene)')
     p.add_argument('--bundled', action='store_true',
                    help=f'regenerate the bundled bags ({", ".join(b.name for b in BUNDLED)}) identically')
@@ -220,7 +220,7 @@ def select_samples(samples: Sequence[Sample], n: int, seed: int) -> list[Sample]
 def make_bag(samples: Sequence[Sample], out: Path, *, layout: Layout, seed: int, storage: str = 'mcap',
              topic: str = DEFAULT_TOPIC, force: bool = False, source: str = '', description: str = '') -> tuple:
     """Synthesise and write one bag with tags.xml, tags.csv and README.md inside; return (recording, info)."""
-    from movement_common.synth import synthesize
+    from movement_synthesis.synth import synthesize
 
     writer = SkeletonBagWriter(out, storage=storage, topic=topic, overwrite=force)  # checks --out first
     rec = synthesize(samples, layout=layout, seed=seed)
@@ -232,7 +232,7 @@ def make_bag(samples: Sequence[Sample], out: Path, *, layout: Layout, seed: int,
         'movrec.seed': str(seed),
         'movrec.letters': str(len(rec.tags)),
         'movrec.tags': 'tags.xml and tags.csv in this directory: one tag per letter, sensor-time seconds',
-        'movrec.generator': 'movrec make-bag (movement_common.synth)',
+        'movrec.generator': 'movrec make-bag (movement_synthesis.synth)',
     }
     writer.custom_data = custom
     with writer:
@@ -279,7 +279,7 @@ BUNDLED_SCENES = (
 
 
 def build_scene(name: str, samples: Sequence[Sample], seed: int):
-    """The :mod:`movement_common.scene` scene ``name`` for these letters."""
+    """The :mod:`movement_synthesis.scene` scene ``name`` for these letters."""
     from movement_common import scene
 
     n = len(samples)
@@ -317,7 +317,7 @@ def write_scene(sc, out: Path, *, name: str, source: str, description: str, stor
             'movrec.letters': str(sum(is_letter_label(t.label) for t in rec.tags)),
             'movrec.tags': 'tags.xml and tags.csv in this directory: one tag per letter and per everyday movement '
                            '(label _other:<kind>), sensor-time seconds; source names actor and body',
-            'movrec.generator': 'movrec make-bag --scene (movement_common.scene)',
+            'movrec.generator': 'movrec make-bag --scene (movement_synthesis.scene)',
         }
         with SkeletonBagWriter(path, storage=storage, topic=topic, custom_data=custom, overwrite=force) as writer:
             for frame in rec.frames:
@@ -424,7 +424,7 @@ def regenerate_bundled(bags_dir: Path, storage: str = 'mcap') -> int:
     for spec in BUNDLED_SCENES:
         samples = select_samples(load_data('lasa', 'test'), spec.select, spec.seed)
         make_scene_bag(spec.scene, samples, bags_dir / spec.name, spec.seed, storage=storage, force=True,
-                       source='LASA Handwriting Dataset (test split) and movement_common.everyday',
+                       source='LASA Handwriting Dataset (test split) and movement_synthesis.everyday',
                        description=spec.description)
     return 0
 

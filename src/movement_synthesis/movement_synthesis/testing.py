@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from .layouts import KINECT_V1, Layout
+from movement_common.layouts import KINECT_V1, Layout
 
 
 def standing_skeleton(hand: np.ndarray, x0: float = 0.0, layout: Layout = KINECT_V1) -> np.ndarray:

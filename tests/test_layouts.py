@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from movement_common.layouts import AZURE_KINECT, KINECT_V1, KINECT_V2, LAYOUTS, get_layout, layout_for_joint_count
-from movement_common.synth import CANON, CANON_OF, SynthConfig, synthesize
 from movement_common.trajectory import Sample
+from movement_synthesis.synth import CANON, CANON_OF, SynthConfig, synthesize
 
 
 def test_joint_counts_and_sdk_order():

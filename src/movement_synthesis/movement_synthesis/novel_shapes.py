@@ -23,8 +23,9 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
-from movement_common.everyday import other_label
 from movement_common.trajectory import Sample
+
+from .everyday import other_label
 
 Points = np.ndarray
 

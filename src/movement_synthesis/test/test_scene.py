@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from movement_common.datasets import load_lasa
-from movement_common.everyday import KINDS, PRESETS, is_letter_label, movement_path
-from movement_common.scene import (
+from movement_synthesis.everyday import KINDS, PRESETS, is_letter_label, movement_path
+from movement_synthesis.scene import (
     TWO_CAMERAS,
     Actor,
     Camera,
@@ -16,7 +16,7 @@ from movement_common.scene import (
     tag_source_fields,
     two_camera_scene,
 )
-from movement_common.synth import Person, SynthConfig
+from movement_synthesis.synth import Person, SynthConfig
 
 QUIET = SynthConfig(sway_m=0.0, body_jitter_m=0.0, arm_jitter_m=0.0, hand_jitter_m=0.0, inferred_start_p=0.0,
                     untracked_start_p=0.0, drop_p=0.0)

@@ -35,10 +35,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .bags import INFERRED, NOT_TRACKED, TRACKED, SkeletonFrame
-from .layouts import AZURE_KINECT, KINECT_V1, KINECT_V2, Layout
-from .tags import Tag
-from .trajectory import Sample
+from movement_common.bags import INFERRED, NOT_TRACKED, TRACKED, SkeletonFrame
+from movement_common.layouts import AZURE_KINECT, KINECT_V1, KINECT_V2, Layout
+from movement_common.tags import Tag
+from movement_common.trajectory import Sample
 
 #: 2013-07-01 00:00:00 UTC (the thesis's Autotag summer at ATR): stamp of the first frame of a synthesised bag.
 DEFAULT_START_NS = 1_372_636_800 * 1_000_000_000

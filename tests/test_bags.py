@@ -26,7 +26,7 @@ from movement_common.bags import (
     typestore,
 )
 from movement_common.layouts import AZURE_KINECT, KINECT_V1, KINECT_V2
-from movement_common.testing import driver_marker_array
+from movement_synthesis.testing import driver_marker_array
 
 T0 = 1_700_000_000 * 10**9
 

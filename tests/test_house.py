@@ -15,9 +15,9 @@ from movement_common.house import (
     write_house,
 )
 from movement_common.layouts import AZURE_KINECT, KINECT_V1
-from movement_common.scene import Camera
+from movement_synthesis.scene import Camera
 
-EXAMPLE = Path(__file__).resolve().parents[2] / 'movrec_bringup' / 'config' / 'houses' / 'example_house.yaml'
+EXAMPLE = Path(__file__).resolve().parents[1] / 'src' / 'movrec_bringup' / 'config' / 'houses' / 'example_house.yaml'
 
 
 def doc(**over):
@@ -140,7 +140,7 @@ def test_cameras_missing_from_the_file_and_no_file_at_all_are_their_own_rooms():
 
 
 def test_a_scene_house_model_puts_the_cameras_where_their_extrinsics_say():
-    from movement_common.scene import TWO_CAMERAS, house_model
+    from movement_synthesis.scene import TWO_CAMERAS, house_model
 
     house = house_model(TWO_CAMERAS, {'cam_front': 'living', 'cam_side': 'living'}, [['cam_front', 'cam_side']])
     assert house.shares_view('cam_front', 'cam_side') and house.room_of('cam_side') == 'living'

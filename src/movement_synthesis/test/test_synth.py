@@ -10,7 +10,7 @@ import pytest
 from movement_common.bags import INFERRED, NOT_TRACKED, TRACKED
 from movement_common.datasets import load_lasa
 from movement_common.layouts import KINECT_V1
-from movement_common.synth import Person, SynthConfig, synthesize
+from movement_synthesis.synth import Person, SynthConfig, synthesize
 
 QUIET = SynthConfig(sway_m=0.0, body_jitter_m=0.0, arm_jitter_m=0.0, hand_jitter_m=0.0, inferred_start_p=0.0,
                     untracked_start_p=0.0, drop_p=0.0)

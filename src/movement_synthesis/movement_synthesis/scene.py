@@ -1,7 +1,7 @@
 """A synthesised house scene: several people, each with a script of letters and everyday movements, seen by
 several cameras, each with its own pose (extrinsics), frame, tracker ids and sensor noise.
 
-Why: a smart house is not the lab case of :func:`movement_common.synth.synthesize` (one person, one
+Why: a smart house is not the lab case of :func:`movement_synthesis.synth.synthesize` (one person, one
 camera, nothing but letters). To test per-body detection, multi-camera fusion and the rejection of
 movements that are not letters, the graph needs recordings where the writer is not the first body,
 two people write at once, people walk in and out (and get a new tracker id each time they reappear, as
@@ -10,7 +10,7 @@ Kinect and Azure Kinect body ids do), bystanders stand idle, and one movement is
 Frames. The **house frame** (``house``) is REP-103: x, y on the floor, z up, metres. An :class:`Actor`
 stands at a floor point facing ``heading_deg`` (0 = +x, counter-clockwise); a :class:`Camera` is at a
 point of the house with its optical axis at ``yaw_deg`` (same convention) tilted down by
-``pitch_deg``. Each actor's body is built by :func:`movement_common.synth.body_motion` in the axes of
+``pitch_deg``. Each actor's body is built by :func:`movement_synthesis.synth.body_motion` in the axes of
 a virtual camera straight in front of it, moved into the house, then into every camera's common axes
 (:mod:`movement_common.layouts`) and converted to the camera's layout. A body is tracked by a camera
 only while its pelvis lies within the camera's field of view and depth range; every stretch of
@@ -21,7 +21,7 @@ frames are shifted by its ``phase_ms`` (cameras are not triggered together).
 
 Ground truth: per camera, one tag per action of every body that camera sees for the whole action.
 Letters: label = the LASA shape, start/end = the writing period (as ``synthesize``). Everyday
-movements (:mod:`movement_common.everyday`): label ``_other:<kind>``, start/end = from leaving the
+movements (:mod:`movement_synthesis.everyday`): label ``_other:<kind>``, start/end = from leaving the
 rest pose to reaching it again. ``source`` says where it came from and whose it is, as
 ``<origin>;action=<index in the actor's script>;actor=<name>;body=<body id in this camera>``
 (:func:`tag_source_fields` reads it back; origin + action + actor name one real movement).
@@ -35,9 +35,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from movement_common.house import DEFAULT_MERGE_DISTANCE_M, HOUSE_FRAME, HouseModel, make_camera, matrix_quaternion
+from movement_common.layouts import KINECT_V1, Layout
+from movement_common.tags import Tag
+from movement_common.trajectory import Sample
+
 from .everyday import PRESETS, EverydayParams, movement_path, other_label
-from .house import DEFAULT_MERGE_DISTANCE_M, HOUSE_FRAME, HouseModel, make_camera, matrix_quaternion
-from .layouts import KINECT_V1, Layout
 from .synth import (
     _CI,
     Recording,
@@ -48,8 +51,6 @@ from .synth import (
     rest_hand,
     sensor_frames,
 )
-from .tags import Tag
-from .trajectory import Sample
 
 
 @dataclass(frozen=True)
@@ -292,7 +293,7 @@ def synthesize_scene(actors: Sequence[Actor], cameras: Sequence[Camera], seed: i
 # --- the scenes of the bundled bags ------------------------------------------------------------------------
 
 #: The camera of one-camera scenes: at the origin, looking along +x (an actor at (2, 0) facing 180 deg is the
-#: lone person 2 m in front of it, as in :func:`movement_common.synth.synthesize`).
+#: lone person 2 m in front of it, as in :func:`movement_synthesis.synth.synthesize`).
 FRONT = Camera('')
 
 

@@ -22,9 +22,9 @@ from movement_common.bags import (
     typestore,
 )
 from movement_common.layouts import AZURE_KINECT
-from movement_common.synth import SynthConfig, synthesize
+from movement_synthesis.synth import SynthConfig, synthesize
 
-BAGS = Path(__file__).resolve().parents[3] / 'bags'
+BAGS = Path(__file__).resolve().parents[1] / 'bags'
 JOINTS = (AZURE_KINECT.right_hand, AZURE_KINECT.left_shoulder, AZURE_KINECT.spine_base)
 
 

@@ -14,9 +14,9 @@ from movement_common.bags import (
 )
 from movement_common.datasets import load_lasa
 from movement_common.layouts import AZURE_KINECT, KINECT_V1, KINECT_V2
-from movement_common.synth import SynthConfig, synthesize
+from movement_synthesis.synth import SynthConfig, synthesize
 
-BAGS = Path(__file__).resolve().parents[3] / 'bags'
+BAGS = Path(__file__).resolve().parents[1] / 'bags'
 
 
 def _two_bodies(layout, drop_p=0.004):

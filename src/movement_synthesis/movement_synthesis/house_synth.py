@@ -2,7 +2,7 @@
 
 Several cameras (a folder each), several people (bodies) per recording, long idle stretches
 between letters: what a smart house's recordings look like, as far as
-:mod:`movement_common.synth` can make them. Cameras alternate between this project's
+:mod:`movement_synthesis.synth` can make them. Cameras alternate between this project's
 ``Skeleton`` bags (Kinect v2) and the Azure Kinect driver's ``MarkerArray`` bags, where all
 bodies of an instant share one message. The ground truth of every bag is ``truth.xml`` in its
 directory (not ``tags.xml``: that is what autotag writes), one tag per letter, ``source``
@@ -22,9 +22,10 @@ import numpy as np
 
 from movement_common.bags import SkeletonBagWriter, SkeletonFrame, write_marker_bag
 from movement_common.layouts import AZURE_KINECT, KINECT_V2
-from movement_common.synth import DEFAULT_START_NS, Person, SynthConfig, synthesize
 from movement_common.tags import Tag, tags_to_xml
 from movement_common.trajectory import Sample
+
+from .synth import DEFAULT_START_NS, Person, SynthConfig, synthesize
 
 TRUTH_FILE = 'truth.xml'
 

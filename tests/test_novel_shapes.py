@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from movement_common.datasets import load_lasa
-from movement_synthesis.everyday import is_letter_label
+from movement_common.tags import is_letter_label
 from movement_synthesis.novel_shapes import FAMILIES, NEAR_VOCABULARY, novel_movements, novel_shapes, rewrite
 
 

@@ -76,6 +76,16 @@ MAX_TAG_FILE_BYTES = 64 << 20
 _BAD_CATEGORIES = {'Cc', 'Cf', 'Zl', 'Zp', 'Cs', 'Co', 'Cn'}
 
 
+#: Ground-truth label prefix of a movement that is not a letter: ``_other:wave`` (house scenes, real
+#: recordings' annotated actions).
+OTHER_PREFIX = '_other:'
+
+
+def is_letter_label(label: str) -> bool:
+    """False for the ground truth of a non-letter movement (label ``_other:<kind>``)."""
+    return not label.startswith(OTHER_PREFIX)
+
+
 class TagError(ValueError):
     """An unusable tag file or tag; the message names the file and line."""
 

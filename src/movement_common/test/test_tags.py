@@ -5,9 +5,11 @@ from __future__ import annotations
 import pytest
 
 from movement_common.tags import (
+    OTHER_PREFIX,
     Tag,
     TagError,
     check_tags_within,
+    is_letter_label,
     parse_tags_csv,
     parse_tags_xml,
     read_tags,
@@ -104,3 +106,8 @@ def test_suggestions_round_trip_apart_from_the_label(tmp_path):
     (tmp_path / 'five.csv').write_text('label,start,end,source,suggested\nA,1,2,,B\n')
     with pytest.raises(TagError, match='header'):
         read_tags(tmp_path / 'five.csv')
+
+
+def test_is_letter_label_tells_non_letter_ground_truth_apart():
+    assert is_letter_label('Angle') and is_letter_label('other')
+    assert not is_letter_label(f'{OTHER_PREFIX}wave') and not is_letter_label('_other:novel_star')

@@ -3,8 +3,8 @@
 Why: in a house most arm movements are not letters, and a recognizer that only ever
 saw letters calls each of them some letter. To measure (and tune) how well the graph
 rejects them, the synthesiser mixes these movements with letters; their ground-truth
-tags are labelled ``_other:<kind>`` (:data:`OTHER_PREFIX`) so an evaluation can tell
-them apart from letters (:func:`is_letter_label`).
+tags are labelled ``_other:<kind>`` (:data:`movement_common.tags.OTHER_PREFIX`) so an evaluation can tell
+them apart from letters (:func:`movement_common.tags.is_letter_label`).
 
 Each kind is a seeded generator of the right hand's path in the common axes of
 :mod:`movement_common.layouts` (x the person's right, y up, z from the sensor to the
@@ -41,15 +41,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from movement_common.tags import OTHER_PREFIX
+
 from .synth import Person, rest_hand
-
-#: Ground-truth label prefix of a movement that is not a letter: ``_other:wave``.
-OTHER_PREFIX = '_other:'
-
-
-def is_letter_label(label: str) -> bool:
-    """False for the ground truth of a non-letter movement (label ``_other:<kind>``)."""
-    return not label.startswith(OTHER_PREFIX)
 
 
 def other_label(kind: str) -> str:

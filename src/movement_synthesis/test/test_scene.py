@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from movement_common.datasets import load_lasa
-from movement_synthesis.everyday import KINDS, PRESETS, is_letter_label, movement_path
+from movement_common.tags import is_letter_label
+from movement_synthesis.everyday import KINDS, PRESETS, movement_path
 from movement_synthesis.scene import (
     TWO_CAMERAS,
     Actor,

@@ -33,9 +33,8 @@ from movement_common.fusion import (
 )
 from movement_common.house import HouseModel
 from movement_common.recognizer import Recognizer
-from movement_common.tags import Tag
+from movement_common.tags import Tag, is_letter_label
 from movement_common.trajectory import TrajectoryError
-from movement_synthesis.everyday import is_letter_label
 from movement_synthesis.scene import tag_source_fields
 
 from .replay_eval import letter_outcomes, match_by_overlap, overlap

@@ -35,8 +35,7 @@ import numpy as np
 
 from movement_common.metrics import confusion_matrix, per_class_metrics, wilson_interval
 from movement_common.recognizer import UNKNOWN
-from movement_common.tags import Tag
-from movement_synthesis.everyday import is_letter_label
+from movement_common.tags import Tag, is_letter_label
 
 from .matching import match_tags, overlap_tag
 

@@ -50,9 +50,8 @@ from movement_common.bags import (
 )
 from movement_common.datasets import is_number, load_data, parse_numeric_row, select_data
 from movement_common.layouts import KINECT_V1, KINECT_V2, LAYOUTS, Layout
-from movement_common.tags import Tag, check_tags_within, read_tags, tags_to_csv, tags_to_xml
+from movement_common.tags import Tag, check_tags_within, is_letter_label, read_tags, tags_to_csv, tags_to_xml
 from movement_common.trajectory import Sample
-from movement_synthesis.everyday import is_letter_label
 from movement_synthesis.house_synth import TRUTH_FILE
 from movement_synthesis.scene import HOUSE_FRAME
 

@@ -237,7 +237,7 @@ def test_autotag_stores_the_profile_and_the_params_file_and_reports_them(tmp_pat
     assert 'profile **actions**' in report and 'merge_gap_s = 0.2' in report
     assert 'profile actions: merge_gap_s=0.2' in capsys.readouterr().out
     # The tag editor opens it with autotag's profile and stored result.
-    from movrec.tag_editor.server import EditorSession
+    from movrec.tagging.editor.server import EditorSession
 
     assert EditorSession(bag).profile == 'actions'
     params.write_text('merge_gap: 0.2\n')
@@ -256,7 +256,7 @@ def test_every_real_recording_s_action_gets_a_tag_of_its_own(tmp_path):
         files = sorted(str(p) for p in REAL.glob(pattern))
         assert main(['import-mocap-csv', *files, '--config', str(REAL / f'{cfg}.config.json'), '--unit', unit,
                      '--out', str(out / cfg), '--annotations', 'truth']) == 0
-    from movrec.real_eval import evaluate
+    from movrec.lab.real_eval import evaluate
 
     for profile, expect in (('actions', True), ('letters', False)):
         assert main(['autotag', str(out), '--jobs', '1', '--quiet', '--force', '--profile', profile]) == 0

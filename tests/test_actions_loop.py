@@ -8,7 +8,7 @@ import pytest
 from movement_common.tags import read_tags
 from movrec import autotag
 from movrec.cli import main
-from movrec.real_eval import name_actions
+from movrec.lab.real_eval import name_actions
 
 REAL = Path('/work/shared/real-recordings')
 pytestmark = pytest.mark.skipif(not (REAL / 'BerkeleyMHAD.config.json').is_file(),
@@ -16,7 +16,7 @@ pytestmark = pytest.mark.skipif(not (REAL / 'BerkeleyMHAD.config.json').is_file(
 
 
 def test_real_actions_taught_through_autotag_the_editor_export_and_train_come_back_as_suggestions(tmp_path):
-    from movrec.tag_editor.server import EditorSession
+    from movrec.tagging.editor.server import EditorSession
 
     house = tmp_path / 'house'
     # Berkeley MHAD (optical motion capture): one person jumping in place, four repetitions; SFU (Vicon): other

@@ -176,7 +176,7 @@ def test_export_writes_labelled_trajectories_from_the_shared_export(tree, tmp_pa
 
 
 def test_the_tag_editor_opens_an_autotagged_bag_without_detecting(tmp_path, monkeypatch):
-    from movrec.tag_editor import server
+    from movrec.tagging.editor import server
 
     bag = tmp_path / 'lasa_short'
     shutil.copytree(ROOT / 'bags' / 'lasa_short', bag)

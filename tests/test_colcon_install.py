@@ -107,7 +107,7 @@ def test_installed_executables_replay_a_bag_with_models_from_the_share_directory
                 f'{kind}_default.npz').is_file()
 
     # What the installed code resolves, from a directory outside the checkout.
-    probe = ('import json, movrec, movement_ros; from movrec.graph import graph_nodes, find_executable, '
+    probe = ('import json, movrec, movement_ros; from movrec.launch.graph import graph_nodes, find_executable, '
              'default_params_file; from movement_ros.model_paths import default_model_path; '
              'print(json.dumps({"modules": [movrec.__file__, movement_ros.__file__], '
              '"exes": [find_executable(s)[0] for s in graph_nodes()], "params": str(default_params_file()), '

@@ -1,4 +1,4 @@
-"""Early recognition offline on a bag's own hand trajectories (movrec/early_bag.py), as the graph would see them."""
+"""Early recognition offline on a bag's own hand trajectories (movrec/lab/early_bag.py), as the graph would see them."""
 
 import json
 from pathlib import Path
@@ -9,7 +9,7 @@ import pytest
 from movement_common.tags import Tag, read_tags
 from movement_ros.model_paths import default_model_path
 from movrec.cli import main
-from movrec.early_bag import bag_early_curves, bag_movements, graph_parameters
+from movrec.lab.early_bag import bag_early_curves, bag_movements, graph_parameters
 from movrec.registry import load_recognizer
 
 BAG = Path(__file__).resolve().parents[1] / 'bags' / 'lasa_short'
@@ -61,7 +61,7 @@ def test_evaluate_prints_and_stores_the_bag_curves(tmp_path, capsys):
 
 
 def test_the_figure_is_a_png_with_one_panel_per_recognizer(tmp_path):
-    from movrec.early_bag import plot_early_curves
+    from movrec.lab.early_bag import plot_early_curves
 
     curve = {'0.5': 0.8, '1.0': 0.9}
     path = plot_early_curves({'DMP': {'offline': curve}, 'HMM': {'offline': curve, 'graph before': curve}},

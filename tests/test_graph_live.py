@@ -20,7 +20,7 @@ from pathlib import Path
 
 import pytest
 
-from movrec.graph import NodeSpec, build_graph, keep_recognizers, recorder_spec
+from movrec.launch.graph import NodeSpec, build_graph, keep_recognizers, recorder_spec
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow, pytest.mark.timeout(600)]
 

@@ -23,7 +23,7 @@ from movement_synthesis.scene import (
     two_camera_scene,
 )
 
-he = pytest.importorskip('movrec.house_eval')
+he = pytest.importorskip('movrec.lab.house_analysis')
 
 SHAPES = ['GShape', 'Sine', 'LShape', 'WShape', 'Angle', 'Snake']
 

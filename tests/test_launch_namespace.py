@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 
 from movrec.errors import CommandError
-from movrec.graph import check_namespace
+from movrec.launch.graph import check_namespace
 
 ROOT = Path(__file__).resolve().parents[1]
 BAG = ROOT / 'bags' / 'lasa_short'

@@ -190,7 +190,7 @@ def test_normalization_variants_keep_what_the_thesis_throws_away():
 
 
 def test_development_sets_are_seeded_and_carry_their_split(tmp_path):
-    from movrec.devsets import make_set
+    from movrec.lab.devsets import make_set
 
     a = make_set('imu6d', tmp_path / 'a', seed=3)
     b = make_set('imu6d', tmp_path / 'b', seed=3)
@@ -233,7 +233,7 @@ def test_the_writers_set_transforms_only_its_test_people(tmp_path):
     """lasa-writers: its training letters are LASA's as written (same duration); every test letter is
     another person's: turned by 15-35 degrees against the same demonstration."""
     from movement_common.trajectory import preprocess
-    from movrec.devsets import make_set
+    from movrec.lab.devsets import make_set
 
     root = make_set('lasa-writers', tmp_path / 'w', seed=0)
     train, test = load_data(str(root), 'train'), load_data(str(root), 'test')

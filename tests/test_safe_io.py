@@ -505,7 +505,7 @@ def _report(correct: int, n: int) -> dict:
 
 @pytest.mark.slow
 def test_item12_six_of_six_plots_its_interval(tmp_path):
-    from movrec.replay_report import write_plots
+    from movrec.lab.replay_report import write_plots
     lo, hi = wilson_interval(6, 6)
     assert lo <= 1.0 <= hi
     with warnings.catch_warnings(record=True) as caught:

@@ -7,8 +7,8 @@ from pathlib import Path
 import pytest
 
 from movement_common.bags import BagError
-from movrec.tag_editor.recording import body_presence, choose_body, load_recording
-from movrec.tag_editor.server import EditorError, EditorSession
+from movrec.tagging.editor.recording import body_presence, choose_body, load_recording
+from movrec.tagging.editor.server import EditorError, EditorSession
 
 ROOT = Path(__file__).resolve().parents[1]
 PEOPLE = ROOT / 'bags' / 'house_people'
@@ -26,7 +26,7 @@ def test_the_first_body_is_the_default_and_every_body_is_listed_with_its_presenc
 
 
 def test_choosing_the_writer_detects_its_movements_not_the_bystanders():
-    from movrec.tag_editor.recording import run_detection
+    from movrec.tagging.editor.recording import run_detection
 
     idle = run_detection(load_recording(PEOPLE), {})
     writer = run_detection(load_recording(PEOPLE, '/skeleton#2'), {})
@@ -81,7 +81,7 @@ def test_a_one_body_bag_lists_its_one_body():
 def test_the_lean_arrays_of_every_body_equal_the_checked_readers(monkeypatch):
     import numpy as np
 
-    import movrec.tag_editor.recording as recording
+    import movrec.tagging.editor.recording as recording
 
     for body in ('/skeleton#1', '/skeleton#2', '/skeleton#4'):
         lean = load_recording(PEOPLE, body)

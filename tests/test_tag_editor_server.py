@@ -21,8 +21,8 @@ from motion_detector.person_frame import PersonFrame
 from motion_detector.skeleton_input import read_frame
 from movement_common.bags import read_frames
 from movement_common.tags import Tag, read_tags, tags_to_xml, write_tags
-from movrec.tag_editor.recording import load_recording
-from movrec.tag_editor.server import EditorError, EditorServer, EditorSession
+from movrec.tagging.editor.recording import load_recording
+from movrec.tagging.editor.server import EditorError, EditorServer, EditorSession
 
 ROOT = Path(__file__).resolve().parents[1]
 SHORT = ROOT / 'bags' / 'lasa_short'
@@ -144,7 +144,7 @@ def test_detection_is_the_node_path_and_finds_the_letters(short_session, short_f
 
 
 def test_a_one_body_bag_reader_fallback_gives_the_same_arrays(tmp_path, monkeypatch):
-    import movrec.tag_editor.recording as recording
+    import movrec.tagging.editor.recording as recording
 
     monkeypatch.setattr(recording, '_lean_streams', lambda path: None)
     slow = load_recording(SHORT)
@@ -479,7 +479,7 @@ def test_deep_json_and_huge_numbers_are_answered_400(serve, tagged):
 
 @pytest.fixture
 def quick_timeouts(monkeypatch):
-    import movrec.tag_editor.server as server
+    import movrec.tagging.editor.server as server
 
     monkeypatch.setattr(server, 'HEADER_TIMEOUT_S', 0.6, raising=False)
     monkeypatch.setattr(server, 'BODY_TIMEOUT_S', 0.6, raising=False)
@@ -534,7 +534,7 @@ def test_stalled_requests_time_out_and_free_their_thread(tmp_path, quick_timeout
 
 
 def test_connections_are_bounded_and_a_stalled_one_gives_its_slot_back(tmp_path, monkeypatch):
-    import movrec.tag_editor.server as server_module
+    import movrec.tagging.editor.server as server_module
 
     # Connections waiting for a request keep their slots for the whole test unless a newcomer needs one (however
     # slow the machine); stalled bodies keep theirs until their deadline, long at first.

@@ -8,7 +8,7 @@ setup(
     packages=find_packages(exclude=['test']),
     # The tag editor's page (HTML/CSS/JS) is served from the package directory: installed with the
     # package by pip (editable or not) and by colcon build.
-    package_data={'movrec.tag_editor': ['static/*']},
+    package_data={'movrec.tagging.editor': ['static/*']},
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),

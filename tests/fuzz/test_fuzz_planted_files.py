@@ -130,7 +130,7 @@ def test_special_files_at_every_name(name, kind, operation):
                 except OutputError as exc:
                     assert str(out) in str(exc)
         elif operation == 'editor':
-            from movrec.tag_editor.server import EditorError, EditorSession
+            from movrec.tagging.editor.server import EditorError, EditorSession
 
             session = EditorSession(bag)
             try:
@@ -172,7 +172,7 @@ def _reference_depth(value: object) -> int:
 @ci_cases(30)
 @given(BODIES, st.sampled_from(['yaml value', 'yaml key', 'json body']))
 def test_escaped_quote_bodies(body, where):
-    from movrec.tag_editor.server import EditorError, parse_json_body
+    from movrec.tagging.editor.server import EditorError, parse_json_body
 
     with case_limits():
         if where == 'json body':
@@ -356,7 +356,7 @@ def test_far_stamps(offsets, where, base):
         res = autotag.process_bag(bag, autotag.Settings())
         assert res.status in ('done', 'failed') and res.hours <= MAX_SPAN_S / 3600.0
         assert bool(res.warnings) == (not keep.all()) or res.status == 'failed'
-        from movrec.tag_editor.recording import load_recording
+        from movrec.tagging.editor.recording import load_recording
 
         try:
             rec = load_recording(bag)

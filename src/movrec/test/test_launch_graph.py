@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 
 from movrec import graph as launch
-from movrec.graph import Graph, NodeSpec
+from movrec.launch.graph import Graph, NodeSpec
 
 #: A stand-in node: ready (argv[1]: the file to make) after argv[2] seconds, then idles until SIGINT.
 LATE_READY = """

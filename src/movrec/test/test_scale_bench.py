@@ -6,7 +6,7 @@ import pytest
 import yaml
 
 from movrec.commands.scale_bench import house_params
-from movrec.scale_bench import analyse_letters, analyse_recording, detector_counts, sustained
+from movrec.lab.scale_runs import analyse_letters, analyse_recording, detector_counts, sustained
 
 
 def _lines(path, records):
@@ -79,7 +79,7 @@ def test_house_params_give_every_camera_a_detector_section_and_the_source_all_ba
 
 def test_the_detectors_of_a_house_are_one_group_process_or_one_process_per_camera():
     from movrec.commands.scale_bench import detector_specs
-    from movrec.graph import Graph
+    from movrec.launch.graph import Graph
 
     group, = detector_specs(['cam00', 'cam01'], grouped=True)
     assert group.executable == 'motion_detector_group' and group.args == ['cam00', 'cam01']
@@ -94,7 +94,7 @@ def test_the_detectors_of_a_house_are_one_group_process_or_one_process_per_camer
 
 
 def test_a_detectors_closing_line_counts_its_frames_when_its_last_count_message_was_not_recorded():
-    from movrec.scale_bench import closing_counts
+    from movrec.lab.scale_runs import closing_counts
 
     lines = ['[motion_detector_group] [INFO] [1.5] [motion_detector_cam00]: 1791 input messages, 1791 body frames',
              '[motion_detector_cam01] [INFO] [1.6] [motion_detector_cam01]: 12 input messages, 12 body frames',

@@ -3,7 +3,7 @@
 import pytest
 
 from movement_common.tags import Tag
-from movrec.tag_editor.model import MIN_TAG_S, MergeConflict, StaleRevision, TagEditError, TagModel, merge_tags
+from movrec.tagging.editor.model import MIN_TAG_S, MergeConflict, StaleRevision, TagEditError, TagModel, merge_tags
 
 T0 = 1_372_636_800.0
 
@@ -188,8 +188,8 @@ def test_split_and_retime_of_several_tags_are_refused_cleanly():
 
 def test_suggestions_are_accepted_only_on_tags_nobody_named():
     from movement_common.tags import Tag as T
-    from movrec.tag_editor.model import TagEditError as E
-    from movrec.tag_editor.model import TagModel as M
+    from movrec.tagging.editor.model import TagEditError as E
+    from movrec.tagging.editor.model import TagModel as M
 
     tags = [T('movement', 1, 2, 'autotag', 'GShape', 0.95), T('Angle', 3, 4, 'person', 'Sine', 0.99),
             T('movement', 5, 6, 'autotag', 'Sine', 0.6), T('movement', 7, 8, 'autotag', 'unknown', 0.99),

@@ -42,9 +42,9 @@ def register(sub) -> None:
 def run(args: argparse.Namespace) -> int:
     from motion_detector.detection import profile_settings
 
-    from ..autotag import Settings
-    from ..autotag import run as run_autotag
     from ..errors import CommandError
+    from ..tagging.autotagger import Settings
+    from ..tagging.autotagger import run as run_autotag
 
     if args.jobs < 0:
         raise CommandError('--jobs must be 0 (all cores) or more')

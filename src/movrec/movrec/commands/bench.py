@@ -37,7 +37,7 @@ def register(sub) -> None:
     p.add_argument('--json', metavar='OUT', help='write all figures as JSON')
     p.add_argument('--online', nargs='+', metavar='MODEL',
                    help='instead: what one update of a movement in progress costs with these model files '
-                        '(movrec/online_bench.py)')
+                        '(movrec/lab/online_bench.py)')
     p.set_defaults(func=run)
 
 
@@ -94,7 +94,7 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _run_online(args: argparse.Namespace) -> int:
-    from ..online_bench import bench_model, format_row
+    from ..lab.online_bench import bench_model, format_row
 
     rows = []
     for path in args.online:

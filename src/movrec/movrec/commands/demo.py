@@ -28,7 +28,7 @@ import numpy as np
 from movement_common.outputs import check_output, write_json
 
 from ..cli import CommandError
-from ..graph import (
+from ..launch.graph import (
     DEFAULT_MAX_LAG_FRAMES,
     NodeLog,
     add_respawn_arguments,

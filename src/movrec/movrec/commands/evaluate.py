@@ -33,7 +33,7 @@ def register(sub) -> None:
     p.add_argument('--early-bag', metavar='BAG',
                    help='also the early-recognition curves on a tagged bag\'s own hand trajectories, as the graph '
                         'sees them (the detector\'s movements, the nodes\' partial rate and start; no ROS): '
-                        '"tag span" and "graph" (movrec/early_bag.py)')
+                        '"tag span" and "graph" (movrec/lab/early_bag.py)')
     p.add_argument('--json', metavar='OUT', help='write the full result (records included) as JSON')
     p.set_defaults(func=run)
 
@@ -66,7 +66,7 @@ def run(args: argparse.Namespace) -> int:
               + ', '.join(f'{float(f):.0%}: {100 * a:.1f} %' for f, a in curve.items()))
     bag_curves = None
     if args.early_bag:
-        from ..early_bag import bag_early_curves
+        from ..lab.early_bag import bag_early_curves
 
         bag_curves = bag_early_curves(rec, args.early_bag)
         for name in ('tag span', 'graph'):

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from .. import experiments
+from ..lab import experiments
 
 
 def register(sub) -> None:
@@ -20,7 +20,7 @@ def register(sub) -> None:
     p.add_argument('--splits', type=int, default=None,
                    help='seeded random 3/4 LASA splits besides the canonical one (thesis: 10, beyond-lasa: 3)')
     p.add_argument('--sets', help='beyond-lasa: comma-separated development sets (default: all of '
-                                  'movrec/devsets.py, and lasa: its canonical and random splits)')
+                                  'movrec/lab/devsets.py, and lasa: its canonical and random splits)')
     p.add_argument('--data-dir', type=Path, help='beyond-lasa: where the sets are written (default: OUT/sets)')
     p.add_argument('--seed', type=int, default=0, help='seed of the first random split')
     p.add_argument('--quick', action='store_true', help='a small version (6 shapes, 1 split, short sweeps)')
@@ -37,7 +37,7 @@ def run(args: argparse.Namespace) -> int:
     if args.splits < 0:
         raise ValueError('--splits must be 0 or more')
     if args.name == 'open-set':
-        from .. import open_set_eval
+        from ..lab import open_set_eval
 
         if args.folds < 2 or args.per_family < 1:
             raise ValueError('--folds must be 2 or more and --per-family 1 or more')
@@ -46,7 +46,7 @@ def run(args: argparse.Namespace) -> int:
         print(f'report: {report}')
         return 0
     if args.name == 'beyond-lasa':
-        from .. import beyond_lasa, devsets
+        from ..lab import beyond_lasa, devsets
 
         sets = args.sets.split(',') if args.sets else None
         unknown = sorted(set(sets or []) - {*devsets.SETS, 'lasa'})

@@ -79,7 +79,7 @@ def house_for(path: Path, house_file: str | None, cams: dict) -> tuple[HouseMode
 
 
 def run(args: argparse.Namespace) -> int:
-    from .. import house_eval as he
+    from ..lab import house_analysis as he
 
     gate = OPEN_GATE if args.gate == 'open' else GateConfig()
     if args.min_confidence is not None:

@@ -29,7 +29,7 @@ import tempfile
 from pathlib import Path
 
 from ..errors import CommandError
-from ..graph import DISCOVERY_RANGES, add_respawn_arguments, build_graph, respawn_policy
+from ..launch.graph import DISCOVERY_RANGES, add_respawn_arguments, build_graph, respawn_policy
 
 
 def register(sub) -> None:

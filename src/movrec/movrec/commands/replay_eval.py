@@ -6,7 +6,7 @@ source to the joint stream of each tagged movement (``condition``/``seed``
 parameters, :mod:`skeleton_source.condition`), and a ``recognition_recorder``
 that records everything the graph publishes into ``DIR/runs/<bag>__<condition>/record``
 (a rosbag2 mcap bag written with rosbags). Then it reads those bags, matches the
-final Recognitions to the tags (:mod:`movrec.replay_eval`), and writes
+final Recognitions to the tags (:mod:`movrec.lab.replay_analysis`), and writes
 ``DIR/report.md``, ``DIR/report.json`` and PNG plots; the headline table goes to
 the screen. See ``docs/replay_eval.md``.
 """
@@ -23,7 +23,7 @@ from pathlib import Path
 from movement_common.outputs import check_output, check_output_dir, write_json
 
 from ..cli import CommandError
-from ..graph import DEFAULT_MAX_LAG_FRAMES
+from ..launch.graph import DEFAULT_MAX_LAG_FRAMES
 
 DEFAULT_CONDITIONS = 'original,broken-pen,snr:35,snr:30,snr:25,snr:20'
 
@@ -118,7 +118,7 @@ class Progress:
 def run_one(bag: Path, condition: str, args: argparse.Namespace, recognizers: list[str], run_dir: Path,
             n_tags: int) -> dict:
     """One replay of one bag under one condition; returns the run's facts (paths, exit code, wall time)."""
-    from ..graph import NodeLog, build_graph, keep_recognizers, recorder_spec
+    from ..launch.graph import NodeLog, build_graph, keep_recognizers, recorder_spec
 
     if run_dir.exists():
         shutil.rmtree(run_dir)
@@ -156,7 +156,7 @@ def run_one(bag: Path, condition: str, args: argparse.Namespace, recognizers: li
 def run(args: argparse.Namespace) -> int:
     from movement_common.corruption import parse_condition
 
-    from .. import replay_eval as rv
+    from ..lab import replay_analysis as rv
     from .demo import available_recognizers, offline_accuracy
 
     if not 0.01 <= args.rate <= 100:
@@ -228,7 +228,7 @@ def run(args: argparse.Namespace) -> int:
     report = {'bags': [str(b) for b in bags], 'rate': args.rate, 'seed': args.seed, 'conditions': conditions,
               'recognizers': recognizers, 'start_offset_s': args.start_offset, 'duration_s': args.duration,
               'runs': runs, 'results': results}
-    from ..replay_report import headline_table, write_all
+    from ..lab.replay_report import headline_table, write_all
 
     write_all(report, records, out_dir, plots=not args.no_plots)
     print(headline_table(report), flush=True)

@@ -1,6 +1,6 @@
 """``movrec scale-bench``: K cameras in real time on this machine; the largest K it sustains, and what it costs.
 
-See :mod:`movrec.scale_bench` for what is measured. Prints a table per K, writes ``scale.json`` and
+See :mod:`movrec.lab.scale_runs` for what is measured. Prints a table per K, writes ``scale.json`` and
 ``scale.png`` into ``--out``; the synthesised camera bags are kept in ``--out/bags`` and reused.
 """
 
@@ -16,7 +16,7 @@ from dataclasses import replace
 from pathlib import Path
 
 from ..errors import CommandError
-from ..graph import Graph, NodeLog, NodeSpec, default_params_file, graph_nodes, recorder_spec, ros_environment
+from ..launch.graph import Graph, NodeLog, NodeSpec, default_params_file, graph_nodes, recorder_spec, ros_environment
 
 RECOGNIZERS = ('dmp', 'hmm')
 
@@ -110,7 +110,7 @@ def run_house(bags: list[Path], params: Path, rate: float, loop: bool, wall_s: f
               expected: list[int] | None = None) -> dict:
     """Run the graph once on these camera bags (cameras named ``cams``; with ``house_file`` house_fusion too); the
     measured row."""
-    from ..scale_bench import ProcSampler, analyse_recording, bag_frame_counts, closing_counts, detector_counts
+    from ..lab.scale_runs import ProcSampler, analyse_recording, bag_frame_counts, closing_counts, detector_counts
 
     cams = cams or [f'cam{k:02d}' for k in range(len(bags))]
     base = {s.name: s for s in graph_nodes()}
@@ -181,7 +181,7 @@ def run_house(bags: list[Path], params: Path, rate: float, loop: bool, wall_s: f
            'restarts': dict(graph.restarts), 'died': [s for s in lines if ' died (' in s]}
     row['latency'] = analyse_recording(rec_file, RECOGNIZERS, camera_tags(bags, cams)) if rec_file.is_file() else {}
     if house_file and rec_file.is_file():
-        from ..scale_bench import analyse_letters
+        from ..lab.scale_runs import analyse_letters
 
         row['letters'] = analyse_letters(rec_file)
     row['_recording'] = rec_file.read_text(encoding='utf-8') if rec_file.is_file() else ''
@@ -206,7 +206,7 @@ def run_scene(args: argparse.Namespace, params: Path, out: Path, results: dict) 
     from movement_common.bags import find_tag_file
     from movement_common.tags import read_tags
 
-    from ..scale_bench import analyse_letters, bag_skeleton_count
+    from ..lab.scale_runs import analyse_letters, bag_skeleton_count
 
     scene = Path(args.scene)
     bags = sorted(p for p in scene.iterdir() if (p / 'metadata.yaml').is_file()) if scene.is_dir() else []
@@ -268,7 +268,7 @@ def camera_tags(bags: list[Path], cams: list[str]) -> dict[str, list]:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..scale_bench import camera_bag, sustained
+    from ..lab.scale_runs import camera_bag, sustained
 
     cameras, people = _ints(args.cameras, 'cameras'), _ints(args.people, 'people')
     params = Path(args.params) if args.params else default_params_file()

@@ -32,7 +32,7 @@ def register(sub) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from ..cli import CommandError
-    from ..tag_editor.server import EditorServer, EditorSession
+    from ..tagging.editor.server import EditorServer, EditorSession
 
     if not 0 <= args.port <= 65535:
         raise CommandError('--port must be in 0-65535')

@@ -31,7 +31,7 @@ from movement_common.datasets import load_lasa
 from movement_common.outputs import check_output, write_json, write_text
 from movement_synthesis.novel_shapes import NEAR_VOCABULARY, novel_shapes, rewrite
 
-from .registry import recognizer_class
+from ..registry import recognizer_class
 
 KAPPAS = (2.0, 2.5, 3.0, 4.0, 5.0, 6.0)
 

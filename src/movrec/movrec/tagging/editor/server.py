@@ -148,7 +148,7 @@ class EditorSession:
         except (BagError, TagError, OSError) as exc:
             self.error = str(exc)
             return
-        from ..autotag import stored_profile
+        from ..autotagger import stored_profile
 
         if self.profile is None:
             stored = stored_profile(self.bag)
@@ -235,7 +235,7 @@ class EditorSession:
     # -- detection ----------------------------------------------------------------------------------
     def _detection_from_index(self) -> bool:
         """Autotag's stored movements of this body, if made with these parameters: no detection to wait for."""
-        from ..autotag import stored_movements
+        from ..autotagger import stored_movements
 
         moves = stored_movements(self.bag, self.params, profile=self.profile)
         if moves is None:

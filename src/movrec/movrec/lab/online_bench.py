@@ -20,7 +20,7 @@ from movement_common.metrics import early_curve
 from movement_common.online import OnlineMovement
 from movement_common.trajectory import resample_uniform
 
-from .registry import load_recognizer
+from ..registry import load_recognizer
 
 #: Hand points per second of the graph's stream (Kinect).
 SENSOR_HZ = 30.0

@@ -1,6 +1,6 @@
 """``movrec experiment beyond-lasa``: the recognizers on movement data that is not LASA, as a user trains them.
 
-For every development set of :mod:`movrec.devsets` (written with its split fixed in ``split.json``
+For every development set of :mod:`movrec.lab.devsets` (written with its split fixed in ``split.json``
 before anything is trained) it runs exactly the commands a user runs::
 
     movrec train --recognizer dmp --data SET --out dmp.npz            # selection (config auto)
@@ -24,7 +24,8 @@ from pathlib import Path
 
 from movement_common.model_io import load_model
 
-from . import cli, devsets
+from .. import cli
+from . import devsets
 
 #: (column, recognizer, configuration or None for what `movrec train --data DIR` chooses)
 RUNS = (('DMP auto', 'dmp', None), ('DMP default', 'dmp', 'default'),
@@ -75,8 +76,8 @@ def lasa_random_splits(n_splits: int, log=print) -> dict:
     """``default`` and ``auto`` on seeded random 3/4 LASA splits (the thesis experiment's splits)."""
     from movement_common.metrics import evaluate
 
+    from ..registry import recognizer_class
     from .experiments import Plan, make_splits
-    from .registry import recognizer_class
 
     out: dict = {column: [] for column, _, _ in RUNS}
     for name, train, test in make_splits(Plan(random_splits=n_splits))[1:]:

@@ -6,7 +6,7 @@ detector goes active (about 0.2 s before the letter), and publishes a partial at
 movement time. :func:`bag_early_curves` replays a bag through the detector's own per-frame loop
 (:mod:`motion_detector.batch`, the node's logic), feeds every movement's hand points into an
 :class:`~movement_common.online.OnlineMovement` exactly as the recognizer node does, and scores the partials
-with the replay report's curve (:func:`movrec.replay_eval.early_curve`: the newest partial with at most a
+with the replay report's curve (:func:`movrec.lab.replay_analysis.early_curve`: the newest partial with at most a
 fraction f of the tag seen). Two variants tell where a difference to the clean letters comes from:
 
 - ``tag span``: the hand points of exactly the tag's span (the sensor stream alone), a read-out at every point;
@@ -29,7 +29,7 @@ from movement_common.online import OnlineMovement
 from movement_common.recognizer import Recognizer
 from movement_common.tags import Tag, read_tags
 
-from .replay_eval import EARLY_FRACTIONS, Letter, early_curve, overlap
+from .replay_analysis import EARLY_FRACTIONS, Letter, early_curve, overlap
 
 #: The recognizer nodes' partial parameters in ``movrec_bringup/config/recognition.yaml`` (read from there).
 NODE_PARTIAL_DEFAULTS = {'partial_rate_hz': 10.0, 'partial_trim_s': 0.3, 'min_points': 8, 'min_duration_s': 0.25}
@@ -50,7 +50,7 @@ def graph_parameters() -> tuple[dict, dict]:
 
     from motion_detector.detection import DetectorConfig
 
-    from .graph import default_params_file
+    from ..launch.graph import default_params_file
 
     path = default_params_file()
     doc = yaml.safe_load(path.read_text()) if path else {}

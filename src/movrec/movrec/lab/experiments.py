@@ -22,7 +22,7 @@ from movement_common.metrics import evaluate, prepare
 from movement_common.outputs import write_json, write_text, write_with
 from movement_common.trajectory import Sample, preprocess_sample
 
-from .registry import recognizer_class
+from ..registry import recognizer_class
 
 #: (display name, kind, configuration)
 RECOGNIZERS = (

@@ -3,7 +3,7 @@ through the same functions the nodes call, on synthesised scenes or bags with ta
 
 Why offline: it is exact and fast (no DDS, no replay clock), so thresholds can be chosen on a tuning
 recording and checked on others, and tests can assert figures. Per body: the tag editor's
-:func:`~movrec.tag_editor.recording.run_detection` (the detector node's per-frame path: person frame,
+:func:`~movrec.tagging.editor.recording.run_detection` (the detector node's per-frame path: person frame,
 :class:`MotionSegmenter`), then for each segment the recognizer node's ``check_segment`` and
 ``Recognizer.recognize`` on its x, y, and the body's torso over the movement (the detector node's
 ``body_position``); then :func:`movement_common.fusion.fuse_offline` over every camera, with the house model
@@ -37,7 +37,7 @@ from movement_common.tags import Tag, is_letter_label
 from movement_common.trajectory import TrajectoryError
 from movement_synthesis.scene import tag_source_fields
 
-from .replay_eval import letter_outcomes, match_by_overlap, overlap
+from .replay_analysis import letter_outcomes, match_by_overlap, overlap
 
 RECOGNIZERS = ('dmp', 'hmm')
 
@@ -89,7 +89,7 @@ def recognize_body(frames: Sequence[SkeletonFrame], camera: str, models: Mapping
     """Detector and recognizers over one body's frames, as the nodes run them."""
     from movement_ros.recognizer_node import PARAMS, check_segment
 
-    from .tag_editor.recording import recording_of_frames, run_detection
+    from ..tagging.editor.recording import recording_of_frames, run_detection
 
     defaults = {p.name: p.default for p in PARAMS}
     rec = recording_of_frames(frames)

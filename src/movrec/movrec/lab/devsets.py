@@ -181,8 +181,8 @@ def bag_export(rng: np.random.Generator, work: Path) -> tuple[list[Sample], list
     from movement_common.datasets import load_labelled_dir
     from movement_common.layouts import LAYOUTS
 
-    from .commands.recordings import make_bag
-    from .tag_editor.server import EditorSession
+    from ..commands.recordings import make_bag
+    from ..tagging.editor.server import EditorSession
 
     shapes = sorted({s.label for s in load_lasa(demos=[1])})[::2]  # 15 of the 30 shapes, all 7 demos each
     samples = load_lasa(shapes=shapes)
@@ -239,7 +239,7 @@ def make_set(name: str, out: Path, seed: int = 0) -> Path:
         f'# development set `{name}`\n\n{doc}\n\n- {len(samples)} trajectories, {len({s.label for s in samples})} '
         f'classes, {len(columns)} coordinate(s) ({", ".join(columns)}), {n_train} per class train (split.json, '
         f'fixed when the set was written), durations {min(lengths):.2f}-{max(lengths):.2f} s\n'
-        f'- made by `movrec experiment beyond-lasa` (movrec/devsets.py), seed {seed}\n')
+        f'- made by `movrec experiment beyond-lasa` (movrec/lab/devsets.py), seed {seed}\n')
     return out
 
 

@@ -175,7 +175,7 @@ def analyse_recording(jsonl: Path, recognizers: Sequence[str], tags: dict[str, S
     without a final Recognition (lost). A final Recognition belongs to the latest segment of its (camera, body,
     movement) key and the same revision: a revision replaces its movement's older one; keys that recur (a
     looping replay) are counted each time."""
-    from .matching import overlap_tag
+    from ..matching import overlap_tag
 
     segments: list[dict] = []
     latest: dict[tuple, int] = {}
@@ -281,7 +281,7 @@ def analyse_letters(jsonl: Path, truth: dict[str, list] | None = None, duration_
     fusion's own part of the latency (its receipt minus the receipt of the last final Recognition it used: the
     decision time after the last final) and segment -> LETTER (from the first segment of the movement), segment
     -> MOVEMENT_ENDED; corrections and retractions. With ``truth`` (camera -> tags, as a scene directory's bags
-    hold them) also the letters against the real movements (:func:`movrec.house_eval.house_outcomes`: correct,
+    hold them) also the letters against the real movements (:func:`movrec.lab.house_analysis.house_outcomes`: correct,
     false, duplicates) and how many name their camera's room."""
     from types import SimpleNamespace
 
@@ -329,7 +329,7 @@ def analyse_letters(jsonl: Path, truth: dict[str, list] | None = None, duration_
            'segment_to_movement_ended_ms_p50': percentile(seg_ended_ms, 50),
            'segment_to_movement_ended_ms_p99': percentile(seg_ended_ms, 99)}
     if truth is not None:
-        from .house_eval import house_outcomes
+        from .house_analysis import house_outcomes
 
         decisions = [SimpleNamespace(start_s=e['start'], end_s=e['end'], label=e['label'], camera=e['camera'],
                                      body_id=e['body_id'], accepted=True) for e in kept]

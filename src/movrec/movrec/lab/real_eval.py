@@ -1,4 +1,4 @@
-"""How well Autotag's tags match the annotated actions of real recordings (``python -m movrec.real_eval``).
+"""How well Autotag's tags match the annotated actions of real recordings (``python -m movrec.lab.real_eval``).
 
 For every bag under the folders that holds annotations (``truth.xml``, as ``movrec import-utkinect`` /
 ``import-mocap-csv --annotations truth`` write them) and autotag's result (``autotag.json``), each annotated
@@ -52,7 +52,7 @@ def match_actions(truth: list[Tag], spans: list[tuple[float, float]], bounded: b
 
 
 def evaluate(paths: list[str], tolerance: float = 0.5) -> dict:
-    from .autotag import find_bags, read_sidecar
+    from ..tagging.autotagger import find_bags, read_sidecar
 
     bags, _problems = find_bags(paths)
     per_set: dict[str, dict] = defaultdict(lambda: defaultdict(float))
@@ -93,7 +93,7 @@ def name_actions(bag: Path, labels: set[str] | None = None) -> int:
     """What a person does in the tag editor on an autotagged bag (through the editor's own API, in-process):
     where autotag found an annotated action, the tags over it are replaced by one tag with the action's name
     and the annotation's boundaries (delete, create, as on the page); then Save. Returns the tags named."""
-    from .tag_editor.server import EditorSession
+    from ..tagging.editor.server import EditorSession
 
     truth = [t for t in read_tags(bag / TRUTH_FILE) if labels is None or t.label in labels]
     session = EditorSession(bag)
@@ -123,7 +123,7 @@ def vocabulary(root: Path, work: Path, train_people: set[str], labels: set[str] 
     """Teach the recognizers the annotated actions of a set through autotag, the tag editor, export and train;
     test every recognizer and DTW-1NN on the people held out. ``root`` holds one bag per recording, named
     ``sXX_...`` by person (``movrec import-utkinect --annotations truth``)."""
-    from .cli import main as movrec
+    from ..cli import main as movrec
 
     bags = sorted(p.parent for p in root.rglob(TRUTH_FILE))
     out: dict = {'train_people': sorted(train_people), 'named': {}, 'accuracy': {}}

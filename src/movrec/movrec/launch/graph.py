@@ -41,7 +41,7 @@ from pathlib import Path
 from movement_ros.domains import DomainError, ensure_domain
 from movement_ros.model_paths import package_share
 
-from .errors import CommandError
+from ..errors import CommandError
 
 #: The discovery ranges of ROS 2 (``ROS_AUTOMATIC_DISCOVERY_RANGE``); loopback is the default here.
 DISCOVERY_RANGES = ('LOCALHOST', 'SUBNET', 'SYSTEM_DEFAULT', 'OFF')

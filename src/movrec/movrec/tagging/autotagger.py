@@ -604,7 +604,7 @@ def _death(exitcode: int | None) -> str:
 
 
 def load_recognizers(models: Sequence[str]) -> list[Any]:
-    from .registry import load_recognizer
+    from ..registry import load_recognizer
 
     return [load_recognizer(m) for m in models]
 

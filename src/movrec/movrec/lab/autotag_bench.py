@@ -1,12 +1,12 @@
 """Benchmark and evaluation of ``movrec autotag`` on synthesised house recordings.
 
-``python -m movrec.autotag_bench speed --work DIR``: hours of recording per second of the lean
+``python -m movrec.lab.autotag_bench speed --work DIR``: hours of recording per second of the lean
 reader + vectorised detection against the current per-frame path (the tag editor's
 ``load_recording`` + the node's loop frame by frame) on the same 1-hour bags (an Azure Kinect
 MarkerArray bag with two bodies, a Kinect v2 Skeleton bag), and ``movrec autotag`` over a
 folder of many bags with one process and with all cores. Prints a table and writes JSON.
 
-``python -m movrec.autotag_bench eval --work DIR``: a house tree (3 cameras, 2 bags each, two
+``python -m movrec.lab.autotag_bench eval --work DIR``: a house tree (3 cameras, 2 bags each, two
 people per bag, 20-60 s of idle between letters) holding the 120 canonical LASA test letters;
 autotag with both default models; segment F1 against the generation tags (the matching rule
 of ``replay-eval``: one to one, both boundaries within 0.3 s) and the accuracy of each
@@ -57,7 +57,7 @@ def _per_frame_path(bag: Path, minutes: float):
     reader (what the tag editor does for MarkerArray bags), the first body's arrays, the node's loop per frame."""
     from movement_common.bags import SkeletonBagReader, bag_info
 
-    from .tag_editor.recording import Recording, run_detection
+    from ..tagging.editor.recording import Recording, run_detection
 
     info = bag_info(bag, scan=False)
     stop = info.start_ns + int(minutes * 60e9)
@@ -78,7 +78,7 @@ def speed(work: Path, jobs: int, folder_bags: int, per_frame_minutes: float, pro
     from motion_detector.skeleton_input import detector_joints
     from movement_common.bags import bag_info, read_body_streams
 
-    from . import autotag
+    from ..tagging import autotagger as autotag
 
     results: dict = {'machine_cores': os.cpu_count(), 'load_average_at_start': os.getloadavg(), 'bags': {},
                      'profile': profile}
@@ -156,8 +156,8 @@ def evaluate_tree(work: Path, jobs: int) -> dict:
     from movement_common.tags import read_tags
     from movement_synthesis.house_synth import TRUTH_FILE, write_house_tree
 
-    from . import autotag
-    from .matching import match_tags
+    from ..matching import match_tags
+    from ..tagging import autotagger as autotag
 
     tree = work / 'eval_tree'
     if not tree.is_dir():
@@ -192,7 +192,7 @@ def evaluate_tree(work: Path, jobs: int) -> dict:
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog='python -m movrec.autotag_bench', description=__doc__.split('\n\n')[0])
+    p = argparse.ArgumentParser(prog='python -m movrec.lab.autotag_bench', description=__doc__.split('\n\n')[0])
     p.add_argument('what', choices=('speed', 'eval'))
     p.add_argument('--work', default='/tmp/movrec-autotag-bench', help='generated bags are kept here')
     p.add_argument('--jobs', type=int, default=os.cpu_count() or 1)

@@ -37,7 +37,7 @@ from movement_common.metrics import confusion_matrix, per_class_metrics, wilson_
 from movement_common.recognizer import UNKNOWN
 from movement_common.tags import Tag, is_letter_label
 
-from .matching import match_tags, overlap_tag
+from ..matching import match_tags, overlap_tag
 
 #: Boundary tolerance when segments are compared with tags (as ``movrec demo``).
 SEGMENT_TOLERANCE_S = 0.3

@@ -14,9 +14,9 @@ from motion_detector.skeleton_input import read_frame
 from movement_common.bags import SkeletonBagReader
 from movement_common.layouts import KINECT_V1, KINECT_V2
 from movement_common.tags import read_tags
-from movrec import autotag
 from movrec.cli import main
 from movrec.real_formats import read_joint_map, read_mocap_csv, read_utkinect, read_utkinect_labels
+from movrec.tagging import autotagger as autotag
 
 ROOT = Path(__file__).resolve().parents[1]
 REAL = Path('/work/shared/real-recordings')

@@ -6,9 +6,9 @@ from pathlib import Path
 import pytest
 
 from movement_common.tags import read_tags
-from movrec import autotag
 from movrec.cli import main
 from movrec.lab.real_eval import name_actions
+from movrec.tagging import autotagger as autotag
 
 REAL = Path('/work/shared/real-recordings')
 pytestmark = pytest.mark.skipif(not (REAL / 'BerkeleyMHAD.config.json').is_file(),

@@ -12,9 +12,9 @@ import pytest
 from movement_common.datasets import load_lasa
 from movement_common.tags import Tag, read_tags, write_tags
 from movement_synthesis.house_synth import TRUTH_FILE, write_house_tree
-from movrec import autotag
 from movrec.cli import main
 from movrec.matching import match_tags
+from movrec.tagging import autotagger as autotag
 
 ROOT = Path(__file__).resolve().parents[1]
 DMP = ROOT / 'ros2_ws' / 'models' / 'dmp_default.npz'

@@ -28,7 +28,7 @@ import pytest
 
 from movement_common.bags import BagError, SkeletonBagWriter, bag_info, read_frames
 from movement_common.tags import read_tags
-from movrec import autotag
+from movrec.tagging import autotagger as autotag
 
 ROOT = Path(__file__).resolve().parents[1]
 SHORT = ROOT / 'bags' / 'lasa_short'
@@ -203,7 +203,7 @@ def test_item3_fifos_and_devices_planted_in_a_bag_hang_nothing(tmp_path):
     out = guarded(f'''
         import json, warnings
         from pathlib import Path
-        from movrec import autotag
+        from movrec.tagging import autotagger as autotag
         from movrec.tagging.editor.server import EditorSession
         from movement_common.bags import BagError, bag_info
         warnings.simplefilter('ignore')
@@ -386,7 +386,7 @@ def test_item4_workers_die_with_their_parent(tmp_path):
     script = textwrap.dedent(f'''
         import os, time
         from pathlib import Path
-        from movrec import autotag
+        from movrec.tagging import autotagger as autotag
 
         def stuck(bag, *a, **k):
             (Path({str(pids)!r}) / str(os.getpid())).write_text('')

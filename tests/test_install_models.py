@@ -91,7 +91,7 @@ def test_install_models_refuses_a_foreign_model_and_a_missing_index(tmp_path):
 
 
 def test_params_file_from_the_checkout_else_from_the_installed_share(tmp_path, monkeypatch):
-    from movrec import graph
+    from movrec.launch import graph
 
     assert graph.default_params_file() == ROOT / 'src' / 'movrec_bringup' / 'config' / 'recognition.yaml'
     prefix = fake_prefix(tmp_path / 'install', 'movrec_bringup')

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from movement_common.tags import Tag
-from movrec import replay_eval as rv
+from movrec.lab import replay_analysis as rv
 
 TAGS = [Tag('A', 10.0, 12.0), Tag('B', 20.0, 24.0), Tag('C', 30.0, 31.0)]
 T = {'wall0': 1000.0, 'bag0': 0.0, 'rate': 10.0}  # sensor time s <-> wall 1000 + s / 10

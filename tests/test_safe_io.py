@@ -516,7 +516,7 @@ def test_item12_six_of_six_plots_its_interval(tmp_path):
 
 
 def test_item12_a_failing_plot_is_a_warning_and_the_json_comes_first(tmp_path, monkeypatch):
-    from movrec import replay_report
+    from movrec.lab import replay_report
     report = _report(5, 6)
     report['results']['original']['recognizers']['dmp']['confusion'] = 'not a matrix'
     report.update({'bags': ['b'], 'rate': 1.0, 'seed': 0, 'conditions': ['original'], 'runs': []})

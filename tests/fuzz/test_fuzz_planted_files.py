@@ -32,13 +32,13 @@ from movement_common.bags import (
     read_frames,
     read_metadata,
 )
-from movement_common.inputs import json_depth
 from movement_common.mcap_chunks import ChunkError, bounded_decompress
+from movement_common.inputs import json_depth
 from movement_common.outputs import OutputError
 from movement_common.tags import TagError, read_tags
 from movement_common.trajectory import Sample
 from movement_synthesis.synth import synthesize
-from movrec import autotag
+from movrec.tagging import autotagger as autotag
 
 from .conftest import case_limits, ci_cases
 

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from movrec import graph as launch
+from movrec.launch import graph as launch
 from movrec.launch.graph import Graph, NodeSpec
 
 #: A stand-in node: ready (argv[1]: the file to make) after argv[2] seconds, then idles until SIGINT.

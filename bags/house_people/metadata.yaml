@@ -8,7 +8,7 @@ rosbag2_bagfile_information:
       "layout": "kinect_v1", "parent_frame": "house", "pitch_deg": 0.0, "range_m":
       [0.8, 4.5], "rotation_xyzw": [0.5, 0.5, 0.5, 0.5], "translation_m": [0.0, 0.0,
       0.9], "yaw_deg": 0.0}'
-    movrec.generator: movrec make-bag --scene (movement_common.scene)
+    movrec.generator: movrec make-bag --scene (movement_synthesis.scene)
     movrec.layout: kinect_v1
     movrec.letters: '16'
     movrec.note: 'SYNTHESISED, not a real Kinect recording: LASA Handwriting Dataset
@@ -17,7 +17,7 @@ rosbag2_bagfile_information:
     movrec.scene: people
     movrec.seed: '22'
     movrec.source: LASA Handwriting Dataset (test split) and 
-      movement_common.everyday
+      movement_synthesis.everyday
     movrec.synthesised: 'true'
     movrec.tags: 'tags.xml and tags.csv in this directory: one tag per letter and
       per everyday movement (label _other:<kind>), sensor-time seconds; source names

@@ -2,7 +2,7 @@ rosbag2_bagfile_information:
   compression_format: ''
   compression_mode: ''
   custom_data:
-    movrec.generator: movrec make-bag (movement_common.synth)
+    movrec.generator: movrec make-bag (movement_synthesis.synth)
     movrec.layout: kinect_v1
     movrec.letters: '90'
     movrec.note: 'SYNTHESISED, not a real Kinect recording: LASA Handwriting Dataset

@@ -8,7 +8,7 @@ rosbag2_bagfile_information:
       "layout": "kinect_v1", "parent_frame": "house", "pitch_deg": 6.0, "range_m":
       [0.8, 4.5], "rotation_xyzw": [0.179783005, 0.721070248, 0.649254568, 0.161877345],
       "translation_m": [0.9, -1.6, 1.1], "yaw_deg": 62.0}'
-    movrec.generator: movrec make-bag --scene (movement_common.scene)
+    movrec.generator: movrec make-bag --scene (movement_synthesis.scene)
     movrec.layout: kinect_v1
     movrec.letters: '10'
     movrec.note: 'SYNTHESISED, not a real Kinect recording: LASA Handwriting Dataset
@@ -17,7 +17,7 @@ rosbag2_bagfile_information:
     movrec.scene: two_cameras
     movrec.seed: '23'
     movrec.source: LASA Handwriting Dataset (test split) and 
-      movement_common.everyday
+      movement_synthesis.everyday
     movrec.synthesised: 'true'
     movrec.tags: 'tags.xml and tags.csv in this directory: one tag per letter and
       per everyday movement (label _other:<kind>), sensor-time seconds; source names

@@ -279,7 +279,7 @@ BUNDLED_SCENES = (
 
 def build_scene(name: str, samples: Sequence[Sample], seed: int):
     """The :mod:`movement_synthesis.scene` scene ``name`` for these letters."""
-    from movement_common import scene
+    from movement_synthesis import scene
 
     n = len(samples)
     return {'everyday': lambda: scene.everyday_scene(samples, n, 'test', seed),

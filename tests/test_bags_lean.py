@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 import movement_common.bags as bags
+import movement_common.bags.reader as bag_reader
 from movement_common.bags import (
     SkeletonBagReader,
     SkeletonBagWriter,
@@ -62,7 +63,7 @@ def test_skeleton_bags_with_two_bodies(tmp_path, storage, layout):
 
 
 def test_azure_marker_bags_with_bodies_coming_and_going(tmp_path, monkeypatch):
-    monkeypatch.setattr(bags, 'LEAN_CHUNK', 97)  # groups split across chunks too
+    monkeypatch.setattr(bag_reader, 'LEAN_CHUNK', 97)  # groups split across chunks too
     write_marker_bag(tmp_path / 'azure', _two_bodies(AZURE_KINECT, drop_p=0.02))
     streams = read_body_streams(tmp_path / 'azure', joints=lambda lay: [lay.right_hand, lay.left_shoulder])
     full = _full(tmp_path / 'azure')
@@ -72,7 +73,7 @@ def test_azure_marker_bags_with_bodies_coming_and_going(tmp_path, monkeypatch):
 
 def test_bundled_bag_and_fallback_to_full_deserialisation(monkeypatch):
     (lean,) = read_body_streams(BAGS / 'lasa_short')
-    monkeypatch.setattr(bags, '_lean_skeletons', lambda *a: (_ for _ in ()).throw(ValueError('foreign')))
+    monkeypatch.setattr(bag_reader, '_lean_skeletons', lambda *a: (_ for _ in ()).throw(ValueError('foreign')))
     (slow,) = read_body_streams(BAGS / 'lasa_short')
     assert np.array_equal(lean.t_ns, slow.t_ns) and np.array_equal(lean.positions, slow.positions)
     _assert_same([lean], _full(BAGS / 'lasa_short'))

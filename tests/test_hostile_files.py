@@ -325,7 +325,7 @@ def test_item4_a_decompression_bomb_is_stopped_at_the_size_the_chunk_declares(tm
 
 def test_item4_a_chunk_index_claiming_more_than_the_file_is_refused_before_allocating(tmp_path):
     from movement_common.bags import read_body_streams
-    from movement_common.mcap_chunks import MAX_CHUNK_BYTES, ChunkError, bounded_decompress
+    from movement_common.bags.mcap_chunks import MAX_CHUNK_BYTES, ChunkError, bounded_decompress
 
     bag = _copy_short(tmp_path)
     mcap = bag / 'lasa_short.mcap'
@@ -586,9 +586,9 @@ def test_item9_class_folder_names_follow_the_label_rule(tmp_path):
 
 @pytest.mark.parametrize('reader', ['trajectory', 'kinect', 'tags'])
 def test_also_one_huge_csv_line_is_refused_before_it_is_split(tmp_path, reader):
+    from movement_common.bags.kinect_csv import read_kinect_csv
     from movement_common.datasets import DataError, read_trajectory_csv
     from movement_common.tags import TagError
-    from movrec.commands.recordings import read_kinect_csv
 
     line = '1,' * 2_000_000 + '1\n'  # 4 MB: 2 million cells
     path = tmp_path / ('tags.csv' if reader == 'tags' else 'x.csv')

@@ -13,7 +13,8 @@ import numpy as np
 import pytest
 
 import movement_common.bags as bags
-import movement_common.mcap_chunks as mcap_chunks
+import movement_common.bags.mcap_chunks as mcap_chunks
+import movement_common.bags.reader as bag_reader
 from movement_common.bags import (
     MARKER_ARRAY_TYPE,
     SkeletonBagReader,
@@ -96,7 +97,7 @@ def _assert_same(path: Path, monkeypatch) -> list:
     """The lean reader's streams equal the full deserialisation's, without falling back to it."""
     full = _full(path)
     with monkeypatch.context() as m:
-        m.setattr(bags, '_streams_from_reader', lambda *a: pytest.fail('fell back to full deserialisation'))
+        m.setattr(bag_reader, '_streams_from_reader', lambda *a: pytest.fail('fell back to full deserialisation'))
         streams = read_body_streams(path, joints=JOINTS)
     assert sorted((s.topic, s.body_id) for s in streams) == sorted(full)
     for s in streams:
@@ -152,7 +153,7 @@ def test_messages_written_out_of_log_time_order(tmp_path, monkeypatch):
 
 
 def _chunks(path: Path) -> list:
-    reader = bags._open_reader(path)
+    reader = bag_reader._open_reader(path)
     try:
         return list(reader.storages[0].chunks)
     finally:

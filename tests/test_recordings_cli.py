@@ -106,7 +106,7 @@ def test_make_bag_from_a_directory_in_sqlite3(tmp_path, capsys):
 
 
 def test_failed_make_bag_leaves_nothing(tmp_path, capsys, monkeypatch):
-    import movement_common.bags as bags
+    import movement_common.bags.writer as bags  # where the writer looks serialize_skeleton up
 
     real = bags.serialize_skeleton
     calls = {'n': 0}

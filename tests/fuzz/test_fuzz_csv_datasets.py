@@ -15,10 +15,10 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from movement_common.bags import BagError
+from movement_common.bags.kinect_csv import read_kinect_csv
 from movement_common.datasets import DataError, load_labelled_dir, read_trajectory_csv, write_labelled_dir
 from movement_common.outputs import OutputError
 from movement_common.trajectory import Sample, TrajectoryError, preprocess_sample
-from movrec.commands.recordings import read_kinect_csv
 
 WORK = Path(tempfile.mkdtemp(prefix='movrec-fuzz-csv.'))
 

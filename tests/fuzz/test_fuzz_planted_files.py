@@ -32,7 +32,7 @@ from movement_common.bags import (
     read_frames,
     read_metadata,
 )
-from movement_common.mcap_chunks import ChunkError, bounded_decompress
+from movement_common.bags.mcap_chunks import ChunkError, bounded_decompress
 from movement_common.inputs import json_depth
 from movement_common.outputs import OutputError
 from movement_common.tags import TagError, read_tags

@@ -61,7 +61,8 @@ import numpy as np
 
 from movement_common import open_set
 from movement_common.augmentation import random_time_warps, writer_variations
-from movement_common.recognizer import Recognizer, fit_temperature, softmax
+from movement_common.calibration import fit_temperature
+from movement_common.recognizer import Recognizer, softmax
 from movement_common.selection import PREPROCESSING_CHOICES
 from movement_common.trajectory import DURATION, N_POINTS, head, preprocess, preprocess_sample
 

@@ -61,8 +61,9 @@ import numpy as np
 from hmmlearn.hmm import GaussianHMM
 
 from movement_common.augmentation import writer_variations
+from movement_common.calibration import fit_temperature
 from movement_common.corruption import add_white_noise, broken_pen
-from movement_common.recognizer import Recognizer, fit_temperature, softmax
+from movement_common.recognizer import Recognizer, softmax
 from movement_common.selection import PREPROCESSING_CHOICES
 from movement_common.trajectory import head
 

@@ -30,7 +30,9 @@ from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 
-if TYPE_CHECKING:
+from .trajectory import TrajectoryError
+
+if TYPE_CHECKING:  # annotations only: the recognizer base imports this module (its fallback stream)
     from .recognizer import Recognition, Recognizer
 
 
@@ -83,8 +85,6 @@ class BufferedStream:
         self._x.append(np.asarray(p, dtype=float))
 
     def scores(self) -> np.ndarray | None:
-        from .trajectory import TrajectoryError
-
         if len(self._t) < 3:
             return None
         try:

@@ -23,6 +23,9 @@ import numpy as np
 
 from . import open_set
 from .model_io import ModelFile, ModelFileError, load_model, save_model
+from .online import BufferedStream
+from .selection import cross_validate, select_config
+from .tags import label_problem
 from .trajectory import DURATION, N_POINTS, Sample, TrajectoryError, preprocess, preprocess_sample
 
 UNKNOWN = 'unknown'
@@ -60,42 +63,6 @@ def softmax(logits: np.ndarray) -> np.ndarray:
     z = z - np.max(z)
     e = np.exp(z)
     return e / e.sum()
-
-
-def fit_temperature(logits: np.ndarray, true: np.ndarray, bounds: tuple[float, float] = (1e-3, 1e3)) -> float:
-    """The temperature T that makes ``softmax(logits / T)`` the best probabilities for held-out examples.
-
-    ``logits`` (n, classes) are a recognizer's raw class statistics (negative distances,
-    per-frame log-likelihoods) for examples it was not fitted on, ``true`` their class
-    indices. T minimises the mean negative log-likelihood of the true classes (temperature
-    scaling, Guo et al. 2017; targets lightly smoothed), searched over log T within ``bounds`` times the
-    logits' spread:
-    a confidence of 0.9 then means about nine right in ten, instead of the 1.00 or 0.1 that a
-    fixed temperature gives whatever the data.
-    """
-    from scipy.optimize import minimize_scalar
-
-    z = np.asarray(logits, dtype=float)
-    y = np.asarray(true, dtype=int)
-    if z.ndim != 2 or len(z) != len(y) or not len(y) or z.shape[1] < 2:
-        return 1.0
-    z = z - z.max(axis=1, keepdims=True)
-    spread = float(np.median(-np.sort(z, axis=1)[:, -2]))  # gap between the best two: the logits' unit
-    if not np.isfinite(spread) or spread <= 0:
-        spread = 1.0
-
-    # Targets smoothed by a Laplace-like pseudo-count: n held-out examples all right do not prove an error rate
-    # below about 1/(n + 2), so T does not run to zero (confidence 1.00 for everything) when none is wrong.
-    alpha = 1.0 / (len(y) + 2)
-
-    def nll(log_t: float) -> float:
-        a = z / np.exp(log_t)
-        log_p = a - (np.log(np.exp(a - a.max(axis=1, keepdims=True)).sum(axis=1)) + a.max(axis=1))[:, None]
-        return float(-np.mean((1.0 - alpha) * log_p[np.arange(len(y)), y] + alpha * log_p.mean(axis=1)))
-
-    lo, hi = np.log(spread * bounds[0]), np.log(spread * bounds[1])
-    best = minimize_scalar(nll, bounds=(lo, hi), method='bounded', options={'xatol': 1e-3})
-    return float(np.exp(best.x))
 
 
 class Recognizer(ABC):
@@ -189,8 +156,6 @@ class Recognizer(ABC):
                                folds: np.ndarray, k: int) -> np.ndarray:
         """Class logits (n, classes in sorted order) of each preprocessed example in ``xs`` from a model fitted
         on the other folds. Subclasses may do the same faster (the DMP recognizer: one distance matrix)."""
-        from .selection import cross_validate
-
         return cross_validate(lambda: cls(base, **overrides), xs, labels, folds, k)
 
     @property
@@ -213,8 +178,6 @@ class Recognizer(ABC):
         labels = [str(label) for label in labels]
         if len(trajectories) != len(labels) or not trajectories:
             raise ValueError('need as many labels as trajectories, and at least one of each')
-        from .tags import label_problem
-
         problem = next((p for p in map(label_problem, set(labels)) if p), None)
         if problem:  # the tag files' rule, the same everywhere: a class name becomes a label in tag files
             raise ValueError(f'class name: {problem}')
@@ -249,8 +212,6 @@ class Recognizer(ABC):
         """
         selection = None
         if self.config_name == 'auto':
-            from .selection import select_config
-
             chosen, selection = select_config(type(self), samples, seed=int(self.config.get('seed', 0)), log=log,
                                               fixed=self._overrides)
             self.config = self.make_config('default', **{**self._overrides, **chosen})
@@ -273,8 +234,6 @@ class Recognizer(ABC):
         The fallback buffers the points and recognizes the prefix (``partial=True``) at each read-out;
         recognizers with incremental early recognition override it.
         """
-        from .online import BufferedStream
-
         return BufferedStream(self)
 
     def _check_input(self, x: np.ndarray) -> np.ndarray:

@@ -37,6 +37,7 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
+from .calibration import fit_temperature
 from .trajectory import Sample, preprocess_sample
 
 #: Preprocessing alternatives both recognizers' selection tries first (:func:`~.trajectory.normalize_positions`):
@@ -102,8 +103,6 @@ def cross_validate(make: Callable[[], object], xs: Sequence[np.ndarray], labels:
 def held_out_nll(logits: np.ndarray, true: np.ndarray) -> np.ndarray:
     """Negative log-likelihood of each example's true class after temperature scaling (:func:`fit_temperature`):
     a scale-free measure of the margins, which tells apart candidates that classify equally many right."""
-    from .recognizer import fit_temperature
-
     t = fit_temperature(logits, true)
     z = logits / t
     z = z - z.max(axis=1, keepdims=True)

@@ -55,7 +55,8 @@ def test_early_curve_classifies_beginnings_as_partial():
 
 
 def test_fit_temperature_follows_the_held_out_errors():
-    from movement_common.recognizer import fit_temperature, softmax
+    from movement_common.calibration import fit_temperature
+    from movement_common.recognizer import softmax
 
     rng = np.random.default_rng(0)
     n, c = 200, 10

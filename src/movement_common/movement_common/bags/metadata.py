@@ -28,6 +28,9 @@ _METADATA_TYPES: dict[str, type | tuple[type, ...]] = {
     'topics_with_message_count': list, 'custom_data': dict, 'duration': dict, 'starting_time': dict,
     'message_count': int, 'compression_format': str, 'compression_mode': str, 'ros_distro': str}
 
+#: Storage files of a rosbag2 bag (the mcap and sqlite3 plugins).
+STORAGE_SUFFIXES = ('.mcap', '.db3')
+
 
 class BagError(ValueError):
     """An unusable bag; the message names the bag (and the topic and message index)."""
@@ -134,3 +137,14 @@ def read_metadata(path: str | os.PathLike) -> dict:
             raise BagError(f'{meta}: {key} is a {type(info[key]).__name__}, expected a '
                            f'{kind.__name__ if isinstance(kind, type) else kind[0].__name__}')
     return info
+
+
+def is_bag_dir(path: Path) -> bool:
+    """A directory that is a bag: its ``metadata.yaml``, or storage files without one (a bag whose metadata was
+    lost or never written). The one rule of Autotag's search and of what the writer may replace."""
+    try:
+        if (path / 'metadata.yaml').is_file():
+            return True
+        return path.is_dir() and any(f.suffix in STORAGE_SUFFIXES for f in path.iterdir())
+    except OSError:
+        return False

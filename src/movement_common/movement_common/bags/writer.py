@@ -10,7 +10,7 @@ from typing import Any
 
 from ..outputs import OutputError, check_output_dir, replace_dir, staging_dir, write_text
 from .frames import SkeletonFrame, serialize_skeleton
-from .metadata import DEFAULT_TOPIC, STORAGES, TAG_FILES, BagError, check_topic_name
+from .metadata import DEFAULT_TOPIC, STORAGE_SUFFIXES, STORAGES, TAG_FILES, BagError, check_topic_name, is_bag_dir
 from .typestore import SKELETON_TYPE, typestore
 
 # --- writing --------------------------------------------------------------------------------------------
@@ -36,7 +36,7 @@ class SkeletonBagWriter:
             raise BagError(str(exc)) from None
         if self.path.exists() and not overwrite:
             raise BagError(f'{self.path}: exists already (use --force to replace it)')
-        if self.path.exists() and not _is_bag(self.path):
+        if self.path.exists() and not is_bag_dir(self.path):
             raise BagError(f'{self.path}: exists and is not a bag; not replacing it')
         self.storage, self.topic, self.overwrite = storage, topic, overwrite
         self.custom_data = dict(custom_data or {})
@@ -73,7 +73,7 @@ class SkeletonBagWriter:
 
     def add_file(self, name: str, text: str) -> None:
         """A file to store inside the bag directory (e.g. ``tags.xml``), written on commit."""
-        if Path(name).name != name or name in ('metadata.yaml',) or name.endswith(('.mcap', '.db3')):
+        if Path(name).name != name or name in ('metadata.yaml',) or name.endswith(STORAGE_SUFFIXES):
             raise BagError(f'{name!r} cannot be stored inside a bag directory')
         self._extra[name] = text
 
@@ -91,7 +91,7 @@ class SkeletonBagWriter:
             for name, text in self._extra.items():
                 write_text(staged / name, text)
             try:
-                replace_dir(staged, self.path, _is_bag, 'bag')
+                replace_dir(staged, self.path, is_bag_dir, 'bag')
             except OutputError as exc:
                 raise BagError(str(exc)) from None
         finally:
@@ -101,10 +101,6 @@ class SkeletonBagWriter:
         if self._tmp_parent is not None:
             shutil.rmtree(self._tmp_parent, ignore_errors=True)
             self._tmp_parent = None
-
-
-def _is_bag(path: Path) -> bool:
-    return (path / 'metadata.yaml').is_file()
 
 
 def find_tag_file(bag: str | os.PathLike) -> Path | None:

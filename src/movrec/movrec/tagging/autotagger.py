@@ -41,7 +41,16 @@ from typing import Any
 
 import numpy as np
 
-from movement_common.bags import MAX_SPAN_S, TAG_FILES, BagError, BodyStream, SpanWarning, read_body_streams
+from movement_common.bags import (
+    MAX_SPAN_S,
+    STORAGE_SUFFIXES,
+    TAG_FILES,
+    BagError,
+    BodyStream,
+    SpanWarning,
+    is_bag_dir,
+    read_body_streams,
+)
 from movement_common.inputs import read_json_bounded
 from movement_common.outputs import csv_safe_cell, open_lock, write_text, write_with
 from movement_common.tags import Tag, TagError, read_tags, write_tag_files
@@ -72,7 +81,7 @@ def find_bags(paths: Iterable[str | os.PathLike]) -> tuple[list[Path], list[tupl
         if not p.exists():
             problems.append((p, 'no such file or directory'))
             continue
-        if _is_bag(p):
+        if is_bag_dir(p):
             bags.append(p)
             continue
         if not p.is_dir():
@@ -84,29 +93,20 @@ def find_bags(paths: Iterable[str | os.PathLike]) -> tuple[list[Path], list[tupl
 
         for dirpath, dirnames, _files in os.walk(p, onerror=onerror):
             d = Path(dirpath)
-            if d != p and _is_bag(d):
+            if d != p and is_bag_dir(d):
                 bags.append(d)
                 dirnames[:] = []
                 continue
             dirnames[:] = sorted(n for n in dirnames if not n.startswith('.'))
-            if d == p and _is_bag(d):
+            if d == p and is_bag_dir(d):
                 bags.append(d)
                 dirnames[:] = []
     return sorted(set(bags)), problems
 
 
-def _is_bag(d: Path) -> bool:
-    try:
-        if (d / 'metadata.yaml').is_file():
-            return True
-        return d.is_dir() and any(f.suffix in ('.mcap', '.db3') for f in d.iterdir())
-    except OSError:
-        return False
-
-
 def bag_mtime_ns(bag: Path) -> int:
     """Newest modification time of the bag's own files (metadata and storage files)."""
-    times = [f.stat().st_mtime_ns for f in bag.iterdir() if f.name == 'metadata.yaml' or f.suffix in ('.mcap', '.db3')]
+    times = [f.stat().st_mtime_ns for f in bag.iterdir() if f.name == 'metadata.yaml' or f.suffix in STORAGE_SUFFIXES]
     return max(times, default=0)
 
 

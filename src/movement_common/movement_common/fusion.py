@@ -37,6 +37,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from .house import HouseModel
+from .intervals import overlap
 from .recognizer import UNKNOWN
 
 
@@ -234,7 +235,7 @@ class Decision:
 
 
 def iou(a0: float, a1: float, b0: float, b1: float) -> float:
-    inter = max(0.0, min(a1, b1) - max(a0, b0))
+    inter = overlap(a0, a1, b0, b1)
     union = max(a1, b1) - min(a0, b0)
     return inter / union if union > 0 else 0.0
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from movement_common.intervals import most_overlapping
+
 #: Boundary tolerance when segments are compared with tags (the issue's F1 criterion).
 TOLERANCE_S = 0.3
 
@@ -25,9 +27,4 @@ def match_tags(segments: list[tuple[float, float]], tags, tolerance: float = TOL
 
 def overlap_tag(a: float, b: float, tags) -> int | None:
     """The tag overlapping [a, b] most, for labelling a segment whose boundaries are off."""
-    best, best_ov = None, 0.0
-    for j, tag in enumerate(tags):
-        ov = min(b, tag.end_s) - max(a, tag.start_s)
-        if ov > best_ov:
-            best, best_ov = j, ov
-    return best
+    return most_overlapping(a, b, ((tag.start_s, tag.end_s) for tag in tags))

@@ -25,11 +25,12 @@ from pathlib import Path
 
 import numpy as np
 
+from movement_common.intervals import overlap
 from movement_common.online import OnlineMovement
 from movement_common.recognizer import Recognizer
 from movement_common.tags import Tag, read_tags
 
-from .replay_analysis import EARLY_FRACTIONS, Letter, early_curve, overlap
+from .replay_analysis import EARLY_FRACTIONS, Letter, early_curve
 
 #: The recognizer nodes' partial parameters in ``movrec_bringup/config/recognition.yaml`` (read from there).
 NODE_PARTIAL_DEFAULTS = {'partial_rate_hz': 10.0, 'partial_trim_s': 0.3, 'min_points': 8, 'min_duration_s': 0.25}

@@ -32,12 +32,13 @@ from movement_common.fusion import (
     shape_of,
 )
 from movement_common.house import HouseModel
+from movement_common.intervals import overlap
 from movement_common.recognizer import Recognizer
 from movement_common.tags import Tag, is_letter_label
 from movement_common.trajectory import TrajectoryError
 from movement_synthesis.scene import tag_source_fields
 
-from .replay_analysis import letter_outcomes, match_by_overlap, overlap
+from .replay_analysis import letter_outcomes, match_by_overlap
 
 RECOGNIZERS = ('dmp', 'hmm')
 

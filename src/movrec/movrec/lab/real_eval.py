@@ -22,6 +22,7 @@ import sys
 from collections import defaultdict
 from pathlib import Path
 
+from movement_common.intervals import overlap
 from movement_common.tags import Tag, read_tags
 from movement_synthesis.house_synth import TRUTH_FILE
 
@@ -35,10 +36,10 @@ def match_actions(truth: list[Tag], spans: list[tuple[float, float]], bounded: b
     used: set[int] = set()
     acts = [t for t in truth if t.label != IDLE_LABEL]
     for tg in acts:
-        over = [i for i, (s, e) in enumerate(spans) if min(e, tg.end_s) - max(s, tg.start_s) > 0]
+        over = [i for i, (s, e) in enumerate(spans) if overlap(s, e, tg.start_s, tg.end_s) > 0]
         used.update(over)
         own = len(over) == 1 and not any(
-            o is not tg and min(spans[over[0]][1], o.end_s) - max(spans[over[0]][0], o.start_s) > 0 for o in acts)
+            o is not tg and overlap(spans[over[0]][0], spans[over[0]][1], o.start_s, o.end_s) > 0 for o in acts)
         ok_b = own and abs(spans[over[0]][0] - tg.start_s) <= tolerance and abs(
             spans[over[0]][1] - tg.end_s) <= tolerance
         rows.append({'label': tg.label, 'start': tg.start_s, 'end': tg.end_s, 'found': bool(over), 'own': own,
@@ -47,7 +48,7 @@ def match_actions(truth: list[Tag], spans: list[tuple[float, float]], bounded: b
     idle = [t for t in truth if t.label == IDLE_LABEL]
     idle_s = sum(t.end_s - t.start_s for t in idle)
     in_idle = sum(1 for i, (s, e) in enumerate(spans) if i not in used and any(
-        min(e, t.end_s) - max(s, t.start_s) > 0 for t in idle))
+        overlap(s, e, t.start_s, t.end_s) > 0 for t in idle))
     return {'actions': rows, 'unmatched': len(spans) - len(used), 'idle_s': idle_s, 'idle_tags': in_idle}
 
 
@@ -104,10 +105,10 @@ def name_actions(bag: Path, labels: set[str] | None = None) -> int:
     found = [(t['start'] + t0, t['end'] + t0) for t in session.state()['tags']]
     named = 0
     for tg in truth:
-        if not any(min(e, tg.end_s) - max(s, tg.start_s) > 0 for s, e in found):
+        if not any(overlap(s, e, tg.start_s, tg.end_s) > 0 for s, e in found):
             continue  # autotag did not find it: nothing to name
         tags = session.state()['tags']
-        over = [i for i, t in enumerate(tags) if min(t['end'], tg.end_s - t0) - max(t['start'], tg.start_s - t0) > 0]
+        over = [i for i, t in enumerate(tags) if overlap(t['start'], t['end'], tg.start_s - t0, tg.end_s - t0) > 0]
         if any(tags[i]['label'] != 'movement' for i in over):
             continue  # overlaps an action named already (annotations that overlap)
         if over:  # one tag over several actions is split: the person draws each action's own boundaries

@@ -33,6 +33,7 @@ from pathlib import Path
 
 import numpy as np
 
+from movement_common.intervals import overlap
 from movement_common.metrics import confusion_matrix, per_class_metrics, wilson_interval
 from movement_common.recognizer import UNKNOWN
 from movement_common.tags import Tag, is_letter_label
@@ -172,10 +173,6 @@ def read_record_bag(path: str | Path) -> RunData:
 
 
 # --- matching ----------------------------------------------------------------------------------------
-
-def overlap(a0: float, a1: float, b0: float, b1: float) -> float:
-    return max(0.0, min(a1, b1) - max(a0, b0))
-
 
 def match_by_overlap(intervals: Sequence[tuple[float, float]], tags: Sequence[Tag]) -> dict[int, int]:
     """Interval index -> tag index, one to one, largest overlap first; pairs need a positive overlap."""

@@ -52,6 +52,7 @@ from movement_common.bags import (
     read_body_streams,
 )
 from movement_common.inputs import read_json_bounded
+from movement_common.intervals import most_overlapping, overlap
 from movement_common.outputs import csv_safe_cell, open_lock, write_text, write_with
 from movement_common.tags import Tag, TagError, read_tags, write_tag_files
 
@@ -231,11 +232,7 @@ def merge_tags(existing: Sequence[Tag], detected: Sequence[Tag]) -> tuple[list[T
     kept = [t for t in existing if not is_autotag_tag(t)]
     out = list(kept)
     for d in detected:
-        best, best_ov = None, 0.0
-        for k, t in enumerate(out[:len(kept)]):
-            ov = min(d.end_s, t.end_s) - max(d.start_s, t.start_s)
-            if ov > best_ov:
-                best, best_ov = k, ov
+        best = most_overlapping(d.start_s, d.end_s, ((t.start_s, t.end_s) for t in out[:len(kept)]))
         if best is None:
             out.append(d)
         elif d.suggested:
@@ -375,12 +372,8 @@ class BagResult:
 
 def _labels_from_tags(movements: list[dict], tags: Sequence[Tag]) -> None:
     for m in movements:
-        best, best_ov = DETECTED_LABEL, 0.0
-        for t in tags:
-            ov = min(m['end'], t.end_s) - max(m['start'], t.start_s)
-            if ov > best_ov:
-                best, best_ov = t.label, ov
-        m['label'] = best
+        best = most_overlapping(m['start'], m['end'], ((t.start_s, t.end_s) for t in tags))
+        m['label'] = DETECTED_LABEL if best is None else tags[best].label
 
 
 def process_bag(bag: Path, settings: Settings, recognizers: Sequence[Any] = (), force: bool = False,
@@ -450,10 +443,10 @@ def _export_samples(bag: Path, per_stream: Sequence[tuple], tags: Sequence[Tag],
 
     samples = []
     for tag in tags:
-        def overlap(item: tuple, tag: Tag = tag) -> float:
-            return sum(max(0.0, min(m.end, tag.end_s) - max(m.start, tag.start_s)) for m in item[1])
+        def tag_overlap(item: tuple, tag: Tag = tag) -> float:
+            return sum(overlap(m.start, m.end, tag.start_s, tag.end_s) for m in item[1])
 
-        s, _moves, hand_person, t = max(per_stream, key=overlap)
+        s, _moves, hand_person, t = max(per_stream, key=tag_overlap)
         points = s.common().reshape(s.n_frames, -1) if all_joints else hand_person
         got, _skipped = tag_samples([tag], t, points, f'{bag}:{s.topic}:{s.body_id}')
         for g in got:

@@ -17,6 +17,7 @@ import time
 from abc import ABC, abstractmethod
 from collections.abc import Sequence
 from dataclasses import dataclass
+from pathlib import Path
 from typing import ClassVar
 
 import numpy as np
@@ -362,3 +363,12 @@ def check_segment(t: np.ndarray, x: np.ndarray, min_points: int = SEGMENT_MIN_PO
     if float(np.max(np.ptp(x, axis=0))) < min_extent_m:
         raise TrajectoryError('zero-extent segment')
     return t, x
+
+
+def load_model_for(kind: str, cls: type[Recognizer], path: Path) -> Recognizer:
+    """Load ``path`` and insist that it holds a ``kind`` model (a clear ModelFileError otherwise): the
+    recognizer nodes' and ``movrec house-eval``'s loader."""
+    model = load_model(path)
+    if model.kind != kind:
+        raise ModelFileError(f'{path}: holds a {model.kind!r} model, this node recognizes with {kind!r}')
+    return cls.from_model_file(model, source=str(path))

@@ -40,7 +40,7 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from std_msgs.msg import String
 
-from movement_common.model_io import ModelFileError, load_model
+from movement_common.model_io import ModelFileError
 from movement_common.online import OnlineMovement
 from movement_common.recognizer import (
     SEGMENT_MIN_DURATION_S,
@@ -48,6 +48,7 @@ from movement_common.recognizer import (
     SEGMENT_MIN_POINTS,
     Recognizer,
     check_segment,
+    load_model_for,
 )
 from movement_common.trajectory import TrajectoryError
 from movement_interfaces.msg import ClassHypothesis, MotionSample, MovementSegment, Recognition
@@ -120,14 +121,6 @@ class MovementBuffer:
 def load_class(class_path: str) -> type[Recognizer]:
     module, _, name = class_path.partition(':')
     return getattr(importlib.import_module(module), name)
-
-
-def load_model_for(kind: str, cls: type[Recognizer], path: Path) -> Recognizer:
-    """Load ``path`` and insist that it holds a ``kind`` model (a clear ModelFileError otherwise)."""
-    model = load_model(path)
-    if model.kind != kind:
-        raise ModelFileError(f'{path}: holds a {model.kind!r} model, this node recognizes with {kind!r}')
-    return cls.from_model_file(model, source=str(path))
 
 
 class RecognizerNode(Node):

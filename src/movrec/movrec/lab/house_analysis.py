@@ -33,7 +33,14 @@ from movement_common.fusion import (
 )
 from movement_common.house import HouseModel
 from movement_common.intervals import overlap
-from movement_common.recognizer import Recognizer
+from movement_common.recognizer import (
+    SEGMENT_MIN_DURATION_S,
+    SEGMENT_MIN_EXTENT_M,
+    SEGMENT_MIN_POINTS,
+    Recognizer,
+    check_segment,
+    load_model_for,
+)
 from movement_common.tags import Tag, is_letter_label
 from movement_common.trajectory import TrajectoryError
 from movement_synthesis.scene import tag_source_fields
@@ -47,7 +54,7 @@ def load_default_models() -> dict[str, Recognizer]:
     """The graph's default DMP and HMM models (ros2_ws/models, as the nodes find them)."""
     from dmp_recognizer.recognizer import DmpRecognizer
     from hmm_recognizer.recognizer import HmmRecognizer
-    from movement_ros.recognizer_node import default_model_path, load_model_for
+    from movement_ros.model_paths import default_model_path
 
     return {'dmp': load_model_for('dmp', DmpRecognizer, default_model_path('dmp')),
             'hmm': load_model_for('hmm', HmmRecognizer, default_model_path('hmm'))}
@@ -88,11 +95,8 @@ def body_position(frames: Sequence[SkeletonFrame], start_s: float, end_s: float)
 def recognize_body(frames: Sequence[SkeletonFrame], camera: str, models: Mapping[str, Recognizer],
                    detector: dict | None = None) -> BodyResult:
     """Detector and recognizers over one body's frames, as the nodes run them."""
-    from movement_ros.recognizer_node import PARAMS, check_segment
-
     from ..tagging.editor.recording import recording_of_frames, run_detection
 
-    defaults = {p.name: p.default for p in PARAMS}
     rec = recording_of_frames(frames)
     det = run_detection(rec, detector or {})
     body = int(frames[0].body_id)
@@ -103,8 +107,9 @@ def recognize_body(frames: Sequence[SkeletonFrame], camera: str, models: Mapping
             began = time.perf_counter()
             dims = int(model.n_dims or 2)
             try:
-                tc, xc = check_segment(t, x[:, :dims], defaults['min_points'], defaults['min_duration_s'],
-                                       defaults['min_extent_m'])
+                # the recognizer node's default bounds
+                tc, xc = check_segment(t, x[:, :dims], SEGMENT_MIN_POINTS, SEGMENT_MIN_DURATION_S,
+                                       SEGMENT_MIN_EXTENT_M)
             except TrajectoryError:
                 continue
             r = model.recognize(tc, xc)

@@ -4,7 +4,8 @@ what robots and taggers run, and no package's modules import each other in a cir
 
 - ``movement_common`` (the runtime core every node installs) imports no workspace package and no ``rclpy``;
 - ``movement_synthesis`` (data synthesis for tests, benchmarks, ``make-bag``) imports only the core;
-- only ``movrec`` imports ``movrec``; ``movrec.tagging`` never imports ``movrec.lab``;
+- only ``movrec`` imports ``movrec``; ``movrec.tagging`` never imports ``movrec.lab``; neither imports a ROS
+  node module or ``rclpy`` (they call the pure functions the nodes call);
 - no import circle inside any package (module-level and function-level imports alike: an import moved into a
   function still makes the two modules need each other; only ``if TYPE_CHECKING:`` imports, for annotations,
   are left out);
@@ -139,6 +140,19 @@ def test_only_movrec_imports_movrec(graph):
 def test_tagging_never_imports_the_lab(graph):
     assert {'movrec.tagging', 'movrec.lab'} <= set(graph['movrec'])
     bad = violations(graph, lambda pkg, mod, t: mod.startswith('movrec.tagging') and t.startswith('movrec.lab'))
+    assert bad == []
+
+
+def is_node_module(name: str) -> bool:
+    """A ROS node's module (``<pkg>.node``, ``movement_ros.recognizer_node``, ...) or rclpy itself."""
+    last = name.rsplit('.', 1)[-1]
+    return top(name) == 'rclpy' or last == 'node' or last.endswith('_node')
+
+
+def test_the_lab_and_tagging_run_the_nodes_code_without_ros(graph):
+    """Offline evaluation and tagging call the same pure functions the nodes call, never a node module."""
+    bad = violations(graph, lambda pkg, mod, t: mod.startswith(('movrec.lab', 'movrec.tagging'))
+                     and is_node_module(t))
     assert bad == []
 
 

@@ -45,19 +45,21 @@ written with a leading ``'`` and read back without it.
 
 from __future__ import annotations
 
+import contextlib
 import csv
+import fcntl
 import io
 import math
 import os
 import unicodedata
 import xml.parsers.expat
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
 from .inputs import MAX_SPAN_S
-from .outputs import csv_cell_value, csv_safe_cell, write_text, write_together
+from .outputs import csv_cell_value, csv_safe_cell, open_lock, write_text, write_together
 
 #: Tolerance of tag-time comparisons (float64 resolution of epoch seconds is ~0.25 µs).
 TIME_TOLERANCE_S = 1e-6
@@ -347,3 +349,30 @@ def check_tags_within(tags: Sequence[Tag], start_s: float, end_s: float, name: s
             where = f'{name}:{tag.line}' if tag.line else name
             raise TagError(f'{where}: tag {k} ({tag.label!r}, {tag.start_s:.3f}-{tag.end_s:.3f} s) lies outside '
                            f'the bag\'s time range {start_s:.3f}-{end_s:.3f} s')
+
+
+def tag_paths(tags: Path) -> tuple[Path, Path]:
+    """The XML and CSV files a save writes: the named file and its sibling of the other format."""
+    return tags.with_suffix('.xml'), tags.with_suffix('.csv')
+
+
+def tag_lock_path(tags: Path) -> Path:
+    """The lock file of a tag file pair (``.tags.xml.lock``), named after the XML file whichever twin is given:
+    writers of x.xml and of x.csv exclude each other."""
+    xml = tag_paths(Path(tags))[0]
+    return xml.with_name(f'.{xml.name}.lock')
+
+
+@contextlib.contextmanager
+def tag_file_lock(tags: Path) -> Iterator[None]:
+    """Exclusive inter-process lock around writing a tag file pair: the tag editor's saves and Autotag's merges
+    never interleave. The lock file is opened by :func:`~movement_common.outputs.open_lock` (never through a
+    link, never a FIFO); :class:`OSError` or :class:`~movement_common.outputs.OutputError` if it cannot be."""
+    lock_path = tag_lock_path(tags)
+    lock_path.parent.mkdir(parents=True, exist_ok=True)
+    with open_lock(lock_path) as fh:
+        fcntl.flock(fh, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(fh, fcntl.LOCK_UN)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import fcntl
+
 import pytest
 
 from movement_common.tags import (
@@ -13,6 +15,8 @@ from movement_common.tags import (
     parse_tags_csv,
     parse_tags_xml,
     read_tags,
+    tag_file_lock,
+    tag_lock_path,
     write_tags,
 )
 
@@ -111,3 +115,12 @@ def test_suggestions_round_trip_apart_from_the_label(tmp_path):
 def test_is_letter_label_tells_non_letter_ground_truth_apart():
     assert is_letter_label('Angle') and is_letter_label('other')
     assert not is_letter_label(f'{OTHER_PREFIX}wave') and not is_letter_label('_other:novel_star')
+
+
+def test_one_lock_for_a_tag_file_pair_whichever_twin_is_named(tmp_path):
+    assert tag_lock_path(tmp_path / 'tags.csv') == tag_lock_path(tmp_path / 'tags.xml') == tmp_path / '.tags.xml.lock'
+    with tag_file_lock(tmp_path / 'sub' / 'tags.csv'):
+        with open(tmp_path / 'sub' / '.tags.xml.lock', 'rb') as other, pytest.raises(BlockingIOError):
+            fcntl.flock(other, fcntl.LOCK_EX | fcntl.LOCK_NB)  # what the other writer meets meanwhile
+    with open(tmp_path / 'sub' / '.tags.xml.lock', 'rb') as other:
+        fcntl.flock(other, fcntl.LOCK_EX | fcntl.LOCK_NB)  # released afterwards

@@ -28,7 +28,6 @@ from __future__ import annotations
 
 import contextlib
 import csv
-import fcntl
 import io
 import json
 import os
@@ -53,8 +52,8 @@ from movement_common.bags import (
 )
 from movement_common.inputs import read_json_bounded
 from movement_common.intervals import most_overlapping, overlap
-from movement_common.outputs import csv_safe_cell, open_lock, write_text, write_with
-from movement_common.tags import Tag, TagError, read_tags, write_tag_files
+from movement_common.outputs import csv_safe_cell, write_text, write_with
+from movement_common.tags import Tag, TagError, read_tags, tag_file_lock, tag_paths, write_tag_files
 
 from .export import DETECTED_LABEL
 
@@ -240,18 +239,6 @@ def merge_tags(existing: Sequence[Tag], detected: Sequence[Tag]) -> tuple[list[T
     return sorted(out, key=lambda t: (t.start_s, t.end_s)), len(kept)
 
 
-@contextlib.contextmanager
-def tag_file_lock(tags_path: Path) -> Any:
-    """The tag editor's lock on a tag file (``.tags.xml.lock``): a save and autotag never interleave. Opened by
-    :func:`~movement_common.outputs.open_lock` (never through a link, never a FIFO)."""
-    with open_lock(tags_path.with_name(f'.{tags_path.name}.lock')) as fh:
-        fcntl.flock(fh, fcntl.LOCK_EX)
-        try:
-            yield
-        finally:
-            fcntl.flock(fh, fcntl.LOCK_UN)
-
-
 def _atomic_text(path: Path, text: str) -> None:
     """Through the project's one writer: an unpredictable ``O_EXCL`` temporary name, never written through a link."""
     write_text(path, text, what=path.name)
@@ -421,7 +408,7 @@ def process_bag(bag: Path, settings: Settings, recognizers: Sequence[Any] = (), 
         with tag_file_lock(tags_path):
             existing = read_tags(tags_path) if tags_path.exists() else []
             merged, kept = merge_tags(existing, detected)
-            write_tag_files((tags_path, tags_path.with_suffix('.csv')), merged)
+            write_tag_files(tag_paths(tags_path), merged)
         rows = [{**asdict(m), 'duration': m.duration} for m in movements]
         _labels_from_tags(rows, merged)
         hours = max((i['hours'] for i in infos), default=0.0)

@@ -26,7 +26,6 @@ call a JSON error.
 from __future__ import annotations
 
 import contextlib
-import fcntl
 import hashlib
 import hmac
 import html
@@ -48,13 +47,16 @@ import numpy as np
 from movement_common.bags import BagError
 from movement_common.house import HouseModel
 from movement_common.inputs import FileTooLarge, NotARegularFile, read_bytes_bounded
-from movement_common.outputs import OutputError, copy_file, open_lock
+from movement_common.outputs import OutputError, copy_file
 from movement_common.tags import (
     MAX_TAG_FILE_BYTES,
     Tag,
     TagError,
     check_tags_within,
     read_tags,
+    tag_file_lock,
+    tag_lock_path,
+    tag_paths,
     tags_text,
     write_tag_files,
 )
@@ -95,11 +97,6 @@ class EditorError(Exception):
     def __init__(self, message: str, status: int = 400) -> None:
         super().__init__(message)
         self.status = status
-
-
-def tag_paths(tags: Path) -> tuple[Path, Path]:
-    """The XML and CSV files a save writes: the named file and its sibling of the other format."""
-    return tags.with_suffix('.xml'), tags.with_suffix('.csv')
 
 
 class EditorSession:
@@ -400,20 +397,12 @@ class EditorSession:
     @contextlib.contextmanager
     def _file_lock(self) -> Any:
         """In-process and inter-process exclusion around writing the tag files (two editors on one file)."""
-        with self.save_lock:
-            # Named after the XML file whichever twin was opened: editors of x.xml and of x.csv exclude each other.
-            lock_path = self.tags_path.with_name(f'.{tag_paths(self.tags_path)[0].name}.lock')
+        with self.save_lock, contextlib.ExitStack() as stack:
             try:
-                lock_path.parent.mkdir(parents=True, exist_ok=True)
-                fh = open_lock(lock_path)  # never through a link, never a FIFO
+                stack.enter_context(tag_file_lock(self.tags_path))  # the one lock Autotag takes too
             except (OSError, OutputError) as exc:
-                raise EditorError(f'cannot lock {lock_path}: {exc}', 500) from None
-            with fh:
-                fcntl.flock(fh, fcntl.LOCK_EX)
-                try:
-                    yield
-                finally:
-                    fcntl.flock(fh, fcntl.LOCK_UN)
+                raise EditorError(f'cannot lock {tag_lock_path(self.tags_path)}: {exc}', 500) from None
+            yield
 
     def save(self, body: object = None) -> dict:
         """Write the tags, unless another editor saved meanwhile: then merge its changes or refuse (409).

@@ -45,6 +45,10 @@ class OutputError(ValueError):
     """An output path that must not be written (not a regular file, no usable parent directory)."""
 
 
+class NotReplacing(OutputError):
+    """The destination exists and is not one of ours: refused (the caller may say so as a conflict), not failed."""
+
+
 def _kind(mode: int) -> str:
     for test, name in ((stat.S_ISLNK, 'a symbolic link'), (stat.S_ISDIR, 'a directory'),
                        (stat.S_ISCHR, 'a character device'), (stat.S_ISBLK, 'a block device'),
@@ -341,7 +345,7 @@ def replace_dir(staged: str | os.PathLike, dest: str | os.PathLike, may_replace:
     old = None
     if dest.exists():
         if not may_replace(dest):
-            raise OutputError(f'{dest}: exists and is not a {what} this program wrote; not replacing it')
+            raise NotReplacing(f'{dest}: exists and is not a {what} this program wrote; not replacing it')
         import secrets
 
         old = dest.parent / f'.{dest.name}.old-{secrets.token_hex(8)}'  # unpredictable: nothing planted there

@@ -347,10 +347,19 @@ class Recognizer(ABC):
 SEGMENT_MIN_POINTS, SEGMENT_MIN_DURATION_S, SEGMENT_MIN_EXTENT_M = 8, 0.25, 0.005
 
 
+class SegmentRejected(TrajectoryError):
+    """A segment too short or without extent to be a movement (:func:`check_segment`); ``kind`` says which, as
+    the recognizer node's fault counts name it."""
+
+    @property
+    def kind(self) -> str:
+        return str(self)
+
+
 def check_segment(t: np.ndarray, x: np.ndarray, min_points: int = SEGMENT_MIN_POINTS,
                   min_duration_s: float = SEGMENT_MIN_DURATION_S,
                   min_extent_m: float = SEGMENT_MIN_EXTENT_M) -> tuple[np.ndarray, np.ndarray]:
-    """Clean one trajectory (sort, drop duplicate stamps and non-finite rows) or raise TrajectoryError(kind)."""
+    """Clean one trajectory (sort, drop duplicate stamps and non-finite rows) or raise :class:`SegmentRejected`."""
     keep = np.all(np.isfinite(x), axis=1) & np.isfinite(t)
     t, x = t[keep], x[keep]
     if len(t) and np.any(np.diff(t) <= 0):
@@ -359,9 +368,9 @@ def check_segment(t: np.ndarray, x: np.ndarray, min_points: int = SEGMENT_MIN_PO
         first = np.concatenate([[True], np.diff(t) > 0])
         t, x = t[first], x[first]
     if len(t) < min_points or (t[-1] - t[0]) < min_duration_s:
-        raise TrajectoryError('short segment')
+        raise SegmentRejected('short segment')
     if float(np.max(np.ptp(x, axis=0))) < min_extent_m:
-        raise TrajectoryError('zero-extent segment')
+        raise SegmentRejected('zero-extent segment')
     return t, x
 
 

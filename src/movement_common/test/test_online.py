@@ -118,3 +118,16 @@ def test_the_buffered_fallback_recognizes_the_prefix_and_the_final_is_offline_re
         session.add(t, x)
     np.testing.assert_array_equal(session.partial().scores, rec.recognize(s.t[:600], s.x[:600], partial=True).scores)
     assert session.final(s.t, s.x).label == rec.recognize(s.t, s.x).label == 'Sshape'
+
+
+def test_check_segment_says_which_bound_rejected_a_segment():
+    from movement_common.recognizer import SegmentRejected, check_segment
+    from movement_common.trajectory import TrajectoryError
+
+    t = np.linspace(0.0, 1.0, 20)
+    with pytest.raises(SegmentRejected) as short:
+        check_segment(t[:2], np.zeros((2, 2)))
+    with pytest.raises(SegmentRejected) as flat:
+        check_segment(t, np.zeros((20, 2)))
+    assert (short.value.kind, flat.value.kind) == ('short segment', 'zero-extent segment')
+    assert isinstance(flat.value, TrajectoryError)  # callers catching TrajectoryError still do

@@ -215,3 +215,12 @@ def test_open_lock_never_follows_a_link_or_opens_a_fifo(tmp_path):
         open_lock(tmp_path / 'fifo.lock')
     with open_lock(tmp_path / 'new.lock') as fh:
         assert os.fstat(fh.fileno()).st_size == 0
+
+
+def test_replace_dir_refuses_what_is_not_ours_with_its_own_type(tmp_path):
+    from movement_common.outputs import NotReplacing, replace_dir, staging_dir
+
+    (tmp_path / 'theirs').mkdir()
+    staged = staging_dir(tmp_path / 'theirs')
+    with pytest.raises(NotReplacing, match='not replacing it'):
+        replace_dir(staged, tmp_path / 'theirs', lambda d: False, 'bag')

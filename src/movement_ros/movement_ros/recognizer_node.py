@@ -47,6 +47,7 @@ from movement_common.recognizer import (
     SEGMENT_MIN_EXTENT_M,
     SEGMENT_MIN_POINTS,
     Recognizer,
+    SegmentRejected,
     check_segment,
     load_model_for,
 )
@@ -252,8 +253,8 @@ class RecognizerNode(Node):
             return t, self.recognizer.recognize(t, x, partial=partial)  # partial: the beginning of a movement
         except TrajectoryError as exc:
             if not partial:
-                self.faults.report(str(exc) if str(exc) in ('short segment', 'zero-extent segment')
-                                   else 'unusable segment', f'{len(t)} samples: {exc}')
+                self.faults.report(exc.kind if isinstance(exc, SegmentRejected) else 'unusable segment',
+                                   f'{len(t)} samples: {exc}')
             return None
 
     def publish(self, rec, key: MovementKey, t0: float, t1: float, frame_id: str, partial: bool,

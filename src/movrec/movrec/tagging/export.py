@@ -29,6 +29,10 @@ class ExportError(ValueError):
     """Nothing to export, or the target directory must not be replaced."""
 
 
+class ExportRefused(ExportError):
+    """The target directory exists and is not a tag export: not replaced."""
+
+
 def tag_samples(tags: Sequence[Tag], t: np.ndarray, points: np.ndarray, source: str, t0: float = 0.0,
                 ) -> tuple[list[Sample], list[str]]:
     """One sample per labelled tag from per-frame ``points`` (N, D), NaN rows untracked; and what was skipped."""
@@ -61,8 +65,8 @@ def write_export(samples: Sequence[Sample], out: str | os.PathLike, note: str,
         raise ExportError('no labelled tag to export (name the tags first; "movement" is not a label)')
     out = Path(out)
     if out.exists() and not (out / EXPORT_MARKER).is_file():
-        raise ExportError(f'{out} exists and is not a tag export; not replacing it')
-    from movement_common.outputs import OutputError, replace_dir, staging_dir, write_text
+        raise ExportRefused(f'{out} exists and is not a tag export; not replacing it')
+    from movement_common.outputs import NotReplacing, OutputError, replace_dir, staging_dir, write_text
 
     try:
         staging = staging_dir(out)
@@ -72,6 +76,8 @@ def write_export(samples: Sequence[Sample], out: str | os.PathLike, note: str,
             replace_dir(staging, out, lambda d: (d / EXPORT_MARKER).is_file(), 'tag export')
         finally:
             shutil.rmtree(staging, ignore_errors=True)
+    except NotReplacing as exc:  # became something else since the check above
+        raise ExportRefused(str(exc)) from None
     except (OutputError, OSError) as exc:
         raise ExportError(str(exc)) from None
     return [out / f.relative_to(staging) for f in files]

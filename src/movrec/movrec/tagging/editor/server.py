@@ -488,7 +488,7 @@ class EditorSession:
 
     def export(self) -> dict:
         """Right-hand trajectories (person frame, as the node hands them on) of labelled tags, one CSV each."""
-        from ..export import ExportError, tag_samples, write_export
+        from ..export import ExportError, ExportRefused, tag_samples, write_export
 
         with self.lock:
             if self.detect_status['state'] != 'done' or self.detection is None:
@@ -502,7 +502,7 @@ class EditorSession:
             with self._file_lock():
                 files = write_export(samples, self.export_dir, f'bag {self.bag}\ntags {self.tags_path}')
         except ExportError as exc:
-            raise EditorError(str(exc), 409 if 'not replacing' in str(exc) else 400) from None
+            raise EditorError(str(exc), 409 if isinstance(exc, ExportRefused) else 400) from None
         labels = sorted({s.label for s in samples})
         return {'dir': str(self.export_dir), 'n_files': len(files), 'labels': labels, 'skipped': skipped}
 

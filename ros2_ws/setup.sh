@@ -90,7 +90,8 @@ for dir in "$ROOT"/ros2_ws/interfaces/*/; do
 done
 
 # --- 4. default models --------------------------------------------------------------------------------
-# Retrained whenever the recognizer code or the shared core changes, so they always match the code.
+# Retrained whenever the recognizer code or the shared core changes, so they always match the code. Data synthesis
+# (src/movement_synthesis: make-bag, test fixtures) is not hashed: editing it retrains nothing.
 model_src=()
 while IFS= read -r f; do model_src+=("$f"); done < <(
   find "$ROOT/src/movement_common/movement_common" "$ROOT/src/dmp_recognizer/dmp_recognizer" \

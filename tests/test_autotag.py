@@ -250,3 +250,18 @@ def test_ctrl_c_on_a_running_command_leaves_every_file_whole(house, tmp_path):
     assert not [p for p in root.rglob('*') if '.tmp' in p.name or '.partial' in p.name]
     s = _run(root)
     assert s['skipped'] >= len(done) and s['skipped'] + s['done'] == len(bags) and not s['failed']
+
+
+def test_a_stored_result_counts_only_while_it_is_newer_than_the_bag(tmp_path):
+    bag = tmp_path / 'lasa_short'
+    shutil.copytree(ROOT / 'bags' / 'lasa_short', bag)
+    assert autotag.newer_sidecar(bag) is None  # nothing stored yet
+    assert main(['autotag', str(bag), '--jobs', '1', '--quiet', '--out', str(tmp_path)]) == 0
+    stored = autotag.newer_sidecar(bag)
+    assert stored is not None and stored['movements']
+    detector = stored['settings']['detector']
+    assert autotag.stored_movements(bag, detector, profile=stored['settings'].get('profile', 'letters'))
+    later = (bag / autotag.SIDECAR).stat().st_mtime_ns + 10**9
+    os.utime(bag / 'metadata.yaml', ns=(later, later))  # the recording changed after autotag ran
+    assert autotag.newer_sidecar(bag) is None
+    assert autotag.stored_movements(bag, detector, profile=stored['settings'].get('profile', 'letters')) is None

@@ -299,14 +299,21 @@ def read_sidecar(bag: Path) -> dict | None:
     return data if sidecar_problem(data) is None else None  # type: ignore[return-value]
 
 
-def sidecar_fresh(bag: Path, signature: dict) -> dict | None:
-    """The stored result of ``bag`` if it is newer than the bag's files and made with the same settings."""
+def newer_sidecar(bag: Path) -> dict | None:
+    """The stored result of ``bag`` if it is readable and newer than the bag's own files (the one freshness
+    check of autotag's skip and of the tag editor's stored movements)."""
     data = read_sidecar(bag)
     try:
         fresh = data is not None and (bag / SIDECAR).stat().st_mtime_ns >= bag_mtime_ns(bag)
     except OSError:
         return None
-    return data if fresh and data.get('settings') == signature else None
+    return data if fresh else None
+
+
+def sidecar_fresh(bag: Path, signature: dict) -> dict | None:
+    """The stored result of ``bag`` if it is newer than the bag's files and made with the same settings."""
+    data = newer_sidecar(bag)
+    return data if data is not None and data.get('settings') == signature else None
 
 
 def stored_profile(bag: Path) -> tuple[str, dict] | None:
@@ -325,12 +332,8 @@ def stored_movements(bag: Path, detector: dict, frame_tau_s: float = 1.0, profil
     detecting again."""
     from motion_detector.detection import profile_config
 
-    data = read_sidecar(bag)
-    try:
-        fresh = data is not None and (bag / SIDECAR).stat().st_mtime_ns >= bag_mtime_ns(bag)
-    except OSError:
-        return None
-    if not fresh:
+    data = newer_sidecar(bag)
+    if data is None:
         return None
     settings = data.get('settings', {})
     wanted = asdict(profile_config(profile, detector))

@@ -53,6 +53,8 @@ from dataclasses import dataclass, field, fields
 
 import numpy as np
 
+from movement_common.trajectory import window_speed
+
 #: What a detector can follow (:attr:`DetectorConfig.signal`).
 SIGNALS = ('hand', 'body')
 
@@ -607,12 +609,7 @@ class MotionSegmenter:
             return t0, t1
         vt = ts[valid]
         vx = np.stack([x for x in xs if x is not None])
-        h = self.cfg.refine_window_s / 2
-        lo = np.searchsorted(vt, vt - h)
-        hi = np.minimum(np.searchsorted(vt, vt + h, side='right') - 1, len(vt) - 1)
-        dt = vt[hi] - vt[lo]
-        with np.errstate(invalid='ignore', divide='ignore'):
-            speed = np.where(dt > 0, np.linalg.norm(vx[hi] - vx[lo], axis=1) / dt, np.nan)
+        speed = window_speed(vt, vx, self.cfg.refine_window_s)
         r = self.cfg.refine_s
         # The coarse start may lie before the stroke (pen down while the arm still rises) or after
         # its slow beginning; the coarse end lies after the stroke (the trailing average lags).

@@ -30,7 +30,7 @@ from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 
-from .trajectory import TrajectoryError
+from .trajectory import TrajectoryError, window_speed
 
 if TYPE_CHECKING:  # annotations only: the recognizer base imports this module (its fallback stream)
     from .recognizer import Recognition, Recognizer
@@ -48,13 +48,8 @@ def letter_start(t: np.ndarray, x: np.ndarray, search_s: float = 0.3, window_s: 
     x = np.asarray(x, dtype=float)
     if search_s <= 0 or len(t) < 4:
         return 0
-    h = window_s / 2
-    lo = np.searchsorted(t, t - h)
-    hi = np.minimum(np.searchsorted(t, t + h, side='right') - 1, len(t) - 1)
-    dt = t[hi] - t[lo]
-    with np.errstate(invalid='ignore', divide='ignore'):
-        speed = np.where(dt > 0, np.linalg.norm(x[hi] - x[lo], axis=1) / dt, np.inf)
-    seen = t + h <= t[-1]
+    speed = window_speed(t, x, window_s, undefined=np.inf)
+    seen = t + window_s / 2 <= t[-1]
     cand = np.nonzero((t <= t[0] + search_s) & seen & np.isfinite(speed))[0]
     if not cand.size:
         return 0

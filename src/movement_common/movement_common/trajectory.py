@@ -64,6 +64,19 @@ def check_trajectory(t: np.ndarray, x: np.ndarray, min_points: int = 2) -> tuple
     return t, x
 
 
+def window_speed(t: np.ndarray, x: np.ndarray, window_s: float, undefined: float = np.nan) -> np.ndarray:
+    """Speed at each sample over the window of ``window_s`` centred on it: the displacement between the window's
+    first and last samples over their time apart, so frames that arrive bunched do not spike it; ``undefined``
+    where the window holds one instant. The motion detector's boundary refinement and the online letter start
+    both measure slowness with it."""
+    h = window_s / 2
+    lo = np.searchsorted(t, t - h)
+    hi = np.minimum(np.searchsorted(t, t + h, side='right') - 1, len(t) - 1)
+    dt = t[hi] - t[lo]
+    with np.errstate(invalid='ignore', divide='ignore'):
+        return np.where(dt > 0, np.linalg.norm(x[hi] - x[lo], axis=1) / dt, undefined)
+
+
 @lru_cache(maxsize=16)
 def _unit_grid(n_points: int) -> np.ndarray:
     grid = np.linspace(0.0, 1.0, n_points)

@@ -70,3 +70,13 @@ def test_smoothing_keeps_the_ends_of_a_moving_hand():
 
     x = np.arange(20.0)[:, None] * np.array([[1.0, -2.0]])
     np.testing.assert_allclose(smooth_gaussian(x, 3.0), x, atol=1e-9)
+
+
+def test_window_speed_is_displacement_over_the_window_and_ignores_bunched_frames():
+    from movement_common.trajectory import window_speed
+
+    t = np.array([0.0, 0.1, 0.2, 0.2, 0.3, 0.4])  # a frame twice at 0.2 s (bunched delivery)
+    x = np.stack([t, np.zeros_like(t)], axis=1)  # 1 m/s along x
+    np.testing.assert_allclose(window_speed(t, x, 0.25), 1.0)
+    alone = window_speed(np.array([0.0, 1.0]), np.zeros((2, 2)), 0.2, undefined=np.inf)
+    assert np.all(np.isinf(alone))  # each window holds one instant: no speed

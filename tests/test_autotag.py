@@ -11,10 +11,10 @@ import pytest
 
 from movement_common.datasets import load_lasa
 from movement_common.tags import Tag, read_tags, write_tags
-from movrec import autotag
+from movement_synthesis.house_synth import TRUTH_FILE, write_house_tree
 from movrec.cli import main
-from movrec.house_synth import TRUTH_FILE, write_house_tree
 from movrec.matching import match_tags
+from movrec.tagging import autotagger as autotag
 
 ROOT = Path(__file__).resolve().parents[1]
 DMP = ROOT / 'ros2_ws' / 'models' / 'dmp_default.npz'
@@ -176,7 +176,7 @@ def test_export_writes_labelled_trajectories_from_the_shared_export(tree, tmp_pa
 
 
 def test_the_tag_editor_opens_an_autotagged_bag_without_detecting(tmp_path, monkeypatch):
-    from movrec.tag_editor import server
+    from movrec.tagging.editor import server
 
     bag = tmp_path / 'lasa_short'
     shutil.copytree(ROOT / 'bags' / 'lasa_short', bag)
@@ -250,3 +250,18 @@ def test_ctrl_c_on_a_running_command_leaves_every_file_whole(house, tmp_path):
     assert not [p for p in root.rglob('*') if '.tmp' in p.name or '.partial' in p.name]
     s = _run(root)
     assert s['skipped'] >= len(done) and s['skipped'] + s['done'] == len(bags) and not s['failed']
+
+
+def test_a_stored_result_counts_only_while_it_is_newer_than_the_bag(tmp_path):
+    bag = tmp_path / 'lasa_short'
+    shutil.copytree(ROOT / 'bags' / 'lasa_short', bag)
+    assert autotag.newer_sidecar(bag) is None  # nothing stored yet
+    assert main(['autotag', str(bag), '--jobs', '1', '--quiet', '--out', str(tmp_path)]) == 0
+    stored = autotag.newer_sidecar(bag)
+    assert stored is not None and stored['movements']
+    detector = stored['settings']['detector']
+    assert autotag.stored_movements(bag, detector, profile=stored['settings'].get('profile', 'letters'))
+    later = (bag / autotag.SIDECAR).stat().st_mtime_ns + 10**9
+    os.utime(bag / 'metadata.yaml', ns=(later, later))  # the recording changed after autotag ran
+    assert autotag.newer_sidecar(bag) is None
+    assert autotag.stored_movements(bag, detector, profile=stored['settings'].get('profile', 'letters')) is None

@@ -10,12 +10,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from movement_common.everyday import is_letter_label
 from movement_common.fusion import GateConfig, LetterGate
 from movement_common.recognizer import UNKNOWN, Recognition
+from movement_common.tags import is_letter_label
+from movement_synthesis.novel_shapes import novel_movements
 from movrec.gesture_logs import GestureLogError, gesture_family, is_near_vocabulary, load_gesture_logs, parse_gesture
-from movrec.novel_shapes import novel_movements
-from movrec.open_set_eval import gate_passes
+from movrec.lab.open_set_eval import gate_passes
 
 
 def gesture_xml(name: str, subject: int, speed: str, pts) -> bytes:
@@ -134,8 +134,8 @@ def test_the_judged_gate_counts_a_shape_any_recognizer_calls_unknown_as_no_lette
 
 def test_judge_counts_unknowns_gate_and_letters_per_recognizer(tmp_path):
     from movement_common.datasets import load_lasa
-    from movrec.house_eval import load_default_models
-    from movrec.open_set_eval import judge, judge_report
+    from movrec.lab.house_analysis import load_default_models
+    from movrec.lab.open_set_eval import judge, judge_report
 
     write_logs(tmp_path)
     shapes = load_gesture_logs(tmp_path)

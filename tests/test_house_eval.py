@@ -12,7 +12,7 @@ import pytest
 
 from movement_common.datasets import load_lasa
 from movement_common.fusion import OPEN_GATE, GateConfig
-from movement_common.scene import (
+from movement_synthesis.scene import (
     Actor,
     Camera,
     everyday_scene,
@@ -23,7 +23,7 @@ from movement_common.scene import (
     two_camera_scene,
 )
 
-he = pytest.importorskip('movrec.house_eval')
+he = pytest.importorskip('movrec.lab.house_analysis')
 
 SHAPES = ['GShape', 'Sine', 'LShape', 'WShape', 'Angle', 'Snake']
 

@@ -6,8 +6,8 @@ import pytest
 from movement_common.bags import SkeletonBagWriter, SkeletonFrame, read_frames
 from movement_common.layouts import KINECT_V1
 from movement_common.tags import Tag, read_tags, tags_to_xml
-from movrec.house_synth import TRUTH_FILE
-from movrec.real_eval import CLIP_GAP_S, clips_bag, live_labels
+from movement_synthesis.house_synth import TRUTH_FILE
+from movrec.lab.real_eval import CLIP_GAP_S, clips_bag, live_labels
 
 
 def test_each_action_takes_the_label_of_the_movement_over_it_most():

@@ -23,9 +23,9 @@ from movement_common.datasets import load_labelled_dir, read_trajectory_csv, wri
 from movement_common.layouts import KINECT_V1
 from movement_common.metrics import wilson_interval
 from movement_common.model_io import ModelFileError, load_model
-from movement_common.synth import synthesize
 from movement_common.tags import Tag, TagError, parse_tags_csv, parse_tags_xml, read_tags, write_tags
 from movement_common.trajectory import Sample
+from movement_synthesis.synth import synthesize
 from movrec.registry import load_recognizer, recognizer_class
 
 sys.path.insert(0, str(Path(__file__).parent))
@@ -505,7 +505,7 @@ def _report(correct: int, n: int) -> dict:
 
 @pytest.mark.slow
 def test_item12_six_of_six_plots_its_interval(tmp_path):
-    from movrec.replay_report import write_plots
+    from movrec.lab.replay_report import write_plots
     lo, hi = wilson_interval(6, 6)
     assert lo <= 1.0 <= hi
     with warnings.catch_warnings(record=True) as caught:
@@ -516,7 +516,7 @@ def test_item12_six_of_six_plots_its_interval(tmp_path):
 
 
 def test_item12_a_failing_plot_is_a_warning_and_the_json_comes_first(tmp_path, monkeypatch):
-    from movrec import replay_report
+    from movrec.lab import replay_report
     report = _report(5, 6)
     report['results']['original']['recognizers']['dmp']['confusion'] = 'not a matrix'
     report.update({'bags': ['b'], 'rate': 1.0, 'seed': 0, 'conditions': ['original'], 'runs': []})

@@ -9,7 +9,7 @@ v1 bags lack take their nearest neighbour (the neck and clavicles the shoulder c
 the hand, face points the head); a joint the bag marks NOT_TRACKED is sent as NaN, which the detector
 rejects as the replay does. The bag is read here, in the test's publisher, never in the graph under test.
 
-``--stall SEED``: the driver stalls and catches up (:func:`movement_common.synth.stall_and_catch_up`: every
+``--stall SEED``: the driver stalls and catches up (:func:`movement_synthesis.synth.stall_and_catch_up`: every
 1.5-4 s nothing for 0.22 s, then the held frames 4-8 ms apart, each stamped and sent on arrival), as a
 reviewer's Azure Kinect driver did.
 """
@@ -26,9 +26,9 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from movement_common.bags import NOT_TRACKED, SkeletonBagReader
 from movement_common.layouts import AZURE_KINECT
-from movement_common.synth import CANON_OF, stall_and_catch_up
 from movement_ros import qos
 from movement_ros.conversions import s_to_stamp
+from movement_synthesis.synth import CANON_OF, stall_and_catch_up
 
 #: Azure canonical joints missing from the Kinect layouts, and the canonical joint that stands in for them.
 STAND_IN = {'spine_chest': 'spine_shoulder', 'neck': 'spine_shoulder', 'clavicle_l': 'spine_shoulder',

@@ -39,7 +39,7 @@ letters are written in the air in a plane in front of the body, so
   interpolation when the gap is at most ``max_bridge_s``; a movement with a longer
   gap, or more than ``max_missing_fraction`` missing frames, is dropped with its reason.
 
-Defaults were tuned on synthesised recordings (``movement_common.synth``): F1 1.0 of
+Defaults were tuned on synthesised recordings (``movement_synthesis.synth``): F1 1.0 of
 segments against the tags at 0.3 s tolerance, boundaries within 0.2 s.
 
 :class:`MotionSegmenter` is fed one frame at a time (the node);
@@ -52,6 +52,8 @@ from collections import deque
 from dataclasses import dataclass, field, fields
 
 import numpy as np
+
+from movement_common.trajectory import window_speed
 
 #: What a detector can follow (:attr:`DetectorConfig.signal`).
 SIGNALS = ('hand', 'body')
@@ -642,12 +644,7 @@ class MotionSegmenter:
             return t0, t1
         vt = ts[valid]
         vx = np.stack([x for x in xs if x is not None])
-        h = self.cfg.refine_window_s / 2
-        lo = np.searchsorted(vt, vt - h)
-        hi = np.minimum(np.searchsorted(vt, vt + h, side='right') - 1, len(vt) - 1)
-        dt = vt[hi] - vt[lo]
-        with np.errstate(invalid='ignore', divide='ignore'):
-            speed = np.where(dt > 0, np.linalg.norm(vx[hi] - vx[lo], axis=1) / dt, np.nan)
+        speed = window_speed(vt, vx, self.cfg.refine_window_s)
         r = self.cfg.refine_s
         # The coarse start may lie before the stroke (pen down while the arm still rises) or after
         # its slow beginning; the coarse end lies after the stroke (the trailing average lags).

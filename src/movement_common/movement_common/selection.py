@@ -42,6 +42,7 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
+from .calibration import fit_temperature
 from .trajectory import Sample, preprocess_sample
 
 #: Preprocessing alternatives both recognizers' selection tries first (:func:`~.trajectory.normalize_positions`):
@@ -135,8 +136,6 @@ def writer_probes(xs: Sequence[np.ndarray], copies: int, degrees: float, transla
 def held_out_nll(logits: np.ndarray, true: np.ndarray) -> np.ndarray:
     """Negative log-likelihood of each example's true class after temperature scaling (:func:`fit_temperature`):
     a scale-free measure of the margins, which tells apart candidates that classify equally many right."""
-    from .recognizer import fit_temperature
-
     t = fit_temperature(logits, true)
     z = logits / t
     z = z - z.max(axis=1, keepdims=True)

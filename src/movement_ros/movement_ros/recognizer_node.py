@@ -39,7 +39,7 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from std_msgs.msg import String
 
-from movement_common.model_io import ModelFileError, load_model
+from movement_common.model_io import ModelFileError
 from movement_common.movement_book import MovementBook, MovementBuffer, MovementKey
 from movement_common.online import OnlineMovement
 from movement_common.recognizer import (
@@ -47,7 +47,9 @@ from movement_common.recognizer import (
     SEGMENT_MIN_EXTENT_M,
     SEGMENT_MIN_POINTS,
     Recognizer,
+    SegmentRejected,
     check_segment,
+    load_model_for,
 )
 from movement_common.trajectory import TrajectoryError
 from movement_interfaces.msg import ClassHypothesis, MotionSample, MovementSegment, Recognition
@@ -94,14 +96,6 @@ PARAMS = (
 def load_class(class_path: str) -> type[Recognizer]:
     module, _, name = class_path.partition(':')
     return getattr(importlib.import_module(module), name)
-
-
-def load_model_for(kind: str, cls: type[Recognizer], path: Path) -> Recognizer:
-    """Load ``path`` and insist that it holds a ``kind`` model (a clear ModelFileError otherwise)."""
-    model = load_model(path)
-    if model.kind != kind:
-        raise ModelFileError(f'{path}: holds a {model.kind!r} model, this node recognizes with {kind!r}')
-    return cls.from_model_file(model, source=str(path))
 
 
 class RecognizerNode(Node):
@@ -221,8 +215,8 @@ class RecognizerNode(Node):
             return t, self.recognizer.recognize(t, x, partial=partial)  # partial: the beginning of a movement
         except TrajectoryError as exc:
             if not partial:
-                self.faults.report(str(exc) if str(exc) in ('short segment', 'zero-extent segment')
-                                   else 'unusable segment', f'{len(t)} samples: {exc}')
+                self.faults.report(exc.kind if isinstance(exc, SegmentRejected) else 'unusable segment',
+                                   f'{len(t)} samples: {exc}')
             return None
 
     def publish(self, rec, key: MovementKey, t0: float, t1: float, frame_id: str, partial: bool,

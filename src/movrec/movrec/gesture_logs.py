@@ -1,7 +1,7 @@
 """Other people's gesture logs as movements outside the vocabulary: the shapes the open set is judged on.
 
-Why: the open-set threshold is chosen on shapes made here (:mod:`movrec.novel_shapes`, LASA classes held out);
-it must be judged on shapes that real people drew, which this module reads. Nothing is bundled or fetched
+Why: the open-set threshold is chosen on shapes made here (:mod:`movement_synthesis.novel_shapes`, LASA classes
+held out); it must be judged on shapes that real people drew, which this module reads. Nothing is bundled or fetched
 here: the user points it at a copy of the logs (kept outside the repository, e.g. under ``~/.cache``).
 
 Format: the **$1 unistroke gesture logs** (Wobbrock, Wilson and Li, UIST 2007: 10 people and a pilot, 16
@@ -18,7 +18,7 @@ Each gesture becomes a :class:`~movement_common.trajectory.Sample` as a mid-air 
 - y flipped (up), the path scaled so its largest extent is ``size_m`` (a sensor sees a hand in metres; the
   recognizers are scale-free, the gate's extent test is not) and centred;
 - the person's own timing (T), repeated stamps dropped, then sampled at ``rate_hz`` (a Kinect's 30 Hz) by
-  linear interpolation, as :mod:`movement_common.synth` samples a demonstration;
+  linear interpolation, as :mod:`movement_synthesis.synth` samples a demonstration;
 - label ``_novel:<gesture>`` (the gesture name without its number), source ``dollar1:<subject>/<speed>/<name>``.
 
 ``NEAR_VOCABULARY`` names the gestures that are nearly a LASA shape and may fairly pass (the issue's rule:

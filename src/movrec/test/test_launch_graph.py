@@ -11,8 +11,8 @@ from pathlib import Path
 
 import pytest
 
-from movrec import graph as launch
-from movrec.graph import Graph, NodeSpec
+from movrec.launch import graph as launch
+from movrec.launch.graph import Graph, NodeSpec
 
 #: A stand-in node: ready (argv[1]: the file to make) after argv[2] seconds, then idles until SIGINT.
 LATE_READY = """

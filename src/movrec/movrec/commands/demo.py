@@ -28,7 +28,7 @@ import numpy as np
 from movement_common.outputs import check_output, write_json
 
 from ..cli import CommandError
-from ..graph import (
+from ..launch.graph import (
     DEFAULT_MAX_LAG_FRAMES,
     NodeLog,
     add_respawn_arguments,
@@ -217,7 +217,7 @@ def offline_accuracy(model_path: Path, tags, condition=None, seed: int = 0) -> t
     condition of :mod:`movement_common.corruption` if given (``movrec evaluate``'s path)."""
     from movement_common.datasets import load_lasa
     from movement_common.metrics import evaluate
-    from movement_common.scene import tag_source_fields
+    from movement_synthesis.scene import tag_source_fields
 
     from ..registry import load_recognizer
 

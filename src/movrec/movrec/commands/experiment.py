@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from .. import experiments
+from ..lab import experiments
 
 
 def register(sub) -> None:
@@ -20,13 +20,13 @@ def register(sub) -> None:
     p.add_argument('--splits', type=int, default=None,
                    help='seeded random 3/4 LASA splits besides the canonical one (thesis: 10, beyond-lasa: 3)')
     p.add_argument('--sets', help='beyond-lasa: comma-separated development sets (default: all of '
-                                  'movrec/devsets.py, and lasa: its canonical and random splits)')
+                                  'movrec/lab/devsets.py, and lasa: its canonical and random splits)')
     p.add_argument('--data-dir', type=Path, help='beyond-lasa: where the sets are written (default: OUT/sets)')
     p.add_argument('--seed', type=int, default=0, help='seed of the first random split')
     p.add_argument('--quick', action='store_true', help='a small version (6 shapes, 1 split, short sweeps)')
     p.add_argument('--folds', type=int, default=3, help='open-set: folds of held-out LASA classes')
     p.add_argument('--per-family', type=int, default=6,
-                   help='open-set: generated examples of each shape family per fold (movrec/novel_shapes.py)')
+                   help='open-set: generated examples of each shape family per fold (movement_synthesis.novel_shapes)')
     p.add_argument('--judge', type=Path, metavar='LOGS',
                    help='open-set: instead of the development sets, judge the default models on other people\'s '
                         'shapes: a directory or .zip of $1-style gesture logs (XML, movrec/gesture_logs.py; not '
@@ -42,7 +42,7 @@ def run(args: argparse.Namespace) -> int:
     if args.splits < 0:
         raise ValueError('--splits must be 0 or more')
     if args.name == 'open-set':
-        from .. import open_set_eval
+        from ..lab import open_set_eval
 
         if args.judge is not None:
             report = open_set_eval.main_judge(args.out, args.judge)
@@ -56,7 +56,7 @@ def run(args: argparse.Namespace) -> int:
         print(f'report: {report}')
         return 0
     if args.name == 'beyond-lasa':
-        from .. import beyond_lasa, devsets
+        from ..lab import beyond_lasa, devsets
 
         sets = args.sets.split(',') if args.sets else None
         unknown = sorted(set(sets or []) - {*devsets.SETS, 'lasa'})

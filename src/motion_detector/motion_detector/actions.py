@@ -33,8 +33,9 @@ import numpy as np
 
 from movement_common.layouts import Layout
 
-from .changes import FLAT, UP, Splitter, fill_gaps, torso_streams
+from .changes import FLAT, UP, Splitter, fill_gaps
 from .detection import IDLE, DetectorConfig, Event, MotionSegmenter, Segment, keep_revision
+from .person_frame import torso_point
 
 #: Joints whose movement relative to the torso is an action, by role; the first name a layout has is used.
 ACTION_ROLES: tuple[tuple[str, ...], ...] = (
@@ -86,6 +87,14 @@ def activity_many(t: np.ndarray, points: np.ndarray, window_s: float, max_gap_s:
     best = disp.max(axis=1) if p.shape[1] else np.full(n, -np.inf)
     out[tracked] = np.maximum(best[tracked], 0.0)
     return out
+
+
+def torso_streams(t: np.ndarray, torso: np.ndarray, window_s: float, max_gap_s: float) -> np.ndarray:
+    """(N, 2) the torso's horizontal and vertical speed per frame (``torso`` (N, 3) common axes, y up, NaN where
+    untracked), each a displacement over ``window_s`` per second as the activity (:func:`activity_many`)."""
+    torso = np.asarray(torso, float).reshape(-1, 3)
+    return np.column_stack([activity_many(t, (torso * FLAT)[:, None], window_s, max_gap_s),
+                            activity_many(t, (torso * UP)[:, None], window_s, max_gap_s)])
 
 
 class ActivitySignal:
@@ -199,7 +208,7 @@ class ActionSegmenter:
              torso: np.ndarray | None = None) -> list[Event]:
         """Feed one frame: ``points`` (K, 3) the :func:`action_joints` in the person frame (NaN rows untracked,
         None when nothing is), ``hand`` (3,) the right hand there (None when untracked), ``torso`` (3,) the body's
-        position in common axes (:func:`motion_detector.bodies.torso_point`; None when untracked)."""
+        position in common axes (:func:`motion_detector.person_frame.torso_point`; None when untracked)."""
         if self.inner.last_t is not None and t <= self.inner.last_t:
             raise ValueError(f'time must increase ({t} after {self.inner.last_t})')
         events = self._gap(t)
@@ -308,10 +317,8 @@ def person_points(t: np.ndarray, points: np.ndarray, torso: np.ndarray, torso_ok
 
 
 def body_point(torso: np.ndarray, torso_ok: np.ndarray) -> np.ndarray:
-    """(N, 3) the body's position per frame (:func:`motion_detector.bodies.torso_point` of the torso joints that
+    """(N, 3) the body's position per frame (:func:`motion_detector.person_frame.torso_point` of the torso joints that
     :func:`motion_detector.skeleton_input.hand_and_torso` gives), NaN where the torso is unusable."""
-    from .bodies import torso_point
-
     out = torso_point(np.asarray(torso, float)[:, 2], np.asarray(torso, float)[:, 3])
     out[~np.asarray(torso_ok, bool)] = np.nan
     return out

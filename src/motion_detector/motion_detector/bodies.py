@@ -23,14 +23,8 @@ from movement_common.layouts import Layout
 
 from .actions import ActionSegmenter, action_joints
 from .detection import IDLE, Event, MotionSegmenter
-from .person_frame import PersonFrame
+from .person_frame import PersonFrame, torso_point
 from .skeleton_input import FrameInput
-
-
-def torso_point(spine_base: np.ndarray, spine_top: np.ndarray) -> np.ndarray:
-    """The body's position: midway between spine base (pelvis) and spine top, in the joints' frame."""
-    return 0.5 * (np.asarray(spine_base, float) + np.asarray(spine_top, float))
-
 
 DUPLICATE, OUT_OF_ORDER, CLOCK_JUMP = 'duplicate stamp', 'stamp out of order', 'clock jump'
 

@@ -30,7 +30,8 @@ import numpy as np
 
 from .detection import Event, Segment
 
-#: The kind stream's channels: the torso's horizontal and vertical speed (:func:`torso_streams`), the activity.
+#: The kind stream's channels: the torso's horizontal and vertical speed
+#: (:func:`motion_detector.actions.torso_streams`), the activity.
 CHANNELS = ('walk', 'rise', 'activity')
 FLAT, UP = np.array([1.0, 0.0, 1.0]), np.array([0.0, 1.0, 0.0])
 
@@ -87,16 +88,6 @@ def split_points(t: np.ndarray, x: np.ndarray, penalty: float, min_len_s: float,
         out.append(k)
         todo += [(a, k), (k, b)]
     return sorted(out)
-
-
-def torso_streams(t: np.ndarray, torso: np.ndarray, window_s: float, max_gap_s: float) -> np.ndarray:
-    """(N, 2) the torso's horizontal and vertical speed per frame (``torso`` (N, 3) common axes, y up, NaN where
-    untracked), each a displacement over ``window_s`` per second as the activity (:func:`activity_many`)."""
-    from .actions import activity_many
-
-    torso = np.asarray(torso, float).reshape(-1, 3)
-    return np.column_stack([activity_many(t, (torso * FLAT)[:, None], window_s, max_gap_s),
-                            activity_many(t, (torso * UP)[:, None], window_s, max_gap_s)])
 
 
 def fill_gaps(x: np.ndarray) -> np.ndarray:

@@ -295,3 +295,8 @@ def to_person_many(points: np.ndarray, rotations: np.ndarray, origins: np.ndarra
     out = p.copy()
     out[have] = np.einsum('nij,nj->ni', rotations[have], p[have] - origins[have])
     return out
+
+
+def torso_point(spine_base: np.ndarray, spine_top: np.ndarray) -> np.ndarray:
+    """The body's position: midway between spine base (pelvis) and spine top, in the joints' frame."""
+    return 0.5 * (np.asarray(spine_base, float) + np.asarray(spine_top, float))

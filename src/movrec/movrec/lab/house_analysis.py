@@ -80,7 +80,7 @@ class BodyResult:
 def body_position(frames: Sequence[SkeletonFrame], start_s: float, end_s: float) -> tuple[float, float, float] | None:
     """The torso (spine base and top mid, as the detector node's ``body_position``) averaged over the frames of
     ``start_s``-``end_s``, in the frames' own camera frame; None when no frame there has it tracked."""
-    from motion_detector.bodies import torso_point
+    from motion_detector.person_frame import torso_point
 
     pts = []
     for f in frames:

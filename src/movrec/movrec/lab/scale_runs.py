@@ -284,9 +284,9 @@ def analyse_letters(jsonl: Path, truth: dict[str, list] | None = None, duration_
     on the first). With ``truth`` (camera -> tags, as a scene directory's bags hold them) also the letters against
     the real movements (:func:`movrec.lab.house_analysis.house_outcomes`: correct, false, duplicates), how many
     name their camera's room, and per first LETTER the latency a robot sees, from the end of the hand's movement
-    (the tag's end) to the LETTER, split into the detector's decision (sensor time: the segment's stamp minus the tag's end),
-    the recognition (segment -> the last final Recognition used, receipt times) and the fusion (that final -> the
-    LETTER)."""
+    (the tag's end) to the LETTER, split into the detector's decision (sensor time: the segment's stamp minus the
+    tag's end), the recognition (segment -> the last final Recognition used, receipt times) and the fusion (that
+    final -> the LETTER)."""
     from types import SimpleNamespace
 
     from ..matching import overlap_tag

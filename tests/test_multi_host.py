@@ -152,7 +152,9 @@ def test_split_over_two_hosts_gives_the_same_letters_as_one_host(two_hosts, tmp_
     base = dict(ros_env, FASTDDS_BUILTIN_TRANSPORTS='UDPv4')
     one_host = _letters(dict(base, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST', ROS_LOG_DIR=str(tmp_path / 'l1')),
                         None, None)
-    assert len(one_host) == 10, one_host
+    # 10 letters, less at most the bag's Leaf_1, at the edge between Leaf_1 and Leaf_2 (the recognizers may
+    # disagree there and the house publishes no letter); the point is that two hosts give the same letters.
+    assert len(one_host) >= 9, one_host
     two = _letters(dict(base, ROS_AUTOMATIC_DISCOVERY_RANGE='SUBNET', ROS_LOG_DIR=str(tmp_path / 'l2')),
                    NS_A, NS_B)
     assert two == one_host

@@ -14,6 +14,7 @@ from motion_detector.skeleton_input import read_frame
 from movement_common.bags import SkeletonBagReader
 from movement_common.layouts import KINECT_V1, KINECT_V2
 from movement_common.tags import read_tags
+from movement_synthesis.testing import standing_v2_pose
 from movrec.cli import main
 from movrec.real_formats import read_joint_map, read_mocap_csv, read_utkinect, read_utkinect_labels
 from movrec.tagging import autotagger as autotag
@@ -75,12 +76,7 @@ def _synth_actions():
     rng = np.random.default_rng(1)
     n = 30 * 40
     t = 100.0 + np.arange(n) / 30.0
-    base = np.zeros((KINECT_V2.n_joints, 3))
-    for name, p in {'SpineBase': (0, 0.9, 2.5), 'SpineShoulder': (0, 1.4, 2.5), 'ShoulderLeft': (-0.2, 1.4, 2.5),
-                    'ShoulderRight': (0.2, 1.4, 2.5), 'HandLeft': (-0.25, 0.9, 2.5), 'HandRight': (0.25, 0.9, 2.5),
-                    'ElbowLeft': (-0.25, 1.15, 2.5), 'ElbowRight': (0.25, 1.15, 2.5), 'Head': (0, 1.6, 2.5),
-                    'KneeLeft': (-0.1, 0.5, 2.5), 'KneeRight': (0.1, 0.5, 2.5)}.items():
-        base[KINECT_V2.index(name)] = p
+    base = standing_v2_pose()
     pos = base + 0.003 * rng.standard_normal((n, KINECT_V2.n_joints, 3))
     truth = []
     for start, joints in ((8.0, ['HandLeft']), (18.0, ['HandRight']), (28.0, ['HandLeft', 'HandRight'])):

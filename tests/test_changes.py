@@ -8,6 +8,7 @@ from motion_detector.changes import Splitter, fill_gaps, split_points
 from motion_detector.detection import Event, Segment, keep_revision, profile_config
 from motion_detector.skeleton_input import read_frame
 from movement_common.layouts import KINECT_V2
+from movement_synthesis.testing import standing_v2_pose
 
 
 def _levels(rate: float, seed: int = 0):
@@ -50,12 +51,7 @@ def _walk_then_wave():
     rate = 30.0
     t = 50.0 + np.arange(int(22 * rate)) / rate
     s = t - t[0]
-    base = np.zeros((KINECT_V2.n_joints, 3))
-    for name, p in {'SpineBase': (0, 0.9, 2.5), 'SpineShoulder': (0, 1.4, 2.5), 'ShoulderLeft': (-0.2, 1.4, 2.5),
-                    'ShoulderRight': (0.2, 1.4, 2.5), 'HandLeft': (-0.25, 0.9, 2.5), 'HandRight': (0.25, 0.9, 2.5),
-                    'ElbowLeft': (-0.25, 1.15, 2.5), 'ElbowRight': (0.25, 1.15, 2.5), 'Head': (0, 1.6, 2.5),
-                    'KneeLeft': (-0.1, 0.5, 2.5), 'KneeRight': (0.1, 0.5, 2.5)}.items():
-        base[KINECT_V2.index(name)] = p
+    base = standing_v2_pose()
     pos = np.repeat(base[None], t.size, axis=0)
     walking = (s >= 5) & (s < 11)
     pos[:, :, 0] += (0.7 * np.clip(s - 5, 0, 6))[:, None]  # the whole body moves 4.2 m

@@ -7,7 +7,22 @@ from typing import Any
 
 import numpy as np
 
-from movement_common.layouts import KINECT_V1, Layout
+from movement_common.layouts import KINECT_V1, KINECT_V2, Layout
+
+#: A person standing 2.5 m in front of a Kinect v2, arms down (common axes, metres): the joints the actions
+#: profile and its tests read.
+STANDING_V2 = {'SpineBase': (0, 0.9, 2.5), 'SpineShoulder': (0, 1.4, 2.5), 'ShoulderLeft': (-0.2, 1.4, 2.5),
+               'ShoulderRight': (0.2, 1.4, 2.5), 'HandLeft': (-0.25, 0.9, 2.5), 'HandRight': (0.25, 0.9, 2.5),
+               'ElbowLeft': (-0.25, 1.15, 2.5), 'ElbowRight': (0.25, 1.15, 2.5), 'Head': (0, 1.6, 2.5),
+               'KneeLeft': (-0.1, 0.5, 2.5), 'KneeRight': (0.1, 0.5, 2.5)}
+
+
+def standing_v2_pose() -> np.ndarray:
+    """(joints, 3) :data:`STANDING_V2` in the Kinect v2 layout, the other joints at the origin."""
+    base = np.zeros((KINECT_V2.n_joints, 3))
+    for name, p in STANDING_V2.items():
+        base[KINECT_V2.index(name)] = p
+    return base
 
 
 def standing_skeleton(hand: np.ndarray, x0: float = 0.0, layout: Layout = KINECT_V1) -> np.ndarray:

@@ -332,7 +332,11 @@ def staging_dir(dest: str | os.PathLike) -> Path:
     dest = Path(dest)
     dest.parent.mkdir(parents=True, exist_ok=True)
     staging = Path(tempfile.mkdtemp(dir=dest.parent, prefix=f'.{dest.name}.partial-'))
-    os.chmod(staging, 0o777 & ~current_umask())
+    try:
+        os.chmod(staging, 0o777 & ~current_umask())
+    except BaseException:  # a SIGTERM (Terminated) right after mkdtemp must not leave the directory behind
+        shutil.rmtree(staging, ignore_errors=True)
+        raise
     return staging
 
 

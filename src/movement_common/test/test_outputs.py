@@ -224,3 +224,20 @@ def test_replace_dir_refuses_what_is_not_ours_with_its_own_type(tmp_path):
     staged = staging_dir(tmp_path / 'theirs')
     with pytest.raises(NotReplacing, match='not replacing it'):
         replace_dir(staged, tmp_path / 'theirs', lambda d: False, 'bag')
+
+
+def test_a_signal_right_after_the_staging_directory_is_made_leaves_nothing(tmp_path, monkeypatch):
+    """A SIGTERM (``Terminated``, a KeyboardInterrupt) between ``mkdtemp`` and the caller's ``try`` left a
+    ``.NAME.partial-*`` directory behind under load (the make-bag SIGTERM test, beside two CPU hogs)."""
+    from movement_common import outputs
+    from movement_common.bags import SkeletonBagWriter
+
+    def interrupted(*_args, **_kwargs):
+        raise outputs.Terminated()
+
+    monkeypatch.setattr(outputs.os, 'chmod', interrupted)
+    with pytest.raises(outputs.Terminated):
+        outputs.staging_dir(tmp_path / 'out')
+    with pytest.raises(outputs.Terminated), SkeletonBagWriter(tmp_path / 'bag'):
+        pass
+    assert list(tmp_path.iterdir()) == []

@@ -65,10 +65,10 @@ def write_marker_bag(path: str | os.PathLike, instants: Iterable[Sequence[Skelet
 
     path = Path(path)
     store = typestore()
-    tmp = staging_dir(path)
     templates: dict[tuple, tuple[bytearray, list, list]] = {}
     count = 0
-    try:
+    tmp = staging_dir(path)
+    try:  # nothing between the staging directory and the try: a SIGTERM there would leave it behind
         plugin = StoragePlugin.MCAP if storage == 'mcap' else StoragePlugin.SQLITE3
         writer = Writer(tmp / path.name, version=9, storage_plugin=plugin)
         if storage == 'mcap':

@@ -50,9 +50,11 @@ class SkeletonBagWriter:
         from rosbags.rosbag2 import Writer
         from rosbags.rosbag2.enums import CompressionFormat, CompressionMode, StoragePlugin
 
-        self._tmp_parent = staging_dir(self.path)
         plugin = StoragePlugin.MCAP if self.storage == 'mcap' else StoragePlugin.SQLITE3
         try:
+            # Inside the try: a SIGTERM between the staging directory's creation and the first write must
+            # remove it too (__exit__ does not run when __enter__ raises).
+            self._tmp_parent = staging_dir(self.path)
             self._writer = Writer(self._tmp_parent / self.path.name, version=9, storage_plugin=plugin)
             if self.storage == 'mcap':
                 self._writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)

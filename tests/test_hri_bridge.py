@@ -78,11 +78,14 @@ def test_the_bridge_lists_the_bodies_the_detector_sees_and_never_reuses_an_id(tm
                                              lambda m, i=i: positions.__setitem__(i, positions[i] + 1), qos.MARKERS)
 
         assert spin(30, lambda: pub.get_subscription_count() > 0 and tracked), bridge_log.read_text()
-        assert stream(10, (1, 2), lambda: tracked and len(tracked[-1]) == 2), (tracked[-3:], det_log.read_text())
+        # Event waits with room for a loaded machine (each returns as soon as its event is seen): beside two CPU
+        # hogs the new position subscriptions took more than 5 s to match.
+        assert stream(30, (1, 2), lambda: tracked and len(tracked[-1]) == 2), (tracked[-3:], det_log.read_text())
         first = set(tracked[-1])
         watch_positions(first)
-        assert stream(5, (1, 2), lambda: all(positions.values()) and {f'body_{i}' for i in first} <= frames)
-        assert stream(5, (1,), lambda: len(tracked[-1]) == 1), (tracked[-3:], bridge_log.read_text())  # 2 left
+        assert stream(30, (1, 2), lambda: all(positions.values()) and {f'body_{i}' for i in first} <= frames), \
+            (positions, sorted(frames), bridge_log.read_text())
+        assert stream(20, (1,), lambda: len(tracked[-1]) == 1), (tracked[-3:], bridge_log.read_text())  # 2 left
         kept = set(tracked[-1])
         assert kept < first
         os.killpg(detector.pid, signal.SIGKILL)                         # a detector restart: ids 1_1 ... again

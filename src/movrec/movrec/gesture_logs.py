@@ -36,6 +36,7 @@ from xml.etree import ElementTree as ET
 
 import numpy as np
 
+from movement_common.inputs import FileTooLarge, read_bytes_bounded
 from movement_common.trajectory import Sample
 
 from .errors import CommandError
@@ -125,9 +126,13 @@ def _files(path: Path) -> Iterator[tuple[str, bytes]]:
         raise GestureLogError(f'{path}: neither a directory nor a .zip of gesture logs')
     for f in sorted(path.rglob('*.xml')):
         if f.is_file() and _wanted(str(f.relative_to(path))):
-            if f.stat().st_size > MAX_FILE_BYTES:
-                raise GestureLogError(f'{f}: {f.stat().st_size} bytes, too large')
-            yield str(f), f.read_bytes()
+            try:  # the project's one bounded opener: a file that grows while read, or is swapped, stays bounded
+                data = read_bytes_bounded(f, MAX_FILE_BYTES)
+            except FileTooLarge as exc:
+                raise GestureLogError(f'{f}: {exc.size} bytes, too large') from None
+            except OSError as exc:
+                raise GestureLogError(f'{f}: cannot read it ({exc})') from None
+            yield str(f), data
 
 
 def _wanted(rel: str) -> bool:

@@ -145,11 +145,63 @@ def current_umask() -> int:
     return mask
 
 
+#: Temporary files and staging directories made here and not yet renamed into place or removed. A signal can
+#: land between their creation and the caller's ``try`` (or its assignment); the command line removes what is
+#: left here when it stops on Ctrl-C or SIGTERM (:func:`remove_unfinished`).
+_unfinished: set[str] = set()
+
+
+@contextlib.contextmanager
+def _signals_held() -> Iterator[None]:
+    """SIGINT and SIGTERM wait (blocked, then delivered) while a temporary name is made and recorded, so none
+    of them exists unrecorded. Only the main thread runs Python signal handlers; elsewhere nothing is held."""
+    import threading
+
+    if threading.current_thread() is not threading.main_thread() or not hasattr(signal, 'pthread_sigmask'):
+        yield
+        return
+    previous = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
+
+
+def _mkstemp_recorded(directory: Path, prefix: str, suffix: str) -> tuple[int, str]:
+    with _signals_held():
+        fd, name = tempfile.mkstemp(dir=directory, prefix=prefix, suffix=suffix)
+        _unfinished.add(name)
+    return fd, name
+
+
+def _finished(name: str | os.PathLike) -> None:
+    """``name`` was renamed into place or removed: no longer a leftover."""
+    _unfinished.discard(os.fspath(name))
+
+
+def _remove_temp(name: str | os.PathLike) -> None:
+    with contextlib.suppress(OSError):
+        os.unlink(name)
+    _finished(name)
+
+
+def remove_unfinished() -> None:
+    """Remove every temporary file and staging directory this process made and did not finish: called by the
+    command line after an interrupt, for the few instructions where the callers' own clean-up cannot see them."""
+    for name in sorted(_unfinished):
+        if os.path.isdir(name) and not os.path.islink(name):
+            shutil.rmtree(name, ignore_errors=True)
+        else:
+            with contextlib.suppress(OSError):
+                os.unlink(name)
+        _finished(name)
+
+
 def _temp_beside(path: Path, what: str) -> tuple[int, str]:
     """A new temporary file in ``path``'s directory (O_EXCL, an unpredictable name), made with its parents."""
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
-        return tempfile.mkstemp(dir=path.parent, prefix=f'.{path.name}.', suffix='.tmp')
+        return _mkstemp_recorded(path.parent, f'.{path.name}.', '.tmp')
     except OSError as exc:
         raise OutputError(f'{path}: cannot write the {what}: {exc.strerror or exc}') from None
 
@@ -177,9 +229,9 @@ def open_atomic(path: str | os.PathLike, mode: str = 'w', what: str = 'output fi
             os.fsync(fh.fileno())
         check_output(path, what)  # nothing swapped in meanwhile (a symlink planted during the work)
         os.replace(tmp, path)
+        _finished(tmp)
     except BaseException as exc:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
+        _remove_temp(tmp)
         if isinstance(exc, OSError):  # a full disk, a quota, an I/O error: one line, the old file intact
             raise OutputError(f'{path}: cannot write the {what}: {exc.strerror or exc}') from None
         raise
@@ -247,6 +299,7 @@ def write_together(files: Sequence[tuple[str | os.PathLike, bytes]], what: str =
             kept.append((dest, old))
         for dest, tmp in staged:
             os.replace(tmp, dest)
+            _finished(tmp)
     except BaseException as exc:
         done = {d for d, t in staged if not os.path.lexists(t)}
         for dest, old in kept:
@@ -257,19 +310,16 @@ def write_together(files: Sequence[tuple[str | os.PathLike, bytes]], what: str =
                     else:
                         os.unlink(dest)
         for _dest, tmp in staged:
-            with contextlib.suppress(OSError):
-                os.unlink(tmp)
+            _remove_temp(tmp)
         for _dest, old in kept:
             if old is not None:
-                with contextlib.suppress(OSError):
-                    os.unlink(old)
+                _remove_temp(old)
         if isinstance(exc, OSError):
             raise OutputError(f'cannot write the {what}s: {exc.strerror or exc}; none of them was changed') from None
         raise
     for _dest, old in kept:
         if old is not None:
-            with contextlib.suppress(OSError):
-                os.unlink(old)
+            _remove_temp(old)
     return [Path(d) for d, _ in staged]
 
 
@@ -282,7 +332,9 @@ def _link_aside(path: Path) -> str:
     for _ in range(8):
         aside = str(path.with_name(f'.{path.name}.{secrets.token_hex(8)}.old'))
         try:
-            os.link(path, aside, follow_symlinks=False)
+            with _signals_held():
+                os.link(path, aside, follow_symlinks=False)
+                _unfinished.add(aside)
             return aside
         except FileExistsError:
             continue
@@ -291,13 +343,12 @@ def _link_aside(path: Path) -> str:
                 raise
             from .inputs import open_regular
 
-            fd, aside = tempfile.mkstemp(dir=path.parent, prefix=f'.{path.name}.', suffix='.old')
+            fd, aside = _mkstemp_recorded(path.parent, f'.{path.name}.', '.old')
             try:
                 with open_regular(path) as fin, os.fdopen(fd, 'wb') as fout:
                     shutil.copyfileobj(fin, fout)
             except BaseException:
-                with contextlib.suppress(OSError):
-                    os.unlink(aside)
+                _remove_temp(aside)
                 raise
             return aside
     raise OutputError(f'{path}: cannot keep the previous file aside')
@@ -331,13 +382,22 @@ def staging_dir(dest: str | os.PathLike) -> Path:
     by ``mkdtemp``, an unpredictable name that nothing planted can be at; mode as ``mkdir`` gives it)."""
     dest = Path(dest)
     dest.parent.mkdir(parents=True, exist_ok=True)
-    staging = Path(tempfile.mkdtemp(dir=dest.parent, prefix=f'.{dest.name}.partial-'))
+    with _signals_held():  # a SIGTERM between mkdtemp and the caller's try left the directory behind under load
+        name = tempfile.mkdtemp(dir=dest.parent, prefix=f'.{dest.name}.partial-')
+        _unfinished.add(name)
+    staging = Path(name)
     try:
         os.chmod(staging, 0o777 & ~current_umask())
-    except BaseException:  # a SIGTERM (Terminated) right after mkdtemp must not leave the directory behind
-        shutil.rmtree(staging, ignore_errors=True)
+    except BaseException:
+        discard_staging(staging)
         raise
     return staging
+
+
+def discard_staging(staging: str | os.PathLike) -> None:
+    """Remove a staging directory from :func:`staging_dir` (what is left of it once its content was moved)."""
+    shutil.rmtree(staging, ignore_errors=True)
+    _finished(staging)
 
 
 def replace_dir(staged: str | os.PathLike, dest: str | os.PathLike, may_replace: Callable[[Path], bool],

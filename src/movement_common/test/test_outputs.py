@@ -241,3 +241,48 @@ def test_a_signal_right_after_the_staging_directory_is_made_leaves_nothing(tmp_p
     with pytest.raises(outputs.Terminated), SkeletonBagWriter(tmp_path / 'bag'):
         pass
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_sigterm_while_the_staging_directory_is_made_waits_until_it_is_recorded(tmp_path, monkeypatch):
+    """The signal is held while ``mkdtemp`` runs and the name is recorded, so whatever instruction it then lands
+    on, :func:`remove_unfinished` (the command line's clean-up after an interrupt) finds the directory. Without
+    the hold the handler ran inside ``mkdtemp`` and the directory was nobody's (CI, the make-bag SIGTERM test)."""
+    import signal
+    import tempfile
+
+    from movement_common import outputs
+
+    real_mkdtemp = tempfile.mkdtemp
+
+    def signalled_mkdtemp(*args, **kwargs):
+        name = real_mkdtemp(*args, **kwargs)
+        os.kill(os.getpid(), signal.SIGTERM)
+        sum(range(1000))  # instructions on which an unheld handler would raise, before mkdtemp returns
+        return name
+
+    monkeypatch.setattr(outputs.tempfile, 'mkdtemp', signalled_mkdtemp)
+    previous = signal.signal(signal.SIGTERM, outputs._raise_terminated)
+    try:
+        with pytest.raises(outputs.Terminated):
+            outputs.staging_dir(tmp_path / 'out')
+            sum(range(1000))  # a handler delivered after the return lands here, before any caller's try
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+    outputs.remove_unfinished()
+    assert list(tmp_path.iterdir()) == []
+    assert not outputs._unfinished
+
+
+def test_finished_outputs_leave_nothing_recorded(tmp_path):
+    """Each temporary name is forgotten once renamed into place or removed: a long-running node that writes
+    many files keeps no growing list, and :func:`remove_unfinished` can never touch a finished output."""
+    from movement_common import outputs
+    from movement_common.bags import SkeletonBagWriter
+
+    outputs.write_text(tmp_path / 'a.txt', 'a')
+    outputs.write_together([(tmp_path / 'a.txt', b'b'), (tmp_path / 'c.txt', b'c')])
+    with SkeletonBagWriter(tmp_path / 'bag'):
+        pass
+    assert not outputs._unfinished
+    outputs.remove_unfinished()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ['a.txt', 'bag', 'c.txt']

@@ -69,7 +69,7 @@ def _show_warning(message, category, filename, lineno, file=None, line=None) -> 
 
 
 def main(argv: list[str] | None = None) -> int:
-    from movement_common.outputs import Terminated, exit_on_sigterm
+    from movement_common.outputs import Terminated, exit_on_sigterm, remove_unfinished
 
     parser = build_parser()
     args = parser.parse_args(argv)
@@ -81,9 +81,11 @@ def main(argv: list[str] | None = None) -> int:
         print(f'movrec: error: {exc}', file=sys.stderr)
         return 2
     except Terminated:
+        remove_unfinished()
         print('movrec: terminated', file=sys.stderr)
         return 143
     except KeyboardInterrupt:
+        remove_unfinished()
         print('movrec: interrupted', file=sys.stderr)
         return 130
     except BrokenPipeError:

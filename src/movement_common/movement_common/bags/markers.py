@@ -10,7 +10,7 @@ from typing import Any
 
 import numpy as np
 
-from ..outputs import staging_dir
+from ..outputs import discard_staging, staging_dir
 from .cdr import _CdrLayout
 from .frames import SkeletonFrame
 from .metadata import AZURE_TOPIC_NAME
@@ -104,5 +104,5 @@ def write_marker_bag(path: str | os.PathLike, instants: Iterable[Sequence[Skelet
             shutil.rmtree(path)
         os.replace(tmp / path.name, path)
     finally:
-        shutil.rmtree(tmp, ignore_errors=True)
+        discard_staging(tmp)
     return count

@@ -3,12 +3,11 @@
 from __future__ import annotations
 
 import os
-import shutil
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from ..outputs import OutputError, check_output_dir, replace_dir, staging_dir, write_text
+from ..outputs import OutputError, check_output_dir, discard_staging, replace_dir, staging_dir, write_text
 from .frames import SkeletonFrame, serialize_skeleton
 from .metadata import DEFAULT_TOPIC, STORAGE_SUFFIXES, STORAGES, TAG_FILES, BagError, check_topic_name, is_bag_dir
 from .typestore import SKELETON_TYPE, typestore
@@ -101,7 +100,7 @@ class SkeletonBagWriter:
 
     def _cleanup(self) -> None:
         if self._tmp_parent is not None:
-            shutil.rmtree(self._tmp_parent, ignore_errors=True)
+            discard_staging(self._tmp_parent)
             self._tmp_parent = None
 
 

@@ -11,7 +11,6 @@ existing directory that is not one is never replaced.
 from __future__ import annotations
 
 import os
-import shutil
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -66,7 +65,7 @@ def write_export(samples: Sequence[Sample], out: str | os.PathLike, note: str,
     out = Path(out)
     if out.exists() and not (out / EXPORT_MARKER).is_file():
         raise ExportRefused(f'{out} exists and is not a tag export; not replacing it')
-    from movement_common.outputs import NotReplacing, OutputError, replace_dir, staging_dir, write_text
+    from movement_common.outputs import NotReplacing, OutputError, discard_staging, replace_dir, staging_dir, write_text
 
     try:
         staging = staging_dir(out)
@@ -75,7 +74,7 @@ def write_export(samples: Sequence[Sample], out: str | os.PathLike, note: str,
             write_text(staging / EXPORT_MARKER, note if note.endswith('\n') else note + '\n')
             replace_dir(staging, out, lambda d: (d / EXPORT_MARKER).is_file(), 'tag export')
         finally:
-            shutil.rmtree(staging, ignore_errors=True)
+            discard_staging(staging)
     except NotReplacing as exc:  # became something else since the check above
         raise ExportRefused(str(exc)) from None
     except (OutputError, OSError) as exc:

@@ -68,6 +68,8 @@ from movement_common.selection import PREPROCESSING_CHOICES
 from movement_common.trajectory import head
 
 from . import features, online
+from .config import HmmConfig, preset
+from .state import DiagonalGaussian, Gaussian, GaussianHmms, HmmState, OnlineHmms, OnlineState
 
 try:  # hmmlearn's compiled forward pass (private, so optional: NumPy does the same more slowly)
     from hmmlearn import _hmmc
@@ -87,28 +89,6 @@ def _quiet_hmmlearn():
         yield
     finally:
         logger.setLevel(level)
-
-_CONFIGS: dict[str, dict] = {
-    'thesis': {
-        'n_states': 5, 'topology': 'ergodic', 'covariance_type': 'full',
-        'smooth': 0.0, 'velocity_scale': 0.0, 'covar_floor': 1e-4, 'covars_prior': 1e-2,
-        'n_iter': 100, 'tol': 1e-3, 'n_restarts': 1, 'max_attempts': 5, 'seed': 0,
-        'noise_compensation': False, 'outlier_prob': 0.0, 'end_states': 0,
-        'augment_copies': 0, 'augment_snr_db': [10.0, 40.0], 'temperature': None, 'em_implementation': 'scaling',
-        'forward': 'log', 'prefix_fractions': [], 'smooth_s': 0.0, 'online': None,
-        'translate': 'start', 'scale': 'range', 'augment_writers': 0, 'writer_degrees': 30.0,
-    },
-    'default': {
-        'n_states': 12, 'topology': 'left-right', 'covariance_type': 'diag',
-        'smooth': 5.0, 'velocity_scale': 0.2, 'covar_floor': 1e-4, 'covars_prior': 1e-2,
-        'n_iter': 20, 'tol': 1e-2, 'n_restarts': 1, 'max_attempts': 3, 'seed': 0,
-        'noise_compensation': True, 'outlier_prob': 1e-3, 'end_states': 0,
-        'augment_copies': 0, 'augment_snr_db': [10.0, 40.0], 'temperature': None, 'em_implementation': 'scaling',
-        'forward': 'scaled', 'prefix_fractions': [0.3, 0.45, 0.6, 0.75, 0.9], 'smooth_s': 0.05,
-        'translate': 'start', 'scale': 'range', 'augment_writers': 0, 'writer_degrees': 30.0,
-        'online': {**online.FEATURE_DEFAULTS, 'n_states': 20, 'jitter_copies': 2, 'jitter': 0.02},
-    },
-}
 
 #: Query coordinates are clipped to this magnitude (preprocessed letters span 1), so any finite input scores finitely.
 _CLIP = 1e3
@@ -169,46 +149,33 @@ class HmmRecognizer(Recognizer):
             ('covariance', [{'covariance_type': 'diag'}, {'covariance_type': 'full'}]),
         ]
 
+    config: HmmConfig
+
     @classmethod
-    def make_config(cls, name: str, **overrides) -> dict:
-        if name not in _CONFIGS:
-            raise ValueError(f'unknown hmm configuration {name!r}; use one of {", ".join(_CONFIGS)}')
-        unknown = set(overrides) - set(_CONFIGS[name])
-        if unknown:
-            raise ValueError(f'unknown hmm option(s): {", ".join(sorted(unknown))}')
-        config = {**_CONFIGS[name], **overrides}
-        if config['topology'] not in ('ergodic', 'left-right'):
-            raise ValueError(f'topology must be ergodic or left-right, not {config["topology"]!r}')
-        if config['covariance_type'] not in ('full', 'diag'):
-            raise ValueError('covariance_type must be full or diag')
-        if int(config['n_states']) < 1:
-            raise ValueError('n_states must be at least 1')
-        return config
+    def make_config(cls, name: str, **overrides) -> HmmConfig:
+        """The named configuration (:data:`hmm_recognizer.config.PRESETS`) with ``overrides``, validated: a
+        wrong name, type or range is a :class:`~movement_common.hyperparameters.ConfigError` naming it."""
+        return preset(name, **overrides)
 
     # -- features ---------------------------------------------------------------------------
     def _features(self, x: np.ndarray) -> np.ndarray:
-        return features.extract(x, float(self.config['smooth']), float(self.config['velocity_scale']))
+        return features.extract(x, self.config.smooth, self.config.velocity_scale)
 
     @property
     def n_features(self) -> int:
         d = int(self.n_dims or 2)
-        return d * (2 if float(self.config['velocity_scale']) > 0 else 1)
+        return d * (2 if self.config.velocity_scale > 0 else 1)
 
     # -- training ---------------------------------------------------------------------------
     def _fit(self, trajectories: list[np.ndarray], labels: list[str]) -> dict:
-        cfg = self.config
-        rng = np.random.default_rng(int(cfg['seed']))
-        k = int(cfg['n_states'])
+        rng = np.random.default_rng(self.config.seed)
+        k = self.config.n_states
         dim = self.n_features
-        c = len(self.class_names)
-        self._startprob = np.zeros((c, k))
-        self._transmat = np.zeros((c, k, k))
-        self._means = np.zeros((c, k, dim))
-        self._covars = np.zeros((c, k, dim, dim))
+        models: list[GaussianHmms] = []
         report = {'retries': 0, 'regularised_covariances': 0, 'unvisited_states': 0, 'not_converged': [],
                   'fallback_classes': [], 'short_sequences': 0, 'augmented_sequences': 0}
         train_feats: list[np.ndarray] = []
-        for ci, name in enumerate(self.class_names):
+        for name in self.class_names:
             raw = [x for x, label in zip(trajectories, labels, strict=True) if label == name]
             seqs = raw + self._augment(raw, rng)
             report['augmented_sequences'] += len(seqs) - len(raw)
@@ -216,7 +183,7 @@ class HmmRecognizer(Recognizer):
             train_feats += feats[:len(raw)]
             report['short_sequences'] += sum(len(f) < k for f in feats)
             params, info = self._fit_class(feats, rng)
-            self._startprob[ci], self._transmat[ci], self._means[ci], self._covars[ci] = params
+            models.append(params)
             report['retries'] += info['retries']
             report['regularised_covariances'] += info['regularised']
             report['unvisited_states'] += info['unvisited']
@@ -224,6 +191,7 @@ class HmmRecognizer(Recognizer):
                 report['not_converged'].append(name)
             if info['fallback']:
                 report['fallback_classes'].append(name)
+        self._classes = GaussianHmms.stack(models, k, dim)
         self._fit_background(train_feats)
         self._fit_prefixes(trajectories, labels, rng)
         self._prepare_scoring()
@@ -245,33 +213,29 @@ class HmmRecognizer(Recognizer):
         """One more HMM per class and fraction f in ``prefix_fractions``, trained on the first f of each of the
         class's training letters preprocessed on their own: what early recognition is given of a movement in
         progress. A half letter scaled to range 1 is not the first half of a whole-letter model's states."""
-        dim, k = self.n_features, int(self.config['n_states'])
-        fractions = [float(f) for f in self.config['prefix_fractions']]
+        cfg = self.config
         duration = self.preprocessing['duration']
-        stacks: list[list[np.ndarray]] = [[], [], [], []]
+        models: list[GaussianHmms] = []
         owners = []
-        for f in fractions:
+        for f in cfg.prefix_fractions:
             for ci, name in enumerate(self.class_names):
-                heads = [head(x, f, duration, self.config['translate'], self.config['scale'])
+                heads = [head(x, f, duration, cfg.translate, cfg.scale)
                          for x, label in zip(trajectories, labels, strict=True) if label == name]
-                params, _ = self._fit_class([self._features(h) for h in heads], rng)
-                for stack, p in zip(stacks, params, strict=True):
-                    stack.append(p)
+                models.append(self._fit_class([self._features(h) for h in heads], rng)[0])
                 owners.append(ci)
-        shapes = ((k,), (k, k), (k, dim), (k, dim, dim))
-        self._prefix = tuple(np.stack(st) if st else np.zeros((0, *shape)) for st, shape in zip(stacks, shapes))
+        self._prefix = GaussianHmms.stack(models, cfg.n_states, self.n_features)
         self._prefix_class = np.asarray(owners, dtype=int)
 
     def _fit_online(self, samples: list) -> dict:
         """Class HMMs on the causal features of the raw training letters (:mod:`hmm_recognizer.online`), for
         incremental early recognition; the temperature of their scores from a two-fold split of the letters."""
-        cfg = self.config.get('online')
+        cfg = self.config.online
         self._online = None
-        if not cfg:
+        if cfg is None:
             return {}
-        options = {k: cfg[k] for k in online.FEATURE_DEFAULTS}
+        options = cfg.features()
         dims = int(self.n_dims or 2)
-        rng = np.random.default_rng(int(self.config['seed']))
+        rng = np.random.default_rng(self.config.seed)
         rate = online.rate_for(samples, options)
         if rate is None:
             warnings.warn('hmm: some class has no training example long enough for the online features; '
@@ -283,16 +247,17 @@ class HmmRecognizer(Recognizer):
                           f'every class has an example of {online.MIN_FRAMES} frames or more', RuntimeWarning,
                           stacklevel=3)
             options['rate_hz'] = rate
-            cfg = self.config['online'] = {**cfg, 'rate_hz': rate}
+            cfg = cfg.replace(rate_hz=rate)
+            self.config = self.config.replace(online=cfg)
         feats, labels = [], []
         for s in samples:
             x = np.asarray(s.x, dtype=float)[:, :dims]
-            copies = [(s.t, x)] + [online.sensor_copy(s.t, x, float(cfg['jitter']), rng)
-                                   for _ in range(int(cfg['jitter_copies']))]
+            copies = [(s.t, x)] + [online.sensor_copy(s.t, x, cfg.jitter, rng)
+                                   for _ in range(cfg.jitter_copies)]
             feats += [online.causal_features(t, xc, **options) for t, xc in copies]
             labels += [s.label] * len(copies)
         saved = self.config
-        self.config = {**saved, 'n_states': int(cfg['n_states'])}
+        self.config = saved.replace(n_states=cfg.n_states)
         try:
             models, bg = self._fit_online_models(feats, labels, rng)
             logits, true = [], []
@@ -316,7 +281,7 @@ class HmmRecognizer(Recognizer):
                 for i in held:
                     for fraction in (0.3, 0.5, 0.7, 1.0):
                         n = max(1, round(fraction * len(feats[i])))
-                        state = online.ForwardState(fold_models, fold_bg, float(self.config['outlier_prob']))
+                        state = online.ForwardState(fold_models, fold_bg, self.config.outlier_prob)
                         for f in feats[i][:n]:
                             state.advance(f)
                         logits.append(state.frame_loglik())
@@ -324,21 +289,23 @@ class HmmRecognizer(Recognizer):
         finally:
             self.config = saved
         temperature = fit_temperature(np.asarray(logits), np.asarray(true)) if logits else 1.0
-        self._online = (models, bg, float(temperature))
-        return {'models': len(self.class_names), 'n_states': int(cfg['n_states']), 'temperature': float(temperature)}
+        self._online = OnlineState(models, bg, float(temperature))
+        return {'models': len(self.class_names), 'n_states': cfg.n_states, 'temperature': float(temperature)}
 
-    def _fit_online_models(self, feats: list[np.ndarray], labels: list[str], rng: np.random.Generator) -> tuple:
-        """Stacked (start, trans, means, diagonal variances) of one HMM per class, and the background density."""
+    def _fit_online_models(self, feats: list[np.ndarray], labels: list[str],
+                           rng: np.random.Generator) -> tuple[OnlineHmms, DiagonalGaussian]:
+        """One diagonal HMM per class, stacked, and the background density."""
         params = []
         for name in self.class_names:
             own = [f for f, label in zip(feats, labels, strict=True) if label == name and len(f)]
             if not own:
                 raise ValueError(f'class {name!r}: no training letter long enough for the online features')
             params.append(self._fit_class(own, rng)[0])
-        stacked = tuple(np.stack([p[i] for p in params]) for i in range(3))
-        variances = np.stack([np.diagonal(p[3], axis1=1, axis2=2) for p in params])
+        variances = np.stack([np.diagonal(p.covars, axis1=1, axis2=2) for p in params])
         frames = np.concatenate([f for f in feats if len(f)])
-        return (*stacked, variances), (frames.mean(axis=0), 4.0 * frames.var(axis=0) + 1e-2)
+        models = OnlineHmms(np.stack([p.start for p in params]), np.stack([p.trans for p in params]),
+                            np.stack([p.means for p in params]), variances)
+        return models, DiagonalGaussian(frames.mean(axis=0), 4.0 * frames.var(axis=0) + 1e-2)
 
     def online_stream(self):
         """Incremental early recognition (:class:`hmm_recognizer.online.HmmStream`) when the model has its online
@@ -346,28 +313,26 @@ class HmmRecognizer(Recognizer):
         if getattr(self, '_online', None) is None:
             return super().online_stream()
         models, bg, temperature = self._online
-        cfg = self.config['online']
-        return online.HmmStream(int(self.n_dims or 2), {k: cfg[k] for k in online.FEATURE_DEFAULTS}, models, bg,
-                                float(self.config['outlier_prob']), temperature)
+        return online.HmmStream(int(self.n_dims or 2), self.config.online.features(), models, bg,
+                                self.config.outlier_prob, temperature)
 
     def _prepare_scoring(self) -> None:
         """Derived state for scoring, made whenever the learned models change: the background density's weights,
         the whole-letter models and, for early recognition, the whole-letter and beginning models stacked for one
         forward pass, and the class each belongs to."""
-        full = (self._startprob, self._transmat, self._means, self._covars)
-        self._stack = _ModelStack.of(*full)
-        self._bg_weights = _full_weights(self._bg_mean[None], self._bg_cov[None])
-        self._partial_stack = _ModelStack.of(*(np.concatenate([a, b]) for a, b in zip(full, self._prefix, strict=True)))
+        self._stack = _ModelStack.of(*self._classes)
+        self._bg_weights = _full_weights(self._background.mean[None], self._background.cov[None])
+        self._partial_stack = _ModelStack.of(*self._classes.concat(self._prefix))
         self._partial_owner = np.concatenate([np.arange(len(self.class_names)), self._prefix_class])
 
     def _augment(self, seqs: list[np.ndarray], rng: np.random.Generator) -> list[np.ndarray]:
         """Multi-condition training copies: broken pen and/or white noise at a random SNR; and
         ``augment_writers`` copies of each as other people write it (turned, proportions, speed profile)."""
-        copies = int(self.config['augment_copies'])
-        lo, hi = (float(v) for v in self.config['augment_snr_db'])
-        out = [y for x in seqs for y in writer_variations(
-            x, int(self.config.get('augment_writers', 0)), rng, float(self.config.get('writer_degrees', 30.0)),
-            translate=self.config['translate'], scale=self.config['scale'])]
+        cfg = self.config
+        copies = cfg.augment_copies
+        lo, hi = cfg.augment_snr_db
+        out = [y for x in seqs for y in writer_variations(x, cfg.augment_writers, rng, cfg.writer_degrees,
+                                                          translate=cfg.translate, scale=cfg.scale)]
         for x in seqs:
             for j in range(copies):
                 y = x
@@ -376,15 +341,15 @@ class HmmRecognizer(Recognizer):
                 out.append(add_white_noise(y, rng.uniform(lo, hi), rng))
         return out
 
-    def _fit_class(self, feats: list[np.ndarray], rng: np.random.Generator) -> tuple[tuple, dict]:
+    def _fit_class(self, feats: list[np.ndarray], rng: np.random.Generator) -> tuple[GaussianHmms, dict]:
         """EM for one class, retried with fresh seeds; falls back to the initial model if every try fails."""
         cfg = self.config
         x_all = np.concatenate(feats)
         lengths = [len(f) for f in feats]
         info = {'retries': 0, 'regularised': 0, 'unvisited': 0, 'converged': False, 'fallback': False}
-        good: list[tuple[float, tuple, bool]] = []
-        usable: list[tuple[float, tuple, bool]] = []
-        for attempt in range(max(int(cfg['max_attempts']), int(cfg['n_restarts']))):
+        good: list[tuple[float, GaussianHmms, bool]] = []
+        usable: list[tuple[float, GaussianHmms, bool]] = []
+        for attempt in range(max(cfg.max_attempts, cfg.n_restarts)):
             model = self._make_model(int(rng.integers(2 ** 31 - 1)), self._initial_params(feats, rng))
             try:
                 with warnings.catch_warnings(), _quiet_hmmlearn():
@@ -402,7 +367,7 @@ class HmmRecognizer(Recognizer):
             if not ok or unvisited:
                 info['retries'] += 1
                 info['unvisited'] += unvisited
-            if len(good) >= int(cfg['n_restarts']):
+            if len(good) >= cfg.n_restarts:
                 break
         candidates = good or usable
         if candidates:
@@ -410,12 +375,12 @@ class HmmRecognizer(Recognizer):
         else:
             info['fallback'] = True
             best = self._initial_params(feats, rng)
-        start, trans, means, covars = best
-        covars, n_reg = _floor_covariances(covars, float(cfg['covar_floor']))
+        covars, n_reg = _floor_covariances(best.covars, cfg.covar_floor)
         info['regularised'] = n_reg
-        return (start, trans, means, covars), info
+        return best._replace(covars=covars), info
 
-    def _refit(self, params: tuple, feats: list[np.ndarray], rng: np.random.Generator, n_iter: int = 5) -> tuple:
+    def _refit(self, params: GaussianHmms, feats: list[np.ndarray], rng: np.random.Generator,
+               n_iter: int = 5) -> GaussianHmms:
         """``params`` re-estimated on ``feats`` by a few EM steps starting from them (``params`` if EM fails)."""
         model = self._make_model(int(rng.integers(2 ** 31 - 1)), params)
         model.n_iter = n_iter
@@ -428,37 +393,35 @@ class HmmRecognizer(Recognizer):
             return params
         if not all(np.all(np.isfinite(p)) for p in new):
             return params
-        start, trans, means, covars = new
-        return start, trans, means, _floor_covariances(covars, float(self.config['covar_floor']))[0]
+        return new._replace(covars=_floor_covariances(new.covars, self.config.covar_floor)[0])
 
-    def _make_model(self, seed: int, init: tuple) -> _FastGaussianHMM:
+    def _make_model(self, seed: int, init: GaussianHmms) -> _FastGaussianHMM:
         cfg = self.config
-        ctype = cfg['covariance_type']
+        ctype = cfg.covariance_type
         model = _FastGaussianHMM(
-            n_components=int(cfg['n_states']), covariance_type=ctype, min_covar=float(cfg['covar_floor']),
-            covars_prior=float(cfg['covars_prior']), n_iter=int(cfg['n_iter']), tol=float(cfg['tol']),
-            random_state=seed, init_params='',
-            params='stmc' if cfg['topology'] == 'ergodic' else 'tmc', implementation=str(cfg['em_implementation']))
+            n_components=cfg.n_states, covariance_type=ctype, min_covar=cfg.covar_floor,
+            covars_prior=cfg.covars_prior, n_iter=cfg.n_iter, tol=cfg.tol, random_state=seed, init_params='',
+            params='stmc' if cfg.topology == 'ergodic' else 'tmc', implementation=cfg.em_implementation)
         start, trans, means, covars = init
         model.startprob_, model.transmat_, model.means_ = start, trans, means
         model.covars_ = covars if ctype == 'full' else np.diagonal(covars, axis1=1, axis2=2).copy()
         return model
 
-    def _initial_params(self, feats: list[np.ndarray], rng: np.random.Generator) -> tuple:
+    def _initial_params(self, feats: list[np.ndarray], rng: np.random.Generator) -> GaussianHmms:
         cfg = self.config
-        k = int(cfg['n_states'])
+        k = cfg.n_states
         x_all = np.concatenate(feats)
         dim = x_all.shape[1]
-        floor = float(cfg['covar_floor'])
+        floor = cfg.covar_floor
         global_cov = np.atleast_2d(np.cov(x_all.T)) if len(x_all) > 1 else np.zeros((dim, dim))
         global_cov = global_cov + floor * np.eye(dim)
-        if cfg['topology'] == 'ergodic':
+        if cfg.topology == 'ergodic':
             # Thesis: random start vector and transition rows (summing to 1), random emissions.
             start = rng.dirichlet(np.ones(k))
             trans = rng.dirichlet(np.ones(k), size=k)
             means = x_all[rng.choice(len(x_all), size=k, replace=len(x_all) < k)]
             covars = np.repeat(global_cov[None], k, axis=0)
-            return start, trans, means.copy(), covars
+            return GaussianHmms(start, trans, means.copy(), covars)
         # Left-right: equal segments of every sequence give the state means and covariances.
         segments: list[list[np.ndarray]] = [[] for _ in range(k)]
         for f in feats:
@@ -479,12 +442,12 @@ class HmmRecognizer(Recognizer):
         start = np.zeros(k)
         start[0] = 1.0
         trans = _left_right(k, stay)
-        return start, trans, means, covars
+        return GaussianHmms(start, trans, means, covars)
 
-    def _params_of(self, model: GaussianHMM) -> tuple:
+    def _params_of(self, model: GaussianHMM) -> GaussianHmms:
         covars = np.asarray(model.covars_, dtype=float)  # hmmlearn returns full matrices for every type
-        return (np.asarray(model.startprob_, float).copy(), np.asarray(model.transmat_, float).copy(),
-                np.asarray(model.means_, float).copy(), covars.copy())
+        return GaussianHmms(np.asarray(model.startprob_, float).copy(), np.asarray(model.transmat_, float).copy(),
+                            np.asarray(model.means_, float).copy(), covars.copy())
 
     @staticmethod
     def _unvisited(model: GaussianHMM, x_all: np.ndarray, lengths: list[int]) -> int:
@@ -497,7 +460,7 @@ class HmmRecognizer(Recognizer):
         dim = x_all.shape[1]
         cov = np.atleast_2d(np.cov(x_all.T)) if len(x_all) > 1 else np.eye(dim)
         cov, _ = _floor_covariances(4.0 * cov[None], 1e-2)
-        self._bg_mean, self._bg_cov = x_all.mean(axis=0), cov[0]
+        self._background = Gaussian(x_all.mean(axis=0), cov[0])
 
     @staticmethod
     def _baseline_noise(trajectories: list[np.ndarray]) -> np.ndarray:
@@ -514,8 +477,8 @@ class HmmRecognizer(Recognizer):
         held-out letters the most likely probabilities (:func:`fit_temperature`). Classes with a
         single letter are only scored, never left out.
         """
-        if self.config['temperature'] is not None:
-            return float(self.config['temperature'])
+        if self.config.temperature is not None:
+            return self.config.temperature
         if len(self.class_names) < 2:
             return 1.0
         logits, true = [], []
@@ -523,7 +486,7 @@ class HmmRecognizer(Recognizer):
             own = [x for x, label in zip(trajectories, labels, strict=True) if label == name]
             if len(own) < 2:
                 continue
-            full = (self._startprob[ci], self._transmat[ci], self._means[ci], self._covars[ci])
+            full = self._classes.model(ci)
             for j, x in enumerate(own[:_CALIBRATION_PER_CLASS]):
                 params = self._refit(full, [self._features(o) for i, o in enumerate(own) if i != j], rng)
                 ll = self._frame_loglik(x)
@@ -542,10 +505,10 @@ class HmmRecognizer(Recognizer):
         x = np.clip(np.asarray(x, dtype=float), -_CLIP, _CLIP)
         f = self._features(x)
         log_b = stack.log_emissions(f, self._added_variance(x))  # (T, K, C)
-        eps = float(self.config['outlier_prob'])
+        eps = self.config.outlier_prob
         bg = (_full_terms(f) @ self._bg_weights)[:, 0] if eps > 0 else None
-        ends = int(self.config['end_states'])
-        if self.config['forward'] == 'log':
+        ends = self.config.end_states
+        if self.config.forward == 'log':
             total = _forward_log(stack.start, stack.trans, _with_background(log_b.transpose(2, 0, 1), bg, eps), ends)
         else:
             total = _forward_scaled(stack, log_b, bg, eps, ends)
@@ -554,7 +517,7 @@ class HmmRecognizer(Recognizer):
     def _added_variance(self, x: np.ndarray) -> np.ndarray | None:
         """Noise compensation: the query's white-noise variance in excess of the training letters', through the
         feature filters' gains, per feature (added to every emission variance); None when it is off."""
-        if not self.config['noise_compensation']:
+        if not self.config.noise_compensation:
             return None
         excess = np.maximum(features.estimate_noise_var(x) - self._noise_baseline, 0.0)
         return self._noise_gains(len(x), len(excess)) * np.tile(excess, self.n_features // len(excess))
@@ -562,8 +525,7 @@ class HmmRecognizer(Recognizer):
     def _noise_gains(self, n: int, d: int) -> np.ndarray:
         cache = self.__dict__.setdefault('_gain_cache', {})
         if (n, d) not in cache:
-            cfg = self.config
-            cache[(n, d)] = features.noise_gains(n, d, float(cfg['smooth']), float(cfg['velocity_scale']))
+            cache[(n, d)] = features.noise_gains(n, d, self.config.smooth, self.config.velocity_scale)
         return cache[(n, d)]
 
     def class_scores(self, x: np.ndarray) -> np.ndarray:
@@ -589,60 +551,27 @@ class HmmRecognizer(Recognizer):
         return self._frame_loglik(x) * len(x)
 
     # -- model file -------------------------------------------------------------------------
-    def get_arrays(self) -> dict[str, np.ndarray]:
-        return {'startprob': self._startprob, 'transmat': self._transmat, 'means': self._means,
-                'covars': self._covars, 'bg_mean': self._bg_mean, 'bg_cov': self._bg_cov,
-                'noise_baseline': self._noise_baseline, 'temperature': np.array(self._temperature),
-                'prefix_startprob': self._prefix[0], 'prefix_transmat': self._prefix[1],
-                'prefix_means': self._prefix[2], 'prefix_covars': self._prefix[3], 'prefix_class': self._prefix_class,
-                **self._online_arrays()}
+    @property
+    def state(self) -> HmmState:
+        """What this recognizer learned, named (:class:`hmm_recognizer.state.HmmState`)."""
+        return HmmState(self._classes, self._background, self._noise_baseline, self._temperature, self._prefix,
+                        self._prefix_class, getattr(self, '_online', None))
 
-    def _online_arrays(self) -> dict[str, np.ndarray]:
-        if getattr(self, '_online', None) is None:
-            return {}
-        (start, trans, means, variances), (bg_mean, bg_var), temperature = self._online
-        return {'online_startprob': start, 'online_transmat': trans, 'online_means': means,
-                'online_vars': variances, 'online_bg_mean': bg_mean, 'online_bg_var': bg_var,
-                'online_temperature': np.array(temperature)}
+    def _set_state(self, state: HmmState) -> None:
+        self._classes, self._background = state.classes, state.background
+        self._noise_baseline, self._temperature = state.noise_baseline, state.temperature
+        self._prefix, self._prefix_class, self._online = state.prefixes, state.prefix_class, state.online
+        self._prepare_scoring()
+
+    def get_arrays(self) -> dict[str, np.ndarray]:
+        return self.state.to_arrays()
 
     def set_arrays(self, arrays: dict[str, np.ndarray]) -> None:
-        means = np.asarray(arrays['means'], dtype=float)
-        c, k, dim = means.shape
-        startprob = np.asarray(arrays['startprob'], dtype=float).reshape(c, k)
-        transmat = np.asarray(arrays['transmat'], dtype=float).reshape(c, k, k)
-        covars = np.asarray(arrays['covars'], dtype=float).reshape(c, k, dim, dim)
-        if c != len(self.class_names):
-            raise ValueError(f'{c} class models for {len(self.class_names)} class names')
-        self._startprob, self._transmat, self._means, self._covars = startprob, transmat, means, covars
-        self._bg_mean = np.asarray(arrays['bg_mean'], dtype=float).reshape(dim)
-        self._bg_cov = np.asarray(arrays['bg_cov'], dtype=float).reshape(dim, dim)
-        self._noise_baseline = np.asarray(arrays['noise_baseline'], dtype=float).reshape(-1)
-        self._temperature = float(np.asarray(arrays['temperature']))
-        n = len(np.asarray(arrays.get('prefix_class', np.zeros(0))).reshape(-1))  # absent in older model files
-        self._prefix_class = np.asarray(arrays.get('prefix_class', np.zeros(0)), dtype=int).reshape(n)
-        self._prefix = tuple(np.asarray(arrays.get(f'prefix_{name}', np.zeros((0, *shape))), dtype=float)
-                             .reshape(n, *shape)
-                             for name, shape in (('startprob', (k,)), ('transmat', (k, k)), ('means', (k, dim)),
-                                                 ('covars', (k, dim, dim))))
-        if np.any((self._prefix_class < 0) | (self._prefix_class >= c)):
-            raise ValueError('prefix models of unknown classes')
-        self._online = None  # absent in older model files and in the thesis configuration
-        if 'online_means' in arrays:
-            om = np.asarray(arrays['online_means'], dtype=float)
-            if om.ndim != 3 or len(om) != c:
-                raise ValueError('online models do not match the classes')
-            ko, do = om.shape[1:]
-            models = (np.asarray(arrays['online_startprob'], dtype=float).reshape(c, ko),
-                      np.asarray(arrays['online_transmat'], dtype=float).reshape(c, ko, ko), om,
-                      np.asarray(arrays['online_vars'], dtype=float).reshape(c, ko, do))
-            bg = (np.asarray(arrays['online_bg_mean'], dtype=float).reshape(do),
-                  np.asarray(arrays['online_bg_var'], dtype=float).reshape(do))
-            self._online = (models, bg, float(np.asarray(arrays['online_temperature'])))
-        self._prepare_scoring()
+        self._set_state(HmmState.from_arrays(arrays, len(self.class_names)))
 
     def n_learned_parameters(self) -> int:
         """Thesis equation 18: N^2 + d^2 N + d N, with d the observation dimension."""
-        n, d = int(self.config['n_states']), self.n_features
+        n, d = self.config.n_states, self.n_features
         return n * n + d * d * n + d * n
 
 

@@ -83,9 +83,9 @@ def test_early_recognition_knows_beginnings_better_than_whole_letter_models(data
 
 def test_thesis_configuration_is_the_thesis_model(data):
     rec = HmmRecognizer('thesis')
-    assert rec.config['n_states'] == 5
-    assert rec.config['covariance_type'] == 'full'
-    assert rec.config['topology'] == 'ergodic'
+    assert rec.config.n_states == 5
+    assert rec.config.covariance_type == 'full'
+    assert rec.config.topology == 'ergodic'
     rec.fit_samples(data[0])
     arrays = rec.get_arrays()
     assert arrays['covars'].shape == (len(SHAPES), 5, 2, 2)
@@ -100,8 +100,9 @@ def test_forward_pass_matches_hmmlearn(data, monkeypatch):
     ours = rec.log_likelihoods(x)
     for c in range(len(SHAPES)):
         model = GaussianHMM(5, covariance_type='full')
-        model.startprob_, model.transmat_ = rec._startprob[c], rec._transmat[c]
-        model.means_, model.covars_ = rec._means[c], rec._covars[c]
+        learned = rec.state.classes.model(c)
+        model.startprob_, model.transmat_ = learned.start, learned.trans
+        model.means_, model.covars_ = learned.means, learned.covars
         assert ours[c] == pytest.approx(model.score(x), rel=1e-9)
     monkeypatch.setattr(hmm_module, '_hmmc', None)  # the pure NumPy recursion gives the same
     np.testing.assert_allclose(rec.log_likelihoods(x), ours, rtol=1e-9)
@@ -176,9 +177,9 @@ def _reference_loglik(rec: HmmRecognizer, x: np.ndarray, stack) -> np.ndarray:
     f = rec._features(x)
     added = rec._added_variance(x)
     added = np.zeros(f.shape[1]) if added is None else added
-    eps = float(rec.config['outlier_prob'])
+    eps = rec.config.outlier_prob
     return np.array([_ReferenceHMM((stack.start[c], stack.trans[c], stack.means[c], stack.covs[c]), added,
-                                   (rec._bg_mean, rec._bg_cov), eps).score(f) for c in range(len(stack.start))])
+                                   rec.state.background, eps).score(f) for c in range(len(stack.start))])
 
 
 def _letters(data) -> dict[str, list[np.ndarray]]:
@@ -247,8 +248,8 @@ def test_scaled_pass_with_end_states_matches_the_log_domain_pass(data):
     rec.fit_samples(data[0])
     xs = [preprocess_sample(s) for s in data[1][::2]]
     scaled = np.array([rec.log_likelihoods(x) for x in xs])
-    rec.config = {**rec.config, 'forward': 'log'}
+    rec.config = rec.config.replace(forward='log')
     exact = np.array([rec.log_likelihoods(x) for x in xs])
     np.testing.assert_allclose(scaled, exact, rtol=1e-9)
-    rec.config = {**rec.config, 'end_states': 0}
+    rec.config = rec.config.replace(end_states=0)
     assert not np.allclose(np.array([rec.log_likelihoods(x) for x in xs]), exact, rtol=1e-6)

@@ -47,8 +47,8 @@ def test_the_features_do_not_depend_on_size_or_position(data):
 
 
 def test_the_forward_variables_advanced_frame_by_frame_equal_the_log_domain_forward_pass(fitted, data):
-    models, bg, _ = fitted._online
-    eps = float(fitted.config['outlier_prob'])
+    models, bg, _ = fitted.state.online
+    eps = fitted.config.outlier_prob
     f = online.causal_features(data[1][2].t, data[1][2].x)
     state = online.ForwardState(models, bg, eps)
     for row in f:
@@ -141,7 +141,7 @@ def test_examples_too_short_for_the_online_features_still_train_the_hmm():
     train, test = _short_strokes(0), _short_strokes(1, per_class=3)
     with pytest.warns(RuntimeWarning, match='online features at'):
         rec = HmmRecognizer('default').fit_samples(train)
-    assert rec.config['online']['rate_hz'] > online.FEATURE_DEFAULTS['rate_hz']
+    assert rec.config.online.rate_hz > online.FEATURE_DEFAULTS['rate_hz']
     assert sum(rec.recognize(s.t, s.x).label == s.label for s in test) >= 8
     session = OnlineMovement(rec)
     for t, x in zip(test[0].t, test[0].x, strict=True):

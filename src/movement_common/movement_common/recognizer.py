@@ -15,14 +15,15 @@ from __future__ import annotations
 import math
 import time
 from abc import ABC, abstractmethod
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import ClassVar
+from typing import Any, ClassVar
 
 import numpy as np
 
 from . import open_set
+from .hyperparameters import ConfigError, restore
 from .model_io import ModelFile, ModelFileError, load_model, save_model
 from .online import BufferedStream
 from .selection import cross_validate, select_config
@@ -106,8 +107,10 @@ class Recognizer(ABC):
     # -- to implement -------------------------------------------------------------------------
     @classmethod
     @abstractmethod
-    def make_config(cls, name: str, **overrides) -> dict:
-        """The named configuration as a plain JSON-able dict, with ``overrides`` applied."""
+    def make_config(cls, name: str, **overrides) -> Mapping[str, Any]:
+        """The named configuration with ``overrides`` applied: a typed, validated
+        :class:`~movement_common.hyperparameters.Hyperparameters` (the HMM's), or a plain JSON-able dict. Either is
+        read as a mapping of its JSON form (what the model file stores)."""
 
     @abstractmethod
     def _fit(self, trajectories: list[np.ndarray], labels: list[str]) -> dict:
@@ -305,7 +308,7 @@ class Recognizer(ABC):
         n_dims = config.pop('n_dims', None)
         try:
             rec = cls(name, reject_below=reject_below)
-            rec.config = {**rec.config, **config}
+            rec.config = restore(rec.config, config)
             rec.class_names = list(model.class_names)
             rec.n_dims = int(n_dims) if n_dims is not None else None
             rec.summary = model.summary
@@ -313,6 +316,8 @@ class Recognizer(ABC):
             # Absent in model files made before open-set rejection: such a model never says unknown for novelty.
             if open_set.ARRAY in model.arrays:
                 rec.open_set = open_set.OpenSetCalibration.from_array(model.arrays[open_set.ARRAY])
+        except ConfigError as exc:
+            raise ModelFileError(f'{source}: bad {cls.kind} configuration in the model file ({exc})') from None
         except (KeyError, ValueError, TypeError, IndexError) as exc:
             raise ModelFileError(f'{source}: inconsistent {cls.kind} model ({exc})') from None
         if not rec.class_names or rec.n_dims is None:

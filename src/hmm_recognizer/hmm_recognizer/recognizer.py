@@ -45,6 +45,11 @@ were worse between their fractions.
 Scores are a softmax of per-frame log-likelihoods divided by a temperature fitted
 on the training letters left out one at a time (:func:`fit_temperature`): about
 0.99 for a right answer and 0.6 for a wrong one on the canonical test letters.
+
+Settings: :class:`hmm_recognizer.config.HmmConfig` (types, ranges, defaults; docs/hmm_config.md). What a fit
+learns: :class:`hmm_recognizer.state.HmmState` (class models, background, calibration, beginning and online
+models), the model file's arrays.
+
 Open set: a final whose best per-frame log-likelihood falls far below those held-out letters' own
 (:mod:`movement_common.open_set`, calibrated on them) is ``unknown``, its scores kept.
 """
@@ -117,6 +122,9 @@ class HmmRecognizer(Recognizer):
     """One Gaussian HMM per class; arrays are stacked over classes (all classes share the state count)."""
 
     kind: ClassVar[str] = 'hmm'
+    #: Every setting typed and validated (:mod:`hmm_recognizer.config`, docs/hmm_config.md); what was learned is
+    #: :attr:`state` (:mod:`hmm_recognizer.state`).
+    config: HmmConfig
     config_names: ClassVar[tuple[str, ...]] = ('thesis', 'default', 'auto')
     #: Cross-validation scores whole movements by their best class: no beginning models, no calibration, and
     #: EM shortened to 10 steps and one attempt (the left-right start is good; what matters is the ranking).
@@ -148,8 +156,6 @@ class HmmRecognizer(Recognizer):
             ('topology', [{'topology': 'left-right'}, {'topology': 'ergodic'}]),
             ('covariance', [{'covariance_type': 'diag'}, {'covariance_type': 'full'}]),
         ]
-
-    config: HmmConfig
 
     @classmethod
     def make_config(cls, name: str, **overrides) -> HmmConfig:

@@ -78,6 +78,8 @@ class Recognizer(ABC):
     """
 
     kind: ClassVar[str]
+    #: The settings (:meth:`make_config`): a typed configuration or a plain dict, read as a mapping either way.
+    config: Mapping[str, Any]
     config_names: ClassVar[tuple[str, ...]] = ('thesis', 'default')
     #: Settings for the fits inside cross-validation that leave the decision unchanged but save time.
     cv_overrides: ClassVar[dict] = {}

@@ -573,7 +573,16 @@ class HmmRecognizer(Recognizer):
         return self.state.to_arrays()
 
     def set_arrays(self, arrays: dict[str, np.ndarray]) -> None:
-        self._set_state(HmmState.from_arrays(arrays, len(self.class_names)))
+        state = HmmState.from_arrays(arrays, len(self.class_names))
+        if state.online is not None:  # the load-time probe classifies whole movements only: check these here
+            cfg = self.config.online
+            if cfg is None:
+                raise ValueError('online models without online settings')
+            expected = online.CausalFeatures(int(self.n_dims or 2), **cfg.features()).n_features
+            if state.online.models.means.shape[2] != expected:
+                raise ValueError(f'online models of {state.online.models.means.shape[2]} features, their settings '
+                                 f'make {expected}')
+        self._set_state(state)
 
     def n_learned_parameters(self) -> int:
         """Thesis equation 18: N^2 + d^2 N + d N, with d the observation dimension."""

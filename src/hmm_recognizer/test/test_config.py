@@ -141,10 +141,12 @@ def test_a_plain_dict_configuration_keeps_working_for_other_recognizers():
 
 
 # -- model files -------------------------------------------------------------------------------------------
-def _rewrite(path, tmp_path, name: str, config: dict):
+def _rewrite(path, tmp_path, name: str, config: dict, drop: str | None = None):
+    """The model file at ``path`` with another ``config`` (and without the arrays whose names start ``drop``)."""
     model = load_model(path)
     out = tmp_path / name
-    save_model(out, ModelFile(model.kind, config, model.class_names, model.arrays, model.summary))
+    arrays = {k: v for k, v in model.arrays.items() if drop is None or not k.startswith(drop)}
+    save_model(out, ModelFile(model.kind, config, model.class_names, arrays, model.summary))
     return out
 
 
@@ -170,7 +172,7 @@ def test_older_model_files_take_what_their_settings_meant(fitted, tmp_path):
     later = ('translate', 'scale', 'augment_writers', 'writer_degrees', 'smooth_s')  # settings added over time
     older = {k: v for k, v in stored.items() if k not in later}
     older['online'] = {k: v for k, v in stored['online'].items() if k != 'position'}
-    loaded = HmmRecognizer.load(_rewrite(path, tmp_path, 'older.npz', older))
+    loaded = HmmRecognizer.load(_rewrite(path, tmp_path, 'older.npz', older, drop='online_'))
     assert all(loaded.config[k] == PRESETS['default'][k] for k in later)
     assert loaded.config.online.position == 0.0  # files before the position features had none
 
@@ -223,3 +225,15 @@ def test_the_settings_page_lists_every_setting_with_its_doc():
     for cls in (HmmConfig, OnlineConfig):
         for name, doc in cls.field_docs().items():
             assert f'| `{name}` |' in page and doc in page, name
+
+
+@pytest.mark.parametrize('online, why', [(None, 'online models without online settings'),
+                                         ({'position': 0.0}, 'online models of 5 features, their settings make 3')])
+def test_online_models_that_do_not_fit_their_settings_are_refused_at_load(fitted, tmp_path, online, why):
+    """Loading classifies whole movements only (its probe); online models that their settings cannot feed would
+    fail at the first movement in progress instead."""
+    path = tmp_path / 'new.npz'
+    fitted.save(path)
+    bad = _rewrite(path, tmp_path, 'bad.npz', {**load_model(path).config, 'online': online})
+    with pytest.raises(ModelFileError, match=why):
+        HmmRecognizer.load(bad)

@@ -111,7 +111,7 @@ class Hyperparameters(Mapping):
 
     # -- read-only mapping of the JSON form ------------------------------------------------------------
     def __getitem__(self, key: str) -> Any:
-        if not isinstance(key, str) or key not in self.__dataclass_fields__:
+        if not isinstance(key, str) or key not in _names(type(self)):  # (__dataclass_fields__ has ClassVars too)
             raise KeyError(key)
         return _plain(getattr(self, key))
 
@@ -145,6 +145,10 @@ def _hints(cls: type) -> dict[str, Any]:
         cache = typing.get_type_hints(cls)
         type.__setattr__(cls, '_hint_cache', cache)
     return cache
+
+
+def _names(cls: type) -> frozenset[str]:
+    return frozenset(f.name for f in dataclasses.fields(cls))
 
 
 def _sub_config(tp: Any) -> type[Hyperparameters] | None:

@@ -89,8 +89,9 @@ def test_the_mapping_view_is_the_json_form_and_read_only():
     c = Outer()
     assert dict(c) == c.get_params() and {**c} == c.get_params() and len(c) == 6
     assert c['weights'] == [0.5] and c.get('absent', 7) == 7 and 'count' in c
-    with pytest.raises(KeyError):
-        c['absent']
+    for absent in ('absent', 'kind'):  # a class constant is no setting
+        with pytest.raises(KeyError):
+            c[absent]
     with pytest.raises(TypeError):
         c['count'] = 4  # type: ignore[index]
     with pytest.raises(AttributeError):

@@ -153,18 +153,31 @@ _unfinished: set[str] = set()
 
 @contextlib.contextmanager
 def _signals_held() -> Iterator[None]:
-    """SIGINT and SIGTERM wait (blocked, then delivered) while a temporary name is made and recorded, so none
-    of them exists unrecorded. Only the main thread runs Python signal handlers; elsewhere nothing is held."""
+    """SIGINT and SIGTERM wait while a temporary name is made and recorded, so none of them exists unrecorded;
+    a signal that came meanwhile is acted on (its previous handler called) right after. Held at Python level:
+    ``pthread_sigmask`` would not do, the kernel hands a process signal to any thread that does not block it
+    (numpy's and DDS's threads) and Python then runs the handler in the main thread all the same. Only the main
+    thread runs signal handlers; elsewhere nothing needs holding."""
     import threading
 
-    if threading.current_thread() is not threading.main_thread() or not hasattr(signal, 'pthread_sigmask'):
+    if threading.current_thread() is not threading.main_thread():
         yield
         return
-    previous = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
+    pending: list[int] = []
+    previous: dict[int, Any] = {}
     try:
+        for signum in (signal.SIGINT, signal.SIGTERM):
+            previous[signum] = signal.signal(signum, lambda n, _frame: pending.append(n))
         yield
     finally:
-        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
+        for signum, handler in previous.items():
+            signal.signal(signum, signal.SIG_DFL if handler is None else handler)
+        for signum in pending:
+            handler = previous.get(signum)
+            if callable(handler):
+                handler(signum, None)
+            elif handler in (signal.SIG_DFL, None):
+                signal.raise_signal(signum)
 
 
 def _mkstemp_recorded(directory: Path, prefix: str, suffix: str) -> tuple[int, str]:

@@ -270,7 +270,7 @@ def test_a_sigterm_while_the_staging_directory_is_made_waits_until_it_is_recorde
         signal.signal(signal.SIGTERM, previous)
     outputs.remove_unfinished()
     assert list(tmp_path.iterdir()) == []
-    assert not outputs._unfinished
+    assert not any(name.startswith(str(tmp_path)) for name in outputs._unfinished)
 
 
 def test_finished_outputs_leave_nothing_recorded(tmp_path):
@@ -279,10 +279,11 @@ def test_finished_outputs_leave_nothing_recorded(tmp_path):
     from movement_common import outputs
     from movement_common.bags import SkeletonBagWriter
 
+    before = set(outputs._unfinished)  # what earlier tests in this process left recorded on purpose
     outputs.write_text(tmp_path / 'a.txt', 'a')
     outputs.write_together([(tmp_path / 'a.txt', b'b'), (tmp_path / 'c.txt', b'c')])
     with SkeletonBagWriter(tmp_path / 'bag'):
         pass
-    assert not outputs._unfinished
+    assert outputs._unfinished == before
     outputs.remove_unfinished()
     assert sorted(p.name for p in tmp_path.iterdir()) == ['a.txt', 'bag', 'c.txt']

@@ -53,11 +53,9 @@ from movement_ros.params import Param, ParameterRangeError, declare_all
 from movement_ros.runner import run_node, spin
 
 from .condition import StreamCondition
+from .lag_governor import LagGovernor
 from .markers import skeleton_markers
 from .replay import Pacer, check_bags, schedule
-
-#: The end of replay waits for the detector's count at most this long after it last moved (it reports every 0.5 s).
-END_QUIET_S = 3.0
 
 PARAMS = (
     Param('bags', Parameter.Type.STRING_ARRAY, 'bag directories to replay, one after the other (or together)'),
@@ -120,14 +118,9 @@ class SkeletonSourceNode(Node):
         self.n = 0
         self.n_withheld = 0
         self.origin: tuple[float, float] | None = None  # (wall time.time(), bag time) of the first frame
-        self.received: int | None = None
-        self.held_s = 0.0
-        self.n_holds = 0
-        self.end_wait_s = 0.0
-        self._lag_base, self._lag_count = 0, 0
-        #: The detector's count when a hold last timed out: no new hold until the count moves again.
-        self._lag_stalled: int | None = None
-        if self.p['max_lag_frames'] > 0:
+        #: Back-pressure against the detector's count (the rules are in :mod:`skeleton_source.lag_governor`).
+        self.governor = LagGovernor(self.p['max_lag_frames'], self.p['lag_timeout_s'])
+        if self.governor.enabled:
             self.create_subscription(UInt64, self.p['lag_topic'], self.on_lag_count, qos.LATCHED)
         self.ready = {topic: False for topic in self.p['wait_for_ready']}
         for topic in self.ready:
@@ -159,69 +152,44 @@ class SkeletonSourceNode(Node):
         return out
 
     def on_lag_count(self, msg: UInt64) -> None:
-        count = int(msg.data)
-        if count < self._lag_count:
-            # The detector was restarted and counts from 0 again: the frames sent while it was away are lost,
-            # not waiting in its queue, so the lag starts again from here.
-            self._lag_base = self.n - count
+        if self.governor.report(int(msg.data), self.n):
             self.get_logger().warning(f'{self.p["lag_topic"]}: the detector restarted; lag counted afresh')
-        self._lag_count = count
-        self.received = self._lag_base + count
-        if count != self._lag_stalled:
-            self._lag_stalled = None
 
     def on_ready(self, topic: str, msg: Bool) -> None:
         self.ready[topic] = bool(msg.data)
 
     def diagnostic_values(self) -> dict[str, object]:
+        behind = self.governor.behind(self.n)
         return {'frames published': self.n, 'withheld by the condition': self.n_withheld, 'rate': self.p['rate'],
-                'held for the detector (s)': f'{self.held_s:.1f}', 'holds': self.n_holds,
-                'detector behind (frames)': '-' if self.received is None else self.n - self.received}
+                'held for the detector (s)': f'{self.governor.held_s:.1f}', 'holds': self.governor.n_holds,
+                'detector behind (frames)': '-' if behind is None else behind}
 
     def _hold(self, executor: SingleThreadedExecutor) -> None:
         """Wait while the detector is more than max_lag_frames behind (only once it has reported at all)."""
-        limit = self.p['max_lag_frames']
-        if not limit or self.received is None or self.n - self.received <= limit or self._lag_stalled is not None:
+        verdict = self.governor.hold(self.n)
+        if not verdict.hold:
             return
-        held_from = time.monotonic()
-        while self.n - self.received > limit:
-            if time.monotonic() - held_from > self.p['lag_timeout_s']:
-                self.get_logger().warning(f'detector still {self.n - self.received} frames behind after '
-                                          f'{self.p["lag_timeout_s"]:.0f} s; going on without holding until it '
-                                          'counts again')
-                # A detector that stopped counting (dead, or its publisher replaced) must not hold every following
-                # frame for the whole timeout again; once it counts again the lag starts afresh from here.
-                self._lag_stalled = self._lag_count
-                self._lag_base = self.n - self._lag_count
-                self.received = self.n
-                break
-            executor.spin_once(timeout_sec=0.01)
-        held = time.monotonic() - held_from
-        self.pacer.delay(held)
-        self.held_s += held
-        self.n_holds += 1
+        while verdict.hold:
+            executor.spin_once(timeout_sec=min(0.01, verdict.for_s))
+            verdict = self.governor.hold(self.n)
+        if verdict.timed_out:
+            self.get_logger().warning(f'detector still {verdict.behind} frames behind after '
+                                      f'{self.p["lag_timeout_s"]:.0f} s; going on without holding until it '
+                                      'counts again')
+        self.pacer.delay(verdict.held_s)
         if self.origin is not None:
-            self.origin = (self.origin[0] + held, self.origin[1])
+            self.origin = (self.origin[0] + verdict.held_s, self.origin[1])
 
     def _wait_for_detector(self, executor: SingleThreadedExecutor) -> None:
         """At the end (with ``max_lag_frames``): wait until the detector has counted every frame, so a graph
-        stopped at the source's end does not lose what is still in the detector's queue (its last movement).
-        At most ``lag_timeout_s``, and no longer than ``END_QUIET_S`` after its count last moved (frames lost
-        while a restarted detector was away never come)."""
-        if not self.p['max_lag_frames'] or self.received is None or self._lag_stalled is not None:
-            return
-        started = moved = time.monotonic()
-        count = self._lag_count
-        while self.received < self.n:
-            now = time.monotonic()
-            if self._lag_count != count:
-                count, moved = self._lag_count, now
-            if now - started > self.p['lag_timeout_s'] or now - moved > END_QUIET_S:
-                self.get_logger().warning(f'end of replay: the detector counted {self.n - self.received} frames '
-                                          f'fewer than were sent (lost), after {now - started:.1f} s')
-                break
-            executor.spin_once(timeout_sec=0.05)
-        self.end_wait_s = time.monotonic() - started
+        stopped at the source's end does not lose what is still in the detector's queue (its last movement)."""
+        verdict = self.governor.end(self.n)
+        while verdict.hold:
+            executor.spin_once(timeout_sec=min(0.05, verdict.for_s))
+            verdict = self.governor.end(self.n)
+        if verdict.timed_out:
+            self.get_logger().warning(f'end of replay: the detector counted {verdict.behind} frames '
+                                      f'fewer than were sent (lost), after {verdict.held_s:.1f} s')
 
     def publish_stats(self, done: bool = False) -> None:
         """Frames published so far and the pacing origin (latched: a late recorder still gets the last one)."""
@@ -229,7 +197,7 @@ class SkeletonSourceNode(Node):
         self.stats_pub.publish(String(data=json.dumps({
             'published': self.n, 'withheld_by_condition': self.n_withheld, 'condition': self.p['condition'],
             'seed': self.p['seed'], 'rate': self.p['rate'], 'wall0': wall0, 'bag0': bag0,
-            'held_s': round(self.held_s, 3), 'holds': self.n_holds, 'done': done})))
+            'held_s': round(self.governor.held_s, 3), 'holds': self.governor.n_holds, 'done': done})))
 
     def play(self, executor: SingleThreadedExecutor) -> None:
         """Publish every frame when due, spinning in between."""
@@ -283,9 +251,10 @@ class SkeletonSourceNode(Node):
         self.get_logger().info(f'end of replay: {self.n} frames in {time.monotonic() - started:.1f} s'
                                + (f' (bag time {last.offset_s:.1f} s)' if last else '')
                                + (f', {self.n_withheld} withheld by the condition' if self.n_withheld else '')
-                               + (f', held {self.held_s:.1f} s for the detector ({self.n_holds} times)'
-                                  if self.n_holds else '')
-                               + (f', {self.end_wait_s:.1f} s for it to catch up' if self.end_wait_s >= 0.05 else ''))
+                               + (f', held {self.governor.held_s:.1f} s for the detector '
+                                  f'({self.governor.n_holds} times)' if self.governor.n_holds else '')
+                               + (f', {self.governor.end_wait_s:.1f} s for it to catch up'
+                                  if self.governor.end_wait_s >= 0.05 else ''))
 
     def _wait_for_subscribers(self, executor: SingleThreadedExecutor) -> None:
         want = self.p['wait_for_subscribers']

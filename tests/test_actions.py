@@ -233,7 +233,7 @@ def test_autotag_stores_the_profile_and_the_params_file_and_reports_them(tmp_pat
     assert 'profile **actions**' in report and 'merge_gap_s = 0.2' in report
     assert 'profile actions: merge_gap_s=0.2' in capsys.readouterr().out
     # The tag editor opens it with autotag's profile and stored result.
-    from movrec.tagging.editor.server import EditorSession
+    from movrec.tagging.editor.session import EditorSession
 
     assert EditorSession(bag).profile == 'actions'
     params.write_text('merge_gap: 0.2\n')

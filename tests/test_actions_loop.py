@@ -21,7 +21,7 @@ pytestmark = [pytest.mark.skipif(not (REAL / 'BerkeleyMHAD.config.json').is_file
 
 def test_real_actions_taught_through_autotag_the_editor_export_and_train_are_suggested_and_recognized_live(
         tmp_path, procs):
-    from movrec.tagging.editor.server import EditorSession
+    from movrec.tagging.editor.session import EditorSession
 
     house = tmp_path / 'house'
     # Berkeley MHAD (optical motion capture): one person jumping in place, four repetitions; SFU (Vicon): other

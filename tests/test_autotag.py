@@ -176,7 +176,7 @@ def test_export_writes_labelled_trajectories_from_the_shared_export(tree, tmp_pa
 
 
 def test_the_tag_editor_opens_an_autotagged_bag_without_detecting(tmp_path, monkeypatch):
-    from movrec.tagging.editor import server
+    from movrec.tagging.editor import session as editor_session
 
     bag = tmp_path / 'lasa_short'
     shutil.copytree(ROOT / 'bags' / 'lasa_short', bag)
@@ -188,8 +188,8 @@ def test_the_tag_editor_opens_an_autotagged_bag_without_detecting(tmp_path, monk
     def no_detection(*_a, **_k):
         raise AssertionError('detected again')
 
-    monkeypatch.setattr(server.EditorSession, 'start_detection', no_detection)
-    session = server.EditorSession(bag)
+    monkeypatch.setattr(editor_session.EditorSession, 'start_detection', no_detection)
+    session = editor_session.EditorSession(bag)
     st = session.state()
     assert st['detection']['state'] == 'done' and st['detection']['source'] == 'index'
     assert [tuple(d) for d in st['detected']] == [(round(m['start'] - session.t0, 4), round(m['end'] - session.t0, 4))
@@ -199,7 +199,7 @@ def test_the_tag_editor_opens_an_autotagged_bag_without_detecting(tmp_path, monk
     session.op({'op': 'rename', 'indices': [0], 'label': 'GShape'})
     session.save()
     # A re-detection with other parameters no longer matches the stored result: the editor detects.
-    fresh = server.EditorSession(bag, detector={'min_duration_s': 0.8})
+    fresh = editor_session.EditorSession(bag, detector={'min_duration_s': 0.8})
     fresh.wait_detection(60)
     assert fresh.state()['detection'].get('source') != 'index'
     np.testing.assert_equal(len(fresh.state()['tags']), len(stored))

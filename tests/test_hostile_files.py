@@ -69,7 +69,8 @@ def test_item1_escaped_quote_metadata_and_json_bodies_are_checked_in_linear_time
     (bag / 'metadata.yaml').write_text(meta + '  x: "' + '\\"' * 500_000 + '\n')  # 1 MB of escaped quotes
     out = guarded(f'''
         from movement_common.bags import BagError, bag_info
-        from movrec.tagging.editor.server import EditorError, parse_json_body
+        from movrec.tagging.editor.server import parse_json_body
+        from movrec.tagging.editor.session import EditorError
         try:
             bag_info({str(bag)!r})
         except BagError as exc:
@@ -155,7 +156,7 @@ def test_item2_a_dangling_lock_link_is_refused_not_followed(tmp_path):
 
 
 def test_item2_the_editors_backup_is_never_written_through_a_link(tmp_path):
-    from movrec.tagging.editor.server import EditorSession
+    from movrec.tagging.editor.session import EditorSession
 
     bag = _copy_short(tmp_path)
     outside = tmp_path / 'outside.txt'
@@ -173,7 +174,7 @@ def test_item2_the_editors_backup_is_never_written_through_a_link(tmp_path):
 
 
 def test_item2_the_editors_lock_is_never_a_link(tmp_path):
-    from movrec.tagging.editor.server import EditorError, EditorSession
+    from movrec.tagging.editor.session import EditorError, EditorSession
 
     bag = _copy_short(tmp_path)
     target = tmp_path / 'created-by-the-editor'
@@ -204,7 +205,7 @@ def test_item3_fifos_and_devices_planted_in_a_bag_hang_nothing(tmp_path):
         import json, warnings
         from pathlib import Path
         from movrec.tagging import autotagger as autotag
-        from movrec.tagging.editor.server import EditorSession
+        from movrec.tagging.editor.session import EditorSession
         from movement_common.bags import BagError, bag_info
         warnings.simplefilter('ignore')
         s = autotag.run([{str(tmp_path / 'tree')!r}], autotag.Settings(), Path({str(tmp_path / 'out')!r}), jobs=1)
@@ -427,7 +428,7 @@ def _alive(pid: int) -> bool:
 
 @pytest.mark.parametrize('forge', ['no end', 'end a string', 'movements a dict', 'hours NaN', 'streams missing'])
 def test_item5_a_forged_fresh_sidecar_means_detect_again(tmp_path, forge):
-    from movrec.tagging.editor.server import EditorSession
+    from movrec.tagging.editor.session import EditorSession
 
     bag = _copy_short(tmp_path / 'tree')
     out = tmp_path / 'out'
@@ -505,7 +506,7 @@ def test_item7_a_full_disk_during_save_writes_neither_file_and_the_next_save_suc
     import errno
 
     from movement_common import outputs
-    from movrec.tagging.editor.server import EditorError, EditorSession
+    from movrec.tagging.editor.session import EditorError, EditorSession
 
     bag = _copy_short(tmp_path)
     before = (bag / 'tags.xml').read_bytes(), (bag / 'tags.csv').read_bytes()
@@ -604,7 +605,8 @@ def test_also_one_huge_csv_line_is_refused_before_it_is_split(tmp_path, reader):
 
 
 def _editor(tmp_path, **kw):
-    from movrec.tagging.editor.server import EditorServer, EditorSession
+    from movrec.tagging.editor.server import EditorServer
+    from movrec.tagging.editor.session import EditorSession
 
     session = EditorSession(SHORT, tmp_path / 'tags.xml')
     server = EditorServer(session, 0, **kw)

@@ -8,7 +8,7 @@ import pytest
 
 from movement_common.bags import BagError
 from movrec.tagging.editor.recording import body_presence, choose_body, load_recording
-from movrec.tagging.editor.server import EditorError, EditorSession
+from movrec.tagging.editor.session import EditorError, EditorSession
 
 ROOT = Path(__file__).resolve().parents[1]
 PEOPLE = ROOT / 'bags' / 'house_people'

@@ -17,7 +17,8 @@ from pathlib import Path
 import pytest
 
 from movement_common.tags import read_tags
-from movrec.tagging.editor.server import EditorServer, EditorSession
+from movrec.tagging.editor.server import EditorServer
+from movrec.tagging.editor.session import EditorSession
 
 ROOT = Path(__file__).resolve().parents[1]
 SHORT = ROOT / 'bags' / 'lasa_short'

@@ -22,7 +22,8 @@ from motion_detector.skeleton_input import read_frame
 from movement_common.bags import read_frames
 from movement_common.tags import Tag, read_tags, tags_to_xml, write_tags
 from movrec.tagging.editor.recording import load_recording
-from movrec.tagging.editor.server import EditorError, EditorServer, EditorSession
+from movrec.tagging.editor.server import EditorServer
+from movrec.tagging.editor.session import EditorError, EditorSession
 
 ROOT = Path(__file__).resolve().parents[1]
 SHORT = ROOT / 'bags' / 'lasa_short'

@@ -37,7 +37,8 @@ from hypothesis import strategies as st
 
 from movement_common.tags import MAX_LABEL, TIME_TOLERANCE_S, Tag, read_tags, write_tags
 from movrec.tagging.editor.model import MergeConflict, check_label, merge_tags
-from movrec.tagging.editor.server import MAX_JSON_DEPTH, EditorError, EditorServer, EditorSession, parse_json_body
+from movrec.tagging.editor.server import MAX_JSON_DEPTH, EditorServer, parse_json_body
+from movrec.tagging.editor.session import EditorError, EditorSession
 
 ROOT = Path(__file__).resolve().parents[2]
 SHORT = ROOT / 'bags' / 'lasa_short'

@@ -130,7 +130,7 @@ def test_special_files_at_every_name(name, kind, operation):
                 except OutputError as exc:
                     assert str(out) in str(exc)
         elif operation == 'editor':
-            from movrec.tagging.editor.server import EditorError, EditorSession
+            from movrec.tagging.editor.session import EditorError, EditorSession
 
             session = EditorSession(bag)
             try:
@@ -172,7 +172,8 @@ def _reference_depth(value: object) -> int:
 @ci_cases(30)
 @given(BODIES, st.sampled_from(['yaml value', 'yaml key', 'json body']))
 def test_escaped_quote_bodies(body, where):
-    from movrec.tagging.editor.server import EditorError, parse_json_body
+    from movrec.tagging.editor.server import parse_json_body
+    from movrec.tagging.editor.session import EditorError
 
     with case_limits():
         if where == 'json body':

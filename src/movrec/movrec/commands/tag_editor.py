@@ -32,7 +32,8 @@ def register(sub) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from ..cli import CommandError
-    from ..tagging.editor.server import EditorServer, EditorSession
+    from ..tagging.editor.server import EditorServer
+    from ..tagging.editor.session import EditorSession
 
     if not 0 <= args.port <= 65535:
         raise CommandError('--port must be in 0-65535')

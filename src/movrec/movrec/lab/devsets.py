@@ -182,7 +182,7 @@ def bag_export(rng: np.random.Generator, work: Path) -> tuple[list[Sample], list
     from movement_common.layouts import LAYOUTS
 
     from ..commands.recordings import make_bag
-    from ..tagging.editor.server import EditorSession
+    from ..tagging.editor.session import EditorSession
 
     shapes = sorted({s.label for s in load_lasa(demos=[1])})[::2]  # 15 of the 30 shapes, all 7 demos each
     samples = load_lasa(shapes=shapes)

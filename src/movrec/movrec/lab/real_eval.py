@@ -94,7 +94,7 @@ def name_actions(bag: Path, labels: set[str] | None = None) -> int:
     """What a person does in the tag editor on an autotagged bag (through the editor's own API, in-process):
     where autotag found an annotated action, the tags over it are replaced by one tag with the action's name
     and the annotation's boundaries (delete, create, as on the page); then Save. Returns the tags named."""
-    from ..tagging.editor.server import EditorSession
+    from ..tagging.editor.session import EditorSession
 
     truth = [t for t in read_tags(bag / TRUTH_FILE) if labels is None or t.label in labels]
     session = EditorSession(bag)

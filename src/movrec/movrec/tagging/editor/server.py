@@ -481,4 +481,4 @@ class EditorServer(ThreadingHTTPServer):
         return thread
 
 
-__all__ = ['EditorError', 'EditorServer', 'EditorSession', 'parse_json_body', 'tag_paths']
+__all__ = ['EditorServer', 'parse_json_body', 'tag_paths']

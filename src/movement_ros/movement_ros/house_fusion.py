@@ -49,6 +49,7 @@ from movement_common.fusion import (
     shape_of,
 )
 from movement_common.house import HouseModel, load_house
+from movement_common.stats import percentile
 from movement_interfaces.msg import LetterEvent, MotionSample, MovementSegment, Recognition
 
 from . import qos
@@ -319,8 +320,8 @@ class HouseFusionNode(Node):
         delay = ''
         if self.delays:
             ms = 1e3 * np.asarray(self.delays)
-            delay = f'; fusion delay after the last input p50 {np.percentile(ms, 50):.1f} ms, ' \
-                    f'p99 {np.percentile(ms, 99):.1f} ms'
+            delay = f'; fusion delay after the last input p50 {percentile(ms, 50):.1f} ms, ' \
+                    f'p99 {percentile(ms, 99):.1f} ms'
         missed = ', '.join(f'{r} {n}' for r, n in self.fusion.n_missed.items() if n)
         self.get_logger().info(f'{self.n_letters} letters, {self.n_corrections} corrections, {self.n_retractions} '
                                f'retractions, {self.n_rejected} movements rejected'

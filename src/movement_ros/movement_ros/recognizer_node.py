@@ -51,6 +51,7 @@ from movement_common.recognizer import (
     check_segment,
     load_model_for,
 )
+from movement_common.stats import percentile
 from movement_common.trajectory import TrajectoryError
 from movement_interfaces.msg import ClassHypothesis, MotionSample, MovementSegment, Recognition
 
@@ -279,7 +280,7 @@ class RecognizerNode(Node):
         ms = np.asarray(self.final_ms[-200:])
         return {'final recognitions': self.n_final, 'partial recognitions': self.n_partial,
                 'movements in progress': len(self.book),
-                'final recognition p50 (ms)': f'{np.percentile(ms, 50):.1f}' if ms.size else '-',
+                'final recognition p50 (ms)': f'{percentile(ms, 50):.1f}' if ms.size else '-',
                 'reject_below': self.recognizer.reject_below,
                 'open_set threshold': (f'{self.recognizer.open_set.threshold:.3f}'
                                        if self.recognizer.open_set is not None and self.recognizer.use_open_set
@@ -287,7 +288,7 @@ class RecognizerNode(Node):
 
     def close(self) -> None:
         ms = np.asarray(self.final_ms)
-        timing = (f', final recognition p50 {np.percentile(ms, 50):.1f} ms p99 {np.percentile(ms, 99):.1f} ms'
+        timing = (f', final recognition p50 {percentile(ms, 50):.1f} ms p99 {percentile(ms, 99):.1f} ms'
                   if ms.size else '')
         self.get_logger().info(f'{self.n_final} final and {self.n_partial} partial recognitions{timing}')
         self.faults.summary(final=True)

@@ -23,9 +23,8 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import numpy as np
-
 from movement_common.outputs import check_output, write_json
+from movement_common.stats import percentile
 
 from ..cli import CommandError
 from ..launch.graph import (
@@ -231,10 +230,6 @@ def offline_accuracy(model_path: Path, tags, condition=None, seed: int = 0) -> t
     samples = [by_source[s] for s in wanted if s in by_source]
     result = evaluate(load_recognizer(model_path), samples, condition, seed)
     return result.accuracy, result.n
-
-
-def percentile(values: list[float], q: float) -> float | None:
-    return float(np.percentile(values, q)) if values else None
 
 
 def summarize(col: Collector, tags, recognizers: list[str], models: dict[str, Path], offline: bool) -> dict:

@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from movement_common import stats
 from movement_common.bags import SkeletonFrame
 from movement_common.fusion import (
     CORRECTION,
@@ -142,7 +143,7 @@ def latency_from_hand_end(results: Sequence[BodyResult], tags: Sequence[Tag]) ->
             recognition.append(ms)
 
     def pct(values: list[float], q: float) -> float | None:
-        return round(float(np.percentile(values, q)), 1) if values else None
+        return stats.percentile(values, q, 1)
 
     hand = [a + b for a, b in zip(decision, recognition, strict=True)]
     return {'n': len(hand), 'hand_end_ms_p50': pct(hand, 50), 'hand_end_ms_p99': pct(hand, 99),

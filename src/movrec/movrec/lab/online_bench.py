@@ -15,6 +15,7 @@ import time
 
 import numpy as np
 
+from movement_common import stats
 from movement_common.datasets import load_lasa_split
 from movement_common.metrics import early_curve
 from movement_common.online import OnlineMovement
@@ -28,7 +29,7 @@ SENSOR_HZ = 30.0
 
 def _pcts(values: list[float]) -> dict[str, float]:
     a = 1e3 * np.asarray(values)
-    return {'p50': float(np.percentile(a, 50)), 'p99': float(np.percentile(a, 99)), 'max': float(a.max())}
+    return {**stats.percentiles(a, (50, 99)), 'max': float(a.max())}
 
 
 def final_cpu_ms(rec, samples: list, repeats: int = 3) -> dict:

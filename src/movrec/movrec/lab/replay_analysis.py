@@ -33,6 +33,7 @@ from pathlib import Path
 
 import numpy as np
 
+from movement_common import stats
 from movement_common.intervals import overlap
 from movement_common.metrics import confusion_matrix, per_class_metrics, wilson_interval
 from movement_common.recognizer import UNKNOWN
@@ -336,8 +337,7 @@ def analyse_run(data: RunData, tags: Sequence[Tag], recognizers: Sequence[str],
 # --- pooled metrics ------------------------------------------------------------------------------------
 
 def percentiles(values: Sequence[float], qs: Sequence[int] = (50, 95, 99)) -> dict[str, float | None]:
-    arr = np.asarray([v for v in values if v is not None and np.isfinite(v)], dtype=float)
-    return {f'p{q}': (round(float(np.percentile(arr, q)), 1) if arr.size else None) for q in qs}
+    return stats.percentiles(values, qs, digits=1)
 
 
 def early_curve(letters: Sequence[Letter], recognizer: str,
@@ -400,7 +400,7 @@ def detector_metrics(runs: Sequence[RunRecords]) -> dict:
         a = np.asarray(v)
         return {'mean_abs': round(float(np.mean(np.abs(a))), 1) if a.size else None,
                 'median': round(float(np.median(a)), 1) if a.size else None,
-                'p95_abs': round(float(np.percentile(np.abs(a), 95)), 1) if a.size else None}
+                'p95_abs': stats.percentile(np.abs(a), 95, 1)}
 
     return {'segmentation_precision': precision, 'segmentation_recall': recall, 'segmentation_f1': f1,
             'n_segments': n_seg, 'n_tags': n_tags, 'tolerance_s': SEGMENT_TOLERANCE_S,

@@ -28,6 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
+from movement_common import stats
 from movement_common.bags import SkeletonBagWriter
 from movement_common.tags import tags_to_csv, tags_to_xml
 
@@ -165,7 +166,7 @@ class ProcSampler:
 
 
 def percentile(values: Sequence[float], q: float) -> float | None:
-    return round(float(np.percentile(values, q)), 2) if len(values) else None
+    return stats.percentile(values, q, 2)
 
 
 def analyse_recording(jsonl: Path, recognizers: Sequence[str], tags: dict[str, Sequence] | None = None) -> dict:

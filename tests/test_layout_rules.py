@@ -9,6 +9,7 @@ what robots and taggers run, and no package's modules import each other in a cir
 - no import circle inside any package (module-level and function-level imports alike: an import moved into a
   function still makes the two modules need each other; only ``if TYPE_CHECKING:`` imports, for annotations,
   are left out);
+- every import of a workspace module names a module that exists;
 - at most 8 modules directly in ``movrec/movrec`` (the rest in ``commands``, ``launch``, ``tagging``, ``lab``),
   and no module name twice in ``movrec``.
 """
@@ -153,6 +154,16 @@ def test_the_lab_and_tagging_run_the_nodes_code_without_ros(graph):
     """Offline evaluation and tagging call the same pure functions the nodes call, never a node module."""
     bad = violations(graph, lambda pkg, mod, t: mod.startswith(('movrec.lab', 'movrec.tagging'))
                      and is_node_module(t))
+    assert bad == []
+
+
+def test_every_import_of_a_workspace_module_names_one_that_exists(graph):
+    """A module moved or renamed leaves no import behind that names its old place: a function-level one
+    fails only when its function runs (``movrec.lab.real_eval.live`` imported ``movrec.lab.cli`` after the
+    layout moved ``real_eval`` into ``lab``)."""
+    packages = workspace_packages()
+    modules = {m for d in packages.values() for m in modules_of(d)}
+    bad = violations(graph, lambda pkg, mod, t: top(t) in packages and t not in modules)
     assert bad == []
 
 

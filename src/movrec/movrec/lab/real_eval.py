@@ -234,7 +234,7 @@ def live(bags: list[Path], models: dict[str, Path], work: Path, rate: float = 1.
     """The taught actions recognized live: each bag replayed through the graph (``movrec demo``, the detector in
     the actions profile, the recognizers on ``models``) at ``rate``; per annotated action (``truth.xml``) the label
     of the movement that overlaps it most (:func:`live_labels`)."""
-    from .cli import main as movrec
+    from ..cli import main as movrec
 
     work.mkdir(parents=True, exist_ok=True)
     params = graph_params(work / 'graph.yaml', models)

@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .trajectory import normalize_positions
+
 
 def smooth_warp(n: int, rng: np.random.Generator, strength: float, harmonics: int = 3) -> np.ndarray:
     """A random monotone map of [0, 1] onto itself: u + sum_k a_k sin(k pi u), a_k ~ N(0, strength / k)."""
@@ -81,8 +83,6 @@ def writer_variations(x: np.ndarray, copies: int, rng: np.random.Generator, degr
     A model trained on a few people's examples otherwise knows only their slant, proportions and speed
     profile; these copies teach it what changes between writers, at no cost at recognition time.
     """
-    from .trajectory import normalize_positions
-
     out = []
     for _ in range(int(copies)):
         y = time_warp(x, smooth_warp(x.shape[0], rng, warp))

@@ -10,6 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from .recognizer import Recognizer, softmax
+from .selection import PREPROCESSING_CHOICES
 
 
 class DtwNearestNeighbour(Recognizer):
@@ -26,8 +27,6 @@ class DtwNearestNeighbour(Recognizer):
 
     @classmethod
     def selection_grid(cls) -> list[tuple[str, list[dict]]]:
-        from .selection import PREPROCESSING_CHOICES
-
         return [('preprocessing', PREPROCESSING_CHOICES)]
 
     def _fit(self, trajectories, labels):

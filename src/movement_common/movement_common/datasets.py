@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import csv
 import importlib.util
+import json
 import math
 import os
 import urllib.parse
@@ -40,7 +41,9 @@ from pathlib import Path
 
 import numpy as np
 
+from .inputs import FileTooLarge, LineTooLong, NotARegularFile, bounded_lines, open_regular, read_json_bounded
 from .outputs import csv_cell_value, csv_safe_cell, open_atomic
+from .tags import label_problem
 from .trajectory import Sample
 
 #: Demonstrations 1-3 of every LASA shape train the default models, 4-7 test them.
@@ -153,7 +156,6 @@ def read_trajectory_csv(path: str | os.PathLike) -> tuple[np.ndarray, np.ndarray
     file needs about the size of its numbers, not 20 times the file.
     """
     path = Path(path)
-    from .inputs import LineTooLong, NotARegularFile, bounded_lines, open_regular
 
     try:
         fh = open_regular(path, 'r', encoding='utf-8-sig', newline='')
@@ -255,7 +257,6 @@ def load_labelled_dir(root: str | os.PathLike) -> list[Sample]:
         folders = sorted(p for p in root.iterdir() if p.is_dir() and not p.name.startswith('.'))
     except OSError as exc:
         raise DataError(f'{root}: cannot read: {exc.strerror or exc}') from None
-    from .tags import label_problem
 
     for label_dir in folders:
         label = label_of_folder(label_dir.name)
@@ -277,8 +278,6 @@ def load_labelled_dir(root: str | os.PathLike) -> list[Sample]:
 def write_labelled_dir(samples: Iterable[Sample], root: str | os.PathLike,
                        columns: Sequence[str] | None = None) -> list[Path]:
     """Write samples in the labelled-directory format; return the files written (each atomically)."""
-    from .tags import label_problem
-
     root = Path(root)
     samples = list(samples)
     for s in samples:  # the one label rule, before anything is written: what is written can be read back
@@ -342,8 +341,6 @@ MAX_SPLIT_BYTES = 64 << 20
 
 def write_split(root: str | os.PathLike, train: Iterable[str | os.PathLike], test: Iterable[str | os.PathLike]) -> Path:
     """Write ``split.json``: the given CSV files (absolute or relative to ``root``) train or test."""
-    import json
-
     root = Path(root)
 
     def rel(paths) -> list[str]:
@@ -355,8 +352,6 @@ def write_split(root: str | os.PathLike, train: Iterable[str | os.PathLike], tes
 
 
 def _split_from_file(samples: list[Sample], root: Path, split: str) -> list[Sample]:
-
-    from .inputs import FileTooLarge, NotARegularFile, read_json_bounded
 
     path = root / SPLIT_FILE
     try:  # bounded, regular files only: a FIFO or a /dev/zero link there must not hang or fill memory

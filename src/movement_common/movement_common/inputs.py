@@ -9,6 +9,7 @@ plus one byte, whatever the file grows to while it is read.
 
 from __future__ import annotations
 
+import json
 import os
 import re
 import stat
@@ -123,8 +124,6 @@ def read_json_bounded(path: str | os.PathLike, limit: int) -> object:
     """A JSON document of a regular file of at most ``limit`` bytes (nesting bounded by
     :func:`check_json_nesting`); ``ValueError`` (bad JSON, too deep), :class:`FileTooLarge`,
     :class:`NotARegularFile`, ``OSError``."""
-    import json
-
     text = read_text_bounded(path, limit)
     check_json_nesting(text, MAX_JSON_DEPTH)
     return json.loads(text)

@@ -10,6 +10,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .corruption import Condition
+from .online import OnlineMovement
 from .recognizer import UNKNOWN, Recognizer
 from .trajectory import Sample, TrajectoryError, preprocess_sample, resample_smooth
 
@@ -154,7 +155,6 @@ def early_curve(recognizer: Recognizer, samples: Sequence[Sample], condition: Co
     Keys are the fractions as text (``'0.5'``), as in the replay report's curve from the graph.
     """
     check_dims(recognizer, samples)
-    from .online import OnlineMovement
 
     p = recognizer.preprocessing
     condition = condition or Condition()

@@ -26,7 +26,9 @@ from typing import IO
 
 import numpy as np
 
+from .inputs import NotARegularFile, open_regular
 from .outputs import write_with
+from .tags import label_problem
 
 MAGIC = 'movrec-model'
 FORMAT_VERSION = 1
@@ -167,7 +169,6 @@ def _check_meta(path: Path, meta: object, arrays: dict[str, np.ndarray]) -> dict
     names = meta.get('class_names', [])
     if not all(isinstance(n, str) and n for n in names) or len(set(names)) != len(names):
         raise ModelFileError(f'{path}: corrupt model file (class names must be distinct non-empty texts)')
-    from .tags import label_problem
 
     problem = next((p for p in map(label_problem, names) if p), None)
     if problem:  # the one label rule: these names become labels in messages and tag files
@@ -188,7 +189,6 @@ def load_model(path: str | os.PathLike, kind: str | None = None) -> ModelFile:
     """Read a model file; raise :class:`ModelFileError` with a clear reason if it is unusable (never a traceback,
     never more memory than the file's size justifies)."""
     path = Path(path)
-    from .inputs import NotARegularFile, open_regular
 
     try:
         with open_regular(path) as fh:

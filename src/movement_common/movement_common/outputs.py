@@ -27,13 +27,17 @@ import contextlib
 import errno
 import json
 import os
+import secrets
 import shutil
 import signal
 import stat
 import tempfile
+import threading
 from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from typing import IO, Any
+
+from .inputs import open_regular
 
 #: Trees that hold no user data: kernel interfaces and devices. Nothing is written there.
 FORBIDDEN_ROOTS = ('/proc', '/sys', '/dev')
@@ -155,8 +159,6 @@ _unfinished: set[str] = set()
 def _signals_held() -> Iterator[None]:
     """SIGINT and SIGTERM wait (blocked, then delivered) while a temporary name is made and recorded, so none
     of them exists unrecorded. Only the main thread runs Python signal handlers; elsewhere nothing is held."""
-    import threading
-
     if threading.current_thread() is not threading.main_thread() or not hasattr(signal, 'pthread_sigmask'):
         yield
         return
@@ -264,8 +266,6 @@ def write_with(path: str | os.PathLike, writer: Callable[[IO[bytes]], None], wha
 def copy_file(src: str | os.PathLike, dst: str | os.PathLike, what: str = 'copy') -> Path:
     """Copy a regular file's bytes to ``dst`` atomically (a backup before a save); a FIFO or device as ``src``
     is refused (:class:`~movement_common.inputs.NotARegularFile`), never read."""
-    from .inputs import open_regular
-
     with open_regular(src) as fin, open_atomic(dst, 'wb', what) as fout:
         shutil.copyfileobj(fin, fout)
     return Path(dst)
@@ -327,8 +327,6 @@ def _link_aside(path: Path) -> str:
     """``path``'s previous content kept beside it under an unpredictable name while a group of files is replaced:
     a hard link (``link`` never follows or replaces what is at the new name), or where the file system has none
     (FAT, exFAT: a USB stick) a copy into an ``O_EXCL`` temporary file."""
-    import secrets
-
     for _ in range(8):
         aside = str(path.with_name(f'.{path.name}.{secrets.token_hex(8)}.old'))
         try:
@@ -341,8 +339,6 @@ def _link_aside(path: Path) -> str:
         except OSError as exc:
             if exc.errno not in (errno.EPERM, errno.EOPNOTSUPP, errno.ENOTSUP, errno.EMLINK, errno.EXDEV):
                 raise
-            from .inputs import open_regular
-
             fd, aside = _mkstemp_recorded(path.parent, f'.{path.name}.', '.old')
             try:
                 with open_regular(path) as fin, os.fdopen(fd, 'wb') as fout:
@@ -410,8 +406,6 @@ def replace_dir(staged: str | os.PathLike, dest: str | os.PathLike, may_replace:
     if dest.exists():
         if not may_replace(dest):
             raise NotReplacing(f'{dest}: exists and is not a {what} this program wrote; not replacing it')
-        import secrets
-
         old = dest.parent / f'.{dest.name}.old-{secrets.token_hex(8)}'  # unpredictable: nothing planted there
         os.replace(dest, old)
     try:

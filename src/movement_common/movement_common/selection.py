@@ -42,6 +42,7 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
+from .augmentation import writer_variations
 from .calibration import fit_temperature
 from .trajectory import Sample, preprocess_sample
 
@@ -126,8 +127,6 @@ def writer_probes(xs: Sequence[np.ndarray], copies: int, degrees: float, transla
                   seed: int = WRITER_PROBE_SEED) -> list[tuple[int, np.ndarray]]:
     """``copies`` versions of each preprocessed example as another person would write it
     (:func:`~movement_common.augmentation.writer_variations`), each with the index of its origin."""
-    from .augmentation import writer_variations
-
     rng = np.random.default_rng(seed)
     return [(i, y) for i, x in enumerate(xs)
             for y in writer_variations(x, copies, rng, degrees, translate=translate, scale=scale)]

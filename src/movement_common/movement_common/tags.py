@@ -58,7 +58,7 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
-from .inputs import MAX_SPAN_S
+from .inputs import MAX_SPAN_S, FileTooLarge, LineTooLong, NotARegularFile, bounded_lines, read_text_bounded
 from .outputs import csv_cell_value, csv_safe_cell, open_lock, write_text, write_together
 
 #: Tolerance of tag-time comparisons (float64 resolution of epoch seconds is ~0.25 µs).
@@ -284,8 +284,6 @@ def parse_tags_xml(text: str, name: str = '<string>') -> list[Tag]:
 def parse_tags_csv(text: str, name: str = '<string>') -> list[Tag]:
     """Parse the CSV format (header ``label,start,end[,source[,suggested,confidence]]``); errors name ``name``
     and the line."""
-    from .inputs import LineTooLong, bounded_lines
-
     reader = csv.reader(bounded_lines(io.StringIO(text, newline=''), MAX_TAG_LINE))
     tags: list[Tag] = []
     header: list[str] | None = None
@@ -320,8 +318,6 @@ def parse_tags_csv(text: str, name: str = '<string>') -> list[Tag]:
 
 def read_tags(path: str | os.PathLike) -> list[Tag]:
     """Read a tag file (``.xml`` or ``.csv``); raise :class:`TagError` naming the file and line."""
-    from .inputs import FileTooLarge, NotARegularFile, read_text_bounded
-
     path = Path(path)
     try:
         text = read_text_bounded(path, MAX_TAG_FILE_BYTES, encoding='utf-8-sig')

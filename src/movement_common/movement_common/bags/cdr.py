@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import re
+import struct
 from collections.abc import Iterator, Sequence
 from typing import Any
 
@@ -27,8 +28,6 @@ class _CdrLayout:
     """
 
     def __init__(self, store: Any, msgtype: str, buf: bytes) -> None:
-        import struct
-
         self._unpack = struct.unpack_from
         self.store, self.buf = store, buf
         self.lengths: list[int] = []

@@ -28,6 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from ..datasets import is_number, parse_numeric_row
+from ..inputs import LineTooLong, NotARegularFile, bounded_lines, open_regular
 from ..layouts import KINECT_V1, KINECT_V2, LAYOUTS, Layout
 from .frames import SkeletonFrame
 from .metadata import BagError
@@ -43,8 +44,6 @@ EXPECTED_SPACING_S = 1 / 30
 def read_kinect_csv(path: Path, layout_name: str = 'auto', time_unit: str = 'auto', body_id: int = 1,
                     frame_id: str = '') -> list[SkeletonFrame]:
     """Parse a Kinect skeleton CSV export (see the module docstring); errors name the file and line."""
-    from ..inputs import LineTooLong, NotARegularFile, bounded_lines, open_regular
-
     try:  # the one opener: a FIFO or a /dev/zero link given as the export is refused, never read
         fh = open_regular(path, 'r', encoding='utf-8-sig', newline='')
     except FileNotFoundError:

@@ -7,6 +7,8 @@ import re
 from pathlib import Path
 from typing import Any
 
+from ..inputs import FileTooLarge, NotARegularFile, read_text_bounded
+
 DEFAULT_TOPIC = '/skeleton'
 #: Last name segment of the Azure Kinect ROS driver's body topic.
 AZURE_TOPIC_NAME = 'body_tracking_data'
@@ -110,8 +112,6 @@ def read_metadata(path: str | os.PathLike) -> dict:
     """The ``rosbag2_bagfile_information`` of a bag's ``metadata.yaml``, read with bounds: at most
     :data:`MAX_METADATA_BYTES`, no YAML aliases (an alias bomb would grow to gigabytes), no deep nesting."""
     import yaml
-
-    from ..inputs import FileTooLarge, NotARegularFile, read_text_bounded
 
     meta = Path(path) / 'metadata.yaml'
     try:

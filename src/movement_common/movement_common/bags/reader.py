@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import warnings
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -10,11 +11,13 @@ from typing import Any
 
 import numpy as np
 
-from ..inputs import MAX_SPAN_S
+from ..inputs import MAX_SPAN_S, NotARegularFile, check_regular
 from ..layouts import LAYOUTS, Layout, get_layout, layout_for_joint_count
+from . import mcap_chunks
 from .cdr import _LAYOUT_CACHE, _CdrLayout, _groups, _Offsets, _Rows
 from .frames import TRACKED, SkeletonFrame, _stamp_ns, format_ns
 from .markers import _MARKER_DELETE, _MARKER_DELETEALL
+from .mcap_chunks import ChunkError, check_chunk_index, install_bounded_decompressors
 from .metadata import AZURE_TOPIC_NAME, STORAGES, BagError, StorageError, read_metadata
 from .typestore import MARKER_ARRAY_TYPE, SKELETON_TYPE, _store_for
 
@@ -78,8 +81,6 @@ def _open_reader_and_metadata(path: Path) -> tuple[Any, dict]:
         raise BagError(f'{path}: no such bag')
     if not path.is_dir():
         raise BagError(f'{path}: not a bag directory (expected a directory with metadata.yaml)')
-    from ..inputs import NotARegularFile, check_regular
-    from .mcap_chunks import ChunkError, check_chunk_index, install_bounded_decompressors
 
     info = read_metadata(path)  # bounded and alias-free before rosbags parses it again
     sizes = {}
@@ -634,8 +635,6 @@ def _message_rows(reader: Any, conns: Sequence[Any]) -> Iterator[tuple[Any, np.n
     :data:`LEAN_CHUNK` messages at a time. The numbers are the messages' arrival order; the last item
     is ``(None, rank, None)`` with ``rank[number]`` the message's position in the bag's order.
     """
-    from . import mcap_chunks
-
     if mcap_chunks.chunked_storages(reader):
         order = mcap_chunks.MessageOrder()
         for got in mcap_chunks.chunk_messages(reader, conns, order):
@@ -688,8 +687,6 @@ def read_body_streams(path: str | os.PathLike, joints: JointChoice = None,
     markers missing) are read with :class:`SkeletonBagReader`, which names what is wrong. Frames are
     not checked here (NaN, stamps that do not increase): batch detection treats them as the node does.
     """
-    from .mcap_chunks import ChunkError
-
     path = Path(path)
     reader = SkeletonBagReader(path, topics=topics, check=False)
     pieces: dict[int, list[_Piece]] = {}
@@ -777,8 +774,6 @@ def bound_span(t_ns: np.ndarray, where: str, limit_s: float = MAX_SPAN_S) -> tup
 
 def _bounded(streams: list[BodyStream], path: Path) -> list[BodyStream]:
     """Every stream cut to :data:`MAX_SPAN_S` by :func:`bound_span`, each cut warned about (:class:`SpanWarning`)."""
-    import warnings
-
     out = []
     for s in streams:
         keep, warning = bound_span(s.t_ns, f'{path}: {s.topic} body {s.body_id}')

@@ -25,6 +25,10 @@ from pathlib import Path
 
 import numpy as np
 
+from ..matching import match_tags
+from ..tagging import autotagger as autotag
+from ..tagging.editor.recording import Recording, run_detection
+
 
 def _tree_samples(split: str = 'test'):
     from movement_common.datasets import load_lasa_split
@@ -57,8 +61,6 @@ def _per_frame_path(bag: Path, minutes: float):
     reader (what the tag editor does for MarkerArray bags), the first body's arrays, the node's loop per frame."""
     from movement_common.bags import SkeletonBagReader, bag_info
 
-    from ..tagging.editor.recording import Recording, run_detection
-
     info = bag_info(bag, scan=False)
     stop = info.start_ns + int(minutes * 60e9)
     with SkeletonBagReader(bag) as reader:
@@ -77,8 +79,6 @@ def speed(work: Path, jobs: int, folder_bags: int, per_frame_minutes: float, pro
     from motion_detector.actions import body_joints
     from motion_detector.skeleton_input import detector_joints
     from movement_common.bags import bag_info, read_body_streams
-
-    from ..tagging import autotagger as autotag
 
     results: dict = {'machine_cores': os.cpu_count(), 'load_average_at_start': os.getloadavg(), 'bags': {},
                      'profile': profile}
@@ -155,9 +155,6 @@ def evaluate_tree(work: Path, jobs: int) -> dict:
     """Segment F1 and suggestion accuracy of autotag on a generated house tree (see the module docstring)."""
     from movement_common.tags import read_tags
     from movement_synthesis.house_synth import TRUTH_FILE, write_house_tree
-
-    from ..matching import match_tags
-    from ..tagging import autotagger as autotag
 
     tree = work / 'eval_tree'
     if not tree.is_dir():

@@ -25,7 +25,9 @@ from pathlib import Path
 from movement_common.model_io import load_model
 
 from .. import cli
+from ..registry import recognizer_class
 from . import devsets
+from .experiments import Plan, make_splits
 
 #: (column, recognizer, configuration or None for what `movrec train --data DIR` chooses)
 RUNS = (('DMP auto', 'dmp', None), ('DMP default', 'dmp', 'default'),
@@ -75,9 +77,6 @@ def evaluate_set(data: str, work: Path, log=print) -> dict:
 def lasa_random_splits(n_splits: int, log=print) -> dict:
     """``default`` and ``auto`` on seeded random 3/4 LASA splits (the thesis experiment's splits)."""
     from movement_common.metrics import evaluate
-
-    from ..registry import recognizer_class
-    from .experiments import Plan, make_splits
 
     out: dict = {column: [] for column, _, _ in RUNS}
     for name, train, test in make_splits(Plan(random_splits=n_splits))[1:]:

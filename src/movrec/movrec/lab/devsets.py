@@ -37,6 +37,9 @@ from movement_common.augmentation import smooth_warp
 from movement_common.datasets import load_lasa, write_labelled_dir, write_split
 from movement_common.trajectory import Sample
 
+from ..commands.recordings import make_bag
+from ..tagging.editor.session import EditorSession
+
 G = 9.81
 
 
@@ -180,9 +183,6 @@ def bag_export(rng: np.random.Generator, work: Path) -> tuple[list[Sample], list
     """LASA letters through a synthesised bag, the motion detector and the tag editor's Export."""
     from movement_common.datasets import load_labelled_dir
     from movement_common.layouts import LAYOUTS
-
-    from ..commands.recordings import make_bag
-    from ..tagging.editor.session import EditorSession
 
     shapes = sorted({s.label for s in load_lasa(demos=[1])})[::2]  # 15 of the 30 shapes, all 7 demos each
     samples = load_lasa(shapes=shapes)

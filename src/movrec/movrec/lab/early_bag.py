@@ -30,6 +30,7 @@ from movement_common.online import OnlineMovement
 from movement_common.recognizer import Recognizer
 from movement_common.tags import Tag, read_tags
 
+from ..launch.graph import default_params_file
 from .replay_analysis import EARLY_FRACTIONS, Letter, early_curve
 
 #: The recognizer nodes' partial parameters in ``movrec_bringup/config/recognition.yaml`` (read from there).
@@ -50,8 +51,6 @@ def graph_parameters() -> tuple[dict, dict]:
     import yaml
 
     from motion_detector.detection import DetectorConfig
-
-    from ..launch.graph import default_params_file
 
     path = default_params_file()
     doc = yaml.safe_load(path.read_text()) if path else {}

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -33,7 +34,9 @@ from movement_common.outputs import check_output, write_json, write_text
 from movement_common.recognizer import UNKNOWN
 from movement_synthesis.novel_shapes import NEAR_VOCABULARY, novel_shapes, rewrite
 
+from ..gesture_logs import is_near_vocabulary, load_gesture_logs
 from ..registry import recognizer_class
+from .house_analysis import load_default_models
 
 KAPPAS = (2.0, 2.5, 3.0, 4.0, 5.0, 6.0)
 
@@ -166,8 +169,6 @@ def judge(shapes, letters, models: dict, near) -> dict:
     house gate (``open_set`` any, all, off), and each recognizer's accuracy on the known ``letters`` with and
     without the open set: the issue's three figures. ``near(sample)``: nearly a vocabulary shape (counted
     apart: it may fairly pass)."""
-    from dataclasses import replace
-
     from movement_common.fusion import GateConfig
 
     is_near = np.array([bool(near(s)) for s in shapes])
@@ -245,9 +246,6 @@ def judge_report(res: dict, source: str) -> str:
 
 def main_judge(out: Path, source: Path) -> Path:
     """``movrec experiment open-set --judge LOGS``: the default models on other people's gesture logs."""
-    from ..gesture_logs import is_near_vocabulary, load_gesture_logs
-    from .house_analysis import load_default_models
-
     out = Path(out)
     check_output(out / 'judged.md')
     shapes = load_gesture_logs(source)

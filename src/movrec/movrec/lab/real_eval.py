@@ -20,11 +20,17 @@ import argparse
 import json
 import sys
 from collections import defaultdict
+from dataclasses import replace
 from pathlib import Path
 
 from movement_common.intervals import overlap
 from movement_common.tags import Tag, read_tags
 from movement_synthesis.house_synth import TRUTH_FILE
+
+from ..cli import main as movrec
+from ..launch.graph import default_params_file
+from ..tagging.autotagger import find_bags, read_sidecar
+from ..tagging.editor.session import EditorSession
 
 IDLE_LABEL = 'idle'
 
@@ -53,8 +59,6 @@ def match_actions(truth: list[Tag], spans: list[tuple[float, float]], bounded: b
 
 
 def evaluate(paths: list[str], tolerance: float = 0.5) -> dict:
-    from ..tagging.autotagger import find_bags, read_sidecar
-
     bags, _problems = find_bags(paths)
     per_set: dict[str, dict] = defaultdict(lambda: defaultdict(float))
     details = []
@@ -94,8 +98,6 @@ def name_actions(bag: Path, labels: set[str] | None = None) -> int:
     """What a person does in the tag editor on an autotagged bag (through the editor's own API, in-process):
     where autotag found an annotated action, the tags over it are replaced by one tag with the action's name
     and the annotation's boundaries (delete, create, as on the page); then Save. Returns the tags named."""
-    from ..tagging.editor.session import EditorSession
-
     truth = [t for t in read_tags(bag / TRUTH_FILE) if labels is None or t.label in labels]
     session = EditorSession(bag)
     if session.error:
@@ -124,8 +126,6 @@ def vocabulary(root: Path, work: Path, train_people: set[str], labels: set[str] 
     """Teach the recognizers the annotated actions of a set through autotag, the tag editor, export and train;
     test every recognizer and DTW-1NN on the people held out. ``root`` holds one bag per recording, named
     ``sXX_...`` by person (``movrec import-utkinect --annotations truth``)."""
-    from ..cli import main as movrec
-
     bags = sorted(p.parent for p in root.rglob(TRUTH_FILE))
     out: dict = {'train_people': sorted(train_people), 'named': {}, 'accuracy': {}}
     split = {'train': work / 'train', 'test': work / 'test'}
@@ -163,8 +163,6 @@ def clips_bag(bags: list[Path], out: Path, labels: set[str] | None = None, gap_s
     """One bag of every annotated action of ``bags`` cut at its annotated boundaries, the clips one after the
     other with ``gap_s`` without frames between them (and ``truth.xml`` for the clips): recordings that hold one
     action each, as Florence 3D or MSR Action3D give them, made of continuous ones. Returns the clips written."""
-    from dataclasses import replace
-
     from movement_common.bags import SkeletonBagWriter, read_frames
     from movement_common.tags import tags_to_xml
 
@@ -199,8 +197,6 @@ def graph_params(dest: Path, models: dict[str, Path]) -> Path:
 
     from motion_detector.detection import DetectorConfig
 
-    from ..launch.graph import default_params_file
-
     doc = yaml.safe_load(default_params_file().read_text(encoding='utf-8'))
     det = doc['/**/motion_detector']['ros__parameters']
     for name in DetectorConfig.names():
@@ -234,8 +230,6 @@ def live(bags: list[Path], models: dict[str, Path], work: Path, rate: float = 1.
     """The taught actions recognized live: each bag replayed through the graph (``movrec demo``, the detector in
     the actions profile, the recognizers on ``models``) at ``rate``; per annotated action (``truth.xml``) the label
     of the movement that overlaps it most (:func:`live_labels`)."""
-    from ..cli import main as movrec
-
     work.mkdir(parents=True, exist_ok=True)
     params = graph_params(work / 'graph.yaml', models)
     rows: list[dict] = []

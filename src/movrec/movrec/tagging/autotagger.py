@@ -28,13 +28,18 @@ from __future__ import annotations
 
 import contextlib
 import csv
+import ctypes
 import io
 import json
+import multiprocessing
 import os
+import re
+import signal
 import time
 import warnings
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import asdict, dataclass, field, replace
+from multiprocessing.connection import wait
 from pathlib import Path
 from typing import Any
 
@@ -55,7 +60,8 @@ from movement_common.intervals import most_overlapping, overlap
 from movement_common.outputs import csv_safe_cell, write_text, write_with
 from movement_common.tags import Tag, TagError, read_tags, tag_file_lock, tag_paths, write_tag_files
 
-from .export import DETECTED_LABEL
+from ..registry import load_recognizer
+from .export import DETECTED_LABEL, ExportError, tag_samples, write_export
 
 FORMAT_VERSION = 1
 SIDECAR = 'autotag.json'
@@ -429,8 +435,6 @@ def process_bag(bag: Path, settings: Settings, recognizers: Sequence[Any] = (), 
 
 def _export_samples(bag: Path, per_stream: Sequence[tuple], tags: Sequence[Tag], all_joints: bool) -> list:
     """Each labelled tag's trajectory from the body whose detected movements overlap it most (else the first)."""
-    from .export import tag_samples
-
     samples = []
     for tag in tags:
         def tag_overlap(item: tuple, tag: Tag = tag) -> float:
@@ -459,9 +463,6 @@ def _work(bag: str, force: bool, export: str) -> BagResult:
 def _die_with_parent(parent: int) -> None:
     """Ask Linux to send this worker SIGTERM when its parent dies (``prctl(PR_SET_PDEATHSIG)``): a killed
     ``autotag`` must not leave workers running. Its SIGTERM handler unwinds, so temporary files are removed."""
-    import ctypes
-    import signal
-
     with contextlib.suppress(OSError, AttributeError):
         libc = ctypes.CDLL(None, use_errno=True)
         libc.prctl(1, int(signal.SIGTERM), 0, 0, 0)  # PR_SET_PDEATHSIG
@@ -475,8 +476,6 @@ def _exit_143(_signum: int, _frame: object) -> None:
 
 def _worker_main(conn: Any, parent: int, settings: Settings, force: bool, export: str) -> None:
     """One worker: bags in by the pipe, results out, until the pipe closes (the parent gone) or says stop."""
-    import signal
-
     _die_with_parent(parent)
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle: it stops the workers
     signal.signal(signal.SIGTERM, _exit_143)
@@ -502,8 +501,6 @@ class _Pool:
     Workers die with their parent (:func:`_die_with_parent`, and their pipe's end)."""
 
     def __init__(self, jobs: int, settings: Settings, force: bool, export: str) -> None:
-        import multiprocessing
-
         self.ctx = multiprocessing.get_context('fork')
         self.jobs, self.args = jobs, (os.getpid(), settings, force, export)
         self.idle: list[tuple[Any, Any]] = []
@@ -517,8 +514,6 @@ class _Pool:
         return proc, mine
 
     def run(self, bags: Sequence[str], take: Callable[[BagResult], None]) -> None:
-        from multiprocessing.connection import wait
-
         queue = [(b, 1) for b in bags]
         tries: dict[str, int] = {}
         try:
@@ -576,8 +571,6 @@ class _Pool:
 
 
 def _death(exitcode: int | None) -> str:
-    import signal
-
     if exitcode is not None and exitcode < 0:
         with contextlib.suppress(ValueError):
             name = signal.Signals(-exitcode).name
@@ -587,8 +580,6 @@ def _death(exitcode: int | None) -> str:
 
 
 def load_recognizers(models: Sequence[str]) -> list[Any]:
-    from ..registry import load_recognizer
-
     return [load_recognizer(m) for m in models]
 
 
@@ -681,8 +672,6 @@ def run(paths: Sequence[str], settings: Settings, out: Path, jobs: int = 0, forc
 
 
 def _write_export(results: Sequence[BagResult], out: Path, all_joints: bool) -> dict:
-    from .export import ExportError, write_export
-
     samples = [s for r in results for s in r.samples]
     if not samples:
         return {'dir': str(out), 'n_files': 0, 'error': 'no labelled tag to export'}
@@ -770,8 +759,6 @@ def _md_text(text: object) -> str:
     """A name from the recordings tree as one inert piece of a Markdown line or table cell: control characters
     (a newline would start a new line of the report) shown as ``\\xNN``; ``|``, ``<``, brackets and backquotes
     escaped; a leading formula character guarded as in the CSV (the table is often pasted into a spreadsheet)."""
-    import re
-
     shown = ''.join(c if c.isprintable() else f'\\x{ord(c):02x}' for c in str(text))
     return csv_safe_cell(re.sub(r'([\\`|<>\[\]])', r'\\\1', shown))
 

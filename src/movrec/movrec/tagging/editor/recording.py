@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import os
 import threading
+import time
 import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -225,8 +226,6 @@ def load_recording(path: str | os.PathLike, body: str | int | None = None) -> Re
     :class:`BagError` for an unusable bag or a body it does not have. ``Recording.bodies`` lists every body of
     every camera topic and ``Recording.presence`` their overview bins, so the page can offer the others.
     """
-    import time
-
     path = Path(path)
     start = time.perf_counter()
     info = bag_info(path, scan=False)

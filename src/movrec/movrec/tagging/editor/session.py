@@ -31,6 +31,8 @@ from movement_common.tags import (
     write_tag_files,
 )
 
+from ..autotagger import stored_movements, stored_profile
+from ..export import ExportError, ExportRefused, tag_samples, write_export
 from .model import DETECTED_LABEL, MergeConflict, StaleRevision, TagEditError, TagModel, merge_tags
 from .recording import Cancelled, Detection, Recording, load_recording, run_detection
 
@@ -97,7 +99,6 @@ class EditorSession:
         except (BagError, TagError, OSError) as exc:
             self.error = str(exc)
             return
-        from ..autotagger import stored_profile
 
         if self.profile is None:
             stored = stored_profile(self.bag)
@@ -184,8 +185,6 @@ class EditorSession:
     # -- detection ----------------------------------------------------------------------------------
     def _detection_from_index(self) -> bool:
         """Autotag's stored movements of this body, if made with these parameters: no detection to wait for."""
-        from ..autotagger import stored_movements
-
         moves = stored_movements(self.bag, self.params, profile=self.profile)
         if moves is None:
             return False
@@ -440,8 +439,6 @@ class EditorSession:
 
     def export(self) -> dict:
         """Right-hand trajectories (person frame, as the node hands them on) of labelled tags, one CSV each."""
-        from ..export import ExportError, ExportRefused, tag_samples, write_export
-
         with self.lock:
             if self.detect_status['state'] != 'done' or self.detection is None:
                 raise EditorError('detection is still running; export when it is done', 409)

@@ -16,6 +16,7 @@ Nothing waits inside the node: it works as before when a publisher comes late.
 
 from __future__ import annotations
 
+import os
 import time
 from collections.abc import Callable, Sequence
 
@@ -62,8 +63,6 @@ class ReadyWatch:
     from the thread that owns the watch."""
 
     def __init__(self, env: dict[str, str], names: Sequence[str] = ()):
-        import os
-
         import rclpy
         from rclpy.context import Context
         from rclpy.executors import SingleThreadedExecutor

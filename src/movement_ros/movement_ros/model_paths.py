@@ -21,6 +21,9 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
+from movement_common.datasets import load_data
+from movement_common.selection import check_training_set
+
 MODELS_DIR_ENV = 'MOVREC_MODELS_DIR'
 CACHE_DIR_ENV = 'MOVREC_CACHE_DIR'
 
@@ -86,9 +89,6 @@ def train_default_model(recognizer_cls, out: Path, log=None) -> Path:
     """Train the ``default`` configuration on the LASA training demonstrations (what ``ros2_ws/setup.sh`` and
     ``movrec install-models`` train) into ``out``, written atomically: a node killed while training, or two
     started at once, never leaves half a model file where the next start would read it."""
-    from movement_common.datasets import load_data
-    from movement_common.selection import check_training_set
-
     samples = load_data('lasa', 'train')
     check_training_set(samples)
     rec = recognizer_cls('default')

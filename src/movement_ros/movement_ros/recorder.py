@@ -27,6 +27,7 @@ from rclpy.parameter import Parameter
 from rclpy.serialization import serialize_message
 from std_msgs.msg import String, UInt64
 
+from movement_common.bags import typestore
 from movement_interfaces.msg import MotionSample, MovementSegment, Recognition
 
 from . import qos
@@ -105,8 +106,6 @@ class RecorderNode(Node):
     def _open_bag(self, path: Path) -> None:
         from rosbags.rosbag2 import Writer
         from rosbags.rosbag2.enums import StoragePlugin
-
-        from movement_common.bags import typestore
 
         store = typestore()
         self.writer = Writer(path, version=9, storage_plugin=StoragePlugin.MCAP)

@@ -40,7 +40,7 @@ from movement_common.layouts import KINECT_V1, Layout
 from movement_common.tags import Tag
 from movement_common.trajectory import Sample
 
-from .everyday import PRESETS, EverydayParams, movement_path, other_label
+from .everyday import PRESETS, EverydayParams, kind_sequence, movement_path, other_label
 from .synth import (
     _CI,
     Recording,
@@ -298,8 +298,6 @@ FRONT = Camera('')
 
 
 def _mixed(letters: Sequence[Sample], n_other: int, rng: np.random.Generator) -> tuple:
-    from .everyday import kind_sequence
-
     acts = list(letters) + kind_sequence(n_other, rng)
     return tuple(acts[int(k)] for k in rng.permutation(len(acts)))
 

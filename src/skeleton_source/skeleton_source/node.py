@@ -45,6 +45,7 @@ from std_msgs.msg import Bool, String, UInt64
 from visualization_msgs.msg import MarkerArray
 
 from movement_common.bags import SKELETON_TYPE, BagError, SkeletonBagReader, find_tag_file, serialize_skeleton
+from movement_common.tags import read_tags
 from movement_interfaces.msg import Skeleton
 from movement_ros import qos
 from movement_ros.diagnostics import NodeDiagnostics
@@ -133,8 +134,6 @@ class SkeletonSourceNode(Node):
 
     def _conditions(self) -> list[StreamCondition]:
         """One planned condition per bag; a corrupting condition needs the bag's tags (where the letters are)."""
-        from movement_common.tags import read_tags
-
         out = []
         for bag in self.p['bags']:
             try:

@@ -19,7 +19,9 @@ import warnings
 
 from .errors import CommandError  # re-exported: commands raise it as movrec.cli.CommandError
 
-#: Sub-command modules, in the order ``movrec --help`` lists them.
+#: Sub-command modules, in the order ``movrec --help`` lists them. Every one is imported to build the parser, so
+#: each imports its work (the lab, tagging, ROS, synthesis) inside the function that runs it: ``movrec --help``
+#: and every command start without loading the others' dependencies.
 COMMAND_MODULES = (
     'movrec.commands.train',
     'movrec.commands.install_models',

@@ -6,6 +6,8 @@ import argparse
 import sys
 from pathlib import Path
 
+from ..errors import CommandError
+
 
 def register(sub) -> None:
     p = sub.add_parser(
@@ -42,7 +44,6 @@ def register(sub) -> None:
 def run(args: argparse.Namespace) -> int:
     from motion_detector.detection import profile_settings
 
-    from ..errors import CommandError
     from ..tagging.autotagger import Settings
     from ..tagging.autotagger import run as run_autotag
 
@@ -87,8 +88,6 @@ def read_detector_params(path: str) -> dict:
     import yaml
 
     from movement_common.inputs import FileTooLarge, NotARegularFile, read_text_bounded
-
-    from ..errors import CommandError
 
     try:
         data = yaml.safe_load(read_text_bounded(path, 1 << 20))

@@ -17,6 +17,7 @@ demonstrations named in the tags' ``source``) for comparison.
 from __future__ import annotations
 
 import argparse
+import importlib
 import json
 import tempfile
 import time
@@ -371,8 +372,6 @@ def register(sub) -> None:
 
 def available_recognizers() -> tuple[list[str], dict[str, Path], list[str]]:
     """The recognizers whose package imports and whose default model exists (the demo runs with what exists)."""
-    import importlib
-
     from movement_ros.model_paths import default_model_path
 
     names, models, notes = [], {}, []

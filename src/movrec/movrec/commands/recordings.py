@@ -10,6 +10,7 @@ regenerates the bags shipped in ``bags/`` (identically: fixed seeds).
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -281,8 +282,6 @@ def write_scene(sc, out: Path, *, name: str, source: str, description: str, stor
                 topic: str = DEFAULT_TOPIC, force: bool = False) -> list[Path]:
     """One bag per camera (``out`` itself for a lone unnamed camera, else ``out/<camera>``) and, for several
     cameras, ``out/cameras.yaml`` with every camera's extrinsics in the house frame."""
-    import json
-
     written = []
     several = len(sc.cameras) > 1
     if several:

@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 import sys
 
+from ..errors import CommandError
+
 
 def register(sub) -> None:
     p = sub.add_parser(
@@ -31,7 +33,6 @@ def register(sub) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..cli import CommandError
     from ..tagging.editor.server import EditorServer
     from ..tagging.editor.session import EditorSession
 

@@ -26,9 +26,6 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 
-#: The end of replay waits for the detector's count at most this long after it last moved (it reports every 0.5 s).
-END_QUIET_S = 3.0
-
 
 @dataclass(frozen=True)
 class Verdict:
@@ -51,12 +48,12 @@ GO = Verdict(hold=False)
 class LagGovernor:
     """The replay's flow control against one detector's count of frames received."""
 
-    def __init__(self, max_lag_frames: int, timeout_s: float, clock: Callable[[], float] = time.monotonic,
-                 end_quiet_s: float = END_QUIET_S) -> None:
+    def __init__(self, max_lag_frames: int, timeout_s: float, end_quiet_s: float,
+                 clock: Callable[[], float] = time.monotonic) -> None:
         if max_lag_frames < 0:
             raise ValueError(f'max_lag_frames must be >= 0, not {max_lag_frames}')
-        if timeout_s <= 0:
-            raise ValueError(f'timeout_s must be positive, not {timeout_s}')
+        if timeout_s <= 0 or end_quiet_s <= 0:
+            raise ValueError(f'timeout_s and end_quiet_s must be positive, not {timeout_s} and {end_quiet_s}')
         self.limit = max_lag_frames
         self.timeout_s = timeout_s
         self.end_quiet_s = end_quiet_s

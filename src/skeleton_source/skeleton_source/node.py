@@ -58,6 +58,9 @@ from .lag_governor import LagGovernor
 from .markers import skeleton_markers
 from .replay import Pacer, check_bags, schedule
 
+#: The end of replay waits for the detector's count at most this long after it last moved (it reports every 0.5 s).
+END_QUIET_S = 3.0
+
 PARAMS = (
     Param('bags', Parameter.Type.STRING_ARRAY, 'bag directories to replay, one after the other (or together)'),
     Param('together', False, 'play every bag at once on one sensor clock, merged by time (one bag per camera, '
@@ -120,7 +123,7 @@ class SkeletonSourceNode(Node):
         self.n_withheld = 0
         self.origin: tuple[float, float] | None = None  # (wall time.time(), bag time) of the first frame
         #: Back-pressure against the detector's count (the rules are in :mod:`skeleton_source.lag_governor`).
-        self.governor = LagGovernor(self.p['max_lag_frames'], self.p['lag_timeout_s'])
+        self.governor = LagGovernor(self.p['max_lag_frames'], self.p['lag_timeout_s'], end_quiet_s=END_QUIET_S)
         if self.governor.enabled:
             self.create_subscription(UInt64, self.p['lag_topic'], self.on_lag_count, qos.LATCHED)
         self.ready = {topic: False for topic in self.p['wait_for_ready']}
@@ -150,6 +153,25 @@ class SkeletonSourceNode(Node):
             out.append(cond)
         return out
 
+    @property
+    def received(self) -> int | None:
+        """The detector's count of frames received, in this replay's numbering (None until it reports)."""
+        return self.governor.received
+
+    @property
+    def held_s(self) -> float:
+        """Wall seconds held for the detector in all."""
+        return self.governor.held_s
+
+    @property
+    def n_holds(self) -> int:
+        return self.governor.n_holds
+
+    @property
+    def end_wait_s(self) -> float:
+        """Wall seconds the end waited for the detector to count the last frames."""
+        return self.governor.end_wait_s
+
     def on_lag_count(self, msg: UInt64) -> None:
         if self.governor.report(int(msg.data), self.n):
             self.get_logger().warning(f'{self.p["lag_topic"]}: the detector restarted; lag counted afresh')
@@ -158,10 +180,9 @@ class SkeletonSourceNode(Node):
         self.ready[topic] = bool(msg.data)
 
     def diagnostic_values(self) -> dict[str, object]:
-        behind = self.governor.behind(self.n)
         return {'frames published': self.n, 'withheld by the condition': self.n_withheld, 'rate': self.p['rate'],
-                'held for the detector (s)': f'{self.governor.held_s:.1f}', 'holds': self.governor.n_holds,
-                'detector behind (frames)': '-' if behind is None else behind}
+                'held for the detector (s)': f'{self.held_s:.1f}', 'holds': self.n_holds,
+                'detector behind (frames)': '-' if self.received is None else self.n - self.received}
 
     def _hold(self, executor: SingleThreadedExecutor) -> None:
         """Wait while the detector is more than max_lag_frames behind (only once it has reported at all)."""
@@ -196,7 +217,7 @@ class SkeletonSourceNode(Node):
         self.stats_pub.publish(String(data=json.dumps({
             'published': self.n, 'withheld_by_condition': self.n_withheld, 'condition': self.p['condition'],
             'seed': self.p['seed'], 'rate': self.p['rate'], 'wall0': wall0, 'bag0': bag0,
-            'held_s': round(self.governor.held_s, 3), 'holds': self.governor.n_holds, 'done': done})))
+            'held_s': round(self.held_s, 3), 'holds': self.n_holds, 'done': done})))
 
     def play(self, executor: SingleThreadedExecutor) -> None:
         """Publish every frame when due, spinning in between."""
@@ -250,10 +271,9 @@ class SkeletonSourceNode(Node):
         self.get_logger().info(f'end of replay: {self.n} frames in {time.monotonic() - started:.1f} s'
                                + (f' (bag time {last.offset_s:.1f} s)' if last else '')
                                + (f', {self.n_withheld} withheld by the condition' if self.n_withheld else '')
-                               + (f', held {self.governor.held_s:.1f} s for the detector '
-                                  f'({self.governor.n_holds} times)' if self.governor.n_holds else '')
-                               + (f', {self.governor.end_wait_s:.1f} s for it to catch up'
-                                  if self.governor.end_wait_s >= 0.05 else ''))
+                               + (f', held {self.held_s:.1f} s for the detector ({self.n_holds} times)'
+                                  if self.n_holds else '')
+                               + (f', {self.end_wait_s:.1f} s for it to catch up' if self.end_wait_s >= 0.05 else ''))
 
     def _wait_for_subscribers(self, executor: SingleThreadedExecutor) -> None:
         want = self.p['wait_for_subscribers']

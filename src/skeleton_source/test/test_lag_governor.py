@@ -20,7 +20,7 @@ class FakeClock:
 
 def governor(limit: int = 10, timeout_s: float = 5.0, end_quiet_s: float = 3.0) -> tuple[LagGovernor, FakeClock]:
     clock = FakeClock()
-    return LagGovernor(limit, timeout_s, clock=clock, end_quiet_s=end_quiet_s), clock
+    return LagGovernor(limit, timeout_s, end_quiet_s, clock=clock), clock
 
 
 def test_no_hold_before_the_detector_reports_nor_within_the_limit_nor_when_disabled():
@@ -28,7 +28,7 @@ def test_no_hold_before_the_detector_reports_nor_within_the_limit_nor_when_disab
     assert not gov.hold(1000).hold             # the detector has not reported: nothing to wait for
     gov.report(0, 10)
     assert not gov.hold(10).hold               # 10 ahead: at the limit, not past it
-    off = LagGovernor(0, 5.0, clock=FakeClock())
+    off = LagGovernor(0, 5.0, 3.0, clock=FakeClock())
     off.report(0, 500)
     assert not off.enabled and not off.hold(500).hold and not off.end(500).hold
     assert gov.n_holds == 0 and gov.held_s == 0.0
@@ -145,6 +145,8 @@ def test_the_end_does_not_wait_for_a_detector_that_never_reported_or_stalled():
 
 def test_bad_settings_are_refused():
     with pytest.raises(ValueError):
-        LagGovernor(-1, 5.0)
+        LagGovernor(-1, 5.0, 3.0)
     with pytest.raises(ValueError):
-        LagGovernor(10, 0.0)
+        LagGovernor(10, 0.0, 3.0)
+    with pytest.raises(ValueError):
+        LagGovernor(10, 5.0, 0.0)

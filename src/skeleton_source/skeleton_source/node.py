@@ -45,6 +45,7 @@ from std_msgs.msg import Bool, String, UInt64
 from visualization_msgs.msg import MarkerArray
 
 from movement_common.bags import SKELETON_TYPE, BagError, SkeletonBagReader, find_tag_file, serialize_skeleton
+from movement_common.tags import read_tags
 from movement_interfaces.msg import Skeleton
 from movement_ros import qos
 from movement_ros.diagnostics import NodeDiagnostics
@@ -53,6 +54,7 @@ from movement_ros.params import Param, ParameterRangeError, declare_all
 from movement_ros.runner import run_node, spin
 
 from .condition import StreamCondition
+from .lag_governor import LagGovernor
 from .markers import skeleton_markers
 from .replay import Pacer, check_bags, schedule
 
@@ -120,14 +122,9 @@ class SkeletonSourceNode(Node):
         self.n = 0
         self.n_withheld = 0
         self.origin: tuple[float, float] | None = None  # (wall time.time(), bag time) of the first frame
-        self.received: int | None = None
-        self.held_s = 0.0
-        self.n_holds = 0
-        self.end_wait_s = 0.0
-        self._lag_base, self._lag_count = 0, 0
-        #: The detector's count when a hold last timed out: no new hold until the count moves again.
-        self._lag_stalled: int | None = None
-        if self.p['max_lag_frames'] > 0:
+        #: Back-pressure against the detector's count (the rules are in :mod:`skeleton_source.lag_governor`).
+        self.governor = LagGovernor(self.p['max_lag_frames'], self.p['lag_timeout_s'], end_quiet_s=END_QUIET_S)
+        if self.governor.enabled:
             self.create_subscription(UInt64, self.p['lag_topic'], self.on_lag_count, qos.LATCHED)
         self.ready = {topic: False for topic in self.p['wait_for_ready']}
         for topic in self.ready:
@@ -140,8 +137,6 @@ class SkeletonSourceNode(Node):
 
     def _conditions(self) -> list[StreamCondition]:
         """One planned condition per bag; a corrupting condition needs the bag's tags (where the letters are)."""
-        from movement_common.tags import read_tags
-
         out = []
         for bag in self.p['bags']:
             try:
@@ -158,17 +153,28 @@ class SkeletonSourceNode(Node):
             out.append(cond)
         return out
 
+    @property
+    def received(self) -> int | None:
+        """The detector's count of frames received, in this replay's numbering (None until it reports)."""
+        return self.governor.received
+
+    @property
+    def held_s(self) -> float:
+        """Wall seconds held for the detector in all."""
+        return self.governor.held_s
+
+    @property
+    def n_holds(self) -> int:
+        return self.governor.n_holds
+
+    @property
+    def end_wait_s(self) -> float:
+        """Wall seconds the end waited for the detector to count the last frames."""
+        return self.governor.end_wait_s
+
     def on_lag_count(self, msg: UInt64) -> None:
-        count = int(msg.data)
-        if count < self._lag_count:
-            # The detector was restarted and counts from 0 again: the frames sent while it was away are lost,
-            # not waiting in its queue, so the lag starts again from here.
-            self._lag_base = self.n - count
+        if self.governor.report(int(msg.data), self.n):
             self.get_logger().warning(f'{self.p["lag_topic"]}: the detector restarted; lag counted afresh')
-        self._lag_count = count
-        self.received = self._lag_base + count
-        if count != self._lag_stalled:
-            self._lag_stalled = None
 
     def on_ready(self, topic: str, msg: Bool) -> None:
         self.ready[topic] = bool(msg.data)
@@ -180,48 +186,30 @@ class SkeletonSourceNode(Node):
 
     def _hold(self, executor: SingleThreadedExecutor) -> None:
         """Wait while the detector is more than max_lag_frames behind (only once it has reported at all)."""
-        limit = self.p['max_lag_frames']
-        if not limit or self.received is None or self.n - self.received <= limit or self._lag_stalled is not None:
+        verdict = self.governor.hold(self.n)
+        if not verdict.hold:
             return
-        held_from = time.monotonic()
-        while self.n - self.received > limit:
-            if time.monotonic() - held_from > self.p['lag_timeout_s']:
-                self.get_logger().warning(f'detector still {self.n - self.received} frames behind after '
-                                          f'{self.p["lag_timeout_s"]:.0f} s; going on without holding until it '
-                                          'counts again')
-                # A detector that stopped counting (dead, or its publisher replaced) must not hold every following
-                # frame for the whole timeout again; once it counts again the lag starts afresh from here.
-                self._lag_stalled = self._lag_count
-                self._lag_base = self.n - self._lag_count
-                self.received = self.n
-                break
-            executor.spin_once(timeout_sec=0.01)
-        held = time.monotonic() - held_from
-        self.pacer.delay(held)
-        self.held_s += held
-        self.n_holds += 1
+        while verdict.hold:
+            executor.spin_once(timeout_sec=min(0.01, verdict.for_s))
+            verdict = self.governor.hold(self.n)
+        if verdict.timed_out:
+            self.get_logger().warning(f'detector still {verdict.behind} frames behind after '
+                                      f'{self.p["lag_timeout_s"]:.0f} s; going on without holding until it '
+                                      'counts again')
+        self.pacer.delay(verdict.held_s)
         if self.origin is not None:
-            self.origin = (self.origin[0] + held, self.origin[1])
+            self.origin = (self.origin[0] + verdict.held_s, self.origin[1])
 
     def _wait_for_detector(self, executor: SingleThreadedExecutor) -> None:
         """At the end (with ``max_lag_frames``): wait until the detector has counted every frame, so a graph
-        stopped at the source's end does not lose what is still in the detector's queue (its last movement).
-        At most ``lag_timeout_s``, and no longer than ``END_QUIET_S`` after its count last moved (frames lost
-        while a restarted detector was away never come)."""
-        if not self.p['max_lag_frames'] or self.received is None or self._lag_stalled is not None:
-            return
-        started = moved = time.monotonic()
-        count = self._lag_count
-        while self.received < self.n:
-            now = time.monotonic()
-            if self._lag_count != count:
-                count, moved = self._lag_count, now
-            if now - started > self.p['lag_timeout_s'] or now - moved > END_QUIET_S:
-                self.get_logger().warning(f'end of replay: the detector counted {self.n - self.received} frames '
-                                          f'fewer than were sent (lost), after {now - started:.1f} s')
-                break
-            executor.spin_once(timeout_sec=0.05)
-        self.end_wait_s = time.monotonic() - started
+        stopped at the source's end does not lose what is still in the detector's queue (its last movement)."""
+        verdict = self.governor.end(self.n)
+        while verdict.hold:
+            executor.spin_once(timeout_sec=min(0.05, verdict.for_s))
+            verdict = self.governor.end(self.n)
+        if verdict.timed_out:
+            self.get_logger().warning(f'end of replay: the detector counted {verdict.behind} frames '
+                                      f'fewer than were sent (lost), after {verdict.held_s:.1f} s')
 
     def publish_stats(self, done: bool = False) -> None:
         """Frames published so far and the pacing origin (latched: a late recorder still gets the last one)."""

@@ -17,15 +17,15 @@ demonstrations named in the tags' ``source``) for comparison.
 from __future__ import annotations
 
 import argparse
+import importlib
 import json
 import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import numpy as np
-
 from movement_common.outputs import check_output, write_json
+from movement_common.stats import percentile
 
 from ..cli import CommandError
 from ..launch.graph import (
@@ -233,10 +233,6 @@ def offline_accuracy(model_path: Path, tags, condition=None, seed: int = 0) -> t
     return result.accuracy, result.n
 
 
-def percentile(values: list[float], q: float) -> float | None:
-    return float(np.percentile(values, q)) if values else None
-
-
 def summarize(col: Collector, tags, recognizers: list[str], models: dict[str, Path], offline: bool) -> dict:
     segs = [(m.start, m.end) for m in col.movements]
     matched = match_tags(segs, tags)
@@ -376,8 +372,6 @@ def register(sub) -> None:
 
 def available_recognizers() -> tuple[list[str], dict[str, Path], list[str]]:
     """The recognizers whose package imports and whose default model exists (the demo runs with what exists)."""
-    import importlib
-
     from movement_ros.model_paths import default_model_path
 
     names, models, notes = [], {}, []

@@ -112,8 +112,11 @@ class GateConfig:
     max_extent_m: float = 0.9
     #: Depth range over in-plane extent above this: the hand moved towards something, it did not write.
     max_planarity: float = 0.6
-    #: Views of different cameras are one movement when their intervals' IoU reaches this ...
+    #: Views of different cameras are one movement when their intervals' IoU reaches this, or when the shorter
+    #: lies within the longer for at least ``min_cover`` of its own duration (one camera cut the movement in two:
+    #: each piece lies inside the other camera's movement, with IoUs of 0.3-0.45) ...
     min_iou: float = 0.5
+    min_cover: float = 0.8
     #: ... and, when true, their own best classes are the same. Off by default: on one person seen by two
     #: cameras (120 letters) it reported one letter twice (the cameras disagreed). Two people are told apart
     #: by their positions in the house (the house file's merge distance), not by their letters.
@@ -128,8 +131,8 @@ class GateConfig:
             raise ValueError(f'open_set must be one of {", ".join(OPEN_SET_MODES)}, not {self.open_set!r}')
         if not 0.0 <= self.min_confidence <= 1.0 or not 0.0 <= self.min_each <= 1.0:
             raise ValueError('min_confidence and min_each must lie in [0, 1]')
-        if not 0.0 < self.min_iou <= 1.0:
-            raise ValueError('min_iou must lie in (0, 1]')
+        if not 0.0 < self.min_iou <= 1.0 or not 0.0 < self.min_cover <= 1.0:
+            raise ValueError('min_iou and min_cover must lie in (0, 1]')
 
 
 OPEN_SET_MODES = ('any', 'all', 'off')
@@ -240,6 +243,24 @@ def iou(a0: float, a1: float, b0: float, b1: float) -> float:
     return inter / union if union > 0 else 0.0
 
 
+def cover(a0: float, a1: float, b0: float, b1: float) -> float:
+    """How much of the shorter interval lies within the longer one (0-1): 1 for a piece inside a movement."""
+    shorter = min(a1 - a0, b1 - b0)
+    return overlap(a0, a1, b0, b1) / shorter if shorter > 0 else 0.0
+
+
+def whole_views(views: Sequence[View]) -> list[View]:
+    """The views a group's answer is judged on: those of cameras that saw the movement in one piece. A camera
+    whose detector cut the movement in two has several views in the group (joined through another camera's
+    view, see :meth:`HouseFusion._mergeable`); each piece is part of the stroke, so its recognizers' answers are
+    about a partial shape, not the letter: they are left out while a camera saw it whole (all kept otherwise)."""
+    per_camera: dict[str, int] = {}
+    for v in views:
+        per_camera[v.camera] = per_camera.get(v.camera, 0) + 1
+    whole = [v for v in views if per_camera[v.camera] == 1]
+    return whole or list(views)
+
+
 class LetterGate:
     """Fuses the views of one movement and says whether it is a letter (see the module docstring)."""
 
@@ -250,12 +271,18 @@ class LetterGate:
         if not views or not any(v.evidence for v in views):
             raise ValueError('nothing to judge')
         views = [v for v in views if v.evidence]
-        classes = sorted({c for v in views for e in v.evidence.values() for c in e.scores})
-        per_view = np.array([v.mean_scores(classes) for v in views])
-        fused = per_view.mean(axis=0)
+        judged = whole_views(views)
+        classes = sorted({c for v in judged for e in v.evidence.values() for c in e.scores})
+        per_view = np.array([v.mean_scores(classes) for v in judged])
+        # Each view counts by how much of the movement it saw: a piece of a stroke (its camera's detector cut it,
+        # before the other piece is in) is not as good evidence of the letter as a view of the whole stroke.
+        # Views of equal length (the usual case) count equally.
+        span = max(v.end_s for v in judged) - min(v.start_s for v in judged)
+        weights = np.array([min(1.0, max(0.05, (v.end_s - v.start_s) / span)) if span > 0 else 1.0 for v in judged])
+        fused = weights @ per_view / weights.sum()
         k = int(np.argmax(fused))
         label, conf = classes[k], float(fused[k])
-        best = views[int(np.argmax(per_view[:, k]))]
+        best = judged[int(np.argmax(per_view[:, k]))]
         reason = self._reason(best, label, conf)
         return Decision(label, conf, not reason, reason or 'letter', best.camera, best.body_id,
                         min(v.start_s for v in views), max(v.end_s for v in views),
@@ -512,16 +539,27 @@ class HouseFusion:
     def _mergeable(self, view: View, group: _Group) -> float | None:
         """Distance (m) from the view's body to the nearest body of the group on a camera sharing its view, if
         they can be one person: different cameras that share a view, bodies within the house's merge distance,
-        movements overlapping in time (IoU at least ``min_iou``). None otherwise; never by time alone."""
+        movements overlapping in time (IoU at least ``min_iou``, or one lying within the other for ``min_cover``
+        of its duration). None otherwise; never by time alone.
+
+        A view of a camera the group already has joins only as another piece of the same body's movement (that
+        camera's detector cut it in two, and another camera's view of the group spans the pieces): same body, a
+        different movement that does not overlap the group's one in time. Two bodies of one camera are two
+        people, never merged."""
         cfg = self.gate.cfg
-        if view.position is None or view.camera in group.cameras or (not view.evidence and view.span is None):
+        if view.position is None or (not view.evidence and view.span is None):
             return None
+        for v in group.views:
+            if v.camera == view.camera and (v.body_id != view.body_id or v.movement_id == view.movement_id
+                                            or overlap(v.start_s, v.end_s, view.start_s, view.end_s) > 0):
+                return None
         best = None
         for v in group.views:
-            if v.position is None or not self.house.shares_view(v.camera, view.camera):
+            if v.position is None or v.camera == view.camera or not self.house.shares_view(v.camera, view.camera):
                 continue
             d = float(np.linalg.norm(v.position - view.position))
-            if d > self.house.merge_distance_m or iou(v.start_s, v.end_s, view.start_s, view.end_s) < cfg.min_iou:
+            times = (v.start_s, v.end_s, view.start_s, view.end_s)
+            if d > self.house.merge_distance_m or (iou(*times) < cfg.min_iou and cover(*times) < cfg.min_cover):
                 continue
             if cfg.merge_same_label_only and v.evidence and view.evidence and _top(v) != _top(view):
                 continue
@@ -543,13 +581,20 @@ class HouseFusion:
         return any(v.evidence for v in group.views)
 
     def _open_nearby(self, group: _Group, now: float) -> bool:
-        """Whether a camera sharing a view with the group has an open movement of a body that may be its writer."""
+        """Whether a camera sharing a view with the group has an open movement of a body that may be its writer:
+        another camera's body near the group, or (once two cameras are in the group) the next movement of one
+        of its own bodies, which may be the rest of a movement that camera cut in two."""
         positions = [v.position for v in group.views if v.position is not None]
         if not positions:
             return False
         cams = group.cameras
-        for (camera, body), (_, seen) in self._open.items():
+        own = {(v.camera, v.body_id) for v in group.views} if len(cams) > 1 else set()
+        for (camera, body), (mid, seen) in self._open.items():
             if now - seen > OPEN_STALE_S:
+                continue
+            if (camera, body) in own:
+                if all(v.key != (camera, body, mid) for v in group.views):
+                    return True
                 continue
             if camera in cams or not any(self.house.shares_view(camera, c) for c in cams):
                 continue

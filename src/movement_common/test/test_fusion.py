@@ -349,3 +349,54 @@ def test_open_set_all_needs_every_recognizer_unknown_and_off_ignores_it():
     assert judged(fuse_offline([_unknown(dmp), _unknown(hmm)], config=OPEN_GATE))[0].accepted
     with pytest.raises(ValueError):
         GateConfig(open_set='some')
+
+
+def test_a_letter_one_camera_cut_in_two_is_one_letter_with_the_other_cameras_view():
+    """The side camera's detector cut one stroke in two (pieces 10-12 s and 13.3-14.7 s, IoUs with the front's
+    10-14.6 s of 0.43 and 0.27); each piece looks like another class. A robot gets one LETTER (a CORRECTION at
+    most), never a second LETTER for the second piece, and one MOVEMENT_ENDED."""
+    f = HouseFusion(house=HOUSE, open_wait_s=0.3)
+    events = []
+    f.add_activity('front', 'b1', 1, True, 11.9)             # the front camera still sees the movement going on
+    f.add_segment(seg('side', 'b7', 3, (2.1, 0.0, 1.0), 10.0, 12.0), 12.0)
+    for e in letter('side', 'b7', 3, 10.0, 12.0, k=1):
+        f.add(e, 12.005)
+    events += f.poll(12.005) + f.poll(12.4)                  # bounded wait for the open front movement
+    f.add_activity('front', 'b1', 1, True, 14.5)
+    f.add_activity('side', 'b7', 4, True, 14.5)
+    f.add_segment(seg('front', 'b1', 1, (2.0, 0.0, 1.0), 10.0, 14.6), 14.6)
+    for e in letter('front', 'b1', 1, 10.0, 14.6):
+        f.add(e, 14.605)
+    events += f.poll(14.605)
+    f.add_segment(seg('side', 'b7', 4, (2.1, 0.0, 1.0), 13.3, 14.7), 14.7)
+    for e in letter('side', 'b7', 4, 13.3, 14.7, k=2):
+        f.add(e, 14.705)
+    events += f.poll(14.705) + f.poll(20.0)
+    kinds = [e.kind for e in events]
+    assert kinds.count(LETTER) == 1 and kinds.count(MOVEMENT_ENDED) == 1 and kinds.count(CORRECTION) <= 1
+    (kept,) = final_letters(events)
+    assert kept.label == 'A' and len(kept.views) == 3
+    # Offline, in sensor order, the same: one letter, the front's.
+    offline = [*letter('side', 'b7', 3, 10.0, 12.0, k=1), *letter('front', 'b1', 1, 10.0, 14.6),
+               *letter('side', 'b7', 4, 13.3, 14.7, k=2)]
+    segments = [seg('side', 'b7', 3, (2.1, 0.0, 1.0), 10.0, 12.0), seg('front', 'b1', 1, (2.0, 0.0, 1.0), 10.0, 14.6),
+                seg('side', 'b7', 4, (2.1, 0.0, 1.0), 13.3, 14.7)]
+    (kept,) = final_letters(fuse_offline(offline, house=HOUSE, segments=segments))
+    assert kept.label == 'A'
+
+
+def test_pieces_of_one_camera_join_only_for_the_same_body_and_never_without_another_cameras_view():
+    """Two bodies of one camera are two people even inside another camera's movement; without a second camera
+    spanning them, one camera's successive movements stay two (the detector's cut is all there is)."""
+    front = letter('front', 'b1', 1, 10.0, 14.6)
+    side_a = letter('side', 'b7', 3, 10.0, 12.0, k=1)
+    side_b = letter('side', 'b8', 1, 12.5, 14.5, k=2)        # another body id (a tracker's re-acquisition?) nearby
+    segments = [seg('front', 'b1', 1, (2.0, 0.0, 1.0), 10.0, 14.6), seg('side', 'b7', 3, (2.1, 0.0, 1.0), 10.0, 12.0),
+                seg('side', 'b8', 1, (2.2, 0.35, 1.0), 12.5, 14.5)]
+    writer, other = sorted(final_letters(fuse_offline([*front, *side_a, *side_b], house=HOUSE, segments=segments)),
+                           key=lambda d: d.label)
+    assert (writer.label, sorted(writer.views)) == ('A', [('front', 'b1', 1), ('side', 'b7', 3)])
+    assert (other.label, other.views) == ('C', [('side', 'b8', 1)])
+    alone = [*letter('side', 'b7', 3, 10.0, 12.0, k=1), *letter('side', 'b7', 4, 13.3, 14.7, k=2)]
+    segments = [seg('side', 'b7', 3, (2.1, 0.0, 1.0), 10.0, 12.0), seg('side', 'b7', 4, (2.1, 0.0, 1.0), 13.3, 14.7)]
+    assert [d.label for d in final_letters(fuse_offline(alone, house=HOUSE, segments=segments))] == ['B', 'C']

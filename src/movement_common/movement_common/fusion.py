@@ -504,13 +504,17 @@ class HouseFusion:
     def _place(self, view: View, now: float) -> _Group:
         group = self._group_of.get(view.key)
         if group is None:
-            group = self._best_group(view)
+            candidates = self._mergeable_groups(view)
+            group = candidates[0] if candidates else None
             if group is None:
                 self._n_events += 1
                 group = _Group(f'{self._prefix}-{self._n_events}', [], now)
                 self._groups.append(group)
             group.views.append(view)
             self._group_of[view.key] = group
+            for other in candidates[1:]:
+                if self._joinable(other, group):
+                    self._absorb(group, other, now)
         group.last_input_at = now
         if group.decided or group.ready_since is not None:
             # New evidence for a group that was ready (or decided): judge again once it is complete.
@@ -566,9 +570,44 @@ class HouseFusion:
             best = d if best is None else min(best, d)
         return best
 
+    def _mergeable_groups(self, view: View) -> list[_Group]:
+        """The groups the view may join, nearest first."""
+        scored = [(d, k, g) for k, g in enumerate(self._groups) if (d := self._mergeable(view, g)) is not None]
+        return [g for _, _, g in sorted(scored, key=lambda x: x[:2])]
+
     def _best_group(self, view: View) -> _Group | None:
-        scored = [(d, g) for g in self._groups if (d := self._mergeable(view, g)) is not None]
-        return min(scored, key=lambda x: x[0])[1] if scored else None
+        groups = self._mergeable_groups(view)
+        return groups[0] if groups else None
+
+    @staticmethod
+    def _joinable(other: _Group, group: _Group) -> bool:
+        """Whether two groups that one view bridges (its movement spans both) are one movement: each camera they
+        share has the same body in both, in movements that do not overlap (that camera cut the stroke in two)."""
+        for w in other.views:
+            for v in group.views:
+                if v.camera == w.camera and (v.body_id != w.body_id or v.movement_id == w.movement_id
+                                             or overlap(v.start_s, v.end_s, w.start_s, w.end_s) > 0):
+                    return False
+        return True
+
+    def _absorb(self, group: _Group, other: _Group, now: float) -> None:
+        """``other`` is the same movement as ``group`` (a camera cut it in two and a view of another camera spans
+        the pieces): its views move into ``group``, which is judged again. The robot keeps the event it already
+        has: the group takes ``other``'s event id if only ``other`` sent a letter (a change is then a CORRECTION);
+        if both did, ``other``'s letter is retracted."""
+        if other.sent is not None and group.sent is None:
+            group.event_id, group.sent, group.ended_sent = other.event_id, other.sent, True
+        elif other.sent is not None:
+            gone = replace(other.sent, accepted=False, reason=f'the same movement as event {group.event_id}')
+            self._outbox.append(self._event(other, RETRACTION, gone, now))
+        elif other.ended_sent and not group.ended_sent:
+            group.event_id, group.ended_sent = other.event_id, True
+        for w in other.views:
+            group.views.append(w)
+            self._group_of[w.key] = group
+        self._groups.remove(other)
+        group.created = min(group.created, other.created)
+        group.ready_since, group.decided = None, False
 
     # -- output -------------------------------------------------------------------------------------
     def _answers_in(self, group: _Group, now: float) -> bool:

@@ -400,3 +400,30 @@ def test_pieces_of_one_camera_join_only_for_the_same_body_and_never_without_anot
     alone = [*letter('side', 'b7', 3, 10.0, 12.0, k=1), *letter('side', 'b7', 4, 13.3, 14.7, k=2)]
     segments = [seg('side', 'b7', 3, (2.1, 0.0, 1.0), 10.0, 12.0), seg('side', 'b7', 4, (2.1, 0.0, 1.0), 13.3, 14.7)]
     assert [d.label for d in final_letters(fuse_offline(alone, house=HOUSE, segments=segments))] == ['B', 'C']
+
+
+def test_both_pieces_of_a_cut_movement_before_the_view_spanning_them_are_one_letter():
+    """Both of the side camera's pieces arrive before the front camera's view that spans them (each piece its own
+    group at first): that view joins them into one movement; the robot keeps its first LETTER's event id and gets
+    a CORRECTION at most, never a second LETTER."""
+    f = HouseFusion(house=HOUSE, open_wait_s=0.3)
+    events = []
+    f.add_activity('front', 'b1', 1, True, 11.9)
+    f.add_segment(seg('side', 'b7', 3, (2.1, 0.0, 1.0), 10.0, 12.0), 12.0)
+    for e in letter('side', 'b7', 3, 10.0, 12.0, k=1):
+        f.add(e, 12.005)
+    events += f.poll(12.005) + f.poll(12.4)                  # the first piece alone, after the bounded wait
+    f.add_activity('front', 'b1', 1, True, 14.65)
+    f.add_segment(seg('side', 'b7', 4, (2.1, 0.0, 1.0), 13.3, 14.7), 14.7)
+    for e in letter('side', 'b7', 4, 13.3, 14.7, k=2):
+        f.add(e, 14.705)
+    events += f.poll(14.705)                                 # waits: the front camera's movement is still open
+    f.add_segment(seg('front', 'b1', 1, (2.0, 0.0, 1.0), 10.0, 14.72), 14.72)
+    for e in letter('front', 'b1', 1, 10.0, 14.72):
+        f.add(e, 14.725)
+    events += f.poll(14.725) + f.poll(20.0)
+    kinds = [e.kind for e in events]
+    first = next(e for e in events if e.kind == LETTER)
+    assert kinds.count(LETTER) == 1 and kinds.count(CORRECTION) <= 1
+    (kept,) = final_letters(events)
+    assert kept.label == 'A' and kept.event_id == first.event_id and len(kept.views) == 3 and f.pending == 0

@@ -83,8 +83,10 @@ PARAMS = (
     Param('max_extent_m', _G.max_extent_m, 'largest letter', (0.0, 5.0), **RW),
     Param('max_planarity', _G.max_planarity, 'depth range over extent above this is a reach, not a letter',
           (0.0, 100.0), **RW),
-    Param('min_iou', _G.min_iou, 'views of two cameras sharing a view must overlap this much in time (IoU)',
+    Param('min_iou', _G.min_iou, 'views of two cameras sharing a view must overlap this much in time (IoU) ...',
           (0.01, 1.0), **RW),
+    Param('min_cover', _G.min_cover, '... or the shorter must lie this much (of its duration) within the longer '
+          '(a camera that cut the movement in two)', (0.01, 1.0), **RW),
     Param('merge_same_label_only', _G.merge_same_label_only, 'views of two cameras merge only if their own best '
           'classes agree too', **RW),
     Param('open_set', _G.open_set, 'no letter when any (or all) recognizers of the best view say unknown (a shape '

@@ -344,6 +344,39 @@ def two_camera_scene(letters: Sequence[Sample], n_other: int = 0, seed: int = 0)
     return sc
 
 
+def shared_view_scene(letters: Sequence[Sample], n_other: int = 0, seed: int = 0) -> Scene:
+    """Two writers 1.2-1.6 m apart in one living room, writing at overlapping times (``letters`` shared out, and
+    ``n_other`` everyday movements), seen by three cameras that share the view: one in front, one on the right
+    and one on the left, each turned towards the pair at a seeded angle (the side ones 35-75 degrees off the
+    writers' facing), height and tilt, with their own clock phases and tracker ids. Every letter is seen by two
+    or three cameras; the two writers must stay two people."""
+    rng = np.random.default_rng([seed, 0])
+    acts = _mixed(letters, n_other, rng)
+    w1 = (2.0 + float(rng.uniform(-0.2, 0.2)), 0.55 + float(rng.uniform(0.0, 0.25)))
+    w2 = (2.2 + float(rng.uniform(-0.2, 0.2)), -0.65 - float(rng.uniform(0.0, 0.25)))
+    mid = np.array([(w1[0] + w2[0]) / 2, (w1[1] + w2[1]) / 2])
+
+    def towards(name: str, x: float, y: float, **kw) -> Camera:
+        yaw = math.degrees(math.atan2(mid[1] - y, mid[0] - x))
+        return Camera(name, x, y, float(rng.uniform(0.8, 1.3)), yaw, pitch_deg=float(rng.uniform(0.0, 10.0)),
+                      phase_ms=float(rng.uniform(0, 33)), **kw)
+
+    def side(sign: float) -> tuple[float, float]:
+        angle = math.radians(sign * float(rng.uniform(35.0, 75.0)))     # off the writers' facing (-x)
+        dist = float(rng.uniform(2.0, 2.6))
+        return float(mid[0] - dist * math.cos(angle)), float(mid[1] + dist * math.sin(angle))
+
+    cams = [towards('cam_front', 0.0, float(rng.uniform(-0.3, 0.3))),
+            towards('cam_right', *side(-1.0), first_body_id=5),
+            towards('cam_left', *side(1.0), first_body_id=11)]
+    actors = [Actor('writer_a', *w1, float(rng.uniform(170, 195)), tuple(acts[0::2]), start_s=1.5),
+              Actor('writer_b', *w2, float(rng.uniform(165, 190)), tuple(acts[1::2]),
+                    start_s=2.0 + float(rng.uniform(0.0, 2.0)))]
+    sc = synthesize_scene(actors, cams, seed)
+    sc.house = house_model(cams, {c.name: 'living_room' for c in cams}, [[c.name for c in cams]])
+    return sc
+
+
 #: Rooms of :func:`rooms_scene` lie this far apart along x: no camera sees another room's writer.
 ROOM_SPACING_M = 12.0
 

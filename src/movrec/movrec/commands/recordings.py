@@ -99,7 +99,8 @@ def register(sub) -> None:
                    help='a house scene instead of one person: everyday (letters + as many everyday non-letter '
                         'movements, evaluation ranges), everyday_tune (the same with the tuning ranges), people '
                         '(several people, two writing at once, people walking in and out), two_cameras (one '
-                        'writer seen by two cameras: one bag per camera, cameras.yaml and house.yaml in --out), rooms '
+                        'writer seen by two cameras: one bag per camera, cameras.yaml and house.yaml in --out), '
+                        'shared_view (two writers at once seen by three cameras at seeded angles), rooms '
                         '(13 rooms, one camera and one writer each, all body 1, writing at overlapping times), novel '
                         '(letters and as many shapes outside the vocabulary, movement_synthesis.novel_shapes or '
                         '--novel, tagged _other:novel_<family>: the open-set scene)')
@@ -269,12 +270,13 @@ def build_scene(name: str, samples: Sequence[Sample], seed: int, novel: Sequence
             'everyday_tune': lambda: scene.everyday_scene(samples, n, 'tune', seed),
             'people': lambda: scene.people_scene(samples, seed),
             'two_cameras': lambda: scene.two_camera_scene(samples, 0, seed),
+            'shared_view': lambda: scene.shared_view_scene(samples, 0, seed),
             'rooms': lambda: scene.rooms_scene(samples, 13, seed),
             'novel': lambda: scene.everyday_scene([*samples, *novel_movements(n, seed, novel)], 0, 'test', seed),
             }[name]()
 
 
-SCENES = ('everyday', 'everyday_tune', 'people', 'two_cameras', 'rooms', 'novel')
+SCENES = ('everyday', 'everyday_tune', 'people', 'two_cameras', 'shared_view', 'rooms', 'novel')
 
 
 def write_scene(sc, out: Path, *, name: str, source: str, description: str, storage: str = 'mcap',

@@ -14,13 +14,15 @@ from __future__ import annotations
 
 import time
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from movement_common.bags import SkeletonFrame
 from movement_common.fusion import (
     CORRECTION,
+    LETTER,
+    MOVEMENT_ENDED,
     RETRACTION,
     Decision,
     Evidence,
@@ -218,8 +220,22 @@ def evaluate_scene(cameras: Mapping[str, tuple[Sequence[SkeletonFrame], Sequence
     out.house = house_outcomes(out.decisions, cameras)
     out.house['corrections'] = sum(e.kind == CORRECTION for e in out.events)
     out.house['retractions'] = sum(e.kind == RETRACTION for e in out.events)
+    out.house.update(robot_events(out.events, cameras))
     rooms = [d.room for d in out.decisions]
     out.house['letters_with_room'] = sum(bool(r) for r in rooms)
+    return out
+
+
+def robot_events(events: Sequence[Decision],
+                 cameras: Mapping[str, tuple[Sequence[SkeletonFrame], Sequence[Tag]]]) -> dict:
+    """What a robot acting on every event sees, beyond the letters it is left with: LETTER events (a retracted one
+    too: the robot may have acted on it) and MOVEMENT_ENDED events, and how many of each went out more than once
+    for one real movement (``extra_*``: should be 0; a CORRECTION of a LETTER is not a second LETTER)."""
+    out = {}
+    for name, kind in (('letter_events', LETTER), ('movement_ended', MOVEMENT_ENDED)):
+        mine = [replace(e, accepted=True) for e in events if e.kind == kind]
+        out[name] = len(mine)
+        out[f'extra_{name}'] = house_outcomes(mine, cameras, 0.0)['duplicates'] if mine else 0
     return out
 
 
@@ -309,6 +325,9 @@ def summary_line(name: str, d: dict) -> str:
             f'letters {d["false_letters"]} ({"n/a" if per_hour is None else f"{per_hour:.1f}"} per hour), '
             f'insertions {d["insertions"]}')
     text += f', duplicates {d["duplicates"]}' if 'duplicates' in d else ''
+    if 'letter_events' in d:
+        text += (f'; events: {d["letter_events"]} LETTER ({d["extra_letter_events"]} a second one for a movement), '
+                 f'{d["movement_ended"]} MOVEMENT_ENDED ({d["extra_movement_ended"]} a second one)')
     if d.get('corrections') or d.get('retractions'):
         text += f', corrections {d["corrections"]}, retractions {d["retractions"]}'
     return text

@@ -151,3 +151,32 @@ def test_fusions_part_of_the_latency_and_the_letters_a_robot_keeps(tmp_path):
     assert out['hand_end_recognition_ms_p50'] == pytest.approx(7.5)
     assert out['hand_end_fusion_ms_p50'] == pytest.approx(48.5)
     assert out['first_letters_changed'] == 2
+
+
+def test_a_real_time_run_says_whether_its_input_kept_up_per_camera(tmp_path):
+    """Frames in the bags, sent by the player (its closing record), received by each camera's detector, and how late
+    the player sent and the detectors decided: any shortfall makes the run one whose letters are no accuracy."""
+    from movrec.lab.scale_runs import detector_lateness_ms, input_verdict, replay_record
+
+    lines = ['[skeleton_source]: ready',
+             '[INFO] [1.0] [skeleton_source]: replay sent 3600 frames (1800, 1800 per bag), late p50/p99/max 1/3/9 ms; '
+             'stats {"published_by_bag": [1800, 1800], "wall0": 1000.0, "bag0": 50.0, "rate": 1.0, '
+             '"late_ms_p50": 1.0, "late_ms_p99": 3.0, "late_ms_max": 9.0}']
+    record = replay_record(lines)
+    assert record['published_by_bag'] == [1800, 1800] and replay_record(lines[:1]) is None
+    seg = {'kind': 'segment', 'n': 40, 'start': 55.0, 'end': 58.0, 'body_id': '1', 'movement_id': 1}
+    rec = _lines(tmp_path / 'r.jsonl', [dict(seg, camera='a', decided=58.3, recv=1008.305),
+                                        dict(seg, camera='b', decided=60.0, recv=1010.004)])
+    late = detector_lateness_ms(rec, record)
+    assert late['a'] == pytest.approx([5.0]) and late['b'] == pytest.approx([4.0])
+    ok = input_verdict(['a', 'b'], [1800, 1800], {'a': 1800, 'b': 1800}, record, late)
+    assert ok['kept_up'] and ok['reasons'] == [] and ok['cameras']['b']['lost'] == 0
+    lost = input_verdict(['a', 'b'], [1800, 1800], {'a': 1800, 'b': 1707}, record, late)
+    assert not lost['kept_up'] and lost['cameras']['b']['lost'] == 93 and 'b: 93 of 1800' in lost['reasons'][0]
+    slow = input_verdict(['a', 'b'], [1800, 1800], {'a': 1800, 'b': 1800}, dict(record, late_ms_p99=220.0), late)
+    assert 'player sent late' in slow['reasons'][0]
+    behind = input_verdict(['a', 'b'], [1800, 1800], {'a': 1800, 'b': 1800}, record, {'a': [5.0], 'b': [900.0]})
+    assert not behind['kept_up'] and 'decided late' in behind['reasons'][0]
+    unsent = input_verdict(['a', 'b'], [1900, 1800], {'a': 1800, 'b': 1800}, record, late)
+    assert 'a: 100 of 1900 frames never sent' in unsent['reasons']
+    assert not input_verdict(['a', 'b'], [1800, 1800], {'a': 1800, 'b': 1800}, None, {})['kept_up']

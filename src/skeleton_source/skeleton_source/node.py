@@ -9,8 +9,10 @@ Logs progress every ``progress_period_s``. ``condition`` (``original``,
 ``broken-pen``, ``snr:DB``, ``broken-pen+snr:DB``) corrupts the frames of each
 tagged movement before they are published (:mod:`skeleton_source.condition`,
 seeded by ``seed``). ``~/stats`` (std_msgs/String, JSON, latched) is the replay's
-record for ``movrec replay-eval`` (frames published, pacing origin, so an evaluation
-can count dropped frames and map wall time to bag time); operations read
+record for ``movrec replay-eval`` (frames published in all and per bag, pacing origin, how late
+frames went out: p50/p99/max ms, so an evaluation can count dropped frames, map wall time to bag
+time and tell a real-time replay from one that fell behind; the last line of the replay logs it as
+``stats {...}`` for ``movrec scale-bench``); operations read
 ``/diagnostics`` (frames published, rate, time held). With ``max_lag_frames`` > 0 the replay
 holds back while it is more than that many frames ahead of what the motion detector
 reports as received (``lag_topic``, std_msgs/UInt64), and shifts its pacing by the time held: on a
@@ -54,7 +56,7 @@ from movement_ros.runner import run_node, spin
 
 from .condition import StreamCondition
 from .markers import skeleton_markers
-from .replay import Pacer, check_bags, schedule
+from .replay import Lateness, Pacer, check_bags, schedule
 
 #: The end of replay waits for the detector's count at most this long after it last moved (it reports every 0.5 s).
 END_QUIET_S = 3.0
@@ -118,6 +120,9 @@ class SkeletonSourceNode(Node):
         self.stats_pub = self.create_publisher(String, '~/stats', qos.STATE)
         self.pacer = Pacer(self.p['rate'])
         self.n = 0
+        #: Frames published per bag (per camera when playing ``together``), and how late they went out.
+        self.n_by_bag = [0] * len(self.p['bags'])
+        self.late = Lateness()
         self.n_withheld = 0
         self.origin: tuple[float, float] | None = None  # (wall time.time(), bag time) of the first frame
         self.received: int | None = None
@@ -223,13 +228,22 @@ class SkeletonSourceNode(Node):
             executor.spin_once(timeout_sec=0.05)
         self.end_wait_s = time.monotonic() - started
 
+    def replay_record(self) -> dict:
+        """What a benchmark needs to know whether the replay was real time: frames sent per bag, how late, and the
+        pacing origin (wall time ``time.time()`` of bag time ``bag0``)."""
+        wall0, bag0 = self.origin if self.origin else (None, None)
+        return {'published_by_bag': list(self.n_by_bag), 'wall0': wall0, 'bag0': bag0, 'rate': self.p['rate'],
+                'held_s': round(self.held_s, 3), **self.late.summary()}
+
     def publish_stats(self, done: bool = False) -> None:
         """Frames published so far and the pacing origin (latched: a late recorder still gets the last one)."""
         wall0, bag0 = self.origin if self.origin else (None, None)
         self.stats_pub.publish(String(data=json.dumps({
             'published': self.n, 'withheld_by_condition': self.n_withheld, 'condition': self.p['condition'],
             'seed': self.p['seed'], 'rate': self.p['rate'], 'wall0': wall0, 'bag0': bag0,
-            'held_s': round(self.held_s, 3), 'holds': self.n_holds, 'done': done})))
+            'held_s': round(self.held_s, 3), 'holds': self.n_holds, 'done': done,
+            'published_by_bag': list(self.n_by_bag), 'output_topics': list(self.p['output_topics']),
+            **self.late.summary()})))
 
     def play(self, executor: SingleThreadedExecutor) -> None:
         """Publish every frame when due, spinning in between."""
@@ -263,7 +277,9 @@ class SkeletonSourceNode(Node):
             self.bag_pubs[item.bag_index].publish(
                 frame.raw if frame.msgtype == SKELETON_TYPE and frame.raw else serialize_skeleton(frame))
             self.n += 1
+            self.n_by_bag[item.bag_index] += 1
             now = time.monotonic()
+            self.late.add(now - due)
             if self.marker_pub is not None and now >= next_marker:
                 next_marker = now + 1.0 / self.p['markers_rate_hz']
                 stamp = Clock().clock
@@ -280,6 +296,10 @@ class SkeletonSourceNode(Node):
             last = item
         self._wait_for_detector(executor)
         self.publish_stats(done=True)
+        late = self.late.summary()
+        self.get_logger().info(f'replay sent {self.n} frames ({", ".join(map(str, self.n_by_bag))} per bag), late '
+                               f'p50/p99/max {late["late_ms_p50"]}/{late["late_ms_p99"]}/{late["late_ms_max"]} ms; '
+                               f'stats {json.dumps(self.replay_record())}')
         self.get_logger().info(f'end of replay: {self.n} frames in {time.monotonic() - started:.1f} s'
                                + (f' (bag time {last.offset_s:.1f} s)' if last else '')
                                + (f', {self.n_withheld} withheld by the condition' if self.n_withheld else '')

@@ -116,3 +116,34 @@ class Pacer:
         self._last_bag = bag_t
         wall0, bag0 = self._origin
         return wall0 + (bag_t - bag0) / self.rate
+
+
+class Lateness:
+    """How late frames went out against their due time (wall ms), in 1 ms bins up to ``max_ms`` (bounded memory for
+    a replay of any length): a replay that sends late is not real time, whatever the graph made of it."""
+
+    def __init__(self, max_ms: int = 2000):
+        self.bins = [0] * (int(max_ms) + 1)
+        self.n = 0
+        self.max_ms = 0.0
+
+    def add(self, late_s: float) -> None:
+        ms = max(0.0, 1000.0 * late_s)
+        self.bins[min(len(self.bins) - 1, int(ms))] += 1
+        self.n += 1
+        self.max_ms = max(self.max_ms, ms)
+
+    def percentile(self, q: float) -> float | None:
+        """Upper edge of the bin holding the ``q`` percentile (ms), None before the first frame."""
+        if not self.n:
+            return None
+        want, seen = q / 100.0 * self.n, 0
+        for k, c in enumerate(self.bins):
+            seen += c
+            if seen >= want and c:
+                return self.max_ms if k == len(self.bins) - 1 else float(k + 1)
+        return self.max_ms
+
+    def summary(self) -> dict[str, float | None]:
+        return {'late_ms_p50': self.percentile(50), 'late_ms_p99': self.percentile(99),
+                'late_ms_max': round(self.max_ms, 1)}

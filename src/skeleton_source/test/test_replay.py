@@ -67,3 +67,15 @@ def test_together_merges_bags_by_time_on_one_clock():
     looped = list(schedule([BAG, BAG], start_offset_s=84.0, loop=True, max_loops=2, together=True))
     assert {i.loop for i in looped} == {0, 1}
     assert all(i.offset_s >= 0 for i in looped)
+
+
+def test_lateness_counts_how_late_frames_went_out():
+    from skeleton_source.replay import Lateness
+
+    late = Lateness(max_ms=100)
+    assert late.summary() == {'late_ms_p50': None, 'late_ms_p99': None, 'late_ms_max': 0.0}
+    for s in [0.0002] * 98 + [0.030, 0.500]:        # 98 on time, one 30 ms late, one beyond the bins
+        late.add(s)
+    late.add(-0.001)                                 # early (the wait overshot nothing): on time
+    assert late.percentile(50) == 1.0 and late.percentile(99) == 31.0
+    assert late.summary()['late_ms_max'] == 500.0 and late.percentile(100) == 500.0

@@ -19,6 +19,8 @@ from ..errors import CommandError
 from ..launch.graph import Graph, NodeLog, NodeSpec, default_params_file, graph_nodes, recorder_spec, ros_environment
 
 RECOGNIZERS = ('dmp', 'hmm')
+#: Exit status of a ``--scene`` run that completed but whose input did not keep up (not a real-time figure).
+NOT_REAL_TIME = 3
 
 
 def register(sub) -> None:
@@ -110,7 +112,16 @@ def run_house(bags: list[Path], params: Path, rate: float, loop: bool, wall_s: f
               expected: list[int] | None = None) -> dict:
     """Run the graph once on these camera bags (cameras named ``cams``; with ``house_file`` house_fusion too); the
     measured row."""
-    from ..lab.scale_runs import ProcSampler, analyse_recording, bag_frame_counts, closing_counts, detector_counts
+    from ..lab.scale_runs import (
+        ProcSampler,
+        analyse_recording,
+        bag_frame_counts,
+        closing_counts,
+        detector_counts,
+        detector_lateness_ms,
+        input_verdict,
+        replay_record,
+    )
 
     cams = cams or [f'cam{k:02d}' for k in range(len(bags))]
     base = {s.name: s for s in graph_nodes()}
@@ -180,6 +191,12 @@ def run_house(bags: list[Path], params: Path, rate: float, loop: bool, wall_s: f
            'dropped_by_camera': dropped, 'processes': sampler.summary(),
            'restarts': dict(graph.restarts), 'died': [s for s in lines if ' died (' in s]}
     row['latency'] = analyse_recording(rec_file, RECOGNIZERS, camera_tags(bags, cams)) if rec_file.is_file() else {}
+    record = replay_record(lines)
+    if not loop:
+        late = detector_lateness_ms(rec_file, record) if rec_file.is_file() else {}
+        row['input'] = input_verdict(cams, expected, {c: counts.get(f'motion_detector_{c}') for c in cams}, record,
+                                     late)
+    row['replay'] = record
     if house_file and rec_file.is_file():
         from ..lab.scale_runs import analyse_letters
 
@@ -206,7 +223,7 @@ def run_scene(args: argparse.Namespace, params: Path, out: Path, results: dict) 
     from movement_common.bags import find_tag_file
     from movement_common.tags import read_tags
 
-    from ..lab.scale_runs import analyse_letters, bag_skeleton_count
+    from ..lab.scale_runs import analyse_letters, bag_skeleton_count, format_input
 
     scene = Path(args.scene)
     bags = sorted(p for p in scene.iterdir() if (p / 'metadata.yaml').is_file()) if scene.is_dir() else []
@@ -232,11 +249,20 @@ def run_scene(args: argparse.Namespace, params: Path, out: Path, results: dict) 
     duration = max((max(t.end_s for t in tags) - min(t.start_s for t in tags)) for tags in truth.values() if tags)
     row['letters'] = analyse_letters(out / 'scene_recording.jsonl', truth, duration)
     row.update(people=0, scene=str(scene), house=house_file)   # people 0: a scene's own people
+    kept_up = row['input']['kept_up']
+    row['valid'] = kept_up and not row['failed']
     results['runs'].append(row)
     (out / 'scale.json').write_text(json.dumps(results, indent=1), encoding='utf-8')
     print(format_row(row), flush=True)
-    print(format_letters(row['letters']), flush=True)
-    return 0 if not row['failed'] else 1
+    print(format_input(row['input']), flush=True)
+    if kept_up:
+        print(format_letters(row['letters']), flush=True)
+    else:
+        print('  not reported as letters or latency: the graph did not get its input in real time (see why; '
+              f'the figures are in {out / "scale.json"}, "valid": false, for diagnosis only)', flush=True)
+    if row['failed']:
+        return 1
+    return 0 if kept_up else NOT_REAL_TIME
 
 
 def format_letters(d: dict) -> str:
@@ -275,7 +301,7 @@ def camera_tags(bags: list[Path], cams: list[str]) -> dict[str, list]:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..lab.scale_runs import camera_bag, sustained
+    from ..lab.scale_runs import camera_bag, format_input, sustained
 
     cameras, people = _ints(args.cameras, 'cameras'), _ints(args.people, 'people')
     params = Path(args.params) if args.params else default_params_file()
@@ -307,6 +333,8 @@ def run(args: argparse.Namespace) -> int:
             results['runs'].append(row)
             (out / 'scale.json').write_text(json.dumps(results, indent=1), encoding='utf-8')
             print(format_row(row), flush=True)
+            if row.get('input'):
+                print(format_input(row['input']), flush=True)
             if row.get('letters'):
                 print(format_letters(row['letters']), flush=True)
             if args.loop:

@@ -266,8 +266,9 @@ def closing_counts(lines: Sequence[str]) -> dict[str, int]:
 
 
 def sustained(row: dict, recognizers: Sequence[str], p99_ms: float = 20.0) -> bool:
-    """Real time held: no frame lost, no movement lost, p99 segment -> final Recognition within ``p99_ms``."""
-    if row.get('failed') or row['dropped_frames'] != 0:
+    """Real time held: the input kept up (:func:`input_verdict`, when known), no frame lost, no movement lost,
+    p99 segment -> final Recognition within ``p99_ms``."""
+    if row.get('failed') or row['dropped_frames'] != 0 or not row.get('input', {}).get('kept_up', True):
         return False
     for r in recognizers:
         st = row['latency'][r]
@@ -372,3 +373,104 @@ def bag_skeleton_count(bag: Path) -> int:
     info = yaml.safe_load((bag / 'metadata.yaml').read_text(encoding='utf-8'))['rosbag2_bagfile_information']
     return sum(int(t['message_count']) for t in info['topics_with_message_count']
                if t['topic_metadata']['type'] == 'movement_interfaces/msg/Skeleton')
+
+
+#: A real-time run kept up when every frame its bags hold was sent and received, the player sent 99 % of its frames
+#: within this many ms of their due time ...
+MAX_SEND_LATE_P99_MS = 50.0
+#: ... and the detectors decided each movement (the segment's decision stamp, sensor time) within this many ms of
+#: wall time after the frame that decided it was due (their backlog, plus DDS to the recorder), p99.
+MAX_DETECTOR_LATE_P99_MS = 100.0
+
+_REPLAY_RECORD = re.compile(r'\[skeleton_source\]: replay sent .*; stats (\{.*\})\s*$')
+
+
+def replay_record(lines: Sequence[str]) -> dict | None:
+    """The player's closing record (``skeleton_source``'s ``stats {...}`` line): frames sent per bag, how late
+    (p50/p99/max ms), its pacing origin (``wall0`` for bag time ``bag0``) and rate; None if it never got there."""
+    for line in reversed(lines):
+        m = _REPLAY_RECORD.search(line)
+        if m:
+            try:
+                return json.loads(m.group(1))
+            except json.JSONDecodeError:
+                return None
+    return None
+
+
+def detector_lateness_ms(jsonl: Path, record: dict | None) -> dict[str, list[float]]:
+    """Per camera, how far behind real time each detector decided its movements: the recorder's receipt of the
+    segment (wall) minus the wall time at which the player was due to send the frame of the segment's decision
+    stamp (``wall0 + (decided - bag0) / rate``). A few ms when the detector keeps up; its queue's backlog when not."""
+    if not record or record.get('wall0') is None or record.get('bag0') is None:
+        return {}
+    wall0, bag0, rate = float(record['wall0']), float(record['bag0']), float(record.get('rate') or 1.0)
+    out: dict[str, list[float]] = {}
+    for line in jsonl.read_text(encoding='utf-8').splitlines():
+        if '"segment"' not in line:
+            continue
+        rec = json.loads(line)
+        if rec.get('kind') == 'segment' and rec.get('n') and rec.get('decided') is not None:
+            due = wall0 + (float(rec['decided']) - bag0) / rate
+            out.setdefault(rec.get('camera', ''), []).append(1000.0 * (float(rec['recv']) - due))
+    return out
+
+
+def input_verdict(cams: Sequence[str], expected: Sequence[int], received: dict[str, int | None],
+                  record: dict | None, detector_late: dict[str, list[float]]) -> dict:
+    """Whether a real-time run's input kept up, per camera and overall, and why not: frames the bag holds, the
+    player sent (its record) and the camera's detector received; the player's lateness; the detectors' lateness
+    at their decisions. A run that did not keep up measured an overloaded graph, not the recognition: its
+    letter figures are no accuracy figures."""
+    sent = list((record or {}).get('published_by_bag') or [])
+    per: dict[str, dict] = {}
+    reasons: list[str] = []
+    if record is None:
+        reasons.append('the player\'s record is missing (it did not finish)')
+    for k, (cam, exp) in enumerate(zip(cams, expected, strict=True)):
+        s = sent[k] if k < len(sent) else None
+        r = received.get(cam)
+        late = detector_late.get(cam, [])
+        per[cam] = {'frames': exp, 'sent': s, 'received': r,
+                    'lost': None if s is None or r is None else max(0, s - r),
+                    'detector_late_ms_p99': percentile(late, 99), 'detector_late_ms_max':
+                    round(max(late), 1) if late else None}
+        if s is not None and s < exp:
+            reasons.append(f'{cam}: {exp - s} of {exp} frames never sent')
+        if r is None:
+            reasons.append(f'{cam}: its detector\'s count is missing')
+        elif s is not None and r < s:
+            reasons.append(f'{cam}: {s - r} of {s} frames sent were not received')
+    p99 = (record or {}).get('late_ms_p99')
+    if p99 is not None and p99 > MAX_SEND_LATE_P99_MS:
+        reasons.append(f'the player sent late: p99 {p99:.0f} ms > {MAX_SEND_LATE_P99_MS:.0f} ms')
+    pooled = [v for vs in detector_late.values() for v in vs]
+    det99 = percentile(pooled, 99)
+    if det99 is not None and det99 > MAX_DETECTOR_LATE_P99_MS:
+        reasons.append(f'the detectors decided late: p99 {det99:.0f} ms behind real time > '
+                       f'{MAX_DETECTOR_LATE_P99_MS:.0f} ms')
+    return {'kept_up': not reasons, 'reasons': reasons, 'cameras': per,
+            'frames': int(sum(expected)), 'sent': int(sum(v for v in sent if v is not None)),
+            'received': int(sum(v for v in received.values() if v is not None)),
+            'send_late_ms_p50': (record or {}).get('late_ms_p50'), 'send_late_ms_p99': p99,
+            'send_late_ms_max': (record or {}).get('late_ms_max'),
+            'detector_late_ms_p50': percentile(pooled, 50), 'detector_late_ms_p99': det99,
+            'detector_late_ms_max': round(max(pooled), 1) if pooled else None}
+
+
+def format_input(v: dict) -> str:
+    """One line: did the input keep up (sent/received per camera, lateness), and if not why."""
+    def ms(x):
+        return '-' if x is None else f'{x:.0f}'
+    head = 'input kept up' if v['kept_up'] else 'INPUT DID NOT KEEP UP (not a real-time run: its letters are no ' \
+                                                  'accuracy figure)'
+    def n(x):
+        return '?' if x is None else str(x)
+    cams = ', '.join(f'{c} {n(d["sent"])}/{n(d["received"])}' for c, d in v['cameras'].items())
+    text = (f'  {head}: frames {v["frames"]} in the bags, {v["sent"]} sent, {v["received"]} received; player late '
+            f'p50/p99/max {ms(v["send_late_ms_p50"])}/{ms(v["send_late_ms_p99"])}/{ms(v["send_late_ms_max"])} ms; '
+            f'detectors behind real time at their decisions p50/p99/max {ms(v["detector_late_ms_p50"])}/'
+            f'{ms(v["detector_late_ms_p99"])}/{ms(v["detector_late_ms_max"])} ms\n  sent/received per camera: {cams}')
+    if v['reasons']:
+        text += '\n  why: ' + '; '.join(v['reasons'])
+    return text

@@ -427,3 +427,24 @@ def test_both_pieces_of_a_cut_movement_before_the_view_spanning_them_are_one_let
     assert kinds.count(LETTER) == 1 and kinds.count(CORRECTION) <= 1
     (kept,) = final_letters(events)
     assert kept.label == 'A' and kept.event_id == first.event_id and len(kept.views) == 3 and f.pending == 0
+
+
+def test_waits_of_a_two_camera_letter_stay_bounded_a_dead_recognizer_and_a_next_movement():
+    """A two-camera letter whose HMM is dead goes out 0.1 s after its last view came, not later; one whose writer
+    starts a next movement on one of its cameras (maybe the rest of a cut stroke) waits at most open_wait_s."""
+    f = HouseFusion(house=HOUSE, open_wait_s=0.3)
+    f.add_segment(seg('front', 'b1', 1), 14.0)
+    f.add(letter('front', 'b1', 1)[0], 14.003)
+    f.add_segment(seg('side', 'b7', 3, (2.1, 0.0, 1.0), 10.05, 14.05), 14.05)
+    f.add(letter('side', 'b7', 3, 10.05, 14.05)[0], 14.053)
+    assert judged(f.poll(14.149)) == []
+    (d,) = judged(f.poll(14.151))
+    assert d.kind == LETTER and len(d.views) == 2 and f.n_missed['hmm'] == 2
+    f.heard('hmm')
+    f.add_segment(seg('front', 'b1', 2, start=20, end=24), 24.0)
+    f.add_segment(seg('side', 'b7', 4, (2.1, 0.0, 1.0), 20.0, 24.0), 24.0)
+    f.add_activity('side', 'b7', 5, True, 24.01)                  # the writer moves again, seen from the side
+    for e in [*letter('front', 'b1', 2, 20, 24), *letter('side', 'b7', 4, 20, 24)]:
+        f.add(e, 24.02)
+    assert judged(f.poll(24.02)) == [] and judged(f.poll(24.3)) == []
+    assert [e.kind for e in judged(f.poll(24.32))] == [LETTER]

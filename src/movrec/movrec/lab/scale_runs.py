@@ -12,7 +12,9 @@ Recognition, split into the detector's decision (sensor time) and segment to Rec
 and the
 segment-to-Recognition part alone (what the recognizers and DDS cost; the goal is p99 <= 20 ms), frames each
 detector lost against the frames its bag holds (its latched ``~/frames_received`` count, which the recorder
-records), CPU % and peak RSS of every node process (from /proc), and
+records), whether the input kept up (:func:`input_verdict`: frames sent per camera by the player against those
+received, the player's lateness, how far behind real time the detectors decided; a run that did not keep up is
+no real-time figure), CPU % and peak RSS of every node process (from /proc), and
 the largest K sustained with 0 dropped frames and p99 <= 20 ms. ROS-free except for the processes it starts.
 """
 

@@ -23,6 +23,10 @@ frame it waits, the same way, until the detector has counted every frame (a grap
 would lose the detector's queue, and with it the last movement). At the end it
 exits (``on_end: exit``, the process ends with status 0) or stays up publishing nothing (``idle``).
 
+With ``live`` it plays as a live driver would: each frame stamped with the wall time at which it is due (its
+capture time, so a late replay does not bunch the stamps; only the header's stamp bytes are rewritten), sent best
+effort (sensor-data QoS), no /clock: the graph runs on wall time, as on a robot.
+
 Before the first frame it waits (at most ``wait_timeout_s``) for ``wait_for_subscribers`` skeleton
 subscribers and for every latched ``std_msgs/Bool`` topic in ``wait_for_ready`` to be true (the
 recognizers' ``~/ready``: model loaded, inputs connected), so under ``ros2 launch`` too the first
@@ -56,7 +60,7 @@ from movement_ros.runner import run_node, spin
 
 from .condition import StreamCondition
 from .markers import skeleton_markers
-from .replay import Lateness, Pacer, check_bags, schedule
+from .replay import Lateness, Pacer, check_bags, restamp_cdr, schedule
 
 #: The end of replay waits for the detector's count at most this long after it last moved (it reports every 0.5 s).
 END_QUIET_S = 3.0
@@ -81,6 +85,9 @@ PARAMS = (
     Param('topics', Parameter.Type.STRING_ARRAY, 'skeleton topics to play; empty = every skeleton topic'),
     Param('body_ids', Parameter.Type.INTEGER_ARRAY, 'bodies to play; empty = all'),
     Param('publish_clock', True, 'publish /clock from the bag time'),
+    Param('live', False, 'play as a live driver would: every frame stamped with the wall time at which it is due '
+          '(its capture time; the bag\'s frame spacing, so a late replay does not bunch the stamps), published '
+          'best effort (sensor-data QoS), no /clock; the graph then runs on wall time (use_sim_time false)'),
     Param('markers_topic', '', 'MarkerArray topic for RViz/Foxglove; empty = no markers'),
     Param('markers_rate_hz', 15.0, 'at most this many marker messages per second of wall time', (0.1, 120.0)),
     Param('on_end', 'exit', 'at the end of the bags: exit (status 0) or idle', choices=('exit', 'idle')),
@@ -105,13 +112,15 @@ class SkeletonSourceNode(Node):
         if self.p['together'] and self.p['max_lag_frames'] > 0 and len(set(outputs)) > 1:
             raise ParameterRangeError('parameter max_lag_frames: the replay can wait for one detector only; '
                                       'with several cameras (output_topics) set it to 0')
-        self.pub = self.create_publisher(Skeleton, outputs[0] if outputs else 'skeleton', qos.SKELETON)
+        out_qos = qos.SENSOR if self.p['live'] else qos.SKELETON
+        self.pub = self.create_publisher(Skeleton, outputs[0] if outputs else 'skeleton', out_qos)
         #: Publisher per bag (the same one for every bag unless output_topics names one topic per camera).
         by_topic = {outputs[0] if outputs else 'skeleton': self.pub}
         for topic in outputs:
-            by_topic.setdefault(topic, self.create_publisher(Skeleton, topic, qos.SKELETON))
+            by_topic.setdefault(topic, self.create_publisher(Skeleton, topic, out_qos))
         self.bag_pubs = [by_topic[t] for t in outputs] if outputs else [self.pub] * len(self.p['bags'])
-        self.clock_pub = self.create_publisher(Clock, '/clock', qos.CLOCK) if self.p['publish_clock'] else None
+        self.clock_pub = (self.create_publisher(Clock, '/clock', qos.CLOCK)
+                          if self.p['publish_clock'] and not self.p['live'] else None)
         self.marker_pub = (self.create_publisher(MarkerArray, self.p['markers_topic'], qos.MARKERS)
                            if self.p['markers_topic'] else None)
         self.frames = schedule(self.p['bags'], self.p['start_offset'], self.p['loop'], self.p['topics'],
@@ -233,6 +242,7 @@ class SkeletonSourceNode(Node):
         pacing origin (wall time ``time.time()`` of bag time ``bag0``)."""
         wall0, bag0 = self.origin if self.origin else (None, None)
         return {'published_by_bag': list(self.n_by_bag), 'wall0': wall0, 'bag0': bag0, 'rate': self.p['rate'],
+                'live': self.p['live'],
                 'held_s': round(self.held_s, 3), **self.late.summary()}
 
     def publish_stats(self, done: bool = False) -> None:
@@ -252,6 +262,7 @@ class SkeletonSourceNode(Node):
         next_progress = time.monotonic() + self.p['progress_period_s']
         next_marker = 0.0
         started = time.monotonic()
+        mono_to_wall = time.time() - time.monotonic()
         last = None
         for item in self.frames:
             frame = self.conditions[item.bag_index].apply(item.frame)
@@ -274,8 +285,10 @@ class SkeletonSourceNode(Node):
                 self.clock_pub.publish(c)
             # A Skeleton goes out as its recorded bytes (like ros2 bag play); a MarkerArray body is converted.
             # A corrupted frame has no raw bytes any more and is serialised afresh.
-            self.bag_pubs[item.bag_index].publish(
-                frame.raw if frame.msgtype == SKELETON_TYPE and frame.raw else serialize_skeleton(frame))
+            data = frame.raw if frame.msgtype == SKELETON_TYPE and frame.raw else serialize_skeleton(frame)
+            if self.p['live']:   # the wall time the frame was due: its capture time
+                data = restamp_cdr(data, round(1e9 * (due + mono_to_wall)))
+            self.bag_pubs[item.bag_index].publish(data)
             self.n += 1
             self.n_by_bag[item.bag_index] += 1
             now = time.monotonic()

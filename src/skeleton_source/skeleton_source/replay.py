@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import heapq
 import os
+import struct
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 
@@ -147,3 +148,14 @@ class Lateness:
     def summary(self) -> dict[str, float | None]:
         return {'late_ms_p50': self.percentile(50), 'late_ms_p99': self.percentile(99),
                 'late_ms_max': round(self.max_ms, 1)}
+
+
+def restamp_cdr(raw: bytes, stamp_ns: int) -> bytes:
+    """A message's CDR bytes with its leading ``std_msgs/Header`` stamp replaced (``Skeleton``: the header is its
+    first field, so sec and nanosec are the 8 bytes after the 4-byte encapsulation). Cheap enough for every frame
+    of 13 cameras, unlike deserialising and serialising again. Little-endian CDR only (what rclpy and the bag
+    writers produce); ValueError for anything else."""
+    if len(raw) < 12 or raw[0] != 0 or raw[1] not in (1, 3):
+        raise ValueError('not a little-endian CDR message with a header')
+    sec, nsec = divmod(int(stamp_ns), 1_000_000_000)
+    return b''.join((raw[:4], struct.pack('<iI', sec, nsec), raw[12:]))

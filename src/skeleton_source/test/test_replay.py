@@ -1,5 +1,6 @@
 """The replay schedule: bag order, start offset, loops and the bag-time to wall-time mapping."""
 
+import dataclasses
 from pathlib import Path
 
 import pytest
@@ -79,3 +80,17 @@ def test_lateness_counts_how_late_frames_went_out():
     late.add(-0.001)                                 # early (the wait overshot nothing): on time
     assert late.percentile(50) == 1.0 and late.percentile(99) == 31.0
     assert late.summary()['late_ms_max'] == 500.0 and late.percentile(100) == 500.0
+
+
+def test_restamp_replaces_only_the_header_stamp_of_a_skeletons_bytes():
+    from movement_common.bags import SkeletonBagReader, serialize_skeleton
+    from skeleton_source.replay import restamp_cdr
+
+    with SkeletonBagReader(BAG) as reader:
+        frame = next(iter(reader.frames()))
+    raw = frame.raw or serialize_skeleton(frame)
+    out = restamp_cdr(raw, 1_797_600_000_123_456_789)
+    again = dataclasses.replace(frame, stamp_ns=1_797_600_000_123_456_789)
+    assert out == serialize_skeleton(again) and len(out) == len(raw)
+    with pytest.raises(ValueError):
+        restamp_cdr(b'\x00\x00\x00\x00' + raw[4:], 0)       # big-endian CDR

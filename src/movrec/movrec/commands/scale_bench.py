@@ -53,6 +53,10 @@ def register(sub) -> None:
                    help='play a scene directory (movrec make-bag --scene: one tagged bag per camera and house.yaml) '
                         'instead of synthesised cameras: K is its number of cameras, house_fusion runs with its '
                         'house.yaml (or --house), and the letters on `letters` are matched to the tags')
+    p.add_argument('--live', action='store_true',
+                   help='play as live drivers would: each frame stamped with its wall-clock capture time, best '
+                        'effort (sensor-data QoS, the detectors\' live input), no /clock, every node on wall time '
+                        '(rate 1 only)')
     p.add_argument('--params', metavar='FILE', help='YAML parameter file (default ros2_ws/config/recognition.yaml)')
     p.add_argument('--out', default='out/scale', help='output directory (default out/scale)')
     p.set_defaults(func=run)
@@ -69,9 +73,11 @@ def _ints(text: str, what: str) -> list[int]:
 
 
 def house_params(base: Path, bags: list[Path], rate: float, loop: bool, out: Path, cams: list[str] | None = None,
-                 house_file: str = '') -> Path:
+                 house_file: str = '', live: bool = False) -> Path:
     """The parameter file of a K-camera house: the base file's sections, one detector section per camera (named
-    ``cams``, default cam00, cam01, ...), and house_fusion's ``house_file``."""
+    ``cams``, default cam00, cam01, ...), and house_fusion's ``house_file``. ``live``: the source plays as live
+    drivers (wall-clock stamps, best effort, no /clock), the detectors take sensor-data QoS and every node runs
+    on wall time."""
     import yaml
 
     doc = yaml.safe_load(base.read_text(encoding='utf-8')) or {}
@@ -86,6 +92,12 @@ def house_params(base: Path, bags: list[Path], rate: float, loop: bool, out: Pat
     cams = cams or [f'cam{k:02d}' for k in range(len(bags))]
     src.update(bags=[str(b.resolve()) for b in bags], together=True, output_topics=[f'{c}/skeleton' for c in cams],
                rate=float(rate), loop=bool(loop), max_lag_frames=0, wait_for_subscribers=1, markers_topic='')
+    if live:
+        src.update(live=True, publish_clock=False)
+        det.update(input_qos='sensor', use_sim_time=False)
+        for section in doc.values():
+            if isinstance(section, dict) and isinstance(section.get('ros__parameters'), dict):
+                section['ros__parameters']['use_sim_time'] = False
     doc[src_key] = {'ros__parameters': src}
     prefix = det_key[: -len('motion_detector')]
     for c in cams:
@@ -109,7 +121,7 @@ def detector_specs(cams: list[str], grouped: bool) -> list[NodeSpec]:
 
 def run_house(bags: list[Path], params: Path, rate: float, loop: bool, wall_s: float, work: Path,
               cpu_list: str, grouped: bool = True, cams: list[str] | None = None, house_file: str = '',
-              expected: list[int] | None = None) -> dict:
+              expected: list[int] | None = None, live: bool = False) -> dict:
     """Run the graph once on these camera bags (cameras named ``cams``; with ``house_file`` house_fusion too); the
     measured row."""
     from ..lab.scale_runs import (
@@ -149,8 +161,8 @@ def run_house(bags: list[Path], params: Path, rate: float, loop: bool, wall_s: f
             sampler.watch(m.group(1) or m.group(2), int(m.group(3)))
 
     env = ros_environment(str(work / 'ros_log'))
-    graph = Graph(specs, [house_params(params, bags, rate, loop, work / 'params.yaml', cams, house_file)], env, out=out,
-                  ready_timeout=90.0)
+    graph = Graph(specs, [house_params(params, bags, rate, loop, work / 'params.yaml', cams, house_file, live)], env,
+                  out=out, ready_timeout=90.0)
     sampler.start()
     started = time.monotonic()
     deadline = started + wall_s if wall_s > 0 else None
@@ -190,8 +202,11 @@ def run_house(bags: list[Path], params: Path, rate: float, loop: bool, wall_s: f
            if not loop else None,
            'dropped_by_camera': dropped, 'processes': sampler.summary(),
            'restarts': dict(graph.restarts), 'died': [s for s in lines if ' died (' in s]}
-    row['latency'] = analyse_recording(rec_file, RECOGNIZERS, camera_tags(bags, cams)) if rec_file.is_file() else {}
     record = replay_record(lines)
+    shift = tag_shift_s(record)
+    row['latency'] = (analyse_recording(rec_file, RECOGNIZERS, {c: shifted(t, shift) for c, t in
+                                                                camera_tags(bags, cams).items()})
+                      if rec_file.is_file() else {})
     if not loop:
         late = detector_lateness_ms(rec_file, record) if rec_file.is_file() else {}
         row['input'] = input_verdict(cams, expected, {c: counts.get(f'motion_detector_{c}') for c in cams}, record,
@@ -241,13 +256,15 @@ def run_scene(args: argparse.Namespace, params: Path, out: Path, results: dict) 
     expected = [bag_skeleton_count(b) for b in bags]
     with tempfile.TemporaryDirectory(prefix='movrec-scale.') as tmp:
         row = run_house(bags, params, args.rate, False, 0.0, Path(tmp), args.cpu_list, args.detectors == 'group',
-                        cams, house_file, expected)
+                        cams, house_file, expected, args.live)
         rec = row.pop('_recording', '')
         (out / 'scene_recording.jsonl').write_text(rec, encoding='utf-8')
         if (Path(tmp) / 'nodes.log').is_file():   # house_fusion's own summary (its delay after the last input)
             shutil.copyfile(Path(tmp) / 'nodes.log', out / 'scene_nodes.log')
     duration = max((max(t.end_s for t in tags) - min(t.start_s for t in tags)) for tags in truth.values() if tags)
-    row['letters'] = analyse_letters(out / 'scene_recording.jsonl', truth, duration)
+    shift = tag_shift_s(row.get('replay'))
+    row['letters'] = analyse_letters(out / 'scene_recording.jsonl', {c: shifted(t, shift) for c, t in truth.items()},
+                                     duration)
     row.update(people=0, scene=str(scene), house=house_file)   # people 0: a scene's own people
     kept_up = row['input']['kept_up']
     row['valid'] = kept_up and not row['failed']
@@ -288,6 +305,18 @@ def format_letters(d: dict) -> str:
     return text
 
 
+def tag_shift_s(record: dict | None) -> float:
+    """Seconds to add to the bags' tag times to compare them with a run's stamps: 0 on the bags' own clock (/clock),
+    the player's wall-clock origin minus its bag-time origin when it played live (rate 1)."""
+    if not record or not record.get('live') or record.get('wall0') is None or record.get('bag0') is None:
+        return 0.0
+    return float(record['wall0']) - float(record['bag0'])
+
+
+def shifted(tags: list, shift_s: float) -> list:
+    return [replace(t, start_s=t.start_s + shift_s, end_s=t.end_s + shift_s) for t in tags] if shift_s else list(tags)
+
+
 def camera_tags(bags: list[Path], cams: list[str]) -> dict[str, list]:
     """Each camera's tags (its bag's tag file): the ends of the hands' movements the latency counts from."""
     from movement_common.bags import find_tag_file
@@ -316,6 +345,8 @@ def run(args: argparse.Namespace) -> int:
     print(f'{"people":>6s} {"K":>3s} {"frames":>7s} {"dropped":>7s} {"moves":>5s} '
           f'{"dmp seg->final":>15s} {"hmm seg->final":>15s} {"hand end dmp":>15s} {"hand end hmm":>15s} '
           f'{"decision":>15s} {"lost":>5s} {"cpu % (top)":>26s} {"rss MB":>7s} ok', flush=True)
+    if args.live and args.rate != 1.0:
+        raise CommandError('--live plays at real time: --rate must be 1')
     if args.scene:
         return run_scene(args, params, out, results)
     house_cams = house_cameras(args.house, max(cameras)) if args.house else None
@@ -325,7 +356,8 @@ def run(args: argparse.Namespace) -> int:
                     for c in range(k)]
             with tempfile.TemporaryDirectory(prefix='movrec-scale.') as tmp:
                 row = run_house(bags, params, args.rate, args.loop, args.wall, Path(tmp), args.cpu_list,
-                                args.detectors == 'group', house_cams[:k] if house_cams else None, args.house or '')
+                                args.detectors == 'group', house_cams[:k] if house_cams else None, args.house or '',
+                                live=args.live)
             row.pop('_recording', None)
             row['people'] = n_people
             # A looping run (the soak) counts no dropped frames: it is judged by its RSS, deaths and lost movements.

@@ -403,10 +403,13 @@ def replay_record(lines: Sequence[str]) -> dict | None:
 def detector_lateness_ms(jsonl: Path, record: dict | None) -> dict[str, list[float]]:
     """Per camera, how far behind real time each detector decided its movements: the recorder's receipt of the
     segment (wall) minus the wall time at which the player was due to send the frame of the segment's decision
-    stamp (``wall0 + (decided - bag0) / rate``). A few ms when the detector keeps up; its queue's backlog when not."""
+    stamp (``wall0 + (decided - bag0) / rate``; played live, the stamp itself). A few ms when the detector keeps up;
+    its queue's backlog when not."""
     if not record or record.get('wall0') is None or record.get('bag0') is None:
         return {}
     wall0, bag0, rate = float(record['wall0']), float(record['bag0']), float(record.get('rate') or 1.0)
+    if record.get('live'):   # the frames carry their wall-clock capture times: the decision stamp is one
+        wall0, bag0, rate = 0.0, 0.0, 1.0
     out: dict[str, list[float]] = {}
     for line in jsonl.read_text(encoding='utf-8').splitlines():
         if '"segment"' not in line:

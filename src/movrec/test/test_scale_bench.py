@@ -180,3 +180,31 @@ def test_a_real_time_run_says_whether_its_input_kept_up_per_camera(tmp_path):
     unsent = input_verdict(['a', 'b'], [1900, 1800], {'a': 1800, 'b': 1800}, record, late)
     assert 'a: 100 of 1900 frames never sent' in unsent['reasons']
     assert not input_verdict(['a', 'b'], [1800, 1800], {'a': 1800, 'b': 1800}, None, {})['kept_up']
+
+
+def test_a_live_house_runs_on_wall_time_with_best_effort_input_and_its_tags_move_to_the_wall_clock(tmp_path):
+    from movement_common.tags import Tag
+    from movrec.commands.scale_bench import shifted, tag_shift_s
+
+    base = tmp_path / 'base.yaml'
+    base.write_text(yaml.safe_dump({
+        '/**/skeleton_source': {'ros__parameters': {'use_sim_time': False}},
+        '/**/motion_detector': {'ros__parameters': {'use_sim_time': True, 'input_qos': 'replay'}},
+        '/**/hmm_recognizer': {'ros__parameters': {'use_sim_time': True}}}))
+    doc = yaml.safe_load(house_params(base, [tmp_path / 'a'], 1.0, False, tmp_path / 'h.yaml', live=True).read_text())
+    src = doc['/**/skeleton_source']['ros__parameters']
+    assert src['live'] is True and src['publish_clock'] is False
+    assert doc['/**/motion_detector_cam00']['ros__parameters']['input_qos'] == 'sensor'
+    assert all(s['ros__parameters']['use_sim_time'] is False for s in doc.values())
+    replay = yaml.safe_load(house_params(base, [tmp_path / 'a'], 1.0, False, tmp_path / 'r.yaml').read_text())
+    assert replay['/**/hmm_recognizer']['ros__parameters']['use_sim_time'] is True and 'live' not in \
+        replay['/**/skeleton_source']['ros__parameters']
+    record = {'live': True, 'wall0': 1000.5, 'bag0': 50.0}
+    (tag,) = shifted([Tag('A', 52.0, 55.0)], tag_shift_s(record))
+    assert (tag.start_s, tag.end_s) == (1002.5, 1005.5)
+    assert tag_shift_s(dict(record, live=False)) == 0.0 and tag_shift_s(None) == 0.0
+    from movrec.lab.scale_runs import detector_lateness_ms
+
+    seg = {'kind': 'segment', 'n': 40, 'start': 1000.0, 'end': 1001.7, 'decided': 1002.0, 'recv': 1002.03,
+           'camera': 'a', 'body_id': '1', 'movement_id': 1}
+    assert detector_lateness_ms(_lines(tmp_path / 'l.jsonl', [seg]), record)['a'] == pytest.approx([30.0])

@@ -117,3 +117,21 @@ def test_scene_refuses_bad_setups(letters):
         synthesize_scene([Actor('a')], [Camera('x'), Camera('x')])
     with pytest.raises(ValueError, match='sees nobody'):
         synthesize_scene([Actor('a')], [Camera('back', yaw_deg=180.0)])
+
+
+@pytest.mark.parametrize('seed', [3, 4])
+def test_shared_view_scene_two_writers_apart_every_letter_on_every_camera(letters, seed):
+    from movement_synthesis.scene import shared_view_scene
+
+    sc = shared_view_scene(letters, seed=seed)
+    names = [c.name for c in sc.cameras]
+    assert names == ['cam_front', 'cam_right', 'cam_left']
+    assert all(sc.house.shares_view(a, b) for a in names for b in names if a != b)
+    a, b = sc.actors
+    assert np.hypot(a.x_m - b.x_m, a.y_m - b.y_m) > 2 * sc.house.merge_distance_m   # two people, never one
+    for cam in names:                                   # each camera sees both writers write every letter
+        tags = sc.recordings[cam].tags
+        assert sorted(t.label for t in tags) == sorted(s.label for s in letters)
+        assert {tag_source_fields(t.source)['actor'] for t in tags} == {'writer_a', 'writer_b'}
+    yaws = [c.yaw_deg for c in sc.cameras]
+    assert yaws != [c.yaw_deg for c in shared_view_scene(letters, seed=seed + 10).cameras]   # seeded angles

@@ -64,6 +64,8 @@ from .replay import Lateness, Pacer, check_bags, restamp_cdr, schedule
 
 #: The end of replay waits for the detector's count at most this long after it last moved (it reports every 0.5 s).
 END_QUIET_S = 3.0
+#: With ``live``: wall seconds between the subscribers' match and the first frame.
+LIVE_SETTLE_S = 1.0
 
 PARAMS = (
     Param('bags', Parameter.Type.STRING_ARRAY, 'bag directories to replay, one after the other (or together)'),
@@ -92,7 +94,8 @@ PARAMS = (
     Param('markers_rate_hz', 15.0, 'at most this many marker messages per second of wall time', (0.1, 120.0)),
     Param('on_end', 'exit', 'at the end of the bags: exit (status 0) or idle', choices=('exit', 'idle')),
     Param('end_delay_s', 1.0, 'wall seconds to wait after the last frame before exiting', (0.0, 60.0)),
-    Param('wait_for_subscribers', 0, 'wait until this many skeleton subscribers have matched', (0, 100)),
+    Param('wait_for_subscribers', 0, 'wait until this many skeleton subscribers have matched on every output '
+          'topic', (0, 100)),
     Param('wait_for_ready', Parameter.Type.STRING_ARRAY, 'latched std_msgs/Bool topics that must be true before '
           'the replay starts (e.g. dmp_recognizer/ready)'),
     Param('wait_timeout_s', 15.0, 'longest wait for the subscribers and the ready topics', (0.0, 600.0)),
@@ -324,13 +327,22 @@ class SkeletonSourceNode(Node):
         want = self.p['wait_for_subscribers']
         deadline = time.monotonic() + self.p['wait_timeout_s']
 
-        def waiting() -> bool:
-            return self.pub.get_subscription_count() < want or not all(self.ready.values())
+        pubs = list(dict.fromkeys([self.pub, *self.bag_pubs]))   # every output topic (one per camera)
 
-        while waiting() and time.monotonic() < deadline:
+        def fewest() -> int:
+            return min(p.get_subscription_count() for p in pubs)
+
+        while (fewest() < want or not all(self.ready.values())) and time.monotonic() < deadline:
             executor.spin_once(timeout_sec=0.05)
-        if want and self.pub.get_subscription_count() < want:
-            self.get_logger().warning(f'starting with {self.pub.get_subscription_count()} of {want} subscribers')
+        if want and fewest() < want:
+            self.get_logger().warning(f'starting with {fewest()} of {want} subscribers on a skeleton topic')
+        elif want and self.p['live']:
+            # Best effort drops what a subscriber receives before it has discovered the publisher in turn (a
+            # match seen here is one side of it): the first frames of each camera were lost. A driver starts
+            # long before the graph; give discovery a moment.
+            settle = time.monotonic() + LIVE_SETTLE_S
+            while time.monotonic() < settle:
+                executor.spin_once(timeout_sec=0.05)
         late = [topic for topic, ok in self.ready.items() if not ok]
         if late:
             self.get_logger().warning(f'starting although not ready after {self.p["wait_timeout_s"]:.0f} s: '

@@ -338,8 +338,8 @@ class SkeletonSourceNode(Node):
             self.get_logger().warning(f'starting with {fewest()} of {want} subscribers on a skeleton topic')
         elif want and self.p['live']:
             # Best effort drops what a subscriber receives before it has discovered the publisher in turn (a
-            # match seen here is one side of it): the first frames of each camera were lost. A driver starts
-            # long before the graph; give discovery a moment.
+            # match seen here is one side of it; a live run counted 3 frames fewer than sent per camera). A driver
+            # starts long before the graph; give discovery a moment.
             settle = time.monotonic() + LIVE_SETTLE_S
             while time.monotonic() < settle:
                 executor.spin_once(timeout_sec=0.05)

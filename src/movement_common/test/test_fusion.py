@@ -349,3 +349,102 @@ def test_open_set_all_needs_every_recognizer_unknown_and_off_ignores_it():
     assert judged(fuse_offline([_unknown(dmp), _unknown(hmm)], config=OPEN_GATE))[0].accepted
     with pytest.raises(ValueError):
         GateConfig(open_set='some')
+
+
+def test_a_letter_one_camera_cut_in_two_is_one_letter_with_the_other_cameras_view():
+    """The side camera's detector cut one stroke in two (pieces 10-12 s and 13.3-14.7 s, IoUs with the front's
+    10-14.6 s of 0.43 and 0.27); each piece looks like another class. A robot gets one LETTER (a CORRECTION at
+    most), never a second LETTER for the second piece, and one MOVEMENT_ENDED."""
+    f = HouseFusion(house=HOUSE, open_wait_s=0.3)
+    events = []
+    f.add_activity('front', 'b1', 1, True, 11.9)             # the front camera still sees the movement going on
+    f.add_segment(seg('side', 'b7', 3, (2.1, 0.0, 1.0), 10.0, 12.0), 12.0)
+    for e in letter('side', 'b7', 3, 10.0, 12.0, k=1):
+        f.add(e, 12.005)
+    events += f.poll(12.005) + f.poll(12.4)                  # bounded wait for the open front movement
+    f.add_activity('front', 'b1', 1, True, 14.5)
+    f.add_activity('side', 'b7', 4, True, 14.5)
+    f.add_segment(seg('front', 'b1', 1, (2.0, 0.0, 1.0), 10.0, 14.6), 14.6)
+    for e in letter('front', 'b1', 1, 10.0, 14.6):
+        f.add(e, 14.605)
+    events += f.poll(14.605)
+    f.add_segment(seg('side', 'b7', 4, (2.1, 0.0, 1.0), 13.3, 14.7), 14.7)
+    for e in letter('side', 'b7', 4, 13.3, 14.7, k=2):
+        f.add(e, 14.705)
+    events += f.poll(14.705) + f.poll(20.0)
+    kinds = [e.kind for e in events]
+    assert kinds.count(LETTER) == 1 and kinds.count(MOVEMENT_ENDED) == 1 and kinds.count(CORRECTION) <= 1
+    (kept,) = final_letters(events)
+    assert kept.label == 'A' and len(kept.views) == 3
+    # Offline, in sensor order, the same: one letter, the front's.
+    offline = [*letter('side', 'b7', 3, 10.0, 12.0, k=1), *letter('front', 'b1', 1, 10.0, 14.6),
+               *letter('side', 'b7', 4, 13.3, 14.7, k=2)]
+    segments = [seg('side', 'b7', 3, (2.1, 0.0, 1.0), 10.0, 12.0), seg('front', 'b1', 1, (2.0, 0.0, 1.0), 10.0, 14.6),
+                seg('side', 'b7', 4, (2.1, 0.0, 1.0), 13.3, 14.7)]
+    (kept,) = final_letters(fuse_offline(offline, house=HOUSE, segments=segments))
+    assert kept.label == 'A'
+
+
+def test_pieces_of_one_camera_join_only_for_the_same_body_and_never_without_another_cameras_view():
+    """Two bodies of one camera are two people even inside another camera's movement; without a second camera
+    spanning them, one camera's successive movements stay two (the detector's cut is all there is)."""
+    front = letter('front', 'b1', 1, 10.0, 14.6)
+    side_a = letter('side', 'b7', 3, 10.0, 12.0, k=1)
+    side_b = letter('side', 'b8', 1, 12.5, 14.5, k=2)        # another body id (a tracker's re-acquisition?) nearby
+    segments = [seg('front', 'b1', 1, (2.0, 0.0, 1.0), 10.0, 14.6), seg('side', 'b7', 3, (2.1, 0.0, 1.0), 10.0, 12.0),
+                seg('side', 'b8', 1, (2.2, 0.35, 1.0), 12.5, 14.5)]
+    writer, other = sorted(final_letters(fuse_offline([*front, *side_a, *side_b], house=HOUSE, segments=segments)),
+                           key=lambda d: d.label)
+    assert (writer.label, sorted(writer.views)) == ('A', [('front', 'b1', 1), ('side', 'b7', 3)])
+    assert (other.label, other.views) == ('C', [('side', 'b8', 1)])
+    alone = [*letter('side', 'b7', 3, 10.0, 12.0, k=1), *letter('side', 'b7', 4, 13.3, 14.7, k=2)]
+    segments = [seg('side', 'b7', 3, (2.1, 0.0, 1.0), 10.0, 12.0), seg('side', 'b7', 4, (2.1, 0.0, 1.0), 13.3, 14.7)]
+    assert [d.label for d in final_letters(fuse_offline(alone, house=HOUSE, segments=segments))] == ['B', 'C']
+
+
+def test_both_pieces_of_a_cut_movement_before_the_view_spanning_them_are_one_letter():
+    """Both of the side camera's pieces arrive before the front camera's view that spans them (each piece its own
+    group at first): that view joins them into one movement; the robot keeps its first LETTER's event id and gets
+    a CORRECTION at most, never a second LETTER."""
+    f = HouseFusion(house=HOUSE, open_wait_s=0.3)
+    events = []
+    f.add_activity('front', 'b1', 1, True, 11.9)
+    f.add_segment(seg('side', 'b7', 3, (2.1, 0.0, 1.0), 10.0, 12.0), 12.0)
+    for e in letter('side', 'b7', 3, 10.0, 12.0, k=1):
+        f.add(e, 12.005)
+    events += f.poll(12.005) + f.poll(12.4)                  # the first piece alone, after the bounded wait
+    f.add_activity('front', 'b1', 1, True, 14.65)
+    f.add_segment(seg('side', 'b7', 4, (2.1, 0.0, 1.0), 13.3, 14.7), 14.7)
+    for e in letter('side', 'b7', 4, 13.3, 14.7, k=2):
+        f.add(e, 14.705)
+    events += f.poll(14.705)                                 # waits: the front camera's movement is still open
+    f.add_segment(seg('front', 'b1', 1, (2.0, 0.0, 1.0), 10.0, 14.72), 14.72)
+    for e in letter('front', 'b1', 1, 10.0, 14.72):
+        f.add(e, 14.725)
+    events += f.poll(14.725) + f.poll(20.0)
+    kinds = [e.kind for e in events]
+    first = next(e for e in events if e.kind == LETTER)
+    assert kinds.count(LETTER) == 1 and kinds.count(CORRECTION) <= 1
+    (kept,) = final_letters(events)
+    assert kept.label == 'A' and kept.event_id == first.event_id and len(kept.views) == 3 and f.pending == 0
+
+
+def test_waits_of_a_two_camera_letter_stay_bounded_a_dead_recognizer_and_a_next_movement():
+    """A two-camera letter whose HMM is dead goes out 0.1 s after its last view came, not later; one whose writer
+    starts a next movement on one of its cameras (maybe the rest of a cut stroke) waits at most open_wait_s."""
+    f = HouseFusion(house=HOUSE, open_wait_s=0.3)
+    f.add_segment(seg('front', 'b1', 1), 14.0)
+    f.add(letter('front', 'b1', 1)[0], 14.003)
+    f.add_segment(seg('side', 'b7', 3, (2.1, 0.0, 1.0), 10.05, 14.05), 14.05)
+    f.add(letter('side', 'b7', 3, 10.05, 14.05)[0], 14.053)
+    assert judged(f.poll(14.149)) == []
+    (d,) = judged(f.poll(14.151))
+    assert d.kind == LETTER and len(d.views) == 2 and f.n_missed['hmm'] == 2
+    f.heard('hmm')
+    f.add_segment(seg('front', 'b1', 2, start=20, end=24), 24.0)
+    f.add_segment(seg('side', 'b7', 4, (2.1, 0.0, 1.0), 20.0, 24.0), 24.0)
+    f.add_activity('side', 'b7', 5, True, 24.01)                  # the writer moves again, seen from the side
+    for e in [*letter('front', 'b1', 2, 20, 24), *letter('side', 'b7', 4, 20, 24)]:
+        f.add(e, 24.02)
+    assert judged(f.poll(24.02)) == [] and judged(f.poll(24.3)) == []
+    assert [e.kind for e in judged(f.poll(24.32))] == [LETTER]

@@ -9,8 +9,10 @@ Logs progress every ``progress_period_s``. ``condition`` (``original``,
 ``broken-pen``, ``snr:DB``, ``broken-pen+snr:DB``) corrupts the frames of each
 tagged movement before they are published (:mod:`skeleton_source.condition`,
 seeded by ``seed``). ``~/stats`` (std_msgs/String, JSON, latched) is the replay's
-record for ``movrec replay-eval`` (frames published, pacing origin, so an evaluation
-can count dropped frames and map wall time to bag time); operations read
+record for ``movrec replay-eval`` (frames published in all and per bag, pacing origin, how late
+frames went out: p50/p99/max ms, so an evaluation can count dropped frames, map wall time to bag
+time and tell a real-time replay from one that fell behind; the last line of the replay logs it as
+``stats {...}`` for ``movrec scale-bench``); operations read
 ``/diagnostics`` (frames published, rate, time held). With ``max_lag_frames`` > 0 the replay
 holds back while it is more than that many frames ahead of what the motion detector
 reports as received (``lag_topic``, std_msgs/UInt64), and shifts its pacing by the time held: on a
@@ -20,6 +22,10 @@ then still does not move holds nothing more until it counts again. Time held is 
 frame it waits, the same way, until the detector has counted every frame (a graph stopped at the source's end
 would lose the detector's queue, and with it the last movement). At the end it
 exits (``on_end: exit``, the process ends with status 0) or stays up publishing nothing (``idle``).
+
+With ``live`` it plays as a live driver would: each frame stamped with the wall time at which it is due (its
+capture time, so a late replay does not bunch the stamps; only the header's stamp bytes are rewritten), sent best
+effort (sensor-data QoS), no /clock: the graph runs on wall time, as on a robot.
 
 Before the first frame it waits (at most ``wait_timeout_s``) for ``wait_for_subscribers`` skeleton
 subscribers and for every latched ``std_msgs/Bool`` topic in ``wait_for_ready`` to be true (the
@@ -56,10 +62,12 @@ from movement_ros.runner import run_node, spin
 from .condition import StreamCondition
 from .lag_governor import LagGovernor
 from .markers import skeleton_markers
-from .replay import Pacer, check_bags, schedule
+from .replay import Lateness, Pacer, check_bags, restamp_cdr, schedule
 
 #: The end of replay waits for the detector's count at most this long after it last moved (it reports every 0.5 s).
 END_QUIET_S = 3.0
+#: With ``live``: wall seconds between the subscribers' match and the first frame.
+LIVE_SETTLE_S = 1.0
 
 PARAMS = (
     Param('bags', Parameter.Type.STRING_ARRAY, 'bag directories to replay, one after the other (or together)'),
@@ -81,11 +89,15 @@ PARAMS = (
     Param('topics', Parameter.Type.STRING_ARRAY, 'skeleton topics to play; empty = every skeleton topic'),
     Param('body_ids', Parameter.Type.INTEGER_ARRAY, 'bodies to play; empty = all'),
     Param('publish_clock', True, 'publish /clock from the bag time'),
+    Param('live', False, 'play as a live driver would: every frame stamped with the wall time at which it is due '
+          '(its capture time; the bag\'s frame spacing, so a late replay does not bunch the stamps), published '
+          'best effort (sensor-data QoS), no /clock; the graph then runs on wall time (use_sim_time false)'),
     Param('markers_topic', '', 'MarkerArray topic for RViz/Foxglove; empty = no markers'),
     Param('markers_rate_hz', 15.0, 'at most this many marker messages per second of wall time', (0.1, 120.0)),
     Param('on_end', 'exit', 'at the end of the bags: exit (status 0) or idle', choices=('exit', 'idle')),
     Param('end_delay_s', 1.0, 'wall seconds to wait after the last frame before exiting', (0.0, 60.0)),
-    Param('wait_for_subscribers', 0, 'wait until this many skeleton subscribers have matched', (0, 100)),
+    Param('wait_for_subscribers', 0, 'wait until this many skeleton subscribers have matched on every output '
+          'topic', (0, 100)),
     Param('wait_for_ready', Parameter.Type.STRING_ARRAY, 'latched std_msgs/Bool topics that must be true before '
           'the replay starts (e.g. dmp_recognizer/ready)'),
     Param('wait_timeout_s', 15.0, 'longest wait for the subscribers and the ready topics', (0.0, 600.0)),
@@ -105,13 +117,15 @@ class SkeletonSourceNode(Node):
         if self.p['together'] and self.p['max_lag_frames'] > 0 and len(set(outputs)) > 1:
             raise ParameterRangeError('parameter max_lag_frames: the replay can wait for one detector only; '
                                       'with several cameras (output_topics) set it to 0')
-        self.pub = self.create_publisher(Skeleton, outputs[0] if outputs else 'skeleton', qos.SKELETON)
+        out_qos = qos.SENSOR if self.p['live'] else qos.SKELETON
+        self.pub = self.create_publisher(Skeleton, outputs[0] if outputs else 'skeleton', out_qos)
         #: Publisher per bag (the same one for every bag unless output_topics names one topic per camera).
         by_topic = {outputs[0] if outputs else 'skeleton': self.pub}
         for topic in outputs:
-            by_topic.setdefault(topic, self.create_publisher(Skeleton, topic, qos.SKELETON))
+            by_topic.setdefault(topic, self.create_publisher(Skeleton, topic, out_qos))
         self.bag_pubs = [by_topic[t] for t in outputs] if outputs else [self.pub] * len(self.p['bags'])
-        self.clock_pub = self.create_publisher(Clock, '/clock', qos.CLOCK) if self.p['publish_clock'] else None
+        self.clock_pub = (self.create_publisher(Clock, '/clock', qos.CLOCK)
+                          if self.p['publish_clock'] and not self.p['live'] else None)
         self.marker_pub = (self.create_publisher(MarkerArray, self.p['markers_topic'], qos.MARKERS)
                            if self.p['markers_topic'] else None)
         self.frames = schedule(self.p['bags'], self.p['start_offset'], self.p['loop'], self.p['topics'],
@@ -120,6 +134,9 @@ class SkeletonSourceNode(Node):
         self.stats_pub = self.create_publisher(String, '~/stats', qos.STATE)
         self.pacer = Pacer(self.p['rate'])
         self.n = 0
+        #: Frames published per bag (per camera when playing ``together``), and how late they went out.
+        self.n_by_bag = [0] * len(self.p['bags'])
+        self.late = Lateness()
         self.n_withheld = 0
         self.origin: tuple[float, float] | None = None  # (wall time.time(), bag time) of the first frame
         #: Back-pressure against the detector's count (the rules are in :mod:`skeleton_source.lag_governor`).
@@ -211,13 +228,23 @@ class SkeletonSourceNode(Node):
             self.get_logger().warning(f'end of replay: the detector counted {verdict.behind} frames '
                                       f'fewer than were sent (lost), after {verdict.held_s:.1f} s')
 
+    def replay_record(self) -> dict:
+        """What a benchmark needs to know whether the replay was real time: frames sent per bag, how late, and the
+        pacing origin (wall time ``time.time()`` of bag time ``bag0``)."""
+        wall0, bag0 = self.origin if self.origin else (None, None)
+        return {'published_by_bag': list(self.n_by_bag), 'wall0': wall0, 'bag0': bag0, 'rate': self.p['rate'],
+                'live': self.p['live'],
+                'held_s': round(self.held_s, 3), **self.late.summary()}
+
     def publish_stats(self, done: bool = False) -> None:
         """Frames published so far and the pacing origin (latched: a late recorder still gets the last one)."""
         wall0, bag0 = self.origin if self.origin else (None, None)
         self.stats_pub.publish(String(data=json.dumps({
             'published': self.n, 'withheld_by_condition': self.n_withheld, 'condition': self.p['condition'],
             'seed': self.p['seed'], 'rate': self.p['rate'], 'wall0': wall0, 'bag0': bag0,
-            'held_s': round(self.held_s, 3), 'holds': self.n_holds, 'done': done})))
+            'held_s': round(self.held_s, 3), 'holds': self.n_holds, 'done': done,
+            'published_by_bag': list(self.n_by_bag), 'output_topics': list(self.p['output_topics']),
+            **self.late.summary()})))
 
     def play(self, executor: SingleThreadedExecutor) -> None:
         """Publish every frame when due, spinning in between."""
@@ -226,6 +253,7 @@ class SkeletonSourceNode(Node):
         next_progress = time.monotonic() + self.p['progress_period_s']
         next_marker = 0.0
         started = time.monotonic()
+        mono_to_wall = time.time() - time.monotonic()
         last = None
         for item in self.frames:
             frame = self.conditions[item.bag_index].apply(item.frame)
@@ -248,10 +276,14 @@ class SkeletonSourceNode(Node):
                 self.clock_pub.publish(c)
             # A Skeleton goes out as its recorded bytes (like ros2 bag play); a MarkerArray body is converted.
             # A corrupted frame has no raw bytes any more and is serialised afresh.
-            self.bag_pubs[item.bag_index].publish(
-                frame.raw if frame.msgtype == SKELETON_TYPE and frame.raw else serialize_skeleton(frame))
+            data = frame.raw if frame.msgtype == SKELETON_TYPE and frame.raw else serialize_skeleton(frame)
+            if self.p['live']:   # the wall time the frame was due: its capture time
+                data = restamp_cdr(data, round(1e9 * (due + mono_to_wall)))
+            self.bag_pubs[item.bag_index].publish(data)
             self.n += 1
+            self.n_by_bag[item.bag_index] += 1
             now = time.monotonic()
+            self.late.add(now - due)
             if self.marker_pub is not None and now >= next_marker:
                 next_marker = now + 1.0 / self.p['markers_rate_hz']
                 stamp = Clock().clock
@@ -268,6 +300,10 @@ class SkeletonSourceNode(Node):
             last = item
         self._wait_for_detector(executor)
         self.publish_stats(done=True)
+        late = self.late.summary()
+        self.get_logger().info(f'replay sent {self.n} frames ({", ".join(map(str, self.n_by_bag))} per bag), late '
+                               f'p50/p99/max {late["late_ms_p50"]}/{late["late_ms_p99"]}/{late["late_ms_max"]} ms; '
+                               f'stats {json.dumps(self.replay_record())}')
         self.get_logger().info(f'end of replay: {self.n} frames in {time.monotonic() - started:.1f} s'
                                + (f' (bag time {last.offset_s:.1f} s)' if last else '')
                                + (f', {self.n_withheld} withheld by the condition' if self.n_withheld else '')
@@ -279,13 +315,22 @@ class SkeletonSourceNode(Node):
         want = self.p['wait_for_subscribers']
         deadline = time.monotonic() + self.p['wait_timeout_s']
 
-        def waiting() -> bool:
-            return self.pub.get_subscription_count() < want or not all(self.ready.values())
+        pubs = list(dict.fromkeys([self.pub, *self.bag_pubs]))   # every output topic (one per camera)
 
-        while waiting() and time.monotonic() < deadline:
+        def fewest() -> int:
+            return min(p.get_subscription_count() for p in pubs)
+
+        while (fewest() < want or not all(self.ready.values())) and time.monotonic() < deadline:
             executor.spin_once(timeout_sec=0.05)
-        if want and self.pub.get_subscription_count() < want:
-            self.get_logger().warning(f'starting with {self.pub.get_subscription_count()} of {want} subscribers')
+        if want and fewest() < want:
+            self.get_logger().warning(f'starting with {fewest()} of {want} subscribers on a skeleton topic')
+        elif want and self.p['live']:
+            # Best effort drops what a subscriber receives before it has discovered the publisher in turn (a
+            # match seen here is one side of it; a live run counted 3 frames fewer than sent per camera). A driver
+            # starts long before the graph; give discovery a moment.
+            settle = time.monotonic() + LIVE_SETTLE_S
+            while time.monotonic() < settle:
+                executor.spin_once(timeout_sec=0.05)
         late = [topic for topic, ok in self.ready.items() if not ok]
         if late:
             self.get_logger().warning(f'starting although not ready after {self.p["wait_timeout_s"]:.0f} s: '

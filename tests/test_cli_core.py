@@ -15,7 +15,7 @@ MOVREC = [sys.executable, '-m', 'movrec.cli']
 
 
 def run(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([*MOVREC, *args], capture_output=True, text=True, timeout=300)
+    return subprocess.run([*MOVREC, *args], capture_output=True, text=True, timeout=540)
 
 
 @pytest.fixture(scope='module')

@@ -46,6 +46,10 @@ ACTION_ROLES: tuple[tuple[str, ...], ...] = (
 )
 #: The segmenter's own velocity average covers only the current frame: the activity is already a windowed one.
 INNER_WINDOW_S = 1e-6
+#: Offline, an idle block of the activity line ends after this many frames that may start a movement, those
+#: whose activity is above ``LOWEST_START`` times the lowest threshold (a margin for the line's rounding): a
+#: block's length changes only the work, never the result (:meth:`MotionSegmenter.advance_idle`).
+IDLE_CANDIDATES, LOWEST_START = 4, 0.999
 
 
 def action_joints(layout: Layout) -> list[str]:
@@ -381,11 +385,18 @@ def detect_actions(t: np.ndarray, points: np.ndarray, hand: np.ndarray, torso: n
         activity = activity_many(t, joints_p, config.window_s, config.max_bridge_s)
         line = line_positions(t, activity)
         inner = MotionSegmenter(inner_config(config))
+        # Frames whose activity may start a movement (none below the lowest threshold the segmenter can have).
+        may_start = np.flatnonzero(activity > LOWEST_START * min(config.min_threshold, config.threshold))
         k, block = 0, FIRST_BLOCK
         while k < n:
             if inner.state == IDLE:
                 _check(n, k, progress, cancelled)
                 b1 = min(n, k + block)
+                # A block ends a few frames past the first that may start a movement: usually one of the first
+                # does, and advance_idle's work on the frames after it would be thrown away (it was 60 % of it).
+                c = int(np.searchsorted(may_start, k)) + IDLE_CANDIDATES
+                if c < may_start.size:
+                    b1 = min(b1, int(may_start[c]) + 1)
                 m = inner.advance_idle(t[k:b1], line[k:b1])
                 if m == b1 - k:
                     k, block = b1, min(2 * block, MAX_BLOCK)

@@ -174,6 +174,42 @@ MIN_EXTENSION_S = 0.1
 UNCHANGED = 'the continuation changes nothing'
 
 
+class TimedValues:
+    """(time, value) pairs in time order, appended at the end and dropped from the front, kept in arrays.
+
+    The noise floor's window (``noise_window_s``, some 600 frames): a deque of pairs was turned into arrays and
+    back at every idle block of :meth:`MotionSegmenter.advance_idle`, most of the time of a block that a
+    movement ends soon after it began (the actions profile has many)."""
+
+    def __init__(self, t: np.ndarray | None = None, v: np.ndarray | None = None) -> None:
+        n = 0 if t is None else len(t)
+        self._t, self._v = np.empty(max(64, 2 * n)), np.empty(max(64, 2 * n))
+        if n:
+            self._t[:n], self._v[:n] = t, v
+        self._lo, self._hi = 0, n
+
+    def __len__(self) -> int:
+        return self._hi - self._lo
+
+    def append(self, t: float, v: float) -> None:
+        if self._hi == self._t.size:
+            n = len(self)
+            grown = TimedValues(self.times(), self.values())
+            self._t, self._v, self._lo, self._hi = grown._t, grown._v, 0, n
+        self._t[self._hi], self._v[self._hi] = t, v
+        self._hi += 1
+
+    def drop_before(self, t0: float) -> None:
+        """Drop the pairs from the front whose time is before ``t0``."""
+        self._lo += int(np.searchsorted(self._t[self._lo:self._hi], t0, side='left'))
+
+    def times(self) -> np.ndarray:
+        return self._t[self._lo:self._hi]
+
+    def values(self) -> np.ndarray:
+        return self._v[self._lo:self._hi]
+
+
 class MotionSegmenter:
     """Streaming segmenter: :meth:`push` one frame, get the events it causes."""
 
@@ -192,7 +228,7 @@ class MotionSegmenter:
         self._pos: deque[tuple[float, float]] = deque()
         self._depth_sum = 0.0
         self._last_valid: tuple[float, np.ndarray] | None = None
-        self._noise: deque[tuple[float, float]] = deque()
+        self._noise = TimedValues()
         self._noise_floor: float | None = None
         self._below_since = 0.0
         self._start = 0.0
@@ -262,7 +298,7 @@ class MotionSegmenter:
             return 0.0  # the (briefly averaged) hand is not forward enough: pen up
         if cfg.max_depth_ratio > 0 and abs(mean[2]) > cfg.max_depth_ratio * planar:
             return 0.0
-        return planar if cfg.plane_only else float(np.linalg.norm(mean))
+        return self.ungated  # the same value, its norm computed once (two per frame were 8 % of a movement's)
 
     def _update_noise(self, t: float) -> None:
         if len(self._pts) < 2:
@@ -273,12 +309,12 @@ class MotionSegmenter:
             # threshold above the letters' own speed, and the letters written meanwhile kept it there (0 of 8
             # letters detected for 40 s after a writer walked in). On one-person bags the segments are identical.
             return
-        self._noise.append((t, self.ungated))  # jitter is there whether the pen is up or down
-        while self._noise and self._noise[0][0] < t - self.cfg.noise_window_s:
-            self._noise.popleft()
-        if self._noise[-1][0] - self._noise[0][0] >= min(2.0, self.cfg.noise_window_s / 2):
+        self._noise.append(t, self.ungated)  # jitter is there whether the pen is up or down
+        self._noise.drop_before(t - self.cfg.noise_window_s)
+        times = self._noise.times()
+        if times[-1] - times[0] >= min(2.0, self.cfg.noise_window_s / 2):
             # A low percentile: slow movements below the threshold must not raise the floor.
-            self._noise_floor = float(np.percentile([f for _, f in self._noise], NOISE_PERCENTILE))
+            self._noise_floor = float(np.percentile(self._noise.values(), NOISE_PERCENTILE))
 
     # -- the state machine --------------------------------------------------------------------
     def push(self, t: float, x: np.ndarray | None) -> list[Event]:
@@ -477,8 +513,7 @@ class MotionSegmenter:
         has_vel = count > 0
         f = np.where(has_vel, f, 0.0)
         # Noise floor: a low percentile of the ungated signal of idle frames over noise_window_s.
-        old_nt = np.array([e[0] for e in self._noise])
-        old_nv = np.array([e[1] for e in self._noise])
+        old_nt, old_nv = self._noise.times(), self._noise.values()
         noise_t = np.concatenate([old_nt, tv[has_vel]])
         noise_v = np.concatenate([old_nv, ungated[has_vel]])
         hin = len(self._noise) + np.cumsum(has_vel)  # entries after frame i (own entry at hin - 1)
@@ -504,11 +539,21 @@ class MotionSegmenter:
             known = (last_ok >= 0) | (self._noise_floor is not None)
             # Known floor: the threshold is at least min_threshold; unknown: the fixed threshold.
             candidates = np.flatnonzero(f > np.where(known, cfg.min_threshold, cfg.threshold))
-            for i in candidates:
-                floor = floor_at(int(i))
+            for i in candidates.tolist():
+                j = int(last_ok[i])
+                if j >= 0 and j not in floors:
+                    # Most candidates are decided by the two values the percentile lies between (a partition,
+                    # not a percentile each: that was most of the actions profile's idle time).
+                    above = _above_floor_bounds(f[i], noise_v[lon[j]:hin[j]], self.auto_threshold_of)
+                    if above is not None:
+                        if above:
+                            stop = i
+                            break
+                        continue
+                floor = floor_at(i)
                 on = cfg.threshold if floor is None else self.auto_threshold_of(floor)
                 if f[i] > on:
-                    stop = int(i)
+                    stop = i
                     break
         else:
             above = np.flatnonzero(f > cfg.threshold)
@@ -527,8 +572,7 @@ class MotionSegmenter:
             if with_vel.size:
                 r = int(with_vel[-1])
                 self.ungated, self.pen_up = float(ungated[r]), bool(pen_up[r])
-                self._noise = deque(zip(noise_t[lon[r]:hin[r]].tolist(), noise_v[lon[r]:hin[r]].tolist(),
-                                        strict=True))
+                self._noise = TimedValues(noise_t[lon[r]:hin[r]], noise_v[lon[r]:hin[r]])
                 self._noise_floor = floor_at(r)
         # Untracked frames hold the filtered value of the last tracked one (before the block: the old one).
         last_tracked = np.searchsorted(vi, np.arange(m), side='right') - 1
@@ -653,6 +697,23 @@ class MotionSegmenter:
         a = t0 if a is None else a
         b = t1 if b is None else b
         return (a, b) if b > a else (t0, t1)
+
+
+def _above_floor_bounds(f: float, window: np.ndarray, threshold_of) -> bool | None:
+    """Whether ``f`` is above ``threshold_of`` the noise floor of ``window`` (its :data:`NOISE_PERCENTILE`),
+    decided from the two order statistics the (linearly interpolated) percentile lies between, widened by a
+    few ulps for its rounding: ``threshold_of`` is non-decreasing, so a bound that decides is exact. None when
+    ``f`` lies between the two bounds' thresholds (the percentile itself decides)."""
+    n = window.size
+    at = NOISE_PERCENTILE / 100 * (n - 1)
+    lower, upper = max(int(at) - 1, 0), min(int(at) + 2, n - 1)  # a rank of room either side
+    part = np.partition(window, [lower, upper]) if upper > lower else np.partition(window, lower)
+    lo, hi = float(part[lower]), float(part[upper])
+    if f <= threshold_of(lo - 4 * np.spacing(abs(lo))):
+        return False
+    if f > threshold_of(hi + 4 * np.spacing(abs(hi))):
+        return True
+    return None
 
 
 def even_out_bunches(t: np.ndarray) -> np.ndarray:

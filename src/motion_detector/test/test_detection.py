@@ -258,3 +258,46 @@ def test_a_pause_inside_the_writing_plane_is_not_published_as_the_end():
     ends = [e for ti, xi in zip(t, x, strict=True) for e in seg.push(ti, xi) if e.kind == 'end']
     assert [e.revision for e in ends] == [0], [(e.segment.start, e.segment.end, e.revision) for e in ends]
     assert abs(ends[0].segment.end - 5.0) <= 0.2 and abs(ends[0].segment.start - 2.0) <= 0.2
+
+
+def test_noise_window_arrays_keep_the_pairs_a_deque_would():
+    """The noise floor's window (arrays, dropped from the front) holds what a deque of pairs held, across growth."""
+    from collections import deque
+
+    from motion_detector.detection import TimedValues
+
+    rng = np.random.default_rng(3)
+    win, ref = TimedValues(), deque()
+    t = 0.0
+    for _ in range(3000):
+        t += float(rng.uniform(0.01, 0.06))
+        v = float(rng.random())
+        win.append(t, v)
+        ref.append((t, v))
+        while ref and ref[0][0] < t - 5.0:
+            ref.popleft()
+        win.drop_before(t - 5.0)
+        assert len(win) == len(ref)
+    assert win.times().tolist() == [a for a, _ in ref] and win.values().tolist() == [b for _, b in ref]
+    again = TimedValues(win.times(), win.values())
+    assert again.values().tolist() == win.values().tolist()
+
+
+@pytest.mark.parametrize('n', [1, 2, 3, 7, 600, 601])
+def test_bounds_of_the_noise_floor_decide_as_the_percentile_does(n):
+    """A start decided from the order statistics around the percentile is the one the percentile gives, also at
+    thresholds exactly at the floor's (where a bound must leave it to the percentile)."""
+    from motion_detector.detection import NOISE_PERCENTILE, _above_floor_bounds
+
+    seg = MotionSegmenter(DetectorConfig(noise_factor=4.0, min_threshold=0.12, max_threshold=0.25))
+    rng = np.random.default_rng(n)
+    undecided = 0
+    for _ in range(300):
+        window = rng.uniform(0.0, 0.08, n)
+        floor = float(np.percentile(window, NOISE_PERCENTILE))
+        on = seg.auto_threshold_of(floor)
+        for f in (on, np.nextafter(on, 1.0), np.nextafter(on, 0.0), float(rng.uniform(0.1, 0.3))):
+            got = _above_floor_bounds(float(f), window, seg.auto_threshold_of)
+            undecided += got is None
+            assert got is None or got == (f > on)
+    assert undecided < 4 * 300  # most are decided by the bounds

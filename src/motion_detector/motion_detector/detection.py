@@ -229,7 +229,7 @@ class MotionSegmenter:
         self._depth_sum = 0.0
         self._last_valid: tuple[float, np.ndarray] | None = None
         self._noise = TimedValues()
-        self._noise_floor: float | None = None
+        self._noise_floor = None
         self._below_since = 0.0
         self._start = 0.0
         self._end = 0.0
@@ -247,6 +247,19 @@ class MotionSegmenter:
         self.last_t: float | None = None
 
     # -- the signal ---------------------------------------------------------------------------
+    @property
+    def _noise_floor(self) -> float | None:
+        """The noise floor (None before there is one); an idle block leaves it as the window it is the
+        percentile of, computed when read: the next frame usually computes a floor of its own."""
+        if self._floor_window is not None:
+            self._floor = float(np.percentile(self._floor_window, NOISE_PERCENTILE))
+            self._floor_window = None
+        return self._floor
+
+    @_noise_floor.setter
+    def _noise_floor(self, floor: float | None) -> None:
+        self._floor, self._floor_window = floor, None
+
     @property
     def on_threshold(self) -> float:
         if self.cfg.auto_threshold and self._noise_floor is not None:
@@ -536,7 +549,7 @@ class MotionSegmenter:
         # The first tracked frame above the threshold starts a movement: find it among the candidates.
         stop = nv
         if cfg.auto_threshold:
-            known = (last_ok >= 0) | (self._noise_floor is not None)
+            known = (last_ok >= 0) | (self._floor is not None or self._floor_window is not None)
             # Known floor: the threshold is at least min_threshold; unknown: the fixed threshold.
             candidates = np.flatnonzero(f > np.where(known, cfg.min_threshold, cfg.threshold))
             for i in candidates.tolist():
@@ -573,7 +586,11 @@ class MotionSegmenter:
                 r = int(with_vel[-1])
                 self.ungated, self.pen_up = float(ungated[r]), bool(pen_up[r])
                 self._noise = TimedValues(noise_t[lon[r]:hin[r]], noise_v[lon[r]:hin[r]])
-                self._noise_floor = floor_at(r)
+                j = int(last_ok[r])
+                if j in floors:
+                    self._noise_floor = floors[j]
+                elif j >= 0:
+                    self._floor_window = noise_v[lon[j]:hin[j]]  # floor_at(r), when it is read
         # Untracked frames hold the filtered value of the last tracked one (before the block: the old one).
         last_tracked = np.searchsorted(vi, np.arange(m), side='right') - 1
         f_held = np.where(last_tracked >= 0, f[np.maximum(last_tracked, 0)] if nv else 0.0, filtered_before)

@@ -16,7 +16,14 @@ from movement_common.layouts import KINECT_V1, KINECT_V2
 from movement_common.tags import read_tags
 from movement_synthesis.testing import standing_v2_pose
 from movrec.cli import main
-from movrec.real_formats import read_joint_map, read_mocap_csv, read_utkinect, read_utkinect_labels
+from movrec.real_formats import (
+    MSR_JOINTS,
+    read_joint_map,
+    read_mocap_csv,
+    read_msr_action3d,
+    read_utkinect,
+    read_utkinect_labels,
+)
 from movrec.tagging import autotagger as autotag
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -214,6 +221,58 @@ def test_import_commands_write_one_failed_line_per_bad_file_and_go_on(tmp_path, 
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 1 and len(err) == 1 and 'joints_s01_e02.txt:1' in err[0]
     assert [tg.label for tg in read_tags(tmp_path / 'ub' / 's01_e01' / 'tags.xml')] == ['wave']
+
+
+def _msr_clip(frames: int) -> str:
+    """An MSR Action3D skeleton3D text: 20 lines ``x y z c`` a frame, joint k at x = 0.01 k, the right hand
+    (MSR's 13th joint) moving 2 cm a frame."""
+    lines = []
+    for f in range(frames):
+        for k in range(20):
+            x = 0.01 * k + (0.02 * f if k == 12 else 0.0)
+            lines.append(f'{x:.6f} {0.1 * k:.6f} 2.500000 {k % 2}.000000')
+    return '\n'.join(lines) + '\n'
+
+
+def test_msr_action3d_clips_become_kinect_v1_frames_at_15_hz_one_action_each(tmp_path):
+    clip = tmp_path / 'a05_s02_e01_skeleton3D.txt'
+    clip.write_text(_msr_clip(16))
+    rec = read_msr_action3d(clip)
+    assert rec.name == 'a05_s02_e01' and len(rec.frames) == 16 and rec.frames[0].layout is KINECT_V1
+    assert [f.stamp_ns for f in rec.frames[:3]] == [0, 66_666_667, 133_333_333]
+    f = rec.frames[1]
+    for k, joint in enumerate(MSR_JOINTS):  # MSR's joint order, as the Kinect v1 joints
+        assert f.positions[KINECT_V1.index(joint)].tolist() == pytest.approx(
+            [0.01 * k + (0.02 if joint == 'HandRight' else 0.0), 0.1 * k, 2.5])
+    assert np.all(f.confidence == 2)  # the 4th column is no tracking state
+    assert [(tg.label, tg.start_s, tg.end_s) for tg in rec.tags] == [('forward_punch', 0.0, 1.0)]
+
+
+@pytest.mark.parametrize('text, why', [
+    ('1 2 3\n', r'a01_s01_e01_skeleton3D.txt:1: 3 values; expected 4'),
+    (_msr_clip(2).replace('0.100000', 'nan?', 1), r":2: 'nan\?' is not a number"),
+    ('\n'.join(['0 0 0 0'] * 40) + '\n', 'every coordinate is 0'),
+    ('\n'.join(['1 2 3 0'] * 30) + '\n', '30 joint lines, not a whole number'),
+    ('', 'no joint lines'),
+])
+def test_bad_msr_action3d_files_say_why(tmp_path, text, why):
+    from movement_common.bags import BagError
+
+    (tmp_path / 'a01_s01_e01_skeleton3D.txt').write_text(text)
+    with pytest.raises(BagError, match=why):
+        read_msr_action3d(tmp_path / 'a01_s01_e01_skeleton3D.txt')
+
+
+def test_import_msr_action3d_writes_a_bag_per_clip_and_one_failed_line_per_bad_one(tmp_path, capsys):
+    src = tmp_path / 'msr'
+    src.mkdir()
+    (src / 'a01_s01_e01_skeleton3D.txt').write_text(_msr_clip(30))
+    (src / 'a02_s01_e01_skeleton3D.txt').write_text('garbage\n')
+    code = main(['import-msr-action3d', str(src), '--out', str(tmp_path / 'bags'), '--annotations', 'truth'])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 1 and len(err) == 1 and 'a02_s01_e01_skeleton3D.txt:1' in err[0]
+    bag = tmp_path / 'bags' / 'a01_s01_e01'
+    assert [tg.label for tg in read_tags(bag / 'truth.xml')] == ['high_arm_wave'] and not (bag / 'tags.xml').exists()
 
 
 # --- autotag with profiles ---------------------------------------------------------------------------------

@@ -14,6 +14,14 @@ Two formats:
   0-based columns) names which columns are which of the Kinect v2 joints. Joints the map does not have
   are written NOT_TRACKED. One recording is one action: the whole file is one tag named after it.
 
+- **MSR Action3D** (Li, Zhang and Liu, CVPR workshops 2010; a Kinect-like depth camera at 15 Hz, skeletons
+  by the tracker of Shotton et al.; 20 actions, 10 people, 2-3 repetitions): ``aXX_sYY_eZZ_skeleton3D.txt``
+  (real-world coordinates) has 20 lines per frame, ``x y z c`` of the 20 joints in the dataset's own order
+  (:data:`MSR_JOINTS`), metres, y up, z the depth, the axes of Kinect v1 skeleton space. ``c`` is not a
+  tracking state (the neck, spine and feet are 0 in almost every frame): every joint is written TRACKED.
+  One clip is one action, cut at its start and end by the dataset's authors: the whole clip is one tag
+  named after its action (:data:`MSR_ACTIONS`).
+
 Every problem is a :class:`movement_common.bags.BagError` naming the file and line.
 """
 
@@ -46,6 +54,17 @@ MOCAP_JOINTS = {
     'RightKnee': 'KneeRight', 'LeftFoot': 'FootLeft', 'RightFoot': 'FootRight',
 }
 TRACKED = 2
+#: MSR Action3D's joint order (its skeleton files), as Kinect v1 joint names.
+MSR_JOINTS = ('ShoulderLeft', 'ShoulderRight', 'ShoulderCenter', 'Spine', 'HipLeft', 'HipRight', 'HipCenter',
+              'ElbowLeft', 'ElbowRight', 'WristLeft', 'WristRight', 'HandLeft', 'HandRight', 'KneeLeft',
+              'KneeRight', 'AnkleLeft', 'AnkleRight', 'FootLeft', 'FootRight', 'Head')
+#: MSR Action3D's actions a01-a20.
+MSR_ACTIONS = ('high_arm_wave', 'horizontal_arm_wave', 'hammer', 'hand_catch', 'forward_punch', 'high_throw',
+               'draw_x', 'draw_tick', 'draw_circle', 'hand_clap', 'two_hand_wave', 'side_boxing', 'bend',
+               'forward_kick', 'side_kick', 'jogging', 'tennis_swing', 'tennis_serve', 'golf_swing',
+               'pick_up_and_throw')
+MSR_FPS = 15.0
+MSR_NAME = re.compile(r'(a(\d+)_s\d+_e\d+)(_skeleton3D)?\.txt$')
 
 
 @dataclass
@@ -257,4 +276,44 @@ def read_mocap_csv(path: Path, joint_map: dict[str, tuple[int, int, int]], unit:
     if not 0.15 <= shoulders <= 0.8:
         notes.append(f'shoulders {shoulders:.2f} m apart: wrong --unit {unit}?')
     tags = [Tag(label or name, frames[0].stamp_s, frames[-1].stamp_s, f'file {path.name}')] if len(frames) > 1 else []
+    return Imported(name, frames, tags, notes)
+
+
+# --- MSR Action3D ----------------------------------------------------------------------------------------
+
+def read_msr_action3d(path: Path, body_id: int = 1) -> Imported:
+    """One ``aXX_sYY_eZZ_skeleton3D.txt`` as Kinect v1 frames at 15 Hz (stamps from 0) and its action's tag."""
+    path = Path(path)
+    m = MSR_NAME.search(path.name)
+    name = m.group(1) if m else path.stem
+    action = int(m.group(2)) if m else 0
+    label = MSR_ACTIONS[action - 1] if 1 <= action <= len(MSR_ACTIONS) else name
+    order = [KINECT_V1.index(j) for j in MSR_JOINTS]
+    rows: list[np.ndarray] = []
+    with _open_text(path) as fh:
+        for lineno, line in enumerate(fh, 1):
+            cells = line.split()
+            if not cells:
+                continue
+            where = f'{path}:{lineno}'
+            if len(cells) != 4:
+                raise BagError(f'{where}: {len(cells)} values; expected 4 (x y z c of one joint, 20 lines a frame)')
+            rows.append(_floats(cells, where))
+    if not rows:
+        raise BagError(f'{path}: no joint lines')
+    if len(rows) % len(MSR_JOINTS):
+        raise BagError(f'{path}: {len(rows)} joint lines, not a whole number of 20-joint frames')
+    xyz = np.array(rows)[:, :3].reshape(-1, len(MSR_JOINTS), 3)
+    if not np.any(xyz):
+        raise BagError(f'{path}: every coordinate is 0 (no skeleton recorded)')
+    conf = np.full(KINECT_V1.n_joints, TRACKED, dtype=np.uint8)
+    frames = []
+    for k, pts in enumerate(xyz):
+        pos = np.zeros((KINECT_V1.n_joints, 3))
+        pos[order] = pts
+        frames.append(SkeletonFrame(stamp_ns=round(k / MSR_FPS * 1e9), body_id=body_id, layout=KINECT_V1,
+                                    positions=pos, confidence=conf.copy(), frame_id=KINECT_V1.frame_id))
+    tags = [Tag(label, frames[0].stamp_s, frames[-1].stamp_s, f'MSR Action3D clip {path.name}')] \
+        if len(frames) > 1 else []
+    notes = [] if m else ['not named aXX_sYY_eZZ: the file name is the label']
     return Imported(name, frames, tags, notes)

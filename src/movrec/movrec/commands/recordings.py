@@ -142,6 +142,16 @@ def register(sub) -> None:
     _import_outputs(p)
     p.set_defaults(func=run_import_utkinect)
 
+    p = sub.add_parser('import-msr-action3d', help='import MSR Action3D skeleton clips (one action each) into bags',
+                       description='Each aXX_sYY_eZZ_skeleton3D.txt (real-world coordinates, 20 joints, 15 Hz) '
+                                   'becomes the bag OUT/aXX_sYY_eZZ as Kinect v1 frames, the whole clip one tag '
+                                   'named after its action. A bad file is one line and the import goes on; the '
+                                   'exit status is then 1.')
+    p.add_argument('paths', nargs='+', metavar='PATH', help='aXX_sYY_eZZ_skeleton3D.txt files or folders holding them')
+    p.add_argument('--out', required=True, help='folder for the bags (one per clip)')
+    _import_outputs(p)
+    p.set_defaults(func=run_import_msr_action3d)
+
     p = sub.add_parser('import-mocap-csv', help='import motion-capture joint-position CSVs (CMU, SFU, Berkeley '
                                                 'MHAD conversions) into bags',
                        description='Columns time (s), then <joint>.x,.y,.z (y up); a joint map config.json says '
@@ -503,6 +513,27 @@ def run_import_utkinect(args: argparse.Namespace) -> int:
         m = UTKINECT_NAME.search(f.name)
         return _write_imported(rec, Path(args.out) / (m.group(1) if m else f.stem), args,
                                f'UTKinect-Action3D {f.name} (movrec import-utkinect)')
+
+    return max(_import_each([(f, None) for f in files], convert), 1 if empty else 0)
+
+
+def run_import_msr_action3d(args: argparse.Namespace) -> int:
+    from ..real_formats import read_msr_action3d
+
+    check_topic_name(args.topic)
+    files: list[Path] = []
+    empty = 0
+    for p in map(Path, args.paths):
+        found = sorted(p.glob('a*_s*_e*_skeleton3D.txt')) if p.is_dir() else [p]
+        if not found:
+            empty += 1
+            print(f'failed: {p}: no aXX_sYY_eZZ_skeleton3D.txt files', file=sys.stderr)
+        files += found
+
+    def convert(f: Path, _item: object) -> str:
+        rec = read_msr_action3d(f)
+        return _write_imported(rec, Path(args.out) / rec.name, args,
+                               f'MSR Action3D {f.name} (movrec import-msr-action3d)')
 
     return max(_import_each([(f, None) for f in files], convert), 1 if empty else 0)
 

@@ -126,6 +126,29 @@ def test_the_vectorised_actions_detection_equals_the_per_frame_one_and_the_node_
     assert state.frame.frozen is False
 
 
+def test_a_movement_in_progress_when_the_stream_begins_starts_at_its_first_frame():
+    """A clip cut in the action (MSR Action3D's) or a body coming into view moving: its activity is measured only
+    from ``window_s`` on, yet the movement starts at the first frame, offline and in the node alike; a movement
+    that begins later in the stream keeps its own start."""
+    t, pos, conf, truth = _synth_actions()
+    cut = int(8.5 * 30)  # the stream begins 0.5 s into the first action (the left hand's, 8.0-9.5 s)
+    t, pos, conf = t[cut:], pos[cut:], conf[cut:]
+    cfg = profile_config('actions')
+    fast = detect_stream(KINECT_V2, pos, conf, None, t, cfg)
+    slow = detect_stream(KINECT_V2, pos, conf, None, t, cfg, per_frame=True)
+    assert len(fast.spans) == 3 and fast.spans[0][0] == t[0]
+    assert np.allclose(fast.spans, slow.spans, atol=1e-9)
+    assert abs(fast.spans[1][0] - truth[1][0]) <= 0.5  # the next action is not moved
+    tracks = BodyTracks(lambda: ActionSegmenter(cfg), 1.0, 10.0, 4)  # the node's per-body state
+    ends = []
+    for k in range(t.size):
+        state, _ = tracks.get('cam', 1, 0.0)
+        frame = read_frame(pos[k], conf[k], list(KINECT_V2.joints), KINECT_V2.name)
+        ends += [(e.segment.start, e.segment.end) for e in state.step(float(t[k]), frame) if e.kind == 'end']
+    ends += [(e.segment.start, e.segment.end) for e in state.segmenter.finish() if e.kind == 'end']
+    assert np.allclose(ends, fast.spans, atol=1e-6)
+
+
 def test_the_actions_profile_still_tags_every_letter_of_a_bundled_bag():
     from movrec.matching import match_tags
 

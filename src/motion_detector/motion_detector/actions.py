@@ -151,6 +151,18 @@ def hand_piece(t: np.ndarray, hand: np.ndarray, start: float, end: float, at: fl
     return Event('end', at, segment=seg, span=(start, end))
 
 
+def stream_start_s(cfg: DetectorConfig) -> float:
+    """How close to a stream's first frame a movement's start must be for it to start at that frame.
+
+    The activity of a frame needs a reference ``window_s`` back, so nothing moves for the first ``window_s`` of a
+    stream, and a movement already in progress when the stream begins (a clip cut in the action, a body that
+    comes into view moving) was found ``window_s`` late, plus what the boundary refinement may move
+    (``refine_s``, its speeds averaged over ``refine_window_s``). MSR Action3D's clips: starts a median 0.47 s
+    late, 65 of 543 by more than 0.5 s; at the first frame, 92.9 % of the clips have both boundaries within 0.5 s
+    (84.1 % before)."""
+    return cfg.window_s + cfg.refine_s + cfg.refine_window_s / 2
+
+
 def make_splitter(cfg: DetectorConfig) -> Splitter:
     """The change-point splitter of a profile's movements (:mod:`motion_detector.changes`)."""
     return Splitter(cfg.split_penalty, cfg.min_duration_s)
@@ -171,6 +183,7 @@ class ActionSegmenter:
         self._hand_t: deque[float] = deque()
         self._hand: deque[np.ndarray] = deque()
         self._kind: deque[np.ndarray] = deque()
+        self._first_t: float | None = None
 
     @property
     def cfg(self) -> DetectorConfig:
@@ -195,6 +208,7 @@ class ActionSegmenter:
         self._hand_t.clear()
         self._hand.clear()
         self._kind.clear()
+        self._first_t = None
 
     @property
     def state(self) -> str:
@@ -215,6 +229,8 @@ class ActionSegmenter:
         position in common axes (:func:`motion_detector.person_frame.torso_point`; None when untracked)."""
         if self.inner.last_t is not None and t <= self.inner.last_t:
             raise ValueError(f'time must increase ({t} after {self.inner.last_t})')
+        if self._first_t is None:
+            self._first_t = t
         events = self._gap(t)
         a = None if points is None else self.signal.push(t, points)
         if a is not None:
@@ -258,7 +274,8 @@ class ActionSegmenter:
 
         out: list[Event] = []
         for ev in events:
-            out += self.splitter.split(ev, stream, lambda a, b, at=ev.t: hand_piece(t, hand, a, b, at))
+            out += self.splitter.split(ev, stream, lambda a, b, at=ev.t: hand_piece(t, hand, a, b, at),
+                                       self._first_t, stream_start_s(self.cfg))
         return out
 
 
@@ -365,7 +382,8 @@ def detect_actions(t: np.ndarray, points: np.ndarray, hand: np.ndarray, torso: n
 
     def take(events: list[Event]) -> None:
         for ev in events:
-            for piece in splitter.split(ev, stream, lambda a, b, at=ev.t: hand_piece(t, hand_p, a, b, at)):
+            for piece in splitter.split(ev, stream, lambda a, b, at=ev.t: hand_piece(t, hand_p, a, b, at),
+                                        float(t[0]), stream_start_s(config)):
                 if piece.kind == 'end':
                     keep_revision(segments, piece.segment, piece.revision)
                 elif piece.kind == 'drop':

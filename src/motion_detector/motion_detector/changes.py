@@ -121,20 +121,31 @@ class Splitter:
     def reset(self) -> None:
         self._last_start: float | None = None
         """Start of the movement's last published piece (the one a revision extends); None: no movement yet."""
+        self._last_edge: float | None = None
+        """Where that piece was published to start (earlier than ``_last_start`` at a stream's first frame)."""
         self._last_revision = -1
 
-    def split(self, ev: Event, stream, piece) -> list[Event]:
-        """The pieces of the segmenter's ``end`` event ``ev`` (any other event is returned as it is)."""
+    def split(self, ev: Event, stream, piece, first_t: float | None = None, early_s: float = 0.0) -> list[Event]:
+        """The pieces of the segmenter's ``end`` event ``ev`` (any other event is returned as it is).
+
+        A new movement that starts within ``early_s`` of the stream's first frame ``first_t`` starts at that frame
+        (:func:`motion_detector.actions.stream_start_s`)."""
         if ev.kind != 'end' or ev.segment is None:
             return [ev]
         seg: Segment = ev.segment
         revising = ev.revision > 0 and self._last_start is not None
         lo = self._last_start if revising else seg.start
+        if revising:
+            first = self._last_edge
+        elif first_t is not None and first_t <= lo <= first_t + early_s:
+            first = first_t
+        else:
+            first = lo
         cuts: list[float] = []
         if self.penalty > 0 and seg.end - lo >= 2 * self.min_len_s:
             t, x = stream(lo, seg.end)
             cuts = [float(t[k]) for k in split_points(t, x, self.penalty, self.min_len_s)]
-        edges = [lo, *cuts, seg.end]
+        edges = [first, *cuts, seg.end]  # the kind stream is judged from lo, where the activity is measured
         out = []
         for i, (a, b) in enumerate(pairwise(edges)):
             last = i == len(edges) - 2
@@ -145,7 +156,7 @@ class Splitter:
                 e.segment.decided, e.segment.first_decided = seg.decided, seg.first_decided
                 e = Event('end', ev.t, segment=e.segment, span=(a, b), revision=revision,
                           final=ev.final if last else True)
-                self._last_start, self._last_revision = a, revision
+                self._last_start, self._last_edge, self._last_revision = (lo if i == 0 else a), a, revision
             out.append(e)
         if ev.final:
             self.reset()

@@ -88,6 +88,15 @@ def _open_text(path: Path):
         raise BagError(f'{path}: cannot read: {exc.strerror or exc}') from None
 
 
+def _cells(path: Path):
+    """(``path:line``, the line's whitespace-separated cells) of each non-blank line of a text file."""
+    with _open_text(path) as fh:
+        for lineno, line in enumerate(fh, 1):
+            cells = line.split()
+            if cells:
+                yield f'{path}:{lineno}', cells
+
+
 def _floats(cells: list[str], where: str) -> np.ndarray:
     try:
         v = np.array([float(c) for c in cells])
@@ -156,29 +165,24 @@ def read_utkinect(path: Path, labels: dict[str, list[tuple[str, int, int]]] | No
     last_frame, repeated = -1, 0
     n_cols = 1 + 3 * KINECT_V1.n_joints
     conf = np.full(KINECT_V1.n_joints, TRACKED, dtype=np.uint8)
-    with _open_text(path) as fh:
-        for lineno, line in enumerate(fh, 1):
-            cells = line.split()
-            if not cells:
-                continue
-            where = f'{path}:{lineno}'
-            if len(cells) != n_cols:
-                raise BagError(f'{where}: {len(cells)} values; expected {n_cols} (frame number, then x y z of the '
-                               f'{KINECT_V1.n_joints} Kinect v1 joints)')
-            v = _floats(cells, where)
-            if v[0] != int(v[0]) or v[0] < 0:
-                raise BagError(f'{where}: frame number {cells[0]!r} is not a non-negative integer')
-            frame_no = int(v[0])
-            if frame_no <= last_frame:
-                if frame_no < last_frame:
-                    raise BagError(f'{where}: frame number {frame_no} after {last_frame}')
-                repeated += 1
-                continue
-            last_frame = frame_no
-            stamp_ns = round(frame_no / UTKINECT_FPS * 1e9)
-            frames.append(SkeletonFrame(stamp_ns=stamp_ns, body_id=body_id, layout=KINECT_V1,
-                                        positions=v[1:].reshape(KINECT_V1.n_joints, 3), confidence=conf.copy(),
-                                        frame_id=KINECT_V1.frame_id))
+    for where, cells in _cells(path):
+        if len(cells) != n_cols:
+            raise BagError(f'{where}: {len(cells)} values; expected {n_cols} (frame number, then x y z of the '
+                           f'{KINECT_V1.n_joints} Kinect v1 joints)')
+        v = _floats(cells, where)
+        if v[0] != int(v[0]) or v[0] < 0:
+            raise BagError(f'{where}: frame number {cells[0]!r} is not a non-negative integer')
+        frame_no = int(v[0])
+        if frame_no <= last_frame:
+            if frame_no < last_frame:
+                raise BagError(f'{where}: frame number {frame_no} after {last_frame}')
+            repeated += 1
+            continue
+        last_frame = frame_no
+        stamp_ns = round(frame_no / UTKINECT_FPS * 1e9)
+        frames.append(SkeletonFrame(stamp_ns=stamp_ns, body_id=body_id, layout=KINECT_V1,
+                                    positions=v[1:].reshape(KINECT_V1.n_joints, 3), confidence=conf.copy(),
+                                    frame_id=KINECT_V1.frame_id))
     if not frames:
         raise BagError(f'{path}: no skeleton lines')
     if repeated:
@@ -290,15 +294,10 @@ def read_msr_action3d(path: Path, body_id: int = 1) -> Imported:
     label = MSR_ACTIONS[action - 1] if 1 <= action <= len(MSR_ACTIONS) else name
     order = [KINECT_V1.index(j) for j in MSR_JOINTS]
     rows: list[np.ndarray] = []
-    with _open_text(path) as fh:
-        for lineno, line in enumerate(fh, 1):
-            cells = line.split()
-            if not cells:
-                continue
-            where = f'{path}:{lineno}'
-            if len(cells) != 4:
-                raise BagError(f'{where}: {len(cells)} values; expected 4 (x y z c of one joint, 20 lines a frame)')
-            rows.append(_floats(cells, where))
+    for where, cells in _cells(path):
+        if len(cells) != 4:
+            raise BagError(f'{where}: {len(cells)} values; expected 4 (x y z c of one joint, 20 lines a frame)')
+        rows.append(_floats(cells, where))
     if not rows:
         raise BagError(f'{path}: no joint lines')
     if len(rows) % len(MSR_JOINTS):

@@ -488,18 +488,25 @@ def _import_each(items: Sequence[tuple[Path, object]], convert) -> int:
     return 1 if failed or not items else 0
 
 
+def _input_files(paths: Sequence[str], pattern: str, what: str) -> tuple[list[Path], int]:
+    """The files given and those matching ``pattern`` in the folders given; a folder without any is one
+    ``failed:`` line (counted: the second value)."""
+    files: list[Path] = []
+    empty = 0
+    for p in map(Path, paths):
+        found = sorted(p.glob(pattern)) if p.is_dir() else [p]
+        if not found:
+            empty += 1
+            print(f'failed: {p}: no {what} files', file=sys.stderr)
+        files += found
+    return files, empty
+
+
 def run_import_utkinect(args: argparse.Namespace) -> int:
     from ..real_formats import UTKINECT_NAME, read_utkinect, read_utkinect_labels
 
     check_topic_name(args.topic)
-    files: list[Path] = []
-    empty = 0
-    for p in map(Path, args.paths):
-        found = sorted(p.glob('joints_s*_e*.txt')) if p.is_dir() else [p]
-        if not found:
-            empty += 1
-            print(f'failed: {p}: no joints_sXX_eYY.txt files', file=sys.stderr)
-        files += found
+    files, empty = _input_files(args.paths, 'joints_s*_e*.txt', 'joints_sXX_eYY.txt')
     label_cache: dict[Path, dict | None] = {}
 
     def labels_for(f: Path) -> dict | None:
@@ -521,14 +528,7 @@ def run_import_msr_action3d(args: argparse.Namespace) -> int:
     from ..real_formats import read_msr_action3d
 
     check_topic_name(args.topic)
-    files: list[Path] = []
-    empty = 0
-    for p in map(Path, args.paths):
-        found = sorted(p.glob('a*_s*_e*_skeleton3D.txt')) if p.is_dir() else [p]
-        if not found:
-            empty += 1
-            print(f'failed: {p}: no aXX_sYY_eZZ_skeleton3D.txt files', file=sys.stderr)
-        files += found
+    files, empty = _input_files(args.paths, 'a*_s*_e*_skeleton3D.txt', 'aXX_sYY_eZZ_skeleton3D.txt')
 
     def convert(f: Path, _item: object) -> str:
         rec = read_msr_action3d(f)

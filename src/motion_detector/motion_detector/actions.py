@@ -46,6 +46,10 @@ ACTION_ROLES: tuple[tuple[str, ...], ...] = (
 )
 #: The segmenter's own velocity average covers only the current frame: the activity is already a windowed one.
 INNER_WINDOW_S = 1e-6
+#: Offline, an idle block of the activity line ends after this many frames that may start a movement, those
+#: whose activity is above ``LOWEST_START`` times the lowest threshold (a margin for the line's rounding): a
+#: block's length changes only the work, never the result (:meth:`MotionSegmenter.advance_idle`).
+IDLE_CANDIDATES, LOWEST_START = 4, 0.999
 
 
 def action_joints(layout: Layout) -> list[str]:
@@ -147,6 +151,18 @@ def hand_piece(t: np.ndarray, hand: np.ndarray, start: float, end: float, at: fl
     return Event('end', at, segment=seg, span=(start, end))
 
 
+def stream_start_s(cfg: DetectorConfig) -> float:
+    """How close to a stream's first frame a movement's start must be for it to start at that frame.
+
+    The activity of a frame needs a reference ``window_s`` back, so nothing moves for the first ``window_s`` of a
+    stream, and a movement already in progress when the stream begins (a clip cut in the action, a body that
+    comes into view moving) was found ``window_s`` late, plus what the boundary refinement may move
+    (``refine_s``, its speeds averaged over ``refine_window_s``). MSR Action3D's clips: starts a median 0.47 s
+    late, 65 of 543 by more than 0.5 s; at the first frame, 92.9 % of the clips have both boundaries within 0.5 s
+    (84.1 % before)."""
+    return cfg.window_s + cfg.refine_s + cfg.refine_window_s / 2
+
+
 def make_splitter(cfg: DetectorConfig) -> Splitter:
     """The change-point splitter of a profile's movements (:mod:`motion_detector.changes`)."""
     return Splitter(cfg.split_penalty, cfg.min_duration_s)
@@ -167,6 +183,7 @@ class ActionSegmenter:
         self._hand_t: deque[float] = deque()
         self._hand: deque[np.ndarray] = deque()
         self._kind: deque[np.ndarray] = deque()
+        self._first_t: float | None = None
 
     @property
     def cfg(self) -> DetectorConfig:
@@ -191,6 +208,7 @@ class ActionSegmenter:
         self._hand_t.clear()
         self._hand.clear()
         self._kind.clear()
+        self._first_t = None
 
     @property
     def state(self) -> str:
@@ -211,6 +229,8 @@ class ActionSegmenter:
         position in common axes (:func:`motion_detector.person_frame.torso_point`; None when untracked)."""
         if self.inner.last_t is not None and t <= self.inner.last_t:
             raise ValueError(f'time must increase ({t} after {self.inner.last_t})')
+        if self._first_t is None:
+            self._first_t = t
         events = self._gap(t)
         a = None if points is None else self.signal.push(t, points)
         if a is not None:
@@ -254,7 +274,8 @@ class ActionSegmenter:
 
         out: list[Event] = []
         for ev in events:
-            out += self.splitter.split(ev, stream, lambda a, b, at=ev.t: hand_piece(t, hand, a, b, at))
+            out += self.splitter.split(ev, stream, lambda a, b, at=ev.t: hand_piece(t, hand, a, b, at),
+                                       self._first_t, stream_start_s(self.cfg))
         return out
 
 
@@ -361,7 +382,8 @@ def detect_actions(t: np.ndarray, points: np.ndarray, hand: np.ndarray, torso: n
 
     def take(events: list[Event]) -> None:
         for ev in events:
-            for piece in splitter.split(ev, stream, lambda a, b, at=ev.t: hand_piece(t, hand_p, a, b, at)):
+            for piece in splitter.split(ev, stream, lambda a, b, at=ev.t: hand_piece(t, hand_p, a, b, at),
+                                        float(t[0]), stream_start_s(config)):
                 if piece.kind == 'end':
                     keep_revision(segments, piece.segment, piece.revision)
                 elif piece.kind == 'drop':
@@ -381,11 +403,18 @@ def detect_actions(t: np.ndarray, points: np.ndarray, hand: np.ndarray, torso: n
         activity = activity_many(t, joints_p, config.window_s, config.max_bridge_s)
         line = line_positions(t, activity)
         inner = MotionSegmenter(inner_config(config))
+        # Frames whose activity may start a movement (none below the lowest threshold the segmenter can have).
+        may_start = np.flatnonzero(activity > LOWEST_START * min(config.min_threshold, config.threshold))
         k, block = 0, FIRST_BLOCK
         while k < n:
             if inner.state == IDLE:
                 _check(n, k, progress, cancelled)
                 b1 = min(n, k + block)
+                # A block ends a few frames past the first that may start a movement: usually one of the first
+                # does, and advance_idle's work on the frames after it would be thrown away (it was 60 % of it).
+                c = int(np.searchsorted(may_start, k)) + IDLE_CANDIDATES
+                if c < may_start.size:
+                    b1 = min(b1, int(may_start[c]) + 1)
                 m = inner.advance_idle(t[k:b1], line[k:b1])
                 if m == b1 - k:
                     k, block = b1, min(2 * block, MAX_BLOCK)

@@ -144,6 +144,16 @@ def register(sub) -> None:
     _import_outputs(p)
     p.set_defaults(func=run_import_utkinect)
 
+    p = sub.add_parser('import-msr-action3d', help='import MSR Action3D skeleton clips (one action each) into bags',
+                       description='Each aXX_sYY_eZZ_skeleton3D.txt (real-world coordinates, 20 joints, 15 Hz) '
+                                   'becomes the bag OUT/aXX_sYY_eZZ as Kinect v1 frames, the whole clip one tag '
+                                   'named after its action. A bad file is one line and the import goes on; the '
+                                   'exit status is then 1.')
+    p.add_argument('paths', nargs='+', metavar='PATH', help='aXX_sYY_eZZ_skeleton3D.txt files or folders holding them')
+    p.add_argument('--out', required=True, help='folder for the bags (one per clip)')
+    _import_outputs(p)
+    p.set_defaults(func=run_import_msr_action3d)
+
     p = sub.add_parser('import-mocap-csv', help='import motion-capture joint-position CSVs (CMU, SFU, Berkeley '
                                                 'MHAD conversions) into bags',
                        description='Columns time (s), then <joint>.x,.y,.z (y up); a joint map config.json says '
@@ -479,18 +489,25 @@ def _import_each(items: Sequence[tuple[Path, object]], convert) -> int:
     return 1 if failed or not items else 0
 
 
+def _input_files(paths: Sequence[str], pattern: str, what: str) -> tuple[list[Path], int]:
+    """The files given and those matching ``pattern`` in the folders given; a folder without any is one
+    ``failed:`` line (counted: the second value)."""
+    files: list[Path] = []
+    empty = 0
+    for p in map(Path, paths):
+        found = sorted(p.glob(pattern)) if p.is_dir() else [p]
+        if not found:
+            empty += 1
+            print(f'failed: {p}: no {what} files', file=sys.stderr)
+        files += found
+    return files, empty
+
+
 def run_import_utkinect(args: argparse.Namespace) -> int:
     from ..real_formats import UTKINECT_NAME, read_utkinect, read_utkinect_labels
 
     check_topic_name(args.topic)
-    files: list[Path] = []
-    empty = 0
-    for p in map(Path, args.paths):
-        found = sorted(p.glob('joints_s*_e*.txt')) if p.is_dir() else [p]
-        if not found:
-            empty += 1
-            print(f'failed: {p}: no joints_sXX_eYY.txt files', file=sys.stderr)
-        files += found
+    files, empty = _input_files(args.paths, 'joints_s*_e*.txt', 'joints_sXX_eYY.txt')
     label_cache: dict[Path, dict | None] = {}
 
     def labels_for(f: Path) -> dict | None:
@@ -504,6 +521,20 @@ def run_import_utkinect(args: argparse.Namespace) -> int:
         m = UTKINECT_NAME.search(f.name)
         return _write_imported(rec, Path(args.out) / (m.group(1) if m else f.stem), args,
                                f'UTKinect-Action3D {f.name} (movrec import-utkinect)')
+
+    return max(_import_each([(f, None) for f in files], convert), 1 if empty else 0)
+
+
+def run_import_msr_action3d(args: argparse.Namespace) -> int:
+    from ..real_formats import read_msr_action3d
+
+    check_topic_name(args.topic)
+    files, empty = _input_files(args.paths, 'a*_s*_e*_skeleton3D.txt', 'aXX_sYY_eZZ_skeleton3D.txt')
+
+    def convert(f: Path, _item: object) -> str:
+        rec = read_msr_action3d(f)
+        return _write_imported(rec, Path(args.out) / rec.name, args,
+                               f'MSR Action3D {f.name} (movrec import-msr-action3d)')
 
     return max(_import_each([(f, None) for f in files], convert), 1 if empty else 0)
 

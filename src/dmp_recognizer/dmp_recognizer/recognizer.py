@@ -30,11 +30,16 @@ the training demos, where the choices were made; see ``movrec experiment thesis`
   query is learned once; it closed the gap to DTW on broken-pen data.
 
 - early recognition (``recognize(..., partial=True)``) compares the part of a movement seen
-  so far, preprocessed on its own, with the beginnings (20 %, 30 %, ... 90 %) of the training
-  examples: on the canonical split 78 % correct at half of a letter, against 23 % when the half
-  is compared with whole letters. Beginnings keep their aspect ratio (``prefix_scale='joint'``:
-  one factor for all coordinates, made from the raw training examples): a stroke that goes
-  mostly right is no longer blown up into a diagonal by scaling its small vertical range to 1.
+  so far, preprocessed on its own, with the beginnings (20 %, 25 %, ... 95 %, 100 %) of the training
+  examples: on the canonical split 85.8 % correct at half of a letter (point by point, ``movrec evaluate
+  --early``), against 23 % when the half is compared with whole letters. Beginnings keep their
+  aspect ratio (``prefix_scale='joint'``: one factor for all coordinates, made from the raw training
+  examples): a stroke that goes mostly right is no longer blown up into a diagonal by scaling its
+  small vertical range to 1.
+  A beginning's squared distance is multiplied by ``fraction ** -prefix_length_prior``
+  (:func:`prefix_length_weights`): when a movement in progress matches the first half of one letter
+  about as well as the first quarter of another, the one that explains more of its letter wins
+  (the errors at half a letter were mostly the beginning of another class a third to a half as far in).
 
 - scores: softmax(-log(distance) / T) with T fitted on the training examples left out one at a
   time; the confidence of a right answer is about 0.99, of a wrong one 0.45 (canonical test
@@ -75,7 +80,7 @@ THESIS = {
     'feature': 'weights', 'weight_scaling': 'minmax', 'distance': 'l1',
     'template': 'mean_trajectory', 'augment': 0, 'warp_strength': 0.0,
     'prefix_fractions': [], 'prefix_copies': 0, 'smooth_s': 0.0, 'prefix_scale': 'range',
-    'augment_writers': 0, 'writer_degrees': 30.0,
+    'prefix_length_prior': 0.0, 'augment_writers': 0, 'writer_degrees': 30.0,
 }
 #: Beginnings compared with a movement in progress (``prefix_scale`` other than ``scale``: 1.0 too, since
 #: the whole templates are then in other units). Every 5 %: the one nearest to how much of the movement was
@@ -83,7 +88,21 @@ THESIS = {
 #: never the canonical test letters), correct at 30 / 50 / 70 % seen: in the joint scale every 10 % 66.7 /
 #: 89.2 / 90.0 %, every 5 % 68.3 / 89.2 / 90.0 % (range-scaled every 10 %, seeds 100-101: 53.8 / 76.7 / 89.2 %;
 #: also tried, no better: arc-length resampling, writer-variation copies, a prior on the elapsed time).
-PREFIX_FRACTIONS = [round(0.05 * k, 2) for k in range(2, 20)]
+#: From 20 % (issue 24): the 10 and 15 % beginnings, nearly straight strokes, were the nearest beginning of
+#: letters that a prefix was not; without them the mean curve on random splits (seeds 100-104) and within
+#: the training demonstrations (each left out in turn) went 55.6 / 68.1 / 79.8 -> 57.2 / 69.9 / 80.2 % at
+#: 20 / 30 / 40 %, the same from 50 % on.
+PREFIX_FRACTIONS = [round(0.05 * k, 2) for k in range(4, 20)]
+#: Exponent of the penalty on short beginnings (:func:`prefix_length_weights`). Chosen with the fractions above,
+#: on the same splits (never the canonical test letters), as the largest one whose mean curve is nowhere
+#: below the curve before issue 24 (55.6 / 68.1 / 79.8 / 87.7 / 92.1 / 93.4 / 93.5 / 94.1 % at 20 ... 90 %):
+#: 0.25 gave 56.0 / 69.5 / 80.3 / 88.9 / 92.1 / 93.8 / 94.0 / 94.3 % (without it, from 20 %: 57.2 / 69.9 / 80.2 /
+#: 87.7 / 92.1 / 93.4 / 93.5 / 94.1; 0.5: 54.3 / 69.1 / 80.5 / 89.2; 0.75: 53.2 / 68.2 / 80.0 / 90.0: later
+#: fractions gain what early ones lose). Also tried, no better: the k nearest
+#: training examples per class, per-class distance scales, weighting the recent points, the distance of the
+#: prefix's first half added (its beginning at half the fraction), a prior on the elapsed time against the
+#: class's durations (a gain on LASA, a loss where durations vary: lasa-transformed 53 -> 47 % at 100 %).
+PREFIX_LENGTH_PRIOR = 0.25
 DEFAULT = {
     'n_basis': 12, 'K': 25.0, 'D': 10.0, 'alpha': math.log(100.0), 'width': 0.0, 'spacing': 'time',
     'amplitude': 'none', 'amplitude_floor': 1e-10,
@@ -91,7 +110,7 @@ DEFAULT = {
     'feature': 'reproduction', 'weight_scaling': 'none', 'distance': 'l2',
     'template': 'examples', 'augment': 42, 'warp_strength': 0.08,
     'prefix_fractions': PREFIX_FRACTIONS, 'prefix_copies': 4, 'smooth_s': 0.05, 'prefix_scale': 'joint',
-    'augment_writers': 0, 'writer_degrees': 30.0,
+    'prefix_length_prior': PREFIX_LENGTH_PRIOR, 'augment_writers': 0, 'writer_degrees': 30.0,
 }
 CONFIGS = {'thesis': THESIS, 'default': DEFAULT}
 TEMPLATES = ('mean_trajectory', 'class_mean_weights', 'examples')
@@ -177,6 +196,11 @@ class DmpRecognizer(Recognizer):
             raise ValueError(f'template must be one of {TEMPLATES}')
         if config['feature'] == 'reproduction' and config['fit'] != 'trajectory':
             raise ValueError('feature="reproduction" needs fit="trajectory"')
+        prior = float(config['prefix_length_prior'])
+        if not (math.isfinite(prior) and prior >= 0.0):
+            raise ValueError(f'prefix_length_prior must be a finite number >= 0, not {config["prefix_length_prior"]!r}')
+        if any(not 0.0 < float(f) <= 1.0 for f in config['prefix_fractions']):
+            raise ValueError('prefix_fractions must lie in (0, 1]')
         DmpParameters(**{k: config[k] for k in _DMP_KEYS})  # validates
         return config
 
@@ -266,7 +290,8 @@ class DmpRecognizer(Recognizer):
         self._templates = np.asarray(feats, dtype=float)[order]
         self._template_class = np.asarray(owners, dtype=int)[order]
         self._prefix_scale = c['scale']  # until _fit_online makes them from the raw examples in prefix_scale
-        self._prefix_templates, self._prefix_class = self._make_prefix_templates(trajectories, labels, rng)
+        self._prefix_templates, self._prefix_class, self._prefix_fraction = self._make_prefix_templates(
+            trajectories, labels, rng)
         self._prepare()
         self._temperature = self._calibrate(trajectories, labels_arr, np.asarray(groups)[order])
         return {'templates': len(self._templates), 'prefix_templates': len(self._prefix_templates),
@@ -283,7 +308,7 @@ class DmpRecognizer(Recognizer):
             return {}
         xs = [preprocess_sample(s, **{**self.preprocessing, 'scale': scale}) for s in samples]
         rng = np.random.default_rng(int(c['seed']) + 1)
-        self._prefix_templates, self._prefix_class = self._make_prefix_templates(
+        self._prefix_templates, self._prefix_class, self._prefix_fraction = self._make_prefix_templates(
             xs, [s.label for s in samples], rng, scale)
         self._prefix_scale = scale
         self._prepare()
@@ -300,8 +325,9 @@ class DmpRecognizer(Recognizer):
         return result
 
     def _make_prefix_templates(self, trajectories, labels, rng, scale: str | None = None
-                               ) -> tuple[np.ndarray, np.ndarray]:
-        """Templates of the beginnings of each training example, for early recognition.
+                               ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Templates of the beginnings of each training example, for early recognition: features, classes and
+        the fraction of its example each one is.
 
         The first fraction f of a movement, preprocessed on its own (resampled, start at 0,
         range 1), is what a recognizer sees of a movement in progress; these templates are
@@ -310,7 +336,7 @@ class DmpRecognizer(Recognizer):
         c = self.config
         scale = scale or c['scale']
         fractions = [*c['prefix_fractions'], *([1.0] if scale != c['scale'] else [])]
-        feats, owners = [], []
+        feats, owners, seen = [], [], []
         for x, lab in zip(trajectories, labels):
             k = self.class_names.index(lab)
             copies = [x, *random_time_warps(x, int(c['prefix_copies']), float(c['warp_strength']), rng)]
@@ -318,10 +344,12 @@ class DmpRecognizer(Recognizer):
                 for fraction in fractions:
                     feats.append(self.features(head(xi, fraction, float(c['duration']), c['translate'], scale)))
                     owners.append(k)
+                    seen.append(float(fraction))
         if not feats:
-            return np.zeros((0, self._templates.shape[1])), np.zeros(0, dtype=int)
+            return np.zeros((0, self._templates.shape[1])), np.zeros(0, dtype=int), np.zeros(0)
         order = np.argsort(owners, kind='stable')
-        return np.asarray(feats, dtype=float)[order], np.asarray(owners, dtype=int)[order]
+        return (np.asarray(feats, dtype=float)[order], np.asarray(owners, dtype=int)[order],
+                np.asarray(seen, dtype=float)[order])
 
     def _prepare(self) -> None:
         """Derived lookup state: class offsets for a per-class minimum, squared template norms."""
@@ -341,12 +369,17 @@ class DmpRecognizer(Recognizer):
             own_scale = self._prefix_scale != self.config['scale']  # whole templates are in other units then
             both = self._prefix_templates if own_scale else np.concatenate([self._templates, self._prefix_templates])
             owner = self._prefix_class if own_scale else np.concatenate([self._template_class, self._prefix_class])
+            seen = self._prefix_fraction if own_scale else np.concatenate(
+                [np.ones(len(self._templates)), self._prefix_fraction])
             order = np.argsort(owner, kind='stable')
-            both, owner = both[order], owner[order]
+            both, owner, seen = both[order], owner[order], seen[order]
             offsets = np.concatenate([[0], np.cumsum(np.bincount(owner, minlength=len(self.class_names)))[:-1]])
-            # As the final distances: float32, ||t||^2 - 2 t.f per template (one matrix-vector product).
+            # As the final distances: float32, ||t||^2 - 2 t.f per template (one matrix-vector product), then
+            # ||f||^2 and each beginning's length weight (None when every weight is 1: the per-class minimum first).
+            weights = prefix_length_weights(seen, float(self.config.get('prefix_length_prior', 0.0)))
             self._partial = (both, offsets, both.astype(np.float32),
-                             np.einsum('ij,ij->i', both, both).astype(np.float32))
+                             np.einsum('ij,ij->i', both, both).astype(np.float32),
+                             None if np.all(weights == 1.0) else weights.astype(np.float32))
 
     def _class_distances(self, f: np.ndarray) -> np.ndarray:
         """Distance from features ``f`` to each class: to its nearest template."""
@@ -418,21 +451,26 @@ class DmpRecognizer(Recognizer):
     def partial_class_scores(self, x: np.ndarray) -> np.ndarray:
         if self._partial is None:
             return self.class_scores(x)
-        templates, offsets, templates32, sq_norms = self._partial
+        templates, offsets, templates32, sq_norms, weights = self._partial
         f = self.features(x)
         if self.config['distance'] == 'l2':
             f32 = f.astype(np.float32)
-            best = np.minimum.reduceat(sq_norms - 2.0 * (templates32 @ f32), offsets).astype(float)
-            d = np.maximum(best + float(f32 @ f32), 0.0)
+            partial = sq_norms - 2.0 * (templates32 @ f32)
+            if weights is None:
+                best = np.minimum.reduceat(partial, offsets).astype(float)
+                d = np.maximum(best + float(f32 @ f32), 0.0)
+            else:
+                d = np.minimum.reduceat(np.maximum(partial + f32 @ f32, 0.0) * weights, offsets).astype(float)
         else:
-            d = np.minimum.reduceat(np.abs(templates - f).sum(axis=1), offsets)
+            d = np.abs(templates - f).sum(axis=1)
+            d = np.minimum.reduceat(d if weights is None else d * weights, offsets)
         return softmax(self._logits(d) / self._temperature)
 
     # -- persistence ------------------------------------------------------------------------------
     def get_arrays(self) -> dict[str, np.ndarray]:
         return {'templates': self._templates, 'template_class': self._template_class,
                 'prefix_templates': self._prefix_templates, 'prefix_class': self._prefix_class,
-                'temperature': np.array([self._temperature]),
+                'prefix_fraction': self._prefix_fraction, 'temperature': np.array([self._temperature]),
                 'prefix_own_scale': np.array([float(self._prefix_scale != self.config['scale'])])}
 
     def set_arrays(self, arrays: dict[str, np.ndarray]) -> None:
@@ -442,17 +480,38 @@ class DmpRecognizer(Recognizer):
         self._temperature = float(np.asarray(arrays['temperature']).reshape(-1)[0])
         self._prefix_templates = np.asarray(arrays['prefix_templates'], dtype=float)
         self._prefix_class = np.asarray(arrays['prefix_class'], dtype=int)
+        # Absent in model files made before the length prior: every beginning weighs 1 there, as it did.
+        self._prefix_fraction = np.asarray(arrays.get('prefix_fraction', np.ones(len(self._prefix_class))),
+                                           dtype=float).reshape(-1)
         own = float(np.asarray(arrays.get('prefix_own_scale', [0.0])).reshape(-1)[0])  # absent in older files
         self._prefix_scale = str(self.config.get('prefix_scale', self.config['scale'])) if own else self.config['scale']
         if self._templates.ndim != 2 or len(self._templates) != len(self._template_class):
             raise ValueError('templates and their classes do not match')
-        if len(self._prefix_templates) != len(self._prefix_class):
-            raise ValueError('prefix templates and their classes do not match')
+        if len(self._prefix_templates) != len(self._prefix_class) or len(self._prefix_fraction) != len(
+                self._prefix_class):
+            raise ValueError('prefix templates, their classes and fractions do not match')
+        if np.any(~np.isfinite(self._prefix_fraction)) or np.any(self._prefix_fraction <= 0.0):
+            raise ValueError('prefix fractions must be positive')
         self._prepare()
 
     def n_learned_parameters(self) -> int:
         """Thesis equation 19: N_Gaussians x d (per class)."""
         return int(self.config['n_basis']) * int(self.n_dims or 2)
+
+
+def prefix_length_weights(fractions: np.ndarray, prior: float) -> np.ndarray:
+    """Factor on the squared distance to a beginning that is ``fraction`` of its letter: ``fraction ** -prior``
+    (1 for a whole letter, more for a shorter beginning).
+
+    Why: a short beginning is a simple stroke that many letters share, so some class's short beginning is
+    often nearer to a movement in progress by chance than the right class's longer one; the factor prefers,
+    among beginnings that match about as well, the one that explains more of its letter. It uses no time
+    and no size, so it holds for writers of any speed and scale.
+    """
+    fractions = np.asarray(fractions, dtype=float)
+    if prior < 0 or np.any(fractions <= 0):
+        raise ValueError('prefix fractions must be positive and the prior at least 0')
+    return fractions ** -float(prior)
 
 
 def minmax_scale(w: np.ndarray) -> np.ndarray:

@@ -1,10 +1,10 @@
 import numpy as np
 import pytest
 
-from dmp_recognizer.recognizer import DmpRecognizer, minmax_scale
+from dmp_recognizer.recognizer import DmpRecognizer, minmax_scale, prefix_length_weights
 from movement_common.corruption import parse_condition
 from movement_common.datasets import load_lasa
-from movement_common.metrics import evaluate
+from movement_common.metrics import early_curve, evaluate
 from movement_common.model_io import ModelFileError, save_model
 
 SHAPES = ['GShape', 'Sine', 'Zshape', 'WShape', 'Angle', 'Spoon']
@@ -137,3 +137,78 @@ def test_beginnings_keep_their_proportions(tmp_path):
     loaded = DmpRecognizer.load(tmp_path / 'dmp.npz')
     np.testing.assert_array_equal(loaded.recognize(*half(test[0]), partial=True).scores,
                                   rec.recognize(*half(test[0]), partial=True).scores)
+
+
+def _long_or_short(seed: int, per_class: int) -> list:
+    """Two classes that begin with the same straight stroke: 'long' keeps to it for 70 % of its time, 'short'
+    for 30 %, and then each turns up. Half of a 'long' letter is straight, as the first 30 % of a 'short' one."""
+    from movement_common.trajectory import Sample
+
+    rng = np.random.default_rng(seed)
+    out = []
+    for label, turn in (('long', 0.7), ('short', 0.3)):
+        for _ in range(per_class):
+            t = np.linspace(0.0, rng.uniform(1.5, 2.5), 200)
+            u = t / t[-1]
+            up = np.clip((u - turn) / (1 - turn), 0.0, 1.0)
+            x = np.column_stack([np.minimum(u, turn) / turn + 0.5 * np.sin(0.5 * np.pi * up),
+                                 0.8 * (1 - np.cos(0.5 * np.pi * up))])
+            x = x * rng.uniform(0.9, 1.1) + rng.normal(0.0, 0.003, x.shape)
+            out.append(Sample(label, t, x, f'{label}:{len(out)}'))
+    return out
+
+
+def test_a_beginning_goes_to_the_letter_it_covers_more_of():
+    """Issue 24: 40-60 % of a 'long' letter is its straight first stroke, as the first 30 % of a 'short' one; the
+    early curve (point by point, as a node's partials) gives it to 'long' more often than not, and the 'short'
+    ones stay right once they turn. Before the length prior (and with the 10/15 % beginnings) the 'long' ones
+    went mostly to 'short': 76 of 180 read-outs right at 40, 50 and 60 % (42 %; now 112, 62 %)."""
+    rec = DmpRecognizer('default').fit_samples(_long_or_short(0, 6))
+    longs, shorts = [], []
+    for seed in (1, 2, 3):
+        test = _long_or_short(seed, 20)
+        longs.append(early_curve(rec, [s for s in test if s.label == 'long'], fractions=(0.4, 0.5, 0.6)))
+        shorts.append(early_curve(rec, [s for s in test if s.label == 'short'], fractions=(0.4, 0.5, 0.6)))
+    assert np.mean([v for c in longs for v in c.values()]) >= 0.55
+    assert np.mean([v for c in shorts for v in c.values()]) >= 0.9
+
+
+def test_prefix_length_weights_favour_longer_beginnings():
+    w = prefix_length_weights(np.array([0.25, 0.5, 1.0]), 0.5)
+    np.testing.assert_allclose(w, [2.0, np.sqrt(2.0), 1.0])
+    np.testing.assert_array_equal(prefix_length_weights(np.array([0.2, 1.0]), 0.0), [1.0, 1.0])
+    with pytest.raises(ValueError):
+        prefix_length_weights(np.array([0.0, 1.0]), 0.25)
+    with pytest.raises(ValueError):
+        prefix_length_weights(np.array([0.5]), -1.0)
+    for bad in ({'prefix_length_prior': -0.1}, {'prefix_length_prior': float('nan')}, {'prefix_fractions': [0.0]}):
+        with pytest.raises(ValueError):
+            DmpRecognizer('default', **bad)
+
+
+def test_equally_near_beginnings_go_to_the_longer_one(data):
+    """The partial's decision between two classes whose beginnings are exactly as near to a movement in progress:
+    the one that is more of its letter wins (without the prior the two tie). Every beginning keeps its fraction
+    in the model file; a file made before has none and weighs every beginning 1, as it did."""
+    train, _ = data
+    rec = DmpRecognizer('default').fit_samples(train)
+    query = rec._prefix_templates[0]
+    short, long_ = rec.class_names.index('Angle'), rec.class_names.index('GShape')
+    # One template per class: Angle's a fifth of its letter, GShape's half of it, both at the same distance.
+    arrays = rec.get_arrays()
+    offset = np.zeros_like(query)
+    offset[0] = 0.1
+    arrays['prefix_templates'] = np.array([query + offset if k in (short, long_) else query + 10.0
+                                           for k in range(len(rec.class_names))])
+    arrays['prefix_class'] = np.arange(len(rec.class_names))
+    arrays['prefix_fraction'] = np.array([0.2 if k == short else 0.5 for k in range(len(rec.class_names))])
+    rec.set_arrays(arrays)
+    linear = rec._linear_map()
+    x = np.linalg.lstsq(linear, query.reshape(rec.n_dims, -1).T, rcond=None)[0]  # a trajectory with these features
+    np.testing.assert_allclose(rec.features(x), query, atol=1e-6)
+    scores = rec.partial_class_scores(x)
+    assert int(np.argmax(scores)) == long_ and scores[long_] > scores[short]
+    del arrays['prefix_fraction']
+    rec.set_arrays(arrays)
+    scores = rec.partial_class_scores(x)
+    assert scores[long_] == pytest.approx(scores[short])

@@ -12,13 +12,20 @@ def register(sub) -> None:
     p = sub.add_parser('experiment', help='run the thesis experiments on LASA and write a report',
                        description='Tables 1-4 and figures 60, 64, 66, 71 of the thesis for the thesis and default '
                                    'DMP and HMM recognizers and a DTW-1NN reference: markdown, JSON and PNG plots.')
-    p.add_argument('name', choices=('thesis', 'beyond-lasa', 'open-set'),
+    p.add_argument('name', choices=('thesis', 'beyond-lasa', 'open-set', 'early'),
                    help='thesis: chapter IV on LASA; beyond-lasa: development sets of other movement data, each '
                         'recognizer trained and evaluated with movrec train/evaluate against DTW-1NN; open-set: '
                         'unknown for LASA classes held out of training and for generated shapes outside the '
-                        'vocabulary, against known letters kept, over a sweep of the open-set threshold')
+                        'vocabulary, against known letters kept, over a sweep of the open-set threshold; early: '
+                        'early-recognition curves on random 3/4 LASA splits (seeds 100 + SEED ...) and the training '
+                        'demonstrations left out in turn, never the canonical test letters (movrec/lab/early_dev.py)')
     p.add_argument('--splits', type=int, default=None,
-                   help='seeded random 3/4 LASA splits besides the canonical one (thesis: 10, beyond-lasa: 3)')
+                   help='seeded random 3/4 LASA splits besides the canonical one (thesis: 10, beyond-lasa: 3; '
+                        'early: 5, instead of it)')
+    p.add_argument('--recognizer', default='dmp', help='early: the recognizer (dmp, hmm, dtw)')
+    p.add_argument('--config', default='default', help='early: its configuration')
+    p.add_argument('--set', action='append', default=[], metavar='KEY=JSON',
+                   help='early: a recognizer option, e.g. --set prefix_length_prior=0.5 (repeatable)')
     p.add_argument('--sets', help='beyond-lasa: comma-separated development sets (default: all of '
                                   'movrec/lab/devsets.py, and lasa: its canonical and random splits)')
     p.add_argument('--data-dir', type=Path, help='beyond-lasa: where the sets are written (default: OUT/sets)')
@@ -38,9 +45,17 @@ def register(sub) -> None:
 
 def run(args: argparse.Namespace) -> int:
     if args.splits is None:
-        args.splits = 10 if args.name == 'thesis' else 3
+        args.splits = {'thesis': 10, 'early': 5}.get(args.name, 3)
     if args.splits < 0:
         raise ValueError('--splits must be 0 or more')
+    if args.name == 'early':
+        from ..lab import early_dev
+
+        seeds = [100 + args.seed + k for k in range(args.splits)]
+        report = early_dev.main(args.out, args.recognizer, args.config, early_dev.parse_overrides(args.set), seeds)
+        print(report.read_text())
+        print(f'report: {report}')
+        return 0
     if args.name == 'open-set':
         from ..lab import open_set_eval
 

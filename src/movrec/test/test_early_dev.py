@@ -1,5 +1,5 @@
 """The development splits of early recognition (movrec/lab/early_dev.py): never the canonical test letters in the
-leave-out splits, seeded random splits, options parsed strictly, curves averaged over letters."""
+leave-out splits, seeded random splits, options parsed strictly, curves averaged over the splits."""
 
 import pytest
 
@@ -32,13 +32,12 @@ def test_options_are_json_values():
             parse_overrides([bad])
 
 
-def test_the_mean_curve_weighs_every_letter_alike():
+def test_the_mean_curve_weighs_every_split_alike():
     result = development_curves('dmp', overrides={'prefix_copies': 0, 'augment': 0}, seeds=(100,), shapes=SHAPES,
                                 log=lambda line: None)
     assert result['letters'] == sum(s['letters'] for s in result['splits'].values()) == 4 * 3 + 3 * 3
     for k, v in result['mean'].items():
-        weighted = sum(s['curve'][k] * s['letters'] for s in result['splits'].values()) / result['letters']
-        assert v == pytest.approx(weighted, abs=0.01)
+        assert v == pytest.approx(sum(s['curve'][k] for s in result['splits'].values()) / 4, abs=0.01)
     assert result['mean']['1'] >= 90.0  # three easy shapes, whole letters
     with pytest.raises(ValueError):
         development_curves('dmp', overrides={'no_such_option': 1}, seeds=(100,), shapes=SHAPES)

@@ -4,7 +4,8 @@ Where the defaults of the partials are chosen (issue 24: the DMP's ``prefix_leng
 from 20 %): seeded random 3/4 LASA splits (3 demonstrations per shape train, the other 4 test; seeds 100-104,
 apart from the thesis experiment's 0-9) and the canonical training demonstrations 1-3, each left out in turn
 (2 train, 1 test per shape). Each curve is :func:`movement_common.metrics.early_curve` (point by point at the
-letters' own timing, as a node's partials); the choice is made on their mean, letters weighted alike. The
+letters' own timing, as a node's partials); the choice is made on their mean, each split weighing alike (the
+three small leave-out splits as much as a random one: they are the only ones without any test demo). The
 canonical test letters are measured once afterwards with ``movrec evaluate --early``.
 """
 
@@ -38,19 +39,20 @@ def development_splits(seeds: Sequence[int] = SEEDS, shapes: Sequence[str] | Non
 
 def development_curves(kind: str = 'dmp', config: str = 'default', overrides: dict | None = None,
                        seeds: Sequence[int] = SEEDS, shapes: Sequence[str] | None = None, log=print) -> dict:
-    """Each split's early curve and their mean weighted by letters (fractions as text keys, in %)."""
+    """Each split's early curve and their mean, each split alike (fractions as text keys, in %)."""
     splits: dict[str, dict] = {}
     totals: dict[str, float] = {}
     n = 0
-    for name, train, test in development_splits(seeds, shapes):
+    runs = development_splits(seeds, shapes)
+    for name, train, test in runs:
         rec = recognizer_class(kind)(config, **(overrides or {})).fit_samples(train)
         curve = early_curve(rec, test)
         splits[name] = {'letters': len(test), 'curve': {k: round(100 * v, 2) for k, v in curve.items()}}
         for k, v in curve.items():
-            totals[k] = totals.get(k, 0.0) + v * len(test)
+            totals[k] = totals.get(k, 0.0) + v / len(runs)
         n += len(test)
         log(f'  {name}: ' + ' '.join(f'{k}:{100 * v:.1f}' for k, v in curve.items()))
-    mean = {k: round(100 * v / max(1, n), 2) for k, v in totals.items()}
+    mean = {k: round(100 * v, 2) for k, v in totals.items()}
     return {'kind': kind, 'config': config, 'overrides': overrides or {}, 'letters': n, 'mean': mean,
             'splits': splits}
 
@@ -83,7 +85,8 @@ def main(out: Path, kind: str, config: str, overrides: dict, seeds: Sequence[int
         'each fraction of the letter, point by point. Never the canonical test letters.', '',
         '| split (letters) | ' + ' | '.join(f'{float(k):.0%}' for k in keys) + ' |',
         '|---|' + '---|' * len(keys), *rows,
-        f'| **mean** ({result["letters"]}) | ' + ' | '.join(f'**{result["mean"][k]:.1f}**' for k in keys) + ' |', ''])
+        f'| **mean of the splits** ({result["letters"]} letters) | '
+        + ' | '.join(f'**{result["mean"][k]:.1f}**' for k in keys) + ' |', ''])
     path = out / 'early.md'
     path.write_text(text)
     return path

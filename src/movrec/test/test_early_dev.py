@@ -41,3 +41,13 @@ def test_the_mean_curve_weighs_every_split_alike():
     assert result['mean']['1'] >= 90.0  # three easy shapes, whole letters
     with pytest.raises(ValueError):
         development_curves('dmp', overrides={'no_such_option': 1}, seeds=(100,), shapes=SHAPES)
+
+
+def test_the_command_refuses_bad_options_and_outputs_before_training(tmp_path, capsys):
+    from movrec import cli
+
+    assert cli.main(['experiment', 'early', '--set', 'prefix_length_prior', '--out', str(tmp_path / 'a')]) == 2
+    assert 'KEY=VALUE' in capsys.readouterr().err
+    (tmp_path / 'file').write_text('')
+    assert cli.main(['experiment', 'early', '--out', str(tmp_path / 'file')]) == 2
+    assert 'not a directory' in capsys.readouterr().err

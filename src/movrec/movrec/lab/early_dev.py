@@ -17,6 +17,7 @@ from pathlib import Path
 
 from movement_common.datasets import LASA_TRAIN_DEMOS, load_lasa, random_split
 from movement_common.metrics import early_curve
+from movement_common.outputs import check_output_dir, write_json, write_text
 from movement_common.trajectory import Sample
 
 from ..registry import recognizer_class
@@ -73,9 +74,10 @@ def parse_overrides(items: Sequence[str]) -> dict:
 
 def main(out: Path, kind: str, config: str, overrides: dict, seeds: Sequence[int]) -> Path:
     """Run the curves, write ``early.json`` and ``early.md`` to ``out``; the markdown file's path."""
+    check_output_dir(out, 'report directory')  # before the minutes of training, not after
     result = development_curves(kind, config, overrides, seeds)
     out.mkdir(parents=True, exist_ok=True)
-    (out / 'early.json').write_text(json.dumps(result, indent=1) + '\n')
+    write_json(out / 'early.json', result, 'early-recognition report')
     keys = list(result['mean'])
     rows = [f'| {name} ({s["letters"]}) | ' + ' | '.join(f'{s["curve"][k]:.1f}' for k in keys) + ' |'
             for name, s in result['splits'].items()]
@@ -87,6 +89,4 @@ def main(out: Path, kind: str, config: str, overrides: dict, seeds: Sequence[int
         '|---|' + '---|' * len(keys), *rows,
         f'| **mean of the splits** ({result["letters"]} letters) | '
         + ' | '.join(f'**{result["mean"][k]:.1f}**' for k in keys) + ' |', ''])
-    path = out / 'early.md'
-    path.write_text(text)
-    return path
+    return write_text(out / 'early.md', text, 'early-recognition report')

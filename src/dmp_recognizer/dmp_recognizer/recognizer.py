@@ -374,12 +374,16 @@ class DmpRecognizer(Recognizer):
             order = np.argsort(owner, kind='stable')
             both, owner, seen = both[order], owner[order], seen[order]
             offsets = np.concatenate([[0], np.cumsum(np.bincount(owner, minlength=len(self.class_names)))[:-1]])
-            # As the final distances: float32, ||t||^2 - 2 t.f per template (one matrix-vector product), then
-            # ||f||^2 and each beginning's length weight (None when every weight is 1: the per-class minimum first).
+            # As the final distances: float32, ||t||^2 - 2 t.f per template (one matrix-vector product), ||f||^2
+            # added to the per-class minima. With length weights w (None when all are 1) the weighted squared
+            # distance w ||t||^2 - 2 (w t).f + w ||f||^2 is made from w t and w ||t||^2, computed here once.
             weights = prefix_length_weights(seen, float(self.config.get('prefix_length_prior', 0.0)))
-            self._partial = (both, offsets, both.astype(np.float32),
-                             np.einsum('ij,ij->i', both, both).astype(np.float32),
-                             None if np.all(weights == 1.0) else weights.astype(np.float32))
+            sq_norms = np.einsum('ij,ij->i', both, both)
+            if np.all(weights == 1.0):
+                self._partial = (both, offsets, both.astype(np.float32), sq_norms.astype(np.float32), None)
+            else:
+                self._partial = (both, offsets, (weights[:, None] * both).astype(np.float32),
+                                 (weights * sq_norms).astype(np.float32), weights.astype(np.float32))
 
     def _class_distances(self, f: np.ndarray) -> np.ndarray:
         """Distance from features ``f`` to each class: to its nearest template."""
@@ -451,7 +455,7 @@ class DmpRecognizer(Recognizer):
     def partial_class_scores(self, x: np.ndarray) -> np.ndarray:
         if self._partial is None:
             return self.class_scores(x)
-        templates, offsets, templates32, sq_norms, weights = self._partial
+        templates, offsets, templates32, sq_norms, weights = self._partial  # weighted ones with weights
         f = self.features(x)
         if self.config['distance'] == 'l2':
             f32 = f.astype(np.float32)
@@ -460,7 +464,8 @@ class DmpRecognizer(Recognizer):
                 best = np.minimum.reduceat(partial, offsets).astype(float)
                 d = np.maximum(best + float(f32 @ f32), 0.0)
             else:
-                d = np.minimum.reduceat(np.maximum(partial + f32 @ f32, 0.0) * weights, offsets).astype(float)
+                partial += float(f32 @ f32) * weights
+                d = np.maximum(np.minimum.reduceat(partial, offsets).astype(float), 0.0)
         else:
             d = np.abs(templates - f).sum(axis=1)
             d = np.minimum.reduceat(d if weights is None else d * weights, offsets)

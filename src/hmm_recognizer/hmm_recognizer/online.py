@@ -235,3 +235,13 @@ class HmmStream:
         if not self.forward.n:
             return None
         return softmax(self.forward.frame_loglik() / self.temperature)
+
+    def completion(self, tail_states: int = 1) -> float | None:
+        """Probability that the movement seen so far is a whole letter: the forward posterior of the best class's
+        last ``tail_states`` states (left-right models end there only once the letter's last stroke is written;
+        ``motion_detector.completion`` decides a movement's end early on it). None while nothing is known."""
+        scores = self.scores()
+        if scores is None or self.forward.alpha is None:
+            return None
+        best = int(np.argmax(scores))
+        return float(self.forward.alpha[best, -tail_states:].sum())

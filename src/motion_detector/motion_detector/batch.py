@@ -27,6 +27,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .completion import Completion
 from .detection import IDLE, DetectorConfig, Event, MotionSegmenter, Segment
 from .person_frame import PersonFrame, to_person_many
 
@@ -57,8 +58,8 @@ class RecordingDetection:
 class NodeLoop:
     """The node's per-frame step: person frame, segmenter, freezing on start, unfreezing on end or drop."""
 
-    def __init__(self, config: DetectorConfig, frame_tau_s: float) -> None:
-        self.segmenter = MotionSegmenter(config)
+    def __init__(self, config: DetectorConfig, frame_tau_s: float, completion: Completion | None = None) -> None:
+        self.segmenter = MotionSegmenter(config, completion)
         self.frame = PersonFrame(frame_tau_s)
         self.segments: list[Segment] = []
         self.drops: list[Event] = []

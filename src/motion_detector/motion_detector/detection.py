@@ -50,10 +50,14 @@ from __future__ import annotations
 
 from collections import deque
 from dataclasses import dataclass, field, fields
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from movement_common.trajectory import window_speed
+
+if TYPE_CHECKING:
+    from .completion import Completion
 
 #: What a detector can follow (:attr:`DetectorConfig.signal`).
 SIGNALS = ('hand', 'body')
@@ -83,6 +87,16 @@ class DetectorConfig:
     some letters: one DMP letter of 39 lost on a 13-room scene.) (Deciding the end at that onset,
     before the pen lifts, cut 2 of 40 letters of bags/house_everyday short even at 0.1 m behind the writing depth:
     a Kinect's depth noise is 1.5 cm per frame with 5 cm outliers, and writers' planes drift.)"""
+    complete_at: float = 0.9
+    """With a completion judge (:mod:`motion_detector.completion`: the running recognition), a movement at least
+    this likely a whole letter has its end decided early: after ``complete_hold_s`` of stillness instead of
+    ``end_hold_s``, or, while the hand moves on (the arm's lowering), at the slowest instant it left once the
+    refined speed shows it leaving (``revision`` + 1 if the movement turns out to go on); 0 = never."""
+    complete_leave_m: float = 0.05
+    """A movement held complete whose hand moves on ends where it was slowest once the hand is this far from there
+    (the mean of its last 3 frames)."""
+    complete_hold_s: float = 0.1
+    """The stillness that ends a movement the judge holds complete (``complete_at``)."""
     max_duration_s: float = 10.0
     pad_s: float = 0.0
     max_bridge_s: float = 0.6
@@ -172,13 +186,21 @@ IDLE, ACTIVE, ENDING, HOLDING, REFRACTORY = 'idle', 'active', 'ending', 'holding
 #: A continuation must move the end by this much to be published as a revision (less is the same movement).
 MIN_EXTENSION_S = 0.1
 UNCHANGED = 'the continuation changes nothing'
+#: Frames averaged for where the hand is now when judging that it left a complete letter's end.
+DEPARTURE_FRAMES = 3
+#: Leaving a complete letter's end: the refined speed since at least this times the slowest (plus the off
+#: threshold); the arm's lowering accelerates from rest, a stroke's shallow dip does not.
+DEPARTURE_SPEEDUP = 2.0
 
 
 class MotionSegmenter:
     """Streaming segmenter: :meth:`push` one frame, get the events it causes."""
 
-    def __init__(self, config: DetectorConfig | None = None):
+    def __init__(self, config: DetectorConfig | None = None, completion: Completion | None = None):
+        """``completion``: the running recognition's judge of the movement in progress (``complete_at``); None:
+        the end waits for stillness (``end_hold_s``) or the pen's lift."""
         self.cfg = config or DetectorConfig()
+        self.completion = completion
         self.reset()
 
     def reset(self) -> None:
@@ -201,6 +223,8 @@ class MotionSegmenter:
         """Revision of the movement's last publication; -1 while it has none."""
         self._published_end: float | None = None
         self._first_decided = float('nan')
+        self._complete_since = np.inf
+        """Sensor time at which the judge first held the movement in progress complete."""
         self._depths: list[float] = []
         """Depth (person frame -z) of each tracked frame of the movement in progress: its writing depth."""
         self._started = 0.0
@@ -314,6 +338,8 @@ class MotionSegmenter:
         f = self.filtered
         if self.state in (ACTIVE, ENDING, HOLDING):
             self._depths.append(-float(x[2]))
+            if self.completion is not None:
+                self.completion.add(t, x[:2])
         if self.state == IDLE:
             self._update_noise(t)
             if f > self.on_threshold:
@@ -321,6 +347,10 @@ class MotionSegmenter:
                 self._start = self._onset_time(t) - lag - cfg.pad_s
                 self.revision, self._published_end = -1, None
                 self._depths, self._started = [], t
+                self._complete_since = np.inf
+                if self.completion is not None:
+                    self.completion.start()
+                    self.completion.add(t, x[:2])
                 events.append(Event('start', t))
             else:
                 self._trim(t)
@@ -335,6 +365,8 @@ class MotionSegmenter:
                 self._end = t - lag + cfg.pad_s
                 if self.pen_up:
                     self._end = min(self._end, self._lift_onset())
+            elif self.complete:
+                events += self._departure(t)
         elif self.state == ENDING:
             if f > self.on_threshold:
                 self.state = ACTIVE  # a short pause: merge with what follows
@@ -367,6 +399,57 @@ class MotionSegmenter:
         elif self.state == REFRACTORY and f < self.off_threshold:
             self.state = IDLE
         return events
+
+    @property
+    def complete(self) -> bool:
+        """Whether the completion judge holds the movement so far a whole letter (``complete_at``)."""
+        if self.completion is None or self.cfg.complete_at <= 0:
+            return False
+        p = self.completion.probability()
+        held = p is not None and p >= self.cfg.complete_at
+        if held and self._complete_since == np.inf and self.last_t is not None:
+            self._complete_since = self.last_t
+        return held
+
+    def _departure(self, t: float) -> list[Event]:
+        """A movement held complete whose hand moves on without a pause (the arm lowered at once): its end is
+        published at the slowest instant of the last ``refine_s`` once the refined speed (final up to half
+        ``refine_window_s`` ago) is more than the off threshold above it, i.e. the hand is leaving it. The state
+        stays active: the pen's lift then changes nothing (the same refined end), more writing is a revision."""
+        cfg = self.cfg
+        if cfg.refine_s <= 0:
+            return []
+        h = cfg.refine_window_s / 2
+        ts = np.asarray(self._hist_t)
+        first = int(np.searchsorted(ts, t - h - cfg.refine_s - cfg.refine_window_s, side='left'))
+        idx = [i for i in range(first, ts.size) if self._hist_x[i] is not None]
+        if len(idx) < 4:
+            return []
+        vt = ts[idx]
+        speed = window_speed(vt, np.stack([self._hist_x[i] for i in idx]), cfg.refine_window_s)
+        # Where it may have ended: the last refine_s, from a little before the judge first held it complete (its
+        # features lag the hand), not before min_duration_s.
+        lo = max(t - h - cfg.refine_s, self._start + cfg.min_duration_s, self._complete_since - cfg.refine_window_s)
+        if self._published_end is not None:
+            lo = max(lo, self._published_end + MIN_EXTENSION_S)
+        final = np.flatnonzero((vt >= lo) & (vt <= t - h + 1e-9) & np.isfinite(speed))
+        if final.size < 3:
+            return []
+        b = self._slowest(vt[final], speed[final], lo, t, latest=False)
+        if b is None or b >= vt[final[-1]]:
+            return []
+        k = int(np.searchsorted(vt, b))
+        if speed[final[-1]] < DEPARTURE_SPEEDUP * speed[k] + self.off_threshold:
+            return []  # not clearly faster since: a stroke's shallow dip, or still slowing down
+        # Left: the newest frames (mean of the last few, against jitter) are far from where the hand was at b.
+        xs = np.stack([self._hist_x[i] for i in idx])
+        here = xs[-DEPARTURE_FRAMES:].mean(axis=0)
+        there = xs[max(0, k - 1):k + 2].mean(axis=0)
+        if float(np.linalg.norm(here - there)) < cfg.complete_leave_m:
+            return []
+        self._end = b
+        event = self._finish(final=False)
+        return [event] if event.kind == 'end' else []
 
     def _lift_onset(self) -> float:
         """The pen lifted: the last instant the hand was still at the movement's writing depth (within
@@ -401,7 +484,8 @@ class MotionSegmenter:
         rise, and the letter follows (:meth:`push`)."""
         cfg = self.cfg
         waited = t - self._below_since
-        if waited < max(0.0 if self.pen_up else cfg.end_hold_s, cfg.pad_s):
+        hold = cfg.complete_hold_s if self.complete else cfg.end_hold_s
+        if waited < max(0.0 if self.pen_up else hold, cfg.pad_s):
             return False
         if cfg.refine_s <= 0:
             return True

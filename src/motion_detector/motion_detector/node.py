@@ -61,7 +61,8 @@ from movement_ros.tf import TfBroadcaster, transform
 
 from .actions import make_segmenter
 from .bodies import CLOCK_JUMP, BodyState, BodyTracks
-from .detection import GRAPH_PROFILE, IDLE, PROFILES, SIGNALS, DetectorConfig, profile_settings
+from .completion import LetterCompletion
+from .detection import GRAPH_PROFILE, IDLE, PROFILES, SIGNALS, DetectorConfig, MotionSegmenter, profile_settings
 from .skeleton_input import read_frame
 
 _D = DetectorConfig()
@@ -116,6 +117,16 @@ PARAMS = (
     Param('lift_onset_m', _D.lift_onset_m, 'when the pen lifts, the end is set back to the last instant the hand '
           'was this close to the movement\'s own writing depth (where the lowering began); 0 = off', (0.0, 1.0),
           read_only=False),
+    Param('complete_at', _D.complete_at, 'a movement the running recognition (completion_model) holds this likely a '
+          'whole letter has its end decided early: after complete_hold_s of stillness, or where the hand was '
+          'slowest once it moved complete_leave_m on; 0 = never', (0.0, 1.0), read_only=False),
+    Param('complete_hold_s', _D.complete_hold_s, 'stillness that ends a movement held complete', (0.0, 10.0),
+          read_only=False),
+    Param('complete_leave_m', _D.complete_leave_m, 'a movement held complete ends where the hand was slowest once '
+          'it is this far from there', (0.0, 1.0), read_only=False),
+    Param('completion_model', 'default', 'the recognizer model whose running recognition judges whether a movement '
+          'is a whole letter (motion_detector/completion.py): default = the graph\'s default HMM model, a path = '
+          'an HMM model file, empty = none (the end waits end_hold_s or the pen\'s lift)'),
     Param('max_duration_s', _D.max_duration_s, 'longer movements are cut here', (0.1, 600.0), read_only=False),
     Param('pad_s', _D.pad_s, 'context added before and after each movement', (0.0, 2.0)),
     Param('max_bridge_s', _D.max_bridge_s, 'longest untracked gap bridged inside a movement', (0.0, 5.0)),
@@ -158,7 +169,8 @@ class MotionDetectorNode(Node):
         self.p = declare_all(self, PARAMS[:1], defaults)
         self.p.update(declare_all(self, PARAMS[1:], {**profile_settings(self.p['profile']), **(defaults or {})}))
         self.cfg = DetectorConfig(**{k: self.p[k] for k in DetectorConfig.names()})
-        self.bodies = BodyTracks(lambda: make_segmenter(self.cfg), self.p['frame_tau_s'], self.p['body_timeout_s'],
+        self.completion_model = self.load_completion_model(self.p['completion_model'])
+        self.bodies = BodyTracks(self.new_segmenter, self.p['frame_tau_s'], self.p['body_timeout_s'],
                                  self.p['max_bodies'])
         self.faults = FaultLog(self.get_logger().warning)
         self.sample_pub = self.create_publisher(MotionSample, 'motion/samples', qos.SAMPLES)
@@ -206,6 +218,36 @@ class MotionDetectorNode(Node):
             f'({self.p["layout"]} layout) on '
             f'{", ".join(inputs)} ({self.p["input_qos"]} QoS), output frame {self.p["output_frame"]}, threshold '
             f'{"auto" if self.cfg.auto_threshold else self.cfg.threshold}; ready')
+
+    def load_completion_model(self, where: str):
+        """The HMM whose running recognition judges a movement's completion, or None (logged): none asked for, no
+        model file yet (a first start trains it in the recognizer: restart the detector then), or a bad one."""
+        if not where or self.cfg.signal != 'hand' or self.cfg.complete_at <= 0:
+            return None
+        from movement_common.model_io import ModelFileError
+        from movement_common.recognizer import load_model_for
+        from movement_ros.model_paths import default_model_path
+        from movement_ros.recognizer_node import load_class
+
+        path = default_model_path('hmm') if where == 'default' else Path(where)
+        try:
+            model = load_model_for('hmm', load_class('hmm_recognizer.recognizer:HmmRecognizer'), path)
+        except (ModelFileError, OSError, ImportError, ValueError) as exc:
+            self.get_logger().warning(f'no completion judge ({exc}): a movement\'s end waits end_hold_s or the '
+                                      'pen\'s lift')
+            return None
+        if not LetterCompletion.supported(model):
+            self.get_logger().warning(f'{path}: this HMM has no online models, so no completion judge')
+            return None
+        self.get_logger().info(f'completion judge: {path}')
+        return model
+
+    def new_segmenter(self):
+        """A body's segmenter; the letters' gets its own completion judge."""
+        segmenter = make_segmenter(self.cfg)
+        if self.completion_model is not None and type(segmenter) is MotionSegmenter:
+            segmenter.completion = LetterCompletion(self.completion_model)
+        return segmenter
 
     # -- parameters at run time --------------------------------------------------------------------
     def apply_parameters(self, changes: dict) -> str | None:

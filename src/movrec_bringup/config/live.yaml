@@ -41,6 +41,10 @@
     merge_gap_s: 1.0
     end_hold_s: 0.3               # a still hand in the writing plane: a pause inside the letter until then
     lift_onset_m: 0.04            # a lifted pen sets the end back to where the hand left the letter's depth
+    complete_at: 0.9              # the running recognition (completion_model) holds it a whole letter: end early
+    complete_hold_s: 0.1          # ... after this much stillness
+    complete_leave_m: 0.05        # ... or where the hand was slowest once it moved this far on
+    completion_model: default     # default: the graph's HMM model; a path; "": none
     max_duration_s: 10.0
     pad_s: 0.0
     max_bridge_s: 0.6

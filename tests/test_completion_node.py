@@ -63,3 +63,21 @@ def test_the_node_judges_completion_with_the_default_hmm_and_publishes_sooner(ro
     assert np.median(gained) >= 0.1 and gained.min() >= -1e-9, np.round(gained, 3)
     waited = np.array([late[k] for k in sorted(late)]) - ends
     assert np.median(waited) >= 0.25  # without a judge: the pen's lift, 0.27-0.43 s after the letter
+
+
+def test_a_completion_model_that_appears_later_is_taken_when_a_body_appears(ros, tmp_path):
+    """A first start: the HMM recognizer is still training the default model when the detector starts."""
+    import shutil
+
+    from motion_detector.node import MotionDetectorNode
+    from movement_ros.model_paths import default_model_path
+
+    later = tmp_path / 'hmm_later.npz'
+    node = MotionDetectorNode('waiting_detector', defaults={'completion_model': str(later)})
+    try:
+        assert node.completion_model is None
+        assert node.new_segmenter().completion is None
+        shutil.copyfile(default_model_path('hmm'), later)
+        assert node.new_segmenter().completion is not None and node.completion_model is not None
+    finally:
+        node.destroy_node()

@@ -169,6 +169,8 @@ class MotionDetectorNode(Node):
         self.p = declare_all(self, PARAMS[:1], defaults)
         self.p.update(declare_all(self, PARAMS[1:], {**profile_settings(self.p['profile']), **(defaults or {})}))
         self.cfg = DetectorConfig(**{k: self.p[k] for k in DetectorConfig.names()})
+        self._completion_missing = False
+        """The completion model file did not exist yet (a first start: the HMM recognizer is training it)."""
         self.completion_model = self.load_completion_model(self.p['completion_model'])
         self.bodies = BodyTracks(self.new_segmenter, self.p['frame_tau_s'], self.p['body_timeout_s'],
                                  self.p['max_bodies'])
@@ -221,15 +223,21 @@ class MotionDetectorNode(Node):
 
     def load_completion_model(self, where: str):
         """The HMM whose running recognition judges a movement's completion, or None (logged): none asked for, no
-        model file yet (a first start trains it in the recognizer: restart the detector then), or a bad one."""
+        model file yet (a first start: looked for again whenever a body appears), or one that cannot judge."""
         if not where or self.cfg.signal != 'hand' or self.cfg.complete_at <= 0:
             return None
         from movement_common.model_io import ModelFileError
         from movement_common.recognizer import load_model_for
-        from movement_ros.model_paths import default_model_path
         from movement_ros.recognizer_node import load_class
 
-        path = default_model_path('hmm') if where == 'default' else Path(where)
+        path = self.completion_path(where)
+        if not path.is_file():
+            if not self._completion_missing:
+                self.get_logger().warning(f'no completion judge yet ({path} does not exist; looked for again when a '
+                                          'body appears): a movement\'s end waits end_hold_s or the pen\'s lift')
+            self._completion_missing = True
+            return None
+        self._completion_missing = False
         try:
             model = load_model_for('hmm', load_class('hmm_recognizer.recognizer:HmmRecognizer'), path)
         except (ModelFileError, OSError, ImportError, ValueError) as exc:
@@ -242,9 +250,17 @@ class MotionDetectorNode(Node):
         self.get_logger().info(f'completion judge: {path}')
         return model
 
+    @staticmethod
+    def completion_path(where: str) -> Path:
+        from movement_ros.model_paths import default_model_path
+
+        return default_model_path('hmm') if where == 'default' else Path(where)
+
     def new_segmenter(self):
         """A body's segmenter; the letters' gets its own completion judge."""
         segmenter = make_segmenter(self.cfg)
+        if self._completion_missing and self.completion_path(self.p['completion_model']).is_file():
+            self.completion_model = self.load_completion_model(self.p['completion_model'])
         if self.completion_model is not None and type(segmenter) is MotionSegmenter:
             segmenter.completion = LetterCompletion(self.completion_model)
         return segmenter

@@ -51,6 +51,9 @@ def test_the_node_judges_completion_with_the_default_hmm_and_publishes_sooner(ro
     fallback = MotionDetectorNode('fallback_detector', defaults={'completion_model': str(broken)})
     try:
         assert judged.completion_model is not None and plain.completion_model is None
+        twin = MotionDetectorNode('twin_detector')  # a group's detectors share one loaded model
+        assert twin.completion_model is judged.completion_model
+        twin.destroy_node()
         assert fallback.completion_model is None  # logged, and the node goes on without a judge
         soon = _first_publications(judged, synth.frames)
         late = _first_publications(plain, synth.frames)

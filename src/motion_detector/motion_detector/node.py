@@ -70,6 +70,9 @@ PROFILE_PARAM = Param('profile', GRAPH_PROFILE, 'detection profile giving the de
                       'letters (the right hand writing in the air: the recognition graph) or actions (any movement '
                       'of the hands, arms, head or legs relative to the torso: Autotag); parameters set explicitly '
                       'win', choices=tuple(PROFILES))
+#: Completion models loaded in this process, by resolved path and modification time: the detectors of a group
+#: (13 cameras) share one (read-only while judging; each movement has its own stream), not 13 copies.
+_COMPLETION_MODELS: dict[tuple[str, int], object] = {}
 #: How often (steady time) the node looks for bodies whose frames stopped in a movement (:meth:`close_silent`).
 SILENCE_TICK_S = 0.1
 #: ``~/frames_received`` goes out every this many input frames (1 s of a 30 Hz camera, 0.1 s at rate 10).
@@ -239,7 +242,11 @@ class MotionDetectorNode(Node):
             return None
         self._completion_missing = False
         try:
-            model = load_model_for('hmm', load_class('hmm_recognizer.recognizer:HmmRecognizer'), path)
+            key = (str(path.resolve()), path.stat().st_mtime_ns)
+            model = _COMPLETION_MODELS.get(key)
+            if model is None:
+                model = load_model_for('hmm', load_class('hmm_recognizer.recognizer:HmmRecognizer'), path)
+                _COMPLETION_MODELS[key] = model
         except (ModelFileError, OSError, ImportError, ValueError) as exc:
             self.get_logger().warning(f'no completion judge ({exc}): a movement\'s end waits end_hold_s or the '
                                       'pen\'s lift')

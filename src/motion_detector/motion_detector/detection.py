@@ -34,6 +34,10 @@ letters are written in the air in a plane in front of the body, so
   after ``merge_gap_s``; if the hand moves on within ``merge_gap_s`` (pen down) the movement goes on, and its
   end is published again, extended, with ``revision`` + 1 (offline, :func:`detect_segments` keeps the last
   revision: the full merge). Lifting the pen for longer than a flicker ends a movement for good;
+- **the running recognition** (:mod:`motion_detector.completion`, the node's ``completion_model``): once it holds
+  the movement a whole letter (``complete_at``), a still hand ends it after ``complete_hold_s`` instead of
+  ``end_hold_s``, and a hand that moves on without a pause (the arm lowered at once) ends it where it was slowest,
+  before the pen lifts; a wrong judgement costs a revision, not a letter cut short;
 - **minimum / maximum duration**: shorter movements are dropped, longer ones are cut;
 - **untracked frames** (``None``) inside a movement are bridged by linear
   interpolation when the gap is at most ``max_bridge_s``; a movement with a longer
@@ -365,7 +369,7 @@ class MotionSegmenter:
                 self._end = t - lag + cfg.pad_s
                 if self.pen_up:
                     self._end = min(self._end, self._lift_onset())
-            elif self.complete:
+            elif self.held_complete():
                 events += self._departure(t)
         elif self.state == ENDING:
             if f > self.on_threshold:
@@ -400,9 +404,9 @@ class MotionSegmenter:
             self.state = IDLE
         return events
 
-    @property
-    def complete(self) -> bool:
-        """Whether the completion judge holds the movement so far a whole letter (``complete_at``)."""
+    def held_complete(self) -> bool:
+        """Whether the completion judge holds the movement so far a whole letter (``complete_at``); the first
+        time it does is noted (the end is looked for from a little before it)."""
         if self.completion is None or self.cfg.complete_at <= 0:
             return False
         p = self.completion.probability()
@@ -413,9 +417,11 @@ class MotionSegmenter:
 
     def _departure(self, t: float) -> list[Event]:
         """A movement held complete whose hand moves on without a pause (the arm lowered at once): its end is
-        published at the slowest instant of the last ``refine_s`` once the refined speed (final up to half
-        ``refine_window_s`` ago) is more than the off threshold above it, i.e. the hand is leaving it. The state
-        stays active: the pen's lift then changes nothing (the same refined end), more writing is a revision."""
+        published at the slowest instant of the last ``refine_s`` once the hand is leaving it, i.e. the refined
+        speed (final up to half ``refine_window_s`` ago) is ``DEPARTURE_SPEEDUP`` times that instant's plus the off
+        threshold and the hand is ``complete_leave_m`` from there. The state stays active: the pen's lift then
+        changes nothing (the same refined end, or less than ``MIN_EXTENSION_S`` later), more writing is a
+        revision."""
         cfg = self.cfg
         if cfg.refine_s <= 0:
             return []
@@ -426,7 +432,8 @@ class MotionSegmenter:
         if len(idx) < 4:
             return []
         vt = ts[idx]
-        speed = window_speed(vt, np.stack([self._hist_x[i] for i in idx]), cfg.refine_window_s)
+        xs = np.stack([self._hist_x[i] for i in idx])
+        speed = window_speed(vt, xs, cfg.refine_window_s)
         # Where it may have ended: the last refine_s, from a little before the judge first held it complete (its
         # features lag the hand), not before min_duration_s.
         lo = max(t - h - cfg.refine_s, self._start + cfg.min_duration_s, self._complete_since - cfg.refine_window_s)
@@ -442,7 +449,6 @@ class MotionSegmenter:
         if speed[final[-1]] < DEPARTURE_SPEEDUP * speed[k] + self.off_threshold:
             return []  # not clearly faster since: a stroke's shallow dip, or still slowing down
         # Left: the newest frames (mean of the last few, against jitter) are far from where the hand was at b.
-        xs = np.stack([self._hist_x[i] for i in idx])
         here = xs[-DEPARTURE_FRAMES:].mean(axis=0)
         there = xs[max(0, k - 1):k + 2].mean(axis=0)
         if float(np.linalg.norm(here - there)) < cfg.complete_leave_m:
@@ -484,7 +490,7 @@ class MotionSegmenter:
         rise, and the letter follows (:meth:`push`)."""
         cfg = self.cfg
         waited = t - self._below_since
-        hold = cfg.complete_hold_s if self.complete else cfg.end_hold_s
+        hold = cfg.complete_hold_s if self.held_complete() else cfg.end_hold_s
         if waited < max(0.0 if self.pen_up else hold, cfg.pad_s):
             return False
         if cfg.refine_s <= 0:

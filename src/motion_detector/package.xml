@@ -10,6 +10,7 @@
   <exec_depend>movement_common</exec_depend>
   <exec_depend>movement_interfaces</exec_depend>
   <exec_depend>movement_ros</exec_depend>
+  <exec_depend>hmm_recognizer</exec_depend>  <!-- the default completion judge (completion_model), loaded at run time -->
   <exec_depend>rclpy</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>std_srvs</exec_depend>

@@ -231,7 +231,6 @@ class MotionDetectorNode(Node):
             return None
         from movement_common.model_io import ModelFileError
         from movement_common.recognizer import load_model_for
-        from movement_ros.recognizer_node import load_class
 
         path = self.completion_path(where)
         if not path.is_file():
@@ -245,7 +244,9 @@ class MotionDetectorNode(Node):
             key = (str(path.resolve()), path.stat().st_mtime_ns)
             model = _COMPLETION_MODELS.get(key)
             if model is None:
-                model = load_model_for('hmm', load_class('hmm_recognizer.recognizer:HmmRecognizer'), path)
+                from hmm_recognizer.recognizer import HmmRecognizer  # here: hmmlearn's import takes seconds
+
+                model = load_model_for('hmm', HmmRecognizer, path)
                 _COMPLETION_MODELS[key] = model
         except (ModelFileError, OSError, ImportError, ValueError) as exc:
             self.get_logger().warning(f'no completion judge ({exc}): a movement\'s end waits end_hold_s or the '

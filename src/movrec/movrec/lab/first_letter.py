@@ -9,7 +9,9 @@ house_fusion node's logic, the letter gate) turns them into LETTER / CORRECTION 
 first-LETTER latency p5 / p50 / p99 from the tag's end, first and final LETTERs right, LETTERs later corrected or
 retracted, false letters (a LETTER on no letter's tag, not retracted).
 
-``python -m movrec.lab.first_letter BAG [BAG ...] [--no-judge] [--json OUT]``
+``python -m movrec.lab.first_letter BAG [BAG ...] [--no-judge] [--json OUT]``; ``--writers DIR`` first writes
+:data:`WRITERS` there (writers who are not the bundled bags' one: they rest after a letter, lower the arm slowly or
+fast, write far ahead, or are seen by a noisier tracker) and evaluates those bags too.
 """
 
 from __future__ import annotations
@@ -34,6 +36,39 @@ from movement_common.tags import Tag, is_letter_label, read_tags
 from movement_common.trajectory import TrajectoryError
 
 from .house_analysis import body_of_tag, load_default_models
+
+#: Other writers and trackers than the bundled bags' (``movement_synthesis.synth.SynthConfig`` fields), each
+#: writing LASA test demonstrations 6 and 7 of all 30 shapes (60 letters), seed :data:`WRITERS_SEED`.
+WRITERS: dict[str, dict] = {
+    'rest': {'hold_s': (0.3, 0.9)},                               # the hand rests after the letter
+    'slow_lowering': {'lower_s': (1.8, 2.6)},
+    'fast_lowering': {'lower_s': (0.4, 0.6)},
+    'noisy_tracker': {'hand_jitter_m': 0.018, 'inferred_start_p': 0.012},
+    'far_ahead': {'plane_ahead_m': 0.55},
+}
+WRITERS_SEED = 101
+
+
+def write_writer_bags(out: Path) -> list[Path]:
+    """The :data:`WRITERS` bags (with tags.xml and tags.csv) under ``out``; existing ones are replaced."""
+    from movement_common.bags import SkeletonBagWriter
+    from movement_common.datasets import load_lasa
+    from movement_common.tags import tags_to_csv, tags_to_xml
+    from movement_synthesis.synth import SynthConfig, synthesize
+
+    samples = load_lasa(demos=[6, 7])
+    paths = []
+    for name, fields in WRITERS.items():
+        rec = synthesize(samples, seed=WRITERS_SEED, config=SynthConfig(**fields))
+        writer = SkeletonBagWriter(out / name, overwrite=True)
+        with writer:
+            for frame in rec.frames:
+                writer.write(frame)
+            writer.add_file('tags.xml', tags_to_xml(rec.tags))
+            writer.add_file('tags.csv', tags_to_csv(rec.tags))
+        paths.append(out / name)
+    return paths
+
 
 #: A recognizer's final this long after the detector's decision (sensor time), the second one twice as long.
 ANSWER_LAG_S = 0.005
@@ -131,14 +166,19 @@ def tag_file(bag: Path) -> Path | None:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog='python -m movrec.lab.first_letter', description=__doc__.split('\n\n')[0])
-    ap.add_argument('bags', nargs='+', type=Path)
+    ap.add_argument('bags', nargs='*', type=Path)
+    ap.add_argument('--writers', type=Path, metavar='DIR', help='write the other writers\' bags (WRITERS) here '
+                    'and evaluate them too')
     ap.add_argument('--no-judge', action='store_true', help='the detector without its completion judge')
     ap.add_argument('--json', type=Path, help='write the summaries here')
     args = ap.parse_args(argv)
+    bags = list(args.bags) + (write_writer_bags(args.writers) if args.writers else [])
+    if not bags:
+        ap.error('no bag (name some, or --writers DIR)')
     models = load_default_models()
     judge = None if args.no_judge else models['hmm']
     results = {}
-    for bag in args.bags:
+    for bag in bags:
         tags_path = tag_file(bag)
         tags = read_tags(tags_path) if tags_path is not None else []
         results[str(bag)] = summarize(bag_events(bag, models, judge), tags)

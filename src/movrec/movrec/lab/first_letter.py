@@ -32,6 +32,7 @@ from movement_common.recognizer import (
     Recognizer,
     check_segment,
 )
+from movement_common.stats import percentiles
 from movement_common.tags import Tag, is_letter_label, read_tags
 from movement_common.trajectory import TrajectoryError
 
@@ -151,13 +152,11 @@ def summarize(events: list[tuple[float, object]], tags: list[Tag]) -> dict:
         first_right += first.label == best.label
         final_right += final.kind != RETRACTION and final.label == best.label
 
-    def pct(q: float) -> float | None:
-        return round(float(np.percentile(latency, q)), 1) if latency else None
-
+    pct = percentiles(latency, (5, 50, 99), digits=1)
     return {'letters': sum(is_letter_label(t.label) for t in tags), 'first_letters': len(latency),
             'first_right': first_right, 'final_right': final_right, 'corrected': corrected,
             'retracted': retracted, 'false_letters': false,
-            'first_letter_ms_p5': pct(5), 'first_letter_ms_p50': pct(50), 'first_letter_ms_p99': pct(99)}
+            'first_letter_ms_p5': pct['p5'], 'first_letter_ms_p50': pct['p50'], 'first_letter_ms_p99': pct['p99']}
 
 
 def tag_file(bag: Path) -> Path | None:

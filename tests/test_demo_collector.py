@@ -1,13 +1,15 @@
 """``movrec demo``'s collector pairs each final Recognition with its movement whatever the order of the recorder's
 lines: a final can come before its segment (two publishers, no order between them), a revision's final before that
-revision's segment, and a restarted detector reuses (camera, body, movement) keys. Nothing may be counted lost that
-was recognized, nor given to the wrong movement."""
+revision's segment, and a restarted detector reuses (camera, body, movement) keys; house_fusion's LETTER for one
+revision can come after the next revision's segment (or before its own). Nothing may be counted lost that was
+recognized or sent, nor given to the wrong movement or revision."""
 
 from __future__ import annotations
 
 import json
 from pathlib import Path
 
+from movement_common.tags import Tag
 from movrec.commands.demo import Collector
 
 RECOGNIZERS = ['dmp', 'hmm']
@@ -73,3 +75,44 @@ def test_a_movement_a_recognizer_missed_is_not_waited_for_once_it_answered_a_lat
     col = collect([segment(1, 0.0, 2.0), final('dmp', 1, 0.0, 2.0, 'A'),   # hmm was down: lost
                    segment(2, 4.0, 6.0), final('dmp', 2, 4.0, 6.0, 'B'), final('hmm', 2, 4.0, 6.0, 'B')], tmp_path)
     assert col.answered() and 'hmm' not in col.movements[0].results
+
+
+def letter(movement: int, label: str, revision: int, recv: float) -> dict:
+    return {'kind': 'letter_event', 'event_kind': 0, 'event_id': f'e-{movement}', 'label': label, 'camera': '',
+            'body_id': '1_1', 'room': '', 'revision': revision, 'start': 0.0, 'end': 2.0,
+            'evidence': [['', '1_1', movement, r] for r in RECOGNIZERS], 'recv': recv}
+
+
+def test_a_letter_decided_on_a_revision_that_the_next_one_overtook_is_counted_with_its_own_figures(tmp_path):
+    """At rate 10 a revision follows 10 ms after the first segment: the LETTER fusion decided on revision 0 reaches
+    the recorder after revision 1's segment. It is the robot's letter all the same (the demo used to drop it: the
+    movement's finals had been reset by the revision), timed from revision 0's segment and finals."""
+    tags = [Tag('A', 0.0, 1.9)]
+    lines = [segment(1, 0.0, 2.0, recv=100.0), final('dmp', 1, 0.0, 2.0, 'A', recv=100.004),
+             segment(1, 0.0, 2.2, revision=1, recv=100.010),
+             final('hmm', 1, 0.0, 2.0, 'A', recv=100.012),            # revision 0's, after revision 1's segment
+             letter(1, 'A', 0, recv=100.013),
+             final('dmp', 1, 0.0, 2.2, 'A', revision=1, recv=100.015), final('hmm', 1, 0.0, 2.2, 'A', revision=1,
+                                                                               recv=100.020)]
+    path = tmp_path / 'recognitions.jsonl'
+    path.write_text(''.join(json.dumps(r) + '\n' for r in lines), encoding='utf-8')
+    col = Collector(path, tags, RECOGNIZERS, 0.0, lambda s: None)
+    col.poll()
+    assert labels(col) == [{'dmp': 'A', 'hmm': 'A'}] and col.movements[0].revision == 1
+    [ev] = col.letter_events
+    assert ev['label'] == ev['true'] == 'A'
+    assert abs(ev['decision_ms'] - 300.0) < 1e-6                     # revision 0's decision (2.0 + 0.2 - 1.9)
+    assert abs(ev['recognition_ms'] - 12.0) < 1e-6 and abs(ev['fusion_ms'] - 1.0) < 1e-6
+
+
+def test_a_letter_before_its_revisions_segment_waits_for_it(tmp_path):
+    tags = [Tag('A', 0.0, 1.9)]
+    lines = [segment(1, 0.0, 2.0, recv=100.0), final('dmp', 1, 0.0, 2.2, 'A', revision=1, recv=100.014),
+             final('hmm', 1, 0.0, 2.2, 'A', revision=1, recv=100.015), letter(1, 'A', 1, recv=100.016),
+             segment(1, 0.0, 2.2, revision=1, recv=100.017)]
+    path = tmp_path / 'recognitions.jsonl'
+    path.write_text(''.join(json.dumps(r) + '\n' for r in lines), encoding='utf-8')
+    col = Collector(path, tags, RECOGNIZERS, 0.0, lambda s: None)
+    col.poll()
+    [ev] = col.letter_events
+    assert ev['label'] == 'A' and abs(ev['decision_ms'] - 500.0) < 1e-6   # revision 1's decision (2.2 + 0.2 - 1.9)

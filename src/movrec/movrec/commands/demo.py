@@ -21,7 +21,7 @@ import importlib
 import json
 import tempfile
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from movement_common.outputs import check_output, write_json
@@ -57,6 +57,12 @@ class Movement:
     """Sensor time at which the detector decided the end (the segment's header stamp)."""
     revision: int = 0
     tag_end: float | None = None
+    earlier: dict[int, Movement] = field(default_factory=dict)
+    """The movement as it was at each earlier revision (its finals included): a LETTER decided on one of them can
+    reach the recorder after the next revision's segment (at rate 10 a revision follows 10 ms later)."""
+
+    def at_revision(self, revision: int) -> Movement | None:
+        return self if revision == self.revision else self.earlier.get(revision)
 
 
 class Collector:
@@ -70,6 +76,8 @@ class Collector:
         #: Finals whose segment (or revision) the recorder has not written yet.
         self.early: list[dict] = []
         self.n_early = 0
+        #: LETTERs whose revision's segment the recorder has not written yet (no order between the publishers).
+        self.early_letters: list[dict] = []
         #: house_fusion's first LETTER of each movement, with the latency a robot sees (:meth:`on_letter_event`).
         self.letter_events: list[dict] = []
         self.changed: set[str] = set()
@@ -111,6 +119,7 @@ class Collector:
             if same and rec.get('revision', 0) > same[-1].revision:
                 # The movement went on: the same movement, extended; its new finals replace the old ones.
                 m = same[-1]
+                m.earlier[m.revision] = replace(m, earlier={})
                 m.start, m.end, m.recv, m.n, m.true, m.tag_end = rec['start'], rec['end'], rec['recv'], rec['n'], \
                     true, tag_end
                 m.decided, m.revision, m.printed = rec.get('decided'), rec['revision'], False
@@ -125,6 +134,10 @@ class Collector:
             for early in [e for e in self.early if e['revision'] == m.revision and self._movement_for(e) is m]:
                 self.early.remove(early)
                 self._take(m, early)
+            for early in [e for e in self.early_letters if e['revision'] == m.revision
+                          and m.key in {(v[0], v[1], v[2]) for v in e['evidence']}]:
+                self.early_letters.remove(early)
+                self.on_letter_event(early)
         elif kind == 'recognition':
             if rec['partial']:
                 self.partials.append(rec)
@@ -136,7 +149,12 @@ class Collector:
                 self.n_early += 1
                 return
             if rec['revision'] < m.revision:
-                return  # (an older revision's final arriving late: the newer one is the answer)
+                # An older revision's final arriving late: the newer one is the answer; kept with that revision for
+                # a LETTER fusion may have decided on it.
+                old = m.earlier.get(rec['revision'])
+                if old is not None:
+                    old.results.setdefault(rec['recognizer'], rec)
+                return
             self._take(m, rec)
         elif kind == 'letter':
             self.letters.append(rec['label'])
@@ -154,15 +172,22 @@ class Collector:
         if rec['event_kind'] != 0:
             return
         views = {(v[0], v[1], v[2]) for v in rec['evidence']}
-        m = next((m for m in reversed(self.movements) if m.key in views), None)
-        if m is None or m.decided is None or m.tag_end is None or not m.results:
+        latest = next((m for m in reversed(self.movements) if m.key in views), None)
+        # The figures of the revision the LETTER was decided on (its `revision`), not the movement's newest one.
+        m = latest.at_revision(rec.get('revision', latest.revision)) if latest is not None else None
+        if m is None and latest is not None and rec['revision'] > latest.revision:
+            self.early_letters.append(rec)
             return
-        last_final = max(r['recv'] for r in m.results.values())
+        if m is None or m.decided is None or m.tag_end is None:
+            return
+        finals = [r['recv'] for r in m.results.values() if r['recv'] <= rec['recv']]
+        last_final = max(finals) if finals else None   # (its finals not recorded yet: no split)
         self.letter_events.append({
             'event_id': rec['event_id'], 'label': rec['label'], 'true': m.true,
             'hand_end_ms': 1000.0 * (m.decided - m.tag_end) + 1000.0 * (rec['recv'] - m.recv),
-            'decision_ms': 1000.0 * (m.decided - m.tag_end), 'recognition_ms': 1000.0 * (last_final - m.recv),
-            'fusion_ms': 1000.0 * (rec['recv'] - last_final)})
+            'decision_ms': 1000.0 * (m.decided - m.tag_end),
+            'recognition_ms': None if last_final is None else 1000.0 * (last_final - m.recv),
+            'fusion_ms': None if last_final is None else 1000.0 * (rec['recv'] - last_final)})
 
     def _take(self, m: Movement, rec: dict) -> None:
         """``rec`` is the final of ``m`` (its current revision) by its recognizer."""
@@ -300,7 +325,7 @@ def summarize(col: Collector, tags, recognizers: list[str], models: dict[str, Pa
     out['house'] = {'letters': len(ev), 'first_letters_changed': len(col.changed),
                     'correct': sum(1 for e in ev if e['label'] == e['true'])}
     for name in ('hand_end', 'decision', 'recognition', 'fusion'):
-        values = [e[f'{name}_ms'] for e in ev]
+        values = [e[f'{name}_ms'] for e in ev if e[f'{name}_ms'] is not None]
         out['house'][f'{name}_ms_p50'], out['house'][f'{name}_ms_p99'] = percentile(values, 50), percentile(values, 99)
     return out
 

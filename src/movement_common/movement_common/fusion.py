@@ -8,9 +8,11 @@ around :class:`HouseFusion`).
 
 - **View**: one movement of one body on one camera, ``(camera, body_id, movement_id)``, at its latest
   revision (a higher revision of the detector's segment, or of a recognizer's answer, replaces the view's
-  evidence); it collects the final answer of each recognizer (:class:`Evidence`), the detector's geometry
-  of the movement (:class:`Shape`) and where the body stood in the house frame (:class:`SegmentInfo`'s
-  body position through the :class:`~movement_common.house.HouseModel`).
+  evidence; the replaced answers, and those of an earlier revision arriving after the newer segment, stay the
+  view's answers until the latest revision's come: revisions may come faster than answers); it collects the
+  final answer of each recognizer (:class:`Evidence`), the detector's geometry of the movement (:class:`Shape`)
+  and where the body stood in the house frame (:class:`SegmentInfo`'s body position through the
+  :class:`~movement_common.house.HouseModel`).
 - **Group**: one real movement. A view joins a group only if its camera *shares a view* with a camera of
   the group (the house file says which do), the bodies stand within the house's merge distance, and the
   movements overlap in time (IoU at least ``min_iou``): never by time alone. Without a house file, or for a
@@ -190,25 +192,38 @@ class View:
     #: Where the body stood, house frame (None: no segment, or a camera the house file does not place).
     position: np.ndarray | None = None
     has_segment: bool = False
+    #: The answers of the newest earlier revision that has any (all of one revision): the view's answers until its
+    #: latest revision's come (see :attr:`answers`).
+    superseded: dict[str, Evidence] = field(default_factory=dict)
 
     @property
     def key(self) -> tuple[str, str, int]:
         return self.camera, self.body_id, self.movement_id
 
     @property
+    def answers(self) -> dict[str, Evidence]:
+        """The answers the view is judged on: its latest revision's once one has come, else the superseded ones.
+
+        An answer about the movement as it was one revision ago (the hand went on, often 0.1 s later) is about
+        most of the same shape: better than none while the newer answers are on their way, or when they never come
+        (a recognizer that rejects or misses the longer segment). Never mixed with the newer revision's answers:
+        a recognizer's answer on the shorter shape would vote against, or for, another's on the longer one."""
+        return self.evidence or self.superseded
+
+    @property
     def start_s(self) -> float:
         if self.span is not None:
             return self.span[0]
-        return min(e.start_s for e in self.evidence.values())
+        return min(e.start_s for e in self.answers.values())
 
     @property
     def end_s(self) -> float:
         if self.span is not None:
             return self.span[1]
-        return max(e.end_s for e in self.evidence.values())
+        return max(e.end_s for e in self.answers.values())
 
     def mean_scores(self, classes: Sequence[str]) -> np.ndarray:
-        return np.mean([[e.scores.get(c, 0.0) for c in classes] for e in self.evidence.values()], axis=0)
+        return np.mean([[e.scores.get(c, 0.0) for c in classes] for e in self.answers.values()], axis=0)
 
 
 @dataclass
@@ -268,11 +283,11 @@ class LetterGate:
         self.cfg = config or GateConfig()
 
     def judge(self, views: Sequence[View]) -> Decision:
-        if not views or not any(v.evidence for v in views):
+        if not views or not any(v.answers for v in views):
             raise ValueError('nothing to judge')
-        views = [v for v in views if v.evidence]
+        views = [v for v in views if v.answers]
         judged = whole_views(views)
-        classes = sorted({c for v in judged for e in v.evidence.values() for c in e.scores})
+        classes = sorted({c for v in judged for e in v.answers.values() for c in e.scores})
         per_view = np.array([v.mean_scores(classes) for v in judged])
         # Each view counts by how much of the movement it saw: a piece of a stroke (its camera's detector cut it,
         # before the other piece is in) is not as good evidence of the letter as a view of the whole stroke.
@@ -286,17 +301,17 @@ class LetterGate:
         reason = self._reason(best, label, conf)
         return Decision(label, conf, not reason, reason or 'letter', best.camera, best.body_id,
                         min(v.start_s for v in views), max(v.end_s for v in views),
-                        [e for v in views for e in v.evidence.values()], [v.key for v in views])
+                        [e for v in views for e in v.answers.values()], [v.key for v in views])
 
     def _reason(self, view: View, label: str, conf: float) -> str:
         """Why the best view is no letter; '' when it is one."""
         cfg = self.cfg
         if conf < cfg.min_confidence:
             return f'confidence {conf:.2f} < {cfg.min_confidence:.2f}'
-        unknown = [e.recognizer for e in view.evidence.values() if e.label == UNKNOWN]
-        if unknown and (cfg.open_set == 'any' or (cfg.open_set == 'all' and len(unknown) == len(view.evidence))):
+        unknown = [e.recognizer for e in view.answers.values() if e.label == UNKNOWN]
+        if unknown and (cfg.open_set == 'any' or (cfg.open_set == 'all' and len(unknown) == len(view.answers))):
             return f'no known shape ({", ".join(sorted(unknown))}: unknown)'
-        for e in view.evidence.values():
+        for e in view.answers.values():
             if cfg.require_agreement and e.label != label and max(e.scores, key=e.scores.get) != label:
                 return f'{e.recognizer} says {e.label}'
             if e.scores.get(label, 0.0) < cfg.min_each:
@@ -314,7 +329,7 @@ class LetterGate:
 
 def _top(view: View) -> str:
     """A view's own best class (mean over its recognizers)."""
-    classes = sorted({c for e in view.evidence.values() for c in e.scores})
+    classes = sorted({c for e in view.answers.values() for c in e.scores})
     return classes[int(np.argmax(view.mean_scores(classes)))]
 
 
@@ -360,6 +375,9 @@ class HouseFusion:
     waited for at most its learnt answer time (``lag_factor`` x the slowest of its recent finals after the
     segment, at least ``min_answer_wait_s``), never more than ``answer_timeout_s`` (0.1 s); one that missed
     its last two answers, or whose topic has no publisher, is not waited for at all until it is heard again.
+    A view whose latest revision has no answer yet is judged on its superseded revision's answers once those
+    waits are over (:attr:`View.answers`); a group with no answer at all is decided as such (logged, forgotten
+    after ``keep_s``), never left pending.
     Views that arrive after the decision (a later revision, another camera, a late recognizer) are judged
     again with the group: a letter that changes is a CORRECTION, one that is no longer a letter a RETRACTION,
     both with the first event's ``event_id``; an unchanged decision sends nothing. A decided group is kept for
@@ -394,6 +412,10 @@ class HouseFusion:
         self._outbox: list[Decision] = []
         self.n_late = 0
         self.n_duplicate = 0
+        #: Answers for an earlier revision than their view's latest, kept as its answers until the latest's come.
+        self.n_superseded = 0
+        #: Movements decided with no answer at all (every recognizer rejected or missed the segment).
+        self.n_unanswered = 0
         #: Per recognizer, views decided without its answer (it was dead or slow).
         self.n_missed = {r: 0 for r in self.recognizers}
 
@@ -467,8 +489,7 @@ class HouseFusion:
         if view is None:
             return f'late answer of {ev.recognizer} for movement {key} (already decided)'
         if ev.revision < view.revision:
-            self.n_late += 1
-            return f'answer of {ev.recognizer} for revision {ev.revision} of movement {key} (now {view.revision})'
+            return self._add_superseded(view, ev, now)
         if ev.revision > view.revision:
             self._new_revision(view, ev.revision, now)
         if ev.recognizer in view.evidence:
@@ -479,6 +500,26 @@ class HouseFusion:
         if live is not None:
             live.lags.append(max(0.0, now - view.first_seen))
         self._place(view, now)
+        return ''
+
+    def _add_superseded(self, view: View, ev: Evidence, now: float) -> str:
+        """An answer for an earlier revision than the view's latest: the detector re-closed the movement before the
+        answer came (at rate 10 a revision follows the first segment by 10 ms of wall time). It is kept as the
+        view's answers until the latest revision's come (:attr:`View.answers`), so a movement whose answers are
+        overtaken by its revisions is never left without any; an answer older than those kept, or one already
+        kept, is late."""
+        kept = next(iter(view.superseded.values()), None)
+        if kept is not None and (ev.revision < kept.revision
+                                 or (ev.revision == kept.revision and ev.recognizer in view.superseded)):
+            self.n_late += 1
+            return (f'answer of {ev.recognizer} for revision {ev.revision} of movement {ev.view} '
+                    f'(now {view.revision})')
+        if kept is None or ev.revision > kept.revision:
+            view.superseded = {}
+        view.superseded[ev.recognizer] = ev
+        self.n_superseded += 1
+        if not view.evidence:
+            self._place(view, now)   # what the view is judged on until its latest revision's answers come
         return ''
 
     def _view_for(self, key: tuple[str, str, int], revision: int, now: float) -> tuple[View | None, bool]:
@@ -493,7 +534,10 @@ class HouseFusion:
         return view, True
 
     def _new_revision(self, view: View, revision: int, now: float) -> None:
-        """A later closing of a movement replaces its evidence; its group is judged again."""
+        """A later closing of a movement replaces its evidence (kept as superseded until the new revision's answers
+        come); its group is judged again."""
+        if view.evidence:
+            view.superseded = view.evidence
         view.revision, view.evidence, view.first_seen = revision, {}, now
         view.has_segment = False
         group = self._group_of.get(view.key)
@@ -551,7 +595,7 @@ class HouseFusion:
         different movement that does not overlap the group's one in time. Two bodies of one camera are two
         people, never merged."""
         cfg = self.gate.cfg
-        if view.position is None or (not view.evidence and view.span is None):
+        if view.position is None or (not view.answers and view.span is None):
             return None
         for v in group.views:
             if v.camera == view.camera and (v.body_id != view.body_id or v.movement_id == view.movement_id
@@ -565,7 +609,7 @@ class HouseFusion:
             times = (v.start_s, v.end_s, view.start_s, view.end_s)
             if d > self.house.merge_distance_m or (iou(*times) < cfg.min_iou and cover(*times) < cfg.min_cover):
                 continue
-            if cfg.merge_same_label_only and v.evidence and view.evidence and _top(v) != _top(view):
+            if cfg.merge_same_label_only and v.answers and view.answers and _top(v) != _top(view):
                 continue
             best = d if best is None else min(best, d)
         return best
@@ -617,7 +661,7 @@ class HouseFusion:
             for r in self.recognizers:
                 if r not in v.evidence and now - v.first_seen < self.answer_wait_s(r):
                     return False
-        return any(v.evidence for v in group.views)
+        return True
 
     def _open_nearby(self, group: _Group, now: float) -> bool:
         """Whether a camera sharing a view with the group has an open movement of a body that may be its writer:
@@ -649,12 +693,24 @@ class HouseFusion:
         best = next((v for v in group.views if (v.camera, v.body_id) == (d.camera, d.body_id)), group.views[0])
         positions = [v.position for v in group.views if v.position is not None]
         pos = tuple(float(c) for c in np.mean(positions, axis=0)) if positions else None
+        # The highest revision fused: of the answers judged (superseded ones until the newest revision's come).
+        revision = max((e.revision for e in d.evidence), default=max(v.revision for v in group.views))
         return replace(d, kind=kind, event_id=group.event_id, room=self.house.room_of(best.camera), position=pos,
-                       revision=max(v.revision for v in group.views), decided_at=now,
+                       revision=revision, decided_at=now,
                        last_input_at=group.last_input_at)
 
     def _decide(self, group: _Group, now: float) -> None:
         group.decided, group.decided_at = True, now
+        if not any(v.answers for v in group.views):
+            # No recognizer answered (each rejected the segment, or none is alive): nothing to judge. Decided all the
+            # same, so the movement is forgotten after keep_s (an answer that still comes is judged then). Nobody is
+            # counted as having missed it: recognizers skip movements they find too short or too long.
+            self.n_unanswered += 1
+            v = group.views[0]
+            self._outbox.append(self._event(group, -1, Decision(
+                '', 0.0, False, 'no recognizer answered', v.camera, v.body_id, min(w.start_s for w in group.views),
+                max(w.end_s for w in group.views), [], [w.key for w in group.views]), now))
+            return
         for v in group.views:
             for r in self.recognizers:
                 if r not in v.evidence:

@@ -448,3 +448,113 @@ def test_waits_of_a_two_camera_letter_stay_bounded_a_dead_recognizer_and_a_next_
         f.add(e, 24.02)
     assert judged(f.poll(24.02)) == [] and judged(f.poll(24.3)) == []
     assert [e.kind for e in judged(f.poll(24.32))] == [LETTER]
+
+
+# -- revisions faster than answers (the demo at rate 10: a revision 0.1 s of sensor time = 10 ms after the first
+#    segment, before that segment's finals) -------------------------------------------------------------------
+def test_answers_overtaken_by_the_next_revision_still_make_the_letter_when_its_own_never_come():
+    """Revision 1's segment comes before revision 0's answers; revision 1's answers never come (the recognizers
+    restarted, or missed it): revision 0's answers are the movement's letter, not dropped as late."""
+    f = HouseFusion(expect_segments=True, answer_timeout_s=0.09)
+    f.add_segment(seg('front', 'b1', 1, end=13.0), 0.0)
+    f.add_segment(seg('front', 'b1', 1, end=13.1, revision=1), 0.010)
+    assert [f.add(e, t) for e, t in zip(letter('front', 'b1', 1, 10, 13), (0.012, 0.018), strict=True)] == ['', '']
+    assert judged(f.poll(0.05)) == []                 # revision 1's answers are waited for first
+    (d,) = judged(f.poll(0.101))
+    assert d.kind == LETTER and d.label == 'A' and d.revision == 0 and {e.revision for e in d.evidence} == {0}
+    assert f.n_superseded == 2 and f.n_late == 0
+    assert judged(f.poll(200.0)) == [] and f.pending == 0
+
+
+def test_the_newest_revisions_answers_decide_when_they_come_and_the_superseded_ones_are_not_mixed_in():
+    f = HouseFusion(expect_segments=True, answer_timeout_s=0.09)
+    f.add_segment(seg('front', 'b1', 1, end=13.0), 0.0)
+    f.add_segment(seg('front', 'b1', 1, end=13.1, revision=1), 0.010)
+    for e, t in zip(letter('front', 'b1', 1, 10, 13), (0.012, 0.018), strict=True):   # revision 0: A
+        assert f.add(e, t) == ''                      # kept (superseded), not bad input
+    assert judged(f.poll(0.02)) == [] and f.n_superseded == 2
+    dmp1, hmm1 = letter('front', 'b1', 1, 10, 13.1, k=1, revision=1)                  # revision 1: B
+    f.add(dmp1, 0.025)
+    assert judged(f.poll(0.025)) == []                # hmm's revision 1 answer is still owed
+    f.add(hmm1, 0.04)
+    (d,) = judged(f.poll(0.04))
+    assert d.kind == LETTER and d.label == 'B' and d.revision == 1 and {e.revision for e in d.evidence} == {1}
+    # A superseded answer later still (an older revision than the kept ones' newest) changes nothing.
+    assert 'revision 0' in f.add(letter('front', 'b1', 1, 10, 13)[0], 0.05) and judged(f.poll(0.05)) == []
+
+
+def test_a_letter_sent_on_revision_0_is_not_sent_again_and_its_revision_without_answers_is_forgotten():
+    f = HouseFusion(expect_segments=True, answer_timeout_s=0.09, keep_s=1.0)
+    f.add_segment(seg('front', 'b1', 1, end=13.0), 0.0)
+    for e in letter('front', 'b1', 1, 10, 13):
+        f.add(e, 0.01)
+    (first,) = judged(f.poll(0.01))
+    f.add_segment(seg('front', 'b1', 1, end=13.1, revision=1), 0.1)   # no answer for revision 1 ever comes
+    events = judged(f.poll(0.15) + f.poll(0.3))
+    assert first.kind == LETTER and [e.kind for e in events] == [-1] and events[0].label == 'A'  # unchanged
+    assert f.poll(5.0) == [] and f.pending == 0 and not f._groups   # decided, so forgotten after keep_s
+
+
+def test_a_movement_no_recognizer_answers_is_decided_and_forgotten_and_a_late_answer_still_counts():
+    f = HouseFusion(expect_segments=True, answer_timeout_s=0.09, keep_s=1.0)
+    f.add_segment(seg('front', 'b1', 1), 0.0)
+    (gone,) = judged(f.poll(0.2))
+    assert gone.kind == -1 and gone.reason == 'no recognizer answered' and f.pending == 0 and f.n_unanswered == 1
+    assert f.n_missed == {'dmp': 0, 'hmm': 0}           # a skipped movement makes nobody dead
+    for e in letter('front', 'b1', 1):                   # slower than every wait, within keep_s
+        f.add(e, 0.5)
+    assert [e.kind for e in judged(f.poll(0.5))] == [LETTER]
+    f.add_segment(seg('front', 'b1', 2, start=20, end=24), 0.6)
+    assert judged(f.poll(10.0, flush=True))[-1].reason == 'no recognizer answered'   # flush: no 'nothing to judge'
+
+
+def rate10_order(seed: int, n: int = 60, lost_every: int = 7):
+    """A demo-like event order at rate 10 (wall seconds): each movement has 1-3 revisions 10 ms apart (0.1 s of
+    sensor time), each recognizer answers every revision in order after 3-40 ms of work (a queue: never before its
+    previous answer), and every ``lost_every``-th movement's newest revision gets no answer from one recognizer or
+    from both. Letters' labels change with the revision (the first may be judged on part of the shape).
+
+    Returns the inputs (time, kind, item) and per movement the label a robot must end with."""
+    rng = np.random.default_rng(seed)
+    inputs, want = [], {}
+    free = {'dmp': 0.0, 'hmm': 0.0}
+    for m in range(1, n + 1):
+        t0 = 3.0 * m
+        revisions = int(rng.integers(1, 4))
+        labels = [int(rng.integers(0, 3)) for _ in range(revisions)]
+        lost = set() if m % lost_every else ({'dmp', 'hmm'} if m % 2 else {'hmm'})
+        for r in range(revisions):
+            at = t0 + 0.01 * r
+            inputs.append((at, 0, seg('front', 'b1', m, start=10.0 * m, end=10.0 * m + 2 + 0.1 * r, revision=r)))
+            for e in letter('front', 'b1', m, 10.0 * m, 10.0 * m + 2 + 0.1 * r, k=labels[r], revision=r):
+                free[e.recognizer] = max(free[e.recognizer], at) + float(rng.uniform(0.003, 0.04))
+                if r == revisions - 1 and e.recognizer in lost:
+                    continue
+                inputs.append((free[e.recognizer], 1, e))
+        # Lost answers: the newest revision answered by a recognizer is what counts (both lost: the one before).
+        answered = revisions - 1 if lost != {'dmp', 'hmm'} else revisions - 2
+        want[m] = CLASSES[labels[answered]] if answered >= 0 else None
+    return sorted(inputs, key=lambda x: (x[0], x[1])), want
+
+
+@pytest.mark.parametrize('seed', [1, 2, 3])
+def test_revisions_faster_than_answers_lose_no_letter_and_send_none_twice(seed):
+    """The demo's order at rate 10 (revisions overtaking their answers), fed to fusion as the node does (poll after
+    every input and every 10 ms): each movement gets one LETTER, the robot ends with the newest answered
+    revision's label (corrections rule), nothing is pending after the answers' time."""
+    inputs, want = rate10_order(seed)
+    f = HouseFusion(expect_segments=True, answer_timeout_s=0.09, id_prefix='r10')
+    events, clock = [], 0.0
+    for now, kind, item in inputs:
+        while clock + 0.01 < now:
+            clock += 0.01
+            events += f.poll(clock)
+        (f.add_segment if kind == 0 else f.add)(item, now)
+        events += f.poll(now)
+    events += f.poll(inputs[-1][0] + 1.0)
+    assert f.pending == 0
+    letters = [e for e in events if e.kind == LETTER]
+    per_movement = [e.views[0][2] for e in letters]
+    assert sorted(per_movement) == sorted(m for m, label in want.items() if label is not None)   # once each
+    kept = {d.views[0][2]: d.label for d in final_letters(events)}
+    assert kept == {m: label for m, label in want.items() if label is not None}

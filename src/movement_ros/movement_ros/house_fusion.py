@@ -281,9 +281,9 @@ class HouseFusionNode(Node):
             if d.kind == -1:
                 if not d.accepted:
                     self.n_rejected += 1
+                    best = f'; best {d.label} {d.confidence:.2f}' if d.label else ''
                     self.get_logger().info(f'movement {d.start_s:.2f}-{d.end_s:.2f} s of {d.body_id or "?"} on '
-                                           f'{d.camera or "?"}: no letter ({d.reason}; best {d.label} '
-                                           f'{d.confidence:.2f})')
+                                           f'{d.camera or "?"}: no letter ({d.reason}{best})')
                 continue
             self.publish(d)
 
@@ -325,9 +325,13 @@ class HouseFusionNode(Node):
             delay = f'; fusion delay after the last input p50 {percentile(ms, 50):.1f} ms, ' \
                     f'p99 {percentile(ms, 99):.1f} ms'
         missed = ', '.join(f'{r} {n}' for r, n in self.fusion.n_missed.items() if n)
+        f = self.fusion
+        unanswered = f' ({f.n_unanswered} without any answer)' if f.n_unanswered else ''
+        superseded = f'; {f.n_superseded} answers overtaken by a newer revision kept until its own came' \
+            if f.n_superseded else ''
         self.get_logger().info(f'{self.n_letters} letters, {self.n_corrections} corrections, {self.n_retractions} '
-                               f'retractions, {self.n_rejected} movements rejected'
-                               f'{"; decided without " + missed if missed else ""}{delay}')
+                               f'retractions, {self.n_rejected} movements rejected{unanswered}'
+                               f'{"; decided without " + missed if missed else ""}{superseded}{delay}')
         self.faults.summary(final=True)
 
 

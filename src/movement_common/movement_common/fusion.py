@@ -155,6 +155,9 @@ DEAD_AFTER_MISSED = 2
 OPEN_STALE_S = 1.0
 #: Bodies whose last position fusion keeps.
 MAX_BODIES_REMEMBERED = 4096
+#: The reason of a judgement (kind -1) of a movement no recognizer answered within the waits (an answer that still
+#: comes within ``keep_s`` is judged then).
+NO_ANSWER = 'no recognizer answered'
 
 
 @dataclass(frozen=True)
@@ -708,7 +711,7 @@ class HouseFusion:
             self.n_unanswered += 1
             v = group.views[0]
             self._outbox.append(self._event(group, -1, Decision(
-                '', 0.0, False, 'no recognizer answered', v.camera, v.body_id, min(w.start_s for w in group.views),
+                '', 0.0, False, NO_ANSWER, v.camera, v.body_id, min(w.start_s for w in group.views),
                 max(w.end_s for w in group.views), [], [w.key for w in group.views]), now))
             return
         for v in group.views:

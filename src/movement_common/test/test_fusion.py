@@ -9,6 +9,7 @@ from movement_common.fusion import (
     CORRECTION,
     LETTER,
     MOVEMENT_ENDED,
+    NO_ANSWER,
     OPEN_GATE,
     RETRACTION,
     Evidence,
@@ -499,13 +500,13 @@ def test_a_movement_no_recognizer_answers_is_decided_and_forgotten_and_a_late_an
     f = HouseFusion(expect_segments=True, answer_timeout_s=0.09, keep_s=1.0)
     f.add_segment(seg('front', 'b1', 1), 0.0)
     (gone,) = judged(f.poll(0.2))
-    assert gone.kind == -1 and gone.reason == 'no recognizer answered' and f.pending == 0 and f.n_unanswered == 1
+    assert gone.kind == -1 and gone.reason == NO_ANSWER and f.pending == 0 and f.n_unanswered == 1
     assert f.n_missed == {'dmp': 0, 'hmm': 0}           # a skipped movement makes nobody dead
     for e in letter('front', 'b1', 1):                   # slower than every wait, within keep_s
         f.add(e, 0.5)
     assert [e.kind for e in judged(f.poll(0.5))] == [LETTER]
     f.add_segment(seg('front', 'b1', 2, start=20, end=24), 0.6)
-    assert judged(f.poll(10.0, flush=True))[-1].reason == 'no recognizer answered'   # flush: no 'nothing to judge'
+    assert judged(f.poll(10.0, flush=True))[-1].reason == NO_ANSWER   # flush: no 'nothing to judge'
 
 
 def rate10_order(seed: int, n: int = 60, lost_every: int = 7):

@@ -39,6 +39,7 @@ from movement_common.fusion import (
     KIND_NAMES,
     LETTER,
     MOVEMENT_ENDED,
+    NO_ANSWER,
     RETRACTION,
     Decision,
     Evidence,
@@ -279,7 +280,11 @@ class HouseFusionNode(Node):
     def poll(self) -> None:
         for d in self.fusion.poll(time.monotonic()):
             if d.kind == -1:
-                if not d.accepted:
+                if d.reason == NO_ANSWER:
+                    self.get_logger().info(f'movement {d.start_s:.2f}-{d.end_s:.2f} s of {d.body_id or "?"} on '
+                                           f'{d.camera or "?"}: no recognizer answered within the wait (judged '
+                                           'if an answer still comes)')
+                elif not d.accepted:
                     self.n_rejected += 1
                     best = f'; best {d.label} {d.confidence:.2f}' if d.label else ''
                     self.get_logger().info(f'movement {d.start_s:.2f}-{d.end_s:.2f} s of {d.body_id or "?"} on '
@@ -326,7 +331,7 @@ class HouseFusionNode(Node):
                     f'p99 {percentile(ms, 99):.1f} ms'
         missed = ', '.join(f'{r} {n}' for r, n in self.fusion.n_missed.items() if n)
         f = self.fusion
-        unanswered = f' ({f.n_unanswered} without any answer)' if f.n_unanswered else ''
+        unanswered = f', {f.n_unanswered} with no answer within the wait' if f.n_unanswered else ''
         superseded = f'; {f.n_superseded} answers overtaken by a newer revision kept until its own came' \
             if f.n_superseded else ''
         self.get_logger().info(f'{self.n_letters} letters, {self.n_corrections} corrections, {self.n_retractions} '

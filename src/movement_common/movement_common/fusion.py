@@ -521,8 +521,12 @@ class HouseFusion:
             view.superseded = {}
         view.superseded[ev.recognizer] = ev
         self.n_superseded += 1
-        if not view.evidence:
-            self._place(view, now)   # what the view is judged on until its latest revision's answers come
+        if not view.evidence:   # what the view is judged on until its latest revision's answers come
+            group = self._group_of.get(view.key)
+            if group is None or group.decided:
+                self._place(view, now)          # judged (again) with it
+            else:
+                group.last_input_at = now       # used when the group is decided; its waits do not start again
         return ''
 
     def _view_for(self, key: tuple[str, str, int], revision: int, now: float) -> tuple[View | None, bool]:

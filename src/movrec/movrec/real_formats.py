@@ -22,6 +22,13 @@ Two formats:
   One clip is one action, cut at its start and end by the dataset's authors: the whole clip is one tag
   named after its action (:data:`MSR_ACTIONS`).
 
+- **PKU-MMD** (Liu et al., 2017; Kinect v2, three views of each performance, continuous recordings of
+  about 20 actions with rests between them; 51 actions, 11 of them two-person interactions):
+  ``PKU_Skeleton_Renew/NNNN-V.txt`` has one line per 30 Hz frame, x y z of the 25 Kinect v2 joints in SDK
+  order (metres, camera space) for each of two bodies (150 values; a body that is not there is all 0), and
+  ``Train_Label_PKU_final/NNNN-V.txt`` one line per action, ``label,first,last,confidence`` (1-based frame
+  numbers, the last one included; :data:`PKU_ACTIONS` names the labels). Frame ``k`` is at ``k / 30`` s.
+
 Every problem is a :class:`movement_common.bags.BagError` naming the file and line.
 """
 
@@ -316,3 +323,86 @@ def read_msr_action3d(path: Path, body_id: int = 1) -> Imported:
         if len(frames) > 1 else []
     notes = [] if m else ['not named aXX_sYY_eZZ: the file name is the label']
     return Imported(name, frames, tags, notes)
+
+
+# --- PKU-MMD ---------------------------------------------------------------------------------------------
+
+PKU_FPS = 30.0
+PKU_NAME = re.compile(r'(\d+-[LMR])\.txt$')
+#: PKU-MMD's actions 1-51 (its Actions.xlsx), as tag labels.
+PKU_ACTIONS = (
+    'bow', 'brushing_hair', 'brushing_teeth', 'check_time', 'cheer_up', 'clapping', 'cross_hands_in_front',
+    'drink_water', 'drop', 'eat_meal', 'falling', 'giving_something', 'hand_waving', 'handshaking', 'hopping',
+    'hugging', 'jump_up', 'kicking_other_person', 'kicking_something', 'phone_call', 'pat_on_back', 'pickup',
+    'playing_with_phone', 'point_finger_at_other_person', 'pointing_to_something', 'punching_other_person',
+    'pushing_other_person', 'put_on_hat', 'put_inside_pocket', 'reading', 'rub_two_hands', 'salute',
+    'sitting_down', 'standing_up', 'take_off_hat', 'take_off_glasses', 'take_off_jacket',
+    'take_out_of_pocket', 'taking_a_selfie', 'tear_up_paper', 'throw', 'touch_back', 'touch_chest',
+    'touch_head', 'touch_neck', 'typing', 'use_a_fan', 'wear_jacket', 'wear_glasses', 'wipe_face', 'writing')
+PKU_VALUES_PER_BODY = 3 * KINECT_V2.n_joints
+
+
+def read_pku_mmd_labels(path: Path) -> list[tuple[str, int, int, int]]:
+    """A ``Train_Label_PKU_final`` file: (label, first frame, last frame, confidence) per action."""
+    out = []
+    for where, cells in _cells(Path(path)):
+        parts = ''.join(cells).split(',')
+        if len(parts) != 4:
+            raise BagError(f'{where}: expected "label,first,last,confidence", got {" ".join(cells)[:60]!r}')
+        try:
+            label, first, last, conf = (int(p) for p in parts)
+        except ValueError:
+            raise BagError(f'{where}: {parts} are not integers') from None
+        if not 1 <= label <= len(PKU_ACTIONS):
+            raise BagError(f'{where}: action {label}; PKU-MMD has actions 1-{len(PKU_ACTIONS)}')
+        if first < 1 or last <= first:
+            raise BagError(f'{where}: action {label} from frame {first} to {last}')
+        out.append((PKU_ACTIONS[label - 1], first, last, conf))
+    return out
+
+
+def read_pku_mmd(path: Path, labels: list[tuple[str, int, int, int]] | None = None) -> Imported:
+    """One ``PKU_Skeleton_Renew`` file as Kinect v2 frames of body 1 and, where it is there, body 2 (stamps
+    ``k / 30`` s for line ``k``), and its actions' tags. Every joint is written TRACKED: the file has no state."""
+    path = Path(path)
+    m = PKU_NAME.search(path.name)
+    name = m.group(1) if m else path.stem
+    lines = list(_cells(path))
+    if not lines:
+        raise BagError(f'{path}: no skeleton lines')
+    width = len(lines[0][1])
+    for where, cells in lines:
+        if len(cells) != width or width % PKU_VALUES_PER_BODY:
+            raise BagError(f'{where}: {len(cells)} values; expected {2 * PKU_VALUES_PER_BODY} (x y z of the '
+                           f'{KINECT_V2.n_joints} Kinect v2 joints of each of two bodies) on every line')
+    try:
+        values = np.array([cells for _, cells in lines], dtype=float)
+    except ValueError:
+        for where, cells in lines:
+            _floats(cells, where)  # names the line
+        raise
+    bad = ~np.isfinite(values).all(axis=1)
+    if bad.any():
+        raise BagError(f'{lines[int(np.argmax(bad))][0]}: NaN or infinite value')
+    bodies = values.reshape(len(values), -1, KINECT_V2.n_joints, 3)
+    present = np.any(bodies != 0, axis=(2, 3))
+    if not present.any():
+        raise BagError(f'{path}: every coordinate is 0 (no skeleton recorded)')
+    conf = np.full(KINECT_V2.n_joints, TRACKED, dtype=np.uint8)
+    frames = [SkeletonFrame(stamp_ns=round((k + 1) / PKU_FPS * 1e9), body_id=b + 1, layout=KINECT_V2,
+                            positions=bodies[k, b].copy(), confidence=conf.copy(), frame_id=KINECT_V2.frame_id)
+              for k in range(len(bodies)) for b in range(bodies.shape[1]) if present[k, b]]
+    notes = []
+    seen = [b + 1 for b in range(bodies.shape[1]) if present[:, b].any()]
+    if len(seen) > 1:
+        counts = ', '.join(str(int(present[:, b - 1].sum())) for b in seen)
+        notes.append(f'bodies {", ".join(map(str, seen))} ({counts} frames)')
+    missing = int((~present[:, 0]).sum())
+    if missing:
+        notes.append(f'body 1 absent from {missing} frames')
+    tags = [Tag(label, first / PKU_FPS, last / PKU_FPS, f'PKU-MMD label file (confidence {c})')
+            for label, first, last, c in labels or []]
+    inside = [tg for tg in tags if tg.end_s <= len(bodies) / PKU_FPS + 1e-6]
+    if len(inside) < len(tags):
+        notes.append(f'{len(tags) - len(inside)} actions past the last frame left out')
+    return Imported(name, frames, sorted(inside, key=lambda tg: tg.start_s), notes)

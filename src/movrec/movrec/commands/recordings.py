@@ -70,14 +70,25 @@ BUNDLED = (
 
 
 
-def _import_outputs(p) -> None:
-    """The options every importer of annotated real recordings shares: where the annotations go, the bags."""
+BAD_FILES_GO_ON = ' A bad file is one line and the import goes on; the exit status is then 1.'
+
+
+def _import_parser(sub, name: str, *, help: str, description: str, inputs: str, out: str, func,
+                   metavar: str = 'PATH'):
+    """An ``import-*`` sub-command for annotated real recordings, with the arguments every one of them takes:
+    the input files or folders, ``--out``, where the annotations go, the bags' storage and topic, ``--force``.
+    Returns the parser for the format's own options."""
+    p = sub.add_parser(name, help=help, description=description + BAD_FILES_GO_ON)
+    p.add_argument('paths', nargs='+', metavar=metavar, help=inputs)
+    p.add_argument('--out', required=True, help=out)
     p.add_argument('--annotations', default='tags', choices=('tags', 'truth', 'none'),
                    help='where the annotated actions go: tags (tags.xml/tags.csv: a person\'s tags, kept by '
                         'autotag), truth (truth.xml, apart: to measure autotag against) or none')
     p.add_argument('--storage', default='mcap', choices=STORAGES)
     p.add_argument('--topic', default=DEFAULT_TOPIC)
     p.add_argument('--force', action='store_true', help='replace existing bags')
+    p.set_defaults(func=func)
+    return p
 
 
 def register(sub) -> None:
@@ -132,43 +143,45 @@ def register(sub) -> None:
     p.add_argument('--force', action='store_true', help='replace an existing bag')
     p.set_defaults(func=run_import_csv)
 
-    p = sub.add_parser('import-utkinect', help='import UTKinect-Action3D skeleton sequences (with their actions) '
-                                               'into bags',
+    p = _import_parser(sub, 'import-utkinect', func=run_import_utkinect,
+                       help='import UTKinect-Action3D skeleton sequences (with their actions) into bags',
                        description='Each joints_sXX_eYY.txt (Kinect v1, frame numbers of the 30 Hz depth stream) '
                                    'becomes the bag OUT/sXX_eYY with its annotated actions as tags (from '
-                                   'actionLabel.txt beside the files, or --labels). A bad file is one line and the '
-                                   'import goes on; the exit status is then 1.')
-    p.add_argument('paths', nargs='+', metavar='PATH', help='joints_sXX_eYY.txt files or folders holding them')
-    p.add_argument('--out', required=True, help='folder for the bags (one per sequence)')
+                                   'actionLabel.txt beside the files, or --labels).',
+                       inputs='joints_sXX_eYY.txt files or folders holding them',
+                       out='folder for the bags (one per sequence)')
     p.add_argument('--labels', help='actionLabel.txt (default: the one beside each file, if any)')
-    _import_outputs(p)
-    p.set_defaults(func=run_import_utkinect)
 
-    p = sub.add_parser('import-msr-action3d', help='import MSR Action3D skeleton clips (one action each) into bags',
-                       description='Each aXX_sYY_eZZ_skeleton3D.txt (real-world coordinates, 20 joints, 15 Hz) '
-                                   'becomes the bag OUT/aXX_sYY_eZZ as Kinect v1 frames, the whole clip one tag '
-                                   'named after its action. A bad file is one line and the import goes on; the '
-                                   'exit status is then 1.')
-    p.add_argument('paths', nargs='+', metavar='PATH', help='aXX_sYY_eZZ_skeleton3D.txt files or folders holding them')
-    p.add_argument('--out', required=True, help='folder for the bags (one per clip)')
-    _import_outputs(p)
-    p.set_defaults(func=run_import_msr_action3d)
+    _import_parser(sub, 'import-msr-action3d', func=run_import_msr_action3d,
+                   help='import MSR Action3D skeleton clips (one action each) into bags',
+                   description='Each aXX_sYY_eZZ_skeleton3D.txt (real-world coordinates, 20 joints, 15 Hz) becomes '
+                               'the bag OUT/aXX_sYY_eZZ as Kinect v1 frames, the whole clip one tag named after its '
+                               'action.',
+                   inputs='aXX_sYY_eZZ_skeleton3D.txt files or folders holding them',
+                   out='folder for the bags (one per clip)')
 
-    p = sub.add_parser('import-mocap-csv', help='import motion-capture joint-position CSVs (CMU, SFU, Berkeley '
-                                                'MHAD conversions) into bags',
+    p = _import_parser(sub, 'import-pku-mmd', func=run_import_pku_mmd,
+                       help='import PKU-MMD skeleton recordings (Kinect v2, with their actions) into bags',
+                       description='Each PKU_Skeleton_Renew/NNNN-V.txt (Kinect v2, two bodies, 30 Hz) becomes the '
+                                   'bag OUT/NNNN-V with its annotated actions as tags, from the label file of the same '
+                                   'name in --labels (default: a Train_Label_PKU_final folder beside the skeleton '
+                                   'folder, or in a Label folder beside its parent, as the set unpacks).',
+                       inputs='NNNN-V.txt skeleton files or folders holding them',
+                       out='folder for the bags (one per recording)')
+    p.add_argument('--labels', metavar='DIR', help='the folder of label files (Train_Label_PKU_final)')
+
+    p = _import_parser(sub, 'import-mocap-csv', func=run_import_mocap, metavar='CSV',
+                       help='import motion-capture joint-position CSVs (CMU, SFU, Berkeley MHAD conversions) into '
+                            'bags',
                        description='Columns time (s), then <joint>.x,.y,.z (y up); a joint map config.json says '
                                    'which columns are which joints. Each CSV (.csv or .csv.gz) becomes the bag '
-                                   'OUT/<name> with one tag over the whole recording (the action it holds). A bad '
-                                   'file is one line and the import goes on; the exit status is then 1.')
-    p.add_argument('paths', nargs='+', metavar='CSV', help='joint-position CSV files (.csv or .csv.gz)')
+                                   'OUT/<name> with one tag over the whole recording (the action it holds).',
+                       inputs='joint-position CSV files (.csv or .csv.gz)', out='folder for the bags (one per file)')
     p.add_argument('--config', required=True, help='joint map (JSON: Joints: {Name: {x-column, y-column, z-column}})')
-    p.add_argument('--out', required=True, help='folder for the bags (one per file)')
     p.add_argument('--unit', default='cm', choices=sorted(UNITS), help='unit of the coordinates (default cm)')
     p.add_argument('--rate', type=float, default=30.0,
                    help='keep frames at most this often, Hz (default 30, a Kinect\'s; 0 = every frame)')
     p.add_argument('--label', default='', help='the action\'s label (default: the file name)')
-    _import_outputs(p)
-    p.set_defaults(func=run_import_mocap)
 
     p = sub.add_parser('bag', help='inspect recordings: bag info, bag validate',
                        description='Inspect and check skeleton bags (mcap or sqlite3).')
@@ -535,6 +548,40 @@ def run_import_msr_action3d(args: argparse.Namespace) -> int:
         rec = read_msr_action3d(f)
         return _write_imported(rec, Path(args.out) / rec.name, args,
                                f'MSR Action3D {f.name} (movrec import-msr-action3d)')
+
+    return max(_import_each([(f, None) for f in files], convert), 1 if empty else 0)
+
+
+PKU_LABEL_DIR = 'Train_Label_PKU_final'
+
+
+def pku_label_file(skeleton: Path, labels_dir: str | None) -> Path | None:
+    """The label file of a PKU-MMD skeleton file: in ``labels_dir``, else in the folders the set unpacks to
+    (``<parent>/Train_Label_PKU_final``, ``<grandparent>/Label/Train_Label_PKU_final``); None when none is."""
+    if labels_dir:
+        return Path(labels_dir) / skeleton.name
+    here = skeleton.resolve().parent
+    for folder in (here.parent / PKU_LABEL_DIR, here.parent.parent / 'Label' / PKU_LABEL_DIR):
+        if (folder / skeleton.name).is_file():
+            return folder / skeleton.name
+    return None
+
+
+def run_import_pku_mmd(args: argparse.Namespace) -> int:
+    from ..real_formats import read_pku_mmd, read_pku_mmd_labels
+
+    check_topic_name(args.topic)
+    if args.labels and not Path(args.labels).is_dir():
+        raise CommandError(f'--labels {args.labels}: not a folder')
+    files, empty = _input_files(args.paths, '*-[LMR].txt', 'NNNN-V.txt')
+
+    def convert(f: Path, _item: object) -> str:
+        src = pku_label_file(f, args.labels)
+        labels = read_pku_mmd_labels(src) if src is not None else None
+        rec = read_pku_mmd(f, labels)
+        if src is None:
+            rec.notes.append('no label file: no actions')
+        return _write_imported(rec, Path(args.out) / rec.name, args, f'PKU-MMD {f.name} (movrec import-pku-mmd)')
 
     return max(_import_each([(f, None) for f in files], convert), 1 if empty else 0)
 

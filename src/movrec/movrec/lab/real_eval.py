@@ -6,7 +6,8 @@ action is
 
 - **found** when a detected movement overlaps it;
 - **its own** when one detected movement overlaps it and no other annotated action (two actions in one tag
-  are not told apart: a person would have to split it);
+  are not told apart: a person would have to split it); each body apart, so that in a recording of two
+  people an interaction with a movement of each is its own (PKU-MMD: see :func:`match_actions`);
 - **bounded** when, in addition, both boundaries are within ``--tolerance`` (0.5 s) of the annotation's (only
   for annotations that have boundaries: a whole-file annotation has none).
 
@@ -36,20 +37,31 @@ IDLE_LABEL = 'idle'
 
 
 def match_actions(truth: list[Tag], spans: list[tuple[float, float]], bounded: bool, tolerance: float = 0.5,
-                  ) -> dict:
-    """Per annotated action: found, own, bounded (see the module docstring); and the unmatched detections."""
+                  bodies: list | None = None) -> dict:
+    """Per annotated action: found, own, bounded (see the module docstring); and the unmatched detections.
+
+    ``bodies`` (one key per span, e.g. (topic, body id); default: all one body) judges each person apart: in a
+    recording of two people an interaction has a movement of each, so an action is its own when, for some body,
+    exactly one of its movements overlaps it and that movement overlaps no other annotated action (the annotation
+    does not say who acts); bounded when such a movement has both ends within ``tolerance``."""
+    keys = bodies if bodies is not None else [0] * len(spans)
+    if len(keys) != len(spans):
+        raise ValueError(f'{len(keys)} body keys for {len(spans)} spans')
     rows = []
     used: set[int] = set()
     acts = [t for t in truth if t.label != IDLE_LABEL]
     for tg in acts:
         over = [i for i, (s, e) in enumerate(spans) if overlap(s, e, tg.start_s, tg.end_s) > 0]
         used.update(over)
-        own = len(over) == 1 and not any(
-            o is not tg and overlap(spans[over[0]][0], spans[over[0]][1], o.start_s, o.end_s) > 0 for o in acts)
-        ok_b = own and abs(spans[over[0]][0] - tg.start_s) <= tolerance and abs(
-            spans[over[0]][1] - tg.end_s) <= tolerance
-        rows.append({'label': tg.label, 'start': tg.start_s, 'end': tg.end_s, 'found': bool(over), 'own': own,
-                     'bounded': bool(ok_b) if bounded else None,
+        own_spans = []
+        for key in dict.fromkeys(keys[i] for i in over):
+            mine = [i for i in over if keys[i] == key]
+            if len(mine) == 1 and not any(o is not tg and overlap(*spans[mine[0]], o.start_s, o.end_s) > 0
+                                          for o in acts):
+                own_spans.append(spans[mine[0]])
+        ok_b = any(abs(s - tg.start_s) <= tolerance and abs(e - tg.end_s) <= tolerance for s, e in own_spans)
+        rows.append({'label': tg.label, 'start': tg.start_s, 'end': tg.end_s, 'found': bool(over),
+                     'own': bool(own_spans), 'bounded': ok_b if bounded else None,
                      'detected': [list(spans[i]) for i in over]})
     idle = [t for t in truth if t.label == IDLE_LABEL]
     idle_s = sum(t.end_s - t.start_s for t in idle)
@@ -69,8 +81,9 @@ def evaluate(paths: list[str], tolerance: float = 0.5) -> dict:
             continue
         truth = read_tags(truth_path)
         spans = [(float(m['start']), float(m['end'])) for m in side['movements']]
+        bodies = [(m.get('topic', ''), m.get('body', 0)) for m in side['movements']]
         bounded = not all(t.source.startswith('file ') for t in truth)
-        res = match_actions(truth, spans, bounded, tolerance)
+        res = match_actions(truth, spans, bounded, tolerance, bodies)
         name = bag.parent.name
         s = per_set[name]
         s['recordings'] += 1

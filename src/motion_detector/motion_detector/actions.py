@@ -27,6 +27,7 @@ whole recording with the activity as array operations and the segmenter's idle s
 from __future__ import annotations
 
 from collections import deque
+from collections.abc import Iterator
 from dataclasses import replace
 
 import numpy as np
@@ -323,18 +324,63 @@ def body_joints(layout: Layout) -> list[str]:
     return first + [j for j in action_joints(layout) if j not in first]
 
 
-def person_points(t: np.ndarray, points: np.ndarray, torso: np.ndarray, torso_ok: np.ndarray,
-                  frame_tau_s: float) -> np.ndarray:
-    """(N, K, 3) camera points in the person frame of every frame, the frame never frozen (as the node's for
-    actions): :meth:`PersonFrame.update_many` once over the recording."""
+#: Frames taken into the person frame together: the arrays of a block (rotations, smoothing, joints, activity)
+#: stay in the cache instead of being allocated, page-faulted and freed for the whole recording at once.
+PERSON_BLOCK = 8192
+
+
+def person_frames(t: np.ndarray, torso: np.ndarray, torso_ok: np.ndarray, frame_tau_s: float,
+                  block: int = PERSON_BLOCK) -> Iterator[tuple[int, int, np.ndarray, np.ndarray, np.ndarray]]:
+    """``(lo, hi, rotations, origins, have)`` of frames ``lo:hi``: the person frame of every frame, never frozen
+    (as the node's for actions), one :class:`PersonFrame` through :meth:`PersonFrame.update_many` block after
+    block, its smoothing carried across."""
     from .person_frame import PersonFrame
 
-    rots, origins, have = PersonFrame(frame_tau_s).update_many(t, torso, torso_ok)
-    p = np.asarray(points, float)
-    out = p.copy()
-    # to_person_many for every joint at once: (p - origin) @ R^T per frame.
-    out[have] = np.matmul(p[have] - origins[have][:, None, :], np.swapaxes(rots[have], 1, 2))
+    frame = PersonFrame(frame_tau_s)
+    for lo in range(0, t.size, block):
+        hi = min(t.size, lo + block)
+        yield lo, hi, *frame.update_many(t[lo:hi], torso[lo:hi], torso_ok[lo:hi])
+
+
+def to_person_points(points: np.ndarray, rotations: np.ndarray, origins: np.ndarray, have: np.ndarray) -> np.ndarray:
+    """(M, K, 3) camera points in each frame's person frame: :func:`motion_detector.person_frame.to_person_many`
+    for every joint at once, ``(p - origin) @ R^T`` per frame (the identity where no frame exists yet)."""
+    out = points.copy()
+    out[have] = np.matmul(points[have] - origins[have][:, None, :], np.swapaxes(rotations[have], 1, 2))
     return out
+
+
+def person_points(t: np.ndarray, points: np.ndarray, torso: np.ndarray, torso_ok: np.ndarray,
+                  frame_tau_s: float) -> np.ndarray:
+    """(N, K, 3) camera points in the person frame of every frame (:func:`person_frames`)."""
+    t, p = np.asarray(t, float), np.asarray(points, float)
+    out = np.empty_like(p)
+    for lo, hi, rots, origins, have in person_frames(t, torso, torso_ok, frame_tau_s):
+        out[lo:hi] = to_person_points(p[lo:hi], rots, origins, have)
+    return out
+
+
+def person_activity(t: np.ndarray, points: np.ndarray, hand: np.ndarray, torso: np.ndarray, torso_ok: np.ndarray,
+                    frame_tau_s: float, window_s: float, max_gap_s: float) -> tuple[np.ndarray, np.ndarray]:
+    """The activity (:func:`activity_many`) of the action ``points`` (N, K, 3) in the person frame, and the right
+    ``hand`` (N, 3) there: the values of :func:`activity_many` over :func:`person_points` of ``points`` and
+    ``hand`` together, a block of :func:`person_frames` at a time, never an (N, K, 3) array of the recording.
+
+    A frame's reference lies at most ``window_s + max_gap_s`` back, so each block's activity is computed with
+    the person points of the frames that far (twice, against rounding) before it in front."""
+    n = t.size
+    activity, hand_p = np.empty(n), np.empty((n, 3))
+    back = 2.0 * (window_s + max_gap_s)
+    start, kept = 0, np.empty((0, points.shape[1], 3))  # the frames start:lo the next block refers back to
+    for lo, hi, rots, origins, have in person_frames(t, torso, torso_ok, frame_tau_s):
+        block = to_person_points(np.concatenate([points[lo:hi], hand[lo:hi, None]], axis=1), rots, origins, have)
+        hand_p[lo:hi] = block[:, -1]
+        joints = np.concatenate([kept, block[:, :-1]])
+        activity[lo:hi] = activity_many(t[start:hi], joints, window_s, max_gap_s)[lo - start:]
+        if hi < n:
+            after = max(start, int(np.searchsorted(t, t[hi] - back, side='left')))
+            start, kept = after, joints[after - start:]
+    return activity, hand_p
 
 
 def body_point(torso: np.ndarray, torso_ok: np.ndarray) -> np.ndarray:
@@ -363,9 +409,7 @@ def detect_actions(t: np.ndarray, points: np.ndarray, hand: np.ndarray, torso: n
     began = time.perf_counter()
     t = np.asarray(t, float)
     n = t.size
-    pts = person_points(t, np.concatenate([points, np.asarray(hand, float)[:, None]], axis=1), torso, torso_ok,
-                        frame_tau_s)
-    joints_p, hand_p = pts[:, :-1], pts[:, -1]
+    hand = np.asarray(hand, float)
     segments: list[Segment] = []
     drops: list[Event] = []
 
@@ -390,6 +434,8 @@ def detect_actions(t: np.ndarray, points: np.ndarray, hand: np.ndarray, torso: n
                     drops.append(piece)
 
     if per_frame:
+        pts = person_points(t, np.concatenate([points, hand[:, None]], axis=1), torso, torso_ok, frame_tau_s)
+        joints_p, hand_p = pts[:, :-1], pts[:, -1]
         seg = ActionSegmenter(config)
         body = body_point(torso, torso_ok)
         for k in range(n):
@@ -400,7 +446,8 @@ def detect_actions(t: np.ndarray, points: np.ndarray, hand: np.ndarray, torso: n
             keep_events(segments, drops, events)
         keep_events(segments, drops, seg.finish())
     else:
-        activity = activity_many(t, joints_p, config.window_s, config.max_bridge_s)
+        activity, hand_p = person_activity(t, points, hand, torso, torso_ok, frame_tau_s, config.window_s,
+                                           config.max_bridge_s)
         line = line_positions(t, activity)
         inner = MotionSegmenter(inner_config(config))
         # Frames whose activity may start a movement (none below the lowest threshold the segmenter can have).

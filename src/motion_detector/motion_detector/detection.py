@@ -52,6 +52,7 @@ segments against the tags at 0.3 s tolerance, boundaries within 0.2 s.
 
 from __future__ import annotations
 
+import math
 from collections import deque
 from dataclasses import dataclass, field, fields
 from typing import TYPE_CHECKING
@@ -280,7 +281,7 @@ class MotionSegmenter:
         """The noise floor (None before there is one); an idle block leaves it as the window it is the
         percentile of, computed when read: the next frame usually computes a floor of its own."""
         if self._floor_window is not None:
-            self._floor = float(np.percentile(self._floor_window, NOISE_PERCENTILE))
+            self._floor = noise_percentile(self._floor_window)
             self._floor_window = None
         return self._floor
 
@@ -333,7 +334,8 @@ class MotionSegmenter:
         mean = (x1 - x0) / max(t1 - t0, self.cfg.window_s)
         cfg = self.cfg
         planar = float(np.hypot(mean[0], mean[1]))
-        self.ungated = planar if cfg.plane_only else float(np.linalg.norm(mean))
+        # sqrt(mean . mean): what np.linalg.norm computes for a vector, without its dispatch (half of this call).
+        self.ungated = planar if cfg.plane_only else math.sqrt(mean.dot(mean))
         self.pen_up = bool(cfg.pen_depth_m > 0 and self._pos and self._depth_sum / len(self._pos) < cfg.pen_depth_m)
         if self.pen_up:
             return 0.0  # the (briefly averaged) hand is not forward enough: pen up
@@ -355,7 +357,7 @@ class MotionSegmenter:
         times = self._noise.times()
         if times[-1] - times[0] >= min(2.0, self.cfg.noise_window_s / 2):
             # A low percentile: slow movements below the threshold must not raise the floor.
-            self._noise_floor = float(np.percentile(self._noise.values(), NOISE_PERCENTILE))
+            self._noise_floor = noise_percentile(self._noise.values())
 
     # -- the state machine --------------------------------------------------------------------
     def push(self, t: float, x: np.ndarray | None) -> list[Event]:
@@ -364,7 +366,7 @@ class MotionSegmenter:
             raise ValueError(f'time must increase ({t} after {self.last_t})')
         self.last_t = t
         x = None if x is None else np.asarray(x, dtype=float).reshape(3)
-        if x is not None and not np.all(np.isfinite(x)):
+        if x is not None and not np.isfinite(x).all():
             x = None
         self._hist_t.append(t)
         self._hist_x.append(x)
@@ -574,7 +576,7 @@ class MotionSegmenter:
         if n == 0:
             return 0
         x = np.asarray(x, dtype=float).reshape(n, 3)
-        if (self.last_t is not None and t[0] <= self.last_t) or np.any(np.diff(t) <= 0):
+        if (self.last_t is not None and t[0] <= self.last_t) or (t[1:] <= t[:-1]).any():
             raise ValueError('time must increase')
         cfg = self.cfg
         filtered_before = self.filtered
@@ -633,7 +635,7 @@ class MotionSegmenter:
             if j < 0:
                 return self._noise_floor
             if j not in floors:
-                floors[j] = float(np.percentile(noise_v[lon[j]:hin[j]], NOISE_PERCENTILE))
+                floors[j] = noise_percentile(noise_v[lon[j]:hin[j]])
             return floors[j]
 
         # The first tracked frame above the threshold starts a movement: find it among the candidates.
@@ -694,10 +696,12 @@ class MotionSegmenter:
             return
         keep = self.cfg.window_s + self.cfg.pad_s + 1.0
         s = int(np.searchsorted(t, t[-1] - keep, side='left'))
-        for k in range(s, t.size):
-            self._hist_t.append(float(t[k]))
-            self._hist_x.append(x[k].copy() if valid[k] else None)
-            self._hist_f.append(float(f[k]))
+        # Whole runs at once (a frame at a time was a sixth of an idle block's time); the rows are views of one
+        # copy, which nothing writes to.
+        kept = x[s:].copy()
+        self._hist_t.extend(t[s:].tolist())
+        self._hist_x.extend(row if ok else None for row, ok in zip(kept, valid[s:].tolist(), strict=True))
+        self._hist_f.extend(f[s:].tolist())
         self._trim(float(t[-1]))
 
     def finish(self) -> list[Event]:
@@ -804,6 +808,24 @@ class MotionSegmenter:
         a = t0 if a is None else a
         b = t1 if b is None else b
         return (a, b) if b > a else (t0, t1)
+
+
+def noise_percentile(values: np.ndarray, q: float = NOISE_PERCENTILE) -> float:
+    """``np.percentile(values, q)`` (its default linear method, bit for bit) for a 1-D array of finite values.
+
+    The noise floor is the percentile of some 600 values, once per movement start and per idle block;
+    ``np.percentile``'s own dispatch (about 60 us) was most of that, a partition is a few microseconds. The
+    same virtual index, neighbours and interpolation (numpy's ``_lerp``) as numpy's, so the floor, and every
+    threshold decided from it, is unchanged."""
+    n = values.size
+    at = (n - 1) * (q / 100)
+    lower = math.floor(at)
+    upper = min(lower + 1, n - 1)
+    part = np.partition(values, [lower, upper]) if upper > lower else np.partition(values, lower)
+    a, b = float(part[lower]), float(part[upper])
+    gamma = at - lower
+    diff = b - a
+    return b - diff * (1 - gamma) if gamma >= 0.5 else a + diff * gamma
 
 
 def _above_floor_bounds(f: float, window: np.ndarray, threshold_of) -> bool | None:

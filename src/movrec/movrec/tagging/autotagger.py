@@ -167,6 +167,14 @@ def node_parts(t_ns: np.ndarray) -> list[np.ndarray]:
     return parts
 
 
+def _as_slice(idx: np.ndarray) -> slice | np.ndarray:
+    """Frame indices as a slice when they are one run (a recording without dropped stamps: the usual case), so
+    that selecting them is a view, not a copy of every joint of the recording."""
+    if idx.size and int(idx[-1]) - int(idx[0]) == idx.size - 1:
+        return slice(int(idx[0]), int(idx[-1]) + 1)
+    return idx
+
+
 @dataclass
 class Movement:
     camera: str
@@ -213,7 +221,8 @@ def detect_body(stream: BodyStream, settings: Settings, recognizers: Sequence[An
     moves: list[Movement] = []
     hand_person = np.full((t.size, 3), np.nan)
     cfg = settings.config()
-    for idx in node_parts(stream.t_ns):
+    for part in node_parts(stream.t_ns):
+        idx = _as_slice(part)
         det = detect_stream(stream.layout, common[idx], stream.confidence[idx], stream.joints, t[idx], cfg,
                             settings.frame_tau_s, per_frame)
         hand_person[idx] = det.hand_person

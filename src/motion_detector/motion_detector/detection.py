@@ -774,7 +774,7 @@ class MotionSegmenter:
         # Drop leading/trailing untracked frames, interpolate the inner ones.
         lo, hi = np.nonzero(valid)[0][[0, -1]]
         t, valid = t[lo:hi + 1], valid[lo:hi + 1]
-        vx = np.stack([x for x in xs[lo:hi + 1] if x is not None])
+        vx = _rows(x for x in xs[lo:hi + 1] if x is not None)
         x = np.column_stack([np.interp(t, t[valid], vx[:, k]) for k in range(3)])
         return Event('end', t1, segment=Segment(even_out_bunches(t), x, int((~valid).sum()), cut), span=span)
 
@@ -798,7 +798,7 @@ class MotionSegmenter:
         if valid.sum() < 4:
             return t0, t1
         vt = ts[valid]
-        vx = np.stack([x for x in xs if x is not None])
+        vx = _rows(x for x in xs if x is not None)
         speed = window_speed(vt, vx, self.cfg.refine_window_s)
         r = self.cfg.refine_s
         # The coarse start may lie before the stroke (pen down while the arm still rises) or after
@@ -808,6 +808,12 @@ class MotionSegmenter:
         a = t0 if a is None else a
         b = t1 if b is None else b
         return (a, b) if b > a else (t0, t1)
+
+
+def _rows(points) -> np.ndarray:
+    """Tracked positions (3,) of the history as one (M, 3) array: ``np.stack``'s result, for a fraction of its
+    per-call cost (the boundary refinement of every movement start, most of them noise, does it)."""
+    return np.concatenate(list(points)).reshape(-1, 3)
 
 
 def noise_percentile(values: np.ndarray, q: float = NOISE_PERCENTILE) -> float:

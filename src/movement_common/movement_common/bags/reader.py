@@ -742,12 +742,17 @@ def read_body_streams(path: str | os.PathLike, joints: JointChoice = None,
             layout = parts[0][2]
             order = np.argsort(rank[np.concatenate([p[0] for p in parts])], kind='stable')
             cols = _joint_columns(layout, joints)
-            t_ns = np.concatenate([p[3] for p in parts])[order]
-            pos = np.concatenate([p[4] for p in parts])[order]
-            conf = np.concatenate([p[5] for p in parts])[order]
+            t_ns, pos, conf = (_joined([p[k] for p in parts], order) for k in (3, 4, 5))
             streams.append(BodyStream(conn.topic, body, layout, tuple(layout.joints[c] for c in cols), t_ns, pos, conf,
                                       layout.frame_id))
     return _bounded(streams, path)
+
+
+def _joined(pieces: Sequence[np.ndarray], order: np.ndarray) -> np.ndarray:
+    """The pieces one after the other, in ``order``: when, as usual, they were read in the bag's order already,
+    without a second copy of every joint of the recording."""
+    joined = np.concatenate(pieces)
+    return joined if bool(np.all(order[1:] > order[:-1])) else joined[order]
 
 
 class SpanWarning(UserWarning):

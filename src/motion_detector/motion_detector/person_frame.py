@@ -30,6 +30,8 @@ MIN_TORSO_M = 0.05
 #: are smaller, a walking body is not. Unbounded, a person who walked in kept a frame lagging a metre behind
 #: for seconds; the hand seemed to move in it, the noise floor rose and the first letter was lost.
 MAX_LAG_M = 0.04
+#: :func:`smooth_origin_bounded`'s array runs double from ``block`` up to this while the bound does not act.
+MAX_RUN = 8192
 
 
 def person_axes(left_shoulder: np.ndarray, right_shoulder: np.ndarray, spine_base: np.ndarray,
@@ -131,7 +133,8 @@ def smooth_origin_bounded(a: np.ndarray, x: np.ndarray, y0: np.ndarray | None, m
 
     The bound is not linear, but between the frames where it acts the smoother is: each block is smoothed as
     arrays up to the first frame the bound would move, that frame and the next ``walk`` (a walk lasts) go frame
-    by frame, and the arrays take over again. Equal to the loop to rounding; a person who stands costs what
+    by frame, and the arrays take over again (a run of ``block`` frames, doubling up to :data:`MAX_RUN` while
+    the bound does not act). Equal to the loop to rounding; a person who stands costs what
     the linear smoother costs, one who walks a few microseconds a frame.
     """
     a = np.asarray(a, float)
@@ -139,15 +142,17 @@ def smooth_origin_bounded(a: np.ndarray, x: np.ndarray, y0: np.ndarray | None, m
     n = a.size
     y = np.empty_like(x)
     prev = None if y0 is None else np.asarray(y0, float)
-    pos = 0
+    pos, size = 0, block
     while pos < n:
-        hi = min(n, pos + block)
+        hi = min(n, pos + size)
         run = smooth_exponentially(a[pos:hi], x[pos:hi], prev)
         over = np.linalg.norm(x[pos:hi] - run, axis=1) > max_lag
         if not over.any():
             y[pos:hi] = run
             prev, pos = run[-1], hi
+            size = min(2 * size, MAX_RUN)  # a person standing: longer runs, fewer calls (each has a fixed cost)
             continue
+        size = block
         first = pos + int(np.argmax(over))
         y[pos:first] = run[:first - pos]
         if first > pos:

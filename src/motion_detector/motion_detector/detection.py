@@ -699,6 +699,10 @@ class MotionSegmenter:
         # Whole runs at once (a frame at a time was a sixth of an idle block's time); the rows are views of one
         # copy, which nothing writes to.
         kept = x[s:].copy()
+        if s > 0:  # the block alone spans what is kept: every older frame goes (what _trim would pop one by one)
+            self._hist_t.clear()
+            self._hist_x.clear()
+            self._hist_f.clear()
         self._hist_t.extend(t[s:].tolist())
         self._hist_x.extend(row if ok else None for row, ok in zip(kept, valid[s:].tolist(), strict=True))
         self._hist_f.extend(f[s:].tolist())

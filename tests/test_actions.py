@@ -7,7 +7,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from motion_detector.actions import ActionSegmenter, ActivitySignal, activity_many, detect_stream
+from motion_detector.actions import (
+    ActionSegmenter,
+    ActivitySignal,
+    activity_many,
+    detect_stream,
+    person_activity,
+    person_points,
+)
 from motion_detector.bodies import BodyTracks
 from motion_detector.detection import PROFILES, DetectorConfig, profile_config, profile_settings
 from motion_detector.skeleton_input import read_frame
@@ -76,6 +83,31 @@ def test_activity_is_the_largest_joint_displacement_per_second_and_jitter_cancel
     sig = ActivitySignal(0.3, 0.6)
     online = np.array([sig.push(float(ti), p) for ti, p in zip(t, pts, strict=True)])
     assert np.array_equal(online, a)
+
+
+@pytest.mark.parametrize('block', [7, 64, 10_000])
+def test_the_activity_a_block_at_a_time_is_that_of_the_whole_recording(block):
+    # person_activity never holds the recording's (N, K, 3) person points; a block's activity looks back into the
+    # frames before it. Blocks shorter than the look-back (7 frames), a gap longer than a block, untracked torsos
+    # and joints, a body that walks: the same activity and hand as activity_many over the whole person_points.
+    rng = np.random.default_rng(3)
+    n = 900
+    t = np.cumsum(np.where(rng.random(n) < 0.02, 0.9, 1 / 30))  # now and then a gap longer than max_gap_s
+    torso = standing_v2_pose()[[KINECT_V2.index(j) for j in ('ShoulderLeft', 'ShoulderRight', 'SpineBase',
+                                                               'SpineShoulder')]]
+    torso = torso + 0.01 * rng.standard_normal((n, 4, 3))
+    torso[300:500, :, 0] += np.linspace(0.0, 2.0, 200)[:, None]  # walks 2 m
+    torso_ok = rng.random(n) > 0.05
+    points = 0.3 * rng.standard_normal((n, 6, 3)).cumsum(axis=0) / 30
+    points[rng.random((n, 6)) < 0.05] = np.nan
+    hand = points[:, 0] + 0.1
+    whole = person_points(t, np.concatenate([points, hand[:, None]], axis=1), torso, torso_ok, 1.0, block)
+    want = activity_many(t, whole[:, :-1], 0.6, 0.6)
+    got, hand_p = person_activity(t, points, hand, torso, torso_ok, 1.0, 0.6, 0.6, block)
+    assert np.array_equal(got, want, equal_nan=True)
+    assert np.array_equal(hand_p, whole[:, -1], equal_nan=True)
+    ref = person_points(t, points, torso, torso_ok, 1.0, block=n)  # one block: equal to rounding
+    assert np.nanmax(np.abs(whole[:, :-1] - ref)) < 1e-12
 
 
 def _synth_actions():

@@ -265,3 +265,32 @@ def test_a_stored_result_counts_only_while_it_is_newer_than_the_bag(tmp_path):
     os.utime(bag / 'metadata.yaml', ns=(later, later))  # the recording changed after autotag ran
     assert autotag.newer_sidecar(bag) is None
     assert autotag.stored_movements(bag, detector, profile=stored['settings'].get('profile', 'letters')) is None
+
+
+def test_a_body_is_detected_on_the_node_parts_whether_they_are_one_run_or_not():
+    """detect_body takes a part that is one run of frames as a view (no copy of the recording's joints), any other
+    by its indices: both give detect_stream's movements on exactly those frames."""
+    from motion_detector.actions import body_joints, detect_stream
+    from movement_common.bags import BodyStream
+    from movement_common.layouts import KINECT_V2
+    from movement_synthesis.testing import standing_v2_pose
+
+    assert autotag._as_slice(np.arange(3, 9)) == slice(3, 9)
+    assert autotag._as_slice(np.array([0, 1, 3])).tolist() == [0, 1, 3]
+    rng = np.random.default_rng(4)
+    n = 30 * 30
+    t_ns = (10**9 * (50.0 + np.arange(n) / 30.0)).astype(np.int64)
+    pos = standing_v2_pose() + 0.003 * rng.standard_normal((n, KINECT_V2.n_joints, 3))
+    hand = KINECT_V2.index('HandRight')
+    pos[300:360, hand, 1] += 0.4 * np.sin(np.linspace(0, np.pi, 60))  # an action of the right hand
+    joints = body_joints(KINECT_V2)
+    cols = [KINECT_V2.index(j) for j in joints]
+    conf = np.full((n, len(cols)), 2, np.uint8)
+    settings = autotag.Settings(profile='actions')
+    for stamps in (t_ns, np.insert(t_ns, 200, t_ns[199])[:n]):  # one run; a duplicate stamp (a frame dropped)
+        stream = BodyStream('/skeleton', 1, KINECT_V2, tuple(joints), stamps, pos[:, cols], conf)
+        moves, _, _ = autotag.detect_body(stream, settings)
+        idx = autotag.node_parts(stamps)[0]
+        want = detect_stream(KINECT_V2, stream.common()[idx], conf[idx], stream.joints, stamps[idx] * 1e-9,
+                             settings.config(), settings.frame_tau_s)
+        assert [(m.start, m.end) for m in moves] == want.spans and len(moves) == 1

@@ -87,3 +87,12 @@ def test_a_truncated_bag_is_a_bag_error(tmp_path):
     data.write_bytes(data.read_bytes()[: data.stat().st_size // 2])
     with pytest.raises(bags.BagError, match='lasa_short'):
         read_body_streams(tmp_path / 'bag')
+
+
+def test_pieces_are_joined_in_the_bags_order_whether_or_not_they_were_read_in_it():
+    pieces = [np.array([[1.0], [2.0]]), np.array([[3.0]]), np.array([[4.0], [5.0]])]
+    in_order = bag_reader._joined(pieces, np.arange(5))
+    assert in_order.tolist() == [[1.0], [2.0], [3.0], [4.0], [5.0]]
+    # Chunks out of time order: the third piece's messages came first in the bag.
+    order = np.array([3, 4, 0, 1, 2])
+    assert bag_reader._joined(pieces, order).ravel().tolist() == [4.0, 5.0, 1.0, 2.0, 3.0]

@@ -351,17 +351,18 @@ def to_person_points(points: np.ndarray, rotations: np.ndarray, origins: np.ndar
 
 
 def person_points(t: np.ndarray, points: np.ndarray, torso: np.ndarray, torso_ok: np.ndarray,
-                  frame_tau_s: float) -> np.ndarray:
+                  frame_tau_s: float, block: int = PERSON_BLOCK) -> np.ndarray:
     """(N, K, 3) camera points in the person frame of every frame (:func:`person_frames`)."""
     t, p = np.asarray(t, float), np.asarray(points, float)
     out = np.empty_like(p)
-    for lo, hi, rots, origins, have in person_frames(t, torso, torso_ok, frame_tau_s):
+    for lo, hi, rots, origins, have in person_frames(t, torso, torso_ok, frame_tau_s, block):
         out[lo:hi] = to_person_points(p[lo:hi], rots, origins, have)
     return out
 
 
 def person_activity(t: np.ndarray, points: np.ndarray, hand: np.ndarray, torso: np.ndarray, torso_ok: np.ndarray,
-                    frame_tau_s: float, window_s: float, max_gap_s: float) -> tuple[np.ndarray, np.ndarray]:
+                    frame_tau_s: float, window_s: float, max_gap_s: float, block: int = PERSON_BLOCK,
+                    ) -> tuple[np.ndarray, np.ndarray]:
     """The activity (:func:`activity_many`) of the action ``points`` (N, K, 3) in the person frame, and the right
     ``hand`` (N, 3) there: the values of :func:`activity_many` over :func:`person_points` of ``points`` and
     ``hand`` together, a block of :func:`person_frames` at a time, never an (N, K, 3) array of the recording.
@@ -372,10 +373,10 @@ def person_activity(t: np.ndarray, points: np.ndarray, hand: np.ndarray, torso: 
     activity, hand_p = np.empty(n), np.empty((n, 3))
     back = 2.0 * (window_s + max_gap_s)
     start, kept = 0, np.empty((0, points.shape[1], 3))  # the frames start:lo the next block refers back to
-    for lo, hi, rots, origins, have in person_frames(t, torso, torso_ok, frame_tau_s):
-        block = to_person_points(np.concatenate([points[lo:hi], hand[lo:hi, None]], axis=1), rots, origins, have)
-        hand_p[lo:hi] = block[:, -1]
-        joints = np.concatenate([kept, block[:, :-1]])
+    for lo, hi, rots, origins, have in person_frames(t, torso, torso_ok, frame_tau_s, block):
+        person = to_person_points(np.concatenate([points[lo:hi], hand[lo:hi, None]], axis=1), rots, origins, have)
+        hand_p[lo:hi] = person[:, -1]
+        joints = np.concatenate([kept, person[:, :-1]])
         activity[lo:hi] = activity_many(t[start:hi], joints, window_s, max_gap_s)[lo - start:]
         if hi < n:
             after = max(start, int(np.searchsorted(t, t[hi] - back, side='left')))

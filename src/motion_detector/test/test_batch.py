@@ -173,3 +173,31 @@ def test_bounded_origin_is_the_linear_smoother_where_nobody_walks():
     x = np.array([0.0, 0.5, 2.0]) + rng.normal(0, 0.004, (2000, 3))
     a = np.full(2000, 0.05)
     np.testing.assert_allclose(smooth_origin_bounded(a, x, x[0]), smooth_exponentially(a, x, x[0]), atol=1e-12)
+
+
+def test_bounded_origin_with_long_runs_catches_a_walk_deep_inside_one():
+    """After minutes of standing the array runs are thousands of frames long (they double up to MAX_RUN); a walk
+    that begins deep inside such a run is still followed frame by frame, and the runs start short again."""
+    from motion_detector.person_frame import MAX_LAG_M, MAX_RUN
+
+    rng = np.random.default_rng(11)
+    n = 3 * MAX_RUN
+    x = np.array([0.0, 0.5, 2.0]) + rng.normal(0, 0.004, (n, 3))
+    walk = slice(MAX_RUN + 1234, MAX_RUN + 1534)
+    x[walk, 0] += np.linspace(0.0, 3.0, 300)
+    x[walk.stop:, 0] += 3.0
+    x[2 * MAX_RUN + 77:2 * MAX_RUN + 200, 2] -= np.linspace(0.0, 1.0, 123)   # a second walk, later
+    x[2 * MAX_RUN + 200:, 2] -= 1.0
+    a = np.full(n, 0.033)
+    want = np.empty_like(x)
+    prev = x[0]
+    for k in range(n):  # the frame-by-frame bounded smoother of PersonFrame.update
+        o = (1 - a[k]) * prev + a[k] * x[k]
+        lag = x[k] - o
+        dist = float(np.linalg.norm(lag))
+        if dist > MAX_LAG_M:
+            o = x[k] - lag * (MAX_LAG_M / dist)
+        want[k] = prev = o
+    got = smooth_origin_bounded(a, x, x[0])
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-9)
+    assert np.abs(got[walk.stop - 1, 0] - x[walk.stop - 1, 0]) > 0.5 * MAX_LAG_M  # the bound acted there

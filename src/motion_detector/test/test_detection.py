@@ -301,3 +301,13 @@ def test_bounds_of_the_noise_floor_decide_as_the_percentile_does(n):
             undecided += got is None
             assert got is None or got == (f > on)
     assert undecided < 4 * 300  # most are decided by the bounds
+
+
+@pytest.mark.parametrize('q', [0.0, 20.0, 50.0, 73.0, 100.0])
+def test_the_noise_percentile_is_numpys_bit_for_bit(q):
+    from motion_detector.detection import noise_percentile
+
+    rng = np.random.default_rng(5)
+    for n in [1, 2, 3, 5, 600, 601, 997]:
+        for values in (rng.random(n), rng.integers(0, 4, n).astype(float), np.full(n, 0.1), rng.exponential(1, n)):
+            assert noise_percentile(values, q) == float(np.percentile(values, q)), (n, q)

@@ -468,9 +468,12 @@ def detect_actions(t: np.ndarray, points: np.ndarray, hand: np.ndarray, torso: n
                     k, block = b1, min(2 * block, MAX_BLOCK)
                     continue
                 k, block = k + m, FIRST_BLOCK  # frame k starts a movement: push() it
-            x = line[k]
-            take(ends_at_gap(inner, float(t[k])))
-            take(inner.push(float(t[k]), x if np.isfinite(x[0]) else None))
+            x, tk = line[k], float(t[k])
+            if inner.in_movement:  # ends_at_gap's own first test, without the call on every frame
+                take(ends_at_gap(inner, tk))
+            events = inner.push(tk, x if np.isfinite(x[0]) else None)
+            if events:
+                take(events)
             k += 1
         take(inner.finish())
     if progress is not None:

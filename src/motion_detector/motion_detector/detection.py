@@ -333,8 +333,9 @@ class MotionSegmenter:
         (t0, x0), (t1, x1) = self._pts[0], self._pts[-1]
         mean = (x1 - x0) / max(t1 - t0, self.cfg.window_s)
         cfg = self.cfg
-        planar = float(np.hypot(mean[0], mean[1]))
-        # sqrt(mean . mean): what np.linalg.norm computes for a vector, without its dispatch (half of this call).
+        # The in-plane speed only where something reads it (the letters' plane, the depth ratio); the 3-D one as
+        # sqrt(mean . mean), what np.linalg.norm computes for a vector, without its dispatch (half of this call).
+        planar = float(np.hypot(mean[0], mean[1])) if cfg.plane_only or cfg.max_depth_ratio > 0 else 0.0
         self.ungated = planar if cfg.plane_only else math.sqrt(mean.dot(mean))
         self.pen_up = bool(cfg.pen_depth_m > 0 and self._pos and self._depth_sum / len(self._pos) < cfg.pen_depth_m)
         if self.pen_up:

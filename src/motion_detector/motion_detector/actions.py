@@ -498,6 +498,6 @@ def detect_stream(layout: Layout, positions: np.ndarray, confidence: np.ndarray,
         return detect(t, hand, torso, ok, config, frame_tau_s, progress, cancelled)
     names = list(joints) if joints is not None else list(layout.joints)
     cols = [names.index(j) for j in action_joints(layout)]
-    pts = np.array(positions[:, cols], dtype=float)
+    pts = np.asarray(positions[:, cols], dtype=float)  # a fresh array already (fancy indexing): no second copy
     pts[(confidence[:, cols] == NOT_TRACKED) | ~np.all(np.isfinite(pts), axis=2)] = np.nan
     return detect_actions(t, pts, hand, torso, ok, config, frame_tau_s, per_frame, progress, cancelled)

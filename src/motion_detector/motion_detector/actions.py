@@ -450,6 +450,7 @@ def detect_actions(t: np.ndarray, points: np.ndarray, hand: np.ndarray, torso: n
         activity, hand_p = person_activity(t, points, hand, torso, torso_ok, frame_tau_s, config.window_s,
                                            config.max_bridge_s)
         line = line_positions(t, activity)
+        on_line = np.isfinite(line[:, 0]).tolist()  # the frames with an activity (the others are untracked)
         inner = MotionSegmenter(inner_config(config))
         # Frames whose activity may start a movement (none below the lowest threshold the segmenter can have).
         may_start = np.flatnonzero(activity > LOWEST_START * min(config.min_threshold, config.threshold))
@@ -471,7 +472,7 @@ def detect_actions(t: np.ndarray, points: np.ndarray, hand: np.ndarray, torso: n
             x, tk = line[k], float(t[k])
             if inner.in_movement:  # ends_at_gap's own first test, without the call on every frame
                 take(ends_at_gap(inner, tk))
-            events = inner.push(tk, x if np.isfinite(x[0]) else None)
+            events = inner.push(tk, x if on_line[k] else None)
             if events:
                 take(events)
             k += 1

@@ -581,7 +581,7 @@ class MotionSegmenter:
             raise ValueError('time must increase')
         cfg = self.cfg
         filtered_before = self.filtered
-        valid = np.all(np.isfinite(x), axis=1)
+        valid = np.isfinite(x).all(axis=1)
         vi = np.flatnonzero(valid)
         tv, xv = t[vi], x[vi]
         nv = vi.size
@@ -600,19 +600,22 @@ class MotionSegmenter:
         count = own - ref
         base = np.maximum(tv - e_t[ref], cfg.window_s)
         mean = (xv - e_x[ref]) / base[:, None]
-        planar = np.hypot(mean[:, 0], mean[:, 1])
-        ungated = planar if cfg.plane_only else np.linalg.norm(mean, axis=1)
-        # Pen depth: the (briefly averaged) hand must be forward enough.
+        # As push(): the in-plane speed only where it is read; the 3-D one as np.linalg.norm(mean, axis=1) computes
+        # it (the same sum of squares), without its dispatch.
+        planar = np.hypot(mean[:, 0], mean[:, 1]) if cfg.plane_only or cfg.max_depth_ratio > 0 else None
+        ungated = planar if cfg.plane_only else np.sqrt(np.add.reduce(mean * mean, axis=1))
+        # Pen depth: the (briefly averaged) hand must be forward enough (no pen: the window is only kept).
         old_pt = np.array([e[0] for e in self._pos])
         old_pd = np.array([e[1] for e in self._pos])
         ep_t = np.concatenate([old_pt, tv])
-        cp = np.concatenate([[0.0], np.cumsum(np.concatenate([old_pd, -xv[:, 2]]))])
         hip = len(self._pos) + np.arange(1, nv + 1)
         lop = np.searchsorted(ep_t, tv - cfg.pen_window_s, side='right')
-        countp = hip - lop
-        with np.errstate(invalid='ignore', divide='ignore'):
-            pen_up = (cfg.pen_depth_m > 0) & (countp > 0) & ((cp[hip] - cp[lop]) / np.maximum(countp, 1)
-                                                            < cfg.pen_depth_m)
+        pen_up = np.zeros(nv, dtype=bool)
+        if cfg.pen_depth_m > 0:
+            cp = np.concatenate([[0.0], np.cumsum(np.concatenate([old_pd, -xv[:, 2]]))])
+            countp = hip - lop
+            with np.errstate(invalid='ignore', divide='ignore'):
+                pen_up = (countp > 0) & ((cp[hip] - cp[lop]) / np.maximum(countp, 1) < cfg.pen_depth_m)
         f = np.where(pen_up, 0.0, ungated)
         if cfg.max_depth_ratio > 0:
             f = np.where(np.abs(mean[:, 2]) > cfg.max_depth_ratio * planar, 0.0, f)

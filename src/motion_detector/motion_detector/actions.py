@@ -345,6 +345,8 @@ def person_frames(t: np.ndarray, torso: np.ndarray, torso_ok: np.ndarray, frame_
 def to_person_points(points: np.ndarray, rotations: np.ndarray, origins: np.ndarray, have: np.ndarray) -> np.ndarray:
     """(M, K, 3) camera points in each frame's person frame: :func:`motion_detector.person_frame.to_person_many`
     for every joint at once, ``(p - origin) @ R^T`` per frame (the identity where no frame exists yet)."""
+    if have.all():  # the usual block: a frame exists at every frame; no copies of the selected frames
+        return np.matmul(points - origins[:, None, :], np.swapaxes(rotations, 1, 2))
     out = points.copy()
     out[have] = np.matmul(points[have] - origins[have][:, None, :], np.swapaxes(rotations[have], 1, 2))
     return out

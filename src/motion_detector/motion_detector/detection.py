@@ -52,6 +52,7 @@ segments against the tags at 0.3 s tolerance, boundaries within 0.2 s.
 
 from __future__ import annotations
 
+import math
 from collections import deque
 from dataclasses import dataclass, field, fields
 from typing import TYPE_CHECKING
@@ -280,7 +281,7 @@ class MotionSegmenter:
         """The noise floor (None before there is one); an idle block leaves it as the window it is the
         percentile of, computed when read: the next frame usually computes a floor of its own."""
         if self._floor_window is not None:
-            self._floor = float(np.percentile(self._floor_window, NOISE_PERCENTILE))
+            self._floor = noise_percentile(self._floor_window)
             self._floor_window = None
         return self._floor
 
@@ -332,8 +333,10 @@ class MotionSegmenter:
         (t0, x0), (t1, x1) = self._pts[0], self._pts[-1]
         mean = (x1 - x0) / max(t1 - t0, self.cfg.window_s)
         cfg = self.cfg
-        planar = float(np.hypot(mean[0], mean[1]))
-        self.ungated = planar if cfg.plane_only else float(np.linalg.norm(mean))
+        # The in-plane speed only where something reads it (the letters' plane, the depth ratio); the 3-D one as
+        # sqrt(mean . mean), what np.linalg.norm computes for a vector, without its dispatch (half of this call).
+        planar = float(np.hypot(mean[0], mean[1])) if cfg.plane_only or cfg.max_depth_ratio > 0 else 0.0
+        self.ungated = planar if cfg.plane_only else math.sqrt(mean.dot(mean))
         self.pen_up = bool(cfg.pen_depth_m > 0 and self._pos and self._depth_sum / len(self._pos) < cfg.pen_depth_m)
         if self.pen_up:
             return 0.0  # the (briefly averaged) hand is not forward enough: pen up
@@ -355,7 +358,7 @@ class MotionSegmenter:
         times = self._noise.times()
         if times[-1] - times[0] >= min(2.0, self.cfg.noise_window_s / 2):
             # A low percentile: slow movements below the threshold must not raise the floor.
-            self._noise_floor = float(np.percentile(self._noise.values(), NOISE_PERCENTILE))
+            self._noise_floor = noise_percentile(self._noise.values())
 
     # -- the state machine --------------------------------------------------------------------
     def push(self, t: float, x: np.ndarray | None) -> list[Event]:
@@ -364,7 +367,7 @@ class MotionSegmenter:
             raise ValueError(f'time must increase ({t} after {self.last_t})')
         self.last_t = t
         x = None if x is None else np.asarray(x, dtype=float).reshape(3)
-        if x is not None and not np.all(np.isfinite(x)):
+        if x is not None and not np.isfinite(x).all():
             x = None
         self._hist_t.append(t)
         self._hist_x.append(x)
@@ -574,11 +577,11 @@ class MotionSegmenter:
         if n == 0:
             return 0
         x = np.asarray(x, dtype=float).reshape(n, 3)
-        if (self.last_t is not None and t[0] <= self.last_t) or np.any(np.diff(t) <= 0):
+        if (self.last_t is not None and t[0] <= self.last_t) or (t[1:] <= t[:-1]).any():
             raise ValueError('time must increase')
         cfg = self.cfg
         filtered_before = self.filtered
-        valid = np.all(np.isfinite(x), axis=1)
+        valid = np.isfinite(x).all(axis=1)
         vi = np.flatnonzero(valid)
         tv, xv = t[vi], x[vi]
         nv = vi.size
@@ -597,19 +600,22 @@ class MotionSegmenter:
         count = own - ref
         base = np.maximum(tv - e_t[ref], cfg.window_s)
         mean = (xv - e_x[ref]) / base[:, None]
-        planar = np.hypot(mean[:, 0], mean[:, 1])
-        ungated = planar if cfg.plane_only else np.linalg.norm(mean, axis=1)
-        # Pen depth: the (briefly averaged) hand must be forward enough.
+        # As push(): the in-plane speed only where it is read; the 3-D one as np.linalg.norm(mean, axis=1) computes
+        # it (the same sum of squares), without its dispatch.
+        planar = np.hypot(mean[:, 0], mean[:, 1]) if cfg.plane_only or cfg.max_depth_ratio > 0 else None
+        ungated = planar if cfg.plane_only else np.sqrt(np.add.reduce(mean * mean, axis=1))
+        # Pen depth: the (briefly averaged) hand must be forward enough (no pen: the window is only kept).
         old_pt = np.array([e[0] for e in self._pos])
         old_pd = np.array([e[1] for e in self._pos])
         ep_t = np.concatenate([old_pt, tv])
-        cp = np.concatenate([[0.0], np.cumsum(np.concatenate([old_pd, -xv[:, 2]]))])
         hip = len(self._pos) + np.arange(1, nv + 1)
         lop = np.searchsorted(ep_t, tv - cfg.pen_window_s, side='right')
-        countp = hip - lop
-        with np.errstate(invalid='ignore', divide='ignore'):
-            pen_up = (cfg.pen_depth_m > 0) & (countp > 0) & ((cp[hip] - cp[lop]) / np.maximum(countp, 1)
-                                                            < cfg.pen_depth_m)
+        pen_up = np.zeros(nv, dtype=bool)
+        if cfg.pen_depth_m > 0:
+            cp = np.concatenate([[0.0], np.cumsum(np.concatenate([old_pd, -xv[:, 2]]))])
+            countp = hip - lop
+            with np.errstate(invalid='ignore', divide='ignore'):
+                pen_up = (countp > 0) & ((cp[hip] - cp[lop]) / np.maximum(countp, 1) < cfg.pen_depth_m)
         f = np.where(pen_up, 0.0, ungated)
         if cfg.max_depth_ratio > 0:
             f = np.where(np.abs(mean[:, 2]) > cfg.max_depth_ratio * planar, 0.0, f)
@@ -633,7 +639,7 @@ class MotionSegmenter:
             if j < 0:
                 return self._noise_floor
             if j not in floors:
-                floors[j] = float(np.percentile(noise_v[lon[j]:hin[j]], NOISE_PERCENTILE))
+                floors[j] = noise_percentile(noise_v[lon[j]:hin[j]])
             return floors[j]
 
         # The first tracked frame above the threshold starts a movement: find it among the candidates.
@@ -694,10 +700,16 @@ class MotionSegmenter:
             return
         keep = self.cfg.window_s + self.cfg.pad_s + 1.0
         s = int(np.searchsorted(t, t[-1] - keep, side='left'))
-        for k in range(s, t.size):
-            self._hist_t.append(float(t[k]))
-            self._hist_x.append(x[k].copy() if valid[k] else None)
-            self._hist_f.append(float(f[k]))
+        # Whole runs at once (a frame at a time was a sixth of an idle block's time); the rows are views of one
+        # copy, which nothing writes to.
+        kept = x[s:].copy()
+        if s > 0:  # the block alone spans what is kept: every older frame goes (what _trim would pop one by one)
+            self._hist_t.clear()
+            self._hist_x.clear()
+            self._hist_f.clear()
+        self._hist_t.extend(t[s:].tolist())
+        self._hist_x.extend(row if ok else None for row, ok in zip(kept, valid[s:].tolist(), strict=True))
+        self._hist_f.extend(f[s:].tolist())
         self._trim(float(t[-1]))
 
     def finish(self) -> list[Event]:
@@ -770,7 +782,7 @@ class MotionSegmenter:
         # Drop leading/trailing untracked frames, interpolate the inner ones.
         lo, hi = np.nonzero(valid)[0][[0, -1]]
         t, valid = t[lo:hi + 1], valid[lo:hi + 1]
-        vx = np.stack([x for x in xs[lo:hi + 1] if x is not None])
+        vx = _rows(x for x in xs[lo:hi + 1] if x is not None)
         x = np.column_stack([np.interp(t, t[valid], vx[:, k]) for k in range(3)])
         return Event('end', t1, segment=Segment(even_out_bunches(t), x, int((~valid).sum()), cut), span=span)
 
@@ -794,7 +806,7 @@ class MotionSegmenter:
         if valid.sum() < 4:
             return t0, t1
         vt = ts[valid]
-        vx = np.stack([x for x in xs if x is not None])
+        vx = _rows(x for x in xs if x is not None)
         speed = window_speed(vt, vx, self.cfg.refine_window_s)
         r = self.cfg.refine_s
         # The coarse start may lie before the stroke (pen down while the arm still rises) or after
@@ -804,6 +816,30 @@ class MotionSegmenter:
         a = t0 if a is None else a
         b = t1 if b is None else b
         return (a, b) if b > a else (t0, t1)
+
+
+def _rows(points) -> np.ndarray:
+    """Tracked positions (3,) of the history as one (M, 3) array: ``np.stack``'s result, for a fraction of its
+    per-call cost (the boundary refinement of every movement start, most of them noise, does it)."""
+    return np.concatenate(list(points)).reshape(-1, 3)
+
+
+def noise_percentile(values: np.ndarray, q: float = NOISE_PERCENTILE) -> float:
+    """``np.percentile(values, q)`` (its default linear method, bit for bit) for a 1-D array of finite values.
+
+    The noise floor is the percentile of some 600 values, once per movement start and per idle block;
+    ``np.percentile``'s own dispatch (about 60 us) was most of that, a partition is a few microseconds. The
+    same virtual index, neighbours and interpolation (numpy's ``_lerp``) as numpy's, so the floor, and every
+    threshold decided from it, is unchanged."""
+    n = values.size
+    at = (n - 1) * (q / 100)
+    lower = math.floor(at)
+    upper = min(lower + 1, n - 1)
+    part = np.partition(values, [lower, upper]) if upper > lower else np.partition(values, lower)
+    a, b = float(part[lower]), float(part[upper])
+    gamma = at - lower
+    diff = b - a
+    return b - diff * (1 - gamma) if gamma >= 0.5 else a + diff * gamma
 
 
 def _above_floor_bounds(f: float, window: np.ndarray, threshold_of) -> bool | None:

@@ -20,6 +20,12 @@ the test part unless ``--split`` says otherwise. A plain directory is used whole
 ``--split train``/``test`` cuts it, by a seeded per-class permutation (:func:`split_samples`). Every
 command says how many trajectories of how many it used, and why the others were left out.
 
+Who made each trajectory may be said in ``sources.csv`` at the directory's top (``file,group,source``: the
+CSV file relative to the directory, the group it belongs to, e.g. the person or recording, and where it was
+cut from; :func:`write_sources`, written by the tag export). The loader puts them into each sample's
+``meta['group']`` and ``meta['origin']``; model selection then holds out whole groups (new people), not single
+examples of people it trains on. A directory without the file loads as before (no groups).
+
 A class folder's name is its label; a label that is not a plain file name
 (``a/b``, ``a b``) is written percent-encoded (``a%2Fb``, ``a%20b``) and read
 back as the label, so distinct labels never share a folder.
@@ -29,6 +35,7 @@ from __future__ import annotations
 
 import csv
 import importlib.util
+import io
 import json
 import math
 import os
@@ -41,7 +48,15 @@ from pathlib import Path
 
 import numpy as np
 
-from .inputs import FileTooLarge, LineTooLong, NotARegularFile, bounded_lines, open_regular, read_json_bounded
+from .inputs import (
+    FileTooLarge,
+    LineTooLong,
+    NotARegularFile,
+    bounded_lines,
+    open_regular,
+    read_json_bounded,
+    read_text_bounded,
+)
 from .outputs import csv_cell_value, csv_safe_cell, open_atomic
 from .tags import label_problem
 from .trajectory import Sample
@@ -272,7 +287,80 @@ def load_labelled_dir(root: str | os.PathLike) -> list[Sample]:
             samples.append(Sample(label, t, x, source=str(csv_path), meta={'columns': cols}))
     if not samples:
         raise DataError(f'{root}: no usable data (expected <label>/<name>.csv files with header t,<coordinates>)')
+    _apply_sources(samples, root)
     return samples
+
+
+#: The labelled directory's optional sidecar: who (which group) and where each trajectory came from.
+SOURCES_FILE = 'sources.csv'
+SOURCES_HEADER = ('file', 'group', 'source')
+#: Largest ``sources.csv`` read: a line per trajectory file, a million of them.
+MAX_SOURCES_BYTES = 256 << 20
+
+
+def write_sources(root: str | os.PathLike, files: Sequence[str | os.PathLike], samples: Sequence[Sample]) -> Path:
+    """Write ``sources.csv`` in ``root``: per file (absolute or relative to ``root``) its sample's
+    ``meta['group']`` (empty when unknown) and ``source``."""
+    root = Path(root)
+    path = root / SOURCES_FILE
+    with open_atomic(path, 'w', what='sources file', newline='') as fh:
+        writer = csv.writer(fh)
+        writer.writerow(SOURCES_HEADER)
+        for f, s in zip(files, samples, strict=True):
+            rel = Path(f).relative_to(root).as_posix() if Path(f).is_absolute() else Path(f).as_posix()
+            writer.writerow([csv_safe_cell(rel), csv_safe_cell(str(s.meta.get('group', ''))),
+                             csv_safe_cell(s.source)])
+    return path
+
+
+def read_sources(root: str | os.PathLike) -> dict[str, tuple[str, str]]:
+    """``sources.csv`` of a labelled directory: file (relative, POSIX) -> (group, source); {} when absent.
+    An unusable file is a :class:`DataError` naming it (and the line)."""
+    path = Path(root) / SOURCES_FILE
+    if not os.path.lexists(path):
+        return {}
+    try:
+        text = read_text_bounded(path, MAX_SOURCES_BYTES, encoding='utf-8-sig')
+    except NotARegularFile:
+        raise DataError(f'{path}: not a regular file') from None
+    except FileTooLarge as exc:
+        raise DataError(f'{path}: {exc.size} bytes, more than a sources file holds ({MAX_SOURCES_BYTES})') from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise DataError(f'{path}: cannot read: {exc}') from None
+    out: dict[str, tuple[str, str]] = {}
+    reader = csv.reader(io.StringIO(text, newline=''))
+    try:
+        header = [csv_cell_value(c.strip()) for c in next(reader, [])]
+        if tuple(header[:3]) != SOURCES_HEADER:
+            raise DataError(f'{path}:1: expected the header {",".join(SOURCES_HEADER)}, got {",".join(header)[:200]!r}')
+        for row in reader:
+            if not row or all(not c.strip() for c in row):
+                continue
+            if len(row) < 2:
+                raise DataError(f'{path}:{reader.line_num}: {len(row)} column(s), expected {",".join(SOURCES_HEADER)}')
+            cells = [csv_cell_value(c) for c in row] + ['']
+            out[Path(cells[0]).as_posix()] = (cells[1].strip(), cells[2])
+    except csv.Error as exc:
+        raise DataError(f'{path}:{reader.line_num}: {exc}') from None
+    return out
+
+
+def _apply_sources(samples: list[Sample], root: Path) -> None:
+    """Each sample's group and origin from the directory's ``sources.csv`` (none: nothing changes). Files it
+    does not name keep no group, with a :class:`DataWarning` (selection then treats the groups as unknown)."""
+    sources = read_sources(root)
+    if not sources:
+        return
+    missing = 0
+    for s in samples:
+        rel = Path(s.source).relative_to(root).as_posix()
+        if rel in sources and sources[rel][0]:
+            s.meta['group'], s.meta['origin'] = sources[rel]
+        else:
+            missing += 1
+    if missing:
+        warnings.warn(f'{root / SOURCES_FILE}: no group for {missing} of {len(samples)} trajectories; '
+                      'their groups are unknown', DataWarning, stacklevel=3)
 
 
 def write_labelled_dir(samples: Iterable[Sample], root: str | os.PathLike,

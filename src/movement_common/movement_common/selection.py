@@ -6,7 +6,12 @@ may want other capacities and other preprocessing. :func:`select_config` tries a
 alternatives of a recognizer's ``default`` configuration and keeps the one that classifies held-out
 training examples best. It never sees anything but the training samples it is given.
 
-- Folds are stratified: each class's examples are dealt, in a seeded random order, to ``k`` folds, with
+- When every sample says which group it belongs to (``meta['group']``: the person who performed it, or the
+  recording, from a tag export's ``sources.csv``), folds hold out whole groups (:func:`group_folds`, as
+  scikit-learn's ``GroupKFold``): a model is then judged on people it was not taught by, as a house's
+  recognizers meet new people. Examples of one person are alike, so folds that mix people reward what fits
+  the taught people (on MSR Action3D such CV said 86-90 % where new people got 66-68 %).
+- Otherwise folds are stratified: each class's examples are dealt, in a seeded random order, to ``k`` folds, with
   ``k`` = the smallest class's size when that is at most ``max_folds`` (leave-one-out for those classes),
   else ``max_folds``. Every fold's training part then holds every class.
 - The grid is a list of stages (the recognizer's :meth:`~movement_common.recognizer.Recognizer.selection_grid`),
@@ -88,6 +93,34 @@ def stratified_folds(labels: Sequence[str], max_folds: int = MAX_FOLDS, seed: in
         idx = np.flatnonzero(np.array(labels) == label)
         folds[idx[rng.permutation(len(idx))]] = np.arange(len(idx)) % k
     return folds, k
+
+
+def group_folds(labels: Sequence[str], groups: Sequence[str], max_folds: int = MAX_FOLDS,
+                ) -> tuple[np.ndarray, int, str]:
+    """Fold index per example, the number of folds and '' (or, when whole groups cannot be held out, zeros, 0
+    and why): every group in one fold, ``k`` = min(``max_folds``, groups), the largest groups first, each to
+    the fold with the fewest examples so far (scikit-learn's ``GroupKFold``; deterministic). Every fold's
+    training part must hold every class: a class that only one group performed cannot be judged on new
+    people."""
+    labels, groups = list(labels), list(groups)
+    names = sorted(set(groups))
+    k = min(int(max_folds), len(names))
+    folds = np.zeros(len(labels), dtype=int)
+    if k < 2:
+        return folds, 0, f'{len(names)} group(s): at least 2 are needed to hold one out'
+    by_group = {g: [i for i, gi in enumerate(groups) if gi == g] for g in names}
+    sizes = np.zeros(k, dtype=int)
+    for g in sorted(names, key=lambda g: (-len(by_group[g]), g)):
+        f = int(np.argmin(sizes))
+        folds[by_group[g]] = f
+        sizes[f] += len(by_group[g])
+    classes = set(labels)
+    for f in range(k):
+        missing = classes - {label for label, fi in zip(labels, folds) if fi != f}
+        if missing:
+            return np.zeros(len(labels), dtype=int), 0, (f'class(es) {", ".join(sorted(missing)[:3])} performed by '
+                                                         'one group only: not every fold can learn every class')
+    return folds, k, ''
 
 
 def cross_validate(make: Callable[[], object], xs: Sequence[np.ndarray], labels: Sequence[str],
@@ -182,10 +215,27 @@ def select_config(cls, samples: Sequence[Sample], base: str = 'default', seed: i
     started, cpu_started = time.perf_counter(), time.process_time()
     counts = check_training_set(samples)
     labels = [s.label for s in samples]
-    folds, k = stratified_folds(labels, max_folds or getattr(cls, 'cv_max_folds', MAX_FOLDS), seed)
+    n_folds = max_folds or getattr(cls, 'cv_max_folds', MAX_FOLDS)
+    groups = [str(s.meta.get('group') or '') for s in samples]
+    k, scheme, unused = 0, None, ''
+    if all(groups):
+        folds, k, unused = group_folds(labels, groups, n_folds)
+        if k:
+            scheme = 'leave-one-group-out' if k == len(set(groups)) else 'group k-fold'
+    elif any(groups):
+        unused = f'{groups.count("")} of {len(groups)} examples without a group'
+    if not k:
+        folds, k = stratified_folds(labels, n_folds, seed)
+        if k:
+            scheme = 'leave-one-out' if k == min(counts.values()) else 'stratified k-fold'
     report: dict = {'base': base, 'folds': k, 'n_train': len(samples), 'n_classes': len(counts),
-                    'scheme': ('leave-one-out' if k == min(counts.values()) else 'stratified k-fold') if k else None,
-                    'candidates': [], 'choice': {}}
+                    'scheme': scheme, 'candidates': [], 'choice': {}}
+    if scheme in ('leave-one-group-out', 'group k-fold'):
+        report['groups'] = len(set(groups))
+    if unused:
+        report['groups_unused'] = unused
+        if log:
+            log(f'groups not used for the folds ({unused}): examples of the same people are held out and taught')
     if k == 0:
         report['skipped'] = 'a class has a single example: no held-out example to choose by; default used'
         report['seconds'] = round(time.perf_counter() - started, 3)
@@ -263,8 +313,9 @@ def select_config(cls, samples: Sequence[Sample], base: str = 'default', seed: i
     report['seconds'] = round(time.perf_counter() - started, 3)
     report['cpu_seconds'] = round(time.process_time() - cpu_started, 3)  # what it costs on an idle machine
     if log:
+        by = f' of {report["groups"]} groups' if 'groups' in report else ''
         log(f'  chosen: {_describe(current)} (CV {100 * best[0].mean():.1f} %, '
-            f'{report["scheme"]} over {k} folds, {report["seconds"]:.1f} s, CPU {report["cpu_seconds"]:.1f} s)')
+            f'{report["scheme"]} over {k} folds{by}, {report["seconds"]:.1f} s, CPU {report["cpu_seconds"]:.1f} s)')
     return current, report
 
 

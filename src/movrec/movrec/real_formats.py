@@ -75,6 +75,9 @@ class Imported:
     frames: list[SkeletonFrame]
     tags: list[Tag]
     notes: list[str]
+    #: Who performed it, when the set says (its subject, ``s01``): the bag's ``movrec.person``, so that a tag
+    #: export groups trajectories by person and selection holds out people (:mod:`movrec.tagging.export`).
+    person: str = ''
 
 
 def _open_text(path: Path):
@@ -196,7 +199,8 @@ def read_utkinect(path: Path, labels: dict[str, list[tuple[str, int, int]]] | No
         notes.append(f'{len(tags) - len(inside)} actions outside the recorded frames left out')
     if labels is not None and name not in labels:
         notes.append(f'no actions for {name} in the label file')
-    return Imported(name, frames, sorted(inside, key=lambda tg: tg.start_s), notes)
+    return Imported(name, frames, sorted(inside, key=lambda tg: tg.start_s), notes,
+                    person=name.split('_')[0] if m else '')
 
 
 # --- motion-capture joint-position CSV -------------------------------------------------------------------
@@ -315,4 +319,4 @@ def read_msr_action3d(path: Path, body_id: int = 1) -> Imported:
     tags = [Tag(label, frames[0].stamp_s, frames[-1].stamp_s, f'MSR Action3D clip {path.name}')] \
         if len(frames) > 1 else []
     notes = [] if m else ['not named aXX_sYY_eZZ: the file name is the label']
-    return Imported(name, frames, tags, notes)
+    return Imported(name, frames, tags, notes, person=name.split('_')[1] if m else '')

@@ -463,6 +463,8 @@ def run_import_csv(args: argparse.Namespace) -> int:
 def _write_imported(rec, out: Path, args: argparse.Namespace, source: str) -> str:
     """One imported recording as a bag with its tags; the line to print."""
     custom = {'movrec.synthesised': 'false', 'movrec.source': source, 'movrec.layout': rec.frames[0].layout.name}
+    if getattr(rec, 'person', ''):  # who performed it: the tag export groups by person (movrec.tagging.export)
+        custom['movrec.person'] = rec.person
     with SkeletonBagWriter(out, storage=args.storage, topic=args.topic, custom_data=custom,
                            overwrite=args.force) as writer:
         for frame in rec.frames:

@@ -61,7 +61,7 @@ from movement_common.outputs import csv_safe_cell, write_text, write_with
 from movement_common.tags import Tag, TagError, read_tags, tag_file_lock, tag_paths, write_tag_files
 
 from ..registry import load_recognizer
-from .export import DETECTED_LABEL, ExportError, tag_samples, write_export
+from .export import DETECTED_LABEL, ExportError, recording_group, tag_samples, write_export
 
 FORMAT_VERSION = 1
 SIDECAR = 'autotag.json'
@@ -436,13 +436,14 @@ def process_bag(bag: Path, settings: Settings, recognizers: Sequence[Any] = (), 
 def _export_samples(bag: Path, per_stream: Sequence[tuple], tags: Sequence[Tag], all_joints: bool) -> list:
     """Each labelled tag's trajectory from the body whose detected movements overlap it most (else the first)."""
     samples = []
+    group = recording_group(bag) if tags else ''
     for tag in tags:
         def tag_overlap(item: tuple, tag: Tag = tag) -> float:
             return sum(overlap(m.start, m.end, tag.start_s, tag.end_s) for m in item[1])
 
         s, _moves, hand_person, t = max(per_stream, key=tag_overlap)
         points = s.common().reshape(s.n_frames, -1) if all_joints else hand_person
-        got, _skipped = tag_samples([tag], t, points, f'{bag}:{s.topic}:{s.body_id}')
+        got, _skipped = tag_samples([tag], t, points, f'{bag}:{s.topic}:{s.body_id}', group=group)
         for g in got:
             g.meta['columns'] = ([f'{j}_{a}' for j in s.joints for a in 'xyz'] if all_joints else ['x', 'y', 'z'])
         samples += got

@@ -32,7 +32,7 @@ from movement_common.tags import (
 )
 
 from ..autotagger import stored_movements, stored_profile
-from ..export import ExportError, ExportRefused, tag_samples, write_export
+from ..export import ExportError, ExportRefused, recording_group, tag_samples, write_export
 from .model import DETECTED_LABEL, MergeConflict, StaleRevision, TagEditError, TagModel, merge_tags
 from .recording import Cancelled, Detection, Recording, load_recording, run_detection
 
@@ -446,7 +446,7 @@ class EditorSession:
             hand, t = self.detection.hand_person, self.rec.t_s
         if hand is None:  # opened from autotag's index: the trajectories are computed now (seconds for an hour)
             hand = run_detection(self.rec, self.params, profile=self.profile).hand_person
-        samples, skipped = tag_samples(tags, t, hand, str(self.bag), self.t0)
+        samples, skipped = tag_samples(tags, t, hand, str(self.bag), self.t0, group=recording_group(self.bag))
         try:
             with self._file_lock():
                 files = write_export(samples, self.export_dir, f'bag {self.bag}\ntags {self.tags_path}')

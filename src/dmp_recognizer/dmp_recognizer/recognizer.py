@@ -68,8 +68,8 @@ from movement_common import open_set
 from movement_common.augmentation import random_time_warps, writer_variations
 from movement_common.calibration import fit_temperature
 from movement_common.recognizer import Recognizer, softmax
-from movement_common.selection import PREPROCESSING_CHOICES
-from movement_common.trajectory import DURATION, N_POINTS, head, preprocess, preprocess_sample
+from movement_common.selection import PREPROCESSING_CHOICES, RESAMPLING_CHOICES
+from movement_common.trajectory import DURATION, N_POINTS, RESAMPLINGS, head, preprocess, preprocess_sample
 
 from .dmp import Dmp, DmpParameters, TrajectoryFitter, fit
 
@@ -130,11 +130,12 @@ class DmpRecognizer(Recognizer):
 
     @classmethod
     def selection_grid(cls) -> list[tuple[str, list[dict]]]:
-        """``auto``: preprocessing, number of basis functions (their width follows from their spacing),
-        stiffness (critically damped), raw-trajectory smoothing, time-warp augmentation; then writer variations
-        (``auto_prefer``)."""
+        """``auto``: preprocessing, resampling in time or along the path, number of basis functions (their width
+        follows from their spacing), stiffness (critically damped), raw-trajectory smoothing, time-warp
+        augmentation; then writer variations (``auto_prefer``)."""
         return [
             ('preprocessing', PREPROCESSING_CHOICES),
+            ('resampling', RESAMPLING_CHOICES),
             ('basis', [{'n_basis': n} for n in (12, 6, 24, 40)]),
             ('stiffness', [{'K': k, 'D': 2.0 * math.sqrt(k)} for k in (25.0, 100.0, 400.0)]),
             ('smoothing', [{'smooth_s': s} for s in (0.05, 0.0, 0.15)]),
@@ -187,11 +188,13 @@ class DmpRecognizer(Recognizer):
         if name not in CONFIGS:
             raise ValueError(f'unknown dmp configuration {name!r}; use one of {", ".join(CONFIGS)}')
         config = {**CONFIGS[name], 'n_points': N_POINTS, 'duration': DURATION, 'seed': 0,
-                  'translate': 'start', 'scale': 'range'}
+                  'translate': 'start', 'scale': 'range', 'resample': 'time'}
         unknown = set(overrides) - set(config)
         if unknown:
             raise ValueError(f'unknown dmp option(s) {sorted(unknown)}')
         config.update(overrides)
+        if config['resample'] not in RESAMPLINGS:
+            raise ValueError(f'resample must be one of {RESAMPLINGS}')
         if config['template'] not in TEMPLATES:
             raise ValueError(f'template must be one of {TEMPLATES}')
         if config['feature'] == 'reproduction' and config['fit'] != 'trajectory':

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 from typing import Any, ClassVar
 
 from movement_common.hyperparameters import ConfigError, Hyperparameters, param
-from movement_common.trajectory import SCALINGS, TRANSLATIONS
+from movement_common.trajectory import RESAMPLINGS, SCALINGS, TRANSLATIONS
 
 from .online import FEATURE_DEFAULTS
 
@@ -100,6 +100,8 @@ class HmmConfig(Hyperparameters):
                             low=0.0)
     translate: str = param('start', 'how preprocessing moves a trajectory', choices=TRANSLATIONS)
     scale: str = param('range', 'how preprocessing scales a trajectory', choices=SCALINGS)
+    resample: str = param('time', 'how preprocessing spaces the points: equal times, or equal path lengths (arc)',
+                          choices=RESAMPLINGS)
     # training copies
     augment_copies: int = param(0, 'noisy / broken-pen training copies of each letter', low=0)
     augment_snr_db: tuple[float, float] = param((10.0, 40.0), 'range of their signal-to-noise ratio, dB')

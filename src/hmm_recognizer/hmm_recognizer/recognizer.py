@@ -69,7 +69,7 @@ from movement_common.augmentation import writer_variations
 from movement_common.calibration import fit_temperature
 from movement_common.corruption import add_white_noise, broken_pen
 from movement_common.recognizer import Recognizer, softmax
-from movement_common.selection import PREPROCESSING_CHOICES
+from movement_common.selection import PREPROCESSING_CHOICES, RESAMPLING_CHOICES
 from movement_common.trajectory import head
 
 from . import features, online
@@ -140,8 +140,9 @@ class HmmRecognizer(Recognizer):
 
     @classmethod
     def selection_grid(cls) -> list[tuple[str, list[dict]]]:
-        """``auto``: preprocessing, raw-trajectory smoothing, features (smoothing, velocity; before the states,
-        since a fast oscillation smoothed away needs no states), number of states, topology, covariance.
+        """``auto``: preprocessing, resampling in time or along the path, raw-trajectory smoothing, features
+        (smoothing, velocity; before the states, since a fast oscillation smoothed away needs no states), number
+        of states, topology, covariance.
 
         The raw smoothing (``smooth_s``, seconds) is searched as the DMP's is: the default's 0.05 s takes the
         Kinect's jitter off letters of a few seconds, but a Gaussian of 0.05 s keeps 0.7 % of a 10 Hz
@@ -149,6 +150,7 @@ class HmmRecognizer(Recognizer):
         """
         return [
             ('preprocessing', PREPROCESSING_CHOICES),
+            ('resampling', RESAMPLING_CHOICES),
             ('smoothing', [{'smooth_s': s} for s in (0.05, 0.0)]),
             ('features', [{'smooth': 5.0, 'velocity_scale': 0.2}, {'smooth': 5.0, 'velocity_scale': 0.0},
                           {'smooth': 2.0, 'velocity_scale': 0.2}, {'smooth': 2.0, 'velocity_scale': 0.5}]),

@@ -178,7 +178,8 @@ class Recognizer(ABC):
                 'duration': float(self.config.get('duration', DURATION)),
                 'smooth_s': float(self.config.get('smooth_s', 0.0)),
                 'translate': str(self.config.get('translate', 'start')),
-                'scale': str(self.config.get('scale', 'range'))}
+                'scale': str(self.config.get('scale', 'range')),
+                'resample': str(self.config.get('resample', 'time'))}
 
     def fit(self, trajectories: Sequence[np.ndarray], labels: Sequence[str]) -> Recognizer:
         """Fit on preprocessed trajectories (each (n_points, d)) with one label each."""

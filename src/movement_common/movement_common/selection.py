@@ -23,7 +23,10 @@ training examples best. It never sees anything but the training samples it is gi
   temperature scaling (wider margins); otherwise the earlier choice, and so the LASA-proven default, stays.
   With three examples per class a one-example difference is noise, and following it cost test accuracy.
 - After the search the recognizer's ``auto_prefer`` overrides (training copies as other people would write
-  them: a user's test people are not the training people) are tried. Held-out training examples come from
+  them: a user's test people are not the training people) are tried. With folds by group the held-out
+  examples are other people's, and the variations are judged on them like any other alternative (on MSR
+  Action3D the probes below kept the HMM's variations, which cost 4 points on the held-out people).
+  Otherwise held-out training examples come from
   the training people, so they cannot show what the variations are for: this one decision is judged on each
   held-out example together with :data:`WRITER_PROBES` copies of it as other people would write it (turned,
   re-proportioned, re-timed: :func:`writer_probes`, drawn apart from the training copies), scored by the
@@ -56,6 +59,10 @@ from .trajectory import Sample, preprocess_sample
 #: translation (the absolute level, e.g. gravity in accelerometer data, kept).
 PREPROCESSING_CHOICES = [{'translate': 'start', 'scale': 'range'}, {'translate': 'start', 'scale': 'floor'},
                          {'translate': 'start', 'scale': 'joint'}, {'translate': 'none', 'scale': 'joint'}]
+#: Resampling alternatives of the DMP's and the HMM's selection (:func:`~.trajectory.resample_arc`): equal times
+#: (thesis), or equal path lengths, which leaves out each person's own speed profile (MSR Action3D, folds by
+#: person: DMP 68.6 -> 75.3 % held out).
+RESAMPLING_CHOICES = [{'resample': 'time'}, {'resample': 'arc'}]
 #: At most this many folds (5: every candidate costs five fits whatever the size of the training set).
 MAX_FOLDS = 5
 
@@ -300,7 +307,12 @@ def select_config(cls, samples: Sequence[Sample], base: str = 'default', seed: i
             if clearly_better(got, best):
                 best, current = got, candidate
     prefer = clean({**current, **getattr(cls, 'auto_prefer', {})})
-    if prefer != current:  # judged with each held-out example also as other people would write it
+    by_people = scheme in ('leave-one-group-out', 'group k-fold')
+    if prefer != current and by_people:  # the held-out examples are other people's: judged on them alone
+        got = held_out(prefer, 'writers')
+        if clearly_better(got, best):
+            best, current = got, prefer
+    elif prefer != current:  # judged with each held-out example also as other people would write it
         without = held_out(current, 'as writers', with_writers=True)
         got = held_out(prefer, 'writers', with_writers=True)
         n = len(samples)

@@ -156,6 +156,11 @@ def normalize_positions(x: np.ndarray, translate: str = 'start', scale: str = 'r
     return x
 
 
+#: How :func:`preprocess` spaces the points: ``time`` (thesis: equal times) or ``arc`` (equal path lengths:
+#: :func:`resample_arc`).
+RESAMPLINGS = ('time', 'arc')
+
+
 def preprocess(
     t: np.ndarray,
     x: np.ndarray,
@@ -164,10 +169,12 @@ def preprocess(
     smooth_s: float = 0.0,
     translate: str = 'start',
     scale: str = 'range',
+    resample: str = 'time',
 ) -> tuple[np.ndarray, np.ndarray]:
     """Thesis 4.1.1: equal-time resampling to ``n_points``, duration ``duration``, start 0, range 1.
 
-    ``translate`` and ``scale`` choose a variant of the last two steps (:func:`normalize_positions`).
+    ``translate`` and ``scale`` choose a variant of the last two steps (:func:`normalize_positions`);
+    ``resample='arc'`` then spaces the points equally along the path instead (:func:`resample_arc`).
 
     ``smooth_s`` > 0 first smooths the resampled positions with a Gaussian of that standard
     deviation in the input's own seconds: sensor jitter (a Kinect hand jitters by millimetres
@@ -175,8 +182,27 @@ def preprocess(
     of a movement in progress. Returns the new times (``linspace(0, duration, n_points)``)
     and positions (n_points, d).
     """
-    return duration * _unit_grid(n_points), normalize_positions(resample_smooth(t, x, n_points, smooth_s),
-                                                                translate, scale)
+    if resample not in RESAMPLINGS:
+        raise ValueError(f'resample must be one of {RESAMPLINGS}, not {resample!r}')
+    xr = resample_smooth(t, x, n_points, smooth_s)
+    if resample == 'arc':
+        xr = resample_arc(xr)
+    return duration * _unit_grid(n_points), normalize_positions(xr, translate, scale)
+
+
+def resample_arc(x: np.ndarray) -> np.ndarray:
+    """The same number of points, equally spaced along the path of ``x`` (its own units) instead of in time.
+
+    Two people doing one action move at their own speed profiles (one pauses at the top of a wave, one
+    accelerates late); in time the same place along the path then falls at different points, which a
+    point-by-point comparison (the DMP's templates) counts as a different shape. Along the path the
+    comparison sees the shape alone; how fast it was drawn is lost. A path without length stays as it is."""
+    step = np.linalg.norm(np.diff(x, axis=0), axis=1)
+    s = np.concatenate([[0.0], np.cumsum(step)])
+    if not s[-1] > 0:
+        return x.copy()
+    q = s[-1] * _unit_grid(len(x))
+    return np.column_stack([np.interp(q, s, x[:, k]) for k in range(x.shape[1])])
 
 
 def resample_smooth(t: np.ndarray, x: np.ndarray, n_points: int = N_POINTS, smooth_s: float = 0.0) -> np.ndarray:
@@ -206,13 +232,14 @@ def smooth_gaussian(x: np.ndarray, sigma: float) -> np.ndarray:
 
 
 def preprocess_sample(sample: Sample, n_points: int = N_POINTS, duration: float = DURATION,
-                      smooth_s: float = 0.0, translate: str = 'start', scale: str = 'range') -> np.ndarray:
+                      smooth_s: float = 0.0, translate: str = 'start', scale: str = 'range',
+                      resample: str = 'time') -> np.ndarray:
     """Preprocessed positions of one sample (the times are always the same and not returned).
 
     A :class:`TrajectoryError` names the sample's file (its ``source``), so a bad file among thousands is found.
     """
     try:
-        return preprocess(sample.t, sample.x, n_points, duration, smooth_s, translate, scale)[1]
+        return preprocess(sample.t, sample.x, n_points, duration, smooth_s, translate, scale, resample)[1]
     except TrajectoryError as exc:
         raise TrajectoryError(f'{sample.source or sample.label}: {exc}') from None
 

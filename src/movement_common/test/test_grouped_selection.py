@@ -91,3 +91,19 @@ def test_a_sources_file_with_a_wrong_header_is_an_error_naming_it(tmp_path):
     (tmp_path / 'sources.csv').write_text('name,person\nx,y\n')
     with pytest.raises(DataError, match=r'sources\.csv:1'):
         load_labelled_dir(tmp_path)
+
+
+class _PrefersNarrowWarping(DtwNearestNeighbour):
+    """DTW-1NN whose ``auto`` tries a narrower warping band after its search, as the DMP and HMM try writer
+    variations (``auto_prefer``)."""
+
+    auto_prefer = {'window': 3}
+
+
+@pytest.mark.slow  # two selections of DTW-1NN
+def test_with_people_held_out_the_preferred_overrides_are_judged_on_them_not_on_probes():
+    taught = _people(3, 2, seed=4)
+    _, grouped = select_config(_PrefersNarrowWarping, taught)
+    _, mixed = select_config(_PrefersNarrowWarping, [Sample(s.label, s.t, s.x) for s in taught])
+    assert [c for c in grouped['candidates'] if c['stage'] == 'writers'][0].get('writer_probes') is None
+    assert [c for c in mixed['candidates'] if c['stage'] == 'writers'][0]['writer_probes'] > 0

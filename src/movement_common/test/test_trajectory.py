@@ -80,3 +80,23 @@ def test_window_speed_is_displacement_over_the_window_and_ignores_bunched_frames
     np.testing.assert_allclose(window_speed(t, x, 0.25), 1.0)
     alone = window_speed(np.array([0.0, 1.0]), np.zeros((2, 2)), 0.2, undefined=np.inf)
     assert np.all(np.isinf(alone))  # each window holds one instant: no speed
+
+
+def test_arc_resampling_spaces_the_points_along_the_path_whatever_the_speed():
+    """A slow start and a fast end (a person's own speed profile): in time the points bunch where the hand was
+    slow; along the path they are equally spaced, and two speed profiles of one shape give the same points."""
+    t = np.linspace(0.0, 2.0, 200)
+    shape = lambda u: np.column_stack([np.cos(np.pi * u), np.sin(np.pi * u)])  # noqa: E731 - a half circle
+    slow_start, even = shape((t / 2.0) ** 3), shape(t / 2.0)
+    _, timed = preprocess(t, slow_start, n_points=50, translate='none', scale='none')
+    steps = np.linalg.norm(np.diff(timed, axis=0), axis=1)
+    assert steps.max() > 10 * steps.min()
+    _, a = preprocess(t, slow_start, n_points=50, translate='none', scale='none', resample='arc')
+    _, b = preprocess(t, even, n_points=50, translate='none', scale='none', resample='arc')
+    steps = np.linalg.norm(np.diff(a, axis=0), axis=1)
+    assert steps.max() < 1.05 * steps.min()
+    assert np.abs(a - b).max() < 0.01
+    still = preprocess(t, np.ones((200, 2)), n_points=50, translate='none', scale='none', resample='arc')[1]
+    assert np.all(still == 1.0)   # no path: left as it is
+    with pytest.raises(ValueError, match='resample'):
+        preprocess(t, even, resample='distance')

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import ClassVar
+
 import numpy as np
 import pytest
 
@@ -97,7 +99,7 @@ class _PrefersNarrowWarping(DtwNearestNeighbour):
     """DTW-1NN whose ``auto`` tries a narrower warping band after its search, as the DMP and HMM try writer
     variations (``auto_prefer``)."""
 
-    auto_prefer = {'window': 3}
+    auto_prefer: ClassVar[dict] = {'window': 3}
 
 
 @pytest.mark.slow  # two selections of DTW-1NN
@@ -105,5 +107,5 @@ def test_with_people_held_out_the_preferred_overrides_are_judged_on_them_not_on_
     taught = _people(3, 2, seed=4)
     _, grouped = select_config(_PrefersNarrowWarping, taught)
     _, mixed = select_config(_PrefersNarrowWarping, [Sample(s.label, s.t, s.x) for s in taught])
-    assert [c for c in grouped['candidates'] if c['stage'] == 'writers'][0].get('writer_probes') is None
-    assert [c for c in mixed['candidates'] if c['stage'] == 'writers'][0]['writer_probes'] > 0
+    assert next(c for c in grouped['candidates'] if c['stage'] == 'writers').get('writer_probes') is None
+    assert next(c for c in mixed['candidates'] if c['stage'] == 'writers')['writer_probes'] > 0

@@ -142,7 +142,8 @@ class HmmRecognizer(Recognizer):
     def selection_grid(cls) -> list[tuple[str, list[dict]]]:
         """``auto``: preprocessing, resampling in time or along the path, raw-trajectory smoothing, features
         (smoothing, velocity; before the states, since a fast oscillation smoothed away needs no states), number
-        of states, topology, covariance.
+        of states, topology, covariance, and the covariance prior: wider emissions, which new people's own ways
+        of moving fall into (MSR Action3D, folds by person: 72.5 % at LASA's 0.01, 77-78 % at 0.1-1).
 
         The raw smoothing (``smooth_s``, seconds) is searched as the DMP's is: the default's 0.05 s takes the
         Kinect's jitter off letters of a few seconds, but a Gaussian of 0.05 s keeps 0.7 % of a 10 Hz
@@ -157,6 +158,7 @@ class HmmRecognizer(Recognizer):
             ('states', [{'n_states': n} for n in (12, 6, 20, 30)]),
             ('topology', [{'topology': 'left-right'}, {'topology': 'ergodic'}]),
             ('covariance', [{'covariance_type': 'diag'}, {'covariance_type': 'full'}]),
+            ('covariance prior', [{'covars_prior': p} for p in (1e-2, 0.1, 0.3, 1.0)]),
         ]
 
     @classmethod

@@ -26,7 +26,7 @@ OLD_CONFIGS = {
         'noise_compensation': False, 'outlier_prob': 0.0, 'end_states': 0,
         'augment_copies': 0, 'augment_snr_db': [10.0, 40.0], 'temperature': None, 'em_implementation': 'scaling',
         'forward': 'log', 'prefix_fractions': [], 'smooth_s': 0.0, 'online': None,
-        'translate': 'start', 'scale': 'range', 'augment_writers': 0, 'writer_degrees': 30.0,
+        'translate': 'start', 'scale': 'range', 'resample': 'time', 'augment_writers': 0, 'writer_degrees': 30.0,
     },
     'default': {
         'n_states': 12, 'topology': 'left-right', 'covariance_type': 'diag',
@@ -35,7 +35,7 @@ OLD_CONFIGS = {
         'noise_compensation': True, 'outlier_prob': 1e-3, 'end_states': 0,
         'augment_copies': 0, 'augment_snr_db': [10.0, 40.0], 'temperature': None, 'em_implementation': 'scaling',
         'forward': 'scaled', 'prefix_fractions': [0.3, 0.45, 0.6, 0.75, 0.9], 'smooth_s': 0.05,
-        'translate': 'start', 'scale': 'range', 'augment_writers': 0, 'writer_degrees': 30.0,
+        'translate': 'start', 'scale': 'range', 'resample': 'time', 'augment_writers': 0, 'writer_degrees': 30.0,
         'online': {'rate_hz': 20.0, 'lag': 3, 'speed_floor': 0.3, 'log_speed': True, 'position': 0.5,
                    'n_states': 20, 'jitter_copies': 2, 'jitter': 0.02},
     },

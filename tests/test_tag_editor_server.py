@@ -208,7 +208,7 @@ def test_operations_save_with_backup_and_export_trains(serve, tmp_path):
     assert status == 200 and ex['labels'] == ['Zshape', 'mine'] and ex['n_files'] == 4
     files = sorted(p.relative_to(tmp_path / 'export').as_posix() for p in (tmp_path / 'export').rglob('*.csv'))
     assert files == ['Zshape/Zshape_0001.csv', 'Zshape/Zshape_0002.csv', 'Zshape/Zshape_0003.csv',
-                     'mine/mine_0001.csv']
+                     'mine/mine_0001.csv', 'sources.csv']   # sources.csv: who each came from (the recording)
     head = (tmp_path / 'export' / 'mine' / 'mine_0001.csv').read_text().splitlines()
     assert head[0] == 't,x,y,z' and len(head) == 1 + 61  # 2 s at 30 Hz, both ends included
     from movrec.cli import main

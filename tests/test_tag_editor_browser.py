@@ -150,7 +150,7 @@ def test_edit_save_export_and_reload_in_a_browser(editor):
     click(driver, 'export')
     WebDriverWait(driver, 10).until(lambda d: 'exported 2 trajectories' in d.find_element(By.ID, 'message').text)
     files = sorted(p.relative_to(tmp / 'export').as_posix() for p in (tmp / 'export').rglob('*.csv'))
-    assert files == ['Zshape/Zshape_0001.csv', 'mine/mine_0001.csv']
+    assert files == ['Zshape/Zshape_0001.csv', 'mine/mine_0001.csv', 'sources.csv']
     lines = (tmp / 'export' / 'mine' / 'mine_0001.csv').read_text().splitlines()
     assert lines[0] == 't,x,y,z' and len(lines) == 62
 

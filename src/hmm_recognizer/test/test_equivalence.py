@@ -82,7 +82,8 @@ def _close(got, want, where: str) -> None:
         assert got == want, where
 
 
-#: Selection stages added after the reference was written: their candidates are left out of the comparison (the
+#: Selection stages (and the preprocessing choice without scaling) added after the reference was written: their
+#: candidates are left out of the comparison (the
 #: choice, and every other candidate, must still be the reference's, so none of them may have been chosen).
 NEWER_STAGES = ('resampling', 'covariance prior')
 
@@ -91,7 +92,8 @@ NEWER_STAGES = ('resampling', 'covariance prior')
 def test_results_equal_those_of_the_untyped_code():
     want = json.loads(REFERENCE.read_text())
     got = json.loads(json.dumps(compute()))  # the same JSON form (NaN as NaN, tuples as lists)
-    got['selection']['candidates'] = [c for c in got['selection']['candidates'] if c['stage'] not in NEWER_STAGES]
+    got['selection']['candidates'] = [c for c in got['selection']['candidates'] if c['stage'] not in NEWER_STAGES
+                                      and c['overrides'].get('scale') != 'none']   # a newer preprocessing choice
     _close(got, want, 'reference')
 
 

@@ -55,10 +55,13 @@ from .calibration import fit_temperature
 from .trajectory import Sample, preprocess_sample
 
 #: Preprocessing alternatives both recognizers' selection tries first (:func:`~.trajectory.normalize_positions`):
-#: the thesis's, a floor on the magnification of small channels, one scale for all channels, and that without
-#: translation (the absolute level, e.g. gravity in accelerometer data, kept).
+#: the thesis's, a floor on the magnification of small channels, one scale for all channels, that without
+#: translation (the absolute level, e.g. gravity in accelerometer data, kept), and the coordinates as they are
+#: (a body frame in metres, where the place of the hand and how far it moves tell actions apart: UTKinect, folds by
+#: person, DMP 67.7 -> 77.1 %, DTW 61.5 -> 76.0 %).
 PREPROCESSING_CHOICES = [{'translate': 'start', 'scale': 'range'}, {'translate': 'start', 'scale': 'floor'},
-                         {'translate': 'start', 'scale': 'joint'}, {'translate': 'none', 'scale': 'joint'}]
+                         {'translate': 'start', 'scale': 'joint'}, {'translate': 'none', 'scale': 'joint'},
+                         {'translate': 'none', 'scale': 'none'}]
 #: Resampling alternatives of the DMP's and the HMM's selection (:func:`~.trajectory.resample_arc`): equal times
 #: (thesis), or equal path lengths, which leaves out each person's own speed profile (MSR Action3D, folds by
 #: person: DMP 68.6 -> 75.3 % held out).

@@ -299,7 +299,7 @@ MAX_SOURCES_BYTES = 256 << 20
 
 
 def write_sources(root: str | os.PathLike, files: Sequence[str | os.PathLike], samples: Sequence[Sample]) -> Path:
-    """Write ``sources.csv`` in ``root``: per file (absolute or relative to ``root``) its sample's
+    """Write ``sources.csv`` in ``root``: per file (under ``root``, or relative to it) its sample's
     ``meta['group']`` (empty when unknown) and ``source``."""
     root = Path(root)
     path = root / SOURCES_FILE
@@ -307,7 +307,7 @@ def write_sources(root: str | os.PathLike, files: Sequence[str | os.PathLike], s
         writer = csv.writer(fh)
         writer.writerow(SOURCES_HEADER)
         for f, s in zip(files, samples, strict=True):
-            rel = Path(f).relative_to(root).as_posix() if Path(f).is_absolute() else Path(f).as_posix()
+            rel = (Path(f).relative_to(root) if Path(f).is_relative_to(root) else Path(f)).as_posix()
             writer.writerow([csv_safe_cell(rel), csv_safe_cell(str(s.meta.get('group', ''))),
                              csv_safe_cell(s.source)])
     return path

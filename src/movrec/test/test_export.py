@@ -49,3 +49,14 @@ def test_the_export_says_who_each_trajectory_came_from_and_train_reads_it_back(t
     assert sorted((s.label, s.meta['group'], s.meta['origin']) for s in loaded) == [
         ('drink', 'kitchen_1', 'kitchen_1:1.100000'), ('drink', 's03', 'clip_07:1.100000'),
         ('wave', 'kitchen_1', 'kitchen_1:0.200000'), ('wave', 's03', 'clip_07:0.200000')]
+
+
+def test_an_export_to_a_relative_directory_names_its_files_relative_to_it(tmp_path, monkeypatch):
+    from movement_common.datasets import load_labelled_dir
+
+    monkeypatch.chdir(tmp_path)
+    samples = [Sample('a', np.linspace(0.0, 1.0, 5), np.zeros((5, 3)) + k, source=f'bag{k}', meta={'group': f'p{k}'})
+               for k in range(2)]
+    write_export(samples, 'export', 'test')
+    assert (tmp_path / 'export' / 'sources.csv').read_text().splitlines()[1] == 'a/a_0001.csv,p0,bag0'
+    assert [s.meta['group'] for s in load_labelled_dir('export')] == ['p0', 'p1']

@@ -35,6 +35,7 @@ from movement_common.layouts import Layout
 
 from .changes import FLAT, UP, Splitter, fill_gaps
 from .detection import IDLE, DetectorConfig, Event, MotionSegmenter, Segment, keep_revision
+from .kinds import KindCuts
 from .person_frame import torso_point
 
 #: Joints whose movement relative to the torso is an action, by role; the first name a layout has is used.
@@ -164,8 +165,9 @@ def stream_start_s(cfg: DetectorConfig) -> float:
 
 
 def make_splitter(cfg: DetectorConfig) -> Splitter:
-    """The change-point splitter of a profile's movements (:mod:`motion_detector.changes`)."""
-    return Splitter(cfg.split_penalty, cfg.min_duration_s)
+    """The splitter of a profile's movements: near pauses (:mod:`motion_detector.kinds`), then change points
+    (:mod:`motion_detector.changes`)."""
+    return Splitter(cfg.split_penalty, cfg.min_duration_s, KindCuts.of(cfg))
 
 
 class ActionSegmenter:
@@ -198,6 +200,7 @@ class ActionSegmenter:
             for sig in (self.signal, self.walk, self.rise):
                 sig.window_s, sig.max_gap_s = cfg.window_s, cfg.max_bridge_s
             self.splitter.penalty, self.splitter.min_len_s = cfg.split_penalty, cfg.min_duration_s
+            self.splitter.cuts = KindCuts.of(cfg)
 
     def reset(self) -> None:
         self.inner.reset()

@@ -112,10 +112,12 @@ class Splitter:
     """Splits each published movement of the activity segmenter at its change points (the module docstring).
 
     ``piece(start, end)`` turns a span into the event of one piece (the right hand's segment, or a drop); ``stream``
-    gives the times and kind stream of the frames over a span."""
+    gives the times and kind stream of the frames over a span. ``cuts(t, x)`` (default: :func:`split_points` with
+    this penalty) gives the indices where pieces start, e.g. :class:`motion_detector.kinds.KindCuts`."""
 
-    def __init__(self, penalty: float, min_len_s: float) -> None:
+    def __init__(self, penalty: float, min_len_s: float, cuts=None) -> None:
         self.penalty, self.min_len_s = penalty, min_len_s
+        self.cuts = cuts
         self.reset()
 
     def reset(self) -> None:
@@ -142,9 +144,11 @@ class Splitter:
         else:
             first = lo
         cuts: list[float] = []
-        if self.penalty > 0 and seg.end - lo >= 2 * self.min_len_s:
+        active = self.penalty > 0 if self.cuts is None else self.cuts.active
+        if active and seg.end - lo >= 2 * self.min_len_s:
             t, x = stream(lo, seg.end)
-            cuts = [float(t[k]) for k in split_points(t, x, self.penalty, self.min_len_s)]
+            found = (split_points(t, x, self.penalty, self.min_len_s) if self.cuts is None else self.cuts(t, x))
+            cuts = [float(t[k]) for k in found]
         edges = [first, *cuts, seg.end]  # the kind stream is judged from lo, where the activity is measured
         out = []
         for i, (a, b) in enumerate(pairwise(edges)):

@@ -148,6 +148,11 @@ PARAMS = (
     Param('split_penalty', _D.split_penalty, 'body signal: a movement is split where the kind of movement changes '
           '(walking, rising, activity) when that lowers the squared error of their speeds by more than this, '
           '(m/s)^2 s; 0 = off', (0.0, 100.0), read_only=False),
+    Param('near_pause_ratio', _D.near_pause_ratio, 'body signal: a movement is cut where its activity stays below '
+          'this x its own 90th percentile for near_pause_s (a near pause between actions); 0 = off', (0.0, 1.0),
+          read_only=False),
+    Param('near_pause_s', _D.near_pause_s, 'how long the activity must stay low for a near pause, s', (0.0, 60.0),
+          read_only=False),
     Param('refine_s', _D.refine_s, 'boundaries snap to the slowest instant this close; 0 = off', (0.0, 2.0)),
     Param('refine_window_s', _D.refine_window_s, 'speed averaging window of the boundary refinement', (0.02, 2.0)),
     Param('lag_fraction', _D.lag_fraction, 'boundaries move back by this fraction of window_s', (0.0, 1.0)),

@@ -1,0 +1,114 @@
+"""Near pauses (the actions profile): two actions with a few seconds of slow shuffling between them are two tags."""
+
+import numpy as np
+
+from motion_detector.actions import ActionSegmenter, detect_stream
+from motion_detector.bodies import BodyTracks
+from motion_detector.detection import DetectorConfig, profile_config, profile_settings
+from motion_detector.kinds import KindCuts, near_pauses
+from motion_detector.skeleton_input import read_frame
+from movement_common.layouts import KINECT_V2
+from movement_synthesis.testing import standing_v2_pose
+
+
+def _bursts(rate: float, low_s: float, low: float = 0.2, seed: int = 0):
+    """3 s at 0.8 m/s, ``low_s`` at ``low``, 3 s at 0.8 (m/s), with 0.03 m/s of noise, at ``rate`` Hz."""
+    rng = np.random.default_rng(seed)
+    t = np.arange(0, 6.0 + low_s, 1 / rate)
+    a = np.where((t >= 3.0) & (t < 3.0 + low_s), low, 0.8) + 0.03 * rng.standard_normal(t.size)
+    a[np.argmin(np.abs(t - (3.0 + 0.7 * low_s)))] = low / 4  # the stretch's slowest frame
+    return t, np.abs(a)
+
+
+def test_a_long_low_stretch_is_one_cut_at_its_slowest_frame_whatever_the_frame_rate():
+    for rate in (8.0, 30.0, 120.0):
+        t, a = _bursts(rate, 2.5)
+        cuts = near_pauses(t, a, ratio=0.5, hold_s=1.5, min_len_s=0.5)
+        assert [round(float(t[k]), 2) for k in cuts] == [round(float(t[np.argmin(a)]), 2)], rate
+
+
+def test_a_short_slowing_or_one_not_low_for_the_movement_is_no_near_pause():
+    t, a = _bursts(30.0, 1.0)  # 1 s: the turn of a wave, not a pause
+    assert near_pauses(t, a, ratio=0.5, hold_s=1.5, min_len_s=0.5) == []
+    t, a = _bursts(30.0, 2.5, low=0.6)  # 0.6 against 0.8: still moving, for this movement
+    a[np.argmin(a)] = 0.6
+    assert near_pauses(t, a, ratio=0.5, hold_s=1.5, min_len_s=0.5) == []
+    t, a = _bursts(30.0, 2.5)
+    assert near_pauses(t, a, ratio=0.0, hold_s=1.5, min_len_s=0.5) == []  # 0: off
+    assert near_pauses(t, a, ratio=0.5, hold_s=1.5, min_len_s=4.0) == []  # a piece would be under 4 s
+
+
+def test_a_body_that_travels_while_its_limbs_are_quiet_is_not_pausing():
+    t, a = _bursts(30.0, 2.5)
+    walk = np.where((t >= 3.0) & (t < 5.5), 0.8, 0.05)  # the torso moves on (jumping forward, walking)
+    x = np.column_stack([walk, np.zeros_like(t), a])
+    cuts = KindCuts(penalty=0.0, min_len_s=0.5, near_ratio=0.5, near_hold_s=1.5)
+    assert cuts(t, x) == []
+    x[:, 0] = 0.05
+    assert len(cuts(t, x)) == 1
+
+
+def test_the_near_pause_is_the_actions_profile_s_only_and_off_for_letters():
+    assert profile_settings('letters') == vars(DetectorConfig())
+    assert DetectorConfig().near_pause_ratio == 0.0
+    assert profile_config('actions').near_pause_ratio > 0
+
+
+def _wave_shuffle_wave():
+    """A Kinect v2 body: still 4 s, waves the right hand 5 s, lowers it and for 2.5 s moves the left hand slowly
+    (0.15 m/s: above the segmenter's off threshold, no rest), waves again 5 s, then stands still 4 s. Returns t,
+    positions, confidence and the middle of the shuffle."""
+    rng = np.random.default_rng(5)
+    rate = 30.0
+    t = 20.0 + np.arange(int(20.5 * rate)) / rate
+    s = t - t[0]
+    pos = np.repeat(standing_v2_pose()[None], t.size, axis=0)
+    hr, er, hl = (KINECT_V2.index(j) for j in ('HandRight', 'ElbowRight', 'HandLeft'))
+    for a, b in ((4.0, 9.0), (11.5, 16.5)):
+        on = (s >= a) & (s < b)
+        up = np.clip(np.minimum(s - a, b - s) / 0.4, 0, 1) * on
+        pos[:, hr, 1] += 0.75 * up
+        pos[:, er, 1] += 0.3 * up
+        pos[:, hr, 0] += 0.25 * np.sin(2 * np.pi * 1.0 * (s - a)) * up
+    pos[:, hl, 2] -= 0.15 * np.clip(s - 9.0, 0, 2.5)  # the left hand drifts forward between the waves
+    pos += 0.003 * rng.standard_normal(pos.shape)
+    return t, pos, np.full(pos.shape[:2], 2, np.uint8), t[0] + 10.25
+
+
+def test_two_waves_with_slow_shuffling_between_are_two_actions_cut_in_the_shuffle():
+    t, pos, conf, middle = _wave_shuffle_wave()
+    cfg = profile_config('actions')
+    spans = detect_stream(KINECT_V2, pos, conf, None, t, cfg).spans
+    assert len(spans) == 2, spans
+    (s0, e0), (s1, e1) = spans
+    assert e0 == s1 and abs(e0 - middle) <= 1.25
+    assert abs(s0 - (t[0] + 4.0)) <= 0.5 and abs(e1 - (t[0] + 16.5)) <= 0.8
+    # Without the near pause (the detector before it) the two waves and the shuffle are one movement.
+    merged = detect_stream(KINECT_V2, pos, conf, None, t, profile_config('actions', {'near_pause_ratio': 0.0}))
+    assert len(merged.spans) == 1
+
+
+def test_near_pause_cuts_are_the_same_per_frame_vectorised_and_in_the_node_s_bodies():
+    t, pos, conf, _middle = _wave_shuffle_wave()
+    pos[200:204] = np.nan  # untracked frames in the first wave
+    conf[200:204] = 0
+    cfg = profile_config('actions')
+    fast = detect_stream(KINECT_V2, pos, conf, None, t, cfg)
+    slow = detect_stream(KINECT_V2, pos, conf, None, t, cfg, per_frame=True)
+    assert len(fast.spans) == 2 and np.allclose(fast.spans, slow.spans, atol=1e-9)
+    for a, b in zip(fast.segments, slow.segments, strict=True):
+        assert np.allclose(a.x, b.x, atol=1e-9)
+    tracks = BodyTracks(lambda: ActionSegmenter(cfg), 1.0, 10.0, 4)
+    for k in range(t.size):
+        state, _ = tracks.get('cam', 1, 0.0)
+        state.step(float(t[k]), read_frame(np.nan_to_num(pos[k]), conf[k], list(KINECT_V2.joints), KINECT_V2.name))
+    for e in state.segmenter.finish():
+        if e.kind == 'end':
+            state._record(e)
+    assert np.allclose(state.detected, fast.spans, atol=1e-6)
+
+
+def test_a_run_time_change_of_the_near_pause_reaches_the_node_s_splitter():
+    seg = ActionSegmenter(profile_config('actions'))
+    seg.cfg = profile_config('actions', {'near_pause_ratio': 0.3, 'near_pause_s': 2.0})
+    assert (seg.splitter.cuts.near_ratio, seg.splitter.cuts.near_hold_s) == (0.3, 2.0)

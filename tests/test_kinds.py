@@ -38,11 +38,21 @@ def test_a_short_slowing_or_one_not_low_for_the_movement_is_no_near_pause():
     assert near_pauses(t, a, ratio=0.5, hold_s=1.5, min_len_s=4.0) == []  # a piece would be under 4 s
 
 
+def test_slow_writing_between_a_quick_raise_and_lowering_of_the_arm_is_no_near_pause():
+    """A letter in the air: the arm up in 0.7 s (1 m/s), 3 s of writing at 0.2 m/s, the arm down in 0.7 s."""
+    t = np.arange(0, 4.4, 1 / 30)
+    a = np.where((t < 0.7) | (t >= 3.7), 1.0, 0.2)
+    assert near_pauses(t, a, ratio=0.5, hold_s=1.5, min_len_s=0.5, active_s=1.2) == []
+    assert len(near_pauses(t, a, ratio=0.5, hold_s=1.5, min_len_s=0.5, active_s=0.0)) == 1  # without the rule: cut
+    t, a = _bursts(30.0, 2.5)  # 3 s of action on either side: cut
+    assert len(near_pauses(t, a, ratio=0.5, hold_s=1.5, min_len_s=0.5, active_s=1.2)) == 1
+
+
 def test_a_body_that_travels_while_its_limbs_are_quiet_is_not_pausing():
     t, a = _bursts(30.0, 2.5)
     walk = np.where((t >= 3.0) & (t < 5.5), 0.8, 0.05)  # the torso moves on (jumping forward, walking)
     x = np.column_stack([walk, np.zeros_like(t), a])
-    cuts = KindCuts(penalty=0.0, min_len_s=0.5, near_ratio=0.5, near_hold_s=1.5)
+    cuts = KindCuts(penalty=0.0, min_len_s=0.5, near_ratio=0.5, near_hold_s=1.5, near_active_s=1.2)
     assert cuts(t, x) == []
     x[:, 0] = 0.05
     assert len(cuts(t, x)) == 1
@@ -110,5 +120,6 @@ def test_near_pause_cuts_are_the_same_per_frame_vectorised_and_in_the_node_s_bod
 
 def test_a_run_time_change_of_the_near_pause_reaches_the_node_s_splitter():
     seg = ActionSegmenter(profile_config('actions'))
-    seg.cfg = profile_config('actions', {'near_pause_ratio': 0.3, 'near_pause_s': 2.0})
-    assert (seg.splitter.cuts.near_ratio, seg.splitter.cuts.near_hold_s) == (0.3, 2.0)
+    seg.cfg = profile_config('actions', {'near_pause_ratio': 0.3, 'near_pause_s': 2.0, 'near_pause_active_s': 0.8})
+    cuts = seg.splitter.cuts
+    assert (cuts.near_ratio, cuts.near_hold_s, cuts.near_active_s) == (0.3, 2.0, 0.8)

@@ -153,6 +153,8 @@ PARAMS = (
           read_only=False),
     Param('near_pause_s', _D.near_pause_s, 'how long the activity must stay low for a near pause, s', (0.0, 60.0),
           read_only=False),
+    Param('near_pause_active_s', _D.near_pause_active_s, 'a near pause cuts only where each side holds at least this '
+          'much activity above the pause\'s level, s', (0.0, 60.0), read_only=False),
     Param('refine_s', _D.refine_s, 'boundaries snap to the slowest instant this close; 0 = off', (0.0, 2.0)),
     Param('refine_window_s', _D.refine_window_s, 'speed averaging window of the boundary refinement', (0.02, 2.0)),
     Param('lag_fraction', _D.lag_fraction, 'boundaries move back by this fraction of window_s', (0.0, 1.0)),

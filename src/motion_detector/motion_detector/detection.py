@@ -132,7 +132,7 @@ class DetectorConfig:
     """``body`` signal: a stretch of at least ``near_pause_s`` in which the activity stays below this times the
     movement's own high activity (its 90th percentile) is a near pause, and the movement is cut there
     (:mod:`motion_detector.kinds`: people who step from one action to the next without keeping still); 0 = off."""
-    near_pause_s: float = 1.5
+    near_pause_s: float = 1.2
     """How long the activity must stay low for a near pause (``near_pause_ratio``), s."""
     near_pause_active_s: float = 1.2
     """A near pause cuts only where each side holds at least this much time (s) of activity above the pause's
@@ -908,7 +908,7 @@ PROFILES: dict[str, dict[str, object]] = {
         'signal': 'body', 'window_s': 0.6, 'threshold': 0.15, 'noise_factor': 4.0, 'min_threshold': 0.12,
         'max_threshold': 0.25, 'hysteresis': 0.6, 'min_duration_s': 0.5, 'merge_gap_s': 0.3, 'max_duration_s': 60.0,
         'refine_s': 0.2, 'refine_window_s': 0.2, 'plane_only': False, 'pen_depth_m': 0.0, 'split_penalty': 1.5,
-        'near_pause_ratio': 0.5, 'near_pause_s': 1.5, 'near_pause_active_s': 1.2,
+        'near_pause_ratio': 0.5, 'near_pause_s': 1.2, 'near_pause_active_s': 1.2,
     },
 }
 #: The node's and the graph's profile (recognition of letters), and Autotag's (finding every action).

@@ -74,7 +74,7 @@ class KindCuts:
     penalty: float
     min_len_s: float
     near_ratio: float = 0.0
-    near_hold_s: float = 1.5
+    near_hold_s: float = 1.2
     near_active_s: float = 1.2
 
     @classmethod

@@ -1,14 +1,18 @@
 """Change points inside continuous activity (the actions profile): a walk that runs into waving is two actions."""
 
+import sys
+from pathlib import Path
+
 import numpy as np
 
-from motion_detector.actions import ActionSegmenter, detect_stream
-from motion_detector.bodies import BodyTracks
+from motion_detector.actions import detect_stream
 from motion_detector.changes import Splitter, fill_gaps, split_points
 from motion_detector.detection import Event, Segment, keep_revision, profile_config
-from motion_detector.skeleton_input import read_frame
 from movement_common.layouts import KINECT_V2
 from movement_synthesis.testing import standing_v2_pose
+
+sys.path.insert(0, str(Path(__file__).parent))
+from action_paths import assert_same_per_frame_vectorised_and_in_the_node_s_bodies
 
 
 def _levels(rate: float, seed: int = 0):
@@ -85,20 +89,7 @@ def test_split_movements_are_the_same_per_frame_vectorised_and_in_the_node_s_bod
     t, pos, conf, _switch, _span = _walk_then_wave()
     pos[300:304] = np.nan  # untracked frames in the wave
     conf[300:304] = 0
-    cfg = profile_config('actions')
-    fast = detect_stream(KINECT_V2, pos, conf, None, t, cfg)
-    slow = detect_stream(KINECT_V2, pos, conf, None, t, cfg, per_frame=True)
-    assert len(fast.spans) == 2 and np.allclose(fast.spans, slow.spans, atol=1e-9)
-    for a, b in zip(fast.segments, slow.segments, strict=True):
-        assert np.allclose(a.x, b.x, atol=1e-9)
-    tracks = BodyTracks(lambda: ActionSegmenter(cfg), 1.0, 10.0, 4)
-    for k in range(t.size):
-        state, _ = tracks.get('cam', 1, 0.0)
-        state.step(float(t[k]), read_frame(np.nan_to_num(pos[k]), conf[k], list(KINECT_V2.joints), KINECT_V2.name))
-    for e in state.segmenter.finish():
-        if e.kind == 'end':
-            state._record(e)
-    assert np.allclose(state.detected, fast.spans, atol=1e-6)
+    assert_same_per_frame_vectorised_and_in_the_node_s_bodies(t, pos, conf, profile_config('actions'), 2)
 
 
 def test_a_revision_re_splits_only_the_last_published_piece_so_published_pieces_never_change():

@@ -1,14 +1,18 @@
 """Near pauses (the actions profile): two actions with a few seconds of slow shuffling between them are two tags."""
 
+import sys
+from pathlib import Path
+
 import numpy as np
 
 from motion_detector.actions import ActionSegmenter, detect_stream
-from motion_detector.bodies import BodyTracks
 from motion_detector.detection import DetectorConfig, profile_config, profile_settings
 from motion_detector.kinds import KindCuts, near_pauses
-from motion_detector.skeleton_input import read_frame
 from movement_common.layouts import KINECT_V2
 from movement_synthesis.testing import standing_v2_pose
+
+sys.path.insert(0, str(Path(__file__).parent))
+from action_paths import assert_same_per_frame_vectorised_and_in_the_node_s_bodies
 
 
 def _bursts(rate: float, low_s: float, low: float = 0.2, seed: int = 0):
@@ -102,20 +106,7 @@ def test_near_pause_cuts_are_the_same_per_frame_vectorised_and_in_the_node_s_bod
     t, pos, conf, _middle = _wave_shuffle_wave()
     pos[200:204] = np.nan  # untracked frames in the first wave
     conf[200:204] = 0
-    cfg = profile_config('actions')
-    fast = detect_stream(KINECT_V2, pos, conf, None, t, cfg)
-    slow = detect_stream(KINECT_V2, pos, conf, None, t, cfg, per_frame=True)
-    assert len(fast.spans) == 2 and np.allclose(fast.spans, slow.spans, atol=1e-9)
-    for a, b in zip(fast.segments, slow.segments, strict=True):
-        assert np.allclose(a.x, b.x, atol=1e-9)
-    tracks = BodyTracks(lambda: ActionSegmenter(cfg), 1.0, 10.0, 4)
-    for k in range(t.size):
-        state, _ = tracks.get('cam', 1, 0.0)
-        state.step(float(t[k]), read_frame(np.nan_to_num(pos[k]), conf[k], list(KINECT_V2.joints), KINECT_V2.name))
-    for e in state.segmenter.finish():
-        if e.kind == 'end':
-            state._record(e)
-    assert np.allclose(state.detected, fast.spans, atol=1e-6)
+    assert_same_per_frame_vectorised_and_in_the_node_s_bodies(t, pos, conf, profile_config('actions'), 2)
 
 
 def test_a_run_time_change_of_the_near_pause_reaches_the_node_s_splitter():

@@ -17,6 +17,7 @@ from motion_detector.actions import (
 )
 from motion_detector.bodies import BodyTracks
 from motion_detector.detection import PROFILES, DetectorConfig, profile_config, profile_settings
+from motion_detector.kinds import arm_raise
 from motion_detector.skeleton_input import read_frame
 from movement_common.bags import SkeletonBagReader
 from movement_common.layouts import KINECT_V1, KINECT_V2
@@ -103,8 +104,9 @@ def test_the_activity_a_block_at_a_time_is_that_of_the_whole_recording(block):
     hand = points[:, 0] + 0.1
     whole = person_points(t, np.concatenate([points, hand[:, None]], axis=1), torso, torso_ok, 1.0, block)
     want = activity_many(t, whole[:, :-1], 0.6, 0.6)
-    got, hand_p = person_activity(t, points, hand, torso, torso_ok, 1.0, 0.6, 0.6, block)
+    got, hand_p, raised = person_activity(t, points, hand, torso, torso_ok, 1.0, 0.6, 0.6, block)
     assert np.array_equal(got, want, equal_nan=True)
+    assert np.array_equal(raised, arm_raise(whole[:, :-1]), equal_nan=True)
     assert np.array_equal(hand_p, whole[:, -1], equal_nan=True)
     ref = person_points(t, points, torso, torso_ok, 1.0, block=n)  # one block: equal to rounding
     assert np.nanmax(np.abs(whole[:, :-1] - ref)) < 1e-12

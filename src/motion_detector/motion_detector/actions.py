@@ -36,7 +36,7 @@ from movement_common.layouts import Layout
 
 from .changes import FLAT, UP, Splitter, fill_gaps
 from .detection import IDLE, DetectorConfig, Event, MotionSegmenter, Segment, keep_revision
-from .kinds import KindCuts
+from .kinds import KindCuts, arm_raise
 from .person_frame import torso_point
 
 #: Joints whose movement relative to the torso is an action, by role; the first name a layout has is used.
@@ -245,7 +245,8 @@ class ActionSegmenter:
         self._hand.append(np.full(3, np.nan) if hand is None else np.asarray(hand, float).reshape(3))
         body = np.full(3, np.nan) if torso is None else np.asarray(torso, float).reshape(3)
         walk, rise = self.walk.push(t, (body * FLAT)[None]), self.rise.push(t, (body * UP)[None])
-        self._kind.append(np.array([np.nan if v is None else v for v in (walk, rise, a)]))
+        raised = np.nan if points is None else float(arm_raise(np.asarray(points, float)[None])[0])
+        self._kind.append(np.array([np.nan if v is None else v for v in (walk, rise, a)] + [raised]))
         events += self.inner.push(t, None if a is None else np.array([self._line, 0.0, 0.0]))
         out = self._pieces(events)
         if self.inner.state == IDLE:
@@ -270,7 +271,7 @@ class ActionSegmenter:
             return events
         t = np.asarray(self._hand_t)
         hand = np.asarray(self._hand).reshape(-1, 3)
-        kind = np.asarray(self._kind).reshape(-1, 3)
+        kind = np.asarray(self._kind).reshape(-1, 4)
 
         def stream(lo: float, hi: float) -> tuple[np.ndarray, np.ndarray]:
             sel = (t >= lo - 1e-9) & (t <= hi + 1e-9)
@@ -367,26 +368,28 @@ def person_points(t: np.ndarray, points: np.ndarray, torso: np.ndarray, torso_ok
 
 def person_activity(t: np.ndarray, points: np.ndarray, hand: np.ndarray, torso: np.ndarray, torso_ok: np.ndarray,
                     frame_tau_s: float, window_s: float, max_gap_s: float, block: int = PERSON_BLOCK,
-                    ) -> tuple[np.ndarray, np.ndarray]:
-    """The activity (:func:`activity_many`) of the action ``points`` (N, K, 3) in the person frame, and the right
-    ``hand`` (N, 3) there: the values of :func:`activity_many` over :func:`person_points` of ``points`` and
-    ``hand`` together, a block of :func:`person_frames` at a time, never an (N, K, 3) array of the recording.
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The activity (:func:`activity_many`) of the action ``points`` (N, K, 3) in the person frame, the right
+    ``hand`` (N, 3) there and the arms' raise (:func:`motion_detector.kinds.arm_raise`, for the near pause): the
+    values of :func:`activity_many` over :func:`person_points` of ``points`` and ``hand`` together, a block of
+    :func:`person_frames` at a time, never an (N, K, 3) array of the recording.
 
     A frame's reference lies at most ``window_s + max_gap_s`` back, so each block's activity is computed with
     the person points of the frames that far (twice, against rounding) before it in front."""
     n = t.size
-    activity, hand_p = np.empty(n), np.empty((n, 3))
+    activity, hand_p, raised = np.empty(n), np.empty((n, 3)), np.empty(n)
     back = 2.0 * (window_s + max_gap_s)
     start, kept = 0, np.empty((0, points.shape[1], 3))  # the frames start:lo the next block refers back to
     for lo, hi, rots, origins, have in person_frames(t, torso, torso_ok, frame_tau_s, block):
         person = to_person_points(np.concatenate([points[lo:hi], hand[lo:hi, None]], axis=1), rots, origins, have)
         hand_p[lo:hi] = person[:, -1]
+        raised[lo:hi] = arm_raise(person[:, :-1])
         joints = np.concatenate([kept, person[:, :-1]])
         activity[lo:hi] = activity_many(t[start:hi], joints, window_s, max_gap_s)[lo - start:]
         if hi < n:
             after = max(start, int(np.searchsorted(t, t[hi] - back, side='left')))
             start, kept = after, joints[after - start:]
-    return activity, hand_p
+    return activity, hand_p, raised
 
 
 def body_point(torso: np.ndarray, torso_ok: np.ndarray) -> np.ndarray:
@@ -428,7 +431,7 @@ def detect_actions(t: np.ndarray, points: np.ndarray, hand: np.ndarray, torso: n
         b = np.searchsorted(t, hi + 1e-9, side='right')
         body = body_point(torso[r:b], torso_ok[r:b])
         speeds = torso_streams(t[r:b], body, config.window_s, config.max_bridge_s)[a - r:]
-        return t[a:b], fill_gaps(np.column_stack([speeds, activity[a:b]]))
+        return t[a:b], fill_gaps(np.column_stack([speeds, activity[a:b], raised[a:b]]))
 
     def take(events: list[Event]) -> None:
         for ev in events:
@@ -452,7 +455,7 @@ def detect_actions(t: np.ndarray, points: np.ndarray, hand: np.ndarray, torso: n
             keep_events(segments, drops, events)
         keep_events(segments, drops, seg.finish())
     else:
-        activity, hand_p = person_activity(t, points, hand, torso, torso_ok, frame_tau_s, config.window_s,
+        activity, hand_p, raised = person_activity(t, points, hand, torso, torso_ok, frame_tau_s, config.window_s,
                                            config.max_bridge_s)
         line = line_positions(t, activity)
         on_line = np.isfinite(line[:, 0]).tolist()  # the frames with an activity (the others are untracked)

@@ -33,6 +33,9 @@ from .detection import Event, Segment
 #: The kind stream's channels: the torso's horizontal and vertical speed
 #: (:func:`motion_detector.actions.torso_streams`), the activity.
 CHANNELS = ('walk', 'rise', 'activity')
+#: The kind stream's columns: the speeds of :data:`CHANNELS`, then the arms' raise
+#: (:func:`motion_detector.kinds.arm_raise`), which only the near pause reads.
+SPEEDS = len(CHANNELS)
 FLAT, UP = np.array([1.0, 0.0, 1.0]), np.array([0.0, 1.0, 0.0])
 
 
@@ -147,7 +150,8 @@ class Splitter:
         active = self.penalty > 0 if self.cuts is None else self.cuts.active
         if active and seg.end - lo >= 2 * self.min_len_s:
             t, x = stream(lo, seg.end)
-            found = (split_points(t, x, self.penalty, self.min_len_s) if self.cuts is None else self.cuts(t, x))
+            found = (split_points(t, x[:, :SPEEDS], self.penalty, self.min_len_s) if self.cuts is None
+                     else self.cuts(t, x))
             cuts = [float(t[k]) for k in found]
         edges = [first, *cuts, seg.end]  # the kind stream is judged from lo, where the activity is measured
         out = []

@@ -138,6 +138,12 @@ class DetectorConfig:
     near_pause_active_s: float = 1.2
     """A near pause cuts only where each side holds at least this much time (s) of activity above the pause's
     level: an action on either side, not the raise or the lowering of an arm around slow writing."""
+    near_pause_rest: float = 0.0
+    """A near pause needs both forearms near rest: their raise (:func:`motion_detector.kinds.arm_raise`: 0 hanging,
+    1 level, 2 up) at most this, so a held posture (hands together, at another person) is no pause; and a return
+    to rest between arm actions is one after ``near_pause_rest_s``; 0 = off (the pause as the activity alone)."""
+    near_pause_rest_s: float = 0.6
+    """How long a return to rest between arm actions must last for a near pause (``near_pause_rest``), s."""
     signal: str = 'hand'
     """What moves: ``hand`` (the joint followed, the right hand: letters) or ``body`` (the largest movement of
     the hands, elbows, head and knees relative to the torso: actions, :mod:`motion_detector.actions`)."""
@@ -944,7 +950,8 @@ PROFILES: dict[str, dict[str, object]] = {
         'signal': 'body', 'window_s': 0.6, 'threshold': 0.15, 'noise_factor': 4.0, 'min_threshold': 0.12,
         'max_threshold': 0.25, 'hysteresis': 0.6, 'min_duration_s': 0.5, 'merge_gap_s': 0.3, 'max_duration_s': 60.0,
         'refine_s': 0.2, 'refine_window_s': 0.2, 'plane_only': False, 'pen_depth_m': 0.0, 'split_penalty': 1.5,
-        'near_pause_ratio': 0.5, 'near_pause_s': 1.2, 'near_pause_active_s': 1.2,
+        'near_pause_ratio': 0.5, 'near_pause_s': 1.2, 'near_pause_active_s': 1.2, 'near_pause_rest': 0.5,
+        'near_pause_rest_s': 0.6,
     },
 }
 #: The node's and the graph's profile (recognition of letters), and Autotag's (finding every action).

@@ -155,6 +155,11 @@ PARAMS = (
           read_only=False),
     Param('near_pause_active_s', _D.near_pause_active_s, 'a near pause cuts only where each side holds at least this '
           'much activity above the pause\'s level, s', (0.0, 60.0), read_only=False),
+    Param('near_pause_rest', _D.near_pause_rest, 'a near pause needs the forearms near rest (their raise at most '
+          'this: 0 hanging, 1 level, 2 up); a return to rest between arm actions cuts after near_pause_rest_s; '
+          '0 = off', (0.0, 2.0), read_only=False),
+    Param('near_pause_rest_s', _D.near_pause_rest_s, 'how long a return to rest between arm actions must last for '
+          'a near pause, s', (0.0, 60.0), read_only=False),
     Param('refine_s', _D.refine_s, 'boundaries snap to the slowest instant this close; 0 = off', (0.0, 2.0)),
     Param('refine_window_s', _D.refine_window_s, 'speed averaging window of the boundary refinement', (0.02, 2.0)),
     Param('lag_fraction', _D.lag_fraction, 'boundaries move back by this fraction of window_s', (0.0, 1.0)),

@@ -173,6 +173,19 @@ def test_export_writes_labelled_trajectories_from_the_shared_export(tree, tmp_pa
                  '--all-joints']) == 0
     wide = load_labelled_dir(tmp_path / 'all')
     assert wide and all(s.dims == 3 * 25 for s in wide)  # Kinect v2: 25 joints
+    assert main(['autotag', str(tree), '--jobs', '1', '--quiet', '--export', str(tmp_path / 'hands'),
+                 '--both-hands']) == 0
+    hands = {Path(s.source).relative_to(tmp_path / 'hands'): s for s in load_labelled_dir(tmp_path / 'hands')}
+    right = {Path(s.source).relative_to(tmp_path / 'out'): s for s in samples}
+    assert hands.keys() == right.keys()
+    for key, s in hands.items():
+        assert s.dims == 6 and s.meta['columns'] == ['right_x', 'right_y', 'right_z', 'left_x', 'left_y', 'left_z']
+        np.testing.assert_array_equal(s.x[:, :3], right[key].x)  # the right hand as the 3-D export has it
+        # the left hand in the same person frame: on the person's other side, at about shoulder width
+        across = np.median(s.x[:, 0] - s.x[:, 3])
+        assert 0.15 < across < 1.0, across
+    assert main(['autotag', str(tree), '--both-hands', '--all-joints', '--export', str(tmp_path / 'x')]) == 2
+    assert main(['autotag', str(tree), '--both-hands']) == 2
 
 
 def test_the_tag_editor_opens_an_autotagged_bag_without_detecting(tmp_path, monkeypatch):

@@ -27,6 +27,8 @@ def register(sub) -> None:
                                                    'into DIR, as `movrec train --data DIR` reads it')
     p.add_argument('--all-joints', action='store_true', help='with --export: every joint (common axes), not just '
                                                             'the right hand in the person frame')
+    p.add_argument('--both-hands', action='store_true', help='with --export: both hands in the person frame (right '
+                                                            'x, y, z, then left): two-handed actions are told apart')
     p.add_argument('--profile', default='actions', choices=('actions', 'letters'),
                    help='detection profile: actions (default: any movement of the hands, arms, head or legs '
                         'relative to the torso, either side) or letters (the recognition graph\'s: the right hand '
@@ -49,8 +51,10 @@ def run(args: argparse.Namespace) -> int:
 
     if args.jobs < 0:
         raise CommandError('--jobs must be 0 (all cores) or more')
-    if args.all_joints and not args.export:
-        raise CommandError('--all-joints needs --export DIR')
+    if (args.all_joints or args.both_hands) and not args.export:
+        raise CommandError('--all-joints and --both-hands need --export DIR')
+    if args.all_joints and args.both_hands:
+        raise CommandError('--all-joints or --both-hands, not both')
     for m in args.model:
         if not Path(m).is_file():
             raise CommandError(f'{m}: model file not found')
@@ -64,6 +68,7 @@ def run(args: argparse.Namespace) -> int:
     settings = Settings(models=list(args.model), profile=args.profile, detector=detector)
     summary = run_autotag(args.paths, settings, out, jobs=args.jobs, force=args.force,
                           export_dir=args.export or '', all_joints=args.all_joints,
+                          both_hands=args.both_hands,
                           stream=None if args.quiet else sys.stderr)
     print(f'autotag: {summary["done"]} bags tagged, {summary["skipped"]} up to date, {len(summary["failed"])} failed; '
           f'{summary["movements"]} movements in {summary["hours"]:.2f} h of recording; '

@@ -404,7 +404,7 @@ def process_bag(bag: Path, settings: Settings, recognizers: Sequence[Any] = (), 
         wanted = body_joints if settings.config().signal == 'body' else detector_joints
         with warnings.catch_warnings():  # reported once, as the result's warning: lines
             warnings.simplefilter('ignore', SpanWarning)
-            streams = read_body_streams(bag, joints=None if export == 'all' else wanted)
+            streams = read_body_streams(bag, joints=None if export in ('all', 'hands') else wanted)
         if not streams:
             raise BagError(f'{bag}: no skeleton frames')
         movements: list[Movement] = []
@@ -420,7 +420,7 @@ def process_bag(bag: Path, settings: Settings, recognizers: Sequence[Any] = (), 
             infos.append({'camera': camera, 'topic': s.topic, 'body': s.body_id, 'layout': s.layout.name,
                           'frames': s.n_frames, 'hours': span / 3600.0})
         if export:
-            samples = _export_samples(bag, per_stream, existing, export == 'all')
+            samples = _export_samples(bag, per_stream, existing, export, settings.frame_tau_s)
         detected = [Tag(DETECTED_LABEL, m.start, m.end, f'{SOURCE}:{m.topic}:{m.body}', m.suggested, m.confidence)
                     for m in movements]
         with tag_file_lock(tags_path):
@@ -442,8 +442,11 @@ def process_bag(bag: Path, settings: Settings, recognizers: Sequence[Any] = (), 
         return BagResult(str(bag), 'failed', error=str(exc), seconds=time.perf_counter() - began)
 
 
-def _export_samples(bag: Path, per_stream: Sequence[tuple], tags: Sequence[Tag], all_joints: bool) -> list:
-    """Each labelled tag's trajectory from the body whose detected movements overlap it most (else the first)."""
+def _export_samples(bag: Path, per_stream: Sequence[tuple], tags: Sequence[Tag], export: str,
+                    frame_tau_s: float) -> list:
+    """Each labelled tag's trajectory from the body whose detected movements overlap it most (else the first):
+    ``export`` ``hand`` (the right hand in the person frame), ``hands`` (then the left one beside it) or ``all``
+    (every joint in common axes)."""
     samples = []
     group = recording_group(bag) if tags else ''
     for tag in tags:
@@ -451,12 +454,39 @@ def _export_samples(bag: Path, per_stream: Sequence[tuple], tags: Sequence[Tag],
             return sum(overlap(m.start, m.end, tag.start_s, tag.end_s) for m in item[1])
 
         s, _moves, hand_person, t = max(per_stream, key=tag_overlap)
-        points = s.common().reshape(s.n_frames, -1) if all_joints else hand_person
+        if export == 'all':
+            points, columns = s.common().reshape(s.n_frames, -1), [f'{j}_{a}' for j in s.joints for a in 'xyz']
+        elif export == 'hands':
+            points = np.hstack([hand_person, left_hand_person(s, t, frame_tau_s)])
+            columns = [f'{side}_{a}' for side in ('right', 'left') for a in 'xyz']
+        else:
+            points, columns = hand_person, ['x', 'y', 'z']
         got, _skipped = tag_samples([tag], t, points, f'{bag}:{s.topic}:{s.body_id}', group=group)
         for g in got:
-            g.meta['columns'] = ([f'{j}_{a}' for j in s.joints for a in 'xyz'] if all_joints else ['x', 'y', 'z'])
+            g.meta['columns'] = columns
         samples += got
     return samples
+
+
+def left_hand_person(stream: BodyStream, t: np.ndarray, frame_tau_s: float) -> np.ndarray:
+    """(N, 3) left hand in the person frame the detector puts the right hand in (NaN where untracked or the
+    layout has none): two-handed actions (a clap, a two-hand wave) differ from one-handed ones there."""
+    from motion_detector.actions import ACTION_ROLES, person_points
+    from motion_detector.skeleton_input import NOT_TRACKED, hand_and_torso
+
+    out = np.full((t.size, 3), np.nan)
+    name = next((n for n in ACTION_ROLES[1] if n in stream.joints), None)
+    if name is None:
+        return out
+    common = stream.common()
+    k = stream.joints.index(name)
+    for part in node_parts(stream.t_ns):
+        idx = _as_slice(part)
+        _, torso, torso_ok = hand_and_torso(stream.layout, common[idx], stream.confidence[idx], stream.joints)
+        hand = np.array(common[idx][:, k], dtype=float)
+        hand[(stream.confidence[idx][:, k] == NOT_TRACKED) | ~np.all(np.isfinite(hand), axis=1)] = np.nan
+        out[idx] = person_points(t[idx], hand[:, None], torso, torso_ok, frame_tau_s)[:, 0]
+    return out
 
 
 # --- the run -------------------------------------------------------------------------------------------
@@ -645,7 +675,7 @@ class Progress:
 
 
 def run(paths: Sequence[str], settings: Settings, out: Path, jobs: int = 0, force: bool = False,
-        export_dir: str = '', all_joints: bool = False, stream: Any = None,
+        export_dir: str = '', all_joints: bool = False, stream: Any = None, both_hands: bool = False,
         on_result: Callable[[BagResult], None] | None = None) -> dict:
     """Autotag every bag under ``paths``; write the index and the report into ``out``; return the summary."""
     began = time.perf_counter()
@@ -653,7 +683,7 @@ def run(paths: Sequence[str], settings: Settings, out: Path, jobs: int = 0, forc
     recognizers = load_recognizers(settings.models)  # a bad model file fails here, once, before any work
     jobs = jobs or os.cpu_count() or 1
     jobs = max(1, min(jobs, len(bags) or 1))
-    export = ('all' if all_joints else 'hand') if export_dir else ''
+    export = ('all' if all_joints else 'hands' if both_hands else 'hand') if export_dir else ''
     progress = Progress(len(bags), stream, jobs)
     results: list[BagResult] = []
     for p, why in problems:

@@ -307,3 +307,33 @@ def test_a_body_is_detected_on_the_node_parts_whether_they_are_one_run_or_not():
         want = detect_stream(KINECT_V2, stream.common()[idx], conf[idx], stream.joints, stamps[idx] * 1e-9,
                              settings.config(), settings.frame_tau_s)
         assert [(m.start, m.end) for m in moves] == want.spans and len(moves) == 1
+
+
+def test_both_hands_left_hand_in_the_detectors_person_frame_and_a_stream_without_one_is_an_error():
+    from movement_common.bags import BagError, BodyStream
+    from movement_common.layouts import KINECT_V2
+
+    rng = np.random.default_rng(3)
+    n, joints = 90, KINECT_V2.joints
+    base = rng.normal(0.0, 0.3, (len(joints), 3)) + np.array([0.0, 0.0, 2.5])
+    positions = base + rng.normal(0.0, 0.01, (n, len(joints), 3))
+    right, left = joints.index('HandRight'), joints.index('HandLeft')
+    positions[:, right] += np.linspace(0.0, 0.4, n)[:, None]  # a movement the person frame must not change
+    t_ns = np.arange(n, dtype=np.int64) * 33_000_000
+    t = t_ns * 1e-9
+    mirrored = positions.copy()
+    mirrored[:, left] = positions[:, right]
+    stream = BodyStream('/body', 1, KINECT_V2, joints, t_ns, mirrored, np.full((n, len(joints)), 2.0))
+    # the left hand where the right one is: the detector's person-frame right hand, exactly in the actions profile
+    # (autotag's default: the frame follows the torso at every frame); the letters profile holds its frame still
+    # during a letter, so there it differs by the torso's drift over the movement (millimetres here)
+    for profile, atol in (('actions', 1e-9), ('letters', 0.01)):
+        _moves, hand_person, _t = autotag.detect_body(stream, autotag.Settings(profile=profile))
+        have = np.all(np.isfinite(hand_person), axis=1)
+        assert have.sum() > n // 2
+        np.testing.assert_allclose(autotag.left_hand_person(stream, t, 1.0)[have], hand_person[have], atol=atol)
+    keep = [i for i, j in enumerate(joints) if j != 'HandLeft']
+    no_left = BodyStream('/body', 1, KINECT_V2, tuple(joints[i] for i in keep), t_ns, positions[:, keep],
+                         stream.confidence[:, keep])
+    with pytest.raises(BagError, match='no left hand'):
+        autotag.left_hand_person(no_left, t, 1.0)

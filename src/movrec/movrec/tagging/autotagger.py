@@ -469,15 +469,18 @@ def _export_samples(bag: Path, per_stream: Sequence[tuple], tags: Sequence[Tag],
 
 
 def left_hand_person(stream: BodyStream, t: np.ndarray, frame_tau_s: float) -> np.ndarray:
-    """(N, 3) left hand in the person frame the detector puts the right hand in (NaN where untracked or the
-    layout has none): two-handed actions (a clap, a two-hand wave) differ from one-handed ones there."""
+    """(N, 3) left hand in the person frame the detector puts the right hand in (NaN where untracked): two-handed
+    actions (a clap, a two-hand wave) differ from one-handed ones there. The frame follows the torso at every frame,
+    as the actions profile's does (the letters profile holds its frame still during a letter: there the two hands'
+    frames differ by the torso's drift over the letter). A stream without a left hand is a
+    :class:`BagError` (the bag fails with that line), not a silently empty export."""
     from motion_detector.actions import ACTION_ROLES, person_points
     from motion_detector.skeleton_input import NOT_TRACKED, hand_and_torso
 
     out = np.full((t.size, 3), np.nan)
     name = next((n for n in ACTION_ROLES[1] if n in stream.joints), None)
     if name is None:
-        return out
+        raise BagError(f'{stream.topic}: body {stream.body_id} has no left hand to export (--both-hands)')
     common = stream.common()
     k = stream.joints.index(name)
     for part in node_parts(stream.t_ns):

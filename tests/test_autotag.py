@@ -337,3 +337,29 @@ def test_both_hands_left_hand_in_the_detectors_person_frame_and_a_stream_without
                          stream.confidence[:, keep])
     with pytest.raises(BagError, match='no left hand'):
         autotag.left_hand_person(no_left, t, 1.0)
+
+
+def test_a_model_of_more_coordinates_than_a_movement_segment_is_refused_once_with_what_to_do(tmp_path, capsys):
+    """A model taught on a --both-hands export (6 coordinates) cannot suggest from a movement's right hand, nor run
+    in the graph: autotag and the recognizer nodes' loader refuse it before any work, naming the fix."""
+    from dmp_recognizer.recognizer import DmpRecognizer
+    from movement_common.model_io import ModelFileError
+    from movement_common.recognizer import load_model_for
+
+    rng = np.random.default_rng(3)
+    t = np.linspace(0.0, 1.0, 150)  # preprocessed: the DMP's 150 points
+    shapes = {'up': np.column_stack([t] * 6), 'round': np.column_stack([np.sin(3 * t), np.cos(3 * t)] * 3)}
+    trajectories, labels = [], []
+    for label, x in shapes.items():
+        for _ in range(3):
+            trajectories.append(x + rng.normal(0, 0.01, x.shape))
+            labels.append(label)
+    six = tmp_path / 'both_hands.npz'
+    DmpRecognizer().fit(trajectories, labels).save(six)
+    with pytest.raises(ModelFileError, match=r'6 coordinates.*right hand'):
+        load_model_for('dmp', DmpRecognizer, six)
+    bag = tmp_path / 'house'
+    bag.mkdir()
+    assert main(['autotag', str(bag), '--model', str(six), '--quiet']) != 0
+    err = capsys.readouterr().err
+    assert '6 coordinates' in err and 'movrec autotag --export' in err

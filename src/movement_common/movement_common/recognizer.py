@@ -387,10 +387,26 @@ def check_segment(t: np.ndarray, x: np.ndarray, min_points: int = SEGMENT_MIN_PO
     return t, x
 
 
+#: Coordinates of the trajectory the graph hands a recognizer: the right hand in the person frame
+#: (``MovementSegment.positions``); a model uses the first ``n_dims`` of them.
+SEGMENT_DIMS = 3
+
+
+def require_segment_model(rec: Recognizer, path: Path | str) -> Recognizer:
+    """``rec`` unless it needs more coordinates than a movement segment carries (a model taught on a both-hands or
+    every-joint export): such a model can only be evaluated offline, and in the graph or as autotag's suggestion
+    it would fail on every movement, so it is refused once, with what to do."""
+    if rec.n_dims is not None and rec.n_dims > SEGMENT_DIMS:
+        raise ModelFileError(f'{path}: a model of {rec.n_dims} coordinates (taught on a --both-hands or --all-joints '
+                             f'export); movement segments carry the right hand ({SEGMENT_DIMS}): teach it on the '
+                             'right-hand export (movrec autotag --export DIR) to use it here')
+    return rec
+
+
 def load_model_for(kind: str, cls: type[Recognizer], path: Path) -> Recognizer:
-    """Load ``path`` and insist that it holds a ``kind`` model (a clear ModelFileError otherwise): the
-    recognizer nodes' and ``movrec house-eval``'s loader."""
+    """Load ``path`` and insist that it holds a ``kind`` model of a movement segment's coordinates (a clear
+    ModelFileError otherwise): the recognizer nodes' and ``movrec house-eval``'s loader."""
     model = load_model(path)
     if model.kind != kind:
         raise ModelFileError(f'{path}: holds a {model.kind!r} model, this node recognizes with {kind!r}')
-    return cls.from_model_file(model, source=str(path))
+    return require_segment_model(cls.from_model_file(model, source=str(path)), path)

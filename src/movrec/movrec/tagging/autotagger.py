@@ -58,6 +58,7 @@ from movement_common.bags import (
 from movement_common.inputs import read_json_bounded
 from movement_common.intervals import most_overlapping, overlap
 from movement_common.outputs import csv_safe_cell, write_text, write_with
+from movement_common.recognizer import require_segment_model
 from movement_common.tags import Tag, TagError, read_tags, tag_file_lock, tag_paths, write_tag_files
 
 from ..registry import load_recognizer
@@ -623,7 +624,8 @@ def _death(exitcode: int | None) -> str:
 
 
 def load_recognizers(models: Sequence[str]) -> list[Any]:
-    return [load_recognizer(m) for m in models]
+    """The suggesting recognizers; each must take a movement's right-hand trajectory (a clear error otherwise)."""
+    return [require_segment_model(load_recognizer(m), m) for m in models]
 
 
 class Progress:

@@ -142,7 +142,6 @@ def detect_recording(t: np.ndarray, hand: np.ndarray, torso: np.ndarray, torso_o
         if seg.state == IDLE:
             _check(n, k, progress, cancelled)
             b1 = min(n, k + block)
-            saved = frame.get_state()
             rots, origins, have = frame.update_many(t[k:b1], torso[k:b1], torso_ok[k:b1])
             hp = to_person_many(hand[k:b1], rots, origins, have)
             m = seg.advance_idle(t[k:b1], hp)
@@ -150,9 +149,7 @@ def detect_recording(t: np.ndarray, hand: np.ndarray, torso: np.ndarray, torso_o
             if m == b1 - k:
                 k, block = b1, min(2 * block, MAX_BLOCK)
                 continue
-            frame.set_state(saved)  # the frame as it was after frame k + m - 1
-            if m:
-                frame.update_many(t[k:k + m], torso[k:k + m], torso_ok[k:k + m])
+            frame.keep_first(m)  # the frame as it was after frame k + m - 1
             k, block = k + m, FIRST_BLOCK
         h = loop.step(float(t[k]), hand[k], torso[k], bool(torso_ok[k]))
         if h is not None:

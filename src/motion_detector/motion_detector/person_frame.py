@@ -183,6 +183,7 @@ class PersonFrame:
         self.rotation: np.ndarray | None = None
         self.origin: np.ndarray | None = None
         self.frozen = False
+        self._last_many: tuple | None = None
 
     @property
     def ready(self) -> bool:
@@ -228,6 +229,32 @@ class PersonFrame:
     def set_state(self, state: tuple) -> None:
         self._across, self._up, self._origin, self._t, self.rotation, self.origin, self.frozen = state
 
+    def _state(self) -> tuple:
+        """:meth:`get_state` without copies: :meth:`update` and :meth:`update_many` replace these arrays, they never
+        write into them."""
+        return self._across, self._up, self._origin, self._t, self.rotation, self.origin, self.frozen
+
+    def keep_first(self, m: int) -> None:
+        """The frame as if the last :meth:`update_many` had been given only its first ``m`` frames.
+
+        Offline detection (:mod:`motion_detector.batch`) takes a block of idle frames into the frame at once and
+        learns afterwards that a movement starts at its frame ``m``, from where the frame is frozen: its state
+        is that after frame ``m - 1``. Computing the ``m`` frames again gave the same values (each smoothed value
+        depends only on the frames before it, and the block's runs start where they start), at the cost of a
+        second :meth:`update_many` per movement start; here they are read off the block's."""
+        if self._last_many is None:
+            raise ValueError('keep_first needs an update_many before it')
+        before, used, t_used, smooth, rot, good = self._last_many
+        self.set_state(before)
+        u = int(np.searchsorted(used, m))  # the block's frames that updated the estimate, among its first m
+        if u:
+            self._across, self._up, self._origin = (smooth[u - 1, 0:3].copy(), smooth[u - 1, 3:6].copy(),
+                                                    smooth[u - 1, 6:9].copy())
+            self._t = float(t_used[u - 1])
+        g = int(np.searchsorted(good, u))  # of those, the ones that gave a frame
+        if g:
+            self.rotation, self.origin = rot[good[g - 1]].copy(), smooth[good[g - 1], 6:9].copy()
+
     def update_many(self, t: np.ndarray, torso: np.ndarray, usable: np.ndarray,
                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """:meth:`update` for every frame of (N,) times and (N, 4, 3) torsos (left shoulder, right shoulder,
@@ -261,6 +288,7 @@ class PersonFrame:
         if self.rotation is not None:
             rots[~have], origins[~have] = self.rotation, self.origin
             have[:] = True
+        self._last_many = (self._state(), ui, tu, smooth, rot, good)  # for keep_first
         if ui.size:
             self._across, self._up, self._origin = (smooth[-1, 0:3].copy(), smooth[-1, 3:6].copy(),
                                                     smooth[-1, 6:9].copy())

@@ -139,6 +139,45 @@ def test_update_many_is_update_per_frame():
     np.testing.assert_allclose(fast.rotation, ref.rotation, atol=1e-12)
 
 
+@pytest.mark.parametrize('m', [0, 1, 6, 250, 333, 599, 600])
+def test_keep_first_is_update_many_of_the_first_frames(m):
+    """After a block through update_many, keep_first(m) leaves the frame exactly (bit for bit) as update_many of
+    the block's first m frames would: the state offline detection continues from where a movement starts."""
+    rng = np.random.default_rng(5)
+    n = 600
+    t = 10.0 + np.cumsum(rng.uniform(0.02, 0.05, n))
+    base = np.array([[-0.18, 0.5, 2.0], [0.18, 0.5, 2.0], [0.0, 0.0, 2.0], [0.0, 0.45, 2.0]])
+    offset = np.zeros((n, 3))
+    offset[200:400, 0] = np.linspace(0.0, 2.0, 200)                  # a walk: the origin's bound acts
+    offset[400:, 0] = 2.0
+    torso = base[None] + offset[:, None, :] + rng.normal(0, 0.01, (n, 4, 3))
+    ok = rng.random(n) > 0.1
+    ok[:3] = False                                                    # no frame yet at the very start
+    torso[5, 1] = torso[5, 0]                                         # degenerate: no update
+    start = PersonFrame(0.8)
+    start.update_many(t[:50] - 5.0, torso[:50], ok[:50])              # a frame from before the block
+    whole, part = PersonFrame(0.8), PersonFrame(0.8)
+    whole.set_state(start.get_state())
+    part.set_state(start.get_state())
+    whole.update_many(t, torso, ok)
+    whole.keep_first(m)
+    part.update_many(t[:m], torso[:m], ok[:m])
+    for a, b in zip(whole.get_state(), part.get_state(), strict=True):
+        assert np.array_equal(a, b) if isinstance(a, np.ndarray) else a == b
+
+
+def test_keep_first_of_a_frame_without_a_torso_yet():
+    frame = PersonFrame(1.0)
+    t = np.arange(10) / 30.0
+    torso = np.tile(np.array([[-0.18, 0.5, 2.0], [0.18, 0.5, 2.0], [0.0, 0.0, 2.0], [0.0, 0.45, 2.0]]), (10, 1, 1))
+    frame.update_many(t, torso, np.ones(10, bool))
+    frame.keep_first(0)
+    assert not frame.ready and frame._t is None
+    frame.update_many(t, torso, np.ones(10, bool))
+    frame.keep_first(4)
+    assert frame.ready and frame._t == t[3]
+
+
 def test_update_many_follows_a_walk_as_the_loop_does():
     """Stand, walk across the room (the origin's lag bound acts on every frame), stand again, vanish: the
     block-wise bounded smoother gives the loop's frames, and a standing stretch after a walk is vectorised."""

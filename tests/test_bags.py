@@ -177,6 +177,26 @@ def test_bag_with_a_foreign_skeleton_definition_uses_the_bags_own(tmp_path):
     assert frame.layout is KINECT_V2 and frame.body_id == 3 and frame.stamp_ns == 5 * 10**9
 
 
+@pytest.mark.parametrize('msgtype', [MARKER_ARRAY_TYPE, SKELETON_TYPE])
+def test_fields_are_located_with_the_bags_own_definition_when_it_is_the_same_type(msgtype):
+    """The lean reader locates fields with a store of the bag's own definition when that hashes to the bag's type
+    hash (not the typestore of every ROS 2 message, 0.16 s to load), and falls back to the shared store when it
+    does not: a definition that is not what the hash says is not trusted."""
+    from types import SimpleNamespace
+
+    from movement_common.bags.typestore import layout_store_for
+
+    ours = typestore()
+    text, _ = ours.generate_msgdef(msgtype)
+    digest = ours.hash_rihs01(msgtype)
+    own = layout_store_for(SimpleNamespace(msgtype=msgtype, digest=digest, msgdef=SimpleNamespace(data=text)))
+    assert own is not ours and own.hash_rihs01(msgtype) == digest
+    assert own.fielddefs[msgtype] == ours.fielddefs[msgtype]
+    older = 'std_msgs/Header header\nuint32 body_id\n'  # a definition that does not hash to the digest
+    assert layout_store_for(SimpleNamespace(msgtype=msgtype, digest=digest, msgdef=SimpleNamespace(data=older))) is ours
+    assert layout_store_for(SimpleNamespace(msgtype=msgtype, digest='', msgdef=None)) is ours
+
+
 def test_markers_of_a_broken_body_are_reported_and_the_others_read():
     from types import SimpleNamespace
 

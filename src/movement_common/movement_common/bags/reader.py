@@ -19,7 +19,7 @@ from .frames import TRACKED, SkeletonFrame, _stamp_ns, format_ns
 from .markers import _MARKER_DELETE, _MARKER_DELETEALL
 from .mcap_chunks import ChunkError, check_chunk_index, install_bounded_decompressors
 from .metadata import AZURE_TOPIC_NAME, STORAGES, BagError, StorageError, read_metadata
-from .typestore import MARKER_ARRAY_TYPE, SKELETON_TYPE, _store_for
+from .typestore import MARKER_ARRAY_TYPE, SKELETON_TYPE, _store_for, layout_store_for
 
 #: Messages decoded together from rosbags' reader (sqlite3 bags; bounds the memory of a long bag's bytes).
 LEAN_CHUNK = 2048
@@ -696,7 +696,7 @@ def read_body_streams(path: str | os.PathLike, joints: JointChoice = None,
         conns = reader.connections
         known: dict[tuple[int, int], list[_CdrLayout]] = {}
         plans: dict[int, _MarkerPlan] = {}  # per topic, the last one used: most chunks need nothing else
-        stores = {c.id: _store_for(c) for c in conns}
+        stores = {c.id: layout_store_for(c) for c in conns}  # only to locate fields: see layout_store_for
         try:
             for conn, number, rows in _message_rows(reader._reader, conns):
                 if conn is None:

@@ -63,13 +63,41 @@ def _store_for_type(msgtype: str, digest: str, msgdef: str) -> Any:
     return _foreign_store(msgtype, msgdef)
 
 
-@functools.lru_cache(maxsize=16)
 def _foreign_store(msgtype: str, msgdef: str) -> Any:
+    store = _definition_store(msgtype, msgdef)
+    return typestore() if store is None else store
+
+
+@functools.lru_cache(maxsize=16)
+def _definition_store(msgtype: str, msgdef: str) -> Any:
+    """A typestore of just ``msgtype`` and the types it uses, from a bag's own message definition; None when the
+    definition does not parse."""
     from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
     store = get_typestore(Stores.EMPTY)
     try:
         store.register(get_types_from_msg(msgdef, msgtype))
     except Exception:
-        return typestore()
+        return None
     return store
+
+
+def layout_store_for(conn: Any) -> Any:
+    """A store whose field definitions of ``conn``'s type are those :func:`_store_for` gives, for locating fields
+    in the raw bytes: the bag's own definition when it hashes to the bag's type hash (the same type, so the same
+    fields; building it is a fifth of loading the typestore of every ROS 2 message, 0.16 s, which a bag of
+    MarkerArray messages then never needs), else :func:`_store_for`'s."""
+    msgdef = getattr(conn, 'msgdef', None)
+    return _layout_store_for_type(conn.msgtype, getattr(conn, 'digest', '') or '', msgdef.data if msgdef else '')
+
+
+@functools.lru_cache(maxsize=64)
+def _layout_store_for_type(msgtype: str, digest: str, msgdef: str) -> Any:
+    if digest.startswith('RIHS01_') and msgdef:
+        own = _definition_store(msgtype, msgdef)
+        try:
+            if own is not None and own.hash_rihs01(msgtype) == digest:
+                return own
+        except Exception:  # a definition that parses but cannot be hashed: as if it did not parse
+            pass
+    return _store_for_type(msgtype, digest, msgdef)

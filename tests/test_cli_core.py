@@ -131,3 +131,30 @@ def test_quick_thesis_experiment_writes_report_and_plots(tmp_path):
         assert (tmp_path / png).stat().st_size > 10_000
     assert '[' in proc.stderr and '/20]' in proc.stderr  # progress lines
     assert Path(tmp_path / 'report.md').exists()
+
+
+def test_the_command_table_names_what_each_module_registers():
+    import argparse
+    import importlib
+
+    from movrec.cli import COMMAND_MODULES, COMMANDS
+
+    registered = {}
+    for name in COMMAND_MODULES:
+        sub = argparse.ArgumentParser().add_subparsers()
+        importlib.import_module(name).register(sub)
+        registered.update(dict.fromkeys(sub.choices, name))
+    assert registered == COMMANDS
+
+
+def test_a_command_imports_only_its_own_module():
+    """``movrec autotag`` builds the parser of autotag alone: no training, datasets or other commands' imports
+    before it runs (a fresh interpreter, so nothing was imported by other tests); ``movrec --help`` lists all."""
+    code = ('import sys; from movrec.cli import build_parser; p = build_parser(["autotag", "x"]); '
+            'print(sorted(m for m in sys.modules if m.startswith("movrec.commands.")), '
+            '"movement_common.datasets" in sys.modules, "numpy" in sys.modules)')
+    out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True, timeout=120, check=True)
+    assert out.stdout.split() == ["['movrec.commands.autotag']", 'False', 'False']
+    helped = run('--help')
+    assert helped.returncode == 0 and 'autotag' in helped.stdout and 'train' in helped.stdout
+    assert run('autotag', '--help').returncode == 0

@@ -37,6 +37,19 @@ COMMAND_MODULES = (
     'movrec.commands.autotag',
     'movrec.commands.house_eval',
 )
+#: The module that registers each sub-command: running one builds the parser of its module only (every module's
+#: imports were 0.5 s before ``movrec autotag`` began). A command missing here still runs, every module imported
+#: (tests/test_cli_core.py checks the table against what the modules register).
+COMMANDS = {
+    'train': 'movrec.commands.train', 'install-models': 'movrec.commands.install_models',
+    'evaluate': 'movrec.commands.evaluate', 'experiment': 'movrec.commands.experiment',
+    'bench': 'movrec.commands.bench', 'scale-bench': 'movrec.commands.scale_bench',
+    **dict.fromkeys(('make-bag', 'import-csv', 'import-utkinect', 'import-msr-action3d', 'import-pku-mmd',
+                     'import-mocap-csv', 'bag'), 'movrec.commands.recordings'),
+    'launch': 'movrec.commands.launch', 'demo': 'movrec.commands.demo', 'replay-eval': 'movrec.commands.replay_eval',
+    'tag-editor': 'movrec.commands.tag_editor', 'autotag': 'movrec.commands.autotag',
+    'house-eval': 'movrec.commands.house_eval',
+}
 
 
 
@@ -56,12 +69,15 @@ def expected_errors() -> tuple[type[BaseException], ...]:
     return tuple(errors)
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(argv: list[str] | None = None) -> argparse.ArgumentParser:
+    """The command line's parser; for ``argv`` that names a known sub-command first, with only that sub-command
+    (its module alone imported), else with all of them (``movrec --help``, a mistyped command)."""
     parser = argparse.ArgumentParser(
         prog='movrec', description='Online human movement recognition: tools of the ROS 2 workspace.')
     sub = parser.add_subparsers(dest='command', metavar='COMMAND')
     sub.required = True
-    for name in COMMAND_MODULES:
+    command = next(iter(argv or ()), '')
+    for name in (COMMANDS[command],) if command in COMMANDS else COMMAND_MODULES:
         importlib.import_module(name).register(sub)
     return parser
 
@@ -73,7 +89,8 @@ def _show_warning(message, category, filename, lineno, file=None, line=None) -> 
 def main(argv: list[str] | None = None) -> int:
     from movement_common.outputs import Terminated, exit_on_sigterm, remove_unfinished
 
-    parser = build_parser()
+    argv = sys.argv[1:] if argv is None else list(argv)
+    parser = build_parser(argv)
     args = parser.parse_args(argv)
     restore_sigterm = exit_on_sigterm()
     warnings.showwarning = _show_warning

@@ -54,7 +54,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field, fields, replace
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -283,6 +283,8 @@ class MotionSegmenter:
         self.ungated = 0.0
         self.pen_up = False
         self.last_t: float | None = None
+        self._final_drop: tuple | None = None
+        """(what a drop of :meth:`_segment` was decided from, the drop) once no later frame can change it."""
 
     # -- the signal ---------------------------------------------------------------------------
     @property
@@ -767,6 +769,24 @@ class MotionSegmenter:
         return event
 
     def _segment(self, cut: bool = False) -> Event:
+        """:meth:`_segment_of_history`, whose drop of a movement too short is asked for again at every frame of
+        the wait for what may follow it (``merge_gap_s``): once the history holds a frame past every speed the
+        boundary refinement reads (each speed is centred on its frame, over ``refine_window_s``) the drop cannot
+        change until the movement does (start, end, threshold), so it is given again as it was."""
+        cfg = self.cfg
+        key = (self._start, self._end, cut, self.off_threshold)
+        final = self._final_drop
+        if final is not None and final[0] is cfg and final[1] == key:
+            return replace(final[2])
+        event = self._segment_of_history(cut)
+        if event.kind == 'drop' and self._hist_t:
+            settled = max(self._end, self._start + cfg.refine_s) + cfg.refine_window_s / 2
+            refined = cfg.refine_s <= 0 or sum(x is not None for x in self._hist_x) >= 4  # else _refine waits
+            if self._hist_t[-1] > settled + 1e-9 and refined:
+                self._final_drop = (cfg, key, event)
+        return event
+
+    def _segment_of_history(self, cut: bool = False) -> Event:
         cfg = self.cfg
         t0, t1 = self._start, self._end
         ts = np.asarray(self._hist_t)

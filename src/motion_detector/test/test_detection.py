@@ -311,3 +311,44 @@ def test_the_noise_percentile_is_numpys_bit_for_bit(q):
     for n in [1, 2, 3, 5, 600, 601, 997]:
         for values in (rng.random(n), rng.integers(0, 4, n).astype(float), np.full(n, 0.1), rng.exponential(1, n)):
             assert noise_percentile(values, q) == float(np.percentile(values, q)), (n, q)
+
+
+class _Afresh(MotionSegmenter):
+    """The segmenter computing every drop afresh (what it did before drops were given again once final)."""
+
+    def _segment(self, cut=False):
+        return self._segment_of_history(cut)
+
+
+def _counting(seg):
+    """``seg`` with the number of times it computed a segment or drop from its history, in ``seg.computed``."""
+    seg.computed = 0
+    compute = seg._segment_of_history
+
+    def counted(cut=False):
+        seg.computed += 1
+        return compute(cut)
+
+    seg._segment_of_history = counted
+    return seg
+
+
+def _events(events):
+    return [(e.kind, e.t, e.reason, e.span, e.revision, None if e.segment is None else
+             (e.segment.t.tolist(), e.segment.x.tolist())) for e in events]
+
+
+@pytest.mark.parametrize('cfg', [DetectorConfig(), DetectorConfig(pen_depth_m=0.0),
+                                 DetectorConfig(merge_gap_s=2.0, refine_s=0.5, pad_s=0.1)])
+def test_a_final_drop_given_again_is_the_drop_computed_afresh(cfg):
+    """Twitches too short to keep, each followed by the wait for what may follow (merge_gap_s), some untracked
+    frames and a letter: frame by frame the same events as computing every drop again, from fewer computations."""
+    moves = [(1.0 + 1.7 * k, 1.0 + 1.7 * k + 0.15 + 0.05 * (k % 4)) for k in range(12)] + [(23.0, 24.5)]
+    t, x = _recording(moves, 27.0, noise=0.003, seed=4)
+    lost = np.random.default_rng(2).random(t.size) < 0.05
+    given, afresh = _counting(MotionSegmenter(cfg)), _counting(_Afresh(cfg))
+    for ti, xi, gone in zip(t, x, lost, strict=True):
+        got, want = given.push(float(ti), None if gone else xi), afresh.push(float(ti), None if gone else xi)
+        assert _events(got) == _events(want)
+    assert _events(given.finish()) == _events(afresh.finish())
+    assert afresh.computed > given.computed > 0

@@ -378,8 +378,8 @@ class MotionSegmenter:
             raise ValueError(f'time must increase ({t} after {self.last_t})')
         self.last_t = t
         x = None if x is None else np.asarray(x, dtype=float).reshape(3)
-        if x is not None and not np.isfinite(x).all():
-            x = None
+        if x is not None and not (math.isfinite(x[0]) and math.isfinite(x[1]) and math.isfinite(x[2])):
+            x = None  # (three math.isfinite: np.isfinite(x).all() was a tenth of a frame's push)
         self._hist_t.append(t)
         self._hist_x.append(x)
         cfg, lag = self.cfg, self.cfg.window_s * self.cfg.lag_fraction

@@ -73,8 +73,11 @@ def window_speed(t: np.ndarray, x: np.ndarray, window_s: float, undefined: float
     lo = np.searchsorted(t, t - h)
     hi = np.minimum(np.searchsorted(t, t + h, side='right') - 1, len(t) - 1)
     dt = t[hi] - t[lo]
-    with np.errstate(invalid='ignore', divide='ignore'):
-        return np.where(dt > 0, np.linalg.norm(x[hi] - x[lo], axis=1) / dt, undefined)
+    d = x[hi] - x[lo]
+    # np.linalg.norm(d, axis=1)'s own sum, and the division only where the window spans time, without the dispatch
+    # and error-state switching that were half of a call (the refinement of every movement start makes one).
+    distance = np.sqrt(np.add.reduce(d * d, axis=1))
+    return np.divide(distance, dt, out=np.full(dt.shape, undefined, dtype=float), where=dt > 0)
 
 
 @lru_cache(maxsize=16)

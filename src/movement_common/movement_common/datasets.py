@@ -55,7 +55,7 @@ from .inputs import (
     bounded_lines,
     open_regular,
     read_json_bounded,
-    read_text_bounded,
+    read_text_as,
 )
 from .outputs import csv_cell_value, csv_safe_cell, open_atomic
 from .tags import label_problem
@@ -319,14 +319,7 @@ def read_sources(root: str | os.PathLike) -> dict[str, tuple[str, str]]:
     path = Path(root) / SOURCES_FILE
     if not os.path.lexists(path):
         return {}
-    try:
-        text = read_text_bounded(path, MAX_SOURCES_BYTES, encoding='utf-8-sig')
-    except NotARegularFile:
-        raise DataError(f'{path}: not a regular file') from None
-    except FileTooLarge as exc:
-        raise DataError(f'{path}: {exc.size} bytes, more than a sources file holds ({MAX_SOURCES_BYTES})') from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise DataError(f'{path}: cannot read: {exc}') from None
+    text = read_text_as(path, MAX_SOURCES_BYTES, DataError, 'a sources file')
     out: dict[str, tuple[str, str]] = {}
     reader = csv.reader(io.StringIO(text, newline=''))
     try:

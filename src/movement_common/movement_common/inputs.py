@@ -70,6 +70,23 @@ def read_text_bounded(path: str | os.PathLike, limit: int, encoding: str = 'utf-
     return _read_bounded(path, limit).decode(encoding)
 
 
+def read_text_as(path: str | os.PathLike, limit: int, error: type[Exception], what: str, missing: str = '',
+                 encoding: str = 'utf-8-sig') -> str:
+    """:func:`read_text_bounded`, its failures as one ``error`` naming ``path``: the loaders of the project's own
+    small files (tag files, sources files) say the same things the same way. ``what`` is the file's kind ("a tag
+    file"); ``missing``, if given, what an absent file is (else it cannot be read, as any OSError)."""
+    try:
+        return read_text_bounded(path, limit, encoding=encoding)
+    except NotARegularFile:
+        raise error(f'{path}: not a regular file') from None
+    except FileTooLarge as exc:
+        raise error(f'{path}: {exc.size} bytes, more than {what} holds ({limit})') from None
+    except FileNotFoundError as exc:
+        raise error(f'{path}: {missing}' if missing else f'{path}: cannot read: {exc}') from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise error(f'{path}: cannot read: {exc}') from None
+
+
 def _read_bounded(path: str | os.PathLike, limit: int) -> bytes:
     """At most ``limit`` bytes of a regular file; a buffer of the file's size, not of the bound, is allocated
     (``read(limit + 1)`` would take the whole bound, 64 MiB for a tag file, whatever the file holds)."""

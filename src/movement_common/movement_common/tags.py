@@ -58,7 +58,7 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
-from .inputs import MAX_SPAN_S, FileTooLarge, LineTooLong, NotARegularFile, bounded_lines, read_text_bounded
+from .inputs import MAX_SPAN_S, LineTooLong, bounded_lines, read_text_as
 from .outputs import csv_cell_value, csv_safe_cell, open_lock, write_text, write_together
 
 #: Tolerance of tag-time comparisons (float64 resolution of epoch seconds is ~0.25 µs).
@@ -319,16 +319,7 @@ def parse_tags_csv(text: str, name: str = '<string>') -> list[Tag]:
 def read_tags(path: str | os.PathLike) -> list[Tag]:
     """Read a tag file (``.xml`` or ``.csv``); raise :class:`TagError` naming the file and line."""
     path = Path(path)
-    try:
-        text = read_text_bounded(path, MAX_TAG_FILE_BYTES, encoding='utf-8-sig')
-    except NotARegularFile:
-        raise TagError(f'{path}: not a regular file') from None
-    except FileTooLarge as exc:
-        raise TagError(f'{path}: {exc.size} bytes, more than a tag file holds ({MAX_TAG_FILE_BYTES})') from None
-    except FileNotFoundError:
-        raise TagError(f'{path}: tag file not found') from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise TagError(f'{path}: cannot read: {exc}') from None
+    text = read_text_as(path, MAX_TAG_FILE_BYTES, TagError, 'a tag file', missing='tag file not found')
     suffix = path.suffix.lower()
     if suffix == '.xml':
         return parse_tags_xml(text, str(path))
